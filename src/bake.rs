@@ -1,0 +1,237 @@
+//! Element radiosity to per-vertex values on a crack-free output mesh.
+//!
+//! Each element becomes one output triangle, or, where a neighbour in the same smoothing region
+//! was subdivided further (a T-junction), a fan around its centroid through the neighbour's
+//! edge points, so that both sides share those vertices and the interpolated light has no seam.
+//! Vertices are shared only within a smoothing region (one material, no crease), so light is
+//! never averaged across creases or material boundaries.
+//!
+//! A vertex's illuminance is its exact direct illuminance (evaluated at that point) plus the
+//! area-weighted mean inter-reflected illuminance of the elements around it; its luminance is
+//! `L_em + R E / pi` with the elements' reflectance and emission.
+
+use crate::math::{luminance, DVec3, Rgb};
+use crate::mesh::Mesh;
+use crate::scene::MaterialId;
+use std::collections::{HashMap, HashSet};
+
+/// One output primitive: the baked triangles of one material.
+#[derive(Debug, Clone, Default)]
+pub struct BakedGroup {
+    pub material: u32,
+    pub positions: Vec<[f32; 3]>,
+    pub normals: Vec<[f32; 3]>,
+    /// Exitant luminance, cd/m2, linear RGB.
+    pub luminance: Vec<[f32; 3]>,
+    /// Incident illuminance, lux (photometric).
+    pub illuminance: Vec<f32>,
+    pub indices: Vec<u32>,
+}
+
+/// The baked mesh, one group per material that has triangles.
+#[derive(Debug, Clone, Default)]
+pub struct Baked {
+    pub groups: Vec<BakedGroup>,
+}
+
+/// Per-element light, the input of the bake.
+pub struct ElementLight<'a> {
+    /// Direct illuminance at the 7 points of each element (corners, edge midpoints, centroid).
+    pub direct: &'a [[Rgb; 7]],
+    /// Inter-reflected illuminance of each element, lux per channel.
+    pub indirect: &'a [Rgb],
+}
+
+#[derive(Default, Clone)]
+struct Accumulator {
+    weight: f64,
+    luminance: Rgb,
+    illuminance: f64,
+    normal: DVec3,
+}
+
+/// Build the baked mesh.
+pub fn bake(mesh: &Mesh, material_of_face: &dyn Fn(u32) -> MaterialId, light: &ElementLight) -> Baked {
+    let region_of = |e: &crate::mesh::Element| mesh.faces[e.face as usize].region;
+    // Every element corner, per region: the candidates for T-junction points.
+    let mut corners: HashSet<(u32, [i64; 3])> = HashSet::with_capacity(mesh.elements.len() * 2);
+    for e in &mesh.elements {
+        for c in e.corners {
+            corners.insert((region_of(e), mesh.weld_key(c)));
+        }
+    }
+    let mut groups: HashMap<u32, usize> = HashMap::new();
+    let mut out: Vec<BakedGroup> = Vec::new();
+    let mut vertex_of: Vec<HashMap<(u32, [i64; 3]), u32>> = Vec::new();
+    let mut acc: Vec<Vec<Accumulator>> = Vec::new();
+    let mut ring: Vec<(DVec3, Option<usize>)> = Vec::with_capacity(16);
+    for (ei, e) in mesh.elements.iter().enumerate() {
+        let region = region_of(e);
+        let material = material_of_face(e.face).0;
+        let g = *groups.entry(material).or_insert_with(|| {
+            out.push(BakedGroup {
+                material,
+                ..Default::default()
+            });
+            vertex_of.push(HashMap::new());
+            acc.push(Vec::new());
+            out.len() - 1
+        });
+        // The element's ring: corners (direct sample index 0..2), first-level edge midpoints
+        // (index 3..5) and deeper edge points (no own sample).
+        ring.clear();
+        for k in 0..3 {
+            let (a, b) = (e.corners[k], e.corners[(k + 1) % 3]);
+            ring.push((a, Some(k)));
+            edge_points(mesh, &corners, region, a, b, Some(3 + k), 0, &mut ring);
+        }
+        let direct = &light.direct[ei];
+        let indirect = light.indirect[ei];
+        let contribution = |direct_rgb: Rgb| {
+            let e_total = direct_rgb + indirect;
+            (e.emission + e.reflectance * e_total / std::f64::consts::PI, luminance(e_total))
+        };
+        let vertex = |p: DVec3, key: Option<(u32, [i64; 3])>, sample: Option<usize>, out: &mut BakedGroup, acc: &mut Vec<Accumulator>, vertex_of: &mut HashMap<(u32, [i64; 3]), u32>| -> u32 {
+            let index = match key {
+                Some(key) => *vertex_of.entry(key).or_insert_with(|| {
+                    out.positions.push(p.as_vec3().to_array());
+                    acc.push(Accumulator::default());
+                    out.positions.len() as u32 - 1
+                }),
+                None => {
+                    out.positions.push(p.as_vec3().to_array());
+                    acc.push(Accumulator::default());
+                    out.positions.len() as u32 - 1
+                }
+            };
+            if let Some(s) = sample {
+                let (l, illuminance) = contribution(direct[s]);
+                let a = &mut acc[index as usize];
+                a.weight += e.area_m2;
+                a.luminance += l * e.area_m2;
+                a.illuminance += illuminance * e.area_m2;
+                a.normal += e.normal * e.area_m2;
+            }
+            index
+        };
+        let indices: Vec<u32> = ring
+            .iter()
+            .map(|&(p, sample)| {
+                let key = (region, mesh.weld_key(p));
+                vertex(p, Some(key), sample, &mut out[g], &mut acc[g], &mut vertex_of[g])
+            })
+            .collect();
+        if indices.len() == 3 {
+            out[g].indices.extend_from_slice(&indices);
+        } else {
+            let centre = vertex(e.centroid, None, Some(6), &mut out[g], &mut acc[g], &mut vertex_of[g]);
+            for k in 0..indices.len() {
+                out[g].indices.extend_from_slice(&[centre, indices[k], indices[(k + 1) % indices.len()]]);
+            }
+        }
+    }
+    // Resolve the accumulators. A vertex that only deeper neighbours touch always got their
+    // samples; one with no sample at all (cannot happen for corners) would stay black.
+    for (group, acc) in out.iter_mut().zip(acc) {
+        group.luminance = Vec::with_capacity(acc.len());
+        group.illuminance = Vec::with_capacity(acc.len());
+        group.normals = Vec::with_capacity(acc.len());
+        for a in acc {
+            let w = a.weight.max(f64::MIN_POSITIVE);
+            group.luminance.push((a.luminance / w).as_vec3().to_array());
+            group.illuminance.push((a.illuminance / w) as f32);
+            group.normals.push(a.normal.normalize_or_zero().as_vec3().to_array());
+        }
+    }
+    Baked { groups: out }
+}
+
+/// Points of a finer neighbour on edge `a`-`b`, in order from `a`, by recursive midpoints.
+#[allow(clippy::too_many_arguments)]
+fn edge_points(
+    mesh: &Mesh,
+    corners: &HashSet<(u32, [i64; 3])>,
+    region: u32,
+    a: DVec3,
+    b: DVec3,
+    sample: Option<usize>,
+    depth: u32,
+    ring: &mut Vec<(DVec3, Option<usize>)>,
+) {
+    if depth > 20 {
+        return;
+    }
+    let m = a * 0.5 + b * 0.5;
+    if !corners.contains(&(region, mesh.weld_key(m))) {
+        return;
+    }
+    edge_points(mesh, corners, region, a, m, None, depth + 1, ring);
+    ring.push((m, sample));
+    edge_points(mesh, corners, region, m, b, None, depth + 1, ring);
+}
+
+/// Area-weighted statistics of the baked illuminance, integrating the linear interpolation
+/// over each triangle (what a viewer shows).
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize, PartialEq)]
+pub struct IlluminanceSummary {
+    pub area_m2: f64,
+    pub mean_lux: f64,
+    pub min_lux: f64,
+    pub max_lux: f64,
+}
+
+/// Summary of one group's `_ILLUMINANCE`.
+pub fn summarise(positions: &[[f32; 3]], illuminance: &[f32], indices: &[u32]) -> IlluminanceSummary {
+    let mut area = 0.0;
+    let mut integral = 0.0;
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for t in indices.chunks_exact(3) {
+        let p: [DVec3; 3] = [0, 1, 2].map(|k| DVec3::from(positions[t[k] as usize].map(|c| c as f64)));
+        let a = crate::math::triangle_area(p[0], p[1], p[2]);
+        let e: [f64; 3] = [0, 1, 2].map(|k| illuminance[t[k] as usize] as f64);
+        area += a;
+        integral += a * (e[0] + e[1] + e[2]) / 3.0;
+        for v in e {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    IlluminanceSummary {
+        area_m2: area,
+        mean_lux: if area > 0.0 { integral / area } else { 0.0 },
+        min_lux: if lo.is_finite() { lo } else { 0.0 },
+        max_lux: if hi.is_finite() { hi } else { 0.0 },
+    }
+}
+
+/// Display colours in [0, 1] for `COLOR_0`: luminance scaled so that the scene's log-average
+/// luminance maps to middle grey 0.18, then Reinhard's global operator `c / (1 + c)` per
+/// channel (Reinhard et al. 2002, "Photographic Tone Reproduction"). Returns the colours per
+/// group and the scale used (1 / (cd/m2)).
+pub fn display_colors(baked: &Baked) -> (Vec<Vec<[f32; 3]>>, f64) {
+    let mut log_sum = 0.0;
+    let mut count = 0usize;
+    for g in &baked.groups {
+        for l in &g.luminance {
+            let y = luminance(DVec3::from(l.map(|c| c as f64)));
+            log_sum += (y.max(0.0) + 1e-4).ln();
+            count += 1;
+        }
+    }
+    let log_average = if count > 0 { (log_sum / count as f64).exp() } else { 1.0 };
+    let scale = 0.18 / log_average.max(1e-9);
+    let colors = baked
+        .groups
+        .iter()
+        .map(|g| {
+            g.luminance
+                .iter()
+                .map(|l| l.map(|c| {
+                    let v = c as f64 * scale;
+                    (v / (1.0 + v)).clamp(0.0, 1.0) as f32
+                }))
+                .collect()
+        })
+        .collect();
+    (colors, scale)
+}

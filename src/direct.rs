@@ -1,0 +1,269 @@
+//! Direct illuminance from every light source at a point: punctual lights with one shadow ray
+//! each, and emissive patches as area sources.
+//!
+//! An emissive patch close to the receiver gets the exact differential-area-to-polygon form
+//! factor (`E = pi L F`, Lambert's contour integral) times its fractional visibility from
+//! stratified shadow rays. Emitters far from the receiver, against their size, are grouped in a
+//! bounding-sphere tree and summed as point sources (`E = L A cos_e cos_x / r^2`), with a few
+//! shadow rays for the group: the cost per receiver grows with the log of the emitter count, not
+//! the count.
+
+use crate::light::Light;
+use crate::math::{barycentric_point, hash_offset, r2_point, triangle_sample, DVec3, Rgb};
+use crate::form_factor::point_to_polygon;
+use crate::mesh::Mesh;
+use crate::visibility::Visibility;
+use std::f64::consts::PI;
+
+/// An emissive face: one side of a scene triangle with its mean emitted luminance.
+#[derive(Debug, Clone)]
+pub struct Emitter {
+    pub corners: [DVec3; 3],
+    pub normal: DVec3,
+    pub centroid: DVec3,
+    pub area_m2: f64,
+    /// Mean emitted luminance, cd/m2.
+    pub luminance: Rgb,
+}
+
+#[derive(Debug, Clone)]
+struct TreeNode {
+    centre: DVec3,
+    radius: f64,
+    /// Range of `order` this node covers.
+    start: u32,
+    end: u32,
+    /// Children, or `u32::MAX` for a leaf.
+    left: u32,
+    right: u32,
+}
+
+/// Settings for direct light.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct DirectSettings {
+    /// Shadow rays toward an emissive patch that subtends little of the hemisphere.
+    pub emitter_rays: u32,
+    /// An emitter group further than this many times its radius is summed as point sources.
+    pub far_factor: f64,
+    pub seed: u64,
+}
+
+/// All sources of direct light in a scene.
+pub struct DirectLight {
+    pub lights: Vec<Light>,
+    pub emitters: Vec<Emitter>,
+    order: Vec<u32>,
+    nodes: Vec<TreeNode>,
+    settings: DirectSettings,
+}
+
+impl DirectLight {
+    /// Gather the emissive faces of `mesh` (emission averaged over each face's elements) and
+    /// the punctual lights.
+    pub fn new(mesh: &Mesh, lights: &[Light], settings: DirectSettings) -> DirectLight {
+        let mut sum = vec![Rgb::ZERO; mesh.faces.len()];
+        for e in &mesh.elements {
+            sum[e.face as usize] += e.emission * e.area_m2;
+        }
+        let emitters: Vec<Emitter> = mesh
+            .faces
+            .iter()
+            .zip(&sum)
+            .filter(|(f, s)| s.max_element() > 0.0 && f.area_m2 > 0.0)
+            .map(|(f, s)| Emitter {
+                corners: f.corners,
+                normal: f.normal,
+                centroid: (f.corners[0] + f.corners[1] + f.corners[2]) / 3.0,
+                area_m2: f.area_m2,
+                luminance: *s / f.area_m2,
+            })
+            .collect();
+        let mut direct = DirectLight {
+            lights: lights.to_vec(),
+            order: (0..emitters.len() as u32).collect(),
+            emitters,
+            nodes: Vec::new(),
+            settings,
+        };
+        if !direct.emitters.is_empty() {
+            direct.build(0, direct.emitters.len() as u32);
+        }
+        direct
+    }
+
+    /// Only the given punctual lights, no emissive patches.
+    pub fn lights_only(lights: &[Light], settings: DirectSettings) -> DirectLight {
+        DirectLight {
+            lights: lights.to_vec(),
+            emitters: Vec::new(),
+            order: Vec::new(),
+            nodes: Vec::new(),
+            settings,
+        }
+    }
+
+    pub fn settings(&self) -> DirectSettings {
+        self.settings
+    }
+
+    /// Build the subtree over `order[start..end]`; returns its node index.
+    fn build(&mut self, start: u32, end: u32) -> u32 {
+        let slice = &mut self.order[start as usize..end as usize];
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        for &e in slice.iter() {
+            for c in self.emitters[e as usize].corners {
+                lo = lo.min(c);
+                hi = hi.max(c);
+            }
+        }
+        let centre = (lo + hi) * 0.5;
+        let radius = (hi - lo).length() * 0.5;
+        let index = self.nodes.len() as u32;
+        self.nodes.push(TreeNode {
+            centre,
+            radius,
+            start,
+            end,
+            left: u32::MAX,
+            right: u32::MAX,
+        });
+        if end - start > 1 {
+            let ext = hi - lo;
+            let axis = if ext.x >= ext.y && ext.x >= ext.z { 0 } else if ext.y >= ext.z { 1 } else { 2 };
+            let emitters = &self.emitters;
+            slice.sort_unstable_by(|&a, &b| {
+                emitters[a as usize].centroid[axis].total_cmp(&emitters[b as usize].centroid[axis])
+            });
+            let mid = start + (end - start) / 2;
+            let left = self.build(start, mid);
+            let right = self.build(mid, end);
+            self.nodes[index as usize].left = left;
+            self.nodes[index as usize].right = right;
+        }
+        index
+    }
+
+    /// True when nothing emits.
+    pub fn is_empty(&self) -> bool {
+        self.lights.is_empty() && self.emitters.is_empty()
+    }
+
+    /// Direct illuminance at `x` on a surface (or sensor) facing unit `n`, lux per channel, and
+    /// the number of shadow rays cast. `key` decorrelates sample patterns between points.
+    pub fn illuminance(&self, vis: &Visibility, x: DVec3, n: DVec3, key: u64) -> (Rgb, u64) {
+        let mut total = Rgb::ZERO;
+        let mut rays = 0u64;
+        let origin = vis.offset(x, n);
+        for light in &self.lights {
+            let Some(arrival) = light.arrival(x, n) else {
+                continue;
+            };
+            rays += 1;
+            let blocked = if arrival.distance.is_finite() {
+                vis.occluded(origin, x + arrival.to_light * arrival.distance)
+            } else {
+                vis.occluded_ray(origin, arrival.to_light, f64::INFINITY)
+            };
+            if !blocked {
+                total += arrival.illuminance_lux;
+            }
+        }
+        if !self.nodes.is_empty() {
+            let mut stack = vec![0u32];
+            while let Some(node) = stack.pop() {
+                let nd = &self.nodes[node as usize];
+                let distance = (nd.centre - x).length();
+                if nd.left == u32::MAX {
+                    let e = self.order[nd.start as usize];
+                    let (value, r) = self.exact(vis, x, n, origin, e, key);
+                    total += value;
+                    rays += r;
+                } else if distance > self.settings.far_factor * nd.radius {
+                    let (value, r) = self.group(vis, x, n, origin, nd, key);
+                    total += value;
+                    rays += r;
+                } else {
+                    stack.push(nd.left);
+                    stack.push(nd.right);
+                }
+            }
+        }
+        (total, rays)
+    }
+
+    /// One emitter by its exact form factor and kernel-weighted shadow rays.
+    fn exact(&self, vis: &Visibility, x: DVec3, n: DVec3, origin: DVec3, e: u32, key: u64) -> (Rgb, u64) {
+        let em = &self.emitters[e as usize];
+        if em.normal.dot(x - em.centroid) <= 0.0 {
+            return (Rgb::ZERO, 0); // behind the emitter: it sends nothing this way
+        }
+        let f = point_to_polygon(x, n, &em.corners);
+        if f <= 0.0 {
+            return (Rgb::ZERO, 0);
+        }
+        // Emitters that fill much of the view get more rays: their penumbrae are wide.
+        let count = if f > 0.05 {
+            4 * self.settings.emitter_rays
+        } else {
+            self.settings.emitter_rays
+        }
+        .max(1);
+        let rotation = hash_offset(self.settings.seed ^ key.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ e as u64);
+        let (mut visible, mut weight, mut open) = (0.0, 0.0, 0u32);
+        for k in 0..count {
+            let (a, b) = r2_point(k, rotation);
+            let (u, v) = triangle_sample(a, b);
+            let y = barycentric_point(&em.corners, u, v);
+            let d = y - x;
+            let r2 = d.length_squared();
+            let w = n.dot(d).max(0.0) * (-em.normal.dot(d)).max(0.0) / (r2 * r2).max(f64::MIN_POSITIVE);
+            let unblocked = !vis.occluded(origin, vis.offset(y, em.normal));
+            weight += w;
+            if unblocked {
+                visible += w;
+                open += 1;
+            }
+        }
+        let h = if weight > 0.0 {
+            visible / weight
+        } else {
+            open as f64 / count as f64
+        };
+        (em.luminance * (PI * f * h), count as u64)
+    }
+
+    /// A far group of emitters as point sources, with shadow rays toward a few of them.
+    fn group(&self, vis: &Visibility, x: DVec3, n: DVec3, origin: DVec3, nd: &TreeNode, key: u64) -> (Rgb, u64) {
+        let members = &self.order[nd.start as usize..nd.end as usize];
+        let mut sum = Rgb::ZERO;
+        for &e in members {
+            let em = &self.emitters[e as usize];
+            let d = em.centroid - x;
+            let r2 = d.length_squared();
+            let kernel = n.dot(d).max(0.0) * (-em.normal.dot(d)).max(0.0) / (r2 * r2).max(f64::MIN_POSITIVE);
+            sum += em.luminance * (em.area_m2 * kernel);
+        }
+        if sum.max_element() <= 0.0 {
+            return (Rgb::ZERO, 0);
+        }
+        let count = (self.settings.emitter_rays / 2).clamp(1, members.len() as u32);
+        let rotation = hash_offset(self.settings.seed ^ key ^ ((nd.start as u64) << 32));
+        let mut open = 0;
+        for k in 0..count {
+            let (a, b) = r2_point(k, rotation);
+            let pick = members[((a * members.len() as f64) as usize).min(members.len() - 1)];
+            let em = &self.emitters[pick as usize];
+            let (u, v) = triangle_sample(b, (a * 7.0).fract());
+            let y = barycentric_point(&em.corners, u, v);
+            if !vis.occluded(origin, vis.offset(y, em.normal)) {
+                open += 1;
+            }
+        }
+        (sum * (open as f64 / count as f64), count as u64)
+    }
+
+    /// Luminous flux the emissive patches emit, lm per channel (`Phi = pi L A`).
+    pub fn emitter_flux(&self) -> Rgb {
+        self.emitters.iter().map(|e| e.luminance * (PI * e.area_m2)).sum()
+    }
+}

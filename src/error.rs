@@ -1,0 +1,82 @@
+//! The library's one error type. Every variant names the file and, where there is one, the place
+//! in it (a glTF path such as `meshes[2].primitives[0]`, or a line number), so that the message
+//! alone tells the user what to fix.
+
+use std::path::PathBuf;
+
+/// Everything that can stop a Lambert run.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A file could not be read or written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+
+    /// The file is not a glTF the importer can parse (malformed JSON, bad GLB header, failed
+    /// validation).
+    #[error("{}: {message}", path.display())]
+    Gltf { path: PathBuf, message: String },
+
+    /// The glTF parses but its content is unusable at `place`.
+    #[error("{}: {place}: {message}", path.display())]
+    Invalid {
+        path: PathBuf,
+        place: String,
+        message: String,
+    },
+
+    /// Nothing to light: no triangles survived import.
+    #[error("{}: the scene has no usable triangles (after skipping points, lines and degenerate triangles)", path.display())]
+    EmptyScene { path: PathBuf },
+
+    /// Nothing lights the scene: no emissive material on any triangle and no punctual light.
+    #[error("{}: the scene has no light source (no KHR_lights_punctual light and no emissive material on any triangle)", path.display())]
+    NoLight { path: PathBuf },
+
+    /// A sensor points file has a bad line.
+    #[error("{}:{line}: {message}", path.display())]
+    Points {
+        path: PathBuf,
+        line: usize,
+        message: String,
+    },
+
+    /// A setting is out of its range.
+    #[error("invalid setting {name}: {message}")]
+    Setting { name: &'static str, message: String },
+
+    /// Embree reported an error (device creation, scene build).
+    #[error("embree: {0}")]
+    Embree(String),
+}
+
+/// Result with the library's [`Error`].
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// Something in the input that Lambert handled but the user should know about: a skipped
+/// primitive, a clamped reflectance, an ignored extension.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Warning {
+    /// Where in the input (glTF path), or the stage that raised it.
+    pub place: String,
+    /// What happened and what Lambert did about it.
+    pub message: String,
+}
+
+impl Warning {
+    pub fn new(place: impl Into<String>, message: impl Into<String>) -> Self {
+        Warning {
+            place: place.into(),
+            message: message.into(),
+        }
+    }
+}
+
+impl std::fmt::Display for Warning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.place, self.message)
+    }
+}

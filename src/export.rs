@@ -1,0 +1,201 @@
+//! The baked glTF: `.glb` or `.gltf` (with a `.bin` beside it), written to a temporary name
+//! and renamed when complete, so that a failed run never leaves a half-written file.
+//!
+//! Per vertex: `POSITION`, `NORMAL`, `COLOR_0` (display colour in [0, 1], see
+//! `bake::display_colors`), `_LUMINANCE` (linear RGB exitant luminance, cd/m2) and
+//! `_ILLUMINANCE` (incident illuminance, lux). Materials keep their names and glTF parameters
+//! (in `extras`) and become `KHR_materials_unlit` with a white base colour, so that any viewer
+//! shows `COLOR_0` as it is. Written with `serde_json` rather than `gltf-json`'s builder types:
+//! the document is small and flat, and the JSON reads the same as the spec.
+
+use crate::bake::Baked;
+use crate::error::{Error, Result};
+use crate::scene::Scene;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+
+/// Write `baked` to `path` (`.glb`, or `.gltf` plus `.bin`). `extras` goes on the asset.
+///
+/// # Errors
+/// The output cannot be written; nothing is left at `path` then.
+pub fn write(path: &Path, scene: &Scene, baked: &Baked, colors: &[Vec<[f32; 3]>], extras: Value) -> Result<()> {
+    let binary = path
+        .extension()
+        .map(|e| e.eq_ignore_ascii_case("glb"))
+        .unwrap_or(false);
+    let bin_path = path.with_extension("bin");
+    let bin_uri = bin_path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "baked.bin".into());
+    let (document, buffer) = document(scene, baked, colors, extras, if binary { None } else { Some(&bin_uri) });
+    let json = serde_json::to_vec(&document).map_err(|e| Error::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(e),
+    })?;
+    if binary {
+        write_atomic(path, &glb(&json, &buffer))
+    } else {
+        write_atomic(&bin_path, &buffer)?;
+        write_atomic(path, &json).inspect_err(|_| {
+            let _ = std::fs::remove_file(&bin_path);
+        })
+    }
+}
+
+/// Write `bytes` to a temporary file beside `path`, then rename it into place.
+///
+/// # Errors
+/// Creating, writing or renaming failed; the temporary file is removed.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = temporary_name(path);
+    let result = std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, path));
+    result.map_err(|source| {
+        let _ = std::fs::remove_file(&tmp);
+        Error::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    })
+}
+
+fn temporary_name(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.{}.partial", std::process::id()))
+}
+
+fn glb(json: &[u8], bin: &[u8]) -> Vec<u8> {
+    let json_padded = json.len().div_ceil(4) * 4;
+    let bin_padded = bin.len().div_ceil(4) * 4;
+    let total = 12 + 8 + json_padded + 8 + bin_padded;
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&(total as u32).to_le_bytes());
+    out.extend_from_slice(&(json_padded as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(json);
+    out.resize(out.len() + json_padded - json.len(), b' ');
+    out.extend_from_slice(&(bin_padded as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(bin);
+    out.resize(out.len() + bin_padded - bin.len(), 0);
+    out
+}
+
+struct Builder {
+    buffer: Vec<u8>,
+    views: Vec<Value>,
+    accessors: Vec<Value>,
+}
+
+impl Builder {
+    fn push(&mut self, bytes: &[u8], target: u32) -> usize {
+        while self.buffer.len() % 4 != 0 {
+            self.buffer.push(0);
+        }
+        let offset = self.buffer.len();
+        self.buffer.extend_from_slice(bytes);
+        self.views.push(json!({"buffer": 0, "byteOffset": offset, "byteLength": bytes.len(), "target": target}));
+        self.views.len() - 1
+    }
+
+    fn floats(&mut self, values: &[f32], width: usize, kind: &str, bounds: bool) -> usize {
+        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let view = self.push(&bytes, 34962);
+        let mut accessor = json!({"bufferView": view, "componentType": 5126, "count": values.len() / width, "type": kind});
+        if bounds {
+            let mut lo = vec![f32::INFINITY; width];
+            let mut hi = vec![f32::NEG_INFINITY; width];
+            for chunk in values.chunks_exact(width) {
+                for k in 0..width {
+                    lo[k] = lo[k].min(chunk[k]);
+                    hi[k] = hi[k].max(chunk[k]);
+                }
+            }
+            accessor["min"] = json!(lo);
+            accessor["max"] = json!(hi);
+        }
+        self.accessors.push(accessor);
+        self.accessors.len() - 1
+    }
+
+    fn indices(&mut self, values: &[u32]) -> usize {
+        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let view = self.push(&bytes, 34963);
+        self.accessors
+            .push(json!({"bufferView": view, "componentType": 5125, "count": values.len(), "type": "SCALAR"}));
+        self.accessors.len() - 1
+    }
+}
+
+fn document(scene: &Scene, baked: &Baked, colors: &[Vec<[f32; 3]>], extras: Value, bin_uri: Option<&str>) -> (Value, Vec<u8>) {
+    let mut b = Builder {
+        buffer: Vec::new(),
+        views: Vec::new(),
+        accessors: Vec::new(),
+    };
+    let mut meshes = Vec::new();
+    let mut nodes = Vec::new();
+    let mut materials = Vec::new();
+    for (g, group) in baked.groups.iter().enumerate() {
+        if group.indices.is_empty() {
+            continue;
+        }
+        let flat = |v: &[[f32; 3]]| v.iter().flatten().copied().collect::<Vec<f32>>();
+        let position = b.floats(&flat(&group.positions), 3, "VEC3", true);
+        let normal = b.floats(&flat(&group.normals), 3, "VEC3", false);
+        let color = b.floats(&flat(&colors[g]), 3, "VEC3", false);
+        let luminance = b.floats(&flat(&group.luminance), 3, "VEC3", false);
+        let illuminance = b.floats(&group.illuminance, 1, "SCALAR", false);
+        let indices = b.indices(&group.indices);
+        let m = &scene.materials[group.material as usize];
+        materials.push(json!({
+            "name": m.name,
+            "pbrMetallicRoughness": {"baseColorFactor": [1.0, 1.0, 1.0, 1.0], "metallicFactor": 0.0, "roughnessFactor": 1.0},
+            "extensions": {"KHR_materials_unlit": {}},
+            "extras": {
+                "lambert_source_material": {
+                    "baseColorFactor": m.base_color_factor,
+                    "metallicFactor": m.metallic,
+                    "roughnessFactor": m.roughness,
+                    "diffuse_reflectance": m.reflectance.to_array(),
+                    "emitted_luminance_cd_m2": m.emission.to_array(),
+                    "doubleSided": m.double_sided,
+                    "transmission": m.transmission,
+                }
+            }
+        }));
+        meshes.push(json!({
+            "name": m.name,
+            "primitives": [{
+                "attributes": {"POSITION": position, "NORMAL": normal, "COLOR_0": color, "_LUMINANCE": luminance, "_ILLUMINANCE": illuminance},
+                "indices": indices,
+                "material": materials.len() - 1,
+                "mode": 4
+            }]
+        }));
+        nodes.push(json!({"name": m.name, "mesh": meshes.len() - 1}));
+    }
+    let node_indices: Vec<usize> = (0..nodes.len()).collect();
+    let mut buffer = json!({"byteLength": b.buffer.len()});
+    if let Some(uri) = bin_uri {
+        buffer["uri"] = json!(uri);
+    }
+    let doc = json!({
+        "asset": {"version": "2.0", "generator": concat!("Lambert ", env!("CARGO_PKG_VERSION")), "extras": extras},
+        "extensionsUsed": ["KHR_materials_unlit"],
+        "scene": 0,
+        "scenes": [{"nodes": node_indices}],
+        "nodes": nodes,
+        "meshes": meshes,
+        "materials": materials,
+        "accessors": b.accessors,
+        "bufferViews": b.views,
+        "buffers": [buffer],
+    });
+    (doc, b.buffer)
+}

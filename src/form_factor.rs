@@ -1,0 +1,471 @@
+//! Form factors `F_ij` between elements, with fractional visibility `H_ij`, into one sparse
+//! matrix (CSR, `sprs`), memory linear in the number of elements.
+//!
+//! Each receiving element `i` casts `rays_per_element` rays from stratified points with a
+//! cosine-weighted distribution (Malley's method): the share of rays that land on element `j`
+//! estimates `F_ij H_ij` directly and costs the same whatever the scene's size, and the rays
+//! also say which elements `i` can see at all. Elements that take a large share, or lie close
+//! to `i` (room corners, furniture on a floor), get the exact value instead: a quadrature over
+//! `i` of the differential-area-to-polygon form factor (Lambert's contour integral, clipped to
+//! the receiver's half-space), times `H_ij` from `visibility_rays` rays between the two.
+//! Elements facing away from each other are never linked: no ray connects them.
+//!
+//! Reciprocity `A_i F_ij = A_j F_ji` is then imposed by averaging the two estimates of each
+//! pair, which also halves their noise; a row that would sum past 1 (closure) is scaled back.
+
+use crate::math::{cosine_direction, hash_offset, r2_point, triangle_sample, DVec3};
+use crate::mesh::{Mesh, NONE};
+use crate::visibility::Visibility;
+use rayon::prelude::*;
+use sprs::CsMatI;
+use std::f64::consts::PI;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Settings that trade time for accuracy.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct FormFactorSettings {
+    /// Cosine-distributed rays cast from each element.
+    pub rays_per_element: u32,
+    /// Rays between two elements to estimate their fractional visibility `H_ij`.
+    pub visibility_rays: u32,
+    /// A pair whose ray estimate reaches this form factor is computed exactly.
+    pub exact_threshold: f64,
+    /// A pair closer than this many times the sum of their radii is computed exactly.
+    pub near_factor: f64,
+    /// Seed of every sample sequence.
+    pub seed: u64,
+}
+
+/// The form-factor matrix and what the rays learnt about the rest of each element's hemisphere.
+pub struct FormFactors {
+    /// `F_ij`, receiver `i` by row, `f32` values.
+    pub matrix: CsMatI<f32, u32>,
+    /// Share of each element's hemisphere that leaves the scene.
+    pub escape: Vec<f32>,
+    /// Share of each element's hemisphere that ends on the back of a one-sided surface.
+    pub back: Vec<f32>,
+    pub stats: FormFactorStats,
+}
+
+/// Counts for the report.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct FormFactorStats {
+    pub links: u64,
+    pub exact_links: u64,
+    pub sampled_links: u64,
+    pub hemisphere_rays: u64,
+    pub visibility_rays: u64,
+    /// Rows whose sum exceeded 1 after symmetrisation and were scaled back.
+    pub rows_capped: u64,
+    /// Visibility rays skipped because no surface can occlude another (convex scene).
+    pub convex_scene: bool,
+    /// Area-weighted mean row sum (1 in a closed room).
+    pub mean_row_sum: f64,
+}
+
+/// Differential-area-to-polygon form factor from a point `x` with unit normal `n` to a planar
+/// convex polygon, by Lambert's contour integral (Baum, Rushmeier, Winget 1989):
+/// `F = 1/(2 pi) sum_k beta_k n . (R_k x R_k+1) / |R_k x R_k+1|`, with `R_k = v_k - x` and
+/// `beta_k` the angle between `R_k` and `R_k+1`. The polygon is first clipped to the
+/// half-space in front of `x` so the integrand `cos(theta_x)` is never negative; without
+/// that, polygons crossing the receiver's plane would subtract.
+pub fn point_to_polygon(x: DVec3, n: DVec3, polygon: &[DVec3]) -> f64 {
+    let mut clipped: [DVec3; 8] = [DVec3::ZERO; 8];
+    let mut count = 0;
+    let len = polygon.len();
+    for k in 0..len {
+        let a = polygon[k];
+        let b = polygon[(k + 1) % len];
+        let da = n.dot(a - x);
+        let db = n.dot(b - x);
+        if da >= 0.0 && count < 8 {
+            clipped[count] = a;
+            count += 1;
+        }
+        if (da >= 0.0) != (db >= 0.0) && count < 8 {
+            let t = da / (da - db);
+            clipped[count] = a + (b - a) * t;
+            count += 1;
+        }
+    }
+    if count < 3 {
+        return 0.0;
+    }
+    let mut sum = 0.0;
+    for k in 0..count {
+        let r0 = clipped[k] - x;
+        let r1 = clipped[(k + 1) % count] - x;
+        let cross = r0.cross(r1);
+        let cross_len = cross.length();
+        if cross_len <= 1e-300 {
+            continue;
+        }
+        let beta = cross_len.atan2(r0.dot(r1));
+        sum += beta * n.dot(cross) / cross_len;
+    }
+    (sum / (2.0 * PI)).abs()
+}
+
+/// Area-to-polygon form factor from triangle `receiver` (unit normal `n`) to the convex
+/// polygon `source` facing it, by the midpoint rule over `4^level` equal sub-triangles of the
+/// receiver with the exact inner integral. Points behind the source's front see nothing.
+pub fn area_to_polygon(receiver: &[DVec3; 3], n: DVec3, source: &[DVec3], source_normal: DVec3, level: u32) -> f64 {
+    let mut points = Vec::with_capacity(1 << (2 * level));
+    subtriangle_centroids(receiver, level, &mut points);
+    let mean: f64 = points
+        .iter()
+        .map(|&x| {
+            if source_normal.dot(x - source[0]) <= 0.0 {
+                0.0
+            } else {
+                point_to_polygon(x, n, source)
+            }
+        })
+        .sum::<f64>()
+        / points.len() as f64;
+    mean
+}
+
+/// Centroids of the `4^level` sub-triangles of the midpoint subdivision of `t`.
+pub fn subtriangle_centroids(t: &[DVec3; 3], level: u32, out: &mut Vec<DVec3>) {
+    if level == 0 {
+        out.push((t[0] + t[1] + t[2]) / 3.0);
+        return;
+    }
+    let (ab, bc, ca) = ((t[0] + t[1]) * 0.5, (t[1] + t[2]) * 0.5, (t[2] + t[0]) * 0.5);
+    for child in [[t[0], ab, ca], [ab, t[1], bc], [ca, bc, t[2]], [bc, ca, ab]] {
+        subtriangle_centroids(&child, level - 1, out);
+    }
+}
+
+/// True when every element sees every other one it faces: each face's plane has the whole
+/// scene on its front side (a convex room seen from inside). Checked only for small scenes.
+pub fn is_convex(mesh: &Mesh, triangles: &[[DVec3; 3]], diagonal: f64) -> bool {
+    if mesh.faces.len() > 4096 {
+        return false;
+    }
+    let tolerance = 1e-7 * diagonal;
+    mesh.faces.iter().all(|f| {
+        triangles
+            .iter()
+            .all(|t| t.iter().all(|&v| f.normal.dot(v - f.corners[0]) >= -tolerance))
+    })
+}
+
+/// Compute every element's row. `progress` is called with the number of rows done.
+pub fn compute(
+    mesh: &Mesh,
+    vis: &Visibility,
+    triangles: &[[DVec3; 3]],
+    diagonal: f64,
+    settings: &FormFactorSettings,
+    progress: &(dyn Fn(u64) + Sync),
+) -> FormFactors {
+    let n = mesh.elements.len();
+    let convex = is_convex(mesh, triangles, diagonal);
+    let hemisphere_rays = AtomicU64::new(0);
+    let visibility_rays = AtomicU64::new(0);
+    let exact_links = AtomicU64::new(0);
+    let done = AtomicU64::new(0);
+    let radii: Vec<f64> = (0..n as u32).map(|e| mesh.radius(e)).collect();
+    let rows: Vec<Row> = (0..n as u32)
+        .into_par_iter()
+        .map(|i| {
+            let row = element_row(mesh, vis, &radii, i, settings, convex);
+            hemisphere_rays.fetch_add(settings.rays_per_element as u64, Ordering::Relaxed);
+            visibility_rays.fetch_add(row.visibility_rays, Ordering::Relaxed);
+            exact_links.fetch_add(row.exact, Ordering::Relaxed);
+            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+            if d % 1024 == 0 {
+                progress(d);
+            }
+            row
+        })
+        .collect();
+    progress(n as u64);
+    let escape = rows.iter().map(|r| r.escape).collect();
+    let back = rows.iter().map(|r| r.back).collect();
+    let areas: Vec<f64> = mesh.elements.iter().map(|e| e.area_m2).collect();
+    let (matrix, rows_capped, sampled_links_before) = symmetrise(rows, &areas);
+    let mut row_sum_weighted = 0.0;
+    for (i, row) in matrix.outer_iterator().enumerate() {
+        row_sum_weighted += areas[i] * row.data().iter().map(|&f| f as f64).sum::<f64>();
+    }
+    let total_area: f64 = areas.iter().sum();
+    let links = matrix.nnz() as u64;
+    let exact = exact_links.into_inner();
+    FormFactors {
+        matrix,
+        escape,
+        back,
+        stats: FormFactorStats {
+            links,
+            exact_links: exact,
+            sampled_links: sampled_links_before,
+            hemisphere_rays: hemisphere_rays.into_inner(),
+            visibility_rays: visibility_rays.into_inner(),
+            rows_capped,
+            convex_scene: convex,
+            mean_row_sum: row_sum_weighted / total_area.max(f64::MIN_POSITIVE),
+        },
+    }
+}
+
+struct Row {
+    entries: Vec<(u32, f32)>,
+    escape: f32,
+    back: f32,
+    exact: u64,
+    sampled: u64,
+    visibility_rays: u64,
+}
+
+fn element_row(mesh: &Mesh, vis: &Visibility, radii: &[f64], i: u32, settings: &FormFactorSettings, convex: bool) -> Row {
+    let e = &mesh.elements[i as usize];
+    let rays = settings.rays_per_element.max(1);
+    let direction_rotation = hash_offset(settings.seed ^ (i as u64).wrapping_mul(0x9E37_79B9));
+    let mut hits: Vec<u32> = Vec::with_capacity(rays as usize);
+    let (mut escaped, mut back) = (0u32, 0u32);
+    for k in 0..rays {
+        let (a, b) = hash_offset(settings.seed.wrapping_add(((i as u64) << 32) | k as u64));
+        let (u, v) = triangle_sample(a, b);
+        let p = crate::math::barycentric_point(&e.corners, u, v);
+        let (d1, d2) = r2_point(k, direction_rotation);
+        let direction = cosine_direction(e.normal, d1, d2);
+        match vis.intersect(vis.offset(p, e.normal), direction) {
+            None => escaped += 1,
+            Some(hit) => {
+                let front = &mesh.faces[mesh.face_of_triangle[hit.triangle as usize][0] as usize];
+                let face = mesh.face_hit(hit.triangle, direction.dot(front.normal));
+                if face == NONE {
+                    back += 1;
+                } else {
+                    hits.push(mesh.element_at_hit(face, hit.u, hit.v));
+                }
+            }
+        }
+    }
+    hits.sort_unstable();
+    let mut entries = Vec::new();
+    let (mut exact, mut sampled, mut visibility_rays) = (0u64, 0u64, 0u64);
+    let mut k = 0;
+    while k < hits.len() {
+        let j = hits[k];
+        let mut count = 0u32;
+        while k < hits.len() && hits[k] == j {
+            count += 1;
+            k += 1;
+        }
+        if j == i {
+            continue;
+        }
+        let estimate = count as f64 / rays as f64;
+        let ej = &mesh.elements[j as usize];
+        let distance = (ej.centroid - e.centroid).length();
+        let near = distance < settings.near_factor * (radii[i as usize] + radii[j as usize]);
+        let value = if estimate >= settings.exact_threshold || near {
+            exact += 1;
+            let separation = distance / (radii[i as usize] + radii[j as usize]).max(f64::MIN_POSITIVE);
+            let level = if separation > 3.0 {
+                0
+            } else if separation > 1.5 {
+                1
+            } else {
+                2
+            };
+            let unoccluded = area_to_polygon(&e.corners, e.normal, &ej.corners, ej.normal, level);
+            let h = if convex || unoccluded == 0.0 {
+                1.0
+            } else {
+                visibility_rays += settings.visibility_rays as u64;
+                fractional_visibility(vis, e, ej, settings, i, j)
+            };
+            unoccluded * h
+        } else {
+            sampled += 1;
+            estimate
+        };
+        if value > 0.0 {
+            entries.push((j, value as f32));
+        }
+    }
+    Row {
+        entries,
+        escape: escaped as f32 / rays as f32,
+        back: back as f32 / rays as f32,
+        exact,
+        sampled,
+        visibility_rays,
+    }
+}
+
+/// `H_ij`: the kernel-weighted share of unblocked rays between stratified points of the two
+/// elements (weights `cos_i cos_j / r^2`, so that the estimate is exact when nothing blocks).
+fn fractional_visibility(
+    vis: &Visibility,
+    ei: &crate::mesh::Element,
+    ej: &crate::mesh::Element,
+    settings: &FormFactorSettings,
+    i: u32,
+    j: u32,
+) -> f64 {
+    let count = settings.visibility_rays.max(1);
+    let rot_i = hash_offset(settings.seed ^ ((i as u64) << 20) ^ j as u64);
+    let rot_j = hash_offset(settings.seed ^ ((j as u64) << 20) ^ i as u64 ^ 0xABCD);
+    let (mut visible, mut total) = (0.0, 0.0);
+    let mut unblocked = 0u32;
+    for k in 0..count {
+        let (a, b) = r2_point(k, rot_i);
+        let (u, v) = triangle_sample(a, b);
+        let x = crate::math::barycentric_point(&ei.corners, u, v);
+        let (a, b) = r2_point(k, rot_j);
+        let (u, v) = triangle_sample(a, b);
+        let y = crate::math::barycentric_point(&ej.corners, u, v);
+        let d = y - x;
+        let r2 = d.length_squared();
+        let w = (ei.normal.dot(d).max(0.0) * (-ej.normal.dot(d)).max(0.0)) / (r2 * r2).max(f64::MIN_POSITIVE);
+        let open = !vis.occluded(vis.offset(x, ei.normal), vis.offset(y, ej.normal));
+        total += w;
+        if open {
+            visible += w;
+            unblocked += 1;
+        }
+    }
+    if total > 0.0 {
+        visible / total
+    } else {
+        unblocked as f64 / count as f64
+    }
+}
+
+/// Impose reciprocity by averaging `A_i F_ij` with `A_j F_ji`, and cap row sums at 1.
+/// Returns the matrix, the number of capped rows and the number of sampled links.
+fn symmetrise(rows: Vec<Row>, areas: &[f64]) -> (CsMatI<f32, u32>, u64, u64) {
+    let n = rows.len();
+    let sampled: u64 = rows.iter().map(|r| r.sampled).sum();
+    // K = diag(A) F, in CSR.
+    let mut indptr = Vec::with_capacity(n + 1);
+    indptr.push(0u32);
+    let nnz: usize = rows.iter().map(|r| r.entries.len()).sum();
+    let mut indices = Vec::with_capacity(nnz);
+    let mut data = Vec::with_capacity(nnz);
+    for (i, row) in rows.into_iter().enumerate() {
+        for (j, f) in row.entries {
+            indices.push(j);
+            data.push((areas[i] * f as f64) as f32);
+        }
+        indptr.push(indices.len() as u32);
+    }
+    let k = CsMatI::new((n, n), indptr, indices, data);
+    let kt: CsMatI<f32, u32> = k.transpose_view().to_csr();
+    // Merge K and K^T row by row (both rows sorted by column).
+    let mut indptr = Vec::with_capacity(n + 1);
+    indptr.push(0u32);
+    let mut indices = Vec::with_capacity(nnz + nnz / 4);
+    let mut data: Vec<f32> = Vec::with_capacity(nnz + nnz / 4);
+    let mut capped = 0u64;
+    for i in 0..n {
+        let a = k.outer_view(i).unwrap();
+        let b = kt.outer_view(i).unwrap();
+        let (ai, ad) = (a.indices(), a.data());
+        let (bi, bd) = (b.indices(), b.data());
+        let start = indices.len();
+        let (mut p, mut q) = (0, 0);
+        while p < ai.len() || q < bi.len() {
+            let (col, value) = if q >= bi.len() || (p < ai.len() && ai[p] < bi[q]) {
+                p += 1;
+                (ai[p - 1], ad[p - 1] as f64 * 0.5)
+            } else if p >= ai.len() || bi[q] < ai[p] {
+                q += 1;
+                (bi[q - 1], bd[q - 1] as f64 * 0.5)
+            } else {
+                p += 1;
+                q += 1;
+                (ai[p - 1], 0.5 * (ad[p - 1] as f64 + bd[q - 1] as f64))
+            };
+            indices.push(col);
+            data.push((value / areas[i]) as f32);
+        }
+        let sum: f64 = data[start..].iter().map(|&f| f as f64).sum();
+        if sum > 1.0 {
+            capped += 1;
+            for f in &mut data[start..] {
+                *f = (*f as f64 / sum) as f32;
+            }
+        }
+        indptr.push(indices.len() as u32);
+    }
+    (CsMatI::new((n, n), indptr, indices, data), capped, sampled)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn square(z: f64) -> [[DVec3; 3]; 2] {
+        let (a, b, c, d) = (
+            DVec3::new(0.0, 0.0, z),
+            DVec3::new(1.0, 0.0, z),
+            DVec3::new(1.0, 1.0, z),
+            DVec3::new(0.0, 1.0, z),
+        );
+        [[a, b, c], [a, c, d]]
+    }
+
+    #[test]
+    fn point_under_coaxial_square() {
+        // Differential area to a parallel square centred above it: closed form
+        // F = (2/pi) [ X/sqrt(1+X^2) atan(Y/sqrt(1+X^2)) + Y/sqrt(1+Y^2) atan(X/sqrt(1+Y^2)) ]
+        // with X = Y = a/(2h) for each quarter, times 4 quarters / 4 (Howell C-11 quarters).
+        let h = 1.0;
+        let poly = [
+            DVec3::new(-0.5, -0.5, h),
+            DVec3::new(0.5, -0.5, h),
+            DVec3::new(0.5, 0.5, h),
+            DVec3::new(-0.5, 0.5, h),
+        ];
+        let f = point_to_polygon(DVec3::ZERO, DVec3::Z, &poly);
+        // Corner-of-rectangle factor (Howell B-5): a = b = 0.5, c = 1 -> four of them.
+        let (x, y) = (0.5 / h, 0.5 / h);
+        let quarter = (1.0 / (2.0 * PI))
+            * (x / (1.0 + x * x).sqrt() * (y / (1.0 + x * x).sqrt()).atan()
+                + y / (1.0 + y * y).sqrt() * (x / (1.0 + y * y).sqrt()).atan());
+        assert!((f - 4.0 * quarter).abs() < 1e-12, "{f} vs {}", 4.0 * quarter);
+    }
+
+    #[test]
+    fn clipping_keeps_only_the_front_half() {
+        // A vertical square straddling the receiver's plane counts only above it: exactly half
+        // of the factor of the same square lifted to sit wholly above (by symmetry).
+        let poly = [
+            DVec3::new(-0.5, 1.0, -0.5),
+            DVec3::new(0.5, 1.0, -0.5),
+            DVec3::new(0.5, 1.0, 0.5),
+            DVec3::new(-0.5, 1.0, 0.5),
+        ];
+        let f = point_to_polygon(DVec3::ZERO, DVec3::Z, &poly);
+        assert!(f > 0.0);
+        let upper = [
+            DVec3::new(-0.5, 1.0, 0.0),
+            DVec3::new(0.5, 1.0, 0.0),
+            DVec3::new(0.5, 1.0, 0.5),
+            DVec3::new(-0.5, 1.0, 0.5),
+        ];
+        assert!((f - point_to_polygon(DVec3::ZERO, DVec3::Z, &upper)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn parallel_unit_squares_match_the_closed_form() {
+        // Howell C-11: unit squares facing at distance 1, F = 0.199825.
+        let bottom = square(0.0);
+        let top = square(1.0);
+        let mut f = 0.0;
+        for r in &bottom {
+            for s in &top {
+                let src: Vec<DVec3> = vec![s[0], s[2], s[1]];
+                f += area_to_polygon(r, DVec3::Z, &src, -DVec3::Z, 4) * 0.5;
+            }
+        }
+        assert!((f - 0.199825).abs() / 0.199825 < 0.005, "{f}");
+    }
+}

@@ -1,0 +1,165 @@
+//! Punctual light sources from `KHR_lights_punctual`, in world space and photometric units:
+//! point and spot lights in candela, directional lights in lux.
+//!
+//! Emissive surfaces are not here: they are patches of the scene (see `direct.rs`).
+
+use crate::math::{DVec3, Rgb};
+use std::f64::consts::PI;
+
+/// A punctual light. Colour times intensity per channel (the glTF convention), so the
+/// photometric intensity is `luminance(intensity_cd)`.
+#[derive(Debug, Clone)]
+pub enum Light {
+    /// Isotropic point source at `position`, intensity in cd.
+    Point { position: DVec3, intensity_cd: Rgb },
+    /// Spot light: `intensity_cd` inside `inner_cone` (radians from `direction`), falling to
+    /// zero at `outer_cone` with the smooth square law `KHR_lights_punctual` recommends.
+    Spot {
+        position: DVec3,
+        direction: DVec3,
+        intensity_cd: Rgb,
+        inner_cone: f64,
+        outer_cone: f64,
+    },
+    /// Parallel light travelling along `direction`; `illuminance_lux` on a plane facing it.
+    Directional {
+        direction: DVec3,
+        illuminance_lux: Rgb,
+    },
+}
+
+/// What a light delivers to a receiving point before the shadow test.
+pub struct Arrival {
+    /// Illuminance on the receiver if unoccluded, lux.
+    pub illuminance_lux: Rgb,
+    /// Unit direction from the receiver toward the light.
+    pub to_light: DVec3,
+    /// Distance to the light, metres (infinite for directional lights).
+    pub distance: f64,
+}
+
+impl Light {
+    /// Unoccluded illuminance at `x` on a surface with unit normal `n` (inverse-square law and
+    /// Lambert's cosine law), or `None` when the light cannot reach that side.
+    pub fn arrival(&self, x: DVec3, n: DVec3) -> Option<Arrival> {
+        match *self {
+            Light::Point {
+                position,
+                intensity_cd,
+            } => point_arrival(x, n, position, intensity_cd, 1.0),
+            Light::Spot {
+                position,
+                direction,
+                intensity_cd,
+                inner_cone,
+                outer_cone,
+            } => {
+                let d = (x - position).normalize_or_zero();
+                let falloff = spot_falloff(d.dot(direction), inner_cone, outer_cone);
+                if falloff <= 0.0 {
+                    return None;
+                }
+                point_arrival(x, n, position, intensity_cd, falloff)
+            }
+            Light::Directional {
+                direction,
+                illuminance_lux,
+            } => {
+                let to_light = -direction;
+                let cos = n.dot(to_light);
+                (cos > 0.0).then(|| Arrival {
+                    illuminance_lux: illuminance_lux * cos,
+                    to_light,
+                    distance: f64::INFINITY,
+                })
+            }
+        }
+    }
+
+    /// Luminous flux the light emits into all directions, lm per channel (directional lights
+    /// have none of their own: `None`).
+    pub fn emitted_flux(&self) -> Option<Rgb> {
+        match *self {
+            Light::Point { intensity_cd, .. } => Some(intensity_cd * 4.0 * PI),
+            Light::Spot {
+                intensity_cd,
+                inner_cone,
+                outer_cone,
+                ..
+            } => {
+                // Phi = 2 pi I int_0^pi f(theta) sin(theta) dtheta, by the midpoint rule in cos.
+                let steps = 4096;
+                let mut sum = 0.0;
+                for k in 0..steps {
+                    let cos = 1.0 - 2.0 * (k as f64 + 0.5) / steps as f64;
+                    sum += spot_falloff(cos, inner_cone, outer_cone);
+                }
+                Some(intensity_cd * 2.0 * PI * sum * 2.0 / steps as f64)
+            }
+            Light::Directional { .. } => None,
+        }
+    }
+}
+
+fn point_arrival(x: DVec3, n: DVec3, position: DVec3, intensity_cd: Rgb, falloff: f64) -> Option<Arrival> {
+    let offset = position - x;
+    let distance2 = offset.length_squared();
+    if distance2 <= 0.0 {
+        return None;
+    }
+    let distance = distance2.sqrt();
+    let to_light = offset / distance;
+    let cos = n.dot(to_light);
+    (cos > 0.0).then(|| Arrival {
+        // E = I cos(theta) / r^2
+        illuminance_lux: intensity_cd * (falloff * cos / distance2),
+        to_light,
+        distance,
+    })
+}
+
+/// Angular falloff of a `KHR_lights_punctual` spot light at `cos_angle` from its axis: 1 inside
+/// the inner cone, 0 outside the outer, and the spec's squared linear ramp in cosine between.
+pub fn spot_falloff(cos_angle: f64, inner_cone: f64, outer_cone: f64) -> f64 {
+    let (cos_outer, cos_inner) = (outer_cone.cos(), inner_cone.cos());
+    if cos_angle >= cos_inner {
+        return 1.0;
+    }
+    if cos_angle <= cos_outer {
+        return 0.0;
+    }
+    let t = (cos_angle - cos_outer) / (cos_inner - cos_outer).max(1e-12);
+    t * t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn point_light_inverse_square() {
+        let light = Light::Point {
+            position: DVec3::new(0.0, 2.0, 0.0),
+            intensity_cd: Rgb::splat(100.0),
+        };
+        let a = light.arrival(DVec3::ZERO, DVec3::Y).unwrap();
+        assert!((a.illuminance_lux.x - 25.0).abs() < 1e-12);
+        assert!(light.arrival(DVec3::ZERO, -DVec3::Y).is_none());
+        assert!((light.emitted_flux().unwrap().x - 400.0 * PI).abs() < 1e-9);
+    }
+
+    #[test]
+    fn spot_flux_of_a_hard_cone() {
+        // inner == outer: a hard cone of half-angle a has Phi = 2 pi I (1 - cos a).
+        let a: f64 = 0.5;
+        let light = Light::Spot {
+            position: DVec3::ZERO,
+            direction: -DVec3::Y,
+            intensity_cd: Rgb::ONE,
+            inner_cone: a,
+            outer_cone: a,
+        };
+        let phi = light.emitted_flux().unwrap().x;
+        assert!((phi - 2.0 * PI * (1.0 - a.cos())).abs() < 2e-3, "{phi}");
+    }
+}

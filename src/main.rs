@@ -1,0 +1,300 @@
+//! The `lambert` command: parse arguments, call the library, print a summary, set the exit
+//! code (0 success, 2 error).
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use lambert::error::Warning;
+use lambert::pipeline::{BakeSettings, Observer, Quality};
+use lambert::solve::SolverKind;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(name = "lambert", version, about = "Radiosity-first lighting simulation for architecture: glTF in, baked glTF, sensor illuminance and reports out.")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Solve the diffuse light of a glTF scene and write it back onto the geometry.
+    #[command(after_help = "Examples:
+  lambert bake ../shared/models/cornell-box/cornell_box.gltf -o cornell_baked.glb
+  lambert bake office.gltf -o office_baked.glb --emissive-scale 179 --quality high --report office.json
+  lambert bake room.glb -o room_baked.gltf --points desk.pts --points-out desk.csv --solver progressive
+
+Units: metres, luminance cd/m2, illuminance lux, intensity cd. A points file has one sensor a
+line, `x y z dx dy dz` (position, then the direction the sensor faces).
+Exit status: 0 on success, 2 on bad input or a failed run.")]
+    Bake(BakeArgs),
+}
+
+#[derive(clap::Args)]
+struct BakeArgs {
+    /// Input scene, .gltf or .glb.
+    scene: PathBuf,
+    /// Output baked scene, .glb or .gltf (a .gltf gets a .bin beside it).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Speed against accuracy.
+    #[arg(long, value_enum, default_value_t = QualityArg::Medium)]
+    quality: QualityArg,
+    #[arg(long, value_enum, default_value_t = SolverArg::GaussSeidel)]
+    solver: SolverArg,
+    /// Relative residual at which the solver stops.
+    #[arg(long, default_value_t = 1e-4)]
+    tolerance: f64,
+    /// Sensor points file (`x y z dx dy dz` a line).
+    #[arg(long, requires = "points_out")]
+    points: Option<PathBuf>,
+    /// CSV of illuminance at the sensors, one line each, in order.
+    #[arg(long, requires = "points")]
+    points_out: Option<PathBuf>,
+    /// JSON report: timings, counts, rays, memory, residuals, energy balance, warnings.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// Multiply emission by this (Radiance W/sr/m2 to cd/m2: 179).
+    #[arg(long, default_value_t = 1.0)]
+    emissive_scale: f64,
+    /// Treat every surface as double-sided.
+    #[arg(long)]
+    two_sided: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// No progress bars.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum QualityArg {
+    Draft,
+    Medium,
+    High,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum SolverArg {
+    GaussSeidel,
+    Progressive,
+}
+
+/// Progress bars on stderr, one per stage.
+struct Bars {
+    quiet: bool,
+    bar: Mutex<Option<ProgressBar>>,
+}
+
+impl Observer for Bars {
+    fn begin(&self, stage: &str, total: u64) {
+        if self.quiet {
+            return;
+        }
+        let bar = if total > 0 {
+            let b = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+            b.set_style(
+                ProgressStyle::with_template("{msg:40} [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta}")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar())
+                    .progress_chars("=> "),
+            );
+            b
+        } else {
+            let b = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
+            b.set_style(ProgressStyle::with_template("{spinner} {msg:40} {elapsed_precise}").unwrap_or_else(|_| ProgressStyle::default_spinner()));
+            b.enable_steady_tick(std::time::Duration::from_millis(200));
+            b
+        };
+        bar.set_message(stage.to_string());
+        *self.bar.lock().unwrap_or_else(|p| p.into_inner()) = Some(bar);
+    }
+
+    fn advance(&self, done: u64) {
+        if let Some(b) = self.bar.lock().unwrap_or_else(|p| p.into_inner()).as_ref() {
+            b.set_position(done);
+        }
+    }
+
+    fn end(&self) {
+        if let Some(b) = self.bar.lock().unwrap_or_else(|p| p.into_inner()).take() {
+            b.finish_and_clear();
+        }
+    }
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Bake(args) => bake(args),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(2);
+    }
+}
+
+fn extension_is(path: &Path, options: &[&str]) -> bool {
+    path.extension()
+        .map(|e| options.iter().any(|o| e.eq_ignore_ascii_case(o)))
+        .unwrap_or(false)
+}
+
+fn bake(args: BakeArgs) -> Result<()> {
+    let start = Instant::now();
+    if !extension_is(&args.output, &["glb", "gltf"]) {
+        bail!("{}: the output must end in .glb or .gltf", args.output.display());
+    }
+    if args.output == args.scene {
+        bail!("{}: the output would overwrite the input", args.output.display());
+    }
+    let threads = args.threads.unwrap_or(0);
+    if threads > 0 {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build_global()
+            .context("cannot start the worker threads")?;
+    }
+    let options = lambert::ImportOptions {
+        emissive_scale: args.emissive_scale,
+        two_sided: args.two_sided,
+    };
+    let import_start = Instant::now();
+    let imported = lambert::import(&args.scene, &options)?;
+    let import_seconds = import_start.elapsed().as_secs_f64();
+    let sensors = match &args.points {
+        Some(p) => lambert::sensors::read(p)?,
+        None => Vec::new(),
+    };
+    let mut settings = BakeSettings::preset(match args.quality {
+        QualityArg::Draft => Quality::Draft,
+        QualityArg::Medium => Quality::Medium,
+        QualityArg::High => Quality::High,
+    });
+    settings.solver = match args.solver {
+        SolverArg::GaussSeidel => SolverKind::GaussSeidel,
+        SolverArg::Progressive => SolverKind::Progressive,
+    };
+    settings.solve.tolerance = args.tolerance;
+    let bars = Bars {
+        quiet: args.quiet,
+        bar: Mutex::new(None),
+    };
+    let scene = &imported.scene;
+    let mut result = lambert::run(scene, &settings, &sensors, threads, &bars)?;
+
+    // Warnings: import's, then the solve's own.
+    let mut warnings: Vec<Warning> = imported.warnings.clone();
+    let energy = &result.report.energy;
+    if energy.back_face_share > 0.01 {
+        warnings.push(Warning::new(
+            "energy",
+            format!(
+                "{:.1}% of the emitted flux reached the back of one-sided surfaces and was lost there; if the model's winding is inconsistent, bake with --two-sided",
+                energy.back_face_share * 100.0
+            ),
+        ));
+    }
+    if !result.solution.converged {
+        warnings.push(Warning::new(
+            "solve",
+            format!(
+                "the solver stopped after {} iterations at residual {:.3e}, above the tolerance {:.1e}",
+                result.solution.iterations, result.solution.residual, settings.solve.tolerance
+            ),
+        ));
+    }
+    let report = &mut result.report;
+    report.input = args.scene.display().to_string();
+    report.output = args.output.display().to_string();
+    report.stages.insert(
+        0,
+        lambert::report::Stage {
+            name: "import".into(),
+            seconds: import_seconds,
+            rays: 0,
+        },
+    );
+    report.warning_count = warnings.len();
+    report.warnings = warnings.clone();
+
+    let (colors, exposure) = lambert::bake::display_colors(&result.baked);
+    let extras = serde_json::json!({
+        "lambert": {
+            "units": {"POSITION": "m", "_LUMINANCE": "cd/m2 (linear Rec. 709 RGB, exitant)", "_ILLUMINANCE": "lx (incident, photometric)", "COLOR_0": "display colour in [0, 1]: Reinhard c/(1+c) of luminance x exposure"},
+            "exposure_per_cd_m2": exposure,
+            "source": args.scene.display().to_string(),
+            "quality": settings.quality,
+            "solver": settings.solver,
+            "tolerance": settings.solve.tolerance,
+            "residual": result.solution.residual,
+            "converged": result.solution.converged,
+            "iterations": result.solution.iterations,
+            "settings": serde_json::to_value(&settings)?,
+            "mean_illuminance_lux": result.report.illuminance.mean_lux,
+        }
+    });
+    let write_start = Instant::now();
+    lambert::export::write(&args.output, scene, &result.baked, &colors, extras)?;
+    if let (Some(out), false) = (&args.points_out, sensors.is_empty()) {
+        let csv = lambert::sensors::to_csv(&sensors, &result.readings);
+        lambert::export::write_atomic(out, csv.as_bytes())?;
+    } else if let Some(out) = &args.points_out {
+        lambert::export::write_atomic(out, lambert::sensors::to_csv(&[], &[]).as_bytes())?;
+    }
+    result.report.stages.push(lambert::report::Stage {
+        name: "write outputs".into(),
+        seconds: write_start.elapsed().as_secs_f64(),
+        rays: 0,
+    });
+    result.report.total_seconds = start.elapsed().as_secs_f64();
+    result.report.peak_memory_bytes = lambert::report::peak_memory_bytes();
+    if let Some(path) = &args.report {
+        let json = serde_json::to_vec_pretty(&result.report)?;
+        lambert::export::write_atomic(path, &json)?;
+    }
+
+    for w in warnings.iter().take(12) {
+        eprintln!("warning: {w}");
+    }
+    if warnings.len() > 12 {
+        eprintln!("warning: ... and {} more (see --report)", warnings.len() - 12);
+    }
+    let r = &result.report;
+    println!(
+        "baked {}: {} triangles, {} patches, {} elements, {} links ({} exact)",
+        args.scene.display(),
+        r.counts.triangles,
+        r.counts.patches,
+        r.counts.elements,
+        r.counts.links,
+        r.counts.exact_links
+    );
+    println!(
+        "rays {} ({:.1} M/s); {} {} to residual {:.2e}{}; energy balance error {:.3}%",
+        r.rays_total,
+        r.rays_per_second / 1e6,
+        r.solver.as_ref().map(|s| s.iterations).unwrap_or(0),
+        match settings.solver {
+            SolverKind::GaussSeidel => "Gauss-Seidel sweeps",
+            SolverKind::Progressive => "progressive shots",
+        },
+        result.solution.residual,
+        if result.solution.converged { "" } else { " (NOT converged)" },
+        r.energy.relative_error * 100.0
+    );
+    println!(
+        "mean illuminance {:.1} lux over {:.2} m2 (min {:.1}, max {:.1}); {} warnings",
+        r.illuminance.mean_lux, r.illuminance.area_m2, r.illuminance.min_lux, r.illuminance.max_lux, r.warning_count
+    );
+    println!("wrote {} in {:.2} s, peak memory {:.0} MB", args.output.display(), r.total_seconds, r.peak_memory_bytes as f64 / 1e6);
+    if let Some(p) = &args.points_out {
+        println!("wrote {} ({} sensors)", p.display(), sensors.len());
+    }
+    if let Some(p) = &args.report {
+        println!("wrote {}", p.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,139 @@
+//! Vectors, colours, triangle helpers and the deterministic sample sequences every stage shares.
+//!
+//! Geometry is `f64` (`DVec3`) in world metres; Embree gets `f32` copies. Colours are linear
+//! Rec. 709 RGB in `DVec3` (`Rgb`), one photometric quantity per channel.
+
+pub use glam::{DMat4, DVec2, DVec3, Vec3};
+
+/// Linear Rec. 709 RGB triple of one photometric quantity (cd/m2, lux, ...).
+pub type Rgb = DVec3;
+
+/// Photometric value of a linear Rec. 709 RGB triple: `Y = 0.2126 R + 0.7152 G + 0.0722 B`.
+#[inline]
+pub fn luminance(c: Rgb) -> f64 {
+    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
+}
+
+/// Area of triangle `abc`, m2.
+#[inline]
+pub fn triangle_area(a: DVec3, b: DVec3, c: DVec3) -> f64 {
+    0.5 * (b - a).cross(c - a).length()
+}
+
+/// Unit normal of triangle `abc` by its winding (counter-clockwise seen from the front), or
+/// zero for a degenerate triangle.
+#[inline]
+pub fn triangle_normal(a: DVec3, b: DVec3, c: DVec3) -> DVec3 {
+    (b - a).cross(c - a).normalize_or_zero()
+}
+
+/// Point of triangle `abc` at barycentric coordinates `(1 - u - v, u, v)`.
+#[inline]
+pub fn barycentric_point(tri: &[DVec3; 3], u: f64, v: f64) -> DVec3 {
+    tri[0] * (1.0 - u - v) + tri[1] * u + tri[2] * v
+}
+
+/// Orthonormal tangent frame `(t, b)` around unit `n` (Duff et al. 2017, "Building an
+/// Orthonormal Basis, Revisited").
+#[inline]
+pub fn tangent_frame(n: DVec3) -> (DVec3, DVec3) {
+    let sign = 1.0_f64.copysign(n.z);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    (
+        DVec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
+        DVec3::new(b, sign + n.y * n.y * a, -n.y),
+    )
+}
+
+/// Cosine-weighted direction on the hemisphere around `n` from a point of the unit square
+/// (Malley's method: uniform disk point by Shirley and Chiu's concentric map, lifted).
+#[inline]
+pub fn cosine_direction(n: DVec3, u1: f64, u2: f64) -> DVec3 {
+    let (dx, dy) = concentric_disk(u1, u2);
+    let dz = (1.0 - dx * dx - dy * dy).max(0.0).sqrt();
+    let (t, b) = tangent_frame(n);
+    (t * dx + b * dy + n * dz).normalize()
+}
+
+/// Shirley and Chiu (1997) concentric map of the unit square onto the unit disk.
+#[inline]
+fn concentric_disk(u1: f64, u2: f64) -> (f64, f64) {
+    let a = 2.0 * u1 - 1.0;
+    let b = 2.0 * u2 - 1.0;
+    if a == 0.0 && b == 0.0 {
+        return (0.0, 0.0);
+    }
+    let (r, phi) = if a.abs() > b.abs() {
+        (a, std::f64::consts::FRAC_PI_4 * (b / a))
+    } else {
+        (b, std::f64::consts::FRAC_PI_2 - std::f64::consts::FRAC_PI_4 * (a / b))
+    };
+    (r * phi.cos(), r * phi.sin())
+}
+
+/// Uniform point on a triangle from a point of the unit square, as barycentric `(u, v)` for
+/// corners 1 and 2 (the square-root warp, Turk 1990).
+#[inline]
+pub fn triangle_sample(u1: f64, u2: f64) -> (f64, f64) {
+    let s = u1.sqrt();
+    (s * (1.0 - u2), s * u2)
+}
+
+/// Point `i` of the 2D R2 low-discrepancy sequence (Roberts 2018), shifted by `offset` modulo
+/// 1 (Cranley-Patterson rotation) so that neighbouring users are decorrelated yet reproducible.
+#[inline]
+pub fn r2_point(i: u32, offset: (f64, f64)) -> (f64, f64) {
+    const G: f64 = 1.324_717_957_244_746; // plastic number
+    const A1: f64 = 1.0 / G;
+    const A2: f64 = 1.0 / (G * G);
+    let i = i as f64 + 0.5;
+    ((offset.0 + A1 * i).fract(), (offset.1 + A2 * i).fract())
+}
+
+/// Deterministic hash of an integer key to a point of the unit square, for rotations.
+#[inline]
+pub fn hash_offset(key: u64) -> (f64, f64) {
+    // SplitMix64 finaliser, twice.
+    fn mix(mut z: u64) -> u64 {
+        z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    let a = mix(key);
+    let b = mix(a);
+    (
+        (a >> 11) as f64 / (1u64 << 53) as f64,
+        (b >> 11) as f64 / (1u64 << 53) as f64,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tangent_frame_is_orthonormal() {
+        for n in [DVec3::Z, -DVec3::Z, DVec3::X, DVec3::new(0.3, -0.5, 0.8).normalize()] {
+            let (t, b) = tangent_frame(n);
+            assert!(t.dot(b).abs() < 1e-12 && t.dot(n).abs() < 1e-12 && b.dot(n).abs() < 1e-12);
+            assert!((t.length() - 1.0).abs() < 1e-12 && (b.length() - 1.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn cosine_directions_have_mean_cosine_two_thirds() {
+        // E[cos] under the cosine density on the hemisphere is 2/3.
+        let n = DVec3::new(0.0, 1.0, 0.0);
+        let count = 4096;
+        let mean: f64 = (0..count)
+            .map(|i| {
+                let (a, b) = r2_point(i, (0.1, 0.7));
+                cosine_direction(n, a, b).dot(n)
+            })
+            .sum::<f64>()
+            / count as f64;
+        assert!((mean - 2.0 / 3.0).abs() < 2e-3, "{mean}");
+    }
+}

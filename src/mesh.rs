@@ -1,0 +1,427 @@
+//! Patches and their adaptive elements.
+//!
+//! Every scene triangle gives one patch per side that takes part in lighting (a *face*): the
+//! front, and the back too when its material is `doubleSided`. Each face is the root of a
+//! quadtree of elements (4-to-1 midpoint subdivision); the leaves are the elements the solver
+//! works on. Subdivision is uniform down to a base size, then adaptive where the light changes
+//! fast (the pipeline marks elements with `refine`).
+//!
+//! Positions of subdivision points are computed from dyadic barycentric weights, so the same
+//! point on an edge shared by two patches has bit-identical coordinates from either side; the
+//! export uses that to close T-junctions.
+
+use crate::math::{barycentric_point, luminance, triangle_area, triangle_normal, DVec2, DVec3, Rgb};
+use crate::scene::{Material, Scene};
+use std::collections::HashMap;
+
+/// Marks "none" in `u32` index fields.
+pub const NONE: u32 = u32::MAX;
+
+/// Which side of its triangle a face is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum Side {
+    Front,
+    Back,
+}
+
+/// A patch: one lit side of one scene triangle.
+#[derive(Debug, Clone)]
+pub struct Face {
+    pub triangle: u32,
+    pub side: Side,
+    /// Corners wound counter-clockwise seen from this side (the back reverses the triangle).
+    pub corners: [DVec3; 3],
+    pub normal: DVec3,
+    pub area_m2: f64,
+    /// Root node of this face's element quadtree.
+    pub root: u32,
+    /// Smoothing region: faces of one material joined across edges without a crease.
+    pub region: u32,
+}
+
+/// A quadtree node. Children are four consecutive nodes.
+#[derive(Debug, Clone)]
+pub struct Node {
+    pub face: u32,
+    /// Barycentric `(u, v)` of the node's corners within its face.
+    pub bary: [DVec2; 3],
+    pub first_child: u32,
+    /// Index into [`Mesh::elements`] for a leaf, else `NONE`.
+    pub element: u32,
+    pub depth: u8,
+}
+
+/// A leaf of a face's quadtree: the unit of radiosity.
+#[derive(Debug, Clone)]
+pub struct Element {
+    pub node: u32,
+    pub face: u32,
+    pub corners: [DVec3; 3],
+    pub centroid: DVec3,
+    pub normal: DVec3,
+    pub area_m2: f64,
+    /// Diffuse reflectance averaged over the element (texture included).
+    pub reflectance: Rgb,
+    /// Emitted luminance averaged over the element, cd/m2.
+    pub emission: Rgb,
+}
+
+/// Mesh sizes for the base subdivision.
+#[derive(Debug, Clone, Copy)]
+pub struct MeshSettings {
+    /// Longest element edge before adaptive refinement, metres.
+    pub max_edge_m: f64,
+    /// No element smaller than this, m2.
+    pub min_area_m2: f64,
+    /// Deepest subdivision level of any face.
+    pub max_depth: u8,
+    /// Edges whose faces' normals differ by more than this are creases, radians.
+    pub crease_angle: f64,
+}
+
+/// All faces, quadtree nodes and elements of a scene.
+#[derive(Debug, Clone)]
+pub struct Mesh {
+    pub faces: Vec<Face>,
+    pub nodes: Vec<Node>,
+    pub elements: Vec<Element>,
+    /// Per scene triangle, its front and back face (`NONE` where that side does not take part).
+    pub face_of_triangle: Vec<[u32; 2]>,
+    pub n_regions: u32,
+    /// Grid for welding positions, metres.
+    pub weld_m: f64,
+}
+
+/// Barycentric weights of the 7-point degree-3 triangle rule (Stroud T2:3-1): corners,
+/// edge midpoints, centroid.
+pub const SEVEN_POINT_WEIGHTS: [f64; 7] = [
+    1.0 / 20.0,
+    1.0 / 20.0,
+    1.0 / 20.0,
+    2.0 / 15.0,
+    2.0 / 15.0,
+    2.0 / 15.0,
+    9.0 / 20.0,
+];
+
+impl Mesh {
+    /// Build faces and the uniform base subdivision.
+    pub fn build(scene: &Scene, settings: &MeshSettings) -> Mesh {
+        let weld_m = 1e-7 * scene.diagonal().max(f64::MIN_POSITIVE);
+        let mut mesh = Mesh {
+            faces: Vec::new(),
+            nodes: Vec::new(),
+            elements: Vec::new(),
+            face_of_triangle: vec![[NONE, NONE]; scene.triangles.len()],
+            n_regions: 0,
+            weld_m,
+        };
+        for (t, tri) in scene.triangles.iter().enumerate() {
+            let material = &scene.materials[tri.material.0 as usize];
+            let p = tri.positions;
+            let sides: &[Side] = if material.double_sided {
+                &[Side::Front, Side::Back]
+            } else {
+                &[Side::Front]
+            };
+            for &side in sides {
+                let corners = match side {
+                    Side::Front => p,
+                    Side::Back => [p[0], p[2], p[1]],
+                };
+                let face = mesh.faces.len() as u32;
+                mesh.nodes.push(Node {
+                    face,
+                    bary: [DVec2::ZERO, DVec2::X, DVec2::Y],
+                    first_child: NONE,
+                    element: NONE,
+                    depth: 0,
+                });
+                mesh.faces.push(Face {
+                    triangle: t as u32,
+                    side,
+                    corners,
+                    normal: triangle_normal(corners[0], corners[1], corners[2]),
+                    area_m2: triangle_area(corners[0], corners[1], corners[2]),
+                    root: mesh.nodes.len() as u32 - 1,
+                    region: NONE,
+                });
+                mesh.face_of_triangle[t][side as usize] = face;
+            }
+        }
+        // Base subdivision: split until the longest edge is short enough.
+        let mut stack: Vec<u32> = mesh.faces.iter().map(|f| f.root).collect();
+        while let Some(node) = stack.pop() {
+            let corners = mesh.node_corners(node);
+            let longest = (0..3).map(|k| (corners[(k + 1) % 3] - corners[k]).length()).fold(0.0, f64::max);
+            let area = triangle_area(corners[0], corners[1], corners[2]);
+            if longest > settings.max_edge_m
+                && area / 4.0 >= settings.min_area_m2
+                && mesh.nodes[node as usize].depth < settings.max_depth
+            {
+                let first = mesh.split_node(node);
+                stack.extend(first..first + 4);
+            }
+        }
+        mesh.assign_regions(scene, settings.crease_angle);
+        mesh.rebuild_elements(scene);
+        mesh
+    }
+
+    /// World-space corners of a node.
+    pub fn node_corners(&self, node: u32) -> [DVec3; 3] {
+        let n = &self.nodes[node as usize];
+        let face = &self.faces[n.face as usize];
+        n.bary.map(|b| barycentric_point(&face.corners, b.x, b.y))
+    }
+
+    /// Split a leaf node in four; returns the first child's index.
+    fn split_node(&mut self, node: u32) -> u32 {
+        let n = self.nodes[node as usize].clone();
+        let [a, b, c] = n.bary;
+        let (ab, bc, ca) = ((a + b) * 0.5, (b + c) * 0.5, (c + a) * 0.5);
+        let first = self.nodes.len() as u32;
+        // Child order matches `locate`: corner a, corner b, corner c, centre.
+        for bary in [[a, ab, ca], [ab, b, bc], [ca, bc, c], [bc, ca, ab]] {
+            self.nodes.push(Node {
+                face: n.face,
+                bary,
+                first_child: NONE,
+                element: NONE,
+                depth: n.depth + 1,
+            });
+        }
+        self.nodes[node as usize].first_child = first;
+        first
+    }
+
+    /// Split the given elements in four each (adaptive refinement) and rebuild the element
+    /// list. Element indices change.
+    pub fn refine(&mut self, scene: &Scene, elements: &[u32]) {
+        for &e in elements {
+            let node = self.elements[e as usize].node;
+            if self.nodes[node as usize].first_child == NONE {
+                self.split_node(node);
+            }
+        }
+        self.rebuild_elements(scene);
+    }
+
+    /// The leaf element of `face` containing the point at barycentric `(u, v)` of the face.
+    pub fn locate(&self, face: u32, u: f64, v: f64) -> u32 {
+        let mut node = self.faces[face as usize].root;
+        // Barycentrics relative to the current node: (alpha, beta, gamma) for its corners.
+        let (mut alpha, mut beta, mut gamma) = (1.0 - u - v, u, v);
+        loop {
+            let n = &self.nodes[node as usize];
+            if n.first_child == NONE {
+                return n.element;
+            }
+            // Children: [a, ab, ca], [ab, b, bc], [ca, bc, c], centre [bc, ca, ab].
+            let (child, a2, b2, c2) = if alpha > 0.5 {
+                (0, 2.0 * alpha - 1.0, 2.0 * beta, 2.0 * gamma)
+            } else if beta > 0.5 {
+                (1, 2.0 * alpha, 2.0 * beta - 1.0, 2.0 * gamma)
+            } else if gamma > 0.5 {
+                (2, 2.0 * alpha, 2.0 * beta, 2.0 * gamma - 1.0)
+            } else {
+                (3, 1.0 - 2.0 * alpha, 1.0 - 2.0 * beta, 1.0 - 2.0 * gamma)
+            };
+            node = n.first_child + child;
+            alpha = a2;
+            beta = b2;
+            gamma = c2;
+        }
+    }
+
+    /// Face hit by a ray whose direction had `cos` with the triangle's front normal: the front
+    /// when the ray arrived against the normal. `NONE` when that side does not take part.
+    #[inline]
+    pub fn face_hit(&self, triangle: u32, direction_dot_normal: f64) -> u32 {
+        let side = if direction_dot_normal < 0.0 { 0 } else { 1 };
+        self.face_of_triangle[triangle as usize][side]
+    }
+
+    /// Element hit at Embree barycentrics `(u, v)` of `triangle` on `face`.
+    #[inline]
+    pub fn element_at_hit(&self, face: u32, u: f64, v: f64) -> u32 {
+        match self.faces[face as usize].side {
+            Side::Front => self.locate(face, u, v),
+            // The back face lists corners (0, 2, 1).
+            Side::Back => self.locate(face, v, u),
+        }
+    }
+
+    /// Quantised position key for welding.
+    #[inline]
+    pub fn weld_key(&self, p: DVec3) -> [i64; 3] {
+        (p / self.weld_m).round().as_i64vec3().to_array()
+    }
+
+    /// Join faces that share an edge, carry the same material and meet without a crease.
+    /// Normals are compared regardless of the side labels, so inconsistent winding in the
+    /// input does not split a smooth surface.
+    fn assign_regions(&mut self, scene: &Scene, crease_angle: f64) {
+        let n = self.faces.len();
+        let mut parent: Vec<u32> = (0..n as u32).collect();
+        fn find(parent: &mut [u32], mut x: u32) -> u32 {
+            while parent[x as usize] != x {
+                parent[x as usize] = parent[parent[x as usize] as usize];
+                x = parent[x as usize];
+            }
+            x
+        }
+        let cos_crease = crease_angle.cos();
+        let mut edges: HashMap<([i64; 3], [i64; 3]), Vec<u32>> = HashMap::new();
+        for (f, face) in self.faces.iter().enumerate() {
+            for k in 0..3 {
+                let a = self.weld_key(face.corners[k]);
+                let b = self.weld_key(face.corners[(k + 1) % 3]);
+                let key = if a < b { (a, b) } else { (b, a) };
+                edges.entry(key).or_default().push(f as u32);
+            }
+        }
+        for faces in edges.values() {
+            for i in 0..faces.len() {
+                for j in i + 1..faces.len() {
+                    let (fi, fj) = (&self.faces[faces[i] as usize], &self.faces[faces[j] as usize]);
+                    if fi.triangle == fj.triangle {
+                        continue;
+                    }
+                    let same_material = scene.triangles[fi.triangle as usize].material == scene.triangles[fj.triangle as usize].material;
+                    if fi.normal.dot(fj.normal) >= cos_crease && same_material {
+                        let (a, b) = (find(&mut parent, faces[i]), find(&mut parent, faces[j]));
+                        if a != b {
+                            parent[a as usize] = b;
+                        }
+                    }
+                }
+            }
+        }
+        let mut region_of_root: HashMap<u32, u32> = HashMap::new();
+        for f in 0..n {
+            let root = find(&mut parent, f as u32);
+            let next = region_of_root.len() as u32;
+            let region = *region_of_root.entry(root).or_insert(next);
+            self.faces[f].region = region;
+        }
+        self.n_regions = region_of_root.len() as u32;
+    }
+
+    /// Recollect the leaves into `elements`, with their geometry and averaged material.
+    fn rebuild_elements(&mut self, scene: &Scene) {
+        let mut elements = Vec::with_capacity(self.elements.len().max(self.faces.len()));
+        let mut stack = Vec::new();
+        for f in 0..self.faces.len() {
+            stack.push(self.faces[f].root);
+            while let Some(node) = stack.pop() {
+                let first = self.nodes[node as usize].first_child;
+                if first != NONE {
+                    stack.extend((first..first + 4).rev());
+                    continue;
+                }
+                let corners = self.node_corners(node);
+                let face = &self.faces[f];
+                let tri = &scene.triangles[face.triangle as usize];
+                let material = &scene.materials[tri.material.0 as usize];
+                let bary = self.nodes[node as usize].bary;
+                let (reflectance, emission) = element_material(scene, material, tri, face.side, &bary);
+                self.nodes[node as usize].element = elements.len() as u32;
+                elements.push(Element {
+                    node,
+                    face: f as u32,
+                    corners,
+                    centroid: (corners[0] + corners[1] + corners[2]) / 3.0,
+                    normal: face.normal,
+                    area_m2: triangle_area(corners[0], corners[1], corners[2]),
+                    reflectance,
+                    emission,
+                });
+            }
+        }
+        for node in &mut self.nodes {
+            if node.first_child != NONE {
+                node.element = NONE;
+            }
+        }
+        self.elements = elements;
+    }
+
+    /// The 7 sample points of an element: corners, edge midpoints (01, 12, 20), centroid.
+    pub fn seven_points(&self, element: u32) -> [DVec3; 7] {
+        let e = &self.elements[element as usize];
+        let face = &self.faces[e.face as usize];
+        let b = self.nodes[e.node as usize].bary;
+        let pts = [
+            b[0],
+            b[1],
+            b[2],
+            (b[0] + b[1]) * 0.5,
+            (b[1] + b[2]) * 0.5,
+            (b[2] + b[0]) * 0.5,
+            (b[0] + b[1] + b[2]) / 3.0,
+        ];
+        pts.map(|q| barycentric_point(&face.corners, q.x, q.y))
+    }
+
+    /// Radius of the element's bounding sphere about its centroid, metres.
+    pub fn radius(&self, element: u32) -> f64 {
+        let e = &self.elements[element as usize];
+        e.corners.iter().map(|c| (*c - e.centroid).length()).fold(0.0, f64::max)
+    }
+
+    /// Depth of an element in its face's quadtree.
+    pub fn depth(&self, element: u32) -> u8 {
+        self.nodes[self.elements[element as usize].node as usize].depth
+    }
+
+    /// Total area of all elements, m2.
+    pub fn total_area_m2(&self) -> f64 {
+        self.elements.iter().map(|e| e.area_m2).sum()
+    }
+}
+
+/// Reflectance and emission of an element: the material's factors times its textures averaged
+/// at the element's 7 sample points (texture coordinates interpolated from the triangle).
+fn element_material(scene: &Scene, material: &Material, tri: &crate::scene::Triangle, side: Side, bary: &[DVec2; 3]) -> (Rgb, Rgb) {
+    let average = |texture: Option<crate::scene::TextureRef>| -> Option<Rgb> {
+        let t = texture?;
+        let uvs = tri.uvs.get(t.tex_coord as usize)?;
+        let image = scene.textures.get(t.texture)?;
+        let pts = [
+            bary[0],
+            bary[1],
+            bary[2],
+            (bary[0] + bary[1]) * 0.5,
+            (bary[1] + bary[2]) * 0.5,
+            (bary[2] + bary[0]) * 0.5,
+            (bary[0] + bary[1] + bary[2]) / 3.0,
+        ];
+        let mut sum = Rgb::ZERO;
+        for (q, w) in pts.iter().zip(SEVEN_POINT_WEIGHTS) {
+            // Face barycentrics back to the triangle's own corner order.
+            let (u, v) = match side {
+                Side::Front => (q.x, q.y),
+                Side::Back => (q.y, q.x),
+            };
+            let uv = uvs[0] * (1.0 - u - v) + uvs[1] * u + uvs[2] * v;
+            sum += image.sample(uv) * w;
+        }
+        Some(sum)
+    };
+    let mut reflectance = material.reflectance;
+    if let Some(t) = average(material.reflectance_texture) {
+        reflectance *= t;
+    }
+    reflectance = reflectance.min(Rgb::splat(crate::scene::gltf::MAX_REFLECTANCE));
+    let mut emission = material.emission;
+    if let Some(t) = average(material.emission_texture) {
+        emission *= t;
+    }
+    (reflectance, emission)
+}
+
+/// Photometric reflectance of an element, for reports.
+pub fn reflectance_y(e: &Element) -> f64 {
+    luminance(e.reflectance)
+}

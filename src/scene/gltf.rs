@@ -1,0 +1,694 @@
+//! glTF 2.0 import (`.gltf` with external or embedded buffers, and `.glb`): the node hierarchy
+//! with its transforms, triangles (lists, strips, fans; indexed or not), materials and
+//! `KHR_lights_punctual` lights, into one world-space [`Scene`].
+//!
+//! Every accessor is bounds-checked before it is read, and every position is checked to be
+//! finite, so that a bad file gives an [`Error`] naming the glTF path instead of a panic.
+
+use super::{Material, MaterialId, Scene, Source, Texture, TextureRef, Triangle};
+use crate::error::{Error, Result, Warning};
+use crate::light::Light;
+use crate::math::{triangle_area, DMat4, DVec2, DVec3, Rgb};
+use gltf::mesh::Mode;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Largest reflectance a clamped channel gets: a surface reflecting 1 or more would create
+/// energy and stall the solvers.
+pub const MAX_REFLECTANCE: f64 = 0.99;
+
+/// Diffuse reflectance given to primitives without a material. The glTF default material is
+/// metallic (it would reflect nothing diffusely), which is never what an architectural model
+/// without materials means.
+pub const DEFAULT_REFLECTANCE: f64 = 0.5;
+
+/// How to read the file.
+#[derive(Debug, Clone)]
+pub struct ImportOptions {
+    /// Multiplies emission, for files authored in other units (Radiance W/sr/m2: 179).
+    pub emissive_scale: f64,
+    /// Treat every material as `doubleSided`.
+    pub two_sided: bool,
+}
+
+impl Default for ImportOptions {
+    fn default() -> Self {
+        ImportOptions {
+            emissive_scale: 1.0,
+            two_sided: false,
+        }
+    }
+}
+
+/// The imported scene and what import had to say about the file.
+#[derive(Debug, Clone)]
+pub struct Imported {
+    pub scene: Scene,
+    pub warnings: Vec<Warning>,
+}
+
+/// Read a `.gltf` or `.glb` file.
+///
+/// # Errors
+/// A missing or unreadable file or buffer, malformed JSON or GLB, a failed glTF validation, an
+/// accessor that reaches past its buffer, an index past the vertex count, or a non-finite
+/// position: each names the file and the glTF path. An empty scene or one without any light
+/// source is refused too.
+pub fn import(path: &Path, options: &ImportOptions) -> Result<Imported> {
+    if !(options.emissive_scale.is_finite() && options.emissive_scale >= 0.0) {
+        return Err(Error::Setting {
+            name: "--emissive-scale",
+            message: format!("must be a finite number >= 0, got {}", options.emissive_scale),
+        });
+    }
+    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let gltf_error = |message: String| Error::Gltf {
+        path: path.to_path_buf(),
+        message,
+    };
+    check_glb_header(&bytes).map_err(gltf_error)?;
+    let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| gltf_error(describe_gltf_error(&e)))?;
+    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let buffers = load_buffers(path, &base, &gltf)?;
+    let mut importer = Importer {
+        path: path.to_path_buf(),
+        document: &gltf.document,
+        buffers: &buffers,
+        options,
+        scene: Scene::default(),
+        warnings: Vec::new(),
+        default_material: None,
+        texture_of_image: HashMap::new(),
+    };
+    importer.materials(&base);
+    importer.traverse()?;
+    let Importer {
+        mut scene,
+        warnings,
+        ..
+    } = importer;
+    if scene.triangles.is_empty() {
+        return Err(Error::EmptyScene {
+            path: path.to_path_buf(),
+        });
+    }
+    scene.update_bounds();
+    if !scene.has_light() {
+        return Err(Error::NoLight {
+            path: path.to_path_buf(),
+        });
+    }
+    Ok(Imported { scene, warnings })
+}
+
+/// The gltf crate subtracts header sizes without checking them; refuse short or inconsistent
+/// GLB headers before it sees them.
+fn check_glb_header(bytes: &[u8]) -> std::result::Result<(), String> {
+    if !bytes.starts_with(b"glTF") {
+        return Ok(());
+    }
+    if bytes.len() < 20 {
+        return Err(format!("GLB file is {} bytes, shorter than its 20-byte headers", bytes.len()));
+    }
+    let declared = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize;
+    if declared < 20 || declared > bytes.len() {
+        return Err(format!(
+            "GLB header declares {declared} bytes but the file has {}",
+            bytes.len()
+        ));
+    }
+    let json_len = u32::from_le_bytes([bytes[12], bytes[13], bytes[14], bytes[15]]) as usize;
+    if 20 + json_len > declared {
+        return Err(format!("GLB JSON chunk of {json_len} bytes runs past the file"));
+    }
+    Ok(())
+}
+
+fn describe_gltf_error(e: &gltf::Error) -> String {
+    match e {
+        gltf::Error::Validation(errors) => {
+            let mut parts: Vec<String> = errors.iter().take(4).map(|(p, err)| format!("{p}: {err}")).collect();
+            if errors.len() > 4 {
+                parts.push(format!("and {} more", errors.len() - 4));
+            }
+            format!("invalid glTF: {}", parts.join("; "))
+        }
+        gltf::Error::Deserialize(e) => format!("malformed glTF JSON: {e}"),
+        other => format!("cannot read glTF: {other}"),
+    }
+}
+
+fn load_buffers(path: &Path, base: &Path, gltf: &gltf::Gltf) -> Result<Vec<gltf::buffer::Data>> {
+    for buffer in gltf.document.buffers() {
+        if let gltf::buffer::Source::Uri(uri) = buffer.source() {
+            if !uri.starts_with("data:") {
+                let file = base.join(percent_decode(uri));
+                if !file.is_file() {
+                    return Err(Error::Invalid {
+                        path: path.to_path_buf(),
+                        place: format!("buffers[{}]", buffer.index()),
+                        message: format!("buffer file '{}' is missing", file.display()),
+                    });
+                }
+            }
+        }
+    }
+    gltf::import_buffers(&gltf.document, Some(base), gltf.blob.clone()).map_err(|e| match e {
+        gltf::Error::BufferLength {
+            buffer,
+            expected,
+            actual,
+        } => Error::Invalid {
+            path: path.to_path_buf(),
+            place: format!("buffers[{buffer}]"),
+            message: format!("buffer declares {expected} bytes but its data has {actual}"),
+        },
+        other => Error::Invalid {
+            path: path.to_path_buf(),
+            place: "buffers".into(),
+            message: format!("cannot load buffer data: {other}"),
+        },
+    })
+}
+
+fn percent_decode(uri: &str) -> String {
+    let bytes = uri.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' && i + 2 < bytes.len() {
+            if let Ok(v) = u8::from_str_radix(&uri[i + 1..i + 3], 16) {
+                out.push(v);
+                i += 3;
+                continue;
+            }
+        }
+        out.push(bytes[i]);
+        i += 1;
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+struct Importer<'a> {
+    path: PathBuf,
+    document: &'a gltf::Document,
+    buffers: &'a [gltf::buffer::Data],
+    options: &'a ImportOptions,
+    scene: Scene,
+    warnings: Vec<Warning>,
+    default_material: Option<MaterialId>,
+    texture_of_image: HashMap<usize, usize>,
+}
+
+impl<'a> Importer<'a> {
+    fn invalid(&self, place: impl Into<String>, message: impl Into<String>) -> Error {
+        Error::Invalid {
+            path: self.path.clone(),
+            place: place.into(),
+            message: message.into(),
+        }
+    }
+
+    fn warn(&mut self, place: impl Into<String>, message: impl Into<String>) {
+        self.warnings.push(Warning::new(place, message));
+    }
+
+    /// Convert every material; textures are decoded only when a material uses them.
+    fn materials(&mut self, base: &Path) {
+        let needs_images = self.document.materials().any(|m| {
+            m.pbr_metallic_roughness().base_color_texture().is_some() || m.emissive_texture().is_some()
+        });
+        let images = if needs_images {
+            match gltf::import_images(self.document, Some(base), self.buffers) {
+                Ok(images) => Some(images),
+                Err(e) => {
+                    self.warn("images", format!("cannot decode images ({e}); textures are ignored, factors used alone"));
+                    None
+                }
+            }
+        } else {
+            None
+        };
+        for material in self.document.materials() {
+            let place = format!("materials[{}]", material.index().unwrap_or(0));
+            let pbr = material.pbr_metallic_roughness();
+            let factor = pbr.base_color_factor();
+            let metallic = pbr.metallic_factor().clamp(0.0, 1.0) as f64;
+            let mut reflectance = Rgb::new(factor[0] as f64, factor[1] as f64, factor[2] as f64) * (1.0 - metallic);
+            if !reflectance.is_finite() || reflectance.min_element() < 0.0 {
+                self.warn(&place, format!("baseColorFactor {factor:?} has negative or non-finite channels; clamped to [0, 1)"));
+                reflectance = reflectance.max(Rgb::ZERO);
+                if !reflectance.is_finite() {
+                    reflectance = Rgb::ZERO;
+                }
+            }
+            if reflectance.max_element() >= 1.0 {
+                self.warn(
+                    &place,
+                    format!(
+                        "diffuse reflectance {:.4} {:.4} {:.4} reaches 1 (a surface that creates energy); clamped to {MAX_REFLECTANCE}",
+                        reflectance.x, reflectance.y, reflectance.z
+                    ),
+                );
+                reflectance = reflectance.min(Rgb::splat(MAX_REFLECTANCE));
+            }
+            let strength = material.emissive_strength().unwrap_or(1.0) as f64;
+            let e = material.emissive_factor();
+            let mut emission = Rgb::new(e[0] as f64, e[1] as f64, e[2] as f64) * strength * self.options.emissive_scale;
+            if !emission.is_finite() || emission.min_element() < 0.0 {
+                self.warn(&place, format!("emission {emission:?} is negative or not finite; set to 0"));
+                emission = Rgb::ZERO;
+            }
+            let reflectance_texture = pbr
+                .base_color_texture()
+                .and_then(|info| self.texture(&images, &info, &format!("{place}.pbrMetallicRoughness.baseColorTexture")));
+            let emission_texture = material
+                .emissive_texture()
+                .and_then(|info| self.texture(&images, &info, &format!("{place}.emissiveTexture")));
+            let transmission = material.transmission().map(|t| t.transmission_factor() as f64).unwrap_or(0.0);
+            if transmission > 0.0 {
+                self.warn(
+                    &place,
+                    format!("KHR_materials_transmission {transmission}: transmission is not yet transported by the solve; the surface is treated as opaque"),
+                );
+            }
+            self.scene.materials.push(Material {
+                name: material.name().map(str::to_owned).unwrap_or_else(|| place.clone()),
+                reflectance,
+                reflectance_texture,
+                emission,
+                emission_texture,
+                double_sided: material.double_sided() || self.options.two_sided,
+                base_color_factor: factor.map(|c| c as f64),
+                metallic,
+                roughness: pbr.roughness_factor() as f64,
+                transmission,
+            });
+        }
+    }
+
+    fn texture(
+        &mut self,
+        images: &Option<Vec<gltf::image::Data>>,
+        info: &gltf::texture::Info,
+        place: &str,
+    ) -> Option<TextureRef> {
+        let images = images.as_ref()?;
+        if info.texture_transform().is_some() {
+            self.warn(place, "KHR_texture_transform is ignored");
+        }
+        let image_index = info.texture().source().index();
+        if let Some(&texture) = self.texture_of_image.get(&image_index) {
+            return Some(TextureRef {
+                texture,
+                tex_coord: info.tex_coord(),
+            });
+        }
+        let Some(data) = images.get(image_index) else {
+            self.warn(place, format!("image {image_index} is missing; texture ignored"));
+            return None;
+        };
+        let Some(texture) = decode_srgb(data) else {
+            self.warn(place, format!("image format {:?} is not supported; texture ignored", data.format));
+            return None;
+        };
+        self.scene.textures.push(texture);
+        let index = self.scene.textures.len() - 1;
+        self.texture_of_image.insert(image_index, index);
+        Some(TextureRef {
+            texture: index,
+            tex_coord: info.tex_coord(),
+        })
+    }
+
+    fn default_material(&mut self) -> MaterialId {
+        if let Some(id) = self.default_material {
+            return id;
+        }
+        self.scene.materials.push(Material {
+            name: "lambert_default".into(),
+            reflectance: Rgb::splat(DEFAULT_REFLECTANCE),
+            reflectance_texture: None,
+            emission: Rgb::ZERO,
+            emission_texture: None,
+            double_sided: self.options.two_sided,
+            base_color_factor: [1.0; 4],
+            metallic: 0.0,
+            roughness: 1.0,
+            transmission: 0.0,
+        });
+        let id = MaterialId(self.scene.materials.len() as u32 - 1);
+        self.default_material = Some(id);
+        id
+    }
+
+    /// Walk the default scene (or the first, or every root node when the file has no scene).
+    fn traverse(&mut self) -> Result<()> {
+        let roots: Vec<gltf::Node> = match self.document.default_scene().or_else(|| self.document.scenes().next()) {
+            Some(scene) => scene.nodes().collect(),
+            None => {
+                let mut is_child = vec![false; self.document.nodes().len()];
+                for node in self.document.nodes() {
+                    for child in node.children() {
+                        is_child[child.index()] = true;
+                    }
+                }
+                self.document.nodes().filter(|n| !is_child[n.index()]).collect()
+            }
+        };
+        let mut on_path = vec![false; self.document.nodes().len()];
+        for root in roots {
+            self.node(&root, DMat4::IDENTITY, &mut on_path)?;
+        }
+        Ok(())
+    }
+
+    fn node(&mut self, node: &gltf::Node, parent: DMat4, on_path: &mut Vec<bool>) -> Result<()> {
+        let place = format!("nodes[{}]", node.index());
+        if on_path[node.index()] {
+            return Err(self.invalid(place, "the node hierarchy has a cycle"));
+        }
+        on_path[node.index()] = true;
+        let local = glam::Mat4::from_cols_array_2d(&node.transform().matrix()).as_dmat4();
+        let world_from_node = parent * local;
+        if !world_from_node.is_finite() {
+            return Err(self.invalid(place, "the node transform is not finite"));
+        }
+        if let Some(mesh) = node.mesh() {
+            for primitive in mesh.primitives() {
+                self.primitive(node.index(), &mesh, &primitive, &world_from_node)?;
+            }
+        }
+        if let Some(light) = node.light() {
+            self.light(&light, &world_from_node, &place);
+        }
+        for child in node.children() {
+            self.node(&child, world_from_node, on_path)?;
+        }
+        on_path[node.index()] = false;
+        Ok(())
+    }
+
+    fn light(&mut self, light: &gltf::khr_lights_punctual::Light, world_from_node: &DMat4, place: &str) {
+        let color = light.color();
+        let color = Rgb::new(color[0] as f64, color[1] as f64, color[2] as f64);
+        let intensity = light.intensity() as f64;
+        let place = format!("{place}.KHR_lights_punctual.light[{}]", light.index());
+        if !(intensity.is_finite() && intensity >= 0.0 && color.is_finite() && color.min_element() >= 0.0) {
+            self.warn(place, "light intensity or colour is negative or not finite; light skipped");
+            return;
+        }
+        if light.range().is_some() {
+            self.warn(&place, "light range is ignored: light follows the inverse-square law to any distance");
+        }
+        let position = world_from_node.transform_point3(DVec3::ZERO);
+        let direction = world_from_node.transform_vector3(DVec3::NEG_Z).normalize_or_zero();
+        let value = color * intensity;
+        let light = match light.kind() {
+            gltf::khr_lights_punctual::Kind::Point => Light::Point {
+                position,
+                intensity_cd: value,
+            },
+            gltf::khr_lights_punctual::Kind::Spot {
+                inner_cone_angle,
+                outer_cone_angle,
+            } => Light::Spot {
+                position,
+                direction,
+                intensity_cd: value,
+                inner_cone: (inner_cone_angle as f64).max(0.0),
+                outer_cone: (outer_cone_angle as f64).clamp(1e-6, std::f64::consts::FRAC_PI_2),
+            },
+            gltf::khr_lights_punctual::Kind::Directional => Light::Directional {
+                direction,
+                illuminance_lux: value,
+            },
+        };
+        if direction == DVec3::ZERO && !matches!(light, Light::Point { .. }) {
+            self.warn(place, "light direction is degenerate (singular transform); light skipped");
+            return;
+        }
+        self.scene.lights.push(light);
+    }
+
+    /// Check that `accessor` lies inside its buffer view and buffer.
+    fn check_accessor(&self, accessor: &gltf::Accessor, place: &str) -> Result<()> {
+        let Some(view) = accessor.view() else {
+            if accessor.sparse().is_some() {
+                return Ok(());
+            }
+            return Err(self.invalid(place, format!("accessors[{}] has no bufferView", accessor.index())));
+        };
+        let element = accessor.size();
+        let stride = view.stride().unwrap_or(element).max(element);
+        let count = accessor.count();
+        let needed = if count == 0 {
+            0
+        } else {
+            accessor.offset() + stride * (count - 1) + element
+        };
+        if needed > view.length() {
+            return Err(self.invalid(
+                place,
+                format!(
+                    "accessors[{}] needs {needed} bytes of bufferViews[{}] but the view has {}",
+                    accessor.index(),
+                    view.index(),
+                    view.length()
+                ),
+            ));
+        }
+        let buffer_len = self.buffers.get(view.buffer().index()).map(|b| b.len()).unwrap_or(0);
+        if view.offset() + view.length() > buffer_len {
+            return Err(self.invalid(
+                place,
+                format!(
+                    "bufferViews[{}] reaches byte {} of buffers[{}], which has {buffer_len}",
+                    view.index(),
+                    view.offset() + view.length(),
+                    view.buffer().index()
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    fn primitive(
+        &mut self,
+        node_index: usize,
+        mesh: &gltf::Mesh,
+        primitive: &gltf::Primitive,
+        world_from_node: &DMat4,
+    ) -> Result<()> {
+        let place = format!("meshes[{}].primitives[{}]", mesh.index(), primitive.index());
+        let mode = primitive.mode();
+        if matches!(mode, Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip) {
+            self.warn(&place, format!("{mode:?} primitive skipped: only triangles take part in lighting"));
+            return Ok(());
+        }
+        let Some(position_accessor) = primitive.get(&gltf::Semantic::Positions) else {
+            self.warn(&place, "primitive without POSITION skipped");
+            return Ok(());
+        };
+        self.check_accessor(&position_accessor, &format!("{place}.attributes.POSITION"))?;
+        if let Some(indices) = primitive.indices() {
+            self.check_accessor(&indices, &format!("{place}.indices"))?;
+        }
+        let material = match primitive.material().index() {
+            Some(i) => MaterialId(i as u32),
+            None => {
+                let id = self.default_material();
+                self.warn(&place, format!("no material: diffuse grey of reflectance {DEFAULT_REFLECTANCE} used"));
+                id
+            }
+        };
+        let buffers = self.buffers;
+        let reader = primitive.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+        let positions: Vec<[f32; 3]> = reader
+            .read_positions()
+            .map(|it| it.collect())
+            .ok_or_else(|| self.invalid(&place, "POSITION cannot be read"))?;
+        if positions.len() != position_accessor.count() {
+            return Err(self.invalid(
+                format!("{place}.attributes.POSITION"),
+                format!("read {} positions of the {} declared", positions.len(), position_accessor.count()),
+            ));
+        }
+        if let Some(bad) = positions.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+            return Err(self.invalid(
+                format!("{place}.attributes.POSITION"),
+                format!("vertex {bad} has a non-finite coordinate {:?}", positions[bad]),
+            ));
+        }
+        let vertex_count = positions.len();
+        let indices: Vec<u32> = match reader.read_indices() {
+            Some(it) => it.into_u32().collect(),
+            None => (0..vertex_count as u32).collect(),
+        };
+        if let Some(bad) = indices.iter().position(|&i| i as usize >= vertex_count) {
+            return Err(self.invalid(
+                format!("{place}.indices"),
+                format!("index {bad} is {}, past the {vertex_count} vertices", indices[bad]),
+            ));
+        }
+        // Texture coordinate sets the material needs.
+        let mat = &self.scene.materials[material.0 as usize];
+        let needed_sets: Vec<u32> = [mat.reflectance_texture, mat.emission_texture]
+            .iter()
+            .flatten()
+            .map(|t| t.tex_coord)
+            .collect();
+        let max_set = needed_sets.iter().copied().max();
+        let mut uv_sets: Vec<Vec<[f32; 2]>> = Vec::new();
+        if let Some(max_set) = max_set {
+            for set in 0..=max_set {
+                let uvs: Option<Vec<[f32; 2]>> = match primitive.get(&gltf::Semantic::TexCoords(set)) {
+                    Some(acc) => {
+                        self.check_accessor(&acc, &format!("{place}.attributes.TEXCOORD_{set}"))?;
+                        reader.read_tex_coords(set).map(|t| t.into_f32().collect())
+                    }
+                    None => None,
+                };
+                match uvs {
+                    Some(uvs) if uvs.len() == vertex_count => uv_sets.push(uvs),
+                    _ => {
+                        if needed_sets.contains(&set) {
+                            self.warn(&place, format!("TEXCOORD_{set} is missing; its texture reads its first texel"));
+                        }
+                        uv_sets.push(vec![[0.0, 0.0]; vertex_count]);
+                    }
+                }
+            }
+        }
+        let corners = triangle_corners(mode, &indices);
+        let flip = world_from_node.determinant() < 0.0;
+        let world: Vec<DVec3> = positions
+            .iter()
+            .map(|p| world_from_node.transform_point3(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)))
+            .collect();
+        let source = Source {
+            node: node_index as u32,
+            mesh: mesh.index() as u32,
+            primitive: primitive.index() as u32,
+        };
+        let mut degenerate = 0usize;
+        for mut c in corners {
+            // A mirroring transform reverses the winding (glTF 2.0, 3.7.4).
+            if flip {
+                c.swap(1, 2);
+            }
+            let p = [world[c[0] as usize], world[c[1] as usize], world[c[2] as usize]];
+            let longest = (p[1] - p[0]).length().max((p[2] - p[1]).length()).max((p[0] - p[2]).length());
+            let area = triangle_area(p[0], p[1], p[2]);
+            // Relative test: collinear or repeated corners, whatever the model's scale.
+            if !(area > 1e-10 * longest * longest) {
+                degenerate += 1;
+                continue;
+            }
+            let uvs = uv_sets
+                .iter()
+                .map(|set| c.map(|i| DVec2::new(set[i as usize][0] as f64, set[i as usize][1] as f64)))
+                .collect();
+            self.scene.triangles.push(Triangle {
+                positions: p,
+                uvs,
+                material,
+                source,
+            });
+        }
+        if degenerate > 0 {
+            self.warn(&place, format!("{degenerate} degenerate (zero-area) triangles skipped"));
+        }
+        Ok(())
+    }
+}
+
+/// Vertex index triples of a triangle primitive, following the glTF 2.0 topology rules.
+fn triangle_corners(mode: Mode, indices: &[u32]) -> Vec<[u32; 3]> {
+    match mode {
+        Mode::TriangleStrip => (0..indices.len().saturating_sub(2))
+            .map(|i| {
+                // p_i = {v_i, v_(i + (1 + i % 2)), v_(i + (2 - i % 2))}
+                [indices[i], indices[i + 1 + i % 2], indices[i + 2 - i % 2]]
+            })
+            .collect(),
+        Mode::TriangleFan => (0..indices.len().saturating_sub(2))
+            .map(|i| [indices[i + 1], indices[i + 2], indices[0]])
+            .collect(),
+        _ => indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+    }
+}
+
+/// Decode 8- and 16-bit images as sRGB to linear RGB.
+fn decode_srgb(data: &gltf::image::Data) -> Option<Texture> {
+    use gltf::image::Format;
+    let (channels, wide) = match data.format {
+        Format::R8 => (1, false),
+        Format::R8G8 => (2, false),
+        Format::R8G8B8 => (3, false),
+        Format::R8G8B8A8 => (4, false),
+        Format::R16 => (1, true),
+        Format::R16G16 => (2, true),
+        Format::R16G16B16 => (3, true),
+        Format::R16G16B16A16 => (4, true),
+        _ => return None,
+    };
+    let bytes_per = if wide { 2 } else { 1 };
+    let texel_bytes = channels * bytes_per;
+    let n = data.width as usize * data.height as usize;
+    if data.pixels.len() < n * texel_bytes || n == 0 {
+        return None;
+    }
+    let read = |texel: usize, c: usize| -> f64 {
+        let o = texel * texel_bytes + c * bytes_per;
+        if wide {
+            u16::from_le_bytes([data.pixels[o], data.pixels[o + 1]]) as f64 / 65535.0
+        } else {
+            data.pixels[o] as f64 / 255.0
+        }
+    };
+    let texels = (0..n)
+        .map(|t| {
+            let rgb = match channels {
+                1 | 2 => [read(t, 0); 3],
+                _ => [read(t, 0), read(t, 1), read(t, 2)],
+            };
+            rgb.map(|v| srgb_to_linear(v) as f32)
+        })
+        .collect();
+    Some(Texture {
+        width: data.width,
+        height: data.height,
+        texels,
+    })
+}
+
+/// IEC 61966-2-1 sRGB decoding.
+pub fn srgb_to_linear(v: f64) -> f64 {
+    if v <= 0.04045 {
+        v / 12.92
+    } else {
+        ((v + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn strip_and_fan_topology_follow_the_spec() {
+        assert_eq!(triangle_corners(Mode::TriangleStrip, &[0, 1, 2, 3]), vec![[0, 1, 2], [2, 1, 3]]);
+        assert_eq!(triangle_corners(Mode::TriangleFan, &[0, 1, 2, 3]), vec![[1, 2, 0], [2, 3, 0]]);
+    }
+
+    #[test]
+    fn srgb_endpoints() {
+        assert_eq!(srgb_to_linear(0.0), 0.0);
+        assert!((srgb_to_linear(1.0) - 1.0).abs() < 1e-12);
+        assert!((srgb_to_linear(0.5) - 0.214).abs() < 1e-3);
+    }
+}

@@ -1,0 +1,135 @@
+//! The imported scene: world-space triangles, their materials and the punctual lights, in one
+//! world frame (metres, right-handed, +Y up, node transforms applied) and photometric units.
+//!
+//! `gltf.rs` builds it from a file; everything after import reads only this.
+
+pub mod gltf;
+
+use crate::light::Light;
+use crate::math::{DVec2, DVec3, Rgb};
+
+/// Index of a material in [`Scene::materials`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct MaterialId(pub u32);
+
+/// A texture decoded to linear RGB (sRGB-encoded sources are linearised on import), sampled
+/// with repeat wrapping and bilinear filtering.
+#[derive(Debug, Clone)]
+pub struct Texture {
+    pub width: u32,
+    pub height: u32,
+    /// Row-major linear RGB texels.
+    pub texels: Vec<[f32; 3]>,
+}
+
+impl Texture {
+    /// Bilinear lookup at texture coordinate `uv` (glTF convention: origin top-left).
+    pub fn sample(&self, uv: DVec2) -> Rgb {
+        let (w, h) = (self.width as f64, self.height as f64);
+        let x = uv.x * w - 0.5;
+        let y = uv.y * h - 0.5;
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = (x - x0, y - y0);
+        let texel = |ix: f64, iy: f64| {
+            let ix = (ix as i64).rem_euclid(self.width as i64) as usize;
+            let iy = (iy as i64).rem_euclid(self.height as i64) as usize;
+            let t = self.texels[iy * self.width as usize + ix];
+            DVec3::new(t[0] as f64, t[1] as f64, t[2] as f64)
+        };
+        let top = texel(x0, y0) * (1.0 - fx) + texel(x0 + 1.0, y0) * fx;
+        let bottom = texel(x0, y0 + 1.0) * (1.0 - fx) + texel(x0 + 1.0, y0 + 1.0) * fx;
+        top * (1.0 - fy) + bottom * fy
+    }
+}
+
+/// A texture reference of a material: which texture and which `TEXCOORD_n` set.
+#[derive(Debug, Clone, Copy)]
+pub struct TextureRef {
+    pub texture: usize,
+    pub tex_coord: u32,
+}
+
+/// A surface material, reduced to what radiosity needs.
+#[derive(Debug, Clone)]
+pub struct Material {
+    pub name: String,
+    /// Diffuse reflectance `baseColorFactor x (1 - metallic)`, each channel in [0, 1).
+    pub reflectance: Rgb,
+    pub reflectance_texture: Option<TextureRef>,
+    /// Emitted luminance, cd/m2 (`emissiveFactor x emissive_strength x emissive_scale`).
+    pub emission: Rgb,
+    pub emission_texture: Option<TextureRef>,
+    pub double_sided: bool,
+    /// The input's `baseColorFactor`, kept for export.
+    pub base_color_factor: [f64; 4],
+    pub metallic: f64,
+    pub roughness: f64,
+    /// `KHR_materials_transmission` factor (glass); not yet transported by the solve.
+    pub transmission: f64,
+}
+
+impl Material {
+    pub fn is_emissive(&self) -> bool {
+        self.emission.max_element() > 0.0
+    }
+}
+
+/// Where a triangle came from, for messages and for export grouping.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Source {
+    pub node: u32,
+    pub mesh: u32,
+    pub primitive: u32,
+}
+
+/// One world-space triangle, wound counter-clockwise seen from its front.
+#[derive(Debug, Clone)]
+pub struct Triangle {
+    pub positions: [DVec3; 3],
+    /// Texture coordinates per `TEXCOORD_n` set the material uses (empty when untextured).
+    pub uvs: Vec<[DVec2; 3]>,
+    pub material: MaterialId,
+    pub source: Source,
+}
+
+/// The imported scene.
+#[derive(Debug, Clone, Default)]
+pub struct Scene {
+    pub triangles: Vec<Triangle>,
+    pub materials: Vec<Material>,
+    pub textures: Vec<Texture>,
+    pub lights: Vec<Light>,
+    /// Axis-aligned bounds of all triangles, metres.
+    pub bounds_min: DVec3,
+    pub bounds_max: DVec3,
+}
+
+impl Scene {
+    /// Length of the bounding-box diagonal, metres: the scene's scale for offsets and sizes.
+    pub fn diagonal(&self) -> f64 {
+        (self.bounds_max - self.bounds_min).length()
+    }
+
+    /// Recompute the bounds from the triangles.
+    pub fn update_bounds(&mut self) {
+        let mut lo = DVec3::splat(f64::INFINITY);
+        let mut hi = DVec3::splat(f64::NEG_INFINITY);
+        for t in &self.triangles {
+            for p in t.positions {
+                lo = lo.min(p);
+                hi = hi.max(p);
+            }
+        }
+        self.bounds_min = lo;
+        self.bounds_max = hi;
+    }
+
+    /// True when some triangle emits or some punctual light exists.
+    pub fn has_light(&self) -> bool {
+        !self.lights.is_empty()
+            || self
+                .triangles
+                .iter()
+                .any(|t| self.materials[t.material.0 as usize].is_emissive())
+    }
+}

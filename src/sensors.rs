@@ -1,0 +1,141 @@
+//! Sensor points: read a points file (`x y z dx dy dz` a line, as Radiance's `rtrace -I`),
+//! gather illuminance at each from the solved radiosity, write the answers as CSV.
+//!
+//! Direct light is evaluated exactly at the sensor (`direct.rs`); inter-reflected light is
+//! gathered by cosine-distributed rays around the sensor's direction, each taking the reflected
+//! radiance of the element it hits: `E_ind = pi * mean(L_r)`. Nothing is interpolated from
+//! vertices.
+
+use crate::direct::DirectLight;
+use crate::error::{Error, Result};
+use crate::math::{cosine_direction, hash_offset, r2_point, DVec3, Rgb};
+use crate::mesh::{Mesh, NONE};
+use crate::visibility::Visibility;
+use rayon::prelude::*;
+use std::path::Path;
+
+/// A sensor: a point and the unit direction its receiving surface faces.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sensor {
+    pub position: DVec3,
+    pub direction: DVec3,
+}
+
+/// Illuminance at one sensor, lux.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct Reading {
+    pub illuminance_lux: f64,
+    pub direct_lux: f64,
+    pub indirect_lux: f64,
+}
+
+/// Parse a points file.
+///
+/// # Errors
+/// The file cannot be read, a line does not hold six finite numbers, or a direction is zero.
+pub fn read(path: &Path) -> Result<Vec<Sensor>> {
+    let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut sensors = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let line = line.split('#').next().unwrap_or("").trim();
+        if line.is_empty() {
+            continue;
+        }
+        let bad = |message: String| Error::Points {
+            path: path.to_path_buf(),
+            line: n + 1,
+            message,
+        };
+        let values: Vec<f64> = line
+            .split(|c: char| c.is_whitespace() || c == ',')
+            .filter(|s| !s.is_empty())
+            .map(|s| s.parse::<f64>().map_err(|_| bad(format!("'{s}' is not a number"))))
+            .collect::<Result<_>>()?;
+        if values.len() != 6 {
+            return Err(bad(format!("expected 6 numbers (x y z dx dy dz), found {}", values.len())));
+        }
+        if values.iter().any(|v| !v.is_finite()) {
+            return Err(bad("a value is not finite".into()));
+        }
+        let direction = DVec3::new(values[3], values[4], values[5]);
+        if direction.length() == 0.0 {
+            return Err(bad("the direction is zero".into()));
+        }
+        sensors.push(Sensor {
+            position: DVec3::new(values[0], values[1], values[2]),
+            direction: direction.normalize(),
+        });
+    }
+    Ok(sensors)
+}
+
+/// Illuminance at every sensor, and the rays cast.
+pub fn gather(
+    sensors: &[Sensor],
+    mesh: &Mesh,
+    vis: &Visibility,
+    direct: &DirectLight,
+    reflected: &[Rgb],
+    rays_per_sensor: u32,
+    seed: u64,
+) -> (Vec<Reading>, u64) {
+    let results: Vec<(Reading, u64)> = sensors
+        .par_iter()
+        .enumerate()
+        .map(|(s, sensor)| {
+            let key = 0x5E45_0000_0000_0000 ^ s as u64;
+            let (e_direct, mut rays) = direct.illuminance(vis, sensor.position, sensor.direction, key);
+            let origin = vis.offset(sensor.position, sensor.direction);
+            let rotation = hash_offset(seed ^ key);
+            let mut sum = Rgb::ZERO;
+            for k in 0..rays_per_sensor {
+                let (a, b) = r2_point(k, rotation);
+                let d = cosine_direction(sensor.direction, a, b);
+                if let Some(hit) = vis.intersect(origin, d) {
+                    let front = &mesh.faces[mesh.face_of_triangle[hit.triangle as usize][0] as usize];
+                    let face = mesh.face_hit(hit.triangle, d.dot(front.normal));
+                    if face != NONE {
+                        sum += reflected[mesh.element_at_hit(face, hit.u, hit.v) as usize];
+                    }
+                }
+            }
+            rays += rays_per_sensor as u64;
+            let e_indirect = sum * (std::f64::consts::PI / rays_per_sensor.max(1) as f64);
+            let direct_lux = crate::math::luminance(e_direct);
+            let indirect_lux = crate::math::luminance(e_indirect);
+            (
+                Reading {
+                    illuminance_lux: direct_lux + indirect_lux,
+                    direct_lux,
+                    indirect_lux,
+                },
+                rays,
+            )
+        })
+        .collect();
+    let rays = results.iter().map(|r| r.1).sum();
+    (results.into_iter().map(|r| r.0).collect(), rays)
+}
+
+/// CSV of the readings, one line per sensor in input order, `illuminance_lux` first.
+pub fn to_csv(sensors: &[Sensor], readings: &[Reading]) -> String {
+    let mut out = String::from("illuminance_lux,direct_lux,indirect_lux,x,y,z,dx,dy,dz\n");
+    for (s, r) in sensors.iter().zip(readings) {
+        out.push_str(&format!(
+            "{:.6},{:.6},{:.6},{},{},{},{},{},{}\n",
+            r.illuminance_lux,
+            r.direct_lux,
+            r.indirect_lux,
+            s.position.x,
+            s.position.y,
+            s.position.z,
+            s.direction.x,
+            s.direction.y,
+            s.direction.z
+        ));
+    }
+    out
+}

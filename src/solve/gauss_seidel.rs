@@ -1,0 +1,36 @@
+//! Gauss-Seidel sweeps: `x_i <- b_i + R_i sum_j F_ij x_j`, in place, row by row. Converges
+//! because every reflectance is below 1 and every row of `F` sums to at most 1, so `R F` has
+//! spectral radius below 1.
+
+use super::{ResidualStep, Solution, SolveSettings, SolverKind, System};
+use crate::math::Rgb;
+
+/// Sweep until the relative residual reaches `settings.tolerance` or the sweep budget is spent.
+pub fn solve(system: &System, settings: &SolveSettings) -> Solution {
+    let n = system.len();
+    let mut x: Vec<Rgb> = system.source.to_vec();
+    let mut history = Vec::new();
+    let mut residual = system.residual(&x);
+    history.push(ResidualStep { step: 0, residual });
+    let mut sweeps = 0u64;
+    while residual > settings.tolerance && sweeps < settings.max_iterations as u64 {
+        for i in 0..n {
+            // A planar element never sees itself; F_ii is zero, so no division is needed.
+            x[i] = system.source[i] + system.gather(i, &x);
+        }
+        sweeps += 1;
+        residual = system.residual(&x);
+        history.push(ResidualStep {
+            step: sweeps,
+            residual,
+        });
+    }
+    Solution {
+        reflected: x,
+        solver: SolverKind::GaussSeidel,
+        iterations: sweeps,
+        converged: residual <= settings.tolerance,
+        residual,
+        history,
+    }
+}

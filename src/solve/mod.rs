@@ -1,0 +1,114 @@
+//! The radiosity system and its two solvers.
+//!
+//! Per colour channel, element radiance is `L_i = L_em,i + L_r,i` with the reflected part
+//! `L_r,i = b_i + R_i sum_j F_ij L_r,j`, where `b_i = R_i E_direct,i / pi` is the first bounce
+//! of all direct light (computed exactly in `direct.rs`, so emitters are "shot first") and the
+//! sum carries every further bounce: `(I - R F) L_r = b`.
+//!
+//! Both solvers stop at the same relative residual `|b - (I - R F) L_r| / |b|`, in the
+//! area-weighted L1 norm summed over channels (a norm of reflected flux).
+
+pub mod gauss_seidel;
+pub mod progressive;
+
+use crate::math::Rgb;
+use sprs::CsMatI;
+
+/// Which solver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SolverKind {
+    /// Gauss-Seidel sweeps over the rows of `F`.
+    GaussSeidel,
+    /// Progressive refinement (Cohen, Chen, Wallace, Greenberg 1988): shoot the element with the
+    /// most unshot flux.
+    Progressive,
+}
+
+/// The linear system `(I - R F) x = b`.
+pub struct System<'a> {
+    pub matrix: &'a CsMatI<f32, u32>,
+    pub reflectance: &'a [Rgb],
+    pub source: &'a [Rgb],
+    pub areas: &'a [f64],
+}
+
+/// When to stop.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct SolveSettings {
+    /// Relative residual to reach.
+    pub tolerance: f64,
+    /// Gauss-Seidel sweeps, or progressive shots as a multiple of the element count, at most.
+    pub max_iterations: u32,
+}
+
+/// One entry of the residual history.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct ResidualStep {
+    /// Sweep (Gauss-Seidel) or shot (progressive) number.
+    pub step: u64,
+    pub residual: f64,
+}
+
+/// The solved reflected radiance and how the solve went.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Solution {
+    #[serde(skip)]
+    pub reflected: Vec<Rgb>,
+    pub solver: SolverKind,
+    /// Sweeps or shots.
+    pub iterations: u64,
+    pub converged: bool,
+    /// True relative residual of the returned solution.
+    pub residual: f64,
+    pub history: Vec<ResidualStep>,
+}
+
+impl System<'_> {
+    pub fn len(&self) -> usize {
+        self.source.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.source.is_empty()
+    }
+
+    /// Area-weighted L1 norm summed over channels.
+    pub fn norm(&self, v: &[Rgb]) -> f64 {
+        v.iter()
+            .zip(self.areas)
+            .map(|(c, a)| a * (c.x.abs() + c.y.abs() + c.z.abs()))
+            .sum()
+    }
+
+    /// `(R F x)_i`.
+    #[inline]
+    pub fn gather(&self, i: usize, x: &[Rgb]) -> Rgb {
+        let row = self.matrix.outer_view(i).expect("row in range");
+        let mut sum = Rgb::ZERO;
+        for (&j, &f) in row.indices().iter().zip(row.data()) {
+            sum += x[j as usize] * f as f64;
+        }
+        self.reflectance[i] * sum
+    }
+
+    /// Relative residual `|b - (I - R F) x| / |b|`.
+    pub fn residual(&self, x: &[Rgb]) -> f64 {
+        let b_norm = self.norm(self.source);
+        if b_norm == 0.0 {
+            return 0.0;
+        }
+        let r: Vec<Rgb> = (0..self.len())
+            .map(|i| self.source[i] + self.gather(i, x) - x[i])
+            .collect();
+        self.norm(&r) / b_norm
+    }
+}
+
+/// Solve with the chosen solver.
+pub fn solve(system: &System, kind: SolverKind, settings: &SolveSettings) -> Solution {
+    match kind {
+        SolverKind::GaussSeidel => gauss_seidel::solve(system, settings),
+        SolverKind::Progressive => progressive::solve(system, settings),
+    }
+}

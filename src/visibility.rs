@@ -1,0 +1,192 @@
+//! The Embree scene and its ray queries: the only module that touches Embree, and the only
+//! unsafe-adjacent code (the `embree3` crate wraps the FFI; no `unsafe` here).
+//!
+//! One triangle geometry over every scene triangle (world space, `f32`), built once and
+//! committed, then queried read-only from all rayon threads (`embree3::Scene` is `Send + Sync`).
+//! Ray origins are pushed off their surface by an offset relative to the scene's scale and to
+//! the coordinate's magnitude, so that a 1 mm model and a 10 km model both avoid self-hits.
+
+use crate::error::{Error, Result};
+use crate::math::DVec3;
+use embree3::{BufferUsage, Device, Format, GeometryKind, IntersectContext, Ray, RayHit, Scene};
+use std::sync::{Arc, Mutex};
+
+/// A ray's first hit.
+#[derive(Debug, Clone, Copy)]
+pub struct Hit {
+    /// Index of the scene triangle that was hit.
+    pub triangle: u32,
+    /// Barycentric coordinates of corners 1 and 2 of that triangle.
+    pub u: f64,
+    pub v: f64,
+    /// Distance along the (unit) ray, metres.
+    pub distance: f64,
+}
+
+/// The committed Embree scene.
+pub struct Visibility {
+    // Field order matters for drop: the scene before the device it came from.
+    scene: Scene<'static>,
+    _device: Device,
+    /// Offset scale, metres: a fixed share of the scene diagonal.
+    epsilon: f64,
+}
+
+impl Visibility {
+    /// Build the Embree scene over `triangles` (world-space corners). `threads` limits Embree's
+    /// build threads (0: all).
+    ///
+    /// # Errors
+    /// Embree's device or scene creation failed (unsupported CPU, out of memory).
+    pub fn new(triangles: &[[DVec3; 3]], diagonal: f64, threads: usize) -> Result<Visibility> {
+        let errors: Arc<Mutex<Vec<String>>> = Arc::default();
+        let config = embree3::Config {
+            threads: threads as u32,
+            report_errors: false,
+            ..Default::default()
+        };
+        let device = Device::with_config(config).map_err(|e| Error::Embree(format!("cannot create device: {e}")))?;
+        {
+            let errors = Arc::clone(&errors);
+            device.set_error_function(move |code, message| {
+                errors.lock().unwrap_or_else(|p| p.into_inner()).push(format!("{code}: {message}"));
+            });
+        }
+        let embree_error = |what: &str| {
+            let list = errors.lock().unwrap_or_else(|p| p.into_inner());
+            Error::Embree(format!("{what}: {}", list.join("; ")))
+        };
+        if triangles.is_empty() {
+            return Err(Error::Embree("no triangles to build a scene from".into()));
+        }
+        let mut geometry = device
+            .create_geometry(GeometryKind::TRIANGLE)
+            .map_err(|e| Error::Embree(format!("cannot create geometry: {e}")))?;
+        {
+            let mut vertices = geometry
+                .set_new_buffer::<[f32; 3]>(BufferUsage::VERTEX, 0, Format::FLOAT3, 12, triangles.len() * 3)
+                .map_err(|e| Error::Embree(format!("cannot allocate vertices: {e}")))?;
+            for (i, t) in triangles.iter().enumerate() {
+                for k in 0..3 {
+                    vertices[3 * i + k] = t[k].as_vec3().to_array();
+                }
+            }
+        }
+        {
+            let mut indices = geometry
+                .set_new_buffer::<[u32; 3]>(BufferUsage::INDEX, 0, Format::UINT3, 12, triangles.len())
+                .map_err(|e| Error::Embree(format!("cannot allocate indices: {e}")))?;
+            for i in 0..triangles.len() {
+                let b = 3 * i as u32;
+                indices[i] = [b, b + 1, b + 2];
+            }
+        }
+        let geometry = geometry.commit();
+        let mut scene = device.create_scene().map_err(|e| Error::Embree(format!("cannot create scene: {e}")))?;
+        scene.attach_geometry(&geometry);
+        scene.commit();
+        if !errors.lock().unwrap_or_else(|p| p.into_inner()).is_empty() {
+            return Err(embree_error("scene build failed"));
+        }
+        Ok(Visibility {
+            scene,
+            _device: device,
+            epsilon: 1e-6 * diagonal.max(f64::MIN_POSITIVE),
+        })
+    }
+
+    /// Offset distance for a ray leaving `p`, metres: relative to the scene's scale and to the
+    /// `f32` resolution at `p`'s coordinates.
+    #[inline]
+    pub fn epsilon_at(&self, p: DVec3) -> f64 {
+        2.0 * self.epsilon + 4e-7 * p.abs().max_element()
+    }
+
+    /// `p` pushed off its surface along unit normal `n` (toward the side being lit or seen).
+    #[inline]
+    pub fn offset(&self, p: DVec3, n: DVec3) -> DVec3 {
+        p + n * self.epsilon_at(p)
+    }
+
+    /// Closest hit along unit `direction` from `origin` (already offset), if any.
+    pub fn intersect(&self, origin: DVec3, direction: DVec3) -> Option<Hit> {
+        let mut ctx = IntersectContext::incoherent();
+        let ray = Ray::segment(origin.as_vec3().to_array(), direction.as_vec3().to_array(), 0.0, f32::INFINITY);
+        let mut ray_hit = RayHit::from(ray);
+        self.scene.intersect(&mut ctx, &mut ray_hit);
+        if !ray_hit.hit.is_valid() {
+            return None;
+        }
+        Some(Hit {
+            triangle: ray_hit.hit.primID,
+            u: ray_hit.hit.u as f64,
+            v: ray_hit.hit.v as f64,
+            distance: ray_hit.ray.tfar as f64,
+        })
+    }
+
+    /// True when something blocks the open segment from `from` to `to` (both on or near
+    /// surfaces: both ends are shortened by the offset so the end surfaces do not count).
+    pub fn occluded(&self, from: DVec3, to: DVec3) -> bool {
+        let d = to - from;
+        let length = d.length();
+        if length <= 0.0 {
+            return false;
+        }
+        let shorten = self.epsilon_at(to) + self.epsilon_at(from);
+        if length <= shorten {
+            return false;
+        }
+        self.occluded_ray(from, d / length, length - shorten)
+    }
+
+    /// True when something lies along unit `direction` from `origin` within `max_distance`
+    /// (`f64::INFINITY` for lights at infinity).
+    pub fn occluded_ray(&self, origin: DVec3, direction: DVec3, max_distance: f64) -> bool {
+        let mut ctx = IntersectContext::incoherent();
+        let far = if max_distance.is_finite() {
+            max_distance as f32
+        } else {
+            f32::INFINITY
+        };
+        let mut ray = Ray::segment(origin.as_vec3().to_array(), direction.as_vec3().to_array(), 0.0, far);
+        self.scene.occluded(&mut ctx, &mut ray)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quad(y: f64) -> Vec<[DVec3; 3]> {
+        let a = DVec3::new(-1.0, y, -1.0);
+        let b = DVec3::new(1.0, y, -1.0);
+        let c = DVec3::new(1.0, y, 1.0);
+        let d = DVec3::new(-1.0, y, 1.0);
+        vec![[a, b, c], [a, c, d]]
+    }
+
+    #[test]
+    fn hits_and_occlusion() {
+        let vis = Visibility::new(&quad(1.0), 3.0, 1).unwrap();
+        let hit = vis.intersect(DVec3::ZERO, DVec3::Y).unwrap();
+        assert!((hit.distance - 1.0).abs() < 1e-6);
+        assert!(vis.intersect(DVec3::ZERO, -DVec3::Y).is_none());
+        assert!(vis.occluded(DVec3::ZERO, DVec3::new(0.0, 2.0, 0.0)));
+        assert!(!vis.occluded(DVec3::ZERO, DVec3::new(0.0, 0.5, 0.0)));
+        // A segment ending on the blocker itself is not blocked by it.
+        assert!(!vis.occluded(DVec3::ZERO, DVec3::new(0.2, 1.0, 0.1)));
+    }
+
+    #[test]
+    fn offsets_scale_with_the_model() {
+        for scale in [1e-3, 1.0, 1e4] {
+            let tris: Vec<[DVec3; 3]> = quad(1.0).iter().map(|t| t.map(|p| p * scale)).collect();
+            let vis = Visibility::new(&tris, 3.0 * scale, 1).unwrap();
+            let on_surface = DVec3::new(0.3, 1.0, 0.2) * scale;
+            // Leaving the surface upward must not hit the surface itself.
+            assert!(vis.intersect(vis.offset(on_surface, DVec3::Y), DVec3::Y).is_none(), "scale {scale}");
+            assert!(vis.intersect(vis.offset(on_surface, -DVec3::Y), -DVec3::Y).is_none(), "scale {scale}");
+        }
+    }
+}
