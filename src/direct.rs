@@ -194,7 +194,7 @@ impl DirectLight {
     /// One emitter by its exact form factor and kernel-weighted shadow rays.
     fn exact(&self, vis: &Visibility, x: DVec3, n: DVec3, origin: DVec3, e: u32, key: u64) -> (Rgb, u64) {
         let em = &self.emitters[e as usize];
-        if em.normal.dot(x - em.centroid) <= 0.0 {
+        if !crate::form_factor::in_front(em.normal, em.centroid, x, &em.corners) {
             return (Rgb::ZERO, 0); // behind the emitter: it sends nothing this way
         }
         let f = point_to_polygon(x, n, &em.corners);
@@ -232,28 +232,36 @@ impl DirectLight {
         (em.luminance * (PI * f * h), count as u64)
     }
 
-    /// A far group of emitters as point sources, with shadow rays toward a few of them.
+    /// A far group of emitters as point sources, with shadow rays toward members chosen in
+    /// proportion to their contribution (so a member hidden behind another, like the inside of
+    /// a closed lamp bulb, weighs only what it would give).
     fn group(&self, vis: &Visibility, x: DVec3, n: DVec3, origin: DVec3, nd: &TreeNode, key: u64) -> (Rgb, u64) {
         let members = &self.order[nd.start as usize..nd.end as usize];
         let mut sum = Rgb::ZERO;
+        let mut cumulative: Vec<f64> = Vec::with_capacity(members.len());
+        let mut running = 0.0;
         for &e in members {
             let em = &self.emitters[e as usize];
             let d = em.centroid - x;
             let r2 = d.length_squared();
             let kernel = n.dot(d).max(0.0) * (-em.normal.dot(d)).max(0.0) / (r2 * r2).max(f64::MIN_POSITIVE);
-            sum += em.luminance * (em.area_m2 * kernel);
+            let contribution = em.luminance * (em.area_m2 * kernel);
+            sum += contribution;
+            running += contribution.x + contribution.y + contribution.z;
+            cumulative.push(running);
         }
-        if sum.max_element() <= 0.0 {
+        if running <= 0.0 {
             return (Rgb::ZERO, 0);
         }
-        let count = (self.settings.emitter_rays / 2).clamp(1, members.len() as u32);
+        let count = (self.settings.emitter_rays / 2).max(1);
         let rotation = hash_offset(self.settings.seed ^ key ^ ((nd.start as u64) << 32));
         let mut open = 0;
         for k in 0..count {
             let (a, b) = r2_point(k, rotation);
-            let pick = members[((a * members.len() as f64) as usize).min(members.len() - 1)];
-            let em = &self.emitters[pick as usize];
-            let (u, v) = triangle_sample(b, (a * 7.0).fract());
+            let target = a * running;
+            let m = cumulative.partition_point(|&c| c < target).min(members.len() - 1);
+            let em = &self.emitters[members[m] as usize];
+            let (u, v) = triangle_sample(b, (a * 7.0 + b * 3.0).fract());
             let y = barycentric_point(&em.corners, u, v);
             if !vis.occluded(origin, vis.offset(y, em.normal)) {
                 open += 1;

@@ -55,8 +55,8 @@ pub struct FormFactorStats {
     pub sampled_links: u64,
     pub hemisphere_rays: u64,
     pub visibility_rays: u64,
-    /// Rows whose sum exceeded 1 after symmetrisation and were scaled back.
-    pub rows_capped: u64,
+    /// Worst relative error of a row sum against its target after balancing.
+    pub closure_error: f64,
     /// Visibility rays skipped because no surface can occlude another (convex scene).
     pub convex_scene: bool,
     /// Area-weighted mean row sum (1 in a closed room).
@@ -70,14 +70,18 @@ pub struct FormFactorStats {
 /// half-space in front of `x` so the integrand `cos(theta_x)` is never negative; without
 /// that, polygons crossing the receiver's plane would subtract.
 pub fn point_to_polygon(x: DVec3, n: DVec3, polygon: &[DVec3]) -> f64 {
+    // Clip against a plane a hair above the tangent plane: a polygon lying in the receiver's
+    // own plane (within rounding) must count as unseen, not as the whole hemisphere.
+    let scale = polygon.iter().map(|v| (*v - x).length()).fold(0.0, f64::max);
+    let lift = 1e-9 * scale;
     let mut clipped: [DVec3; 8] = [DVec3::ZERO; 8];
     let mut count = 0;
     let len = polygon.len();
     for k in 0..len {
         let a = polygon[k];
         let b = polygon[(k + 1) % len];
-        let da = n.dot(a - x);
-        let db = n.dot(b - x);
+        let da = n.dot(a - x) - lift;
+        let db = n.dot(b - x) - lift;
         if da >= 0.0 && count < 8 {
             clipped[count] = a;
             count += 1;
@@ -115,7 +119,7 @@ pub fn area_to_polygon(receiver: &[DVec3; 3], n: DVec3, source: &[DVec3], source
     let mean: f64 = points
         .iter()
         .map(|&x| {
-            if source_normal.dot(x - source[0]) <= 0.0 {
+            if !in_front(source_normal, source[0], x, source) {
                 0.0
             } else {
                 point_to_polygon(x, n, source)
@@ -124,6 +128,14 @@ pub fn area_to_polygon(receiver: &[DVec3; 3], n: DVec3, source: &[DVec3], source
         .sum::<f64>()
         / points.len() as f64;
     mean
+}
+
+/// True when `x` is in front of the plane of `polygon` (through `origin`, unit normal `n`) by
+/// more than rounding: a point in the plane sees none of it.
+#[inline]
+pub fn in_front(n: DVec3, origin: DVec3, x: DVec3, polygon: &[DVec3]) -> bool {
+    let scale = polygon.iter().map(|v| (*v - x).length()).fold(0.0, f64::max);
+    n.dot(x - origin) > 1e-9 * scale
 }
 
 /// Centroids of the `4^level` sub-triangles of the midpoint subdivision of `t`.
@@ -186,7 +198,7 @@ pub fn compute(
     let escape = rows.iter().map(|r| r.escape).collect();
     let back = rows.iter().map(|r| r.back).collect();
     let areas: Vec<f64> = mesh.elements.iter().map(|e| e.area_m2).collect();
-    let (matrix, rows_capped, sampled_links_before) = symmetrise(rows, &areas);
+    let (matrix, closure_error, sampled_links_before) = symmetrise(rows, &areas);
     let mut row_sum_weighted = 0.0;
     for (i, row) in matrix.outer_iterator().enumerate() {
         row_sum_weighted += areas[i] * row.data().iter().map(|&f| f as f64).sum::<f64>();
@@ -204,7 +216,7 @@ pub fn compute(
             sampled_links: sampled_links_before,
             hemisphere_rays: hemisphere_rays.into_inner(),
             visibility_rays: visibility_rays.into_inner(),
-            rows_capped,
+            closure_error,
             convex_scene: convex,
             mean_row_sum: row_sum_weighted / total_area.max(f64::MIN_POSITIVE),
         },
@@ -212,7 +224,10 @@ pub fn compute(
 }
 
 struct Row {
-    entries: Vec<(u32, f32)>,
+    /// `(j, F_ij, exact)`, sorted by `j`.
+    entries: Vec<(u32, f32, bool)>,
+    /// Best estimate of the row's sum.
+    target: f64,
     escape: f32,
     back: f32,
     exact: u64,
@@ -246,8 +261,11 @@ fn element_row(mesh: &Mesh, vis: &Visibility, radii: &[f64], i: u32, settings: &
         }
     }
     hits.sort_unstable();
+    // First the exact pairs; the sampled ones are kept as counts for now.
     let mut entries = Vec::new();
-    let (mut exact, mut sampled, mut visibility_rays) = (0u64, 0u64, 0u64);
+    let mut sampled_counts: Vec<(u32, u32)> = Vec::new();
+    let (mut exact, mut visibility_rays) = (0u64, 0u64);
+    let (mut exact_sum, mut exact_rays) = (0.0f64, 0u32);
     let mut k = 0;
     while k < hits.len() {
         let j = hits[k];
@@ -263,34 +281,51 @@ fn element_row(mesh: &Mesh, vis: &Visibility, radii: &[f64], i: u32, settings: &
         let ej = &mesh.elements[j as usize];
         let distance = (ej.centroid - e.centroid).length();
         let near = distance < settings.near_factor * (radii[i as usize] + radii[j as usize]);
-        let value = if estimate >= settings.exact_threshold || near {
-            exact += 1;
-            let separation = distance / (radii[i as usize] + radii[j as usize]).max(f64::MIN_POSITIVE);
-            let level = if separation > 3.0 {
-                0
-            } else if separation > 1.5 {
-                1
-            } else {
-                2
-            };
-            let unoccluded = area_to_polygon(&e.corners, e.normal, &ej.corners, ej.normal, level);
-            let h = if convex || unoccluded == 0.0 {
-                1.0
-            } else {
-                visibility_rays += settings.visibility_rays as u64;
-                fractional_visibility(vis, e, ej, settings, i, j)
-            };
-            unoccluded * h
+        if !(estimate >= settings.exact_threshold || near) {
+            sampled_counts.push((j, count));
+            continue;
+        }
+        exact += 1;
+        exact_rays += count;
+        let separation = distance / (radii[i as usize] + radii[j as usize]).max(f64::MIN_POSITIVE);
+        let level = if separation > 3.0 {
+            0
+        } else if separation > 1.5 {
+            1
         } else {
-            sampled += 1;
-            estimate
+            2
         };
+        let unoccluded = area_to_polygon(&e.corners, e.normal, &ej.corners, ej.normal, level);
+        let h = if convex || unoccluded == 0.0 {
+            1.0
+        } else {
+            visibility_rays += settings.visibility_rays as u64;
+            fractional_visibility(vis, e, ej, settings, i, j)
+        };
+        let value = unoccluded * h;
         if value > 0.0 {
-            entries.push((j, value as f32));
+            exact_sum += value;
+            entries.push((j, value as f32, true));
         }
     }
+    // The rays' share that reached any element estimates the row's sum (exactly 1 in a closed
+    // room, whatever the noise in the individual counts). The sampled pairs share what the
+    // exact ones leave of it, in proportion to their counts: a ratio estimator that keeps
+    // closure instead of adding the exact pairs' sampling noise to the row.
+    let reached = rays - escaped - back;
+    let target = (reached as f64 / rays as f64).max(exact_sum).min(1.0);
+    let rest = (target - exact_sum).max(0.0);
+    let sampled_rays = reached - exact_rays;
+    let sampled = sampled_counts.len() as u64;
+    if sampled_rays > 0 && rest > 0.0 {
+        for (j, count) in sampled_counts {
+            entries.push((j, (rest * count as f64 / sampled_rays as f64) as f32, false));
+        }
+    }
+    entries.sort_unstable_by_key(|e| e.0);
     Row {
         entries,
+        target,
         escape: escaped as f32 / rays as f32,
         back: back as f32 / rays as f32,
         exact,
@@ -338,64 +373,123 @@ fn fractional_visibility(
     }
 }
 
-/// Impose reciprocity by averaging `A_i F_ij` with `A_j F_ji`, and cap row sums at 1.
-/// Returns the matrix, the number of capped rows and the number of sampled links.
-fn symmetrise(rows: Vec<Row>, areas: &[f64]) -> (CsMatI<f32, u32>, u64, u64) {
+/// Impose reciprocity: combine the two estimates `A_i F_ij` (from `i`'s row) and `A_j F_ji`
+/// (from `j`'s row) of each pair, weighted by their inverse variance. A sampled estimate from
+/// `N` rays has variance `A_i^2 F_ij / N`, so with equal ray counts its weight is `1 / A_i`:
+/// a tiny element's own rays know its pairs far better than a large neighbour's rare hits on
+/// it. An exact estimate weighs `EXACT_WEIGHT` times more. A pair that only one row found
+/// counts the other row's estimate as zero, as it is.
+///
+/// The symmetric `K` is then balanced, `K' = S K S` with diagonal `S` (symmetric
+/// Sinkhorn-Knopp scaling), so that each row sums to its own estimate `A_i target_i`: the
+/// result has reciprocity and closure at once, which is what energy conservation needs.
+/// Returns the matrix, the worst relative closure error left, and the number of sampled links.
+fn symmetrise(rows: Vec<Row>, areas: &[f64]) -> (CsMatI<f32, u32>, f64, u64) {
+    const EXACT_WEIGHT: f64 = 16.0;
     let n = rows.len();
     let sampled: u64 = rows.iter().map(|r| r.sampled).sum();
-    // K = diag(A) F, in CSR.
+    let targets: Vec<f64> = rows.iter().zip(areas).map(|(r, a)| r.target * a).collect();
+    // K = diag(A) F in CSR, with each entry's weight.
     let mut indptr = Vec::with_capacity(n + 1);
-    indptr.push(0u32);
+    indptr.push(0usize);
     let nnz: usize = rows.iter().map(|r| r.entries.len()).sum();
-    let mut indices = Vec::with_capacity(nnz);
-    let mut data = Vec::with_capacity(nnz);
+    let mut cols: Vec<u32> = Vec::with_capacity(nnz);
+    let mut vals: Vec<(f32, f32)> = Vec::with_capacity(nnz);
     for (i, row) in rows.into_iter().enumerate() {
-        for (j, f) in row.entries {
-            indices.push(j);
-            data.push((areas[i] * f as f64) as f32);
+        for (j, f, exact) in row.entries {
+            let weight = if exact { EXACT_WEIGHT } else { 1.0 } / areas[i];
+            cols.push(j);
+            vals.push(((areas[i] * f as f64) as f32, weight as f32));
         }
-        indptr.push(indices.len() as u32);
+        indptr.push(cols.len());
     }
-    let k = CsMatI::new((n, n), indptr, indices, data);
-    let kt: CsMatI<f32, u32> = k.transpose_view().to_csr();
-    // Merge K and K^T row by row (both rows sorted by column).
-    let mut indptr = Vec::with_capacity(n + 1);
-    indptr.push(0u32);
-    let mut indices = Vec::with_capacity(nnz + nnz / 4);
-    let mut data: Vec<f32> = Vec::with_capacity(nnz + nnz / 4);
-    let mut capped = 0u64;
+    // K^T by a counting sort on columns.
+    let mut t_ptr = vec![0usize; n + 1];
+    for &j in &cols {
+        t_ptr[j as usize + 1] += 1;
+    }
+    for k in 0..n {
+        t_ptr[k + 1] += t_ptr[k];
+    }
+    let mut fill = t_ptr.clone();
+    let mut t_cols = vec![0u32; nnz];
+    let mut t_vals = vec![(0f32, 0f32); nnz];
     for i in 0..n {
-        let a = k.outer_view(i).unwrap();
-        let b = kt.outer_view(i).unwrap();
-        let (ai, ad) = (a.indices(), a.data());
-        let (bi, bd) = (b.indices(), b.data());
-        let start = indices.len();
-        let (mut p, mut q) = (0, 0);
-        while p < ai.len() || q < bi.len() {
-            let (col, value) = if q >= bi.len() || (p < ai.len() && ai[p] < bi[q]) {
-                p += 1;
-                (ai[p - 1], ad[p - 1] as f64 * 0.5)
-            } else if p >= ai.len() || bi[q] < ai[p] {
-                q += 1;
-                (bi[q - 1], bd[q - 1] as f64 * 0.5)
-            } else {
-                p += 1;
-                q += 1;
-                (ai[p - 1], 0.5 * (ad[p - 1] as f64 + bd[q - 1] as f64))
-            };
-            indices.push(col);
-            data.push((value / areas[i]) as f32);
+        for k in indptr[i]..indptr[i + 1] {
+            let j = cols[k] as usize;
+            t_cols[fill[j]] = i as u32;
+            t_vals[fill[j]] = vals[k];
+            fill[j] += 1;
         }
-        let sum: f64 = data[start..].iter().map(|&f| f as f64).sum();
-        if sum > 1.0 {
-            capped += 1;
-            for f in &mut data[start..] {
-                *f = (*f as f64 / sum) as f32;
+    }
+    drop(fill);
+    // Merge row i of K (pairs i -> j) with row i of K^T (pairs j -> i); both sorted.
+    let mut out_ptr = Vec::with_capacity(n + 1);
+    out_ptr.push(0u32);
+    let mut out_cols = Vec::with_capacity(nnz + nnz / 4);
+    let mut out_vals: Vec<f32> = Vec::with_capacity(nnz + nnz / 4);
+    for i in 0..n {
+        let (a_cols, a_vals) = (&cols[indptr[i]..indptr[i + 1]], &vals[indptr[i]..indptr[i + 1]]);
+        let (b_cols, b_vals) = (&t_cols[t_ptr[i]..t_ptr[i + 1]], &t_vals[t_ptr[i]..t_ptr[i + 1]]);
+        let (mut p, mut q) = (0, 0);
+        while p < a_cols.len() || q < b_cols.len() {
+            let take_a = q >= b_cols.len() || (p < a_cols.len() && a_cols[p] <= b_cols[q]);
+            let take_b = p >= a_cols.len() || (q < b_cols.len() && b_cols[q] <= a_cols[p]);
+            let col = if take_a { a_cols[p] } else { b_cols[q] };
+            let (va, wa) = if take_a {
+                (a_vals[p].0 as f64, a_vals[p].1 as f64)
+            } else {
+                (0.0, 1.0 / areas[i])
+            };
+            let (vb, wb) = if take_b {
+                (b_vals[q].0 as f64, b_vals[q].1 as f64)
+            } else {
+                (0.0, 1.0 / areas[col as usize])
+            };
+            if take_a {
+                p += 1;
+            }
+            if take_b {
+                q += 1;
+            }
+            let k = (wa * va + wb * vb) / (wa + wb);
+            if k > 0.0 {
+                out_cols.push(col);
+                out_vals.push(k as f32);
             }
         }
-        indptr.push(indices.len() as u32);
+        out_ptr.push(out_cols.len() as u32);
     }
-    (CsMatI::new((n, n), indptr, indices, data), capped, sampled)
+    drop((cols, vals, t_cols, t_vals));
+    // Symmetric Sinkhorn-Knopp: s_i <- sqrt(s_i R_i / sum_j K_ij s_j).
+    let row = |i: usize| (out_ptr[i] as usize)..(out_ptr[i + 1] as usize);
+    let mut scale = vec![1.0f64; n];
+    let mut worst = f64::INFINITY;
+    for _ in 0..60 {
+        let sums: Vec<f64> = (0..n)
+            .into_par_iter()
+            .map(|i| row(i).map(|k| out_vals[k] as f64 * scale[out_cols[k] as usize]).sum::<f64>())
+            .collect();
+        worst = (0..n)
+            .filter(|&i| sums[i] > 0.0 && targets[i] > 0.0)
+            .map(|i| (scale[i] * sums[i] - targets[i]).abs() / targets[i])
+            .fold(0.0, f64::max);
+        if worst < 1e-6 {
+            break;
+        }
+        for i in 0..n {
+            if sums[i] > 0.0 && targets[i] > 0.0 {
+                scale[i] = (scale[i] * targets[i] / sums[i]).sqrt();
+            }
+        }
+    }
+    for i in 0..n {
+        for k in row(i) {
+            let j = out_cols[k] as usize;
+            out_vals[k] = (scale[i] * out_vals[k] as f64 * scale[j] / areas[i]) as f32;
+        }
+    }
+    (CsMatI::new((n, n), out_ptr, out_cols, out_vals), worst, sampled)
 }
 
 #[cfg(test)]

@@ -38,7 +38,8 @@ pub struct BakeSettings {
     pub min_edge_share: f64,
     /// Adaptive refinement passes (each may split an element once more).
     pub refine_passes: u32,
-    /// An element splits when its direct illuminance varies by more than this share of its mean.
+    /// An element splits when linear interpolation of its corners misses its direct
+    /// illuminance (at edge midpoints or centroid) by more than this share of its mean.
     pub refine_contrast: f64,
     /// Contrast below this share of the scene's mean direct illuminance never splits.
     pub refine_floor: f64,
@@ -56,9 +57,9 @@ impl BakeSettings {
     pub fn preset(quality: Quality) -> BakeSettings {
         let seed = 0x1A3B_E27;
         let (base, min, passes, contrast, rays, vis, exact, emitter, sensor) = match quality {
-            Quality::Draft => (1.0 / 6.0, 1.0 / 200.0, 2, 0.5, 64, 4, 1.0 / 16.0, 8, 1024),
-            Quality::Medium => (1.0 / 12.0, 1.0 / 400.0, 3, 0.25, 256, 8, 1.0 / 32.0, 16, 4096),
-            Quality::High => (1.0 / 24.0, 1.0 / 800.0, 4, 0.12, 1024, 16, 1.0 / 64.0, 32, 16384),
+            Quality::Draft => (1.0 / 6.0, 1.0 / 200.0, 2, 0.25, 64, 4, 1.0 / 16.0, 8, 1024),
+            Quality::Medium => (1.0 / 12.0, 1.0 / 400.0, 3, 0.1, 256, 8, 1.0 / 32.0, 16, 4096),
+            Quality::High => (1.0 / 24.0, 1.0 / 800.0, 4, 0.05, 1024, 16, 1.0 / 64.0, 32, 16384),
         };
         BakeSettings {
             quality,
@@ -227,15 +228,14 @@ pub fn run(scene: &Scene, settings: &BakeSettings, sensors_in: &[Sensor], thread
                     if el.area_m2 / 4.0 < mesh_settings.min_area_m2 || mesh.depth(e) >= mesh_settings.max_depth {
                         return false;
                     }
-                    let y: Vec<f64> = samples[e as usize].iter().map(|&c| luminance(c)).collect();
-                    let (lo, hi) = y.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+                    let y: [f64; 7] = samples[e as usize].map(luminance);
                     let mean = luminance(weighted(&samples[e as usize]));
-                    hi - lo > settings.refine_contrast * mean.max(floor) && hi - lo > floor
+                    interpolation_error(&y) > settings.refine_contrast * mean.max(floor)
                 })
                 .collect();
             refinement.split_per_pass.push(split.len());
             if split.is_empty() {
-                refinement.stopped_because = format!("pass {}: no element's direct light varies by more than {:.0}% across it", pass + 1, settings.refine_contrast * 100.0);
+                refinement.stopped_because = format!("pass {}: linear interpolation misses no element's direct light by more than {:.0}%", pass + 1, settings.refine_contrast * 100.0);
                 break (samples, direct_rays);
             }
             mesh.refine(scene, &split);
@@ -372,6 +372,17 @@ pub fn run(scene: &Scene, settings: &BakeSettings, sensors_in: &[Sensor], thread
     })
 }
 
+/// How far the light inside an element departs from the linear interpolation of its corners,
+/// which is what the per-vertex bake shows: the largest gap at the edge midpoints and the
+/// centroid. Smooth gradients cost nothing; shadow edges and the falloff near sources split.
+fn interpolation_error(y: &[f64; 7]) -> f64 {
+    let mid = |a: usize, b: usize, m: usize| (y[m] - 0.5 * (y[a] + y[b])).abs();
+    mid(0, 1, 3)
+        .max(mid(1, 2, 4))
+        .max(mid(2, 0, 5))
+        .max((y[6] - (y[0] + y[1] + y[2]) / 3.0).abs())
+}
+
 /// 7-point average of an element's samples.
 fn weighted(samples: &[Rgb; 7]) -> Rgb {
     samples.iter().zip(SEVEN_POINT_WEIGHTS).map(|(s, w)| *s * w).sum()
@@ -401,6 +412,12 @@ fn evaluate_direct(
     let values: Vec<(Rgb, u64)> = missing
         .par_iter()
         .map(|&(face, key, p)| {
+            // Sample a hair inside the face: on an edge shared with an emitter the point form
+            // factor jumps (0 on the edge, its limit just inside), and the limit is what the
+            // surface receives.
+            let f = &mesh.faces[face as usize];
+            let centre = (f.corners[0] + f.corners[1] + f.corners[2]) / 3.0;
+            let p = p + (centre - p) * 1e-6;
             let hash = ((face as u64) << 32) ^ (key[0] as u64).wrapping_mul(31) ^ (key[1] as u64).wrapping_mul(1_000_003) ^ (key[2] as u64).wrapping_mul(998_244_353);
             direct.illuminance(vis, p, mesh.faces[face as usize].normal, hash)
         })

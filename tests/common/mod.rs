@@ -1,0 +1,90 @@
+//! Scenes built in code for the physics tests: boxes, plates and rooms whose answers are known.
+#![allow(dead_code)]
+
+use lambert::light::Light;
+use lambert::math::{DVec3, Rgb};
+use lambert::scene::{Material, MaterialId, Scene, Source, Triangle};
+
+pub fn material(name: &str, reflectance: f64, emission: f64, double_sided: bool) -> Material {
+    Material {
+        name: name.into(),
+        reflectance: Rgb::splat(reflectance),
+        reflectance_texture: None,
+        emission: Rgb::splat(emission),
+        emission_texture: None,
+        double_sided,
+        base_color_factor: [reflectance, reflectance, reflectance, 1.0],
+        metallic: 0.0,
+        roughness: 1.0,
+        transmission: 0.0,
+    }
+}
+
+/// Builds a scene from quads and triangles.
+#[derive(Default)]
+pub struct Builder {
+    pub scene: Scene,
+}
+
+impl Builder {
+    pub fn material(&mut self, m: Material) -> MaterialId {
+        self.scene.materials.push(m);
+        MaterialId(self.scene.materials.len() as u32 - 1)
+    }
+
+    pub fn triangle(&mut self, p: [DVec3; 3], material: MaterialId) {
+        self.scene.triangles.push(Triangle {
+            positions: p,
+            uvs: Vec::new(),
+            material,
+            source: Source { node: 0, mesh: 0, primitive: 0 },
+        });
+    }
+
+    /// Quad `a b c d`, counter-clockwise seen from its front.
+    pub fn quad(&mut self, a: DVec3, b: DVec3, c: DVec3, d: DVec3, material: MaterialId) {
+        self.triangle([a, b, c], material);
+        self.triangle([a, c, d], material);
+    }
+
+    /// The six inward-facing walls of the box `[lo, hi]`, one material each (order: floor
+    /// y-, ceiling y+, x-, x+, z-, z+).
+    pub fn closed_box(&mut self, lo: DVec3, hi: DVec3, materials: [MaterialId; 6]) {
+        let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+        let (x0, y0, z0, x1, y1, z1) = (lo.x, lo.y, lo.z, hi.x, hi.y, hi.z);
+        // Floor, normal +y.
+        self.quad(p(x0, y0, z0), p(x0, y0, z1), p(x1, y0, z1), p(x1, y0, z0), materials[0]);
+        // Ceiling, normal -y.
+        self.quad(p(x0, y1, z0), p(x1, y1, z0), p(x1, y1, z1), p(x0, y1, z1), materials[1]);
+        // x = x0, normal +x.
+        self.quad(p(x0, y0, z0), p(x0, y1, z0), p(x0, y1, z1), p(x0, y0, z1), materials[2]);
+        // x = x1, normal -x.
+        self.quad(p(x1, y0, z0), p(x1, y0, z1), p(x1, y1, z1), p(x1, y1, z0), materials[3]);
+        // z = z0, normal +z.
+        self.quad(p(x0, y0, z0), p(x1, y0, z0), p(x1, y1, z0), p(x0, y1, z0), materials[4]);
+        // z = z1, normal -z.
+        self.quad(p(x0, y0, z1), p(x0, y1, z1), p(x1, y1, z1), p(x1, y0, z1), materials[5]);
+    }
+
+    pub fn light(&mut self, light: Light) {
+        self.scene.lights.push(light);
+    }
+
+    pub fn build(mut self) -> Scene {
+        self.scene.update_bounds();
+        self.scene
+    }
+}
+
+/// A closed box of one material.
+pub fn uniform_box(size: f64, reflectance: f64, emission: f64) -> Scene {
+    let mut b = Builder::default();
+    let m = b.material(material("wall", reflectance, emission, false));
+    b.closed_box(DVec3::ZERO, DVec3::splat(size), [m; 6]);
+    b.build()
+}
+
+/// Relative difference.
+pub fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs().max(1e-300)
+}
