@@ -15,6 +15,34 @@ use crate::mesh::Mesh;
 use crate::visibility::Visibility;
 use std::f64::consts::PI;
 
+/// Direct illuminance at a point, lux per channel: with shadows, and as if nothing blocked.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct DirectSample {
+    pub occluded: Rgb,
+    pub unoccluded: Rgb,
+}
+
+/// Solid angle subtended by triangle `t` at `x`, steradians (Van Oosterom and Strackee 1983).
+pub fn triangle_solid_angle(x: DVec3, t: &[DVec3; 3]) -> f64 {
+    let (a, b, c) = (t[0] - x, t[1] - x, t[2] - x);
+    let (la, lb, lc) = (a.length(), b.length(), c.length());
+    let numerator = a.dot(b.cross(c)).abs();
+    let denominator = la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la;
+    2.0 * numerator.atan2(denominator)
+}
+
+fn seven_points(c: &[DVec3; 3]) -> [DVec3; 7] {
+    [
+        c[0],
+        c[1],
+        c[2],
+        (c[0] + c[1]) * 0.5,
+        (c[1] + c[2]) * 0.5,
+        (c[2] + c[0]) * 0.5,
+        (c[0] + c[1] + c[2]) / 3.0,
+    ]
+}
+
 /// An emissive face: one side of a scene triangle with its mean emitted luminance.
 #[derive(Debug, Clone)]
 pub struct Emitter {
@@ -151,7 +179,13 @@ impl DirectLight {
     /// Direct illuminance at `x` on a surface (or sensor) facing unit `n`, lux per channel, and
     /// the number of shadow rays cast. `key` decorrelates sample patterns between points.
     pub fn illuminance(&self, vis: &Visibility, x: DVec3, n: DVec3, key: u64) -> (Rgb, u64) {
-        let mut total = Rgb::ZERO;
+        let (sample, rays) = self.sample(vis, x, n, key);
+        (sample.occluded, rays)
+    }
+
+    /// Direct illuminance at `x` with and without shadows, and the shadow rays cast.
+    pub fn sample(&self, vis: &Visibility, x: DVec3, n: DVec3, key: u64) -> (DirectSample, u64) {
+        let mut total = DirectSample::default();
         let mut rays = 0u64;
         let origin = vis.offset(x, n);
         for light in &self.lights {
@@ -164,8 +198,9 @@ impl DirectLight {
             } else {
                 vis.occluded_ray(origin, arrival.to_light, f64::INFINITY)
             };
+            total.unoccluded += arrival.illuminance_lux;
             if !blocked {
-                total += arrival.illuminance_lux;
+                total.occluded += arrival.illuminance_lux;
             }
         }
         if !self.nodes.is_empty() {
@@ -173,33 +208,97 @@ impl DirectLight {
             while let Some(node) = stack.pop() {
                 let nd = &self.nodes[node as usize];
                 let distance = (nd.centre - x).length();
-                if nd.left == u32::MAX {
-                    let e = self.order[nd.start as usize];
-                    let (value, r) = self.exact(vis, x, n, origin, e, key);
-                    total += value;
-                    rays += r;
+                let (value, r) = if nd.left == u32::MAX {
+                    self.exact(vis, x, n, origin, self.order[nd.start as usize], key)
                 } else if distance > self.settings.far_factor * nd.radius {
-                    let (value, r) = self.group(vis, x, n, origin, nd, key);
-                    total += value;
-                    rays += r;
+                    self.group(vis, x, n, origin, nd, key)
                 } else {
                     stack.push(nd.left);
                     stack.push(nd.right);
-                }
+                    continue;
+                };
+                total.occluded += value.occluded;
+                total.unoccluded += value.unoccluded;
+                rays += r;
             }
         }
         (total, rays)
     }
 
+    /// Unshadowed direct illuminance averaged over the triangle `corners` (unit normal `n`), lux
+    /// per channel, from closed forms where they exist: the solid angle a triangle subtends at a
+    /// point light (Van Oosterom and Strackee 1983, `int cos/r^2 dA = Omega`), the cosine law for
+    /// directional light, and area-to-polygon form factors (contour integral inside, quadrature
+    /// over the receiver) for emissive patches. Spot lights use the 7-point rule.
+    pub fn unoccluded_average(&self, corners: &[DVec3; 3], n: DVec3) -> Rgb {
+        let area = crate::math::triangle_area(corners[0], corners[1], corners[2]);
+        let centroid = (corners[0] + corners[1] + corners[2]) / 3.0;
+        let mut total = Rgb::ZERO;
+        for light in &self.lights {
+            match *light {
+                Light::Point { position, intensity_cd } => {
+                    if n.dot(position - centroid) > 0.0 && area > 0.0 {
+                        total += intensity_cd * (triangle_solid_angle(position, corners) / area);
+                    }
+                }
+                Light::Directional { direction, illuminance_lux } => {
+                    total += illuminance_lux * n.dot(-direction).max(0.0);
+                }
+                Light::Spot { .. } => {
+                    let points = seven_points(corners);
+                    for (p, w) in points.iter().zip(crate::mesh::SEVEN_POINT_WEIGHTS) {
+                        if let Some(a) = light.arrival(*p, n) {
+                            total += a.illuminance_lux * w;
+                        }
+                    }
+                }
+            }
+        }
+        if self.nodes.is_empty() {
+            return total;
+        }
+        let radius = corners.iter().map(|c| (*c - centroid).length()).fold(0.0, f64::max);
+        let mut stack = vec![0u32];
+        while let Some(node) = stack.pop() {
+            let nd = &self.nodes[node as usize];
+            let distance = (nd.centre - centroid).length();
+            if nd.left == u32::MAX {
+                let em = &self.emitters[self.order[nd.start as usize] as usize];
+                let separation = (em.centroid - centroid).length() / (radius + nd.radius).max(f64::MIN_POSITIVE);
+                let level = if separation > 3.0 {
+                    1
+                } else if separation > 1.5 {
+                    2
+                } else {
+                    3
+                };
+                let f = crate::form_factor::area_to_polygon(corners, n, &em.corners, em.normal, level);
+                total += em.luminance * (PI * f);
+            } else if distance > self.settings.far_factor * (nd.radius + radius) {
+                for &e in &self.order[nd.start as usize..nd.end as usize] {
+                    let em = &self.emitters[e as usize];
+                    let d = em.centroid - centroid;
+                    let r2 = d.length_squared();
+                    let kernel = n.dot(d).max(0.0) * (-em.normal.dot(d)).max(0.0) / (r2 * r2).max(f64::MIN_POSITIVE);
+                    total += em.luminance * (em.area_m2 * kernel);
+                }
+            } else {
+                stack.push(nd.left);
+                stack.push(nd.right);
+            }
+        }
+        total
+    }
+
     /// One emitter by its exact form factor and kernel-weighted shadow rays.
-    fn exact(&self, vis: &Visibility, x: DVec3, n: DVec3, origin: DVec3, e: u32, key: u64) -> (Rgb, u64) {
+    fn exact(&self, vis: &Visibility, x: DVec3, n: DVec3, origin: DVec3, e: u32, key: u64) -> (DirectSample, u64) {
         let em = &self.emitters[e as usize];
         if !crate::form_factor::in_front(em.normal, em.centroid, x, &em.corners) {
-            return (Rgb::ZERO, 0); // behind the emitter: it sends nothing this way
+            return (DirectSample::default(), 0); // behind the emitter: it sends nothing this way
         }
         let f = point_to_polygon(x, n, &em.corners);
         if f <= 0.0 {
-            return (Rgb::ZERO, 0);
+            return (DirectSample::default(), 0);
         }
         // Emitters that fill much of the view get more rays: their penumbrae are wide.
         let count = if f > 0.05 {
@@ -229,13 +328,20 @@ impl DirectLight {
         } else {
             open as f64 / count as f64
         };
-        (em.luminance * (PI * f * h), count as u64)
+        let unoccluded = em.luminance * (PI * f);
+        (
+            DirectSample {
+                occluded: unoccluded * h,
+                unoccluded,
+            },
+            count as u64,
+        )
     }
 
     /// A far group of emitters as point sources, with shadow rays toward members chosen in
     /// proportion to their contribution (so a member hidden behind another, like the inside of
     /// a closed lamp bulb, weighs only what it would give).
-    fn group(&self, vis: &Visibility, x: DVec3, n: DVec3, origin: DVec3, nd: &TreeNode, key: u64) -> (Rgb, u64) {
+    fn group(&self, vis: &Visibility, x: DVec3, n: DVec3, origin: DVec3, nd: &TreeNode, key: u64) -> (DirectSample, u64) {
         let members = &self.order[nd.start as usize..nd.end as usize];
         let mut sum = Rgb::ZERO;
         let mut cumulative: Vec<f64> = Vec::with_capacity(members.len());
@@ -251,7 +357,7 @@ impl DirectLight {
             cumulative.push(running);
         }
         if running <= 0.0 {
-            return (Rgb::ZERO, 0);
+            return (DirectSample::default(), 0);
         }
         let count = (self.settings.emitter_rays / 2).max(1);
         let rotation = hash_offset(self.settings.seed ^ key ^ ((nd.start as u64) << 32));
@@ -267,7 +373,13 @@ impl DirectLight {
                 open += 1;
             }
         }
-        (sum * (open as f64 / count as f64), count as u64)
+        (
+            DirectSample {
+                occluded: sum * (open as f64 / count as f64),
+                unoccluded: sum,
+            },
+            count as u64,
+        )
     }
 
     /// Luminous flux the emissive patches emit, lm per channel (`Phi = pi L A`).

@@ -21,6 +21,9 @@ use sprs::CsMatI;
 use std::f64::consts::PI;
 use std::sync::atomic::{AtomicU64, Ordering};
 
+/// How many times more hemisphere rays an emissive element casts.
+pub const EMITTER_RAY_FACTOR: u32 = 16;
+
 /// Settings that trade time for accuracy.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
 pub struct FormFactorSettings {
@@ -184,7 +187,7 @@ pub fn compute(
         .into_par_iter()
         .map(|i| {
             let row = element_row(mesh, vis, &radii, i, settings, convex);
-            hemisphere_rays.fetch_add(settings.rays_per_element as u64, Ordering::Relaxed);
+            hemisphere_rays.fetch_add(row.rays as u64, Ordering::Relaxed);
             visibility_rays.fetch_add(row.visibility_rays, Ordering::Relaxed);
             exact_links.fetch_add(row.exact, Ordering::Relaxed);
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
@@ -228,6 +231,7 @@ struct Row {
     entries: Vec<(u32, f32, bool)>,
     /// Best estimate of the row's sum.
     target: f64,
+    rays: u32,
     escape: f32,
     back: f32,
     exact: u64,
@@ -237,7 +241,9 @@ struct Row {
 
 fn element_row(mesh: &Mesh, vis: &Visibility, radii: &[f64], i: u32, settings: &FormFactorSettings, convex: bool) -> Row {
     let e = &mesh.elements[i as usize];
-    let rays = settings.rays_per_element.max(1);
+    // Emitters get more rays: their rows decide where the emitted flux is lost (open sides,
+    // backs of one-sided surfaces), and they are few.
+    let rays = settings.rays_per_element.max(1) * if e.emission.max_element() > 0.0 { EMITTER_RAY_FACTOR } else { 1 };
     let direction_rotation = hash_offset(settings.seed ^ (i as u64).wrapping_mul(0x9E37_79B9));
     let mut hits: Vec<u32> = Vec::with_capacity(rays as usize);
     let (mut escaped, mut back) = (0u32, 0u32);
@@ -326,6 +332,7 @@ fn element_row(mesh: &Mesh, vis: &Visibility, radii: &[f64], i: u32, settings: &
     Row {
         entries,
         target,
+        rays,
         escape: escaped as f32 / rays as f32,
         back: back as f32 / rays as f32,
         exact,
@@ -375,9 +382,10 @@ fn fractional_visibility(
 
 /// Impose reciprocity: combine the two estimates `A_i F_ij` (from `i`'s row) and `A_j F_ji`
 /// (from `j`'s row) of each pair, weighted by their inverse variance. A sampled estimate from
-/// `N` rays has variance `A_i^2 F_ij / N`, so with equal ray counts its weight is `1 / A_i`:
+/// `N_i` rays has variance `A_i^2 F_ij / N_i`, so its weight is `N_i / A_i`:
 /// a tiny element's own rays know its pairs far better than a large neighbour's rare hits on
-/// it. An exact estimate weighs `EXACT_WEIGHT` times more. A pair that only one row found
+/// it. An exact estimate weighs `EXACT_WEIGHT` times more (its `N` stands for the rays that
+/// found the pair). A pair that only one row found
 /// counts the other row's estimate as zero, as it is.
 ///
 /// The symmetric `K` is then balanced, `K' = S K S` with diagonal `S` (symmetric
@@ -395,9 +403,11 @@ fn symmetrise(rows: Vec<Row>, areas: &[f64]) -> (CsMatI<f32, u32>, f64, u64) {
     let nnz: usize = rows.iter().map(|r| r.entries.len()).sum();
     let mut cols: Vec<u32> = Vec::with_capacity(nnz);
     let mut vals: Vec<(f32, f32)> = Vec::with_capacity(nnz);
+    // Weight of a row's missing entry (an estimate of zero): rays / area.
+    let zero_weight: Vec<f64> = rows.iter().zip(areas).map(|(r, a)| r.rays as f64 / a).collect();
     for (i, row) in rows.into_iter().enumerate() {
         for (j, f, exact) in row.entries {
-            let weight = if exact { EXACT_WEIGHT } else { 1.0 } / areas[i];
+            let weight = if exact { EXACT_WEIGHT } else { 1.0 } * zero_weight[i];
             cols.push(j);
             vals.push(((areas[i] * f as f64) as f32, weight as f32));
         }
@@ -439,12 +449,12 @@ fn symmetrise(rows: Vec<Row>, areas: &[f64]) -> (CsMatI<f32, u32>, f64, u64) {
             let (va, wa) = if take_a {
                 (a_vals[p].0 as f64, a_vals[p].1 as f64)
             } else {
-                (0.0, 1.0 / areas[i])
+                (0.0, zero_weight[i])
             };
             let (vb, wb) = if take_b {
                 (b_vals[q].0 as f64, b_vals[q].1 as f64)
             } else {
-                (0.0, 1.0 / areas[col as usize])
+                (0.0, zero_weight[col as usize])
             };
             if take_a {
                 p += 1;

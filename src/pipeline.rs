@@ -3,7 +3,7 @@
 //! report records its time and rays. No file is touched here.
 
 use crate::bake::{self, Baked, ElementLight};
-use crate::direct::{DirectLight, DirectSettings};
+use crate::direct::{DirectLight, DirectSample, DirectSettings};
 use crate::error::{Error, Result};
 use crate::form_factor::{self, FormFactorSettings, FormFactors};
 use crate::light::Light;
@@ -205,14 +205,15 @@ pub fn run(scene: &Scene, settings: &BakeSettings, sensors_in: &[Sensor], thread
     let direct = DirectLight::new(&mesh, &scene.lights, settings.direct);
 
     // Direct light at element sample points, refined where it changes fast.
-    let mut cache: HashMap<(u32, [i64; 3]), Rgb> = HashMap::new();
+    let mut cache: HashMap<(u32, [i64; 3]), DirectSample> = HashMap::new();
     let mut refinement = Refinement::default();
     let mut direct_rays = 0u64;
-    let direct_samples = timer.stage("direct light and adaptive refinement", 0, || {
+    let (direct_samples, full_samples) = timer.stage("direct light and adaptive refinement", 0, || {
         let mut floor = 0.0;
         let mut pass = 0;
         loop {
-            let samples = evaluate_direct(&mesh, &visibility, &direct, &mut cache, &mut direct_rays);
+            let full = evaluate_direct(&mesh, &visibility, &direct, &mut cache, &mut direct_rays);
+            let samples: Vec<[Rgb; 7]> = full.iter().map(|s| s.map(|d| d.occluded)).collect();
             if pass == 0 {
                 let area: f64 = mesh.total_area_m2();
                 let mean: f64 = samples.iter().zip(&mesh.elements).map(|(s, e)| e.area_m2 * luminance(weighted(s))).sum::<f64>() / area.max(f64::MIN_POSITIVE);
@@ -220,7 +221,7 @@ pub fn run(scene: &Scene, settings: &BakeSettings, sensors_in: &[Sensor], thread
             }
             if pass >= settings.refine_passes {
                 refinement.stopped_because = format!("all {pass} refinement passes done");
-                break (samples, direct_rays);
+                break ((samples, full), direct_rays);
             }
             let split: Vec<u32> = (0..mesh.elements.len() as u32)
                 .filter(|&e| {
@@ -236,7 +237,7 @@ pub fn run(scene: &Scene, settings: &BakeSettings, sensors_in: &[Sensor], thread
             refinement.split_per_pass.push(split.len());
             if split.is_empty() {
                 refinement.stopped_because = format!("pass {}: linear interpolation misses no element's direct light by more than {:.0}%", pass + 1, settings.refine_contrast * 100.0);
-                break (samples, direct_rays);
+                break ((samples, full), direct_rays);
             }
             mesh.refine(scene, &split);
             pass += 1;
@@ -246,7 +247,21 @@ pub fn run(scene: &Scene, settings: &BakeSettings, sensors_in: &[Sensor], thread
     if refinement.split_per_pass.last() == Some(&0) {
         skipped.push(format!("refinement: {}", refinement.stopped_because));
     }
-    let direct_illuminance: Vec<Rgb> = direct_samples.iter().map(weighted).collect();
+    // Element averages: the closed-form unshadowed average times the shadowed share the 7
+    // samples see. Exact wherever nothing casts a shadow, whatever the element's size.
+    let direct_illuminance: Vec<Rgb> = (0..mesh.elements.len())
+        .into_par_iter()
+        .map(|i| {
+            let e = &mesh.elements[i];
+            let occluded = weighted(&full_samples[i].map(|s| s.occluded));
+            let unoccluded = luminance(weighted(&full_samples[i].map(|s| s.unoccluded)));
+            if unoccluded <= 0.0 {
+                return occluded;
+            }
+            direct.unoccluded_average(&e.corners, e.normal) * (luminance(occluded) / unoccluded)
+        })
+        .collect();
+    drop(full_samples);
     let n = mesh.elements.len();
 
     let form_factors = timer.stage("form factors", n as u64, || {
@@ -394,9 +409,9 @@ fn evaluate_direct(
     mesh: &Mesh,
     vis: &Visibility,
     direct: &DirectLight,
-    cache: &mut HashMap<(u32, [i64; 3]), Rgb>,
+    cache: &mut HashMap<(u32, [i64; 3]), DirectSample>,
     rays: &mut u64,
-) -> Vec<[Rgb; 7]> {
+) -> Vec<[DirectSample; 7]> {
     let points: Vec<[DVec3; 7]> = (0..mesh.elements.len() as u32).map(|e| mesh.seven_points(e)).collect();
     let mut missing: Vec<(u32, [i64; 3], DVec3)> = Vec::new();
     let mut queued: std::collections::HashSet<(u32, [i64; 3])> = std::collections::HashSet::new();
@@ -409,7 +424,7 @@ fn evaluate_direct(
             }
         }
     }
-    let values: Vec<(Rgb, u64)> = missing
+    let values: Vec<(DirectSample, u64)> = missing
         .par_iter()
         .map(|&(face, key, p)| {
             // Sample a hair inside the face: on an edge shared with an emitter the point form
@@ -419,7 +434,7 @@ fn evaluate_direct(
             let centre = (f.corners[0] + f.corners[1] + f.corners[2]) / 3.0;
             let p = p + (centre - p) * 1e-6;
             let hash = ((face as u64) << 32) ^ (key[0] as u64).wrapping_mul(31) ^ (key[1] as u64).wrapping_mul(1_000_003) ^ (key[2] as u64).wrapping_mul(998_244_353);
-            direct.illuminance(vis, p, mesh.faces[face as usize].normal, hash)
+            direct.sample(vis, p, mesh.faces[face as usize].normal, hash)
         })
         .collect();
     for ((face, key, _), (value, r)) in missing.into_iter().zip(values) {

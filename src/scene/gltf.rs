@@ -90,12 +90,15 @@ pub fn import(path: &Path, options: &ImportOptions) -> Result<Imported> {
         warnings,
         ..
     } = importer;
+    let warnings: Vec<Warning> = warnings;
     if scene.triangles.is_empty() {
         return Err(Error::EmptyScene {
             path: path.to_path_buf(),
         });
     }
     scene.update_bounds();
+    let mut warnings = warnings;
+    remove_duplicates(&mut scene, &mut warnings);
     if !scene.has_light() {
         return Err(Error::NoLight {
             path: path.to_path_buf(),
@@ -603,6 +606,38 @@ impl<'a> Importer<'a> {
             self.warn(&place, format!("{degenerate} degenerate (zero-area) triangles skipped"));
         }
         Ok(())
+    }
+}
+
+/// Drop triangles that repeat another one exactly (same corners, same facing): light would
+/// land on both copies where only one surface exists. Back-to-back pairs (opposite facing)
+/// are two surfaces and stay.
+fn remove_duplicates(scene: &mut Scene, warnings: &mut Vec<Warning>) {
+    let weld = 1e-7 * scene.diagonal().max(f64::MIN_POSITIVE);
+    let key = |p: DVec3| (p / weld).round().as_i64vec3().to_array();
+    let mut seen: HashMap<[[i64; 3]; 3], usize> = HashMap::new();
+    let mut removed: HashMap<(u32, u32), usize> = HashMap::new();
+    let before = scene.triangles.len();
+    let mut kept = Vec::with_capacity(before);
+    for t in scene.triangles.drain(..) {
+        let k = t.positions.map(key);
+        // Rotate so the smallest corner leads: one key per cyclic order (same facing).
+        let lead = (0..3).min_by_key(|&i| k[i]).unwrap_or(0);
+        let canonical = [k[lead], k[(lead + 1) % 3], k[(lead + 2) % 3]];
+        if seen.insert(canonical, kept.len()).is_some() {
+            *removed.entry((t.source.mesh, t.source.primitive)).or_default() += 1;
+            continue;
+        }
+        kept.push(t);
+    }
+    scene.triangles = kept;
+    let mut places: Vec<_> = removed.into_iter().collect();
+    places.sort();
+    for ((mesh, primitive), count) in places {
+        warnings.push(Warning::new(
+            format!("meshes[{mesh}].primitives[{primitive}]"),
+            format!("{count} triangles repeat another triangle exactly (same corners, same facing) and were removed"),
+        ));
     }
 }
 
