@@ -77,7 +77,16 @@ pub fn point_to_polygon(x: DVec3, n: DVec3, polygon: &[DVec3]) -> f64 {
     // own plane (within rounding) must count as unseen, not as the whole hemisphere.
     let scale = polygon.iter().map(|v| (*v - x).length()).fold(0.0, f64::max);
     let lift = 1e-9 * scale;
-    let mut clipped: [DVec3; 8] = [DVec3::ZERO; 8];
+    // Clipping a convex polygon by a plane adds at most one vertex; triangles (the hot path)
+    // stay on the stack.
+    let mut stack_buffer = [DVec3::ZERO; 8];
+    let mut heap_buffer = Vec::new();
+    let clipped: &mut [DVec3] = if polygon.len() < 8 {
+        &mut stack_buffer
+    } else {
+        heap_buffer.resize(polygon.len() + 1, DVec3::ZERO);
+        &mut heap_buffer
+    };
     let mut count = 0;
     let len = polygon.len();
     for k in 0..len {
@@ -85,11 +94,11 @@ pub fn point_to_polygon(x: DVec3, n: DVec3, polygon: &[DVec3]) -> f64 {
         let b = polygon[(k + 1) % len];
         let da = n.dot(a - x) - lift;
         let db = n.dot(b - x) - lift;
-        if da >= 0.0 && count < 8 {
+        if da >= 0.0 {
             clipped[count] = a;
             count += 1;
         }
-        if (da >= 0.0) != (db >= 0.0) && count < 8 {
+        if (da >= 0.0) != (db >= 0.0) {
             let t = da / (da - db);
             clipped[count] = a + (b - a) * t;
             count += 1;

@@ -1,0 +1,132 @@
+#!/usr/bin/env python3
+"""Writes the project's own small scenes (glTF 2.0, embedded buffers) and sensor files.
+
+Run from this folder: python3 make_models.py. Every scene is in metres, +Y up, with one-sided
+surfaces wound counter-clockwise seen from the side that takes part in lighting.
+"""
+import base64
+import json
+import struct
+
+
+def quad(a, b, c, d):
+    """Two triangles of the quad a b c d (counter-clockwise from the front)."""
+    return [(a, b, c), (a, c, d)]
+
+
+def box_inward(lo, hi):
+    """The six inward-facing walls of [lo, hi]: floor, ceiling, x-, x+, z-, z+."""
+    (x0, y0, z0), (x1, y1, z1) = lo, hi
+    p = lambda x, y, z: (x, y, z)
+    return {
+        "floor": quad(p(x0, y0, z0), p(x0, y0, z1), p(x1, y0, z1), p(x1, y0, z0)),
+        "ceiling": quad(p(x0, y1, z0), p(x1, y1, z0), p(x1, y1, z1), p(x0, y1, z1)),
+        "wall_x0": quad(p(x0, y0, z0), p(x0, y1, z0), p(x0, y1, z1), p(x0, y0, z1)),
+        "wall_x1": quad(p(x1, y0, z0), p(x1, y0, z1), p(x1, y1, z1), p(x1, y1, z0)),
+        "wall_z0": quad(p(x0, y0, z0), p(x1, y0, z0), p(x1, y1, z0), p(x0, y1, z0)),
+        "wall_z1": quad(p(x0, y0, z1), p(x0, y1, z1), p(x1, y1, z1), p(x1, y0, z1)),
+    }
+
+
+def box_outward(lo, hi):
+    """The five outward faces of a block standing on the floor (no bottom)."""
+    faces = box_inward(lo, hi)
+    flip = lambda tris: [(a, c, b) for (a, b, c) in tris]
+    return {k: flip(v) for k, v in faces.items() if k != "floor"}
+
+
+def write(path, meshes, materials, lights=None, extras=None):
+    """meshes: list of (name, material index, triangles)."""
+    blob = bytearray()
+    accessors, views, gl_meshes, nodes = [], [], [], []
+    for name, material, tris in meshes:
+        positions = [c for t in tris for v in t for c in v]
+        offset = len(blob)
+        blob += struct.pack("<%df" % len(positions), *positions)
+        views.append({"buffer": 0, "byteOffset": offset, "byteLength": 4 * len(positions), "target": 34962})
+        xs, ys, zs = positions[0::3], positions[1::3], positions[2::3]
+        accessors.append({"bufferView": len(views) - 1, "componentType": 5126, "count": len(positions) // 3,
+                          "type": "VEC3", "min": [min(xs), min(ys), min(zs)], "max": [max(xs), max(ys), max(zs)]})
+        gl_meshes.append({"name": name, "primitives": [{"attributes": {"POSITION": len(accessors) - 1},
+                                                        "material": material, "mode": 4}]})
+        nodes.append({"name": name, "mesh": len(gl_meshes) - 1})
+    doc = {
+        "asset": {"version": "2.0", "generator": "lambert models/make_models.py", "extras": extras or {}},
+        "scene": 0,
+        "scenes": [{"nodes": list(range(len(nodes)))}],
+        "nodes": nodes,
+        "meshes": gl_meshes,
+        "materials": materials,
+        "accessors": accessors,
+        "bufferViews": views,
+        "buffers": [{"byteLength": len(blob),
+                     "uri": "data:application/octet-stream;base64," + base64.b64encode(bytes(blob)).decode()}],
+    }
+    if lights:
+        doc["extensionsUsed"] = ["KHR_lights_punctual"]
+        doc["extensions"] = {"KHR_lights_punctual": {"lights": [l for l, _ in lights]}}
+        for i, (_, position) in enumerate(lights):
+            doc["nodes"].append({"name": "light%d" % i, "translation": position,
+                                 "extensions": {"KHR_lights_punctual": {"light": i}}})
+            doc["scenes"][0]["nodes"].append(len(doc["nodes"]) - 1)
+    if any("KHR_materials_emissive_strength" in m.get("extensions", {}) for m in materials):
+        doc.setdefault("extensionsUsed", []).append("KHR_materials_emissive_strength")
+    with open(path, "w") as f:
+        json.dump(doc, f, indent=1)
+
+
+def diffuse(name, rho, emission=None, strength=None):
+    m = {"name": name, "pbrMetallicRoughness": {"baseColorFactor": [rho, rho, rho, 1.0],
+                                                "metallicFactor": 0.0, "roughnessFactor": 1.0}}
+    if emission is not None:
+        m["emissiveFactor"] = [1.0, 1.0, 1.0]
+        m["extensions"] = {"KHR_materials_emissive_strength": {"emissiveStrength": emission}}
+    return m
+
+
+def closed_box():
+    # 1 m cube, reflectance 0.5, a 0.4 x 0.4 m luminous panel of 1000 cd/m2 just under the ceiling.
+    faces = box_inward((0, 0, 0), (1, 1, 1))
+    y = 0.999
+    panel = quad((0.3, y, 0.3), (0.7, y, 0.3), (0.7, y, 0.7), (0.3, y, 0.7))
+    meshes = [(k, 0, v) for k, v in faces.items()] + [("panel", 1, panel)]
+    write("closed_box.gltf", meshes, [diffuse("wall", 0.5), diffuse("panel", 0.0, emission=1000.0)],
+          extras={"title": "closed 1 m cube, reflectance 0.5, 0.4 x 0.4 m panel of 1000 cd/m2"})
+
+
+def two_plates():
+    # Unit squares 1 m apart facing each other; the upper one emits 1 cd/m2, both black.
+    # Illuminance averaged over the lower plate: E = pi L F = pi * 0.199825 lux (Howell C-11).
+    lower = quad((0, 0, 0), (0, 0, 1), (1, 0, 1), (1, 0, 0))
+    upper = quad((0, 1, 0), (1, 1, 0), (1, 1, 1), (0, 1, 1))
+    write("two_plates.gltf", [("lower", 0, lower), ("upper", 1, upper)],
+          [diffuse("receiver", 0.0), diffuse("emitter", 0.0, emission=1.0)],
+          extras={"title": "two facing unit plates 1 m apart; F = 0.199825"})
+
+
+def simple_room():
+    # A 5 x 3 x 4 m room with a table and a 300 cd point light under the ceiling centre.
+    faces = box_inward((0, 0, 0), (5, 3, 4))
+    table = box_outward((1.7, 0, 1.6), (3.3, 0.75, 2.4))
+    materials = [diffuse("floor", 0.3), diffuse("ceiling", 0.8), diffuse("wall", 0.6), diffuse("table", 0.4)]
+    meshes = [("floor", 0, faces["floor"]), ("ceiling", 1, faces["ceiling"])]
+    meshes += [(k, 2, faces[k]) for k in ("wall_x0", "wall_x1", "wall_z0", "wall_z1")]
+    meshes += [("table_" + k, 3, v) for k, v in table.items()]
+    lights = [({"type": "point", "name": "pendant", "intensity": 300.0, "color": [1.0, 1.0, 1.0]}, [2.5, 2.9, 2.0])]
+    write("simple_room.gltf", meshes, materials, lights,
+          extras={"title": "5 x 3 x 4 m room, table, 300 cd point light at (2.5, 2.9, 2.0)"})
+    # Work-plane sensors at 0.8 m facing up, a 0.5 m grid inset 0.5 m from the walls.
+    with open("simple_room.pts", "w") as f:
+        f.write("# x y z dx dy dz: work plane at 0.8 m, facing up\n")
+        for i in range(9):
+            for k in range(7):
+                x, z = 0.5 + 0.5 * i, 0.5 + 0.5 * k
+                if 1.7 <= x <= 3.3 and 1.6 <= z <= 2.4:
+                    continue  # inside the table
+                f.write("%.2f 0.80 %.2f 0 1 0\n" % (x, z))
+
+
+if __name__ == "__main__":
+    closed_box()
+    two_plates()
+    simple_room()

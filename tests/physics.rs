@@ -1,0 +1,209 @@
+//! Physics of the whole bake against known answers: closure and reciprocity, the furnace test,
+//! the CIE 171:2006 test 5.8 closed form for inter-reflection, solver agreement and energy
+//! balance. Each test says where its reference comes from.
+
+mod common;
+use common::*;
+use lambert::light::Light;
+use lambert::math::{luminance, DVec3, Rgb};
+use lambert::pipeline::{run, Bake, BakeSettings, Quality, Silent};
+use lambert::solve::SolverKind;
+use std::f64::consts::PI;
+
+fn bake(scene: &lambert::Scene, quality: Quality, solver: SolverKind, tolerance: f64) -> Bake {
+    let mut settings = BakeSettings::preset(quality);
+    settings.solver = solver;
+    settings.solve.tolerance = tolerance;
+    run(scene, &settings, &[], 0, &Silent).expect("bake")
+}
+
+/// Wall of an element in `uniform_box`: its normal picks the wall.
+fn wall_of(n: DVec3) -> usize {
+    let a = n.abs();
+    let axis = if a.x > a.y && a.x > a.z { 0 } else if a.y > a.z { 1 } else { 2 };
+    2 * axis + (n[axis] < 0.0) as usize
+}
+
+#[test]
+fn closed_box_rows_sum_to_one_and_pairs_are_reciprocal() {
+    // Closure: in a closed room every row of F sums to 1. Reciprocity: A_i F_ij = A_j F_ji.
+    // Wall to wall, the cube's factors are Howell's: opposite 0.199825 (C-11), adjacent
+    // 0.200044 (C-14).
+    let scene = uniform_box(1.0, 0.5, 0.0);
+    let mut scene = scene;
+    scene.materials[0].emission = Rgb::splat(1.0);
+    let b = bake(&scene, Quality::Medium, SolverKind::GaussSeidel, 1e-6);
+    let f = &b.form_factors.matrix;
+    let areas: Vec<f64> = b.mesh.elements.iter().map(|e| e.area_m2).collect();
+    let mut wall_flux = [[0.0f64; 6]; 6];
+    let mut wall_area = [0.0f64; 6];
+    for (i, row) in f.outer_iterator().enumerate() {
+        let sum: f64 = row.data().iter().map(|&v| v as f64).sum();
+        assert!((sum - 1.0).abs() < 0.01, "row {i} sums to {sum}");
+        let wi = wall_of(b.mesh.elements[i].normal);
+        wall_area[wi] += areas[i];
+        for (j, &v) in row.iter() {
+            wall_flux[wi][wall_of(b.mesh.elements[j].normal)] += areas[i] * v as f64;
+            let back = f.get(j, i).copied().unwrap_or(0.0) as f64;
+            let (aij, aji) = (areas[i] * v as f64, areas[j] * back);
+            assert!((aij - aji).abs() <= 0.01 * aij.max(aji), "A_i F_ij {aij} vs A_j F_ji {aji}");
+        }
+    }
+    for wi in 0..6 {
+        for wj in 0..6 {
+            let factor = wall_flux[wi][wj] / wall_area[wi];
+            let expected = if wi == wj {
+                0.0
+            } else if wi / 2 == wj / 2 {
+                0.199825
+            } else {
+                0.200044
+            };
+            assert!((factor - expected).abs() < 0.01 * 0.2, "F(wall {wi} -> wall {wj}) = {factor}, expected {expected}");
+        }
+    }
+}
+
+#[test]
+fn furnace_radiosity_is_one_everywhere() {
+    // Closed box, reflectance 0.5, emission 0.5: L = 0.5 + 0.5 * 1 = 1 at every element
+    // (the furnace test), with either solver.
+    let scene = uniform_box(2.0, 0.5, 0.5);
+    for solver in [SolverKind::GaussSeidel, SolverKind::Progressive] {
+        let b = bake(&scene, Quality::Draft, solver, 1e-6);
+        for (e, x) in b.mesh.elements.iter().zip(&b.solution.reflected) {
+            let l = e.emission + *x;
+            for c in l.to_array() {
+                assert!((c - 1.0).abs() < 0.01, "{solver:?}: L = {c}");
+            }
+        }
+        // The baked vertices say the same.
+        for g in &b.baked.groups {
+            for l in &g.luminance {
+                assert!((l[0] - 1.0).abs() < 0.01, "{solver:?}: vertex L = {l:?}");
+            }
+        }
+    }
+}
+
+/// A 4 m cube, reflectance rho, an isotropic point source of `flux` lm at its centre.
+fn cie_5_8_cube(rho: f64, flux: f64) -> lambert::Scene {
+    let mut scene = uniform_box(4.0, rho, 0.0);
+    scene.lights.push(Light::Point {
+        position: DVec3::splat(2.0),
+        intensity_cd: Rgb::splat(flux / (4.0 * PI)),
+    });
+    scene
+}
+
+#[test]
+fn cie_171_test_5_8_average_illuminance() {
+    // CIE 171:2006 test 5.8: closed 4 m cube, isotropic 10 000 lm source at its centre,
+    // uniform reflectance rho. Every bounce lands somewhere, so the area-average total
+    // illuminance is exactly Phi / (S (1 - rho)), S = 96 m2.
+    for rho in [0.2, 0.5, 0.8] {
+        let b = bake(&cie_5_8_cube(rho, 10_000.0), Quality::Draft, SolverKind::GaussSeidel, 1e-7);
+        let (mut area, mut flux) = (0.0, 0.0);
+        for (i, e) in b.mesh.elements.iter().enumerate() {
+            area += e.area_m2;
+            flux += e.area_m2 * luminance(b.direct_illuminance[i] + b.indirect_illuminance[i]);
+        }
+        let expected = 10_000.0 / (96.0 * (1.0 - rho));
+        assert!(rel(flux / area, expected) < 0.005, "rho {rho}: {} vs {expected}", flux / area);
+        // The baked file's summary integrates the same light.
+        assert!(rel(b.report.illuminance.mean_lux, expected) < 0.01, "rho {rho}: baked mean {}", b.report.illuminance.mean_lux);
+    }
+}
+
+#[test]
+fn point_light_direct_illuminance_is_inverse_square() {
+    // Directly under an isotropic point source of I cd at height h: E = I / h^2.
+    let b = bake(&cie_5_8_cube(0.0, 4.0 * PI * 100.0), Quality::Draft, SolverKind::GaussSeidel, 1e-6);
+    let sensors = [lambert::sensors::Sensor {
+        position: DVec3::new(2.0, 0.0, 2.0),
+        direction: DVec3::Y,
+    }];
+    let (readings, _) = lambert::sensors::gather(&sensors, &b.mesh, &b.visibility, &b.direct, &b.solution.reflected, 1024, 1);
+    assert!(rel(readings[0].illuminance_lux, 100.0 / 4.0) < 1e-9, "{:?}", readings[0]);
+}
+
+#[test]
+fn solvers_agree_on_the_cornell_box() {
+    // Gauss-Seidel and progressive refinement solve the same system: run both well below the
+    // default tolerance 1e-4 and they must agree within it (area-weighted relative L1).
+    let imported = lambert::import(std::path::Path::new("../shared/models/cornell-box/cornell_box.gltf"), &Default::default()).expect("shared Cornell box");
+    let gs = bake(&imported.scene, Quality::Draft, SolverKind::GaussSeidel, 1e-7);
+    let pr = bake(&imported.scene, Quality::Draft, SolverKind::Progressive, 1e-7);
+    assert!(gs.solution.converged && pr.solution.converged);
+    let (mut diff, mut norm) = (0.0, 0.0);
+    for (i, e) in gs.mesh.elements.iter().enumerate() {
+        let (a, b) = (gs.solution.reflected[i], pr.solution.reflected[i]);
+        diff += e.area_m2 * (a - b).abs().element_sum();
+        norm += e.area_m2 * a.abs().element_sum();
+    }
+    assert!(diff / norm < 1e-4, "relative difference {}", diff / norm);
+    // The residual history falls and ends at the reported residual.
+    let h = &gs.solution.history;
+    assert!(h.windows(2).all(|w| w[1].residual <= w[0].residual * 1.0001));
+    assert_eq!(h.last().unwrap().residual, gs.solution.residual);
+}
+
+#[test]
+fn energy_balance_holds() {
+    // Emitted = absorbed + escaped (+ lost on backs of one-sided surfaces), within 0.5%: an
+    // open box (the shared Cornell box, its front is open), a closed box with a point light and
+    // a spot light.
+    let imported = lambert::import(std::path::Path::new("../shared/models/cornell-box/cornell_box.gltf"), &Default::default()).expect("shared Cornell box");
+    let mut scenes = vec![("cornell", imported.scene)];
+    scenes.push(("cube with point", cie_5_8_cube(0.6, 1000.0)));
+    let mut spot = uniform_box(3.0, 0.7, 0.0);
+    spot.lights.push(Light::Spot {
+        position: DVec3::new(1.5, 2.9, 1.5),
+        direction: DVec3::new(0.3, -1.0, 0.1).normalize(),
+        intensity_cd: Rgb::new(500.0, 400.0, 300.0),
+        inner_cone: 0.3,
+        outer_cone: 0.6,
+    });
+    scenes.push(("cube with spot", spot));
+    for (name, scene) in scenes {
+        for quality in [Quality::Draft, Quality::Medium] {
+            let b = bake(&scene, quality, SolverKind::GaussSeidel, 1e-6);
+            let e = &b.report.energy;
+            assert!(e.relative_error < 0.005, "{name} {quality:?}: {e:?}");
+            assert!(e.emitted_lm > 0.0 && e.absorbed_lm > 0.0);
+        }
+    }
+}
+
+#[test]
+fn refinement_follows_shadows_not_smooth_light() {
+    // A block under a point light: elements split along its shadow on the floor, and the
+    // smoothly lit floor far from it stays coarse.
+    let mut b = Builder::default();
+    let wall = b.material(material("wall", 0.5, 0.0, false));
+    b.closed_box(DVec3::ZERO, DVec3::new(6.0, 3.0, 6.0), [wall; 6]);
+    let block = b.material(material("block", 0.5, 0.0, false));
+    let (lo, hi) = (DVec3::new(2.5, 0.0, 2.5), DVec3::new(3.5, 1.0, 3.5));
+    // Top of the block, facing up.
+    b.quad(DVec3::new(lo.x, hi.y, lo.z), DVec3::new(lo.x, hi.y, hi.z), DVec3::new(hi.x, hi.y, hi.z), DVec3::new(hi.x, hi.y, lo.z), block);
+    b.light(Light::Point {
+        position: DVec3::new(3.0, 2.8, 3.0),
+        intensity_cd: Rgb::splat(100.0),
+    });
+    let scene = b.build();
+    let bk = bake(&scene, Quality::Medium, SolverKind::GaussSeidel, 1e-4);
+    let floor: Vec<&lambert::mesh::Element> = bk.mesh.elements.iter().filter(|e| e.normal.y > 0.9 && e.centroid.y < 0.01).collect();
+    let near_shadow_edge = |e: &&lambert::mesh::Element| {
+        // The shadow of the block's edge x = 2.5 on the floor: from the light at height 2.8
+        // through height 1.0 it falls at 3.0 - 0.5 * 2.8 / 1.8 = 2.222.
+        (e.centroid.x - 2.222).abs() < 0.2 && (e.centroid.z - 3.0).abs() < 0.5
+    };
+    let far_corner = |e: &&lambert::mesh::Element| e.centroid.x > 5.0 && e.centroid.z > 5.0;
+    let mean_area = |f: &dyn Fn(&&lambert::mesh::Element) -> bool| {
+        let v: Vec<f64> = floor.iter().filter(|e| f(e)).map(|e| e.area_m2).collect();
+        v.iter().sum::<f64>() / v.len().max(1) as f64
+    };
+    let (edge, corner) = (mean_area(&near_shadow_edge), mean_area(&far_corner));
+    assert!(edge > 0.0 && corner > 0.0);
+    assert!(edge * 8.0 < corner, "elements at the shadow edge {edge} m2, in the far corner {corner} m2");
+}
