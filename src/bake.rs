@@ -51,7 +51,11 @@ struct Accumulator {
 }
 
 /// Build the baked mesh.
-pub fn bake(mesh: &Mesh, material_of_face: &dyn Fn(u32) -> MaterialId, light: &ElementLight) -> Baked {
+pub fn bake(
+    mesh: &Mesh,
+    material_of_face: &dyn Fn(u32) -> MaterialId,
+    light: &ElementLight,
+) -> Baked {
     let region_of = |e: &crate::mesh::Element| mesh.faces[e.face as usize].region;
     // Every element corner, per region: the candidates for T-junction points.
     let mut corners: HashSet<(u32, [i64; 3])> = HashSet::with_capacity(mesh.elements.len() * 2);
@@ -89,9 +93,18 @@ pub fn bake(mesh: &Mesh, material_of_face: &dyn Fn(u32) -> MaterialId, light: &E
         let indirect = light.indirect[ei];
         let contribution = |direct_rgb: Rgb| {
             let e_total = direct_rgb + indirect;
-            (e.emission + e.reflectance * e_total / std::f64::consts::PI, luminance(e_total))
+            (
+                e.emission + e.reflectance * e_total / std::f64::consts::PI,
+                luminance(e_total),
+            )
         };
-        let vertex = |p: DVec3, key: Option<(u32, [i64; 3])>, sample: Option<usize>, out: &mut BakedGroup, acc: &mut Vec<Accumulator>, vertex_of: &mut HashMap<(u32, [i64; 3]), u32>| -> u32 {
+        let vertex = |p: DVec3,
+                      key: Option<(u32, [i64; 3])>,
+                      sample: Option<usize>,
+                      out: &mut BakedGroup,
+                      acc: &mut Vec<Accumulator>,
+                      vertex_of: &mut HashMap<(u32, [i64; 3]), u32>|
+         -> u32 {
             let index = match key {
                 Some(key) => *vertex_of.entry(key).or_insert_with(|| {
                     out.positions.push(p.as_vec3().to_array());
@@ -118,15 +131,33 @@ pub fn bake(mesh: &Mesh, material_of_face: &dyn Fn(u32) -> MaterialId, light: &E
             .iter()
             .map(|&(p, sample)| {
                 let key = (region, mesh.weld_key(p));
-                vertex(p, Some(key), sample, &mut out[g], &mut acc[g], &mut vertex_of[g])
+                vertex(
+                    p,
+                    Some(key),
+                    sample,
+                    &mut out[g],
+                    &mut acc[g],
+                    &mut vertex_of[g],
+                )
             })
             .collect();
         if indices.len() == 3 {
             out[g].indices.extend_from_slice(&indices);
         } else {
-            let centre = vertex(e.centroid, None, Some(6), &mut out[g], &mut acc[g], &mut vertex_of[g]);
+            let centre = vertex(
+                e.centroid,
+                None,
+                Some(6),
+                &mut out[g],
+                &mut acc[g],
+                &mut vertex_of[g],
+            );
             for k in 0..indices.len() {
-                out[g].indices.extend_from_slice(&[centre, indices[k], indices[(k + 1) % indices.len()]]);
+                out[g].indices.extend_from_slice(&[
+                    centre,
+                    indices[k],
+                    indices[(k + 1) % indices.len()],
+                ]);
             }
         }
     }
@@ -140,7 +171,9 @@ pub fn bake(mesh: &Mesh, material_of_face: &dyn Fn(u32) -> MaterialId, light: &E
             let w = a.weight.max(f64::MIN_POSITIVE);
             group.luminance.push((a.luminance / w).as_vec3().to_array());
             group.illuminance.push((a.illuminance / w) as f32);
-            group.normals.push(a.normal.normalize_or_zero().as_vec3().to_array());
+            group
+                .normals
+                .push(a.normal.normalize_or_zero().as_vec3().to_array());
         }
     }
     Baked { groups: out }
@@ -181,12 +214,17 @@ pub struct IlluminanceSummary {
 }
 
 /// Summary of one group's `_ILLUMINANCE`.
-pub fn summarise(positions: &[[f32; 3]], illuminance: &[f32], indices: &[u32]) -> IlluminanceSummary {
+pub fn summarise(
+    positions: &[[f32; 3]],
+    illuminance: &[f32],
+    indices: &[u32],
+) -> IlluminanceSummary {
     let mut area = 0.0;
     let mut integral = 0.0;
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for t in indices.chunks_exact(3) {
-        let p: [DVec3; 3] = [0, 1, 2].map(|k| DVec3::from(positions[t[k] as usize].map(|c| c as f64)));
+        let p: [DVec3; 3] =
+            [0, 1, 2].map(|k| DVec3::from(positions[t[k] as usize].map(|c| c as f64)));
         let a = crate::math::triangle_area(p[0], p[1], p[2]);
         let e: [f64; 3] = [0, 1, 2].map(|k| illuminance[t[k] as usize] as f64);
         area += a;
@@ -218,7 +256,11 @@ pub fn display_colors(baked: &Baked) -> (Vec<Vec<[f32; 3]>>, f64) {
             count += 1;
         }
     }
-    let log_average = if count > 0 { (log_sum / count as f64).exp() } else { 1.0 };
+    let log_average = if count > 0 {
+        (log_sum / count as f64).exp()
+    } else {
+        1.0
+    };
     let scale = 0.18 / log_average.max(1e-9);
     let colors = baked
         .groups
@@ -226,10 +268,12 @@ pub fn display_colors(baked: &Baked) -> (Vec<Vec<[f32; 3]>>, f64) {
         .map(|g| {
             g.luminance
                 .iter()
-                .map(|l| l.map(|c| {
-                    let v = c as f64 * scale;
-                    (v / (1.0 + v)).clamp(0.0, 1.0) as f32
-                }))
+                .map(|l| {
+                    l.map(|c| {
+                        let v = c as f64 * scale;
+                        (v / (1.0 + v)).clamp(0.0, 1.0) as f32
+                    })
+                })
                 .collect()
         })
         .collect();

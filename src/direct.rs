@@ -8,9 +8,9 @@
 //! shadow rays for the group: the cost per receiver grows with the log of the emitter count, not
 //! the count.
 
+use crate::form_factor::point_to_polygon;
 use crate::light::Light;
 use crate::math::{barycentric_point, hash_offset, r2_point, triangle_sample, DVec3, Rgb};
-use crate::form_factor::point_to_polygon;
 use crate::mesh::Mesh;
 use crate::visibility::Visibility;
 use std::f64::consts::PI;
@@ -157,7 +157,13 @@ impl DirectLight {
         });
         if end - start > 1 {
             let ext = hi - lo;
-            let axis = if ext.x >= ext.y && ext.x >= ext.z { 0 } else if ext.y >= ext.z { 1 } else { 2 };
+            let axis = if ext.x >= ext.y && ext.x >= ext.z {
+                0
+            } else if ext.y >= ext.z {
+                1
+            } else {
+                2
+            };
             let emitters = &self.emitters;
             slice.sort_unstable_by(|&a, &b| {
                 emitters[a as usize].centroid[axis].total_cmp(&emitters[b as usize].centroid[axis])
@@ -236,12 +242,18 @@ impl DirectLight {
         let mut total = Rgb::ZERO;
         for light in &self.lights {
             match *light {
-                Light::Point { position, intensity_cd } => {
+                Light::Point {
+                    position,
+                    intensity_cd,
+                } => {
                     if n.dot(position - centroid) > 0.0 && area > 0.0 {
                         total += intensity_cd * (triangle_solid_angle(position, corners) / area);
                     }
                 }
-                Light::Directional { direction, illuminance_lux } => {
+                Light::Directional {
+                    direction,
+                    illuminance_lux,
+                } => {
                     total += illuminance_lux * n.dot(-direction).max(0.0);
                 }
                 Light::Spot { .. } => {
@@ -257,14 +269,18 @@ impl DirectLight {
         if self.nodes.is_empty() {
             return total;
         }
-        let radius = corners.iter().map(|c| (*c - centroid).length()).fold(0.0, f64::max);
+        let radius = corners
+            .iter()
+            .map(|c| (*c - centroid).length())
+            .fold(0.0, f64::max);
         let mut stack = vec![0u32];
         while let Some(node) = stack.pop() {
             let nd = &self.nodes[node as usize];
             let distance = (nd.centre - centroid).length();
             if nd.left == u32::MAX {
                 let em = &self.emitters[self.order[nd.start as usize] as usize];
-                let separation = (em.centroid - centroid).length() / (radius + nd.radius).max(f64::MIN_POSITIVE);
+                let separation =
+                    (em.centroid - centroid).length() / (radius + nd.radius).max(f64::MIN_POSITIVE);
                 let level = if separation > 3.0 {
                     1
                 } else if separation > 1.5 {
@@ -272,14 +288,16 @@ impl DirectLight {
                 } else {
                     3
                 };
-                let f = crate::form_factor::area_to_polygon(corners, n, &em.corners, em.normal, level);
+                let f =
+                    crate::form_factor::area_to_polygon(corners, n, &em.corners, em.normal, level);
                 total += em.luminance * (PI * f);
             } else if distance > self.settings.far_factor * (nd.radius + radius) {
                 for &e in &self.order[nd.start as usize..nd.end as usize] {
                     let em = &self.emitters[e as usize];
                     let d = em.centroid - centroid;
                     let r2 = d.length_squared();
-                    let kernel = n.dot(d).max(0.0) * (-em.normal.dot(d)).max(0.0) / (r2 * r2).max(f64::MIN_POSITIVE);
+                    let kernel = n.dot(d).max(0.0) * (-em.normal.dot(d)).max(0.0)
+                        / (r2 * r2).max(f64::MIN_POSITIVE);
                     total += em.luminance * (em.area_m2 * kernel);
                 }
             } else {
@@ -291,7 +309,15 @@ impl DirectLight {
     }
 
     /// One emitter by its exact form factor and kernel-weighted shadow rays.
-    fn exact(&self, vis: &Visibility, x: DVec3, n: DVec3, origin: DVec3, e: u32, key: u64) -> (DirectSample, u64) {
+    fn exact(
+        &self,
+        vis: &Visibility,
+        x: DVec3,
+        n: DVec3,
+        origin: DVec3,
+        e: u32,
+        key: u64,
+    ) -> (DirectSample, u64) {
         let em = &self.emitters[e as usize];
         if !crate::form_factor::in_front(em.normal, em.centroid, x, &em.corners) {
             return (DirectSample::default(), 0); // behind the emitter: it sends nothing this way
@@ -307,7 +333,8 @@ impl DirectLight {
             self.settings.emitter_rays
         }
         .max(1);
-        let rotation = hash_offset(self.settings.seed ^ key.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ e as u64);
+        let rotation =
+            hash_offset(self.settings.seed ^ key.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ e as u64);
         let (mut visible, mut weight, mut open) = (0.0, 0.0, 0u32);
         for k in 0..count {
             let (a, b) = r2_point(k, rotation);
@@ -315,7 +342,8 @@ impl DirectLight {
             let y = barycentric_point(&em.corners, u, v);
             let d = y - x;
             let r2 = d.length_squared();
-            let w = n.dot(d).max(0.0) * (-em.normal.dot(d)).max(0.0) / (r2 * r2).max(f64::MIN_POSITIVE);
+            let w =
+                n.dot(d).max(0.0) * (-em.normal.dot(d)).max(0.0) / (r2 * r2).max(f64::MIN_POSITIVE);
             let unblocked = !vis.occluded(origin, vis.offset(y, em.normal));
             weight += w;
             if unblocked {
@@ -341,7 +369,15 @@ impl DirectLight {
     /// A far group of emitters as point sources, with shadow rays toward members chosen in
     /// proportion to their contribution (so a member hidden behind another, like the inside of
     /// a closed lamp bulb, weighs only what it would give).
-    fn group(&self, vis: &Visibility, x: DVec3, n: DVec3, origin: DVec3, nd: &TreeNode, key: u64) -> (DirectSample, u64) {
+    fn group(
+        &self,
+        vis: &Visibility,
+        x: DVec3,
+        n: DVec3,
+        origin: DVec3,
+        nd: &TreeNode,
+        key: u64,
+    ) -> (DirectSample, u64) {
         let members = &self.order[nd.start as usize..nd.end as usize];
         let mut sum = Rgb::ZERO;
         let mut cumulative: Vec<f64> = Vec::with_capacity(members.len());
@@ -350,7 +386,8 @@ impl DirectLight {
             let em = &self.emitters[e as usize];
             let d = em.centroid - x;
             let r2 = d.length_squared();
-            let kernel = n.dot(d).max(0.0) * (-em.normal.dot(d)).max(0.0) / (r2 * r2).max(f64::MIN_POSITIVE);
+            let kernel =
+                n.dot(d).max(0.0) * (-em.normal.dot(d)).max(0.0) / (r2 * r2).max(f64::MIN_POSITIVE);
             let contribution = em.luminance * (em.area_m2 * kernel);
             sum += contribution;
             running += contribution.x + contribution.y + contribution.z;
@@ -365,7 +402,9 @@ impl DirectLight {
         for k in 0..count {
             let (a, b) = r2_point(k, rotation);
             let target = a * running;
-            let m = cumulative.partition_point(|&c| c < target).min(members.len() - 1);
+            let m = cumulative
+                .partition_point(|&c| c < target)
+                .min(members.len() - 1);
             let em = &self.emitters[members[m] as usize];
             let (u, v) = triangle_sample(b, (a * 7.0 + b * 3.0).fract());
             let y = barycentric_point(&em.corners, u, v);
@@ -384,6 +423,9 @@ impl DirectLight {
 
     /// Luminous flux the emissive patches emit, lm per channel (`Phi = pi L A`).
     pub fn emitter_flux(&self) -> Rgb {
-        self.emitters.iter().map(|e| e.luminance * (PI * e.area_m2)).sum()
+        self.emitters
+            .iter()
+            .map(|e| e.luminance * (PI * e.area_m2))
+            .sum()
     }
 }

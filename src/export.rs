@@ -18,7 +18,13 @@ use std::path::{Path, PathBuf};
 ///
 /// # Errors
 /// The output cannot be written; nothing is left at `path` then.
-pub fn write(path: &Path, scene: &Scene, baked: &Baked, colors: &[Vec<[f32; 3]>], extras: Value) -> Result<()> {
+pub fn write(
+    path: &Path,
+    scene: &Scene,
+    baked: &Baked,
+    colors: &[Vec<[f32; 3]>],
+    extras: Value,
+) -> Result<()> {
     let binary = path
         .extension()
         .map(|e| e.eq_ignore_ascii_case("glb"))
@@ -28,7 +34,13 @@ pub fn write(path: &Path, scene: &Scene, baked: &Baked, colors: &[Vec<[f32; 3]>]
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "baked.bin".into());
-    let (document, buffer) = document(scene, baked, colors, extras, if binary { None } else { Some(&bin_uri) });
+    let (document, buffer) = document(
+        scene,
+        baked,
+        colors,
+        extras,
+        if binary { None } else { Some(&bin_uri) },
+    );
     let json = serde_json::to_vec(&document).map_err(|e| Error::Io {
         path: path.to_path_buf(),
         source: std::io::Error::other(e),
@@ -99,7 +111,9 @@ impl Builder {
         }
         let offset = self.buffer.len();
         self.buffer.extend_from_slice(bytes);
-        self.views.push(json!({"buffer": 0, "byteOffset": offset, "byteLength": bytes.len(), "target": target}));
+        self.views.push(
+            json!({"buffer": 0, "byteOffset": offset, "byteLength": bytes.len(), "target": target}),
+        );
         self.views.len() - 1
     }
 
@@ -132,7 +146,13 @@ impl Builder {
     }
 }
 
-fn document(scene: &Scene, baked: &Baked, colors: &[Vec<[f32; 3]>], extras: Value, bin_uri: Option<&str>) -> (Value, Vec<u8>) {
+fn document(
+    scene: &Scene,
+    baked: &Baked,
+    colors: &[Vec<[f32; 3]>],
+    extras: Value,
+    bin_uri: Option<&str>,
+) -> (Value, Vec<u8>) {
     let mut b = Builder {
         buffer: Vec::new(),
         views: Vec::new(),

@@ -75,7 +75,10 @@ pub struct FormFactorStats {
 pub fn point_to_polygon(x: DVec3, n: DVec3, polygon: &[DVec3]) -> f64 {
     // Clip against a plane a hair above the tangent plane: a polygon lying in the receiver's
     // own plane (within rounding) must count as unseen, not as the whole hemisphere.
-    let scale = polygon.iter().map(|v| (*v - x).length()).fold(0.0, f64::max);
+    let scale = polygon
+        .iter()
+        .map(|v| (*v - x).length())
+        .fold(0.0, f64::max);
     let lift = 1e-9 * scale;
     // Clipping a convex polygon by a plane adds at most one vertex; triangles (the hot path)
     // stay on the stack.
@@ -125,7 +128,13 @@ pub fn point_to_polygon(x: DVec3, n: DVec3, polygon: &[DVec3]) -> f64 {
 /// Area-to-polygon form factor from triangle `receiver` (unit normal `n`) to the convex
 /// polygon `source` facing it, by the midpoint rule over `4^level` equal sub-triangles of the
 /// receiver with the exact inner integral. Points behind the source's front see nothing.
-pub fn area_to_polygon(receiver: &[DVec3; 3], n: DVec3, source: &[DVec3], source_normal: DVec3, level: u32) -> f64 {
+pub fn area_to_polygon(
+    receiver: &[DVec3; 3],
+    n: DVec3,
+    source: &[DVec3],
+    source_normal: DVec3,
+    level: u32,
+) -> f64 {
     let mut points = Vec::with_capacity(1 << (2 * level));
     subtriangle_centroids(receiver, level, &mut points);
     let mean: f64 = points
@@ -146,7 +155,10 @@ pub fn area_to_polygon(receiver: &[DVec3; 3], n: DVec3, source: &[DVec3], source
 /// more than rounding: a point in the plane sees none of it.
 #[inline]
 pub fn in_front(n: DVec3, origin: DVec3, x: DVec3, polygon: &[DVec3]) -> bool {
-    let scale = polygon.iter().map(|v| (*v - x).length()).fold(0.0, f64::max);
+    let scale = polygon
+        .iter()
+        .map(|v| (*v - x).length())
+        .fold(0.0, f64::max);
     n.dot(x - origin) > 1e-9 * scale
 }
 
@@ -156,7 +168,11 @@ pub fn subtriangle_centroids(t: &[DVec3; 3], level: u32, out: &mut Vec<DVec3>) {
         out.push((t[0] + t[1] + t[2]) / 3.0);
         return;
     }
-    let (ab, bc, ca) = ((t[0] + t[1]) * 0.5, (t[1] + t[2]) * 0.5, (t[2] + t[0]) * 0.5);
+    let (ab, bc, ca) = (
+        (t[0] + t[1]) * 0.5,
+        (t[1] + t[2]) * 0.5,
+        (t[2] + t[0]) * 0.5,
+    );
     for child in [[t[0], ab, ca], [ab, t[1], bc], [ca, bc, t[2]], [bc, ca, ab]] {
         subtriangle_centroids(&child, level - 1, out);
     }
@@ -170,9 +186,10 @@ pub fn is_convex(mesh: &Mesh, triangles: &[[DVec3; 3]], diagonal: f64) -> bool {
     }
     let tolerance = 1e-7 * diagonal;
     mesh.faces.iter().all(|f| {
-        triangles
-            .iter()
-            .all(|t| t.iter().all(|&v| f.normal.dot(v - f.corners[0]) >= -tolerance))
+        triangles.iter().all(|t| {
+            t.iter()
+                .all(|&v| f.normal.dot(v - f.corners[0]) >= -tolerance)
+        })
     })
 }
 
@@ -248,11 +265,23 @@ struct Row {
     visibility_rays: u64,
 }
 
-fn element_row(mesh: &Mesh, vis: &Visibility, radii: &[f64], i: u32, settings: &FormFactorSettings, convex: bool) -> Row {
+fn element_row(
+    mesh: &Mesh,
+    vis: &Visibility,
+    radii: &[f64],
+    i: u32,
+    settings: &FormFactorSettings,
+    convex: bool,
+) -> Row {
     let e = &mesh.elements[i as usize];
     // Emitters get more rays: their rows decide where the emitted flux is lost (open sides,
     // backs of one-sided surfaces), and they are few.
-    let rays = settings.rays_per_element.max(1) * if e.emission.max_element() > 0.0 { EMITTER_RAY_FACTOR } else { 1 };
+    let rays = settings.rays_per_element.max(1)
+        * if e.emission.max_element() > 0.0 {
+            EMITTER_RAY_FACTOR
+        } else {
+            1
+        };
     let direction_rotation = hash_offset(settings.seed ^ (i as u64).wrapping_mul(0x9E37_79B9));
     let mut hits: Vec<u32> = Vec::with_capacity(rays as usize);
     let (mut escaped, mut back) = (0u32, 0u32);
@@ -374,7 +403,8 @@ fn fractional_visibility(
         let y = crate::math::barycentric_point(&ej.corners, u, v);
         let d = y - x;
         let r2 = d.length_squared();
-        let w = (ei.normal.dot(d).max(0.0) * (-ej.normal.dot(d)).max(0.0)) / (r2 * r2).max(f64::MIN_POSITIVE);
+        let w = (ei.normal.dot(d).max(0.0) * (-ej.normal.dot(d)).max(0.0))
+            / (r2 * r2).max(f64::MIN_POSITIVE);
         let open = !vis.occluded(vis.offset(x, ei.normal), vis.offset(y, ej.normal));
         total += w;
         if open {
@@ -413,7 +443,11 @@ fn symmetrise(rows: Vec<Row>, areas: &[f64]) -> (CsMatI<f32, u32>, f64, u64) {
     let mut cols: Vec<u32> = Vec::with_capacity(nnz);
     let mut vals: Vec<(f32, f32)> = Vec::with_capacity(nnz);
     // Weight of a row's missing entry (an estimate of zero): rays / area.
-    let zero_weight: Vec<f64> = rows.iter().zip(areas).map(|(r, a)| r.rays as f64 / a).collect();
+    let zero_weight: Vec<f64> = rows
+        .iter()
+        .zip(areas)
+        .map(|(r, a)| r.rays as f64 / a)
+        .collect();
     for (i, row) in rows.into_iter().enumerate() {
         for (j, f, exact) in row.entries {
             let weight = if exact { EXACT_WEIGHT } else { 1.0 } * zero_weight[i];
@@ -448,8 +482,14 @@ fn symmetrise(rows: Vec<Row>, areas: &[f64]) -> (CsMatI<f32, u32>, f64, u64) {
     let mut out_cols = Vec::with_capacity(nnz + nnz / 4);
     let mut out_vals: Vec<f32> = Vec::with_capacity(nnz + nnz / 4);
     for i in 0..n {
-        let (a_cols, a_vals) = (&cols[indptr[i]..indptr[i + 1]], &vals[indptr[i]..indptr[i + 1]]);
-        let (b_cols, b_vals) = (&t_cols[t_ptr[i]..t_ptr[i + 1]], &t_vals[t_ptr[i]..t_ptr[i + 1]]);
+        let (a_cols, a_vals) = (
+            &cols[indptr[i]..indptr[i + 1]],
+            &vals[indptr[i]..indptr[i + 1]],
+        );
+        let (b_cols, b_vals) = (
+            &t_cols[t_ptr[i]..t_ptr[i + 1]],
+            &t_vals[t_ptr[i]..t_ptr[i + 1]],
+        );
         let (mut p, mut q) = (0, 0);
         while p < a_cols.len() || q < b_cols.len() {
             let take_a = q >= b_cols.len() || (p < a_cols.len() && a_cols[p] <= b_cols[q]);
@@ -487,7 +527,11 @@ fn symmetrise(rows: Vec<Row>, areas: &[f64]) -> (CsMatI<f32, u32>, f64, u64) {
     for _ in 0..60 {
         let sums: Vec<f64> = (0..n)
             .into_par_iter()
-            .map(|i| row(i).map(|k| out_vals[k] as f64 * scale[out_cols[k] as usize]).sum::<f64>())
+            .map(|i| {
+                row(i)
+                    .map(|k| out_vals[k] as f64 * scale[out_cols[k] as usize])
+                    .sum::<f64>()
+            })
             .collect();
         worst = (0..n)
             .filter(|&i| sums[i] > 0.0 && targets[i] > 0.0)
@@ -508,7 +552,11 @@ fn symmetrise(rows: Vec<Row>, areas: &[f64]) -> (CsMatI<f32, u32>, f64, u64) {
             out_vals[k] = (scale[i] * out_vals[k] as f64 * scale[j] / areas[i]) as f32;
         }
     }
-    (CsMatI::new((n, n), out_ptr, out_cols, out_vals), worst, sampled)
+    (
+        CsMatI::new((n, n), out_ptr, out_cols, out_vals),
+        worst,
+        sampled,
+    )
 }
 
 #[cfg(test)]
@@ -543,7 +591,11 @@ mod tests {
         let quarter = (1.0 / (2.0 * PI))
             * (x / (1.0 + x * x).sqrt() * (y / (1.0 + x * x).sqrt()).atan()
                 + y / (1.0 + y * y).sqrt() * (x / (1.0 + y * y).sqrt()).atan());
-        assert!((f - 4.0 * quarter).abs() < 1e-12, "{f} vs {}", 4.0 * quarter);
+        assert!(
+            (f - 4.0 * quarter).abs() < 1e-12,
+            "{f} vs {}",
+            4.0 * quarter
+        );
     }
 
     #[test]

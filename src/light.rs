@@ -101,7 +101,13 @@ impl Light {
     }
 }
 
-fn point_arrival(x: DVec3, n: DVec3, position: DVec3, intensity_cd: Rgb, falloff: f64) -> Option<Arrival> {
+fn point_arrival(
+    x: DVec3,
+    n: DVec3,
+    position: DVec3,
+    intensity_cd: Rgb,
+    falloff: f64,
+) -> Option<Arrival> {
     let offset = position - x;
     let distance2 = offset.length_squared();
     if distance2 <= 0.0 {

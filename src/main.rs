@@ -12,7 +12,11 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 #[derive(Parser)]
-#[command(name = "lambert", version, about = "Radiosity-first lighting simulation for architecture: glTF in, baked glTF, sensor illuminance and reports out.")]
+#[command(
+    name = "lambert",
+    version,
+    about = "Radiosity-first lighting simulation for architecture: glTF in, baked glTF, sensor illuminance and reports out."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -97,14 +101,19 @@ impl Observer for Bars {
         let bar = if total > 0 {
             let b = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
             b.set_style(
-                ProgressStyle::with_template("{msg:40} [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta}")
-                    .unwrap_or_else(|_| ProgressStyle::default_bar())
-                    .progress_chars("=> "),
+                ProgressStyle::with_template(
+                    "{msg:40} [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta}",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("=> "),
             );
             b
         } else {
             let b = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
-            b.set_style(ProgressStyle::with_template("{spinner} {msg:40} {elapsed_precise}").unwrap_or_else(|_| ProgressStyle::default_spinner()));
+            b.set_style(
+                ProgressStyle::with_template("{spinner} {msg:40} {elapsed_precise}")
+                    .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+            );
             b.enable_steady_tick(std::time::Duration::from_millis(200));
             b
         };
@@ -145,10 +154,16 @@ fn extension_is(path: &Path, options: &[&str]) -> bool {
 fn bake(args: BakeArgs) -> Result<()> {
     let start = Instant::now();
     if !extension_is(&args.output, &["glb", "gltf"]) {
-        bail!("{}: the output must end in .glb or .gltf", args.output.display());
+        bail!(
+            "{}: the output must end in .glb or .gltf",
+            args.output.display()
+        );
     }
     if args.output == args.scene {
-        bail!("{}: the output would overwrite the input", args.output.display());
+        bail!(
+            "{}: the output would overwrite the input",
+            args.output.display()
+        );
     }
     let threads = args.threads.unwrap_or(0);
     if threads > 0 {
@@ -260,7 +275,10 @@ fn bake(args: BakeArgs) -> Result<()> {
         eprintln!("warning: {w}");
     }
     if warnings.len() > 12 {
-        eprintln!("warning: ... and {} more (see --report)", warnings.len() - 12);
+        eprintln!(
+            "warning: ... and {} more (see --report)",
+            warnings.len() - 12
+        );
     }
     let r = &result.report;
     println!(
@@ -282,14 +300,27 @@ fn bake(args: BakeArgs) -> Result<()> {
             SolverKind::Progressive => "progressive shots",
         },
         result.solution.residual,
-        if result.solution.converged { "" } else { " (NOT converged)" },
+        if result.solution.converged {
+            ""
+        } else {
+            " (NOT converged)"
+        },
         r.energy.relative_error * 100.0
     );
     println!(
         "mean illuminance {:.1} lux over {:.2} m2 (min {:.1}, max {:.1}); {} warnings",
-        r.illuminance.mean_lux, r.illuminance.area_m2, r.illuminance.min_lux, r.illuminance.max_lux, r.warning_count
+        r.illuminance.mean_lux,
+        r.illuminance.area_m2,
+        r.illuminance.min_lux,
+        r.illuminance.max_lux,
+        r.warning_count
     );
-    println!("wrote {} in {:.2} s, peak memory {:.0} MB", args.output.display(), r.total_seconds, r.peak_memory_bytes as f64 / 1e6);
+    println!(
+        "wrote {} in {:.2} s, peak memory {:.0} MB",
+        args.output.display(),
+        r.total_seconds,
+        r.peak_memory_bytes as f64 / 1e6
+    );
     if let Some(p) = &args.points_out {
         println!("wrote {} ({} sensors)", p.display(), sensors.len());
     }

@@ -67,7 +67,10 @@ fn concentric_disk(u1: f64, u2: f64) -> (f64, f64) {
     let (r, phi) = if a.abs() > b.abs() {
         (a, std::f64::consts::FRAC_PI_4 * (b / a))
     } else {
-        (b, std::f64::consts::FRAC_PI_2 - std::f64::consts::FRAC_PI_4 * (a / b))
+        (
+            b,
+            std::f64::consts::FRAC_PI_2 - std::f64::consts::FRAC_PI_4 * (a / b),
+        )
     };
     (r * phi.cos(), r * phi.sin())
 }
@@ -115,7 +118,12 @@ mod tests {
 
     #[test]
     fn tangent_frame_is_orthonormal() {
-        for n in [DVec3::Z, -DVec3::Z, DVec3::X, DVec3::new(0.3, -0.5, 0.8).normalize()] {
+        for n in [
+            DVec3::Z,
+            -DVec3::Z,
+            DVec3::X,
+            DVec3::new(0.3, -0.5, 0.8).normalize(),
+        ] {
             let (t, b) = tangent_frame(n);
             assert!(t.dot(b).abs() < 1e-12 && t.dot(n).abs() < 1e-12 && b.dot(n).abs() < 1e-12);
             assert!((t.length() - 1.0).abs() < 1e-12 && (b.length() - 1.0).abs() < 1e-12);

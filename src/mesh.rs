@@ -10,7 +10,9 @@
 //! point on an edge shared by two patches has bit-identical coordinates from either side; the
 //! export uses that to close T-junctions.
 
-use crate::math::{barycentric_point, luminance, triangle_area, triangle_normal, DVec2, DVec3, Rgb};
+use crate::math::{
+    barycentric_point, luminance, triangle_area, triangle_normal, DVec2, DVec3, Rgb,
+};
 use crate::scene::{Material, Scene};
 use std::collections::HashMap;
 
@@ -153,7 +155,9 @@ impl Mesh {
         let mut stack: Vec<u32> = mesh.faces.iter().map(|f| f.root).collect();
         while let Some(node) = stack.pop() {
             let corners = mesh.node_corners(node);
-            let longest = (0..3).map(|k| (corners[(k + 1) % 3] - corners[k]).length()).fold(0.0, f64::max);
+            let longest = (0..3)
+                .map(|k| (corners[(k + 1) % 3] - corners[k]).length())
+                .fold(0.0, f64::max);
             let area = triangle_area(corners[0], corners[1], corners[2]);
             if longest > settings.max_edge_m
                 && area / 4.0 >= settings.min_area_m2
@@ -284,11 +288,15 @@ impl Mesh {
         for faces in edges.values() {
             for i in 0..faces.len() {
                 for j in i + 1..faces.len() {
-                    let (fi, fj) = (&self.faces[faces[i] as usize], &self.faces[faces[j] as usize]);
+                    let (fi, fj) = (
+                        &self.faces[faces[i] as usize],
+                        &self.faces[faces[j] as usize],
+                    );
                     if fi.triangle == fj.triangle {
                         continue;
                     }
-                    let same_material = scene.triangles[fi.triangle as usize].material == scene.triangles[fj.triangle as usize].material;
+                    let same_material = scene.triangles[fi.triangle as usize].material
+                        == scene.triangles[fj.triangle as usize].material;
                     if fi.normal.dot(fj.normal) >= cos_crease && same_material {
                         let (a, b) = (find(&mut parent, faces[i]), find(&mut parent, faces[j]));
                         if a != b {
@@ -325,7 +333,8 @@ impl Mesh {
                 let tri = &scene.triangles[face.triangle as usize];
                 let material = &scene.materials[tri.material.0 as usize];
                 let bary = self.nodes[node as usize].bary;
-                let (reflectance, emission) = element_material(scene, material, tri, face.side, &bary);
+                let (reflectance, emission) =
+                    element_material(scene, material, tri, face.side, &bary);
                 self.nodes[node as usize].element = elements.len() as u32;
                 elements.push(Element {
                     node,
@@ -367,7 +376,10 @@ impl Mesh {
     /// Radius of the element's bounding sphere about its centroid, metres.
     pub fn radius(&self, element: u32) -> f64 {
         let e = &self.elements[element as usize];
-        e.corners.iter().map(|c| (*c - e.centroid).length()).fold(0.0, f64::max)
+        e.corners
+            .iter()
+            .map(|c| (*c - e.centroid).length())
+            .fold(0.0, f64::max)
     }
 
     /// Depth of an element in its face's quadtree.
@@ -383,7 +395,13 @@ impl Mesh {
 
 /// Reflectance and emission of an element: the material's factors times its textures averaged
 /// at the element's 7 sample points (texture coordinates interpolated from the triangle).
-fn element_material(scene: &Scene, material: &Material, tri: &crate::scene::Triangle, side: Side, bary: &[DVec2; 3]) -> (Rgb, Rgb) {
+fn element_material(
+    scene: &Scene,
+    material: &Material,
+    tri: &crate::scene::Triangle,
+    side: Side,
+    bary: &[DVec2; 3],
+) -> (Rgb, Rgb) {
     let average = |texture: Option<crate::scene::TextureRef>| -> Option<Rgb> {
         let t = texture?;
         let uvs = tri.uvs.get(t.tex_coord as usize)?;

@@ -58,8 +58,28 @@ impl BakeSettings {
         let seed = 0x1A3B_E27;
         let (base, min, passes, contrast, rays, vis, exact, emitter, sensor) = match quality {
             Quality::Draft => (1.0 / 6.0, 1.0 / 200.0, 2, 0.25, 64, 4, 1.0 / 16.0, 8, 1024),
-            Quality::Medium => (1.0 / 12.0, 1.0 / 400.0, 3, 0.1, 256, 8, 1.0 / 32.0, 16, 4096),
-            Quality::High => (1.0 / 24.0, 1.0 / 800.0, 4, 0.05, 1024, 16, 1.0 / 64.0, 32, 16384),
+            Quality::Medium => (
+                1.0 / 12.0,
+                1.0 / 400.0,
+                3,
+                0.1,
+                256,
+                8,
+                1.0 / 32.0,
+                16,
+                4096,
+            ),
+            Quality::High => (
+                1.0 / 24.0,
+                1.0 / 800.0,
+                4,
+                0.05,
+                1024,
+                16,
+                1.0 / 64.0,
+                32,
+                16384,
+            ),
         };
         BakeSettings {
             quality,
@@ -102,13 +122,19 @@ impl BakeSettings {
                 message: format!("must be in (0, 1), got {t}"),
             });
         }
-        if self.form_factors.rays_per_element == 0 || self.sensor_rays == 0 || self.direct.emitter_rays == 0 {
+        if self.form_factors.rays_per_element == 0
+            || self.sensor_rays == 0
+            || self.direct.emitter_rays == 0
+        {
             return Err(Error::Setting {
                 name: "rays",
                 message: "ray counts must be at least 1".into(),
             });
         }
-        for (name, v) in [("base_edge_share", self.base_edge_share), ("min_edge_share", self.min_edge_share)] {
+        for (name, v) in [
+            ("base_edge_share", self.base_edge_share),
+            ("min_edge_share", self.min_edge_share),
+        ] {
             if !(v > 0.0 && v <= 1.0) {
                 return Err(Error::Setting {
                     name: "mesh",
@@ -177,7 +203,13 @@ impl<'a> Timer<'a> {
 ///
 /// # Errors
 /// Invalid settings, or Embree could not build its scene.
-pub fn run(scene: &Scene, settings: &BakeSettings, sensors_in: &[Sensor], threads: usize, observer: &dyn Observer) -> Result<Bake> {
+pub fn run(
+    scene: &Scene,
+    settings: &BakeSettings,
+    sensors_in: &[Sensor],
+    threads: usize,
+    observer: &dyn Observer,
+) -> Result<Bake> {
     settings.validate()?;
     let mut timer = Timer {
         observer,
@@ -188,7 +220,9 @@ pub fn run(scene: &Scene, settings: &BakeSettings, sensors_in: &[Sensor], thread
     let diagonal = scene.diagonal();
     let triangles: Vec<[DVec3; 3]> = scene.triangles.iter().map(|t| t.positions).collect();
 
-    let visibility = timer.stage("visibility: build Embree scene", 0, || (Visibility::new(&triangles, diagonal, threads), 0))?;
+    let visibility = timer.stage("visibility: build Embree scene", 0, || {
+        (Visibility::new(&triangles, diagonal, threads), 0)
+    })?;
 
     let mesh_settings = MeshSettings {
         max_edge_m: settings.base_edge_share * diagonal,
@@ -196,10 +230,18 @@ pub fn run(scene: &Scene, settings: &BakeSettings, sensors_in: &[Sensor], thread
         max_depth: 14,
         crease_angle: settings.crease_angle_deg.to_radians(),
     };
-    let mut mesh = timer.stage("mesh: patches and base elements", 0, || (Mesh::build(scene, &mesh_settings), 0));
-    let one_sided = mesh.face_of_triangle.iter().filter(|f| f[1] == NONE).count();
+    let mut mesh = timer.stage("mesh: patches and base elements", 0, || {
+        (Mesh::build(scene, &mesh_settings), 0)
+    });
+    let one_sided = mesh
+        .face_of_triangle
+        .iter()
+        .filter(|f| f[1] == NONE)
+        .count();
     if one_sided > 0 {
-        skipped.push(format!("{one_sided} back faces of one-sided triangles take no part (black, non-emitting)"));
+        skipped.push(format!(
+            "{one_sided} back faces of one-sided triangles take no part (black, non-emitting)"
+        ));
     }
 
     let direct = DirectLight::new(&mesh, &scene.lights, settings.direct);
@@ -265,7 +307,14 @@ pub fn run(scene: &Scene, settings: &BakeSettings, sensors_in: &[Sensor], thread
     let n = mesh.elements.len();
 
     let form_factors = timer.stage("form factors", n as u64, || {
-        let ff = form_factor::compute(&mesh, &visibility, &triangles, diagonal, &settings.form_factors, &|d| observer.advance(d));
+        let ff = form_factor::compute(
+            &mesh,
+            &visibility,
+            &triangles,
+            diagonal,
+            &settings.form_factors,
+            &|d| observer.advance(d),
+        );
         let rays = ff.stats.hemisphere_rays + ff.stats.visibility_rays;
         (ff, rays)
     });
@@ -275,16 +324,32 @@ pub fn run(scene: &Scene, settings: &BakeSettings, sensors_in: &[Sensor], thread
 
     let areas: Vec<f64> = mesh.elements.iter().map(|e| e.area_m2).collect();
     let reflectance: Vec<Rgb> = mesh.elements.iter().map(|e| e.reflectance).collect();
-    let source: Vec<Rgb> = direct_illuminance.iter().zip(&reflectance).map(|(e, r)| *r * *e / PI).collect();
+    let source: Vec<Rgb> = direct_illuminance
+        .iter()
+        .zip(&reflectance)
+        .map(|(e, r)| *r * *e / PI)
+        .collect();
     let system = System {
         matrix: &form_factors.matrix,
         reflectance: &reflectance,
         source: &source,
         areas: &areas,
     };
-    let solution = timer.stage("solve", 0, || (solve::solve(&system, settings.solver, &settings.solve), 0));
+    let solution = timer.stage("solve", 0, || {
+        (solve::solve(&system, settings.solver, &settings.solve), 0)
+    });
     if solution.converged {
-        skipped.push(format!("solver stopped after {} {}: residual {:.2e} met the tolerance {:.1e}", solution.iterations, if settings.solver == SolverKind::GaussSeidel { "sweeps" } else { "shots" }, solution.residual, settings.solve.tolerance));
+        skipped.push(format!(
+            "solver stopped after {} {}: residual {:.2e} met the tolerance {:.1e}",
+            solution.iterations,
+            if settings.solver == SolverKind::GaussSeidel {
+                "sweeps"
+            } else {
+                "shots"
+            },
+            solution.residual,
+            settings.solve.tolerance
+        ));
     }
     let indirect_illuminance: Vec<Rgb> = (0..n)
         .into_par_iter()
@@ -299,11 +364,21 @@ pub fn run(scene: &Scene, settings: &BakeSettings, sensors_in: &[Sensor], thread
         .collect();
 
     let energy = timer.stage("energy balance", 0, || {
-        energy_balance(&mesh, &visibility, &direct, &scene.lights, &form_factors, &direct_illuminance, &indirect_illuminance, &solution.reflected)
+        energy_balance(
+            &mesh,
+            &visibility,
+            &direct,
+            &scene.lights,
+            &form_factors,
+            &direct_illuminance,
+            &indirect_illuminance,
+            &solution.reflected,
+        )
     });
 
     let baked = timer.stage("bake: per-vertex light", 0, || {
-        let material_of_face = |f: u32| scene.triangles[mesh.faces[f as usize].triangle as usize].material;
+        let material_of_face =
+            |f: u32| scene.triangles[mesh.faces[f as usize].triangle as usize].material;
         let light = ElementLight {
             direct: &direct_samples,
             indirect: &indirect_illuminance,
@@ -315,7 +390,15 @@ pub fn run(scene: &Scene, settings: &BakeSettings, sensors_in: &[Sensor], thread
         Vec::new()
     } else {
         timer.stage("sensors", sensors_in.len() as u64, || {
-            sensors::gather(sensors_in, &mesh, &visibility, &direct, &solution.reflected, settings.sensor_rays, settings.form_factors.seed)
+            sensors::gather(
+                sensors_in,
+                &mesh,
+                &visibility,
+                &direct,
+                &solution.reflected,
+                settings.sensor_rays,
+                settings.form_factors.seed,
+            )
         })
     };
 
@@ -348,7 +431,12 @@ pub fn run(scene: &Scene, settings: &BakeSettings, sensors_in: &[Sensor], thread
     };
     let total_seconds = timer.start.elapsed().as_secs_f64();
     let rays_total: u64 = timer.stages.iter().map(|s| s.rays).sum();
-    let ray_seconds: f64 = timer.stages.iter().filter(|s| s.rays > 0).map(|s| s.seconds).sum();
+    let ray_seconds: f64 = timer
+        .stages
+        .iter()
+        .filter(|s| s.rays > 0)
+        .map(|s| s.seconds)
+        .sum();
     let report = Report {
         lambert_version: env!("CARGO_PKG_VERSION").into(),
         settings: serde_json::to_value(settings).unwrap_or_default(),
@@ -356,7 +444,11 @@ pub fn run(scene: &Scene, settings: &BakeSettings, sensors_in: &[Sensor], thread
         stages: timer.stages,
         total_seconds,
         rays_total,
-        rays_per_second: if ray_seconds > 0.0 { rays_total as f64 / ray_seconds } else { 0.0 },
+        rays_per_second: if ray_seconds > 0.0 {
+            rays_total as f64 / ray_seconds
+        } else {
+            0.0
+        },
         peak_memory_bytes: crate::report::peak_memory_bytes(),
         solver: Some(solution.clone()),
         energy,
@@ -400,7 +492,11 @@ fn interpolation_error(y: &[f64; 7]) -> f64 {
 
 /// 7-point average of an element's samples.
 fn weighted(samples: &[Rgb; 7]) -> Rgb {
-    samples.iter().zip(SEVEN_POINT_WEIGHTS).map(|(s, w)| *s * w).sum()
+    samples
+        .iter()
+        .zip(SEVEN_POINT_WEIGHTS)
+        .map(|(s, w)| *s * w)
+        .sum()
 }
 
 /// Direct illuminance at the 7 points of every element, reusing points already evaluated
@@ -412,7 +508,9 @@ fn evaluate_direct(
     cache: &mut HashMap<(u32, [i64; 3]), DirectSample>,
     rays: &mut u64,
 ) -> Vec<[DirectSample; 7]> {
-    let points: Vec<[DVec3; 7]> = (0..mesh.elements.len() as u32).map(|e| mesh.seven_points(e)).collect();
+    let points: Vec<[DVec3; 7]> = (0..mesh.elements.len() as u32)
+        .map(|e| mesh.seven_points(e))
+        .collect();
     let mut missing: Vec<(u32, [i64; 3], DVec3)> = Vec::new();
     let mut queued: std::collections::HashSet<(u32, [i64; 3])> = std::collections::HashSet::new();
     for (e, pts) in points.iter().enumerate() {
@@ -433,7 +531,10 @@ fn evaluate_direct(
             let f = &mesh.faces[face as usize];
             let centre = (f.corners[0] + f.corners[1] + f.corners[2]) / 3.0;
             let p = p + (centre - p) * 1e-6;
-            let hash = ((face as u64) << 32) ^ (key[0] as u64).wrapping_mul(31) ^ (key[1] as u64).wrapping_mul(1_000_003) ^ (key[2] as u64).wrapping_mul(998_244_353);
+            let hash = ((face as u64) << 32)
+                ^ (key[0] as u64).wrapping_mul(31)
+                ^ (key[1] as u64).wrapping_mul(1_000_003)
+                ^ (key[2] as u64).wrapping_mul(998_244_353);
             direct.sample(vis, p, mesh.faces[face as usize].normal, hash)
         })
         .collect();
@@ -471,10 +572,18 @@ fn energy_balance(
     let (mut escaped, mut back) = (0.0, 0.0);
     let (mut received, mut absorbed, mut reflected_lm) = (0.0, 0.0, 0.0);
     for (i, e) in mesh.elements.iter().enumerate() {
-        let row_sum: f64 = ff.matrix.outer_view(i).map(|r| r.data().iter().map(|&f| f as f64).sum()).unwrap_or(0.0);
+        let row_sum: f64 = ff
+            .matrix
+            .outer_view(i)
+            .map(|r| r.data().iter().map(|&f| f as f64).sum())
+            .unwrap_or(0.0);
         let loss = (1.0 - row_sum).max(0.0);
         let (esc, bk) = (ff.escape[i] as f64, ff.back[i] as f64);
-        let (esc_share, back_share) = if esc + bk > 0.0 { (esc / (esc + bk), bk / (esc + bk)) } else { (1.0, 0.0) };
+        let (esc_share, back_share) = if esc + bk > 0.0 {
+            (esc / (esc + bk), bk / (esc + bk))
+        } else {
+            (1.0, 0.0)
+        };
         let emitted_here = PI * e.area_m2 * luminance(e.emission);
         direct_escaped += emitted_here * loss * esc_share;
         direct_back += emitted_here * loss * back_share;
@@ -487,7 +596,11 @@ fn energy_balance(
         reflected_lm += e.area_m2 * luminance(e.reflectance * e_total);
     }
     // Directional light: what the scene intercepts counts as emitted.
-    let directional: Vec<Light> = lights.iter().filter(|l| matches!(l, Light::Directional { .. })).cloned().collect();
+    let directional: Vec<Light> = lights
+        .iter()
+        .filter(|l| matches!(l, Light::Directional { .. }))
+        .cloned()
+        .collect();
     if !directional.is_empty() {
         let only = DirectLight::lights_only(&directional, direct.settings());
         for (e, el) in mesh.elements.iter().enumerate() {
@@ -503,7 +616,9 @@ fn energy_balance(
     }
     // Point and spot lights: their flux, and the share of it rays from the light lose.
     for light in lights {
-        let Some(flux) = light.emitted_flux() else { continue };
+        let Some(flux) = light.emitted_flux() else {
+            continue;
+        };
         let flux = luminance(flux);
         emitted += flux;
         let (esc_share, back_share, r) = punctual_losses(mesh, vis, light);
@@ -522,7 +637,9 @@ fn energy_balance(
             escaped_lm: escaped + direct_escaped,
             back_faces_lm: back + direct_back,
             relative_error: relative((emitted - absorbed - lost).abs()),
-            direct_relative_error: relative((emitted - received - direct_escaped - direct_back).abs()),
+            direct_relative_error: relative(
+                (emitted - received - direct_escaped - direct_back).abs(),
+            ),
             back_face_share: relative(back + direct_back),
         },
         rays,
@@ -534,7 +651,13 @@ fn energy_balance(
 fn punctual_losses(mesh: &Mesh, vis: &Visibility, light: &Light) -> (f64, f64, u64) {
     let (position, spot) = match *light {
         Light::Point { position, .. } => (position, None),
-        Light::Spot { position, direction, inner_cone, outer_cone, .. } => (position, Some((direction, inner_cone, outer_cone))),
+        Light::Spot {
+            position,
+            direction,
+            inner_cone,
+            outer_cone,
+            ..
+        } => (position, Some((direction, inner_cone, outer_cone))),
         Light::Directional { .. } => return (0.0, 0.0, 0),
     };
     let count = 65_536u32;

@@ -52,10 +52,16 @@ pub fn read(path: &Path) -> Result<Vec<Sensor>> {
         let values: Vec<f64> = line
             .split(|c: char| c.is_whitespace() || c == ',')
             .filter(|s| !s.is_empty())
-            .map(|s| s.parse::<f64>().map_err(|_| bad(format!("'{s}' is not a number"))))
+            .map(|s| {
+                s.parse::<f64>()
+                    .map_err(|_| bad(format!("'{s}' is not a number")))
+            })
             .collect::<Result<_>>()?;
         if values.len() != 6 {
-            return Err(bad(format!("expected 6 numbers (x y z dx dy dz), found {}", values.len())));
+            return Err(bad(format!(
+                "expected 6 numbers (x y z dx dy dz), found {}",
+                values.len()
+            )));
         }
         if values.iter().any(|v| !v.is_finite()) {
             return Err(bad("a value is not finite".into()));
@@ -87,7 +93,8 @@ pub fn gather(
         .enumerate()
         .map(|(s, sensor)| {
             let key = 0x5E45_0000_0000_0000 ^ s as u64;
-            let (e_direct, mut rays) = direct.illuminance(vis, sensor.position, sensor.direction, key);
+            let (e_direct, mut rays) =
+                direct.illuminance(vis, sensor.position, sensor.direction, key);
             let origin = vis.offset(sensor.position, sensor.direction);
             let rotation = hash_offset(seed ^ key);
             let mut sum = Rgb::ZERO;
@@ -95,7 +102,8 @@ pub fn gather(
                 let (a, b) = r2_point(k, rotation);
                 let d = cosine_direction(sensor.direction, a, b);
                 if let Some(hit) = vis.intersect(origin, d) {
-                    let front = &mesh.faces[mesh.face_of_triangle[hit.triangle as usize][0] as usize];
+                    let front =
+                        &mesh.faces[mesh.face_of_triangle[hit.triangle as usize][0] as usize];
                     let face = mesh.face_hit(hit.triangle, d.dot(front.normal));
                     if face != NONE {
                         sum += reflected[mesh.element_at_hit(face, hit.u, hit.v) as usize];

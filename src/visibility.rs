@@ -45,11 +45,15 @@ impl Visibility {
             report_errors: false,
             ..Default::default()
         };
-        let device = Device::with_config(config).map_err(|e| Error::Embree(format!("cannot create device: {e}")))?;
+        let device = Device::with_config(config)
+            .map_err(|e| Error::Embree(format!("cannot create device: {e}")))?;
         {
             let errors = Arc::clone(&errors);
             device.set_error_function(move |code, message| {
-                errors.lock().unwrap_or_else(|p| p.into_inner()).push(format!("{code}: {message}"));
+                errors
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .push(format!("{code}: {message}"));
             });
         }
         let embree_error = |what: &str| {
@@ -64,7 +68,13 @@ impl Visibility {
             .map_err(|e| Error::Embree(format!("cannot create geometry: {e}")))?;
         {
             let mut vertices = geometry
-                .set_new_buffer::<[f32; 3]>(BufferUsage::VERTEX, 0, Format::FLOAT3, 12, triangles.len() * 3)
+                .set_new_buffer::<[f32; 3]>(
+                    BufferUsage::VERTEX,
+                    0,
+                    Format::FLOAT3,
+                    12,
+                    triangles.len() * 3,
+                )
                 .map_err(|e| Error::Embree(format!("cannot allocate vertices: {e}")))?;
             for (i, t) in triangles.iter().enumerate() {
                 for k in 0..3 {
@@ -74,7 +84,13 @@ impl Visibility {
         }
         {
             let mut indices = geometry
-                .set_new_buffer::<[u32; 3]>(BufferUsage::INDEX, 0, Format::UINT3, 12, triangles.len())
+                .set_new_buffer::<[u32; 3]>(
+                    BufferUsage::INDEX,
+                    0,
+                    Format::UINT3,
+                    12,
+                    triangles.len(),
+                )
                 .map_err(|e| Error::Embree(format!("cannot allocate indices: {e}")))?;
             for i in 0..triangles.len() {
                 let b = 3 * i as u32;
@@ -82,7 +98,9 @@ impl Visibility {
             }
         }
         let geometry = geometry.commit();
-        let mut scene = device.create_scene().map_err(|e| Error::Embree(format!("cannot create scene: {e}")))?;
+        let mut scene = device
+            .create_scene()
+            .map_err(|e| Error::Embree(format!("cannot create scene: {e}")))?;
         scene.attach_geometry(&geometry);
         scene.commit();
         if !errors.lock().unwrap_or_else(|p| p.into_inner()).is_empty() {
@@ -111,7 +129,12 @@ impl Visibility {
     /// Closest hit along unit `direction` from `origin` (already offset), if any.
     pub fn intersect(&self, origin: DVec3, direction: DVec3) -> Option<Hit> {
         let mut ctx = IntersectContext::incoherent();
-        let ray = Ray::segment(origin.as_vec3().to_array(), direction.as_vec3().to_array(), 0.0, f32::INFINITY);
+        let ray = Ray::segment(
+            origin.as_vec3().to_array(),
+            direction.as_vec3().to_array(),
+            0.0,
+            f32::INFINITY,
+        );
         let mut ray_hit = RayHit::from(ray);
         self.scene.intersect(&mut ctx, &mut ray_hit);
         if !ray_hit.hit.is_valid() {
@@ -149,7 +172,12 @@ impl Visibility {
         } else {
             f32::INFINITY
         };
-        let mut ray = Ray::segment(origin.as_vec3().to_array(), direction.as_vec3().to_array(), 0.0, far);
+        let mut ray = Ray::segment(
+            origin.as_vec3().to_array(),
+            direction.as_vec3().to_array(),
+            0.0,
+            far,
+        );
         self.scene.occluded(&mut ctx, &mut ray)
     }
 }
@@ -185,8 +213,16 @@ mod tests {
             let vis = Visibility::new(&tris, 3.0 * scale, 1).unwrap();
             let on_surface = DVec3::new(0.3, 1.0, 0.2) * scale;
             // Leaving the surface upward must not hit the surface itself.
-            assert!(vis.intersect(vis.offset(on_surface, DVec3::Y), DVec3::Y).is_none(), "scale {scale}");
-            assert!(vis.intersect(vis.offset(on_surface, -DVec3::Y), -DVec3::Y).is_none(), "scale {scale}");
+            assert!(
+                vis.intersect(vis.offset(on_surface, DVec3::Y), DVec3::Y)
+                    .is_none(),
+                "scale {scale}"
+            );
+            assert!(
+                vis.intersect(vis.offset(on_surface, -DVec3::Y), -DVec3::Y)
+                    .is_none(),
+                "scale {scale}"
+            );
         }
     }
 }

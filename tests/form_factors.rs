@@ -10,13 +10,25 @@ use lambert::pipeline::{run, BakeSettings, Quality, Silent};
 use std::f64::consts::PI;
 
 fn square_tris(corners: [DVec3; 4]) -> [[DVec3; 3]; 2] {
-    [[corners[0], corners[1], corners[2]], [corners[0], corners[2], corners[3]]]
+    [
+        [corners[0], corners[1], corners[2]],
+        [corners[0], corners[2], corners[3]],
+    ]
 }
 
 /// F from a receiver polygon (as two triangles, area-weighted) to a source polygon.
-fn polygon_to_polygon(receiver: [DVec3; 4], n: DVec3, source: &[DVec3], ns: DVec3, level: u32) -> f64 {
+fn polygon_to_polygon(
+    receiver: [DVec3; 4],
+    n: DVec3,
+    source: &[DVec3],
+    ns: DVec3,
+    level: u32,
+) -> f64 {
     let tris = square_tris(receiver);
-    let areas: Vec<f64> = tris.iter().map(|t| lambert::math::triangle_area(t[0], t[1], t[2])).collect();
+    let areas: Vec<f64> = tris
+        .iter()
+        .map(|t| lambert::math::triangle_area(t[0], t[1], t[2]))
+        .collect();
     let total: f64 = areas.iter().sum();
     tris.iter()
         .zip(&areas)
@@ -29,7 +41,10 @@ fn parallel_rectangles(a: f64, b: f64, c: f64) -> f64 {
     let (x, y) = (a / c, b / c);
     let (x1, y1) = ((1.0 + x * x).sqrt(), (1.0 + y * y).sqrt());
     2.0 / (PI * x * y)
-        * ((((1.0 + x * x) * (1.0 + y * y)) / (1.0 + x * x + y * y)).sqrt().ln() + x * y1 * (x / y1).atan()
+        * ((((1.0 + x * x) * (1.0 + y * y)) / (1.0 + x * x + y * y))
+            .sqrt()
+            .ln()
+            + x * y1 * (x / y1).atan()
             + y * x1 * (y / x1).atan()
             - x * x.atan()
             - y * y.atan())
@@ -39,12 +54,29 @@ fn parallel_rectangles(a: f64, b: f64, c: f64) -> f64 {
 fn parallel_unit_squares_at_distance_one() {
     // Howell C-11 with a = b = c = 1: F = 0.199825.
     assert!(rel(parallel_rectangles(1.0, 1.0, 1.0), 0.199825) < 1e-5);
-    let lower = [DVec3::new(0.0, 0.0, 0.0), DVec3::new(0.0, 0.0, 1.0), DVec3::new(1.0, 0.0, 1.0), DVec3::new(1.0, 0.0, 0.0)];
-    let upper = [DVec3::new(0.0, 1.0, 0.0), DVec3::new(1.0, 1.0, 0.0), DVec3::new(1.0, 1.0, 1.0), DVec3::new(0.0, 1.0, 1.0)];
+    let lower = [
+        DVec3::new(0.0, 0.0, 0.0),
+        DVec3::new(0.0, 0.0, 1.0),
+        DVec3::new(1.0, 0.0, 1.0),
+        DVec3::new(1.0, 0.0, 0.0),
+    ];
+    let upper = [
+        DVec3::new(0.0, 1.0, 0.0),
+        DVec3::new(1.0, 1.0, 0.0),
+        DVec3::new(1.0, 1.0, 1.0),
+        DVec3::new(0.0, 1.0, 1.0),
+    ];
     let f = polygon_to_polygon(lower, DVec3::Y, &upper, -DVec3::Y, 3);
     assert!(rel(f, 0.199825) < 0.01, "F = {f}");
     // 2 x 2 squares at distance 1: F = 0.415253.
-    let big = |y: f64| [DVec3::new(0.0, y, 0.0), DVec3::new(0.0, y, 2.0), DVec3::new(2.0, y, 2.0), DVec3::new(2.0, y, 0.0)];
+    let big = |y: f64| {
+        [
+            DVec3::new(0.0, y, 0.0),
+            DVec3::new(0.0, y, 2.0),
+            DVec3::new(2.0, y, 2.0),
+            DVec3::new(2.0, y, 0.0),
+        ]
+    };
     let mut top = big(1.0);
     top.reverse();
     let f = polygon_to_polygon(big(0.0), DVec3::Y, &top, -DVec3::Y, 3);
@@ -54,8 +86,18 @@ fn parallel_unit_squares_at_distance_one() {
 #[test]
 fn perpendicular_unit_squares_with_a_common_edge() {
     // Howell C-14 with h = w = l = 1: F = 0.200044.
-    let floor = [DVec3::new(0.0, 0.0, 0.0), DVec3::new(0.0, 0.0, 1.0), DVec3::new(1.0, 0.0, 1.0), DVec3::new(1.0, 0.0, 0.0)];
-    let wall = [DVec3::new(0.0, 0.0, 0.0), DVec3::new(1.0, 0.0, 0.0), DVec3::new(1.0, 1.0, 0.0), DVec3::new(0.0, 1.0, 0.0)];
+    let floor = [
+        DVec3::new(0.0, 0.0, 0.0),
+        DVec3::new(0.0, 0.0, 1.0),
+        DVec3::new(1.0, 0.0, 1.0),
+        DVec3::new(1.0, 0.0, 0.0),
+    ];
+    let wall = [
+        DVec3::new(0.0, 0.0, 0.0),
+        DVec3::new(1.0, 0.0, 0.0),
+        DVec3::new(1.0, 1.0, 0.0),
+        DVec3::new(0.0, 1.0, 0.0),
+    ];
     let f = polygon_to_polygon(floor, DVec3::Y, &wall, DVec3::Z, 4);
     assert!(rel(f, 0.200044) < 0.01, "F = {f}");
 }
@@ -66,15 +108,29 @@ fn differential_area_under_a_parallel_rectangle() {
     // F = 1/(2 pi) [A/sqrt(1+A^2) atan(B/sqrt(1+A^2)) + B/sqrt(1+B^2) atan(A/sqrt(1+B^2))].
     let corner = |a: f64, b: f64, c: f64| {
         let (x, y) = (a / c, b / c);
-        (x / (1.0 + x * x).sqrt() * (y / (1.0 + x * x).sqrt()).atan() + y / (1.0 + y * y).sqrt() * (x / (1.0 + y * y).sqrt()).atan())
+        (x / (1.0 + x * x).sqrt() * (y / (1.0 + x * x).sqrt()).atan()
+            + y / (1.0 + y * y).sqrt() * (x / (1.0 + y * y).sqrt()).atan())
             / (2.0 * PI)
     };
     let (a, b, c) = (3.0, 2.0, 1.5);
-    let rect = [DVec3::new(0.0, 0.0, c), DVec3::new(a, 0.0, c), DVec3::new(a, b, c), DVec3::new(0.0, b, c)];
-    assert!(rel(point_to_polygon(DVec3::ZERO, DVec3::Z, &rect), corner(a, b, c)) < 1e-9);
+    let rect = [
+        DVec3::new(0.0, 0.0, c),
+        DVec3::new(a, 0.0, c),
+        DVec3::new(a, b, c),
+        DVec3::new(0.0, b, c),
+    ];
+    assert!(
+        rel(
+            point_to_polygon(DVec3::ZERO, DVec3::Z, &rect),
+            corner(a, b, c)
+        ) < 1e-9
+    );
     // An interior point by superposition of four corner rectangles.
     let (px, py) = (1.0, 0.5);
-    let expected = corner(px, py, c) + corner(a - px, py, c) + corner(px, b - py, c) + corner(a - px, b - py, c);
+    let expected = corner(px, py, c)
+        + corner(a - px, py, c)
+        + corner(px, b - py, c)
+        + corner(a - px, b - py, c);
     let f = point_to_polygon(DVec3::new(px, py, 0.0), DVec3::Z, &rect);
     assert!(rel(f, expected) < 1e-9, "{f} vs {expected}");
 }
@@ -101,10 +157,29 @@ fn bake_matrix_between_two_facing_plates() {
     let mut b = Builder::default();
     let black = b.material(material("receiver", 0.0, 0.0, false));
     let lamp = b.material(material("emitter", 0.0, 1.0, false));
-    b.quad(DVec3::new(0.0, 0.0, 0.0), DVec3::new(0.0, 0.0, 1.0), DVec3::new(1.0, 0.0, 1.0), DVec3::new(1.0, 0.0, 0.0), black);
-    b.quad(DVec3::new(0.0, 1.0, 0.0), DVec3::new(1.0, 1.0, 0.0), DVec3::new(1.0, 1.0, 1.0), DVec3::new(0.0, 1.0, 1.0), lamp);
+    b.quad(
+        DVec3::new(0.0, 0.0, 0.0),
+        DVec3::new(0.0, 0.0, 1.0),
+        DVec3::new(1.0, 0.0, 1.0),
+        DVec3::new(1.0, 0.0, 0.0),
+        black,
+    );
+    b.quad(
+        DVec3::new(0.0, 1.0, 0.0),
+        DVec3::new(1.0, 1.0, 0.0),
+        DVec3::new(1.0, 1.0, 1.0),
+        DVec3::new(0.0, 1.0, 1.0),
+        lamp,
+    );
     let scene = b.build();
-    let bake = run(&scene, &BakeSettings::preset(Quality::Medium), &[], 1, &Silent).unwrap();
+    let bake = run(
+        &scene,
+        &BakeSettings::preset(Quality::Medium),
+        &[],
+        1,
+        &Silent,
+    )
+    .unwrap();
     let is_lower = |e: usize| bake.mesh.elements[e].centroid.y < 0.5;
     let (mut af, mut area) = (0.0, 0.0);
     for (i, row) in bake.form_factors.matrix.outer_iterator().enumerate() {
@@ -113,7 +188,11 @@ fn bake_matrix_between_two_facing_plates() {
         }
         let a = bake.mesh.elements[i].area_m2;
         area += a;
-        af += a * row.iter().filter(|(j, _)| !is_lower(*j)).map(|(_, &f)| f as f64).sum::<f64>();
+        af += a * row
+            .iter()
+            .filter(|(j, _)| !is_lower(*j))
+            .map(|(_, &f)| f as f64)
+            .sum::<f64>();
     }
     let f = af / area;
     assert!(rel(f, 0.199825) < 0.01, "F = {f}");

@@ -20,7 +20,13 @@ fn bake(scene: &lambert::Scene, quality: Quality, solver: SolverKind, tolerance:
 /// Wall of an element in `uniform_box`: its normal picks the wall.
 fn wall_of(n: DVec3) -> usize {
     let a = n.abs();
-    let axis = if a.x > a.y && a.x > a.z { 0 } else if a.y > a.z { 1 } else { 2 };
+    let axis = if a.x > a.y && a.x > a.z {
+        0
+    } else if a.y > a.z {
+        1
+    } else {
+        2
+    };
     2 * axis + (n[axis] < 0.0) as usize
 }
 
@@ -46,7 +52,10 @@ fn closed_box_rows_sum_to_one_and_pairs_are_reciprocal() {
             wall_flux[wi][wall_of(b.mesh.elements[j].normal)] += areas[i] * v as f64;
             let back = f.get(j, i).copied().unwrap_or(0.0) as f64;
             let (aij, aji) = (areas[i] * v as f64, areas[j] * back);
-            assert!((aij - aji).abs() <= 0.01 * aij.max(aji), "A_i F_ij {aij} vs A_j F_ji {aji}");
+            assert!(
+                (aij - aji).abs() <= 0.01 * aij.max(aji),
+                "A_i F_ij {aij} vs A_j F_ji {aji}"
+            );
         }
     }
     for wi in 0..6 {
@@ -59,7 +68,10 @@ fn closed_box_rows_sum_to_one_and_pairs_are_reciprocal() {
             } else {
                 0.200044
             };
-            assert!((factor - expected).abs() < 0.01 * 0.2, "F(wall {wi} -> wall {wj}) = {factor}, expected {expected}");
+            assert!(
+                (factor - expected).abs() < 0.01 * 0.2,
+                "F(wall {wi} -> wall {wj}) = {factor}, expected {expected}"
+            );
         }
     }
 }
@@ -102,38 +114,82 @@ fn cie_171_test_5_8_average_illuminance() {
     // uniform reflectance rho. Every bounce lands somewhere, so the area-average total
     // illuminance is exactly Phi / (S (1 - rho)), S = 96 m2.
     for rho in [0.2, 0.5, 0.8] {
-        let b = bake(&cie_5_8_cube(rho, 10_000.0), Quality::Draft, SolverKind::GaussSeidel, 1e-7);
+        let b = bake(
+            &cie_5_8_cube(rho, 10_000.0),
+            Quality::Draft,
+            SolverKind::GaussSeidel,
+            1e-7,
+        );
         let (mut area, mut flux) = (0.0, 0.0);
         for (i, e) in b.mesh.elements.iter().enumerate() {
             area += e.area_m2;
             flux += e.area_m2 * luminance(b.direct_illuminance[i] + b.indirect_illuminance[i]);
         }
         let expected = 10_000.0 / (96.0 * (1.0 - rho));
-        assert!(rel(flux / area, expected) < 0.005, "rho {rho}: {} vs {expected}", flux / area);
+        assert!(
+            rel(flux / area, expected) < 0.005,
+            "rho {rho}: {} vs {expected}",
+            flux / area
+        );
         // The baked file's summary integrates the same light.
-        assert!(rel(b.report.illuminance.mean_lux, expected) < 0.01, "rho {rho}: baked mean {}", b.report.illuminance.mean_lux);
+        assert!(
+            rel(b.report.illuminance.mean_lux, expected) < 0.01,
+            "rho {rho}: baked mean {}",
+            b.report.illuminance.mean_lux
+        );
     }
 }
 
 #[test]
 fn point_light_direct_illuminance_is_inverse_square() {
     // Directly under an isotropic point source of I cd at height h: E = I / h^2.
-    let b = bake(&cie_5_8_cube(0.0, 4.0 * PI * 100.0), Quality::Draft, SolverKind::GaussSeidel, 1e-6);
+    let b = bake(
+        &cie_5_8_cube(0.0, 4.0 * PI * 100.0),
+        Quality::Draft,
+        SolverKind::GaussSeidel,
+        1e-6,
+    );
     let sensors = [lambert::sensors::Sensor {
         position: DVec3::new(2.0, 0.0, 2.0),
         direction: DVec3::Y,
     }];
-    let (readings, _) = lambert::sensors::gather(&sensors, &b.mesh, &b.visibility, &b.direct, &b.solution.reflected, 1024, 1);
-    assert!(rel(readings[0].illuminance_lux, 100.0 / 4.0) < 1e-9, "{:?}", readings[0]);
+    let (readings, _) = lambert::sensors::gather(
+        &sensors,
+        &b.mesh,
+        &b.visibility,
+        &b.direct,
+        &b.solution.reflected,
+        1024,
+        1,
+    );
+    assert!(
+        rel(readings[0].illuminance_lux, 100.0 / 4.0) < 1e-9,
+        "{:?}",
+        readings[0]
+    );
 }
 
 #[test]
 fn solvers_agree_on_the_cornell_box() {
     // Gauss-Seidel and progressive refinement solve the same system: run both well below the
     // default tolerance 1e-4 and they must agree within it (area-weighted relative L1).
-    let imported = lambert::import(std::path::Path::new("../shared/models/cornell-box/cornell_box.gltf"), &Default::default()).expect("shared Cornell box");
-    let gs = bake(&imported.scene, Quality::Draft, SolverKind::GaussSeidel, 1e-7);
-    let pr = bake(&imported.scene, Quality::Draft, SolverKind::Progressive, 1e-7);
+    let imported = lambert::import(
+        std::path::Path::new("../shared/models/cornell-box/cornell_box.gltf"),
+        &Default::default(),
+    )
+    .expect("shared Cornell box");
+    let gs = bake(
+        &imported.scene,
+        Quality::Draft,
+        SolverKind::GaussSeidel,
+        1e-7,
+    );
+    let pr = bake(
+        &imported.scene,
+        Quality::Draft,
+        SolverKind::Progressive,
+        1e-7,
+    );
     assert!(gs.solution.converged && pr.solution.converged);
     let (mut diff, mut norm) = (0.0, 0.0);
     for (i, e) in gs.mesh.elements.iter().enumerate() {
@@ -144,7 +200,9 @@ fn solvers_agree_on_the_cornell_box() {
     assert!(diff / norm < 1e-4, "relative difference {}", diff / norm);
     // The residual history falls and ends at the reported residual.
     let h = &gs.solution.history;
-    assert!(h.windows(2).all(|w| w[1].residual <= w[0].residual * 1.0001));
+    assert!(h
+        .windows(2)
+        .all(|w| w[1].residual <= w[0].residual * 1.0001));
     assert_eq!(h.last().unwrap().residual, gs.solution.residual);
 }
 
@@ -153,7 +211,11 @@ fn energy_balance_holds() {
     // Emitted = absorbed + escaped (+ lost on backs of one-sided surfaces), within 0.5%: an
     // open box (the shared Cornell box, its front is open), a closed box with a point light and
     // a spot light.
-    let imported = lambert::import(std::path::Path::new("../shared/models/cornell-box/cornell_box.gltf"), &Default::default()).expect("shared Cornell box");
+    let imported = lambert::import(
+        std::path::Path::new("../shared/models/cornell-box/cornell_box.gltf"),
+        &Default::default(),
+    )
+    .expect("shared Cornell box");
     let mut scenes = vec![("cornell", imported.scene)];
     scenes.push(("cube with point", cie_5_8_cube(0.6, 1000.0)));
     let mut spot = uniform_box(3.0, 0.7, 0.0);
@@ -185,14 +247,25 @@ fn refinement_follows_shadows_not_smooth_light() {
     let block = b.material(material("block", 0.5, 0.0, false));
     let (lo, hi) = (DVec3::new(2.5, 0.0, 2.5), DVec3::new(3.5, 1.0, 3.5));
     // Top of the block, facing up.
-    b.quad(DVec3::new(lo.x, hi.y, lo.z), DVec3::new(lo.x, hi.y, hi.z), DVec3::new(hi.x, hi.y, hi.z), DVec3::new(hi.x, hi.y, lo.z), block);
+    b.quad(
+        DVec3::new(lo.x, hi.y, lo.z),
+        DVec3::new(lo.x, hi.y, hi.z),
+        DVec3::new(hi.x, hi.y, hi.z),
+        DVec3::new(hi.x, hi.y, lo.z),
+        block,
+    );
     b.light(Light::Point {
         position: DVec3::new(3.0, 2.8, 3.0),
         intensity_cd: Rgb::splat(100.0),
     });
     let scene = b.build();
     let bk = bake(&scene, Quality::Medium, SolverKind::GaussSeidel, 1e-4);
-    let floor: Vec<&lambert::mesh::Element> = bk.mesh.elements.iter().filter(|e| e.normal.y > 0.9 && e.centroid.y < 0.01).collect();
+    let floor: Vec<&lambert::mesh::Element> = bk
+        .mesh
+        .elements
+        .iter()
+        .filter(|e| e.normal.y > 0.9 && e.centroid.y < 0.01)
+        .collect();
     let near_shadow_edge = |e: &&lambert::mesh::Element| {
         // The shadow of the block's edge x = 2.5 on the floor: from the light at height 2.8
         // through height 1.0 it falls at 3.0 - 0.5 * 2.8 / 1.8 = 2.222.
@@ -205,5 +278,8 @@ fn refinement_follows_shadows_not_smooth_light() {
     };
     let (edge, corner) = (mean_area(&near_shadow_edge), mean_area(&far_corner));
     assert!(edge > 0.0 && corner > 0.0);
-    assert!(edge * 8.0 < corner, "elements at the shadow edge {edge} m2, in the far corner {corner} m2");
+    assert!(
+        edge * 8.0 < corner,
+        "elements at the shadow edge {edge} m2, in the far corner {corner} m2"
+    );
 }

@@ -58,7 +58,10 @@ pub fn import(path: &Path, options: &ImportOptions) -> Result<Imported> {
     if !(options.emissive_scale.is_finite() && options.emissive_scale >= 0.0) {
         return Err(Error::Setting {
             name: "--emissive-scale",
-            message: format!("must be a finite number >= 0, got {}", options.emissive_scale),
+            message: format!(
+                "must be a finite number >= 0, got {}",
+                options.emissive_scale
+            ),
         });
     }
     let bytes = std::fs::read(path).map_err(|source| Error::Io {
@@ -70,7 +73,10 @@ pub fn import(path: &Path, options: &ImportOptions) -> Result<Imported> {
         message,
     };
     check_glb_header(&bytes).map_err(gltf_error)?;
-    let gltf = gltf::Gltf::from_slice(&bytes).map_err(|e| gltf_error(describe_gltf_error(&e)))?;
+    let gltf = gltf::Gltf::from_slice_without_validation(&bytes)
+        .map_err(|e| gltf_error(describe_gltf_error(&e)))?;
+    let mut early_warnings = Vec::new();
+    validate(&gltf.document, &mut early_warnings).map_err(gltf_error)?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let buffers = load_buffers(path, &base, &gltf)?;
     let mut importer = Importer {
@@ -79,7 +85,7 @@ pub fn import(path: &Path, options: &ImportOptions) -> Result<Imported> {
         buffers: &buffers,
         options,
         scene: Scene::default(),
-        warnings: Vec::new(),
+        warnings: early_warnings,
         default_material: None,
         texture_of_image: HashMap::new(),
     };
@@ -114,7 +120,10 @@ fn check_glb_header(bytes: &[u8]) -> std::result::Result<(), String> {
         return Ok(());
     }
     if bytes.len() < 20 {
-        return Err(format!("GLB file is {} bytes, shorter than its 20-byte headers", bytes.len()));
+        return Err(format!(
+            "GLB file is {} bytes, shorter than its 20-byte headers",
+            bytes.len()
+        ));
     }
     let declared = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize;
     if declared < 20 || declared > bytes.len() {
@@ -125,15 +134,58 @@ fn check_glb_header(bytes: &[u8]) -> std::result::Result<(), String> {
     }
     let json_len = u32::from_le_bytes([bytes[12], bytes[13], bytes[14], bytes[15]]) as usize;
     if 20 + json_len > declared {
-        return Err(format!("GLB JSON chunk of {json_len} bytes runs past the file"));
+        return Err(format!(
+            "GLB JSON chunk of {json_len} bytes runs past the file"
+        ));
     }
     Ok(())
+}
+
+/// The glTF crate's validation, except that a POSITION accessor without `min`/`max` (required
+/// by the spec, but only a bounding box Lambert computes itself) is a warning, not a refusal.
+fn validate(
+    document: &gltf::Document,
+    warnings: &mut Vec<Warning>,
+) -> std::result::Result<(), String> {
+    use gltf::json::validation::{Error as V, Validate};
+    let root = document.as_json();
+    let mut errors: Vec<(String, V)> = Vec::new();
+    root.validate(root, gltf::json::Path::new, &mut |path, error| {
+        errors.push((path().to_string(), error))
+    });
+    let (bounds, fatal): (Vec<_>, Vec<_>) = errors.into_iter().partition(|(path, e)| {
+        matches!(e, V::Missing)
+            && path.contains("POSITION")
+            && (path.ends_with(".min") || path.ends_with(".max"))
+    });
+    for (path, _) in bounds.iter().filter(|(p, _)| p.ends_with(".min")) {
+        warnings.push(Warning::new(
+            path.trim_end_matches(".min"),
+            "POSITION has no min/max bounds (required by glTF 2.0); computed from the data",
+        ));
+    }
+    if fatal.is_empty() {
+        return Ok(());
+    }
+    let mut parts: Vec<String> = fatal
+        .iter()
+        .take(4)
+        .map(|(p, e)| format!("{p}: {e}"))
+        .collect();
+    if fatal.len() > 4 {
+        parts.push(format!("and {} more", fatal.len() - 4));
+    }
+    Err(format!("invalid glTF: {}", parts.join("; ")))
 }
 
 fn describe_gltf_error(e: &gltf::Error) -> String {
     match e {
         gltf::Error::Validation(errors) => {
-            let mut parts: Vec<String> = errors.iter().take(4).map(|(p, err)| format!("{p}: {err}")).collect();
+            let mut parts: Vec<String> = errors
+                .iter()
+                .take(4)
+                .map(|(p, err)| format!("{p}: {err}"))
+                .collect();
             if errors.len() > 4 {
                 parts.push(format!("and {} more", errors.len() - 4));
             }
@@ -222,13 +274,19 @@ impl<'a> Importer<'a> {
     /// Convert every material; textures are decoded only when a material uses them.
     fn materials(&mut self, base: &Path) {
         let needs_images = self.document.materials().any(|m| {
-            m.pbr_metallic_roughness().base_color_texture().is_some() || m.emissive_texture().is_some()
+            m.pbr_metallic_roughness().base_color_texture().is_some()
+                || m.emissive_texture().is_some()
         });
         let images = if needs_images {
             match gltf::import_images(self.document, Some(base), self.buffers) {
                 Ok(images) => Some(images),
                 Err(e) => {
-                    self.warn("images", format!("cannot decode images ({e}); textures are ignored, factors used alone"));
+                    self.warn(
+                        "images",
+                        format!(
+                            "cannot decode images ({e}); textures are ignored, factors used alone"
+                        ),
+                    );
                     None
                 }
             }
@@ -240,7 +298,8 @@ impl<'a> Importer<'a> {
             let pbr = material.pbr_metallic_roughness();
             let factor = pbr.base_color_factor();
             let metallic = pbr.metallic_factor().clamp(0.0, 1.0) as f64;
-            let mut reflectance = Rgb::new(factor[0] as f64, factor[1] as f64, factor[2] as f64) * (1.0 - metallic);
+            let mut reflectance =
+                Rgb::new(factor[0] as f64, factor[1] as f64, factor[2] as f64) * (1.0 - metallic);
             if !reflectance.is_finite() || reflectance.min_element() < 0.0 {
                 self.warn(&place, format!("baseColorFactor {factor:?} has negative or non-finite channels; clamped to [0, 1)"));
                 reflectance = reflectance.max(Rgb::ZERO);
@@ -260,18 +319,30 @@ impl<'a> Importer<'a> {
             }
             let strength = material.emissive_strength().unwrap_or(1.0) as f64;
             let e = material.emissive_factor();
-            let mut emission = Rgb::new(e[0] as f64, e[1] as f64, e[2] as f64) * strength * self.options.emissive_scale;
+            let mut emission = Rgb::new(e[0] as f64, e[1] as f64, e[2] as f64)
+                * strength
+                * self.options.emissive_scale;
             if !emission.is_finite() || emission.min_element() < 0.0 {
-                self.warn(&place, format!("emission {emission:?} is negative or not finite; set to 0"));
+                self.warn(
+                    &place,
+                    format!("emission {emission:?} is negative or not finite; set to 0"),
+                );
                 emission = Rgb::ZERO;
             }
-            let reflectance_texture = pbr
-                .base_color_texture()
-                .and_then(|info| self.texture(&images, &info, &format!("{place}.pbrMetallicRoughness.baseColorTexture")));
+            let reflectance_texture = pbr.base_color_texture().and_then(|info| {
+                self.texture(
+                    &images,
+                    &info,
+                    &format!("{place}.pbrMetallicRoughness.baseColorTexture"),
+                )
+            });
             let emission_texture = material
                 .emissive_texture()
                 .and_then(|info| self.texture(&images, &info, &format!("{place}.emissiveTexture")));
-            let transmission = material.transmission().map(|t| t.transmission_factor() as f64).unwrap_or(0.0);
+            let transmission = material
+                .transmission()
+                .map(|t| t.transmission_factor() as f64)
+                .unwrap_or(0.0);
             if transmission > 0.0 {
                 self.warn(
                     &place,
@@ -279,7 +350,10 @@ impl<'a> Importer<'a> {
                 );
             }
             self.scene.materials.push(Material {
-                name: material.name().map(str::to_owned).unwrap_or_else(|| place.clone()),
+                name: material
+                    .name()
+                    .map(str::to_owned)
+                    .unwrap_or_else(|| place.clone()),
                 reflectance,
                 reflectance_texture,
                 emission,
@@ -311,11 +385,20 @@ impl<'a> Importer<'a> {
             });
         }
         let Some(data) = images.get(image_index) else {
-            self.warn(place, format!("image {image_index} is missing; texture ignored"));
+            self.warn(
+                place,
+                format!("image {image_index} is missing; texture ignored"),
+            );
             return None;
         };
         let Some(texture) = decode_srgb(data) else {
-            self.warn(place, format!("image format {:?} is not supported; texture ignored", data.format));
+            self.warn(
+                place,
+                format!(
+                    "image format {:?} is not supported; texture ignored",
+                    data.format
+                ),
+            );
             return None;
         };
         self.scene.textures.push(texture);
@@ -350,7 +433,11 @@ impl<'a> Importer<'a> {
 
     /// Walk the default scene (or the first, or every root node when the file has no scene).
     fn traverse(&mut self) -> Result<()> {
-        let roots: Vec<gltf::Node> = match self.document.default_scene().or_else(|| self.document.scenes().next()) {
+        let roots: Vec<gltf::Node> = match self
+            .document
+            .default_scene()
+            .or_else(|| self.document.scenes().next())
+        {
             Some(scene) => scene.nodes().collect(),
             None => {
                 let mut is_child = vec![false; self.document.nodes().len()];
@@ -359,7 +446,10 @@ impl<'a> Importer<'a> {
                         is_child[child.index()] = true;
                     }
                 }
-                self.document.nodes().filter(|n| !is_child[n.index()]).collect()
+                self.document
+                    .nodes()
+                    .filter(|n| !is_child[n.index()])
+                    .collect()
             }
         };
         let mut on_path = vec![false; self.document.nodes().len()];
@@ -395,20 +485,37 @@ impl<'a> Importer<'a> {
         Ok(())
     }
 
-    fn light(&mut self, light: &gltf::khr_lights_punctual::Light, world_from_node: &DMat4, place: &str) {
+    fn light(
+        &mut self,
+        light: &gltf::khr_lights_punctual::Light,
+        world_from_node: &DMat4,
+        place: &str,
+    ) {
         let color = light.color();
         let color = Rgb::new(color[0] as f64, color[1] as f64, color[2] as f64);
         let intensity = light.intensity() as f64;
         let place = format!("{place}.KHR_lights_punctual.light[{}]", light.index());
-        if !(intensity.is_finite() && intensity >= 0.0 && color.is_finite() && color.min_element() >= 0.0) {
-            self.warn(place, "light intensity or colour is negative or not finite; light skipped");
+        if !(intensity.is_finite()
+            && intensity >= 0.0
+            && color.is_finite()
+            && color.min_element() >= 0.0)
+        {
+            self.warn(
+                place,
+                "light intensity or colour is negative or not finite; light skipped",
+            );
             return;
         }
         if light.range().is_some() {
-            self.warn(&place, "light range is ignored: light follows the inverse-square law to any distance");
+            self.warn(
+                &place,
+                "light range is ignored: light follows the inverse-square law to any distance",
+            );
         }
         let position = world_from_node.transform_point3(DVec3::ZERO);
-        let direction = world_from_node.transform_vector3(DVec3::NEG_Z).normalize_or_zero();
+        let direction = world_from_node
+            .transform_vector3(DVec3::NEG_Z)
+            .normalize_or_zero();
         let value = color * intensity;
         let light = match light.kind() {
             gltf::khr_lights_punctual::Kind::Point => Light::Point {
@@ -431,7 +538,10 @@ impl<'a> Importer<'a> {
             },
         };
         if direction == DVec3::ZERO && !matches!(light, Light::Point { .. }) {
-            self.warn(place, "light direction is degenerate (singular transform); light skipped");
+            self.warn(
+                place,
+                "light direction is degenerate (singular transform); light skipped",
+            );
             return;
         }
         self.scene.lights.push(light);
@@ -443,7 +553,10 @@ impl<'a> Importer<'a> {
             if accessor.sparse().is_some() {
                 return Ok(());
             }
-            return Err(self.invalid(place, format!("accessors[{}] has no bufferView", accessor.index())));
+            return Err(self.invalid(
+                place,
+                format!("accessors[{}] has no bufferView", accessor.index()),
+            ));
         };
         let element = accessor.size();
         let stride = view.stride().unwrap_or(element).max(element);
@@ -464,7 +577,11 @@ impl<'a> Importer<'a> {
                 ),
             ));
         }
-        let buffer_len = self.buffers.get(view.buffer().index()).map(|b| b.len()).unwrap_or(0);
+        let buffer_len = self
+            .buffers
+            .get(view.buffer().index())
+            .map(|b| b.len())
+            .unwrap_or(0);
         if view.offset() + view.length() > buffer_len {
             return Err(self.invalid(
                 place,
@@ -488,8 +605,14 @@ impl<'a> Importer<'a> {
     ) -> Result<()> {
         let place = format!("meshes[{}].primitives[{}]", mesh.index(), primitive.index());
         let mode = primitive.mode();
-        if matches!(mode, Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip) {
-            self.warn(&place, format!("{mode:?} primitive skipped: only triangles take part in lighting"));
+        if matches!(
+            mode,
+            Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip
+        ) {
+            self.warn(
+                &place,
+                format!("{mode:?} primitive skipped: only triangles take part in lighting"),
+            );
             return Ok(());
         }
         let Some(position_accessor) = primitive.get(&gltf::Semantic::Positions) else {
@@ -504,7 +627,10 @@ impl<'a> Importer<'a> {
             Some(i) => MaterialId(i as u32),
             None => {
                 let id = self.default_material();
-                self.warn(&place, format!("no material: diffuse grey of reflectance {DEFAULT_REFLECTANCE} used"));
+                self.warn(
+                    &place,
+                    format!("no material: diffuse grey of reflectance {DEFAULT_REFLECTANCE} used"),
+                );
                 id
             }
         };
@@ -517,13 +643,23 @@ impl<'a> Importer<'a> {
         if positions.len() != position_accessor.count() {
             return Err(self.invalid(
                 format!("{place}.attributes.POSITION"),
-                format!("read {} positions of the {} declared", positions.len(), position_accessor.count()),
+                format!(
+                    "read {} positions of the {} declared",
+                    positions.len(),
+                    position_accessor.count()
+                ),
             ));
         }
-        if let Some(bad) = positions.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+        if let Some(bad) = positions
+            .iter()
+            .position(|p| !p.iter().all(|c| c.is_finite()))
+        {
             return Err(self.invalid(
                 format!("{place}.attributes.POSITION"),
-                format!("vertex {bad} has a non-finite coordinate {:?}", positions[bad]),
+                format!(
+                    "vertex {bad} has a non-finite coordinate {:?}",
+                    positions[bad]
+                ),
             ));
         }
         let vertex_count = positions.len();
@@ -534,7 +670,10 @@ impl<'a> Importer<'a> {
         if let Some(bad) = indices.iter().position(|&i| i as usize >= vertex_count) {
             return Err(self.invalid(
                 format!("{place}.indices"),
-                format!("index {bad} is {}, past the {vertex_count} vertices", indices[bad]),
+                format!(
+                    "index {bad} is {}, past the {vertex_count} vertices",
+                    indices[bad]
+                ),
             ));
         }
         // Texture coordinate sets the material needs.
@@ -548,7 +687,9 @@ impl<'a> Importer<'a> {
         let mut uv_sets: Vec<Vec<[f32; 2]>> = Vec::new();
         if let Some(max_set) = max_set {
             for set in 0..=max_set {
-                let uvs: Option<Vec<[f32; 2]>> = match primitive.get(&gltf::Semantic::TexCoords(set)) {
+                let uvs: Option<Vec<[f32; 2]>> = match primitive
+                    .get(&gltf::Semantic::TexCoords(set))
+                {
                     Some(acc) => {
                         self.check_accessor(&acc, &format!("{place}.attributes.TEXCOORD_{set}"))?;
                         reader.read_tex_coords(set).map(|t| t.into_f32().collect())
@@ -559,7 +700,12 @@ impl<'a> Importer<'a> {
                     Some(uvs) if uvs.len() == vertex_count => uv_sets.push(uvs),
                     _ => {
                         if needed_sets.contains(&set) {
-                            self.warn(&place, format!("TEXCOORD_{set} is missing; its texture reads its first texel"));
+                            self.warn(
+                                &place,
+                                format!(
+                                    "TEXCOORD_{set} is missing; its texture reads its first texel"
+                                ),
+                            );
                         }
                         uv_sets.push(vec![[0.0, 0.0]; vertex_count]);
                     }
@@ -570,7 +716,9 @@ impl<'a> Importer<'a> {
         let flip = world_from_node.determinant() < 0.0;
         let world: Vec<DVec3> = positions
             .iter()
-            .map(|p| world_from_node.transform_point3(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)))
+            .map(|p| {
+                world_from_node.transform_point3(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
+            })
             .collect();
         let source = Source {
             node: node_index as u32,
@@ -583,8 +731,15 @@ impl<'a> Importer<'a> {
             if flip {
                 c.swap(1, 2);
             }
-            let p = [world[c[0] as usize], world[c[1] as usize], world[c[2] as usize]];
-            let longest = (p[1] - p[0]).length().max((p[2] - p[1]).length()).max((p[0] - p[2]).length());
+            let p = [
+                world[c[0] as usize],
+                world[c[1] as usize],
+                world[c[2] as usize],
+            ];
+            let longest = (p[1] - p[0])
+                .length()
+                .max((p[2] - p[1]).length())
+                .max((p[0] - p[2]).length());
             let area = triangle_area(p[0], p[1], p[2]);
             // Relative test: collinear or repeated corners, whatever the model's scale.
             if !(area > 1e-10 * longest * longest) {
@@ -593,7 +748,9 @@ impl<'a> Importer<'a> {
             }
             let uvs = uv_sets
                 .iter()
-                .map(|set| c.map(|i| DVec2::new(set[i as usize][0] as f64, set[i as usize][1] as f64)))
+                .map(|set| {
+                    c.map(|i| DVec2::new(set[i as usize][0] as f64, set[i as usize][1] as f64))
+                })
                 .collect();
             self.scene.triangles.push(Triangle {
                 positions: p,
@@ -603,7 +760,10 @@ impl<'a> Importer<'a> {
             });
         }
         if degenerate > 0 {
-            self.warn(&place, format!("{degenerate} degenerate (zero-area) triangles skipped"));
+            self.warn(
+                &place,
+                format!("{degenerate} degenerate (zero-area) triangles skipped"),
+            );
         }
         Ok(())
     }
@@ -625,7 +785,9 @@ fn remove_duplicates(scene: &mut Scene, warnings: &mut Vec<Warning>) {
         let lead = (0..3).min_by_key(|&i| k[i]).unwrap_or(0);
         let canonical = [k[lead], k[(lead + 1) % 3], k[(lead + 2) % 3]];
         if seen.insert(canonical, kept.len()).is_some() {
-            *removed.entry((t.source.mesh, t.source.primitive)).or_default() += 1;
+            *removed
+                .entry((t.source.mesh, t.source.primitive))
+                .or_default() += 1;
             continue;
         }
         kept.push(t);
@@ -653,7 +815,10 @@ fn triangle_corners(mode: Mode, indices: &[u32]) -> Vec<[u32; 3]> {
         Mode::TriangleFan => (0..indices.len().saturating_sub(2))
             .map(|i| [indices[i + 1], indices[i + 2], indices[0]])
             .collect(),
-        _ => indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+        _ => indices
+            .chunks_exact(3)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect(),
     }
 }
 
@@ -716,8 +881,14 @@ mod tests {
 
     #[test]
     fn strip_and_fan_topology_follow_the_spec() {
-        assert_eq!(triangle_corners(Mode::TriangleStrip, &[0, 1, 2, 3]), vec![[0, 1, 2], [2, 1, 3]]);
-        assert_eq!(triangle_corners(Mode::TriangleFan, &[0, 1, 2, 3]), vec![[1, 2, 0], [2, 3, 0]]);
+        assert_eq!(
+            triangle_corners(Mode::TriangleStrip, &[0, 1, 2, 3]),
+            vec![[0, 1, 2], [2, 1, 3]]
+        );
+        assert_eq!(
+            triangle_corners(Mode::TriangleFan, &[0, 1, 2, 3]),
+            vec![[1, 2, 0], [2, 3, 0]]
+        );
     }
 
     #[test]

@@ -27,7 +27,9 @@ impl PartialOrd for Candidate {
 
 impl Ord for Candidate {
     fn cmp(&self, other: &Self) -> Ordering {
-        self.flux.total_cmp(&other.flux).then(other.element.cmp(&self.element))
+        self.flux
+            .total_cmp(&other.flux)
+            .then(other.element.cmp(&self.element))
     }
 }
 
@@ -50,7 +52,10 @@ pub fn solve(system: &System, settings: &SolveSettings) -> Solution {
         .collect();
     let max_shots = settings.max_iterations as u64 * n.max(1) as u64;
     let record_every = (n as u64 / 20).max(1);
-    let mut history = vec![ResidualStep { step: 0, residual: 1.0 }];
+    let mut history = vec![ResidualStep {
+        step: 0,
+        residual: 1.0,
+    }];
     let mut shots = 0u64;
     let relative = |norm: f64| if b_norm > 0.0 { norm / b_norm } else { 0.0 };
     while relative(unshot_norm) > settings.tolerance && shots < max_shots {

@@ -37,7 +37,11 @@ impl Builder {
             positions: p,
             uvs: Vec::new(),
             material,
-            source: Source { node: 0, mesh: 0, primitive: 0 },
+            source: Source {
+                node: 0,
+                mesh: 0,
+                primitive: 0,
+            },
         });
     }
 
@@ -53,17 +57,53 @@ impl Builder {
         let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
         let (x0, y0, z0, x1, y1, z1) = (lo.x, lo.y, lo.z, hi.x, hi.y, hi.z);
         // Floor, normal +y.
-        self.quad(p(x0, y0, z0), p(x0, y0, z1), p(x1, y0, z1), p(x1, y0, z0), materials[0]);
+        self.quad(
+            p(x0, y0, z0),
+            p(x0, y0, z1),
+            p(x1, y0, z1),
+            p(x1, y0, z0),
+            materials[0],
+        );
         // Ceiling, normal -y.
-        self.quad(p(x0, y1, z0), p(x1, y1, z0), p(x1, y1, z1), p(x0, y1, z1), materials[1]);
+        self.quad(
+            p(x0, y1, z0),
+            p(x1, y1, z0),
+            p(x1, y1, z1),
+            p(x0, y1, z1),
+            materials[1],
+        );
         // x = x0, normal +x.
-        self.quad(p(x0, y0, z0), p(x0, y1, z0), p(x0, y1, z1), p(x0, y0, z1), materials[2]);
+        self.quad(
+            p(x0, y0, z0),
+            p(x0, y1, z0),
+            p(x0, y1, z1),
+            p(x0, y0, z1),
+            materials[2],
+        );
         // x = x1, normal -x.
-        self.quad(p(x1, y0, z0), p(x1, y0, z1), p(x1, y1, z1), p(x1, y1, z0), materials[3]);
+        self.quad(
+            p(x1, y0, z0),
+            p(x1, y0, z1),
+            p(x1, y1, z1),
+            p(x1, y1, z0),
+            materials[3],
+        );
         // z = z0, normal +z.
-        self.quad(p(x0, y0, z0), p(x1, y0, z0), p(x1, y1, z0), p(x0, y1, z0), materials[4]);
+        self.quad(
+            p(x0, y0, z0),
+            p(x1, y0, z0),
+            p(x1, y1, z0),
+            p(x0, y1, z0),
+            materials[4],
+        );
         // z = z1, normal -z.
-        self.quad(p(x0, y0, z1), p(x0, y1, z1), p(x1, y1, z1), p(x1, y0, z1), materials[5]);
+        self.quad(
+            p(x0, y0, z1),
+            p(x0, y1, z1),
+            p(x1, y1, z1),
+            p(x1, y0, z1),
+            materials[5],
+        );
     }
 
     pub fn light(&mut self, light: Light) {

@@ -1,0 +1,439 @@
+//! The `lambert` command as a user meets it: the shared Cornell box and the project's room baked
+//! end to end, the baked file read back, and every kind of bad input refused with a one-line
+//! error that names the file and the place, exit code 2, and no output left behind.
+
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn lambert(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lambert"))
+        .args(args)
+        .output()
+        .expect("run lambert")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("lambert-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// Read an accessor of float type from a GLB's binary chunk.
+fn read_floats(doc: &Value, bin: &[u8], accessor: usize) -> Vec<f32> {
+    let a = &doc["accessors"][accessor];
+    let view = &doc["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
+    let offset = view["byteOffset"].as_u64().unwrap_or(0) as usize;
+    let width = match a["type"].as_str().unwrap() {
+        "SCALAR" => 1,
+        "VEC3" => 3,
+        other => panic!("{other}"),
+    };
+    let count = a["count"].as_u64().unwrap() as usize * width;
+    (0..count)
+        .map(|k| f32::from_le_bytes(bin[offset + 4 * k..offset + 4 * k + 4].try_into().unwrap()))
+        .collect()
+}
+
+fn read_u32(doc: &Value, bin: &[u8], accessor: usize) -> Vec<u32> {
+    let a = &doc["accessors"][accessor];
+    let view = &doc["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
+    let offset = view["byteOffset"].as_u64().unwrap_or(0) as usize;
+    let count = a["count"].as_u64().unwrap() as usize;
+    (0..count)
+        .map(|k| u32::from_le_bytes(bin[offset + 4 * k..offset + 4 * k + 4].try_into().unwrap()))
+        .collect()
+}
+
+fn split_glb(bytes: &[u8]) -> (Value, Vec<u8>) {
+    assert_eq!(&bytes[0..4], b"glTF");
+    let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let doc: Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+    let bin_start = 20 + json_len + 8;
+    (doc, bytes[bin_start..].to_vec())
+}
+
+#[test]
+fn bakes_the_shared_cornell_box_and_the_file_round_trips() {
+    let dir = temp_dir("cornell");
+    let out = dir.join("cornell.glb");
+    let report = dir.join("report.json");
+    let o = lambert(&[
+        "bake",
+        "../shared/models/cornell-box/cornell_box.gltf",
+        "-o",
+        s(&out),
+        "--report",
+        s(&report),
+        "--quality",
+        "draft",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("elements")
+            && stdout.contains("residual")
+            && stdout.contains("cornell.glb"),
+        "{stdout}"
+    );
+    let report: Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    for key in [
+        "stages",
+        "counts",
+        "rays_per_second",
+        "peak_memory_bytes",
+        "solver",
+        "energy",
+        "warnings",
+        "skipped",
+    ] {
+        assert!(report.get(key).is_some(), "report lacks {key}");
+    }
+    assert!(report["solver"]["history"].as_array().unwrap().len() >= 2);
+    assert!(report["energy"]["relative_error"].as_f64().unwrap() < 0.005);
+
+    // The baked file loads with the gltf crate and carries the documented attributes.
+    let (gltf, _, _) = gltf::import(&out).expect("baked file loads");
+    let prim = gltf.meshes().next().unwrap().primitives().next().unwrap();
+    for name in [
+        "POSITION",
+        "NORMAL",
+        "COLOR_0",
+        "_LUMINANCE",
+        "_ILLUMINANCE",
+    ] {
+        assert!(
+            prim.attributes().any(|(sem, _)| sem.to_string() == name),
+            "no {name}"
+        );
+    }
+    // Its _ILLUMINANCE integrated over the triangles matches the report.
+    let (doc, bin) = split_glb(&std::fs::read(&out).unwrap());
+    let (mut area, mut integral) = (0.0f64, 0.0f64);
+    for mesh in doc["meshes"].as_array().unwrap() {
+        let p = &mesh["primitives"][0];
+        let pos = read_floats(
+            &doc,
+            &bin,
+            p["attributes"]["POSITION"].as_u64().unwrap() as usize,
+        );
+        let lux = read_floats(
+            &doc,
+            &bin,
+            p["attributes"]["_ILLUMINANCE"].as_u64().unwrap() as usize,
+        );
+        let idx = read_u32(&doc, &bin, p["indices"].as_u64().unwrap() as usize);
+        for t in idx.chunks(3) {
+            let v = |k: usize| {
+                let i = t[k] as usize;
+                [
+                    pos[3 * i] as f64,
+                    pos[3 * i + 1] as f64,
+                    pos[3 * i + 2] as f64,
+                ]
+            };
+            let (a, b, c) = (v(0), v(1), v(2));
+            let ab = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+            let ac = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+            let cross = [
+                ab[1] * ac[2] - ab[2] * ac[1],
+                ab[2] * ac[0] - ab[0] * ac[2],
+                ab[0] * ac[1] - ab[1] * ac[0],
+            ];
+            let tri_area =
+                0.5 * (cross[0] * cross[0] + cross[1] * cross[1] + cross[2] * cross[2]).sqrt();
+            area += tri_area;
+            integral += tri_area * t.iter().map(|&i| lux[i as usize] as f64).sum::<f64>() / 3.0;
+        }
+    }
+    let reported = report["illuminance"]["mean_lux"].as_f64().unwrap();
+    assert!(
+        ((integral / area) - reported).abs() <= 1e-4 * reported,
+        "file {} vs report {reported}",
+        integral / area
+    );
+    let extras = &doc["asset"]["extras"]["lambert"];
+    assert_eq!(
+        extras["units"]["_ILLUMINANCE"]
+            .as_str()
+            .unwrap()
+            .split(' ')
+            .next(),
+        Some("lx")
+    );
+    assert!(extras["residual"].as_f64().unwrap() <= 1e-4);
+    assert!(doc["materials"][0]["extensions"]
+        .get("KHR_materials_unlit")
+        .is_some());
+}
+
+#[test]
+fn sensors_and_gltf_output_on_the_project_room() {
+    let dir = temp_dir("room");
+    let out = dir.join("room.gltf");
+    let csv = dir.join("room.csv");
+    let o = lambert(&[
+        "bake",
+        "models/simple_room.gltf",
+        "-o",
+        s(&out),
+        "--points",
+        "models/simple_room.pts",
+        "--points-out",
+        s(&csv),
+        "--quality",
+        "draft",
+        "--solver",
+        "progressive",
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        dir.join("room.bin").is_file(),
+        "a .gltf output gets its .bin beside it"
+    );
+    gltf::import(&out).expect("baked .gltf loads");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert!(lines.next().unwrap().starts_with("illuminance_lux,"));
+    let sensors = std::fs::read_to_string("models/simple_room.pts")
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .count();
+    let values: Vec<f64> = lines
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(values.len(), sensors);
+    assert!(values.iter().all(|v| v.is_finite() && *v > 0.0));
+    // No temporary files are left.
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let name = entry.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(!name.ends_with(".partial"), "{name}");
+    }
+}
+
+/// A minimal valid glTF: one triangle facing +Y under an emissive quad, buffer embedded.
+fn minimal(positions: &[f32], indices: Option<&[u32]>) -> Value {
+    let mut blob: Vec<u8> = positions.iter().flat_map(|v| v.to_le_bytes()).collect();
+    let pos_len = blob.len();
+    let mut doc = json!({
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "materials": [{"emissiveFactor": [1.0, 1.0, 1.0]}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 0}]}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": positions.len() / 3, "type": "VEC3"}],
+        "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": pos_len}],
+        "buffers": [{"byteLength": pos_len}]
+    });
+    if let Some(idx) = indices {
+        let start = blob.len();
+        blob.extend(idx.iter().flat_map(|v| v.to_le_bytes()));
+        doc["bufferViews"]
+            .as_array_mut()
+            .unwrap()
+            .push(json!({"buffer": 0, "byteOffset": start, "byteLength": idx.len() * 4}));
+        doc["accessors"].as_array_mut().unwrap().push(
+            json!({"bufferView": 1, "componentType": 5125, "count": idx.len(), "type": "SCALAR"}),
+        );
+        doc["meshes"][0]["primitives"][0]["indices"] = json!(1);
+    }
+    doc["buffers"][0]["byteLength"] = json!(blob.len());
+    doc["buffers"][0]["uri"] = json!(format!(
+        "data:application/octet-stream;base64,{}",
+        base64(&blob)
+    ));
+    doc
+}
+
+fn base64(bytes: &[u8]) -> String {
+    const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::new();
+    for chunk in bytes.chunks(3) {
+        let b = [
+            chunk[0],
+            *chunk.get(1).unwrap_or(&0),
+            *chunk.get(2).unwrap_or(&0),
+        ];
+        let n = ((b[0] as u32) << 16) | ((b[1] as u32) << 8) | b[2] as u32;
+        for k in 0..4 {
+            if k <= chunk.len() {
+                out.push(T[((n >> (18 - 6 * k)) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+const TRIANGLE: [f32; 9] = [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0];
+
+/// Run a bake that must fail: exit code 2, one line on stderr containing every `needle`, no
+/// output file.
+fn refuses(name: &str, input: &Path, needles: &[&str]) {
+    let out = input.with_file_name(format!("{name}_out.glb"));
+    let o = lambert(&["bake", s(input), "-o", s(&out), "-q"]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{name}: {stderr}");
+    let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "{name}: one line expected: {stderr}");
+    assert!(lines[0].starts_with("error: "), "{name}: {stderr}");
+    for needle in needles {
+        assert!(
+            lines[0].contains(needle),
+            "{name}: '{needle}' missing from: {}",
+            lines[0]
+        );
+    }
+    assert!(!out.exists(), "{name}: output left behind");
+    let leftovers: Vec<_> = std::fs::read_dir(out.parent().unwrap())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| {
+            e.file_name()
+                .to_string_lossy()
+                .contains(&format!("{name}_out"))
+        })
+        .collect();
+    assert!(leftovers.is_empty(), "{name}: temporary output left behind");
+}
+
+#[test]
+fn bad_input_is_refused_with_the_place_named() {
+    let dir = temp_dir("bad");
+    let write = |name: &str, doc: &Value| {
+        let p = dir.join(format!("{name}.gltf"));
+        std::fs::write(&p, serde_json::to_vec(doc).unwrap()).unwrap();
+        p
+    };
+
+    refuses(
+        "missing",
+        &dir.join("does_not_exist.gltf"),
+        &["does_not_exist.gltf"],
+    );
+
+    let p = dir.join("malformed.gltf");
+    std::fs::write(&p, b"{\"asset\": {\"version\": \"2.0\"}, \"meshes\": [").unwrap();
+    refuses("malformed", &p, &["malformed.gltf", "JSON"]);
+
+    // An accessor that claims more vertices than its buffer view holds.
+    let mut doc = minimal(&TRIANGLE, None);
+    doc["accessors"][0]["count"] = json!(300);
+    refuses(
+        "accessor",
+        &write("accessor", &doc),
+        &["accessor.gltf", "meshes[0].primitives[0]"],
+    );
+
+    // An index past the vertex count.
+    let doc = minimal(&TRIANGLE, Some(&[0, 1, 7]));
+    refuses(
+        "index",
+        &write("index", &doc),
+        &["index.gltf", "meshes[0].primitives[0].indices", "past"],
+    );
+
+    // NaN coordinates.
+    let mut nan = TRIANGLE;
+    nan[4] = f32::NAN;
+    refuses(
+        "nan",
+        &write("nan", &minimal(&nan, None)),
+        &[
+            "nan.gltf",
+            "meshes[0].primitives[0].attributes.POSITION",
+            "non-finite",
+        ],
+    );
+
+    // A missing external buffer.
+    let mut doc = minimal(&TRIANGLE, None);
+    doc["buffers"][0]["uri"] = json!("gone.bin");
+    refuses(
+        "buffer",
+        &write("buffer", &doc),
+        &["buffer.gltf", "buffers[0]", "gone.bin"],
+    );
+
+    // An empty scene: only a degenerate triangle.
+    let degenerate = [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 2.0, 0.0, 0.0];
+    refuses(
+        "empty",
+        &write("empty", &minimal(&degenerate, None)),
+        &["empty.gltf", "no usable triangles"],
+    );
+
+    // A scene without any light.
+    let mut doc = minimal(&TRIANGLE, None);
+    doc["materials"][0] =
+        json!({"pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.5, 0.5, 1.0]}});
+    refuses(
+        "dark",
+        &write("dark", &doc),
+        &["dark.gltf", "no light source"],
+    );
+
+    // A truncated GLB.
+    let p = dir.join("short.glb");
+    std::fs::write(&p, b"glTF\x02\x00\x00\x00\xff\xff\x00\x00").unwrap();
+    refuses("short", &p, &["short.glb", "GLB"]);
+}
+
+#[test]
+fn bad_points_files_are_refused_with_the_line() {
+    let dir = temp_dir("points");
+    let pts = dir.join("bad.pts");
+    std::fs::write(&pts, "1 0.8 1 0 1 0\n2 0.8 x 0 1 0\n").unwrap();
+    let out = dir.join("out.glb");
+    let csv = dir.join("out.csv");
+    let o = lambert(&[
+        "bake",
+        "models/simple_room.gltf",
+        "-o",
+        s(&out),
+        "--points",
+        s(&pts),
+        "--points-out",
+        s(&csv),
+        "-q",
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("bad.pts:2") && stderr.contains("'x'"),
+        "{stderr}"
+    );
+    assert!(!out.exists() && !csv.exists());
+    // --points without --points-out is a usage error.
+    let o = lambert(&[
+        "bake",
+        "models/simple_room.gltf",
+        "-o",
+        s(&out),
+        "--points",
+        s(&pts),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn help_has_examples() {
+    let o = lambert(&["bake", "--help"]);
+    assert!(o.status.success());
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("Examples:")
+            && text.contains("--emissive-scale")
+            && text.contains("--threads")
+    );
+}
