@@ -283,3 +283,32 @@ fn refinement_follows_shadows_not_smooth_light() {
         "elements at the shadow edge {edge} m2, in the far corner {corner} m2"
     );
 }
+
+#[test]
+fn iterative_solvers_match_a_dense_direct_solve() {
+    // Reference: the same system (I - R F) x = b solved by LU decomposition (nalgebra), on a
+    // scene small enough for a dense matrix: the project's closed box at draft quality.
+    let imported = lambert::import(std::path::Path::new("models/closed_box.gltf"), &Default::default()).expect("models/closed_box.gltf");
+    for solver in [SolverKind::GaussSeidel, SolverKind::Progressive] {
+        let b = bake(&imported.scene, Quality::Draft, solver, 1e-9);
+        let n = b.mesh.elements.len();
+        assert!(n < 3000, "{n} elements is too many for the dense reference");
+        let f = &b.form_factors.matrix;
+        for channel in 0..3 {
+            let mut a = nalgebra::DMatrix::<f64>::identity(n, n);
+            let mut rhs = nalgebra::DVector::<f64>::zeros(n);
+            for (i, row) in f.outer_iterator().enumerate() {
+                let r = b.mesh.elements[i].reflectance[channel];
+                for (j, &v) in row.iter() {
+                    a[(i, j)] -= r * v as f64;
+                }
+                rhs[i] = r * b.direct_illuminance[i][channel] / PI;
+            }
+            let x = a.lu().solve(&rhs).expect("non-singular");
+            for i in 0..n {
+                let got = b.solution.reflected[i][channel];
+                assert!((got - x[i]).abs() <= 1e-6 * x.amax(), "{solver:?} element {i}: {got} vs {}", x[i]);
+            }
+        }
+    }
+}

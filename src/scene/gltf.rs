@@ -883,7 +883,7 @@ mod tests {
     fn strip_and_fan_topology_follow_the_spec() {
         assert_eq!(
             triangle_corners(Mode::TriangleStrip, &[0, 1, 2, 3]),
-            vec![[0, 1, 2], [2, 1, 3]]
+            vec![[0, 1, 2], [1, 3, 2]]
         );
         assert_eq!(
             triangle_corners(Mode::TriangleFan, &[0, 1, 2, 3]),
