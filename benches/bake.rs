@@ -46,7 +46,11 @@ fn write_grid(path: &Path, (y, xr, zr, step): (f64, (f64, f64), (f64, f64), f64)
     let mut text = String::new();
     for i in 0..nx {
         for k in 0..nz {
-            text.push_str(&format!("{:.4} {y:.4} {:.4} 0 1 0\n", xr.0 + i as f64 * step, zr.0 + k as f64 * step));
+            text.push_str(&format!(
+                "{:.4} {y:.4} {:.4} 0 1 0\n",
+                xr.0 + i as f64 * step,
+                zr.0 + k as f64 * step
+            ));
         }
     }
     std::fs::write(path, text).expect("write sensors");
@@ -98,7 +102,13 @@ fn bake(scene: &Scene, quality: &'static str, dir: &Path) -> Run {
 /// sensors receiving at least a tenth of the mean (sensors inside furniture read 0).
 fn errors(values: &[f64], reference: &[f64]) -> (f64, f64) {
     let mean = reference.iter().sum::<f64>() / reference.len() as f64;
-    let rms = (values.iter().zip(reference).map(|(v, r)| (v - r).powi(2)).sum::<f64>() / values.len() as f64).sqrt();
+    let rms = (values
+        .iter()
+        .zip(reference)
+        .map(|(v, r)| (v - r).powi(2))
+        .sum::<f64>()
+        / values.len() as f64)
+        .sqrt();
     let max = values
         .iter()
         .zip(reference)
@@ -119,7 +129,10 @@ fn stage(report: &Value, prefix: &str) -> f64 {
 }
 
 fn main() {
-    let filters: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with('-')).collect();
+    let filters: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with('-'))
+        .collect();
     let skip_high = std::env::var("LAMBERT_BENCH_SKIP_HIGH").unwrap_or_default();
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/bench");
     std::fs::create_dir_all(&dir).unwrap();

@@ -15,6 +15,9 @@ use crate::mesh::Mesh;
 use crate::visibility::Visibility;
 use std::f64::consts::PI;
 
+/// Shadow rays cast toward an emitter before deciding whether the point is in a penumbra.
+const EARLY_RAYS: u32 = 4;
+
 /// Direct illuminance at a point, lux per channel: with shadows, and as if nothing blocked.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct DirectSample {
@@ -336,7 +339,14 @@ impl DirectLight {
         let rotation =
             hash_offset(self.settings.seed ^ key.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ e as u64);
         let (mut visible, mut weight, mut open) = (0.0, 0.0, 0u32);
+        let mut cast = 0;
         for k in 0..count {
+            // After a first few stratified rays, stop if every ray agreed: the point is fully
+            // lit or fully shadowed, as most are; only penumbrae take the full count.
+            if k == EARLY_RAYS && count > EARLY_RAYS && (open == 0 || open == k) {
+                break;
+            }
+            cast += 1;
             let (a, b) = r2_point(k, rotation);
             let (u, v) = triangle_sample(a, b);
             let y = barycentric_point(&em.corners, u, v);
@@ -354,7 +364,7 @@ impl DirectLight {
         let h = if weight > 0.0 {
             visible / weight
         } else {
-            open as f64 / count as f64
+            open as f64 / cast as f64
         };
         let unoccluded = em.luminance * (PI * f);
         (
@@ -362,7 +372,7 @@ impl DirectLight {
                 occluded: unoccluded * h,
                 unoccluded,
             },
-            count as u64,
+            cast as u64,
         )
     }
 

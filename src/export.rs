@@ -186,6 +186,8 @@ fn document(
                     "emitted_luminance_cd_m2": m.emission.to_array(),
                     "doubleSided": m.double_sided,
                     "transmission": m.transmission,
+                    "ior": m.ior,
+                    "specular": m.specular,
                 }
             }
         }));
@@ -200,6 +202,104 @@ fn document(
         }));
         nodes.push(json!({"name": m.name, "mesh": meshes.len() - 1}));
     }
+    // Cameras and lights come along, so that the baked file renders from the same views.
+    let mut cameras = Vec::new();
+    for c in &scene.cameras {
+        let z = -c.forward.normalize();
+        let x = c.up.cross(z).normalize_or_zero();
+        let y = z.cross(x);
+        let matrix = [
+            x.x,
+            x.y,
+            x.z,
+            0.0,
+            y.x,
+            y.y,
+            y.z,
+            0.0,
+            z.x,
+            z.y,
+            z.z,
+            0.0,
+            c.position.x,
+            c.position.y,
+            c.position.z,
+            1.0,
+        ];
+        let projection = match c.projection {
+            crate::scene::Projection::Perspective { yfov } => {
+                json!({"type": "perspective", "perspective": {"yfov": yfov, "znear": 1e-3}})
+            }
+            crate::scene::Projection::Orthographic { ymag } => {
+                json!({"type": "orthographic", "orthographic": {"xmag": ymag, "ymag": ymag, "znear": 0.0, "zfar": 1e6}})
+            }
+        };
+        cameras.push(projection);
+        nodes.push(json!({"name": c.name, "camera": cameras.len() - 1, "matrix": matrix}));
+    }
+    let mut lights = Vec::new();
+    for l in &scene.lights {
+        let (kind, value, position, direction, cones) = match *l {
+            crate::light::Light::Point {
+                position,
+                intensity_cd,
+            } => (
+                "point",
+                intensity_cd,
+                position,
+                crate::math::DVec3::NEG_Z,
+                None,
+            ),
+            crate::light::Light::Spot {
+                position,
+                direction,
+                intensity_cd,
+                inner_cone,
+                outer_cone,
+            } => (
+                "spot",
+                intensity_cd,
+                position,
+                direction,
+                Some((inner_cone, outer_cone)),
+            ),
+            crate::light::Light::Directional {
+                direction,
+                illuminance_lux,
+            } => (
+                "directional",
+                illuminance_lux,
+                crate::math::DVec3::ZERO,
+                direction,
+                None,
+            ),
+        };
+        let intensity = value.max_element();
+        let color = if intensity > 0.0 {
+            value / intensity
+        } else {
+            crate::math::DVec3::ONE
+        };
+        let mut light = json!({"type": kind, "color": color.to_array(), "intensity": intensity});
+        if let Some((inner, outer)) = cones {
+            light["spot"] = json!({"innerConeAngle": inner, "outerConeAngle": outer});
+        }
+        lights.push(light);
+        // The light shines along the node's -Z.
+        let z = -direction.normalize();
+        let helper = if z.y.abs() < 0.9 {
+            crate::math::DVec3::Y
+        } else {
+            crate::math::DVec3::X
+        };
+        let x = helper.cross(z).normalize();
+        let y = z.cross(x);
+        let matrix = [
+            x.x, x.y, x.z, 0.0, y.x, y.y, y.z, 0.0, z.x, z.y, z.z, 0.0, position.x, position.y,
+            position.z, 1.0,
+        ];
+        nodes.push(json!({"name": format!("light{}", lights.len() - 1), "matrix": matrix, "extensions": {"KHR_lights_punctual": {"light": lights.len() - 1}}}));
+    }
     let node_indices: Vec<usize> = (0..nodes.len()).collect();
     let mut buffer = json!({"byteLength": b.buffer.len()});
     if let Some(uri) = bin_uri {
@@ -207,7 +307,7 @@ fn document(
     }
     let doc = json!({
         "asset": {"version": "2.0", "generator": concat!("Lambert ", env!("CARGO_PKG_VERSION")), "extras": extras},
-        "extensionsUsed": ["KHR_materials_unlit"],
+        "extensionsUsed": if lights.is_empty() { json!(["KHR_materials_unlit"]) } else { json!(["KHR_materials_unlit", "KHR_lights_punctual"]) },
         "scene": 0,
         "scenes": [{"nodes": node_indices}],
         "nodes": nodes,
@@ -217,5 +317,12 @@ fn document(
         "bufferViews": b.views,
         "buffers": [buffer],
     });
+    let mut doc = doc;
+    if !cameras.is_empty() {
+        doc["cameras"] = json!(cameras);
+    }
+    if !lights.is_empty() {
+        doc["extensions"] = json!({"KHR_lights_punctual": {"lights": lights}});
+    }
     (doc, b.buffer)
 }

@@ -343,8 +343,9 @@ fn element_row(
         let h = if convex || unoccluded == 0.0 {
             1.0
         } else {
-            visibility_rays += settings.visibility_rays as u64;
-            fractional_visibility(vis, e, ej, settings, i, j)
+            let (h, cast) = fractional_visibility(vis, e, ej, settings, i, j);
+            visibility_rays += cast;
+            h
         };
         let value = unoccluded * h;
         if value > 0.0 {
@@ -380,7 +381,8 @@ fn element_row(
 }
 
 /// `H_ij`: the kernel-weighted share of unblocked rays between stratified points of the two
-/// elements (weights `cos_i cos_j / r^2`, so that the estimate is exact when nothing blocks).
+/// elements (weights `cos_i cos_j / r^2`, so that the estimate is exact when nothing blocks),
+/// and the rays cast.
 fn fractional_visibility(
     vis: &Visibility,
     ei: &crate::mesh::Element,
@@ -388,13 +390,19 @@ fn fractional_visibility(
     settings: &FormFactorSettings,
     i: u32,
     j: u32,
-) -> f64 {
+) -> (f64, u64) {
     let count = settings.visibility_rays.max(1);
     let rot_i = hash_offset(settings.seed ^ ((i as u64) << 20) ^ j as u64);
     let rot_j = hash_offset(settings.seed ^ ((j as u64) << 20) ^ i as u64 ^ 0xABCD);
     let (mut visible, mut total) = (0.0, 0.0);
     let mut unblocked = 0u32;
+    let mut cast = 0u32;
     for k in 0..count {
+        // Unanimous first rays settle it (fully visible or fully hidden pairs).
+        if k == 4 && count > 4 && (unblocked == 0 || unblocked == k) {
+            break;
+        }
+        cast += 1;
         let (a, b) = r2_point(k, rot_i);
         let (u, v) = triangle_sample(a, b);
         let x = crate::math::barycentric_point(&ei.corners, u, v);
@@ -412,11 +420,12 @@ fn fractional_visibility(
             unblocked += 1;
         }
     }
-    if total > 0.0 {
+    let h = if total > 0.0 {
         visible / total
     } else {
-        unblocked as f64 / count as f64
-    }
+        unblocked as f64 / cast as f64
+    };
+    (h, cast as u64)
 }
 
 /// Impose reciprocity: combine the two estimates `A_i F_ij` (from `i`'s row) and `A_j F_ji`

@@ -14,6 +14,7 @@ pub mod light;
 pub mod math;
 pub mod mesh;
 pub mod pipeline;
+pub mod render;
 pub mod report;
 pub mod scene;
 pub mod sensors;

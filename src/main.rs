@@ -34,6 +34,94 @@ Units: metres, luminance cd/m2, illuminance lux, intensity cd. A points file has
 line, `x y z dx dy dz` (position, then the direction the sensor faces).
 Exit status: 0 on success, 2 on bad input or a failed run.")]
     Bake(BakeArgs),
+    /// Render images of a baked scene (or of a raw one, baked first) from any camera.
+    #[command(after_help = "Examples:
+  lambert render cornell_baked.glb -o cornell.png --look-from 0,1,3.9 --look-at 0,1,0 --fov 39
+  lambert render office_baked.glb -o office.exr --camera 0 --layers illuminance,depth
+  lambert render office_baked.glb -o office_lux.png --look-from 0.61,2.743,-2.057 --look-at 0.049,2.509,-1.263 --false-color lux --scale 10:2000:log
+  lambert render scene.gltf -o view.png --specular --samples 16
+
+PNG is tone-mapped: each channel x 2^EV (--exposure, or auto: 0.18 / log-average luminance),
+then c/(1+c) and sRGB. EXR holds scene-referred luminance in cd/m2 (R, G, B), with optional
+illuminance (lux) and Z (m) channels.")]
+    Render(RenderArgs),
+}
+
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// Baked scene from `lambert bake`, or a raw .gltf/.glb (baked first, at --quality).
+    scene: PathBuf,
+    /// Output image, .png or .exr.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// A camera of the glTF, by name or index (default: the first, unless --look-from is given).
+    #[arg(long)]
+    camera: Option<String>,
+    /// Eye position X,Y,Z in metres.
+    #[arg(long, value_parser = parse_vec3, requires = "look_at", allow_hyphen_values = true)]
+    look_from: Option<[f64; 3]>,
+    /// Point looked at X,Y,Z in metres.
+    #[arg(long, value_parser = parse_vec3, requires = "look_from", allow_hyphen_values = true)]
+    look_at: Option<[f64; 3]>,
+    /// Up direction for --look-from.
+    #[arg(long, value_parser = parse_vec3, default_value = "0,1,0", allow_hyphen_values = true)]
+    up: [f64; 3],
+    /// Vertical field of view for --look-from, degrees.
+    #[arg(long, default_value_t = 50.0)]
+    fov: f64,
+    #[arg(long, default_value_t = 960)]
+    width: u32,
+    #[arg(long, default_value_t = 540)]
+    height: u32,
+    /// Samples per pixel (antialiasing, and the glossy lobe with --specular).
+    #[arg(long, default_value_t = 4)]
+    samples: u32,
+    /// Ray-traced pass for metallic, glossy and transparent materials.
+    #[arg(long)]
+    specular: bool,
+    /// Exposure in EV for PNG (scene luminance x 2^EV), or `auto`.
+    #[arg(long, default_value = "auto", allow_hyphen_values = true)]
+    exposure: String,
+    /// False-colour PNG of illuminance (lux) or luminance (cd/m2), with a legend.
+    #[arg(long, value_parser = ["lux", "cd/m2"])]
+    false_color: Option<String>,
+    /// False-colour scale MIN:MAX or MIN:MAX:log.
+    #[arg(long, requires = "false_color")]
+    scale: Option<String>,
+    /// Extra EXR layers: illuminance, depth (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    layers: Vec<String>,
+    /// For a raw scene: quality of the bake made first.
+    #[arg(long, value_enum, default_value_t = QualityArg::Medium)]
+    quality: QualityArg,
+    /// For a raw scene: multiply emission by this.
+    #[arg(long, default_value_t = 1.0)]
+    emissive_scale: f64,
+    /// For a raw scene: treat every surface as double-sided.
+    #[arg(long)]
+    two_sided: bool,
+    /// JSON report of the render: rays, time, rays per second, what was skipped.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    #[arg(long)]
+    threads: Option<usize>,
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+fn parse_vec3(s: &str) -> std::result::Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| {
+            p.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("'{p}' is not a number"))
+        })
+        .collect::<std::result::Result<_, _>>()?;
+    if v.len() != 3 || v.iter().any(|x| !x.is_finite()) {
+        return Err(format!("expected X,Y,Z, got '{s}'"));
+    }
+    Ok([v[0], v[1], v[2]])
 }
 
 #[derive(clap::Args)]
@@ -138,6 +226,7 @@ fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Bake(args) => bake(args),
+        Command::Render(args) => render(args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
@@ -149,6 +238,218 @@ fn extension_is(path: &Path, options: &[&str]) -> bool {
     path.extension()
         .map(|e| options.iter().any(|o| e.eq_ignore_ascii_case(o)))
         .unwrap_or(false)
+}
+
+fn set_threads(threads: Option<usize>) -> Result<usize> {
+    let threads = threads.unwrap_or(0);
+    if threads > 0 {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build_global()
+            .context("cannot start the worker threads")?;
+    }
+    Ok(threads)
+}
+
+fn quality(q: QualityArg) -> Quality {
+    match q {
+        QualityArg::Draft => Quality::Draft,
+        QualityArg::Medium => Quality::Medium,
+        QualityArg::High => Quality::High,
+    }
+}
+
+fn render(args: RenderArgs) -> Result<()> {
+    use lambert::render::{self, image, RenderScene, RenderSettings, View};
+    let start = Instant::now();
+    let png = extension_is(&args.output, &["png"]);
+    if !png && !extension_is(&args.output, &["exr"]) {
+        bail!(
+            "{}: the output must end in .png or .exr",
+            args.output.display()
+        );
+    }
+    if args.false_color.is_some() && !png {
+        bail!("{}: --false-color writes a PNG", args.output.display());
+    }
+    if args.width == 0 || args.height == 0 || args.width > 16384 || args.height > 16384 {
+        bail!("--width and --height must be in 1..=16384");
+    }
+    for layer in &args.layers {
+        if layer != "illuminance" && layer != "depth" {
+            bail!("--layers: unknown layer '{layer}' (illuminance, depth)");
+        }
+    }
+    let exposure: Option<f64> = match args.exposure.as_str() {
+        "auto" => None,
+        ev => Some(
+            ev.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .with_context(|| format!("--exposure: '{ev}' is not a number or 'auto'"))?,
+        ),
+    };
+    let scale = args.scale.as_deref().map(image::Scale::parse).transpose()?;
+    let threads = set_threads(args.threads)?;
+    let bars = Bars {
+        quiet: args.quiet,
+        bar: Mutex::new(None),
+    };
+    let scene = match RenderScene::from_baked_file(&args.scene)? {
+        Some(s) => s,
+        None => {
+            let options = lambert::ImportOptions {
+                emissive_scale: args.emissive_scale,
+                two_sided: args.two_sided,
+            };
+            let imported = lambert::import(&args.scene, &options)?;
+            let settings = BakeSettings::preset(quality(args.quality));
+            let bake = lambert::run(&imported.scene, &settings, &[], threads, &bars)?;
+            if !args.quiet {
+                eprintln!(
+                    "baked {} first: {} elements, residual {:.2e}",
+                    args.scene.display(),
+                    bake.report.counts.elements,
+                    bake.solution.residual
+                );
+            }
+            RenderScene::from_bake(&imported.scene, &bake)
+        }
+    };
+    let camera = match (&args.look_from, &args.look_at) {
+        (Some(from), Some(at)) => {
+            let (from, at) = (
+                lambert::math::DVec3::from(*from),
+                lambert::math::DVec3::from(*at),
+            );
+            lambert::scene::Camera {
+                name: "--look-from".into(),
+                position: from,
+                forward: (at - from).normalize_or_zero(),
+                up: lambert::math::DVec3::from(args.up),
+                projection: lambert::scene::Projection::Perspective {
+                    yfov: args.fov.to_radians(),
+                },
+            }
+        }
+        _ => {
+            let found = match &args.camera {
+                Some(key) => scene
+                    .cameras
+                    .iter()
+                    .position(|c| &c.name == key)
+                    .or_else(|| {
+                        key.parse::<usize>()
+                            .ok()
+                            .filter(|&i| i < scene.cameras.len())
+                    }),
+                None => (!scene.cameras.is_empty()).then_some(0),
+            };
+            match found {
+                Some(i) => scene.cameras[i].clone(),
+                None => {
+                    let names: Vec<&str> = scene.cameras.iter().map(|c| c.name.as_str()).collect();
+                    bail!(
+                        "{}: {}; give --look-from X,Y,Z --look-at X,Y,Z",
+                        args.scene.display(),
+                        match &args.camera {
+                            Some(key) => format!(
+                                "no camera '{key}' (cameras: {})",
+                                if names.is_empty() {
+                                    "none".into()
+                                } else {
+                                    names.join(", ")
+                                }
+                            ),
+                            None => "the scene has no camera".into(),
+                        }
+                    )
+                }
+            }
+        }
+    };
+    let view = View::new(&camera)?;
+    let triangles = scene.triangles.clone();
+    let vis = lambert::visibility::Visibility::new(&triangles, scene.diagonal, threads)?;
+    let settings = RenderSettings {
+        width: args.width,
+        height: args.height,
+        samples: args.samples.max(1),
+        specular: args.specular,
+        ..Default::default()
+    };
+    bars.begin("render", args.height as u64);
+    let image_out = render::render(&scene, &vis, &view, &settings, &|d| bars.advance(d));
+    bars.end();
+    let ev = exposure.unwrap_or_else(|| image::auto_exposure(&image_out.luminance));
+    if png {
+        let pixels = match (&args.false_color, scale) {
+            (Some(unit), scale) => {
+                let values: Vec<f64> = if unit == "lux" {
+                    image_out.illuminance.iter().map(|&v| v as f64).collect()
+                } else {
+                    image_out
+                        .luminance
+                        .iter()
+                        .map(|c| {
+                            lambert::math::luminance(lambert::math::DVec3::new(
+                                c[0] as f64,
+                                c[1] as f64,
+                                c[2] as f64,
+                            ))
+                        })
+                        .collect()
+                };
+                let scale = scale.unwrap_or_else(|| {
+                    let max = values.iter().cloned().fold(0.0, f64::max).max(1e-9);
+                    image::Scale {
+                        min: 0.0,
+                        max,
+                        log: false,
+                    }
+                });
+                image::false_color(args.width, args.height, &values, &scale, unit)
+            }
+            (None, _) => image::tone_map(args.width, args.height, &image_out.luminance, ev),
+        };
+        pixels.write_png(&args.output)?;
+    } else {
+        let want = |l: &str| args.layers.iter().any(|x| x == l);
+        image::write_exr(
+            &args.output,
+            args.width,
+            args.height,
+            &image_out.luminance,
+            want("illuminance").then_some(&image_out.illuminance[..]),
+            want("depth").then_some(&image_out.depth[..]),
+        )?;
+    }
+    let stats = &image_out.stats;
+    if let Some(path) = &args.report {
+        let json = serde_json::json!({
+            "input": args.scene.display().to_string(),
+            "output": args.output.display().to_string(),
+            "settings": settings,
+            "exposure_ev": ev,
+            "stats": stats,
+            "total_seconds": start.elapsed().as_secs_f64(),
+        });
+        lambert::export::write_atomic(path, &serde_json::to_vec_pretty(&json)?)?;
+    }
+    println!(
+        "rendered {} x {} x {} samples in {:.2} s: {} primary, {} secondary, {} shadow rays ({:.1} M rays/s){}",
+        args.width,
+        args.height,
+        settings.samples,
+        stats.seconds,
+        stats.primary_rays,
+        stats.secondary_rays,
+        stats.shadow_rays,
+        stats.rays_per_second / 1e6,
+        stats.specular_skipped.as_ref().map(|s| format!("; no specular pass: {s}")).unwrap_or_default()
+    );
+    println!("wrote {} (exposure {:+.2} EV)", args.output.display(), ev);
+    Ok(())
 }
 
 fn bake(args: BakeArgs) -> Result<()> {
@@ -165,13 +466,7 @@ fn bake(args: BakeArgs) -> Result<()> {
             args.output.display()
         );
     }
-    let threads = args.threads.unwrap_or(0);
-    if threads > 0 {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build_global()
-            .context("cannot start the worker threads")?;
-    }
+    let threads = set_threads(args.threads)?;
     let options = lambert::ImportOptions {
         emissive_scale: args.emissive_scale,
         two_sided: args.two_sided,
@@ -183,11 +478,7 @@ fn bake(args: BakeArgs) -> Result<()> {
         Some(p) => lambert::sensors::read(p)?,
         None => Vec::new(),
     };
-    let mut settings = BakeSettings::preset(match args.quality {
-        QualityArg::Draft => Quality::Draft,
-        QualityArg::Medium => Quality::Medium,
-        QualityArg::High => Quality::High,
-    });
+    let mut settings = BakeSettings::preset(quality(args.quality));
     settings.solver = match args.solver {
         SolverArg::GaussSeidel => SolverKind::GaussSeidel,
         SolverArg::Progressive => SolverKind::Progressive,

@@ -288,7 +288,11 @@ fn refinement_follows_shadows_not_smooth_light() {
 fn iterative_solvers_match_a_dense_direct_solve() {
     // Reference: the same system (I - R F) x = b solved by LU decomposition (nalgebra), on a
     // scene small enough for a dense matrix: the project's closed box at draft quality.
-    let imported = lambert::import(std::path::Path::new("models/closed_box.gltf"), &Default::default()).expect("models/closed_box.gltf");
+    let imported = lambert::import(
+        std::path::Path::new("models/closed_box.gltf"),
+        &Default::default(),
+    )
+    .expect("models/closed_box.gltf");
     for solver in [SolverKind::GaussSeidel, SolverKind::Progressive] {
         let b = bake(&imported.scene, Quality::Draft, solver, 1e-9);
         let n = b.mesh.elements.len();
@@ -307,7 +311,11 @@ fn iterative_solvers_match_a_dense_direct_solve() {
             let x = a.lu().solve(&rhs).expect("non-singular");
             for i in 0..n {
                 let got = b.solution.reflected[i][channel];
-                assert!((got - x[i]).abs() <= 1e-6 * x.amax(), "{solver:?} element {i}: {got} vs {}", x[i]);
+                assert!(
+                    (got - x[i]).abs() <= 1e-6 * x.amax(),
+                    "{solver:?} element {i}: {got} vs {}",
+                    x[i]
+                );
             }
         }
     }

@@ -5,7 +5,9 @@
 //! Every accessor is bounds-checked before it is read, and every position is checked to be
 //! finite, so that a bad file gives an [`Error`] naming the glTF path instead of a panic.
 
-use super::{Material, MaterialId, Scene, Source, Texture, TextureRef, Triangle};
+use super::{
+    Camera, Material, MaterialId, Projection, Scene, Source, Texture, TextureRef, Triangle,
+};
 use crate::error::{Error, Result, Warning};
 use crate::light::Light;
 use crate::math::{triangle_area, DMat4, DVec2, DVec3, Rgb};
@@ -363,6 +365,11 @@ impl<'a> Importer<'a> {
                 metallic,
                 roughness: pbr.roughness_factor() as f64,
                 transmission,
+                ior: material.ior().unwrap_or(1.5) as f64,
+                specular: material
+                    .specular()
+                    .map(|s| s.specular_factor() as f64)
+                    .unwrap_or(1.0),
             });
         }
     }
@@ -425,6 +432,8 @@ impl<'a> Importer<'a> {
             metallic: 0.0,
             roughness: 1.0,
             transmission: 0.0,
+            ior: 1.5,
+            specular: 1.0,
         });
         let id = MaterialId(self.scene.materials.len() as u32 - 1);
         self.default_material = Some(id);
@@ -477,6 +486,37 @@ impl<'a> Importer<'a> {
         }
         if let Some(light) = node.light() {
             self.light(&light, &world_from_node, &place);
+        }
+        if let Some(camera) = node.camera() {
+            let projection = match camera.projection() {
+                gltf::camera::Projection::Perspective(p) => Projection::Perspective {
+                    yfov: p.yfov() as f64,
+                },
+                gltf::camera::Projection::Orthographic(o) => Projection::Orthographic {
+                    ymag: o.ymag() as f64,
+                },
+            };
+            let forward = world_from_node
+                .transform_vector3(DVec3::NEG_Z)
+                .normalize_or_zero();
+            let up = world_from_node
+                .transform_vector3(DVec3::Y)
+                .normalize_or_zero();
+            if forward == DVec3::ZERO || up == DVec3::ZERO {
+                self.warn(&place, "camera transform is singular; camera skipped");
+            } else {
+                self.scene.cameras.push(Camera {
+                    name: camera
+                        .name()
+                        .or(node.name())
+                        .map(str::to_owned)
+                        .unwrap_or_else(|| format!("camera{}", self.scene.cameras.len())),
+                    position: world_from_node.transform_point3(DVec3::ZERO),
+                    forward,
+                    up,
+                    projection,
+                });
+            }
         }
         for child in node.children() {
             self.node(&child, world_from_node, on_path)?;

@@ -66,6 +66,10 @@ pub struct Material {
     pub roughness: f64,
     /// `KHR_materials_transmission` factor (glass); not yet transported by the solve.
     pub transmission: f64,
+    /// `KHR_materials_ior` (1.5 by default).
+    pub ior: f64,
+    /// `KHR_materials_specular` factor (1 by default).
+    pub specular: f64,
 }
 
 impl Material {
@@ -92,6 +96,25 @@ pub struct Triangle {
     pub source: Source,
 }
 
+/// How a camera projects.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Projection {
+    /// Vertical field of view, radians.
+    Perspective { yfov: f64 },
+    /// Half the view's height, metres.
+    Orthographic { ymag: f64 },
+}
+
+/// A camera in world space: it looks along `forward` with `up` up (glTF: the node's -Z and +Y).
+#[derive(Debug, Clone)]
+pub struct Camera {
+    pub name: String,
+    pub position: DVec3,
+    pub forward: DVec3,
+    pub up: DVec3,
+    pub projection: Projection,
+}
+
 /// The imported scene.
 #[derive(Debug, Clone, Default)]
 pub struct Scene {
@@ -99,6 +122,7 @@ pub struct Scene {
     pub materials: Vec<Material>,
     pub textures: Vec<Texture>,
     pub lights: Vec<Light>,
+    pub cameras: Vec<Camera>,
     /// Axis-aligned bounds of all triangles, metres.
     pub bounds_min: DVec3,
     pub bounds_max: DVec3,

@@ -1,0 +1,335 @@
+//! Image output: OpenEXR with scene-referred luminance (cd/m2) and optional illuminance (lux)
+//! and depth (m) layers; PNG tone-mapped for display; false colour with a legend and its units
+//! drawn in, as lighting designers know it from Radiance's `falsecolor`.
+//!
+//! Tone mapping (documented, so that a PNG can be read back to luminance): each channel is
+//! multiplied by `2^EV` (`--exposure EV`; `auto` picks `EV = log2(0.18 / L_avg)` with `L_avg`
+//! the log-average luminance, Reinhard et al. 2002), mapped by `c / (1 + c)`, and sRGB encoded.
+
+use crate::error::{Error, Result};
+use crate::math::{luminance, DVec3};
+use std::path::Path;
+
+/// An 8-bit sRGB image, row-major from the top left.
+pub struct Pixels {
+    pub width: u32,
+    pub height: u32,
+    pub rgb: Vec<[u8; 3]>,
+}
+
+/// IEC 61966-2-1 sRGB encoding of a linear value in [0, 1].
+pub fn srgb_encode(v: f64) -> f64 {
+    let v = v.clamp(0.0, 1.0);
+    if v <= 0.003_130_8 {
+        12.92 * v
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// The exposure `auto` picks: log2(0.18 / log-average luminance).
+pub fn auto_exposure(luminance_rgb: &[[f32; 3]]) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for c in luminance_rgb {
+        let y = luminance(DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64));
+        if y > 0.0 {
+            sum += (y + 1e-9).ln();
+            n += 1;
+        }
+    }
+    if n == 0 {
+        return 0.0;
+    }
+    (0.18 / (sum / n as f64).exp()).log2()
+}
+
+/// Display value in [0, 1] of one linear channel under exposure `ev`, before sRGB encoding.
+pub fn tone(value: f64, ev: f64) -> f64 {
+    let c = value.max(0.0) * ev.exp2();
+    c / (1.0 + c)
+}
+
+/// Tone-map luminance to display pixels.
+pub fn tone_map(width: u32, height: u32, luminance_rgb: &[[f32; 3]], ev: f64) -> Pixels {
+    let rgb = luminance_rgb
+        .iter()
+        .map(|c| c.map(|v| (srgb_encode(tone(v as f64, ev)) * 255.0).round() as u8))
+        .collect();
+    Pixels { width, height, rgb }
+}
+
+/// A false-colour scale.
+#[derive(Debug, Clone, Copy)]
+pub struct Scale {
+    pub min: f64,
+    pub max: f64,
+    pub log: bool,
+}
+
+impl Scale {
+    /// Parse `MIN:MAX` or `MIN:MAX:log`.
+    ///
+    /// # Errors
+    /// Not two numbers with MIN < MAX (and MIN > 0 for a log scale).
+    pub fn parse(text: &str) -> Result<Scale> {
+        let bad = |m: String| Error::Setting {
+            name: "--scale",
+            message: m,
+        };
+        let parts: Vec<&str> = text.split(':').collect();
+        if parts.len() < 2 || parts.len() > 3 {
+            return Err(bad(format!("expected MIN:MAX[:log], got '{text}'")));
+        }
+        let num = |s: &str| {
+            s.trim()
+                .parse::<f64>()
+                .map_err(|_| bad(format!("'{s}' is not a number")))
+        };
+        let (min, max) = (num(parts[0])?, num(parts[1])?);
+        let log = match parts.get(2) {
+            None => false,
+            Some(&"log") => true,
+            Some(other) => return Err(bad(format!("'{other}' is not 'log'"))),
+        };
+        if !(min.is_finite() && max.is_finite() && min < max) || (log && min <= 0.0) {
+            return Err(bad(format!(
+                "need MIN < MAX{}, got {min}:{max}",
+                if log { " and MIN > 0" } else { "" }
+            )));
+        }
+        Ok(Scale { min, max, log })
+    }
+
+    /// Position of `value` on the scale, in [0, 1].
+    pub fn position(&self, value: f64) -> f64 {
+        let t = if self.log {
+            (value.max(self.min * 1e-3).ln() - self.min.ln()) / (self.max.ln() - self.min.ln())
+        } else {
+            (value - self.min) / (self.max - self.min)
+        };
+        t.clamp(0.0, 1.0)
+    }
+
+    fn value_at(&self, t: f64) -> f64 {
+        if self.log {
+            (self.min.ln() + t * (self.max.ln() - self.min.ln())).exp()
+        } else {
+            self.min + t * (self.max - self.min)
+        }
+    }
+}
+
+/// The palette: dark blue, blue, cyan, green, yellow, red, magenta (low to high), as Radiance's
+/// `falsecolor` orders its hues.
+pub fn palette(t: f64) -> [u8; 3] {
+    const STOPS: [[f64; 3]; 7] = [
+        [0.0, 0.0, 0.35],
+        [0.0, 0.2, 1.0],
+        [0.0, 0.85, 1.0],
+        [0.1, 0.9, 0.1],
+        [1.0, 0.95, 0.0],
+        [1.0, 0.15, 0.0],
+        [0.9, 0.0, 0.9],
+    ];
+    let x = t.clamp(0.0, 1.0) * (STOPS.len() - 1) as f64;
+    let i = (x.floor() as usize).min(STOPS.len() - 2);
+    let f = x - i as f64;
+    let c = [0, 1, 2].map(|k| STOPS[i][k] * (1.0 - f) + STOPS[i + 1][k] * f);
+    c.map(|v| (v * 255.0).round() as u8)
+}
+
+/// False-colour image of `values` with a legend bar on the right labelled in `unit`.
+pub fn false_color(width: u32, height: u32, values: &[f64], scale: &Scale, unit: &str) -> Pixels {
+    let legend = (width / 6).max(60);
+    let total = width + legend;
+    let mut rgb = vec![[0u8; 3]; (total * height) as usize];
+    for y in 0..height {
+        for x in 0..width {
+            rgb[(y * total + x) as usize] =
+                palette(scale.position(values[(y * width + x) as usize]));
+        }
+    }
+    let mut px = Pixels {
+        width: total,
+        height,
+        rgb,
+    };
+    // The bar: top is MAX, bottom MIN; ticks and labels at 6 levels.
+    let (top, bottom) = (24u32, height.saturating_sub(12));
+    let bar_x = width + 6;
+    let bar_w = (legend / 4).max(10);
+    if bottom > top + 10 {
+        for y in top..bottom {
+            let t = 1.0 - (y - top) as f64 / (bottom - top - 1) as f64;
+            for x in bar_x..bar_x + bar_w {
+                px.set(x, y, palette(t));
+            }
+        }
+        for k in 0..6 {
+            let t = k as f64 / 5.0;
+            let y = bottom - 1 - ((bottom - top - 1) as f64 * t) as u32;
+            let label = format_value(scale.value_at(t));
+            for x in bar_x + bar_w..bar_x + bar_w + 3 {
+                px.set(x, y, [255, 255, 255]);
+            }
+            px.text(
+                bar_x + bar_w + 5,
+                y.saturating_sub(3),
+                &label,
+                [255, 255, 255],
+            );
+        }
+    }
+    px.text(width + 4, 6, unit, [255, 255, 255]);
+    px
+}
+
+fn format_value(v: f64) -> String {
+    if v == 0.0 {
+        "0".into()
+    } else if v.abs() >= 10_000.0 || v.abs() < 0.01 {
+        format!("{v:.1e}")
+    } else if v.abs() >= 100.0 {
+        format!("{v:.0}")
+    } else if v.abs() >= 10.0 {
+        format!("{v:.1}")
+    } else {
+        format!("{v:.2}")
+    }
+}
+
+impl Pixels {
+    fn set(&mut self, x: u32, y: u32, c: [u8; 3]) {
+        if x < self.width && y < self.height {
+            self.rgb[(y * self.width + x) as usize] = c;
+        }
+    }
+
+    /// Draw `text` with the built-in 5 x 7 font, top-left at `(x, y)`.
+    pub fn text(&mut self, x: u32, y: u32, text: &str, color: [u8; 3]) {
+        for (i, ch) in text.chars().enumerate() {
+            let rows = glyph(ch);
+            for (r, bits) in rows.iter().enumerate() {
+                for c in 0..5 {
+                    if bits & (0b10000 >> c) != 0 {
+                        self.set(x + 6 * i as u32 + c, y + r as u32, color);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Write as PNG.
+    ///
+    /// # Errors
+    /// Encoding or writing failed; nothing is left at `path`.
+    pub fn write_png(&self, path: &Path) -> Result<()> {
+        let mut bytes = Vec::new();
+        let flat: Vec<u8> = self.rgb.iter().flatten().copied().collect();
+        image::codecs::png::PngEncoder::new(&mut bytes)
+            .write_image(
+                &flat,
+                self.width,
+                self.height,
+                image::ExtendedColorType::Rgb8,
+            )
+            .map_err(|e| Error::Io {
+                path: path.to_path_buf(),
+                source: std::io::Error::other(e),
+            })?;
+        crate::export::write_atomic(path, &bytes)
+    }
+}
+
+use image::ImageEncoder;
+
+/// 5 x 7 bitmap glyphs for the legend (digits, signs, the letters of units and exponents).
+fn glyph(c: char) -> [u8; 7] {
+    match c {
+        '0' => [0x0E, 0x11, 0x13, 0x15, 0x19, 0x11, 0x0E],
+        '1' => [0x04, 0x0C, 0x04, 0x04, 0x04, 0x04, 0x0E],
+        '2' => [0x0E, 0x11, 0x01, 0x02, 0x04, 0x08, 0x1F],
+        '3' => [0x1F, 0x02, 0x04, 0x02, 0x01, 0x11, 0x0E],
+        '4' => [0x02, 0x06, 0x0A, 0x12, 0x1F, 0x02, 0x02],
+        '5' => [0x1F, 0x10, 0x1E, 0x01, 0x01, 0x11, 0x0E],
+        '6' => [0x06, 0x08, 0x10, 0x1E, 0x11, 0x11, 0x0E],
+        '7' => [0x1F, 0x01, 0x02, 0x04, 0x08, 0x08, 0x08],
+        '8' => [0x0E, 0x11, 0x11, 0x0E, 0x11, 0x11, 0x0E],
+        '9' => [0x0E, 0x11, 0x11, 0x0F, 0x01, 0x02, 0x0C],
+        '.' => [0x00, 0x00, 0x00, 0x00, 0x00, 0x0C, 0x0C],
+        '-' => [0x00, 0x00, 0x00, 0x1F, 0x00, 0x00, 0x00],
+        '+' => [0x00, 0x04, 0x04, 0x1F, 0x04, 0x04, 0x00],
+        '/' => [0x01, 0x01, 0x02, 0x04, 0x08, 0x10, 0x10],
+        'e' => [0x00, 0x00, 0x0E, 0x11, 0x1F, 0x10, 0x0E],
+        'l' => [0x0C, 0x04, 0x04, 0x04, 0x04, 0x04, 0x0E],
+        'u' => [0x00, 0x00, 0x11, 0x11, 0x11, 0x13, 0x0D],
+        'x' => [0x00, 0x00, 0x11, 0x0A, 0x04, 0x0A, 0x11],
+        'c' => [0x00, 0x00, 0x0E, 0x10, 0x10, 0x11, 0x0E],
+        'd' => [0x01, 0x01, 0x0D, 0x13, 0x11, 0x11, 0x0F],
+        'm' => [0x00, 0x00, 0x1A, 0x15, 0x15, 0x11, 0x11],
+        'o' => [0x00, 0x00, 0x0E, 0x11, 0x11, 0x11, 0x0E],
+        'g' => [0x00, 0x00, 0x0F, 0x11, 0x0F, 0x01, 0x0E],
+        _ => [0; 7],
+    }
+}
+
+/// Write an OpenEXR file: `R`, `G`, `B` luminance in cd/m2, and when given, `illuminance`
+/// (lux) and `Z` (metres) channels, all 32-bit float.
+///
+/// # Errors
+/// Writing failed; nothing is left at `path`.
+pub fn write_exr(
+    path: &Path,
+    width: u32,
+    height: u32,
+    luminance_rgb: &[[f32; 3]],
+    illuminance: Option<&[f32]>,
+    depth: Option<&[f32]>,
+) -> crate::error::Result<()> {
+    use exr::prelude::*;
+    let (w, h) = (width as usize, height as usize);
+    let channel = |name: &str, data: Vec<f32>| AnyChannel::new(name, FlatSamples::F32(data));
+    let mut list = vec![
+        channel("B", luminance_rgb.iter().map(|c| c[2]).collect()),
+        channel("G", luminance_rgb.iter().map(|c| c[1]).collect()),
+        channel("R", luminance_rgb.iter().map(|c| c[0]).collect()),
+    ];
+    if let Some(e) = illuminance {
+        list.push(channel("illuminance", e.to_vec()));
+    }
+    if let Some(z) = depth {
+        list.push(channel(
+            "Z",
+            z.iter()
+                .map(|&d| if d.is_finite() { d } else { f32::MAX })
+                .collect(),
+        ));
+    }
+    let channels = AnyChannels::sort(list.into());
+    let layer = Layer::new(
+        (w, h),
+        LayerAttributes::named("lambert"),
+        Encoding::SMALL_LOSSLESS,
+        channels,
+    );
+    let image = Image::from_layer(layer);
+    let tmp = path.with_file_name(format!(
+        ".{}.{}.partial",
+        path.file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        std::process::id()
+    ));
+    let result = image
+        .write()
+        .to_file(&tmp)
+        .map_err(|e| std::io::Error::other(e.to_string()))
+        .and_then(|_| std::fs::rename(&tmp, path));
+    result.map_err(|source| {
+        let _ = std::fs::remove_file(&tmp);
+        crate::error::Error::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    })
+}

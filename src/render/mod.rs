@@ -1,0 +1,558 @@
+//! View-independent rendering of a bake: primary rays (Embree) find the surface, the baked
+//! per-vertex luminance is interpolated across the triangle (Gouraud), nothing is re-solved.
+//! With `--specular`, a recursive ray-traced pass adds mirror, glossy and transparent surfaces
+//! on top, taking every diffuse hit's radiance from the bake (the two-pass method, Wallace,
+//! Cohen, Greenberg 1987). Units: cd/m2 out, lux for the illuminance layer, metres for depth.
+
+pub mod image;
+pub mod specular;
+
+use crate::error::{Error, Result};
+use crate::light::Light;
+use crate::math::{hash_offset, r2_point, DVec3, Rgb};
+use crate::scene::{Camera, Projection};
+use crate::visibility::Visibility;
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::path::Path;
+
+/// What the specular pass needs to know of a material.
+#[derive(Debug, Clone)]
+pub struct Surface {
+    pub name: String,
+    pub base_color: Rgb,
+    pub metallic: f64,
+    pub roughness: f64,
+    pub transmission: f64,
+    pub ior: f64,
+    /// `KHR_materials_specular` factor: scales the dielectric reflection.
+    pub specular: f64,
+    /// Double-sided transmissive surfaces are thin sheets (no refraction offset).
+    pub double_sided: bool,
+}
+
+impl Surface {
+    /// Rougher than this, a surface is left to the radiosity (its gloss is too wide to matter).
+    pub const MAX_GLOSSY_ROUGHNESS: f64 = 0.5;
+
+    /// True when the specular pass adds anything here.
+    pub fn is_specular(&self) -> bool {
+        self.transmission > 0.0 || self.roughness < Self::MAX_GLOSSY_ROUGHNESS
+    }
+}
+
+/// A baked scene ready to render: triangles with per-corner luminance and illuminance.
+pub struct RenderScene {
+    pub triangles: Vec<[DVec3; 3]>,
+    pub normals: Vec<DVec3>,
+    /// Exitant luminance at each corner, cd/m2.
+    pub luminance: Vec<[Rgb; 3]>,
+    /// Incident illuminance at each corner, lux.
+    pub illuminance: Vec<[f64; 3]>,
+    pub surface_of: Vec<u32>,
+    pub surfaces: Vec<Surface>,
+    /// The coincident triangle facing the other way (the back of a double-sided surface).
+    pub twin: Vec<u32>,
+    pub cameras: Vec<Camera>,
+    pub lights: Vec<Light>,
+    pub diagonal: f64,
+}
+
+impl RenderScene {
+    /// Assemble from triangles; computes normals and twins.
+    pub fn new(
+        triangles: Vec<[DVec3; 3]>,
+        luminance: Vec<[Rgb; 3]>,
+        illuminance: Vec<[f64; 3]>,
+        surface_of: Vec<u32>,
+        surfaces: Vec<Surface>,
+        cameras: Vec<Camera>,
+        lights: Vec<Light>,
+    ) -> RenderScene {
+        let normals: Vec<DVec3> = triangles
+            .iter()
+            .map(|t| crate::math::triangle_normal(t[0], t[1], t[2]))
+            .collect();
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        for t in &triangles {
+            for p in t {
+                lo = lo.min(*p);
+                hi = hi.max(*p);
+            }
+        }
+        let diagonal = (hi - lo).length();
+        let weld = 1e-7 * diagonal.max(f64::MIN_POSITIVE);
+        let key = |p: DVec3| (p / weld).round().as_i64vec3().to_array();
+        let mut by_corners: HashMap<[[i64; 3]; 3], Vec<u32>> = HashMap::new();
+        for (i, t) in triangles.iter().enumerate() {
+            let mut k = t.map(key);
+            k.sort();
+            by_corners.entry(k).or_default().push(i as u32);
+        }
+        let mut twin = vec![u32::MAX; triangles.len()];
+        for list in by_corners.values() {
+            for &a in list {
+                if let Some(&b) = list
+                    .iter()
+                    .find(|&&b| normals[b as usize].dot(normals[a as usize]) < 0.0)
+                {
+                    twin[a as usize] = b;
+                }
+            }
+        }
+        RenderScene {
+            triangles,
+            normals,
+            luminance,
+            illuminance,
+            surface_of,
+            surfaces,
+            twin,
+            cameras,
+            lights,
+            diagonal,
+        }
+    }
+
+    /// Build from an in-memory bake of `scene`.
+    pub fn from_bake(scene: &crate::Scene, bake: &crate::Bake) -> RenderScene {
+        let mut triangles = Vec::new();
+        let mut luminance = Vec::new();
+        let mut illuminance = Vec::new();
+        let mut surface_of = Vec::new();
+        for g in &bake.baked.groups {
+            let v = |i: u32| DVec3::from(g.positions[i as usize].map(|c| c as f64));
+            let l = |i: u32| DVec3::from(g.luminance[i as usize].map(|c| c as f64));
+            for t in g.indices.chunks_exact(3) {
+                triangles.push([v(t[0]), v(t[1]), v(t[2])]);
+                luminance.push([l(t[0]), l(t[1]), l(t[2])]);
+                illuminance.push([0, 1, 2].map(|k| g.illuminance[t[k] as usize] as f64));
+                surface_of.push(g.material);
+            }
+        }
+        let surfaces = scene
+            .materials
+            .iter()
+            .map(|m| Surface {
+                name: m.name.clone(),
+                base_color: DVec3::new(
+                    m.base_color_factor[0],
+                    m.base_color_factor[1],
+                    m.base_color_factor[2],
+                ),
+                metallic: m.metallic,
+                roughness: m.roughness,
+                transmission: m.transmission,
+                ior: m.ior,
+                specular: m.specular,
+                double_sided: m.double_sided,
+            })
+            .collect();
+        RenderScene::new(
+            triangles,
+            luminance,
+            illuminance,
+            surface_of,
+            surfaces,
+            scene.cameras.clone(),
+            scene.lights.clone(),
+        )
+    }
+
+    /// Read a baked glTF written by `lambert bake`, or `None` when the file has no baked light
+    /// (`_LUMINANCE`), so that the caller can bake it first.
+    ///
+    /// # Errors
+    /// The file cannot be read or its baked attributes are malformed.
+    pub fn from_baked_file(path: &Path) -> Result<Option<RenderScene>> {
+        let bad = |place: String, message: String| Error::Invalid {
+            path: path.to_path_buf(),
+            place,
+            message,
+        };
+        let (document, buffers, _) = gltf::import(path).map_err(|e| Error::Gltf {
+            path: path.to_path_buf(),
+            message: format!("cannot read glTF: {e}"),
+        })?;
+        let luminance_semantic = gltf::Semantic::Extras("LUMINANCE".into());
+        let illuminance_semantic = gltf::Semantic::Extras("ILLUMINANCE".into());
+        let baked = document
+            .meshes()
+            .any(|m| m.primitives().any(|p| p.get(&luminance_semantic).is_some()));
+        if !baked {
+            return Ok(None);
+        }
+        // Import the same file as a scene for materials, cameras and lights.
+        let imported = crate::import(path, &crate::ImportOptions::default());
+        let (cameras, lights) = match &imported {
+            Ok(i) => (i.scene.cameras.clone(), i.scene.lights.clone()),
+            Err(_) => (Vec::new(), Vec::new()),
+        };
+        let mut surfaces = Vec::new();
+        for m in document.materials() {
+            let src = m
+                .extras()
+                .as_ref()
+                .and_then(|x| serde_json::from_str::<serde_json::Value>(x.get()).ok())
+                .and_then(|v| v.get("lambert_source_material").cloned());
+            let get = |k: &str, d: f64| {
+                src.as_ref()
+                    .and_then(|s| s.get(k))
+                    .and_then(|v| v.as_f64())
+                    .unwrap_or(d)
+            };
+            let base = src
+                .as_ref()
+                .and_then(|s| s.get("baseColorFactor"))
+                .and_then(|v| v.as_array().cloned())
+                .unwrap_or_default();
+            let bc = |k: usize| base.get(k).and_then(|v| v.as_f64()).unwrap_or(1.0);
+            surfaces.push(Surface {
+                name: m.name().unwrap_or("").to_string(),
+                base_color: DVec3::new(bc(0), bc(1), bc(2)),
+                metallic: get("metallicFactor", 0.0),
+                roughness: get("roughnessFactor", 1.0),
+                transmission: get("transmission", 0.0),
+                ior: get("ior", 1.5),
+                specular: get("specular", 1.0),
+                double_sided: src
+                    .as_ref()
+                    .and_then(|s| s.get("doubleSided"))
+                    .and_then(|v| v.as_bool())
+                    .unwrap_or(false),
+            });
+        }
+        let default_surface = surfaces.len() as u32;
+        surfaces.push(Surface {
+            name: "default".into(),
+            base_color: Rgb::ONE,
+            metallic: 0.0,
+            roughness: 1.0,
+            transmission: 0.0,
+            ior: 1.5,
+            specular: 1.0,
+            double_sided: false,
+        });
+        let (mut triangles, mut luminance, mut illuminance, mut surface_of) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for node in document.nodes() {
+            let Some(mesh) = node.mesh() else { continue };
+            let world = glam::Mat4::from_cols_array_2d(&node.transform().matrix()).as_dmat4();
+            for p in mesh.primitives() {
+                let place = format!("meshes[{}].primitives[{}]", mesh.index(), p.index());
+                let reader = p.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+                let positions: Vec<DVec3> = reader
+                    .read_positions()
+                    .ok_or_else(|| bad(place.clone(), "no POSITION".into()))?
+                    .map(|q| {
+                        world.transform_point3(DVec3::new(q[0] as f64, q[1] as f64, q[2] as f64))
+                    })
+                    .collect();
+                let read_floats = |semantic: &gltf::Semantic, width: usize| -> Option<Vec<f64>> {
+                    let accessor = p.get(semantic)?;
+                    let view = accessor.view()?;
+                    let data = &buffers.get(view.buffer().index())?.0;
+                    let stride = view.stride().unwrap_or(4 * width);
+                    let start = view.offset() + accessor.offset();
+                    let mut out = Vec::with_capacity(accessor.count() * width);
+                    for i in 0..accessor.count() {
+                        for c in 0..width {
+                            let o = start + i * stride + 4 * c;
+                            out.push(
+                                f32::from_le_bytes(data.get(o..o + 4)?.try_into().ok()?) as f64
+                            );
+                        }
+                    }
+                    Some(out)
+                };
+                let lum = read_floats(&luminance_semantic, 3).ok_or_else(|| {
+                    bad(
+                        place.clone(),
+                        "_LUMINANCE is missing or unreadable (expected float VEC3)".into(),
+                    )
+                })?;
+                let ill = read_floats(&illuminance_semantic, 1)
+                    .unwrap_or_else(|| vec![0.0; positions.len()]);
+                if lum.len() != 3 * positions.len() || ill.len() != positions.len() {
+                    return Err(bad(
+                        place,
+                        "baked attributes do not match the vertex count".into(),
+                    ));
+                }
+                let indices: Vec<u32> = match reader.read_indices() {
+                    Some(i) => i.into_u32().collect(),
+                    None => (0..positions.len() as u32).collect(),
+                };
+                if indices.iter().any(|&i| i as usize >= positions.len()) {
+                    return Err(bad(
+                        format!("{place}.indices"),
+                        "an index is past the vertex count".into(),
+                    ));
+                }
+                let surface = p
+                    .material()
+                    .index()
+                    .map(|i| i as u32)
+                    .unwrap_or(default_surface);
+                for t in indices.chunks_exact(3) {
+                    let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
+                    triangles.push([positions[a], positions[b], positions[c]]);
+                    let l = |i: usize| DVec3::new(lum[3 * i], lum[3 * i + 1], lum[3 * i + 2]);
+                    luminance.push([l(a), l(b), l(c)]);
+                    illuminance.push([ill[a], ill[b], ill[c]]);
+                    surface_of.push(surface);
+                }
+            }
+        }
+        if triangles.is_empty() {
+            return Err(Error::EmptyScene {
+                path: path.to_path_buf(),
+            });
+        }
+        Ok(Some(RenderScene::new(
+            triangles,
+            luminance,
+            illuminance,
+            surface_of,
+            surfaces,
+            cameras,
+            lights,
+        )))
+    }
+
+    /// True when some surface needs the specular pass.
+    pub fn has_specular(&self) -> bool {
+        let mut used = vec![false; self.surfaces.len()];
+        for &s in &self.surface_of {
+            used[s as usize] = true;
+        }
+        self.surfaces
+            .iter()
+            .zip(used)
+            .any(|(s, u)| u && s.is_specular())
+    }
+
+    /// Barycentric `(u, v)` of `p` in triangle `t` (for the twin of a hit triangle).
+    fn barycentric(&self, t: usize, p: DVec3) -> (f64, f64) {
+        let [a, b, c] = self.triangles[t];
+        let (e1, e2, d) = (b - a, c - a, p - a);
+        let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+        let (d1, d2) = (d.dot(e1), d.dot(e2));
+        let denom = (d11 * d22 - d12 * d12).max(f64::MIN_POSITIVE);
+        let u = (d22 * d1 - d12 * d2) / denom;
+        let v = (d11 * d2 - d12 * d1) / denom;
+        (u, v)
+    }
+}
+
+/// A camera ready to cast rays: orthonormal frame and projection.
+#[derive(Debug, Clone)]
+pub struct View {
+    pub position: DVec3,
+    pub forward: DVec3,
+    pub up: DVec3,
+    pub right: DVec3,
+    pub projection: Projection,
+}
+
+impl View {
+    /// # Errors
+    /// The camera's directions are degenerate or its field of view is not in (0, 180) degrees.
+    pub fn new(camera: &Camera) -> Result<View> {
+        let forward = camera.forward.normalize_or_zero();
+        let right = forward.cross(camera.up).normalize_or_zero();
+        if forward == DVec3::ZERO || right == DVec3::ZERO {
+            return Err(Error::Setting {
+                name: "camera",
+                message: format!(
+                    "camera '{}' has a degenerate direction or up vector",
+                    camera.name
+                ),
+            });
+        }
+        if let Projection::Perspective { yfov } = camera.projection {
+            if !(yfov > 0.0 && yfov < std::f64::consts::PI) {
+                return Err(Error::Setting {
+                    name: "--fov",
+                    message: format!(
+                        "field of view must be in (0, 180) degrees, got {:.3}",
+                        yfov.to_degrees()
+                    ),
+                });
+            }
+        }
+        Ok(View {
+            position: camera.position,
+            forward,
+            up: right.cross(forward),
+            right,
+            projection: camera.projection,
+        })
+    }
+
+    /// Ray through image-plane point `(sx, sy)` in [-1, 1]^2 (+y up), `aspect` = width / height.
+    pub fn ray(&self, sx: f64, sy: f64, aspect: f64) -> (DVec3, DVec3) {
+        match self.projection {
+            Projection::Perspective { yfov } => {
+                let h = (0.5 * yfov).tan();
+                let d = self.forward + self.right * (sx * h * aspect) + self.up * (sy * h);
+                (self.position, d.normalize())
+            }
+            Projection::Orthographic { ymag } => (
+                self.position + self.right * (sx * ymag * aspect) + self.up * (sy * ymag),
+                self.forward,
+            ),
+        }
+    }
+}
+
+/// How to render.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct RenderSettings {
+    pub width: u32,
+    pub height: u32,
+    /// Samples per pixel (stratified antialiasing).
+    pub samples: u32,
+    pub specular: bool,
+    /// Recursion limit of the specular pass.
+    pub max_depth: u32,
+    /// A path whose weight falls below this is not followed further.
+    pub threshold: f64,
+    pub seed: u64,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        RenderSettings {
+            width: 960,
+            height: 540,
+            samples: 4,
+            specular: false,
+            max_depth: 8,
+            threshold: 1e-3,
+            seed: 7,
+        }
+    }
+}
+
+/// Counts of a render, for the report.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct RenderStats {
+    pub primary_rays: u64,
+    pub secondary_rays: u64,
+    pub shadow_rays: u64,
+    pub seconds: f64,
+    pub rays_per_second: f64,
+    /// Why there was no specular pass, when there was none.
+    pub specular_skipped: Option<String>,
+}
+
+/// The rendered layers, row-major from the top-left pixel.
+pub struct Rendered {
+    pub width: u32,
+    pub height: u32,
+    /// Luminance reaching the camera, cd/m2, linear RGB.
+    pub luminance: Vec<[f32; 3]>,
+    /// Illuminance on the first surface seen, lux (0 where nothing is hit).
+    pub illuminance: Vec<f32>,
+    /// Distance to the first surface seen, metres (infinite where nothing is hit).
+    pub depth: Vec<f32>,
+    pub stats: RenderStats,
+}
+
+/// Render `scene` from `view`.
+pub fn render(
+    scene: &RenderScene,
+    vis: &Visibility,
+    view: &View,
+    settings: &RenderSettings,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Rendered {
+    let start = std::time::Instant::now();
+    let (w, h) = (settings.width as usize, settings.height as usize);
+    let aspect = w as f64 / h as f64;
+    let specular = settings.specular && scene.has_specular();
+    let tracer = specular::Tracer {
+        scene,
+        vis,
+        max_depth: settings.max_depth,
+        threshold: settings.threshold,
+    };
+    let samples = settings.samples.max(1);
+    let done = std::sync::atomic::AtomicU64::new(0);
+    let rows: Vec<(Vec<[f32; 3]>, Vec<f32>, Vec<f32>, specular::Counts)> = (0..h)
+        .into_par_iter()
+        .map(|y| {
+            let mut counts = specular::Counts::default();
+            let mut lum = Vec::with_capacity(w);
+            let mut ill = Vec::with_capacity(w);
+            let mut dep = Vec::with_capacity(w);
+            for x in 0..w {
+                let rotation = hash_offset(settings.seed ^ ((y as u64) << 32) ^ x as u64);
+                let (mut l, mut e, mut d) = (Rgb::ZERO, 0.0, f64::INFINITY);
+                for s in 0..samples {
+                    let (jx, jy) = if samples == 1 {
+                        (0.5, 0.5)
+                    } else {
+                        r2_point(s, rotation)
+                    };
+                    let sx = 2.0 * (x as f64 + jx) / w as f64 - 1.0;
+                    let sy = 1.0 - 2.0 * (y as f64 + jy) / h as f64;
+                    let (origin, direction) = view.ray(sx, sy, aspect);
+                    counts.primary += 1;
+                    let sample = tracer.primary(
+                        origin,
+                        direction,
+                        specular,
+                        (s as u64) ^ rotation.0.to_bits(),
+                        &mut counts,
+                    );
+                    l += sample.luminance;
+                    e += sample.illuminance;
+                    d = d.min(sample.depth);
+                }
+                let k = 1.0 / samples as f64;
+                lum.push((l * k).as_vec3().to_array());
+                ill.push((e * k) as f32);
+                dep.push(d as f32);
+            }
+            let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            if n % 16 == 0 {
+                progress(n);
+            }
+            (lum, ill, dep, counts)
+        })
+        .collect();
+    let mut out = Rendered {
+        width: settings.width,
+        height: settings.height,
+        luminance: Vec::with_capacity(w * h),
+        illuminance: Vec::with_capacity(w * h),
+        depth: Vec::with_capacity(w * h),
+        stats: RenderStats::default(),
+    };
+    let mut counts = specular::Counts::default();
+    for (l, e, d, c) in rows {
+        out.luminance.extend(l);
+        out.illuminance.extend(e);
+        out.depth.extend(d);
+        counts.add(&c);
+    }
+    let seconds = start.elapsed().as_secs_f64();
+    let rays = counts.primary + counts.secondary + counts.shadow;
+    out.stats = RenderStats {
+        primary_rays: counts.primary,
+        secondary_rays: counts.secondary,
+        shadow_rays: counts.shadow,
+        seconds,
+        rays_per_second: rays as f64 / seconds.max(1e-9),
+        specular_skipped: if !settings.specular {
+            Some("--specular not given: primary rays only".into())
+        } else if !specular {
+            Some("no material is glossy, metallic or transmissive: primary rays only".into())
+        } else {
+            None
+        },
+    };
+    out
+}

@@ -1,0 +1,339 @@
+//! The ray-traced pass of the renderer, after the seed's recursive ray tracing: at a surface
+//! that is metallic, glossy or transparent, follow the ideal reflection (and refraction by
+//! Snell's law, `v_t = (eta_r cos(th_e) - cos(th_t)) n - eta_r v_e`, with total internal
+//! reflection past the critical angle), weighted by Fresnel's equations; sample the glossy lobe
+//! for rough surfaces; cast shadow feelers toward punctual lights for highlights. Every diffuse
+//! contribution comes from the bake. A recursion limit and a weight threshold end each path.
+
+use super::RenderScene;
+use crate::light::Light;
+use crate::math::{hash_offset, tangent_frame, DVec3, Rgb};
+use crate::visibility::Visibility;
+use std::f64::consts::PI;
+
+/// What one camera sample sees.
+pub struct Sample {
+    pub luminance: Rgb,
+    pub illuminance: f64,
+    pub depth: f64,
+}
+
+/// Ray counts.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Counts {
+    pub primary: u64,
+    pub secondary: u64,
+    pub shadow: u64,
+}
+
+impl Counts {
+    pub fn add(&mut self, o: &Counts) {
+        self.primary += o.primary;
+        self.secondary += o.secondary;
+        self.shadow += o.shadow;
+    }
+}
+
+/// Unpolarised Fresnel reflectance of a dielectric interface, from the incident cosine and
+/// the relative index `eta = n_incident / n_transmitted` (Born and Wolf). 1 past the critical
+/// angle.
+pub fn fresnel_dielectric(cos_incident: f64, eta: f64) -> f64 {
+    let cos_i = cos_incident.clamp(0.0, 1.0);
+    let sin_t2 = eta * eta * (1.0 - cos_i * cos_i);
+    if sin_t2 >= 1.0 {
+        return 1.0;
+    }
+    let cos_t = (1.0 - sin_t2).sqrt();
+    let rs = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    let rp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    0.5 * (rs * rs + rp * rp)
+}
+
+/// Refracted direction by the seed's formula, for unit `v_e` pointing from the surface toward
+/// the viewer, unit `n` on the viewer's side and `eta_r = n_e / n_t`; `None` under total
+/// internal reflection.
+pub fn refract(v_e: DVec3, n: DVec3, eta_r: f64) -> Option<DVec3> {
+    let cos_e = n.dot(v_e);
+    let sin_t2 = eta_r * eta_r * (1.0 - cos_e * cos_e);
+    if sin_t2 > 1.0 {
+        return None;
+    }
+    let cos_t = (1.0 - sin_t2).sqrt();
+    Some(((eta_r * cos_e - cos_t) * n - eta_r * v_e).normalize())
+}
+
+/// Mirror direction of `d` (travelling toward the surface) about `n`.
+#[inline]
+pub fn reflect(d: DVec3, n: DVec3) -> DVec3 {
+    d - 2.0 * d.dot(n) * n
+}
+
+/// Phong-lobe exponent matching a GGX-style roughness (`alpha = roughness^2`, Walter et al. 2007:
+/// `n = 2 / alpha^2 - 2`).
+fn phong_exponent(roughness: f64) -> f64 {
+    let alpha = (roughness * roughness).max(1e-4);
+    (2.0 / (alpha * alpha) - 2.0).max(1.0)
+}
+
+pub struct Tracer<'a> {
+    pub scene: &'a RenderScene,
+    pub vis: &'a Visibility,
+    pub max_depth: u32,
+    pub threshold: f64,
+}
+
+impl Tracer<'_> {
+    /// The camera ray: what it sees, its first surface's illuminance and distance.
+    pub fn primary(
+        &self,
+        origin: DVec3,
+        direction: DVec3,
+        specular: bool,
+        key: u64,
+        counts: &mut Counts,
+    ) -> Sample {
+        let Some(hit) = self.vis.intersect(origin, direction) else {
+            return Sample {
+                luminance: Rgb::ZERO,
+                illuminance: 0.0,
+                depth: f64::INFINITY,
+            };
+        };
+        let (t, u, v) = self.resolve(
+            hit.triangle as usize,
+            origin + direction * hit.distance,
+            direction,
+            hit.u,
+            hit.v,
+        );
+        let illuminance = t
+            .map(|t| self.interpolate_illuminance(t, u, v))
+            .unwrap_or(0.0);
+        let luminance = if specular {
+            self.shade(origin, direction, Some(hit), 0, 1.0, key, counts)
+        } else {
+            t.map(|t| self.interpolate(t, u, v)).unwrap_or(Rgb::ZERO)
+        };
+        Sample {
+            luminance,
+            illuminance,
+            depth: hit.distance,
+        }
+    }
+
+    /// The triangle whose baked side faces the ray: the hit one, or its twin (the other side
+    /// of a double-sided surface); `None` for the back of a one-sided surface.
+    fn resolve(
+        &self,
+        t: usize,
+        p: DVec3,
+        direction: DVec3,
+        u: f64,
+        v: f64,
+    ) -> (Option<usize>, f64, f64) {
+        if self.scene.normals[t].dot(direction) < 0.0 {
+            return (Some(t), u, v);
+        }
+        let twin = self.scene.twin[t];
+        if twin == u32::MAX {
+            return (None, u, v);
+        }
+        let (u, v) = self.scene.barycentric(twin as usize, p);
+        (Some(twin as usize), u, v)
+    }
+
+    fn interpolate(&self, t: usize, u: f64, v: f64) -> Rgb {
+        let l = &self.scene.luminance[t];
+        l[0] * (1.0 - u - v) + l[1] * u + l[2] * v
+    }
+
+    fn interpolate_illuminance(&self, t: usize, u: f64, v: f64) -> f64 {
+        let e = &self.scene.illuminance[t];
+        e[0] * (1.0 - u - v) + e[1] * u + e[2] * v
+    }
+
+    /// Radiance along the ray, with the specular pass.
+    #[allow(clippy::too_many_arguments)]
+    fn shade(
+        &self,
+        origin: DVec3,
+        direction: DVec3,
+        known: Option<crate::visibility::Hit>,
+        depth: u32,
+        weight: f64,
+        key: u64,
+        counts: &mut Counts,
+    ) -> Rgb {
+        let hit = match known {
+            Some(h) => h,
+            None => {
+                counts.secondary += 1;
+                match self.vis.intersect(origin, direction) {
+                    Some(h) => h,
+                    None => return Rgb::ZERO,
+                }
+            }
+        };
+        let p = origin + direction * hit.distance;
+        let t_hit = hit.triangle as usize;
+        let surface = &self.scene.surfaces[self.scene.surface_of[t_hit] as usize];
+        let geometric = self.scene.normals[t_hit];
+        let entering = geometric.dot(direction) < 0.0;
+        let (t, u, v) = self.resolve(t_hit, p, direction, hit.u, hit.v);
+        let diffuse = t.map(|t| self.interpolate(t, u, v)).unwrap_or(Rgb::ZERO);
+        if !surface.is_specular() || depth >= self.max_depth || weight < self.threshold {
+            return diffuse;
+        }
+        // Normal on the viewer's side, and the view vector of the seed (toward the viewer).
+        let n = if entering { geometric } else { -geometric };
+        let v_e = -direction;
+        let cos_e = n.dot(v_e).max(0.0);
+        let next = |k: u64| {
+            hash_offset(key.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (depth as u64) << 56 ^ k)
+        };
+        if surface.transmission > 0.0 {
+            // Glass: outside-in when the ray meets the front of a closed (one-sided) surface.
+            let ior = surface.ior.max(1.0);
+            let eta_r = if surface.double_sided || entering {
+                1.0 / ior
+            } else {
+                ior
+            };
+            let fresnel = if surface.double_sided {
+                fresnel_dielectric(cos_e, 1.0 / ior)
+            } else {
+                fresnel_dielectric(cos_e, eta_r)
+            };
+            let reflected_dir = reflect(direction, n);
+            let reflected = self.shade(
+                self.vis.offset(p, n),
+                reflected_dir,
+                None,
+                depth + 1,
+                weight * fresnel,
+                key,
+                counts,
+            );
+            let transmitted_dir = if surface.double_sided {
+                Some(direction) // a thin sheet: no offset, no bending
+            } else {
+                refract(v_e, n, eta_r)
+            };
+            let transmitted = match transmitted_dir {
+                Some(d) => {
+                    let tint = surface.base_color * surface.transmission;
+                    tint * self.shade(
+                        self.vis.offset(p, -n),
+                        d,
+                        None,
+                        depth + 1,
+                        weight * (1.0 - fresnel),
+                        key,
+                        counts,
+                    )
+                }
+                None => Rgb::ZERO, // total internal reflection: all of it is in `fresnel`
+            };
+            return diffuse * (1.0 - fresnel) + reflected * fresnel + transmitted * (1.0 - fresnel);
+        }
+        // Opaque: a metal reflects with its base colour (Schlick's F0), a dielectric coat with
+        // its Fresnel reflectance (ior, specular factor); the bake supplies the diffuse part.
+        let f_dielectric = fresnel_dielectric(cos_e, 1.0 / surface.ior.max(1.0))
+            * surface.specular.clamp(0.0, 1.0);
+        let schlick = |f0: Rgb| f0 + (Rgb::ONE - f0) * (1.0 - cos_e).powi(5);
+        let f = schlick(surface.base_color) * surface.metallic
+            + Rgb::splat(f_dielectric * (1.0 - surface.metallic));
+        let f_weight = f.max_element();
+        let mirror = reflect(direction, n);
+        let lobe_dir = if surface.roughness < 0.02 {
+            mirror
+        } else {
+            // Sample the glossy lobe around the mirror direction (cos^n lobe); below the surface
+            // it folds back to the mirror direction.
+            let exponent = phong_exponent(surface.roughness);
+            let (a, b) = next(1);
+            let cos_t = a.powf(1.0 / (exponent + 1.0));
+            let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+            let phi = 2.0 * PI * b;
+            let (tx, ty) = tangent_frame(mirror);
+            let d =
+                (tx * (sin_t * phi.cos()) + ty * (sin_t * phi.sin()) + mirror * cos_t).normalize();
+            if d.dot(n) > 0.0 {
+                d
+            } else {
+                mirror
+            }
+        };
+        let reflected = self.shade(
+            self.vis.offset(p, n),
+            lobe_dir,
+            None,
+            depth + 1,
+            weight * f_weight,
+            key,
+            counts,
+        );
+        let mut highlight = Rgb::ZERO;
+        if surface.roughness >= 0.02 {
+            // Shadow feelers toward punctual lights: normalised Blinn-Phong highlight.
+            let exponent = phong_exponent(surface.roughness);
+            for light in &self.scene.lights {
+                let Some(arrival) = light.arrival(p, n) else {
+                    continue;
+                };
+                counts.shadow += 1;
+                let origin = self.vis.offset(p, n);
+                let blocked = match light {
+                    Light::Directional { .. } => {
+                        self.vis
+                            .occluded_ray(origin, arrival.to_light, f64::INFINITY)
+                    }
+                    _ => self
+                        .vis
+                        .occluded(origin, p + arrival.to_light * arrival.distance),
+                };
+                if blocked {
+                    continue;
+                }
+                let half = (arrival.to_light + v_e).normalize_or_zero();
+                let brdf = (exponent + 2.0) / (2.0 * PI) * n.dot(half).max(0.0).powf(exponent);
+                highlight += arrival.illuminance_lux * f * brdf;
+            }
+        }
+        diffuse * (Rgb::ONE - f).max(Rgb::ZERO) + reflected * f + highlight
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fresnel_at_normal_incidence_and_past_the_critical_angle() {
+        // ((n - 1) / (n + 1))^2 = 0.04 for n = 1.5.
+        assert!((fresnel_dielectric(1.0, 1.0 / 1.5) - 0.04).abs() < 1e-12);
+        // Inside glass, past asin(1 / 1.5) = 41.8 degrees: total internal reflection.
+        let cos = (45f64).to_radians().cos();
+        assert_eq!(fresnel_dielectric(cos, 1.5), 1.0);
+        assert!(refract(
+            DVec3::new(-(1.0 - cos * cos).sqrt(), cos, 0.0),
+            DVec3::Y,
+            1.5
+        )
+        .is_none());
+    }
+
+    #[test]
+    fn snell_law_holds() {
+        // 30 degrees in air into glass (1.5): sin(t) = sin(30) / 1.5.
+        let th = 30f64.to_radians();
+        let v_e = DVec3::new(-th.sin(), th.cos(), 0.0);
+        let t = refract(v_e, DVec3::Y, 1.0 / 1.5).unwrap();
+        let sin_t = t.x.abs();
+        assert!((sin_t - th.sin() / 1.5).abs() < 1e-12);
+        assert!(
+            t.y < 0.0 && t.x > 0.0,
+            "bends forward into the surface: {t}"
+        );
+    }
+}
