@@ -369,8 +369,7 @@ fn render(args: RenderArgs) -> Result<()> {
         }
     };
     let view = View::new(&camera)?;
-    let triangles = scene.triangles.clone();
-    let vis = lambert::visibility::Visibility::new(&triangles, scene.diagonal, threads)?;
+    let vis = scene.visibility(threads)?;
     let settings = RenderSettings {
         width: args.width,
         height: args.height,

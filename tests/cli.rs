@@ -442,33 +442,112 @@ fn help_has_examples() {
 fn renders_a_bake_to_png_and_exr() {
     let dir = temp_dir("render");
     let baked = dir.join("room.glb");
-    let o = lambert(&["bake", "models/simple_room.gltf", "-o", s(&baked), "--quality", "draft", "-q"]);
+    let o = lambert(&[
+        "bake",
+        "models/simple_room.gltf",
+        "-o",
+        s(&baked),
+        "--quality",
+        "draft",
+        "-q",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let png = dir.join("room.png");
     let report = dir.join("render.json");
-    let o = lambert(&["render", s(&baked), "-o", s(&png), "--look-from", "4.6,1.6,0.3", "--look-at", "1,0.8,3.5", "--fov", "70", "--width", "64", "--height", "48", "--report", s(&report), "-q"]);
+    let o = lambert(&[
+        "render",
+        s(&baked),
+        "-o",
+        s(&png),
+        "--look-from",
+        "4.6,1.6,0.3",
+        "--look-at",
+        "1,0.8,3.5",
+        "--fov",
+        "70",
+        "--width",
+        "64",
+        "--height",
+        "48",
+        "--report",
+        s(&report),
+        "-q",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let img = image::open(&png).unwrap().to_rgb8();
     assert_eq!((img.width(), img.height()), (64, 48));
-    assert!(img.pixels().any(|p| p.0 != [0, 0, 0]), "a lit room is not black");
+    assert!(
+        img.pixels().any(|p| p.0 != [0, 0, 0]),
+        "a lit room is not black"
+    );
     let r: Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
     assert_eq!(r["stats"]["primary_rays"].as_u64(), Some(64 * 48 * 4));
     assert_eq!(r["stats"]["secondary_rays"].as_u64(), Some(0));
-    assert!(r["stats"]["specular_skipped"].as_str().unwrap().contains("--specular"));
+    assert!(r["stats"]["specular_skipped"]
+        .as_str()
+        .unwrap()
+        .contains("--specular"));
     // EXR with the extra layers.
     let exr_path = dir.join("room.exr");
-    let o = lambert(&["render", s(&baked), "-o", s(&exr_path), "--look-from", "4.6,1.6,0.3", "--look-at", "1,0.8,3.5", "--width", "32", "--height", "24", "--layers", "illuminance,depth", "-q"]);
+    let o = lambert(&[
+        "render",
+        s(&baked),
+        "-o",
+        s(&exr_path),
+        "--look-from",
+        "4.6,1.6,0.3",
+        "--look-at",
+        "1,0.8,3.5",
+        "--width",
+        "32",
+        "--height",
+        "24",
+        "--layers",
+        "illuminance,depth",
+        "-q",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let bytes = std::fs::read(&exr_path).unwrap();
-    assert_eq!(&bytes[0..4], &[0x76, 0x2f, 0x31, 0x01], "OpenEXR magic number");
+    assert_eq!(
+        &bytes[0..4],
+        &[0x76, 0x2f, 0x31, 0x01],
+        "OpenEXR magic number"
+    );
     for name in [&b"illuminance"[..], b"Z\0", b"R\0"] {
-        assert!(bytes.windows(name.len()).any(|w| w == name), "channel {:?} missing", String::from_utf8_lossy(name));
+        assert!(
+            bytes.windows(name.len()).any(|w| w == name),
+            "channel {:?} missing",
+            String::from_utf8_lossy(name)
+        );
     }
     // False colour with a legend.
     let fc = dir.join("lux.png");
-    let o = lambert(&["render", s(&baked), "-o", s(&fc), "--look-from", "2.5,2.9,2", "--look-at", "2.5,0,2.01", "--fov", "100", "--width", "60", "--height", "40", "--false-color", "lux", "--scale", "10:200:log", "-q"]);
+    let o = lambert(&[
+        "render",
+        s(&baked),
+        "-o",
+        s(&fc),
+        "--look-from",
+        "2.5,2.9,2",
+        "--look-at",
+        "2.5,0,2.01",
+        "--fov",
+        "100",
+        "--width",
+        "60",
+        "--height",
+        "40",
+        "--false-color",
+        "lux",
+        "--scale",
+        "10:200:log",
+        "-q",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(image::open(&fc).unwrap().width() > 60, "legend bar beside the image");
+    assert!(
+        image::open(&fc).unwrap().width() > 60,
+        "legend bar beside the image"
+    );
     // No camera: a clear error, exit 2, no image.
     let none = dir.join("none.png");
     let o = lambert(&["render", s(&baked), "-o", s(&none), "-q"]);

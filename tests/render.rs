@@ -7,7 +7,6 @@ use lambert::render::image::{self, Scale};
 use lambert::render::specular::{fresnel_dielectric, refract};
 use lambert::render::{render, RenderScene, RenderSettings, Surface, View};
 use lambert::scene::{Camera, Projection};
-use lambert::visibility::Visibility;
 use std::path::Path;
 
 fn surface(name: &str) -> Surface {
@@ -52,7 +51,7 @@ fn shoot(
     height: u32,
     specular: bool,
 ) -> lambert::render::Rendered {
-    let vis = Visibility::new(&scene.triangles, scene.diagonal, 1).unwrap();
+    let vis = scene.visibility(1).unwrap();
     let view = View::new(&camera).unwrap();
     let settings = RenderSettings {
         width,
@@ -290,7 +289,7 @@ fn glass_slab_shifts_an_edge_by_snells_offset() {
     };
     let render_it = |with_slab: bool| {
         let s = build(with_slab);
-        let vis = Visibility::new(&s.triangles, s.diagonal, 1).unwrap();
+        let vis = s.visibility(1).unwrap();
         let view = View::new(&cam).unwrap();
         let settings = RenderSettings {
             width: 3,
@@ -386,7 +385,7 @@ fn golden_image_of_the_cornell_box() {
             yfov: 40f64.to_radians(),
         },
     };
-    let vis = Visibility::new(&s.triangles, s.diagonal, 0).unwrap();
+    let vis = s.visibility(0).unwrap();
     let settings = RenderSettings {
         width: 128,
         height: 128,

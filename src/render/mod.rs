@@ -13,7 +13,6 @@ use crate::math::{hash_offset, r2_point, DVec3, Rgb};
 use crate::scene::{Camera, Projection};
 use crate::visibility::Visibility;
 use rayon::prelude::*;
-use std::collections::HashMap;
 use std::path::Path;
 
 /// What the specular pass needs to know of a material.
@@ -42,6 +41,10 @@ impl Surface {
 }
 
 /// A baked scene ready to render: triangles with per-corner luminance and illuminance.
+///
+/// A double-sided surface is baked as two coincident triangles, one per side. Rays are traced
+/// against copies pushed a hair (`1e-6` of the scene's size) along their own normals, so the
+/// side facing the ray is always the nearer one; barycentric coordinates are unchanged.
 pub struct RenderScene {
     pub triangles: Vec<[DVec3; 3]>,
     pub normals: Vec<DVec3>,
@@ -51,15 +54,13 @@ pub struct RenderScene {
     pub illuminance: Vec<[f64; 3]>,
     pub surface_of: Vec<u32>,
     pub surfaces: Vec<Surface>,
-    /// The coincident triangle facing the other way (the back of a double-sided surface).
-    pub twin: Vec<u32>,
     pub cameras: Vec<Camera>,
     pub lights: Vec<Light>,
     pub diagonal: f64,
 }
 
 impl RenderScene {
-    /// Assemble from triangles; computes normals and twins.
+    /// Assemble from triangles; computes normals and the scene size.
     pub fn new(
         triangles: Vec<[DVec3; 3]>,
         luminance: Vec<[Rgb; 3]>,
@@ -81,25 +82,6 @@ impl RenderScene {
             }
         }
         let diagonal = (hi - lo).length();
-        let weld = 1e-7 * diagonal.max(f64::MIN_POSITIVE);
-        let key = |p: DVec3| (p / weld).round().as_i64vec3().to_array();
-        let mut by_corners: HashMap<[[i64; 3]; 3], Vec<u32>> = HashMap::new();
-        for (i, t) in triangles.iter().enumerate() {
-            let mut k = t.map(key);
-            k.sort();
-            by_corners.entry(k).or_default().push(i as u32);
-        }
-        let mut twin = vec![u32::MAX; triangles.len()];
-        for list in by_corners.values() {
-            for &a in list {
-                if let Some(&b) = list
-                    .iter()
-                    .find(|&&b| normals[b as usize].dot(normals[a as usize]) < 0.0)
-                {
-                    twin[a as usize] = b;
-                }
-            }
-        }
         RenderScene {
             triangles,
             normals,
@@ -107,7 +89,6 @@ impl RenderScene {
             illuminance,
             surface_of,
             surfaces,
-            twin,
             cameras,
             lights,
             diagonal,
@@ -320,6 +301,21 @@ impl RenderScene {
         )))
     }
 
+    /// The Embree scene to render with: every triangle nudged along its normal (see above).
+    ///
+    /// # Errors
+    /// Embree could not build the scene.
+    pub fn visibility(&self, threads: usize) -> Result<Visibility> {
+        let nudge = 1e-6 * self.diagonal;
+        let moved: Vec<[DVec3; 3]> = self
+            .triangles
+            .iter()
+            .zip(&self.normals)
+            .map(|(t, n)| t.map(|p| p + *n * nudge))
+            .collect();
+        Visibility::new(&moved, self.diagonal, threads)
+    }
+
     /// True when some surface needs the specular pass.
     pub fn has_specular(&self) -> bool {
         let mut used = vec![false; self.surfaces.len()];
@@ -330,18 +326,6 @@ impl RenderScene {
             .iter()
             .zip(used)
             .any(|(s, u)| u && s.is_specular())
-    }
-
-    /// Barycentric `(u, v)` of `p` in triangle `t` (for the twin of a hit triangle).
-    fn barycentric(&self, t: usize, p: DVec3) -> (f64, f64) {
-        let [a, b, c] = self.triangles[t];
-        let (e1, e2, d) = (b - a, c - a, p - a);
-        let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
-        let (d1, d2) = (d.dot(e1), d.dot(e2));
-        let denom = (d11 * d22 - d12 * d12).max(f64::MIN_POSITIVE);
-        let u = (d22 * d1 - d12 * d2) / denom;
-        let v = (d11 * d2 - d12 * d1) / denom;
-        (u, v)
     }
 }
 

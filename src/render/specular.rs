@@ -121,25 +121,21 @@ impl Tracer<'_> {
         }
     }
 
-    /// The triangle whose baked side faces the ray: the hit one, or its twin (the other side
-    /// of a double-sided surface); `None` for the back of a one-sided surface.
+    /// The hit triangle when the ray meets its baked (front) side; `None` for the back of a
+    /// one-sided surface, which is black.
     fn resolve(
         &self,
         t: usize,
-        p: DVec3,
+        _p: DVec3,
         direction: DVec3,
         u: f64,
         v: f64,
     ) -> (Option<usize>, f64, f64) {
         if self.scene.normals[t].dot(direction) < 0.0 {
-            return (Some(t), u, v);
+            (Some(t), u, v)
+        } else {
+            (None, u, v)
         }
-        let twin = self.scene.twin[t];
-        if twin == u32::MAX {
-            return (None, u, v);
-        }
-        let (u, v) = self.scene.barycentric(twin as usize, p);
-        (Some(twin as usize), u, v)
     }
 
     fn interpolate(&self, t: usize, u: f64, v: f64) -> Rgb {
