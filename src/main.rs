@@ -492,6 +492,7 @@ fn bake(args: BakeArgs) -> Result<()> {
 
     // Warnings: import's, then the solve's own.
     let mut warnings: Vec<Warning> = imported.warnings.clone();
+    warnings.extend(result.report.warnings.iter().cloned());
     let energy = &result.report.energy;
     if energy.back_face_share > 0.01 {
         warnings.push(Warning::new(

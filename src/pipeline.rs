@@ -250,11 +250,12 @@ pub fn run(
     let mut cache: HashMap<(u32, [i64; 3]), DirectSample> = HashMap::new();
     let mut refinement = Refinement::default();
     let mut direct_rays = 0u64;
+    let mut covered_points = 0u64;
     let (direct_samples, full_samples) = timer.stage("direct light and adaptive refinement", 0, || {
         let mut floor = 0.0;
         let mut pass = 0;
         loop {
-            let full = evaluate_direct(&mesh, &visibility, &direct, &mut cache, &mut direct_rays);
+            let full = evaluate_direct(&mesh, &visibility, &direct, &mut cache, &mut direct_rays, &mut covered_points);
             let samples: Vec<[Rgb; 7]> = full.iter().map(|s| s.map(|d| d.occluded)).collect();
             if pass == 0 {
                 let area: f64 = mesh.total_area_m2();
@@ -286,6 +287,13 @@ pub fn run(
         }
     });
     drop(cache);
+    let mut warnings = Vec::new();
+    if covered_points > 0 {
+        warnings.push(crate::error::Warning::new(
+            "direct light",
+            format!("{covered_points} sample points lie on overlapping coplanar faces; the light there is counted on one of them"),
+        ));
+    }
     if refinement.split_per_pass.last() == Some(&0) {
         skipped.push(format!("refinement: {}", refinement.stopped_because));
     }
@@ -462,6 +470,8 @@ pub fn run(
         illuminance_by_material: by_material,
         sensors: sensors_in.len(),
         skipped,
+        warning_count: warnings.len(),
+        warnings,
         ..Default::default()
     };
     Ok(Bake {
@@ -507,6 +517,7 @@ fn evaluate_direct(
     direct: &DirectLight,
     cache: &mut HashMap<(u32, [i64; 3]), DirectSample>,
     rays: &mut u64,
+    covered_points: &mut u64,
 ) -> Vec<[DirectSample; 7]> {
     let points: Vec<[DVec3; 7]> = (0..mesh.elements.len() as u32)
         .map(|e| mesh.seven_points(e))
@@ -522,7 +533,7 @@ fn evaluate_direct(
             }
         }
     }
-    let values: Vec<(DirectSample, u64)> = missing
+    let values: Vec<(DirectSample, u64, bool)> = missing
         .par_iter()
         .map(|&(face, key, p)| {
             // Sample a hair inside the face: on an edge shared with an emitter the point form
@@ -535,12 +546,31 @@ fn evaluate_direct(
                 ^ (key[0] as u64).wrapping_mul(31)
                 ^ (key[1] as u64).wrapping_mul(1_000_003)
                 ^ (key[2] as u64).wrapping_mul(998_244_353);
-            direct.sample(vis, p, mesh.faces[face as usize].normal, hash)
+            let n = f.normal;
+            // Overlapping coplanar faces: if another surface facing the same way lies on this
+            // point (a ray dropped onto it meets the other first), light that lands here lands
+            // on that one; counting it on both would create energy.
+            let inside = p + (centre - p) * 1e-4;
+            let drop_from = vis.offset(inside, n);
+            if let Some(hit) = vis.intersect(drop_from, -n) {
+                let other = hit.triangle != f.triangle;
+                if other && hit.distance < 3.0 * vis.epsilon_at(inside) {
+                    let front = &mesh.faces[mesh.face_of_triangle[hit.triangle as usize][0] as usize];
+                    if mesh.face_hit(hit.triangle, (-n).dot(front.normal)) != NONE {
+                        return (DirectSample::default(), 1, true);
+                    }
+                }
+            }
+            let (sample, r) = direct.sample(vis, p, n, hash);
+            (sample, r + 1, false)
         })
         .collect();
-    for ((face, key, _), (value, r)) in missing.into_iter().zip(values) {
+    for ((face, key, _), (value, r, covered)) in missing.into_iter().zip(values) {
         cache.insert((face, key), value);
         *rays += r;
+        if covered {
+            *covered_points += 1;
+        }
     }
     points
         .iter()

@@ -1,0 +1,137 @@
+//! Numerical stress: reflectance near 1, extreme scales, slivers, overlapping and touching
+//! geometry, emission over nine decades. Nothing panics, nothing is NaN, energy balance holds,
+//! and where a closed form exists (CIE 171:2006 test 5.8, Phi / (S (1 - rho))) the answer is
+//! right.
+
+mod common;
+use common::*;
+use lambert::light::Light;
+use lambert::math::{luminance, DVec3, Rgb};
+use lambert::pipeline::{run, Bake, BakeSettings, Quality, Silent};
+use std::f64::consts::PI;
+
+fn bake_with(scene: &lambert::Scene, tolerance: f64, max_iterations: u32) -> Bake {
+    let mut settings = BakeSettings::preset(Quality::Draft);
+    settings.solve.tolerance = tolerance;
+    settings.solve.max_iterations = max_iterations;
+    run(scene, &settings, &[], 0, &Silent).expect("bake")
+}
+
+fn mean_illuminance(b: &Bake) -> f64 {
+    let (mut area, mut flux) = (0.0, 0.0);
+    for (i, e) in b.mesh.elements.iter().enumerate() {
+        area += e.area_m2;
+        flux += e.area_m2 * luminance(b.direct_illuminance[i] + b.indirect_illuminance[i]);
+    }
+    flux / area
+}
+
+fn all_finite(b: &Bake) -> bool {
+    b.solution.reflected.iter().all(|x| x.is_finite())
+        && b.direct_illuminance.iter().all(|x| x.is_finite())
+        && b.baked.groups.iter().all(|g| g.luminance.iter().flatten().all(|v| v.is_finite()) && g.illuminance.iter().all(|v| v.is_finite()))
+}
+
+fn cube(size: f64, rho: f64, flux: f64) -> lambert::Scene {
+    let mut s = uniform_box(size, rho, 0.0);
+    s.lights.push(Light::Point {
+        position: DVec3::splat(size / 2.0),
+        intensity_cd: Rgb::splat(flux / (4.0 * PI)),
+    });
+    s
+}
+
+#[test]
+fn high_reflectance_converges_to_the_closed_form() {
+    // CIE 171 5.8 up to rho = 0.99: with the tolerance tight enough for the amplification
+    // 1 / (1 - rho), the average is right within 0.5%.
+    for rho in [0.9, 0.95, 0.99] {
+        let b = bake_with(&cube(4.0, rho, 10_000.0), 1e-4 * (1.0 - rho), 100_000);
+        assert!(b.solution.converged, "rho {rho}: residual {}", b.solution.residual);
+        let expected = 10_000.0 / (96.0 * (1.0 - rho));
+        assert!(rel(mean_illuminance(&b), expected) < 0.005, "rho {rho}: {} vs {expected}", mean_illuminance(&b));
+        assert!(b.report.energy.relative_error < 0.005, "rho {rho}: {:?}", b.report.energy);
+    }
+}
+
+#[test]
+fn a_solver_out_of_iterations_says_so() {
+    // rho = 0.999 needs thousands of sweeps; with ten the solver must report it did not
+    // converge, with its true residual, and the answer must fall short as truncated bounces
+    // predict (biased low, never NaN).
+    let b = bake_with(&cube(4.0, 0.999, 10_000.0), 1e-6, 10);
+    assert!(!b.solution.converged);
+    assert_eq!(b.solution.iterations, 10);
+    assert!(b.solution.residual > 1e-6 && b.solution.residual.is_finite());
+    assert!(all_finite(&b));
+    let expected = 10_000.0 / (96.0 * 0.001);
+    assert!(mean_illuminance(&b) < expected);
+}
+
+#[test]
+fn millimetre_and_kilometre_scenes_agree_after_scaling() {
+    // The same cube at 1 mm and 10 km: illuminance scales as 1 / size^2 for the same flux, so
+    // E * size^2 must agree with the 1 m cube.
+    let reference = mean_illuminance(&bake_with(&cube(1.0, 0.5, 100.0), 1e-6, 10_000));
+    for size in [1e-3, 1e4] {
+        let b = bake_with(&cube(size, 0.5, 100.0), 1e-6, 10_000);
+        assert!(all_finite(&b), "size {size}");
+        assert!(rel(mean_illuminance(&b) * size * size, reference) < 0.01, "size {size}: {} vs {reference}", mean_illuminance(&b) * size * size);
+        assert!(b.report.energy.relative_error < 0.005, "size {size}: {:?}", b.report.energy);
+    }
+}
+
+#[test]
+fn slivers_overlaps_and_touching_lights() {
+    let mut b = Builder::default();
+    let wall = b.material(material("wall", 0.6, 0.0, false));
+    let lamp = b.material(material("lamp", 0.0, 1000.0, false));
+    b.closed_box(DVec3::ZERO, DVec3::new(3.0, 2.5, 3.0), [wall; 6]);
+    // A floor rug of 200 slivers, 3 m by 1.5 cm each, lying 1 mm above the floor.
+    let rug = b.material(material("rug", 0.3, 0.0, false));
+    for k in 0..200 {
+        let z0 = 0.015 * k as f64;
+        let (a, c) = (DVec3::new(0.0, 0.001, z0), DVec3::new(3.0, 0.001, z0 + 0.015));
+        b.triangle([a, DVec3::new(a.x, a.y, c.z), c], rug);
+        b.triangle([a, c, DVec3::new(c.x, a.y, a.z)], rug);
+    }
+    // Two coplanar boards that overlap by half.
+    let board = b.material(material("board", 0.5, 0.0, false));
+    for x0 in [0.5, 1.0] {
+        b.quad(DVec3::new(x0, 1.0, 0.5), DVec3::new(x0, 1.0, 1.5), DVec3::new(x0 + 1.0, 1.0, 1.5), DVec3::new(x0 + 1.0, 1.0, 0.5), board);
+    }
+    // A luminous panel flush with the ceiling (touching it) and a point light on a wall.
+    let y = 2.5 - 1e-9;
+    b.quad(DVec3::new(1.0, y, 1.0), DVec3::new(2.0, y, 1.0), DVec3::new(2.0, y, 2.0), DVec3::new(1.0, y, 2.0), lamp);
+    b.light(Light::Point {
+        position: DVec3::new(0.0, 1.5, 1.5),
+        intensity_cd: Rgb::splat(50.0),
+    });
+    let scene = b.build();
+    let bk = bake_with(&scene, 1e-6, 10_000);
+    assert!(all_finite(&bk));
+    assert!(bk.report.energy.relative_error < 0.01, "{:?}", bk.report.energy);
+}
+
+#[test]
+fn emission_over_nine_decades_is_linear() {
+    // Two panels of 1e-3 and 1e6 cd/m2 in one room; the solve is linear in emission, so
+    // scaling all emission by 1000 scales every result by 1000, and the faint panel's light is
+    // not lost next to the bright one.
+    let build = |k: f64| {
+        let mut b = Builder::default();
+        let wall = b.material(material("wall", 0.5, 0.0, false));
+        let faint = b.material(material("faint", 0.0, 1e-3 * k, false));
+        let bright = b.material(material("bright", 0.0, 1e6 * k, false));
+        b.closed_box(DVec3::ZERO, DVec3::splat(2.0), [wall; 6]);
+        let y = 1.999;
+        b.quad(DVec3::new(0.2, y, 0.2), DVec3::new(0.6, y, 0.2), DVec3::new(0.6, y, 0.6), DVec3::new(0.2, y, 0.6), faint);
+        b.quad(DVec3::new(1.4, y, 1.4), DVec3::new(1.8, y, 1.4), DVec3::new(1.8, y, 1.8), DVec3::new(1.4, y, 1.8), bright);
+        b.build()
+    };
+    let (one, thousand) = (bake_with(&build(1.0), 1e-8, 10_000), bake_with(&build(1e3), 1e-8, 10_000));
+    assert!(all_finite(&one) && all_finite(&thousand));
+    let (a, b) = (mean_illuminance(&one), mean_illuminance(&thousand));
+    assert!(rel(b, 1e3 * a) < 1e-6, "{a} x 1000 vs {b}");
+    assert!(one.report.energy.relative_error < 0.005);
+}
