@@ -15,9 +15,6 @@ use crate::mesh::Mesh;
 use crate::visibility::Visibility;
 use std::f64::consts::PI;
 
-/// Shadow rays cast toward an emitter before deciding whether the point is in a penumbra.
-const EARLY_RAYS: u32 = 4;
-
 /// Direct illuminance at a point, lux per channel: with shadows, and as if nothing blocked.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct DirectSample {
@@ -285,11 +282,11 @@ impl DirectLight {
                 let separation =
                     (em.centroid - centroid).length() / (radius + nd.radius).max(f64::MIN_POSITIVE);
                 let level = if separation > 3.0 {
-                    1
+                    0
                 } else if separation > 1.5 {
-                    2
+                    1
                 } else {
-                    3
+                    2
                 };
                 let f =
                     crate::form_factor::area_to_polygon(corners, n, &em.corners, em.normal, level);
@@ -339,14 +336,10 @@ impl DirectLight {
         let rotation =
             hash_offset(self.settings.seed ^ key.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ e as u64);
         let (mut visible, mut weight, mut open) = (0.0, 0.0, 0u32);
-        let mut cast = 0;
+        // Every ray is cast: stopping early when the first few agree misjudges penumbrae, and
+        // the noise that leaves makes refinement split more than it saves.
+        let cast = count;
         for k in 0..count {
-            // After a first few stratified rays, stop if every ray agreed: the point is fully
-            // lit or fully shadowed, as most are; only penumbrae take the full count.
-            if k == EARLY_RAYS && count > EARLY_RAYS && (open == 0 || open == k) {
-                break;
-            }
-            cast += 1;
             let (a, b) = r2_point(k, rotation);
             let (u, v) = triangle_sample(a, b);
             let y = barycentric_point(&em.corners, u, v);

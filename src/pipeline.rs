@@ -299,18 +299,9 @@ pub fn run(
     }
     // Element averages: the closed-form unshadowed average times the shadowed share the 7
     // samples see. Exact wherever nothing casts a shadow, whatever the element's size.
-    let direct_illuminance: Vec<Rgb> = (0..mesh.elements.len())
-        .into_par_iter()
-        .map(|i| {
-            let e = &mesh.elements[i];
-            let occluded = weighted(&full_samples[i].map(|s| s.occluded));
-            let unoccluded = luminance(weighted(&full_samples[i].map(|s| s.unoccluded)));
-            if unoccluded <= 0.0 {
-                return occluded;
-            }
-            direct.unoccluded_average(&e.corners, e.normal) * (luminance(occluded) / unoccluded)
-        })
-        .collect();
+    let direct_illuminance: Vec<Rgb> = timer.stage("direct light: element averages", 0, || {
+        (direct_averages(&mesh, &direct, &full_samples), 0)
+    });
     drop(full_samples);
     let n = mesh.elements.len();
 
@@ -500,6 +491,26 @@ fn interpolation_error(y: &[f64; 7]) -> f64 {
         .max((y[6] - (y[0] + y[1] + y[2]) / 3.0).abs())
 }
 
+/// Element-average direct illuminance (see the comment at the call).
+fn direct_averages(
+    mesh: &Mesh,
+    direct: &DirectLight,
+    full_samples: &[[DirectSample; 7]],
+) -> Vec<Rgb> {
+    (0..mesh.elements.len())
+        .into_par_iter()
+        .map(|i| {
+            let e = &mesh.elements[i];
+            let occluded = weighted(&full_samples[i].map(|s| s.occluded));
+            let unoccluded = luminance(weighted(&full_samples[i].map(|s| s.unoccluded)));
+            if unoccluded <= 0.0 {
+                return occluded;
+            }
+            direct.unoccluded_average(&e.corners, e.normal) * (luminance(occluded) / unoccluded)
+        })
+        .collect()
+}
+
 /// 7-point average of an element's samples.
 fn weighted(samples: &[Rgb; 7]) -> Rgb {
     samples
@@ -555,7 +566,8 @@ fn evaluate_direct(
             if let Some(hit) = vis.intersect(drop_from, -n) {
                 let other = hit.triangle != f.triangle;
                 if other && hit.distance < 3.0 * vis.epsilon_at(inside) {
-                    let front = &mesh.faces[mesh.face_of_triangle[hit.triangle as usize][0] as usize];
+                    let front =
+                        &mesh.faces[mesh.face_of_triangle[hit.triangle as usize][0] as usize];
                     if mesh.face_hit(hit.triangle, (-n).dot(front.normal)) != NONE {
                         return (DirectSample::default(), 1, true);
                     }

@@ -29,7 +29,10 @@ fn mean_illuminance(b: &Bake) -> f64 {
 fn all_finite(b: &Bake) -> bool {
     b.solution.reflected.iter().all(|x| x.is_finite())
         && b.direct_illuminance.iter().all(|x| x.is_finite())
-        && b.baked.groups.iter().all(|g| g.luminance.iter().flatten().all(|v| v.is_finite()) && g.illuminance.iter().all(|v| v.is_finite()))
+        && b.baked.groups.iter().all(|g| {
+            g.luminance.iter().flatten().all(|v| v.is_finite())
+                && g.illuminance.iter().all(|v| v.is_finite())
+        })
 }
 
 fn cube(size: f64, rho: f64, flux: f64) -> lambert::Scene {
@@ -47,10 +50,22 @@ fn high_reflectance_converges_to_the_closed_form() {
     // 1 / (1 - rho), the average is right within 0.5%.
     for rho in [0.9, 0.95, 0.99] {
         let b = bake_with(&cube(4.0, rho, 10_000.0), 1e-4 * (1.0 - rho), 100_000);
-        assert!(b.solution.converged, "rho {rho}: residual {}", b.solution.residual);
+        assert!(
+            b.solution.converged,
+            "rho {rho}: residual {}",
+            b.solution.residual
+        );
         let expected = 10_000.0 / (96.0 * (1.0 - rho));
-        assert!(rel(mean_illuminance(&b), expected) < 0.005, "rho {rho}: {} vs {expected}", mean_illuminance(&b));
-        assert!(b.report.energy.relative_error < 0.005, "rho {rho}: {:?}", b.report.energy);
+        assert!(
+            rel(mean_illuminance(&b), expected) < 0.005,
+            "rho {rho}: {} vs {expected}",
+            mean_illuminance(&b)
+        );
+        assert!(
+            b.report.energy.relative_error < 0.005,
+            "rho {rho}: {:?}",
+            b.report.energy
+        );
     }
 }
 
@@ -76,8 +91,16 @@ fn millimetre_and_kilometre_scenes_agree_after_scaling() {
     for size in [1e-3, 1e4] {
         let b = bake_with(&cube(size, 0.5, 100.0), 1e-6, 10_000);
         assert!(all_finite(&b), "size {size}");
-        assert!(rel(mean_illuminance(&b) * size * size, reference) < 0.01, "size {size}: {} vs {reference}", mean_illuminance(&b) * size * size);
-        assert!(b.report.energy.relative_error < 0.005, "size {size}: {:?}", b.report.energy);
+        assert!(
+            rel(mean_illuminance(&b) * size * size, reference) < 0.01,
+            "size {size}: {} vs {reference}",
+            mean_illuminance(&b) * size * size
+        );
+        assert!(
+            b.report.energy.relative_error < 0.005,
+            "size {size}: {:?}",
+            b.report.energy
+        );
     }
 }
 
@@ -91,18 +114,33 @@ fn slivers_overlaps_and_touching_lights() {
     let rug = b.material(material("rug", 0.3, 0.0, false));
     for k in 0..200 {
         let z0 = 0.015 * k as f64;
-        let (a, c) = (DVec3::new(0.0, 0.001, z0), DVec3::new(3.0, 0.001, z0 + 0.015));
+        let (a, c) = (
+            DVec3::new(0.0, 0.001, z0),
+            DVec3::new(3.0, 0.001, z0 + 0.015),
+        );
         b.triangle([a, DVec3::new(a.x, a.y, c.z), c], rug);
         b.triangle([a, c, DVec3::new(c.x, a.y, a.z)], rug);
     }
     // Two coplanar boards that overlap by half.
     let board = b.material(material("board", 0.5, 0.0, false));
     for x0 in [0.5, 1.0] {
-        b.quad(DVec3::new(x0, 1.0, 0.5), DVec3::new(x0, 1.0, 1.5), DVec3::new(x0 + 1.0, 1.0, 1.5), DVec3::new(x0 + 1.0, 1.0, 0.5), board);
+        b.quad(
+            DVec3::new(x0, 1.0, 0.5),
+            DVec3::new(x0, 1.0, 1.5),
+            DVec3::new(x0 + 1.0, 1.0, 1.5),
+            DVec3::new(x0 + 1.0, 1.0, 0.5),
+            board,
+        );
     }
     // A luminous panel flush with the ceiling (touching it) and a point light on a wall.
     let y = 2.5 - 1e-9;
-    b.quad(DVec3::new(1.0, y, 1.0), DVec3::new(2.0, y, 1.0), DVec3::new(2.0, y, 2.0), DVec3::new(1.0, y, 2.0), lamp);
+    b.quad(
+        DVec3::new(1.0, y, 1.0),
+        DVec3::new(2.0, y, 1.0),
+        DVec3::new(2.0, y, 2.0),
+        DVec3::new(1.0, y, 2.0),
+        lamp,
+    );
     b.light(Light::Point {
         position: DVec3::new(0.0, 1.5, 1.5),
         intensity_cd: Rgb::splat(50.0),
@@ -110,7 +148,11 @@ fn slivers_overlaps_and_touching_lights() {
     let scene = b.build();
     let bk = bake_with(&scene, 1e-6, 10_000);
     assert!(all_finite(&bk));
-    assert!(bk.report.energy.relative_error < 0.01, "{:?}", bk.report.energy);
+    assert!(
+        bk.report.energy.relative_error < 0.01,
+        "{:?}",
+        bk.report.energy
+    );
 }
 
 #[test]
@@ -125,11 +167,26 @@ fn emission_over_nine_decades_is_linear() {
         let bright = b.material(material("bright", 0.0, 1e6 * k, false));
         b.closed_box(DVec3::ZERO, DVec3::splat(2.0), [wall; 6]);
         let y = 1.999;
-        b.quad(DVec3::new(0.2, y, 0.2), DVec3::new(0.6, y, 0.2), DVec3::new(0.6, y, 0.6), DVec3::new(0.2, y, 0.6), faint);
-        b.quad(DVec3::new(1.4, y, 1.4), DVec3::new(1.8, y, 1.4), DVec3::new(1.8, y, 1.8), DVec3::new(1.4, y, 1.8), bright);
+        b.quad(
+            DVec3::new(0.2, y, 0.2),
+            DVec3::new(0.6, y, 0.2),
+            DVec3::new(0.6, y, 0.6),
+            DVec3::new(0.2, y, 0.6),
+            faint,
+        );
+        b.quad(
+            DVec3::new(1.4, y, 1.4),
+            DVec3::new(1.8, y, 1.4),
+            DVec3::new(1.8, y, 1.8),
+            DVec3::new(1.4, y, 1.8),
+            bright,
+        );
         b.build()
     };
-    let (one, thousand) = (bake_with(&build(1.0), 1e-8, 10_000), bake_with(&build(1e3), 1e-8, 10_000));
+    let (one, thousand) = (
+        bake_with(&build(1.0), 1e-8, 10_000),
+        bake_with(&build(1e3), 1e-8, 10_000),
+    );
     assert!(all_finite(&one) && all_finite(&thousand));
     let (a, b) = (mean_illuminance(&one), mean_illuminance(&thousand));
     assert!(rel(b, 1e3 * a) < 1e-6, "{a} x 1000 vs {b}");

@@ -1,0 +1,206 @@
+//! Cases of CIE 171:2006 ("Test cases to assess the accuracy of lighting computer programs")
+//! and the integrating sphere, each against a reference computed here independently of
+//! Lambert's own kernels.
+
+mod common;
+use common::*;
+use lambert::math::{luminance, DVec3, Rgb};
+use lambert::pipeline::{run, BakeSettings, Quality, Silent};
+use lambert::sensors::{gather, Sensor};
+use std::f64::consts::PI;
+
+/// Reference: the defining integral E = L int cos(th_x) cos(th_s) / r^2 dA over a rectangle,
+/// by the midpoint rule on an n x n grid (n = 600: converged to 1e-5 here).
+fn brute_force_illuminance(
+    x: DVec3,
+    n: DVec3,
+    corner: DVec3,
+    u: DVec3,
+    v: DVec3,
+    source_normal: DVec3,
+    luminance: f64,
+) -> f64 {
+    let steps = 600;
+    let da = u.length() * v.length() / (steps * steps) as f64;
+    let mut sum = 0.0;
+    for i in 0..steps {
+        for j in 0..steps {
+            let y = corner
+                + u * ((i as f64 + 0.5) / steps as f64)
+                + v * ((j as f64 + 0.5) / steps as f64);
+            let d = y - x;
+            let r2 = d.length_squared();
+            let cx = n.dot(d).max(0.0);
+            let cs = (-source_normal.dot(d)).max(0.0);
+            sum += cx * cs / (r2 * r2) * da;
+        }
+    }
+    luminance * sum
+}
+
+#[test]
+fn cie_171_5_3_direct_light_from_an_area_source() {
+    // 5.3: a 1 x 1 m source of 1000 cd/m2 at the centre of the ceiling of a black 4 x 4 x 3 m
+    // room. Illuminance at floor and wall points is E = pi L F; pointwise within 1%.
+    let mut b = Builder::default();
+    let black = b.material(material("black", 0.0, 0.0, false));
+    let lamp = b.material(material("source", 0.0, 1000.0, false));
+    b.closed_box(DVec3::ZERO, DVec3::new(4.0, 3.0, 4.0), [black; 6]);
+    let y = 3.0 - 1e-6;
+    b.quad(
+        DVec3::new(1.5, y, 1.5),
+        DVec3::new(2.5, y, 1.5),
+        DVec3::new(2.5, y, 2.5),
+        DVec3::new(1.5, y, 2.5),
+        lamp,
+    );
+    let scene = b.build();
+    let bake = run(
+        &scene,
+        &BakeSettings::preset(Quality::Draft),
+        &[],
+        0,
+        &Silent,
+    )
+    .unwrap();
+    let mut sensors = Vec::new();
+    for &(xx, zz) in &[(0.5, 0.5), (1.0, 2.0), (2.0, 2.0), (3.5, 1.0), (2.0, 3.9)] {
+        sensors.push(Sensor {
+            position: DVec3::new(xx, 0.0, zz),
+            direction: DVec3::Y,
+        });
+    }
+    for &(yy, zz) in &[(0.5, 2.0), (1.5, 2.0), (2.5, 1.0), (2.9, 3.5)] {
+        sensors.push(Sensor {
+            position: DVec3::new(0.0, yy, zz),
+            direction: DVec3::X,
+        });
+    }
+    let (readings, _) = gather(
+        &sensors,
+        &bake.mesh,
+        &bake.visibility,
+        &bake.direct,
+        &bake.solution.reflected,
+        256,
+        3,
+    );
+    for (s, r) in sensors.iter().zip(&readings) {
+        let expected = brute_force_illuminance(
+            s.position,
+            s.direction,
+            DVec3::new(1.5, 3.0, 1.5),
+            DVec3::X,
+            DVec3::Z,
+            -DVec3::Y,
+            1000.0,
+        );
+        assert!(
+            rel(r.illuminance_lux, expected) < 0.01,
+            "{:?}: {} vs {expected}",
+            s.position,
+            r.illuminance_lux
+        );
+    }
+}
+
+/// Inward-facing triangulated sphere (subdivided icosahedron).
+fn sphere(b: &mut Builder, centre: DVec3, radius: f64, levels: u32, m: lambert::scene::MaterialId) {
+    let t = (1.0 + 5f64.sqrt()) / 2.0;
+    let v: Vec<DVec3> = [
+        (-1.0, t, 0.0),
+        (1.0, t, 0.0),
+        (-1.0, -t, 0.0),
+        (1.0, -t, 0.0),
+        (0.0, -1.0, t),
+        (0.0, 1.0, t),
+        (0.0, -1.0, -t),
+        (0.0, 1.0, -t),
+        (t, 0.0, -1.0),
+        (t, 0.0, 1.0),
+        (-t, 0.0, -1.0),
+        (-t, 0.0, 1.0),
+    ]
+    .iter()
+    .map(|&(x, y, z)| DVec3::new(x, y, z).normalize())
+    .collect();
+    let f = [
+        (0, 11, 5),
+        (0, 5, 1),
+        (0, 1, 7),
+        (0, 7, 10),
+        (0, 10, 11),
+        (1, 5, 9),
+        (5, 11, 4),
+        (11, 10, 2),
+        (10, 7, 6),
+        (7, 1, 8),
+        (3, 9, 4),
+        (3, 4, 2),
+        (3, 2, 6),
+        (3, 6, 8),
+        (3, 8, 9),
+        (4, 9, 5),
+        (2, 4, 11),
+        (6, 2, 10),
+        (8, 6, 7),
+        (9, 8, 1),
+    ];
+    let mut tris: Vec<[DVec3; 3]> = f.iter().map(|&(a, b, c)| [v[a], v[b], v[c]]).collect();
+    for _ in 0..levels {
+        tris = tris
+            .iter()
+            .flat_map(|t| {
+                let (ab, bc, ca) = (
+                    ((t[0] + t[1]) * 0.5).normalize(),
+                    ((t[1] + t[2]) * 0.5).normalize(),
+                    ((t[2] + t[0]) * 0.5).normalize(),
+                );
+                [[t[0], ab, ca], [ab, t[1], bc], [ca, bc, t[2]], [ab, bc, ca]]
+            })
+            .collect();
+    }
+    for t in tris {
+        // Reverse the outward winding: the inside is lit.
+        b.triangle(
+            [
+                centre + t[0] * radius,
+                centre + t[2] * radius,
+                centre + t[1] * radius,
+            ],
+            m,
+        );
+    }
+}
+
+#[test]
+fn integrating_sphere_has_uniform_inter_reflected_illuminance() {
+    // Inside a sphere every element sees every other with F_ij = A_j / A (Howell), so the
+    // inter-reflected illuminance is the same everywhere: E_ind = rho Phi / (A (1 - rho)),
+    // whatever the direct light's pattern. Here a point source off centre.
+    let rho = 0.8;
+    let mut b = Builder::default();
+    let wall = b.material(material("sphere", rho, 0.0, false));
+    sphere(&mut b, DVec3::ZERO, 1.0, 3, wall);
+    let flux = 1000.0;
+    b.light(lambert::light::Light::Point {
+        position: DVec3::new(0.3, -0.2, 0.1),
+        intensity_cd: Rgb::splat(flux / (4.0 * PI)),
+    });
+    let scene = b.build();
+    let mut settings = BakeSettings::preset(Quality::Medium);
+    settings.solve.tolerance = 1e-7;
+    let bake = run(&scene, &settings, &[], 0, &Silent).unwrap();
+    let area: f64 = bake.mesh.elements.iter().map(|e| e.area_m2).sum();
+    let expected = rho * flux / (area * (1.0 - rho));
+    // Area-weighted RMS deviation over elements, and the worst element.
+    let (mut sq, mut worst) = (0.0, 0.0f64);
+    for (i, e) in bake.mesh.elements.iter().enumerate() {
+        let d = rel(luminance(bake.indirect_illuminance[i]), expected);
+        sq += e.area_m2 * d * d;
+        worst = worst.max(d);
+    }
+    let rms = (sq / area).sqrt();
+    assert!(rms < 0.02, "RMS deviation {rms}");
+    assert!(worst < 0.1, "worst element {worst}");
+}
