@@ -31,18 +31,6 @@ pub fn triangle_solid_angle(x: DVec3, t: &[DVec3; 3]) -> f64 {
     2.0 * numerator.atan2(denominator)
 }
 
-fn seven_points(c: &[DVec3; 3]) -> [DVec3; 7] {
-    [
-        c[0],
-        c[1],
-        c[2],
-        (c[0] + c[1]) * 0.5,
-        (c[1] + c[2]) * 0.5,
-        (c[2] + c[0]) * 0.5,
-        (c[0] + c[1] + c[2]) / 3.0,
-    ]
-}
-
 /// An emissive face: one side of a scene triangle with its mean emitted luminance.
 #[derive(Debug, Clone)]
 pub struct Emitter {
@@ -257,7 +245,7 @@ impl DirectLight {
                     total += illuminance_lux * n.dot(-direction).max(0.0);
                 }
                 Light::Spot { .. } => {
-                    let points = seven_points(corners);
+                    let points = crate::math::seven_points(corners);
                     for (p, w) in points.iter().zip(crate::mesh::SEVEN_POINT_WEIGHTS) {
                         if let Some(a) = light.arrival(*p, n) {
                             total += a.illuminance_lux * w;
@@ -294,10 +282,7 @@ impl DirectLight {
             } else if distance > self.settings.far_factor * (nd.radius + radius) {
                 for &e in &self.order[nd.start as usize..nd.end as usize] {
                     let em = &self.emitters[e as usize];
-                    let d = em.centroid - centroid;
-                    let r2 = d.length_squared();
-                    let kernel = n.dot(d).max(0.0) * (-em.normal.dot(d)).max(0.0)
-                        / (r2 * r2).max(f64::MIN_POSITIVE);
+                    let kernel = crate::math::kernel(centroid, n, em.centroid, em.normal);
                     total += em.luminance * (em.area_m2 * kernel);
                 }
             } else {
@@ -343,10 +328,7 @@ impl DirectLight {
             let (a, b) = r2_point(k, rotation);
             let (u, v) = triangle_sample(a, b);
             let y = barycentric_point(&em.corners, u, v);
-            let d = y - x;
-            let r2 = d.length_squared();
-            let w =
-                n.dot(d).max(0.0) * (-em.normal.dot(d)).max(0.0) / (r2 * r2).max(f64::MIN_POSITIVE);
+            let w = crate::math::kernel(x, n, y, em.normal);
             let unblocked = !vis.occluded(origin, vis.offset(y, em.normal));
             weight += w;
             if unblocked {
@@ -387,10 +369,7 @@ impl DirectLight {
         let mut running = 0.0;
         for &e in members {
             let em = &self.emitters[e as usize];
-            let d = em.centroid - x;
-            let r2 = d.length_squared();
-            let kernel =
-                n.dot(d).max(0.0) * (-em.normal.dot(d)).max(0.0) / (r2 * r2).max(f64::MIN_POSITIVE);
+            let kernel = crate::math::kernel(x, n, em.centroid, em.normal);
             let contribution = em.luminance * (em.area_m2 * kernel);
             sum += contribution;
             running += contribution.x + contribution.y + contribution.z;

@@ -409,10 +409,7 @@ fn fractional_visibility(
         let (a, b) = r2_point(k, rot_j);
         let (u, v) = triangle_sample(a, b);
         let y = crate::math::barycentric_point(&ej.corners, u, v);
-        let d = y - x;
-        let r2 = d.length_squared();
-        let w = (ei.normal.dot(d).max(0.0) * (-ej.normal.dot(d)).max(0.0))
-            / (r2 * r2).max(f64::MIN_POSITIVE);
+        let w = crate::math::kernel(x, ei.normal, y, ej.normal);
         let open = !vis.occluded(vis.offset(x, ei.normal), vis.offset(y, ej.normal));
         total += w;
         if open {

@@ -33,6 +33,34 @@ pub fn barycentric_point(tri: &[DVec3; 3], u: f64, v: f64) -> DVec3 {
     tri[0] * (1.0 - u - v) + tri[1] * u + tri[2] * v
 }
 
+/// Point-to-point form-factor kernel without the 1/pi: `cos(th_x) cos(th_y) / r^2` for unit
+/// normals `nx` at `x` and `ny` at `y`, zero when either faces away (Lambert's cosine law at
+/// both ends, inverse-square law between).
+#[inline]
+pub fn kernel(x: DVec3, nx: DVec3, y: DVec3, ny: DVec3) -> f64 {
+    let d = y - x;
+    let r2 = d.length_squared();
+    nx.dot(d).max(0.0) * (-ny.dot(d)).max(0.0) / (r2 * r2).max(f64::MIN_POSITIVE)
+}
+
+/// The 7 points of the degree-3 triangle rule (Stroud T2:3-1) for corners `c`: the corners,
+/// the edge midpoints (01, 12, 20) and the centroid. Works for positions and barycentrics.
+#[inline]
+pub fn seven_points<T>(c: &[T; 3]) -> [T; 7]
+where
+    T: Copy + std::ops::Add<Output = T> + std::ops::Mul<f64, Output = T>,
+{
+    [
+        c[0],
+        c[1],
+        c[2],
+        (c[0] + c[1]) * 0.5,
+        (c[1] + c[2]) * 0.5,
+        (c[2] + c[0]) * 0.5,
+        (c[0] + c[1] + c[2]) * (1.0 / 3.0),
+    ]
+}
+
 /// Orthonormal tangent frame `(t, b)` around unit `n` (Duff et al. 2017, "Building an
 /// Orthonormal Basis, Revisited").
 #[inline]

@@ -360,16 +360,7 @@ impl Mesh {
     pub fn seven_points(&self, element: u32) -> [DVec3; 7] {
         let e = &self.elements[element as usize];
         let face = &self.faces[e.face as usize];
-        let b = self.nodes[e.node as usize].bary;
-        let pts = [
-            b[0],
-            b[1],
-            b[2],
-            (b[0] + b[1]) * 0.5,
-            (b[1] + b[2]) * 0.5,
-            (b[2] + b[0]) * 0.5,
-            (b[0] + b[1] + b[2]) / 3.0,
-        ];
+        let pts = crate::math::seven_points(&self.nodes[e.node as usize].bary);
         pts.map(|q| barycentric_point(&face.corners, q.x, q.y))
     }
 
@@ -406,15 +397,7 @@ fn element_material(
         let t = texture?;
         let uvs = tri.uvs.get(t.tex_coord as usize)?;
         let image = scene.textures.get(t.texture)?;
-        let pts = [
-            bary[0],
-            bary[1],
-            bary[2],
-            (bary[0] + bary[1]) * 0.5,
-            (bary[1] + bary[2]) * 0.5,
-            (bary[2] + bary[0]) * 0.5,
-            (bary[0] + bary[1] + bary[2]) / 3.0,
-        ];
+        let pts = crate::math::seven_points(bary);
         let mut sum = Rgb::ZERO;
         for (q, w) in pts.iter().zip(SEVEN_POINT_WEIGHTS) {
             // Face barycentrics back to the triangle's own corner order.
