@@ -10,16 +10,7 @@ use lambert::scene::{Camera, Projection};
 use std::path::Path;
 
 fn surface(name: &str) -> Surface {
-    Surface {
-        name: name.into(),
-        base_color: Rgb::ONE,
-        metallic: 0.0,
-        roughness: 1.0,
-        transmission: 0.0,
-        ior: 1.5,
-        specular: 1.0,
-        double_sided: false,
-    }
+    Surface::diffuse(name)
 }
 
 /// Quad a b c d (counter-clockwise from the front) with one luminance.

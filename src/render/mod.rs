@@ -34,6 +34,20 @@ impl Surface {
     /// Rougher than this, a surface is left to the radiosity (its gloss is too wide to matter).
     pub const MAX_GLOSSY_ROUGHNESS: f64 = 0.5;
 
+    /// A plain diffuse surface (glTF's defaults for everything but metallic, which is 0).
+    pub fn diffuse(name: &str) -> Surface {
+        Surface {
+            name: name.into(),
+            base_color: Rgb::ONE,
+            metallic: 0.0,
+            roughness: 1.0,
+            transmission: 0.0,
+            ior: 1.5,
+            specular: 1.0,
+            double_sided: false,
+        }
+    }
+
     /// True when the specular pass adds anything here.
     pub fn is_specular(&self) -> bool {
         self.transmission > 0.0 || self.roughness < Self::MAX_GLOSSY_ROUGHNESS
@@ -204,16 +218,7 @@ impl RenderScene {
             });
         }
         let default_surface = surfaces.len() as u32;
-        surfaces.push(Surface {
-            name: "default".into(),
-            base_color: Rgb::ONE,
-            metallic: 0.0,
-            roughness: 1.0,
-            transmission: 0.0,
-            ior: 1.5,
-            specular: 1.0,
-            double_sided: false,
-        });
+        surfaces.push(Surface::diffuse("default"));
         let (mut triangles, mut luminance, mut illuminance, mut surface_of) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for node in document.nodes() {
