@@ -122,6 +122,21 @@ impl DirectLight {
         self.settings
     }
 
+    /// The same sources with `emitter_rays` shadow rays per near emissive patch: sensors are
+    /// few and each value is a deliverable, so they afford many more than the bake's points.
+    pub fn with_emitter_rays(&self, emitter_rays: u32) -> DirectLight {
+        DirectLight {
+            lights: self.lights.clone(),
+            emitters: self.emitters.clone(),
+            order: self.order.clone(),
+            nodes: self.nodes.clone(),
+            settings: DirectSettings {
+                emitter_rays,
+                ..self.settings
+            },
+        }
+    }
+
     /// Build the subtree over `order[start..end]`; returns its node index.
     fn build(&mut self, start: u32, end: u32) -> u32 {
         let slice = &mut self.order[start as usize..end as usize];

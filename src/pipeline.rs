@@ -50,6 +50,8 @@ pub struct BakeSettings {
     pub solve: SolveSettings,
     /// Rays per sensor for the inter-reflected part.
     pub sensor_rays: u32,
+    /// Shadow rays per near emissive patch for a sensor's direct light.
+    pub sensor_emitter_rays: u32,
 }
 
 impl BakeSettings {
@@ -57,7 +59,7 @@ impl BakeSettings {
     pub fn preset(quality: Quality) -> BakeSettings {
         let seed = 0x1A3B_E27;
         let (base, min, passes, contrast, rays, vis, exact, emitter, sensor) = match quality {
-            Quality::Draft => (1.0 / 6.0, 1.0 / 200.0, 2, 0.25, 64, 4, 1.0 / 16.0, 8, 1024),
+            Quality::Draft => (1.0 / 6.0, 1.0 / 200.0, 2, 0.25, 64, 4, 1.0 / 16.0, 8, 4096),
             Quality::Medium => (
                 1.0 / 12.0,
                 1.0 / 400.0,
@@ -67,7 +69,7 @@ impl BakeSettings {
                 8,
                 1.0 / 32.0,
                 16,
-                4096,
+                16384,
             ),
             Quality::High => (
                 1.0 / 20.0,
@@ -78,7 +80,7 @@ impl BakeSettings {
                 16,
                 1.0 / 64.0,
                 32,
-                16384,
+                65536,
             ),
         };
         BakeSettings {
@@ -107,6 +109,7 @@ impl BakeSettings {
                 max_iterations: 10_000,
             },
             sensor_rays: sensor,
+            sensor_emitter_rays: sensor / 16,
         }
     }
 
@@ -393,7 +396,7 @@ pub fn run(
                 sensors_in,
                 &mesh,
                 &visibility,
-                &direct,
+                &direct.with_emitter_rays(settings.sensor_emitter_rays),
                 &solution.reflected,
                 settings.sensor_rays,
                 settings.form_factors.seed,

@@ -199,7 +199,8 @@ fn format_value(v: f64) -> String {
 }
 
 impl Pixels {
-    fn set(&mut self, x: u32, y: u32, c: [u8; 3]) {
+    /// Set one pixel (ignored outside the image).
+    pub fn set(&mut self, x: u32, y: u32, c: [u8; 3]) {
         if x < self.width && y < self.height {
             self.rgb[(y * self.width + x) as usize] = c;
         }

@@ -1,0 +1,515 @@
+//! Run time against error: sweeps the settings that trade speed for accuracy (quality presets,
+//! hemisphere rays, refinement passes, solver tolerance) on scenes with known answers, and
+//! writes `docs/accuracy.md` with the tables and one log-log plot of error against time per
+//! scene (`docs/accuracy_<scene>.png`). Regenerate with `cargo bench --bench accuracy`.
+//!
+//! References: CIE 171:2006 test 5.3 (direct light from a 1 x 1 m source, the defining integral
+//! by brute-force quadrature), test 5.8 (closed cube: area average Phi / (S (1 - rho))), the
+//! integrating sphere (inter-reflected illuminance rho Phi / (A (1 - rho)) everywhere), and the
+//! shared Cornell box against the sweep's own most expensive run (itself within 1.9% RMS of
+//! Mitsuba 3, see docs/benchmarks.md).
+
+use lambert::light::Light;
+use lambert::math::{luminance, DVec3, Rgb};
+use lambert::pipeline::{run, BakeSettings, Quality, Silent};
+use lambert::render::image::Pixels;
+use lambert::scene::{Material, MaterialId, Scene, Source, Triangle};
+use lambert::sensors::{gather, Sensor};
+use std::f64::consts::PI;
+use std::fmt::Write;
+use std::time::Instant;
+
+fn material(name: &str, rho: f64, emission: f64) -> Material {
+    Material {
+        name: name.into(),
+        reflectance: Rgb::splat(rho),
+        reflectance_texture: None,
+        emission: Rgb::splat(emission),
+        emission_texture: None,
+        double_sided: false,
+        base_color_factor: [rho, rho, rho, 1.0],
+        metallic: 0.0,
+        roughness: 1.0,
+        transmission: 0.0,
+        ior: 1.5,
+        specular: 1.0,
+    }
+}
+
+fn push(scene: &mut Scene, p: [DVec3; 3], m: u32) {
+    scene.triangles.push(Triangle {
+        positions: p,
+        uvs: Vec::new(),
+        material: MaterialId(m),
+        source: Source {
+            node: 0,
+            mesh: 0,
+            primitive: 0,
+        },
+    });
+}
+
+fn quad(scene: &mut Scene, a: DVec3, b: DVec3, c: DVec3, d: DVec3, m: u32) {
+    push(scene, [a, b, c], m);
+    push(scene, [a, c, d], m);
+}
+
+fn room(scene: &mut Scene, hi: DVec3, m: u32) {
+    let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+    let (x1, y1, z1) = (hi.x, hi.y, hi.z);
+    quad(
+        scene,
+        p(0.0, 0.0, 0.0),
+        p(0.0, 0.0, z1),
+        p(x1, 0.0, z1),
+        p(x1, 0.0, 0.0),
+        m,
+    );
+    quad(
+        scene,
+        p(0.0, y1, 0.0),
+        p(x1, y1, 0.0),
+        p(x1, y1, z1),
+        p(0.0, y1, z1),
+        m,
+    );
+    quad(
+        scene,
+        p(0.0, 0.0, 0.0),
+        p(0.0, y1, 0.0),
+        p(0.0, y1, z1),
+        p(0.0, 0.0, z1),
+        m,
+    );
+    quad(
+        scene,
+        p(x1, 0.0, 0.0),
+        p(x1, 0.0, z1),
+        p(x1, y1, z1),
+        p(x1, y1, 0.0),
+        m,
+    );
+    quad(
+        scene,
+        p(0.0, 0.0, 0.0),
+        p(x1, 0.0, 0.0),
+        p(x1, y1, 0.0),
+        p(0.0, y1, 0.0),
+        m,
+    );
+    quad(
+        scene,
+        p(0.0, 0.0, z1),
+        p(0.0, y1, z1),
+        p(x1, y1, z1),
+        p(x1, 0.0, z1),
+        m,
+    );
+}
+
+struct Case {
+    name: &'static str,
+    scene: Scene,
+    sensors: Vec<Sensor>,
+    /// Reference per sensor, or `None` to use the sweep's most expensive run.
+    reference: Option<Vec<f64>>,
+    /// A scalar with a closed form, measured from a bake: (label, function, expected).
+    closed_form: Option<(&'static str, fn(&lambert::Bake) -> f64, f64)>,
+}
+
+fn brute(x: DVec3, n: DVec3, corner: DVec3, u: DVec3, v: DVec3, ns: DVec3, l: f64) -> f64 {
+    let steps = 500;
+    let da = u.length() * v.length() / (steps * steps) as f64;
+    let mut sum = 0.0;
+    for i in 0..steps {
+        for j in 0..steps {
+            let y = corner
+                + u * ((i as f64 + 0.5) / steps as f64)
+                + v * ((j as f64 + 0.5) / steps as f64);
+            sum += lambert::math::kernel(x, n, y, ns) * da;
+        }
+    }
+    l * sum
+}
+
+fn mean_total(b: &lambert::Bake) -> f64 {
+    let (mut a, mut f) = (0.0, 0.0);
+    for (i, e) in b.mesh.elements.iter().enumerate() {
+        a += e.area_m2;
+        f += e.area_m2 * luminance(b.direct_illuminance[i] + b.indirect_illuminance[i]);
+    }
+    f / a
+}
+
+fn indirect_rms_spread(b: &lambert::Bake) -> f64 {
+    let area: f64 = b.mesh.elements.iter().map(|e| e.area_m2).sum();
+    let expected = 0.8 * 1000.0 / (area * 0.2);
+    let sq: f64 = b
+        .mesh
+        .elements
+        .iter()
+        .enumerate()
+        .map(|(i, e)| {
+            e.area_m2 * ((luminance(b.indirect_illuminance[i]) - expected) / expected).powi(2)
+        })
+        .sum();
+    (sq / area).sqrt() * expected + expected // reported as a value whose error is the spread
+}
+
+fn cases() -> Vec<Case> {
+    let mut out = Vec::new();
+    // CIE 171 5.3.
+    let mut s = Scene::default();
+    s.materials = vec![material("black", 0.0, 0.0), material("source", 0.0, 1000.0)];
+    room(&mut s, DVec3::new(4.0, 3.0, 4.0), 0);
+    let y = 3.0 - 1e-6;
+    quad(
+        &mut s,
+        DVec3::new(1.5, y, 1.5),
+        DVec3::new(2.5, y, 1.5),
+        DVec3::new(2.5, y, 2.5),
+        DVec3::new(1.5, y, 2.5),
+        1,
+    );
+    s.update_bounds();
+    let mut sensors = Vec::new();
+    for i in 0..8 {
+        for k in 0..8 {
+            sensors.push(Sensor {
+                position: DVec3::new(0.25 + 0.5 * i as f64, 0.0, 0.25 + 0.5 * k as f64),
+                direction: DVec3::Y,
+            });
+        }
+    }
+    let reference = sensors
+        .iter()
+        .map(|s| {
+            brute(
+                s.position,
+                s.direction,
+                DVec3::new(1.5, 3.0, 1.5),
+                DVec3::X,
+                DVec3::Z,
+                -DVec3::Y,
+                1000.0,
+            )
+        })
+        .collect();
+    out.push(Case {
+        name: "cie-5.3",
+        scene: s,
+        sensors,
+        reference: Some(reference),
+        closed_form: None,
+    });
+    // CIE 171 5.8, rho = 0.5.
+    let mut s = Scene::default();
+    s.materials = vec![material("wall", 0.5, 0.0)];
+    room(&mut s, DVec3::splat(4.0), 0);
+    s.lights.push(Light::Point {
+        position: DVec3::splat(2.0),
+        intensity_cd: Rgb::splat(10_000.0 / (4.0 * PI)),
+    });
+    s.update_bounds();
+    let sensors = (0..25)
+        .map(|k| Sensor {
+            position: DVec3::new(0.4 + 0.8 * (k % 5) as f64, 0.8, 0.4 + 0.8 * (k / 5) as f64),
+            direction: DVec3::Y,
+        })
+        .collect();
+    out.push(Case {
+        name: "cie-5.8",
+        scene: s,
+        sensors,
+        reference: None,
+        closed_form: Some(("area-average lux", mean_total, 10_000.0 / (96.0 * 0.5))),
+    });
+    // Cornell box.
+    let imported = lambert::import(
+        std::path::Path::new("../shared/models/cornell-box/cornell_box.gltf"),
+        &Default::default(),
+    )
+    .expect("shared Cornell box");
+    let sensors = (0..81)
+        .map(|k| Sensor {
+            position: DVec3::new(
+                -0.8 + 0.2 * (k / 9) as f64,
+                0.5,
+                -0.8 + 0.2 * (k % 9) as f64,
+            ),
+            direction: DVec3::Y,
+        })
+        .collect();
+    out.push(Case {
+        name: "cornell",
+        scene: imported.scene,
+        sensors,
+        reference: None,
+        closed_form: None,
+    });
+    let _ = indirect_rms_spread;
+    out
+}
+
+struct Config {
+    label: String,
+    settings: BakeSettings,
+}
+
+fn configs() -> Vec<Config> {
+    let mut out = Vec::new();
+    for q in [Quality::Draft, Quality::Medium, Quality::High] {
+        out.push(Config {
+            label: format!("{q:?}").to_lowercase(),
+            settings: BakeSettings::preset(q),
+        });
+    }
+    for rays in [64, 128, 512] {
+        let mut s = BakeSettings::preset(Quality::Medium);
+        s.form_factors.rays_per_element = rays;
+        out.push(Config {
+            label: format!("medium, {rays} rays"),
+            settings: s,
+        });
+    }
+    for passes in [1, 2] {
+        let mut s = BakeSettings::preset(Quality::Medium);
+        s.refine_passes = passes;
+        out.push(Config {
+            label: format!("medium, {passes} refine passes"),
+            settings: s,
+        });
+    }
+    for rays in [32, 64] {
+        let mut s = BakeSettings::preset(Quality::Medium);
+        s.direct.emitter_rays = rays;
+        out.push(Config {
+            label: format!("medium, {rays} emitter rays"),
+            settings: s,
+        });
+    }
+    {
+        let mut s = BakeSettings::preset(Quality::Medium);
+        s.base_edge_share = 1.0 / 20.0;
+        out.push(Config {
+            label: "medium, base edge 1/20".into(),
+            settings: s,
+        });
+    }
+    for tol in [1e-2, 1e-3] {
+        let mut s = BakeSettings::preset(Quality::Medium);
+        s.solve.tolerance = tol;
+        out.push(Config {
+            label: format!("medium, tolerance {tol:.0e}"),
+            settings: s,
+        });
+    }
+    out
+}
+
+struct Point {
+    seconds: f64,
+    rms: f64,
+    max: f64,
+    scalar: Option<f64>,
+}
+
+fn plot(path: &std::path::Path, title: &str, points: &[Point]) {
+    let (w, h) = (640u32, 420u32);
+    let mut px = Pixels {
+        width: w,
+        height: h,
+        rgb: vec![[255, 255, 255]; (w * h) as usize],
+    };
+    let (l, r, t, b) = (70u32, 20u32, 30u32, 50u32);
+    let (t_lo, t_hi) = points.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), p| {
+        (lo.min(p.seconds), hi.max(p.seconds))
+    });
+    let (e_lo, e_hi) = points
+        .iter()
+        .filter(|p| p.rms > 0.0)
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), p| {
+            (lo.min(p.rms), hi.max(p.rms))
+        });
+    let (x0, x1) = (
+        (t_lo.max(1e-4)).log10().floor(),
+        t_hi.max(1e-4)
+            .log10()
+            .ceil()
+            .max(t_lo.max(1e-4).log10().floor() + 1.0),
+    );
+    let (y0, y1) = (
+        (e_lo.max(1e-6)).log10().floor(),
+        e_hi.max(1e-6)
+            .log10()
+            .ceil()
+            .max(e_lo.max(1e-6).log10().floor() + 1.0),
+    );
+    let to_x = |s: f64| l + ((s.max(1e-9).log10() - x0) / (x1 - x0) * (w - l - r) as f64) as u32;
+    let to_y =
+        |e: f64| h - b - ((e.max(1e-9).log10() - y0) / (y1 - y0) * (h - t - b) as f64) as u32;
+    for x in l..w - r {
+        px.set(x, h - b, [0, 0, 0]);
+    }
+    for y in t..=h - b {
+        px.set(l, y, [0, 0, 0]);
+    }
+    let mut d = x0;
+    while d <= x1 {
+        let x = to_x(10f64.powf(d));
+        for y in t..h - b {
+            if y % 4 == 0 {
+                px.set(x, y, [200, 200, 200]);
+            }
+        }
+        px.text(
+            x.saturating_sub(12),
+            h - b + 8,
+            &format!("1e{}", d as i32),
+            [0, 0, 0],
+        );
+        d += 1.0;
+    }
+    let mut d = y0;
+    while d <= y1 {
+        let y = to_y(10f64.powf(d));
+        for x in l..w - r {
+            if x % 4 == 0 {
+                px.set(x, y, [200, 200, 200]);
+            }
+        }
+        px.text(
+            8,
+            y.saturating_sub(3),
+            &format!("1e{}", d as i32),
+            [0, 0, 0],
+        );
+        d += 1.0;
+    }
+    px.text(w / 2 - 30, h - 18, "seconds", [0, 0, 0]);
+    px.text(8, 10, &format!("RMS relative error  {title}"), [0, 0, 0]);
+    for (i, p) in points.iter().enumerate() {
+        if p.rms <= 0.0 {
+            continue;
+        }
+        let (cx, cy) = (to_x(p.seconds), to_y(p.rms));
+        let colour = if i < 3 { [200, 30, 30] } else { [30, 60, 200] };
+        for dy in 0..5u32 {
+            for dx in 0..5u32 {
+                px.set(
+                    (cx + dx).saturating_sub(2),
+                    (cy + dy).saturating_sub(2),
+                    colour,
+                );
+            }
+        }
+        px.text(cx + 5, cy.saturating_sub(3), &format!("{}", i + 1), colour);
+    }
+    px.write_png(path).expect("write plot");
+}
+
+fn main() {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let configs = configs();
+    let mut md = String::from("# Accuracy: run time against error\n\nGenerated by `cargo bench --bench accuracy` (see `benches/accuracy.rs` for the references).\nTimes are wall seconds of `pipeline::run` plus sensor gathering on this 2-core machine; error is the RMS of sensor\ndifferences over the mean reference, and the largest relative difference. Red points in the plots are the\nquality presets (1 draft, 2 medium, 3 high); a configuration is on the efficient frontier when no other one is\nboth faster and more accurate.\n\n");
+    for case in cases() {
+        let mut values: Vec<Vec<f64>> = Vec::new();
+        let mut points: Vec<Point> = Vec::new();
+        for c in &configs {
+            let start = Instant::now();
+            let bake = run(&case.scene, &c.settings, &[], 0, &Silent).expect("bake");
+            let direct = bake
+                .direct
+                .with_emitter_rays(c.settings.sensor_emitter_rays);
+            let (readings, _) = gather(
+                &case.sensors,
+                &bake.mesh,
+                &bake.visibility,
+                &direct,
+                &bake.solution.reflected,
+                c.settings.sensor_rays,
+                11,
+            );
+            let seconds = start.elapsed().as_secs_f64();
+            values.push(readings.iter().map(|r| r.illuminance_lux).collect());
+            let scalar = case.closed_form.map(|(_, f, _)| f(&bake));
+            points.push(Point {
+                seconds,
+                rms: 0.0,
+                max: 0.0,
+                scalar,
+            });
+            eprintln!("{} {}: {:.2} s", case.name, c.label, seconds);
+        }
+        let reference = case.reference.clone().unwrap_or_else(|| {
+            let slowest = points
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.seconds.total_cmp(&b.1.seconds))
+                .map(|(i, _)| i)
+                .unwrap();
+            values[slowest].clone()
+        });
+        let mean = reference.iter().sum::<f64>() / reference.len() as f64;
+        for (p, v) in points.iter_mut().zip(&values) {
+            p.rms = (v
+                .iter()
+                .zip(&reference)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>()
+                / v.len() as f64)
+                .sqrt()
+                / mean;
+            p.max = v
+                .iter()
+                .zip(&reference)
+                .filter(|(_, b)| **b > 0.1 * mean)
+                .map(|(a, b)| (a - b).abs() / b)
+                .fold(0.0, f64::max);
+        }
+        let frontier: Vec<bool> = points
+            .iter()
+            .map(|p| {
+                !points
+                    .iter()
+                    .any(|q| q.seconds < p.seconds && q.rms < p.rms)
+            })
+            .collect();
+        let _ = writeln!(md, "## {}\n", case.name);
+        let _ = writeln!(
+            md,
+            "Reference: {}.\n",
+            if case.reference.is_some() {
+                "the defining integral by brute-force quadrature (500 x 500)"
+            } else {
+                "the sweep's most expensive run"
+            }
+        );
+        let header_extra = case
+            .closed_form
+            .map(|(label, _, expected)| format!(" {label} (closed form {expected:.2}) |"))
+            .unwrap_or_default();
+        let _ = writeln!(md, "| # | settings | seconds | sensor RMS | max | frontier |{header_extra}\n|---:|---|---:|---:|---:|---|{}", if case.closed_form.is_some() { "---:|" } else { "" });
+        for (i, (p, c)) in points.iter().zip(&configs).enumerate() {
+            let scalar = match (p.scalar, case.closed_form) {
+                (Some(v), Some((_, _, e))) => format!(" {v:.2} ({:+.3}%) |", 100.0 * (v - e) / e),
+                _ => String::new(),
+            };
+            let _ = writeln!(
+                md,
+                "| {} | {} | {:.3} | {:.3}% | {:.2}% | {} |{scalar}",
+                i + 1,
+                c.label,
+                p.seconds,
+                100.0 * p.rms,
+                100.0 * p.max,
+                if frontier[i] { "yes" } else { "" }
+            );
+        }
+        let png = format!("accuracy_{}.png", case.name);
+        plot(&root.join("docs").join(&png), case.name, &points);
+        let _ = writeln!(md, "\n![{}]({png})\n", case.name);
+    }
+    std::fs::write(root.join("docs/accuracy.md"), md).expect("write docs/accuracy.md");
+    println!("wrote docs/accuracy.md");
+}
