@@ -284,12 +284,14 @@ impl DirectLight {
                 let em = &self.emitters[self.order[nd.start as usize] as usize];
                 let separation =
                     (em.centroid - centroid).length() / (radius + nd.radius).max(f64::MIN_POSITIVE);
-                let level = if separation > 3.0 {
+                let level = if separation > 6.0 {
                     0
-                } else if separation > 1.5 {
+                } else if separation > 3.0 {
                     1
-                } else {
+                } else if separation > 1.5 {
                     2
+                } else {
+                    3
                 };
                 let f =
                     crate::form_factor::area_to_polygon(corners, n, &em.corners, em.normal, level);

@@ -320,3 +320,27 @@ fn iterative_solvers_match_a_dense_direct_solve() {
         }
     }
 }
+
+#[test]
+fn energy_balance_holds_on_the_radiance_office() {
+    // A real model: 34k triangles, double-sided everywhere, two fluorescent fixtures and a
+    // 360-triangle lamp bulb (emission in W/sr/m2, x179 to cd/m2).
+    let options = lambert::ImportOptions {
+        emissive_scale: 179.0,
+        two_sided: false,
+    };
+    let imported = lambert::import(
+        std::path::Path::new("../shared/models/radiance-office/radiance_office.gltf"),
+        &options,
+    )
+    .expect("shared office");
+    let b = bake(
+        &imported.scene,
+        Quality::Draft,
+        SolverKind::GaussSeidel,
+        1e-4,
+    );
+    let e = &b.report.energy;
+    assert!(e.relative_error < 0.005, "{e:?}");
+    assert!(e.direct_relative_error < 0.005, "{e:?}");
+}
