@@ -9,7 +9,7 @@
 //! the count.
 
 use crate::form_factor::point_to_polygon;
-use crate::light::Light;
+use crate::light::{Light, Sky};
 use crate::math::{barycentric_point, hash_offset, r2_point, triangle_sample, DVec3, Rgb};
 use crate::mesh::Mesh;
 use crate::visibility::Visibility;
@@ -20,6 +20,15 @@ use std::f64::consts::PI;
 pub struct DirectSample {
     pub occluded: Rgb,
     pub unoccluded: Rgb,
+    /// Sky and ground light through openings (rays that leave the scene), lux per channel.
+    pub sky: Rgb,
+}
+
+impl DirectSample {
+    /// Everything that arrives: shadowed light from sources plus the sky.
+    pub fn total(&self) -> Rgb {
+        self.occluded + self.sky
+    }
 }
 
 /// Solid angle subtended by triangle `t` at `x`, steradians (Van Oosterom and Strackee 1983).
@@ -61,6 +70,8 @@ pub struct DirectSettings {
     pub emitter_rays: u32,
     /// An emitter group further than this many times its radius is summed as point sources.
     pub far_factor: f64,
+    /// Cosine-distributed rays per point toward the sky (when there is one).
+    pub sky_rays: u32,
     pub seed: u64,
 }
 
@@ -71,9 +82,20 @@ pub struct DirectLight {
     order: Vec<u32>,
     nodes: Vec<TreeNode>,
     settings: DirectSettings,
+    sky: Option<Sky>,
 }
 
 impl DirectLight {
+    /// Add a sky seen through openings.
+    pub fn with_sky(mut self, sky: Option<Sky>) -> DirectLight {
+        self.sky = sky;
+        self
+    }
+
+    pub fn sky(&self) -> Option<Sky> {
+        self.sky
+    }
+
     /// Gather the emissive faces of `mesh` (emission averaged over each face's elements) and
     /// the punctual lights.
     pub fn new(mesh: &Mesh, lights: &[Light], settings: DirectSettings) -> DirectLight {
@@ -100,6 +122,7 @@ impl DirectLight {
             emitters,
             nodes: Vec::new(),
             settings,
+            sky: None,
         };
         if !direct.emitters.is_empty() {
             direct.build(0, direct.emitters.len() as u32);
@@ -115,6 +138,7 @@ impl DirectLight {
             order: Vec::new(),
             nodes: Vec::new(),
             settings,
+            sky: None,
         }
     }
 
@@ -132,8 +156,11 @@ impl DirectLight {
             nodes: self.nodes.clone(),
             settings: DirectSettings {
                 emitter_rays,
+                sky_rays: self.settings.sky_rays
+                    * (emitter_rays / self.settings.emitter_rays.max(1)).max(1),
                 ..self.settings
             },
+            sky: self.sky,
         }
     }
 
@@ -189,7 +216,7 @@ impl DirectLight {
     /// the number of shadow rays cast. `key` decorrelates sample patterns between points.
     pub fn illuminance(&self, vis: &Visibility, x: DVec3, n: DVec3, key: u64) -> (Rgb, u64) {
         let (sample, rays) = self.sample(vis, x, n, key);
-        (sample.occluded, rays)
+        (sample.total(), rays)
     }
 
     /// Direct illuminance at `x` with and without shadows, and the shadow rays cast.
@@ -197,6 +224,21 @@ impl DirectLight {
         let mut total = DirectSample::default();
         let mut rays = 0u64;
         let origin = vis.offset(x, n);
+        if let Some(sky) = self.sky {
+            // Cosine-distributed rays: E = pi * mean(L) over those that leave the scene.
+            let count = self.settings.sky_rays.max(1);
+            let rotation = hash_offset(self.settings.seed ^ key.rotate_left(17) ^ 0x5C1E5);
+            let mut sum = 0.0;
+            for k in 0..count {
+                let (a, b) = r2_point(k, rotation);
+                let d = crate::math::cosine_direction(n, a, b);
+                if vis.intersect(origin, d).is_none() {
+                    sum += sky.luminance(d);
+                }
+            }
+            rays += count as u64;
+            total.sky = Rgb::splat(PI * sum / count as f64);
+        }
         for light in &self.lights {
             let Some(arrival) = light.arrival(x, n) else {
                 continue;
@@ -228,6 +270,7 @@ impl DirectLight {
                 };
                 total.occluded += value.occluded;
                 total.unoccluded += value.unoccluded;
+                total.sky += value.sky;
                 rays += r;
             }
         }
@@ -363,6 +406,7 @@ impl DirectLight {
             DirectSample {
                 occluded: unoccluded * h,
                 unoccluded,
+                sky: Rgb::ZERO,
             },
             cast as u64,
         )
@@ -415,6 +459,7 @@ impl DirectLight {
             DirectSample {
                 occluded: sum * (open as f64 / count as f64),
                 unoccluded: sum,
+                sky: Rgb::ZERO,
             },
             count as u64,
         )

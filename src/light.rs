@@ -28,6 +28,46 @@ pub enum Light {
     },
 }
 
+/// Which sky luminance distribution.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SkyModel {
+    /// The same luminance in every direction (CIE general sky type 5's closed-form stand-in).
+    Uniform,
+    /// The traditional CIE overcast sky (Moon and Spencer 1942): `L = Lz (1 + 2 cos Z) / 3`.
+    CieOvercast,
+}
+
+/// A sky dome around the scene (+Y up) and the ground below the horizon, scaled to a given
+/// unobstructed horizontal illuminance. It lights the interior through openings in the
+/// geometry: every ray that leaves the scene sees it.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct Sky {
+    pub model: SkyModel,
+    /// Unobstructed horizontal illuminance from the sky, lux.
+    pub horizontal_illuminance_lux: f64,
+    /// Reflectance of the ground below the horizon (lit by the sky alone).
+    pub ground_reflectance: f64,
+}
+
+impl Sky {
+    /// Luminance seen along unit direction `d` (pointing away from the scene), cd/m2. Above the
+    /// horizon the sky, normalised so that its horizontal illuminance is the stated one
+    /// (overcast: `E_h = 7 pi Lz / 9`); below it the ground, a Lambertian plane of
+    /// reflectance `rho_g` lit by that illuminance: `rho_g E_h / pi`.
+    pub fn luminance(&self, d: DVec3) -> f64 {
+        let e = self.horizontal_illuminance_lux;
+        let cos_zenith = d.y;
+        if cos_zenith <= 0.0 {
+            return self.ground_reflectance * e / PI;
+        }
+        match self.model {
+            SkyModel::Uniform => e / PI,
+            SkyModel::CieOvercast => 9.0 * e / (7.0 * PI) * (1.0 + 2.0 * cos_zenith) / 3.0,
+        }
+    }
+}
+
 /// What a light delivers to a receiving point before the shadow test.
 pub struct Arrival {
     /// Illuminance on the receiver if unoccluded, lux.
@@ -152,6 +192,40 @@ mod tests {
         assert!((a.illuminance_lux.x - 25.0).abs() < 1e-12);
         assert!(light.arrival(DVec3::ZERO, -DVec3::Y).is_none());
         assert!((light.emitted_flux().unwrap().x - 400.0 * PI).abs() < 1e-9);
+    }
+
+    #[test]
+    fn skies_integrate_to_their_horizontal_illuminance() {
+        // E_h = int L cos(Z) d omega over the upper hemisphere, by the midpoint rule in Z.
+        for model in [SkyModel::Uniform, SkyModel::CieOvercast] {
+            let sky = Sky {
+                model,
+                horizontal_illuminance_lux: 10_000.0,
+                ground_reflectance: 0.2,
+            };
+            let steps = 20_000;
+            let mut e = 0.0;
+            for k in 0..steps {
+                let z = (k as f64 + 0.5) / steps as f64 * PI / 2.0;
+                e += sky.luminance(DVec3::new(z.sin(), z.cos(), 0.0))
+                    * z.cos()
+                    * z.sin()
+                    * 2.0
+                    * PI
+                    * (PI / 2.0 / steps as f64);
+            }
+            assert!((e - 10_000.0).abs() < 1e-3 * 10_000.0, "{model:?}: {e}");
+        }
+        // Overcast: the zenith is three times as bright as the horizon.
+        let sky = Sky {
+            model: SkyModel::CieOvercast,
+            horizontal_illuminance_lux: 1.0,
+            ground_reflectance: 0.0,
+        };
+        assert!(
+            (sky.luminance(DVec3::Y) / sky.luminance(DVec3::new(1.0, 1e-12, 0.0)) - 3.0).abs()
+                < 1e-9
+        );
     }
 
     #[test]

@@ -154,6 +154,16 @@ struct BakeArgs {
     /// Treat every surface as double-sided.
     #[arg(long)]
     two_sided: bool,
+    /// Daylight: a sky seen through the openings of the model (+Y up). The CSV then has a
+    /// daylight factor column (illuminance / unobstructed horizontal illuminance x 100).
+    #[arg(long, value_enum)]
+    sky: Option<SkyArg>,
+    /// Unobstructed horizontal illuminance of the sky, lux.
+    #[arg(long, default_value_t = 10_000.0, requires = "sky")]
+    sky_illuminance: f64,
+    /// Reflectance of the ground below the horizon.
+    #[arg(long, default_value_t = 0.2, requires = "sky")]
+    ground_reflectance: f64,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -167,6 +177,14 @@ enum QualityArg {
     Draft,
     Medium,
     High,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum SkyArg {
+    /// Uniform luminance.
+    Uniform,
+    /// Traditional CIE overcast sky (Moon and Spencer): L = Lz (1 + 2 cos Z) / 3.
+    CieOvercast,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -301,6 +319,7 @@ fn render(args: RenderArgs) -> Result<()> {
             let options = lambert::ImportOptions {
                 emissive_scale: args.emissive_scale,
                 two_sided: args.two_sided,
+                require_light: true,
             };
             let imported = lambert::import(&args.scene, &options)?;
             let settings = BakeSettings::preset(quality(args.quality));
@@ -469,6 +488,7 @@ fn bake(args: BakeArgs) -> Result<()> {
     let options = lambert::ImportOptions {
         emissive_scale: args.emissive_scale,
         two_sided: args.two_sided,
+        require_light: args.sky.is_none(),
     };
     let import_start = Instant::now();
     let imported = lambert::import(&args.scene, &options)?;
@@ -483,6 +503,28 @@ fn bake(args: BakeArgs) -> Result<()> {
         SolverArg::Progressive => SolverKind::Progressive,
     };
     settings.solve.tolerance = args.tolerance;
+    if let Some(model) = args.sky {
+        if !(args.sky_illuminance.is_finite() && args.sky_illuminance > 0.0) {
+            bail!(
+                "--sky-illuminance must be a positive number of lux, got {}",
+                args.sky_illuminance
+            );
+        }
+        if !(0.0..1.0).contains(&args.ground_reflectance) {
+            bail!(
+                "--ground-reflectance must be in [0, 1), got {}",
+                args.ground_reflectance
+            );
+        }
+        settings.sky = Some(lambert::light::Sky {
+            model: match model {
+                SkyArg::Uniform => lambert::light::SkyModel::Uniform,
+                SkyArg::CieOvercast => lambert::light::SkyModel::CieOvercast,
+            },
+            horizontal_illuminance_lux: args.sky_illuminance,
+            ground_reflectance: args.ground_reflectance,
+        });
+    }
     let bars = Bars {
         quiet: args.quiet,
         bar: Mutex::new(None),
@@ -545,10 +587,14 @@ fn bake(args: BakeArgs) -> Result<()> {
     let write_start = Instant::now();
     lambert::export::write(&args.output, scene, &result.baked, &colors, extras)?;
     if let (Some(out), false) = (&args.points_out, sensors.is_empty()) {
-        let csv = lambert::sensors::to_csv(&sensors, &result.readings);
+        let csv = lambert::sensors::to_csv(
+            &sensors,
+            &result.readings,
+            settings.sky.map(|s| s.horizontal_illuminance_lux),
+        );
         lambert::export::write_atomic(out, csv.as_bytes())?;
     } else if let Some(out) = &args.points_out {
-        lambert::export::write_atomic(out, lambert::sensors::to_csv(&[], &[]).as_bytes())?;
+        lambert::export::write_atomic(out, lambert::sensors::to_csv(&[], &[], None).as_bytes())?;
     }
     result.report.stages.push(lambert::report::Stage {
         name: "write outputs".into(),

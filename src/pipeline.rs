@@ -52,6 +52,8 @@ pub struct BakeSettings {
     pub sensor_rays: u32,
     /// Shadow rays per near emissive patch for a sensor's direct light.
     pub sensor_emitter_rays: u32,
+    /// A sky seen through openings (daylight), if any.
+    pub sky: Option<crate::light::Sky>,
 }
 
 impl BakeSettings {
@@ -101,6 +103,7 @@ impl BakeSettings {
             direct: DirectSettings {
                 emitter_rays: emitter,
                 far_factor: 8.0,
+                sky_rays: emitter * 32,
                 seed,
             },
             solver: SolverKind::GaussSeidel,
@@ -110,6 +113,7 @@ impl BakeSettings {
             },
             sensor_rays: sensor,
             sensor_emitter_rays: sensor / 16,
+            sky: None,
         }
     }
 
@@ -247,7 +251,7 @@ pub fn run(
         ));
     }
 
-    let direct = DirectLight::new(&mesh, &scene.lights, settings.direct);
+    let direct = DirectLight::new(&mesh, &scene.lights, settings.direct).with_sky(settings.sky);
 
     // Direct light at element sample points, refined where it changes fast.
     let mut cache: HashMap<(u32, [i64; 3]), DirectSample> = HashMap::new();
@@ -259,7 +263,7 @@ pub fn run(
         let mut pass = 0;
         loop {
             let full = evaluate_direct(&mesh, &visibility, &direct, &mut cache, &mut direct_rays, &mut covered_points);
-            let samples: Vec<[Rgb; 7]> = full.iter().map(|s| s.map(|d| d.occluded)).collect();
+            let samples: Vec<[Rgb; 7]> = full.iter().map(|s| s.map(|d| d.total())).collect();
             if pass == 0 {
                 let area: f64 = mesh.total_area_m2();
                 let mean: f64 = samples.iter().zip(&mesh.elements).map(|(s, e)| e.area_m2 * luminance(weighted(s))).sum::<f64>() / area.max(f64::MIN_POSITIVE);
@@ -305,6 +309,12 @@ pub fn run(
     let direct_illuminance: Vec<Rgb> = timer.stage("direct light: element averages", 0, || {
         (direct_averages(&mesh, &direct, &full_samples), 0)
     });
+    // The sky's flux into the scene, from the same samples as the elements' averages.
+    let sky_lm: f64 = full_samples
+        .iter()
+        .zip(&mesh.elements)
+        .map(|(s, e)| e.area_m2 * luminance(weighted(&s.map(|d| d.sky))))
+        .sum();
     drop(full_samples);
     let n = mesh.elements.len();
 
@@ -375,6 +385,7 @@ pub fn run(
             &direct_illuminance,
             &indirect_illuminance,
             &solution.reflected,
+            sky_lm,
         )
     });
 
@@ -506,10 +517,13 @@ fn direct_averages(
             let e = &mesh.elements[i];
             let occluded = weighted(&full_samples[i].map(|s| s.occluded));
             let unoccluded = luminance(weighted(&full_samples[i].map(|s| s.unoccluded)));
+            // The sky has no closed form through openings: its 7-point average stands.
+            let sky = weighted(&full_samples[i].map(|s| s.sky));
             if unoccluded <= 0.0 {
-                return occluded;
+                return occluded + sky;
             }
             direct.unoccluded_average(&e.corners, e.normal) * (luminance(occluded) / unoccluded)
+                + sky
         })
         .collect()
 }
@@ -610,6 +624,7 @@ fn energy_balance(
     direct_illuminance: &[Rgb],
     indirect_illuminance: &[Rgb],
     reflected: &[Rgb],
+    sky_lm: f64,
 ) -> (EnergyBalance, u64) {
     let mut rays = 0u64;
     let mut emitted = luminance(direct.emitter_flux());
@@ -640,6 +655,8 @@ fn energy_balance(
         absorbed += e.area_m2 * luminance((Rgb::ONE - e.reflectance) * e_total);
         reflected_lm += e.area_m2 * luminance(e.reflectance * e_total);
     }
+    // Sky light: what enters through openings counts as emitted.
+    emitted += sky_lm;
     // Directional light: what the scene intercepts counts as emitted.
     let directional: Vec<Light> = lights
         .iter()

@@ -128,12 +128,18 @@ pub fn gather(
     (results.into_iter().map(|r| r.0).collect(), rays)
 }
 
-/// CSV of the readings, one line per sensor in input order, `illuminance_lux` first.
-pub fn to_csv(sensors: &[Sensor], readings: &[Reading]) -> String {
-    let mut out = String::from("illuminance_lux,direct_lux,indirect_lux,x,y,z,dx,dy,dz\n");
+/// CSV of the readings, one line per sensor in input order, `illuminance_lux` first. With a
+/// sky, a last column gives the daylight factor: illuminance over the unobstructed horizontal
+/// illuminance `horizontal_lux`, in percent.
+pub fn to_csv(sensors: &[Sensor], readings: &[Reading], horizontal_lux: Option<f64>) -> String {
+    let mut out = String::from("illuminance_lux,direct_lux,indirect_lux,x,y,z,dx,dy,dz");
+    if horizontal_lux.is_some() {
+        out.push_str(",daylight_factor_percent");
+    }
+    out.push('\n');
     for (s, r) in sensors.iter().zip(readings) {
         out.push_str(&format!(
-            "{:.6},{:.6},{:.6},{},{},{},{},{},{}\n",
+            "{:.6},{:.6},{:.6},{},{},{},{},{},{}",
             r.illuminance_lux,
             r.direct_lux,
             r.indirect_lux,
@@ -144,6 +150,10 @@ pub fn to_csv(sensors: &[Sensor], readings: &[Reading]) -> String {
             s.direction.y,
             s.direction.z
         ));
+        if let Some(e) = horizontal_lux {
+            out.push_str(&format!(",{:.4}", 100.0 * r.illuminance_lux / e));
+        }
+        out.push('\n');
     }
     out
 }

@@ -204,3 +204,113 @@ fn integrating_sphere_has_uniform_inter_reflected_illuminance() {
     assert!(rms < 0.02, "RMS deviation {rms}");
     assert!(worst < 0.1, "worst element {worst}");
 }
+
+#[test]
+fn cie_171_5_9_sky_component_through_a_roof_opening() {
+    // 5.9: a black 4 x 4 x 3 m room with an unglazed 1 x 1 m opening in the middle of its roof.
+    // Under a uniform sky of horizontal illuminance E_h, a point inside receives E_h F, F the
+    // form factor from the point to the opening: the daylight factor is 100 F exactly.
+    // Reference: F by brute-force quadrature of the defining integral.
+    let mut b = Builder::default();
+    let black = b.material(material("black", 0.0, 0.0, false));
+    let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+    // Floor and walls, inward.
+    b.quad(
+        p(0.0, 0.0, 0.0),
+        p(0.0, 0.0, 4.0),
+        p(4.0, 0.0, 4.0),
+        p(4.0, 0.0, 0.0),
+        black,
+    );
+    b.quad(
+        p(0.0, 0.0, 0.0),
+        p(0.0, 3.0, 0.0),
+        p(0.0, 3.0, 4.0),
+        p(0.0, 0.0, 4.0),
+        black,
+    );
+    b.quad(
+        p(4.0, 0.0, 0.0),
+        p(4.0, 0.0, 4.0),
+        p(4.0, 3.0, 4.0),
+        p(4.0, 3.0, 0.0),
+        black,
+    );
+    b.quad(
+        p(0.0, 0.0, 0.0),
+        p(4.0, 0.0, 0.0),
+        p(4.0, 3.0, 0.0),
+        p(0.0, 3.0, 0.0),
+        black,
+    );
+    b.quad(
+        p(0.0, 0.0, 4.0),
+        p(0.0, 3.0, 4.0),
+        p(4.0, 3.0, 4.0),
+        p(4.0, 0.0, 4.0),
+        black,
+    );
+    // The roof around the opening [1.5, 2.5]^2, facing down.
+    let roof = |b: &mut Builder, x0: f64, z0: f64, x1: f64, z1: f64| {
+        b.quad(
+            p(x0, 3.0, z0),
+            p(x1, 3.0, z0),
+            p(x1, 3.0, z1),
+            p(x0, 3.0, z1),
+            black,
+        )
+    };
+    roof(&mut b, 0.0, 0.0, 4.0, 1.5);
+    roof(&mut b, 0.0, 2.5, 4.0, 4.0);
+    roof(&mut b, 0.0, 1.5, 1.5, 2.5);
+    roof(&mut b, 2.5, 1.5, 4.0, 2.5);
+    let scene = b.build();
+    let mut settings = BakeSettings::preset(Quality::Draft);
+    settings.sky = Some(lambert::light::Sky {
+        model: lambert::light::SkyModel::Uniform,
+        horizontal_illuminance_lux: 10_000.0,
+        ground_reflectance: 0.0,
+    });
+    let bake = run(&scene, &settings, &[], 0, &Silent).unwrap();
+    let sensors: Vec<Sensor> = [(2.0, 2.0), (1.0, 1.0), (3.5, 2.0), (0.5, 3.5)]
+        .iter()
+        .map(|&(x, z)| Sensor {
+            position: DVec3::new(x, 0.0, z),
+            direction: DVec3::Y,
+        })
+        .collect();
+    let direct = bake.direct.with_emitter_rays(4096);
+    let (readings, _) = gather(
+        &sensors,
+        &bake.mesh,
+        &bake.visibility,
+        &direct,
+        &bake.solution.reflected,
+        256,
+        5,
+    );
+    for (s, r) in sensors.iter().zip(&readings) {
+        // Unit luminance through the opening gives E = F; the opening faces down into the room.
+        let f = brute_force_illuminance(
+            s.position,
+            s.direction,
+            DVec3::new(1.5, 3.0, 1.5),
+            DVec3::X,
+            DVec3::Z,
+            -DVec3::Y,
+            1.0 / PI,
+        );
+        let df = 100.0 * r.illuminance_lux / 10_000.0;
+        assert!(
+            rel(df, 100.0 * f) < 0.02,
+            "{:?}: DF {df:.4}% vs 100 F = {:.4}%",
+            s.position,
+            100.0 * f
+        );
+    }
+    assert!(
+        bake.report.energy.relative_error < 0.005,
+        "{:?}",
+        bake.report.energy
+    );
+}

@@ -328,6 +328,7 @@ fn energy_balance_holds_on_the_radiance_office() {
     let options = lambert::ImportOptions {
         emissive_scale: 179.0,
         two_sided: false,
+        require_light: true,
     };
     let imported = lambert::import(
         std::path::Path::new("../shared/models/radiance-office/radiance_office.gltf"),

@@ -178,7 +178,13 @@ impl RenderScene {
             return Ok(None);
         }
         // Import the same file as a scene for materials, cameras and lights.
-        let imported = crate::import(path, &crate::ImportOptions::default());
+        let imported = crate::import(
+            path,
+            &crate::ImportOptions {
+                require_light: false,
+                ..Default::default()
+            },
+        );
         let (cameras, lights) = match &imported {
             Ok(i) => (i.scene.cameras.clone(), i.scene.lights.clone()),
             Err(_) => (Vec::new(), Vec::new()),

@@ -31,6 +31,8 @@ pub struct ImportOptions {
     pub emissive_scale: f64,
     /// Treat every material as `doubleSided`.
     pub two_sided: bool,
+    /// Refuse a scene without any light source (off when a sky will light it).
+    pub require_light: bool,
 }
 
 impl Default for ImportOptions {
@@ -38,6 +40,7 @@ impl Default for ImportOptions {
         ImportOptions {
             emissive_scale: 1.0,
             two_sided: false,
+            require_light: true,
         }
     }
 }
@@ -107,7 +110,7 @@ pub fn import(path: &Path, options: &ImportOptions) -> Result<Imported> {
     scene.update_bounds();
     let mut warnings = warnings;
     remove_duplicates(&mut scene, &mut warnings);
-    if !scene.has_light() {
+    if options.require_light && !scene.has_light() {
         return Err(Error::NoLight {
             path: path.to_path_buf(),
         });
