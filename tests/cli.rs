@@ -555,3 +555,54 @@ fn renders_a_bake_to_png_and_exr() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("no camera"));
     assert!(!none.exists());
 }
+
+#[test]
+fn daylight_factor_under_an_open_sky() {
+    // A lone floor triangle and no lamp: refused without a sky, lit by one. A sensor above the
+    // floor facing up sees the whole uniform sky: daylight factor 100%. Facing down it sees the
+    // floor (black here) and the ground around it (reflectance 0.2): less than 20%.
+    let dir = temp_dir("sky");
+    let mut doc = minimal(&TRIANGLE, None);
+    doc["materials"][0] = json!({"pbrMetallicRoughness": {"baseColorFactor": [0.0, 0.0, 0.0, 1.0], "metallicFactor": 0.0}});
+    let scene = dir.join("floor.gltf");
+    std::fs::write(&scene, serde_json::to_vec(&doc).unwrap()).unwrap();
+    let pts = dir.join("s.pts");
+    std::fs::write(&pts, "0.3 1 0.3 0 1 0\n0.3 0.5 0.3 0 -1 0\n").unwrap();
+    let (out, csv) = (dir.join("out.glb"), dir.join("out.csv"));
+    let o = lambert(&[
+        "bake",
+        s(&scene),
+        "-o",
+        s(&out),
+        "--points",
+        s(&pts),
+        "--points-out",
+        s(&csv),
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "no light, no sky: refused");
+    let o = lambert(&[
+        "bake",
+        s(&scene),
+        "-o",
+        s(&out),
+        "--points",
+        s(&pts),
+        "--points-out",
+        s(&csv),
+        "--sky",
+        "uniform",
+        "--sky-illuminance",
+        "20000",
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert!(lines.next().unwrap().ends_with(",daylight_factor_percent"));
+    let df: Vec<f64> = lines
+        .map(|l| l.rsplit(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert!((df[0] - 100.0).abs() < 0.5, "facing up: {}", df[0]);
+    assert!(df[1] > 10.0 && df[1] < 20.0, "facing down: {}", df[1]);
+}
