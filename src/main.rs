@@ -164,6 +164,16 @@ struct BakeArgs {
     /// Reflectance of the ground below the horizon.
     #[arg(long, default_value_t = 0.2, requires = "sky")]
     ground_reflectance: f64,
+    /// CIE standard general sky type, 1 (overcast) to 15 (clear, turbid).
+    #[arg(long, requires = "sky")]
+    sky_type: Option<u8>,
+    /// Sun altitude above the horizon for --sky cie-general, degrees.
+    #[arg(long, requires = "sky")]
+    sun_altitude: Option<f64>,
+    /// Sun azimuth from north toward east for --sky cie-general, degrees (model frame: north is
+    /// -Z, east is +X, +Y up).
+    #[arg(long, requires = "sky", allow_hyphen_values = true)]
+    sun_azimuth: Option<f64>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -185,6 +195,8 @@ enum SkyArg {
     Uniform,
     /// Traditional CIE overcast sky (Moon and Spencer): L = Lz (1 + 2 cos Z) / 3.
     CieOvercast,
+    /// One of the 15 CIE standard general skies (--sky-type, --sun-altitude, --sun-azimuth).
+    CieGeneral,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -516,14 +528,25 @@ fn bake(args: BakeArgs) -> Result<()> {
                 args.ground_reflectance
             );
         }
-        settings.sky = Some(lambert::light::Sky {
-            model: match model {
-                SkyArg::Uniform => lambert::light::SkyModel::Uniform,
-                SkyArg::CieOvercast => lambert::light::SkyModel::CieOvercast,
+        let model = match model {
+            SkyArg::Uniform => lambert::light::SkyModel::Uniform,
+            SkyArg::CieOvercast => lambert::light::SkyModel::CieOvercast,
+            SkyArg::CieGeneral => lambert::light::SkyModel::CieGeneral {
+                sky_type: args
+                    .sky_type
+                    .context("--sky cie-general needs --sky-type 1..15")?,
+                sun_altitude_deg: args
+                    .sun_altitude
+                    .context("--sky cie-general needs --sun-altitude DEG")?,
+                sun_azimuth_deg: args
+                    .sun_azimuth
+                    .context("--sky cie-general needs --sun-azimuth DEG")?,
             },
-            horizontal_illuminance_lux: args.sky_illuminance,
-            ground_reflectance: args.ground_reflectance,
-        });
+        };
+        settings.sky = Some(
+            lambert::light::Sky::new(model, args.sky_illuminance, args.ground_reflectance)
+                .map_err(|e| anyhow::anyhow!("--sky: {e}"))?,
+        );
     }
     let bars = Bars {
         quiet: args.quiet,

@@ -266,11 +266,8 @@ fn cie_171_5_9_sky_component_through_a_roof_opening() {
     roof(&mut b, 2.5, 1.5, 4.0, 2.5);
     let scene = b.build();
     let mut settings = BakeSettings::preset(Quality::Draft);
-    settings.sky = Some(lambert::light::Sky {
-        model: lambert::light::SkyModel::Uniform,
-        horizontal_illuminance_lux: 10_000.0,
-        ground_reflectance: 0.0,
-    });
+    settings.sky =
+        Some(lambert::light::Sky::new(lambert::light::SkyModel::Uniform, 10_000.0, 0.0).unwrap());
     let bake = run(&scene, &settings, &[], 0, &Silent).unwrap();
     let sensors: Vec<Sensor> = [(2.0, 2.0), (1.0, 1.0), (3.5, 2.0), (0.5, 3.5)]
         .iter()
