@@ -10,9 +10,7 @@
 //! point on an edge shared by two patches has bit-identical coordinates from either side; the
 //! export uses that to close T-junctions.
 
-use crate::math::{
-    barycentric_point, luminance, triangle_area, triangle_normal, DVec2, DVec3, Rgb,
-};
+use crate::math::{barycentric_point, triangle_area, triangle_normal, DVec2, DVec3, Rgb};
 use crate::scene::{Material, Scene};
 use std::collections::HashMap;
 
@@ -420,9 +418,4 @@ fn element_material(
         emission *= t;
     }
     (reflectance, emission)
-}
-
-/// Photometric reflectance of an element, for reports.
-pub fn reflectance_y(e: &Element) -> f64 {
-    luminance(e.reflectance)
 }
