@@ -46,6 +46,22 @@ pub enum SkyModel {
     },
 }
 
+/// `int f(d) cos Z d omega` over the upper hemisphere (+Y up), by the midpoint rule on `nz`
+/// zenith by `na` azimuth cells.
+pub fn dome_integral(f: impl Fn(DVec3) -> f64, nz: usize, na: usize) -> f64 {
+    let (dz, da) = (PI / 2.0 / nz as f64, 2.0 * PI / na as f64);
+    let mut sum = 0.0;
+    for i in 0..nz {
+        let z = (i as f64 + 0.5) * dz;
+        for j in 0..na {
+            let phi = (j as f64 + 0.5) * da;
+            let d = DVec3::new(z.sin() * phi.sin(), z.cos(), -z.sin() * phi.cos());
+            sum += f(d) * z.cos() * z.sin() * dz * da;
+        }
+    }
+    sum
+}
+
 /// Gradation `(a, b)` and indicatrix `(c, d, e)` of the 15 CIE standard general skies
 /// (ISO 15469:2004 Table 1; Darula and Kittler 2002).
 pub const CIE_GENERAL_SKIES: [(f64, f64, f64, f64, f64); 15] = [
@@ -113,21 +129,8 @@ impl Sky {
             ground_reflectance,
             zenith_per_lux: 1.0,
         };
-        // E_h = Lz int relative(Z, chi) cos Z d omega, by the midpoint rule over the dome.
-        let (nz, na) = (180, 360);
-        let mut e = 0.0;
-        for i in 0..nz {
-            let z = (i as f64 + 0.5) / nz as f64 * PI / 2.0;
-            for j in 0..na {
-                let phi = (j as f64 + 0.5) / na as f64 * 2.0 * PI;
-                let d = DVec3::new(z.sin() * phi.sin(), z.cos(), -z.sin() * phi.cos());
-                e += sky.relative(d)
-                    * z.cos()
-                    * z.sin()
-                    * (PI / 2.0 / nz as f64)
-                    * (2.0 * PI / na as f64);
-            }
-        }
+        // E_h = Lz int relative(Z, chi) cos Z d omega.
+        let e = dome_integral(|d| sky.relative(d), 180, 360);
         sky.zenith_per_lux = 1.0 / e;
         Ok(sky)
     }
@@ -314,23 +317,9 @@ mod tests {
         assert!((light.emitted_flux().unwrap().x - 400.0 * PI).abs() < 1e-9);
     }
 
-    /// E_h = int L cos(Z) d omega over the dome, by a finer midpoint rule than `Sky::new` uses.
+    /// E_h = int L cos(Z) d omega over the dome, on a finer grid than `Sky::new` uses.
     fn horizontal(sky: &Sky) -> f64 {
-        let (nz, na) = (400, 720);
-        let mut e = 0.0;
-        for i in 0..nz {
-            let z = (i as f64 + 0.5) / nz as f64 * PI / 2.0;
-            for j in 0..na {
-                let phi = (j as f64 + 0.5) / na as f64 * 2.0 * PI;
-                let d = DVec3::new(z.sin() * phi.cos(), z.cos(), z.sin() * phi.sin());
-                e += sky.luminance(d)
-                    * z.cos()
-                    * z.sin()
-                    * (PI / 2.0 / nz as f64)
-                    * (2.0 * PI / na as f64);
-            }
-        }
-        e
+        dome_integral(|d| sky.luminance(d), 400, 720)
     }
 
     #[test]

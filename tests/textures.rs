@@ -1,29 +1,10 @@
 //! baseColorTexture averaged over each element (sRGB decoded): a quad whose texture is black on
 //! its left half and white on its right half.
 
+mod common;
+
 use lambert::math::DVec3;
 use serde_json::json;
-
-fn base64(bytes: &[u8]) -> String {
-    const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut out = String::new();
-    for chunk in bytes.chunks(3) {
-        let b = [
-            chunk[0],
-            *chunk.get(1).unwrap_or(&0),
-            *chunk.get(2).unwrap_or(&0),
-        ];
-        let n = ((b[0] as u32) << 16) | ((b[1] as u32) << 8) | b[2] as u32;
-        for k in 0..4 {
-            out.push(if k <= chunk.len() {
-                T[((n >> (18 - 6 * k)) & 63) as usize] as char
-            } else {
-                '='
-            });
-        }
-    }
-    out
-}
 
 #[test]
 fn base_color_texture_is_averaged_per_element() {
@@ -67,7 +48,7 @@ fn base_color_texture_is_averaged_per_element() {
             {"emissiveFactor": [1.0, 1.0, 1.0]}
         ],
         "textures": [{"source": 0}],
-        "images": [{"uri": format!("data:image/png;base64,{}", base64(&png))}],
+        "images": [{"uri": format!("data:image/png;base64,{}", common::base64(&png))}],
         "accessors": [
             {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [0.0, 0.0, 0.0], "max": [1.0, 0.0, 1.0]},
             {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"},
@@ -80,7 +61,7 @@ fn base_color_texture_is_averaged_per_element() {
             {"buffer": 0, "byteOffset": 80, "byteLength": 36},
             {"buffer": 0, "byteOffset": idx_offset, "byteLength": 24}
         ],
-        "buffers": [{"byteLength": blob.len(), "uri": format!("data:application/octet-stream;base64,{}", base64(&blob))}]
+        "buffers": [{"byteLength": blob.len(), "uri": format!("data:application/octet-stream;base64,{}", common::base64(&blob))}]
     });
     let dir = std::env::temp_dir().join(format!("lambert-texture-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
