@@ -9,7 +9,8 @@
 //! the count.
 
 use crate::form_factor::point_to_polygon;
-use crate::light::{Light, Sky};
+use crate::light::Light;
+use crate::sky::Sky;
 use crate::math::{barycentric_point, hash_offset, r2_point, triangle_sample, DVec3, Rgb};
 use crate::mesh::Mesh;
 use crate::visibility::Visibility;
@@ -232,8 +233,9 @@ impl DirectLight {
             for k in 0..count {
                 let (a, b) = r2_point(k, rotation);
                 let d = crate::math::cosine_direction(n, a, b);
-                if vis.intersect(origin, d).is_none() {
-                    sum += sky.luminance(d);
+                let tau = vis.transmittance_ray(origin, d, f64::INFINITY);
+                if tau > 0.0 {
+                    sum += tau * sky.luminance(d);
                 }
             }
             rays += count as u64;
@@ -243,16 +245,36 @@ impl DirectLight {
             let Some(arrival) = light.arrival(x, n) else {
                 continue;
             };
-            rays += 1;
-            let blocked = if arrival.distance.is_finite() {
-                vis.occluded(origin, x + arrival.to_light * arrival.distance)
-            } else {
-                vis.occluded_ray(origin, arrival.to_light, f64::INFINITY)
+            let tau = match *light {
+                // The sun's disk: shadow rays spread over its cone, so shadows have their
+                // penumbra (0.5 degrees across: 9 mm at a metre).
+                Light::Directional { angular_radius, .. } if angular_radius > 0.0 => {
+                    let count = self.settings.emitter_rays.max(1);
+                    let rotation = hash_offset(self.settings.seed ^ key ^ 0x5A11);
+                    let (t1, t2) = crate::math::tangent_frame(arrival.to_light);
+                    let mut sum = 0.0;
+                    for k in 0..count {
+                        let (a, b) = r2_point(k, rotation);
+                        // Uniform over the disk, in the small-angle limit.
+                        let (r, phi) = (angular_radius * a.sqrt(), 2.0 * PI * b);
+                        let d = (arrival.to_light + t1 * (r * phi.cos()) + t2 * (r * phi.sin()))
+                            .normalize();
+                        sum += vis.transmittance_ray(origin, d, f64::INFINITY);
+                    }
+                    rays += count as u64;
+                    sum / count as f64
+                }
+                _ => {
+                    rays += 1;
+                    if arrival.distance.is_finite() {
+                        vis.transmittance(origin, x + arrival.to_light * arrival.distance)
+                    } else {
+                        vis.transmittance_ray(origin, arrival.to_light, f64::INFINITY)
+                    }
+                }
             };
             total.unoccluded += arrival.illuminance_lux;
-            if !blocked {
-                total.occluded += arrival.illuminance_lux;
-            }
+            total.occluded += arrival.illuminance_lux * tau;
         }
         if !self.nodes.is_empty() {
             let mut stack = vec![0u32];
@@ -299,6 +321,7 @@ impl DirectLight {
                 Light::Directional {
                     direction,
                     illuminance_lux,
+                    ..
                 } => {
                     total += illuminance_lux * n.dot(-direction).max(0.0);
                 }
@@ -389,10 +412,10 @@ impl DirectLight {
             let (u, v) = triangle_sample(a, b);
             let y = barycentric_point(&em.corners, u, v);
             let w = crate::math::kernel(x, n, y, em.normal);
-            let unblocked = !vis.occluded(origin, vis.offset(y, em.normal));
+            let tau = vis.transmittance(origin, vis.offset(y, em.normal));
             weight += w;
-            if unblocked {
-                visible += w;
+            visible += w * tau;
+            if tau > 0.0 {
                 open += 1;
             }
         }
@@ -441,7 +464,7 @@ impl DirectLight {
         }
         let count = (self.settings.emitter_rays / 2).max(1);
         let rotation = hash_offset(self.settings.seed ^ key ^ ((nd.start as u64) << 32));
-        let mut open = 0;
+        let mut open = 0.0;
         for k in 0..count {
             let (a, b) = r2_point(k, rotation);
             let target = a * running;
@@ -451,13 +474,11 @@ impl DirectLight {
             let em = &self.emitters[members[m] as usize];
             let (u, v) = triangle_sample(b, (a * 7.0 + b * 3.0).fract());
             let y = barycentric_point(&em.corners, u, v);
-            if !vis.occluded(origin, vis.offset(y, em.normal)) {
-                open += 1;
-            }
+            open += vis.transmittance(origin, vis.offset(y, em.normal));
         }
         (
             DirectSample {
-                occluded: sum * (open as f64 / count as f64),
+                occluded: sum * (open / count as f64),
                 unoccluded: sum,
                 sky: Rgb::ZERO,
             },

@@ -266,6 +266,7 @@ fn document(
             crate::light::Light::Directional {
                 direction,
                 illuminance_lux,
+                ..
             } => (
                 "directional",
                 illuminance_lux,

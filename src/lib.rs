@@ -10,6 +10,7 @@ pub mod direct;
 pub mod error;
 pub mod export;
 pub mod form_factor;
+pub mod glazing;
 pub mod light;
 pub mod math;
 pub mod mesh;
@@ -18,7 +19,9 @@ pub mod render;
 pub mod report;
 pub mod scene;
 pub mod sensors;
+pub mod sky;
 pub mod solve;
+pub mod sun;
 pub mod visibility;
 
 pub use error::{Error, Result, Warning};

@@ -529,9 +529,9 @@ fn bake(args: BakeArgs) -> Result<()> {
             );
         }
         let model = match model {
-            SkyArg::Uniform => lambert::light::SkyModel::Uniform,
-            SkyArg::CieOvercast => lambert::light::SkyModel::CieOvercast,
-            SkyArg::CieGeneral => lambert::light::SkyModel::CieGeneral {
+            SkyArg::Uniform => lambert::sky::SkyModel::Uniform,
+            SkyArg::CieOvercast => lambert::sky::SkyModel::CieOvercast,
+            SkyArg::CieGeneral => lambert::sky::SkyModel::CieGeneral {
                 sky_type: args
                     .sky_type
                     .context("--sky cie-general needs --sky-type 1..15")?,
@@ -544,7 +544,7 @@ fn bake(args: BakeArgs) -> Result<()> {
             },
         };
         settings.sky = Some(
-            lambert::light::Sky::new(model, args.sky_illuminance, args.ground_reflectance)
+            lambert::sky::Sky::new(model, args.sky_illuminance, args.ground_reflectance)
                 .map_err(|e| anyhow::anyhow!("--sky: {e}"))?,
         );
     }

@@ -53,7 +53,10 @@ pub struct BakeSettings {
     /// Shadow rays per near emissive patch for a sensor's direct light.
     pub sensor_emitter_rays: u32,
     /// A sky seen through openings (daylight), if any.
-    pub sky: Option<crate::light::Sky>,
+    pub sky: Option<crate::sky::Sky>,
+    /// Normal transmittance to give every glazing material (from a datasheet), instead of its
+    /// `KHR_materials_transmission` factor times the Fresnel transmittance of a clear pane.
+    pub glazing_transmittance: Option<f64>,
 }
 
 impl BakeSettings {
@@ -114,6 +117,7 @@ impl BakeSettings {
             sensor_rays: sensor,
             sensor_emitter_rays: sensor / 16,
             sky: None,
+            glazing_transmittance: None,
         }
     }
 
@@ -137,6 +141,14 @@ impl BakeSettings {
                 name: "rays",
                 message: "ray counts must be at least 1".into(),
             });
+        }
+        if let Some(t) = self.glazing_transmittance {
+            if !(t > 0.0 && t < 1.0) {
+                return Err(Error::Setting {
+                    name: "glazing transmittance",
+                    message: format!("must be in (0, 1), got {t}"),
+                });
+            }
         }
         for (name, v) in [
             ("base_edge_share", self.base_edge_share),
@@ -227,9 +239,13 @@ pub fn run(
     let diagonal = scene.diagonal();
     let triangles: Vec<[DVec3; 3]> = scene.triangles.iter().map(|t| t.positions).collect();
 
-    let visibility = timer.stage("visibility: build Embree scene", 0, || {
+    let mut visibility = timer.stage("visibility: build Embree scene", 0, || {
         (Visibility::new(&triangles, diagonal, threads), 0)
     })?;
+    visibility.set_glazing(glazing(scene, settings.glazing_transmittance));
+    if !visibility.has_glazing() {
+        skipped.push("glazing: no transmissive material, shadow rays are plain occlusion tests".into());
+    }
 
     let mesh_settings = MeshSettings {
         max_edge_m: settings.base_edge_share * diagonal,
@@ -492,6 +508,32 @@ pub fn run(
         readings,
         report,
     })
+}
+
+/// Per scene triangle, its pane (unit normal and glazing) if its material transmits.
+pub fn glazing(
+    scene: &Scene,
+    normal_transmittance: Option<f64>,
+) -> Vec<Option<(DVec3, crate::glazing::Glazing)>> {
+    scene
+        .triangles
+        .iter()
+        .map(|t| {
+            let m = &scene.materials[t.material.0 as usize];
+            if m.transmission <= 0.0 {
+                return None;
+            }
+            let [a, b, c] = t.positions;
+            Some((
+                (b - a).cross(c - a).normalize_or_zero(),
+                crate::glazing::Glazing {
+                    factor: m.transmission,
+                    ior: m.ior,
+                    normal_transmittance,
+                },
+            ))
+        })
+        .collect()
 }
 
 /// How far the light inside an element departs from the linear interpolation of its corners,

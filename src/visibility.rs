@@ -7,6 +7,7 @@
 //! the coordinate's magnitude, so that a 1 mm model and a 10 km model both avoid self-hits.
 
 use crate::error::{Error, Result};
+use crate::glazing::Glazing;
 use crate::math::DVec3;
 use embree3::{BufferUsage, Device, Format, GeometryKind, IntersectContext, Ray, RayHit, Scene};
 use std::sync::{Arc, Mutex};
@@ -30,7 +31,13 @@ pub struct Visibility {
     _device: Device,
     /// Offset scale, metres: a fixed share of the scene diagonal.
     epsilon: f64,
+    /// Per scene triangle, the pane it is (unit normal and glazing) if it transmits; empty
+    /// when nothing in the scene does, and then every query is a plain occlusion test.
+    panes: Vec<Option<(DVec3, Glazing)>>,
 }
+
+/// A ray crossing at most this many panes is taken as blocked (a runaway stack of glass).
+const MAX_PANES: u32 = 16;
 
 impl Visibility {
     /// Build the Embree scene over `triangles` (world-space corners). `threads` limits Embree's
@@ -110,6 +117,7 @@ impl Visibility {
             scene,
             _device: device,
             epsilon: 1e-6 * diagonal.max(f64::MIN_POSITIVE),
+            panes: Vec::new(),
         })
     }
 
@@ -126,14 +134,39 @@ impl Visibility {
         p + n * self.epsilon_at(p)
     }
 
+    /// Declare which triangles (by scene index) are glazing, with their unit normals: rays
+    /// through them are attenuated by the pane's transmittance instead of stopped.
+    pub fn set_glazing(&mut self, panes: Vec<Option<(DVec3, Glazing)>>) {
+        self.panes = if panes.iter().any(Option::is_some) {
+            panes
+        } else {
+            Vec::new()
+        };
+    }
+
+    /// True when some triangle transmits light.
+    pub fn has_glazing(&self) -> bool {
+        !self.panes.is_empty()
+    }
+
     /// Closest hit along unit `direction` from `origin` (already offset), if any.
     pub fn intersect(&self, origin: DVec3, direction: DVec3) -> Option<Hit> {
+        self.intersect_within(origin, direction, f64::INFINITY)
+    }
+
+    /// Closest hit within `max_distance`.
+    fn intersect_within(&self, origin: DVec3, direction: DVec3, max_distance: f64) -> Option<Hit> {
         let mut ctx = IntersectContext::incoherent();
+        let far = if max_distance.is_finite() {
+            max_distance as f32
+        } else {
+            f32::INFINITY
+        };
         let ray = Ray::segment(
             origin.as_vec3().to_array(),
             direction.as_vec3().to_array(),
             0.0,
-            f32::INFINITY,
+            far,
         );
         let mut ray_hit = RayHit::from(ray);
         self.scene.intersect(&mut ctx, &mut ray_hit);
@@ -179,6 +212,53 @@ impl Visibility {
             far,
         );
         self.scene.occluded(&mut ctx, &mut ray)
+    }
+
+    /// Share of light that passes along unit `direction` from `origin` within `max_distance`
+    /// (`f64::INFINITY`: out of the scene): 1 when nothing is in the way, 0 when something
+    /// opaque is, and the product of the panes' transmittances at their angles of incidence
+    /// when only glazing is.
+    pub fn transmittance_ray(&self, origin: DVec3, direction: DVec3, max_distance: f64) -> f64 {
+        if self.panes.is_empty() {
+            return if self.occluded_ray(origin, direction, max_distance) {
+                0.0
+            } else {
+                1.0
+            };
+        }
+        let (mut from, mut left, mut tau) = (origin, max_distance, 1.0);
+        for _ in 0..MAX_PANES {
+            let Some(hit) = self.intersect_within(from, direction, left) else {
+                return tau;
+            };
+            let Some(Some((normal, glazing))) = self.panes.get(hit.triangle as usize) else {
+                return 0.0;
+            };
+            tau *= glazing.transmittance(direction.dot(*normal));
+            if tau <= 0.0 {
+                return 0.0;
+            }
+            let p = from + direction * hit.distance;
+            let step = hit.distance + self.epsilon_at(p);
+            from += direction * step;
+            left -= step;
+            if left <= 0.0 {
+                return tau;
+            }
+        }
+        0.0
+    }
+
+    /// Share of light that passes along the open segment from `from` to `to` (shortened at
+    /// both ends like `occluded`).
+    pub fn transmittance(&self, from: DVec3, to: DVec3) -> f64 {
+        let d = to - from;
+        let length = d.length();
+        let shorten = self.epsilon_at(to) + self.epsilon_at(from);
+        if length <= shorten {
+            return 1.0;
+        }
+        self.transmittance_ray(from, d / length, length - shorten)
     }
 }
 

@@ -267,7 +267,7 @@ fn cie_171_5_9_sky_component_through_a_roof_opening() {
     let scene = b.build();
     let mut settings = BakeSettings::preset(Quality::Draft);
     settings.sky =
-        Some(lambert::light::Sky::new(lambert::light::SkyModel::Uniform, 10_000.0, 0.0).unwrap());
+        Some(lambert::sky::Sky::new(lambert::sky::SkyModel::Uniform, 10_000.0, 0.0).unwrap());
     let bake = run(&scene, &settings, &[], 0, &Silent).unwrap();
     let sensors: Vec<Sensor> = [(2.0, 2.0), (1.0, 1.0), (3.5, 2.0), (0.5, 3.5)]
         .iter()

@@ -4,7 +4,8 @@
 
 use lambert::math::{DVec3, Rgb};
 use lambert::render::image::{self, Scale};
-use lambert::render::specular::{fresnel_dielectric, refract};
+use lambert::glazing::fresnel_dielectric;
+use lambert::render::specular::refract;
 use lambert::render::{render, RenderScene, RenderSettings, Surface, View};
 use lambert::scene::{Camera, Projection};
 use std::path::Path;

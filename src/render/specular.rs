@@ -6,6 +6,7 @@
 //! contribution comes from the bake. A recursion limit and a weight threshold end each path.
 
 use super::RenderScene;
+use crate::glazing::fresnel_dielectric;
 use crate::light::Light;
 use crate::math::{hash_offset, tangent_frame, DVec3, Rgb};
 use crate::visibility::Visibility;
@@ -32,21 +33,6 @@ impl Counts {
         self.secondary += o.secondary;
         self.shadow += o.shadow;
     }
-}
-
-/// Unpolarised Fresnel reflectance of a dielectric interface, from the incident cosine and
-/// the relative index `eta = n_incident / n_transmitted` (Born and Wolf). 1 past the critical
-/// angle.
-pub fn fresnel_dielectric(cos_incident: f64, eta: f64) -> f64 {
-    let cos_i = cos_incident.clamp(0.0, 1.0);
-    let sin_t2 = eta * eta * (1.0 - cos_i * cos_i);
-    if sin_t2 >= 1.0 {
-        return 1.0;
-    }
-    let cos_t = (1.0 - sin_t2).sqrt();
-    let rs = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
-    let rp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
-    0.5 * (rs * rs + rp * rp)
 }
 
 /// Refracted direction by the seed's formula, for unit `v_e` pointing from the surface toward
@@ -303,21 +289,6 @@ impl Tracer<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn fresnel_at_normal_incidence_and_past_the_critical_angle() {
-        // ((n - 1) / (n + 1))^2 = 0.04 for n = 1.5.
-        assert!((fresnel_dielectric(1.0, 1.0 / 1.5) - 0.04).abs() < 1e-12);
-        // Inside glass, past asin(1 / 1.5) = 41.8 degrees: total internal reflection.
-        let cos = (45f64).to_radians().cos();
-        assert_eq!(fresnel_dielectric(cos, 1.5), 1.0);
-        assert!(refract(
-            DVec3::new(-(1.0 - cos * cos).sqrt(), cos, 0.0),
-            DVec3::Y,
-            1.5
-        )
-        .is_none());
-    }
 
     #[test]
     fn snell_law_holds() {

@@ -349,9 +349,13 @@ impl<'a> Importer<'a> {
                 .map(|t| t.transmission_factor() as f64)
                 .unwrap_or(0.0);
             if transmission > 0.0 {
+                // A pane: what it transmits is not diffused. Light through it from the sky,
+                // the sun and light sources is transported (glazing.rs); inter-reflected light
+                // that reaches it leaves the solve there.
+                reflectance *= 1.0 - transmission.min(1.0);
                 self.warn(
                     &place,
-                    format!("KHR_materials_transmission {transmission}: transmission is not yet transported by the solve; the surface is treated as opaque"),
+                    format!("KHR_materials_transmission {transmission}: glazing; direct light, sky and sun pass it with Fresnel pane transmittance, inter-reflected light that reaches it is lost (not carried through)"),
                 );
             }
             self.scene.materials.push(Material {
@@ -578,6 +582,7 @@ impl<'a> Importer<'a> {
             gltf::khr_lights_punctual::Kind::Directional => Light::Directional {
                 direction,
                 illuminance_lux: value,
+                angular_radius: 0.0,
             },
         };
         if direction == DVec3::ZERO && !matches!(light, Light::Point { .. }) {
