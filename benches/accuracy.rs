@@ -31,6 +31,7 @@ fn material(name: &str, rho: f64, emission: f64) -> Material {
         metallic: 0.0,
         roughness: 1.0,
         transmission: 0.0,
+        normal_transmittance: None,
         ior: 1.5,
         specular: 1.0,
     }

@@ -126,7 +126,44 @@ def simple_room():
                 f.write("%.2f 0.80 %.2f 0 1 0\n" % (x, z))
 
 
+def side_office():
+    # A side-lit office for daylight studies: 4 m wide (x), 6 m deep (z), 3 m high, one
+    # 3 x 1.5 m window of clear glass (sill 0.9 m) in the south wall (z = 6; north is -Z), a
+    # desk by the window, and a 400 cd pendant for the electric-light case.
+    (x0, y0, z0), (x1, y1, z1) = (0, 0, 0), (4, 3, 6)
+    faces = box_inward((x0, y0, z0), (x1, y1, z1))
+    p = lambda x, y, z: (x, y, z)
+
+    def south(xa, xb, ya, yb):  # part of the wall z = z1, facing into the room (-z)
+        return quad(p(xa, ya, z1), p(xa, yb, z1), p(xb, yb, z1), p(xb, ya, z1))
+
+    wx0, wx1, wy0, wy1 = 0.5, 3.5, 0.9, 2.4
+    wall_south = (south(x0, x1, y0, wy0) + south(x0, x1, wy1, y1)
+                  + south(x0, wx0, wy0, wy1) + south(wx1, x1, wy0, wy1))
+    glass = south(wx0, wx1, wy0, wy1)
+    desk = box_outward((1.2, 0, 4.4), (2.8, 0.75, 5.2))
+    materials = [diffuse("floor", 0.3), diffuse("ceiling", 0.8), diffuse("wall", 0.6), diffuse("desk", 0.4),
+                 {"name": "clear_glass", "doubleSided": True,
+                  "pbrMetallicRoughness": {"baseColorFactor": [1, 1, 1, 1], "metallicFactor": 0.0,
+                                           "roughnessFactor": 0.0},
+                  "extensions": {"KHR_materials_transmission": {"transmissionFactor": 1.0},
+                                 "KHR_materials_ior": {"ior": 1.5}}}]
+    meshes = [("Floor", 0, faces["floor"]), ("Ceiling", 1, faces["ceiling"]),
+              ("WallWest", 2, faces["wall_x0"]), ("WallEast", 2, faces["wall_x1"]),
+              ("WallNorth", 2, faces["wall_z0"]), ("WallSouth", 2, wall_south), ("Window", 4, glass)]
+    meshes += [("Desk_" + k, 3, v) for k, v in desk.items()]
+    lights = [({"type": "point", "name": "pendant", "intensity": 400.0, "color": [1.0, 1.0, 1.0]}, [2.0, 2.8, 3.0])]
+    write("side_office.gltf", meshes, materials, lights,
+          extras={"title": "side-lit office 4 x 6 x 3 m, 3 x 1.5 m clear window facing south (+Z), desk, 400 cd pendant"})
+    with open("side_office.gltf") as f:
+        doc = json.load(f)
+    doc.setdefault("extensionsUsed", []).extend(["KHR_materials_transmission", "KHR_materials_ior"])
+    with open("side_office.gltf", "w") as f:
+        json.dump(doc, f, indent=1)
+
+
 if __name__ == "__main__":
     closed_box()
     two_plates()
     simple_room()
+    side_office()

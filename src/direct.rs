@@ -23,6 +23,8 @@ pub struct DirectSample {
     pub unoccluded: Rgb,
     /// Sky and ground light through openings (rays that leave the scene), lux per channel.
     pub sky: Rgb,
+    /// The part of `occluded` from directional lights (the sun), lux per channel.
+    pub beam: Rgb,
 }
 
 impl DirectSample {
@@ -275,6 +277,9 @@ impl DirectLight {
             };
             total.unoccluded += arrival.illuminance_lux;
             total.occluded += arrival.illuminance_lux * tau;
+            if matches!(light, Light::Directional { .. }) {
+                total.beam += arrival.illuminance_lux * tau;
+            }
         }
         if !self.nodes.is_empty() {
             let mut stack = vec![0u32];
@@ -429,7 +434,7 @@ impl DirectLight {
             DirectSample {
                 occluded: unoccluded * h,
                 unoccluded,
-                sky: Rgb::ZERO,
+                ..Default::default()
             },
             cast as u64,
         )
@@ -480,7 +485,7 @@ impl DirectLight {
             DirectSample {
                 occluded: sum * (open / count as f64),
                 unoccluded: sum,
-                sky: Rgb::ZERO,
+                ..Default::default()
             },
             count as u64,
         )

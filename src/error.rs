@@ -20,7 +20,7 @@ pub enum Error {
     #[error("{}: {message}", path.display())]
     Gltf { path: PathBuf, message: String },
 
-    /// The glTF parses but its content is unusable at `place`.
+    /// The file (a glTF, a study file) parses but its content is unusable at `place`.
     #[error("{}: {place}: {message}", path.display())]
     Invalid {
         path: PathBuf,

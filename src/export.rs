@@ -14,6 +14,31 @@ use crate::scene::Scene;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
+/// The asset extras of a baked file: units, the tone map's exposure, the settings and the
+/// solve's state, so that a reader knows what the numbers mean and how they were made.
+pub fn extras(
+    source: &str,
+    settings: &crate::pipeline::BakeSettings,
+    bake: &crate::pipeline::Bake,
+    exposure: f64,
+) -> Value {
+    serde_json::json!({
+        "lambert": {
+            "units": {"POSITION": "m", "_LUMINANCE": "cd/m2 (linear Rec. 709 RGB, exitant)", "_ILLUMINANCE": "lx (incident, photometric)", "COLOR_0": "display colour in [0, 1]: Reinhard c/(1+c) of luminance x exposure"},
+            "exposure_per_cd_m2": exposure,
+            "source": source,
+            "quality": settings.quality,
+            "solver": settings.solver,
+            "tolerance": settings.solve.tolerance,
+            "residual": bake.solution.residual,
+            "converged": bake.solution.converged,
+            "iterations": bake.solution.iterations,
+            "settings": serde_json::to_value(settings).unwrap_or_default(),
+            "mean_illuminance_lux": bake.report.illuminance.mean_lux,
+        }
+    })
+}
+
 /// Write `baked` to `path` (`.glb`, or `.gltf` plus `.bin`). `extras` goes on the asset.
 ///
 /// # Errors

@@ -21,6 +21,7 @@ pub mod scene;
 pub mod sensors;
 pub mod sky;
 pub mod solve;
+pub mod study;
 pub mod sun;
 pub mod visibility;
 

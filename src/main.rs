@@ -45,6 +45,59 @@ PNG is tone-mapped: each channel x 2^EV (--exposure, or auto: 0.18 / log-average
 then c/(1+c) and sRGB. EXR holds scene-referred luminance in cd/m2 (R, G, B), with optional
 illuminance (lux) and Z (m) channels.")]
     Render(RenderArgs),
+    /// Daylight and museum studies: skies, sun, sensor grids, metrics, reports and pictures.
+    #[command(after_help = "Examples:
+  lambert study docs/study_example.json
+  lambert study office_study.json --time 2026-03-21T09:00 --out results
+  lambert study --scene models/side_office.gltf --sky cie-overcast --out df
+
+The study file (JSON; // comments allowed) is documented in docs/study.md. Flags override the
+file: --sky replaces its cases by one daylight-factor case, --time sets every case's time,
+--points adds a points file. Without grids or points, a work plane 0.8 m above the floor of
+the whole model, inside a 0.5 m border, is used. Results go to DIR/report.json, one CSV and
+one PNG per grid and case, and one baked .glb per case.")]
+    Study(StudyArgs),
+}
+
+#[derive(clap::Args)]
+struct StudyArgs {
+    /// Study file (JSON); optional when --scene and --sky are given.
+    study: Option<PathBuf>,
+    /// The glTF scene (overrides the file's).
+    #[arg(long)]
+    scene: Option<PathBuf>,
+    /// One daylight-factor case under this sky instead of the file's cases.
+    #[arg(long, value_parser = ["cie-overcast", "uniform"])]
+    sky: Option<String>,
+    /// Local clock time YYYY-MM-DDTHH:MM for every case.
+    #[arg(long)]
+    time: Option<String>,
+    /// Site latitude, degrees north.
+    #[arg(long, allow_hyphen_values = true)]
+    latitude: Option<f64>,
+    /// Site longitude, degrees east.
+    #[arg(long, allow_hyphen_values = true)]
+    longitude: Option<f64>,
+    /// Hours ahead of UTC of the clock times.
+    #[arg(long, allow_hyphen_values = true)]
+    time_zone: Option<f64>,
+    /// True north, degrees from model -Z toward +X.
+    #[arg(long, allow_hyphen_values = true)]
+    north: Option<f64>,
+    #[arg(long)]
+    ground_reflectance: Option<f64>,
+    /// A points file to add (`x y z dx dy dz` a line).
+    #[arg(long)]
+    points: Vec<PathBuf>,
+    #[arg(long, value_enum)]
+    quality: Option<QualityArg>,
+    /// Output directory (default: the study's, or <study>_results beside it).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[arg(long)]
+    threads: Option<usize>,
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 #[derive(clap::Args)]
@@ -257,6 +310,7 @@ fn main() {
     let result = match cli.command {
         Command::Bake(args) => bake(args),
         Command::Render(args) => render(args),
+        Command::Study(args) => study(args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
@@ -482,6 +536,143 @@ fn render(args: RenderArgs) -> Result<()> {
     Ok(())
 }
 
+fn study(args: StudyArgs) -> Result<()> {
+    use serde_json::{json, Value};
+    let threads = set_threads(args.threads)?;
+    let cwd = std::env::current_dir().context("cannot read the current directory")?;
+    let absolute = |p: &Path| cwd.join(p).display().to_string();
+    let (mut value, path) = match &args.study {
+        Some(p) => (lambert::study::read_json(p)?, p.clone()),
+        None => {
+            if args.scene.is_none() || args.sky.is_none() {
+                bail!("give a study file, or --scene and --sky for a daylight-factor study");
+            }
+            (json!({"cases": []}), cwd.join("study.json"))
+        }
+    };
+    let Value::Object(map) = &mut value else {
+        bail!("{}: the study must be a JSON object", path.display());
+    };
+    if let Some(scene) = &args.scene {
+        map.insert("scene".into(), json!(absolute(scene)));
+    }
+    if let Some(sky) = &args.sky {
+        map.insert(
+            "cases".into(),
+            json!([{"name": "daylight factor", "sky": {"model": sky}}]),
+        );
+    }
+    if let Some(t) = &args.time {
+        if let Some(Value::Array(cases)) = map.get_mut("cases") {
+            for c in cases {
+                if let Value::Object(c) = c {
+                    c.insert("time".into(), json!(t));
+                }
+            }
+        }
+    }
+    for (key, v) in [
+        ("latitude", args.latitude),
+        ("longitude", args.longitude),
+        ("time_zone", args.time_zone),
+    ] {
+        if let Some(v) = v {
+            let site = map
+                .entry("site")
+                .or_insert_with(|| json!({"latitude": 0.0, "longitude": 0.0, "time_zone": 0.0}));
+            site[key] = json!(v);
+        }
+    }
+    if let Some(n) = args.north {
+        map.insert("north_deg".into(), json!(n));
+    }
+    if let Some(r) = args.ground_reflectance {
+        map.insert("ground_reflectance".into(), json!(r));
+    }
+    if let Some(q) = args.quality {
+        map.insert("quality".into(), serde_json::to_value(quality(q))?);
+    }
+    for p in &args.points {
+        let name = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let points = map.entry("points").or_insert_with(|| json!([]));
+        if let Value::Array(list) = points {
+            list.push(json!({"name": name, "file": absolute(p)}));
+        }
+    }
+    let study = lambert::study::parse(value, &path)?;
+    let bars = Bars {
+        quiet: args.quiet,
+        bar: Mutex::new(None),
+    };
+    let outcome = lambert::study::run(&study, &path, args.out.as_deref(), threads, &bars)?;
+    for w in outcome.warnings.iter().take(12) {
+        eprintln!("warning: {w}");
+    }
+    if outcome.warnings.len() > 12 {
+        eprintln!(
+            "warning: ... and {} more (see report.json)",
+            outcome.warnings.len() - 12
+        );
+    }
+    for case in outcome.report["cases"].as_array().into_iter().flatten() {
+        let bake = &case["bake"];
+        println!(
+            "case '{}': {} elements, {:.1} s, energy balance error {:.3}%",
+            case["name"].as_str().unwrap_or(""),
+            bake["elements"],
+            bake["total_seconds"].as_f64().unwrap_or(0.0),
+            bake["energy_relative_error"].as_f64().unwrap_or(0.0) * 100.0
+        );
+        if let Some(sun) = case["sun"].as_object() {
+            println!(
+                "  sun at altitude {:.2}, azimuth {:.2} degrees, {:.0} lux direct normal",
+                sun["altitude_deg"].as_f64().unwrap_or(0.0),
+                sun["azimuth_deg"].as_f64().unwrap_or(0.0),
+                sun["direct_normal_lux"].as_f64().unwrap_or(0.0)
+            );
+        }
+        for g in case["grids"].as_array().into_iter().flatten().chain(case["points"].as_array().into_iter().flatten()) {
+            let e = &g["illuminance"];
+            let mut line = format!(
+                "  {}: {} points, average {:.1} lux (min {:.1}, max {:.1}, U0 {:.2})",
+                g["name"].as_str().unwrap_or(""),
+                g["points"],
+                e["average"].as_f64().unwrap_or(0.0),
+                e["minimum"].as_f64().unwrap_or(0.0),
+                e["maximum"].as_f64().unwrap_or(0.0),
+                e["uniformity_min_over_average"].as_f64().unwrap_or(0.0)
+            );
+            if let Some(df) = g["daylight_factor"].as_object() {
+                line.push_str(&format!(
+                    "; daylight factor average {:.2}%, median {:.2}%, min {:.2}%",
+                    df["average"].as_f64().unwrap_or(0.0),
+                    df["median"].as_f64().unwrap_or(0.0),
+                    df["minimum"].as_f64().unwrap_or(0.0)
+                ));
+            }
+            println!("{line}");
+        }
+        for m in case["museum"].as_array().into_iter().flatten() {
+            println!(
+                "  museum '{}' (limit {} lux): {} of {} points over, maximum {:.1} lux: {}",
+                m["category"].as_str().unwrap_or(""),
+                m["limit_lux"],
+                m["points_over"],
+                m["points_checked"],
+                m["maximum_lux"].as_f64().unwrap_or(0.0),
+                if m["passes"].as_bool().unwrap_or(false) { "passes" } else { "EXCEEDED" }
+            );
+        }
+    }
+    println!(
+        "wrote {} files to {} in {:.1} s",
+        outcome.files.len(),
+        outcome.directory.display(),
+        outcome.report["total_seconds"].as_f64().unwrap_or(0.0)
+    );
+    Ok(())
+}
+
 fn bake(args: BakeArgs) -> Result<()> {
     let start = Instant::now();
     if !extension_is(&args.output, &["glb", "gltf"]) {
@@ -592,21 +783,7 @@ fn bake(args: BakeArgs) -> Result<()> {
     report.warnings = warnings.clone();
 
     let (colors, exposure) = lambert::bake::display_colors(&result.baked);
-    let extras = serde_json::json!({
-        "lambert": {
-            "units": {"POSITION": "m", "_LUMINANCE": "cd/m2 (linear Rec. 709 RGB, exitant)", "_ILLUMINANCE": "lx (incident, photometric)", "COLOR_0": "display colour in [0, 1]: Reinhard c/(1+c) of luminance x exposure"},
-            "exposure_per_cd_m2": exposure,
-            "source": args.scene.display().to_string(),
-            "quality": settings.quality,
-            "solver": settings.solver,
-            "tolerance": settings.solve.tolerance,
-            "residual": result.solution.residual,
-            "converged": result.solution.converged,
-            "iterations": result.solution.iterations,
-            "settings": serde_json::to_value(&settings)?,
-            "mean_illuminance_lux": result.report.illuminance.mean_lux,
-        }
-    });
+    let extras = lambert::export::extras(&args.scene.display().to_string(), &settings, &result, exposure);
     let write_start = Instant::now();
     lambert::export::write(&args.output, scene, &result.baked, &colors, extras)?;
     if let (Some(out), false) = (&args.points_out, sensors.is_empty()) {

@@ -20,7 +20,7 @@ use std::f64::consts::PI;
 use std::time::Instant;
 
 /// Speed against accuracy, as one choice.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Quality {
     Draft,
@@ -54,9 +54,6 @@ pub struct BakeSettings {
     pub sensor_emitter_rays: u32,
     /// A sky seen through openings (daylight), if any.
     pub sky: Option<crate::sky::Sky>,
-    /// Normal transmittance to give every glazing material (from a datasheet), instead of its
-    /// `KHR_materials_transmission` factor times the Fresnel transmittance of a clear pane.
-    pub glazing_transmittance: Option<f64>,
 }
 
 impl BakeSettings {
@@ -117,7 +114,6 @@ impl BakeSettings {
             sensor_rays: sensor,
             sensor_emitter_rays: sensor / 16,
             sky: None,
-            glazing_transmittance: None,
         }
     }
 
@@ -141,14 +137,6 @@ impl BakeSettings {
                 name: "rays",
                 message: "ray counts must be at least 1".into(),
             });
-        }
-        if let Some(t) = self.glazing_transmittance {
-            if !(t > 0.0 && t < 1.0) {
-                return Err(Error::Setting {
-                    name: "glazing transmittance",
-                    message: format!("must be in (0, 1), got {t}"),
-                });
-            }
         }
         for (name, v) in [
             ("base_edge_share", self.base_edge_share),
@@ -242,7 +230,7 @@ pub fn run(
     let mut visibility = timer.stage("visibility: build Embree scene", 0, || {
         (Visibility::new(&triangles, diagonal, threads), 0)
     })?;
-    visibility.set_glazing(glazing(scene, settings.glazing_transmittance));
+    visibility.set_glazing(glazing(scene));
     if !visibility.has_glazing() {
         skipped.push("glazing: no transmissive material, shadow rays are plain occlusion tests".into());
     }
@@ -325,12 +313,12 @@ pub fn run(
     let direct_illuminance: Vec<Rgb> = timer.stage("direct light: element averages", 0, || {
         (direct_averages(&mesh, &direct, &full_samples), 0)
     });
-    // The sky's flux into the scene, from the same samples as the elements' averages.
-    let sky_lm: f64 = full_samples
+    // Light from outside (sky, ground, sun) on each element, from the same samples as the
+    // elements' averages: the scene's intake of it is what the energy balance counts as emitted.
+    let external: Vec<Rgb> = full_samples
         .iter()
-        .zip(&mesh.elements)
-        .map(|(s, e)| e.area_m2 * luminance(weighted(&s.map(|d| d.sky))))
-        .sum();
+        .map(|s| weighted(&s.map(|d| d.sky + d.beam)))
+        .collect();
     drop(full_samples);
     let n = mesh.elements.len();
 
@@ -401,7 +389,11 @@ pub fn run(
             &direct_illuminance,
             &indirect_illuminance,
             &solution.reflected,
-            sky_lm,
+            &external,
+            &|e: &crate::mesh::Element| {
+                let t = scene.triangles[mesh.faces[e.face as usize].triangle as usize].material;
+                scene.materials[t.0 as usize].transmission.clamp(0.0, 1.0)
+            },
         )
     });
 
@@ -511,10 +503,7 @@ pub fn run(
 }
 
 /// Per scene triangle, its pane (unit normal and glazing) if its material transmits.
-pub fn glazing(
-    scene: &Scene,
-    normal_transmittance: Option<f64>,
-) -> Vec<Option<(DVec3, crate::glazing::Glazing)>> {
+pub fn glazing(scene: &Scene) -> Vec<Option<(DVec3, crate::glazing::Glazing)>> {
     scene
         .triangles
         .iter()
@@ -529,7 +518,7 @@ pub fn glazing(
                 crate::glazing::Glazing {
                     factor: m.transmission,
                     ior: m.ior,
-                    normal_transmittance,
+                    normal_transmittance: m.normal_transmittance,
                 },
             ))
         })
@@ -656,6 +645,11 @@ fn evaluate_direct(
 /// Where the light went. Flux leaving element `i` is `pi A_i L_i`; the share of it that no
 /// element receives, `1 - sum_j F_ij`, is split into "escaped" and "back faces" as the
 /// element's rays found them. Punctual lights' escape is estimated by rays from the light.
+///
+/// Light from outside (sky, ground, sun: `external` per element) counts as emitted where the
+/// scene takes it in. A glazing element of transmission `t` passes the share `t` of what
+/// reaches it: of outside light that share is counted where it lands inside, and of inside
+/// light it leaves the scene (escaped).
 #[allow(clippy::too_many_arguments)]
 fn energy_balance(
     mesh: &Mesh,
@@ -666,7 +660,8 @@ fn energy_balance(
     direct_illuminance: &[Rgb],
     indirect_illuminance: &[Rgb],
     reflected: &[Rgb],
-    sky_lm: f64,
+    external: &[Rgb],
+    transmission_of: &(dyn Fn(&crate::mesh::Element) -> f64 + Sync),
 ) -> (EnergyBalance, u64) {
     let mut rays = 0u64;
     let mut emitted = luminance(direct.emitter_flux());
@@ -692,31 +687,17 @@ fn energy_balance(
         let reflected_here = PI * e.area_m2 * luminance(reflected[i]);
         escaped += reflected_here * loss * esc_share;
         back += reflected_here * loss * back_share;
-        let e_total = direct_illuminance[i] + indirect_illuminance[i];
-        received += e.area_m2 * luminance(direct_illuminance[i]);
-        absorbed += e.area_m2 * luminance((Rgb::ONE - e.reflectance) * e_total);
-        reflected_lm += e.area_m2 * luminance(e.reflectance * e_total);
-    }
-    // Sky light: what enters through openings counts as emitted.
-    emitted += sky_lm;
-    // Directional light: what the scene intercepts counts as emitted.
-    let directional: Vec<Light> = lights
-        .iter()
-        .filter(|l| matches!(l, Light::Directional { .. }))
-        .cloned()
-        .collect();
-    if !directional.is_empty() {
-        let only = DirectLight::lights_only(&directional, direct.settings());
-        for (e, el) in mesh.elements.iter().enumerate() {
-            let pts = mesh.seven_points(e as u32);
-            let mut sum = Rgb::ZERO;
-            for (p, w) in pts.iter().zip(SEVEN_POINT_WEIGHTS) {
-                let (v, r) = only.illuminance(vis, *p, el.normal, 0);
-                sum += v * w;
-                rays += r;
-            }
-            emitted += el.area_m2 * luminance(sum);
-        }
+        let t = transmission_of(e);
+        let outside = luminance(external[i]);
+        let e_rgb = direct_illuminance[i] + indirect_illuminance[i];
+        let e_total = luminance(e_rgb);
+        let inside_direct = luminance(direct_illuminance[i]) - outside;
+        emitted += e.area_m2 * (1.0 - t) * outside;
+        received += e.area_m2 * ((1.0 - t) * outside + inside_direct);
+        escaped += e.area_m2 * t * (e_total - outside);
+        let kept = (Rgb::splat(1.0 - t) - e.reflectance).max(Rgb::ZERO);
+        absorbed += e.area_m2 * luminance(kept * e_rgb);
+        reflected_lm += e.area_m2 * luminance(e.reflectance * e_rgb);
     }
     // Point and spot lights: their flux, and the share of it rays from the light lose.
     for light in lights {

@@ -322,6 +322,8 @@ pub struct Sky {
     pub ground_reflectance: f64,
     /// Zenith luminance per lux of horizontal illuminance, 1/sr.
     zenith_per_lux: f64,
+    /// Illuminance on the ground outside, lux: the sky's, plus the sun's when it shines.
+    pub ground_illuminance_lux: f64,
 }
 
 impl Sky {
@@ -376,11 +378,19 @@ impl Sky {
             horizontal_illuminance_lux,
             ground_reflectance,
             zenith_per_lux: 1.0,
+            ground_illuminance_lux: horizontal_illuminance_lux,
         };
         // E_h = Lz int relative(Z, chi) cos Z d omega.
         let e = dome_integral(|d| sky.relative(d), 180, 360);
         sky.zenith_per_lux = 1.0 / e;
         Ok(sky)
+    }
+
+    /// The same sky with the sun's beam, `sun_horizontal_lux` on a horizontal plane, also
+    /// lighting the ground below the horizon.
+    pub fn with_sun_on_ground(mut self, sun_horizontal_lux: f64) -> Sky {
+        self.ground_illuminance_lux = self.horizontal_illuminance_lux + sun_horizontal_lux.max(0.0);
+        self
     }
 
     /// Unit direction toward the sun of a general sky (model frame), if it has one.
@@ -456,12 +466,12 @@ impl Sky {
 
     /// Luminance seen along unit direction `d` (pointing away from the scene), cd/m2. Above the
     /// horizon the sky, normalised so that its horizontal illuminance is the stated one; below
-    /// it the ground, a Lambertian plane of reflectance `rho_g` lit by that illuminance:
-    /// `rho_g E_h / pi`.
+    /// it the ground, a Lambertian plane of reflectance `rho_g` lit by the sky (and the sun,
+    /// see `with_sun_on_ground`): `rho_g E_ground / pi`.
     pub fn luminance(&self, d: DVec3) -> f64 {
         let e = self.horizontal_illuminance_lux;
         if d.y <= 0.0 {
-            return self.ground_reflectance * e / PI;
+            return self.ground_reflectance * self.ground_illuminance_lux / PI;
         }
         e * self.zenith_per_lux * self.relative(d)
     }

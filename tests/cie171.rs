@@ -9,8 +9,9 @@ use lambert::pipeline::{run, BakeSettings, Quality, Silent};
 use lambert::sensors::{gather, Sensor};
 use std::f64::consts::PI;
 
-/// Reference: the defining integral E = L int cos(th_x) cos(th_s) / r^2 dA over a rectangle,
-/// by the midpoint rule on an n x n grid (n = 600: converged to 1e-5 here).
+/// Reference: the defining integral E = int L(d) cos(th_x) cos(th_s) / r^2 dA over a
+/// rectangle, L seen along unit d from the receiver, by the midpoint rule on an n x n grid
+/// (n = 600: converged to 1e-5 here).
 fn brute_force_illuminance(
     x: DVec3,
     n: DVec3,
@@ -18,7 +19,7 @@ fn brute_force_illuminance(
     u: DVec3,
     v: DVec3,
     source_normal: DVec3,
-    luminance: f64,
+    luminance: impl Fn(DVec3) -> f64,
 ) -> f64 {
     let steps = 600;
     let da = u.length() * v.length() / (steps * steps) as f64;
@@ -32,10 +33,10 @@ fn brute_force_illuminance(
             let r2 = d.length_squared();
             let cx = n.dot(d).max(0.0);
             let cs = (-source_normal.dot(d)).max(0.0);
-            sum += cx * cs / (r2 * r2) * da;
+            sum += luminance(d / r2.sqrt()) * cx * cs / (r2 * r2) * da;
         }
     }
-    luminance * sum
+    sum
 }
 
 #[test]
@@ -93,7 +94,7 @@ fn cie_171_5_3_direct_light_from_an_area_source() {
             DVec3::X,
             DVec3::Z,
             -DVec3::Y,
-            1000.0,
+            |_| 1000.0,
         );
         assert!(
             rel(r.illuminance_lux, expected) < 0.01,
@@ -205,71 +206,43 @@ fn integrating_sphere_has_uniform_inter_reflected_illuminance() {
     assert!(worst < 0.1, "worst element {worst}");
 }
 
-#[test]
-fn cie_171_5_9_sky_component_through_a_roof_opening() {
-    // 5.9: a black 4 x 4 x 3 m room with an unglazed 1 x 1 m opening in the middle of its roof.
-    // Under a uniform sky of horizontal illuminance E_h, a point inside receives E_h F, F the
-    // form factor from the point to the opening: the daylight factor is 100 F exactly.
-    // Reference: F by brute-force quadrature of the defining integral.
+/// CIE 171 5.9 and 5.10: a black 4 x 4 x 3 m room with a 1 x 1 m opening in the middle of
+/// its roof, open or glazed with `glass` (a downward-facing pane in the opening).
+fn roof_opening_room(glass: Option<lambert::scene::Material>) -> lambert::scene::Scene {
     let mut b = Builder::default();
     let black = b.material(material("black", 0.0, 0.0, false));
     let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
     // Floor and walls, inward.
-    b.quad(
-        p(0.0, 0.0, 0.0),
-        p(0.0, 0.0, 4.0),
-        p(4.0, 0.0, 4.0),
-        p(4.0, 0.0, 0.0),
-        black,
-    );
-    b.quad(
-        p(0.0, 0.0, 0.0),
-        p(0.0, 3.0, 0.0),
-        p(0.0, 3.0, 4.0),
-        p(0.0, 0.0, 4.0),
-        black,
-    );
-    b.quad(
-        p(4.0, 0.0, 0.0),
-        p(4.0, 0.0, 4.0),
-        p(4.0, 3.0, 4.0),
-        p(4.0, 3.0, 0.0),
-        black,
-    );
-    b.quad(
-        p(0.0, 0.0, 0.0),
-        p(4.0, 0.0, 0.0),
-        p(4.0, 3.0, 0.0),
-        p(0.0, 3.0, 0.0),
-        black,
-    );
-    b.quad(
-        p(0.0, 0.0, 4.0),
-        p(0.0, 3.0, 4.0),
-        p(4.0, 3.0, 4.0),
-        p(4.0, 0.0, 4.0),
-        black,
-    );
+    b.quad(p(0.0, 0.0, 0.0), p(0.0, 0.0, 4.0), p(4.0, 0.0, 4.0), p(4.0, 0.0, 0.0), black);
+    b.quad(p(0.0, 0.0, 0.0), p(0.0, 3.0, 0.0), p(0.0, 3.0, 4.0), p(0.0, 0.0, 4.0), black);
+    b.quad(p(4.0, 0.0, 0.0), p(4.0, 0.0, 4.0), p(4.0, 3.0, 4.0), p(4.0, 3.0, 0.0), black);
+    b.quad(p(0.0, 0.0, 0.0), p(4.0, 0.0, 0.0), p(4.0, 3.0, 0.0), p(0.0, 3.0, 0.0), black);
+    b.quad(p(0.0, 0.0, 4.0), p(0.0, 3.0, 4.0), p(4.0, 3.0, 4.0), p(4.0, 0.0, 4.0), black);
     // The roof around the opening [1.5, 2.5]^2, facing down.
-    let roof = |b: &mut Builder, x0: f64, z0: f64, x1: f64, z1: f64| {
-        b.quad(
-            p(x0, 3.0, z0),
-            p(x1, 3.0, z0),
-            p(x1, 3.0, z1),
-            p(x0, 3.0, z1),
-            black,
-        )
+    let roof = |b: &mut Builder, x0: f64, z0: f64, x1: f64, z1: f64, m| {
+        b.quad(p(x0, 3.0, z0), p(x1, 3.0, z0), p(x1, 3.0, z1), p(x0, 3.0, z1), m)
     };
-    roof(&mut b, 0.0, 0.0, 4.0, 1.5);
-    roof(&mut b, 0.0, 2.5, 4.0, 4.0);
-    roof(&mut b, 0.0, 1.5, 1.5, 2.5);
-    roof(&mut b, 2.5, 1.5, 4.0, 2.5);
-    let scene = b.build();
+    roof(&mut b, 0.0, 0.0, 4.0, 1.5, black);
+    roof(&mut b, 0.0, 2.5, 4.0, 4.0, black);
+    roof(&mut b, 0.0, 1.5, 1.5, 2.5, black);
+    roof(&mut b, 2.5, 1.5, 4.0, 2.5, black);
+    if let Some(glass) = glass {
+        let glass = b.material(glass);
+        roof(&mut b, 1.5, 1.5, 2.5, 2.5, glass);
+    }
+    b.build()
+}
+
+/// Daylight factors at floor points of the roof-opening room under a uniform sky.
+fn roof_opening_daylight_factors(
+    scene: &lambert::scene::Scene,
+    points: &[(f64, f64)],
+) -> (Vec<f64>, lambert::report::Report) {
     let mut settings = BakeSettings::preset(Quality::Draft);
     settings.sky =
         Some(lambert::sky::Sky::new(lambert::sky::SkyModel::Uniform, 10_000.0, 0.0).unwrap());
-    let bake = run(&scene, &settings, &[], 0, &Silent).unwrap();
-    let sensors: Vec<Sensor> = [(2.0, 2.0), (1.0, 1.0), (3.5, 2.0), (0.5, 3.5)]
+    let bake = run(scene, &settings, &[], 0, &Silent).unwrap();
+    let sensors: Vec<Sensor> = points
         .iter()
         .map(|&(x, z)| Sensor {
             position: DVec3::new(x, 0.0, z),
@@ -286,28 +259,94 @@ fn cie_171_5_9_sky_component_through_a_roof_opening() {
         256,
         5,
     );
-    for (s, r) in sensors.iter().zip(&readings) {
-        // Unit luminance through the opening gives E = F; the opening faces down into the room.
-        let f = brute_force_illuminance(
-            s.position,
-            s.direction,
-            DVec3::new(1.5, 3.0, 1.5),
-            DVec3::X,
-            DVec3::Z,
-            -DVec3::Y,
-            1.0 / PI,
-        );
-        let df = 100.0 * r.illuminance_lux / 10_000.0;
+    (
+        readings.iter().map(|r| 100.0 * r.illuminance_lux / 10_000.0).collect(),
+        bake.report,
+    )
+}
+
+const ROOF_POINTS: [(f64, f64); 4] = [(2.0, 2.0), (1.0, 1.0), (3.5, 2.0), (0.5, 3.5)];
+
+/// Sky component at floor point `(x, z)` through the 1 x 1 m roof opening, per unit sky
+/// luminance times pi (so 100 x this is the daylight factor under a uniform sky), with the
+/// opening's transmittance `tau(cos incidence)`.
+fn roof_sky_component(x: f64, z: f64, tau: impl Fn(f64) -> f64) -> f64 {
+    brute_force_illuminance(
+        DVec3::new(x, 0.0, z),
+        DVec3::Y,
+        DVec3::new(1.5, 3.0, 1.5),
+        DVec3::X,
+        DVec3::Z,
+        -DVec3::Y,
+        |d| tau(d.y) / PI,
+    )
+}
+
+#[test]
+fn cie_171_5_9_sky_component_through_a_roof_opening() {
+    // 5.9: under a uniform sky of horizontal illuminance E_h, a point inside receives E_h F,
+    // F the form factor from the point to the opening: the daylight factor is 100 F exactly.
+    // Reference: F by brute-force quadrature of the defining integral.
+    let (dfs, report) = roof_opening_daylight_factors(&roof_opening_room(None), &ROOF_POINTS);
+    for (&(x, z), df) in ROOF_POINTS.iter().zip(dfs) {
+        let f = roof_sky_component(x, z, |_| 1.0);
         assert!(
             rel(df, 100.0 * f) < 0.02,
-            "{:?}: DF {df:.4}% vs 100 F = {:.4}%",
-            s.position,
+            "({x}, {z}): DF {df:.4}% vs 100 F = {:.4}%",
             100.0 * f
         );
     }
-    assert!(
-        bake.report.energy.relative_error < 0.005,
-        "{:?}",
-        bake.report.energy
-    );
+    assert!(report.energy.relative_error < 0.005, "{:?}", report.energy);
+}
+
+/// Transmittance of a non-absorbing pane from Snell's law and the Fresnel equations in their
+/// angle form (Hecht, Optics, eqs. 4.42-4.43), summed over inter-reflections: written
+/// independently of `lambert::glazing`.
+fn pane_reference(cos_i: f64, n: f64) -> f64 {
+    let ti = cos_i.clamp(0.0, 1.0).acos();
+    if ti < 1e-9 {
+        let r = ((n - 1.0) / (n + 1.0)).powi(2);
+        return (1.0 - r) / (1.0 + r);
+    }
+    let tt = (ti.sin() / n).asin();
+    let rs = ((ti - tt).sin() / (ti + tt).sin()).powi(2);
+    let rp = ((ti - tt).tan() / (ti + tt).tan()).powi(2);
+    0.5 * ((1.0 - rs) / (1.0 + rs) + (1.0 - rp) / (1.0 + rp))
+}
+
+#[test]
+fn cie_171_5_10_sky_component_through_a_glazed_roof_opening() {
+    // 5.10: the room of 5.9 with clear glass in the opening. The glass's transmittance
+    // depends on the angle of incidence, so the sky component is int L tau(theta) cos / r^2,
+    // not tau_n times 5.9's. Reference: the same quadrature with the Fresnel pane
+    // transmittance of glass of index 1.5 (tau_n = 0.923), and with a stated normal
+    // transmittance of 0.8 scaled by the same angular curve.
+    let mut glass = material("glass", 0.9, 0.0, true);
+    glass.transmission = 1.0;
+    glass.ior = 1.5;
+    let scene = roof_opening_room(Some(glass));
+    let (fresnel, _) = roof_opening_daylight_factors(&scene, &ROOF_POINTS);
+    let mut scene = scene;
+    for m in &mut scene.materials {
+        if m.transmission > 0.0 {
+            m.normal_transmittance = Some(0.8);
+        }
+    }
+    let (stated, _) = roof_opening_daylight_factors(&scene, &ROOF_POINTS[..2]);
+    for (k, &(x, z)) in ROOF_POINTS.iter().enumerate() {
+        let open = 100.0 * roof_sky_component(x, z, |_| 1.0);
+        let expected = 100.0 * roof_sky_component(x, z, |c| pane_reference(c, 1.5));
+        let df = fresnel[k];
+        assert!(
+            rel(df, expected) < 0.02,
+            "({x}, {z}): DF {df:.4}% vs {expected:.4}% (open {open:.4}%)"
+        );
+        // The glass takes its share: the open opening would give the clearly larger value.
+        assert!(rel(df, open) > 0.05, "({x}, {z}): DF {df:.4}% vs open {open:.4}%");
+        if let Some(&df) = stated.get(k) {
+            let expected = 100.0
+                * roof_sky_component(x, z, |c| 0.8 * pane_reference(c, 1.5) / pane_reference(1.0, 1.5));
+            assert!(rel(df, expected) < 0.02, "stated 0.8: ({x}, {z}): DF {df:.4}% vs {expected:.4}%");
+        }
+    }
 }

@@ -108,6 +108,16 @@ pub fn import(path: &Path, options: &ImportOptions) -> Result<Imported> {
         });
     }
     scene.update_bounds();
+    scene.node_names = gltf
+        .document
+        .nodes()
+        .map(|n| n.name().map(str::to_owned).unwrap_or_else(|| format!("nodes[{}]", n.index())))
+        .collect();
+    scene.mesh_names = gltf
+        .document
+        .meshes()
+        .map(|m| m.name().map(str::to_owned).unwrap_or_else(|| format!("meshes[{}]", m.index())))
+        .collect();
     let mut warnings = warnings;
     remove_duplicates(&mut scene, &mut warnings);
     if options.require_light && !scene.has_light() {
@@ -312,6 +322,20 @@ impl<'a> Importer<'a> {
                     reflectance = Rgb::ZERO;
                 }
             }
+            let transmission = material
+                .transmission()
+                .map(|t| t.transmission_factor() as f64)
+                .unwrap_or(0.0);
+            if transmission > 0.0 {
+                // A pane: what it transmits is not diffused. Light through it from the sky,
+                // the sun and light sources is transported (glazing.rs); inter-reflected light
+                // that reaches it leaves the solve there.
+                reflectance *= 1.0 - transmission.min(1.0);
+                self.warn(
+                    &place,
+                    format!("KHR_materials_transmission {transmission}: glazing; direct light, sky and sun pass it with Fresnel pane transmittance, inter-reflected light that reaches it is lost (not carried through)"),
+                );
+            }
             if reflectance.max_element() >= 1.0 {
                 self.warn(
                     &place,
@@ -344,20 +368,6 @@ impl<'a> Importer<'a> {
             let emission_texture = material
                 .emissive_texture()
                 .and_then(|info| self.texture(&images, &info, &format!("{place}.emissiveTexture")));
-            let transmission = material
-                .transmission()
-                .map(|t| t.transmission_factor() as f64)
-                .unwrap_or(0.0);
-            if transmission > 0.0 {
-                // A pane: what it transmits is not diffused. Light through it from the sky,
-                // the sun and light sources is transported (glazing.rs); inter-reflected light
-                // that reaches it leaves the solve there.
-                reflectance *= 1.0 - transmission.min(1.0);
-                self.warn(
-                    &place,
-                    format!("KHR_materials_transmission {transmission}: glazing; direct light, sky and sun pass it with Fresnel pane transmittance, inter-reflected light that reaches it is lost (not carried through)"),
-                );
-            }
             self.scene.materials.push(Material {
                 name: material
                     .name()
@@ -372,6 +382,7 @@ impl<'a> Importer<'a> {
                 metallic,
                 roughness: pbr.roughness_factor() as f64,
                 transmission,
+                normal_transmittance: None,
                 ior: material.ior().unwrap_or(1.5) as f64,
                 specular: material
                     .specular()
@@ -439,6 +450,7 @@ impl<'a> Importer<'a> {
             metallic: 0.0,
             roughness: 1.0,
             transmission: 0.0,
+            normal_transmittance: None,
             ior: 1.5,
             specular: 1.0,
         });

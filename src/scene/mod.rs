@@ -64,8 +64,11 @@ pub struct Material {
     pub base_color_factor: [f64; 4],
     pub metallic: f64,
     pub roughness: f64,
-    /// `KHR_materials_transmission` factor (glass); not yet transported by the solve.
+    /// `KHR_materials_transmission` factor (glass): see `glazing.rs` for what is transported.
     pub transmission: f64,
+    /// A stated normal transmittance of glazing (a datasheet value, set by a study), which
+    /// scales the Fresnel pane curve instead of `transmission` (see `glazing.rs`).
+    pub normal_transmittance: Option<f64>,
     /// `KHR_materials_ior` (1.5 by default).
     pub ior: f64,
     /// `KHR_materials_specular` factor (1 by default).
@@ -126,6 +129,10 @@ pub struct Scene {
     /// Axis-aligned bounds of all triangles, metres.
     pub bounds_min: DVec3,
     pub bounds_max: DVec3,
+    /// Names of the glTF nodes and meshes (`nodes[i]`, `meshes[i]` when unnamed), indexed by
+    /// `Source::node` and `Source::mesh`.
+    pub node_names: Vec<String>,
+    pub mesh_names: Vec<String>,
 }
 
 impl Scene {
@@ -146,6 +153,19 @@ impl Scene {
         }
         self.bounds_min = lo;
         self.bounds_max = hi;
+    }
+
+    /// Indices of the triangles whose node, mesh or material is called `name`.
+    pub fn triangles_named(&self, name: &str) -> Vec<usize> {
+        let is = |names: &[String], i: u32| names.get(i as usize).is_some_and(|n| n == name);
+        (0..self.triangles.len())
+            .filter(|&i| {
+                let t = &self.triangles[i];
+                is(&self.node_names, t.source.node)
+                    || is(&self.mesh_names, t.source.mesh)
+                    || self.materials[t.material.0 as usize].name == name
+            })
+            .collect()
     }
 
     /// True when some triangle emits or some punctual light exists.

@@ -17,6 +17,7 @@ pub fn material(name: &str, reflectance: f64, emission: f64, double_sided: bool)
         metallic: 0.0,
         roughness: 1.0,
         transmission: 0.0,
+        normal_transmittance: None,
         ior: 1.5,
         specular: 1.0,
     }

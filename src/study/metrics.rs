@@ -1,0 +1,121 @@
+//! Statistics of a grid's values: average, minimum, median, maximum, uniformity and the share
+//! of the area at or above thresholds (every cell of a grid has the same area, so shares of
+//! points are shares of area), and museum limit checks.
+
+use crate::sensors::Sensor;
+
+/// Statistics of one set of values, in the values' unit.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Stats {
+    pub unit: &'static str,
+    pub points: usize,
+    pub average: f64,
+    pub minimum: f64,
+    pub median: f64,
+    pub maximum: f64,
+    /// Uniformity U0 = minimum / average (EN 12464-1, EN 17037).
+    pub uniformity_min_over_average: f64,
+    /// Diversity maximum / minimum (infinite when the minimum is 0).
+    pub diversity_max_over_min: Option<f64>,
+    /// Share of the grid's area at or above each threshold, in [0, 1].
+    pub share_at_or_above: Vec<Share>,
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Share {
+    pub threshold: f64,
+    pub share: f64,
+}
+
+/// Statistics of `values` (none may be NaN), with shares above `thresholds`.
+pub fn stats(values: &[f64], unit: &'static str, thresholds: &[f64]) -> Stats {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let n = sorted.len();
+    let average = if n > 0 {
+        sorted.iter().sum::<f64>() / n as f64
+    } else {
+        0.0
+    };
+    let median = match n {
+        0 => 0.0,
+        _ if n % 2 == 1 => sorted[n / 2],
+        _ => 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]),
+    };
+    let (minimum, maximum) = (
+        sorted.first().copied().unwrap_or(0.0),
+        sorted.last().copied().unwrap_or(0.0),
+    );
+    Stats {
+        unit,
+        points: n,
+        average,
+        minimum,
+        median,
+        maximum,
+        uniformity_min_over_average: if average > 0.0 { minimum / average } else { 0.0 },
+        diversity_max_over_min: (minimum > 0.0).then(|| maximum / minimum),
+        share_at_or_above: thresholds
+            .iter()
+            .map(|&t| Share {
+                threshold: t,
+                share: if n > 0 {
+                    values.iter().filter(|&&v| v >= t).count() as f64 / n as f64
+                } else {
+                    0.0
+                },
+            })
+            .collect(),
+    }
+}
+
+/// One sensor above a conservation limit.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Exceedance {
+    pub grid: String,
+    pub position_m: [f64; 3],
+    pub illuminance_lux: f64,
+    pub limit_lux: f64,
+    /// `illuminance - limit`, lux.
+    pub excess_lux: f64,
+    /// `illuminance / limit`.
+    pub ratio: f64,
+}
+
+/// The sensors of a grid above `limit_lux`, worst first.
+pub fn exceedances(grid: &str, sensors: &[Sensor], lux: &[f64], limit_lux: f64) -> Vec<Exceedance> {
+    let mut out: Vec<Exceedance> = sensors
+        .iter()
+        .zip(lux)
+        .filter(|(_, &e)| e > limit_lux)
+        .map(|(s, &e)| Exceedance {
+            grid: grid.into(),
+            position_m: s.position.to_array(),
+            illuminance_lux: e,
+            limit_lux,
+            excess_lux: e - limit_lux,
+            ratio: e / limit_lux,
+        })
+        .collect();
+    out.sort_by(|a, b| b.ratio.total_cmp(&a.ratio));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn statistics() {
+        let s = stats(&[1.0, 2.0, 3.0, 4.0], "%", &[2.0, 5.0]);
+        assert_eq!(s.average, 2.5);
+        assert_eq!(s.median, 2.5);
+        assert_eq!(s.uniformity_min_over_average, 0.4);
+        assert_eq!(s.diversity_max_over_min, Some(4.0));
+        assert_eq!(s.share_at_or_above[0].share, 0.75);
+        assert_eq!(s.share_at_or_above[1].share, 0.0);
+        let s = stats(&[0.0, 3.0, 6.0], "lx", &[]);
+        assert_eq!(s.median, 3.0);
+        assert_eq!(s.diversity_max_over_min, None);
+    }
+}
