@@ -25,6 +25,9 @@ pub struct DirectSample {
     pub sky: Rgb,
     /// The part of `occluded` from directional lights (the sun), lux per channel.
     pub beam: Rgb,
+    /// Cosine-weighted share of the hemisphere from which sky or ground reaches the point
+    /// (through openings or glazing), in [0, 1]; 0 without a sky.
+    pub sky_view: f64,
 }
 
 impl DirectSample {
@@ -78,6 +81,21 @@ pub struct DirectSettings {
     pub seed: u64,
 }
 
+/// A glazing triangle that sky light enters through: sampled like an area source, so that
+/// a room lit by its windows needs few rays per point (sky "portals").
+#[derive(Debug, Clone)]
+pub struct Portal {
+    pub corners: [DVec3; 3],
+    pub normal: DVec3,
+    pub area_m2: f64,
+    /// Scene triangle index (what `Visibility::escape` reports as the first pane).
+    pub triangle: u32,
+}
+
+/// Above this many glazing triangles, sky light is found by hemisphere rays alone: sampling
+/// every pane from every point would cost more than it saves.
+pub const MAX_PORTALS: usize = 256;
+
 /// All sources of direct light in a scene.
 pub struct DirectLight {
     pub lights: Vec<Light>,
@@ -86,6 +104,9 @@ pub struct DirectLight {
     nodes: Vec<TreeNode>,
     settings: DirectSettings,
     sky: Option<Sky>,
+    portals: Vec<Portal>,
+    /// Scene triangle index to portal index.
+    portal_of: std::collections::HashMap<u32, usize>,
 }
 
 impl DirectLight {
@@ -97,6 +118,22 @@ impl DirectLight {
 
     pub fn sky(&self) -> Option<Sky> {
         self.sky
+    }
+
+    /// Sample sky light through these glazing triangles as area sources; hemisphere rays then
+    /// count only the light that leaves through no glass (unglazed openings).
+    pub fn with_portals(mut self, portals: Vec<Portal>) -> DirectLight {
+        self.portal_of = portals
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (p.triangle, i))
+            .collect();
+        self.portals = portals;
+        self
+    }
+
+    pub fn portal_count(&self) -> usize {
+        self.portals.len()
     }
 
     /// Gather the emissive faces of `mesh` (emission averaged over each face's elements) and
@@ -126,6 +163,8 @@ impl DirectLight {
             nodes: Vec::new(),
             settings,
             sky: None,
+            portals: Vec::new(),
+            portal_of: Default::default(),
         };
         if !direct.emitters.is_empty() {
             direct.build(0, direct.emitters.len() as u32);
@@ -142,6 +181,8 @@ impl DirectLight {
             nodes: Vec::new(),
             settings,
             sky: None,
+            portals: Vec::new(),
+            portal_of: Default::default(),
         }
     }
 
@@ -164,6 +205,8 @@ impl DirectLight {
                 ..self.settings
             },
             sky: self.sky,
+            portals: self.portals.clone(),
+            portal_of: self.portal_of.clone(),
         }
     }
 
@@ -228,20 +271,10 @@ impl DirectLight {
         let mut rays = 0u64;
         let origin = vis.offset(x, n);
         if let Some(sky) = self.sky {
-            // Cosine-distributed rays: E = pi * mean(L) over those that leave the scene.
-            let count = self.settings.sky_rays.max(1);
-            let rotation = hash_offset(self.settings.seed ^ key.rotate_left(17) ^ 0x5C1E5);
-            let mut sum = 0.0;
-            for k in 0..count {
-                let (a, b) = r2_point(k, rotation);
-                let d = crate::math::cosine_direction(n, a, b);
-                let tau = vis.transmittance_ray(origin, d, f64::INFINITY);
-                if tau > 0.0 {
-                    sum += tau * sky.luminance(d);
-                }
-            }
-            rays += count as u64;
-            total.sky = Rgb::splat(PI * sum / count as f64);
+            let (e, view, r) = self.sky_light(vis, &sky, x, n, origin, key);
+            total.sky = Rgb::splat(e);
+            total.sky_view = view;
+            rays += r;
         }
         for light in &self.lights {
             let Some(arrival) = light.arrival(x, n) else {
@@ -379,6 +412,117 @@ impl DirectLight {
             }
         }
         total
+    }
+
+    /// Sky and ground light at `x` (facing `n`): illuminance, the cosine-weighted share of
+    /// the hemisphere the sky is seen through, and the rays cast.
+    ///
+    /// Cosine-distributed rays find every opening; with portals (glazing triangles) each pane
+    /// is also sampled by area, and the two techniques are combined by multiple importance
+    /// sampling with the balance heuristic (Veach and Guibas 1995): a direction through pane
+    /// `P` weighs `N_t p_t / (N_h p_h + N_P p_P)` in technique `t`, with `p_h = cos / pi` and
+    /// `p_P = r^2 / (|cos_P| A_P)` in solid angle. Unbiased either way; area samples win where
+    /// a window is seen whole, cosine rays where blinds or reveals hide most of it.
+    #[allow(clippy::too_many_arguments)]
+    fn sky_light(
+        &self,
+        vis: &Visibility,
+        sky: &Sky,
+        x: DVec3,
+        n: DVec3,
+        origin: DVec3,
+        key: u64,
+    ) -> (f64, f64, u64) {
+        let n_h = if self.portals.is_empty() {
+            self.settings.sky_rays
+        } else {
+            self.settings.sky_rays / 4
+        }
+        .max(16);
+        // Which portals face x, with their sample counts.
+        let counts: Vec<u32> = self
+            .portals
+            .iter()
+            .map(|p| {
+                let f = point_to_polygon(x, n, &p.corners);
+                if f <= 0.0 {
+                    0
+                } else if f > 0.05 {
+                    4 * self.settings.emitter_rays.max(1)
+                } else {
+                    self.settings.emitter_rays.max(1)
+                }
+            })
+            .collect();
+        // Solid-angle density of area sampling of portal `i` along `d`, hit at distance `r`.
+        let portal_pdf = |i: usize, d: DVec3, r: f64| {
+            let p = &self.portals[i];
+            let cos_p = p.normal.dot(d).abs();
+            if cos_p <= 1e-12 || p.area_m2 <= 0.0 {
+                0.0
+            } else {
+                r * r / (cos_p * p.area_m2)
+            }
+        };
+        let (mut e, mut view, mut rays) = (0.0, 0.0, n_h as u64);
+        let rotation = hash_offset(self.settings.seed ^ key.rotate_left(17) ^ 0x5C1E5);
+        for k in 0..n_h {
+            let (a, b) = r2_point(k, rotation);
+            let d = crate::math::cosine_direction(n, a, b);
+            let (tau, pane) = vis.escape(origin, d);
+            if tau <= 0.0 {
+                continue;
+            }
+            let weight = match pane.and_then(|(t, r)| self.portal_of.get(&t).map(|&i| (i, r))) {
+                None => 1.0,
+                Some((i, r)) => {
+                    let p_h = n.dot(d).max(0.0) / PI;
+                    let q = counts[i] as f64 * portal_pdf(i, d, r);
+                    if q > 0.0 {
+                        n_h as f64 * p_h / (n_h as f64 * p_h + q)
+                    } else {
+                        1.0
+                    }
+                }
+            };
+            // f / p_h = L tau pi for cosine-distributed directions.
+            e += weight * PI * tau * sky.luminance(d) / n_h as f64;
+            view += weight / n_h as f64;
+        }
+        for (i, portal) in self.portals.iter().enumerate() {
+            let count = counts[i];
+            if count == 0 {
+                continue;
+            }
+            rays += count as u64;
+            let rotation =
+                hash_offset(self.settings.seed ^ key.wrapping_mul(0x9E37_79B9) ^ (i as u64) << 40);
+            for k in 0..count {
+                let (a, b) = r2_point(k, rotation);
+                let (u, v) = triangle_sample(a, b);
+                let y = barycentric_point(&portal.corners, u, v);
+                let to = y - origin;
+                let r = to.length();
+                let d = to / r.max(f64::MIN_POSITIVE);
+                let cos_x = n.dot(d);
+                if cos_x <= 0.0 {
+                    continue;
+                }
+                let (tau, pane) = vis.escape(origin, d);
+                if tau <= 0.0 || pane.map(|(t, _)| t) != Some(portal.triangle) {
+                    continue;
+                }
+                let p_p = portal_pdf(i, d, r);
+                if p_p <= 0.0 {
+                    continue;
+                }
+                let q = count as f64 * p_p;
+                let weight = q / (n_h as f64 * cos_x / PI + q);
+                e += weight * tau * sky.luminance(d) * cos_x / p_p / count as f64;
+                view += weight * cos_x / PI / p_p / count as f64;
+            }
+        }
+        (e, view, rays)
     }
 
     /// One emitter by its exact form factor and kernel-weighted shadow rays.

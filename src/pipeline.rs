@@ -255,7 +255,33 @@ pub fn run(
         ));
     }
 
-    let direct = DirectLight::new(&mesh, &scene.lights, settings.direct).with_sky(settings.sky);
+    let mut direct = DirectLight::new(&mesh, &scene.lights, settings.direct).with_sky(settings.sky);
+    if settings.sky.is_some() && visibility.has_glazing() {
+        let portals: Vec<crate::direct::Portal> = scene
+            .triangles
+            .iter()
+            .enumerate()
+            .filter(|(_, t)| scene.materials[t.material.0 as usize].transmission > 0.0)
+            .map(|(i, t)| {
+                let [a, b, c] = t.positions;
+                crate::direct::Portal {
+                    corners: t.positions,
+                    normal: (b - a).cross(c - a).normalize_or_zero(),
+                    area_m2: 0.5 * (b - a).cross(c - a).length(),
+                    triangle: i as u32,
+                }
+            })
+            .collect();
+        if portals.len() <= crate::direct::MAX_PORTALS {
+            direct = direct.with_portals(portals);
+        } else {
+            skipped.push(format!(
+                "sky portals: {} glazing triangles (more than {}); sky light through them is found by hemisphere rays alone",
+                portals.len(),
+                crate::direct::MAX_PORTALS
+            ));
+        }
+    }
 
     // Direct light at element sample points, refined where it changes fast.
     let mut cache: HashMap<(u32, [i64; 3]), DirectSample> = HashMap::new();

@@ -249,6 +249,34 @@ impl Visibility {
         0.0
     }
 
+    /// Share of light that leaves the scene along unit `direction` from `origin`, and the
+    /// first pane it crosses (scene triangle index and distance from `origin`), if any.
+    pub fn escape(&self, origin: DVec3, direction: DVec3) -> (f64, Option<(u32, f64)>) {
+        if self.panes.is_empty() {
+            return (
+                self.transmittance_ray(origin, direction, f64::INFINITY),
+                None,
+            );
+        }
+        let (mut from, mut tau, mut first) = (origin, 1.0, None);
+        for _ in 0..MAX_PANES {
+            let Some(hit) = self.intersect(from, direction) else {
+                return (tau, first);
+            };
+            let Some(Some((normal, glazing))) = self.panes.get(hit.triangle as usize) else {
+                return (0.0, first);
+            };
+            first = first.or(Some((hit.triangle, (from - origin).length() + hit.distance)));
+            tau *= glazing.transmittance(direction.dot(*normal));
+            if tau <= 0.0 {
+                return (0.0, first);
+            }
+            let p = from + direction * hit.distance;
+            from += direction * (hit.distance + self.epsilon_at(p));
+        }
+        (0.0, first)
+    }
+
     /// Share of light that passes along the open segment from `from` to `to` (shortened at
     /// both ends like `occluded`).
     pub fn transmittance(&self, from: DVec3, to: DVec3) -> f64 {
