@@ -1,0 +1,292 @@
+//! `lambert study` as a daylight consultant or a conservator meets it: the documented example
+//! study run end to end, its numbers checked against each other and against the CSV files;
+//! the sun's beam landing where the geometry puts it; bad study files refused with the file and
+//! the place named.
+
+mod common;
+use common::*;
+use lambert::light::Light;
+use lambert::math::{DVec3, Rgb};
+use lambert::pipeline::{run, BakeSettings, Quality, Silent};
+use lambert::sensors::{gather, Sensor};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn lambert(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lambert"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run lambert")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("lambert-study-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Column `name` of a CSV written by Lambert.
+fn csv_column(path: &Path, name: &str) -> Vec<f64> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let k = header.iter().position(|h| *h == name).unwrap();
+    lines
+        .map(|l| l.split(',').nth(k).unwrap().parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn documented_example_study_runs_and_its_numbers_agree() {
+    let out = temp_dir("example");
+    let o = lambert(&[
+        "study",
+        "docs/study_example.json",
+        "--quality",
+        "draft",
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(
+        o.status.success(),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let report: Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let cases = report["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 4);
+    for case in cases {
+        let name = case["name"].as_str().unwrap();
+        let e = case["bake"]["energy_relative_error"].as_f64().unwrap();
+        assert!(e < 5e-3, "{name}: energy balance error {e}");
+        for g in case["grids"].as_array().unwrap() {
+            let picture = PathBuf::from(g["picture"].as_str().unwrap());
+            let img = image::open(&picture).unwrap();
+            assert!(img.width() >= 240 && img.height() >= 140);
+            // The statistics are those of the CSV's values.
+            let stem = picture.with_extension("csv");
+            let lux = csv_column(&stem, "illuminance_lux");
+            assert_eq!(lux.len() as u64, g["points"].as_u64().unwrap());
+            let mean = lux.iter().sum::<f64>() / lux.len() as f64;
+            let reported = g["illuminance"]["average"].as_f64().unwrap();
+            assert!((mean - reported).abs() <= 1e-5 * reported.max(1.0), "{name}");
+            let min = lux.iter().cloned().fold(f64::INFINITY, f64::min);
+            assert!((g["illuminance"]["minimum"].as_f64().unwrap() - min).abs() < 1e-5);
+            if let Some(df) = g.get("daylight_factor").filter(|v| !v.is_null()) {
+                let dfs = csv_column(&stem, "daylight_factor_percent");
+                for (d, l) in dfs.iter().zip(&lux) {
+                    assert!((d - 100.0 * l / 10_000.0).abs() < 1e-3);
+                }
+                let u0 = df["uniformity_min_over_average"].as_f64().unwrap();
+                assert!(u0 > 0.0 && u0 <= 1.0);
+            }
+        }
+        // Museum limits: every point over the limit is listed, and only those.
+        for m in case["museum"].as_array().unwrap() {
+            let limit = m["limit_lux"].as_f64().unwrap();
+            let mut over = 0;
+            for grid in m["grids"].as_array().unwrap() {
+                let g = case["grids"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .find(|g| g["name"] == *grid)
+                    .unwrap();
+                let csv = PathBuf::from(g["picture"].as_str().unwrap()).with_extension("csv");
+                over += csv_column(&csv, "illuminance_lux")
+                    .iter()
+                    .filter(|&&v| v > limit)
+                    .count();
+            }
+            assert_eq!(m["points_over"].as_u64().unwrap() as usize, over);
+            assert_eq!(m["passes"].as_bool().unwrap(), over == 0);
+            let list = m["exceedances"].as_array().unwrap();
+            for w in list.windows(2) {
+                assert!(w[0]["ratio"].as_f64() >= w[1]["ratio"].as_f64());
+            }
+            for x in list {
+                let v = x["illuminance_lux"].as_f64().unwrap();
+                assert!((x["excess_lux"].as_f64().unwrap() - (v - limit)).abs() < 1e-9);
+            }
+        }
+        let glb = out.join(format!("{}.glb", name.to_lowercase().replace([' ', ':'], "_")));
+        assert!(glb.exists(), "{}", glb.display());
+    }
+    // The daylight-factor case: DF exists, sun does not; the sunny cases: the other way round.
+    let df = &cases[0];
+    assert!(df["sun"].is_null() && df["grids"][0]["daylight_factor"].is_object());
+    let winter = &cases[1];
+    let alt = winter["sun"]["altitude_deg"].as_f64().unwrap();
+    // Berlin, 21 December 10:00 CET: the sun stands about 9.4 degrees up, south-south-east.
+    assert!((alt - 9.4).abs() < 0.5, "{alt}");
+    let az = winter["sun"]["azimuth_deg"].as_f64().unwrap();
+    assert!((az - 151.0).abs() < 1.5, "{az}");
+    assert!(winter["grids"][0].get("daylight_factor").is_none_or(Value::is_null));
+    // The winter sun shines through the south window onto the north wall: the very sensitive
+    // limit there is exceeded, by far.
+    let paper = &winter["museum"][0];
+    assert!(!paper["passes"].as_bool().unwrap());
+    assert!(paper["maximum_lux"].as_f64().unwrap() > 10_000.0);
+    // The Perez case derived its sky from irradiance.
+    let perez = &cases[2]["perez"];
+    assert!(perez["epsilon"].as_f64().unwrap() > 1.0);
+    assert!(perez["diffuse_horizontal_lux"].as_f64().unwrap() > 10_000.0);
+}
+
+/// A black 4 x 4 x 3 m room with a 1 x 1 m opening in the middle of its roof.
+fn roof_room() -> lambert::Scene {
+    let mut b = Builder::default();
+    let black = b.material(material("black", 0.0, 0.0, false));
+    let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+    b.quad(p(0.0, 0.0, 0.0), p(0.0, 0.0, 4.0), p(4.0, 0.0, 4.0), p(4.0, 0.0, 0.0), black);
+    b.quad(p(0.0, 0.0, 0.0), p(0.0, 3.0, 0.0), p(0.0, 3.0, 4.0), p(0.0, 0.0, 4.0), black);
+    b.quad(p(4.0, 0.0, 0.0), p(4.0, 0.0, 4.0), p(4.0, 3.0, 4.0), p(4.0, 3.0, 0.0), black);
+    b.quad(p(0.0, 0.0, 0.0), p(4.0, 0.0, 0.0), p(4.0, 3.0, 0.0), p(0.0, 3.0, 0.0), black);
+    b.quad(p(0.0, 0.0, 4.0), p(0.0, 3.0, 4.0), p(4.0, 3.0, 4.0), p(4.0, 0.0, 4.0), black);
+    let roof = |b: &mut Builder, x0: f64, z0: f64, x1: f64, z1: f64| {
+        b.quad(p(x0, 3.0, z0), p(x1, 3.0, z0), p(x1, 3.0, z1), p(x0, 3.0, z1), black)
+    };
+    roof(&mut b, 0.0, 0.0, 4.0, 1.5);
+    roof(&mut b, 0.0, 2.5, 4.0, 4.0);
+    roof(&mut b, 0.0, 1.5, 1.5, 2.5);
+    roof(&mut b, 2.5, 1.5, 4.0, 2.5);
+    b.build()
+}
+
+#[test]
+fn the_sun_patch_lands_where_the_geometry_puts_it() {
+    // The sun 60 degrees up in the true south. Through a 1 x 1 m opening 3 m up its patch on
+    // the floor is displaced 3 / tan 60 = 1.732 m away from the sun: toward true north. With
+    // north at model -Z that is (2, 0, 0.268); with north turned to +X, (3.732, 0, 2). In the
+    // patch E = E_n sin 60 (the sun's disk of 0.27 degrees blurs the edge by 3 x 0.0093 = 28
+    // mm, far from these points); under the opening there is no sun.
+    let e_n = 50_000.0;
+    for (north, lit, dark) in [
+        (0.0, (2.0, 0.268), (2.0, 2.0)),
+        (90.0, (3.732, 2.0), (2.0, 2.0)),
+    ] {
+        let mut scene = roof_room();
+        let to_sun = lambert::sun::model_direction(60.0, 180.0, north);
+        scene.lights.push(Light::Directional {
+            direction: -to_sun,
+            illuminance_lux: Rgb::splat(e_n),
+            angular_radius: lambert::sun::SUN_ANGULAR_RADIUS_DEG.to_radians(),
+        });
+        let settings = BakeSettings::preset(Quality::Draft);
+        let bake = run(&scene, &settings, &[], 0, &Silent).unwrap();
+        let sensors: Vec<Sensor> = [lit, dark]
+            .iter()
+            .map(|&(x, z)| Sensor {
+                position: DVec3::new(x, 0.0, z),
+                direction: DVec3::Y,
+            })
+            .collect();
+        let (r, _) = gather(
+            &sensors,
+            &bake.mesh,
+            &bake.visibility,
+            &bake.direct.with_emitter_rays(256),
+            &bake.solution.reflected,
+            64,
+            3,
+        );
+        let expected = e_n * 60f64.to_radians().sin();
+        assert!(
+            rel(r[0].illuminance_lux, expected) < 1e-3,
+            "north {north}: {} vs {expected}",
+            r[0].illuminance_lux
+        );
+        assert!(r[1].illuminance_lux < 1e-6 * expected, "north {north}: {}", r[1].illuminance_lux);
+        assert!(bake.report.energy.relative_error < 5e-3, "{:?}", bake.report.energy);
+    }
+}
+
+fn write_study(dir: &Path, body: &str) -> PathBuf {
+    let p = dir.join("study.json");
+    std::fs::write(&p, body).unwrap();
+    p
+}
+
+#[test]
+fn bad_study_files_are_refused_with_the_place_named() {
+    let dir = temp_dir("bad");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/side_office.gltf");
+    let scene = scene.to_str().unwrap();
+    let cases: [(&str, String, &str); 7] = [
+        (
+            "unknown field",
+            format!(r#"{{"scene": "{scene}", "cases": [{{"name": "a", "sky": {{"model": "cie-overcast"}}}}], "colour": 1}}"#),
+            "unknown field `colour`",
+        ),
+        (
+            "malformed",
+            format!("{{\"scene\": \"{scene}\",\n  \"cases\": [,]}}"),
+            "line 2",
+        ),
+        (
+            "time without a site",
+            format!(r#"{{"scene": "{scene}", "cases": [{{"name": "a", "time": "2026-06-21T12:00", "sky": {{"model": "cie-general", "type": 12, "diffuse_horizontal_illuminance": 9000}}}}]}}"#),
+            "needs a \"site\"",
+        ),
+        (
+            "sun below the horizon",
+            format!(r#"{{"scene": "{scene}", "site": {{"latitude": 52.5, "longitude": 13.4, "time_zone": 1}}, "cases": [{{"name": "night", "time": "2026-06-21T01:00", "sky": {{"model": "perez", "direct_normal": 0, "diffuse_horizontal": 10, "unit": "irradiance"}}}}]}}"#),
+            "below the horizon",
+        ),
+        (
+            "no such surface",
+            format!(r#"{{"scene": "{scene}", "cases": [{{"name": "a", "sky": {{"model": "uniform"}}}}], "grids": [{{"type": "horizontal", "name": "desk", "surface": "Desk_top"}}]}}"#),
+            "grid 'desk': no node, mesh or material is called 'Desk_top'",
+        ),
+        (
+            "museum limit on a missing grid",
+            format!(r#"{{"scene": "{scene}", "cases": [{{"name": "a", "sky": {{"model": "uniform"}}}}], "metrics": {{"museum": {{"limits": [{{"category": "paper", "max_lux": 50, "grids": ["west"]}}]}}}}}}"#),
+            "no grid is called 'west'",
+        ),
+        (
+            "not a wall",
+            format!(r#"{{"scene": "{scene}", "cases": [{{"name": "a", "sky": {{"model": "uniform"}}}}], "grids": [{{"type": "wall", "name": "w", "surface": "Floor"}}]}}"#),
+            "is not a vertical wall",
+        ),
+    ];
+    for (what, body, expect) in cases {
+        let path = write_study(&dir, &body);
+        let o = lambert(&["study", path.to_str().unwrap(), "--out", dir.join("out").to_str().unwrap(), "-q"]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{what}: {err}");
+        assert!(err.contains(expect), "{what}: {err}");
+        assert!(err.contains("study.json"), "{what}: the file is not named: {err}");
+        assert!(!dir.join("out").join("report.json").exists(), "{what}: output left");
+    }
+}
+
+#[test]
+fn a_daylight_factor_study_from_flags_alone() {
+    // No study file: --scene and --sky make one daylight-factor case over a default work plane.
+    let out = temp_dir("flags");
+    let o = lambert(&[
+        "study",
+        "--scene",
+        "models/side_office.gltf",
+        "--sky",
+        "cie-overcast",
+        "--quality",
+        "draft",
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let grid = &report["cases"][0]["grids"][0];
+    assert_eq!(grid["name"], "work plane");
+    // Near the window the daylight factor is high, at the back wall low: a side-lit room.
+    let df = &grid["daylight_factor"];
+    assert!(df["maximum"].as_f64().unwrap() > 4.0 * df["minimum"].as_f64().unwrap());
+}
