@@ -12,114 +12,40 @@ sensor is a 1 mm disk with a `null` BSDF (it blocks nothing) carrying an `irradi
 rendered with the `path` integrator to unlimited depth. Radiance in cd/m2 in, illuminance in
 lux out. Prints one line per sensor and the RMS and maximum relative differences.
 
+`--constant-environment L` adds a uniform environment (a uniform sky whose ground is as bright);
+`--no-lamps` leaves the model's own lights out, as a daylight study does.
+
 Limits: double-sided emitters (Mitsuba's area lights are one-sided) and spot or directional
 lights are refused rather than converted wrongly.
 """
 import argparse
-import base64
-import json
 import math
 import os
-import struct
 import sys
 import tempfile
 
 import mitsuba as mi
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from gltf_triangles import diffuse_reflectance, load  # noqa: E402
+
 mi.set_variant("scalar_rgb")
 T = mi.ScalarTransform4f
 
-COMPONENT = {5120: ("b", 1), 5121: ("B", 1), 5122: ("h", 2), 5123: ("H", 2), 5125: ("I", 4), 5126: ("f", 4)}
-WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
-
-
-def load_buffers(doc, base):
-    out = []
-    for b in doc["buffers"]:
-        uri = b["uri"]
-        if uri.startswith("data:"):
-            out.append(base64.b64decode(uri.split(",", 1)[1]))
-        else:
-            with open(os.path.join(base, uri), "rb") as f:
-                out.append(f.read())
-    return out
-
-
-def read_accessor(doc, buffers, index):
-    a = doc["accessors"][index]
-    v = doc["bufferViews"][a["bufferView"]]
-    fmt, size = COMPONENT[a["componentType"]]
-    width = WIDTH[a["type"]]
-    stride = v.get("byteStride", size * width)
-    data = buffers[v["buffer"]]
-    start = v.get("byteOffset", 0) + a.get("byteOffset", 0)
-    return [struct.unpack_from("<%d%s" % (width, fmt), data, start + i * stride) for i in range(a["count"])]
-
-
-def matmul(a, b):
-    return [[sum(a[i][k] * b[k][j] for k in range(4)) for j in range(4)] for i in range(4)]
-
-
-def node_matrix(node):
-    if "matrix" in node:
-        m = node["matrix"]
-        return [[m[c * 4 + r] for c in range(4)] for r in range(4)]
-    t = node.get("translation", [0, 0, 0])
-    x, y, z, w = node.get("rotation", [0, 0, 0, 1])
-    s = node.get("scale", [1, 1, 1])
-    r = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
-    return [[r[i][0] * s[0], r[i][1] * s[1], r[i][2] * s[2], t[i]] for i in range(3)] + [[0, 0, 0, 1]]
-
-
-def apply(m, p):
-    return tuple(m[i][0] * p[0] + m[i][1] * p[1] + m[i][2] * p[2] + m[i][3] for i in range(3))
-
-
-def convert(path, emissive_scale, folder):
-    with open(path) as f:
-        doc = json.load(f)
-    buffers = load_buffers(doc, os.path.dirname(path))
+def convert(path, emissive_scale, folder, lamps=True):
+    doc, tris_by_material, lights = load(path)
+    if not lamps:
+        lights = []
     scene = {"type": "scene", "integrator": {"type": "path", "max_depth": -1}}
-    tris_by_material = {}
-    lights = doc.get("extensions", {}).get("KHR_lights_punctual", {}).get("lights", [])
-
-    def visit(index, parent):
-        node = doc["nodes"][index]
-        m = matmul(parent, node_matrix(node))
-        if "mesh" in node:
-            for prim in doc["meshes"][node["mesh"]]["primitives"]:
-                if prim.get("mode", 4) != 4:
-                    sys.exit("only triangle lists are converted")
-                pos = [apply(m, p) for p in read_accessor(doc, buffers, prim["attributes"]["POSITION"])]
-                idx = [i[0] for i in read_accessor(doc, buffers, prim["indices"])] if "indices" in prim else list(range(len(pos)))
-                tris_by_material.setdefault(prim.get("material", -1), []).extend(
-                    (pos[idx[k]], pos[idx[k + 1]], pos[idx[k + 2]]) for k in range(0, len(idx) - 2, 3))
-        light = node.get("extensions", {}).get("KHR_lights_punctual")
-        if light is not None:
-            l = lights[light["light"]]
-            if l["type"] != "point":
-                sys.exit("only point lights are converted, not %s" % l["type"])
-            c = [x * l.get("intensity", 1.0) for x in l.get("color", [1, 1, 1])]
-            scene["light%d" % index] = {"type": "point", "position": list(apply(m, (0, 0, 0))),
-                                        "intensity": {"type": "rgb", "value": c}}
-        for child in node.get("children", []):
-            visit(child, m)
-
-    identity = [[1 if i == j else 0 for j in range(4)] for i in range(4)]
-    for root in doc["scenes"][doc.get("scene", 0)]["nodes"]:
-        visit(root, identity)
+    for k, (l, position) in enumerate(lights):
+        if l["type"] != "point":
+            sys.exit("only point lights are converted, not %s" % l["type"])
+        c = [x * l.get("intensity", 1.0) for x in l.get("color", [1, 1, 1])]
+        scene["light%d" % k] = {"type": "point", "position": list(position),
+                                "intensity": {"type": "rgb", "value": c}}
     for mat_index, tris in tris_by_material.items():
         mat = doc["materials"][mat_index] if mat_index >= 0 else {}
-        pbr = mat.get("pbrMetallicRoughness", {})
-        base = pbr.get("baseColorFactor", [1, 1, 1, 1])
-        metal = pbr.get("metallicFactor", 1.0 if mat_index >= 0 else 0.0)
-        rho = [max(0.0, c * (1 - metal)) for c in base[:3]]
-        if max(rho) >= 1.0:
-            rho = [min(c, 0.99) for c in rho]
-        if mat_index < 0:
-            rho = [0.5] * 3
+        rho = diffuse_reflectance(doc, mat_index)
         bsdf = {"type": "diffuse", "reflectance": {"type": "rgb", "value": rho}}
         if mat.get("doubleSided"):
             bsdf = {"type": "twosided", "material": bsdf}
@@ -133,7 +59,7 @@ def convert(path, emissive_scale, folder):
         shape = {"type": "obj", "filename": obj, "face_normals": True, "bsdf": bsdf}
         strength = mat.get("extensions", {}).get("KHR_materials_emissive_strength", {}).get("emissiveStrength", 1.0)
         emission = [c * strength * emissive_scale for c in mat.get("emissiveFactor", [0, 0, 0])]
-        if max(emission) > 0:
+        if max(emission) > 0 and lamps:
             if mat.get("doubleSided"):
                 sys.exit("material %s emits on both sides; Mitsuba's area lights are one-sided" % mat.get("name"))
             shape["emitter"] = {"type": "area", "radiance": {"type": "rgb", "value": emission}}
@@ -154,9 +80,14 @@ def main():
     ap.add_argument("lambert_csv")
     ap.add_argument("--emissive-scale", type=float, default=1.0)
     ap.add_argument("--spp", type=int, default=16384)
+    ap.add_argument("--no-lamps", action="store_true", help="leave out punctual lights and emission (daylight only)")
+    ap.add_argument("--constant-environment", type=float, default=0.0, metavar="L",
+                    help="a uniform environment of luminance L cd/m2 in every direction (a uniform sky with a ground as bright)")
     args = ap.parse_args()
     folder = tempfile.mkdtemp(prefix="lambert-mitsuba-")
-    base = convert(args.scene, args.emissive_scale, folder)
+    base = convert(args.scene, args.emissive_scale, folder, lamps=not args.no_lamps)
+    if args.constant_environment > 0:
+        base["environment"] = {"type": "constant", "radiance": {"type": "rgb", "value": [args.constant_environment] * 3}}
     sensors = read_points(args.points)
     with open(args.lambert_csv) as f:
         lambert = [float(l.split(",")[0]) for l in f.readlines()[1:]]

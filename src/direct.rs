@@ -28,6 +28,9 @@ pub struct DirectSample {
     /// Cosine-weighted share of the hemisphere from which sky or ground reaches the point
     /// (through openings or glazing), in [0, 1]; 0 without a sky.
     pub sky_view: f64,
+    /// Variance of the Monte Carlo estimate of `sky` (photometric, lux^2): refinement must not
+    /// chase noise.
+    pub sky_variance: f64,
 }
 
 impl DirectSample {
@@ -271,9 +274,10 @@ impl DirectLight {
         let mut rays = 0u64;
         let origin = vis.offset(x, n);
         if let Some(sky) = self.sky {
-            let (e, view, r) = self.sky_light(vis, &sky, x, n, origin, key);
+            let (e, view, variance, r) = self.sky_light(vis, &sky, x, n, origin, key);
             total.sky = Rgb::splat(e);
             total.sky_view = view;
+            total.sky_variance = variance;
             rays += r;
         }
         for light in &self.lights {
@@ -415,7 +419,7 @@ impl DirectLight {
     }
 
     /// Sky and ground light at `x` (facing `n`): illuminance, the cosine-weighted share of
-    /// the hemisphere the sky is seen through, and the rays cast.
+    /// the hemisphere the sky is seen through, the estimate's variance and the rays cast.
     ///
     /// Cosine-distributed rays find every opening; with portals (glazing triangles) each pane
     /// is also sampled by area, and the two techniques are combined by multiple importance
@@ -432,7 +436,7 @@ impl DirectLight {
         n: DVec3,
         origin: DVec3,
         key: u64,
-    ) -> (f64, f64, u64) {
+    ) -> (f64, f64, f64, u64) {
         let n_h = if self.portals.is_empty() {
             self.settings.sky_rays
         } else {
@@ -465,6 +469,9 @@ impl DirectLight {
             }
         };
         let (mut e, mut view, mut rays) = (0.0, 0.0, n_h as u64);
+        // Per technique: the sum of squares of its samples, for the variance of its mean.
+        let mut variance = 0.0;
+        let (mut sum_h, mut sum2_h) = (0.0, 0.0);
         let rotation = hash_offset(self.settings.seed ^ key.rotate_left(17) ^ 0x5C1E5);
         for k in 0..n_h {
             let (a, b) = r2_point(k, rotation);
@@ -486,15 +493,21 @@ impl DirectLight {
                 }
             };
             // f / p_h = L tau pi for cosine-distributed directions.
-            e += weight * PI * tau * sky.luminance(d) / n_h as f64;
+            let sample = weight * PI * tau * sky.luminance(d);
+            sum_h += sample;
+            sum2_h += sample * sample;
             view += weight / n_h as f64;
         }
+        let mean_h = sum_h / n_h as f64;
+        e += mean_h;
+        variance += (sum2_h / n_h as f64 - mean_h * mean_h).max(0.0) / n_h as f64;
         for (i, portal) in self.portals.iter().enumerate() {
             let count = counts[i];
             if count == 0 {
                 continue;
             }
             rays += count as u64;
+            let (mut sum_p, mut sum2_p) = (0.0, 0.0);
             let rotation =
                 hash_offset(self.settings.seed ^ key.wrapping_mul(0x9E37_79B9) ^ (i as u64) << 40);
             for k in 0..count {
@@ -518,11 +531,16 @@ impl DirectLight {
                 }
                 let q = count as f64 * p_p;
                 let weight = q / (n_h as f64 * cos_x / PI + q);
-                e += weight * tau * sky.luminance(d) * cos_x / p_p / count as f64;
+                let sample = weight * tau * sky.luminance(d) * cos_x / p_p;
+                sum_p += sample;
+                sum2_p += sample * sample;
                 view += weight * cos_x / PI / p_p / count as f64;
             }
+            let mean_p = sum_p / count as f64;
+            e += mean_p;
+            variance += (sum2_p / count as f64 - mean_p * mean_p).max(0.0) / count as f64;
         }
-        (e, view, rays)
+        (e, view, variance, rays)
     }
 
     /// One emitter by its exact form factor and kernel-weighted shadow rays.

@@ -288,6 +288,7 @@ pub fn run(
     let mut refinement = Refinement::default();
     let mut direct_rays = 0u64;
     let mut covered_points = 0u64;
+    let mut noise_limited = 0usize;
     let (direct_samples, full_samples) = timer.stage("direct light and adaptive refinement", 0, || {
         let mut floor = 0.0;
         let mut pass = 0;
@@ -303,16 +304,30 @@ pub fn run(
                 refinement.stopped_because = format!("all {pass} refinement passes done");
                 break ((samples, full), direct_rays);
             }
-            let split: Vec<u32> = (0..mesh.elements.len() as u32)
-                .filter(|&e| {
+            // Per element: does its light depart from linear interpolation by more than the
+            // contrast allows, and by more than the sky estimate's noise explains?
+            let verdicts: Vec<(bool, bool)> = (0..mesh.elements.len() as u32)
+                .into_par_iter()
+                .map(|e| {
                     let el = &mesh.elements[e as usize];
                     if el.area_m2 / 4.0 < mesh_settings.min_area_m2 || mesh.depth(e) >= mesh_settings.max_depth {
-                        return false;
+                        return (false, false);
                     }
                     let y: [f64; 7] = samples[e as usize].map(luminance);
                     let mean = luminance(weighted(&samples[e as usize]));
-                    interpolation_error(&y) > settings.refine_contrast * mean.max(floor)
+                    let error = interpolation_error(&y);
+                    if error <= settings.refine_contrast * mean.max(floor) {
+                        return (false, false);
+                    }
+                    // A midpoint test combines three samples (sd x sqrt(1.5)); a gap within 3
+                    // sd of that is Monte Carlo noise, not an edge.
+                    let variance = full[e as usize].iter().map(|s| s.sky_variance).sum::<f64>() / 7.0;
+                    (true, error > 3.0 * (1.5 * variance).sqrt())
                 })
+                .collect();
+            noise_limited += verdicts.iter().filter(|v| v.0 && !v.1).count();
+            let split: Vec<u32> = (0..mesh.elements.len() as u32)
+                .filter(|&e| verdicts[e as usize].1)
                 .collect();
             refinement.split_per_pass.push(split.len());
             if split.is_empty() {
@@ -324,6 +339,11 @@ pub fn run(
         }
     });
     drop(cache);
+    if noise_limited > 0 {
+        skipped.push(format!(
+            "refinement: {noise_limited} element splits not made because the sky estimate's noise (3 standard deviations) explains the contrast"
+        ));
+    }
     let mut warnings = Vec::new();
     if covered_points > 0 {
         warnings.push(crate::error::Warning::new(
