@@ -6,7 +6,7 @@
 
 The glTF is converted as Lambert reads it: world-space triangles (node transforms applied),
 diffuse reflectance baseColor x (1 - metallic) clamped to 0.99, `doubleSided` as a two-sided
-BSDF, emission emissiveFactor x KHR_materials_emissive_strength x scale as a one-sided area
+BSDF, KHR_materials_transmission as a `thindielectric` pane, emission emissiveFactor x KHR_materials_emissive_strength x scale as a one-sided area
 emitter, KHR_lights_punctual point lights as Mitsuba point emitters (W/sr read as cd). Each
 sensor is a 1 mm disk with a `null` BSDF (it blocks nothing) carrying an `irradiancemeter`,
 rendered with the `path` integrator to unlimited depth. Radiance in cd/m2 in, illuminance in
@@ -49,6 +49,10 @@ def convert(path, emissive_scale, folder, lamps=True):
         bsdf = {"type": "diffuse", "reflectance": {"type": "rgb", "value": rho}}
         if mat.get("doubleSided"):
             bsdf = {"type": "twosided", "material": bsdf}
+        ext = mat.get("extensions", {})
+        if ext.get("KHR_materials_transmission", {}).get("transmissionFactor", 0) > 0:
+            # A pane: both interfaces and the reflections between them (Lambert's glazing.rs).
+            bsdf = {"type": "thindielectric", "int_ior": ext.get("KHR_materials_ior", {}).get("ior", 1.5), "ext_ior": 1.0}
         obj = os.path.join(folder, "m%d.obj" % (mat_index + 1))
         with open(obj, "w") as f:
             for t in tris:
