@@ -238,9 +238,16 @@ fn roof_opening_daylight_factors(
     scene: &lambert::scene::Scene,
     points: &[(f64, f64)],
 ) -> (Vec<f64>, lambert::report::Report) {
+    roof_opening_daylight_factors_under(scene, points, lambert::sky::SkyModel::Uniform)
+}
+
+fn roof_opening_daylight_factors_under(
+    scene: &lambert::scene::Scene,
+    points: &[(f64, f64)],
+    model: lambert::sky::SkyModel,
+) -> (Vec<f64>, lambert::report::Report) {
     let mut settings = BakeSettings::preset(Quality::Draft);
-    settings.sky =
-        Some(lambert::sky::Sky::new(lambert::sky::SkyModel::Uniform, 10_000.0, 0.0).unwrap());
+    settings.sky = Some(lambert::sky::Sky::new(model, 10_000.0, 0.0).unwrap());
     let bake = run(scene, &settings, &[], 0, &Silent).unwrap();
     let sensors: Vec<Sensor> = points
         .iter()
@@ -297,6 +304,65 @@ fn cie_171_5_9_sky_component_through_a_roof_opening() {
         );
     }
     assert!(report.energy.relative_error < 0.005, "{:?}", report.energy);
+}
+
+#[test]
+fn cie_171_5_9_sky_component_under_the_overcast_sky_and_cie_sky_1() {
+    // 5.9 under skies whose luminance depends on the zenith angle: the traditional CIE
+    // overcast sky, L = Lz (1 + 2 cos Z) / 3 with Lz = 9 E_h / (7 pi) (Moon and Spencer), and
+    // CIE standard general sky 1, L proportional to 1 + 4 exp(-0.7 / cos Z) (ISO 15469: no
+    // indicatrix term, so the sun's place does not matter), normalised here by its own dome
+    // quadrature. Reference: the sky component, int L cos / r^2 over the opening, by brute-
+    // force quadrature with those formulas, written here, not Lambert's.
+    let scene = roof_opening_room(None);
+    let e_h = 10_000.0;
+    let type1 = |cos_z: f64| 1.0 + 4.0 * (-0.7 / cos_z.max(1e-9)).exp();
+    // E_h = Lz int phi(Z)/phi(0) cos Z d omega = 2 pi Lz int_0^1 phi(mu)/phi(1) mu d mu.
+    let steps = 200_000;
+    let integral: f64 = (0..steps)
+        .map(|k| {
+            let mu = (k as f64 + 0.5) / steps as f64;
+            type1(mu) / type1(1.0) * mu
+        })
+        .sum::<f64>()
+        / steps as f64
+        * 2.0
+        * PI;
+    let lz_type1 = e_h / integral;
+    let lz_overcast = 9.0 * e_h / (7.0 * PI);
+    let skies: [(lambert::sky::SkyModel, Box<dyn Fn(f64) -> f64>); 2] = [
+        (
+            lambert::sky::SkyModel::CieOvercast,
+            Box::new(move |cos_z| lz_overcast * (1.0 + 2.0 * cos_z) / 3.0),
+        ),
+        (
+            lambert::sky::SkyModel::CieGeneral {
+                sky_type: 1,
+                sun_altitude_deg: 30.0,
+                sun_azimuth_deg: 120.0,
+            },
+            Box::new(move |cos_z| lz_type1 * type1(cos_z) / type1(1.0)),
+        ),
+    ];
+    for (model, luminance) in skies {
+        let (dfs, _) = roof_opening_daylight_factors_under(&scene, &ROOF_POINTS, model);
+        for (&(x, z), df) in ROOF_POINTS.iter().zip(dfs) {
+            let e = brute_force_illuminance(
+                DVec3::new(x, 0.0, z),
+                DVec3::Y,
+                DVec3::new(1.5, 3.0, 1.5),
+                DVec3::X,
+                DVec3::Z,
+                -DVec3::Y,
+                |d| luminance(d.y),
+            );
+            let expected = 100.0 * e / e_h;
+            assert!(
+                rel(df, expected) < 0.02,
+                "{model:?} ({x}, {z}): DF {df:.4}% vs {expected:.4}%"
+            );
+        }
+    }
 }
 
 /// Transmittance of a non-absorbing pane from Snell's law and the Fresnel equations in their

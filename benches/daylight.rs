@@ -1,0 +1,143 @@
+//! Daylight-factor studies: run time per stage, rays, memory and daylight-factor error per
+//! quality, on the project's side-lit office and on the shared Radiance office (34k triangles,
+//! a window of 0.81 transmittance behind blinds).
+//!
+//! `cargo bench --bench daylight` (both), or `cargo bench --bench daylight -- side-office`.
+//! Each run is one `lambert study` process under the CIE overcast sky. The error is against the
+//! `high` run of the same scene, over the work-plane grid: RMS of the differences over the mean
+//! daylight factor, and the largest relative difference. Results go to stdout and
+//! `target/bench/daylight.md`. The comparison with other programs is `benches/peer_radiance.py`
+//! and `benches/peer_mitsuba.py` (docs/benchmarks.md has the figures).
+
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+struct Case {
+    name: &'static str,
+    scene: &'static str,
+    glazing: Value,
+    grid: Value,
+}
+
+fn cases() -> Vec<Case> {
+    vec![
+        Case {
+            name: "side-office",
+            scene: "models/side_office.gltf",
+            glazing: json!([]),
+            grid: json!({"type": "horizontal", "name": "work plane", "surface": "Floor"}),
+        },
+        Case {
+            name: "radiance-office",
+            scene: "../shared/models/radiance-office/radiance_office.gltf",
+            glazing: json!([{"material": "window_glass", "normal_transmittance": 0.81}]),
+            // The floor is at y = 1.1811: a work plane 0.8 m above it, inside a 0.5 m border.
+            grid: json!({"type": "horizontal", "name": "work plane",
+                          "region": {"min": [-2.286, -2.286], "max": [2.286, 2.286], "floor": 1.1811}}),
+        },
+    ]
+}
+
+struct Run {
+    quality: &'static str,
+    report: Value,
+    df: Vec<f64>,
+    wall_seconds: f64,
+    peak_mb: f64,
+}
+
+fn run(case: &Case, quality: &'static str, dir: &Path) -> Run {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = dir.join(format!("{}-{quality}", case.name));
+    let study = json!({
+        "scene": root.join(case.scene).display().to_string(),
+        "quality": quality,
+        "glazing": case.glazing,
+        "cases": [{"name": "df", "sky": {"model": "cie-overcast"}}],
+        "grids": [case.grid],
+        "outputs": {"directory": out.display().to_string(), "pictures": false, "baked_gltf": false},
+    });
+    let path = dir.join(format!("{}-{quality}.json", case.name));
+    std::fs::write(&path, serde_json::to_vec_pretty(&study).unwrap()).unwrap();
+    let start = std::time::Instant::now();
+    let o = Command::new(env!("CARGO_BIN_EXE_lambert"))
+        .args(["study", path.to_str().unwrap(), "-q"])
+        .output()
+        .expect("run lambert");
+    let wall_seconds = start.elapsed().as_secs_f64();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let csv = std::fs::read_to_string(out.join("df_work_plane.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let k = header.iter().position(|h| *h == "daylight_factor_percent").unwrap();
+    let df = lines.map(|l| l.split(',').nth(k).unwrap().parse().unwrap()).collect();
+    let peak_mb = report["cases"][0]["bake"]["peak_memory_bytes"].as_f64().unwrap_or(0.0) / 1e6;
+    Run { quality, report, df, wall_seconds, peak_mb }
+}
+
+fn main() {
+    let filter: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with('-')).collect();
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/bench/daylight");
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut table = String::from(
+        "| scene | quality | elements | direct s | form factors s | solve s | total s | rays | M rays/s | peak MB | mean DF % | DF RMS err | max err |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+    );
+    for case in cases() {
+        if !filter.is_empty() && !filter.iter().any(|f| case.name.contains(f.as_str())) {
+            continue;
+        }
+        let runs: Vec<Run> = ["draft", "medium", "high"].iter().map(|q| run(&case, q, &dir)).collect();
+        let reference = &runs[2].df;
+        let mean_ref = reference.iter().sum::<f64>() / reference.len() as f64;
+        for r in &runs {
+            let bake = &r.report["cases"][0]["bake"];
+            let stage = |prefix: &str| {
+                bake["stages"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .filter(|s| s["name"].as_str().unwrap().starts_with(prefix))
+                    .map(|s| s["seconds"].as_f64().unwrap())
+                    .sum::<f64>()
+            };
+            let (err, worst) = if r.quality == "high" {
+                ("(reference)".to_string(), String::new())
+            } else {
+                let sq: f64 = r.df.iter().zip(reference).map(|(a, b)| (a - b).powi(2)).sum();
+                let worst = r
+                    .df
+                    .iter()
+                    .zip(reference)
+                    .map(|(a, b)| (a - b).abs() / b)
+                    .fold(0.0, f64::max);
+                (
+                    format!("{:.2}%", 100.0 * (sq / reference.len() as f64).sqrt() / mean_ref),
+                    format!("{:.2}%", 100.0 * worst),
+                )
+            };
+            let mean = r.df.iter().sum::<f64>() / r.df.len() as f64;
+            let line = format!(
+                "| {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {:.2} | {:.0} | {:.3} | {} | {} |\n",
+                case.name,
+                r.quality,
+                bake["elements"],
+                stage("direct light"),
+                stage("form factors"),
+                stage("solve"),
+                r.wall_seconds,
+                bake["rays"],
+                bake["rays_per_second"].as_f64().unwrap_or(0.0) / 1e6,
+                r.peak_mb,
+                mean,
+                err,
+                worst
+            );
+            print!("{line}");
+            table.push_str(&line);
+        }
+    }
+    std::fs::write(dir.join("../daylight.md"), &table).unwrap();
+}
