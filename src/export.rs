@@ -3,7 +3,7 @@
 //!
 //! Per vertex: `POSITION`, `NORMAL`, `COLOR_0` (display colour in [0, 1], see
 //! `bake::display_colors`), `_LUMINANCE` (linear RGB exitant luminance, cd/m2) and
-//! `_ILLUMINANCE` (incident illuminance, lux). Materials keep their names and glTF parameters
+//! `_ILLUMINANCE` (incident illuminance, lux; with a sky also `_DAYLIGHT_FACTOR`, percent). Materials keep their names and glTF parameters
 //! (in `extras`) and become `KHR_materials_unlit` with a white base colour, so that any viewer
 //! shows `COLOR_0` as it is. Written with `serde_json` rather than `gltf-json`'s builder types:
 //! the document is small and flat, and the JSON reads the same as the spec.
@@ -39,7 +39,9 @@ pub fn extras(
     })
 }
 
-/// Write `baked` to `path` (`.glb`, or `.gltf` plus `.bin`). `extras` goes on the asset.
+/// Write `baked` to `path` (`.glb`, or `.gltf` plus `.bin`). `extras` goes on the asset. With
+/// `daylight_reference_lux` (the unobstructed horizontal illuminance of the sky) every vertex
+/// also gets `_DAYLIGHT_FACTOR`, percent.
 ///
 /// # Errors
 /// The output cannot be written; nothing is left at `path` then.
@@ -49,6 +51,7 @@ pub fn write(
     baked: &Baked,
     colors: &[Vec<[f32; 3]>],
     extras: Value,
+    daylight_reference_lux: Option<f64>,
 ) -> Result<()> {
     let binary = path
         .extension()
@@ -65,6 +68,7 @@ pub fn write(
         colors,
         extras,
         if binary { None } else { Some(&bin_uri) },
+        daylight_reference_lux,
     );
     let json = serde_json::to_vec(&document).map_err(|e| Error::Io {
         path: path.to_path_buf(),
@@ -177,6 +181,7 @@ fn document(
     colors: &[Vec<[f32; 3]>],
     extras: Value,
     bin_uri: Option<&str>,
+    daylight_reference_lux: Option<f64>,
 ) -> (Value, Vec<u8>) {
     let mut b = Builder {
         buffer: Vec::new(),
@@ -196,6 +201,14 @@ fn document(
         let color = b.floats(&flat(&colors[g]), 3, "VEC3", false);
         let luminance = b.floats(&flat(&group.luminance), 3, "VEC3", false);
         let illuminance = b.floats(&group.illuminance, 1, "SCALAR", false);
+        let daylight = daylight_reference_lux.filter(|e| *e > 0.0).map(|e| {
+            let df: Vec<f32> = group
+                .illuminance
+                .iter()
+                .map(|v| (100.0 * *v as f64 / e) as f32)
+                .collect();
+            b.floats(&df, 1, "SCALAR", false)
+        });
         let indices = b.indices(&group.indices);
         let m = &scene.materials[group.material as usize];
         materials.push(json!({
@@ -216,10 +229,14 @@ fn document(
                 }
             }
         }));
+        let mut attributes = json!({"POSITION": position, "NORMAL": normal, "COLOR_0": color, "_LUMINANCE": luminance, "_ILLUMINANCE": illuminance});
+        if let Some(df) = daylight {
+            attributes["_DAYLIGHT_FACTOR"] = json!(df);
+        }
         meshes.push(json!({
             "name": m.name,
             "primitives": [{
-                "attributes": {"POSITION": position, "NORMAL": normal, "COLOR_0": color, "_LUMINANCE": luminance, "_ILLUMINANCE": illuminance},
+                "attributes": attributes,
                 "indices": indices,
                 "material": materials.len() - 1,
                 "mode": 4

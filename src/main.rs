@@ -785,7 +785,14 @@ fn bake(args: BakeArgs) -> Result<()> {
     let (colors, exposure) = lambert::bake::display_colors(&result.baked);
     let extras = lambert::export::extras(&args.scene.display().to_string(), &settings, &result, exposure);
     let write_start = Instant::now();
-    lambert::export::write(&args.output, scene, &result.baked, &colors, extras)?;
+    lambert::export::write(
+        &args.output,
+        scene,
+        &result.baked,
+        &colors,
+        extras,
+        settings.sky.map(|s| s.horizontal_illuminance_lux),
+    )?;
     if let (Some(out), false) = (&args.points_out, sensors.is_empty()) {
         let csv = lambert::sensors::to_csv(
             &sensors,

@@ -117,6 +117,15 @@ fn documented_example_study_runs_and_its_numbers_agree() {
         let glb = out.join(format!("{}.glb", name.to_lowercase().replace([' ', ':'], "_")));
         assert!(glb.exists(), "{}", glb.display());
     }
+    // The daylight-factor case's baked file carries a daylight factor per vertex; the others do not.
+    let attributes = |name: &str| {
+        let bytes = std::fs::read(out.join(name)).unwrap();
+        let len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+        let doc: Value = serde_json::from_slice(&bytes[20..20 + len]).unwrap();
+        doc["meshes"][0]["primitives"][0]["attributes"].clone()
+    };
+    assert!(attributes("daylight_factor.glb").get("_DAYLIGHT_FACTOR").is_some());
+    assert!(attributes("pendant.glb").get("_DAYLIGHT_FACTOR").is_none());
     // The daylight-factor case: DF exists, sun does not; the sunny cases: the other way round.
     let df = &cases[0];
     assert!(df["sun"].is_null() && df["grids"][0]["daylight_factor"].is_object());

@@ -945,7 +945,7 @@ pub fn run(
                 extras["lambert"]["daylight_factor_percent_per_lux"] = json!(100.0 / e);
             }
             let p = out.path(format!("{slug_case}.glb"));
-            crate::export::write(&p, &lit, &bake.baked, &colors, extras)?;
+            crate::export::write(&p, &lit, &bake.baked, &colors, extras, df_base)?;
         }
         let r = &bake.report;
         case_reports.push(json!({
