@@ -412,10 +412,25 @@ fn element_material(
     if let Some(t) = average(material.reflectance_texture) {
         reflectance *= t;
     }
-    reflectance = reflectance.min(Rgb::splat(crate::scene::gltf::MAX_REFLECTANCE));
+    // A channel that reaches 1 would create light: it becomes the import's ceiling, 0.99 (as
+    // a factor of 1 does there, with a warning). Values below 1 are kept as given, so that a
+    // deliberate 0.999 (an integrating sphere's coating) is simulated, not silently lowered.
+    reflectance = Rgb::new(
+        clamp_reflectance(reflectance.x),
+        clamp_reflectance(reflectance.y),
+        clamp_reflectance(reflectance.z),
+    );
     let mut emission = material.emission;
     if let Some(t) = average(material.emission_texture) {
         emission *= t;
     }
     (reflectance, emission)
+}
+
+fn clamp_reflectance(r: f64) -> f64 {
+    if r >= 1.0 {
+        crate::scene::gltf::MAX_REFLECTANCE
+    } else {
+        r.max(0.0)
+    }
 }
