@@ -206,33 +206,6 @@ fn integrating_sphere_has_uniform_inter_reflected_illuminance() {
     assert!(worst < 0.1, "worst element {worst}");
 }
 
-/// CIE 171 5.9 and 5.10: a black 4 x 4 x 3 m room with a 1 x 1 m opening in the middle of
-/// its roof, open or glazed with `glass` (a downward-facing pane in the opening).
-fn roof_opening_room(glass: Option<lambert::scene::Material>) -> lambert::scene::Scene {
-    let mut b = Builder::default();
-    let black = b.material(material("black", 0.0, 0.0, false));
-    let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
-    // Floor and walls, inward.
-    b.quad(p(0.0, 0.0, 0.0), p(0.0, 0.0, 4.0), p(4.0, 0.0, 4.0), p(4.0, 0.0, 0.0), black);
-    b.quad(p(0.0, 0.0, 0.0), p(0.0, 3.0, 0.0), p(0.0, 3.0, 4.0), p(0.0, 0.0, 4.0), black);
-    b.quad(p(4.0, 0.0, 0.0), p(4.0, 0.0, 4.0), p(4.0, 3.0, 4.0), p(4.0, 3.0, 0.0), black);
-    b.quad(p(0.0, 0.0, 0.0), p(4.0, 0.0, 0.0), p(4.0, 3.0, 0.0), p(0.0, 3.0, 0.0), black);
-    b.quad(p(0.0, 0.0, 4.0), p(0.0, 3.0, 4.0), p(4.0, 3.0, 4.0), p(4.0, 0.0, 4.0), black);
-    // The roof around the opening [1.5, 2.5]^2, facing down.
-    let roof = |b: &mut Builder, x0: f64, z0: f64, x1: f64, z1: f64, m| {
-        b.quad(p(x0, 3.0, z0), p(x1, 3.0, z0), p(x1, 3.0, z1), p(x0, 3.0, z1), m)
-    };
-    roof(&mut b, 0.0, 0.0, 4.0, 1.5, black);
-    roof(&mut b, 0.0, 2.5, 4.0, 4.0, black);
-    roof(&mut b, 0.0, 1.5, 1.5, 2.5, black);
-    roof(&mut b, 2.5, 1.5, 4.0, 2.5, black);
-    if let Some(glass) = glass {
-        let glass = b.material(glass);
-        roof(&mut b, 1.5, 1.5, 2.5, 2.5, glass);
-    }
-    b.build()
-}
-
 /// Daylight factors at floor points of the roof-opening room under a uniform sky.
 fn roof_opening_daylight_factors(
     scene: &lambert::scene::Scene,
@@ -274,10 +247,9 @@ fn roof_opening_daylight_factors_under(
 
 const ROOF_POINTS: [(f64, f64); 4] = [(2.0, 2.0), (1.0, 1.0), (3.5, 2.0), (0.5, 3.5)];
 
-/// Sky component at floor point `(x, z)` through the 1 x 1 m roof opening, per unit sky
-/// luminance times pi (so 100 x this is the daylight factor under a uniform sky), with the
-/// opening's transmittance `tau(cos incidence)`.
-fn roof_sky_component(x: f64, z: f64, tau: impl Fn(f64) -> f64) -> f64 {
+/// Illuminance at floor point `(x, z)` through the 1 x 1 m roof opening from a sky of
+/// luminance `luminance(cos Z)` seen through it (times the opening's transmittance).
+fn roof_illuminance(x: f64, z: f64, luminance: impl Fn(f64) -> f64) -> f64 {
     brute_force_illuminance(
         DVec3::new(x, 0.0, z),
         DVec3::Y,
@@ -285,8 +257,15 @@ fn roof_sky_component(x: f64, z: f64, tau: impl Fn(f64) -> f64) -> f64 {
         DVec3::X,
         DVec3::Z,
         -DVec3::Y,
-        |d| tau(d.y) / PI,
+        |d| luminance(d.y),
     )
+}
+
+/// Sky component through the roof opening under a uniform sky of unit horizontal
+/// illuminance (L = 1 / pi), with the opening's transmittance `tau(cos incidence)`: 100 x this
+/// is the daylight factor.
+fn roof_sky_component(x: f64, z: f64, tau: impl Fn(f64) -> f64) -> f64 {
+    roof_illuminance(x, z, |c| tau(c) / PI)
 }
 
 #[test]
@@ -347,16 +326,7 @@ fn cie_171_5_9_sky_component_under_the_overcast_sky_and_cie_sky_1() {
     for (model, luminance) in skies {
         let (dfs, _) = roof_opening_daylight_factors_under(&scene, &ROOF_POINTS, model);
         for (&(x, z), df) in ROOF_POINTS.iter().zip(dfs) {
-            let e = brute_force_illuminance(
-                DVec3::new(x, 0.0, z),
-                DVec3::Y,
-                DVec3::new(1.5, 3.0, 1.5),
-                DVec3::X,
-                DVec3::Z,
-                -DVec3::Y,
-                |d| luminance(d.y),
-            );
-            let expected = 100.0 * e / e_h;
+            let expected = 100.0 * roof_illuminance(x, z, &luminance) / e_h;
             assert!(
                 rel(df, expected) < 0.02,
                 "{model:?} ({x}, {z}): DF {df:.4}% vs {expected:.4}%"

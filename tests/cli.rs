@@ -5,22 +5,8 @@
 mod common;
 
 use serde_json::{json, Value};
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn lambert(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lambert"))
-        .args(args)
-        .output()
-        .expect("run lambert")
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("lambert-test-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+use std::path::Path;
+use common::{lambert, temp_dir};
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()

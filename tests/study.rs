@@ -11,22 +11,6 @@ use lambert::pipeline::{run, BakeSettings, Quality, Silent};
 use lambert::sensors::{gather, Sensor};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn lambert(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lambert"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("run lambert")
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("lambert-study-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// Column `name` of a CSV written by Lambert.
 fn csv_column(path: &Path, name: &str) -> Vec<f64> {
@@ -147,26 +131,6 @@ fn documented_example_study_runs_and_its_numbers_agree() {
     assert!(perez["diffuse_horizontal_lux"].as_f64().unwrap() > 10_000.0);
 }
 
-/// A black 4 x 4 x 3 m room with a 1 x 1 m opening in the middle of its roof.
-fn roof_room() -> lambert::Scene {
-    let mut b = Builder::default();
-    let black = b.material(material("black", 0.0, 0.0, false));
-    let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
-    b.quad(p(0.0, 0.0, 0.0), p(0.0, 0.0, 4.0), p(4.0, 0.0, 4.0), p(4.0, 0.0, 0.0), black);
-    b.quad(p(0.0, 0.0, 0.0), p(0.0, 3.0, 0.0), p(0.0, 3.0, 4.0), p(0.0, 0.0, 4.0), black);
-    b.quad(p(4.0, 0.0, 0.0), p(4.0, 0.0, 4.0), p(4.0, 3.0, 4.0), p(4.0, 3.0, 0.0), black);
-    b.quad(p(0.0, 0.0, 0.0), p(4.0, 0.0, 0.0), p(4.0, 3.0, 0.0), p(0.0, 3.0, 0.0), black);
-    b.quad(p(0.0, 0.0, 4.0), p(0.0, 3.0, 4.0), p(4.0, 3.0, 4.0), p(4.0, 0.0, 4.0), black);
-    let roof = |b: &mut Builder, x0: f64, z0: f64, x1: f64, z1: f64| {
-        b.quad(p(x0, 3.0, z0), p(x1, 3.0, z0), p(x1, 3.0, z1), p(x0, 3.0, z1), black)
-    };
-    roof(&mut b, 0.0, 0.0, 4.0, 1.5);
-    roof(&mut b, 0.0, 2.5, 4.0, 4.0);
-    roof(&mut b, 0.0, 1.5, 1.5, 2.5);
-    roof(&mut b, 2.5, 1.5, 4.0, 2.5);
-    b.build()
-}
-
 #[test]
 fn the_sun_patch_lands_where_the_geometry_puts_it() {
     // The sun 60 degrees up in the true south. Through a 1 x 1 m opening 3 m up its patch on
@@ -179,7 +143,7 @@ fn the_sun_patch_lands_where_the_geometry_puts_it() {
         (0.0, (2.0, 0.268), (2.0, 2.0)),
         (90.0, (3.732, 2.0), (2.0, 2.0)),
     ] {
-        let mut scene = roof_room();
+        let mut scene = roof_opening_room(None);
         let to_sun = lambert::sun::model_direction(60.0, 180.0, north);
         scene.lights.push(Light::Directional {
             direction: -to_sun,

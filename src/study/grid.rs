@@ -14,6 +14,15 @@ pub fn en12464_spacing(d: f64) -> f64 {
     (0.2 * 5f64.powf(d.max(1e-3).log10())).min(10.0)
 }
 
+/// The error for grid `name` of study `file`.
+fn invalid_grid<'a>(file: &'a Path, name: &'a str) -> impl Fn(String) -> Error + 'a {
+    move |message| Error::Invalid {
+        path: file.to_path_buf(),
+        place: format!("grid '{name}'"),
+        message,
+    }
+}
+
 /// Horizontal (work plane, facing up) or vertical (wall, facing into the room).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -72,11 +81,7 @@ pub fn horizontal(
     spacing: Option<f64>,
     file: &Path,
 ) -> Result<Grid> {
-    let invalid = |message: String| Error::Invalid {
-        path: file.to_path_buf(),
-        place: format!("grid '{name}'"),
-        message,
-    };
+    let invalid = invalid_grid(file, name);
     if !(height.is_finite() && border >= 0.0 && border.is_finite()) {
         return Err(invalid(format!(
             "height {height} and border {border} must be finite, border >= 0"
@@ -219,11 +224,7 @@ pub fn wall(
     spacing: Option<f64>,
     file: &Path,
 ) -> Result<Grid> {
-    let invalid = |message: String| Error::Invalid {
-        path: file.to_path_buf(),
-        place: format!("grid '{name}'"),
-        message,
-    };
+    let invalid = invalid_grid(file, name);
     let named = scene.triangles_named(surface);
     if named.is_empty() {
         return Err(invalid(format!(

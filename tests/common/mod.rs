@@ -153,3 +153,49 @@ pub fn base64(bytes: &[u8]) -> String {
     }
     out
 }
+
+/// CIE 171 5.9 and 5.10: a black 4 x 4 x 3 m room with a 1 x 1 m opening in the middle of
+/// its roof, open or glazed with `glass` (a downward-facing pane in the opening).
+pub fn roof_opening_room(glass: Option<Material>) -> Scene {
+    let mut b = Builder::default();
+    let black = b.material(material("black", 0.0, 0.0, false));
+    let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+    // Floor and walls, inward.
+    b.quad(p(0.0, 0.0, 0.0), p(0.0, 0.0, 4.0), p(4.0, 0.0, 4.0), p(4.0, 0.0, 0.0), black);
+    b.quad(p(0.0, 0.0, 0.0), p(0.0, 3.0, 0.0), p(0.0, 3.0, 4.0), p(0.0, 0.0, 4.0), black);
+    b.quad(p(4.0, 0.0, 0.0), p(4.0, 0.0, 4.0), p(4.0, 3.0, 4.0), p(4.0, 3.0, 0.0), black);
+    b.quad(p(0.0, 0.0, 0.0), p(4.0, 0.0, 0.0), p(4.0, 3.0, 0.0), p(0.0, 3.0, 0.0), black);
+    b.quad(p(0.0, 0.0, 4.0), p(0.0, 3.0, 4.0), p(4.0, 3.0, 4.0), p(4.0, 0.0, 4.0), black);
+    // The roof around the opening [1.5, 2.5]^2, facing down.
+    let roof = |b: &mut Builder, x0: f64, z0: f64, x1: f64, z1: f64, m| {
+        b.quad(p(x0, 3.0, z0), p(x1, 3.0, z0), p(x1, 3.0, z1), p(x0, 3.0, z1), m)
+    };
+    roof(&mut b, 0.0, 0.0, 4.0, 1.5, black);
+    roof(&mut b, 0.0, 2.5, 4.0, 4.0, black);
+    roof(&mut b, 0.0, 1.5, 1.5, 2.5, black);
+    roof(&mut b, 2.5, 1.5, 4.0, 2.5, black);
+    if let Some(glass) = glass {
+        let glass = b.material(glass);
+        roof(&mut b, 1.5, 1.5, 2.5, 2.5, glass);
+    }
+    b.build()
+}
+
+
+
+/// Run the `lambert` command from the project's root.
+pub fn lambert(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_lambert"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run lambert")
+}
+
+/// A fresh, empty directory for one test's files.
+pub fn temp_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("lambert-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
