@@ -345,3 +345,137 @@ fn energy_balance_holds_on_the_radiance_office() {
     assert!(e.relative_error < 0.005, "{e:?}");
     assert!(e.direct_relative_error < 0.005, "{e:?}");
 }
+
+/// Differential area at `x` (unit normal `n`) to the convex polygon `p`: Lambert's contour
+/// integral, F = (1 / 2 pi) sum_k beta_k n . (r_k x r_k+1) / |r_k x r_k+1|, for a polygon
+/// wholly in front of `x` (written here independently of Lambert's `point_to_polygon`).
+fn contour_factor(x: DVec3, n: DVec3, p: &[DVec3; 4]) -> f64 {
+    let mut sum = 0.0;
+    for k in 0..4 {
+        let (a, b) = (p[k] - x, p[(k + 1) % 4] - x);
+        let c = a.cross(b);
+        let len = c.length();
+        if len > 1e-300 {
+            sum += len.atan2(a.dot(b)) * n.dot(c) / len;
+        }
+    }
+    (sum / (2.0 * PI)).abs()
+}
+
+/// Solid angle of the planar quad `p` seen from `x`: two triangles by Van Oosterom and
+/// Strackee (1983).
+fn quad_solid_angle(x: DVec3, p: &[DVec3; 4]) -> f64 {
+    let tri = |a: DVec3, b: DVec3, c: DVec3| {
+        let (a, b, c) = (a - x, b - x, c - x);
+        let (la, lb, lc) = (a.length(), b.length(), c.length());
+        2.0 * a.dot(b.cross(c)).abs().atan2(la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la)
+    };
+    tri(p[0], p[1], p[2]) + tri(p[0], p[2], p[3])
+}
+
+/// Converged reference for CIE 171 5.8 at points: the cube's radiosity on an n x n grid per
+/// face with the cube's symmetry folded in (the source at the centre makes every face's light
+/// the same function, itself symmetric under the square's 8 symmetries, so one face's n^2
+/// unknowns serve all six). Patch-to-patch factors by the contour integral from the receiving
+/// patch's centre; direct light per patch exact (the solid angle the patch subtends at the
+/// source, times I, over its area); Gauss-Seidel to 1e-12. Returns a function giving the total
+/// illuminance at a point on a face (direct exact, inter-reflected as the sum over all patches
+/// of pi B_j F(x -> j)).
+fn cube_reference(size: f64, rho: f64, flux: f64, n: usize) -> impl Fn(DVec3, DVec3) -> f64 {
+    let intensity = flux / (4.0 * PI);
+    let source = DVec3::splat(size / 2.0);
+    // Face f: a point of the cube surface from (u, v) in [0, size]^2, and its inward normal.
+    let faces: [(DVec3, DVec3, DVec3, DVec3); 6] = [
+        (DVec3::ZERO, DVec3::X, DVec3::Z, DVec3::Y),
+        (DVec3::new(0.0, size, 0.0), DVec3::X, DVec3::Z, -DVec3::Y),
+        (DVec3::ZERO, DVec3::Y, DVec3::Z, DVec3::X),
+        (DVec3::new(size, 0.0, 0.0), DVec3::Y, DVec3::Z, -DVec3::X),
+        (DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z),
+        (DVec3::new(0.0, 0.0, size), DVec3::X, DVec3::Y, -DVec3::Z),
+    ];
+    let h = size / n as f64;
+    let quad = move |f: usize, a: usize, b: usize| {
+        let (o, u, v, _) = faces[f];
+        let p = |i: f64, j: f64| o + u * (i * h) + v * (j * h);
+        let (i, j) = (a as f64, b as f64);
+        [p(i, j), p(i + 1.0, j), p(i + 1.0, j + 1.0), p(i, j + 1.0)]
+    };
+    let centre = |q: &[DVec3; 4]| (q[0] + q[1] + q[2] + q[3]) / 4.0;
+    let m = n * n;
+    // Folded factors from patch i of face 0 to patch j of every other face.
+    let mut fold = vec![0.0f64; m * m];
+    let x_normal = faces[0].3;
+    for i in 0..m {
+        let x = centre(&quad(0, i % n, i / n));
+        for f in 1..6 {
+            for j in 0..m {
+                fold[i * m + j] += contour_factor(x, x_normal, &quad(f, j % n, j / n));
+            }
+        }
+    }
+    let direct: Vec<f64> = (0..m)
+        .map(|i| {
+            let q = quad(0, i % n, i / n);
+            intensity * quad_solid_angle(source, &q) / (h * h)
+        })
+        .collect();
+    let mut b: Vec<f64> = direct.iter().map(|e| rho * e / PI).collect();
+    for _ in 0..100_000 {
+        let mut change: f64 = 0.0;
+        for i in 0..m {
+            let gathered: f64 = (0..m).map(|j| fold[i * m + j] * b[j]).sum();
+            let next = rho * direct[i] / PI + rho * gathered;
+            change = change.max((next - b[i]).abs() / next);
+            b[i] = next;
+        }
+        if change < 1e-12 {
+            break;
+        }
+    }
+    move |x: DVec3, normal: DVec3| {
+        let d = source - x;
+        let direct = intensity * normal.dot(d).max(0.0) / d.length().powi(3);
+        let mut indirect = 0.0;
+        for f in 0..6 {
+            if faces[f].3.dot(normal) > 0.999 {
+                continue; // the face x lies on
+            }
+            for j in 0..m {
+                indirect += PI * b[j] * contour_factor(x, normal, &quad(f, j % n, j / n));
+            }
+        }
+        direct + indirect
+    }
+}
+
+#[test]
+fn cie_171_test_5_8_pointwise_at_rho_0_95() {
+    // CIE 171 5.8 at rho = 0.95: not the average (exact, tested above) but the illuminance at
+    // points on the floor and a wall, against the converged reference above. The reference's
+    // own discretisation error is bounded by comparing it on 16 x 16 and 24 x 24 grids (within
+    // 0.3%). Measured: Lambert at medium within 0.14% of it at all six points.
+    let (rho, flux) = (0.95, 10_000.0);
+    let coarse = cube_reference(4.0, rho, flux, 16);
+    let fine = cube_reference(4.0, rho, flux, 24);
+    let points = [
+        (DVec3::new(2.0, 0.0, 2.0), DVec3::Y),
+        (DVec3::new(1.0, 0.0, 1.0), DVec3::Y),
+        (DVec3::new(0.3, 0.0, 2.0), DVec3::Y),
+        (DVec3::new(0.2, 0.0, 0.2), DVec3::Y),
+        (DVec3::new(0.0, 1.0, 2.0), DVec3::X),
+        (DVec3::new(0.0, 3.7, 0.4), DVec3::X),
+    ];
+    let mut settings = BakeSettings::preset(Quality::Medium);
+    settings.solve.tolerance = 1e-7;
+    let sensors: Vec<lambert::sensors::Sensor> = points
+        .iter()
+        .map(|&(position, direction)| lambert::sensors::Sensor { position, direction })
+        .collect();
+    let b = run(&cie_5_8_cube(rho, flux), &settings, &sensors, 0, &Silent).unwrap();
+    for ((x, n), r) in points.iter().zip(&b.readings) {
+        let (c, f) = (coarse(*x, *n), fine(*x, *n));
+        assert!(rel(c, f) < 0.003, "reference not converged at {x}: {c} vs {f}");
+        println!("{x}: lambert {:.1} lux, reference {f:.1} lux ({:+.3}%)", r.illuminance_lux, 100.0 * (r.illuminance_lux - f) / f);
+        assert!(rel(r.illuminance_lux, f) < 0.01, "{x}: {} vs {f}", r.illuminance_lux);
+    }
+}
