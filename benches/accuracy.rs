@@ -7,7 +7,9 @@
 //! by brute-force quadrature), test 5.8 (closed cube: area average Phi / (S (1 - rho))), the
 //! integrating sphere (inter-reflected illuminance rho Phi / (A (1 - rho)) everywhere), and the
 //! shared Cornell box against the sweep's own most expensive run (itself within 1.9% RMS of
-//! Mitsuba 3, see docs/benchmarks.md).
+//! Mitsuba 3, see docs/benchmarks.md), the Radiance office under its lamps and the side-lit
+//! office's daylight factor (CIE overcast sky through its window) against their own most
+//! expensive runs.
 
 use lambert::light::Light;
 use lambert::math::{luminance, DVec3, Rgb};
@@ -116,6 +118,8 @@ struct Case {
     reference: Option<Vec<f64>>,
     /// A scalar with a closed form, measured from a bake: (label, function, expected).
     closed_form: Option<(&'static str, fn(&lambert::Bake) -> f64, f64)>,
+    /// Daylight: the sky every configuration bakes with.
+    sky: Option<lambert::sky::Sky>,
 }
 
 fn brute(x: DVec3, n: DVec3, corner: DVec3, u: DVec3, v: DVec3, ns: DVec3, l: f64) -> f64 {
@@ -202,6 +206,7 @@ fn cases() -> Vec<Case> {
         sensors,
         reference: Some(reference),
         closed_form: None,
+        sky: None,
     });
     // CIE 171 5.8, rho = 0.5.
     let mut s = Scene::default();
@@ -224,6 +229,7 @@ fn cases() -> Vec<Case> {
         sensors,
         reference: None,
         closed_form: Some(("area-average lux", mean_total, 10_000.0 / (96.0 * 0.5))),
+        sky: None,
     });
     // Cornell box.
     let imported = lambert::import(
@@ -247,6 +253,52 @@ fn cases() -> Vec<Case> {
         sensors,
         reference: None,
         closed_form: None,
+        sky: None,
+    });
+    // The Radiance office under its own lamps (W/sr/m2 x 179 = cd/m2), a work plane 0.8 m
+    // above its floor (y = 1.1811).
+    let imported = lambert::import(
+        std::path::Path::new("../shared/models/radiance-office/radiance_office.gltf"),
+        &lambert::ImportOptions {
+            emissive_scale: 179.0,
+            ..Default::default()
+        },
+    )
+    .expect("shared Radiance office");
+    let sensors = (0..81)
+        .map(|k| Sensor {
+            position: DVec3::new(-2.0 + 0.5 * (k / 9) as f64, 1.9811, -2.0 + 0.5 * (k % 9) as f64),
+            direction: DVec3::Y,
+        })
+        .collect();
+    out.push(Case {
+        name: "office",
+        scene: imported.scene,
+        sensors,
+        reference: None,
+        closed_form: None,
+        sky: None,
+    });
+    // The side-lit office's daylight factor: the CIE overcast sky through its clear window.
+    let mut imported = lambert::import(
+        std::path::Path::new("models/side_office.gltf"),
+        &Default::default(),
+    )
+    .expect("side-lit office");
+    imported.scene.lights.clear();
+    let sensors = (0..45)
+        .map(|k| Sensor {
+            position: DVec3::new(0.8 + 0.6 * (k % 5) as f64, 0.8, 0.78 + 0.5556 * (k / 5) as f64),
+            direction: DVec3::Y,
+        })
+        .collect();
+    out.push(Case {
+        name: "side-office-daylight",
+        scene: imported.scene,
+        sensors,
+        reference: None,
+        closed_form: None,
+        sky: Some(lambert::sky::Sky::new(lambert::sky::SkyModel::CieOvercast, 10_000.0, 0.2).expect("sky")),
     });
     let _ = indirect_rms_spread;
     out
@@ -418,7 +470,9 @@ fn main() {
         let mut points: Vec<Point> = Vec::new();
         for c in &configs {
             let start = Instant::now();
-            let bake = run(&case.scene, &c.settings, &[], 0, &Silent).expect("bake");
+            let mut settings = c.settings.clone();
+            settings.sky = case.sky;
+            let bake = run(&case.scene, &settings, &[], 0, &Silent).expect("bake");
             let direct = bake
                 .direct
                 .with_emitter_rays(c.settings.sensor_emitter_rays);
