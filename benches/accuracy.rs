@@ -267,7 +267,11 @@ fn cases() -> Vec<Case> {
     .expect("shared Radiance office");
     let sensors = (0..81)
         .map(|k| Sensor {
-            position: DVec3::new(-2.0 + 0.5 * (k / 9) as f64, 1.9811, -2.0 + 0.5 * (k % 9) as f64),
+            position: DVec3::new(
+                -2.0 + 0.5 * (k / 9) as f64,
+                1.9811,
+                -2.0 + 0.5 * (k % 9) as f64,
+            ),
             direction: DVec3::Y,
         })
         .collect();
@@ -288,7 +292,11 @@ fn cases() -> Vec<Case> {
     imported.scene.lights.clear();
     let sensors = (0..45)
         .map(|k| Sensor {
-            position: DVec3::new(0.8 + 0.6 * (k % 5) as f64, 0.8, 0.78 + 0.5556 * (k / 5) as f64),
+            position: DVec3::new(
+                0.8 + 0.6 * (k % 5) as f64,
+                0.8,
+                0.78 + 0.5556 * (k / 5) as f64,
+            ),
             direction: DVec3::Y,
         })
         .collect();
@@ -298,7 +306,10 @@ fn cases() -> Vec<Case> {
         sensors,
         reference: None,
         closed_form: None,
-        sky: Some(lambert::sky::Sky::new(lambert::sky::SkyModel::CieOvercast, 10_000.0, 0.2).expect("sky")),
+        sky: Some(
+            lambert::sky::Sky::new(lambert::sky::SkyModel::CieOvercast, 10_000.0, 0.2)
+                .expect("sky"),
+        ),
     });
     let _ = indirect_rms_spread;
     out

@@ -72,14 +72,31 @@ fn run(case: &Case, quality: &'static str, dir: &Path) -> Run {
     let csv = std::fs::read_to_string(out.join("df_work_plane.csv")).unwrap();
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let k = header.iter().position(|h| *h == "daylight_factor_percent").unwrap();
-    let df = lines.map(|l| l.split(',').nth(k).unwrap().parse().unwrap()).collect();
-    let peak_mb = report["cases"][0]["bake"]["peak_memory_bytes"].as_f64().unwrap_or(0.0) / 1e6;
-    Run { quality, report, df, wall_seconds, peak_mb }
+    let k = header
+        .iter()
+        .position(|h| *h == "daylight_factor_percent")
+        .unwrap();
+    let df = lines
+        .map(|l| l.split(',').nth(k).unwrap().parse().unwrap())
+        .collect();
+    let peak_mb = report["cases"][0]["bake"]["peak_memory_bytes"]
+        .as_f64()
+        .unwrap_or(0.0)
+        / 1e6;
+    Run {
+        quality,
+        report,
+        df,
+        wall_seconds,
+        peak_mb,
+    }
 }
 
 fn main() {
-    let filter: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with('-')).collect();
+    let filter: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with('-'))
+        .collect();
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/bench/daylight");
     std::fs::create_dir_all(&dir).unwrap();
     let mut table = String::from(
@@ -89,7 +106,10 @@ fn main() {
         if !filter.is_empty() && !filter.iter().any(|f| case.name.contains(f.as_str())) {
             continue;
         }
-        let runs: Vec<Run> = ["draft", "medium", "high"].iter().map(|q| run(&case, q, &dir)).collect();
+        let runs: Vec<Run> = ["draft", "medium", "high"]
+            .iter()
+            .map(|q| run(&case, q, &dir))
+            .collect();
         let reference = &runs[2].df;
         let mean_ref = reference.iter().sum::<f64>() / reference.len() as f64;
         for r in &runs {
@@ -106,15 +126,21 @@ fn main() {
             let (err, worst) = if r.quality == "high" {
                 ("(reference)".to_string(), String::new())
             } else {
-                let sq: f64 = r.df.iter().zip(reference).map(|(a, b)| (a - b).powi(2)).sum();
-                let worst = r
-                    .df
-                    .iter()
-                    .zip(reference)
-                    .map(|(a, b)| (a - b).abs() / b)
-                    .fold(0.0, f64::max);
+                let sq: f64 =
+                    r.df.iter()
+                        .zip(reference)
+                        .map(|(a, b)| (a - b).powi(2))
+                        .sum();
+                let worst =
+                    r.df.iter()
+                        .zip(reference)
+                        .map(|(a, b)| (a - b).abs() / b)
+                        .fold(0.0, f64::max);
                 (
-                    format!("{:.2}%", 100.0 * (sq / reference.len() as f64).sqrt() / mean_ref),
+                    format!(
+                        "{:.2}%",
+                        100.0 * (sq / reference.len() as f64).sqrt() / mean_ref
+                    ),
                     format!("{:.2}%", 100.0 * worst),
                 )
             };

@@ -10,9 +10,9 @@
 
 use crate::form_factor::point_to_polygon;
 use crate::light::Light;
-use crate::sky::Sky;
 use crate::math::{barycentric_point, hash_offset, r2_point, triangle_sample, DVec3, Rgb};
 use crate::mesh::Mesh;
+use crate::sky::Sky;
 use crate::visibility::Visibility;
 use std::f64::consts::PI;
 

@@ -593,7 +593,10 @@ fn study(args: StudyArgs) -> Result<()> {
         map.insert("quality".into(), serde_json::to_value(quality(q))?);
     }
     for p in &args.points {
-        let name = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let name = p
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
         let points = map.entry("points").or_insert_with(|| json!([]));
         if let Value::Array(list) = points {
             list.push(json!({"name": name, "file": absolute(p)}));
@@ -631,7 +634,12 @@ fn study(args: StudyArgs) -> Result<()> {
                 sun["direct_normal_lux"].as_f64().unwrap_or(0.0)
             );
         }
-        for g in case["grids"].as_array().into_iter().flatten().chain(case["points"].as_array().into_iter().flatten()) {
+        for g in case["grids"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .chain(case["points"].as_array().into_iter().flatten())
+        {
             let e = &g["illuminance"];
             let mut line = format!(
                 "  {}: {} points, average {:.1} lux (min {:.1}, max {:.1}, U0 {:.2})",
@@ -660,7 +668,11 @@ fn study(args: StudyArgs) -> Result<()> {
                 m["points_over"],
                 m["points_checked"],
                 m["maximum_lux"].as_f64().unwrap_or(0.0),
-                if m["passes"].as_bool().unwrap_or(false) { "passes" } else { "EXCEEDED" }
+                if m["passes"].as_bool().unwrap_or(false) {
+                    "passes"
+                } else {
+                    "EXCEEDED"
+                }
             );
         }
     }
@@ -783,7 +795,12 @@ fn bake(args: BakeArgs) -> Result<()> {
     report.warnings = warnings.clone();
 
     let (colors, exposure) = lambert::bake::display_colors(&result.baked);
-    let extras = lambert::export::extras(&args.scene.display().to_string(), &settings, &result, exposure);
+    let extras = lambert::export::extras(
+        &args.scene.display().to_string(),
+        &settings,
+        &result,
+        exposure,
+    );
     let write_start = Instant::now();
     lambert::export::write(
         &args.output,

@@ -232,7 +232,9 @@ pub fn run(
     })?;
     visibility.set_glazing(glazing(scene));
     if !visibility.has_glazing() {
-        skipped.push("glazing: no transmissive material, shadow rays are plain occlusion tests".into());
+        skipped.push(
+            "glazing: no transmissive material, shadow rays are plain occlusion tests".into(),
+        );
     }
 
     let mesh_settings = MeshSettings {

@@ -234,8 +234,7 @@ impl PerezSky {
         let water_cm = (0.07 * dew_point_c - 0.075).exp();
         let indices = |ib: f64, id: f64| {
             let epsilon = (((id + ib) / id + z3) / (1.0 + z3)).clamp(1.0, 12.0);
-            let delta =
-                (id * air_mass / (SOLAR_CONSTANT_W * eccentricity)).clamp(0.01, 0.6);
+            let delta = (id * air_mass / (SOLAR_CONSTANT_W * eccentricity)).clamp(0.01, 0.6);
             (epsilon, delta)
         };
         // Perez et al. (1990) Table 4: diffuse and direct luminous efficacy per clearness bin,
@@ -291,7 +290,8 @@ impl PerezSky {
                     let (kd, kb) = efficacies(epsilon, delta);
                     let next_id = diffuse_horizontal / kd.max(1.0);
                     let next_ib = if kb < 0.1 { 0.0 } else { direct_normal / kb };
-                    let done = (next_id - id).abs() < 1e-6 * id && (next_ib - ib).abs() <= 1e-6 * ib.max(1.0);
+                    let done = (next_id - id).abs() < 1e-6 * id
+                        && (next_ib - ib).abs() <= 1e-6 * ib.max(1.0);
                     (ib, id) = (next_ib, next_id);
                     if done {
                         break;
@@ -496,7 +496,14 @@ mod tests {
                 sun_azimuth_deg: 200.0,
             });
         }
-        for (epsilon, delta) in [(1.0, 0.1), (1.1, 0.25), (1.8, 0.3), (3.0, 0.2), (5.0, 0.15), (8.0, 0.1)] {
+        for (epsilon, delta) in [
+            (1.0, 0.1),
+            (1.1, 0.25),
+            (1.8, 0.3),
+            (3.0, 0.2),
+            (5.0, 0.15),
+            (8.0, 0.1),
+        ] {
             models.push(SkyModel::Perez {
                 epsilon,
                 delta,
@@ -570,7 +577,6 @@ mod tests {
         .is_err());
     }
 
-
     #[test]
     fn perez_sky() {
         // Clear (epsilon 8, bin 8): brightest around the sun, darker opposite it.
@@ -619,7 +625,10 @@ mod tests {
         // Efficacies in the published range (diffuse about 120 lm/W, beam about 100).
         let kd = from_w.diffuse_horizontal_lux / 120.0;
         let kb = from_w.direct_normal_lux / 600.0;
-        assert!((100.0..150.0).contains(&kd) && (80.0..120.0).contains(&kb), "{kd} {kb}");
+        assert!(
+            (100.0..150.0).contains(&kd) && (80.0..120.0).contains(&kb),
+            "{kd} {kb}"
+        );
         let from_lux = PerezSky::new(
             from_w.direct_normal_lux,
             from_w.diffuse_horizontal_lux,

@@ -122,7 +122,8 @@ pub fn solar_coordinates(jd: f64) -> SolarCoordinates {
     let omega = (125.04 - 1934.136 * t).to_radians();
     // Apparent longitude: aberration and nutation in longitude.
     let lambda = (true_longitude - 0.005_69 - 0.004_78 * omega.sin()).to_radians();
-    let epsilon0 = 23.0 + (26.0 + (21.448 - t * (46.815 + t * (0.000_59 - t * 0.001_813))) / 60.0) / 60.0;
+    let epsilon0 =
+        23.0 + (26.0 + (21.448 - t * (46.815 + t * (0.000_59 - t * 0.001_813))) / 60.0) / 60.0;
     let epsilon = (epsilon0 + 0.002_56 * omega.cos()).to_radians();
     let declination = (epsilon.sin() * lambda.sin()).asin();
     let right_ascension = (epsilon.cos() * lambda.sin())
@@ -178,8 +179,8 @@ pub fn position(site: &Site, time: &LocalTime, air: &Atmosphere) -> SunPosition 
     let jd = julian_day(time.year, time.month, time.day, ut_hours);
     let c = solar_coordinates(jd);
     // True solar time, minutes: clock time shifted by longitude and the equation of time.
-    let true_solar_min = (ut_hours * 60.0 + c.equation_of_time_min + 4.0 * site.longitude_deg)
-        .rem_euclid(1440.0);
+    let true_solar_min =
+        (ut_hours * 60.0 + c.equation_of_time_min + 4.0 * site.longitude_deg).rem_euclid(1440.0);
     let hour_angle = (true_solar_min / 4.0 - 180.0).to_radians();
     let (phi, delta) = (
         site.latitude_deg.to_radians(),

@@ -266,7 +266,10 @@ impl Visibility {
             let Some(Some((normal, glazing))) = self.panes.get(hit.triangle as usize) else {
                 return (0.0, first);
             };
-            first = first.or(Some((hit.triangle, (from - origin).length() + hit.distance)));
+            first = first.or(Some((
+                hit.triangle,
+                (from - origin).length() + hit.distance,
+            )));
             tau *= glazing.transmittance(direction.dot(*normal));
             if tau <= 0.0 {
                 return (0.0, first);

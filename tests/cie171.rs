@@ -240,7 +240,10 @@ fn roof_opening_daylight_factors_under(
         5,
     );
     (
-        readings.iter().map(|r| 100.0 * r.illuminance_lux / 10_000.0).collect(),
+        readings
+            .iter()
+            .map(|r| 100.0 * r.illuminance_lux / 10_000.0)
+            .collect(),
         bake.report,
     )
 }
@@ -378,11 +381,19 @@ fn cie_171_5_10_sky_component_through_a_glazed_roof_opening() {
             "({x}, {z}): DF {df:.4}% vs {expected:.4}% (open {open:.4}%)"
         );
         // The glass takes its share: the open opening would give the clearly larger value.
-        assert!(rel(df, open) > 0.05, "({x}, {z}): DF {df:.4}% vs open {open:.4}%");
+        assert!(
+            rel(df, open) > 0.05,
+            "({x}, {z}): DF {df:.4}% vs open {open:.4}%"
+        );
         if let Some(&df) = stated.get(k) {
             let expected = 100.0
-                * roof_sky_component(x, z, |c| 0.8 * pane_reference(c, 1.5) / pane_reference(1.0, 1.5));
-            assert!(rel(df, expected) < 0.02, "stated 0.8: ({x}, {z}): DF {df:.4}% vs {expected:.4}%");
+                * roof_sky_component(x, z, |c| {
+                    0.8 * pane_reference(c, 1.5) / pane_reference(1.0, 1.5)
+                });
+            assert!(
+                rel(df, expected) < 0.02,
+                "stated 0.8: ({x}, {z}): DF {df:.4}% vs {expected:.4}%"
+            );
         }
     }
 }

@@ -4,9 +4,9 @@
 
 mod common;
 
+use common::{lambert, temp_dir};
 use serde_json::{json, Value};
 use std::path::Path;
-use common::{lambert, temp_dir};
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()

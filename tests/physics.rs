@@ -368,7 +368,10 @@ fn quad_solid_angle(x: DVec3, p: &[DVec3; 4]) -> f64 {
     let tri = |a: DVec3, b: DVec3, c: DVec3| {
         let (a, b, c) = (a - x, b - x, c - x);
         let (la, lb, lc) = (a.length(), b.length(), c.length());
-        2.0 * a.dot(b.cross(c)).abs().atan2(la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la)
+        2.0 * a
+            .dot(b.cross(c))
+            .abs()
+            .atan2(la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la)
     };
     tri(p[0], p[1], p[2]) + tri(p[0], p[2], p[3])
 }
@@ -469,13 +472,27 @@ fn cie_171_test_5_8_pointwise_at_rho_0_95() {
     settings.solve.tolerance = 1e-7;
     let sensors: Vec<lambert::sensors::Sensor> = points
         .iter()
-        .map(|&(position, direction)| lambert::sensors::Sensor { position, direction })
+        .map(|&(position, direction)| lambert::sensors::Sensor {
+            position,
+            direction,
+        })
         .collect();
     let b = run(&cie_5_8_cube(rho, flux), &settings, &sensors, 0, &Silent).unwrap();
     for ((x, n), r) in points.iter().zip(&b.readings) {
         let (c, f) = (coarse(*x, *n), fine(*x, *n));
-        assert!(rel(c, f) < 0.003, "reference not converged at {x}: {c} vs {f}");
-        println!("{x}: lambert {:.1} lux, reference {f:.1} lux ({:+.3}%)", r.illuminance_lux, 100.0 * (r.illuminance_lux - f) / f);
-        assert!(rel(r.illuminance_lux, f) < 0.01, "{x}: {} vs {f}", r.illuminance_lux);
+        assert!(
+            rel(c, f) < 0.003,
+            "reference not converged at {x}: {c} vs {f}"
+        );
+        println!(
+            "{x}: lambert {:.1} lux, reference {f:.1} lux ({:+.3}%)",
+            r.illuminance_lux,
+            100.0 * (r.illuminance_lux - f) / f
+        );
+        assert!(
+            rel(r.illuminance_lux, f) < 0.01,
+            "{x}: {} vs {f}",
+            r.illuminance_lux
+        );
     }
 }

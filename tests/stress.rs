@@ -208,7 +208,10 @@ fn f32_storage_of_the_matrix_at_rho_0_999() {
     assert!(b.solution.converged, "residual {}", b.solution.residual);
     let expected = 10_000.0 / (96.0 * (1.0 - rho));
     let mean = mean_illuminance(&b);
-    println!("rho 0.999: mean {mean:.2} lux, closed form {expected:.2} lux, {} sweeps", b.solution.iterations);
+    println!(
+        "rho 0.999: mean {mean:.2} lux, closed form {expected:.2} lux, {} sweeps",
+        b.solution.iterations
+    );
     assert!(rel(mean, expected) < 1e-4, "{mean} vs {expected}");
     let f = &b.form_factors.matrix;
     let mut worst: f64 = 0.0;
@@ -247,6 +250,9 @@ fn f32_storage_of_the_matrix_at_rho_0_999() {
         .map(|(i, e)| e.area_m2 * (x[i] as f64 * PI / rho))
         .sum::<f64>()
         / area;
-    println!("the same sweeps accumulated in f32: mean {mean32:.2} lux ({:+.2e})", (mean32 - expected) / expected);
+    println!(
+        "the same sweeps accumulated in f32: mean {mean32:.2} lux ({:+.2e})",
+        (mean32 - expected) / expected
+    );
     assert!(rel(mean32, expected) < 1e-4, "{mean32} vs {expected}");
 }

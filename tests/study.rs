@@ -35,11 +35,7 @@ fn documented_example_study_runs_and_its_numbers_agree() {
         out.to_str().unwrap(),
         "-q",
     ]);
-    assert!(
-        o.status.success(),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let report: Value =
         serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
     let cases = report["cases"].as_array().unwrap();
@@ -58,7 +54,10 @@ fn documented_example_study_runs_and_its_numbers_agree() {
             assert_eq!(lux.len() as u64, g["points"].as_u64().unwrap());
             let mean = lux.iter().sum::<f64>() / lux.len() as f64;
             let reported = g["illuminance"]["average"].as_f64().unwrap();
-            assert!((mean - reported).abs() <= 1e-5 * reported.max(1.0), "{name}");
+            assert!(
+                (mean - reported).abs() <= 1e-5 * reported.max(1.0),
+                "{name}"
+            );
             let min = lux.iter().cloned().fold(f64::INFINITY, f64::min);
             assert!((g["illuminance"]["minimum"].as_f64().unwrap() - min).abs() < 1e-5);
             if let Some(df) = g.get("daylight_factor").filter(|v| !v.is_null()) {
@@ -98,7 +97,10 @@ fn documented_example_study_runs_and_its_numbers_agree() {
                 assert!((x["excess_lux"].as_f64().unwrap() - (v - limit)).abs() < 1e-9);
             }
         }
-        let glb = out.join(format!("{}.glb", name.to_lowercase().replace([' ', ':'], "_")));
+        let glb = out.join(format!(
+            "{}.glb",
+            name.to_lowercase().replace([' ', ':'], "_")
+        ));
         assert!(glb.exists(), "{}", glb.display());
     }
     // The daylight-factor case's baked file carries a daylight factor per vertex; the others do not.
@@ -108,7 +110,9 @@ fn documented_example_study_runs_and_its_numbers_agree() {
         let doc: Value = serde_json::from_slice(&bytes[20..20 + len]).unwrap();
         doc["meshes"][0]["primitives"][0]["attributes"].clone()
     };
-    assert!(attributes("daylight_factor.glb").get("_DAYLIGHT_FACTOR").is_some());
+    assert!(attributes("daylight_factor.glb")
+        .get("_DAYLIGHT_FACTOR")
+        .is_some());
     assert!(attributes("pendant.glb").get("_DAYLIGHT_FACTOR").is_none());
     // The daylight-factor case: DF exists, sun does not; the sunny cases: the other way round.
     let df = &cases[0];
@@ -119,7 +123,9 @@ fn documented_example_study_runs_and_its_numbers_agree() {
     assert!((alt - 9.4).abs() < 0.5, "{alt}");
     let az = winter["sun"]["azimuth_deg"].as_f64().unwrap();
     assert!((az - 151.0).abs() < 1.5, "{az}");
-    assert!(winter["grids"][0].get("daylight_factor").is_none_or(Value::is_null));
+    assert!(winter["grids"][0]
+        .get("daylight_factor")
+        .is_none_or(Value::is_null));
     // The winter sun shines through the south window onto the north wall: the very sensitive
     // limit there is exceeded, by far.
     let paper = &winter["museum"][0];
@@ -174,8 +180,16 @@ fn the_sun_patch_lands_where_the_geometry_puts_it() {
             "north {north}: {} vs {expected}",
             r[0].illuminance_lux
         );
-        assert!(r[1].illuminance_lux < 1e-6 * expected, "north {north}: {}", r[1].illuminance_lux);
-        assert!(bake.report.energy.relative_error < 5e-3, "{:?}", bake.report.energy);
+        assert!(
+            r[1].illuminance_lux < 1e-6 * expected,
+            "north {north}: {}",
+            r[1].illuminance_lux
+        );
+        assert!(
+            bake.report.energy.relative_error < 5e-3,
+            "{:?}",
+            bake.report.energy
+        );
     }
 }
 
@@ -193,7 +207,9 @@ fn bad_study_files_are_refused_with_the_place_named() {
     let cases: [(&str, String, &str); 7] = [
         (
             "unknown field",
-            format!(r#"{{"scene": "{scene}", "cases": [{{"name": "a", "sky": {{"model": "cie-overcast"}}}}], "colour": 1}}"#),
+            format!(
+                r#"{{"scene": "{scene}", "cases": [{{"name": "a", "sky": {{"model": "cie-overcast"}}}}], "colour": 1}}"#
+            ),
             "unknown field `colour`",
         ),
         (
@@ -203,38 +219,60 @@ fn bad_study_files_are_refused_with_the_place_named() {
         ),
         (
             "time without a site",
-            format!(r#"{{"scene": "{scene}", "cases": [{{"name": "a", "time": "2026-06-21T12:00", "sky": {{"model": "cie-general", "type": 12, "diffuse_horizontal_illuminance": 9000}}}}]}}"#),
+            format!(
+                r#"{{"scene": "{scene}", "cases": [{{"name": "a", "time": "2026-06-21T12:00", "sky": {{"model": "cie-general", "type": 12, "diffuse_horizontal_illuminance": 9000}}}}]}}"#
+            ),
             "needs a \"site\"",
         ),
         (
             "sun below the horizon",
-            format!(r#"{{"scene": "{scene}", "site": {{"latitude": 52.5, "longitude": 13.4, "time_zone": 1}}, "cases": [{{"name": "night", "time": "2026-06-21T01:00", "sky": {{"model": "perez", "direct_normal": 0, "diffuse_horizontal": 10, "unit": "irradiance"}}}}]}}"#),
+            format!(
+                r#"{{"scene": "{scene}", "site": {{"latitude": 52.5, "longitude": 13.4, "time_zone": 1}}, "cases": [{{"name": "night", "time": "2026-06-21T01:00", "sky": {{"model": "perez", "direct_normal": 0, "diffuse_horizontal": 10, "unit": "irradiance"}}}}]}}"#
+            ),
             "below the horizon",
         ),
         (
             "no such surface",
-            format!(r#"{{"scene": "{scene}", "cases": [{{"name": "a", "sky": {{"model": "uniform"}}}}], "grids": [{{"type": "horizontal", "name": "desk", "surface": "Desk_top"}}]}}"#),
+            format!(
+                r#"{{"scene": "{scene}", "cases": [{{"name": "a", "sky": {{"model": "uniform"}}}}], "grids": [{{"type": "horizontal", "name": "desk", "surface": "Desk_top"}}]}}"#
+            ),
             "grid 'desk': no node, mesh or material is called 'Desk_top'",
         ),
         (
             "museum limit on a missing grid",
-            format!(r#"{{"scene": "{scene}", "cases": [{{"name": "a", "sky": {{"model": "uniform"}}}}], "metrics": {{"museum": {{"limits": [{{"category": "paper", "max_lux": 50, "grids": ["west"]}}]}}}}}}"#),
+            format!(
+                r#"{{"scene": "{scene}", "cases": [{{"name": "a", "sky": {{"model": "uniform"}}}}], "metrics": {{"museum": {{"limits": [{{"category": "paper", "max_lux": 50, "grids": ["west"]}}]}}}}}}"#
+            ),
             "no grid is called 'west'",
         ),
         (
             "not a wall",
-            format!(r#"{{"scene": "{scene}", "cases": [{{"name": "a", "sky": {{"model": "uniform"}}}}], "grids": [{{"type": "wall", "name": "w", "surface": "Floor"}}]}}"#),
+            format!(
+                r#"{{"scene": "{scene}", "cases": [{{"name": "a", "sky": {{"model": "uniform"}}}}], "grids": [{{"type": "wall", "name": "w", "surface": "Floor"}}]}}"#
+            ),
             "is not a vertical wall",
         ),
     ];
     for (what, body, expect) in cases {
         let path = write_study(&dir, &body);
-        let o = lambert(&["study", path.to_str().unwrap(), "--out", dir.join("out").to_str().unwrap(), "-q"]);
+        let o = lambert(&[
+            "study",
+            path.to_str().unwrap(),
+            "--out",
+            dir.join("out").to_str().unwrap(),
+            "-q",
+        ]);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{what}: {err}");
         assert!(err.contains(expect), "{what}: {err}");
-        assert!(err.contains("study.json"), "{what}: the file is not named: {err}");
-        assert!(!dir.join("out").join("report.json").exists(), "{what}: output left");
+        assert!(
+            err.contains("study.json"),
+            "{what}: the file is not named: {err}"
+        );
+        assert!(
+            !dir.join("out").join("report.json").exists(),
+            "{what}: output left"
+        );
     }
 }
 

@@ -111,12 +111,20 @@ pub fn import(path: &Path, options: &ImportOptions) -> Result<Imported> {
     scene.node_names = gltf
         .document
         .nodes()
-        .map(|n| n.name().map(str::to_owned).unwrap_or_else(|| format!("nodes[{}]", n.index())))
+        .map(|n| {
+            n.name()
+                .map(str::to_owned)
+                .unwrap_or_else(|| format!("nodes[{}]", n.index()))
+        })
         .collect();
     scene.mesh_names = gltf
         .document
         .meshes()
-        .map(|m| m.name().map(str::to_owned).unwrap_or_else(|| format!("meshes[{}]", m.index())))
+        .map(|m| {
+            m.name()
+                .map(str::to_owned)
+                .unwrap_or_else(|| format!("meshes[{}]", m.index()))
+        })
         .collect();
     let mut warnings = warnings;
     remove_duplicates(&mut scene, &mut warnings);

@@ -231,7 +231,10 @@ pub fn wall(
             "no node, mesh or material is called '{surface}'"
         )));
     }
-    let tris: Vec<[DVec3; 3]> = named.iter().map(|&i| scene.triangles[i].positions).collect();
+    let tris: Vec<[DVec3; 3]> = named
+        .iter()
+        .map(|&i| scene.triangles[i].positions)
+        .collect();
     let mut normal = DVec3::ZERO;
     let mut centre = DVec3::ZERO;
     let mut area = 0.0;
@@ -239,7 +242,11 @@ pub fn wall(
         let cross = (*b - *a).cross(*c - *a);
         let n = cross.normalize_or_zero();
         // Orient every triangle's normal like the first's, whatever its winding.
-        let n = if normal != DVec3::ZERO && n.dot(normal) < 0.0 { -n } else { n };
+        let n = if normal != DVec3::ZERO && n.dot(normal) < 0.0 {
+            -n
+        } else {
+            n
+        };
         normal += n * cross.length();
         centre += (*a + *b + *c) / 3.0 * cross.length();
         area += cross.length();
@@ -333,8 +340,7 @@ pub fn wall(
     Ok(Grid {
         name: name.into(),
         kind: GridKind::Vertical,
-        origin: (plane_point(0, 0) + n * ((centre - plane_point(0, 0)).dot(n) + offset))
-            .to_array(),
+        origin: (plane_point(0, 0) + n * ((centre - plane_point(0, 0)).dot(n) + offset)).to_array(),
         u: u.to_array(),
         v: [0.0, 1.0, 0.0],
         columns,

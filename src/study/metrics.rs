@@ -53,7 +53,11 @@ pub fn stats(values: &[f64], unit: &'static str, thresholds: &[f64]) -> Stats {
         minimum,
         median,
         maximum,
-        uniformity_min_over_average: if average > 0.0 { minimum / average } else { 0.0 },
+        uniformity_min_over_average: if average > 0.0 {
+            minimum / average
+        } else {
+            0.0
+        },
         diversity_max_over_min: (minimum > 0.0).then(|| maximum / minimum),
         share_at_or_above: thresholds
             .iter()

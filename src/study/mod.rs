@@ -405,9 +405,9 @@ fn case_setup(study: &StudyFile, case: &CaseSpec, path: &Path) -> Result<CaseSet
     // The sun's position, from the time at the site or as stated.
     let position = match &case.time {
         Some(t) => {
-            let site = study
-                .site
-                .ok_or_else(|| invalid("a time needs a \"site\" (latitude, longitude, time_zone)".into()))?;
+            let site = study.site.ok_or_else(|| {
+                invalid("a time needs a \"site\" (latitude, longitude, time_zone)".into())
+            })?;
             let time = LocalTime::parse(t).map_err(invalid)?;
             let p = sun::position(
                 &Site {
@@ -459,7 +459,10 @@ fn case_setup(study: &StudyFile, case: &CaseSpec, path: &Path) -> Result<CaseSet
         SkySpec::CieOvercast {
             horizontal_illuminance,
         } => (
-            Some(Sky::new(SkyModel::CieOvercast, *horizontal_illuminance, ground).map_err(invalid)?),
+            Some(
+                Sky::new(SkyModel::CieOvercast, *horizontal_illuminance, ground)
+                    .map_err(invalid)?,
+            ),
             0.0,
             None,
         ),
@@ -469,7 +472,10 @@ fn case_setup(study: &StudyFile, case: &CaseSpec, path: &Path) -> Result<CaseSet
             direct_normal_illuminance,
             ..
         } => {
-            if !(direct_normal_illuminance.is_finite() && *direct_normal_illuminance >= 0.0 && *direct_normal_illuminance < 150_000.0) {
+            if !(direct_normal_illuminance.is_finite()
+                && *direct_normal_illuminance >= 0.0
+                && *direct_normal_illuminance < 150_000.0)
+            {
                 return Err(invalid(format!(
                     "direct_normal_illuminance {direct_normal_illuminance} lux must be in [0, 150000) (the solar constant is 127500 lux)"
                 )));
@@ -543,7 +549,9 @@ fn case_setup(study: &StudyFile, case: &CaseSpec, path: &Path) -> Result<CaseSet
         sun: sun_state,
         sun_light,
         perez,
-        electric: case.electric_light.unwrap_or(matches!(case.sky, SkySpec::None)),
+        electric: case
+            .electric_light
+            .unwrap_or(matches!(case.sky, SkySpec::None)),
     })
 }
 
@@ -660,7 +668,13 @@ pub fn grids(study: &StudyFile, scene: &Scene, path: &Path) -> Result<Vec<Grid>>
 fn slug(name: &str) -> String {
     let s: String = name
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '_'
+            }
+        })
         .collect();
     let s = s.trim_matches('_').to_string();
     if s.is_empty() {
@@ -738,7 +752,10 @@ pub fn run(
         let place = format!("glazing '{}'", g.material);
         if let Some(t) = g.normal_transmittance {
             if !(t > 0.0 && t < 1.0) {
-                return Err(invalid(&place, format!("normal_transmittance {t} must be in (0, 1)")));
+                return Err(invalid(
+                    &place,
+                    format!("normal_transmittance {t} must be in (0, 1)"),
+                ));
             }
         }
         let ior = g.ior.unwrap_or(1.5);
@@ -754,7 +771,14 @@ pub fn run(
             found = true;
         }
         if !found {
-            return Err(invalid(&place, format!("{} has no material called '{}'", scene_path.display(), g.material)));
+            return Err(invalid(
+                &place,
+                format!(
+                    "{} has no material called '{}'",
+                    scene_path.display(),
+                    g.material
+                ),
+            ));
         }
     }
     let scene = &scene;
@@ -762,7 +786,10 @@ pub fn run(
     let grids = grids(study, scene, path)?;
     let mut point_sets: Vec<(String, Vec<Sensor>)> = Vec::new();
     for p in &study.points {
-        point_sets.push((p.name.clone(), crate::sensors::read(&beside(path, &p.file))?));
+        point_sets.push((
+            p.name.clone(),
+            crate::sensors::read(&beside(path, &p.file))?,
+        ));
     }
     if let Some(museum) = &study.metrics.museum {
         for limit in &museum.limits {
@@ -793,7 +820,10 @@ pub fn run(
         None => match &study.outputs.directory {
             Some(d) => beside(path, d),
             None => {
-                let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "study".into());
+                let stem = path
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| "study".into());
                 beside(path, &format!("{stem}_results"))
             }
         },
@@ -819,11 +849,26 @@ pub fn run(
         let mut settings = BakeSettings::preset(study.quality);
         settings.sky = setup.sky;
         let bake = crate::run(&lit, &settings, &sensors, threads, observer)?;
-        warnings.extend(bake.report.warnings.iter().map(|w| Warning::new(format!("case '{}': {}", case.name, w.place), w.message.clone())));
+        warnings.extend(bake.report.warnings.iter().map(|w| {
+            Warning::new(
+                format!("case '{}': {}", case.name, w.place),
+                w.message.clone(),
+            )
+        }));
         // A daylight factor exists for skies without a sun (CIE overcast, uniform).
         let df_base = match (&case.sky, setup.electric) {
-            (SkySpec::CieOvercast { horizontal_illuminance }, false)
-            | (SkySpec::Uniform { horizontal_illuminance }, false) => Some(*horizontal_illuminance),
+            (
+                SkySpec::CieOvercast {
+                    horizontal_illuminance,
+                },
+                false,
+            )
+            | (
+                SkySpec::Uniform {
+                    horizontal_illuminance,
+                },
+                false,
+            ) => Some(*horizontal_illuminance),
             _ => None,
         };
         let lux: Vec<f64> = bake.readings.iter().map(|r| r.illuminance_lux).collect();
@@ -845,18 +890,34 @@ pub fn run(
                 "spacing_m": [g.spacing_u_m, g.spacing_v_m],
                 "illuminance": metrics::stats(values, "lx", &study.metrics.illuminance_thresholds_lux),
             });
-            let df: Option<Vec<f64>> = df_base.map(|e| values.iter().map(|v| 100.0 * v / e).collect());
+            let df: Option<Vec<f64>> =
+                df_base.map(|e| values.iter().map(|v| 100.0 * v / e).collect());
             if let Some(df) = &df {
-                entry["daylight_factor"] = json!(metrics::stats(df, "%", &study.metrics.daylight_factor_thresholds_percent));
+                entry["daylight_factor"] = json!(metrics::stats(
+                    df,
+                    "%",
+                    &study.metrics.daylight_factor_thresholds_percent
+                ));
             }
             let stem = format!("{}_{}", slug_case, slug(&g.name));
             if study.outputs.csv {
-                out.bytes(format!("{stem}.csv"), crate::sensors::to_csv(&g.sensors, readings, df_base).as_bytes())?;
+                out.bytes(
+                    format!("{stem}.csv"),
+                    crate::sensors::to_csv(&g.sensors, readings, df_base).as_bytes(),
+                )?;
             }
             if study.outputs.pictures {
                 let (values, unit, scale) = match &df {
-                    Some(df) => (df.clone(), "DF %", df_scale.unwrap_or_else(|| plan::auto_scale(df))),
-                    None => (values.to_vec(), "lux", lux_scale.unwrap_or_else(|| plan::auto_scale(values))),
+                    Some(df) => (
+                        df.clone(),
+                        "DF %",
+                        df_scale.unwrap_or_else(|| plan::auto_scale(df)),
+                    ),
+                    None => (
+                        values.to_vec(),
+                        "lux",
+                        lux_scale.unwrap_or_else(|| plan::auto_scale(values)),
+                    ),
                 };
                 let title = format!("{}: {} ({})", case.name, g.name, unit);
                 let picture = plan::picture(g, &values, &scale, unit, &title);
@@ -878,10 +939,17 @@ pub fn run(
             });
             if let Some(e) = df_base {
                 let df: Vec<f64> = values.iter().map(|v| 100.0 * v / e).collect();
-                entry["daylight_factor"] = json!(metrics::stats(&df, "%", &study.metrics.daylight_factor_thresholds_percent));
+                entry["daylight_factor"] = json!(metrics::stats(
+                    &df,
+                    "%",
+                    &study.metrics.daylight_factor_thresholds_percent
+                ));
             }
             if study.outputs.csv {
-                out.bytes(format!("{}_{}.csv", slug_case, slug(name)), crate::sensors::to_csv(s, readings, df_base).as_bytes())?;
+                out.bytes(
+                    format!("{}_{}.csv", slug_case, slug(name)),
+                    crate::sensors::to_csv(s, readings, df_base).as_bytes(),
+                )?;
             }
             point_reports.push(entry);
         }
@@ -902,7 +970,12 @@ pub fn run(
                 for (g, values) in &chosen {
                     checked += values.len();
                     worst = values.iter().cloned().fold(worst, f64::max);
-                    over.extend(metrics::exceedances(&g.name, &g.sensors, values, limit.max_lux));
+                    over.extend(metrics::exceedances(
+                        &g.name,
+                        &g.sensors,
+                        values,
+                        limit.max_lux,
+                    ));
                 }
                 over.sort_by(|a, b| b.ratio.total_cmp(&a.ratio));
                 museum.push(json!({
@@ -939,7 +1012,12 @@ pub fn run(
             .collect();
         if study.outputs.baked_gltf {
             let (colors, exposure) = crate::bake::display_colors(&bake.baked);
-            let mut extras = crate::export::extras(&scene_path.display().to_string(), &settings, &bake, exposure);
+            let mut extras = crate::export::extras(
+                &scene_path.display().to_string(),
+                &settings,
+                &bake,
+                exposure,
+            );
             extras["lambert"]["study_case"] = json!(case.name);
             if let Some(e) = df_base {
                 extras["lambert"]["daylight_factor_percent_per_lux"] = json!(100.0 / e);
@@ -991,7 +1069,10 @@ pub fn run(
         "warnings": warnings,
         "total_seconds": start.elapsed().as_secs_f64(),
     });
-    out.bytes("report.json".into(), &serde_json::to_vec_pretty(&report).unwrap_or_default())?;
+    out.bytes(
+        "report.json".into(),
+        &serde_json::to_vec_pretty(&report).unwrap_or_default(),
+    )?;
     Ok(StudyOutcome {
         report,
         directory,

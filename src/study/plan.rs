@@ -63,7 +63,8 @@ pub fn picture(grid: &Grid, values: &[f64], scale: &Scale, unit: &str, title: &s
             let width = 6 * label.len() as u32;
             if cell >= width + 4 && cell >= 12 {
                 let c = palette(scale.position(values[k]));
-                let dark = 0.2126 * c[0] as f64 + 0.7152 * c[1] as f64 + 0.0722 * c[2] as f64 > 110.0;
+                let dark =
+                    0.2126 * c[0] as f64 + 0.7152 * c[1] as f64 + 0.0722 * c[2] as f64 > 110.0;
                 let ink = if dark { [0, 0, 0] } else { [255, 255, 255] };
                 img.text(x0 + (cell - width) / 2 + 1, y0 + cell / 2 - 3, &label, ink);
             }

@@ -161,14 +161,50 @@ pub fn roof_opening_room(glass: Option<Material>) -> Scene {
     let black = b.material(material("black", 0.0, 0.0, false));
     let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
     // Floor and walls, inward.
-    b.quad(p(0.0, 0.0, 0.0), p(0.0, 0.0, 4.0), p(4.0, 0.0, 4.0), p(4.0, 0.0, 0.0), black);
-    b.quad(p(0.0, 0.0, 0.0), p(0.0, 3.0, 0.0), p(0.0, 3.0, 4.0), p(0.0, 0.0, 4.0), black);
-    b.quad(p(4.0, 0.0, 0.0), p(4.0, 0.0, 4.0), p(4.0, 3.0, 4.0), p(4.0, 3.0, 0.0), black);
-    b.quad(p(0.0, 0.0, 0.0), p(4.0, 0.0, 0.0), p(4.0, 3.0, 0.0), p(0.0, 3.0, 0.0), black);
-    b.quad(p(0.0, 0.0, 4.0), p(0.0, 3.0, 4.0), p(4.0, 3.0, 4.0), p(4.0, 0.0, 4.0), black);
+    b.quad(
+        p(0.0, 0.0, 0.0),
+        p(0.0, 0.0, 4.0),
+        p(4.0, 0.0, 4.0),
+        p(4.0, 0.0, 0.0),
+        black,
+    );
+    b.quad(
+        p(0.0, 0.0, 0.0),
+        p(0.0, 3.0, 0.0),
+        p(0.0, 3.0, 4.0),
+        p(0.0, 0.0, 4.0),
+        black,
+    );
+    b.quad(
+        p(4.0, 0.0, 0.0),
+        p(4.0, 0.0, 4.0),
+        p(4.0, 3.0, 4.0),
+        p(4.0, 3.0, 0.0),
+        black,
+    );
+    b.quad(
+        p(0.0, 0.0, 0.0),
+        p(4.0, 0.0, 0.0),
+        p(4.0, 3.0, 0.0),
+        p(0.0, 3.0, 0.0),
+        black,
+    );
+    b.quad(
+        p(0.0, 0.0, 4.0),
+        p(0.0, 3.0, 4.0),
+        p(4.0, 3.0, 4.0),
+        p(4.0, 0.0, 4.0),
+        black,
+    );
     // The roof around the opening [1.5, 2.5]^2, facing down.
     let roof = |b: &mut Builder, x0: f64, z0: f64, x1: f64, z1: f64, m| {
-        b.quad(p(x0, 3.0, z0), p(x1, 3.0, z0), p(x1, 3.0, z1), p(x0, 3.0, z1), m)
+        b.quad(
+            p(x0, 3.0, z0),
+            p(x1, 3.0, z0),
+            p(x1, 3.0, z1),
+            p(x0, 3.0, z1),
+            m,
+        )
     };
     roof(&mut b, 0.0, 0.0, 4.0, 1.5, black);
     roof(&mut b, 0.0, 2.5, 4.0, 4.0, black);
@@ -180,8 +216,6 @@ pub fn roof_opening_room(glass: Option<Material>) -> Scene {
     }
     b.build()
 }
-
-
 
 /// Run the `lambert` command from the project's root.
 pub fn lambert(args: &[&str]) -> std::process::Output {
