@@ -102,6 +102,73 @@ fn perpendicular_unit_squares_with_a_common_edge() {
     assert!(rel(f, 0.200044) < 0.01, "F = {f}");
 }
 
+/// Howell C-14: from a w x l rectangle to an h x l rectangle perpendicular to it along their
+/// common edge of length l; H = h / l, W = w / l.
+fn perpendicular_rectangles(h: f64, w: f64, l: f64) -> f64 {
+    let (hh, ww) = (h / l, w / l);
+    let (h2, w2) = (hh * hh, ww * ww);
+    let s = (h2 + w2).sqrt();
+    let log = ((1.0 + w2) * (1.0 + h2) / (1.0 + w2 + h2)).ln()
+        + w2 * (w2 * (1.0 + w2 + h2) / ((1.0 + w2) * (w2 + h2))).ln()
+        + h2 * (h2 * (1.0 + h2 + w2) / ((1.0 + h2) * (h2 + w2))).ln();
+    (ww * (1.0 / ww).atan() + hh * (1.0 / hh).atan() - s * (1.0 / s).atan() + 0.25 * log)
+        / (PI * ww)
+}
+
+#[test]
+fn perpendicular_rectangles_of_different_sizes() {
+    // Howell C-14 with h = 3, w = 4, l = 4: F = 0.179317 (and 0.200044 for unit squares).
+    assert!(rel(perpendicular_rectangles(3.0, 4.0, 4.0), 0.179317) < 1e-5);
+    assert!(rel(perpendicular_rectangles(1.0, 1.0, 1.0), 0.200044) < 1e-5);
+    // The floor w x l (x in [0, l], z in [0, w]) to the wall h x l standing on its edge z = 0.
+    let (h, w, l) = (3.0, 4.0, 4.0);
+    let floor = [
+        DVec3::new(0.0, 0.0, 0.0),
+        DVec3::new(0.0, 0.0, w),
+        DVec3::new(l, 0.0, w),
+        DVec3::new(l, 0.0, 0.0),
+    ];
+    let wall = [
+        DVec3::new(0.0, 0.0, 0.0),
+        DVec3::new(l, 0.0, 0.0),
+        DVec3::new(l, h, 0.0),
+        DVec3::new(0.0, h, 0.0),
+    ];
+    let f = polygon_to_polygon(floor, DVec3::Y, &wall, DVec3::Z, 4);
+    assert!(rel(f, 0.179317) < 0.01, "F = {f}");
+}
+
+#[test]
+fn coaxial_parallel_disks() {
+    // Howell C-41: disks of radii r1 = r2 at distance h = r: F = (X - sqrt(X^2 - 4)) / 2 with
+    // X = 1 + (1 + R2^2) / R1^2 = 3, so F = (3 - sqrt 5) / 2 = 0.381966. The disks as 720-gons
+    // (to 1e-5), the receiver as a fan of triangles, each integrated by `area_to_polygon`.
+    let n = 720;
+    let ring = |z: f64, reverse: bool| {
+        let mut v: Vec<DVec3> = (0..n)
+            .map(|k| {
+                let phi = 2.0 * PI * k as f64 / n as f64;
+                DVec3::new(phi.cos(), phi.sin(), z)
+            })
+            .collect();
+        if reverse {
+            v.reverse();
+        }
+        v
+    };
+    let (receiver, source) = (ring(0.0, false), ring(1.0, true));
+    let mut total_area = 0.0;
+    let mut sum = 0.0;
+    for k in 0..n {
+        let t = [DVec3::ZERO, receiver[k], receiver[(k + 1) % n]];
+        let a = lambert::math::triangle_area(t[0], t[1], t[2]);
+        total_area += a;
+        sum += a * area_to_polygon(&t, DVec3::Z, &source, -DVec3::Z, 2);
+    }
+    let f = sum / total_area;
+    assert!(rel(f, (3.0 - 5f64.sqrt()) / 2.0) < 0.01, "F = {f}");
+}
+
 #[test]
 fn differential_area_under_a_parallel_rectangle() {
     // Howell B-3: dA at the normal through a corner of an a x b rectangle at height c:
