@@ -838,7 +838,12 @@ pub fn run(
     };
 
     let mut case_reports = Vec::new();
-    for (case, setup) in study.cases.iter().zip(&setups) {
+    for (k, (case, setup)) in study.cases.iter().zip(&setups).enumerate() {
+        observer.begin(
+            &format!("case {}/{}: {}", k + 1, study.cases.len(), case.name),
+            0,
+        );
+        observer.end();
         let lit = case_scene(scene, setup);
         if setup.sky.is_none() && !lit.has_light() {
             return Err(invalid(
@@ -920,7 +925,7 @@ pub fn run(
                     ),
                 };
                 let title = format!("{}: {} ({})", case.name, g.name, unit);
-                let picture = plan::picture(g, &values, &scale, unit, &title);
+                let picture = plan::picture(g, &values, &scale, unit, &title, study.north_deg);
                 let p = out.path(format!("{stem}.png"));
                 picture.write_png(&p)?;
                 entry["picture"] = json!(p.display().to_string());

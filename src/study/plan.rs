@@ -6,8 +6,15 @@ use crate::render::image::{false_color, palette, Pixels, Scale};
 
 /// Picture of `values` (one per sensor of `grid`) on `scale`, titled `title`, with a line of
 /// statistics under the title. Row 0 of the grid is at the bottom (its `v` points up the
-/// picture).
-pub fn picture(grid: &Grid, values: &[f64], scale: &Scale, unit: &str, title: &str) -> Pixels {
+/// picture). Plans get a north arrow: true north is `north_deg` clockwise from up (model -Z).
+pub fn picture(
+    grid: &Grid,
+    values: &[f64],
+    scale: &Scale,
+    unit: &str,
+    title: &str,
+    north_deg: f64,
+) -> Pixels {
     let longest = grid.columns.max(grid.rows).max(1) as u32;
     let cell = (720 / longest).clamp(6, 64);
     let header = 30u32;
@@ -27,7 +34,8 @@ pub fn picture(grid: &Grid, values: &[f64], scale: &Scale, unit: &str, title: &s
         short(max),
         if mean > 0.0 { min / mean } else { 0.0 }
     );
-    let text_width = 6 * title.len().max(stats.len()) as u32 + 6;
+    // Room for the north arrow at the header's right end.
+    let text_width = 6 * title.len().max(stats.len()) as u32 + 36;
     let (w, body) = (grid.columns as u32 * cell, grid.rows as u32 * cell);
     let h = (header + body).max(140);
     // The legend sits right of `w`, its unit at the top: the text must fit left of it.
@@ -70,9 +78,53 @@ pub fn picture(grid: &Grid, values: &[f64], scale: &Scale, unit: &str, title: &s
             }
         }
     }
+    if grid.kind == GridKind::Horizontal {
+        north_arrow(&mut img, w.saturating_sub(15), 15, north_deg);
+    }
     img.text(3, 4, &title, [255, 255, 255]);
     img.text(3, 16, &stats, [200, 200, 200]);
     img
+}
+
+/// An arrow through `(cx, cy)` toward true north, `north_deg` clockwise from up, with an N at
+/// its tail, in white on a black disk.
+fn north_arrow(img: &mut Pixels, cx: u32, cy: u32, north_deg: f64) {
+    let (cx, cy) = (cx as f64, cy as f64);
+    for y in -14i32..=14 {
+        for x in -14i32..=14 {
+            if x * x + y * y <= 14 * 14 {
+                img.set((cx + x as f64) as u32, (cy + y as f64) as u32, [0, 0, 0]);
+            }
+        }
+    }
+    let a = north_deg.to_radians();
+    let (dx, dy) = (a.sin(), -a.cos());
+    for k in 0..=80 {
+        let t = k as f64 / 80.0 * 10.0 - 4.0;
+        img.set(
+            (cx + dx * t).round() as u32,
+            (cy + dy * t).round() as u32,
+            [255, 255, 255],
+        );
+        // The head: two short strokes back from the tip.
+        if k > 56 {
+            let back = 6.0 - t;
+            for side in [-1.0, 1.0] {
+                let (px, py) = (-dy * side, dx * side);
+                img.set(
+                    (cx + dx * (6.0 - back * 2.0) + px * back).round() as u32,
+                    (cy + dy * (6.0 - back * 2.0) + py * back).round() as u32,
+                    [255, 255, 255],
+                );
+            }
+        }
+    }
+    img.text(
+        (cx - dx * 8.0 - 2.0).round().max(0.0) as u32,
+        (cy - dy * 8.0 - 3.0).round().max(0.0) as u32,
+        "N",
+        [255, 255, 255],
+    );
 }
 
 /// A value in at most 4 characters.
