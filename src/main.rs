@@ -303,6 +303,12 @@ impl Observer for Bars {
             b.finish_and_clear();
         }
     }
+
+    fn note(&self, text: &str) {
+        if !self.quiet {
+            eprintln!("{text}");
+        }
+    }
 }
 
 fn main() {

@@ -161,6 +161,8 @@ pub trait Observer: Sync {
     fn advance(&self, _done: u64) {}
     /// The current stage is finished.
     fn end(&self) {}
+    /// A line worth keeping on screen (which of several runs this is).
+    fn note(&self, _text: &str) {}
 }
 
 /// An observer that shows nothing.

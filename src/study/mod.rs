@@ -839,11 +839,12 @@ pub fn run(
 
     let mut case_reports = Vec::new();
     for (k, (case, setup)) in study.cases.iter().zip(&setups).enumerate() {
-        observer.begin(
-            &format!("case {}/{}: {}", k + 1, study.cases.len(), case.name),
-            0,
-        );
-        observer.end();
+        observer.note(&format!(
+            "case {}/{}: {}",
+            k + 1,
+            study.cases.len(),
+            case.name
+        ));
         let lit = case_scene(scene, setup);
         if setup.sky.is_none() && !lit.has_light() {
             return Err(invalid(
