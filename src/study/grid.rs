@@ -23,6 +23,34 @@ fn invalid_grid<'a>(file: &'a Path, name: &'a str) -> impl Fn(String) -> Error +
     }
 }
 
+/// The triangles of the node, mesh or material `surface`, or an error listing the names there
+/// are (so that a typo is found at once).
+fn named_triangles(
+    scene: &Scene,
+    surface: &str,
+    invalid: &impl Fn(String) -> Error,
+) -> Result<Vec<usize>> {
+    let named = scene.triangles_named(surface);
+    if !named.is_empty() {
+        return Ok(named);
+    }
+    let mut names: Vec<&str> = scene
+        .node_names
+        .iter()
+        .chain(&scene.mesh_names)
+        .map(String::as_str)
+        .chain(scene.materials.iter().map(|m| m.name.as_str()))
+        .collect();
+    names.sort_unstable();
+    names.dedup();
+    let shown = names.len().min(24);
+    Err(invalid(format!(
+        "no node, mesh or material is called '{surface}' (there are: {}{})",
+        names[..shown].join(", "),
+        if names.len() > shown { ", ..." } else { "" }
+    )))
+}
+
 /// Horizontal (work plane, facing up) or vertical (wall, facing into the room).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -90,12 +118,7 @@ pub fn horizontal(
     // The floor as triangles projected on x-z, each with its plane for the floor height.
     let floor: Vec<[DVec3; 3]> = match area {
         Area::Surface(surface) => {
-            let named = scene.triangles_named(surface);
-            if named.is_empty() {
-                return Err(invalid(format!(
-                    "no node, mesh or material is called '{surface}'"
-                )));
-            }
+            let named = named_triangles(scene, surface, &invalid)?;
             let up: Vec<[DVec3; 3]> = named
                 .iter()
                 .map(|&i| scene.triangles[i].positions)
@@ -225,12 +248,7 @@ pub fn wall(
     file: &Path,
 ) -> Result<Grid> {
     let invalid = invalid_grid(file, name);
-    let named = scene.triangles_named(surface);
-    if named.is_empty() {
-        return Err(invalid(format!(
-            "no node, mesh or material is called '{surface}'"
-        )));
-    }
+    let named = named_triangles(scene, surface, &invalid)?;
     let tris: Vec<[DVec3; 3]> = named
         .iter()
         .map(|&i| scene.triangles[i].positions)
