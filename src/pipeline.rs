@@ -180,6 +180,9 @@ pub struct Bake {
     pub direct_illuminance: Vec<Rgb>,
     /// Element-average inter-reflected illuminance, lux per channel.
     pub indirect_illuminance: Vec<Rgb>,
+    /// Element-average cosine-weighted share of the hemisphere that sees the sky (through
+    /// openings or glazing); all 0 without a sky. Near 1: an outside face.
+    pub sky_view: Vec<f32>,
     pub form_factors: FormFactors,
     pub solution: Solution,
     pub baked: Baked,
@@ -369,6 +372,15 @@ pub fn run(
         .iter()
         .map(|s| weighted(&s.map(|d| d.sky + d.beam)))
         .collect();
+    let sky_view: Vec<f32> = full_samples
+        .iter()
+        .map(|s| {
+            s.iter()
+                .zip(SEVEN_POINT_WEIGHTS)
+                .map(|(d, w)| d.sky_view * w)
+                .sum::<f64>() as f32
+        })
+        .collect();
     drop(full_samples);
     let n = mesh.elements.len();
 
@@ -544,6 +556,7 @@ pub fn run(
         direct_samples,
         direct_illuminance,
         indirect_illuminance,
+        sky_view,
         form_factors,
         solution,
         baked,

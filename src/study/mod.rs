@@ -997,25 +997,10 @@ pub fn run(
                 }));
             }
         }
-        // Every surface has a value: area-weighted summaries per material from the bake.
-        let surfaces: Vec<Value> = bake
-            .report
-            .illuminance_by_material
-            .iter()
-            .map(|m| {
-                let mut v = json!({
-                    "material": m.material,
-                    "area_m2": m.summary.area_m2,
-                    "mean_lux": m.summary.mean_lux,
-                    "min_lux": m.summary.min_lux,
-                    "max_lux": m.summary.max_lux,
-                });
-                if let Some(e) = df_base {
-                    v["mean_daylight_factor_percent"] = json!(100.0 * m.summary.mean_lux / e);
-                }
-                v
-            })
-            .collect();
+        // Every surface has a value: area-weighted summaries per material from the solved
+        // elements, inside faces apart from outside ones (those that see the open sky over
+        // more than half of their hemisphere: the outer skin of double-sided walls and roofs).
+        let surfaces = surface_summaries(&lit, &bake, df_base);
         if study.outputs.baked_gltf {
             let (colors, exposure) = crate::bake::display_colors(&bake.baked);
             let mut extras = crate::export::extras(
@@ -1085,6 +1070,53 @@ pub fn run(
         files: out.files,
         warnings,
     })
+}
+
+/// Per material and side (inside, outside), the area, mean, minimum and maximum of the
+/// element-average illuminance (and the mean daylight factor against `df_base`).
+fn surface_summaries(scene: &Scene, bake: &crate::Bake, df_base: Option<f64>) -> Vec<Value> {
+    #[derive(Default)]
+    struct Acc {
+        area: f64,
+        integral: f64,
+        min: f64,
+        max: f64,
+    }
+    let mut acc: std::collections::BTreeMap<(String, bool), Acc> = Default::default();
+    for (i, e) in bake.mesh.elements.iter().enumerate() {
+        let t = bake.mesh.faces[e.face as usize].triangle as usize;
+        let material = scene.materials[scene.triangles[t].material.0 as usize]
+            .name
+            .clone();
+        let outside = bake.sky_view.get(i).is_some_and(|&v| v > 0.5);
+        let lux = crate::math::luminance(bake.direct_illuminance[i] + bake.indirect_illuminance[i]);
+        let a = acc.entry((material, outside)).or_insert(Acc {
+            min: f64::INFINITY,
+            max: f64::NEG_INFINITY,
+            ..Default::default()
+        });
+        a.area += e.area_m2;
+        a.integral += e.area_m2 * lux;
+        a.min = a.min.min(lux);
+        a.max = a.max.max(lux);
+    }
+    acc.into_iter()
+        .map(|((material, outside), a)| {
+            let mean = a.integral / a.area.max(f64::MIN_POSITIVE);
+            let mut v = json!({
+                "material": material,
+                "side": if outside { "outside" } else { "inside" },
+                "area_m2": a.area,
+                "mean_lux": mean,
+                "min_lux": a.min,
+                "max_lux": a.max,
+            });
+            if let Some(e) = df_base {
+                v["mean_daylight_factor_percent"] = json!(100.0 * mean / e);
+            }
+            v
+        })
+        .collect()
 }
 
 /// The output directory and what has been written into it.
