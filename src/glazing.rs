@@ -63,6 +63,31 @@ impl Glazing {
     pub fn normal(&self) -> f64 {
         self.transmittance(1.0)
     }
+
+    /// Share of diffuse (cosine-distributed) light that the pane passes:
+    /// `2 int_0^1 tau(mu) mu d mu`.
+    pub fn diffuse_transmittance(&self) -> f64 {
+        hemispherical(|mu| self.transmittance(mu))
+    }
+
+    /// Share of diffuse light the pane reflects, from the Fresnel equations of the clear pane
+    /// (`factor` of it: the transmissive share of the material).
+    pub fn diffuse_reflectance(&self) -> f64 {
+        self.factor.clamp(0.0, 1.0) * hemispherical(|mu| 1.0 - pane_transmittance(mu, self.ior))
+    }
+}
+
+/// `2 int_0^1 f(mu) mu d mu` by the midpoint rule: the cosine-weighted hemispherical mean.
+fn hemispherical(f: impl Fn(f64) -> f64) -> f64 {
+    let steps = 512;
+    (0..steps)
+        .map(|k| {
+            let mu = (k as f64 + 0.5) / steps as f64;
+            f(mu) * mu
+        })
+        .sum::<f64>()
+        * 2.0
+        / steps as f64
 }
 
 #[cfg(test)]
@@ -102,5 +127,16 @@ mod tests {
             normal_transmittance: Some(0.7),
         };
         assert!((stated.normal() - 0.7).abs() < 1e-12);
+        // Diffuse light: a clear pane of index 1.5 reflects about 15% of it (Fresnel, both
+        // faces and their inter-reflections), and without absorption passes the rest.
+        let clear = Glazing {
+            factor: 1.0,
+            ior: 1.5,
+            normal_transmittance: None,
+        };
+        let (t, r) = (clear.diffuse_transmittance(), clear.diffuse_reflectance());
+        assert!((t + r - 1.0).abs() < 1e-9, "{t} + {r}");
+        assert!(r > 0.1 && r < 0.2, "{r}");
+        assert!(stated.diffuse_transmittance() < 0.7);
     }
 }

@@ -420,6 +420,11 @@ fn element_material(
         clamp_reflectance(reflectance.y),
         clamp_reflectance(reflectance.z),
     );
+    // Glazing returns the Fresnel reflection of the light that reaches it, as diffuse light
+    // (its transmitted share leaves the scene; see glazing.rs and the energy balance).
+    if material.transmission > 0.0 {
+        reflectance += Rgb::splat(material_glazing(material).diffuse_reflectance());
+    }
     let mut emission = material.emission;
     if let Some(t) = average(material.emission_texture) {
         emission *= t;
@@ -432,5 +437,14 @@ fn clamp_reflectance(r: f64) -> f64 {
         crate::scene::gltf::MAX_REFLECTANCE
     } else {
         r.max(0.0)
+    }
+}
+
+/// The glazing a transmissive material describes.
+pub fn material_glazing(material: &Material) -> crate::glazing::Glazing {
+    crate::glazing::Glazing {
+        factor: material.transmission,
+        ior: material.ior,
+        normal_transmittance: material.normal_transmittance,
     }
 }

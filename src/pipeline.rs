@@ -300,7 +300,8 @@ pub fn run(
         let mut floor = 0.0;
         let mut pass = 0;
         loop {
-            let full = evaluate_direct(&mesh, &visibility, &direct, &mut cache, &mut direct_rays, &mut covered_points);
+            let glazing_face = glazing_faces(scene, &mesh);
+            let full = evaluate_direct(&mesh, &visibility, &direct, &glazing_face, &mut cache, &mut direct_rays, &mut covered_points);
             let samples: Vec<[Rgb; 7]> = full.iter().map(|s| s.map(|d| d.total())).collect();
             if pass == 0 {
                 let area: f64 = mesh.total_area_m2();
@@ -364,7 +365,10 @@ pub fn run(
     // Element averages: the closed-form unshadowed average times the shadowed share the 7
     // samples see. Exact wherever nothing casts a shadow, whatever the element's size.
     let direct_illuminance: Vec<Rgb> = timer.stage("direct light: element averages", 0, || {
-        (direct_averages(&mesh, &direct, &full_samples), 0)
+        (
+            direct_averages(&mesh, &direct, &full_samples, &glazing_faces(scene, &mesh)),
+            0,
+        )
     });
     // Light from outside (sky, ground, sun) on each element, from the same samples as the
     // elements' averages: the scene's intake of it is what the energy balance counts as emitted.
@@ -454,7 +458,12 @@ pub fn run(
             &external,
             &|e: &crate::mesh::Element| {
                 let t = scene.triangles[mesh.faces[e.face as usize].triangle as usize].material;
-                scene.materials[t.0 as usize].transmission.clamp(0.0, 1.0)
+                let m = &scene.materials[t.0 as usize];
+                if m.transmission > 0.0 {
+                    crate::mesh::material_glazing(m).diffuse_transmittance()
+                } else {
+                    0.0
+                }
             },
         )
     });
@@ -565,6 +574,17 @@ pub fn run(
     })
 }
 
+/// Per face of `mesh`, whether its material is glazing.
+fn glazing_faces(scene: &Scene, mesh: &Mesh) -> Vec<bool> {
+    mesh.faces
+        .iter()
+        .map(|f| {
+            scene.materials[scene.triangles[f.triangle as usize].material.0 as usize].transmission
+                > 0.0
+        })
+        .collect()
+}
+
 /// Per scene triangle, its pane (unit normal and glazing) if its material transmits.
 pub fn glazing(scene: &Scene) -> Vec<Option<(DVec3, crate::glazing::Glazing)>> {
     scene
@@ -578,11 +598,7 @@ pub fn glazing(scene: &Scene) -> Vec<Option<(DVec3, crate::glazing::Glazing)>> {
             let [a, b, c] = t.positions;
             Some((
                 (b - a).cross(c - a).normalize_or_zero(),
-                crate::glazing::Glazing {
-                    factor: m.transmission,
-                    ior: m.ior,
-                    normal_transmittance: m.normal_transmittance,
-                },
+                crate::mesh::material_glazing(m),
             ))
         })
         .collect()
@@ -604,6 +620,7 @@ fn direct_averages(
     mesh: &Mesh,
     direct: &DirectLight,
     full_samples: &[[DirectSample; 7]],
+    glazing_face: &[bool],
 ) -> Vec<Rgb> {
     (0..mesh.elements.len())
         .into_par_iter()
@@ -613,7 +630,9 @@ fn direct_averages(
             let unoccluded = luminance(weighted(&full_samples[i].map(|s| s.unoccluded)));
             // The sky has no closed form through openings: its 7-point average stands.
             let sky = weighted(&full_samples[i].map(|s| s.sky));
-            if unoccluded <= 0.0 {
+            // Panes keep only the light of inside sources (see `evaluate_direct`): their
+            // 7-point average, without the closed form, which would count the sun again.
+            if unoccluded <= 0.0 || glazing_face[e.face as usize] {
                 return occluded + sky;
             }
             direct.unoccluded_average(&e.corners, e.normal) * (luminance(occluded) / unoccluded)
@@ -637,6 +656,7 @@ fn evaluate_direct(
     mesh: &Mesh,
     vis: &Visibility,
     direct: &DirectLight,
+    glazing_face: &[bool],
     cache: &mut HashMap<(u32, [i64; 3]), DirectSample>,
     rays: &mut u64,
     covered_points: &mut u64,
@@ -684,7 +704,17 @@ fn evaluate_direct(
                     }
                 }
             }
-            let (sample, r) = direct.sample(vis, p, n, hash);
+            let (mut sample, r) = direct.sample(vis, p, n, hash);
+            if glazing_face[face as usize] {
+                // Outside light at a pane is what the pane passes (counted where it lands
+                // inside) or sends back outside: none of it stays in the scene here.
+                sample.occluded -= sample.beam;
+                sample.unoccluded = sample.occluded;
+                sample.beam = Rgb::ZERO;
+                sample.sky = Rgb::ZERO;
+                sample.sky_view = 0.0;
+                sample.sky_variance = 0.0;
+            }
             (sample, r + 1, false)
         })
         .collect();

@@ -341,7 +341,7 @@ impl<'a> Importer<'a> {
                 reflectance *= 1.0 - transmission.min(1.0);
                 self.warn(
                     &place,
-                    format!("KHR_materials_transmission {transmission}: glazing; direct light, sky and sun pass it with Fresnel pane transmittance, inter-reflected light that reaches it is lost (not carried through)"),
+                    format!("KHR_materials_transmission {transmission}: glazing; direct light, sky and sun pass it with the Fresnel transmittance of a pane; of inter-reflected light it returns the Fresnel share (about 15% at index 1.5) diffusely and lets the rest out"),
                 );
             }
             if reflectance.max_element() >= 1.0 {
