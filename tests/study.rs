@@ -12,6 +12,16 @@ use lambert::sensors::{gather, Sensor};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
+/// Run `lambert study ARGS --quality draft --out OUT -q`, expect success, read its report.
+fn study_report(args: &[&str], out: &Path) -> Value {
+    let mut all = vec!["study"];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&["--quality", "draft", "--out", out.to_str().unwrap(), "-q"]);
+    let o = lambert(&all);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap()
+}
+
 /// Column `name` of a CSV written by Lambert.
 fn csv_column(path: &Path, name: &str) -> Vec<f64> {
     let text = std::fs::read_to_string(path).unwrap();
@@ -26,18 +36,7 @@ fn csv_column(path: &Path, name: &str) -> Vec<f64> {
 #[test]
 fn documented_example_study_runs_and_its_numbers_agree() {
     let out = temp_dir("example");
-    let o = lambert(&[
-        "study",
-        "docs/study_example.json",
-        "--quality",
-        "draft",
-        "--out",
-        out.to_str().unwrap(),
-        "-q",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let report: Value =
-        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let report = study_report(&["docs/study_example.json"], &out);
     let cases = report["cases"].as_array().unwrap();
     assert_eq!(cases.len(), 4);
     for case in cases {
@@ -280,21 +279,15 @@ fn bad_study_files_are_refused_with_the_place_named() {
 fn a_daylight_factor_study_from_flags_alone() {
     // No study file: --scene and --sky make one daylight-factor case over a default work plane.
     let out = temp_dir("flags");
-    let o = lambert(&[
-        "study",
-        "--scene",
-        "models/side_office.gltf",
-        "--sky",
-        "cie-overcast",
-        "--quality",
-        "draft",
-        "--out",
-        out.to_str().unwrap(),
-        "-q",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let report: Value =
-        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let report = study_report(
+        &[
+            "--scene",
+            "models/side_office.gltf",
+            "--sky",
+            "cie-overcast",
+        ],
+        &out,
+    );
     let grid = &report["cases"][0]["grids"][0];
     assert_eq!(grid["name"], "work plane");
     // Near the window the daylight factor is high, at the back wall low: a side-lit room.
