@@ -135,10 +135,6 @@ impl DirectLight {
         self
     }
 
-    pub fn portal_count(&self) -> usize {
-        self.portals.len()
-    }
-
     /// Gather the emissive faces of `mesh` (emission averaged over each face's elements) and
     /// the punctual lights.
     pub fn new(mesh: &Mesh, lights: &[Light], settings: DirectSettings) -> DirectLight {
@@ -173,24 +169,6 @@ impl DirectLight {
             direct.build(0, direct.emitters.len() as u32);
         }
         direct
-    }
-
-    /// Only the given punctual lights, no emissive patches.
-    pub fn lights_only(lights: &[Light], settings: DirectSettings) -> DirectLight {
-        DirectLight {
-            lights: lights.to_vec(),
-            emitters: Vec::new(),
-            order: Vec::new(),
-            nodes: Vec::new(),
-            settings,
-            sky: None,
-            portals: Vec::new(),
-            portal_of: Default::default(),
-        }
-    }
-
-    pub fn settings(&self) -> DirectSettings {
-        self.settings
     }
 
     /// The same sources with `emitter_rays` shadow rays per near emissive patch: sensors are

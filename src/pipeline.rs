@@ -235,7 +235,8 @@ pub fn run(
     let mut visibility = timer.stage("visibility: build Embree scene", 0, || {
         (Visibility::new(&triangles, diagonal, threads), 0)
     })?;
-    visibility.set_glazing(glazing(scene));
+    let panes = glazing(scene);
+    visibility.set_glazing(panes.clone());
     if !visibility.has_glazing() {
         skipped.push(
             "glazing: no transmissive material, shadow rays are plain occlusion tests".into(),
@@ -264,19 +265,18 @@ pub fn run(
 
     let mut direct = DirectLight::new(&mesh, &scene.lights, settings.direct).with_sky(settings.sky);
     if settings.sky.is_some() && visibility.has_glazing() {
-        let portals: Vec<crate::direct::Portal> = scene
-            .triangles
+        let portals: Vec<crate::direct::Portal> = panes
             .iter()
             .enumerate()
-            .filter(|(_, t)| scene.materials[t.material.0 as usize].transmission > 0.0)
-            .map(|(i, t)| {
-                let [a, b, c] = t.positions;
-                crate::direct::Portal {
-                    corners: t.positions,
-                    normal: (b - a).cross(c - a).normalize_or_zero(),
+            .filter_map(|(i, pane)| {
+                let (normal, _) = pane.as_ref()?;
+                let [a, b, c] = triangles[i];
+                Some(crate::direct::Portal {
+                    corners: triangles[i],
+                    normal: *normal,
                     area_m2: 0.5 * (b - a).cross(c - a).length(),
                     triangle: i as u32,
-                }
+                })
             })
             .collect();
         if portals.len() <= crate::direct::MAX_PORTALS {
@@ -296,11 +296,12 @@ pub fn run(
     let mut direct_rays = 0u64;
     let mut covered_points = 0u64;
     let mut noise_limited = 0usize;
+    // Faces (patches) do not change with refinement, only their elements.
+    let glazing_face = glazing_faces(scene, &mesh);
     let (direct_samples, full_samples) = timer.stage("direct light and adaptive refinement", 0, || {
         let mut floor = 0.0;
         let mut pass = 0;
         loop {
-            let glazing_face = glazing_faces(scene, &mesh);
             let full = evaluate_direct(&mesh, &visibility, &direct, &glazing_face, &mut cache, &mut direct_rays, &mut covered_points);
             let samples: Vec<[Rgb; 7]> = full.iter().map(|s| s.map(|d| d.total())).collect();
             if pass == 0 {

@@ -36,7 +36,8 @@ pub struct Counts {
 /// Where the light went, in lumen (photometric `Y` of each RGB flux).
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct EnergyBalance {
-    /// Emissive patches and point/spot lights, plus what the scene intercepts of directional light.
+    /// Emissive patches and point/spot lights, plus what the scene takes in of outside light
+    /// (sky, ground, sun and glTF directional lights) where it lands.
     pub emitted_lm: f64,
     /// Direct light that arrived on lit faces.
     pub direct_received_lm: f64,

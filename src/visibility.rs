@@ -184,16 +184,17 @@ impl Visibility {
     /// True when something blocks the open segment from `from` to `to` (both on or near
     /// surfaces: both ends are shortened by the offset so the end surfaces do not count).
     pub fn occluded(&self, from: DVec3, to: DVec3) -> bool {
+        self.open_segment(from, to)
+            .is_some_and(|(d, length)| self.occluded_ray(from, d, length))
+    }
+
+    /// Unit direction and length of the segment `from`-`to` shortened at both ends by the
+    /// offset, or `None` when nothing of it is left.
+    fn open_segment(&self, from: DVec3, to: DVec3) -> Option<(DVec3, f64)> {
         let d = to - from;
         let length = d.length();
-        if length <= 0.0 {
-            return false;
-        }
         let shorten = self.epsilon_at(to) + self.epsilon_at(from);
-        if length <= shorten {
-            return false;
-        }
-        self.occluded_ray(from, d / length, length - shorten)
+        (length > shorten).then(|| (d / length, length - shorten))
     }
 
     /// True when something lies along unit `direction` from `origin` within `max_distance`
@@ -219,63 +220,45 @@ impl Visibility {
     /// opaque is, and the product of the panes' transmittances at their angles of incidence
     /// when only glazing is.
     pub fn transmittance_ray(&self, origin: DVec3, direction: DVec3, max_distance: f64) -> f64 {
-        if self.panes.is_empty() {
-            return if self.occluded_ray(origin, direction, max_distance) {
-                0.0
-            } else {
-                1.0
-            };
-        }
-        let (mut from, mut left, mut tau) = (origin, max_distance, 1.0);
-        for _ in 0..MAX_PANES {
-            let Some(hit) = self.intersect_within(from, direction, left) else {
-                return tau;
-            };
-            let Some(Some((normal, glazing))) = self.panes.get(hit.triangle as usize) else {
-                return 0.0;
-            };
-            tau *= glazing.transmittance(direction.dot(*normal));
-            if tau <= 0.0 {
-                return 0.0;
-            }
-            let p = from + direction * hit.distance;
-            let step = hit.distance + self.epsilon_at(p);
-            from += direction * step;
-            left -= step;
-            if left <= 0.0 {
-                return tau;
-            }
-        }
-        0.0
+        self.walk(origin, direction, max_distance).0
     }
 
     /// Share of light that leaves the scene along unit `direction` from `origin`, and the
     /// first pane it crosses (scene triangle index and distance from `origin`), if any.
     pub fn escape(&self, origin: DVec3, direction: DVec3) -> (f64, Option<(u32, f64)>) {
+        self.walk(origin, direction, f64::INFINITY)
+    }
+
+    /// Follow a ray through the panes it meets within `max_distance`: the transmittance and
+    /// the first pane crossed. Without glazing, one occlusion query.
+    fn walk(
+        &self,
+        origin: DVec3,
+        direction: DVec3,
+        max_distance: f64,
+    ) -> (f64, Option<(u32, f64)>) {
         if self.panes.is_empty() {
-            return (
-                self.transmittance_ray(origin, direction, f64::INFINITY),
-                None,
-            );
+            let blocked = self.occluded_ray(origin, direction, max_distance);
+            return (if blocked { 0.0 } else { 1.0 }, None);
         }
-        let (mut from, mut tau, mut first) = (origin, 1.0, None);
+        let (mut travelled, mut tau, mut first) = (0.0, 1.0, None);
         for _ in 0..MAX_PANES {
-            let Some(hit) = self.intersect(from, direction) else {
+            let from = origin + direction * travelled;
+            let Some(hit) = self.intersect_within(from, direction, max_distance - travelled) else {
                 return (tau, first);
             };
             let Some(Some((normal, glazing))) = self.panes.get(hit.triangle as usize) else {
                 return (0.0, first);
             };
-            first = first.or(Some((
-                hit.triangle,
-                (from - origin).length() + hit.distance,
-            )));
+            first = first.or(Some((hit.triangle, travelled + hit.distance)));
             tau *= glazing.transmittance(direction.dot(*normal));
+            travelled += hit.distance + self.epsilon_at(from + direction * hit.distance);
             if tau <= 0.0 {
                 return (0.0, first);
             }
-            let p = from + direction * hit.distance;
-            from += direction * (hit.distance + self.epsilon_at(p));
+            if travelled >= max_distance {
+                return (tau, first);
+            }
         }
         (0.0, first)
     }
@@ -283,13 +266,8 @@ impl Visibility {
     /// Share of light that passes along the open segment from `from` to `to` (shortened at
     /// both ends like `occluded`).
     pub fn transmittance(&self, from: DVec3, to: DVec3) -> f64 {
-        let d = to - from;
-        let length = d.length();
-        let shorten = self.epsilon_at(to) + self.epsilon_at(from);
-        if length <= shorten {
-            return 1.0;
-        }
-        self.transmittance_ray(from, d / length, length - shorten)
+        self.open_segment(from, to)
+            .map_or(1.0, |(d, length)| self.transmittance_ray(from, d, length))
     }
 }
 
