@@ -346,22 +346,6 @@ fn energy_balance_holds_on_the_radiance_office() {
     assert!(e.direct_relative_error < 0.005, "{e:?}");
 }
 
-/// Differential area at `x` (unit normal `n`) to the convex polygon `p`: Lambert's contour
-/// integral, F = (1 / 2 pi) sum_k beta_k n . (r_k x r_k+1) / |r_k x r_k+1|, for a polygon
-/// wholly in front of `x` (written here independently of Lambert's `point_to_polygon`).
-fn contour_factor(x: DVec3, n: DVec3, p: &[DVec3; 4]) -> f64 {
-    let mut sum = 0.0;
-    for k in 0..4 {
-        let (a, b) = (p[k] - x, p[(k + 1) % 4] - x);
-        let c = a.cross(b);
-        let len = c.length();
-        if len > 1e-300 {
-            sum += len.atan2(a.dot(b)) * n.dot(c) / len;
-        }
-    }
-    (sum / (2.0 * PI)).abs()
-}
-
 /// Solid angle of the planar quad `p` seen from `x`: two triangles by Van Oosterom and
 /// Strackee (1983).
 fn quad_solid_angle(x: DVec3, p: &[DVec3; 4]) -> f64 {

@@ -132,6 +132,22 @@ pub fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(1e-300)
 }
 
+/// Differential area at `x` (unit normal `n`) to the convex polygon `p`: Lambert's contour
+/// integral, F = (1 / 2 pi) sum_k beta_k n . (r_k x r_k+1) / |r_k x r_k+1|, for a polygon
+/// wholly in front of `x` (written here independently of Lambert's `point_to_polygon`).
+pub fn contour_factor(x: DVec3, n: DVec3, p: &[DVec3]) -> f64 {
+    let mut sum = 0.0;
+    for k in 0..p.len() {
+        let (a, b) = (p[k] - x, p[(k + 1) % p.len()] - x);
+        let c = a.cross(b);
+        let len = c.length();
+        if len > 1e-300 {
+            sum += len.atan2(a.dot(b)) * n.dot(c) / len;
+        }
+    }
+    (sum / (2.0 * std::f64::consts::PI)).abs()
+}
+
 /// Standard base64 (RFC 4648) for data URIs in glTF files the tests write.
 pub fn base64(bytes: &[u8]) -> String {
     const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
