@@ -4,9 +4,9 @@
 //! scene (`docs/accuracy_<scene>.png`). Regenerate with `cargo bench --bench accuracy`.
 //!
 //! References: CIE 171:2006 test 5.3 (direct light from a 1 x 1 m source, the defining integral
-//! by brute-force quadrature), test 5.8 (closed cube: area average Phi / (S (1 - rho))), the
-//! integrating sphere (inter-reflected illuminance rho Phi / (A (1 - rho)) everywhere), and the
-//! shared Cornell box against the sweep's own most expensive run (itself within 1.9% RMS of
+//! by brute-force quadrature), test 5.8 (closed cube: area average Phi / (S (1 - rho))), test
+//! 5.7 in form (one reflection past a screen: exact direct light and a one-bounce quadrature,
+//! tests/common/one_reflection.rs), and the shared Cornell box against the sweep's own most expensive run (itself within 1.9% RMS of
 //! Mitsuba 3, see docs/benchmarks.md), the Radiance office under its lamps and the side-lit
 //! office's daylight factor (CIE overcast sky through its window) against their own most
 //! expensive runs.
@@ -15,100 +15,17 @@ use lambert::light::Light;
 use lambert::math::{luminance, DVec3, Rgb};
 use lambert::pipeline::{run, BakeSettings, Quality, Silent};
 use lambert::render::image::Pixels;
-use lambert::scene::{Material, MaterialId, Scene, Source, Triangle};
+use lambert::scene::Scene;
 use lambert::sensors::{gather, Sensor};
 use std::f64::consts::PI;
 use std::fmt::Write;
 use std::time::Instant;
 
-fn material(name: &str, rho: f64, emission: f64) -> Material {
-    Material {
-        name: name.into(),
-        reflectance: Rgb::splat(rho),
-        reflectance_texture: None,
-        emission: Rgb::splat(emission),
-        emission_texture: None,
-        double_sided: false,
-        base_color_factor: [rho, rho, rho, 1.0],
-        metallic: 0.0,
-        roughness: 1.0,
-        transmission: 0.0,
-        normal_transmittance: None,
-        ior: 1.5,
-        specular: 1.0,
-    }
-}
-
-fn push(scene: &mut Scene, p: [DVec3; 3], m: u32) {
-    scene.triangles.push(Triangle {
-        positions: p,
-        uvs: Vec::new(),
-        material: MaterialId(m),
-        source: Source {
-            node: 0,
-            mesh: 0,
-            primitive: 0,
-        },
-    });
-}
-
-fn quad(scene: &mut Scene, a: DVec3, b: DVec3, c: DVec3, d: DVec3, m: u32) {
-    push(scene, [a, b, c], m);
-    push(scene, [a, c, d], m);
-}
-
-fn room(scene: &mut Scene, hi: DVec3, m: u32) {
-    let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
-    let (x1, y1, z1) = (hi.x, hi.y, hi.z);
-    quad(
-        scene,
-        p(0.0, 0.0, 0.0),
-        p(0.0, 0.0, z1),
-        p(x1, 0.0, z1),
-        p(x1, 0.0, 0.0),
-        m,
-    );
-    quad(
-        scene,
-        p(0.0, y1, 0.0),
-        p(x1, y1, 0.0),
-        p(x1, y1, z1),
-        p(0.0, y1, z1),
-        m,
-    );
-    quad(
-        scene,
-        p(0.0, 0.0, 0.0),
-        p(0.0, y1, 0.0),
-        p(0.0, y1, z1),
-        p(0.0, 0.0, z1),
-        m,
-    );
-    quad(
-        scene,
-        p(x1, 0.0, 0.0),
-        p(x1, 0.0, z1),
-        p(x1, y1, z1),
-        p(x1, y1, 0.0),
-        m,
-    );
-    quad(
-        scene,
-        p(0.0, 0.0, 0.0),
-        p(x1, 0.0, 0.0),
-        p(x1, y1, 0.0),
-        p(0.0, y1, 0.0),
-        m,
-    );
-    quad(
-        scene,
-        p(0.0, 0.0, z1),
-        p(0.0, y1, z1),
-        p(x1, y1, z1),
-        p(x1, 0.0, z1),
-        m,
-    );
-}
+// The integration tests' scene builder and the CIE 171 5.6 / 5.7 reference, shared.
+#[path = "../tests/common/mod.rs"]
+#[allow(dead_code)]
+mod common;
+use common::{material, one_reflection, Builder};
 
 struct Case {
     name: &'static str,
@@ -116,6 +33,8 @@ struct Case {
     sensors: Vec<Sensor>,
     /// Reference per sensor, or `None` to use the sweep's most expensive run.
     reference: Option<Vec<f64>>,
+    /// Where `reference` comes from.
+    reference_note: &'static str,
     /// A scalar with a closed form, measured from a bake: (label, function, expected).
     closed_form: Option<(&'static str, fn(&lambert::Bake) -> f64, f64)>,
     /// Daylight: the sky every configuration bakes with.
@@ -146,37 +65,22 @@ fn mean_total(b: &lambert::Bake) -> f64 {
     f / a
 }
 
-fn indirect_rms_spread(b: &lambert::Bake) -> f64 {
-    let area: f64 = b.mesh.elements.iter().map(|e| e.area_m2).sum();
-    let expected = 0.8 * 1000.0 / (area * 0.2);
-    let sq: f64 = b
-        .mesh
-        .elements
-        .iter()
-        .enumerate()
-        .map(|(i, e)| {
-            e.area_m2 * ((luminance(b.indirect_illuminance[i]) - expected) / expected).powi(2)
-        })
-        .sum();
-    (sq / area).sqrt() * expected + expected // reported as a value whose error is the spread
-}
-
 fn cases() -> Vec<Case> {
     let mut out = Vec::new();
     // CIE 171 5.3.
-    let mut s = Scene::default();
-    s.materials = vec![material("black", 0.0, 0.0), material("source", 0.0, 1000.0)];
-    room(&mut s, DVec3::new(4.0, 3.0, 4.0), 0);
+    let mut b = Builder::default();
+    let black = b.material(material("black", 0.0, 0.0, false));
+    let lamp = b.material(material("source", 0.0, 1000.0, false));
+    b.closed_box(DVec3::ZERO, DVec3::new(4.0, 3.0, 4.0), [black; 6]);
     let y = 3.0 - 1e-6;
-    quad(
-        &mut s,
+    b.quad(
         DVec3::new(1.5, y, 1.5),
         DVec3::new(2.5, y, 1.5),
         DVec3::new(2.5, y, 2.5),
         DVec3::new(1.5, y, 2.5),
-        1,
+        lamp,
     );
-    s.update_bounds();
+    let s = b.build();
     let mut sensors = Vec::new();
     for i in 0..8 {
         for k in 0..8 {
@@ -205,18 +109,19 @@ fn cases() -> Vec<Case> {
         scene: s,
         sensors,
         reference: Some(reference),
+        reference_note: "the defining integral by brute-force quadrature (500 x 500)",
         closed_form: None,
         sky: None,
     });
     // CIE 171 5.8, rho = 0.5.
-    let mut s = Scene::default();
-    s.materials = vec![material("wall", 0.5, 0.0)];
-    room(&mut s, DVec3::splat(4.0), 0);
-    s.lights.push(Light::Point {
+    let mut b = Builder::default();
+    let wall = b.material(material("wall", 0.5, 0.0, false));
+    b.closed_box(DVec3::ZERO, DVec3::splat(4.0), [wall; 6]);
+    b.light(Light::Point {
         position: DVec3::splat(2.0),
         intensity_cd: Rgb::splat(10_000.0 / (4.0 * PI)),
     });
-    s.update_bounds();
+    let s = b.build();
     let sensors = (0..25)
         .map(|k| Sensor {
             position: DVec3::new(0.4 + 0.8 * (k % 5) as f64, 0.8, 0.4 + 0.8 * (k / 5) as f64),
@@ -228,7 +133,32 @@ fn cases() -> Vec<Case> {
         scene: s,
         sensors,
         reference: None,
+        reference_note: "the sweep's most expensive run (and the closed-form area average)",
         closed_form: Some(("area-average lux", mean_total, 10_000.0 / (96.0 * 0.5))),
+        sky: None,
+    });
+    // CIE 171 5.7 in form: one reflection from a grey floor past a black screen, against the
+    // exact direct light and a converged one-bounce quadrature (tests/common/one_reflection.rs).
+    let points = one_reflection::one_reflection_points();
+    let reference =
+        one_reflection::one_reflection_reference(&points, &[one_reflection::screen()], 400)
+            .into_iter()
+            .map(|(direct, reflected)| direct + reflected)
+            .collect();
+    out.push(Case {
+        name: "cie-5.7-form",
+        scene: one_reflection::one_reflection_room(true),
+        sensors: points
+            .iter()
+            .map(|&(position, direction)| Sensor {
+                position,
+                direction,
+            })
+            .collect(),
+        reference: Some(reference),
+        reference_note:
+            "exact direct light plus the one-bounce quadrature on a 400 x 400 floor grid",
+        closed_form: None,
         sky: None,
     });
     // Cornell box.
@@ -252,6 +182,7 @@ fn cases() -> Vec<Case> {
         scene: imported.scene,
         sensors,
         reference: None,
+        reference_note: "the sweep's most expensive run",
         closed_form: None,
         sky: None,
     });
@@ -280,6 +211,7 @@ fn cases() -> Vec<Case> {
         scene: imported.scene,
         sensors,
         reference: None,
+        reference_note: "the sweep's most expensive run",
         closed_form: None,
         sky: None,
     });
@@ -305,13 +237,13 @@ fn cases() -> Vec<Case> {
         scene: imported.scene,
         sensors,
         reference: None,
+        reference_note: "the sweep's most expensive run",
         closed_form: None,
         sky: Some(
             lambert::sky::Sky::new(lambert::sky::SkyModel::CieOvercast, 10_000.0, 0.2)
                 .expect("sky"),
         ),
     });
-    let _ = indirect_rms_spread;
     out
 }
 
@@ -542,15 +474,7 @@ fn main() {
             })
             .collect();
         let _ = writeln!(md, "## {}\n", case.name);
-        let _ = writeln!(
-            md,
-            "Reference: {}.\n",
-            if case.reference.is_some() {
-                "the defining integral by brute-force quadrature (500 x 500)"
-            } else {
-                "the sweep's most expensive run"
-            }
-        );
+        let _ = writeln!(md, "Reference: {}.\n", case.reference_note);
         let header_extra = case
             .closed_form
             .map(|(label, _, expected)| format!(" {label} (closed form {expected:.2}) |"))

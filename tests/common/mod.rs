@@ -1,6 +1,8 @@
 //! Scenes built in code for the physics tests: boxes, plates and rooms whose answers are known.
 #![allow(dead_code)]
 
+pub mod one_reflection;
+
 use lambert::light::Light;
 use lambert::math::{DVec3, Rgb};
 use lambert::scene::{Material, MaterialId, Scene, Source, Triangle};
