@@ -112,8 +112,9 @@ fn cie_5_8_cube(rho: f64, flux: f64) -> lambert::Scene {
 fn cie_171_test_5_8_average_illuminance() {
     // CIE 171:2006 test 5.8: closed 4 m cube, isotropic 10 000 lm source at its centre,
     // uniform reflectance rho. Every bounce lands somewhere, so the area-average total
-    // illuminance is exactly Phi / (S (1 - rho)), S = 96 m2.
-    for rho in [0.2, 0.5, 0.8] {
+    // illuminance is exactly Phi / (S (1 - rho)), S = 96 m2. Issue 3: within 0.5% at every rho
+    // from 0.05 to 0.95 (0.99 and 0.999 are in tests/stress.rs).
+    for rho in [0.05, 0.2, 0.5, 0.8, 0.9, 0.95] {
         let b = bake(
             &cie_5_8_cube(rho, 10_000.0),
             Quality::Draft,
@@ -126,6 +127,11 @@ fn cie_171_test_5_8_average_illuminance() {
             flux += e.area_m2 * luminance(b.direct_illuminance[i] + b.indirect_illuminance[i]);
         }
         let expected = 10_000.0 / (96.0 * (1.0 - rho));
+        println!(
+            "rho {rho}: {:.3} lux vs {expected:.3} ({:+.4}%)",
+            flux / area,
+            100.0 * (flux / area - expected) / expected
+        );
         assert!(
             rel(flux / area, expected) < 0.005,
             "rho {rho}: {} vs {expected}",
