@@ -113,7 +113,9 @@ fn cie_171_test_5_8_average_illuminance() {
     // CIE 171:2006 test 5.8: closed 4 m cube, isotropic 10 000 lm source at its centre,
     // uniform reflectance rho. Every bounce lands somewhere, so the area-average total
     // illuminance is exactly Phi / (S (1 - rho)), S = 96 m2. Issue 3: within 0.5% at every rho
-    // from 0.05 to 0.95 (0.99 and 0.999 are in tests/stress.rs).
+    // from 0.05 to 0.95 (0.99 and 0.999 are in tests/stress.rs). Lambert meets it to rounding
+    // (measured 1e-6 %): the matrix rows are closed and the direct flux sums to Phi, so this
+    // average checks conservation; discretisation error is measured pointwise below.
     for rho in [0.05, 0.2, 0.5, 0.8, 0.9, 0.95] {
         let b = bake(
             &cie_5_8_cube(rho, 10_000.0),
