@@ -59,14 +59,22 @@ fn cie_171_5_3_direct_light_from_an_area_source() {
         lamp,
     );
     let scene = b.build();
-    let bake = run(
-        &scene,
-        &BakeSettings::preset(Quality::Draft),
-        &[],
-        0,
-        &Silent,
-    )
-    .unwrap();
+    let mut v = Validation::new(
+        "CIE 171 5.3, area source, black room (draft)",
+        "E = pi L F, defining integral by 600 x 600 quadrature",
+        "lux",
+        0.01,
+    );
+    let bake = v.time(|| {
+        run(
+            &scene,
+            &BakeSettings::preset(Quality::Draft),
+            &[],
+            0,
+            &Silent,
+        )
+        .unwrap()
+    });
     let mut sensors = Vec::new();
     for &(xx, zz) in &[(0.5, 0.5), (1.0, 2.0), (2.0, 2.0), (3.5, 1.0), (2.0, 3.9)] {
         sensors.push(Sensor {
@@ -80,15 +88,17 @@ fn cie_171_5_3_direct_light_from_an_area_source() {
             direction: DVec3::X,
         });
     }
-    let (readings, _) = gather(
-        &sensors,
-        &bake.mesh,
-        &bake.visibility,
-        &bake.direct,
-        &bake.solution.reflected,
-        256,
-        3,
-    );
+    let (readings, _) = v.time(|| {
+        gather(
+            &sensors,
+            &bake.mesh,
+            &bake.visibility,
+            &bake.direct,
+            &bake.solution.reflected,
+            256,
+            3,
+        )
+    });
     for (s, r) in sensors.iter().zip(&readings) {
         let expected = brute_force_illuminance(
             s.position,
@@ -99,13 +109,9 @@ fn cie_171_5_3_direct_light_from_an_area_source() {
             -DVec3::Y,
             |_| 1000.0,
         );
-        assert!(
-            rel(r.illuminance_lux, expected) < 0.01,
-            "{:?}: {} vs {expected}",
-            s.position,
-            r.illuminance_lux
-        );
+        v.check(s.position, r.illuminance_lux, expected);
     }
+    v.finish();
 }
 
 /// Inward-facing triangulated sphere (subdivided icosahedron).
@@ -194,7 +200,9 @@ fn integrating_sphere_has_uniform_inter_reflected_illuminance() {
     let scene = b.build();
     let mut settings = BakeSettings::preset(Quality::Medium);
     settings.solve.tolerance = 1e-7;
+    let start = std::time::Instant::now();
     let bake = run(&scene, &settings, &[], 0, &Silent).unwrap();
+    let seconds = start.elapsed().as_secs_f64();
     let area: f64 = bake.mesh.elements.iter().map(|e| e.area_m2).sum();
     let expected = rho * flux / (area * (1.0 - rho));
     // Area-weighted RMS deviation over elements, and the worst element.
@@ -207,6 +215,20 @@ fn integrating_sphere_has_uniform_inter_reflected_illuminance() {
     let rms = (sq / area).sqrt();
     assert!(rms < 0.02, "RMS deviation {rms}");
     assert!(worst < 0.1, "worst element {worst}");
+    validation_row(
+        "Integrating sphere, rho 0.8, point source off centre (medium)",
+        "E_ind = rho Phi / (A (1 - rho)) everywhere (F_ij = A_j / A)",
+        &format!(
+            "{} elements; {expected:.3} lux expected",
+            bake.mesh.elements.len()
+        ),
+        &format!(
+            "RMS {:.3}%, worst element {:.2}% (tolerance 2%, 10%)",
+            100.0 * rms,
+            100.0 * worst
+        ),
+        seconds,
+    );
 }
 
 /// Daylight factors at floor points of the roof-opening room under a uniform sky.
@@ -279,16 +301,23 @@ fn cie_171_5_9_sky_component_through_a_roof_opening() {
     // 5.9: under a uniform sky of horizontal illuminance E_h, a point inside receives E_h F,
     // F the form factor from the point to the opening: the daylight factor is 100 F exactly.
     // Reference: F by brute-force quadrature of the defining integral.
-    let (dfs, report) = roof_opening_daylight_factors(&roof_opening_room(None), &ROOF_POINTS);
+    let mut v = Validation::new(
+        "CIE 171 5.9, roof opening, uniform sky (draft)",
+        "DF = 100 F, F by 600 x 600 quadrature",
+        "% DF",
+        0.02,
+    );
+    let (dfs, report) =
+        v.time(|| roof_opening_daylight_factors(&roof_opening_room(None), &ROOF_POINTS));
     for (&(x, z), df) in ROOF_POINTS.iter().zip(dfs) {
-        let f = roof_sky_component(x, z, |_| 1.0);
-        assert!(
-            rel(df, 100.0 * f) < 0.02,
-            "({x}, {z}): DF {df:.4}% vs 100 F = {:.4}%",
-            100.0 * f
+        v.check(
+            format!("({x}, {z})"),
+            df,
+            100.0 * roof_sky_component(x, z, |_| 1.0),
         );
     }
     assert!(report.energy.relative_error < 0.005, "{:?}", report.energy);
+    v.finish();
 }
 
 #[test]
@@ -329,15 +358,19 @@ fn cie_171_5_9_sky_component_under_the_overcast_sky_and_cie_sky_1() {
             Box::new(move |cos_z| lz_type1 * type1(cos_z) / type1(1.0)),
         ),
     ];
-    for (model, luminance) in skies {
-        let (dfs, _) = roof_opening_daylight_factors_under(&scene, &ROOF_POINTS, model);
+    for ((model, luminance), name) in skies.into_iter().zip(["CIE overcast", "CIE general sky 1"]) {
+        let mut v = Validation::new(
+            &format!("CIE 171 5.9, roof opening, {name} sky (draft)"),
+            "sky component by 600 x 600 quadrature of the sky's formula",
+            "% DF",
+            0.02,
+        );
+        let (dfs, _) = v.time(|| roof_opening_daylight_factors_under(&scene, &ROOF_POINTS, model));
         for (&(x, z), df) in ROOF_POINTS.iter().zip(dfs) {
             let expected = 100.0 * roof_illuminance(x, z, &luminance) / e_h;
-            assert!(
-                rel(df, expected) < 0.02,
-                "{model:?} ({x}, {z}): DF {df:.4}% vs {expected:.4}%"
-            );
+            v.check(format!("{model:?} ({x}, {z})"), df, expected);
         }
+        v.finish();
     }
 }
 
@@ -367,22 +400,31 @@ fn cie_171_5_10_sky_component_through_a_glazed_roof_opening() {
     glass.transmission = 1.0;
     glass.ior = 1.5;
     let scene = roof_opening_room(Some(glass));
-    let (fresnel, _) = roof_opening_daylight_factors(&scene, &ROOF_POINTS);
+    let mut fresnel_case = Validation::new(
+        "CIE 171 5.10, glazed roof opening, Fresnel pane n 1.5 (draft)",
+        "quadrature with an independent Fresnel pane transmittance",
+        "% DF",
+        0.02,
+    );
+    let mut stated_case = Validation::new(
+        "CIE 171 5.10, glazed roof opening, stated tau_n 0.8 (draft)",
+        "the same quadrature, Fresnel curve scaled to 0.8",
+        "% DF",
+        0.02,
+    );
+    let (fresnel, _) = fresnel_case.time(|| roof_opening_daylight_factors(&scene, &ROOF_POINTS));
     let mut scene = scene;
     for m in &mut scene.materials {
         if m.transmission > 0.0 {
             m.normal_transmittance = Some(0.8);
         }
     }
-    let (stated, _) = roof_opening_daylight_factors(&scene, &ROOF_POINTS[..2]);
+    let (stated, _) = stated_case.time(|| roof_opening_daylight_factors(&scene, &ROOF_POINTS[..2]));
     for (k, &(x, z)) in ROOF_POINTS.iter().enumerate() {
         let open = 100.0 * roof_sky_component(x, z, |_| 1.0);
         let expected = 100.0 * roof_sky_component(x, z, |c| pane_reference(c, 1.5));
         let df = fresnel[k];
-        assert!(
-            rel(df, expected) < 0.02,
-            "({x}, {z}): DF {df:.4}% vs {expected:.4}% (open {open:.4}%)"
-        );
+        fresnel_case.check(format!("({x}, {z})"), df, expected);
         // The glass takes its share: the open opening would give the clearly larger value.
         assert!(
             rel(df, open) > 0.05,
@@ -393,12 +435,11 @@ fn cie_171_5_10_sky_component_through_a_glazed_roof_opening() {
                 * roof_sky_component(x, z, |c| {
                     0.8 * pane_reference(c, 1.5) / pane_reference(1.0, 1.5)
                 });
-            assert!(
-                rel(df, expected) < 0.02,
-                "stated 0.8: ({x}, {z}): DF {df:.4}% vs {expected:.4}%"
-            );
+            stated_case.check(format!("({x}, {z})"), df, expected);
         }
     }
+    fresnel_case.finish();
+    stated_case.finish();
 }
 
 // 5.6 and 5.7 in form: the scene and reference are in tests/common/one_reflection.rs (the
@@ -416,62 +457,66 @@ fn check_one_reflection(with_screen: bool) {
             direction,
         })
         .collect();
+    let name = if with_screen {
+        "CIE 171 5.7 in form, one reflection past a screen (medium)"
+    } else {
+        "CIE 171 5.6 in form, one diffuse reflection (medium)"
+    };
+    let reference = "exact direct (contour integral, shadow by clipping) + one-bounce quadrature";
+    // Issue 3: 1% pointwise on direct light, 2% on inter-reflected light. The reflected part
+    // (Lambert's own split: direct from lights and emitters, reflected from elements) is held
+    // to 2% by itself where it is more than a tenth of the total.
+    let mut total = Validation::new(name, reference, "lux", 0.02);
+    let mut reflected = Validation::new(
+        &format!("{name}: reflected part"),
+        "one-bounce quadrature (400 x 400, within 0.2% of 200 x 200)",
+        "lux",
+        0.02,
+    );
     let mut settings = BakeSettings::preset(Quality::Medium);
     settings.solve.tolerance = 1e-7;
-    let bake = run(
-        &one_reflection_room(with_screen),
-        &settings,
-        &sensors,
-        0,
-        &Silent,
-    )
-    .unwrap();
-    let mut worst = 0.0f64;
+    // The reflected part's row counts no time of its own: the bake is timed in `total`.
+    let bake = total.time(|| {
+        run(
+            &one_reflection_room(with_screen),
+            &settings,
+            &sensors,
+            0,
+            &Silent,
+        )
+        .unwrap()
+    });
     for (((x, n), r), (c, f)) in points
         .iter()
         .zip(&bake.readings)
         .zip(coarse.iter().zip(&fine))
     {
-        let (total_c, total) = (c.0 + c.1, f.0 + f.1);
+        let (total_c, expected) = (c.0 + c.1, f.0 + f.1);
         assert!(
-            rel(total_c, total) < 0.002,
-            "reference not converged at {x}: {total_c} vs {total}"
+            rel(total_c, expected) < 0.002,
+            "reference not converged at {x}: {total_c} vs {expected}"
         );
-        let e = rel(r.illuminance_lux, total);
-        worst = worst.max(e);
         println!(
             "{x} n {n}: lambert {:.2} lux (direct {:.2}, reflected {:.2}), \
-             reference {total:.2} lux ({:.2} + {:.2}), error {:.3}%",
-            r.illuminance_lux,
-            r.direct_lux,
-            r.indirect_lux,
-            f.0,
-            f.1,
-            100.0 * e
+             reference {expected:.2} lux ({:.2} + {:.2})",
+            r.illuminance_lux, r.direct_lux, r.indirect_lux, f.0, f.1,
         );
-        // Issue 3: 1% pointwise on direct light, 2% on inter-reflected light; the reflected
-        // part is also held to 2% by itself where it is more than a tenth of the total (the
-        // split is Lambert's own: direct from lights and emitters, reflected from elements).
-        assert!(e < 0.02, "{x}: {} vs {total}", r.illuminance_lux);
+        total.check(x, r.illuminance_lux, expected);
         assert!(
             (r.direct_lux - f.0).abs() <= 0.01 * f.0 + 1e-9,
             "{x}: direct {} vs {}",
             r.direct_lux,
             f.0
         );
-        if f.1 > 0.1 * total {
-            assert!(
-                rel(r.indirect_lux, f.1) < 0.02,
-                "{x}: reflected {} vs {}",
-                r.indirect_lux,
-                f.1
-            );
+        if f.1 > 0.1 * expected {
+            reflected.check(x, r.indirect_lux, f.1);
         }
     }
-    println!("worst {:.3}%", 100.0 * worst);
     // CIE 171 5.4, flux conservation: what the source emits is absorbed or leaves.
     let e = &bake.report.energy;
     assert!(e.relative_error < 0.005, "{e:?}");
+    total.finish();
+    reflected.finish();
 }
 
 #[test]

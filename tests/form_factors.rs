@@ -66,8 +66,14 @@ fn parallel_unit_squares_at_distance_one() {
         DVec3::new(1.0, 1.0, 1.0),
         DVec3::new(0.0, 1.0, 1.0),
     ];
-    let f = polygon_to_polygon(lower, DVec3::Y, &upper, -DVec3::Y, 3);
-    assert!(rel(f, 0.199825) < 0.01, "F = {f}");
+    let mut v = Validation::new(
+        "Parallel opposed squares, 1 x 1 and 2 x 2 at 1 m (area_to_polygon)",
+        "Howell C-11: 0.199825, 0.415253",
+        "",
+        0.01,
+    );
+    let f = v.time(|| polygon_to_polygon(lower, DVec3::Y, &upper, -DVec3::Y, 3));
+    v.check("1 x 1", f, 0.199825);
     // 2 x 2 squares at distance 1: F = 0.415253.
     let big = |y: f64| {
         [
@@ -79,8 +85,9 @@ fn parallel_unit_squares_at_distance_one() {
     };
     let mut top = big(1.0);
     top.reverse();
-    let f = polygon_to_polygon(big(0.0), DVec3::Y, &top, -DVec3::Y, 3);
-    assert!(rel(f, 0.415253) < 0.01, "F = {f}");
+    let f = v.time(|| polygon_to_polygon(big(0.0), DVec3::Y, &top, -DVec3::Y, 3));
+    v.check("2 x 2", f, 0.415253);
+    v.finish();
 }
 
 #[test]
@@ -98,8 +105,15 @@ fn perpendicular_unit_squares_with_a_common_edge() {
         DVec3::new(1.0, 1.0, 0.0),
         DVec3::new(0.0, 1.0, 0.0),
     ];
-    let f = polygon_to_polygon(floor, DVec3::Y, &wall, DVec3::Z, 4);
-    assert!(rel(f, 0.200044) < 0.01, "F = {f}");
+    let mut v = Validation::new(
+        "Perpendicular unit squares, common edge (area_to_polygon)",
+        "Howell C-14: 0.200044",
+        "",
+        0.01,
+    );
+    let f = v.time(|| polygon_to_polygon(floor, DVec3::Y, &wall, DVec3::Z, 4));
+    v.check("F", f, 0.200044);
+    v.finish();
 }
 
 /// Howell C-14: from a w x l rectangle to an h x l rectangle perpendicular to it along their
@@ -134,8 +148,15 @@ fn perpendicular_rectangles_of_different_sizes() {
         DVec3::new(l, h, 0.0),
         DVec3::new(0.0, h, 0.0),
     ];
-    let f = polygon_to_polygon(floor, DVec3::Y, &wall, DVec3::Z, 4);
-    assert!(rel(f, 0.179317) < 0.01, "F = {f}");
+    let mut v = Validation::new(
+        "Perpendicular rectangles h 3, w 4, l 4 (area_to_polygon)",
+        "Howell C-14: 0.179317",
+        "",
+        0.01,
+    );
+    let f = v.time(|| polygon_to_polygon(floor, DVec3::Y, &wall, DVec3::Z, 4));
+    v.check("F", f, 0.179317);
+    v.finish();
 }
 
 #[test]
@@ -157,16 +178,25 @@ fn coaxial_parallel_disks() {
         v
     };
     let (receiver, source) = (ring(0.0, false), ring(1.0, true));
-    let mut total_area = 0.0;
-    let mut sum = 0.0;
-    for k in 0..n {
-        let t = [DVec3::ZERO, receiver[k], receiver[(k + 1) % n]];
-        let a = lambert::math::triangle_area(t[0], t[1], t[2]);
-        total_area += a;
-        sum += a * area_to_polygon(&t, DVec3::Z, &source, -DVec3::Z, 2);
-    }
-    let f = sum / total_area;
-    assert!(rel(f, (3.0 - 5f64.sqrt()) / 2.0) < 0.01, "F = {f}");
+    let mut v = Validation::new(
+        "Coaxial disks r1 = r2 = h as 720-gons (area_to_polygon)",
+        "Howell C-41: (3 - sqrt 5) / 2 = 0.381966",
+        "",
+        0.01,
+    );
+    let f = v.time(|| {
+        let mut total_area = 0.0;
+        let mut sum = 0.0;
+        for k in 0..n {
+            let t = [DVec3::ZERO, receiver[k], receiver[(k + 1) % n]];
+            let a = lambert::math::triangle_area(t[0], t[1], t[2]);
+            total_area += a;
+            sum += a * area_to_polygon(&t, DVec3::Z, &source, -DVec3::Z, 2);
+        }
+        sum / total_area
+    });
+    v.check("F", f, (3.0 - 5f64.sqrt()) / 2.0);
+    v.finish();
 }
 
 #[test]
@@ -186,20 +216,23 @@ fn differential_area_under_a_parallel_rectangle() {
         DVec3::new(a, b, c),
         DVec3::new(0.0, b, c),
     ];
-    assert!(
-        rel(
-            point_to_polygon(DVec3::ZERO, DVec3::Z, &rect),
-            corner(a, b, c)
-        ) < 1e-9
+    let mut v = Validation::new(
+        "Differential area to a parallel 3 x 2 rectangle at 1.5 m (point_to_polygon)",
+        "Howell B-3, at a corner and by superposition inside",
+        "",
+        1e-9,
     );
+    let f = v.time(|| point_to_polygon(DVec3::ZERO, DVec3::Z, &rect));
+    v.check("corner", f, corner(a, b, c));
     // An interior point by superposition of four corner rectangles.
     let (px, py) = (1.0, 0.5);
     let expected = corner(px, py, c)
         + corner(a - px, py, c)
         + corner(px, b - py, c)
         + corner(a - px, b - py, c);
-    let f = point_to_polygon(DVec3::new(px, py, 0.0), DVec3::Z, &rect);
-    assert!(rel(f, expected) < 1e-9, "{f} vs {expected}");
+    let f = v.time(|| point_to_polygon(DVec3::new(px, py, 0.0), DVec3::Z, &rect));
+    v.check("interior", f, expected);
+    v.finish();
 }
 
 #[test]
@@ -213,8 +246,15 @@ fn differential_area_to_a_coaxial_disk() {
             DVec3::new(r * phi.cos(), r * phi.sin(), h)
         })
         .collect();
-    let f = point_to_polygon(DVec3::ZERO, DVec3::Z, &disk);
-    assert!(rel(f, r * r / (h * h + r * r)) < 1e-4, "{f}");
+    let mut v = Validation::new(
+        "Differential area to a coaxial disk r 0.8, h 1.3 as a 720-gon (point_to_polygon)",
+        "Howell B-13: r^2 / (h^2 + r^2)",
+        "",
+        1e-4,
+    );
+    let f = v.time(|| point_to_polygon(DVec3::ZERO, DVec3::Z, &disk));
+    v.check("F", f, r * r / (h * h + r * r));
+    v.finish();
 }
 
 #[test]
@@ -239,14 +279,22 @@ fn bake_matrix_between_two_facing_plates() {
         lamp,
     );
     let scene = b.build();
-    let bake = run(
-        &scene,
-        &BakeSettings::preset(Quality::Medium),
-        &[],
-        1,
-        &Silent,
-    )
-    .unwrap();
+    let mut v = Validation::new(
+        "Facing unit plates at 1 m, the bake's matrix and direct light (medium)",
+        "Howell C-11: F = 0.199825, mean E = pi L F",
+        "",
+        0.01,
+    );
+    let bake = v.time(|| {
+        run(
+            &scene,
+            &BakeSettings::preset(Quality::Medium),
+            &[],
+            1,
+            &Silent,
+        )
+        .unwrap()
+    });
     let is_lower = |e: usize| bake.mesh.elements[e].centroid.y < 0.5;
     let (mut af, mut area) = (0.0, 0.0);
     for (i, row) in bake.form_factors.matrix.outer_iterator().enumerate() {
@@ -261,8 +309,7 @@ fn bake_matrix_between_two_facing_plates() {
             .map(|(_, &f)| f as f64)
             .sum::<f64>();
     }
-    let f = af / area;
-    assert!(rel(f, 0.199825) < 0.01, "F = {f}");
+    v.check("matrix F", af / area, 0.199825);
     // The direct stage agrees: mean illuminance on the receiver is pi L F.
     let mean_e: f64 = bake
         .mesh
@@ -274,4 +321,6 @@ fn bake_matrix_between_two_facing_plates() {
         .sum::<f64>()
         / area;
     assert!(rel(mean_e, PI * 0.199825) < 0.005, "E = {mean_e}");
+    v.check("mean E / L", mean_e, PI * 0.199825);
+    v.finish();
 }

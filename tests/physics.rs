@@ -38,7 +38,13 @@ fn closed_box_rows_sum_to_one_and_pairs_are_reciprocal() {
     let scene = uniform_box(1.0, 0.5, 0.0);
     let mut scene = scene;
     scene.materials[0].emission = Rgb::splat(1.0);
-    let b = bake(&scene, Quality::Medium, SolverKind::GaussSeidel, 1e-6);
+    let mut v = Validation::new(
+        "Closed unit cube, wall-to-wall factors of the bake's matrix (medium)",
+        "Howell C-11 0.199825 (opposite), C-14 0.200044 (adjacent)",
+        "",
+        0.01,
+    );
+    let b = v.time(|| bake(&scene, Quality::Medium, SolverKind::GaussSeidel, 1e-6));
     let f = &b.form_factors.matrix;
     let areas: Vec<f64> = b.mesh.elements.iter().map(|e| e.area_m2).collect();
     let mut wall_flux = [[0.0f64; 6]; 6];
@@ -68,12 +74,10 @@ fn closed_box_rows_sum_to_one_and_pairs_are_reciprocal() {
             } else {
                 0.200044
             };
-            assert!(
-                (factor - expected).abs() < 0.01 * 0.2,
-                "F(wall {wi} -> wall {wj}) = {factor}, expected {expected}"
-            );
+            v.check(format!("F(wall {wi} -> wall {wj})"), factor, expected);
         }
     }
+    v.finish();
 }
 
 #[test]
@@ -81,21 +85,34 @@ fn furnace_radiosity_is_one_everywhere() {
     // Closed box, reflectance 0.5, emission 0.5: L = 0.5 + 0.5 * 1 = 1 at every element
     // (the furnace test), with either solver.
     let scene = uniform_box(2.0, 0.5, 0.5);
+    let mut v = Validation::new(
+        "Furnace: closed box, rho 0.5, emission 0.5, both solvers (draft)",
+        "L = 1 at every element and baked vertex",
+        "cd/m2",
+        0.01,
+    );
     for solver in [SolverKind::GaussSeidel, SolverKind::Progressive] {
-        let b = bake(&scene, Quality::Draft, solver, 1e-6);
-        for (e, x) in b.mesh.elements.iter().zip(&b.solution.reflected) {
+        let b = v.time(|| bake(&scene, Quality::Draft, solver, 1e-6));
+        for (i, (e, x)) in b
+            .mesh
+            .elements
+            .iter()
+            .zip(&b.solution.reflected)
+            .enumerate()
+        {
             let l = e.emission + *x;
             for c in l.to_array() {
-                assert!((c - 1.0).abs() < 0.01, "{solver:?}: L = {c}");
+                v.check(format!("{solver:?} element {i}"), c, 1.0);
             }
         }
         // The baked vertices say the same.
         for g in &b.baked.groups {
             for l in &g.luminance {
-                assert!((l[0] - 1.0).abs() < 0.01, "{solver:?}: vertex L = {l:?}");
+                v.check(format!("{solver:?} vertex"), l[0] as f64, 1.0);
             }
         }
     }
+    v.finish();
 }
 
 /// A 4 m cube, reflectance rho, an isotropic point source of `flux` lm at its centre.
@@ -116,29 +133,28 @@ fn cie_171_test_5_8_average_illuminance() {
     // from 0.05 to 0.95 (0.99 and 0.999 are in tests/stress.rs). Lambert meets it to rounding
     // (measured 1e-6 %): the matrix rows are closed and the direct flux sums to Phi, so this
     // average checks conservation; discretisation error is measured pointwise below.
+    let mut v = Validation::new(
+        "CIE 171 5.8 area average, rho 0.05 to 0.95 (draft)",
+        "Phi / (S (1 - rho))",
+        "lux",
+        0.005,
+    );
     for rho in [0.05, 0.2, 0.5, 0.8, 0.9, 0.95] {
-        let b = bake(
-            &cie_5_8_cube(rho, 10_000.0),
-            Quality::Draft,
-            SolverKind::GaussSeidel,
-            1e-7,
-        );
+        let b = v.time(|| {
+            bake(
+                &cie_5_8_cube(rho, 10_000.0),
+                Quality::Draft,
+                SolverKind::GaussSeidel,
+                1e-7,
+            )
+        });
         let (mut area, mut flux) = (0.0, 0.0);
         for (i, e) in b.mesh.elements.iter().enumerate() {
             area += e.area_m2;
             flux += e.area_m2 * luminance(b.direct_illuminance[i] + b.indirect_illuminance[i]);
         }
         let expected = 10_000.0 / (96.0 * (1.0 - rho));
-        println!(
-            "rho {rho}: {:.3} lux vs {expected:.3} ({:+.4}%)",
-            flux / area,
-            100.0 * (flux / area - expected) / expected
-        );
-        assert!(
-            rel(flux / area, expected) < 0.005,
-            "rho {rho}: {} vs {expected}",
-            flux / area
-        );
+        v.check(format!("rho {rho}"), flux / area, expected);
         // The baked file's summary integrates the same light.
         assert!(
             rel(b.report.illuminance.mean_lux, expected) < 0.01,
@@ -146,17 +162,26 @@ fn cie_171_test_5_8_average_illuminance() {
             b.report.illuminance.mean_lux
         );
     }
+    v.finish();
 }
 
 #[test]
 fn point_light_direct_illuminance_is_inverse_square() {
     // Directly under an isotropic point source of I cd at height h: E = I / h^2.
-    let b = bake(
-        &cie_5_8_cube(0.0, 4.0 * PI * 100.0),
-        Quality::Draft,
-        SolverKind::GaussSeidel,
-        1e-6,
+    let mut v = Validation::new(
+        "Point source 100 cd, 2 m above the floor (draft)",
+        "E = I / h^2",
+        "lux",
+        1e-9,
     );
+    let b = v.time(|| {
+        bake(
+            &cie_5_8_cube(0.0, 4.0 * PI * 100.0),
+            Quality::Draft,
+            SolverKind::GaussSeidel,
+            1e-6,
+        )
+    });
     let sensors = [lambert::sensors::Sensor {
         position: DVec3::new(2.0, 0.0, 2.0),
         direction: DVec3::Y,
@@ -170,11 +195,8 @@ fn point_light_direct_illuminance_is_inverse_square() {
         1024,
         1,
     );
-    assert!(
-        rel(readings[0].illuminance_lux, 100.0 / 4.0) < 1e-9,
-        "{:?}",
-        readings[0]
-    );
+    v.check("under the source", readings[0].illuminance_lux, 100.0 / 4.0);
+    v.finish();
 }
 
 #[test]
@@ -235,14 +257,25 @@ fn energy_balance_holds() {
         outer_cone: 0.6,
     });
     scenes.push(("cube with spot", spot));
+    let (mut worst, mut seconds) = (0.0f64, 0.0);
     for (name, scene) in scenes {
         for quality in [Quality::Draft, Quality::Medium] {
+            let start = std::time::Instant::now();
             let b = bake(&scene, quality, SolverKind::GaussSeidel, 1e-6);
+            seconds += start.elapsed().as_secs_f64();
             let e = &b.report.energy;
             assert!(e.relative_error < 0.005, "{name} {quality:?}: {e:?}");
             assert!(e.emitted_lm > 0.0 && e.absorbed_lm > 0.0);
+            worst = worst.max(e.relative_error);
         }
     }
+    validation_row(
+        "CIE 171 5.4 flux conservation: Cornell box (open), cube with point, cube with spot",
+        "emitted = absorbed + escaped",
+        "6 bakes (draft and medium)",
+        &format!("worst {:.4}% (tolerance 0.5%)", 100.0 * worst),
+        seconds,
+    );
 }
 
 #[test]
@@ -469,7 +502,13 @@ fn cie_171_test_5_8_pointwise_at_rho_0_95() {
             direction,
         })
         .collect();
-    let b = run(&cie_5_8_cube(rho, flux), &settings, &sensors, 0, &Silent).unwrap();
+    let mut v = Validation::new(
+        "CIE 171 5.8 pointwise, rho 0.95 (medium)",
+        "converged radiosity, 24 x 24 patches per face, within 0.3% of 16 x 16",
+        "lux",
+        0.01,
+    );
+    let b = v.time(|| run(&cie_5_8_cube(rho, flux), &settings, &sensors, 0, &Silent).unwrap());
     for ((x, n), r) in points.iter().zip(&b.readings) {
         let (c, f) = (coarse(*x, *n), fine(*x, *n));
         assert!(
@@ -481,10 +520,7 @@ fn cie_171_test_5_8_pointwise_at_rho_0_95() {
             r.illuminance_lux,
             100.0 * (r.illuminance_lux - f) / f
         );
-        assert!(
-            rel(r.illuminance_lux, f) < 0.01,
-            "{x}: {} vs {f}",
-            r.illuminance_lux
-        );
+        v.check(x, r.illuminance_lux, f);
     }
+    v.finish();
 }

@@ -48,25 +48,28 @@ fn cube(size: f64, rho: f64, flux: f64) -> lambert::Scene {
 fn high_reflectance_converges_to_the_closed_form() {
     // CIE 171 5.8 up to rho = 0.99 (0.999: `f32_storage_of_the_matrix_at_rho_0_999`): with the tolerance tight enough for the amplification
     // 1 / (1 - rho), the average is right within 0.5%.
+    let mut v = Validation::new(
+        "CIE 171 5.8 average at rho 0.9, 0.95, 0.99 (draft, tolerance 1e-4 (1 - rho))",
+        "Phi / (S (1 - rho))",
+        "lux",
+        0.005,
+    );
     for rho in [0.9, 0.95, 0.99] {
-        let b = bake_with(&cube(4.0, rho, 10_000.0), 1e-4 * (1.0 - rho), 100_000);
+        let b = v.time(|| bake_with(&cube(4.0, rho, 10_000.0), 1e-4 * (1.0 - rho), 100_000));
         assert!(
             b.solution.converged,
             "rho {rho}: residual {}",
             b.solution.residual
         );
         let expected = 10_000.0 / (96.0 * (1.0 - rho));
-        assert!(
-            rel(mean_illuminance(&b), expected) < 0.005,
-            "rho {rho}: {} vs {expected}",
-            mean_illuminance(&b)
-        );
+        v.check(format!("rho {rho}"), mean_illuminance(&b), expected);
         assert!(
             b.report.energy.relative_error < 0.005,
             "rho {rho}: {:?}",
             b.report.energy
         );
     }
+    v.finish();
 }
 
 #[test]
@@ -87,14 +90,20 @@ fn a_solver_out_of_iterations_says_so() {
 fn millimetre_and_kilometre_scenes_agree_after_scaling() {
     // The same cube at 1 mm and 10 km: illuminance scales as 1 / size^2 for the same flux, so
     // E * size^2 must agree with the 1 m cube.
+    let mut v = Validation::new(
+        "The 5.8 cube (rho 0.5) at 1 mm and 10 km (draft)",
+        "E size^2 of the 1 m cube",
+        "lux m2",
+        0.01,
+    );
     let reference = mean_illuminance(&bake_with(&cube(1.0, 0.5, 100.0), 1e-6, 10_000));
     for size in [1e-3, 1e4] {
-        let b = bake_with(&cube(size, 0.5, 100.0), 1e-6, 10_000);
+        let b = v.time(|| bake_with(&cube(size, 0.5, 100.0), 1e-6, 10_000));
         assert!(all_finite(&b), "size {size}");
-        assert!(
-            rel(mean_illuminance(&b) * size * size, reference) < 0.01,
-            "size {size}: {} vs {reference}",
-            mean_illuminance(&b) * size * size
+        v.check(
+            format!("size {size} m"),
+            mean_illuminance(&b) * size * size,
+            reference,
         );
         assert!(
             b.report.energy.relative_error < 0.005,
@@ -102,6 +111,7 @@ fn millimetre_and_kilometre_scenes_agree_after_scaling() {
             b.report.energy
         );
     }
+    v.finish();
 }
 
 #[test]
@@ -183,14 +193,23 @@ fn emission_over_nine_decades_is_linear() {
         );
         b.build()
     };
-    let (one, thousand) = (
-        bake_with(&build(1.0), 1e-8, 10_000),
-        bake_with(&build(1e3), 1e-8, 10_000),
+    let mut v = Validation::new(
+        "Emission 1e-3 and 1e6 cd/m2 in one room, all scaled by 1000 (draft)",
+        "linearity: 1000 x the unscaled result",
+        "lux",
+        1e-6,
     );
+    let (one, thousand) = v.time(|| {
+        (
+            bake_with(&build(1.0), 1e-8, 10_000),
+            bake_with(&build(1e3), 1e-8, 10_000),
+        )
+    });
     assert!(all_finite(&one) && all_finite(&thousand));
     let (a, b) = (mean_illuminance(&one), mean_illuminance(&thousand));
-    assert!(rel(b, 1e3 * a) < 1e-6, "{a} x 1000 vs {b}");
+    v.check("mean", b, 1e3 * a);
     assert!(one.report.energy.relative_error < 0.005);
+    v.finish();
 }
 
 #[test]
@@ -204,7 +223,13 @@ fn f32_storage_of_the_matrix_at_rho_0_999() {
     // short sums. f64 is kept where sums are long (energy balance and summaries over 1e5 to
     // 1e6 elements, residual norms), not for the rows.
     let rho = 0.999;
-    let b = bake_with(&cube(4.0, rho, 10_000.0), 1e-7, 400_000);
+    let mut v = Validation::new(
+        "CIE 171 5.8 average at rho 0.999, f32 matrix, f64 and f32 sweeps (draft)",
+        "Phi / (S (1 - rho))",
+        "lux",
+        1e-4,
+    );
+    let b = v.time(|| bake_with(&cube(4.0, rho, 10_000.0), 1e-7, 400_000));
     assert!(b.solution.converged, "residual {}", b.solution.residual);
     let expected = 10_000.0 / (96.0 * (1.0 - rho));
     let mean = mean_illuminance(&b);
@@ -212,7 +237,7 @@ fn f32_storage_of_the_matrix_at_rho_0_999() {
         "rho 0.999: mean {mean:.2} lux, closed form {expected:.2} lux, {} sweeps",
         b.solution.iterations
     );
-    assert!(rel(mean, expected) < 1e-4, "{mean} vs {expected}");
+    v.check("f64 sweeps", mean, expected);
     let f = &b.form_factors.matrix;
     let mut worst: f64 = 0.0;
     let mut worst_f32: f64 = 0.0;
@@ -254,5 +279,6 @@ fn f32_storage_of_the_matrix_at_rho_0_999() {
         "the same sweeps accumulated in f32: mean {mean32:.2} lux ({:+.2e})",
         (mean32 - expected) / expected
     );
-    assert!(rel(mean32, expected) < 1e-4, "{mean32} vs {expected}");
+    v.check("f32 sweeps", mean32, expected);
+    v.finish();
 }

@@ -129,6 +129,122 @@ pub fn uniform_box(size: f64, reflectance: f64, emission: f64) -> Scene {
     b.build()
 }
 
+/// One row of the validation table in docs/validation.md, printed on a line of its own (the
+/// test harness starts lines with the test's name under `--nocapture`) so that
+/// `cargo test --release -- --nocapture --test-threads 1 | grep '^| '` regenerates the table.
+/// `seconds` is Lambert's run time for the case, 0 where it is counted in the row above.
+pub fn validation_row(case: &str, reference: &str, lambert: &str, error: &str, seconds: f64) {
+    let time = if seconds >= 0.01 {
+        format!("{seconds:.2}")
+    } else if seconds > 0.0 {
+        format!("{seconds:.1e}")
+    } else {
+        "-".into()
+    };
+    println!("\n| {case} | {reference} | {lambert} | {error} | {time} |");
+}
+
+/// A relative error (or tolerance) as a percentage, or as a plain ratio where it is below
+/// 1e-5.
+pub fn percent(e: f64, signed: bool) -> String {
+    match (e.abs() >= 1e-5, signed) {
+        (true, true) => format!("{:+.3}%", 100.0 * e),
+        (true, false) => format!("{}%", 100.0 * e),
+        (false, true) => format!("{e:+.1e}"),
+        (false, false) => format!("{e:.0e}"),
+    }
+}
+
+/// `x` to six significant digits.
+pub fn sig(x: f64) -> String {
+    let digits = if x == 0.0 {
+        0
+    } else {
+        (5 - x.abs().log10().floor() as i32).max(0) as usize
+    };
+    format!("{x:.digits$}")
+}
+
+/// A validation case: checks Lambert's values against references within a relative
+/// tolerance (panicking on the first miss, with the place), keeps the worst, times the runs
+/// given to `time`, and prints its row of the validation table on `finish`.
+pub struct Validation {
+    case: String,
+    reference: String,
+    unit: &'static str,
+    tolerance: f64,
+    points: usize,
+    worst: Option<(f64, f64, f64)>,
+    seconds: f64,
+}
+
+impl Validation {
+    pub fn new(case: &str, reference: &str, unit: &'static str, tolerance: f64) -> Self {
+        Self {
+            case: case.into(),
+            reference: reference.into(),
+            unit,
+            tolerance,
+            points: 0,
+            worst: None,
+            seconds: 0.0,
+        }
+    }
+
+    /// Run `f` (Lambert's part of the case) and count its wall time.
+    pub fn time<T>(&mut self, f: impl FnOnce() -> T) -> T {
+        let start = std::time::Instant::now();
+        let out = f();
+        self.seconds += start.elapsed().as_secs_f64();
+        out
+    }
+
+    /// Lambert's `value` at `at` against `expected`: relative error within the tolerance, or
+    /// both zero.
+    pub fn check(&mut self, at: impl std::fmt::Display, value: f64, expected: f64) {
+        let e = if expected == 0.0 && value == 0.0 {
+            0.0
+        } else {
+            (value - expected) / expected.abs().max(1e-300)
+        };
+        assert!(
+            e.abs() <= self.tolerance,
+            "{}: {at}: {value} vs {expected} {} ({:+.3}%, tolerance {}%)",
+            self.case,
+            self.unit,
+            100.0 * e,
+            100.0 * self.tolerance
+        );
+        self.points += 1;
+        if self.worst.map_or(true, |w| e.abs() > w.0.abs()) {
+            self.worst = Some((e, value, expected));
+        }
+    }
+
+    pub fn finish(self) {
+        let (e, value, expected) = self.worst.expect("a validation case checked nothing");
+        validation_row(
+            &self.case,
+            &self.reference,
+            &format!(
+                "{} point{}; worst {} vs {} {}",
+                self.points,
+                if self.points == 1 { "" } else { "s" },
+                sig(value),
+                sig(expected),
+                self.unit
+            )
+            .trim_end(),
+            &format!(
+                "{} (tolerance {})",
+                percent(e, true),
+                percent(self.tolerance, false)
+            ),
+            self.seconds,
+        );
+    }
+}
+
 /// Relative difference.
 pub fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(1e-300)
