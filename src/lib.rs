@@ -24,6 +24,7 @@ pub mod solve;
 pub mod study;
 pub mod sun;
 pub mod visibility;
+pub mod weather;
 
 pub use error::{Error, Result, Warning};
 pub use pipeline::{run, Bake, BakeSettings, Observer, Quality, Silent};
