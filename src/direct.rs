@@ -396,15 +396,8 @@ impl DirectLight {
         total
     }
 
-    /// Sky and ground light at `x` (facing `n`): illuminance, the cosine-weighted share of
+    /// Sky light at `x` (facing `n`, shadow rays from `origin`): illuminance, the share of
     /// the hemisphere the sky is seen through, the estimate's variance and the rays cast.
-    ///
-    /// Cosine-distributed rays find every opening; with portals (glazing triangles) each pane
-    /// is also sampled by area, and the two techniques are combined by multiple importance
-    /// sampling with the balance heuristic (Veach and Guibas 1995): a direction through pane
-    /// `P` weighs `N_t p_t / (N_h p_h + N_P p_P)` in technique `t`, with `p_h = cos / pi` and
-    /// `p_P = r^2 / (|cos_P| A_P)` in solid angle. Unbiased either way; area samples win where
-    /// a window is seen whole, cosine rays where blinds or reveals hide most of it.
     #[allow(clippy::too_many_arguments)]
     fn sky_light(
         &self,
@@ -415,6 +408,74 @@ impl DirectLight {
         origin: DVec3,
         key: u64,
     ) -> (f64, f64, f64, u64) {
+        // Per technique: the sum and sum of squares of its samples, for the variance of its
+        // mean (a sample is the visitor's weight times the sample count).
+        let mut sums: Vec<(f64, f64, u32)> = Vec::new();
+        let mut e = 0.0;
+        let (view, rays) = self.sky_samples(vis, x, n, origin, key, &mut |t, count, d, w| {
+            if sums.len() <= t {
+                sums.resize(t + 1, (0.0, 0.0, count));
+            }
+            let value = w * sky.luminance(d);
+            let sample = value * count as f64;
+            sums[t].0 += sample;
+            sums[t].1 += sample * sample;
+            sums[t].2 = count;
+            e += value;
+        });
+        let variance = sums
+            .iter()
+            .map(|&(sum, sum2, count)| {
+                let c = count.max(1) as f64;
+                let mean = sum / c;
+                (sum2 / c - mean * mean).max(0.0) / c
+            })
+            .sum();
+        (e, view, variance, rays)
+    }
+
+    /// Sky light at `x` binned by direction: adds to `out[bin(d)]` the weight of every sample
+    /// toward `d`, so that `sum_k out[k] L_k` estimates the illuminance from a sky of
+    /// luminance `L_k` in bin `k` (the daylight coefficients of Tregenza and Waters 1983, from
+    /// the same unbiased samples as `sky_light`). Returns the rays cast.
+    pub fn sky_coefficients(
+        &self,
+        vis: &Visibility,
+        x: DVec3,
+        n: DVec3,
+        key: u64,
+        bin: &dyn Fn(DVec3) -> usize,
+        out: &mut [f64],
+    ) -> u64 {
+        let origin = vis.offset(x, n);
+        let (_, rays) = self.sky_samples(vis, x, n, origin, key, &mut |_, _, d, w| {
+            out[bin(d)] += w;
+        });
+        rays
+    }
+
+    /// Visit the sky samples at `x`: `visit(technique, samples of that technique, d, w)` for
+    /// each direction `d` that leaves the scene, where `sum w L(d)` over all visits estimates
+    /// the illuminance from a sky of luminance `L` (w includes the transmittance of glazing on
+    /// the way). Returns the cosine-weighted share of the hemisphere that sees out, and the
+    /// rays cast.
+    ///
+    /// Cosine-distributed rays find every opening; with portals (glazing triangles) each pane
+    /// is also sampled by area, and the two techniques are combined by multiple importance
+    /// sampling with the balance heuristic (Veach and Guibas 1995): a direction through pane
+    /// `P` weighs `N_t p_t / (N_h p_h + N_P p_P)` in technique `t`, with `p_h = cos / pi` and
+    /// `p_P = r^2 / (|cos_P| A_P)` in solid angle. Unbiased either way; area samples win where
+    /// a window is seen whole, cosine rays where blinds or reveals hide most of it.
+    #[allow(clippy::too_many_arguments)]
+    fn sky_samples(
+        &self,
+        vis: &Visibility,
+        x: DVec3,
+        n: DVec3,
+        origin: DVec3,
+        key: u64,
+        visit: &mut dyn FnMut(usize, u32, DVec3, f64),
+    ) -> (f64, u64) {
         let n_h = if self.portals.is_empty() {
             self.settings.sky_rays
         } else {
@@ -446,10 +507,7 @@ impl DirectLight {
                 r * r / (cos_p * p.area_m2)
             }
         };
-        let (mut e, mut view, mut rays) = (0.0, 0.0, n_h as u64);
-        // Per technique: the sum of squares of its samples, for the variance of its mean.
-        let mut variance = 0.0;
-        let (mut sum_h, mut sum2_h) = (0.0, 0.0);
+        let (mut view, mut rays) = (0.0, n_h as u64);
         let rotation = hash_offset(self.settings.seed ^ key.rotate_left(17) ^ 0x5C1E5);
         for k in 0..n_h {
             let (a, b) = r2_point(k, rotation);
@@ -471,21 +529,15 @@ impl DirectLight {
                 }
             };
             // f / p_h = L tau pi for cosine-distributed directions.
-            let sample = weight * PI * tau * sky.luminance(d);
-            sum_h += sample;
-            sum2_h += sample * sample;
+            visit(0, n_h, d, weight * PI * tau / n_h as f64);
             view += weight / n_h as f64;
         }
-        let mean_h = sum_h / n_h as f64;
-        e += mean_h;
-        variance += (sum2_h / n_h as f64 - mean_h * mean_h).max(0.0) / n_h as f64;
         for (i, portal) in self.portals.iter().enumerate() {
             let count = counts[i];
             if count == 0 {
                 continue;
             }
             rays += count as u64;
-            let (mut sum_p, mut sum2_p) = (0.0, 0.0);
             let rotation =
                 hash_offset(self.settings.seed ^ key.wrapping_mul(0x9E37_79B9) ^ (i as u64) << 40);
             for k in 0..count {
@@ -509,16 +561,16 @@ impl DirectLight {
                 }
                 let q = count as f64 * p_p;
                 let weight = q / (n_h as f64 * cos_x / PI + q);
-                let sample = weight * tau * sky.luminance(d) * cos_x / p_p;
-                sum_p += sample;
-                sum2_p += sample * sample;
+                visit(
+                    1 + i,
+                    count,
+                    d,
+                    weight * tau * cos_x / p_p / count as f64,
+                );
                 view += weight * cos_x / PI / p_p / count as f64;
             }
-            let mean_p = sum_p / count as f64;
-            e += mean_p;
-            variance += (sum2_p / count as f64 - mean_p * mean_p).max(0.0) / count as f64;
         }
-        (e, view, variance, rays)
+        (view, rays)
     }
 
     /// One emitter by its exact form factor and kernel-weighted shadow rays.
