@@ -5,6 +5,7 @@
 //! glTF, sensor illuminance and a report out (`export`, `sensors`, `report`). Units: metres,
 //! cd/m2, lux, cd, lm; linear Rec. 709 RGB per channel. See `docs/ARCHITECTURE.md`.
 
+pub mod annual;
 pub mod bake;
 pub mod direct;
 pub mod error;

@@ -576,7 +576,7 @@ pub fn run(
 }
 
 /// Per face of `mesh`, whether its material is glazing.
-fn glazing_faces(scene: &Scene, mesh: &Mesh) -> Vec<bool> {
+pub fn glazing_faces(scene: &Scene, mesh: &Mesh) -> Vec<bool> {
     mesh.faces
         .iter()
         .map(|f| {

@@ -414,8 +414,20 @@ impl Sky {
         }
     }
 
+    /// The relative luminance distribution of `model` alone, not normalised (no dome
+    /// integral): for callers that normalise a discretised sky themselves.
+    pub fn shape(model: SkyModel) -> Sky {
+        Sky {
+            model,
+            horizontal_illuminance_lux: 1.0,
+            ground_reflectance: 0.0,
+            zenith_per_lux: 1.0,
+            ground_illuminance_lux: 0.0,
+        }
+    }
+
     /// Sky luminance relative to the zenith along unit `d` (above the horizon).
-    fn relative(&self, d: DVec3) -> f64 {
+    pub fn relative(&self, d: DVec3) -> f64 {
         let cos_zenith = d.y.clamp(0.0, 1.0);
         match self.model {
             SkyModel::Uniform => 1.0,
