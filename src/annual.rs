@@ -53,7 +53,11 @@ pub fn patches() -> Vec<Patch> {
     let mut out = Vec::with_capacity(SKY_PATCHES);
     for (b, &count) in BAND_COUNTS.iter().enumerate() {
         let lo = (12.0 * b as f64).to_radians();
-        let hi = if b == 7 { PI / 2.0 } else { (12.0 * (b + 1) as f64).to_radians() };
+        let hi = if b == 7 {
+            PI / 2.0
+        } else {
+            (12.0 * (b + 1) as f64).to_radians()
+        };
         let width = 2.0 * PI / count as f64;
         let centre_alt = if b == 7 { PI / 2.0 } else { 0.5 * (lo + hi) };
         for k in 0..count {
@@ -180,7 +184,11 @@ fn hour_sky(
 ) -> (HourState, Option<HourSky>) {
     // Weather files of "typical years" mix years month by month; the sun's place is the same
     // to a small fraction of a degree in any year of the span sun.rs covers.
-    let year = if (1900..=2100).contains(&h.year) { h.year } else { 2001 };
+    let year = if (1900..=2100).contains(&h.year) {
+        h.year
+    } else {
+        2001
+    };
     let time = LocalTime {
         year,
         month: h.month,
@@ -357,9 +365,9 @@ pub fn simulate(
             }
             let key = 0xA11_0000_0000 ^ i as u64;
             let mut sky = [0.0f64; PATCHES];
-            let mut r =
-                bake.direct
-                    .sky_coefficients(vis, e.centroid, e.normal, key, &patch_of, &mut sky);
+            let mut r = bake
+                .direct
+                .sky_coefficients(vis, e.centroid, e.normal, key, &patch_of, &mut sky);
             let rho = luminance(e.reflectance) / PI;
             for (k, v) in sky.iter().enumerate() {
                 row[k] = (rho * v) as f32;
@@ -447,7 +455,8 @@ pub fn simulate(
                 let (a, b) = r2_point(k, rotation);
                 let d = cosine_direction(sensor.direction, a, b);
                 if let Some(hit) = vis.intersect(origin, d) {
-                    let front = &mesh.faces[mesh.face_of_triangle[hit.triangle as usize][0] as usize];
+                    let front =
+                        &mesh.faces[mesh.face_of_triangle[hit.triangle as usize][0] as usize];
                     let face = mesh.face_hit(hit.triangle, d.dot(front.normal));
                     if face != NONE {
                         let j = mesh.element_at_hit(face, hit.u, hit.v) as usize;
@@ -482,14 +491,16 @@ pub fn simulate(
                 return (vec![(0.0, 0.0); sensors.len()], 0);
             };
             let e_n = sky.state.direct_normal_lux;
-            let sun = (e_n > 0.0).then(|| DirectLight::new(
+            let sun = (e_n > 0.0).then(|| {
+                DirectLight::new(
                     mesh,
                     &[sun_light(sky.to_sun)],
                     DirectSettings {
                         emitter_rays: settings.sensor_emitter_rays,
                         ..settings.direct
                     },
-                ));
+                )
+            });
             let bin = bin_of_patch[patch_of(sky.to_sun)];
             let mut r = 0u64;
             let values = sensors
@@ -728,7 +739,13 @@ mod tests {
             .collect();
         let sun: Vec<f32> = hours
             .iter()
-            .map(|h| if h.mid_hours > 15.0 && h.mid_hours < 18.0 { 2000.0 } else { 0.0 })
+            .map(|h| {
+                if h.mid_hours > 15.0 && h.mid_hours < 18.0 {
+                    2000.0
+                } else {
+                    0.0
+                }
+            })
             .collect();
         let m = point_metrics(&values, &sun, &hours, &t);
         // Occupied mids 8.5..17.5: 4 at 50 (8.5-11.5), 3 at 500 (12.5-14.5), 3 at 4000.
@@ -740,6 +757,9 @@ mod tests {
         let g = grid_metrics(&[m, PointMetrics::default()], &hours, &t);
         assert_eq!(g.occupied_hours, 100);
         assert!((g.sda_percent - 50.0).abs() < 1e-9);
-        assert!((g.ase_percent - 0.0).abs() < 1e-9, "30 sun hours is not over 250");
+        assert!(
+            (g.ase_percent - 0.0).abs() < 1e-9,
+            "30 sun hours is not over 250"
+        );
     }
 }

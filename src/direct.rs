@@ -561,12 +561,7 @@ impl DirectLight {
                 }
                 let q = count as f64 * p_p;
                 let weight = q / (n_h as f64 * cos_x / PI + q);
-                visit(
-                    1 + i,
-                    count,
-                    d,
-                    weight * tau * cos_x / p_p / count as f64,
-                );
+                visit(1 + i, count, d, weight * tau * cos_x / p_p / count as f64);
                 view += weight * cos_x / PI / p_p / count as f64;
             }
         }
