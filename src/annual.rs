@@ -480,7 +480,9 @@ pub fn simulate(
     rays += coefficients.iter().map(|(_, r)| r).sum::<u64>();
     let seconds_sensors = t2.elapsed().as_secs_f64();
 
-    // Every hour: the dot products, and the sun's direct light traced at its true place.
+    // Every hour: the dot products, and the sun's direct light traced at its true place with
+    // the bake's rays per point (the disk is 0.53 degrees across: only sensors in a penumbra
+    // see a fraction, and over a year of hours its noise averages out).
     let t3 = Instant::now();
     let records = weather.hours.len();
     let hourly: Vec<(Vec<(f32, f32)>, u64)> = skies
@@ -491,16 +493,8 @@ pub fn simulate(
                 return (vec![(0.0, 0.0); sensors.len()], 0);
             };
             let e_n = sky.state.direct_normal_lux;
-            let sun = (e_n > 0.0).then(|| {
-                DirectLight::new(
-                    mesh,
-                    &[sun_light(sky.to_sun)],
-                    DirectSettings {
-                        emitter_rays: settings.sensor_emitter_rays,
-                        ..settings.direct
-                    },
-                )
-            });
+            let sun = (e_n > 0.0)
+                .then(|| DirectLight::new(mesh, &[sun_light(sky.to_sun)], settings.direct));
             let bin = bin_of_patch[patch_of(sky.to_sun)];
             let mut r = 0u64;
             let values = sensors
@@ -679,13 +673,12 @@ pub fn grid_metrics(points: &[PointMetrics], hours: &[HourState], t: &Thresholds
         occupied_hours: hours.iter().filter(|h| t.occupied(h)).count(),
         ..Default::default()
     };
+    let share = |f: &dyn Fn(&PointMetrics) -> bool| {
+        100.0 * points.iter().filter(|p| f(p)).count() as f64 / n
+    };
+    g.sda_percent = share(&|p| p.daylight_autonomy_percent >= 100.0 * t.sda_share);
+    g.ase_percent = share(&|p| p.direct_sun_hours > t.ase_hours);
     for p in points {
-        if p.daylight_autonomy_percent >= 100.0 * t.sda_share {
-            g.sda_percent += 100.0 / n;
-        }
-        if p.direct_sun_hours > t.ase_hours {
-            g.ase_percent += 100.0 / n;
-        }
         g.mean_daylight_autonomy_percent += p.daylight_autonomy_percent / n;
         for k in 0..4 {
             g.mean_udi_percent[k] += p.udi_percent[k] / n;

@@ -8,6 +8,7 @@
 //! Orientation: +Y is up; true north points `north_deg` degrees from model -Z toward +X
 //! (0: north is -Z, east +X).
 
+pub mod annual;
 pub mod grid;
 pub mod metrics;
 pub mod plan;
@@ -49,7 +50,10 @@ pub struct StudyFile {
     pub emissive_scale: f64,
     #[serde(default)]
     pub two_sided: bool,
+    #[serde(default)]
     pub cases: Vec<CaseSpec>,
+    /// A year of a weather file at the grids and points (climate-based metrics).
+    pub annual: Option<annual::AnnualSpec>,
     #[serde(default)]
     pub grids: Vec<GridSpec>,
     #[serde(default)]
@@ -246,6 +250,8 @@ fn default_zone() -> [f64; 2] {
 pub struct LimitSpec {
     pub category: String,
     pub max_lux: f64,
+    /// Annual exposure limit, lux hours per year (checked by the `annual` run).
+    pub max_lux_hours_per_year: Option<f64>,
     /// Grids the limit applies to (default: every wall grid).
     pub grids: Option<Vec<String>>,
 }
@@ -560,16 +566,24 @@ fn day_of_year(t: &LocalTime) -> u32 {
     (jd - sun::julian_day(t.year, 1, 1, 0.0)).round() as u32 + 1
 }
 
+/// The scene without the model's lamps and emissive surfaces: daylight alone.
+fn daylight_scene(scene: &Scene) -> Scene {
+    let mut s = scene.clone();
+    s.lights.clear();
+    for m in &mut s.materials {
+        m.emission = Rgb::ZERO;
+        m.emission_texture = None;
+    }
+    s
+}
+
 /// The scene a case lights: without the model's lamps unless asked, plus the sun.
 fn case_scene(scene: &Scene, setup: &CaseSetup) -> Scene {
-    let mut s = scene.clone();
-    if !setup.electric {
-        s.lights.clear();
-        for m in &mut s.materials {
-            m.emission = Rgb::ZERO;
-            m.emission_texture = None;
-        }
-    }
+    let mut s = if setup.electric {
+        scene.clone()
+    } else {
+        daylight_scene(scene)
+    };
     if let Some(sun) = &setup.sun_light {
         s.lights.push(sun.clone());
     }
@@ -702,8 +716,11 @@ pub fn run(
         place: place.into(),
         message,
     };
-    if study.cases.is_empty() {
-        return Err(invalid("cases", "the study has no cases".into()));
+    if study.cases.is_empty() && study.annual.is_none() {
+        return Err(invalid(
+            "cases",
+            "the study has no cases and no \"annual\" run: nothing to compute".into(),
+        ));
     }
     let mut names = std::collections::HashSet::new();
     for c in &study.cases {
@@ -799,6 +816,14 @@ pub fn run(
                     format!("max_lux {} must be > 0", limit.max_lux),
                 ));
             }
+            if let Some(h) = limit.max_lux_hours_per_year {
+                if !(h > 0.0 && h.is_finite()) {
+                    return Err(invalid(
+                        &format!("museum limit '{}'", limit.category),
+                        format!("max_lux_hours_per_year {h} must be > 0"),
+                    ));
+                }
+            }
             for g in limit.grids.iter().flatten() {
                 if !grids.iter().any(|x| &x.name == g) {
                     return Err(invalid(
@@ -814,6 +839,14 @@ pub fn run(
         .flat_map(|g| g.sensors.iter().copied())
         .chain(point_sets.iter().flat_map(|(_, s)| s.iter().copied()))
         .collect();
+    let annual_input = match &study.annual {
+        Some(spec) => Some(annual::AnnualInput {
+            spec,
+            thresholds: annual::thresholds(spec, path)?,
+            weather: annual::weather(spec, study, path, &mut warnings)?,
+        }),
+        None => None,
+    };
 
     let directory = match out_dir {
         Some(d) => d.to_path_buf(),
@@ -1046,6 +1079,22 @@ pub fn run(
             },
         }));
     }
+    let annual_report = match &annual_input {
+        Some(input) => Some(annual::run(
+            input,
+            study,
+            path,
+            scene,
+            &grids,
+            &point_sets,
+            &sensors,
+            &mut out,
+            threads,
+            observer,
+            &mut warnings,
+        )?),
+        None => None,
+    };
     let report = json!({
         "lambert_version": env!("CARGO_PKG_VERSION"),
         "study": path.display().to_string(),
@@ -1057,6 +1106,7 @@ pub fn run(
         "units": {"illuminance": "lx", "daylight_factor": "% of the unobstructed horizontal illuminance of the sky", "angles": "degrees", "lengths": "m"},
         "grids": grids,
         "cases": case_reports,
+        "annual": annual_report,
         "warnings": warnings,
         "total_seconds": start.elapsed().as_secs_f64(),
     });
