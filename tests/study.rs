@@ -294,3 +294,145 @@ fn a_daylight_factor_study_from_flags_alone() {
     let df = &grid["daylight_factor"];
     assert!(df["maximum"].as_f64().unwrap() > 4.0 * df["minimum"].as_f64().unwrap());
 }
+
+#[test]
+fn documented_annual_study_runs_and_its_numbers_agree() {
+    // docs/study_annual_example.json over the synthetic year: the report's grid summaries are
+    // those of its CSVs, each point's UDI bands make up its occupied hours, museum exposure
+    // lists exactly the points over each limit, and the room behaves as a side-lit room.
+    let out = temp_dir("annual");
+    let report = study_report(&["docs/study_annual_example.json"], &out);
+    let annual = &report["annual"];
+    assert_eq!(annual["stats"]["records"], 8760);
+    assert!(annual["stats"]["daylit_hours"].as_u64().unwrap() > 4000);
+    assert_eq!(annual["stats"]["solve_converged"], true);
+    for g in annual["grids"].as_array().unwrap() {
+        let name = g["name"].as_str().unwrap();
+        let csv = out.join(format!("annual_{}.csv", name.replace(' ', "_")));
+        let da = csv_column(&csv, "daylight_autonomy_percent");
+        assert_eq!(da.len() as u64, g["points"].as_u64().unwrap());
+        let s = &g["summary"];
+        let sda = 100.0 * da.iter().filter(|&&d| d >= 50.0).count() as f64 / da.len() as f64;
+        assert!(
+            (s["sda_percent"].as_f64().unwrap() - sda).abs() < 1e-9,
+            "{name}"
+        );
+        let sun = csv_column(&csv, "direct_sun_hours");
+        let ase = 100.0 * sun.iter().filter(|&&h| h > 250.0).count() as f64 / sun.len() as f64;
+        assert!(
+            (s["ase_percent"].as_f64().unwrap() - ase).abs() < 1e-9,
+            "{name}"
+        );
+        let bands: Vec<Vec<f64>> = [
+            "udi_fell_short_percent",
+            "udi_supplementary_percent",
+            "udi_autonomous_percent",
+            "udi_exceeded_percent",
+        ]
+        .iter()
+        .map(|c| csv_column(&csv, c))
+        .collect();
+        for k in 0..da.len() {
+            let total: f64 = bands.iter().map(|b| b[k]).sum();
+            assert!(
+                (total - 100.0).abs() < 0.05,
+                "{name} point {k}: UDI sums to {total}"
+            );
+            // DA counts the hours at or above 300 lux: the autonomous and exceeded bands.
+            assert!(
+                (da[k] - bands[2][k] - bands[3][k]).abs() < 0.05,
+                "{name} point {k}"
+            );
+        }
+        assert!(PathBuf::from(g["picture"].as_str().unwrap()).exists());
+        if name == "work plane" {
+            // Near the window (z = 6) the light is stronger than at the back.
+            let z = csv_column(&csv, "z");
+            let lux = csv_column(&csv, "mean_occupied_lux");
+            let mean_where = |f: &dyn Fn(f64) -> bool| {
+                let v: Vec<f64> = z
+                    .iter()
+                    .zip(&lux)
+                    .filter(|(z, _)| f(**z))
+                    .map(|(_, l)| *l)
+                    .collect();
+                v.iter().sum::<f64>() / v.len() as f64
+            };
+            assert!(mean_where(&|z| z > 4.5) > 2.0 * mean_where(&|z| z < 1.5));
+        }
+    }
+    for m in annual["museum_exposure"].as_array().unwrap() {
+        let limit = m["limit_lux_hours_per_year"].as_f64().unwrap();
+        let csv = out.join("annual_north_wall.csv");
+        let exposure = csv_column(&csv, "exposure_lux_hours");
+        let over = exposure.iter().filter(|&&e| e > limit).count() as u64;
+        assert_eq!(m["points_over"].as_u64().unwrap(), over);
+        assert_eq!(m["passes"], over == 0);
+    }
+}
+
+#[test]
+fn bad_annual_inputs_are_refused_with_the_place_named() {
+    let dir = temp_dir("bad-annual");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let scene = root.join("models/side_office.gltf");
+    let scene = scene.to_str().unwrap();
+    let year = root.join("models/synthetic_year.epw");
+    let year = year.to_str().unwrap();
+    let bad_epw = dir.join("bad.epw");
+    let text = std::fs::read_to_string(year).unwrap();
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines[20] = "2001,1,1,12,60,_,10.0,6.0,75";
+    std::fs::write(&bad_epw, lines.join("\n")).unwrap();
+    let cases: [(&str, String, &str); 5] = [
+        (
+            "nothing to compute",
+            format!(r#"{{"scene": "{scene}"}}"#),
+            "nothing to compute",
+        ),
+        (
+            "missing weather file",
+            format!(r#"{{"scene": "{scene}", "annual": {{"weather": "nowhere.epw"}}}}"#),
+            "nowhere.epw",
+        ),
+        (
+            "a short record",
+            format!(
+                r#"{{"scene": "{scene}", "annual": {{"weather": "{}"}}}}"#,
+                bad_epw.display()
+            ),
+            "bad.epw: line 21",
+        ),
+        (
+            "occupied hours backwards",
+            format!(
+                r#"{{"scene": "{scene}", "annual": {{"weather": "{year}", "occupied_hours": [18, 8]}}}}"#
+            ),
+            "annual.occupied_hours",
+        ),
+        (
+            "negative exposure limit",
+            format!(
+                r#"{{"scene": "{scene}", "annual": {{"weather": "{year}"}}, "metrics": {{"museum": {{"limits": [{{"category": "paper", "max_lux": 50, "max_lux_hours_per_year": -1}}]}}}}}}"#
+            ),
+            "museum limit 'paper'",
+        ),
+    ];
+    for (what, body, expect) in cases {
+        let path = write_study(&dir, &body);
+        let o = lambert(&[
+            "study",
+            path.to_str().unwrap(),
+            "--out",
+            dir.join("out").to_str().unwrap(),
+            "-q",
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{what}: {err}");
+        assert!(err.contains(expect), "{what}: {err}");
+        assert!(
+            !dir.join("out").join("report.json").exists(),
+            "{what}: output left"
+        );
+    }
+}
