@@ -47,18 +47,28 @@ struct Run {
     peak_mb: f64,
 }
 
-fn run(case: &Case, quality: &'static str, dir: &Path) -> Run {
+/// Run `lambert study` on a study of `case` with `extra` fields; its report, output directory
+/// and wall time.
+fn study(
+    case: &Case,
+    label: &str,
+    quality: &str,
+    extra: Value,
+    dir: &Path,
+) -> (Value, PathBuf, f64) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let out = dir.join(format!("{}-{quality}", case.name));
-    let study = json!({
+    let out = dir.join(format!("{}-{label}-{quality}", case.name));
+    let mut study = json!({
         "scene": root.join(case.scene).display().to_string(),
         "quality": quality,
         "glazing": case.glazing,
-        "cases": [{"name": "df", "sky": {"model": "cie-overcast"}}],
         "grids": [case.grid],
         "outputs": {"directory": out.display().to_string(), "pictures": false, "baked_gltf": false},
     });
-    let path = dir.join(format!("{}-{quality}.json", case.name));
+    for (k, v) in extra.as_object().unwrap() {
+        study[k] = v.clone();
+    }
+    let path = dir.join(format!("{}-{label}-{quality}.json", case.name));
     std::fs::write(&path, serde_json::to_vec_pretty(&study).unwrap()).unwrap();
     let start = std::time::Instant::now();
     let o = Command::new(env!("CARGO_BIN_EXE_lambert"))
@@ -69,6 +79,17 @@ fn run(case: &Case, quality: &'static str, dir: &Path) -> Run {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let report: Value =
         serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    (report, out, wall_seconds)
+}
+
+fn run(case: &Case, quality: &'static str, dir: &Path) -> Run {
+    let (report, out, wall_seconds) = study(
+        case,
+        "df",
+        quality,
+        json!({"cases": [{"name": "df", "sky": {"model": "cie-overcast"}}]}),
+        dir,
+    );
     let csv = std::fs::read_to_string(out.join("df_work_plane.csv")).unwrap();
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
@@ -160,6 +181,45 @@ fn main() {
                 mean,
                 err,
                 worst
+            );
+            print!("{line}");
+            table.push_str(&line);
+        }
+    }
+    // A year of the synthetic weather file by daylight coefficients (the daylight-factor bake
+    // that gives the mesh is part of the time).
+    let year = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/synthetic_year.epw");
+    table.push_str("\n| scene | quality | sensors | hours | sources solved | bake s | element coefficients s | solve s | sensor coefficients s | hours s | total s | rays | peak MB | sDA % | ASE % |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    for case in cases() {
+        if !filter.is_empty() && !filter.iter().any(|f| case.name.contains(f.as_str())) {
+            continue;
+        }
+        for quality in ["draft", "medium"] {
+            let (report, _, wall) = study(
+                &case,
+                "annual",
+                quality,
+                json!({"annual": {"weather": year.display().to_string()}}),
+                &dir,
+            );
+            let a = &report["annual"];
+            let s = &a["stats"];
+            let g = &a["grids"][0];
+            let line = format!(
+                "| {} | {quality} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {wall:.2} | {} | {:.0} | {:.1} | {:.1} |\n",
+                case.name,
+                g["points"],
+                s["records"],
+                s["sources_solved"],
+                a["bake"]["total_seconds"].as_f64().unwrap_or(0.0),
+                s["seconds_element_coefficients"].as_f64().unwrap_or(0.0),
+                s["seconds_solve"].as_f64().unwrap_or(0.0),
+                s["seconds_sensor_coefficients"].as_f64().unwrap_or(0.0),
+                s["seconds_hours"].as_f64().unwrap_or(0.0),
+                s["rays"],
+                s["peak_memory_bytes"].as_f64().unwrap_or(0.0) / 1e6,
+                g["summary"]["sda_percent"].as_f64().unwrap_or(0.0),
+                g["summary"]["ase_percent"].as_f64().unwrap_or(0.0),
             );
             print!("{line}");
             table.push_str(&line);

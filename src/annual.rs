@@ -120,6 +120,8 @@ pub struct AnnualStats {
     pub seconds_solve: f64,
     pub seconds_sensor_coefficients: f64,
     pub seconds_hours: f64,
+    /// Peak resident memory of the process at the end of the run, bytes.
+    pub peak_memory_bytes: u64,
 }
 
 /// Hourly illuminance at every sensor over the weather file.
@@ -547,6 +549,7 @@ pub fn simulate(
         seconds_solve,
         seconds_sensor_coefficients: seconds_sensors,
         seconds_hours: t3.elapsed().as_secs_f64(),
+        peak_memory_bytes: crate::report::peak_memory_bytes(),
     };
     Annual {
         hours,
