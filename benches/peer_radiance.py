@@ -55,7 +55,8 @@ def transmissivity(tau):
     return (math.sqrt(0.8402528435 + 0.0072522239 * tau * tau) - 0.9166530661) / 0.0036261119 / tau
 
 
-def write_scene(path, folder, glass_ior, sky_model, ground):
+def write_geometry(path, folder, glass_ior):
+    """The glTF's triangles as Radiance polygons in `folder`/scene.rad (see the module doc)."""
     doc, tris_by_material, _ = load(path)
     lines = []
     for mat_index, tris in tris_by_material.items():
@@ -74,6 +75,11 @@ def write_scene(path, folder, glass_ior, sky_model, ground):
     rad = os.path.join(folder, "scene.rad")
     with open(rad, "w") as f:
         f.write("\n".join(lines) + "\n")
+    return rad
+
+
+def write_scene(path, folder, glass_ior, sky_model, ground):
+    rad = write_geometry(path, folder, glass_ior)
     sky = os.path.join(folder, "sky.rad")
     with open(sky, "w") as f:
         if sky_model == "cie-overcast":

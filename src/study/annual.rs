@@ -40,6 +40,10 @@ pub struct AnnualSpec {
     /// Museum exposure over every hour of the file (true) or the occupied hours only.
     #[serde(default = "super::default_true")]
     pub exposure_all_hours: bool,
+    /// Also write every hour's illuminance per sensor (`annual_<grid>_hourly.csv`, one row per
+    /// record), for metrics of one's own.
+    #[serde(default)]
+    pub hourly_csv: bool,
 }
 
 fn default_occupied() -> [f64; 2] {
@@ -280,6 +284,21 @@ pub(super) fn run(
                 ));
             }
             out.bytes(format!("{stem}.csv"), csv.as_bytes())?;
+        }
+        if input.spec.hourly_csv {
+            let mut csv = String::from("month,day,hour");
+            for k in 0..s.len() {
+                csv.push_str(&format!(",sensor_{k}_lux"));
+            }
+            csv.push('\n');
+            for (h, rec) in w.hours.iter().enumerate() {
+                csv.push_str(&format!("{},{},{}", rec.month, rec.day, rec.hour));
+                for k in range.clone() {
+                    csv.push_str(&format!(",{:.1}", a.at(k)[h]));
+                }
+                csv.push('\n');
+            }
+            out.bytes(format!("{stem}_hourly.csv"), csv.as_bytes())?;
         }
         if let (true, Some(g)) = (study.outputs.pictures, grid) {
             let values: Vec<f64> = m.iter().map(|p| p.daylight_autonomy_percent).collect();
