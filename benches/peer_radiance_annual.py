@@ -80,11 +80,9 @@ def main():
         f.write(ill)
     lux = run(["rmtxop", "-fa", "-c", "%g" % (EFFICACY * 0.265), "%g" % (EFFICACY * 0.670),
                "%g" % (EFFICACY * 0.065), ill_file])
-    values = []
-    for line in lux.split("\n"):
-        if not line.strip() or not (line[0].isdigit() or line[0] in "-."):
-            continue
-        values.append([float(v) for v in line.split()])
+    # The header ends at the first empty line; then one row of hourly values per sensor.
+    body = lux.split("\n\n", 1)[1]
+    values = [[float(v) for v in line.split()] for line in body.split("\n") if line.strip()]
     if len(values) != len(points):
         sys.exit("expected %d sensor rows from dctimestep, got %d" % (len(points), len(values)))
     hours = len(values[0])
@@ -114,9 +112,10 @@ def main():
             print("%s: radiance mean %.2f, lambert mean %.2f, RMS difference %.2f points, max %.2f points" % (
                 k, mean, sum(a for a, _ in pairs) / len(pairs), rms, worst))
         else:
-            rms = math.sqrt(sum((a - b) ** 2 for a, b in pairs) / len(pairs)) / mean
-            worst = max(abs(a - b) / b for a, b in pairs if b > 0)
-            print("%s: radiance mean %.1f, lambert mean %.1f, RMS %.2f%% of mean, max %.2f%%" % (
+            rel = [(a - b) / b for a, b in pairs if b > 0]
+            rms = math.sqrt(sum(r * r for r in rel) / len(rel))
+            worst = max(abs(r) for r in rel)
+            print("%s: radiance mean %.1f, lambert mean %.1f, RMS relative difference %.2f%%, max %.2f%%" % (
                 k, mean, sum(a for a, _ in pairs) / len(pairs), 100 * rms, 100 * worst))
     print("(%d sensors, %d hours, %d occupied; rfluxmtx -ab %d -ad %d -lw %g)" % (
         len(points), hours, n_occ, args.ab, args.ad, args.lw))

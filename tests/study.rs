@@ -347,10 +347,9 @@ fn documented_annual_study_runs_and_its_numbers_agree() {
         assert!(PathBuf::from(g["picture"].as_str().unwrap()).exists());
         // The hourly file gives the same daylight autonomy (occupied: the hour's middle in
         // [8, 18) local standard time).
-        let hourly = std::fs::read_to_string(out.join(format!(
-            "annual_{}_hourly.csv",
-            name.replace(' ', "_")
-        )))
+        let hourly = std::fs::read_to_string(
+            out.join(format!("annual_{}_hourly.csv", name.replace(' ', "_"))),
+        )
         .unwrap();
         let (mut occupied, mut lit) = (0, 0);
         for line in hourly.lines().skip(1) {
@@ -364,7 +363,10 @@ fn documented_annual_study_runs_and_its_numbers_agree() {
             }
         }
         assert_eq!(hourly.lines().count(), 8761);
-        assert!((100.0 * lit as f64 / occupied as f64 - da[0]).abs() < 0.1, "{name}");
+        assert!(
+            (100.0 * lit as f64 / occupied as f64 - da[0]).abs() < 0.1,
+            "{name}"
+        );
         if name == "work plane" {
             // Near the window (z = 6) the light is stronger than at the back.
             let z = csv_column(&csv, "z");
