@@ -101,6 +101,18 @@ def radiance_env():
     return env
 
 
+def read_sensors(path):
+    """A Lambert CSV's rows, and its sensors as Radiance `x y z dx dy dz` lines."""
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    points = []
+    for r in rows:
+        p = to_rad((float(r["x"]), float(r["y"]), float(r["z"])))
+        d = to_rad((float(r["dx"]), float(r["dy"]), float(r["dz"])))
+        points.append("%r %r %r %r %r %r" % (p + d))
+    return rows, points
+
+
 def run(cmd, stdin=None):
     out = subprocess.run(cmd, input=stdin, capture_output=True, text=True, env=radiance_env())
     if out.returncode != 0:
@@ -124,13 +136,7 @@ def main():
     octree = os.path.join(folder, "scene.oct")
     with open(octree, "wb") as f:
         subprocess.run(["oconv", sky, rad], stdout=f, check=True, env=radiance_env())
-    with open(args.lambert_csv) as f:
-        rows = list(csv.DictReader(f))
-    points = []
-    for r in rows:
-        p = to_rad((float(r["x"]), float(r["y"]), float(r["z"])))
-        d = to_rad((float(r["dx"]), float(r["dy"]), float(r["dz"])))
-        points.append("%r %r %r %r %r %r" % (p + d))
+    rows, points = read_sensors(args.lambert_csv)
     out = run(["rtrace", "-h", "-I", "-w", "-ab", str(args.ab), "-aa", "0", "-ad", str(args.ad),
                "-as", str(args.ad // 4), "-lw", str(args.lw), octree], "\n".join(points) + "\n")
     theirs = []

@@ -21,7 +21,6 @@ Lambert's CSV must come from a study without glazing overrides, or with an ior o
 glass), and the same ground reflectance (0.2).
 """
 import argparse
-import csv
 import math
 import os
 import subprocess
@@ -29,7 +28,7 @@ import sys
 import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from peer_radiance import radiance_env, run, to_rad, write_geometry  # noqa: E402
+from peer_radiance import radiance_env, read_sensors, run, write_geometry  # noqa: E402
 
 EFFICACY = 179.0
 
@@ -53,13 +52,7 @@ def main():
                 "ground_glow source ground 0 0 4 0 0 -1 180\n"
                 "#@rfluxmtx h=r1 u=Y\nvoid glow sky_glow 0 0 4 1 1 1 0\n"
                 "sky_glow source skydome 0 0 4 0 0 1 180\n")
-    with open(args.lambert_csv) as f:
-        rows = list(csv.DictReader(f))
-    points = []
-    for r in rows:
-        p = to_rad((float(r["x"]), float(r["y"]), float(r["z"])))
-        d = to_rad((float(r["dx"]), float(r["dy"]), float(r["dz"])))
-        points.append("%r %r %r %r %r %r" % (p + d))
+    rows, points = read_sensors(args.lambert_csv)
     dc = os.path.join(folder, "dc.mtx")
     with open(dc, "w") as f:
         out = subprocess.run(

@@ -18,8 +18,7 @@
 
 use crate::direct::{DirectLight, DirectSettings};
 use crate::light::Light;
-use crate::math::{cosine_direction, hash_offset, luminance, r2_point, DVec3, Rgb};
-use crate::mesh::NONE;
+use crate::math::{luminance, DVec3, Rgb};
 use crate::pipeline::Bake;
 use crate::sensors::Sensor;
 use crate::sky::{PerezSky, Radiometry, Sky, SkyModel};
@@ -450,25 +449,12 @@ pub fn simulate(
                 &patch_of,
                 &mut sky,
             );
-            let origin = vis.offset(sensor.position, sensor.direction);
-            let rotation = hash_offset(0xA11 ^ key);
             let count = settings.sensor_rays.max(1);
-            for k in 0..count {
-                let (a, b) = r2_point(k, rotation);
-                let d = cosine_direction(sensor.direction, a, b);
-                if let Some(hit) = vis.intersect(origin, d) {
-                    let front =
-                        &mesh.faces[mesh.face_of_triangle[hit.triangle as usize][0] as usize];
-                    let face = mesh.face_hit(hit.triangle, d.dot(front.normal));
-                    if face != NONE {
-                        let j = mesh.element_at_hit(face, hit.u, hit.v) as usize;
-                        for (v, x) in c.iter_mut().zip(&radiance[j * columns..(j + 1) * columns]) {
-                            *v += *x as f64;
-                        }
-                    }
+            r += crate::sensors::elements_seen(sensor, mesh, vis, count, 0xA11 ^ key, |j| {
+                for (v, x) in c.iter_mut().zip(&radiance[j * columns..(j + 1) * columns]) {
+                    *v += *x as f64;
                 }
-            }
-            r += count as u64;
+            });
             for v in &mut c {
                 *v *= PI / count as f64;
             }

@@ -95,22 +95,10 @@ pub fn gather(
             let key = 0x5E45_0000_0000_0000 ^ s as u64;
             let (e_direct, mut rays) =
                 direct.illuminance(vis, sensor.position, sensor.direction, key);
-            let origin = vis.offset(sensor.position, sensor.direction);
-            let rotation = hash_offset(seed ^ key);
             let mut sum = Rgb::ZERO;
-            for k in 0..rays_per_sensor {
-                let (a, b) = r2_point(k, rotation);
-                let d = cosine_direction(sensor.direction, a, b);
-                if let Some(hit) = vis.intersect(origin, d) {
-                    let front =
-                        &mesh.faces[mesh.face_of_triangle[hit.triangle as usize][0] as usize];
-                    let face = mesh.face_hit(hit.triangle, d.dot(front.normal));
-                    if face != NONE {
-                        sum += reflected[mesh.element_at_hit(face, hit.u, hit.v) as usize];
-                    }
-                }
-            }
-            rays += rays_per_sensor as u64;
+            rays += elements_seen(sensor, mesh, vis, rays_per_sensor, seed ^ key, |j| {
+                sum += reflected[j];
+            });
             let e_indirect = sum * (std::f64::consts::PI / rays_per_sensor.max(1) as f64);
             let direct_lux = crate::math::luminance(e_direct);
             let indirect_lux = crate::math::luminance(e_indirect);
@@ -126,6 +114,33 @@ pub fn gather(
         .collect();
     let rays = results.iter().map(|r| r.1).sum();
     (results.into_iter().map(|r| r.0).collect(), rays)
+}
+
+/// Cast `rays` cosine-distributed rays from `sensor` and call `seen(element)` for the element
+/// each one hits first (none for rays that leave the scene or meet a back face): the mean of a
+/// quantity over the calls, times pi, is the illuminance it stands for. Returns the rays cast.
+pub fn elements_seen(
+    sensor: &Sensor,
+    mesh: &Mesh,
+    vis: &Visibility,
+    rays: u32,
+    seed: u64,
+    mut seen: impl FnMut(usize),
+) -> u64 {
+    let origin = vis.offset(sensor.position, sensor.direction);
+    let rotation = hash_offset(seed);
+    for k in 0..rays {
+        let (a, b) = r2_point(k, rotation);
+        let d = cosine_direction(sensor.direction, a, b);
+        if let Some(hit) = vis.intersect(origin, d) {
+            let front = &mesh.faces[mesh.face_of_triangle[hit.triangle as usize][0] as usize];
+            let face = mesh.face_hit(hit.triangle, d.dot(front.normal));
+            if face != NONE {
+                seen(mesh.element_at_hit(face, hit.u, hit.v) as usize);
+            }
+        }
+    }
+    rays as u64
 }
 
 /// CSV of the readings, one line per sensor in input order, `illuminance_lux` first. With a

@@ -253,26 +253,33 @@ fn bad_study_files_are_refused_with_the_place_named() {
         ),
     ];
     for (what, body, expect) in cases {
-        let path = write_study(&dir, &body);
-        let o = lambert(&[
-            "study",
-            path.to_str().unwrap(),
-            "--out",
-            dir.join("out").to_str().unwrap(),
-            "-q",
-        ]);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{what}: {err}");
-        assert!(err.contains(expect), "{what}: {err}");
+        let err = refused(&dir, &body, what, expect);
         assert!(
             err.contains("study.json"),
             "{what}: the file is not named: {err}"
         );
-        assert!(
-            !dir.join("out").join("report.json").exists(),
-            "{what}: output left"
-        );
     }
+}
+
+/// Run the study `body`: it must fail with exit status 2, an error containing `expect`, and no
+/// report left behind. Returns the error.
+fn refused(dir: &Path, body: &str, what: &str, expect: &str) -> String {
+    let path = write_study(dir, body);
+    let o = lambert(&[
+        "study",
+        path.to_str().unwrap(),
+        "--out",
+        dir.join("out").to_str().unwrap(),
+        "-q",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(2), "{what}: {err}");
+    assert!(err.contains(expect), "{what}: {err}");
+    assert!(
+        !dir.join("out").join("report.json").exists(),
+        "{what}: output left"
+    );
+    err
 }
 
 #[test]
@@ -441,20 +448,6 @@ fn bad_annual_inputs_are_refused_with_the_place_named() {
         ),
     ];
     for (what, body, expect) in cases {
-        let path = write_study(&dir, &body);
-        let o = lambert(&[
-            "study",
-            path.to_str().unwrap(),
-            "--out",
-            dir.join("out").to_str().unwrap(),
-            "-q",
-        ]);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{what}: {err}");
-        assert!(err.contains(expect), "{what}: {err}");
-        assert!(
-            !dir.join("out").join("report.json").exists(),
-            "{what}: output left"
-        );
+        refused(&dir, &body, what, expect);
     }
 }
