@@ -50,9 +50,11 @@ illuminance (lux) and Z (m) channels.")]
   lambert study docs/study_example.json
   lambert study office_study.json --time 2026-03-21T09:00 --out results
   lambert study --scene models/side_office.gltf --sky cie-overcast --out df
+  lambert study --scene models/side_office.gltf --weather site.epw --out year
 
 The study file (JSON; // comments allowed) is documented in docs/study.md. Flags override the
-file: --sky replaces its cases by one daylight-factor case, --time sets every case's time,
+file: --sky replaces its cases by one daylight-factor case, --weather runs (or re-points) the
+annual part over an EPW file, --time sets every case's time,
 --points adds a points file. Without grids or points, a work plane 0.8 m above the floor of
 the whole model, inside a 0.5 m border, is used. Results go to DIR/report.json, one CSV and
 one PNG per grid and case, and one baked .glb per case.")]
@@ -61,7 +63,7 @@ one PNG per grid and case, and one baked .glb per case.")]
 
 #[derive(clap::Args)]
 struct StudyArgs {
-    /// Study file (JSON); optional when --scene and --sky are given.
+    /// Study file (JSON); optional when --scene and --sky or --weather are given.
     study: Option<PathBuf>,
     /// The glTF scene (overrides the file's).
     #[arg(long)]
@@ -69,6 +71,9 @@ struct StudyArgs {
     /// One daylight-factor case under this sky instead of the file's cases.
     #[arg(long, value_parser = ["cie-overcast", "uniform"])]
     sky: Option<String>,
+    /// An annual run over this EPW weather file (replaces the file's `annual` weather).
+    #[arg(long)]
+    weather: Option<PathBuf>,
     /// Local clock time YYYY-MM-DDTHH:MM for every case.
     #[arg(long)]
     time: Option<String>,
@@ -550,8 +555,8 @@ fn study(args: StudyArgs) -> Result<()> {
     let (mut value, path) = match &args.study {
         Some(p) => (lambert::study::read_json(p)?, p.clone()),
         None => {
-            if args.scene.is_none() || args.sky.is_none() {
-                bail!("give a study file, or --scene and --sky for a daylight-factor study");
+            if args.scene.is_none() || (args.sky.is_none() && args.weather.is_none()) {
+                bail!("give a study file, or --scene with --sky (a daylight-factor study) or --weather (an annual study)");
             }
             (json!({"cases": []}), cwd.join("study.json"))
         }
@@ -567,6 +572,10 @@ fn study(args: StudyArgs) -> Result<()> {
             "cases".into(),
             json!([{"name": "daylight factor", "sky": {"model": sky}}]),
         );
+    }
+    if let Some(w) = &args.weather {
+        let annual = map.entry("annual").or_insert_with(|| json!({}));
+        annual["weather"] = json!(absolute(w));
     }
     if let Some(t) = &args.time {
         if let Some(Value::Array(cases)) = map.get_mut("cases") {
@@ -679,6 +688,49 @@ fn study(args: StudyArgs) -> Result<()> {
                 } else {
                     "EXCEEDED"
                 }
+            );
+        }
+    }
+    let annual = &outcome.report["annual"];
+    if annual.is_object() {
+        let w = &annual["weather"];
+        println!(
+            "annual: {} hours of {} ({} daylit), {:.1} s after the bake",
+            w["records"],
+            w["place"].as_str().unwrap_or(""),
+            annual["stats"]["daylit_hours"],
+            [
+                "seconds_element_coefficients",
+                "seconds_solve",
+                "seconds_sensor_coefficients",
+                "seconds_hours"
+            ]
+            .iter()
+            .map(|k| annual["stats"][k].as_f64().unwrap_or(0.0))
+            .sum::<f64>()
+        );
+        for g in annual["grids"].as_array().into_iter().flatten() {
+            let s = &g["summary"];
+            println!(
+                "  {}: sDA {:.1}%, ASE {:.1}%, mean DA {:.1}%, UDI 100-3000 lux {:.1}%, exposure up to {:.0} lux h",
+                g["name"].as_str().unwrap_or(""),
+                s["sda_percent"].as_f64().unwrap_or(0.0),
+                s["ase_percent"].as_f64().unwrap_or(0.0),
+                s["mean_daylight_autonomy_percent"].as_f64().unwrap_or(0.0),
+                s["mean_udi_percent"][1].as_f64().unwrap_or(0.0)
+                    + s["mean_udi_percent"][2].as_f64().unwrap_or(0.0),
+                s["max_exposure_lux_hours"].as_f64().unwrap_or(0.0)
+            );
+        }
+        for m in annual["museum_exposure"].as_array().into_iter().flatten() {
+            println!(
+                "  museum '{}' (limit {} lux h a year): {} of {} points over, maximum {:.0} lux h: {}",
+                m["category"].as_str().unwrap_or(""),
+                m["limit_lux_hours_per_year"],
+                m["points_over"],
+                m["points_checked"],
+                m["maximum_lux_hours"].as_f64().unwrap_or(0.0),
+                if m["passes"].as_bool().unwrap_or(false) { "passes" } else { "EXCEEDED" }
             );
         }
     }

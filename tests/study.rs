@@ -451,3 +451,24 @@ fn bad_annual_inputs_are_refused_with_the_place_named() {
         refused(&dir, &body, what, expect);
     }
 }
+
+#[test]
+fn an_annual_study_from_flags_alone() {
+    // No study file: --scene and --weather make one annual run over a default work plane.
+    let out = temp_dir("flags-annual");
+    let report = study_report(
+        &[
+            "--scene",
+            "models/side_office.gltf",
+            "--weather",
+            "models/synthetic_year.epw",
+        ],
+        &out,
+    );
+    let grid = &report["annual"]["grids"][0];
+    assert_eq!(grid["name"], "work plane");
+    let sda = grid["summary"]["sda_percent"].as_f64().unwrap();
+    assert!((0.0..=100.0).contains(&sda));
+    assert!(out.join("annual_work_plane.csv").exists());
+    assert!(report["cases"].as_array().unwrap().is_empty());
+}
