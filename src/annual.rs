@@ -97,6 +97,66 @@ pub struct HourState {
     pub direct_normal_lux: f64,
     /// Local standard time at the middle of the hour, hours after midnight.
     pub mid_hours: f64,
+    /// Local clock time then (standard time plus daylight saving): what occupancy counts.
+    pub clock_hours: f64,
+}
+
+/// Daylight-saving rules for occupied hours given in clock time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DaylightSaving {
+    /// Clock time is standard time all year.
+    #[default]
+    None,
+    /// European Union: from the last Sunday of March to the last Sunday of October, changing
+    /// at 01:00 UTC (Directive 2000/84/EC).
+    Eu,
+    /// United States (since 2007): from the second Sunday of March, 02:00, to the first
+    /// Sunday of November, 02:00 daylight time.
+    Us,
+}
+
+/// Day of the week of a date, 0 for Sunday.
+fn weekday(year: i32, month: u32, day: u32) -> u32 {
+    ((sun::julian_day(year, month, day, 0.0) + 1.5).floor() as i64).rem_euclid(7) as u32
+}
+
+/// Day of the month of the `n`-th (1-based) Sunday of a month, or its last with `n = 0`.
+fn sunday(year: i32, month: u32, n: u32) -> u32 {
+    if n == 0 {
+        let days = [31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31][month as usize - 1];
+        let last =
+            days + (month == 2 && year % 4 == 0 && (year % 100 != 0 || year % 400 == 0)) as u32;
+        last - weekday(year, month, last)
+    } else {
+        1 + (7 - weekday(year, month, 1)) % 7 + 7 * (n - 1)
+    }
+}
+
+impl DaylightSaving {
+    /// Hours the clock is ahead of standard time at standard time `hours` on a date, at a
+    /// site `time_zone_hours` ahead of UTC.
+    pub fn offset(self, year: i32, month: u32, day: u32, hours: f64, time_zone_hours: f64) -> f64 {
+        // Moments as (day of year, standard hours), compared as day + hours / 24.
+        let at = |m: u32, d: u32, h: f64| day_of_year(year, m, d) as f64 + h / 24.0;
+        let now = at(month, day, hours);
+        let (start, end) = match self {
+            DaylightSaving::None => return 0.0,
+            DaylightSaving::Eu => (
+                at(3, sunday(year, 3, 0), 1.0 + time_zone_hours),
+                at(10, sunday(year, 10, 0), 1.0 + time_zone_hours),
+            ),
+            DaylightSaving::Us => (
+                at(3, sunday(year, 3, 2), 2.0),
+                at(11, sunday(year, 11, 1), 1.0),
+            ),
+        };
+        if (start..end).contains(&now) {
+            1.0
+        } else {
+            0.0
+        }
+    }
 }
 
 /// What the annual simulation computed and what it cost.
@@ -164,6 +224,8 @@ pub struct AnnualSettings {
     pub sensor_emitter_rays: u32,
     /// Relative change per sweep at which the multi-source solve stops.
     pub tolerance: f64,
+    /// Clock-time rules for occupancy (the calendar year of the file's first record).
+    pub daylight_saving: DaylightSaving,
 }
 
 fn day_of_year(year: i32, month: u32, day: u32) -> u32 {
@@ -182,6 +244,7 @@ fn hour_sky(
     h: &crate::weather::Hour,
     settings: &AnnualSettings,
     patches: &[Patch],
+    calendar_year: i32,
 ) -> (HourState, Option<HourSky>) {
     // Weather files of "typical years" mix years month by month; the sun's place is the same
     // to a small fraction of a degree in any year of the span sun.rs covers.
@@ -200,6 +263,14 @@ fn hour_sky(
     let mut state = HourState {
         sun_altitude_deg: p.altitude_deg,
         mid_hours: h.mid_hours(),
+        clock_hours: h.mid_hours()
+            + settings.daylight_saving.offset(
+                calendar_year,
+                h.month,
+                h.day,
+                h.mid_hours(),
+                settings.site.time_zone_hours,
+            ),
         ..Default::default()
     };
     if p.altitude_deg <= 0.0 || h.diffuse_horizontal <= 0.0 {
@@ -316,10 +387,17 @@ pub fn simulate(
 
     // The sky of every record, and the sun's bins.
     let t0 = Instant::now();
+    // Typical-year files mix years month by month: one calendar serves the whole file.
+    let calendar_year = weather
+        .hours
+        .first()
+        .map(|h| h.year)
+        .filter(|y| (1900..=2100).contains(y))
+        .unwrap_or(2001);
     let skies: Vec<(HourState, Option<HourSky>)> = weather
         .hours
         .par_iter()
-        .map(|h| hour_sky(h, settings, &patches))
+        .map(|h| hour_sky(h, settings, &patches, calendar_year))
         .collect();
     let twilight = weather
         .hours
@@ -545,8 +623,8 @@ pub fn simulate(
     }
 }
 
-/// Which hours count as occupied: those whose middle falls in `[from, to)` local standard
-/// time (IES LM-83: 8 to 18), every day of the file.
+/// Which hours count as occupied: those whose middle falls in `[from, to)` local clock time
+/// (IES LM-83: 8 to 18; standard time unless daylight saving is set), every day of the file.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
 pub struct Thresholds {
     pub occupied_from_hours: f64,
@@ -583,7 +661,7 @@ impl Default for Thresholds {
 
 impl Thresholds {
     pub fn occupied(&self, h: &HourState) -> bool {
-        (self.occupied_from_hours..self.occupied_to_hours).contains(&h.mid_hours)
+        (self.occupied_from_hours..self.occupied_to_hours).contains(&h.clock_hours)
     }
 }
 
@@ -705,6 +783,7 @@ mod tests {
         let hours: Vec<HourState> = (0..240)
             .map(|k| HourState {
                 mid_hours: (k % 24) as f64 + 0.5,
+                clock_hours: (k % 24) as f64 + 0.5,
                 daylit: true,
                 ..Default::default()
             })
@@ -743,5 +822,24 @@ mod tests {
             (g.ase_percent - 0.0).abs() < 1e-9,
             "30 sun hours is not over 250"
         );
+    }
+
+    #[test]
+    fn daylight_saving_calendars() {
+        // 2001: EU from 25 March to 28 October, US from 11 March to 4 November (weekdays from
+        // the calendar: 1 January 2001 was a Monday).
+        assert_eq!(weekday(2001, 1, 1), 1);
+        assert_eq!((sunday(2001, 3, 0), sunday(2001, 10, 0)), (25, 28));
+        assert_eq!((sunday(2001, 3, 2), sunday(2001, 11, 1)), (11, 4));
+        assert_eq!((sunday(2024, 3, 0), sunday(2024, 10, 0)), (31, 27));
+        let eu = |m, d, h| DaylightSaving::Eu.offset(2001, m, d, h, 1.0);
+        // The change is at 01:00 UTC: 02:00 standard time in UTC+1.
+        assert_eq!((eu(3, 25, 1.5), eu(3, 25, 2.5)), (0.0, 1.0));
+        assert_eq!((eu(7, 1, 12.0), eu(12, 1, 12.0)), (1.0, 0.0));
+        assert_eq!((eu(10, 28, 1.5), eu(10, 28, 2.5)), (1.0, 0.0));
+        let us = |m, d, h| DaylightSaving::Us.offset(2001, m, d, h, -5.0);
+        assert_eq!((us(3, 11, 1.5), us(3, 11, 2.5)), (0.0, 1.0));
+        assert_eq!((us(11, 4, 0.5), us(11, 4, 1.5)), (1.0, 0.0));
+        assert_eq!(DaylightSaving::None.offset(2001, 7, 1, 12.0, 1.0), 0.0);
     }
 }

@@ -108,6 +108,7 @@ fn an_annual_hour_matches_a_bake_of_that_hour() {
         sensor_rays: settings.sensor_rays,
         sensor_emitter_rays: settings.sensor_emitter_rays,
         tolerance: 1e-5,
+        daylight_saving: Default::default(),
     };
     let mut v = Validation::new(
         "Annual daylight coefficients vs a bake of the same hour (side office, medium, 3 hours)",

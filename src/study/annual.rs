@@ -40,6 +40,9 @@ pub struct AnnualSpec {
     /// Museum exposure over every hour of the file (true) or the occupied hours only.
     #[serde(default = "super::default_true")]
     pub exposure_all_hours: bool,
+    /// Clock-time rules for `occupied_hours`: `none` (standard time), `eu` or `us`.
+    #[serde(default)]
+    pub daylight_saving: annual::DaylightSaving,
     /// Also write every hour's illuminance per sensor (`annual_<grid>_hourly.csv`, one row per
     /// record), for metrics of one's own.
     #[serde(default)]
@@ -217,6 +220,7 @@ pub(super) fn run(
         sensor_rays: settings.sensor_rays,
         sensor_emitter_rays: settings.sensor_emitter_rays,
         tolerance: settings.solve.tolerance,
+        daylight_saving: input.spec.daylight_saving,
     };
     let a = annual::simulate(&bake, &glazing, sensors, w, &run_settings);
     if !a.stats.solve_converged {
@@ -380,6 +384,7 @@ pub(super) fn run(
         },
         "method": "daylight coefficients: 145 Tregenza sky patches, the ground and the sun's bins as sources of one radiosity solve (photometric); Perez all-weather sky per hour (irradiance with the Perez 1990 efficacies); the sun's direct light traced per hour",
         "thresholds": t,
+        "daylight_saving": input.spec.daylight_saving,
         "stats": a.stats,
         "grids": grid_reports,
         "museum_exposure": museum,
