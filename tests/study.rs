@@ -472,3 +472,39 @@ fn an_annual_study_from_flags_alone() {
     assert!(out.join("annual_work_plane.csv").exists());
     assert!(report["cases"].as_array().unwrap().is_empty());
 }
+
+#[test]
+fn an_annual_run_shares_the_daylight_factor_bake() {
+    // With a daylight-factor case in the study, the year is built on that case's bake instead
+    // of a second one; bakes are deterministic, so the year's numbers are the same either way.
+    let dir = temp_dir("shared-bake");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let scene = root.join("models/side_office.gltf");
+    let year = root.join("models/synthetic_year.epw");
+    let body = |cases: &str| {
+        format!(
+            r#"{{"scene": "{}", "cases": [{cases}], "annual": {{"weather": "{}"}}}}"#,
+            scene.display(),
+            year.display()
+        )
+    };
+    let alone = write_study(&dir, &body(""));
+    let a = study_report(&[alone.to_str().unwrap()], &dir.join("alone"));
+    let with_df = write_study(
+        &dir,
+        &body(r#"{"name": "df", "sky": {"model": "cie-overcast"}}"#),
+    );
+    let b = study_report(&[with_df.to_str().unwrap()], &dir.join("with-df"));
+    assert!(a["annual"]["bake"]["shared_with_case"].is_null());
+    assert_eq!(b["annual"]["bake"]["shared_with_case"], "df");
+    for field in ["summary", "daylight_factor", "points"] {
+        assert_eq!(
+            a["annual"]["grids"][0][field],
+            b["annual"]["grids"][0][field]
+        );
+    }
+    assert_eq!(
+        b["cases"][0]["grids"][0]["daylight_factor"],
+        b["annual"]["grids"][0]["daylight_factor"]
+    );
+}

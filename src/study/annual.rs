@@ -157,10 +157,20 @@ pub struct AnnualInput<'a> {
     pub weather: Weather,
 }
 
+/// A daylight bake to build the year on: the study's own daylight-factor case (same scene
+/// without lamps, same quality, CIE overcast sky), by name, with its sky's horizontal
+/// illuminance.
+pub(super) struct SharedBake<'a> {
+    pub bake: &'a crate::Bake,
+    pub case: &'a str,
+    pub horizontal_lux: f64,
+}
+
 /// Run the year and write its CSVs and pictures; returns the report's `annual` entry.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn run(
     input: &AnnualInput,
+    shared: Option<SharedBake>,
     study: &StudyFile,
     path: &Path,
     scene: &Scene,
@@ -184,29 +194,40 @@ pub(super) fn run(
         }
     ));
     // The mesh and form factors of a daylight bake under the CIE overcast sky (its daylight
-    // factors come with it).
+    // factors come with it): the study's daylight-factor case's, or one of its own.
     let lit = daylight_scene(scene);
     let mut settings = BakeSettings::preset(study.quality);
-    let reference_lux = 10_000.0;
-    settings.sky = Some(
-        Sky::new(
-            SkyModel::CieOvercast,
-            reference_lux,
-            study.ground_reflectance,
-        )
-        .map_err(|m| Error::Invalid {
-            path: path.to_path_buf(),
-            place: "ground_reflectance".into(),
-            message: m,
-        })?,
-    );
-    let bake = crate::run(&lit, &settings, sensors, threads, observer)?;
-    warnings.extend(
-        bake.report
-            .warnings
-            .iter()
-            .map(|x| Warning::new(format!("annual: {}", x.place), x.message.clone())),
-    );
+    let (own, reference_lux, shared_case) = match shared {
+        Some(s) => (None, s.horizontal_lux, Some(s)),
+        None => {
+            let reference_lux = 10_000.0;
+            settings.sky = Some(
+                Sky::new(
+                    SkyModel::CieOvercast,
+                    reference_lux,
+                    study.ground_reflectance,
+                )
+                .map_err(|m| Error::Invalid {
+                    path: path.to_path_buf(),
+                    place: "ground_reflectance".into(),
+                    message: m,
+                })?,
+            );
+            let bake = crate::run(&lit, &settings, sensors, threads, observer)?;
+            warnings.extend(
+                bake.report
+                    .warnings
+                    .iter()
+                    .map(|x| Warning::new(format!("annual: {}", x.place), x.message.clone())),
+            );
+            (Some(bake), reference_lux, None)
+        }
+    };
+    let bake = match (&own, &shared_case) {
+        (Some(b), _) => b,
+        (None, Some(s)) => s.bake,
+        (None, None) => unreachable!("a bake is made or shared"),
+    };
     let glazing = crate::pipeline::glazing_faces(&lit, &bake.mesh);
     let run_settings = AnnualSettings {
         site: Site {
@@ -390,6 +411,7 @@ pub(super) fn run(
         "museum_exposure": museum,
         "bake": {
             "sky": "CIE overcast (mesh refinement and daylight factors)",
+            "shared_with_case": shared_case.as_ref().map(|s| s.case),
             "elements": r.counts.elements,
             "links": r.counts.links,
             "total_seconds": r.total_seconds,

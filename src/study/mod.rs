@@ -871,6 +871,7 @@ pub fn run(
     };
 
     let mut case_reports = Vec::new();
+    let mut annual_report: Option<Value> = None;
     for (k, (case, setup)) in study.cases.iter().zip(&setups).enumerate() {
         observer.note(&format!(
             "case {}/{}: {}",
@@ -1078,10 +1079,42 @@ pub fn run(
                 "skipped": r.skipped,
             },
         }));
+        // The year builds on the first daylight-factor case's bake (the same scene without
+        // lamps, quality and sky) instead of baking it again.
+        if let (
+            Some(input),
+            None,
+            SkySpec::CieOvercast {
+                horizontal_illuminance,
+            },
+            false,
+        ) = (&annual_input, &annual_report, &case.sky, setup.electric)
+        {
+            annual_report = Some(annual::run(
+                input,
+                Some(annual::SharedBake {
+                    bake: &bake,
+                    case: &case.name,
+                    horizontal_lux: *horizontal_illuminance,
+                }),
+                study,
+                path,
+                scene,
+                &grids,
+                &point_sets,
+                &sensors,
+                &mut out,
+                threads,
+                observer,
+                &mut warnings,
+            )?);
+        }
     }
-    let annual_report = match &annual_input {
-        Some(input) => Some(annual::run(
+    let annual_report = match (&annual_input, annual_report) {
+        (_, Some(done)) => Some(done),
+        (Some(input), None) => Some(annual::run(
             input,
+            None,
             study,
             path,
             scene,
@@ -1093,7 +1126,7 @@ pub fn run(
             observer,
             &mut warnings,
         )?),
-        None => None,
+        (None, None) => None,
     };
     let report = json!({
         "lambert_version": env!("CARGO_PKG_VERSION"),
