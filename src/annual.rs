@@ -371,65 +371,42 @@ fn solve_block(
     (x, 10_000, false)
 }
 
-/// Simulate every record of `weather` at `sensors`, on the mesh, form factors and visibility
-/// of `bake` (a daylight bake of the scene without its lamps).
-pub fn simulate(
+/// Daylight coefficients at sensors, with what computing them cost.
+pub struct Coefficients {
+    /// Per sensor: `PATCHES` values, lux per cd/m2 of each sky patch and of the ground (direct
+    /// and inter-reflected), then one per sun bin, inter-reflected lux per lux of direct normal
+    /// sun from that bin (the sun's direct light is traced hour by hour, not kept here).
+    pub per_sensor: Vec<Vec<f64>>,
+    pub sources_solved: usize,
+    pub sources_skipped: usize,
+    pub sweeps_max: u64,
+    pub converged: bool,
+    pub rays: u64,
+    pub seconds_elements: f64,
+    pub seconds_solve: f64,
+    pub seconds_sensors: f64,
+}
+
+/// The daylight coefficients of `sensors` on the mesh, form factors and visibility of `bake`,
+/// for the sky patches, the ground and suns from `sun_bins` (unit directions toward the sun,
+/// model frame).
+pub fn coefficients(
     bake: &Bake,
     glazing_face: &[bool],
     sensors: &[Sensor],
-    weather: &Weather,
+    sun_bins: &[DVec3],
     settings: &AnnualSettings,
-) -> Annual {
+) -> Coefficients {
     let mesh = &bake.mesh;
     let vis = &bake.visibility;
-    let patches = patches();
+    let columns = PATCHES + sun_bins.len();
     let mut rays = 0u64;
-
-    // The sky of every record, and the sun's bins.
     let t0 = Instant::now();
-    // Typical-year files mix years month by month: one calendar serves the whole file.
-    let calendar_year = weather
-        .hours
-        .first()
-        .map(|h| h.year)
-        .filter(|y| (1900..=2100).contains(y))
-        .unwrap_or(2001);
-    let skies: Vec<(HourState, Option<HourSky>)> = weather
-        .hours
-        .par_iter()
-        .map(|h| hour_sky(h, settings, &patches, calendar_year))
-        .collect();
-    let twilight = weather
-        .hours
-        .iter()
-        .zip(&skies)
-        .filter(|(h, (s, _))| !s.daylit && h.diffuse_horizontal > 0.0)
-        .count();
-    // Bin of each Tregenza patch the sun shines from, with the mean direction of its hours.
-    let mut bin_of_patch = vec![usize::MAX; PATCHES];
-    let mut bin_dirs: Vec<DVec3> = Vec::new();
-    for (_, sky) in &skies {
-        if let Some(sky) = sky {
-            if sky.state.direct_normal_lux > 0.0 {
-                let p = patch_of(sky.to_sun);
-                if bin_of_patch[p] == usize::MAX {
-                    bin_of_patch[p] = bin_dirs.len();
-                    bin_dirs.push(DVec3::ZERO);
-                }
-                bin_dirs[bin_of_patch[p]] += sky.to_sun;
-            }
-        }
-    }
-    for d in &mut bin_dirs {
-        *d = d.normalize();
-    }
-    let columns = PATCHES + bin_dirs.len();
-
     // Direct light of every source on every element (per unit patch luminance, per lux of
     // direct normal sun), at the element's centroid: it feeds only the inter-reflected part,
     // a smoothing integral.
     let n = mesh.elements.len();
-    let suns: Vec<DirectLight> = bin_dirs
+    let suns: Vec<DirectLight> = sun_bins
         .iter()
         .map(|&d| DirectLight::new(mesh, &[sun_light(d)], settings.direct))
         .collect();
@@ -452,7 +429,7 @@ pub fn simulate(
                 row[k] = (rho * v) as f32;
             }
             for (b, sun) in suns.iter().enumerate() {
-                if bin_dirs[b].dot(e.normal) <= 0.0 {
+                if sun_bins[b].dot(e.normal) <= 0.0 {
                     continue;
                 }
                 let (sample, rr) = sun.sample(vis, e.centroid, e.normal, key ^ (b as u64) << 48);
@@ -462,7 +439,7 @@ pub fn simulate(
             (row, r)
         })
         .collect();
-    let seconds_element = t0.elapsed().as_secs_f64();
+    let seconds_elements = t0.elapsed().as_secs_f64();
 
     // Solve the sources that reach any element, in parallel blocks of columns.
     let t1 = Instant::now();
@@ -545,6 +522,73 @@ pub fn simulate(
     drop(radiance);
     rays += coefficients.iter().map(|(_, r)| r).sum::<u64>();
     let seconds_sensors = t2.elapsed().as_secs_f64();
+    Coefficients {
+        per_sensor: coefficients.into_iter().map(|(c, _)| c).collect(),
+        sources_solved: live.len(),
+        sources_skipped: columns - live.len(),
+        sweeps_max,
+        converged,
+        rays,
+        seconds_elements,
+        seconds_solve,
+        seconds_sensors,
+    }
+}
+
+/// Simulate every record of `weather` at `sensors`, on the mesh, form factors and visibility
+/// of `bake` (a daylight bake of the scene without its lamps).
+pub fn simulate(
+    bake: &Bake,
+    glazing_face: &[bool],
+    sensors: &[Sensor],
+    weather: &Weather,
+    settings: &AnnualSettings,
+) -> Annual {
+    let mesh = &bake.mesh;
+    let vis = &bake.visibility;
+    let patches = patches();
+    let mut rays = 0u64;
+
+    // The sky of every record, and the sun's bins.
+    // Typical-year files mix years month by month: one calendar serves the whole file.
+    let calendar_year = weather
+        .hours
+        .first()
+        .map(|h| h.year)
+        .filter(|y| (1900..=2100).contains(y))
+        .unwrap_or(2001);
+    let skies: Vec<(HourState, Option<HourSky>)> = weather
+        .hours
+        .par_iter()
+        .map(|h| hour_sky(h, settings, &patches, calendar_year))
+        .collect();
+    let twilight = weather
+        .hours
+        .iter()
+        .zip(&skies)
+        .filter(|(h, (s, _))| !s.daylit && h.diffuse_horizontal > 0.0)
+        .count();
+    // Bin of each Tregenza patch the sun shines from, with the mean direction of its hours.
+    let mut bin_of_patch = vec![usize::MAX; PATCHES];
+    let mut bin_dirs: Vec<DVec3> = Vec::new();
+    for (_, sky) in &skies {
+        if let Some(sky) = sky {
+            if sky.state.direct_normal_lux > 0.0 {
+                let p = patch_of(sky.to_sun);
+                if bin_of_patch[p] == usize::MAX {
+                    bin_of_patch[p] = bin_dirs.len();
+                    bin_dirs.push(DVec3::ZERO);
+                }
+                bin_dirs[bin_of_patch[p]] += sky.to_sun;
+            }
+        }
+    }
+    for d in &mut bin_dirs {
+        *d = d.normalize();
+    }
+
+    let c = coefficients(bake, glazing_face, sensors, &bin_dirs, settings);
+    rays += c.rays;
 
     // Every hour: the dot products, and the sun's direct light traced at its true place with
     // the bake's rays per point (the disk is 0.53 degrees across: only sensors in a penumbra
@@ -565,9 +609,9 @@ pub fn simulate(
             let mut r = 0u64;
             let values = sensors
                 .iter()
-                .zip(&coefficients)
+                .zip(&c.per_sensor)
                 .enumerate()
-                .map(|(s, (sensor, (c, _)))| {
+                .map(|(s, (sensor, c))| {
                     let mut e: f64 = c[..PATCHES]
                         .iter()
                         .zip(&sky.patch_luminance)
@@ -604,14 +648,14 @@ pub fn simulate(
         daylit_hours: hours.iter().filter(|h| h.daylit).count(),
         twilight_hours_counted_dark: twilight,
         sun_bins: bin_dirs.len(),
-        sources_skipped: columns - live.len(),
-        sources_solved: live.len(),
-        solve_sweeps_max: sweeps_max,
-        solve_converged: converged,
+        sources_skipped: c.sources_skipped,
+        sources_solved: c.sources_solved,
+        solve_sweeps_max: c.sweeps_max,
+        solve_converged: c.converged,
         rays,
-        seconds_element_coefficients: seconds_element,
-        seconds_solve,
-        seconds_sensor_coefficients: seconds_sensors,
+        seconds_element_coefficients: c.seconds_elements,
+        seconds_solve: c.seconds_solve,
+        seconds_sensor_coefficients: c.seconds_sensors,
         seconds_hours: t3.elapsed().as_secs_f64(),
         peak_memory_bytes: crate::report::peak_memory_bytes(),
     };

@@ -202,3 +202,56 @@ fn an_annual_hour_matches_a_bake_of_that_hour() {
     }
     v.finish();
 }
+
+#[test]
+fn sky_coefficients_of_the_roof_opening_room_give_cie_171_5_9() {
+    // CIE 171 5.9 by daylight coefficients: in the black room with a 1 x 1 m roof opening, a
+    // floor point under a sky of the same luminance L in every patch receives L sum_p C_p, and
+    // its daylight factor is 100 F, F the form factor to the opening (Lambert's contour
+    // integral, written in tests/common). The ground is hidden from the floor: its
+    // coefficient is 0.
+    let scene = roof_opening_room(None);
+    let mut settings = BakeSettings::preset(Quality::Medium);
+    settings.sky = Some(Sky::new(SkyModel::Uniform, 10_000.0, 0.2).unwrap());
+    let bake = run(&scene, &settings, &[], 0, &Silent).unwrap();
+    let glazing = lambert::pipeline::glazing_faces(&scene, &bake.mesh);
+    let points = [(2.0, 2.0), (1.0, 1.0), (3.5, 2.0), (0.5, 3.5)];
+    let sensors: Vec<Sensor> = points
+        .iter()
+        .map(|&(x, z)| Sensor {
+            position: DVec3::new(x, 0.0, z),
+            direction: DVec3::Y,
+        })
+        .collect();
+    let annual_settings = AnnualSettings {
+        site: SITE,
+        north_deg: 0.0,
+        ground_reflectance: 0.2,
+        direct: settings.direct,
+        sensor_rays: settings.sensor_rays,
+        sensor_emitter_rays: settings.sensor_emitter_rays,
+        tolerance: 1e-6,
+        daylight_saving: Default::default(),
+    };
+    let mut v = Validation::new(
+        "CIE 171 5.9 by daylight coefficients: uniform sky on the 145 patches (medium)",
+        "DF = 100 F, F by the contour integral",
+        "% DF",
+        0.02,
+    );
+    let c = v.time(|| annual::coefficients(&bake, &glazing, &sensors, &[], &annual_settings));
+    let opening = [
+        DVec3::new(1.5, 3.0, 1.5),
+        DVec3::new(2.5, 3.0, 1.5),
+        DVec3::new(2.5, 3.0, 2.5),
+        DVec3::new(1.5, 3.0, 2.5),
+    ];
+    for ((x, z), coefficients) in points.iter().zip(&c.per_sensor) {
+        assert_eq!(coefficients[annual::GROUND], 0.0, "the ground is hidden");
+        let df =
+            100.0 * coefficients[..annual::SKY_PATCHES].iter().sum::<f64>() / std::f64::consts::PI;
+        let f = contour_factor(DVec3::new(*x, 0.0, *z), DVec3::Y, &opening);
+        v.check(format!("({x}, {z})"), df, 100.0 * f);
+    }
+    v.finish();
+}
