@@ -12,9 +12,9 @@
 //!
 //! The sun's direct light at sensors is traced per hour at its true position (disk, shadows,
 //! glazing); only its inter-reflected part uses the bin's mean direction. The mesh is the one
-//! refined under the CIE overcast sky. Inter-reflection is solved for the photometric value of
-//! the reflectances (daylight is white): a coloured room's second bounce differs from the
-//! per-channel answer by the spread of its channels (measured in `tests/annual.rs`).
+//! refined under the CIE overcast sky. Inter-reflection is solved per colour channel, as in a
+//! bake: daylight is white, but a coloured room's bounces are not (solving with the photometric
+//! reflectance alone read 3.5% low in a room with warm walls, `tests/annual.rs`).
 
 use crate::direct::{DirectLight, DirectSettings};
 use crate::light::Light;
@@ -331,17 +331,19 @@ fn sun_light(to_sun: DVec3) -> Light {
     }
 }
 
-/// Gauss-Seidel on `columns` right-hand sides at once (`rhs` row-major, `columns` per row):
+/// Gauss-Seidel on several right-hand sides at once (`rhs` row-major, one column per entry
+/// of `channel`, the colour channel whose reflectance that column bounces with):
 /// `x_i = b_i + rho_i sum_j F_ij x_j` until the relative change of a sweep is below
-/// `tolerance`. Returns the solution and the sweeps.
+/// `tolerance`. Returns the solution, the sweeps and whether the tolerance was met.
 fn solve_block(
     matrix: &sprs::CsMatI<f32, u32>,
-    rho: &[f32],
+    rho: &[[f32; 3]],
+    channel: &[usize],
     rhs: &[f32],
-    columns: usize,
     tolerance: f64,
 ) -> (Vec<f32>, u64, bool) {
     let n = rho.len();
+    let columns = channel.len();
     let mut x = rhs.to_vec();
     let mut acc = vec![0.0f32; columns];
     for sweep in 1..=10_000u64 {
@@ -357,8 +359,8 @@ fn solve_block(
             }
             let xi = &mut x[i * columns..(i + 1) * columns];
             let bi = &rhs[i * columns..(i + 1) * columns];
-            for ((v, b), a) in xi.iter_mut().zip(bi).zip(&acc) {
-                let next = b + rho[i] * a;
+            for (((v, b), a), &ch) in xi.iter_mut().zip(bi).zip(&acc).zip(channel) {
+                let next = b + rho[i][ch] * a;
                 change += (next - *v).abs() as f64;
                 total += next.abs() as f64;
                 *v = next;
@@ -424,9 +426,8 @@ pub fn coefficients(
             let mut r = bake
                 .direct
                 .sky_coefficients(vis, e.centroid, e.normal, key, &patch_of, &mut sky);
-            let rho = luminance(e.reflectance) / PI;
             for (k, v) in sky.iter().enumerate() {
-                row[k] = (rho * v) as f32;
+                row[k] = *v as f32;
             }
             for (b, sun) in suns.iter().enumerate() {
                 if sun_bins[b].dot(e.normal) <= 0.0 {
@@ -434,51 +435,64 @@ pub fn coefficients(
                 }
                 let (sample, rr) = sun.sample(vis, e.centroid, e.normal, key ^ (b as u64) << 48);
                 r += rr;
-                row[PATCHES + b] = (rho * sample.beam.x) as f32;
+                row[PATCHES + b] = sample.beam.x as f32;
             }
             (row, r)
         })
         .collect();
     let seconds_elements = t0.elapsed().as_secs_f64();
 
-    // Solve the sources that reach any element, in parallel blocks of columns.
+    // Solve the sources that reach any element, per colour channel (daylight is white, the
+    // room need not be: every channel bounces with its own reflectance), in parallel blocks
+    // of (source, channel) columns.
     let t1 = Instant::now();
     let live: Vec<usize> = (0..columns)
         .filter(|&k| per_element.iter().any(|(row, _)| row[k] != 0.0))
         .collect();
     rays += per_element.iter().map(|(_, r)| r).sum::<u64>();
-    let rho: Vec<f32> = mesh
+    let rho: Vec<[f32; 3]> = mesh
         .elements
         .iter()
-        .map(|e| luminance(e.reflectance) as f32)
+        .map(|e| e.reflectance.to_array().map(|r| r as f32))
+        .collect();
+    let channels: Vec<(usize, usize)> = live
+        .iter()
+        .flat_map(|&k| (0..3).map(move |ch| (k, ch)))
         .collect();
     const BLOCK: usize = 8;
-    let blocks: Vec<(Vec<usize>, Vec<f32>, u64, bool)> = live
+    let blocks: Vec<(Vec<(usize, usize)>, Vec<f32>, u64, bool)> = channels
         .par_chunks(BLOCK)
         .map(|cols| {
             let c = cols.len();
             let mut rhs = vec![0.0f32; n * c];
             for (i, (row, _)) in per_element.iter().enumerate() {
-                for (m, &k) in cols.iter().enumerate() {
-                    rhs[i * c + m] = row[k];
+                for (m, &(k, ch)) in cols.iter().enumerate() {
+                    rhs[i * c + m] = rho[i][ch] / PI as f32 * row[k];
                 }
             }
-            let (x, sweeps, converged) =
-                solve_block(&bake.form_factors.matrix, &rho, &rhs, c, settings.tolerance);
+            let chan: Vec<usize> = cols.iter().map(|&(_, ch)| ch).collect();
+            let (x, sweeps, converged) = solve_block(
+                &bake.form_factors.matrix,
+                &rho,
+                &chan,
+                &rhs,
+                settings.tolerance,
+            );
             (cols.to_vec(), x, sweeps, converged)
         })
         .collect();
     drop(per_element);
-    // Element reflected luminance per source, row-major over all columns.
-    let mut radiance = vec![0.0f32; n * columns];
+    // Element reflected luminance per source and channel, row-major: `[i][3 k + channel]`.
+    let width = 3 * columns;
+    let mut radiance = vec![0.0f32; n * width];
     let (mut sweeps_max, mut converged) = (0u64, true);
     for (cols, x, sweeps, ok) in &blocks {
         sweeps_max = sweeps_max.max(*sweeps);
         converged &= ok;
         let c = cols.len();
         for i in 0..n {
-            for (m, &k) in cols.iter().enumerate() {
-                radiance[i * columns + k] = x[i * c + m];
+            for (m, &(k, ch)) in cols.iter().enumerate() {
+                radiance[i * width + 3 * k + ch] = x[i * c + m];
             }
         }
     }
@@ -494,7 +508,7 @@ pub fn coefficients(
         .enumerate()
         .map(|(s, sensor)| {
             let key = 0x5E45_0000_0000_0000 ^ s as u64;
-            let mut c = vec![0.0f64; columns];
+            let mut rgb = vec![0.0f64; width];
             let mut sky = [0.0f64; PATCHES];
             let mut r = sensor_direct.sky_coefficients(
                 vis,
@@ -506,13 +520,15 @@ pub fn coefficients(
             );
             let count = settings.sensor_rays.max(1);
             r += crate::sensors::elements_seen(sensor, mesh, vis, count, 0xA11 ^ key, |j| {
-                for (v, x) in c.iter_mut().zip(&radiance[j * columns..(j + 1) * columns]) {
+                for (v, x) in rgb.iter_mut().zip(&radiance[j * width..(j + 1) * width]) {
                     *v += *x as f64;
                 }
             });
-            for v in &mut c {
-                *v *= PI / count as f64;
-            }
+            // Photometric value of each source's reflected light, plus its direct sky.
+            let mut c: Vec<f64> = rgb
+                .chunks(3)
+                .map(|v| luminance(Rgb::new(v[0], v[1], v[2])) * PI / count as f64)
+                .collect();
             for (v, s) in c.iter_mut().zip(sky) {
                 *v += s;
             }

@@ -92,7 +92,24 @@ fn sensors() -> Vec<Sensor> {
 
 #[test]
 fn an_annual_hour_matches_a_bake_of_that_hour() {
-    let scene = office();
+    check_hours_against_bakes(office(), "grey");
+}
+
+#[test]
+fn an_annual_hour_matches_a_bake_of_that_hour_in_a_coloured_room() {
+    // Walls of a warm colour (0.75, 0.5, 0.3): both bounce each colour channel with its own
+    // reflectance. Measured: within 1.8% (3.5% low when the annual solve used the photometric
+    // reflectance alone).
+    let mut scene = office();
+    for m in &mut scene.materials {
+        if m.name == "wall" {
+            m.reflectance = Rgb::new(0.75, 0.5, 0.3);
+        }
+    }
+    check_hours_against_bakes(scene, "coloured walls");
+}
+
+fn check_hours_against_bakes(scene: lambert::Scene, label: &str) {
     let sensors = sensors();
     let weather = weather();
     let (north, ground) = (0.0, 0.2);
@@ -111,7 +128,7 @@ fn an_annual_hour_matches_a_bake_of_that_hour() {
         daylight_saving: Default::default(),
     };
     let mut v = Validation::new(
-        "Annual daylight coefficients vs a bake of the same hour (side office, medium, 3 hours)",
+        &format!("Annual daylight coefficients vs a bake of the same hour (side office, {label}, medium, 3 hours)"),
         "point-in-time bake of the hour's Perez sky and sun",
         "lux",
         0.03,
