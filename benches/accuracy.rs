@@ -65,6 +65,19 @@ fn mean_total(b: &lambert::Bake) -> f64 {
     f / a
 }
 
+/// Up-facing sensors at height `y` on the grid `start + step k` (k < count) in x and in z.
+/// The sweep's errors (RMS, max) do not depend on the order.
+fn work_plane(x: (f64, f64, usize), z: (f64, f64, usize), y: f64) -> Vec<Sensor> {
+    (0..x.2)
+        .flat_map(|i| {
+            (0..z.2).map(move |k| Sensor {
+                position: DVec3::new(x.0 + x.1 * i as f64, y, z.0 + z.1 * k as f64),
+                direction: DVec3::Y,
+            })
+        })
+        .collect()
+}
+
 fn cases() -> Vec<Case> {
     let mut out = Vec::new();
     // CIE 171 5.3.
@@ -81,15 +94,7 @@ fn cases() -> Vec<Case> {
         lamp,
     );
     let s = b.build();
-    let mut sensors = Vec::new();
-    for i in 0..8 {
-        for k in 0..8 {
-            sensors.push(Sensor {
-                position: DVec3::new(0.25 + 0.5 * i as f64, 0.0, 0.25 + 0.5 * k as f64),
-                direction: DVec3::Y,
-            });
-        }
-    }
+    let sensors = work_plane((0.25, 0.5, 8), (0.25, 0.5, 8), 0.0);
     let reference = sensors
         .iter()
         .map(|s| {
@@ -122,12 +127,7 @@ fn cases() -> Vec<Case> {
         intensity_cd: Rgb::splat(10_000.0 / (4.0 * PI)),
     });
     let s = b.build();
-    let sensors = (0..25)
-        .map(|k| Sensor {
-            position: DVec3::new(0.4 + 0.8 * (k % 5) as f64, 0.8, 0.4 + 0.8 * (k / 5) as f64),
-            direction: DVec3::Y,
-        })
-        .collect();
+    let sensors = work_plane((0.4, 0.8, 5), (0.4, 0.8, 5), 0.8);
     out.push(Case {
         name: "cie-5.8",
         scene: s,
@@ -167,16 +167,7 @@ fn cases() -> Vec<Case> {
         &Default::default(),
     )
     .expect("shared Cornell box");
-    let sensors = (0..81)
-        .map(|k| Sensor {
-            position: DVec3::new(
-                -0.8 + 0.2 * (k / 9) as f64,
-                0.5,
-                -0.8 + 0.2 * (k % 9) as f64,
-            ),
-            direction: DVec3::Y,
-        })
-        .collect();
+    let sensors = work_plane((-0.8, 0.2, 9), (-0.8, 0.2, 9), 0.5);
     out.push(Case {
         name: "cornell",
         scene: imported.scene,
@@ -196,16 +187,7 @@ fn cases() -> Vec<Case> {
         },
     )
     .expect("shared Radiance office");
-    let sensors = (0..81)
-        .map(|k| Sensor {
-            position: DVec3::new(
-                -2.0 + 0.5 * (k / 9) as f64,
-                1.9811,
-                -2.0 + 0.5 * (k % 9) as f64,
-            ),
-            direction: DVec3::Y,
-        })
-        .collect();
+    let sensors = work_plane((-2.0, 0.5, 9), (-2.0, 0.5, 9), 1.9811);
     out.push(Case {
         name: "office",
         scene: imported.scene,
@@ -222,16 +204,7 @@ fn cases() -> Vec<Case> {
     )
     .expect("side-lit office");
     imported.scene.lights.clear();
-    let sensors = (0..45)
-        .map(|k| Sensor {
-            position: DVec3::new(
-                0.8 + 0.6 * (k % 5) as f64,
-                0.8,
-                0.78 + 0.5556 * (k / 5) as f64,
-            ),
-            direction: DVec3::Y,
-        })
-        .collect();
+    let sensors = work_plane((0.8, 0.6, 5), (0.78, 0.5556, 9), 0.8);
     out.push(Case {
         name: "side-office-daylight",
         scene: imported.scene,

@@ -138,7 +138,7 @@ impl DaylightSaving {
     /// site `time_zone_hours` ahead of UTC.
     pub fn offset(self, year: i32, month: u32, day: u32, hours: f64, time_zone_hours: f64) -> f64 {
         // Moments as (day of year, standard hours), compared as day + hours / 24.
-        let at = |m: u32, d: u32, h: f64| day_of_year(year, m, d) as f64 + h / 24.0;
+        let at = |m: u32, d: u32, h: f64| sun::day_of_year(year, m, d) as f64 + h / 24.0;
         let now = at(month, day, hours);
         let (start, end) = match self {
             DaylightSaving::None => return 0.0,
@@ -228,8 +228,26 @@ pub struct AnnualSettings {
     pub daylight_saving: DaylightSaving,
 }
 
-fn day_of_year(year: i32, month: u32, day: u32) -> u32 {
-    (sun::julian_day(year, month, day, 0.0) - sun::julian_day(year, 1, 1, 0.0)).round() as u32 + 1
+impl AnnualSettings {
+    /// The run for `site` with the rays and tolerance of the bake it builds on.
+    pub fn new(
+        site: Site,
+        north_deg: f64,
+        ground_reflectance: f64,
+        bake: &crate::pipeline::BakeSettings,
+        daylight_saving: DaylightSaving,
+    ) -> AnnualSettings {
+        AnnualSettings {
+            site,
+            north_deg,
+            ground_reflectance,
+            direct: bake.direct,
+            sensor_rays: bake.sensor_rays,
+            sensor_emitter_rays: bake.sensor_emitter_rays,
+            tolerance: bake.solve.tolerance,
+            daylight_saving,
+        }
+    }
 }
 
 /// The sun, its sky and its ground for one record, or `None` for a dark hour.
@@ -281,7 +299,7 @@ fn hour_sky(
         h.diffuse_horizontal,
         Radiometry::Irradiance,
         90.0 - p.altitude_deg,
-        day_of_year(year, h.month, h.day),
+        sun::day_of_year(year, h.month, h.day),
         h.dew_point_c,
     ) else {
         return (state, None);
@@ -410,7 +428,7 @@ pub fn coefficients(
     let n = mesh.elements.len();
     let suns: Vec<DirectLight> = sun_bins
         .iter()
-        .map(|&d| DirectLight::new(mesh, &[sun_light(d)], settings.direct))
+        .map(|&d| DirectLight::lights_only(&[sun_light(d)], settings.direct))
         .collect();
     let per_element: Vec<(Vec<f32>, u64)> = (0..n)
         .into_par_iter()
@@ -560,7 +578,6 @@ pub fn simulate(
     weather: &Weather,
     settings: &AnnualSettings,
 ) -> Annual {
-    let mesh = &bake.mesh;
     let vis = &bake.visibility;
     let patches = patches();
     let mut rays = 0u64;
@@ -620,7 +637,7 @@ pub fn simulate(
             };
             let e_n = sky.state.direct_normal_lux;
             let sun = (e_n > 0.0)
-                .then(|| DirectLight::new(mesh, &[sun_light(sky.to_sun)], settings.direct));
+                .then(|| DirectLight::lights_only(&[sun_light(sky.to_sun)], settings.direct));
             let bin = bin_of_patch[patch_of(sky.to_sun)];
             let mut r = 0u64;
             let values = sensors

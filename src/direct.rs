@@ -171,6 +171,21 @@ impl DirectLight {
         direct
     }
 
+    /// Punctual and directional lights alone, no emissive faces (the sun of an annual hour:
+    /// nothing to gather from the mesh).
+    pub fn lights_only(lights: &[Light], settings: DirectSettings) -> DirectLight {
+        DirectLight {
+            lights: lights.to_vec(),
+            emitters: Vec::new(),
+            order: Vec::new(),
+            nodes: Vec::new(),
+            settings,
+            sky: None,
+            portals: Vec::new(),
+            portal_of: Default::default(),
+        }
+    }
+
     /// The same sources with `emitter_rays` shadow rays per near emissive patch: sensors are
     /// few and each value is a deliverable, so they afford many more than the bake's points.
     pub fn with_emitter_rays(&self, emitter_rays: u32) -> DirectLight {

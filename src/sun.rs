@@ -224,6 +224,11 @@ pub fn model_direction(altitude_deg: f64, azimuth_deg: f64, north_deg: f64) -> D
     DVec3::new(a.sin() * h.cos(), h.sin(), -a.cos() * h.cos())
 }
 
+/// Day of the year, 1 on 1 January.
+pub fn day_of_year(year: i32, month: u32, day: u32) -> u32 {
+    (julian_day(year, month, day, 0.0) - julian_day(year, 1, 1, 0.0)).round() as u32 + 1
+}
+
 /// Angular radius of the sun's disk, degrees (mean; 0.2665 as Radiance's gendaylit uses).
 pub const SUN_ANGULAR_RADIUS_DEG: f64 = 0.2665;
 

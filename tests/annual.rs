@@ -117,16 +117,9 @@ fn check_hours_against_bakes(scene: lambert::Scene, label: &str) {
     settings.sky = Some(Sky::new(SkyModel::CieOvercast, 10_000.0, ground).unwrap());
     let bake = run(&scene, &settings, &[], 0, &Silent).unwrap();
     let glazing = lambert::pipeline::glazing_faces(&scene, &bake.mesh);
-    let annual_settings = AnnualSettings {
-        site: SITE,
-        north_deg: north,
-        ground_reflectance: ground,
-        direct: settings.direct,
-        sensor_rays: settings.sensor_rays,
-        sensor_emitter_rays: settings.sensor_emitter_rays,
-        tolerance: 1e-5,
-        daylight_saving: Default::default(),
-    };
+    let mut annual_settings =
+        AnnualSettings::new(SITE, north, ground, &settings, Default::default());
+    annual_settings.tolerance = 1e-5;
     let mut v = Validation::new(
         &format!("Annual daylight coefficients vs a bake of the same hour (side office, {label}, medium, 3 hours)"),
         "point-in-time bake of the hour's Perez sky and sun",
@@ -165,10 +158,7 @@ fn check_hours_against_bakes(scene: lambert::Scene, label: &str) {
             },
             &Atmosphere::default(),
         );
-        let doy = (sun::julian_day(2001, rec.month, rec.day, 0.0)
-            - sun::julian_day(2001, 1, 1, 0.0))
-        .round() as u32
-            + 1;
+        let doy = sun::day_of_year(2001, rec.month, rec.day);
         let perez = PerezSky::new(
             rec.direct_normal,
             rec.diffuse_horizontal,
@@ -233,23 +223,9 @@ fn sky_coefficients_of_the_roof_opening_room_give_cie_171_5_9() {
     let bake = run(&scene, &settings, &[], 0, &Silent).unwrap();
     let glazing = lambert::pipeline::glazing_faces(&scene, &bake.mesh);
     let points = [(2.0, 2.0), (1.0, 1.0), (3.5, 2.0), (0.5, 3.5)];
-    let sensors: Vec<Sensor> = points
-        .iter()
-        .map(|&(x, z)| Sensor {
-            position: DVec3::new(x, 0.0, z),
-            direction: DVec3::Y,
-        })
-        .collect();
-    let annual_settings = AnnualSettings {
-        site: SITE,
-        north_deg: 0.0,
-        ground_reflectance: 0.2,
-        direct: settings.direct,
-        sensor_rays: settings.sensor_rays,
-        sensor_emitter_rays: settings.sensor_emitter_rays,
-        tolerance: 1e-6,
-        daylight_saving: Default::default(),
-    };
+    let sensors = floor_sensors(&points);
+    let mut annual_settings = AnnualSettings::new(SITE, 0.0, 0.2, &settings, Default::default());
+    annual_settings.tolerance = 1e-6;
     let mut v = Validation::new(
         "CIE 171 5.9 by daylight coefficients: uniform sky on the 145 patches (medium)",
         "DF = 100 F, F by the contour integral",

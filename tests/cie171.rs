@@ -247,13 +247,7 @@ fn roof_opening_daylight_factors_under(
     let mut settings = BakeSettings::preset(Quality::Draft);
     settings.sky = Some(lambert::sky::Sky::new(model, 10_000.0, 0.0).unwrap());
     let bake = run(scene, &settings, &[], 0, &Silent).unwrap();
-    let sensors: Vec<Sensor> = points
-        .iter()
-        .map(|&(x, z)| Sensor {
-            position: DVec3::new(x, 0.0, z),
-            direction: DVec3::Y,
-        })
-        .collect();
+    let sensors = floor_sensors(points);
     let direct = bake.direct.with_emitter_rays(4096);
     let (readings, _) = gather(
         &sensors,

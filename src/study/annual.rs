@@ -166,22 +166,36 @@ pub(super) struct SharedBake<'a> {
     pub horizontal_lux: f64,
 }
 
+/// What the year is run over: the study, its scene and sensors.
+pub(super) struct Context<'a> {
+    pub study: &'a StudyFile,
+    pub path: &'a Path,
+    pub scene: &'a Scene,
+    pub grids: &'a [Grid],
+    pub point_sets: &'a [(String, Vec<Sensor>)],
+    pub sensors: &'a [Sensor],
+    pub threads: usize,
+    pub observer: &'a dyn Observer,
+}
+
 /// Run the year and write its CSVs and pictures; returns the report's `annual` entry.
-#[allow(clippy::too_many_arguments)]
 pub(super) fn run(
     input: &AnnualInput,
     shared: Option<SharedBake>,
-    study: &StudyFile,
-    path: &Path,
-    scene: &Scene,
-    grids: &[Grid],
-    point_sets: &[(String, Vec<Sensor>)],
-    sensors: &[Sensor],
+    context: &Context,
     out: &mut Written,
-    threads: usize,
-    observer: &dyn Observer,
     warnings: &mut Vec<Warning>,
 ) -> Result<Value> {
+    let Context {
+        study,
+        path,
+        scene,
+        grids,
+        point_sets,
+        sensors,
+        threads,
+        observer,
+    } = *context;
     let w = &input.weather;
     let t = &input.thresholds;
     observer.note(&format!(
@@ -229,20 +243,17 @@ pub(super) fn run(
         (None, None) => unreachable!("a bake is made or shared"),
     };
     let glazing = crate::pipeline::glazing_faces(&lit, &bake.mesh);
-    let run_settings = AnnualSettings {
-        site: Site {
+    let run_settings = AnnualSettings::new(
+        Site {
             latitude_deg: w.latitude_deg,
             longitude_deg: w.longitude_deg,
             time_zone_hours: w.time_zone_hours,
         },
-        north_deg: study.north_deg,
-        ground_reflectance: study.ground_reflectance,
-        direct: settings.direct,
-        sensor_rays: settings.sensor_rays,
-        sensor_emitter_rays: settings.sensor_emitter_rays,
-        tolerance: settings.solve.tolerance,
-        daylight_saving: input.spec.daylight_saving,
-    };
+        study.north_deg,
+        study.ground_reflectance,
+        &settings,
+        input.spec.daylight_saving,
+    );
     let a = annual::simulate(&bake, &glazing, sensors, w, &run_settings);
     if !a.stats.solve_converged {
         warnings.push(Warning::new(

@@ -424,7 +424,11 @@ fn case_setup(study: &StudyFile, case: &CaseSpec, path: &Path) -> Result<CaseSet
                 &time,
                 &Atmosphere::default(),
             );
-            Some((p.altitude_deg, p.azimuth_deg, day_of_year(&time)))
+            Some((
+                p.altitude_deg,
+                p.azimuth_deg,
+                sun::day_of_year(time.year, time.month, time.day),
+            ))
         }
         None => None,
     };
@@ -559,11 +563,6 @@ fn case_setup(study: &StudyFile, case: &CaseSpec, path: &Path) -> Result<CaseSet
             .electric_light
             .unwrap_or(matches!(case.sky, SkySpec::None)),
     })
-}
-
-fn day_of_year(t: &LocalTime) -> u32 {
-    let jd = sun::julian_day(t.year, t.month, t.day, 0.0);
-    (jd - sun::julian_day(t.year, 1, 1, 0.0)).round() as u32 + 1
 }
 
 /// The scene without the model's lamps and emissive surfaces: daylight alone.
@@ -872,6 +871,16 @@ pub fn run(
 
     let mut case_reports = Vec::new();
     let mut annual_report: Option<Value> = None;
+    let annual_context = annual::Context {
+        study,
+        path,
+        scene,
+        grids: &grids,
+        point_sets: &point_sets,
+        sensors: &sensors,
+        threads,
+        observer,
+    };
     for (k, (case, setup)) in study.cases.iter().zip(&setups).enumerate() {
         observer.note(&format!(
             "case {}/{}: {}",
@@ -1097,15 +1106,8 @@ pub fn run(
                     case: &case.name,
                     horizontal_lux: *horizontal_illuminance,
                 }),
-                study,
-                path,
-                scene,
-                &grids,
-                &point_sets,
-                &sensors,
+                &annual_context,
                 &mut out,
-                threads,
-                observer,
                 &mut warnings,
             )?);
         }
@@ -1115,15 +1117,8 @@ pub fn run(
         (Some(input), None) => Some(annual::run(
             input,
             None,
-            study,
-            path,
-            scene,
-            &grids,
-            &point_sets,
-            &sensors,
+            &annual_context,
             &mut out,
-            threads,
-            observer,
             &mut warnings,
         )?),
         (None, None) => None,

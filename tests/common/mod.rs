@@ -245,6 +245,17 @@ impl Validation {
     }
 }
 
+/// Up-facing sensors on the floor (y = 0) at `(x, z)`.
+pub fn floor_sensors(points: &[(f64, f64)]) -> Vec<lambert::sensors::Sensor> {
+    points
+        .iter()
+        .map(|&(x, z)| lambert::sensors::Sensor {
+            position: DVec3::new(x, 0.0, z),
+            direction: DVec3::Y,
+        })
+        .collect()
+}
+
 /// Relative difference.
 pub fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(1e-300)
