@@ -11,12 +11,12 @@
 //! office's daylight factor (CIE overcast sky through its window) against their own most
 //! expensive runs.
 
-use lambert::light::Light;
+use lambert::io::image::Pixels;
 use lambert::math::{luminance, DVec3, Rgb};
 use lambert::pipeline::{run, BakeSettings, Quality, Silent};
-use lambert::render::image::Pixels;
+use lambert::radiosity::sensors::{gather, Sensor};
+use lambert::scene::light::Light;
 use lambert::scene::Scene;
-use lambert::sensors::{gather, Sensor};
 use std::f64::consts::PI;
 use std::fmt::Write;
 use std::time::Instant;
@@ -38,7 +38,7 @@ struct Case {
     /// A scalar with a closed form, measured from a bake: (label, function, expected).
     closed_form: Option<(&'static str, fn(&lambert::Bake) -> f64, f64)>,
     /// Daylight: the sky every configuration bakes with.
-    sky: Option<lambert::sky::Sky>,
+    sky: Option<lambert::daylight::sky::Sky>,
 }
 
 fn brute(x: DVec3, n: DVec3, corner: DVec3, u: DVec3, v: DVec3, ns: DVec3, l: f64) -> f64 {
@@ -213,8 +213,12 @@ fn cases() -> Vec<Case> {
         reference_note: "the sweep's most expensive run",
         closed_form: None,
         sky: Some(
-            lambert::sky::Sky::new(lambert::sky::SkyModel::CieOvercast, 10_000.0, 0.2)
-                .expect("sky"),
+            lambert::daylight::sky::Sky::new(
+                lambert::daylight::sky::SkyModel::CieOvercast,
+                10_000.0,
+                0.2,
+            )
+            .expect("sky"),
         ),
     });
     out

@@ -7,7 +7,7 @@
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use lambert::math::{cosine_direction, hash_offset, r2_point, DVec3};
 use lambert::pipeline::{run, BakeSettings, Quality, Silent};
-use lambert::solve::{self, SolverKind, System};
+use lambert::radiosity::solve::{self, SolverKind, System};
 use std::path::Path;
 
 fn cornell() -> (lambert::Scene, lambert::Bake) {
@@ -71,7 +71,7 @@ fn form_factors(c: &mut Criterion) {
     group.throughput(Throughput::Elements(bake.mesh.elements.len() as u64));
     group.bench_function("all rows, draft", |b| {
         b.iter(|| {
-            lambert::form_factor::compute(
+            lambert::radiosity::form_factor::compute(
                 &bake.mesh,
                 &bake.visibility,
                 &triangles,

@@ -36,6 +36,11 @@ pub enum Error {
     #[error("{}: the scene has no light source (no KHR_lights_punctual light and no emissive material on any triangle)", path.display())]
     NoLight { path: PathBuf },
 
+    /// A path that cannot be used as asked: an output that would overwrite an input or has the
+    /// wrong extension, a camera the file does not have.
+    #[error("{}: {message}", path.display())]
+    Unusable { path: PathBuf, message: String },
+
     /// A sensor points file has a bad line.
     #[error("{}:{line}: {message}", path.display())]
     Points {

@@ -9,7 +9,7 @@ use common::one_reflection::{
 use common::*;
 use lambert::math::{luminance, DVec3, Rgb};
 use lambert::pipeline::{run, BakeSettings, Quality, Silent};
-use lambert::sensors::{gather, Sensor};
+use lambert::radiosity::sensors::{gather, Sensor};
 use std::f64::consts::PI;
 
 /// Reference: the defining integral E = int L(d) cos(th_x) cos(th_s) / r^2 dA over a
@@ -193,7 +193,7 @@ fn integrating_sphere_has_uniform_inter_reflected_illuminance() {
     let wall = b.material(material("sphere", rho, 0.0, false));
     sphere(&mut b, DVec3::ZERO, 1.0, 3, wall);
     let flux = 1000.0;
-    b.light(lambert::light::Light::Point {
+    b.light(lambert::scene::light::Light::Point {
         position: DVec3::new(0.3, -0.2, 0.1),
         intensity_cd: Rgb::splat(flux / (4.0 * PI)),
     });
@@ -235,17 +235,17 @@ fn integrating_sphere_has_uniform_inter_reflected_illuminance() {
 fn roof_opening_daylight_factors(
     scene: &lambert::scene::Scene,
     points: &[(f64, f64)],
-) -> (Vec<f64>, lambert::report::Report) {
-    roof_opening_daylight_factors_under(scene, points, lambert::sky::SkyModel::Uniform)
+) -> (Vec<f64>, lambert::pipeline::report::Report) {
+    roof_opening_daylight_factors_under(scene, points, lambert::daylight::sky::SkyModel::Uniform)
 }
 
 fn roof_opening_daylight_factors_under(
     scene: &lambert::scene::Scene,
     points: &[(f64, f64)],
-    model: lambert::sky::SkyModel,
-) -> (Vec<f64>, lambert::report::Report) {
+    model: lambert::daylight::sky::SkyModel,
+) -> (Vec<f64>, lambert::pipeline::report::Report) {
     let mut settings = BakeSettings::preset(Quality::Draft);
-    settings.sky = Some(lambert::sky::Sky::new(model, 10_000.0, 0.0).unwrap());
+    settings.sky = Some(lambert::daylight::sky::Sky::new(model, 10_000.0, 0.0).unwrap());
     let bake = run(scene, &settings, &[], 0, &Silent).unwrap();
     let sensors = floor_sensors(points);
     let direct = bake.direct.with_emitter_rays(4096);
@@ -338,13 +338,13 @@ fn cie_171_5_9_sky_component_under_the_overcast_sky_and_cie_sky_1() {
         * PI;
     let lz_type1 = e_h / integral;
     let lz_overcast = 9.0 * e_h / (7.0 * PI);
-    let skies: [(lambert::sky::SkyModel, Box<dyn Fn(f64) -> f64>); 2] = [
+    let skies: [(lambert::daylight::sky::SkyModel, Box<dyn Fn(f64) -> f64>); 2] = [
         (
-            lambert::sky::SkyModel::CieOvercast,
+            lambert::daylight::sky::SkyModel::CieOvercast,
             Box::new(move |cos_z| lz_overcast * (1.0 + 2.0 * cos_z) / 3.0),
         ),
         (
-            lambert::sky::SkyModel::CieGeneral {
+            lambert::daylight::sky::SkyModel::CieGeneral {
                 sky_type: 1,
                 sun_altitude_deg: 30.0,
                 sun_azimuth_deg: 120.0,
@@ -370,7 +370,7 @@ fn cie_171_5_9_sky_component_under_the_overcast_sky_and_cie_sky_1() {
 
 /// Transmittance of a non-absorbing pane from Snell's law and the Fresnel equations in their
 /// angle form (Hecht, Optics, eqs. 4.42-4.43), summed over inter-reflections: written
-/// independently of `lambert::glazing`.
+/// independently of `lambert::daylight::glazing`.
 fn pane_reference(cos_i: f64, n: f64) -> f64 {
     let ti = cos_i.clamp(0.0, 1.0).acos();
     if ti < 1e-9 {

@@ -4,9 +4,9 @@
 
 mod common;
 use common::*;
-use lambert::form_factor::{area_to_polygon, point_to_polygon};
 use lambert::math::DVec3;
 use lambert::pipeline::{run, BakeSettings, Quality, Silent};
+use lambert::radiosity::form_factor::{area_to_polygon, point_to_polygon};
 use std::f64::consts::PI;
 
 fn square_tris(corners: [DVec3; 4]) -> [[DVec3; 3]; 2] {

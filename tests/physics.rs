@@ -4,10 +4,10 @@
 
 mod common;
 use common::*;
-use lambert::light::Light;
 use lambert::math::{luminance, DVec3, Rgb};
 use lambert::pipeline::{run, Bake, BakeSettings, Quality, Silent};
-use lambert::solve::SolverKind;
+use lambert::radiosity::solve::SolverKind;
+use lambert::scene::light::Light;
 use std::f64::consts::PI;
 
 fn bake(scene: &lambert::Scene, quality: Quality, solver: SolverKind, tolerance: f64) -> Bake {
@@ -182,11 +182,11 @@ fn point_light_direct_illuminance_is_inverse_square() {
             1e-6,
         )
     });
-    let sensors = [lambert::sensors::Sensor {
+    let sensors = [lambert::radiosity::sensors::Sensor {
         position: DVec3::new(2.0, 0.0, 2.0),
         direction: DVec3::Y,
     }];
-    let (readings, _) = lambert::sensors::gather(
+    let (readings, _) = lambert::radiosity::sensors::gather(
         &sensors,
         &b.mesh,
         &b.visibility,
@@ -301,19 +301,20 @@ fn refinement_follows_shadows_not_smooth_light() {
     });
     let scene = b.build();
     let bk = bake(&scene, Quality::Medium, SolverKind::GaussSeidel, 1e-4);
-    let floor: Vec<&lambert::mesh::Element> = bk
+    let floor: Vec<&lambert::radiosity::mesh::Element> = bk
         .mesh
         .elements
         .iter()
         .filter(|e| e.normal.y > 0.9 && e.centroid.y < 0.01)
         .collect();
-    let near_shadow_edge = |e: &&lambert::mesh::Element| {
+    let near_shadow_edge = |e: &&lambert::radiosity::mesh::Element| {
         // The shadow of the block's edge x = 2.5 on the floor: from the light at height 2.8
         // through height 1.0 it falls at 3.0 - 0.5 * 2.8 / 1.8 = 2.222.
         (e.centroid.x - 2.222).abs() < 0.2 && (e.centroid.z - 3.0).abs() < 0.5
     };
-    let far_corner = |e: &&lambert::mesh::Element| e.centroid.x > 5.0 && e.centroid.z > 5.0;
-    let mean_area = |f: &dyn Fn(&&lambert::mesh::Element) -> bool| {
+    let far_corner =
+        |e: &&lambert::radiosity::mesh::Element| e.centroid.x > 5.0 && e.centroid.z > 5.0;
+    let mean_area = |f: &dyn Fn(&&lambert::radiosity::mesh::Element) -> bool| {
         let v: Vec<f64> = floor.iter().filter(|e| f(e)).map(|e| e.area_m2).collect();
         v.iter().sum::<f64>() / v.len().max(1) as f64
     };
@@ -495,12 +496,14 @@ fn cie_171_test_5_8_pointwise_at_rho_0_95() {
     ];
     let mut settings = BakeSettings::preset(Quality::Medium);
     settings.solve.tolerance = 1e-7;
-    let sensors: Vec<lambert::sensors::Sensor> = points
+    let sensors: Vec<lambert::radiosity::sensors::Sensor> = points
         .iter()
-        .map(|&(position, direction)| lambert::sensors::Sensor {
-            position,
-            direction,
-        })
+        .map(
+            |&(position, direction)| lambert::radiosity::sensors::Sensor {
+                position,
+                direction,
+            },
+        )
         .collect();
     let mut v = Validation::new(
         "CIE 171 5.8 pointwise, rho 0.95 (medium)",

@@ -2,9 +2,9 @@
 //! offset through a glass slab, total internal reflection), an unlit scene, exposure and
 //! false-colour mappings, and a golden image of the shared Cornell box.
 
-use lambert::glazing::fresnel_dielectric;
+use lambert::daylight::glazing::fresnel_dielectric;
+use lambert::io::image::{self, Scale};
 use lambert::math::{DVec3, Rgb};
-use lambert::render::image::{self, Scale};
 use lambert::render::specular::refract;
 use lambert::render::{render, RenderScene, RenderSettings, Surface, View};
 use lambert::scene::{Camera, Projection};

@@ -5,9 +5,9 @@
 
 mod common;
 use common::*;
-use lambert::light::Light;
 use lambert::math::{luminance, DVec3, Rgb};
 use lambert::pipeline::{run, Bake, BakeSettings, Quality, Silent};
+use lambert::scene::light::Light;
 use std::f64::consts::PI;
 
 fn bake_with(scene: &lambert::Scene, tolerance: f64, max_iterations: u32) -> Bake {

@@ -5,10 +5,10 @@
 
 mod common;
 use common::*;
-use lambert::light::Light;
 use lambert::math::{DVec3, Rgb};
 use lambert::pipeline::{run, BakeSettings, Quality, Silent};
-use lambert::sensors::{gather, Sensor};
+use lambert::radiosity::sensors::{gather, Sensor};
+use lambert::scene::light::Light;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
@@ -149,11 +149,11 @@ fn the_sun_patch_lands_where_the_geometry_puts_it() {
         (90.0, (3.732, 2.0), (2.0, 2.0)),
     ] {
         let mut scene = roof_opening_room(None);
-        let to_sun = lambert::sun::model_direction(60.0, 180.0, north);
+        let to_sun = lambert::daylight::sun::model_direction(60.0, 180.0, north);
         scene.lights.push(Light::Directional {
             direction: -to_sun,
             illuminance_lux: Rgb::splat(e_n),
-            angular_radius: lambert::sun::SUN_ANGULAR_RADIUS_DEG.to_radians(),
+            angular_radius: lambert::daylight::sun::SUN_ANGULAR_RADIUS_DEG.to_radians(),
         });
         let settings = BakeSettings::preset(Quality::Draft);
         let bake = run(&scene, &settings, &[], 0, &Silent).unwrap();

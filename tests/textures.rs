@@ -69,16 +69,16 @@ fn base_color_texture_is_averaged_per_element() {
     std::fs::write(&path, serde_json::to_vec(&doc).unwrap()).unwrap();
     let imported = lambert::import(&path, &Default::default()).expect("textured scene");
     assert!(imported.warnings.is_empty(), "{:?}", imported.warnings);
-    let mesh = lambert::mesh::Mesh::build(
+    let mesh = lambert::radiosity::mesh::Mesh::build(
         &imported.scene,
-        &lambert::mesh::MeshSettings {
+        &lambert::radiosity::mesh::MeshSettings {
             max_edge_m: 0.2,
             min_area_m2: 1e-6,
             max_depth: 8,
             crease_angle: 0.5,
         },
     );
-    let floor: Vec<&lambert::mesh::Element> = mesh
+    let floor: Vec<&lambert::radiosity::mesh::Element> = mesh
         .elements
         .iter()
         .filter(|e| e.normal.dot(DVec3::Y) > 0.9)

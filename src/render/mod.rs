@@ -4,16 +4,14 @@
 //! on top, taking every diffuse hit's radiance from the bake (the two-pass method, Wallace,
 //! Cohen, Greenberg 1987). Units: cd/m2 out, lux for the illuminance layer, metres for depth.
 
-pub mod image;
 pub mod specular;
 
 use crate::error::{Error, Result};
-use crate::light::Light;
 use crate::math::{hash_offset, r2_point, DVec3, Rgb};
+use crate::radiosity::visibility::Visibility;
+use crate::scene::light::Light;
 use crate::scene::{Camera, Projection};
-use crate::visibility::Visibility;
 use rayon::prelude::*;
-use std::path::Path;
 
 /// What the specular pass needs to know of a material.
 #[derive(Debug, Clone)]
@@ -152,164 +150,6 @@ impl RenderScene {
             scene.cameras.clone(),
             scene.lights.clone(),
         )
-    }
-
-    /// Read a baked glTF written by `lambert bake`, or `None` when the file has no baked light
-    /// (`_LUMINANCE`), so that the caller can bake it first.
-    ///
-    /// # Errors
-    /// The file cannot be read or its baked attributes are malformed.
-    pub fn from_baked_file(path: &Path) -> Result<Option<RenderScene>> {
-        let bad = |place: String, message: String| Error::Invalid {
-            path: path.to_path_buf(),
-            place,
-            message,
-        };
-        let (document, buffers, _) = gltf::import(path).map_err(|e| Error::Gltf {
-            path: path.to_path_buf(),
-            message: format!("cannot read glTF: {e}"),
-        })?;
-        let luminance_semantic = gltf::Semantic::Extras("LUMINANCE".into());
-        let illuminance_semantic = gltf::Semantic::Extras("ILLUMINANCE".into());
-        let baked = document
-            .meshes()
-            .any(|m| m.primitives().any(|p| p.get(&luminance_semantic).is_some()));
-        if !baked {
-            return Ok(None);
-        }
-        // Import the same file as a scene for materials, cameras and lights.
-        let imported = crate::import(
-            path,
-            &crate::ImportOptions {
-                require_light: false,
-                ..Default::default()
-            },
-        );
-        let (cameras, lights) = match &imported {
-            Ok(i) => (i.scene.cameras.clone(), i.scene.lights.clone()),
-            Err(_) => (Vec::new(), Vec::new()),
-        };
-        let mut surfaces = Vec::new();
-        for m in document.materials() {
-            let src = m
-                .extras()
-                .as_ref()
-                .and_then(|x| serde_json::from_str::<serde_json::Value>(x.get()).ok())
-                .and_then(|v| v.get("lambert_source_material").cloned());
-            let get = |k: &str, d: f64| {
-                src.as_ref()
-                    .and_then(|s| s.get(k))
-                    .and_then(|v| v.as_f64())
-                    .unwrap_or(d)
-            };
-            let base = src
-                .as_ref()
-                .and_then(|s| s.get("baseColorFactor"))
-                .and_then(|v| v.as_array().cloned())
-                .unwrap_or_default();
-            let bc = |k: usize| base.get(k).and_then(|v| v.as_f64()).unwrap_or(1.0);
-            surfaces.push(Surface {
-                name: m.name().unwrap_or("").to_string(),
-                base_color: DVec3::new(bc(0), bc(1), bc(2)),
-                metallic: get("metallicFactor", 0.0),
-                roughness: get("roughnessFactor", 1.0),
-                transmission: get("transmission", 0.0),
-                ior: get("ior", 1.5),
-                specular: get("specular", 1.0),
-                double_sided: src
-                    .as_ref()
-                    .and_then(|s| s.get("doubleSided"))
-                    .and_then(|v| v.as_bool())
-                    .unwrap_or(false),
-            });
-        }
-        let default_surface = surfaces.len() as u32;
-        surfaces.push(Surface::diffuse("default"));
-        let (mut triangles, mut luminance, mut illuminance, mut surface_of) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for node in document.nodes() {
-            let Some(mesh) = node.mesh() else { continue };
-            let world = glam::Mat4::from_cols_array_2d(&node.transform().matrix()).as_dmat4();
-            for p in mesh.primitives() {
-                let place = format!("meshes[{}].primitives[{}]", mesh.index(), p.index());
-                let reader = p.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
-                let positions: Vec<DVec3> = reader
-                    .read_positions()
-                    .ok_or_else(|| bad(place.clone(), "no POSITION".into()))?
-                    .map(|q| {
-                        world.transform_point3(DVec3::new(q[0] as f64, q[1] as f64, q[2] as f64))
-                    })
-                    .collect();
-                let read_floats = |semantic: &gltf::Semantic, width: usize| -> Option<Vec<f64>> {
-                    let accessor = p.get(semantic)?;
-                    let view = accessor.view()?;
-                    let data = &buffers.get(view.buffer().index())?.0;
-                    let stride = view.stride().unwrap_or(4 * width);
-                    let start = view.offset() + accessor.offset();
-                    let mut out = Vec::with_capacity(accessor.count() * width);
-                    for i in 0..accessor.count() {
-                        for c in 0..width {
-                            let o = start + i * stride + 4 * c;
-                            out.push(
-                                f32::from_le_bytes(data.get(o..o + 4)?.try_into().ok()?) as f64
-                            );
-                        }
-                    }
-                    Some(out)
-                };
-                let lum = read_floats(&luminance_semantic, 3).ok_or_else(|| {
-                    bad(
-                        place.clone(),
-                        "_LUMINANCE is missing or unreadable (expected float VEC3)".into(),
-                    )
-                })?;
-                let ill = read_floats(&illuminance_semantic, 1)
-                    .unwrap_or_else(|| vec![0.0; positions.len()]);
-                if lum.len() != 3 * positions.len() || ill.len() != positions.len() {
-                    return Err(bad(
-                        place,
-                        "baked attributes do not match the vertex count".into(),
-                    ));
-                }
-                let indices: Vec<u32> = match reader.read_indices() {
-                    Some(i) => i.into_u32().collect(),
-                    None => (0..positions.len() as u32).collect(),
-                };
-                if indices.iter().any(|&i| i as usize >= positions.len()) {
-                    return Err(bad(
-                        format!("{place}.indices"),
-                        "an index is past the vertex count".into(),
-                    ));
-                }
-                let surface = p
-                    .material()
-                    .index()
-                    .map(|i| i as u32)
-                    .unwrap_or(default_surface);
-                for t in indices.chunks_exact(3) {
-                    let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
-                    triangles.push([positions[a], positions[b], positions[c]]);
-                    let l = |i: usize| DVec3::new(lum[3 * i], lum[3 * i + 1], lum[3 * i + 2]);
-                    luminance.push([l(a), l(b), l(c)]);
-                    illuminance.push([ill[a], ill[b], ill[c]]);
-                    surface_of.push(surface);
-                }
-            }
-        }
-        if triangles.is_empty() {
-            return Err(Error::EmptyScene {
-                path: path.to_path_buf(),
-            });
-        }
-        Ok(Some(RenderScene::new(
-            triangles,
-            luminance,
-            illuminance,
-            surface_of,
-            surfaces,
-            cameras,
-            lights,
-        )))
     }
 
     /// The Embree scene to render with: every triangle nudged along its normal (see above).

@@ -6,10 +6,10 @@
 //! contribution comes from the bake. A recursion limit and a weight threshold end each path.
 
 use super::RenderScene;
-use crate::glazing::fresnel_dielectric;
-use crate::light::Light;
+use crate::daylight::glazing::fresnel_dielectric;
 use crate::math::{hash_offset, tangent_frame, DVec3, Rgb};
-use crate::visibility::Visibility;
+use crate::radiosity::visibility::Visibility;
+use crate::scene::light::Light;
 use std::f64::consts::PI;
 
 /// What one camera sample sees.
@@ -140,7 +140,7 @@ impl Tracer<'_> {
         &self,
         origin: DVec3,
         direction: DVec3,
-        known: Option<crate::visibility::Hit>,
+        known: Option<crate::radiosity::visibility::Hit>,
         depth: u32,
         weight: f64,
         key: u64,

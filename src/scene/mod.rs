@@ -1,12 +1,14 @@
 //! The imported scene: world-space triangles, their materials and the punctual lights, in one
 //! world frame (metres, right-handed, +Y up, node transforms applied) and photometric units.
 //!
-//! `gltf.rs` builds it from a file; everything after import reads only this.
+//! `io::gltf` builds it from a file; everything after import reads only this. `light.rs` holds
+//! the punctual light sources.
 
-pub mod gltf;
+pub mod light;
 
-use crate::light::Light;
+use crate::daylight::glazing::Glazing;
 use crate::math::{DVec2, DVec3, Rgb};
+use light::Light;
 
 /// Index of a material in [`Scene::materials`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -78,6 +80,16 @@ pub struct Material {
 impl Material {
     pub fn is_emissive(&self) -> bool {
         self.emission.max_element() > 0.0
+    }
+
+    /// The material as a pane of glazing: its transmission factor, index and stated normal
+    /// transmittance (meaningful where `transmission > 0`).
+    pub fn glazing(&self) -> Glazing {
+        Glazing {
+            factor: self.transmission,
+            ior: self.ior,
+            normal_transmittance: self.normal_transmittance,
+        }
     }
 }
 
@@ -164,6 +176,26 @@ impl Scene {
                 is(&self.node_names, t.source.node)
                     || is(&self.mesh_names, t.source.mesh)
                     || self.materials[t.material.0 as usize].name == name
+            })
+            .collect()
+    }
+
+    /// The material of triangle `t`.
+    pub fn material_of(&self, t: usize) -> &Material {
+        &self.materials[self.triangles[t].material.0 as usize]
+    }
+
+    /// Per triangle, its pane (unit normal and glazing) if its material transmits.
+    pub fn panes(&self) -> Vec<Option<(DVec3, Glazing)>> {
+        self.triangles
+            .iter()
+            .map(|t| {
+                let m = &self.materials[t.material.0 as usize];
+                if m.transmission <= 0.0 {
+                    return None;
+                }
+                let [a, b, c] = t.positions;
+                Some(((b - a).cross(c - a).normalize_or_zero(), m.glazing()))
             })
             .collect()
     }

@@ -2,18 +2,25 @@
 //! daylight coefficients (`crate::annual`), with IES LM-83 spatial daylight autonomy and annual
 //! sunlight exposure, useful daylight illuminance, and museum exposure in lux hours.
 
-use super::grid::Grid;
-use super::{beside, daylight_scene, plan, slug, StudyFile, Written};
-use crate::annual::{self, AnnualSettings, PointMetrics, Thresholds};
+use super::case::{daylight_scene, CaseSetup};
+use super::file::{beside, default_true, CaseSpec, SkySpec, StudyFile};
+use super::grid::{Grid, GridKind};
+use super::report::{
+    AnnualBake, AnnualGridReport, AnnualReport, ExposureExceedance, ExposureReport, WeatherReport,
+};
+use super::{plan, slug};
+use crate::annual::{self, Annual, AnnualSettings, PointMetrics, Thresholds};
+use crate::daylight::sky::{Sky, SkyModel};
+use crate::daylight::sun::Site;
+use crate::daylight::weather::Weather;
 use crate::error::{Error, Result, Warning};
-use crate::pipeline::{BakeSettings, Observer};
+use crate::io::image::Scale;
+use crate::io::OutputDir;
+use crate::pipeline::{Bake, BakeSettings, Observer};
+use crate::radiosity::sensors::Sensor;
 use crate::scene::Scene;
-use crate::sensors::Sensor;
-use crate::sky::{Sky, SkyModel};
-use crate::sun::Site;
-use crate::weather::Weather;
 use serde::Deserialize;
-use serde_json::{json, Value};
+use std::ops::Range;
 use std::path::Path;
 
 /// `annual` in the study file.
@@ -38,7 +45,7 @@ pub struct AnnualSpec {
     #[serde(default = "default_udi")]
     pub udi_lux: [f64; 3],
     /// Museum exposure over every hour of the file (true) or the occupied hours only.
-    #[serde(default = "super::default_true")]
+    #[serde(default = "default_true")]
     pub exposure_all_hours: bool,
     /// Clock-time rules for `occupied_hours`: `none` (standard time), `eu` or `us`.
     #[serde(default)]
@@ -47,6 +54,24 @@ pub struct AnnualSpec {
     /// record), for metrics of one's own.
     #[serde(default)]
     pub hourly_csv: bool,
+}
+
+impl AnnualSpec {
+    /// A year over the weather file `weather` with the LM-83 defaults.
+    pub fn new(weather: String) -> AnnualSpec {
+        AnnualSpec {
+            weather,
+            occupied_hours: default_occupied(),
+            daylight_autonomy_lux: default_da(),
+            sda_share: default_share(),
+            ase_lux: default_ase_lux(),
+            ase_hours: default_ase_hours(),
+            udi_lux: default_udi(),
+            exposure_all_hours: default_true(),
+            daylight_saving: annual::DaylightSaving::default(),
+            hourly_csv: false,
+        }
+    }
 }
 
 fn default_occupied() -> [f64; 2] {
@@ -123,7 +148,7 @@ pub fn weather(
     path: &Path,
     warnings: &mut Vec<Warning>,
 ) -> Result<Weather> {
-    let w = crate::weather::read_epw(&beside(path, &spec.weather))?;
+    let w = crate::io::epw::read(&beside(path, &spec.weather))?;
     if let Some(site) = &study.site {
         if (site.latitude - w.latitude_deg).abs() > 0.5
             || (site.longitude - w.longitude_deg).abs() > 0.5
@@ -161,9 +186,23 @@ pub struct AnnualInput<'a> {
 /// without lamps, same quality, CIE overcast sky), by name, with its sky's horizontal
 /// illuminance.
 pub(super) struct SharedBake<'a> {
-    pub bake: &'a crate::Bake,
+    pub bake: &'a Bake,
     pub case: &'a str,
     pub horizontal_lux: f64,
+}
+
+/// The horizontal illuminance of the case's sky when the year can be built on its bake: a CIE
+/// overcast sky without the model's lamps (the year's own bake would be the same).
+pub(super) fn shares_bake(case: &CaseSpec, setup: &CaseSetup) -> Option<f64> {
+    match (&case.sky, setup.electric) {
+        (
+            SkySpec::CieOvercast {
+                horizontal_illuminance,
+            },
+            false,
+        ) => Some(*horizontal_illuminance),
+        _ => None,
+    }
 }
 
 /// What the year is run over: the study, its scene and sensors.
@@ -183,22 +222,11 @@ pub(super) fn run(
     input: &AnnualInput,
     shared: Option<SharedBake>,
     context: &Context,
-    out: &mut Written,
+    out: &mut OutputDir,
     warnings: &mut Vec<Warning>,
-) -> Result<Value> {
-    let Context {
-        study,
-        path,
-        scene,
-        grids,
-        point_sets,
-        sensors,
-        threads,
-        observer,
-    } = *context;
-    let w = &input.weather;
-    let t = &input.thresholds;
-    observer.note(&format!(
+) -> Result<AnnualReport> {
+    let (study, w) = (context.study, &input.weather);
+    context.observer.note(&format!(
         "annual: {} hours of {} by daylight coefficients",
         w.hours.len(),
         if w.place.is_empty() {
@@ -207,227 +235,346 @@ pub(super) fn run(
             &w.place
         }
     ));
-    // The mesh and form factors of a daylight bake under the CIE overcast sky (its daylight
-    // factors come with it): the study's daylight-factor case's, or one of its own.
-    let lit = daylight_scene(scene);
-    let mut settings = BakeSettings::preset(study.quality);
-    let (own, reference_lux, shared_case) = match shared {
-        Some(s) => (None, s.horizontal_lux, Some(s)),
-        None => {
-            let reference_lux = 10_000.0;
-            settings.sky = Some(
-                Sky::new(
-                    SkyModel::CieOvercast,
-                    reference_lux,
-                    study.ground_reflectance,
-                )
-                .map_err(|m| Error::Invalid {
-                    path: path.to_path_buf(),
-                    place: "ground_reflectance".into(),
-                    message: m,
-                })?,
-            );
-            let bake = crate::run(&lit, &settings, sensors, threads, observer)?;
-            warnings.extend(
-                bake.report
-                    .warnings
-                    .iter()
-                    .map(|x| Warning::new(format!("annual: {}", x.place), x.message.clone())),
-            );
-            (Some(bake), reference_lux, None)
+    let lit = daylight_scene(context.scene);
+    let settings = BakeSettings::preset(study.quality);
+    let year_bake = YearBake::shared_or_own(shared, &lit, settings, context, warnings)?;
+    let bake = year_bake.bake();
+    let a = simulate(input, bake, &lit, &year_bake.settings, context, warnings);
+    let metrics: Vec<PointMetrics> = (0..context.sensors.len())
+        .map(|s| annual::point_metrics(a.at(s), a.sun_at(s), &a.hours, &input.thresholds))
+        .collect();
+    let df: Vec<f64> = bake
+        .readings
+        .iter()
+        .map(|r| 100.0 * r.illuminance_lux / year_bake.reference_lux)
+        .collect();
+    let sets = sensor_sets(context);
+    let mut grids = Vec::new();
+    for set in &sets {
+        let mut entry = AnnualGridReport {
+            name: set.name.to_string(),
+            points: set.sensors.len(),
+            summary: annual::grid_metrics(&metrics[set.range.clone()], &a.hours, &input.thresholds),
+            daylight_factor: super::metrics::stats(
+                &df[set.range.clone()],
+                "%",
+                &study.metrics.daylight_factor_thresholds_percent,
+            ),
+            picture: None,
+        };
+        write_set(out, input, context, set, &a, &metrics, &df, &mut entry)?;
+        grids.push(entry);
+    }
+    let r = &bake.report;
+    Ok(AnnualReport {
+        weather: WeatherReport {
+            file: input.spec.weather.clone(),
+            place: w.place.clone(),
+            latitude: w.latitude_deg,
+            longitude: w.longitude_deg,
+            time_zone: w.time_zone_hours,
+            records: w.hours.len(),
+        },
+        method: "daylight coefficients: 145 Tregenza sky patches, the ground and the sun's bins as sources of one radiosity solve (photometric); Perez all-weather sky per hour (irradiance with the Perez 1990 efficacies); the sun's direct light traced per hour",
+        thresholds: input.thresholds,
+        daylight_saving: input.spec.daylight_saving,
+        stats: a.stats.clone(),
+        grids,
+        museum_exposure: exposure_limits(study, &sets, &metrics),
+        bake: AnnualBake {
+            sky: "CIE overcast (mesh refinement and daylight factors)",
+            shared_with_case: year_bake.shared_case.map(String::from),
+            elements: r.counts.elements,
+            links: r.counts.links,
+            total_seconds: r.total_seconds,
+            rays: r.rays_total,
+            peak_memory_bytes: r.peak_memory_bytes,
+        },
+    })
+}
+
+/// The daylight bake the year is built on: the mesh and form factors of a bake under the CIE
+/// overcast sky (its daylight factors come with it), the study's daylight-factor case's or one
+/// of its own.
+struct YearBake<'a> {
+    own: Option<Bake>,
+    shared: Option<&'a Bake>,
+    shared_case: Option<&'a str>,
+    /// Horizontal illuminance of the bake's sky, lux.
+    reference_lux: f64,
+    settings: BakeSettings,
+}
+
+impl<'a> YearBake<'a> {
+    fn shared_or_own(
+        shared: Option<SharedBake<'a>>,
+        lit: &Scene,
+        mut settings: BakeSettings,
+        context: &Context,
+        warnings: &mut Vec<Warning>,
+    ) -> Result<YearBake<'a>> {
+        if let Some(s) = shared {
+            return Ok(YearBake {
+                own: None,
+                shared: Some(s.bake),
+                shared_case: Some(s.case),
+                reference_lux: s.horizontal_lux,
+                settings,
+            });
         }
-    };
-    let bake = match (&own, &shared_case) {
-        (Some(b), _) => b,
-        (None, Some(s)) => s.bake,
-        (None, None) => unreachable!("a bake is made or shared"),
-    };
-    let glazing = crate::pipeline::glazing_faces(&lit, &bake.mesh);
+        let reference_lux = 10_000.0;
+        settings.sky = Some(
+            Sky::new(
+                SkyModel::CieOvercast,
+                reference_lux,
+                context.study.ground_reflectance,
+            )
+            .map_err(|m| Error::Invalid {
+                path: context.path.to_path_buf(),
+                place: "ground_reflectance".into(),
+                message: m,
+            })?,
+        );
+        let bake = crate::run(
+            lit,
+            &settings,
+            context.sensors,
+            context.threads,
+            context.observer,
+        )?;
+        warnings.extend(
+            bake.report
+                .warnings
+                .iter()
+                .map(|x| Warning::new(format!("annual: {}", x.place), x.message.clone())),
+        );
+        Ok(YearBake {
+            own: Some(bake),
+            shared: None,
+            shared_case: None,
+            reference_lux,
+            settings,
+        })
+    }
+
+    fn bake(&self) -> &Bake {
+        match (&self.own, self.shared) {
+            (Some(b), _) => b,
+            (None, Some(b)) => b,
+            (None, None) => unreachable!("a bake is made or shared"),
+        }
+    }
+}
+
+/// Every hour of the weather file at the study's sensors, on `bake`.
+fn simulate(
+    input: &AnnualInput,
+    bake: &Bake,
+    lit: &Scene,
+    settings: &BakeSettings,
+    context: &Context,
+    warnings: &mut Vec<Warning>,
+) -> Annual {
+    let w = &input.weather;
+    let glazing = bake.mesh.glazing_faces(lit);
     let run_settings = AnnualSettings::new(
         Site {
             latitude_deg: w.latitude_deg,
             longitude_deg: w.longitude_deg,
             time_zone_hours: w.time_zone_hours,
         },
-        study.north_deg,
-        study.ground_reflectance,
-        &settings,
+        context.study.north_deg,
+        context.study.ground_reflectance,
+        settings,
         input.spec.daylight_saving,
     );
-    let a = annual::simulate(&bake, &glazing, sensors, w, &run_settings);
+    let a = annual::simulate(bake, &glazing, context.sensors, w, &run_settings);
     if !a.stats.solve_converged {
         warnings.push(Warning::new(
             "annual",
             "the multi-source solve stopped at its sweep limit before the tolerance".to_string(),
         ));
     }
-    let metrics: Vec<PointMetrics> = (0..sensors.len())
-        .map(|s| annual::point_metrics(a.at(s), a.sun_at(s), &a.hours, t))
-        .collect();
-    let df: Vec<f64> = bake
-        .readings
-        .iter()
-        .map(|r| 100.0 * r.illuminance_lux / reference_lux)
-        .collect();
+    a
+}
 
+/// A grid's or points file's sensors, and where their values are among all sensors.
+struct SensorSet<'a> {
+    name: &'a str,
+    sensors: &'a [Sensor],
+    range: Range<usize>,
+    grid: Option<&'a Grid>,
+}
+
+/// The grids, then the points files, in the order of the study's sensors.
+fn sensor_sets<'a>(context: &Context<'a>) -> Vec<SensorSet<'a>> {
     let mut offset = 0;
-    let mut grid_reports = Vec::new();
-    let mut sets: Vec<(&str, &[Sensor], std::ops::Range<usize>, Option<&Grid>)> = Vec::new();
-    for g in grids {
-        sets.push((
-            &g.name,
-            &g.sensors,
-            offset..offset + g.sensors.len(),
-            Some(g),
-        ));
+    let mut sets = Vec::new();
+    for g in context.grids {
+        sets.push(SensorSet {
+            name: &g.name,
+            sensors: &g.sensors,
+            range: offset..offset + g.sensors.len(),
+            grid: Some(g),
+        });
         offset += g.sensors.len();
     }
-    for (name, s) in point_sets {
-        sets.push((name, s, offset..offset + s.len(), None));
+    for (name, s) in context.point_sets {
+        sets.push(SensorSet {
+            name,
+            sensors: s,
+            range: offset..offset + s.len(),
+            grid: None,
+        });
         offset += s.len();
     }
-    for (name, s, range, grid) in &sets {
-        let m = &metrics[range.clone()];
-        let summary = annual::grid_metrics(m, &a.hours, t);
-        let stem = format!("annual_{}", slug(name));
-        let mut entry = json!({
-            "name": name,
-            "points": s.len(),
-            "summary": summary,
-            "daylight_factor": super::metrics::stats(&df[range.clone()], "%", &study.metrics.daylight_factor_thresholds_percent),
-        });
-        if study.outputs.csv {
-            let mut csv = String::from("daylight_autonomy_percent,udi_fell_short_percent,udi_supplementary_percent,udi_autonomous_percent,udi_exceeded_percent,direct_sun_hours,exposure_lux_hours,mean_occupied_lux,daylight_factor_percent,x,y,z,dx,dy,dz\n");
-            for ((p, sensor), d) in m.iter().zip(s.iter()).zip(&df[range.clone()]) {
-                let (x, n) = (sensor.position, sensor.direction);
-                csv.push_str(&format!(
-                    "{:.2},{:.2},{:.2},{:.2},{:.2},{},{:.0},{:.1},{:.3},{},{},{},{},{},{}\n",
-                    p.daylight_autonomy_percent,
-                    p.udi_percent[0],
-                    p.udi_percent[1],
-                    p.udi_percent[2],
-                    p.udi_percent[3],
-                    p.direct_sun_hours,
-                    p.exposure_lux_hours,
-                    p.mean_occupied_lux,
-                    d,
-                    x.x,
-                    x.y,
-                    x.z,
-                    n.x,
-                    n.y,
-                    n.z
-                ));
-            }
-            out.bytes(format!("{stem}.csv"), csv.as_bytes())?;
-        }
-        if input.spec.hourly_csv {
-            let mut csv = String::from("month,day,hour");
-            for k in 0..s.len() {
-                csv.push_str(&format!(",sensor_{k}_lux"));
-            }
-            csv.push('\n');
-            for (h, rec) in w.hours.iter().enumerate() {
-                csv.push_str(&format!("{},{},{}", rec.month, rec.day, rec.hour));
-                for k in range.clone() {
-                    csv.push_str(&format!(",{:.1}", a.at(k)[h]));
-                }
-                csv.push('\n');
-            }
-            out.bytes(format!("{stem}_hourly.csv"), csv.as_bytes())?;
-        }
-        if let (true, Some(g)) = (study.outputs.pictures, grid) {
-            let values: Vec<f64> = m.iter().map(|p| p.daylight_autonomy_percent).collect();
-            let scale = crate::render::image::Scale {
-                min: 0.0,
-                max: 100.0,
-                log: false,
-            };
-            let title = format!(
-                "annual: {} (daylight autonomy {} lx, % of occupied hours)",
-                g.name, t.da_lux
-            );
-            let picture = plan::picture(g, &values, &scale, "DA %", &title, study.north_deg);
-            let p = out.path(format!("{stem}.png"));
-            picture.write_png(&p)?;
-            entry["picture"] = json!(p.display().to_string());
-        }
-        grid_reports.push(entry);
-    }
+    sets
+}
 
-    // Museum: annual exposure against each category's lux-hour limit.
+/// One set's files: the metrics CSV, the hourly CSV if asked, and a grid's DA picture (its
+/// path goes into `entry`).
+#[allow(clippy::too_many_arguments)]
+fn write_set(
+    out: &mut OutputDir,
+    input: &AnnualInput,
+    context: &Context,
+    set: &SensorSet,
+    a: &Annual,
+    metrics: &[PointMetrics],
+    df: &[f64],
+    entry: &mut AnnualGridReport,
+) -> Result<()> {
+    let study = context.study;
+    let stem = format!("annual_{}", slug(set.name));
+    let m = &metrics[set.range.clone()];
+    if study.outputs.csv {
+        out.bytes(
+            format!("{stem}.csv"),
+            metrics_csv(m, set.sensors, &df[set.range.clone()]).as_bytes(),
+        )?;
+    }
+    if input.spec.hourly_csv {
+        out.bytes(
+            format!("{stem}_hourly.csv"),
+            hourly_csv(a, &input.weather, set).as_bytes(),
+        )?;
+    }
+    if let (true, Some(g)) = (study.outputs.pictures, set.grid) {
+        let values: Vec<f64> = m.iter().map(|p| p.daylight_autonomy_percent).collect();
+        let scale = Scale {
+            min: 0.0,
+            max: 100.0,
+            log: false,
+        };
+        let title = format!(
+            "annual: {} (daylight autonomy {} lx, % of occupied hours)",
+            g.name, input.thresholds.da_lux
+        );
+        let picture = plan::picture(g, &values, &scale, "DA %", &title, study.north_deg);
+        let p = out.path(format!("{stem}.png"));
+        picture.write_png(&p)?;
+        entry.picture = Some(p.display().to_string());
+    }
+    Ok(())
+}
+
+/// Per point: DA, UDI bands, direct sun hours, exposure, mean occupied lux, DF, position.
+fn metrics_csv(metrics: &[PointMetrics], sensors: &[Sensor], df: &[f64]) -> String {
+    let mut csv = String::from("daylight_autonomy_percent,udi_fell_short_percent,udi_supplementary_percent,udi_autonomous_percent,udi_exceeded_percent,direct_sun_hours,exposure_lux_hours,mean_occupied_lux,daylight_factor_percent,x,y,z,dx,dy,dz\n");
+    for ((p, sensor), d) in metrics.iter().zip(sensors).zip(df) {
+        let (x, n) = (sensor.position, sensor.direction);
+        csv.push_str(&format!(
+            "{:.2},{:.2},{:.2},{:.2},{:.2},{},{:.0},{:.1},{:.3},{},{},{},{},{},{}\n",
+            p.daylight_autonomy_percent,
+            p.udi_percent[0],
+            p.udi_percent[1],
+            p.udi_percent[2],
+            p.udi_percent[3],
+            p.direct_sun_hours,
+            p.exposure_lux_hours,
+            p.mean_occupied_lux,
+            d,
+            x.x,
+            x.y,
+            x.z,
+            n.x,
+            n.y,
+            n.z
+        ));
+    }
+    csv
+}
+
+/// Every record's illuminance per sensor of the set, lux.
+fn hourly_csv(a: &Annual, weather: &Weather, set: &SensorSet) -> String {
+    let mut csv = String::from("month,day,hour");
+    for k in 0..set.sensors.len() {
+        csv.push_str(&format!(",sensor_{k}_lux"));
+    }
+    csv.push('\n');
+    for (h, rec) in weather.hours.iter().enumerate() {
+        csv.push_str(&format!("{},{},{}", rec.month, rec.day, rec.hour));
+        for k in set.range.clone() {
+            csv.push_str(&format!(",{:.1}", a.at(k)[h]));
+        }
+        csv.push('\n');
+    }
+    csv
+}
+
+/// Museum: annual exposure against each category's lux-hour limit.
+fn exposure_limits(
+    study: &StudyFile,
+    sets: &[SensorSet],
+    metrics: &[PointMetrics],
+) -> Vec<ExposureReport> {
+    let Some(spec) = &study.metrics.museum else {
+        return Vec::new();
+    };
     let mut museum = Vec::new();
-    if let Some(spec) = &study.metrics.museum {
-        for limit in spec.limits.iter() {
-            let Some(max) = limit.max_lux_hours_per_year else {
-                continue;
+    for limit in spec.limits.iter() {
+        let Some(max) = limit.max_lux_hours_per_year else {
+            continue;
+        };
+        let mut over = Vec::new();
+        let mut checked = 0;
+        let mut worst: f64 = 0.0;
+        let mut names = Vec::new();
+        for set in sets {
+            let Some(g) = set.grid else { continue };
+            let applies = match &limit.grids {
+                Some(list) => list.iter().any(|x| x == set.name),
+                None => g.kind == GridKind::Vertical,
             };
-            let mut over = Vec::new();
-            let mut checked = 0;
-            let mut worst: f64 = 0.0;
-            let mut names = Vec::new();
-            for (name, s, range, grid) in &sets {
-                let Some(g) = grid else { continue };
-                let applies = match &limit.grids {
-                    Some(list) => list.iter().any(|x| x == name),
-                    None => g.kind == super::grid::GridKind::Vertical,
-                };
-                if !applies {
-                    continue;
-                }
-                names.push(name.to_string());
-                for (sensor, p) in s.iter().zip(&metrics[range.clone()]) {
-                    checked += 1;
-                    worst = worst.max(p.exposure_lux_hours);
-                    if p.exposure_lux_hours > max {
-                        over.push(json!({
-                            "grid": name,
-                            "position_m": sensor.position.to_array(),
-                            "exposure_lux_hours": p.exposure_lux_hours,
-                            "limit_lux_hours": max,
-                            "ratio": p.exposure_lux_hours / max,
-                        }));
-                    }
+            if !applies {
+                continue;
+            }
+            names.push(set.name.to_string());
+            for (sensor, p) in set.sensors.iter().zip(&metrics[set.range.clone()]) {
+                checked += 1;
+                worst = worst.max(p.exposure_lux_hours);
+                if p.exposure_lux_hours > max {
+                    over.push(ExposureExceedance {
+                        grid: set.name.to_string(),
+                        position_m: sensor.position.to_array(),
+                        exposure_lux_hours: p.exposure_lux_hours,
+                        limit_lux_hours: max,
+                        ratio: p.exposure_lux_hours / max,
+                    });
                 }
             }
-            let ratio = |v: &Value| v["ratio"].as_f64().unwrap_or(0.0);
-            over.sort_by(|a, b| ratio(b).total_cmp(&ratio(a)));
-            museum.push(json!({
-                "category": limit.category,
-                "limit_lux_hours_per_year": max,
-                "grids": names,
-                "points_checked": checked,
-                "points_over": over.len(),
-                "maximum_lux_hours": worst,
-                "passes": over.is_empty(),
-                "exceedances": over,
-            }));
         }
+        over.sort_by(|a, b| b.ratio.total_cmp(&a.ratio));
+        museum.push(ExposureReport {
+            category: limit.category.clone(),
+            limit_lux_hours_per_year: max,
+            grids: names,
+            points_checked: checked,
+            points_over: over.len(),
+            maximum_lux_hours: worst,
+            passes: over.is_empty(),
+            exceedances: over,
+        });
     }
-    let r = &bake.report;
-    Ok(json!({
-        "weather": {
-            "file": input.spec.weather,
-            "place": w.place,
-            "latitude": w.latitude_deg,
-            "longitude": w.longitude_deg,
-            "time_zone": w.time_zone_hours,
-            "records": w.hours.len(),
-        },
-        "method": "daylight coefficients: 145 Tregenza sky patches, the ground and the sun's bins as sources of one radiosity solve (photometric); Perez all-weather sky per hour (irradiance with the Perez 1990 efficacies); the sun's direct light traced per hour",
-        "thresholds": t,
-        "daylight_saving": input.spec.daylight_saving,
-        "stats": a.stats,
-        "grids": grid_reports,
-        "museum_exposure": museum,
-        "bake": {
-            "sky": "CIE overcast (mesh refinement and daylight factors)",
-            "shared_with_case": shared_case.as_ref().map(|s| s.case),
-            "elements": r.counts.elements,
-            "links": r.counts.links,
-            "total_seconds": r.total_seconds,
-            "rays": r.rays_total,
-            "peak_memory_bytes": r.peak_memory_bytes,
-        },
-    }))
+    museum
 }

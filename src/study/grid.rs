@@ -5,8 +5,8 @@
 
 use crate::error::{Error, Result};
 use crate::math::DVec3;
+use crate::radiosity::sensors::Sensor;
 use crate::scene::Scene;
-use crate::sensors::Sensor;
 use std::path::Path;
 
 /// The grid spacing of EN 12464-1 for an area whose longer side is `d` metres (at most 10 m).

@@ -2,7 +2,7 @@
 //! of the area at or above thresholds (every cell of a grid has the same area, so shares of
 //! points are shares of area), and museum limit checks.
 
-use crate::sensors::Sensor;
+use crate::radiosity::sensors::Sensor;
 
 /// Statistics of one set of values, in the values' unit.
 #[derive(Debug, Clone, serde::Serialize)]

@@ -2,7 +2,7 @@
 //! in it where it fits, a legend with the unit, and a title line.
 
 use super::grid::{Grid, GridKind};
-use crate::render::image::{false_color, palette, Pixels, Scale};
+use crate::io::image::{false_color, palette, Pixels, Scale};
 
 /// Picture of `values` (one per sensor of `grid`) on `scale`, titled `title`, with a line of
 /// statistics under the title. Row 0 of the grid is at the bottom (its `v` points up the

@@ -3,8 +3,8 @@
 
 pub mod one_reflection;
 
-use lambert::light::Light;
 use lambert::math::{DVec3, Rgb};
+use lambert::scene::light::Light;
 use lambert::scene::{Material, MaterialId, Scene, Source, Triangle};
 
 pub fn material(name: &str, reflectance: f64, emission: f64, double_sided: bool) -> Material {
@@ -246,10 +246,10 @@ impl Validation {
 }
 
 /// Up-facing sensors on the floor (y = 0) at `(x, z)`.
-pub fn floor_sensors(points: &[(f64, f64)]) -> Vec<lambert::sensors::Sensor> {
+pub fn floor_sensors(points: &[(f64, f64)]) -> Vec<lambert::radiosity::sensors::Sensor> {
     points
         .iter()
-        .map(|&(x, z)| lambert::sensors::Sensor {
+        .map(|&(x, z)| lambert::radiosity::sensors::Sensor {
             position: DVec3::new(x, 0.0, z),
             direction: DVec3::Y,
         })

@@ -6,8 +6,8 @@
 //! Ray origins are pushed off their surface by an offset relative to the scene's scale and to
 //! the coordinate's magnitude, so that a 1 mm model and a 10 km model both avoid self-hits.
 
+use crate::daylight::glazing::Glazing;
 use crate::error::{Error, Result};
-use crate::glazing::Glazing;
 use crate::math::DVec3;
 use embree3::{BufferUsage, Device, Format, GeometryKind, IntersectContext, Ray, RayHit, Scene};
 use std::sync::{Arc, Mutex};

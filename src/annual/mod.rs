@@ -16,14 +16,15 @@
 //! bake: daylight is white, but a coloured room's bounces are not (solving with the photometric
 //! reflectance alone read 3.5% low in a room with warm walls, `tests/annual.rs`).
 
-use crate::direct::{DirectLight, DirectSettings};
-use crate::light::Light;
+use crate::daylight::sky::{PerezSky, Radiometry, Sky, SkyModel};
+use crate::daylight::sun::{self, Atmosphere, LocalTime, Site};
+use crate::daylight::weather::Weather;
 use crate::math::{luminance, DVec3, Rgb};
 use crate::pipeline::Bake;
-use crate::sensors::Sensor;
-use crate::sky::{PerezSky, Radiometry, Sky, SkyModel};
-use crate::sun::{self, Atmosphere, LocalTime, Site};
-use crate::weather::Weather;
+use crate::radiosity::direct::{DirectLight, DirectSettings};
+use crate::radiosity::sensors::Sensor;
+use crate::radiosity::solve::block;
+use crate::scene::light::Light;
 use rayon::prelude::*;
 use std::f64::consts::PI;
 use std::time::Instant;
@@ -259,7 +260,7 @@ struct HourSky {
 }
 
 fn hour_sky(
-    h: &crate::weather::Hour,
+    h: &crate::daylight::weather::Hour,
     settings: &AnnualSettings,
     patches: &[Patch],
     calendar_year: i32,
@@ -347,48 +348,6 @@ fn sun_light(to_sun: DVec3) -> Light {
         illuminance_lux: Rgb::ONE,
         angular_radius: sun::SUN_ANGULAR_RADIUS_DEG.to_radians(),
     }
-}
-
-/// Gauss-Seidel on several right-hand sides at once (`rhs` row-major, one column per entry
-/// of `channel`, the colour channel whose reflectance that column bounces with):
-/// `x_i = b_i + rho_i sum_j F_ij x_j` until the relative change of a sweep is below
-/// `tolerance`. Returns the solution, the sweeps and whether the tolerance was met.
-fn solve_block(
-    matrix: &sprs::CsMatI<f32, u32>,
-    rho: &[[f32; 3]],
-    channel: &[usize],
-    rhs: &[f32],
-    tolerance: f64,
-) -> (Vec<f32>, u64, bool) {
-    let n = rho.len();
-    let columns = channel.len();
-    let mut x = rhs.to_vec();
-    let mut acc = vec![0.0f32; columns];
-    for sweep in 1..=10_000u64 {
-        let (mut change, mut total) = (0.0f64, 0.0f64);
-        for i in 0..n {
-            acc.iter_mut().for_each(|a| *a = 0.0);
-            let row = matrix.outer_view(i).expect("row");
-            for (&j, &f) in row.indices().iter().zip(row.data()) {
-                let xj = &x[j as usize * columns..(j as usize + 1) * columns];
-                for (a, v) in acc.iter_mut().zip(xj) {
-                    *a += f * v;
-                }
-            }
-            let xi = &mut x[i * columns..(i + 1) * columns];
-            let bi = &rhs[i * columns..(i + 1) * columns];
-            for (((v, b), a), &ch) in xi.iter_mut().zip(bi).zip(&acc).zip(channel) {
-                let next = b + rho[i][ch] * a;
-                change += (next - *v).abs() as f64;
-                total += next.abs() as f64;
-                *v = next;
-            }
-        }
-        if total == 0.0 || change <= tolerance * total {
-            return (x, sweep, true);
-        }
-    }
-    (x, 10_000, false)
 }
 
 /// Daylight coefficients at sensors, with what computing them cost.
@@ -489,14 +448,14 @@ pub fn coefficients(
                 }
             }
             let chan: Vec<usize> = cols.iter().map(|&(_, ch)| ch).collect();
-            let (x, sweeps, converged) = solve_block(
+            let solved = block::solve(
                 &bake.form_factors.matrix,
                 &rho,
                 &chan,
                 &rhs,
                 settings.tolerance,
             );
-            (cols.to_vec(), x, sweeps, converged)
+            (cols.to_vec(), solved.x, solved.sweeps, solved.converged)
         })
         .collect();
     drop(per_element);
@@ -537,11 +496,18 @@ pub fn coefficients(
                 &mut sky,
             );
             let count = settings.sensor_rays.max(1);
-            r += crate::sensors::elements_seen(sensor, mesh, vis, count, 0xA11 ^ key, |j| {
-                for (v, x) in rgb.iter_mut().zip(&radiance[j * width..(j + 1) * width]) {
-                    *v += *x as f64;
-                }
-            });
+            r += crate::radiosity::sensors::elements_seen(
+                sensor,
+                mesh,
+                vis,
+                count,
+                0xA11 ^ key,
+                |j| {
+                    for (v, x) in rgb.iter_mut().zip(&radiance[j * width..(j + 1) * width]) {
+                        *v += *x as f64;
+                    }
+                },
+            );
             // Photometric value of each source's reflected light, plus its direct sky.
             let mut c: Vec<f64> = rgb
                 .chunks(3)
@@ -690,7 +656,7 @@ pub fn simulate(
         seconds_solve: c.seconds_solve,
         seconds_sensor_coefficients: c.seconds_sensors,
         seconds_hours: t3.elapsed().as_secs_f64(),
-        peak_memory_bytes: crate::report::peak_memory_bytes(),
+        peak_memory_bytes: crate::pipeline::report::peak_memory_bytes(),
     };
     Annual {
         hours,

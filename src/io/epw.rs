@@ -1,4 +1,4 @@
-//! Hourly weather from EnergyPlus weather files (EPW), for annual daylight studies.
+//! EnergyPlus weather files (EPW): a site and its hourly records, for annual daylight studies.
 //!
 //! The format (EnergyPlus "Auxiliary Programs", Weather Converter, "EnergyPlus Weather File
 //! (EPW) Data Dictionary"): eight header lines, the first `LOCATION,city,state,country,source,
@@ -8,58 +8,22 @@
 //! temperature (C), ..., global, direct normal and diffuse horizontal irradiance (W/m2, fields
 //! 14 to 16, 1-based), ... Missing irradiance is 9999, a missing dew point 99.9.
 
+use crate::daylight::weather::{Hour, Weather};
 use crate::error::{Error, Result};
 use std::path::Path;
-
-/// One hourly record.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Hour {
-    pub year: i32,
-    pub month: u32,
-    pub day: u32,
-    /// 1 to 24: the hour ending at this clock time.
-    pub hour: u32,
-    pub dew_point_c: f64,
-    /// W/m2.
-    pub global_horizontal: f64,
-    pub direct_normal: f64,
-    pub diffuse_horizontal: f64,
-}
-
-impl Hour {
-    /// Local standard clock time at the middle of the hour, hours after midnight: the time the
-    /// sun is placed at (the record is an average over the hour).
-    pub fn mid_hours(&self) -> f64 {
-        self.hour as f64 - 0.5
-    }
-}
-
-/// A weather file's site and hours.
-#[derive(Debug, Clone)]
-pub struct Weather {
-    pub place: String,
-    pub latitude_deg: f64,
-    pub longitude_deg: f64,
-    pub time_zone_hours: f64,
-    pub hours: Vec<Hour>,
-}
 
 /// Read an EPW file.
 ///
 /// # Errors
 /// A file that cannot be read, or is not an hourly EPW: the error names the line and field.
-pub fn read_epw(path: &Path) -> Result<Weather> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
-        path: path.to_path_buf(),
-        source: e,
-    })?;
-    parse_epw(&text, path)
+pub fn read(path: &Path) -> Result<Weather> {
+    parse_epw(&super::read_text(path)?, path)
 }
 
 /// Parse EPW text (`path` names it in errors).
 ///
 /// # Errors
-/// See `read_epw`.
+/// See `read`.
 pub fn parse_epw(text: &str, path: &Path) -> Result<Weather> {
     let invalid = |line: usize, message: String| Error::Invalid {
         path: path.to_path_buf(),

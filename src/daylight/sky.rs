@@ -405,7 +405,7 @@ impl Sky {
                 sun_altitude_deg,
                 sun_azimuth_deg,
                 ..
-            } => Some(crate::sun::model_direction(
+            } => Some(crate::daylight::sun::model_direction(
                 sun_altitude_deg,
                 sun_azimuth_deg,
                 0.0,

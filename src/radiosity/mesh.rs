@@ -380,6 +380,14 @@ impl Mesh {
     pub fn total_area_m2(&self) -> f64 {
         self.elements.iter().map(|e| e.area_m2).sum()
     }
+
+    /// Per face, whether its material is glazing (faces do not change with refinement).
+    pub fn glazing_faces(&self, scene: &Scene) -> Vec<bool> {
+        self.faces
+            .iter()
+            .map(|f| scene.material_of(f.triangle as usize).transmission > 0.0)
+            .collect()
+    }
 }
 
 /// Reflectance and emission of an element: the material's factors times its textures averaged
@@ -423,7 +431,7 @@ fn element_material(
     // Glazing returns the Fresnel reflection of the light that reaches it, as diffuse light
     // (its transmitted share leaves the scene; see glazing.rs and the energy balance).
     if material.transmission > 0.0 {
-        reflectance += Rgb::splat(material_glazing(material).diffuse_reflectance());
+        reflectance += Rgb::splat(material.glazing().diffuse_reflectance());
     }
     let mut emission = material.emission;
     if let Some(t) = average(material.emission_texture) {
@@ -434,17 +442,8 @@ fn element_material(
 
 fn clamp_reflectance(r: f64) -> f64 {
     if r >= 1.0 {
-        crate::scene::gltf::MAX_REFLECTANCE
+        crate::io::gltf::MAX_REFLECTANCE
     } else {
         r.max(0.0)
-    }
-}
-
-/// The glazing a transmissive material describes.
-pub fn material_glazing(material: &Material) -> crate::glazing::Glazing {
-    crate::glazing::Glazing {
-        factor: material.transmission,
-        ior: material.ior,
-        normal_transmittance: material.normal_transmittance,
     }
 }

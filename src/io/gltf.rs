@@ -5,12 +5,12 @@
 //! Every accessor is bounds-checked before it is read, and every position is checked to be
 //! finite, so that a bad file gives an [`Error`] naming the glTF path instead of a panic.
 
-use super::{
+use crate::error::{Error, Result, Warning};
+use crate::math::{triangle_area, DMat4, DVec2, DVec3, Rgb};
+use crate::scene::light::Light;
+use crate::scene::{
     Camera, Material, MaterialId, Projection, Scene, Source, Texture, TextureRef, Triangle,
 };
-use crate::error::{Error, Result, Warning};
-use crate::light::Light;
-use crate::math::{triangle_area, DMat4, DVec2, DVec3, Rgb};
 use gltf::mesh::Mode;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};

@@ -11,7 +11,7 @@
 //! `L_em + R E / pi` with the elements' reflectance and emission.
 
 use crate::math::{luminance, DVec3, Rgb};
-use crate::mesh::Mesh;
+use crate::radiosity::mesh::Mesh;
 use crate::scene::MaterialId;
 use std::collections::{HashMap, HashSet};
 
@@ -56,7 +56,7 @@ pub fn bake(
     material_of_face: &dyn Fn(u32) -> MaterialId,
     light: &ElementLight,
 ) -> Baked {
-    let region_of = |e: &crate::mesh::Element| mesh.faces[e.face as usize].region;
+    let region_of = |e: &crate::radiosity::mesh::Element| mesh.faces[e.face as usize].region;
     // Every element corner, per region: the candidates for T-junction points.
     let mut corners: HashSet<(u32, [i64; 3])> = HashSet::with_capacity(mesh.elements.len() * 2);
     for e in &mesh.elements {

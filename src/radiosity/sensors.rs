@@ -1,18 +1,16 @@
-//! Sensor points: read a points file (`x y z dx dy dz` a line, as Radiance's `rtrace -I`),
-//! gather illuminance at each from the solved radiosity, write the answers as CSV.
+//! Sensor points: illuminance at each from the solved radiosity (`io::points` reads points
+//! files and writes the answers as CSV).
 //!
 //! Direct light is evaluated exactly at the sensor (`direct.rs`); inter-reflected light is
 //! gathered by cosine-distributed rays around the sensor's direction, each taking the reflected
 //! radiance of the element it hits: `E_ind = pi * mean(L_r)`. Nothing is interpolated from
 //! vertices.
 
-use crate::direct::DirectLight;
-use crate::error::{Error, Result};
 use crate::math::{cosine_direction, hash_offset, r2_point, DVec3, Rgb};
-use crate::mesh::{Mesh, NONE};
-use crate::visibility::Visibility;
+use crate::radiosity::direct::DirectLight;
+use crate::radiosity::mesh::{Mesh, NONE};
+use crate::radiosity::visibility::Visibility;
 use rayon::prelude::*;
-use std::path::Path;
 
 /// A sensor: a point and the unit direction its receiving surface faces.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -27,55 +25,6 @@ pub struct Reading {
     pub illuminance_lux: f64,
     pub direct_lux: f64,
     pub indirect_lux: f64,
-}
-
-/// Parse a points file.
-///
-/// # Errors
-/// The file cannot be read, a line does not hold six finite numbers, or a direction is zero.
-pub fn read(path: &Path) -> Result<Vec<Sensor>> {
-    let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let mut sensors = Vec::new();
-    for (n, line) in text.lines().enumerate() {
-        let line = line.split('#').next().unwrap_or("").trim();
-        if line.is_empty() {
-            continue;
-        }
-        let bad = |message: String| Error::Points {
-            path: path.to_path_buf(),
-            line: n + 1,
-            message,
-        };
-        let values: Vec<f64> = line
-            .split(|c: char| c.is_whitespace() || c == ',')
-            .filter(|s| !s.is_empty())
-            .map(|s| {
-                s.parse::<f64>()
-                    .map_err(|_| bad(format!("'{s}' is not a number")))
-            })
-            .collect::<Result<_>>()?;
-        if values.len() != 6 {
-            return Err(bad(format!(
-                "expected 6 numbers (x y z dx dy dz), found {}",
-                values.len()
-            )));
-        }
-        if values.iter().any(|v| !v.is_finite()) {
-            return Err(bad("a value is not finite".into()));
-        }
-        let direction = DVec3::new(values[3], values[4], values[5]);
-        if direction.length() == 0.0 {
-            return Err(bad("the direction is zero".into()));
-        }
-        sensors.push(Sensor {
-            position: DVec3::new(values[0], values[1], values[2]),
-            direction: direction.normalize(),
-        });
-    }
-    Ok(sensors)
 }
 
 /// Illuminance at every sensor, and the rays cast.
@@ -141,34 +90,4 @@ pub fn elements_seen(
         }
     }
     rays as u64
-}
-
-/// CSV of the readings, one line per sensor in input order, `illuminance_lux` first. With a
-/// sky, a last column gives the daylight factor: illuminance over the unobstructed horizontal
-/// illuminance `horizontal_lux`, in percent.
-pub fn to_csv(sensors: &[Sensor], readings: &[Reading], horizontal_lux: Option<f64>) -> String {
-    let mut out = String::from("illuminance_lux,direct_lux,indirect_lux,x,y,z,dx,dy,dz");
-    if horizontal_lux.is_some() {
-        out.push_str(",daylight_factor_percent");
-    }
-    out.push('\n');
-    for (s, r) in sensors.iter().zip(readings) {
-        out.push_str(&format!(
-            "{:.6},{:.6},{:.6},{},{},{},{},{},{}",
-            r.illuminance_lux,
-            r.direct_lux,
-            r.indirect_lux,
-            s.position.x,
-            s.position.y,
-            s.position.z,
-            s.direction.x,
-            s.direction.y,
-            s.direction.z
-        ));
-        if let Some(e) = horizontal_lux {
-            out.push_str(&format!(",{:.4}", 100.0 * r.illuminance_lux / e));
-        }
-        out.push('\n');
-    }
-    out
 }

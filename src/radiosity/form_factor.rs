@@ -14,8 +14,8 @@
 //! pair, which also halves their noise; a row that would sum past 1 (closure) is scaled back.
 
 use crate::math::{cosine_direction, hash_offset, r2_point, triangle_sample, DVec3};
-use crate::mesh::{Mesh, NONE};
-use crate::visibility::Visibility;
+use crate::radiosity::mesh::{Mesh, NONE};
+use crate::radiosity::visibility::Visibility;
 use rayon::prelude::*;
 use sprs::CsMatI;
 use std::f64::consts::PI;
@@ -385,8 +385,8 @@ fn element_row(
 /// and the rays cast.
 fn fractional_visibility(
     vis: &Visibility,
-    ei: &crate::mesh::Element,
-    ej: &crate::mesh::Element,
+    ei: &crate::radiosity::mesh::Element,
+    ej: &crate::radiosity::mesh::Element,
     settings: &FormFactorSettings,
     i: u32,
     j: u32,

@@ -8,12 +8,12 @@
 //! shadow rays for the group: the cost per receiver grows with the log of the emitter count, not
 //! the count.
 
-use crate::form_factor::point_to_polygon;
-use crate::light::Light;
+use crate::daylight::sky::Sky;
 use crate::math::{barycentric_point, hash_offset, r2_point, triangle_sample, DVec3, Rgb};
-use crate::mesh::Mesh;
-use crate::sky::Sky;
-use crate::visibility::Visibility;
+use crate::radiosity::form_factor::point_to_polygon;
+use crate::radiosity::mesh::Mesh;
+use crate::radiosity::visibility::Visibility;
+use crate::scene::light::Light;
 use std::f64::consts::PI;
 
 /// Direct illuminance at a point, lux per channel: with shadows, and as if nothing blocked.
@@ -362,7 +362,10 @@ impl DirectLight {
                 }
                 Light::Spot { .. } => {
                     let points = crate::math::seven_points(corners);
-                    for (p, w) in points.iter().zip(crate::mesh::SEVEN_POINT_WEIGHTS) {
+                    for (p, w) in points
+                        .iter()
+                        .zip(crate::radiosity::mesh::SEVEN_POINT_WEIGHTS)
+                    {
                         if let Some(a) = light.arrival(*p, n) {
                             total += a.illuminance_lux * w;
                         }
@@ -394,8 +397,13 @@ impl DirectLight {
                 } else {
                     3
                 };
-                let f =
-                    crate::form_factor::area_to_polygon(corners, n, &em.corners, em.normal, level);
+                let f = crate::radiosity::form_factor::area_to_polygon(
+                    corners,
+                    n,
+                    &em.corners,
+                    em.normal,
+                    level,
+                );
                 total += em.luminance * (PI * f);
             } else if distance > self.settings.far_factor * (nd.radius + radius) {
                 for &e in &self.order[nd.start as usize..nd.end as usize] {
@@ -594,7 +602,7 @@ impl DirectLight {
         key: u64,
     ) -> (DirectSample, u64) {
         let em = &self.emitters[e as usize];
-        if !crate::form_factor::in_front(em.normal, em.centroid, x, &em.corners) {
+        if !crate::radiosity::form_factor::in_front(em.normal, em.centroid, x, &em.corners) {
             return (DirectSample::default(), 0); // behind the emitter: it sends nothing this way
         }
         let f = point_to_polygon(x, n, &em.corners);

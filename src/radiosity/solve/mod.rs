@@ -8,6 +8,7 @@
 //! Both solvers stop at the same relative residual `|b - (I - R F) L_r| / |b|`, in the
 //! area-weighted L1 norm summed over channels (a norm of reflected flux).
 
+pub mod block;
 pub mod gauss_seidel;
 pub mod progressive;
 

@@ -1,9 +1,11 @@
 //! The run report (`--report FILE.json`): what was computed, how long each stage took, how much
 //! was traced, where the energy went, and everything that was warned about or skipped.
 
-use crate::bake::IlluminanceSummary;
 use crate::error::Warning;
-use crate::solve::Solution;
+use crate::radiosity::bake::IlluminanceSummary;
+use crate::radiosity::energy::EnergyBalance;
+use crate::radiosity::refine::Refinement;
+use crate::radiosity::solve::Solution;
 use serde::Serialize;
 
 /// One timed stage.
@@ -33,43 +35,12 @@ pub struct Counts {
     pub baked_triangles: usize,
 }
 
-/// Where the light went, in lumen (photometric `Y` of each RGB flux).
-#[derive(Debug, Clone, Default, Serialize)]
-pub struct EnergyBalance {
-    /// Emissive patches and point/spot lights, plus what the scene takes in of outside light
-    /// (sky, ground, sun and glTF directional lights) where it lands.
-    pub emitted_lm: f64,
-    /// Direct light that arrived on lit faces.
-    pub direct_received_lm: f64,
-    pub absorbed_lm: f64,
-    pub reflected_lm: f64,
-    /// Light that left the scene.
-    pub escaped_lm: f64,
-    /// Light that reached the back of one-sided surfaces (absorbed there, black).
-    pub back_faces_lm: f64,
-    /// `|emitted - (absorbed + escaped + back)| / emitted`.
-    pub relative_error: f64,
-    /// `|emitted - (direct received + direct escaped + direct on backs)| / emitted`: the
-    /// consistency of the direct stage alone.
-    pub direct_relative_error: f64,
-    /// Share of the emitted flux that reached the back of one-sided surfaces.
-    pub back_face_share: f64,
-}
-
 /// Illuminance on the baked mesh of one material.
 #[derive(Debug, Clone, Serialize)]
 pub struct MaterialIlluminance {
     pub material: String,
     #[serde(flatten)]
     pub summary: IlluminanceSummary,
-}
-
-/// Adaptive refinement, pass by pass.
-#[derive(Debug, Clone, Default, Serialize)]
-pub struct Refinement {
-    /// Elements split in each pass.
-    pub split_per_pass: Vec<usize>,
-    pub stopped_because: String,
 }
 
 /// The whole report.

@@ -238,7 +238,7 @@ impl Pixels {
                 path: path.to_path_buf(),
                 source: std::io::Error::other(e),
             })?;
-        crate::export::write_atomic(path, &bytes)
+        super::write_atomic(path, &bytes)
     }
 }
 
@@ -366,23 +366,14 @@ pub fn write_exr(
         channels,
     );
     let image = Image::from_layer(layer);
-    let tmp = path.with_file_name(format!(
-        ".{}.{}.partial",
-        path.file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default(),
-        std::process::id()
-    ));
-    let result = image
+    // Encoded in memory, then written like every other output (temporary name, rename).
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    image
         .write()
-        .to_file(&tmp)
-        .map_err(|e| std::io::Error::other(e.to_string()))
-        .and_then(|_| std::fs::rename(&tmp, path));
-    result.map_err(|source| {
-        let _ = std::fs::remove_file(&tmp);
-        crate::error::Error::Io {
+        .to_buffered(&mut bytes)
+        .map_err(|e| crate::error::Error::Io {
             path: path.to_path_buf(),
-            source,
-        }
-    })
+            source: std::io::Error::other(e.to_string()),
+        })?;
+    super::write_atomic(path, bytes.get_ref())
 }

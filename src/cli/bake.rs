@@ -1,0 +1,205 @@
+//! `lambert bake`: the arguments, turned once into a `job::bake::BakeJob`, and the summary
+//! printed from the job's report.
+
+use super::{print_warnings, Bars, QualityArg};
+use anyhow::{bail, Context, Result};
+use clap::ValueEnum;
+use lambert::daylight::sky::{Sky, SkyModel};
+use lambert::job::bake::{BakeJob, Baked};
+use lambert::pipeline::BakeSettings;
+use lambert::radiosity::solve::SolverKind;
+use lambert::ImportOptions;
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct BakeArgs {
+    /// Input scene, .gltf or .glb.
+    pub scene: PathBuf,
+    /// Output baked scene, .glb or .gltf (a .gltf gets a .bin beside it).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Speed against accuracy.
+    #[arg(long, value_enum, default_value_t = QualityArg::Medium)]
+    pub quality: QualityArg,
+    #[arg(long, value_enum, default_value_t = SolverArg::GaussSeidel)]
+    pub solver: SolverArg,
+    /// Relative residual at which the solver stops.
+    #[arg(long, default_value_t = 1e-4)]
+    pub tolerance: f64,
+    /// Sensor points file (`x y z dx dy dz` a line).
+    #[arg(long, requires = "points_out")]
+    pub points: Option<PathBuf>,
+    /// CSV of illuminance at the sensors, one line each, in order.
+    #[arg(long, requires = "points")]
+    pub points_out: Option<PathBuf>,
+    /// JSON report: timings, counts, rays, memory, residuals, energy balance, warnings.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Multiply emission by this (Radiance W/sr/m2 to cd/m2: 179).
+    #[arg(long, default_value_t = 1.0)]
+    pub emissive_scale: f64,
+    /// Treat every surface as double-sided.
+    #[arg(long)]
+    pub two_sided: bool,
+    /// Daylight: a sky seen through the openings of the model (+Y up). The CSV then has a
+    /// daylight factor column (illuminance / unobstructed horizontal illuminance x 100).
+    #[arg(long, value_enum)]
+    pub sky: Option<SkyArg>,
+    /// Unobstructed horizontal illuminance of the sky, lux.
+    #[arg(long, default_value_t = 10_000.0, requires = "sky")]
+    pub sky_illuminance: f64,
+    /// Reflectance of the ground below the horizon.
+    #[arg(long, default_value_t = 0.2, requires = "sky")]
+    pub ground_reflectance: f64,
+    /// CIE standard general sky type, 1 (overcast) to 15 (clear, turbid).
+    #[arg(long, requires = "sky")]
+    pub sky_type: Option<u8>,
+    /// Sun altitude above the horizon for --sky cie-general, degrees.
+    #[arg(long, requires = "sky")]
+    pub sun_altitude: Option<f64>,
+    /// Sun azimuth from north toward east for --sky cie-general, degrees (model frame: north is
+    /// -Z, east is +X, +Y up).
+    #[arg(long, requires = "sky", allow_hyphen_values = true)]
+    pub sun_azimuth: Option<f64>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// No progress bars.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum SkyArg {
+    /// Uniform luminance.
+    Uniform,
+    /// Traditional CIE overcast sky (Moon and Spencer): L = Lz (1 + 2 cos Z) / 3.
+    CieOvercast,
+    /// One of the 15 CIE standard general skies (--sky-type, --sun-altitude, --sun-azimuth).
+    CieGeneral,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum SolverArg {
+    GaussSeidel,
+    Progressive,
+}
+
+/// The job the arguments ask for.
+fn job(args: &BakeArgs, threads: usize) -> Result<BakeJob> {
+    let mut settings = BakeSettings::preset(args.quality.into());
+    settings.solver = match args.solver {
+        SolverArg::GaussSeidel => SolverKind::GaussSeidel,
+        SolverArg::Progressive => SolverKind::Progressive,
+    };
+    settings.solve.tolerance = args.tolerance;
+    settings.sky = args.sky.map(|model| sky(args, model)).transpose()?;
+    Ok(BakeJob {
+        scene: args.scene.clone(),
+        output: args.output.clone(),
+        import: ImportOptions {
+            emissive_scale: args.emissive_scale,
+            two_sided: args.two_sided,
+            require_light: args.sky.is_none(),
+        },
+        settings,
+        points: args.points.clone().zip(args.points_out.clone()),
+        report: args.report.clone(),
+        threads,
+    })
+}
+
+/// The sky of `--sky`, from its flags.
+fn sky(args: &BakeArgs, model: SkyArg) -> Result<Sky> {
+    if !(args.sky_illuminance.is_finite() && args.sky_illuminance > 0.0) {
+        bail!(
+            "--sky-illuminance must be a positive number of lux, got {}",
+            args.sky_illuminance
+        );
+    }
+    if !(0.0..1.0).contains(&args.ground_reflectance) {
+        bail!(
+            "--ground-reflectance must be in [0, 1), got {}",
+            args.ground_reflectance
+        );
+    }
+    let model = match model {
+        SkyArg::Uniform => SkyModel::Uniform,
+        SkyArg::CieOvercast => SkyModel::CieOvercast,
+        SkyArg::CieGeneral => SkyModel::CieGeneral {
+            sky_type: args
+                .sky_type
+                .context("--sky cie-general needs --sky-type 1..15")?,
+            sun_altitude_deg: args
+                .sun_altitude
+                .context("--sky cie-general needs --sun-altitude DEG")?,
+            sun_azimuth_deg: args
+                .sun_azimuth
+                .context("--sky cie-general needs --sun-azimuth DEG")?,
+        },
+    };
+    Sky::new(model, args.sky_illuminance, args.ground_reflectance)
+        .map_err(|e| anyhow::anyhow!("--sky: {e}"))
+}
+
+/// Run `lambert bake`.
+pub fn run(args: BakeArgs) -> Result<()> {
+    let threads = super::set_threads(args.threads)?;
+    let job = job(&args, threads)?;
+    let done = lambert::job::bake::run(&job, &Bars::new(args.quiet))?;
+    print_warnings(&done.report.warnings, "--report");
+    print_summary(&job, &done);
+    Ok(())
+}
+
+/// What was baked, how it converged, where the light went and what was written.
+fn print_summary(job: &BakeJob, done: &Baked) {
+    let r = &done.report;
+    println!(
+        "baked {}: {} triangles, {} patches, {} elements, {} links ({} exact)",
+        job.scene.display(),
+        r.counts.triangles,
+        r.counts.patches,
+        r.counts.elements,
+        r.counts.links,
+        r.counts.exact_links
+    );
+    let (iterations, residual, converged) = r
+        .solver
+        .as_ref()
+        .map(|s| (s.iterations, s.residual, s.converged))
+        .unwrap_or((0, 0.0, false));
+    println!(
+        "rays {} ({:.1} M/s); {} {} to residual {:.2e}{}; energy balance error {:.3}%",
+        r.rays_total,
+        r.rays_per_second / 1e6,
+        iterations,
+        match job.settings.solver {
+            SolverKind::GaussSeidel => "Gauss-Seidel sweeps",
+            SolverKind::Progressive => "progressive shots",
+        },
+        residual,
+        if converged { "" } else { " (NOT converged)" },
+        r.energy.relative_error * 100.0
+    );
+    println!(
+        "mean illuminance {:.1} lux over {:.2} m2 (min {:.1}, max {:.1}); {} warnings",
+        r.illuminance.mean_lux,
+        r.illuminance.area_m2,
+        r.illuminance.min_lux,
+        r.illuminance.max_lux,
+        r.warning_count
+    );
+    println!(
+        "wrote {} in {:.2} s, peak memory {:.0} MB",
+        job.output.display(),
+        r.total_seconds,
+        r.peak_memory_bytes as f64 / 1e6
+    );
+    if let Some((_, csv)) = &job.points {
+        println!("wrote {} ({} sensors)", csv.display(), done.sensors);
+    }
+    if let Some(p) = &job.report {
+        println!("wrote {}", p.display());
+    }
+}

@@ -1,0 +1,187 @@
+//! The command line, one module per command: each turns its clap arguments into the library's
+//! typed settings once, calls the library, and prints from the typed result. This module holds
+//! what the commands share: the progress bars, the thread pool, the quality choice, and the
+//! warnings' print-out.
+
+pub mod bake;
+pub mod render;
+pub mod study;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use lambert::error::Warning;
+use lambert::pipeline::{Observer, Quality};
+use std::sync::Mutex;
+
+#[derive(Parser)]
+#[command(
+    name = "lambert",
+    version,
+    about = "Radiosity-first lighting simulation for architecture: glTF in, baked glTF, sensor illuminance and reports out."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Solve the diffuse light of a glTF scene and write it back onto the geometry.
+    #[command(after_help = "Examples:
+  lambert bake ../shared/models/cornell-box/cornell_box.gltf -o cornell_baked.glb
+  lambert bake office.gltf -o office_baked.glb --emissive-scale 179 --quality high --report office.json
+  lambert bake room.glb -o room_baked.gltf --points desk.pts --points-out desk.csv --solver progressive
+
+Units: metres, luminance cd/m2, illuminance lux, intensity cd. A points file has one sensor a
+line, `x y z dx dy dz` (position, then the direction the sensor faces).
+Exit status: 0 on success, 2 on bad input or a failed run.")]
+    Bake(bake::BakeArgs),
+    /// Render images of a baked scene (or of a raw one, baked first) from any camera.
+    #[command(after_help = "Examples:
+  lambert render cornell_baked.glb -o cornell.png --look-from 0,1,3.9 --look-at 0,1,0 --fov 39
+  lambert render office_baked.glb -o office.exr --camera 0 --layers illuminance,depth
+  lambert render office_baked.glb -o office_lux.png --look-from 0.61,2.743,-2.057 --look-at 0.049,2.509,-1.263 --false-color lux --scale 10:2000:log
+  lambert render scene.gltf -o view.png --specular --samples 16
+
+PNG is tone-mapped: each channel x 2^EV (--exposure, or auto: 0.18 / log-average luminance),
+then c/(1+c) and sRGB. EXR holds scene-referred luminance in cd/m2 (R, G, B), with optional
+illuminance (lux) and Z (m) channels.")]
+    Render(render::RenderArgs),
+    /// Daylight and museum studies: skies, sun, sensor grids, metrics, reports and pictures.
+    #[command(after_help = "Examples:
+  lambert study docs/study_example.json
+  lambert study office_study.json --time 2026-03-21T09:00 --out results
+  lambert study --scene models/side_office.gltf --sky cie-overcast --out df
+  lambert study --scene models/side_office.gltf --weather site.epw --out year
+
+The study file (JSON; // comments allowed) is documented in docs/study.md. Flags override the
+file: --sky replaces its cases by one daylight-factor case, --weather runs (or re-points) the
+annual part over an EPW file, --time sets every case's time,
+--points adds a points file. Without grids or points, a work plane 0.8 m above the floor of
+the whole model, inside a 0.5 m border, is used. Results go to DIR/report.json, one CSV and
+one PNG per grid and case, and one baked .glb per case.")]
+    Study(study::StudyArgs),
+}
+
+/// Speed against accuracy.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum QualityArg {
+    Draft,
+    Medium,
+    High,
+}
+
+impl From<QualityArg> for Quality {
+    fn from(q: QualityArg) -> Quality {
+        match q {
+            QualityArg::Draft => Quality::Draft,
+            QualityArg::Medium => Quality::Medium,
+            QualityArg::High => Quality::High,
+        }
+    }
+}
+
+/// Start the global thread pool with `threads` workers (none given or 0: all cores); returns
+/// the count for the Embree scene (0: all).
+pub fn set_threads(threads: Option<usize>) -> Result<usize> {
+    let threads = threads.unwrap_or(0);
+    if threads > 0 {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build_global()
+            .context("cannot start the worker threads")?;
+    }
+    Ok(threads)
+}
+
+/// `X,Y,Z` as three finite numbers.
+pub fn parse_vec3(s: &str) -> std::result::Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| {
+            p.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("'{p}' is not a number"))
+        })
+        .collect::<std::result::Result<_, _>>()?;
+    if v.len() != 3 || v.iter().any(|x| !x.is_finite()) {
+        return Err(format!("expected X,Y,Z, got '{s}'"));
+    }
+    Ok([v[0], v[1], v[2]])
+}
+
+/// Print the first dozen warnings to stderr, and how many more `where_all` holds.
+pub fn print_warnings(warnings: &[Warning], where_all: &str) {
+    for w in warnings.iter().take(12) {
+        eprintln!("warning: {w}");
+    }
+    if warnings.len() > 12 {
+        eprintln!(
+            "warning: ... and {} more (see {where_all})",
+            warnings.len() - 12
+        );
+    }
+}
+
+/// Progress bars on stderr, one per stage.
+pub struct Bars {
+    quiet: bool,
+    bar: Mutex<Option<ProgressBar>>,
+}
+
+impl Bars {
+    pub fn new(quiet: bool) -> Bars {
+        Bars {
+            quiet,
+            bar: Mutex::new(None),
+        }
+    }
+}
+
+impl Observer for Bars {
+    fn begin(&self, stage: &str, total: u64) {
+        if self.quiet {
+            return;
+        }
+        let bar = if total > 0 {
+            let b = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+            b.set_style(
+                ProgressStyle::with_template(
+                    "{msg:40} [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta}",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("=> "),
+            );
+            b
+        } else {
+            let b = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
+            b.set_style(
+                ProgressStyle::with_template("{spinner} {msg:40} {elapsed_precise}")
+                    .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+            );
+            b.enable_steady_tick(std::time::Duration::from_millis(200));
+            b
+        };
+        bar.set_message(stage.to_string());
+        *self.bar.lock().unwrap_or_else(|p| p.into_inner()) = Some(bar);
+    }
+
+    fn advance(&self, done: u64) {
+        if let Some(b) = self.bar.lock().unwrap_or_else(|p| p.into_inner()).as_ref() {
+            b.set_position(done);
+        }
+    }
+
+    fn end(&self) {
+        if let Some(b) = self.bar.lock().unwrap_or_else(|p| p.into_inner()).take() {
+            b.finish_and_clear();
+        }
+    }
+
+    fn note(&self, text: &str) {
+        if !self.quiet {
+            eprintln!("{text}");
+        }
+    }
+}

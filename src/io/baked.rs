@@ -1,0 +1,612 @@
+//! The baked glTF, written and read back: this module owns its schema.
+//!
+//! A `.glb`, or a `.gltf` with a `.bin` beside it. Per vertex: `POSITION`, `NORMAL`, `COLOR_0`
+//! (display colour in [0, 1], see `bake::display_colors`), `_LUMINANCE` (linear RGB exitant
+//! luminance, cd/m2) and `_ILLUMINANCE` (incident illuminance, lux; with a sky also
+//! `_DAYLIGHT_FACTOR`, percent). Materials keep their names, with their source parameters in
+//! `extras.lambert_source_material`, and become `KHR_materials_unlit` with a white base colour,
+//! so that any viewer shows `COLOR_0` as it is. The asset's `extras.lambert` say the units, the
+//! settings and the solve's state. Cameras and lights come along, so that the file renders from
+//! the same views.
+//!
+//! Written with `serde_json` rather than `gltf-json`'s builder types: the document is small
+//! and flat, and the JSON reads the same as the spec. Read back with the `gltf` crate.
+
+use crate::error::{Error, Result};
+use crate::math::{DVec3, Rgb};
+use crate::pipeline::{Bake, BakeSettings, Quality};
+use crate::radiosity::bake::{display_colors, Baked};
+use crate::radiosity::solve::SolverKind;
+use crate::render::{RenderScene, Surface};
+use crate::scene::light::Light;
+use crate::scene::{Camera, Material, Projection, Scene};
+use serde::{Deserialize, Serialize};
+use serde_json::{json, Value};
+use std::path::Path;
+
+/// Linear RGB exitant luminance per vertex, cd/m2 (float VEC3).
+pub const LUMINANCE: &str = "_LUMINANCE";
+/// Incident illuminance per vertex, lux (float SCALAR).
+pub const ILLUMINANCE: &str = "_ILLUMINANCE";
+/// Daylight factor per vertex, percent (float SCALAR), with a sky.
+pub const DAYLIGHT_FACTOR: &str = "_DAYLIGHT_FACTOR";
+/// Tone-mapped display colour in [0, 1] (float VEC3).
+pub const DISPLAY_COLOR: &str = "COLOR_0";
+/// Key of a material's source parameters in its `extras`.
+pub const SOURCE_MATERIAL: &str = "lambert_source_material";
+/// Key of the bake's description in the asset's `extras`.
+pub const ASSET_EXTRAS: &str = "lambert";
+
+/// The asset extras of a baked file: units, the settings and the solve's state, so that a
+/// reader knows what the numbers mean and how they were made (`write` adds the display
+/// colours' exposure, `exposure_per_cd_m2`).
+#[derive(Debug, Clone, Serialize)]
+pub struct Extras {
+    pub units: Value,
+    /// The scene the bake was made from.
+    pub source: String,
+    pub quality: Quality,
+    pub solver: SolverKind,
+    pub tolerance: f64,
+    pub residual: f64,
+    pub converged: bool,
+    pub iterations: u64,
+    pub settings: Value,
+    pub mean_illuminance_lux: f64,
+    /// The study case this bake is (studies only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub study_case: Option<String>,
+    /// `_DAYLIGHT_FACTOR` per lux of `_ILLUMINANCE` (studies only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub daylight_factor_percent_per_lux: Option<f64>,
+}
+
+impl Extras {
+    /// The extras of `bake`, made with `settings` from the scene at `source`.
+    pub fn new(source: &str, settings: &BakeSettings, bake: &Bake) -> Extras {
+        Extras {
+            units: json!({
+                "POSITION": "m",
+                LUMINANCE: "cd/m2 (linear Rec. 709 RGB, exitant)",
+                ILLUMINANCE: "lx (incident, photometric)",
+                DISPLAY_COLOR: "display colour in [0, 1]: Reinhard c/(1+c) of luminance x exposure",
+            }),
+            source: source.into(),
+            quality: settings.quality,
+            solver: settings.solver,
+            tolerance: settings.solve.tolerance,
+            residual: bake.solution.residual,
+            converged: bake.solution.converged,
+            iterations: bake.solution.iterations,
+            settings: serde_json::to_value(settings).unwrap_or_default(),
+            mean_illuminance_lux: bake.report.illuminance.mean_lux,
+            study_case: None,
+            daylight_factor_percent_per_lux: None,
+        }
+    }
+}
+
+/// A material's source parameters, kept in its `extras` for the specular pass of a render.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SourceMaterial {
+    #[serde(rename = "baseColorFactor")]
+    pub base_color_factor: [f64; 4],
+    #[serde(rename = "metallicFactor")]
+    pub metallic: f64,
+    #[serde(rename = "roughnessFactor")]
+    pub roughness: f64,
+    pub diffuse_reflectance: [f64; 3],
+    pub emitted_luminance_cd_m2: [f64; 3],
+    #[serde(rename = "doubleSided")]
+    pub double_sided: bool,
+    pub transmission: f64,
+    pub ior: f64,
+    pub specular: f64,
+}
+
+impl Default for SourceMaterial {
+    /// glTF's defaults, but for metallic, which is 0 (a diffuse surface).
+    fn default() -> SourceMaterial {
+        SourceMaterial {
+            base_color_factor: [1.0; 4],
+            metallic: 0.0,
+            roughness: 1.0,
+            diffuse_reflectance: [0.0; 3],
+            emitted_luminance_cd_m2: [0.0; 3],
+            double_sided: false,
+            transmission: 0.0,
+            ior: 1.5,
+            specular: 1.0,
+        }
+    }
+}
+
+impl SourceMaterial {
+    fn of(m: &Material) -> SourceMaterial {
+        SourceMaterial {
+            base_color_factor: m.base_color_factor,
+            metallic: m.metallic,
+            roughness: m.roughness,
+            diffuse_reflectance: m.reflectance.to_array(),
+            emitted_luminance_cd_m2: m.emission.to_array(),
+            double_sided: m.double_sided,
+            transmission: m.transmission,
+            ior: m.ior,
+            specular: m.specular,
+        }
+    }
+
+    fn surface(&self, name: &str) -> Surface {
+        let c = self.base_color_factor;
+        Surface {
+            name: name.into(),
+            base_color: DVec3::new(c[0], c[1], c[2]),
+            metallic: self.metallic,
+            roughness: self.roughness,
+            transmission: self.transmission,
+            ior: self.ior,
+            specular: self.specular,
+            double_sided: self.double_sided,
+        }
+    }
+}
+
+/// Write the bake of `scene` to `path` (`.glb`, or `.gltf` plus `.bin`), with its display
+/// colours (`bake::display_colors`) and `extras` and their exposure on the asset. With `daylight_reference_lux` (the unobstructed
+/// horizontal illuminance of the sky) every vertex also gets `_DAYLIGHT_FACTOR`, percent.
+///
+/// # Errors
+/// The output cannot be written; nothing is left at `path` then.
+pub fn write(
+    path: &Path,
+    scene: &Scene,
+    bake: &Bake,
+    extras: &Extras,
+    daylight_reference_lux: Option<f64>,
+) -> Result<()> {
+    let (colors, exposure) = display_colors(&bake.baked);
+    let binary = path
+        .extension()
+        .map(|e| e.eq_ignore_ascii_case("glb"))
+        .unwrap_or(false);
+    let bin_path = path.with_extension("bin");
+    let bin_uri = bin_path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "baked.bin".into());
+    let mut extras = serde_json::to_value(extras).unwrap_or_default();
+    extras["exposure_per_cd_m2"] = json!(exposure);
+    let extras = json!({ ASSET_EXTRAS: extras });
+    let (document, buffer) = document(
+        scene,
+        &bake.baked,
+        &colors,
+        extras,
+        if binary { None } else { Some(&bin_uri) },
+        daylight_reference_lux,
+    );
+    let json = serde_json::to_vec(&document).map_err(|e| Error::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(e),
+    })?;
+    if binary {
+        super::write_atomic(path, &glb(&json, &buffer))
+    } else {
+        super::write_atomic(&bin_path, &buffer)?;
+        super::write_atomic(path, &json).inspect_err(|_| {
+            let _ = std::fs::remove_file(&bin_path);
+        })
+    }
+}
+
+fn glb(json: &[u8], bin: &[u8]) -> Vec<u8> {
+    let json_padded = json.len().div_ceil(4) * 4;
+    let bin_padded = bin.len().div_ceil(4) * 4;
+    let total = 12 + 8 + json_padded + 8 + bin_padded;
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&(total as u32).to_le_bytes());
+    out.extend_from_slice(&(json_padded as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(json);
+    out.resize(out.len() + json_padded - json.len(), b' ');
+    out.extend_from_slice(&(bin_padded as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(bin);
+    out.resize(out.len() + bin_padded - bin.len(), 0);
+    out
+}
+
+/// The binary buffer with its views and accessors, as they are appended.
+struct Builder {
+    buffer: Vec<u8>,
+    views: Vec<Value>,
+    accessors: Vec<Value>,
+}
+
+impl Builder {
+    fn push(&mut self, bytes: &[u8], target: u32) -> usize {
+        while self.buffer.len() % 4 != 0 {
+            self.buffer.push(0);
+        }
+        let offset = self.buffer.len();
+        self.buffer.extend_from_slice(bytes);
+        self.views.push(
+            json!({"buffer": 0, "byteOffset": offset, "byteLength": bytes.len(), "target": target}),
+        );
+        self.views.len() - 1
+    }
+
+    fn floats(&mut self, values: &[f32], width: usize, kind: &str, bounds: bool) -> usize {
+        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let view = self.push(&bytes, 34962);
+        let mut accessor = json!({"bufferView": view, "componentType": 5126, "count": values.len() / width, "type": kind});
+        if bounds {
+            let mut lo = vec![f32::INFINITY; width];
+            let mut hi = vec![f32::NEG_INFINITY; width];
+            for chunk in values.chunks_exact(width) {
+                for k in 0..width {
+                    lo[k] = lo[k].min(chunk[k]);
+                    hi[k] = hi[k].max(chunk[k]);
+                }
+            }
+            accessor["min"] = json!(lo);
+            accessor["max"] = json!(hi);
+        }
+        self.accessors.push(accessor);
+        self.accessors.len() - 1
+    }
+
+    fn indices(&mut self, values: &[u32]) -> usize {
+        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let view = self.push(&bytes, 34963);
+        self.accessors
+            .push(json!({"bufferView": view, "componentType": 5125, "count": values.len(), "type": "SCALAR"}));
+        self.accessors.len() - 1
+    }
+}
+
+/// The glTF document and its binary buffer.
+fn document(
+    scene: &Scene,
+    baked: &Baked,
+    colors: &[Vec<[f32; 3]>],
+    extras: Value,
+    bin_uri: Option<&str>,
+    daylight_reference_lux: Option<f64>,
+) -> (Value, Vec<u8>) {
+    let mut b = Builder {
+        buffer: Vec::new(),
+        views: Vec::new(),
+        accessors: Vec::new(),
+    };
+    let (meshes, materials, mut nodes) =
+        baked_meshes(&mut b, scene, baked, colors, daylight_reference_lux);
+    let cameras = camera_nodes(&scene.cameras, &mut nodes);
+    let lights = light_nodes(&scene.lights, &mut nodes);
+    let node_indices: Vec<usize> = (0..nodes.len()).collect();
+    let mut buffer = json!({"byteLength": b.buffer.len()});
+    if let Some(uri) = bin_uri {
+        buffer["uri"] = json!(uri);
+    }
+    let mut doc = json!({
+        "asset": {"version": "2.0", "generator": concat!("Lambert ", env!("CARGO_PKG_VERSION")), "extras": extras},
+        "extensionsUsed": if lights.is_empty() { json!(["KHR_materials_unlit"]) } else { json!(["KHR_materials_unlit", "KHR_lights_punctual"]) },
+        "scene": 0,
+        "scenes": [{"nodes": node_indices}],
+        "nodes": nodes,
+        "meshes": meshes,
+        "materials": materials,
+        "accessors": b.accessors,
+        "bufferViews": b.views,
+        "buffers": [buffer],
+    });
+    if !cameras.is_empty() {
+        doc["cameras"] = json!(cameras);
+    }
+    if !lights.is_empty() {
+        doc["extensions"] = json!({"KHR_lights_punctual": {"lights": lights}});
+    }
+    (doc, b.buffer)
+}
+
+/// One mesh, unlit material and node per baked group (a smoothing region's material).
+fn baked_meshes(
+    b: &mut Builder,
+    scene: &Scene,
+    baked: &Baked,
+    colors: &[Vec<[f32; 3]>],
+    daylight_reference_lux: Option<f64>,
+) -> (Vec<Value>, Vec<Value>, Vec<Value>) {
+    let (mut meshes, mut materials, mut nodes) = (Vec::new(), Vec::new(), Vec::new());
+    for (g, group) in baked.groups.iter().enumerate() {
+        if group.indices.is_empty() {
+            continue;
+        }
+        let flat = |v: &[[f32; 3]]| v.iter().flatten().copied().collect::<Vec<f32>>();
+        let position = b.floats(&flat(&group.positions), 3, "VEC3", true);
+        let normal = b.floats(&flat(&group.normals), 3, "VEC3", false);
+        let color = b.floats(&flat(&colors[g]), 3, "VEC3", false);
+        let luminance = b.floats(&flat(&group.luminance), 3, "VEC3", false);
+        let illuminance = b.floats(&group.illuminance, 1, "SCALAR", false);
+        let daylight = daylight_reference_lux.filter(|e| *e > 0.0).map(|e| {
+            let df: Vec<f32> = group
+                .illuminance
+                .iter()
+                .map(|v| (100.0 * *v as f64 / e) as f32)
+                .collect();
+            b.floats(&df, 1, "SCALAR", false)
+        });
+        let indices = b.indices(&group.indices);
+        let m = &scene.materials[group.material as usize];
+        materials.push(json!({
+            "name": m.name,
+            "pbrMetallicRoughness": {"baseColorFactor": [1.0, 1.0, 1.0, 1.0], "metallicFactor": 0.0, "roughnessFactor": 1.0},
+            "extensions": {"KHR_materials_unlit": {}},
+            "extras": { SOURCE_MATERIAL: SourceMaterial::of(m) }
+        }));
+        let mut attributes = json!({"POSITION": position, "NORMAL": normal, DISPLAY_COLOR: color, LUMINANCE: luminance, ILLUMINANCE: illuminance});
+        if let Some(df) = daylight {
+            attributes[DAYLIGHT_FACTOR] = json!(df);
+        }
+        meshes.push(json!({
+            "name": m.name,
+            "primitives": [{
+                "attributes": attributes,
+                "indices": indices,
+                "material": materials.len() - 1,
+                "mode": 4
+            }]
+        }));
+        nodes.push(json!({"name": m.name, "mesh": meshes.len() - 1}));
+    }
+    (meshes, materials, nodes)
+}
+
+/// Column-major glTF matrix of a frame with axes `x, y, z` at `origin`.
+fn frame_matrix(x: DVec3, y: DVec3, z: DVec3, origin: DVec3) -> [f64; 16] {
+    [
+        x.x, x.y, x.z, 0.0, y.x, y.y, y.z, 0.0, z.x, z.y, z.z, 0.0, origin.x, origin.y, origin.z,
+        1.0,
+    ]
+}
+
+/// The cameras, each with its node (a glTF camera looks along its node's -Z, +Y up).
+fn camera_nodes(cameras: &[Camera], nodes: &mut Vec<Value>) -> Vec<Value> {
+    let mut out = Vec::new();
+    for c in cameras {
+        let z = -c.forward.normalize();
+        let x = c.up.cross(z).normalize_or_zero();
+        let y = z.cross(x);
+        let projection = match c.projection {
+            Projection::Perspective { yfov } => {
+                json!({"type": "perspective", "perspective": {"yfov": yfov, "znear": 1e-3}})
+            }
+            Projection::Orthographic { ymag } => {
+                json!({"type": "orthographic", "orthographic": {"xmag": ymag, "ymag": ymag, "znear": 0.0, "zfar": 1e6}})
+            }
+        };
+        out.push(projection);
+        nodes.push(json!({"name": c.name, "camera": out.len() - 1, "matrix": frame_matrix(x, y, z, c.position)}));
+    }
+    out
+}
+
+/// The punctual lights as `KHR_lights_punctual`, each with its node (shining along -Z).
+fn light_nodes(lights: &[Light], nodes: &mut Vec<Value>) -> Vec<Value> {
+    let mut out = Vec::new();
+    for l in lights {
+        let (kind, value, position, direction, cones) = match *l {
+            Light::Point {
+                position,
+                intensity_cd,
+            } => ("point", intensity_cd, position, DVec3::NEG_Z, None),
+            Light::Spot {
+                position,
+                direction,
+                intensity_cd,
+                inner_cone,
+                outer_cone,
+            } => (
+                "spot",
+                intensity_cd,
+                position,
+                direction,
+                Some((inner_cone, outer_cone)),
+            ),
+            Light::Directional {
+                direction,
+                illuminance_lux,
+                ..
+            } => ("directional", illuminance_lux, DVec3::ZERO, direction, None),
+        };
+        let intensity = value.max_element();
+        let color = if intensity > 0.0 {
+            value / intensity
+        } else {
+            DVec3::ONE
+        };
+        let mut light = json!({"type": kind, "color": color.to_array(), "intensity": intensity});
+        if let Some((inner, outer)) = cones {
+            light["spot"] = json!({"innerConeAngle": inner, "outerConeAngle": outer});
+        }
+        out.push(light);
+        let z = -direction.normalize();
+        let helper = if z.y.abs() < 0.9 { DVec3::Y } else { DVec3::X };
+        let x = helper.cross(z).normalize();
+        let y = z.cross(x);
+        nodes.push(json!({"name": format!("light{}", out.len() - 1), "matrix": frame_matrix(x, y, z, position), "extensions": {"KHR_lights_punctual": {"light": out.len() - 1}}}));
+    }
+    out
+}
+
+/// Read a baked glTF written by `lambert bake` as a scene to render, or `None` when the file
+/// has no baked light (`_LUMINANCE`), so that the caller can bake it first. Cameras and lights
+/// come from importing the same file as a scene.
+///
+/// # Errors
+/// The file cannot be read or its baked attributes are malformed.
+pub fn read(path: &Path) -> Result<Option<RenderScene>> {
+    let (document, buffers, _) = gltf::import(path).map_err(|e| Error::Gltf {
+        path: path.to_path_buf(),
+        message: format!("cannot read glTF: {e}"),
+    })?;
+    let luminance_semantic = semantic(LUMINANCE);
+    let baked = document
+        .meshes()
+        .any(|m| m.primitives().any(|p| p.get(&luminance_semantic).is_some()));
+    if !baked {
+        return Ok(None);
+    }
+    let imported = super::gltf::import(
+        path,
+        &super::gltf::ImportOptions {
+            require_light: false,
+            ..Default::default()
+        },
+    );
+    let (cameras, lights) = match &imported {
+        Ok(i) => (i.scene.cameras.clone(), i.scene.lights.clone()),
+        Err(_) => (Vec::new(), Vec::new()),
+    };
+    let mut surfaces: Vec<Surface> = document
+        .materials()
+        .map(|m| {
+            let source = m
+                .extras()
+                .as_ref()
+                .and_then(|x| serde_json::from_str::<Value>(x.get()).ok())
+                .and_then(|v| v.get(SOURCE_MATERIAL).cloned())
+                .and_then(|v| serde_json::from_value::<SourceMaterial>(v).ok())
+                .unwrap_or_default();
+            source.surface(m.name().unwrap_or(""))
+        })
+        .collect();
+    let default_surface = surfaces.len() as u32;
+    surfaces.push(Surface::diffuse("default"));
+    let mut triangles = BakedTriangles::default();
+    for node in document.nodes() {
+        let Some(mesh) = node.mesh() else { continue };
+        let world = glam::Mat4::from_cols_array_2d(&node.transform().matrix()).as_dmat4();
+        for p in mesh.primitives() {
+            let surface = p
+                .material()
+                .index()
+                .map(|i| i as u32)
+                .unwrap_or(default_surface);
+            triangles.read_primitive(path, &buffers, &mesh, &p, &world, surface)?;
+        }
+    }
+    if triangles.positions.is_empty() {
+        return Err(Error::EmptyScene {
+            path: path.to_path_buf(),
+        });
+    }
+    Ok(Some(RenderScene::new(
+        triangles.positions,
+        triangles.luminance,
+        triangles.illuminance,
+        triangles.surface_of,
+        surfaces,
+        cameras,
+        lights,
+    )))
+}
+
+/// The glTF semantic of one of our per-vertex attributes (`_NAME` is application-specific).
+fn semantic(attribute: &str) -> gltf::Semantic {
+    gltf::Semantic::Extras(attribute.trim_start_matches('_').into())
+}
+
+/// Baked triangles in world space, with their corners' light and their surface.
+#[derive(Default)]
+struct BakedTriangles {
+    positions: Vec<[DVec3; 3]>,
+    luminance: Vec<[Rgb; 3]>,
+    illuminance: Vec<[f64; 3]>,
+    surface_of: Vec<u32>,
+}
+
+impl BakedTriangles {
+    /// Append the triangles of one primitive.
+    fn read_primitive(
+        &mut self,
+        path: &Path,
+        buffers: &[gltf::buffer::Data],
+        mesh: &gltf::Mesh,
+        p: &gltf::Primitive,
+        world: &glam::DMat4,
+        surface: u32,
+    ) -> Result<()> {
+        let place = format!("meshes[{}].primitives[{}]", mesh.index(), p.index());
+        let bad = |place: String, message: String| Error::Invalid {
+            path: path.to_path_buf(),
+            place,
+            message,
+        };
+        let reader = p.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+        let positions: Vec<DVec3> = reader
+            .read_positions()
+            .ok_or_else(|| bad(place.clone(), "no POSITION".into()))?
+            .map(|q| world.transform_point3(DVec3::new(q[0] as f64, q[1] as f64, q[2] as f64)))
+            .collect();
+        let lum = read_floats(buffers, p, &semantic(LUMINANCE), 3).ok_or_else(|| {
+            bad(
+                place.clone(),
+                format!("{LUMINANCE} is missing or unreadable (expected float VEC3)"),
+            )
+        })?;
+        let ill = read_floats(buffers, p, &semantic(ILLUMINANCE), 1)
+            .unwrap_or_else(|| vec![0.0; positions.len()]);
+        if lum.len() != 3 * positions.len() || ill.len() != positions.len() {
+            return Err(bad(
+                place,
+                "baked attributes do not match the vertex count".into(),
+            ));
+        }
+        let indices: Vec<u32> = match reader.read_indices() {
+            Some(i) => i.into_u32().collect(),
+            None => (0..positions.len() as u32).collect(),
+        };
+        if indices.iter().any(|&i| i as usize >= positions.len()) {
+            return Err(bad(
+                format!("{place}.indices"),
+                "an index is past the vertex count".into(),
+            ));
+        }
+        for t in indices.chunks_exact(3) {
+            let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
+            self.positions
+                .push([positions[a], positions[b], positions[c]]);
+            let l = |i: usize| DVec3::new(lum[3 * i], lum[3 * i + 1], lum[3 * i + 2]);
+            self.luminance.push([l(a), l(b), l(c)]);
+            self.illuminance.push([ill[a], ill[b], ill[c]]);
+            self.surface_of.push(surface);
+        }
+        Ok(())
+    }
+}
+
+/// A float attribute of `width` components, read through its buffer view (any stride).
+fn read_floats(
+    buffers: &[gltf::buffer::Data],
+    p: &gltf::Primitive,
+    semantic: &gltf::Semantic,
+    width: usize,
+) -> Option<Vec<f64>> {
+    let accessor = p.get(semantic)?;
+    let view = accessor.view()?;
+    let data = &buffers.get(view.buffer().index())?.0;
+    let stride = view.stride().unwrap_or(4 * width);
+    let start = view.offset() + accessor.offset();
+    let mut out = Vec::with_capacity(accessor.count() * width);
+    for i in 0..accessor.count() {
+        for c in 0..width {
+            let o = start + i * stride + 4 * c;
+            out.push(f32::from_le_bytes(data.get(o..o + 4)?.try_into().ok()?) as f64);
+        }
+    }
+    Some(out)
+}

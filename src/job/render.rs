@@ -1,0 +1,234 @@
+//! `lambert render`: read a baked glTF (or bake a raw one first), render it from a camera, and
+//! write a PNG (tone-mapped or false colour) or an OpenEXR image, and optionally a JSON report.
+
+use super::require_extension;
+use crate::error::{Error, Result};
+use crate::io::image::{self, Scale};
+use crate::math::{luminance, DVec3};
+use crate::pipeline::{BakeSettings, Observer, Quality};
+use crate::render::{self, RenderScene, RenderSettings, RenderStats, View};
+use crate::scene::{Camera, Projection};
+use crate::ImportOptions;
+use serde::Serialize;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Which camera to render from.
+#[derive(Debug, Clone)]
+pub enum CameraChoice {
+    /// The file's first camera.
+    First,
+    /// A camera of the file, by name or index.
+    Named(String),
+    /// An eye at `from` looking at `at`, `up` up, with a vertical field of view in degrees.
+    LookAt {
+        from: DVec3,
+        at: DVec3,
+        up: DVec3,
+        fov_deg: f64,
+    },
+}
+
+/// What a false-colour image shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FalseColor {
+    /// Illuminance on the surface seen, lux.
+    Illuminance,
+    /// Luminance seen, cd/m2.
+    Luminance,
+}
+
+impl FalseColor {
+    fn unit(self) -> &'static str {
+        match self {
+            FalseColor::Illuminance => "lux",
+            FalseColor::Luminance => "cd/m2",
+        }
+    }
+}
+
+/// The image to write.
+#[derive(Debug, Clone)]
+pub enum ImageOutput {
+    /// Tone-mapped PNG, or false colour on `scale` (default: 0 to the largest value).
+    Png {
+        false_color: Option<(FalseColor, Option<Scale>)>,
+    },
+    /// Scene-referred OpenEXR with optional illuminance and depth layers.
+    Exr { illuminance: bool, depth: bool },
+}
+
+/// Everything `lambert render` was asked to do.
+#[derive(Debug, Clone)]
+pub struct RenderJob {
+    /// A baked file, or a raw scene baked first with `raw_quality` and `raw_import`.
+    pub scene: PathBuf,
+    pub output: PathBuf,
+    pub image: ImageOutput,
+    pub camera: CameraChoice,
+    pub settings: RenderSettings,
+    /// PNG exposure in EV (luminance x 2^EV); `None`: automatic.
+    pub exposure_ev: Option<f64>,
+    pub raw_quality: Quality,
+    pub raw_import: ImportOptions,
+    pub report: Option<PathBuf>,
+    /// Worker threads (0: all).
+    pub threads: usize,
+}
+
+/// The render's report: what was rendered, how, and what it cost.
+#[derive(Debug, Clone, Serialize)]
+pub struct RenderReport {
+    pub input: String,
+    pub output: String,
+    pub settings: RenderSettings,
+    pub exposure_ev: f64,
+    pub stats: RenderStats,
+    pub total_seconds: f64,
+}
+
+/// Run the render job.
+///
+/// # Errors
+/// A bad output path, an unreadable scene, no such camera, or an image that cannot be written.
+pub fn run(job: &RenderJob, observer: &dyn Observer) -> Result<RenderReport> {
+    let start = Instant::now();
+    match job.image {
+        ImageOutput::Png { .. } => require_extension(&job.output, &["png"], ".png")?,
+        ImageOutput::Exr { .. } => require_extension(&job.output, &["exr"], ".exr")?,
+    }
+    let scene = scene(job, observer)?;
+    let view = View::new(&camera(job, &scene)?)?;
+    let vis = scene.visibility(job.threads)?;
+    observer.begin("render", job.settings.height as u64);
+    let rendered = render::render(&scene, &vis, &view, &job.settings, &|d| observer.advance(d));
+    observer.end();
+    let ev = job
+        .exposure_ev
+        .unwrap_or_else(|| image::auto_exposure(&rendered.luminance));
+    write_image(job, &rendered, ev)?;
+    let report = RenderReport {
+        input: job.scene.display().to_string(),
+        output: job.output.display().to_string(),
+        settings: job.settings,
+        exposure_ev: ev,
+        stats: rendered.stats,
+        total_seconds: start.elapsed().as_secs_f64(),
+    };
+    if let Some(path) = &job.report {
+        let json = serde_json::to_vec_pretty(&report).unwrap_or_default();
+        crate::io::write_atomic(path, &json)?;
+    }
+    Ok(report)
+}
+
+/// The baked file as a scene to render, or a raw scene baked first.
+fn scene(job: &RenderJob, observer: &dyn Observer) -> Result<RenderScene> {
+    if let Some(s) = crate::io::baked::read(&job.scene)? {
+        return Ok(s);
+    }
+    let imported = crate::import(&job.scene, &job.raw_import)?;
+    let settings = BakeSettings::preset(job.raw_quality);
+    let bake = crate::run(&imported.scene, &settings, &[], job.threads, observer)?;
+    observer.note(&format!(
+        "baked {} first: {} elements, residual {:.2e}",
+        job.scene.display(),
+        bake.report.counts.elements,
+        bake.solution.residual
+    ));
+    Ok(RenderScene::from_bake(&imported.scene, &bake))
+}
+
+/// The camera the job asks for.
+fn camera(job: &RenderJob, scene: &RenderScene) -> Result<Camera> {
+    let key = match &job.camera {
+        CameraChoice::LookAt {
+            from,
+            at,
+            up,
+            fov_deg,
+        } => {
+            return Ok(Camera {
+                name: "--look-from".into(),
+                position: *from,
+                forward: (*at - *from).normalize_or_zero(),
+                up: *up,
+                projection: Projection::Perspective {
+                    yfov: fov_deg.to_radians(),
+                },
+            })
+        }
+        CameraChoice::First => None,
+        CameraChoice::Named(key) => Some(key),
+    };
+    let found = match key {
+        Some(key) => scene
+            .cameras
+            .iter()
+            .position(|c| &c.name == key)
+            .or_else(|| {
+                key.parse::<usize>()
+                    .ok()
+                    .filter(|&i| i < scene.cameras.len())
+            }),
+        None => (!scene.cameras.is_empty()).then_some(0),
+    };
+    if let Some(i) = found {
+        return Ok(scene.cameras[i].clone());
+    }
+    let names: Vec<&str> = scene.cameras.iter().map(|c| c.name.as_str()).collect();
+    let what = match key {
+        Some(key) => format!(
+            "no camera '{key}' (cameras: {})",
+            if names.is_empty() {
+                "none".into()
+            } else {
+                names.join(", ")
+            }
+        ),
+        None => "the scene has no camera".into(),
+    };
+    Err(Error::Unusable {
+        path: job.scene.clone(),
+        message: format!("{what}; give --look-from X,Y,Z --look-at X,Y,Z"),
+    })
+}
+
+/// Write the image: tone-mapped or false-colour PNG, or EXR with its layers.
+fn write_image(job: &RenderJob, rendered: &render::Rendered, ev: f64) -> Result<()> {
+    let (w, h) = (job.settings.width, job.settings.height);
+    match &job.image {
+        ImageOutput::Png {
+            false_color: Some((what, scale)),
+        } => {
+            let values: Vec<f64> = match what {
+                FalseColor::Illuminance => rendered.illuminance.iter().map(|&v| v as f64).collect(),
+                FalseColor::Luminance => rendered
+                    .luminance
+                    .iter()
+                    .map(|c| luminance(DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64)))
+                    .collect(),
+            };
+            let scale = scale.unwrap_or_else(|| {
+                let max = values.iter().cloned().fold(0.0, f64::max).max(1e-9);
+                Scale {
+                    min: 0.0,
+                    max,
+                    log: false,
+                }
+            });
+            image::false_color(w, h, &values, &scale, what.unit()).write_png(&job.output)
+        }
+        ImageOutput::Png { false_color: None } => {
+            image::tone_map(w, h, &rendered.luminance, ev).write_png(&job.output)
+        }
+        ImageOutput::Exr { illuminance, depth } => image::write_exr(
+            &job.output,
+            w,
+            h,
+            &rendered.luminance,
+            illuminance.then_some(&rendered.illuminance[..]),
+            depth.then_some(&rendered.depth[..]),
+        ),
+    }
+}

@@ -1,0 +1,616 @@
+//! The bake, stage by stage: visibility, mesh, direct light with adaptive refinement, element
+//! averages, form factors, solve, energy balance, per-vertex bake, sensors. Each stage is one
+//! function of the radiosity core (`crate::radiosity`) taking the previous stage's value; `run`
+//! is their list, and records each stage's time and rays in the report. No file is touched
+//! here.
+
+pub mod report;
+pub mod settings;
+
+pub use settings::{BakeSettings, Quality};
+
+use crate::daylight::glazing::Glazing;
+use crate::error::{Result, Warning};
+use crate::math::{DVec3, Rgb};
+use crate::radiosity::bake::{self, Baked, ElementLight};
+use crate::radiosity::direct::{DirectLight, DirectSample, Portal, MAX_PORTALS};
+use crate::radiosity::energy::{self, EnergyBalance};
+use crate::radiosity::form_factor::{self, FormFactors};
+use crate::radiosity::mesh::{Element, Mesh, MeshSettings, NONE};
+use crate::radiosity::refine::{self, RefineSettings, Refined, Refinement};
+use crate::radiosity::sensors::{self, Reading, Sensor};
+use crate::radiosity::solve::{self, Solution, SolverKind, System};
+use crate::radiosity::visibility::Visibility;
+use crate::scene::Scene;
+use rayon::prelude::*;
+use report::{Counts, MaterialIlluminance, Report, Stage};
+use std::f64::consts::PI;
+use std::time::Instant;
+
+/// Progress of long stages, for a front end to show. All methods have empty defaults.
+pub trait Observer: Sync {
+    /// A stage starts; `total` units of work (0 when unknown).
+    fn begin(&self, _stage: &str, _total: u64) {}
+    /// `done` units of the current stage are finished.
+    fn advance(&self, _done: u64) {}
+    /// The current stage is finished.
+    fn end(&self) {}
+    /// A line worth keeping on screen (which of several runs this is).
+    fn note(&self, _text: &str) {}
+}
+
+/// An observer that shows nothing.
+pub struct Silent;
+impl Observer for Silent {}
+
+/// Everything the bake computed.
+pub struct Bake {
+    pub mesh: Mesh,
+    pub visibility: Visibility,
+    pub direct: DirectLight,
+    /// Direct illuminance at each element's 7 sample points, lux per channel.
+    pub direct_samples: Vec<[Rgb; 7]>,
+    /// Element-average direct illuminance, lux per channel.
+    pub direct_illuminance: Vec<Rgb>,
+    /// Element-average inter-reflected illuminance, lux per channel.
+    pub indirect_illuminance: Vec<Rgb>,
+    /// Element-average cosine-weighted share of the hemisphere that sees the sky (through
+    /// openings or glazing); all 0 without a sky. Near 1: an outside face.
+    pub sky_view: Vec<f32>,
+    pub form_factors: FormFactors,
+    pub solution: Solution,
+    pub baked: Baked,
+    pub readings: Vec<Reading>,
+    pub report: Report,
+}
+
+/// Run the bake of `scene`, with `sensors` read off the solution.
+///
+/// # Errors
+/// Invalid settings, or Embree could not build its scene.
+pub fn run(
+    scene: &Scene,
+    settings: &BakeSettings,
+    sensors: &[Sensor],
+    threads: usize,
+    observer: &dyn Observer,
+) -> Result<Bake> {
+    settings.validate()?;
+    let mut run = Run {
+        observer,
+        stages: Vec::new(),
+        start: Instant::now(),
+        skipped: Vec::new(),
+        warnings: Vec::new(),
+    };
+    let triangles: Vec<[DVec3; 3]> = scene.triangles.iter().map(|t| t.positions).collect();
+    let diagonal = scene.diagonal();
+
+    let panes = scene.panes();
+    let visibility = run.visibility(&panes, &triangles, diagonal, threads)?;
+    let (mut mesh, mesh_settings) = run.mesh(scene, settings, diagonal);
+    let direct = run.direct_light(scene, &mesh, &visibility, &panes, &triangles, settings);
+    // Faces (patches) do not change with refinement, only their elements.
+    let glazing_face = mesh.glazing_faces(scene);
+    let refined = run.refine(
+        &mut mesh,
+        scene,
+        &visibility,
+        &direct,
+        &glazing_face,
+        settings,
+        &mesh_settings,
+    );
+    let Refined {
+        samples: direct_samples,
+        full: full_samples,
+        refinement,
+        ..
+    } = refined;
+    let direct_illuminance = run.element_averages(&mesh, &direct, &full_samples, &glazing_face);
+    let external = refine::external_light(&full_samples);
+    let sky_view = refine::sky_view(&full_samples);
+    drop(full_samples);
+    let form_factors = run.form_factors(&mesh, &visibility, &triangles, diagonal, settings);
+    let solution = run.solve(&mesh, &form_factors, &direct_illuminance, settings);
+    let indirect_illuminance = indirect_illuminance(&form_factors, &solution);
+    let energy = run.energy_balance(
+        scene,
+        &mesh,
+        &visibility,
+        &direct,
+        &form_factors,
+        [&direct_illuminance, &indirect_illuminance, &external],
+        &solution,
+    );
+    let baked = run.bake(scene, &mesh, &direct_samples, &indirect_illuminance);
+    let readings = run.sensors(sensors, &mesh, &visibility, &direct, &solution, settings);
+    run.warn_about_the_solve(&energy, &solution, settings);
+    let report = run.report(
+        scene,
+        settings,
+        Summary {
+            mesh: &mesh,
+            direct: &direct,
+            form_factors: &form_factors,
+            solution: &solution,
+            baked: &baked,
+            energy,
+            refinement,
+            sensors: sensors.len(),
+        },
+    );
+    Ok(Bake {
+        mesh,
+        visibility,
+        direct,
+        direct_samples,
+        direct_illuminance,
+        indirect_illuminance,
+        sky_view,
+        form_factors,
+        solution,
+        baked,
+        readings,
+        report,
+    })
+}
+
+/// A bake in progress: the stages done so far with their times and rays, and what was skipped
+/// or warned about on the way.
+struct Run<'a> {
+    observer: &'a dyn Observer,
+    stages: Vec<Stage>,
+    start: Instant,
+    skipped: Vec<String>,
+    warnings: Vec<Warning>,
+}
+
+/// What the report sums up, besides the settings and the scene.
+struct Summary<'a> {
+    mesh: &'a Mesh,
+    direct: &'a DirectLight,
+    form_factors: &'a FormFactors,
+    solution: &'a Solution,
+    baked: &'a Baked,
+    energy: EnergyBalance,
+    refinement: Refinement,
+    sensors: usize,
+}
+
+impl Run<'_> {
+    /// Time one stage (`f` returns its value and the rays it cast).
+    fn stage<T>(&mut self, name: &str, total: u64, f: impl FnOnce() -> (T, u64)) -> T {
+        self.observer.begin(name, total);
+        let t0 = Instant::now();
+        let (value, rays) = f();
+        self.observer.end();
+        self.stages.push(Stage {
+            name: name.into(),
+            seconds: t0.elapsed().as_secs_f64(),
+            rays,
+        });
+        value
+    }
+
+    /// One Embree scene for every query of the bake; glazing triangles attenuate rays.
+    fn visibility(
+        &mut self,
+        panes: &[Option<(DVec3, Glazing)>],
+        triangles: &[[DVec3; 3]],
+        diagonal: f64,
+        threads: usize,
+    ) -> Result<Visibility> {
+        let mut visibility = self.stage("visibility: build Embree scene", 0, || {
+            (Visibility::new(triangles, diagonal, threads), 0)
+        })?;
+        visibility.set_glazing(panes.to_vec());
+        if !visibility.has_glazing() {
+            self.skipped.push(
+                "glazing: no transmissive material, shadow rays are plain occlusion tests".into(),
+            );
+        }
+        Ok(visibility)
+    }
+
+    /// Patches (lit sides of triangles) and their base elements, sized against the scene.
+    fn mesh(
+        &mut self,
+        scene: &Scene,
+        settings: &BakeSettings,
+        diagonal: f64,
+    ) -> (Mesh, MeshSettings) {
+        let mesh_settings = MeshSettings {
+            max_edge_m: settings.base_edge_share * diagonal,
+            min_area_m2: (settings.min_edge_share * diagonal).powi(2) * 0.5,
+            max_depth: 14,
+            crease_angle: settings.crease_angle_deg.to_radians(),
+        };
+        let mesh = self.stage("mesh: patches and base elements", 0, || {
+            (Mesh::build(scene, &mesh_settings), 0)
+        });
+        let one_sided = mesh
+            .face_of_triangle
+            .iter()
+            .filter(|f| f[1] == NONE)
+            .count();
+        if one_sided > 0 {
+            self.skipped.push(format!(
+                "{one_sided} back faces of one-sided triangles take no part (black, non-emitting)"
+            ));
+        }
+        (mesh, mesh_settings)
+    }
+
+    /// The light sources: lamps and emissive patches, the sky, and glazing as sky portals.
+    fn direct_light(
+        &mut self,
+        scene: &Scene,
+        mesh: &Mesh,
+        visibility: &Visibility,
+        panes: &[Option<(DVec3, Glazing)>],
+        triangles: &[[DVec3; 3]],
+        settings: &BakeSettings,
+    ) -> DirectLight {
+        let direct = DirectLight::new(mesh, &scene.lights, settings.direct).with_sky(settings.sky);
+        if settings.sky.is_none() || !visibility.has_glazing() {
+            return direct;
+        }
+        let portals: Vec<Portal> = panes
+            .iter()
+            .enumerate()
+            .filter_map(|(i, pane)| {
+                let (normal, _) = pane.as_ref()?;
+                let [a, b, c] = triangles[i];
+                Some(Portal {
+                    corners: triangles[i],
+                    normal: *normal,
+                    area_m2: 0.5 * (b - a).cross(c - a).length(),
+                    triangle: i as u32,
+                })
+            })
+            .collect();
+        if portals.len() <= MAX_PORTALS {
+            return direct.with_portals(portals);
+        }
+        self.skipped.push(format!(
+            "sky portals: {} glazing triangles (more than {}); sky light through them is found by hemisphere rays alone",
+            portals.len(),
+            MAX_PORTALS
+        ));
+        direct
+    }
+
+    /// Direct light at element sample points, refined where it changes fast.
+    #[allow(clippy::too_many_arguments)]
+    fn refine(
+        &mut self,
+        mesh: &mut Mesh,
+        scene: &Scene,
+        visibility: &Visibility,
+        direct: &DirectLight,
+        glazing_face: &[bool],
+        settings: &BakeSettings,
+        mesh_settings: &MeshSettings,
+    ) -> Refined {
+        let refine_settings = RefineSettings {
+            passes: settings.refine_passes,
+            contrast: settings.refine_contrast,
+            floor: settings.refine_floor,
+            min_area_m2: mesh_settings.min_area_m2,
+            max_depth: mesh_settings.max_depth,
+        };
+        let refined = self.stage("direct light and adaptive refinement", 0, || {
+            let r = refine::refine(
+                mesh,
+                scene,
+                visibility,
+                direct,
+                glazing_face,
+                &refine_settings,
+            );
+            let rays = r.rays;
+            (r, rays)
+        });
+        if refined.noise_limited > 0 {
+            self.skipped.push(format!(
+                "refinement: {} element splits not made because the sky estimate's noise (3 standard deviations) explains the contrast",
+                refined.noise_limited
+            ));
+        }
+        if refined.covered_points > 0 {
+            self.warnings.push(Warning::new(
+                "direct light",
+                format!("{} sample points lie on overlapping coplanar faces; the light there is counted on one of them", refined.covered_points),
+            ));
+        }
+        if refined.refinement.split_per_pass.last() == Some(&0) {
+            self.skipped.push(format!(
+                "refinement: {}",
+                refined.refinement.stopped_because
+            ));
+        }
+        refined
+    }
+
+    /// Element averages of the direct light: the closed-form unshadowed average times the
+    /// shadowed share the 7 samples see. Exact wherever nothing casts a shadow, whatever the
+    /// element's size.
+    fn element_averages(
+        &mut self,
+        mesh: &Mesh,
+        direct: &DirectLight,
+        full_samples: &[[DirectSample; 7]],
+        glazing_face: &[bool],
+    ) -> Vec<Rgb> {
+        self.stage("direct light: element averages", 0, || {
+            (
+                refine::direct_averages(mesh, direct, full_samples, glazing_face),
+                0,
+            )
+        })
+    }
+
+    /// The sparse matrix `F` with visibility.
+    fn form_factors(
+        &mut self,
+        mesh: &Mesh,
+        visibility: &Visibility,
+        triangles: &[[DVec3; 3]],
+        diagonal: f64,
+        settings: &BakeSettings,
+    ) -> FormFactors {
+        let observer = self.observer;
+        let n = mesh.elements.len();
+        let form_factors = self.stage("form factors", n as u64, || {
+            let ff = form_factor::compute(
+                mesh,
+                visibility,
+                triangles,
+                diagonal,
+                &settings.form_factors,
+                &|d| observer.advance(d),
+            );
+            let rays = ff.stats.hemisphere_rays + ff.stats.visibility_rays;
+            (ff, rays)
+        });
+        if form_factors.stats.convex_scene {
+            self.skipped.push("visibility rays between linked elements: the scene is convex, no surface can shadow another".into());
+        }
+        form_factors
+    }
+
+    /// `(I - R F) L_r = b` with the direct light as the first bounce, `b = R E_direct / pi`.
+    fn solve(
+        &mut self,
+        mesh: &Mesh,
+        form_factors: &FormFactors,
+        direct_illuminance: &[Rgb],
+        settings: &BakeSettings,
+    ) -> Solution {
+        let areas: Vec<f64> = mesh.elements.iter().map(|e| e.area_m2).collect();
+        let reflectance: Vec<Rgb> = mesh.elements.iter().map(|e| e.reflectance).collect();
+        let source: Vec<Rgb> = direct_illuminance
+            .iter()
+            .zip(&reflectance)
+            .map(|(e, r)| *r * *e / PI)
+            .collect();
+        let system = System {
+            matrix: &form_factors.matrix,
+            reflectance: &reflectance,
+            source: &source,
+            areas: &areas,
+        };
+        let solution = self.stage("solve", 0, || {
+            (solve::solve(&system, settings.solver, &settings.solve), 0)
+        });
+        if solution.converged {
+            self.skipped.push(format!(
+                "solver stopped after {} {}: residual {:.2e} met the tolerance {:.1e}",
+                solution.iterations,
+                if settings.solver == SolverKind::GaussSeidel {
+                    "sweeps"
+                } else {
+                    "shots"
+                },
+                solution.residual,
+                settings.solve.tolerance
+            ));
+        }
+        solution
+    }
+
+    /// Where the light went; `light` is the element-average direct, inter-reflected and
+    /// outside illuminance.
+    #[allow(clippy::too_many_arguments)]
+    fn energy_balance(
+        &mut self,
+        scene: &Scene,
+        mesh: &Mesh,
+        visibility: &Visibility,
+        direct: &DirectLight,
+        form_factors: &FormFactors,
+        light: [&[Rgb]; 3],
+        solution: &Solution,
+    ) -> EnergyBalance {
+        let [direct_illuminance, indirect_illuminance, external] = light;
+        self.stage("energy balance", 0, || {
+            energy::energy_balance(
+                mesh,
+                visibility,
+                direct,
+                &scene.lights,
+                form_factors,
+                direct_illuminance,
+                indirect_illuminance,
+                &solution.reflected,
+                external,
+                &|e: &Element| {
+                    let m = scene.material_of(mesh.faces[e.face as usize].triangle as usize);
+                    if m.transmission > 0.0 {
+                        m.glazing().diffuse_transmittance()
+                    } else {
+                        0.0
+                    }
+                },
+            )
+        })
+    }
+
+    /// Elements to per-vertex light.
+    fn bake(
+        &mut self,
+        scene: &Scene,
+        mesh: &Mesh,
+        direct_samples: &[[Rgb; 7]],
+        indirect_illuminance: &[Rgb],
+    ) -> Baked {
+        self.stage("bake: per-vertex light", 0, || {
+            let material_of_face =
+                |f: u32| scene.triangles[mesh.faces[f as usize].triangle as usize].material;
+            let light = ElementLight {
+                direct: direct_samples,
+                indirect: indirect_illuminance,
+            };
+            (bake::bake(mesh, &material_of_face, &light), 0)
+        })
+    }
+
+    /// Illuminance at the sensors: exact direct light with the sensors' larger ray budget,
+    /// plus what their hemispheres gather of the solution.
+    fn sensors(
+        &mut self,
+        sensors: &[Sensor],
+        mesh: &Mesh,
+        visibility: &Visibility,
+        direct: &DirectLight,
+        solution: &Solution,
+        settings: &BakeSettings,
+    ) -> Vec<Reading> {
+        if sensors.is_empty() {
+            return Vec::new();
+        }
+        self.stage("sensors", sensors.len() as u64, || {
+            sensors::gather(
+                sensors,
+                mesh,
+                visibility,
+                &direct.with_emitter_rays(settings.sensor_emitter_rays),
+                &solution.reflected,
+                settings.sensor_rays,
+                settings.form_factors.seed,
+            )
+        })
+    }
+
+    /// Warnings a user must see about the result: light lost on the backs of one-sided
+    /// surfaces (inconsistent winding), and a solve that stopped short of its tolerance.
+    fn warn_about_the_solve(
+        &mut self,
+        energy: &EnergyBalance,
+        solution: &Solution,
+        settings: &BakeSettings,
+    ) {
+        if energy.back_face_share > 0.01 {
+            self.warnings.push(Warning::new(
+                "energy",
+                format!(
+                    "{:.1}% of the emitted flux reached the back of one-sided surfaces and was lost there; if the model's winding is inconsistent, bake with --two-sided",
+                    energy.back_face_share * 100.0
+                ),
+            ));
+        }
+        if !solution.converged {
+            self.warnings.push(Warning::new(
+                "solve",
+                format!(
+                    "the solver stopped after {} iterations at residual {:.3e}, above the tolerance {:.1e}",
+                    solution.iterations, solution.residual, settings.solve.tolerance
+                ),
+            ));
+        }
+    }
+
+    /// The report: counts, stage times, rays, energy, the baked illuminance as a viewer of the
+    /// file would compute it, and what was skipped and warned about.
+    fn report(self, scene: &Scene, settings: &BakeSettings, s: Summary) -> Report {
+        let mut by_material = Vec::new();
+        let (mut area, mut integral, mut lo, mut hi) = (0.0, 0.0, f64::INFINITY, f64::NEG_INFINITY);
+        for g in &s.baked.groups {
+            let summary = bake::summarise(&g.positions, &g.illuminance, &g.indices);
+            area += summary.area_m2;
+            integral += summary.area_m2 * summary.mean_lux;
+            lo = lo.min(summary.min_lux);
+            hi = hi.max(summary.max_lux);
+            by_material.push(MaterialIlluminance {
+                material: scene.materials[g.material as usize].name.clone(),
+                summary,
+            });
+        }
+        let counts = Counts {
+            triangles: scene.triangles.len(),
+            patches: s.mesh.faces.len(),
+            elements: s.mesh.elements.len(),
+            links: s.form_factors.stats.links,
+            exact_links: s.form_factors.stats.exact_links,
+            sampled_links: s.form_factors.stats.sampled_links,
+            smoothing_regions: s.mesh.n_regions,
+            punctual_lights: scene.lights.len(),
+            emissive_patches: s.direct.emitters.len(),
+            baked_vertices: s.baked.groups.iter().map(|g| g.positions.len()).sum(),
+            baked_triangles: s.baked.groups.iter().map(|g| g.indices.len() / 3).sum(),
+        };
+        let total_seconds = self.start.elapsed().as_secs_f64();
+        let rays_total: u64 = self.stages.iter().map(|s| s.rays).sum();
+        let ray_seconds: f64 = self
+            .stages
+            .iter()
+            .filter(|s| s.rays > 0)
+            .map(|s| s.seconds)
+            .sum();
+        Report {
+            lambert_version: env!("CARGO_PKG_VERSION").into(),
+            settings: serde_json::to_value(settings).unwrap_or_default(),
+            counts,
+            stages: self.stages,
+            total_seconds,
+            rays_total,
+            rays_per_second: if ray_seconds > 0.0 {
+                rays_total as f64 / ray_seconds
+            } else {
+                0.0
+            },
+            peak_memory_bytes: report::peak_memory_bytes(),
+            solver: Some(s.solution.clone()),
+            energy: s.energy,
+            refinement: s.refinement,
+            illuminance: bake::IlluminanceSummary {
+                area_m2: area,
+                mean_lux: if area > 0.0 { integral / area } else { 0.0 },
+                min_lux: if lo.is_finite() { lo } else { 0.0 },
+                max_lux: if hi.is_finite() { hi } else { 0.0 },
+            },
+            illuminance_by_material: by_material,
+            sensors: s.sensors,
+            skipped: self.skipped,
+            warning_count: self.warnings.len(),
+            warnings: self.warnings,
+            ..Default::default()
+        }
+    }
+}
+
+/// Element-average inter-reflected illuminance, lux per channel: `E_i = pi sum_j F_ij L_r,j`.
+fn indirect_illuminance(form_factors: &FormFactors, solution: &Solution) -> Vec<Rgb> {
+    (0..solution.reflected.len())
+        .into_par_iter()
+        .map(|i| {
+            let row = form_factors.matrix.outer_view(i).expect("row");
+            let mut sum = Rgb::ZERO;
+            for (&j, &f) in row.indices().iter().zip(row.data()) {
+                sum += solution.reflected[j as usize] * f as f64;
+            }
+            sum * PI
+        })
+        .collect()
+}

@@ -1,0 +1,140 @@
+//! What a bake is asked to do: the quality presets and every setting besides the scene.
+
+use crate::error::{Error, Result};
+use crate::radiosity::direct::DirectSettings;
+use crate::radiosity::form_factor::FormFactorSettings;
+use crate::radiosity::solve::{SolveSettings, SolverKind};
+
+/// Speed against accuracy, as one choice.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Quality {
+    Draft,
+    Medium,
+    High,
+}
+
+/// Everything a bake needs to know besides the scene.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct BakeSettings {
+    pub quality: Quality,
+    /// Longest base element edge as a share of the scene diagonal.
+    pub base_edge_share: f64,
+    /// Smallest element edge as a share of the scene diagonal.
+    pub min_edge_share: f64,
+    /// Adaptive refinement passes (each may split an element once more).
+    pub refine_passes: u32,
+    /// An element splits when linear interpolation of its corners misses its direct
+    /// illuminance (at edge midpoints or centroid) by more than this share of its mean.
+    pub refine_contrast: f64,
+    /// Contrast below this share of the scene's mean direct illuminance never splits.
+    pub refine_floor: f64,
+    pub crease_angle_deg: f64,
+    pub form_factors: FormFactorSettings,
+    pub direct: DirectSettings,
+    pub solver: SolverKind,
+    pub solve: SolveSettings,
+    /// Rays per sensor for the inter-reflected part.
+    pub sensor_rays: u32,
+    /// Shadow rays per near emissive patch for a sensor's direct light.
+    pub sensor_emitter_rays: u32,
+    /// A sky seen through openings (daylight), if any.
+    pub sky: Option<crate::daylight::sky::Sky>,
+}
+
+impl BakeSettings {
+    /// The preset of a quality level, with the default solver and tolerance.
+    pub fn preset(quality: Quality) -> BakeSettings {
+        let seed = 0x1A3B_E27;
+        let (base, min, passes, contrast, rays, vis, exact, emitter, sensor) = match quality {
+            Quality::Draft => (1.0 / 6.0, 1.0 / 200.0, 2, 0.25, 64, 4, 1.0 / 16.0, 8, 4096),
+            Quality::Medium => (
+                1.0 / 12.0,
+                1.0 / 400.0,
+                3,
+                0.1,
+                256,
+                8,
+                1.0 / 32.0,
+                16,
+                16384,
+            ),
+            Quality::High => (
+                1.0 / 20.0,
+                1.0 / 800.0,
+                4,
+                0.05,
+                512,
+                16,
+                1.0 / 64.0,
+                32,
+                65536,
+            ),
+        };
+        BakeSettings {
+            quality,
+            base_edge_share: base,
+            min_edge_share: min,
+            refine_passes: passes,
+            refine_contrast: contrast,
+            refine_floor: 0.05,
+            crease_angle_deg: 30.0,
+            form_factors: FormFactorSettings {
+                rays_per_element: rays,
+                visibility_rays: vis,
+                exact_threshold: exact,
+                near_factor: 1.5,
+                seed,
+            },
+            direct: DirectSettings {
+                emitter_rays: emitter,
+                far_factor: 8.0,
+                sky_rays: emitter * 32,
+                seed,
+            },
+            solver: SolverKind::GaussSeidel,
+            solve: SolveSettings {
+                tolerance: 1e-4,
+                max_iterations: 10_000,
+            },
+            sensor_rays: sensor,
+            sensor_emitter_rays: sensor / 16,
+            sky: None,
+        }
+    }
+
+    /// Refuse settings that cannot work.
+    ///
+    /// # Errors
+    /// A tolerance outside (0, 1), zero rays, or shares outside (0, 1].
+    pub fn validate(&self) -> Result<()> {
+        let t = self.solve.tolerance;
+        if !(t > 0.0 && t < 1.0) {
+            return Err(Error::Setting {
+                name: "--tolerance",
+                message: format!("must be in (0, 1), got {t}"),
+            });
+        }
+        if self.form_factors.rays_per_element == 0
+            || self.sensor_rays == 0
+            || self.direct.emitter_rays == 0
+        {
+            return Err(Error::Setting {
+                name: "rays",
+                message: "ray counts must be at least 1".into(),
+            });
+        }
+        for (name, v) in [
+            ("base_edge_share", self.base_edge_share),
+            ("min_edge_share", self.min_edge_share),
+        ] {
+            if !(v > 0.0 && v <= 1.0) {
+                return Err(Error::Setting {
+                    name: "mesh",
+                    message: format!("{name} must be in (0, 1], got {v}"),
+                });
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,24 @@
+//! The radiosity core: one stage of the bake a module, each taking the previous stage's value
+//! and returning a new one (`pipeline::run` strings them together). No file is touched here.
+//!
+//! - `mesh`: patches (one lit side of a triangle) and their quadtrees of elements.
+//! - `visibility`: the one Embree scene and its ray queries (the only module naming Embree).
+//! - `direct`: direct light from lamps, emissive patches, the sky and the sun at any point.
+//! - `refine`: direct light at element sample points, refined where the per-vertex bake would
+//!   interpolate it wrongly; element averages.
+//! - `form_factor`: the sparse matrix `F` with visibility `H_ij`.
+//! - `solve`: `(I - R F) L_r = b` by Gauss-Seidel or progressive refinement, and the block
+//!   Gauss-Seidel for many right-hand sides at once.
+//! - `energy`: where the light went (emitted, absorbed, escaped, lost on back faces).
+//! - `bake`: elements to a crack-free per-vertex mesh.
+//! - `sensors`: illuminance at points, exact direct plus gathered inter-reflection.
+
+pub mod bake;
+pub mod direct;
+pub mod energy;
+pub mod form_factor;
+pub mod mesh;
+pub mod refine;
+pub mod sensors;
+pub mod solve;
+pub mod visibility;

@@ -1,0 +1,326 @@
+//! Direct light on the mesh, and adaptive refinement driven by it.
+//!
+//! Direct illuminance (lux per channel) is evaluated at each element's 7 sample points (corners,
+//! edge midpoints, centroid; `Mesh::seven_points`), and an element is split where linear
+//! interpolation of its corners, which is what the per-vertex bake shows, misses the light at a
+//! midpoint or the centroid by more than the contrast allows and by more than the sky estimate's
+//! Monte Carlo noise explains. Points are cached by face and welded position, so a pass only
+//! evaluates the points that splitting created.
+//!
+//! The element averages that feed the solve are then the closed-form unshadowed average times
+//! the shadowed share the 7 samples see: exact wherever nothing casts a shadow.
+
+use crate::math::{luminance, DVec3, Rgb};
+use crate::radiosity::direct::{DirectLight, DirectSample};
+use crate::radiosity::mesh::{Mesh, NONE, SEVEN_POINT_WEIGHTS};
+use crate::radiosity::visibility::Visibility;
+use crate::scene::Scene;
+use rayon::prelude::*;
+use std::collections::{HashMap, HashSet};
+
+/// When an element splits.
+#[derive(Debug, Clone, Copy)]
+pub struct RefineSettings {
+    /// Refinement passes (each may split an element once more).
+    pub passes: u32,
+    /// Share of an element's mean direct illuminance that interpolation may miss.
+    pub contrast: f64,
+    /// Contrast below this share of the scene's mean direct illuminance never splits.
+    pub floor: f64,
+    /// An element whose quarter would be smaller than this does not split, m2.
+    pub min_area_m2: f64,
+    /// Nor one this deep in its face's quadtree.
+    pub max_depth: u8,
+}
+
+/// Adaptive refinement, pass by pass.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct Refinement {
+    /// Elements split in each pass.
+    pub split_per_pass: Vec<usize>,
+    pub stopped_because: String,
+}
+
+/// The direct light of the refined mesh and what finding it cost.
+pub struct Refined {
+    /// Direct illuminance (shadowed sources plus sky) at each element's 7 points, lux.
+    pub samples: Vec<[Rgb; 7]>,
+    /// The same points with every part of the direct light kept apart.
+    pub full: Vec<[DirectSample; 7]>,
+    pub refinement: Refinement,
+    pub rays: u64,
+    /// Sample points found under another surface facing the same way (overlapping coplanar
+    /// faces): given no light, so that it is counted once.
+    pub covered_points: u64,
+    /// Splits the contrast asked for but the sky estimate's noise explained.
+    pub noise_limited: usize,
+}
+
+/// Evaluate the direct light on `mesh` and split its elements where the per-vertex bake would
+/// show it wrongly, for at most `settings.passes` passes. `glazing_face` is per face (faces do
+/// not change with refinement, only their elements).
+pub fn refine(
+    mesh: &mut Mesh,
+    scene: &Scene,
+    visibility: &Visibility,
+    direct: &DirectLight,
+    glazing_face: &[bool],
+    settings: &RefineSettings,
+) -> Refined {
+    let mut cache: HashMap<(u32, [i64; 3]), DirectSample> = HashMap::new();
+    let mut refinement = Refinement::default();
+    let (mut rays, mut covered_points, mut noise_limited) = (0u64, 0u64, 0usize);
+    let mut floor = 0.0;
+    let mut pass = 0;
+    loop {
+        let full = evaluate_direct(
+            mesh,
+            visibility,
+            direct,
+            glazing_face,
+            &mut cache,
+            &mut rays,
+            &mut covered_points,
+        );
+        let samples: Vec<[Rgb; 7]> = full.iter().map(|s| s.map(|d| d.total())).collect();
+        if pass == 0 {
+            let area: f64 = mesh.total_area_m2();
+            let mean: f64 = samples
+                .iter()
+                .zip(&mesh.elements)
+                .map(|(s, e)| e.area_m2 * luminance(weighted(s)))
+                .sum::<f64>()
+                / area.max(f64::MIN_POSITIVE);
+            floor = settings.floor * mean;
+        }
+        if pass >= settings.passes {
+            refinement.stopped_because = format!("all {pass} refinement passes done");
+            return Refined {
+                samples,
+                full,
+                refinement,
+                rays,
+                covered_points,
+                noise_limited,
+            };
+        }
+        let verdicts = split_verdicts(mesh, &samples, &full, floor, settings);
+        noise_limited += verdicts.iter().filter(|v| v.0 && !v.1).count();
+        let split: Vec<u32> = (0..mesh.elements.len() as u32)
+            .filter(|&e| verdicts[e as usize].1)
+            .collect();
+        refinement.split_per_pass.push(split.len());
+        if split.is_empty() {
+            refinement.stopped_because = format!(
+                "pass {}: linear interpolation misses no element's direct light by more than {:.0}%",
+                pass + 1,
+                settings.contrast * 100.0
+            );
+            return Refined {
+                samples,
+                full,
+                refinement,
+                rays,
+                covered_points,
+                noise_limited,
+            };
+        }
+        mesh.refine(scene, &split);
+        pass += 1;
+    }
+}
+
+/// Per element: (does its light depart from linear interpolation by more than the contrast
+/// allows, and does it also by more than the sky estimate's noise explains).
+fn split_verdicts(
+    mesh: &Mesh,
+    samples: &[[Rgb; 7]],
+    full: &[[DirectSample; 7]],
+    floor: f64,
+    settings: &RefineSettings,
+) -> Vec<(bool, bool)> {
+    (0..mesh.elements.len() as u32)
+        .into_par_iter()
+        .map(|e| {
+            let el = &mesh.elements[e as usize];
+            if el.area_m2 / 4.0 < settings.min_area_m2 || mesh.depth(e) >= settings.max_depth {
+                return (false, false);
+            }
+            let y: [f64; 7] = samples[e as usize].map(luminance);
+            let mean = luminance(weighted(&samples[e as usize]));
+            let error = interpolation_error(&y);
+            if error <= settings.contrast * mean.max(floor) {
+                return (false, false);
+            }
+            // A midpoint test combines three samples (sd x sqrt(1.5)); a gap within 3 sd of
+            // that is Monte Carlo noise, not an edge.
+            let variance = full[e as usize].iter().map(|s| s.sky_variance).sum::<f64>() / 7.0;
+            (true, error > 3.0 * (1.5 * variance).sqrt())
+        })
+        .collect()
+}
+
+/// How far the light inside an element departs from the linear interpolation of its corners,
+/// which is what the per-vertex bake shows: the largest gap at the edge midpoints and the
+/// centroid. Smooth gradients cost nothing; shadow edges and the falloff near sources split.
+fn interpolation_error(y: &[f64; 7]) -> f64 {
+    let mid = |a: usize, b: usize, m: usize| (y[m] - 0.5 * (y[a] + y[b])).abs();
+    mid(0, 1, 3)
+        .max(mid(1, 2, 4))
+        .max(mid(2, 0, 5))
+        .max((y[6] - (y[0] + y[1] + y[2]) / 3.0).abs())
+}
+
+/// Element-average direct illuminance, lux per channel: the closed-form unshadowed average
+/// times the shadowed share the 7 samples see.
+pub fn direct_averages(
+    mesh: &Mesh,
+    direct: &DirectLight,
+    full_samples: &[[DirectSample; 7]],
+    glazing_face: &[bool],
+) -> Vec<Rgb> {
+    (0..mesh.elements.len())
+        .into_par_iter()
+        .map(|i| {
+            let e = &mesh.elements[i];
+            let occluded = weighted(&full_samples[i].map(|s| s.occluded));
+            let unoccluded = luminance(weighted(&full_samples[i].map(|s| s.unoccluded)));
+            // The sky has no closed form through openings: its 7-point average stands.
+            let sky = weighted(&full_samples[i].map(|s| s.sky));
+            // Panes keep only the light of inside sources (see `evaluate_direct`): their
+            // 7-point average, without the closed form, which would count the sun again.
+            if unoccluded <= 0.0 || glazing_face[e.face as usize] {
+                return occluded + sky;
+            }
+            direct.unoccluded_average(&e.corners, e.normal) * (luminance(occluded) / unoccluded)
+                + sky
+        })
+        .collect()
+}
+
+/// Light from outside (sky, ground, sun) on each element, lux per channel, from the same
+/// samples as the elements' averages: the scene's intake of it is what the energy balance
+/// counts as emitted.
+pub fn external_light(full_samples: &[[DirectSample; 7]]) -> Vec<Rgb> {
+    full_samples
+        .iter()
+        .map(|s| weighted(&s.map(|d| d.sky + d.beam)))
+        .collect()
+}
+
+/// Element-average cosine-weighted share of the hemisphere that sees the sky.
+pub fn sky_view(full_samples: &[[DirectSample; 7]]) -> Vec<f32> {
+    full_samples
+        .iter()
+        .map(|s| {
+            s.iter()
+                .zip(SEVEN_POINT_WEIGHTS)
+                .map(|(d, w)| d.sky_view * w)
+                .sum::<f64>() as f32
+        })
+        .collect()
+}
+
+/// 7-point average of an element's samples.
+fn weighted(samples: &[Rgb; 7]) -> Rgb {
+    samples
+        .iter()
+        .zip(SEVEN_POINT_WEIGHTS)
+        .map(|(s, w)| *s * w)
+        .sum()
+}
+
+/// Direct illuminance at the 7 points of every element, reusing points already evaluated
+/// (shared corners, and the points refinement keeps).
+fn evaluate_direct(
+    mesh: &Mesh,
+    vis: &Visibility,
+    direct: &DirectLight,
+    glazing_face: &[bool],
+    cache: &mut HashMap<(u32, [i64; 3]), DirectSample>,
+    rays: &mut u64,
+    covered_points: &mut u64,
+) -> Vec<[DirectSample; 7]> {
+    let points: Vec<[DVec3; 7]> = (0..mesh.elements.len() as u32)
+        .map(|e| mesh.seven_points(e))
+        .collect();
+    let mut missing: Vec<(u32, [i64; 3], DVec3)> = Vec::new();
+    let mut queued: HashSet<(u32, [i64; 3])> = HashSet::new();
+    for (e, pts) in points.iter().enumerate() {
+        let face = mesh.elements[e].face;
+        for &p in pts {
+            let key = (face, mesh.weld_key(p));
+            if !cache.contains_key(&key) && queued.insert(key) {
+                missing.push((face, key.1, p));
+            }
+        }
+    }
+    let values: Vec<(DirectSample, u64, bool)> = missing
+        .par_iter()
+        .map(|&(face, key, p)| sample_point(mesh, vis, direct, glazing_face, face, key, p))
+        .collect();
+    for ((face, key, _), (value, r, covered)) in missing.into_iter().zip(values) {
+        cache.insert((face, key), value);
+        *rays += r;
+        if covered {
+            *covered_points += 1;
+        }
+    }
+    points
+        .iter()
+        .enumerate()
+        .map(|(e, pts)| {
+            let face = mesh.elements[e].face;
+            pts.map(|p| cache[&(face, mesh.weld_key(p))])
+        })
+        .collect()
+}
+
+/// The direct light at one sample point `p` of `face` (welded key `key`): the sample, its rays,
+/// and whether another surface covers the point.
+fn sample_point(
+    mesh: &Mesh,
+    vis: &Visibility,
+    direct: &DirectLight,
+    glazing_face: &[bool],
+    face: u32,
+    key: [i64; 3],
+    p: DVec3,
+) -> (DirectSample, u64, bool) {
+    // Sample a hair inside the face: on an edge shared with an emitter the point form factor
+    // jumps (0 on the edge, its limit just inside), and the limit is what the surface receives.
+    let f = &mesh.faces[face as usize];
+    let centre = (f.corners[0] + f.corners[1] + f.corners[2]) / 3.0;
+    let p = p + (centre - p) * 1e-6;
+    let hash = ((face as u64) << 32)
+        ^ (key[0] as u64).wrapping_mul(31)
+        ^ (key[1] as u64).wrapping_mul(1_000_003)
+        ^ (key[2] as u64).wrapping_mul(998_244_353);
+    let n = f.normal;
+    // Overlapping coplanar faces: if another surface facing the same way lies on this point (a
+    // ray dropped onto it meets the other first), light that lands here lands on that one;
+    // counting it on both would create energy.
+    let inside = p + (centre - p) * 1e-4;
+    let drop_from = vis.offset(inside, n);
+    if let Some(hit) = vis.intersect(drop_from, -n) {
+        let other = hit.triangle != f.triangle;
+        if other && hit.distance < 3.0 * vis.epsilon_at(inside) {
+            let front = &mesh.faces[mesh.face_of_triangle[hit.triangle as usize][0] as usize];
+            if mesh.face_hit(hit.triangle, (-n).dot(front.normal)) != NONE {
+                return (DirectSample::default(), 1, true);
+            }
+        }
+    }
+    let (mut sample, r) = direct.sample(vis, p, n, hash);
+    if glazing_face[face as usize] {
+        // Outside light at a pane is what the pane passes (counted where it lands inside) or
+        // sends back outside: none of it stays in the scene here.
+        sample.occluded -= sample.beam;
+        sample.unoccluded = sample.occluded;
+        sample.beam = Rgb::ZERO;
+        sample.sky = Rgb::ZERO;
+        sample.sky_view = 0.0;
+        sample.sky_variance = 0.0;
+    }
+    (sample, r + 1, false)
+}

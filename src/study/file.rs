@@ -1,0 +1,472 @@
+//! The study file as written (JSON; `//` and `/* */` comments allowed), and what the command
+//! line changes in it. `docs/study.md` documents the format; unknown fields are refused by name.
+
+use super::annual::AnnualSpec;
+use crate::daylight::sky::Radiometry;
+use crate::error::{Error, Result};
+use crate::pipeline::Quality;
+use serde::Deserialize;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+/// The study file, as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudyFile {
+    /// The glTF scene, relative to the study file (required unless given on the command line).
+    #[serde(default)]
+    pub scene: Option<String>,
+    #[serde(default = "default_quality")]
+    pub quality: Quality,
+    pub site: Option<SiteSpec>,
+    /// Where true north points: degrees from model -Z toward +X.
+    #[serde(default)]
+    pub north_deg: f64,
+    #[serde(default = "default_ground")]
+    pub ground_reflectance: f64,
+    /// Materials to treat as glazing, with their normal transmittance: for models whose glass
+    /// came without `KHR_materials_transmission`, or to use a datasheet value.
+    #[serde(default)]
+    pub glazing: Vec<GlazingSpec>,
+    #[serde(default = "one")]
+    pub emissive_scale: f64,
+    #[serde(default)]
+    pub two_sided: bool,
+    #[serde(default)]
+    pub cases: Vec<CaseSpec>,
+    /// A year of a weather file at the grids and points (climate-based metrics).
+    pub annual: Option<AnnualSpec>,
+    #[serde(default)]
+    pub grids: Vec<GridSpec>,
+    #[serde(default)]
+    pub points: Vec<PointsSpec>,
+    #[serde(default)]
+    pub metrics: MetricsSpec,
+    #[serde(default)]
+    pub outputs: OutputsSpec,
+}
+
+fn default_quality() -> Quality {
+    Quality::Medium
+}
+fn default_ground() -> f64 {
+    0.2
+}
+fn one() -> f64 {
+    1.0
+}
+pub(super) fn default_height() -> f64 {
+    0.8
+}
+pub(super) fn default_border() -> f64 {
+    0.5
+}
+fn default_horizontal() -> f64 {
+    10_000.0
+}
+pub(super) fn default_true() -> bool {
+    true
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GlazingSpec {
+    /// Material name.
+    pub material: String,
+    /// Normal transmittance in (0, 1); default: clear glass, the Fresnel pane (0.92 at ior 1.5).
+    pub normal_transmittance: Option<f64>,
+    /// Refractive index (default 1.5).
+    pub ior: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SiteSpec {
+    pub latitude: f64,
+    pub longitude: f64,
+    /// Hours ahead of UTC of the clock times given.
+    pub time_zone: f64,
+}
+
+/// One lighting condition.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseSpec {
+    pub name: String,
+    pub sky: SkySpec,
+    /// Local clock time `YYYY-MM-DDTHH:MM` at the site: places the sun.
+    pub time: Option<String>,
+    /// Include the model's own lamps and emissive surfaces (default: only when there is no
+    /// sky).
+    pub electric_light: Option<bool>,
+}
+
+#[derive(Debug, Clone, Deserialize, serde::Serialize)]
+#[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum SkySpec {
+    /// No daylight: the model's own light only.
+    None,
+    /// The same luminance everywhere.
+    Uniform {
+        #[serde(default = "default_horizontal")]
+        horizontal_illuminance: f64,
+    },
+    /// The traditional CIE overcast sky: the daylight factor sky.
+    CieOvercast {
+        #[serde(default = "default_horizontal")]
+        horizontal_illuminance: f64,
+    },
+    /// A CIE standard general sky, with the sun's beam if `direct_normal_illuminance` > 0.
+    CieGeneral {
+        #[serde(rename = "type")]
+        sky_type: u8,
+        diffuse_horizontal_illuminance: f64,
+        #[serde(default)]
+        direct_normal_illuminance: f64,
+        /// Sun position when the case has no time: altitude and true azimuth, degrees.
+        sun_altitude: Option<f64>,
+        sun_azimuth: Option<f64>,
+    },
+    /// The Perez all-weather sky and the sun, from weather data.
+    Perez {
+        direct_normal: f64,
+        diffuse_horizontal: f64,
+        unit: Radiometry,
+        #[serde(default = "default_dew_point")]
+        dew_point_c: f64,
+    },
+}
+
+fn default_dew_point() -> f64 {
+    // Radiance gendaylit's default, giving 2 cm of precipitable water.
+    10.97
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum GridSpec {
+    /// A work plane: over the floor called `surface`, or over `region`.
+    Horizontal {
+        name: String,
+        surface: Option<String>,
+        region: Option<RegionSpec>,
+        #[serde(default = "default_height")]
+        height: f64,
+        #[serde(default = "default_border")]
+        border: f64,
+        spacing: Option<f64>,
+    },
+    /// A vertical grid on the wall called `surface`, over the art zone.
+    Wall {
+        name: String,
+        surface: String,
+        zone: Option<[f64; 2]>,
+        floor: Option<f64>,
+        #[serde(default)]
+        offset: f64,
+        facing: Option<[f64; 3]>,
+        spacing: Option<f64>,
+    },
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegionSpec {
+    /// Corners in model x and z, metres.
+    pub min: [f64; 2],
+    pub max: [f64; 2],
+    /// Floor level, metres (default: the bottom of the model).
+    pub floor: Option<f64>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointsSpec {
+    pub name: String,
+    /// Points file (`x y z dx dy dz` a line), relative to the study file.
+    pub file: String,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetricsSpec {
+    #[serde(default = "default_df_thresholds")]
+    pub daylight_factor_thresholds_percent: Vec<f64>,
+    #[serde(default = "default_lux_thresholds")]
+    pub illuminance_thresholds_lux: Vec<f64>,
+    pub museum: Option<MuseumSpec>,
+}
+
+impl Default for MetricsSpec {
+    fn default() -> MetricsSpec {
+        MetricsSpec {
+            daylight_factor_thresholds_percent: default_df_thresholds(),
+            illuminance_thresholds_lux: default_lux_thresholds(),
+            museum: None,
+        }
+    }
+}
+
+fn default_df_thresholds() -> Vec<f64> {
+    vec![1.0, 2.0, 5.0]
+}
+fn default_lux_thresholds() -> Vec<f64> {
+    vec![100.0, 300.0, 500.0]
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MuseumSpec {
+    /// Where art hangs, metres above the floor.
+    #[serde(default = "default_zone")]
+    pub wall_zone: [f64; 2],
+    pub limits: Vec<LimitSpec>,
+}
+
+pub(super) fn default_zone() -> [f64; 2] {
+    [0.9, 2.4]
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitSpec {
+    pub category: String,
+    pub max_lux: f64,
+    /// Annual exposure limit, lux hours per year (checked by the `annual` run).
+    pub max_lux_hours_per_year: Option<f64>,
+    /// Grids the limit applies to (default: every wall grid).
+    pub grids: Option<Vec<String>>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputsSpec {
+    /// Directory for the results, relative to the study file (default `<study>_results`).
+    pub directory: Option<String>,
+    #[serde(default = "default_true")]
+    pub baked_gltf: bool,
+    #[serde(default = "default_true")]
+    pub csv: bool,
+    #[serde(default = "default_true")]
+    pub pictures: bool,
+    /// False-colour scale of the pictures, `MIN:MAX[:log]`, for daylight factors (%) and for
+    /// illuminance (lux); default from 0 to a round number above the largest value.
+    pub daylight_factor_scale: Option<String>,
+    pub illuminance_scale: Option<String>,
+}
+
+impl Default for OutputsSpec {
+    fn default() -> OutputsSpec {
+        OutputsSpec {
+            directory: None,
+            baked_gltf: true,
+            csv: true,
+            pictures: true,
+            daylight_factor_scale: None,
+            illuminance_scale: None,
+        }
+    }
+}
+
+/// Remove `//` and `/* */` comments outside strings, keeping line breaks (so that parse
+/// errors point at the right line).
+pub fn strip_comments(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut chars = text.chars().peekable();
+    let (mut in_string, mut escaped) = (false, false);
+    while let Some(c) = chars.next() {
+        if in_string {
+            out.push(c);
+            if escaped {
+                escaped = false;
+            } else if c == '\\' {
+                escaped = true;
+            } else if c == '"' {
+                in_string = false;
+            }
+            continue;
+        }
+        match (c, chars.peek()) {
+            ('"', _) => {
+                in_string = true;
+                out.push(c);
+            }
+            ('/', Some('/')) => {
+                for d in chars.by_ref() {
+                    if d == '\n' {
+                        out.push('\n');
+                        break;
+                    }
+                }
+            }
+            ('/', Some('*')) => {
+                chars.next();
+                let mut last = ' ';
+                for d in chars.by_ref() {
+                    if d == '\n' {
+                        out.push('\n');
+                    }
+                    if last == '*' && d == '/' {
+                        break;
+                    }
+                    last = d;
+                }
+            }
+            _ => out.push(c),
+        }
+    }
+    out
+}
+
+/// Read a study file.
+///
+/// # Errors
+/// Unreadable file, malformed JSON with its line and column, or a missing, unknown or
+/// mistyped field.
+pub fn read(path: &Path) -> Result<StudyFile> {
+    parse(read_json(path)?, path)
+}
+
+/// Read a study file as JSON (comments stripped), without interpreting it.
+///
+/// # Errors
+/// Unreadable file, or malformed JSON with its line and column.
+pub fn read_json(path: &Path) -> Result<Value> {
+    let text = crate::io::read_text(path)?;
+    serde_json::from_str(&strip_comments(&text)).map_err(|e| Error::Invalid {
+        path: path.to_path_buf(),
+        place: format!("line {} column {}", e.line(), e.column()),
+        message: e.to_string(),
+    })
+}
+
+/// Interpret a study's JSON.
+///
+/// # Errors
+/// A missing field, an unknown one, or a wrong type, with where.
+pub fn parse(value: Value, path: &Path) -> Result<StudyFile> {
+    serde_json::from_value(value).map_err(|e| Error::Invalid {
+        path: path.to_path_buf(),
+        place: "study".into(),
+        message: e.to_string(),
+    })
+}
+
+/// What the command line changes in a study file. Paths are as the user gave them (relative
+/// to the current directory); `apply` makes them absolute.
+#[derive(Debug, Clone, Default)]
+pub struct Overrides {
+    /// The scene, instead of the file's.
+    pub scene: Option<PathBuf>,
+    /// One daylight-factor case under this sky instead of the file's cases.
+    pub sky: Option<SkySpec>,
+    /// An annual run over this weather file (or the file's `annual` re-pointed to it).
+    pub weather: Option<PathBuf>,
+    /// Local clock time `YYYY-MM-DDTHH:MM` for every case.
+    pub time: Option<String>,
+    pub latitude: Option<f64>,
+    pub longitude: Option<f64>,
+    pub time_zone: Option<f64>,
+    pub north_deg: Option<f64>,
+    pub ground_reflectance: Option<f64>,
+    pub quality: Option<Quality>,
+    /// Points files to add, each named after its file's stem.
+    pub points: Vec<PathBuf>,
+}
+
+impl StudyFile {
+    /// A study with nothing in it but the defaults (for a study from the command line alone).
+    pub fn empty() -> StudyFile {
+        StudyFile {
+            scene: None,
+            quality: default_quality(),
+            site: None,
+            north_deg: 0.0,
+            ground_reflectance: default_ground(),
+            glazing: Vec::new(),
+            emissive_scale: one(),
+            two_sided: false,
+            cases: Vec::new(),
+            annual: None,
+            grids: Vec::new(),
+            points: Vec::new(),
+            metrics: MetricsSpec::default(),
+            outputs: OutputsSpec::default(),
+        }
+    }
+
+    /// The study with the command line's changes; relative paths in `overrides` are taken
+    /// from `cwd`. A site that the file lacks starts at latitude, longitude and time zone 0.
+    pub fn apply(mut self, overrides: &Overrides, cwd: &Path) -> StudyFile {
+        let absolute = |p: &Path| cwd.join(p).display().to_string();
+        if let Some(scene) = &overrides.scene {
+            self.scene = Some(absolute(scene));
+        }
+        if let Some(sky) = &overrides.sky {
+            self.cases = vec![CaseSpec {
+                name: "daylight factor".into(),
+                sky: sky.clone(),
+                time: None,
+                electric_light: None,
+            }];
+        }
+        if let Some(w) = &overrides.weather {
+            match &mut self.annual {
+                Some(annual) => annual.weather = absolute(w),
+                None => self.annual = Some(AnnualSpec::new(absolute(w))),
+            }
+        }
+        if let Some(t) = &overrides.time {
+            for case in &mut self.cases {
+                case.time = Some(t.clone());
+            }
+        }
+        for (field, value) in [
+            (0, overrides.latitude),
+            (1, overrides.longitude),
+            (2, overrides.time_zone),
+        ] {
+            let Some(v) = value else { continue };
+            let site = self.site.get_or_insert(SiteSpec {
+                latitude: 0.0,
+                longitude: 0.0,
+                time_zone: 0.0,
+            });
+            match field {
+                0 => site.latitude = v,
+                1 => site.longitude = v,
+                _ => site.time_zone = v,
+            }
+        }
+        if let Some(n) = overrides.north_deg {
+            self.north_deg = n;
+        }
+        if let Some(r) = overrides.ground_reflectance {
+            self.ground_reflectance = r;
+        }
+        if let Some(q) = overrides.quality {
+            self.quality = q;
+        }
+        for p in &overrides.points {
+            let name = p
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            self.points.push(PointsSpec {
+                name,
+                file: absolute(p),
+            });
+        }
+        self
+    }
+}
+
+/// Resolve a path written in the study file against the file's directory.
+pub(super) fn beside(study: &Path, relative: &str) -> PathBuf {
+    let p = Path::new(relative);
+    if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        study.parent().unwrap_or(Path::new("")).join(p)
+    }
+}
