@@ -25,62 +25,24 @@ pub fn read(path: &Path) -> Result<Weather> {
 /// # Errors
 /// See `read`.
 pub fn parse_epw(text: &str, path: &Path) -> Result<Weather> {
-    let invalid = |line: usize, message: String| Error::Invalid {
-        path: path.to_path_buf(),
-        place: format!("line {line}"),
-        message,
-    };
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l));
     let (n, location) = lines.next().ok_or_else(|| {
         invalid(
+            path,
             1,
             "empty file: an EPW file starts with a LOCATION line".into(),
         )
     })?;
-    let loc: Vec<&str> = location.split(',').map(str::trim).collect();
-    if !loc[0].eq_ignore_ascii_case("LOCATION") || loc.len() < 10 {
-        return Err(invalid(
-            n,
-            "not an EPW file: the first line must be LOCATION,city,state,country,source,WMO,latitude,longitude,time zone,elevation".into(),
-        ));
-    }
-    let number = |line: usize, fields: &[&str], k: usize, what: &str| -> Result<f64> {
-        fields
-            .get(k)
-            .and_then(|s| s.parse::<f64>().ok())
-            .filter(|v| v.is_finite())
-            .ok_or_else(|| {
-                invalid(
-                    line,
-                    format!(
-                        "field {} ({what}) is {:?}, not a number",
-                        k + 1,
-                        fields.get(k).copied().unwrap_or("")
-                    ),
-                )
-            })
-    };
-    let latitude_deg = number(n, &loc, 6, "latitude")?;
-    let longitude_deg = number(n, &loc, 7, "longitude")?;
-    let time_zone_hours = number(n, &loc, 8, "time zone")?;
-    if !(-90.0..=90.0).contains(&latitude_deg)
-        || !(-180.0..=180.0).contains(&longitude_deg)
-        || !(-12.0..=14.0).contains(&time_zone_hours)
-    {
-        return Err(invalid(
-            n,
-            format!("latitude {latitude_deg}, longitude {longitude_deg} or time zone {time_zone_hours} out of range"),
-        ));
-    }
-    let mut hours = Vec::with_capacity(8784);
+    let mut weather = parse_location(path, n, location)?;
     for (n, line) in lines {
         let fields: Vec<&str> = line.split(',').map(str::trim).collect();
         if n <= 8 {
             // DATA PERIODS,count,records per hour,...: only hourly files are read.
             if fields[0].eq_ignore_ascii_case("DATA PERIODS") {
-                let per_hour = number(n, &fields, 2, "records per hour")?;
+                let per_hour = number(path, n, &fields, 2, "records per hour")?;
                 if per_hour != 1.0 {
                     return Err(invalid(
+                        path,
                         n,
                         format!("{per_hour} records per hour: only hourly weather files are read"),
                     ));
@@ -91,72 +53,66 @@ pub fn parse_epw(text: &str, path: &Path) -> Result<Weather> {
         if line.trim().is_empty() {
             continue;
         }
-        if fields.len() < 16 {
-            return Err(invalid(
-                n,
-                format!(
-                    "{} fields; an EPW record has 35 (diffuse horizontal irradiance is field 16)",
-                    fields.len()
-                ),
-            ));
-        }
-        let year = number(n, &fields, 0, "year")? as i32;
-        let month = number(n, &fields, 1, "month")?;
-        let day = number(n, &fields, 2, "day")?;
-        let hour = number(n, &fields, 3, "hour")?;
-        if !(1.0..=12.0).contains(&month)
-            || !(1.0..=31.0).contains(&day)
-            || !(1.0..=24.0).contains(&hour)
-        {
-            return Err(invalid(
-                n,
-                format!("month {month}, day {day}, hour {hour}: month 1-12, day 1-31, hour 1-24"),
-            ));
-        }
-        let mut dew_point_c = number(n, &fields, 7, "dew point")?;
-        if dew_point_c >= 99.9 {
-            // Missing: Radiance gendaylit's default (2 cm of precipitable water).
-            dew_point_c = 10.97;
-        }
-        let mut radiation = [0.0; 3];
-        for (k, what) in [
-            (13, "global horizontal irradiance"),
-            (14, "direct normal irradiance"),
-            (15, "diffuse horizontal irradiance"),
-        ] {
-            let v = number(n, &fields, k, what)?;
-            if v >= 9999.0 {
-                return Err(invalid(
-                    n,
-                    format!(
-                        "field {} ({what}) is missing (9999): fill the gap before an annual study",
-                        k + 1
-                    ),
-                ));
-            }
-            if !(0.0..2000.0).contains(&v) {
-                return Err(invalid(
-                    n,
-                    format!("field {} ({what}) is {v} W/m2: expected 0 to 2000", k + 1),
-                ));
-            }
-            radiation[k - 13] = v;
-        }
-        hours.push(Hour {
-            year,
-            month: month as u32,
-            day: day as u32,
-            hour: hour as u32,
-            dew_point_c,
-            global_horizontal: radiation[0],
-            direct_normal: radiation[1],
-            diffuse_horizontal: radiation[2],
-        });
+        weather.hours.push(parse_record(path, n, &fields)?);
     }
-    if hours.is_empty() {
+    if weather.hours.is_empty() {
         return Err(invalid(
+            path,
             9,
             "no hourly records after the eight header lines".into(),
+        ));
+    }
+    Ok(weather)
+}
+
+fn invalid(path: &Path, line: usize, message: String) -> Error {
+    Error::Invalid {
+        path: path.to_path_buf(),
+        place: format!("line {line}"),
+        message,
+    }
+}
+
+/// Field `k` (0-based) of line `line` as a finite number.
+fn number(path: &Path, line: usize, fields: &[&str], k: usize, what: &str) -> Result<f64> {
+    fields
+        .get(k)
+        .and_then(|s| s.parse::<f64>().ok())
+        .filter(|v| v.is_finite())
+        .ok_or_else(|| {
+            invalid(
+                path,
+                line,
+                format!(
+                    "field {} ({what}) is {:?}, not a number",
+                    k + 1,
+                    fields.get(k).copied().unwrap_or("")
+                ),
+            )
+        })
+}
+
+/// The site from the `LOCATION` line (`n`), with no hours yet.
+fn parse_location(path: &Path, n: usize, location: &str) -> Result<Weather> {
+    let loc: Vec<&str> = location.split(',').map(str::trim).collect();
+    if !loc[0].eq_ignore_ascii_case("LOCATION") || loc.len() < 10 {
+        return Err(invalid(
+            path,
+            n,
+            "not an EPW file: the first line must be LOCATION,city,state,country,source,WMO,latitude,longitude,time zone,elevation".into(),
+        ));
+    }
+    let latitude_deg = number(path, n, &loc, 6, "latitude")?;
+    let longitude_deg = number(path, n, &loc, 7, "longitude")?;
+    let time_zone_hours = number(path, n, &loc, 8, "time zone")?;
+    if !(-90.0..=90.0).contains(&latitude_deg)
+        || !(-180.0..=180.0).contains(&longitude_deg)
+        || !(-12.0..=14.0).contains(&time_zone_hours)
+    {
+        return Err(invalid(
+            path,
+            n,
+            format!("latitude {latitude_deg}, longitude {longitude_deg} or time zone {time_zone_hours} out of range"),
         ));
     }
     Ok(Weather {
@@ -169,7 +125,76 @@ pub fn parse_epw(text: &str, path: &Path) -> Result<Weather> {
         latitude_deg,
         longitude_deg,
         time_zone_hours,
-        hours,
+        hours: Vec::with_capacity(8784),
+    })
+}
+
+/// One hourly record (line `n`): its date and hour, dew point and irradiance.
+fn parse_record(path: &Path, n: usize, fields: &[&str]) -> Result<Hour> {
+    if fields.len() < 16 {
+        return Err(invalid(
+            path,
+            n,
+            format!(
+                "{} fields; an EPW record has 35 (diffuse horizontal irradiance is field 16)",
+                fields.len()
+            ),
+        ));
+    }
+    let year = number(path, n, fields, 0, "year")? as i32;
+    let month = number(path, n, fields, 1, "month")?;
+    let day = number(path, n, fields, 2, "day")?;
+    let hour = number(path, n, fields, 3, "hour")?;
+    if !(1.0..=12.0).contains(&month)
+        || !(1.0..=31.0).contains(&day)
+        || !(1.0..=24.0).contains(&hour)
+    {
+        return Err(invalid(
+            path,
+            n,
+            format!("month {month}, day {day}, hour {hour}: month 1-12, day 1-31, hour 1-24"),
+        ));
+    }
+    let mut dew_point_c = number(path, n, fields, 7, "dew point")?;
+    if dew_point_c >= 99.9 {
+        // Missing: Radiance gendaylit's default (2 cm of precipitable water).
+        dew_point_c = 10.97;
+    }
+    let mut radiation = [0.0; 3];
+    for (k, what) in [
+        (13, "global horizontal irradiance"),
+        (14, "direct normal irradiance"),
+        (15, "diffuse horizontal irradiance"),
+    ] {
+        let v = number(path, n, fields, k, what)?;
+        if v >= 9999.0 {
+            return Err(invalid(
+                path,
+                n,
+                format!(
+                    "field {} ({what}) is missing (9999): fill the gap before an annual study",
+                    k + 1
+                ),
+            ));
+        }
+        if !(0.0..2000.0).contains(&v) {
+            return Err(invalid(
+                path,
+                n,
+                format!("field {} ({what}) is {v} W/m2: expected 0 to 2000", k + 1),
+            ));
+        }
+        radiation[k - 13] = v;
+    }
+    Ok(Hour {
+        year,
+        month: month as u32,
+        day: day as u32,
+        hour: hour as u32,
+        dew_point_c,
+        global_horizontal: radiation[0],
+        direct_normal: radiation[1],
+        diffuse_horizontal: radiation[2],
     })
 }
 

@@ -664,6 +664,8 @@ impl<'a> Importer<'a> {
         Ok(())
     }
 
+    /// One primitive's triangles into the scene, in world space (points and lines are skipped
+    /// with a warning, as are degenerate triangles).
     fn primitive(
         &mut self,
         node_index: usize,
@@ -702,12 +704,40 @@ impl<'a> Importer<'a> {
                 id
             }
         };
+        let (positions, indices) = self.vertices(primitive, &position_accessor, &place)?;
+        let uv_sets = self.uv_sets(primitive, material, positions.len(), &place)?;
+        let world: Vec<DVec3> = positions
+            .iter()
+            .map(|p| {
+                world_from_node.transform_point3(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
+            })
+            .collect();
+        let source = Source {
+            node: node_index as u32,
+            mesh: mesh.index() as u32,
+            primitive: primitive.index() as u32,
+        };
+        // A mirroring transform reverses the winding (glTF 2.0, 3.7.4).
+        let flip = world_from_node.determinant() < 0.0;
+        let corners = triangle_corners(mode, &indices);
+        self.push_triangles(corners, flip, &world, &uv_sets, material, source, &place);
+        Ok(())
+    }
+
+    /// The positions (all finite, as many as declared) and the indices (all in range; the
+    /// vertices in order when the primitive has none).
+    fn vertices(
+        &self,
+        primitive: &gltf::Primitive,
+        position_accessor: &gltf::Accessor,
+        place: &str,
+    ) -> Result<(Vec<[f32; 3]>, Vec<u32>)> {
         let buffers = self.buffers;
         let reader = primitive.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
         let positions: Vec<[f32; 3]> = reader
             .read_positions()
             .map(|it| it.collect())
-            .ok_or_else(|| self.invalid(&place, "POSITION cannot be read"))?;
+            .ok_or_else(|| self.invalid(place, "POSITION cannot be read"))?;
         if positions.len() != position_accessor.count() {
             return Err(self.invalid(
                 format!("{place}.attributes.POSITION"),
@@ -744,58 +774,69 @@ impl<'a> Importer<'a> {
                 ),
             ));
         }
-        // Texture coordinate sets the material needs.
+        Ok((positions, indices))
+    }
+
+    /// The texture coordinate sets the material's textures need, `TEXCOORD_0` up to the highest
+    /// used; a missing or short set reads (0, 0) everywhere, with a warning if a texture uses it.
+    fn uv_sets(
+        &mut self,
+        primitive: &gltf::Primitive,
+        material: MaterialId,
+        vertex_count: usize,
+        place: &str,
+    ) -> Result<Vec<Vec<[f32; 2]>>> {
         let mat = &self.scene.materials[material.0 as usize];
         let needed_sets: Vec<u32> = [mat.reflectance_texture, mat.emission_texture]
             .iter()
             .flatten()
             .map(|t| t.tex_coord)
             .collect();
-        let max_set = needed_sets.iter().copied().max();
+        let Some(max_set) = needed_sets.iter().copied().max() else {
+            return Ok(Vec::new());
+        };
+        let buffers = self.buffers;
+        let reader = primitive.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
         let mut uv_sets: Vec<Vec<[f32; 2]>> = Vec::new();
-        if let Some(max_set) = max_set {
-            for set in 0..=max_set {
-                let uvs: Option<Vec<[f32; 2]>> = match primitive
-                    .get(&gltf::Semantic::TexCoords(set))
-                {
-                    Some(acc) => {
-                        self.check_accessor(&acc, &format!("{place}.attributes.TEXCOORD_{set}"))?;
-                        reader.read_tex_coords(set).map(|t| t.into_f32().collect())
+        for set in 0..=max_set {
+            let uvs: Option<Vec<[f32; 2]>> = match primitive.get(&gltf::Semantic::TexCoords(set)) {
+                Some(acc) => {
+                    self.check_accessor(&acc, &format!("{place}.attributes.TEXCOORD_{set}"))?;
+                    reader.read_tex_coords(set).map(|t| t.into_f32().collect())
+                }
+                None => None,
+            };
+            match uvs {
+                Some(uvs) if uvs.len() == vertex_count => uv_sets.push(uvs),
+                _ => {
+                    if needed_sets.contains(&set) {
+                        self.warn(
+                            place,
+                            format!("TEXCOORD_{set} is missing; its texture reads its first texel"),
+                        );
                     }
-                    None => None,
-                };
-                match uvs {
-                    Some(uvs) if uvs.len() == vertex_count => uv_sets.push(uvs),
-                    _ => {
-                        if needed_sets.contains(&set) {
-                            self.warn(
-                                &place,
-                                format!(
-                                    "TEXCOORD_{set} is missing; its texture reads its first texel"
-                                ),
-                            );
-                        }
-                        uv_sets.push(vec![[0.0, 0.0]; vertex_count]);
-                    }
+                    uv_sets.push(vec![[0.0, 0.0]; vertex_count]);
                 }
             }
         }
-        let corners = triangle_corners(mode, &indices);
-        let flip = world_from_node.determinant() < 0.0;
-        let world: Vec<DVec3> = positions
-            .iter()
-            .map(|p| {
-                world_from_node.transform_point3(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
-            })
-            .collect();
-        let source = Source {
-            node: node_index as u32,
-            mesh: mesh.index() as u32,
-            primitive: primitive.index() as u32,
-        };
+        Ok(uv_sets)
+    }
+
+    /// The triangles of `corners` (indices into `world`), wound the other way with `flip`;
+    /// degenerate ones are counted and skipped.
+    #[allow(clippy::too_many_arguments)]
+    fn push_triangles(
+        &mut self,
+        corners: Vec<[u32; 3]>,
+        flip: bool,
+        world: &[DVec3],
+        uv_sets: &[Vec<[f32; 2]>],
+        material: MaterialId,
+        source: Source,
+        place: &str,
+    ) {
         let mut degenerate = 0usize;
         for mut c in corners {
-            // A mirroring transform reverses the winding (glTF 2.0, 3.7.4).
             if flip {
                 c.swap(1, 2);
             }
@@ -829,11 +870,10 @@ impl<'a> Importer<'a> {
         }
         if degenerate > 0 {
             self.warn(
-                &place,
+                place,
                 format!("{degenerate} degenerate (zero-area) triangles skipped"),
             );
         }
-        Ok(())
     }
 }
 

@@ -28,7 +28,7 @@ fn invalid_grid<'a>(file: &'a Path, name: &'a str) -> impl Fn(String) -> Error +
 fn named_triangles(
     scene: &Scene,
     surface: &str,
-    invalid: &impl Fn(String) -> Error,
+    invalid: &dyn Fn(String) -> Error,
 ) -> Result<Vec<usize>> {
     let named = scene.triangles_named(surface);
     if !named.is_empty() {
@@ -116,37 +116,7 @@ pub fn horizontal(
         )));
     }
     // The floor as triangles projected on x-z, each with its plane for the floor height.
-    let floor: Vec<[DVec3; 3]> = match area {
-        Area::Surface(surface) => {
-            let named = named_triangles(scene, surface, &invalid)?;
-            let up: Vec<[DVec3; 3]> = named
-                .iter()
-                .map(|&i| scene.triangles[i].positions)
-                .filter(|[a, b, c]| {
-                    let n = (*b - *a).cross(*c - *a).normalize_or_zero();
-                    n.y.abs() > 0.9
-                })
-                .collect();
-            if up.is_empty() {
-                return Err(invalid(format!(
-                    "'{surface}' has no horizontal triangles to lay a work plane over"
-                )));
-            }
-            up
-        }
-        Area::Region { min, max, floor } => {
-            if !(min[0] < max[0] && min[1] < max[1] && floor.is_finite()) {
-                return Err(invalid(format!(
-                    "region min {min:?} must be below max {max:?} in x and z"
-                )));
-            }
-            let p = |x: f64, z: f64| DVec3::new(x, *floor, z);
-            vec![
-                [p(min[0], min[1]), p(max[0], min[1]), p(max[0], max[1])],
-                [p(min[0], min[1]), p(max[0], max[1]), p(min[0], max[1])],
-            ]
-        }
-    };
+    let floor = floor_triangles(scene, area, &invalid)?;
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     for t in &floor {
         for p in t {
@@ -216,6 +186,46 @@ pub fn horizontal(
     })
 }
 
+/// The triangles of a horizontal grid's floor: the up-facing ones of a named surface, or the
+/// two of a region's rectangle.
+fn floor_triangles(
+    scene: &Scene,
+    area: &Area,
+    invalid: &dyn Fn(String) -> Error,
+) -> Result<Vec<[DVec3; 3]>> {
+    Ok(match area {
+        Area::Surface(surface) => {
+            let named = named_triangles(scene, surface, invalid)?;
+            let up: Vec<[DVec3; 3]> = named
+                .iter()
+                .map(|&i| scene.triangles[i].positions)
+                .filter(|[a, b, c]| {
+                    let n = (*b - *a).cross(*c - *a).normalize_or_zero();
+                    n.y.abs() > 0.9
+                })
+                .collect();
+            if up.is_empty() {
+                return Err(invalid(format!(
+                    "'{surface}' has no horizontal triangles to lay a work plane over"
+                )));
+            }
+            up
+        }
+        Area::Region { min, max, floor } => {
+            if !(min[0] < max[0] && min[1] < max[1] && floor.is_finite()) {
+                return Err(invalid(format!(
+                    "region min {min:?} must be below max {max:?} in x and z"
+                )));
+            }
+            let p = |x: f64, z: f64| DVec3::new(x, *floor, z);
+            vec![
+                [p(min[0], min[1]), p(max[0], min[1]), p(max[0], max[1])],
+                [p(min[0], min[1]), p(max[0], max[1]), p(min[0], max[1])],
+            ]
+        }
+    })
+}
+
 /// Height of triangle `t` above (x, z) if (x, z) falls inside its projection.
 fn height_in(t: &[DVec3; 3], x: f64, z: f64) -> Option<f64> {
     let [a, b, c] = *t;
@@ -229,34 +239,19 @@ fn height_in(t: &[DVec3; 3], x: f64, z: f64) -> Option<f64> {
     (u >= eps && v >= eps && u + v <= 1.0 - eps).then(|| a.y + u * (b.y - a.y) + v * (c.y - a.y))
 }
 
-/// Grid on a named wall, covering the band `zone` (metres above the wall's foot, or above
-/// `floor` when given), `offset` in front of it, facing into the room: toward the model's
-/// centre unless `facing` says otherwise.
-///
-/// # Errors
-/// No such surface, a surface that is not a vertical plane, or a zone that misses it.
-#[allow(clippy::too_many_arguments)]
-pub fn wall(
+/// A wall's area-weighted centre and its horizontal unit normal into the room (toward the
+/// model's centre unless `facing` says otherwise).
+fn wall_plane(
     scene: &Scene,
-    name: &str,
+    tris: &[[DVec3; 3]],
     surface: &str,
-    zone: [f64; 2],
-    floor: Option<f64>,
-    offset: f64,
     facing: Option<DVec3>,
-    spacing: Option<f64>,
-    file: &Path,
-) -> Result<Grid> {
-    let invalid = invalid_grid(file, name);
-    let named = named_triangles(scene, surface, &invalid)?;
-    let tris: Vec<[DVec3; 3]> = named
-        .iter()
-        .map(|&i| scene.triangles[i].positions)
-        .collect();
+    invalid: &dyn Fn(String) -> Error,
+) -> Result<(DVec3, DVec3)> {
     let mut normal = DVec3::ZERO;
     let mut centre = DVec3::ZERO;
     let mut area = 0.0;
-    for [a, b, c] in &tris {
+    for [a, b, c] in tris {
         let cross = (*b - *a).cross(*c - *a);
         let n = cross.normalize_or_zero();
         // Orient every triangle's normal like the first's, whatever its winding.
@@ -294,7 +289,34 @@ pub fn wall(
             "facing {inward:.2} is not perpendicular to the wall (normal {n:.2})"
         )));
     }
-    let n = if inward.dot(n) > 0.0 { n } else { -n };
+    Ok((centre, if inward.dot(n) > 0.0 { n } else { -n }))
+}
+
+/// Grid on a named wall, covering the band `zone` (metres above the wall's foot, or above
+/// `floor` when given), `offset` in front of it, facing into the room: toward the model's
+/// centre unless `facing` says otherwise.
+///
+/// # Errors
+/// No such surface, a surface that is not a vertical plane, or a zone that misses it.
+#[allow(clippy::too_many_arguments)]
+pub fn wall(
+    scene: &Scene,
+    name: &str,
+    surface: &str,
+    zone: [f64; 2],
+    floor: Option<f64>,
+    offset: f64,
+    facing: Option<DVec3>,
+    spacing: Option<f64>,
+    file: &Path,
+) -> Result<Grid> {
+    let invalid = invalid_grid(file, name);
+    let named = named_triangles(scene, surface, &invalid)?;
+    let tris: Vec<[DVec3; 3]> = named
+        .iter()
+        .map(|&i| scene.triangles[i].positions)
+        .collect();
+    let (centre, n) = wall_plane(scene, &tris, surface, facing, &invalid)?;
     // u runs along the wall, left to right seen from the room; v is up.
     let u = DVec3::Y.cross(n).normalize();
     let (mut t0, mut t1, mut y0, mut y1) = (

@@ -1,0 +1,238 @@
+//! Daylight coefficients (Tregenza and Waters 1983): the illuminance at each sensor per unit
+//! luminance of each sky patch and of the ground, and per lux of direct normal sun from each
+//! sun bin, through the radiosity solution.
+
+use super::hours::sun_light;
+use super::tregenza::{patch_of, PATCHES};
+use super::AnnualSettings;
+use crate::math::{luminance, DVec3, Rgb};
+use crate::pipeline::Bake;
+use crate::radiosity::direct::DirectLight;
+use crate::radiosity::sensors::Sensor;
+use crate::radiosity::solve::block;
+use rayon::prelude::*;
+use std::f64::consts::PI;
+use std::time::Instant;
+
+/// Daylight coefficients at sensors, with what computing them cost.
+pub struct Coefficients {
+    /// Per sensor: `PATCHES` values, lux per cd/m2 of each sky patch and of the ground (direct
+    /// and inter-reflected), then one per sun bin, inter-reflected lux per lux of direct normal
+    /// sun from that bin (the sun's direct light is traced hour by hour, not kept here).
+    pub per_sensor: Vec<Vec<f64>>,
+    pub sources_solved: usize,
+    pub sources_skipped: usize,
+    pub sweeps_max: u64,
+    pub converged: bool,
+    pub rays: u64,
+    pub seconds_elements: f64,
+    pub seconds_solve: f64,
+    pub seconds_sensors: f64,
+}
+
+/// The daylight coefficients of `sensors` on the mesh, form factors and visibility of `bake`,
+/// for the sky patches, the ground and suns from `sun_bins` (unit directions toward the sun,
+/// model frame).
+pub fn coefficients(
+    bake: &Bake,
+    glazing_face: &[bool],
+    sensors: &[Sensor],
+    sun_bins: &[DVec3],
+    settings: &AnnualSettings,
+) -> Coefficients {
+    let columns = PATCHES + sun_bins.len();
+    let t0 = Instant::now();
+    let (per_element, element_rays) = element_sources(bake, glazing_face, sun_bins, settings);
+    let seconds_elements = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let solved = solve_sources(bake, per_element, columns, settings.tolerance);
+    let seconds_solve = t1.elapsed().as_secs_f64();
+    let t2 = Instant::now();
+    let (per_sensor, sensor_rays) =
+        sensor_coefficients(bake, sensors, &solved.radiance, 3 * columns, settings);
+    let seconds_sensors = t2.elapsed().as_secs_f64();
+    Coefficients {
+        per_sensor,
+        sources_solved: solved.live,
+        sources_skipped: columns - solved.live,
+        sweeps_max: solved.sweeps_max,
+        converged: solved.converged,
+        rays: element_rays + sensor_rays,
+        seconds_elements,
+        seconds_solve,
+        seconds_sensors,
+    }
+}
+
+/// Direct light of every source on every element (per unit patch luminance, per lux of direct
+/// normal sun), at the element's centroid: it feeds only the inter-reflected part, a smoothing
+/// integral. One row of `PATCHES + sun bins` a element, and the rays cast.
+fn element_sources(
+    bake: &Bake,
+    glazing_face: &[bool],
+    sun_bins: &[DVec3],
+    settings: &AnnualSettings,
+) -> (Vec<Vec<f32>>, u64) {
+    let (mesh, vis) = (&bake.mesh, &bake.visibility);
+    let columns = PATCHES + sun_bins.len();
+    let suns: Vec<DirectLight> = sun_bins
+        .iter()
+        .map(|&d| DirectLight::lights_only(&[sun_light(d)], settings.direct))
+        .collect();
+    let per_element: Vec<(Vec<f32>, u64)> = (0..mesh.elements.len())
+        .into_par_iter()
+        .map(|i| {
+            let e = &mesh.elements[i];
+            let mut row = vec![0.0f32; columns];
+            if glazing_face[e.face as usize] {
+                // Panes keep no outside light (see radiosity::refine).
+                return (row, 0);
+            }
+            let key = 0xA11_0000_0000 ^ i as u64;
+            let mut sky = [0.0f64; PATCHES];
+            let mut r = bake
+                .direct
+                .sky_coefficients(vis, e.centroid, e.normal, key, &patch_of, &mut sky);
+            for (k, v) in sky.iter().enumerate() {
+                row[k] = *v as f32;
+            }
+            for (b, sun) in suns.iter().enumerate() {
+                if sun_bins[b].dot(e.normal) <= 0.0 {
+                    continue;
+                }
+                let (sample, rr) = sun.sample(vis, e.centroid, e.normal, key ^ (b as u64) << 48);
+                r += rr;
+                row[PATCHES + b] = sample.beam.x as f32;
+            }
+            (row, r)
+        })
+        .collect();
+    let rays = per_element.iter().map(|(_, r)| r).sum::<u64>();
+    (per_element.into_iter().map(|(row, _)| row).collect(), rays)
+}
+
+/// The sources' reflected light on every element.
+struct SolvedSources {
+    /// Element reflected luminance per source and channel, row-major: `[i][3 k + channel]`.
+    radiance: Vec<f32>,
+    /// Sources that reach some element (the others stay 0).
+    live: usize,
+    sweeps_max: u64,
+    converged: bool,
+}
+
+/// Solve the sources that reach any element, per colour channel (daylight is white, the room
+/// need not be: every channel bounces with its own reflectance), in parallel blocks of
+/// (source, channel) columns.
+fn solve_sources(
+    bake: &Bake,
+    per_element: Vec<Vec<f32>>,
+    columns: usize,
+    tolerance: f64,
+) -> SolvedSources {
+    let mesh = &bake.mesh;
+    let n = mesh.elements.len();
+    let live: Vec<usize> = (0..columns)
+        .filter(|&k| per_element.iter().any(|row| row[k] != 0.0))
+        .collect();
+    let rho: Vec<[f32; 3]> = mesh
+        .elements
+        .iter()
+        .map(|e| e.reflectance.to_array().map(|r| r as f32))
+        .collect();
+    let channels: Vec<(usize, usize)> = live
+        .iter()
+        .flat_map(|&k| (0..3).map(move |ch| (k, ch)))
+        .collect();
+    const BLOCK: usize = 8;
+    let blocks: Vec<(&[(usize, usize)], block::BlockSolution)> = channels
+        .par_chunks(BLOCK)
+        .map(|cols| {
+            let c = cols.len();
+            let mut rhs = vec![0.0f32; n * c];
+            for (i, row) in per_element.iter().enumerate() {
+                for (m, &(k, ch)) in cols.iter().enumerate() {
+                    rhs[i * c + m] = rho[i][ch] / PI as f32 * row[k];
+                }
+            }
+            let chan: Vec<usize> = cols.iter().map(|&(_, ch)| ch).collect();
+            let solved = block::solve(&bake.form_factors.matrix, &rho, &chan, &rhs, tolerance);
+            (cols, solved)
+        })
+        .collect();
+    drop(per_element);
+    let width = 3 * columns;
+    let mut radiance = vec![0.0f32; n * width];
+    let (mut sweeps_max, mut converged) = (0u64, true);
+    for (cols, solved) in &blocks {
+        sweeps_max = sweeps_max.max(solved.sweeps);
+        converged &= solved.converged;
+        let c = cols.len();
+        for i in 0..n {
+            for (m, &(k, ch)) in cols.iter().enumerate() {
+                radiance[i * width + 3 * k + ch] = solved.x[i * c + m];
+            }
+        }
+    }
+    SolvedSources {
+        radiance,
+        live: live.len(),
+        sweeps_max,
+        converged,
+    }
+}
+
+/// Sensor coefficients: direct sky (binned samples, with the sensors' larger ray budget) plus
+/// what the hemisphere gathers of the elements' reflected light, per source (`width` = 3 per
+/// source); and the rays cast.
+fn sensor_coefficients(
+    bake: &Bake,
+    sensors: &[Sensor],
+    radiance: &[f32],
+    width: usize,
+    settings: &AnnualSettings,
+) -> (Vec<Vec<f64>>, u64) {
+    let (mesh, vis) = (&bake.mesh, &bake.visibility);
+    let sensor_direct = bake.direct.with_emitter_rays(settings.sensor_emitter_rays);
+    let coefficients: Vec<(Vec<f64>, u64)> = sensors
+        .par_iter()
+        .enumerate()
+        .map(|(s, sensor)| {
+            let key = 0x5E45_0000_0000_0000 ^ s as u64;
+            let mut rgb = vec![0.0f64; width];
+            let mut sky = [0.0f64; PATCHES];
+            let mut r = sensor_direct.sky_coefficients(
+                vis,
+                sensor.position,
+                sensor.direction,
+                key,
+                &patch_of,
+                &mut sky,
+            );
+            let count = settings.sensor_rays.max(1);
+            r += crate::radiosity::sensors::elements_seen(
+                sensor,
+                mesh,
+                vis,
+                count,
+                0xA11 ^ key,
+                |j| {
+                    for (v, x) in rgb.iter_mut().zip(&radiance[j * width..(j + 1) * width]) {
+                        *v += *x as f64;
+                    }
+                },
+            );
+            // Photometric value of each source's reflected light, plus its direct sky.
+            let mut c: Vec<f64> = rgb
+                .chunks(3)
+                .map(|v| luminance(Rgb::new(v[0], v[1], v[2])) * PI / count as f64)
+                .collect();
+            for (v, s) in c.iter_mut().zip(sky) {
+                *v += s;
+            }
+            (c, r)
+        })
+        .collect();
+    let rays = coefficients.iter().map(|(_, r)| r).sum::<u64>();
+    (coefficients.into_iter().map(|(c, _)| c).collect(), rays)
+}
