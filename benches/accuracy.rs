@@ -12,20 +12,21 @@
 //! expensive runs.
 
 use lambert::io::image::Pixels;
-use lambert::math::{luminance, DVec3, Rgb};
+use lambert::math::{luminance, DVec3};
 use lambert::pipeline::{run, BakeSettings, Quality, Silent};
 use lambert::radiosity::sensors::{gather, Sensor};
-use lambert::scene::light::Light;
 use lambert::scene::Scene;
-use std::f64::consts::PI;
 use std::fmt::Write;
 use std::time::Instant;
+
+#[path = "shared_scenes.rs"]
+mod shared_scenes;
 
 // The integration tests' scene builder and the CIE 171 5.6 / 5.7 reference, shared.
 #[path = "../tests/common/mod.rs"]
 #[allow(dead_code)]
 mod common;
-use common::{material, one_reflection, Builder};
+use common::one_reflection;
 
 struct Case {
     name: &'static str,
@@ -81,19 +82,7 @@ fn work_plane(x: (f64, f64, usize), z: (f64, f64, usize), y: f64) -> Vec<Sensor>
 fn cases() -> Vec<Case> {
     let mut out = Vec::new();
     // CIE 171 5.3.
-    let mut b = Builder::default();
-    let black = b.material(material("black", 0.0, 0.0, false));
-    let lamp = b.material(material("source", 0.0, 1000.0, false));
-    b.closed_box(DVec3::ZERO, DVec3::new(4.0, 3.0, 4.0), [black; 6]);
-    let y = 3.0 - 1e-6;
-    b.quad(
-        DVec3::new(1.5, y, 1.5),
-        DVec3::new(2.5, y, 1.5),
-        DVec3::new(2.5, y, 2.5),
-        DVec3::new(1.5, y, 2.5),
-        lamp,
-    );
-    let s = b.build();
+    let s = common::cie_5_3_room();
     let sensors = work_plane((0.25, 0.5, 8), (0.25, 0.5, 8), 0.0);
     let reference = sensors
         .iter()
@@ -119,14 +108,7 @@ fn cases() -> Vec<Case> {
         sky: None,
     });
     // CIE 171 5.8, rho = 0.5.
-    let mut b = Builder::default();
-    let wall = b.material(material("wall", 0.5, 0.0, false));
-    b.closed_box(DVec3::ZERO, DVec3::splat(4.0), [wall; 6]);
-    b.light(Light::Point {
-        position: DVec3::splat(2.0),
-        intensity_cd: Rgb::splat(10_000.0 / (4.0 * PI)),
-    });
-    let s = b.build();
+    let s = common::point_source_cube(4.0, 0.5, 10_000.0);
     let sensors = work_plane((0.4, 0.8, 5), (0.4, 0.8, 5), 0.8);
     out.push(Case {
         name: "cie-5.8",
@@ -161,42 +143,42 @@ fn cases() -> Vec<Case> {
         closed_form: None,
         sky: None,
     });
-    // Cornell box.
-    let imported = lambert::import(
-        std::path::Path::new("../shared/models/cornell-box/cornell_box.gltf"),
-        &Default::default(),
-    )
-    .expect("shared Cornell box");
-    let sensors = work_plane((-0.8, 0.2, 9), (-0.8, 0.2, 9), 0.5);
-    out.push(Case {
-        name: "cornell",
-        scene: imported.scene,
-        sensors,
-        reference: None,
-        reference_note: "the sweep's most expensive run",
-        closed_form: None,
-        sky: None,
-    });
-    // The Radiance office under its own lamps (W/sr/m2 x 179 = cd/m2), a work plane 0.8 m
-    // above its floor (y = 1.1811).
-    let imported = lambert::import(
-        std::path::Path::new("../shared/models/radiance-office/radiance_office.gltf"),
-        &lambert::ImportOptions {
-            emissive_scale: 179.0,
-            ..Default::default()
-        },
-    )
-    .expect("shared Radiance office");
-    let sensors = work_plane((-2.0, 0.5, 9), (-2.0, 0.5, 9), 1.9811);
-    out.push(Case {
-        name: "office",
-        scene: imported.scene,
-        sensors,
-        reference: None,
-        reference_note: "the sweep's most expensive run",
-        closed_form: None,
-        sky: None,
-    });
+    // Cornell box, and the Radiance office under its own lamps (W/sr/m2 x 179 = cd/m2, a work
+    // plane 0.8 m above its floor at y = 1.1811): shared scenes, where they are here.
+    if let Some(path) = shared_scenes::shared("../shared/models/cornell-box/cornell_box.gltf") {
+        let imported = lambert::import(std::path::Path::new(path), &Default::default())
+            .expect("shared Cornell box");
+        out.push(Case {
+            name: "cornell",
+            scene: imported.scene,
+            sensors: work_plane((-0.8, 0.2, 9), (-0.8, 0.2, 9), 0.5),
+            reference: None,
+            reference_note: "the sweep's most expensive run",
+            closed_form: None,
+            sky: None,
+        });
+    }
+    if let Some(path) =
+        shared_scenes::shared("../shared/models/radiance-office/radiance_office.gltf")
+    {
+        let imported = lambert::import(
+            std::path::Path::new(path),
+            &lambert::ImportOptions {
+                emissive_scale: 179.0,
+                ..Default::default()
+            },
+        )
+        .expect("shared Radiance office");
+        out.push(Case {
+            name: "office",
+            scene: imported.scene,
+            sensors: work_plane((-2.0, 0.5, 9), (-2.0, 0.5, 9), 1.9811),
+            reference: None,
+            reference_note: "the sweep's most expensive run",
+            closed_form: None,
+            sky: None,
+        });
+    }
     // The side-lit office's daylight factor: the CIE overcast sky through its clear window.
     let mut imported = lambert::import(
         std::path::Path::new("models/side_office.gltf"),

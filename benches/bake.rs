@@ -6,6 +6,9 @@
 //! reference for the error is the `high` bake of the same scene; `LAMBERT_BENCH_SKIP_HIGH=conference`
 //! skips the slowest. Results go to stdout and `target/bench/bake.md`.
 
+#[path = "shared_scenes.rs"]
+mod shared_scenes;
+
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -139,6 +142,9 @@ fn main() {
     let mut md = String::from("| scene | quality | elements | links | direct s | form factors s | solve s | total s | rays | M rays/s | peak MB | sensor RMS err | max err | energy err |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for scene in SCENES {
         if !filters.is_empty() && !filters.iter().any(|f| scene.name.contains(f.as_str())) {
+            continue;
+        }
+        if shared_scenes::shared(scene.path).is_none() {
             continue;
         }
         write_grid(&dir.join(format!("{}.pts", scene.name)), scene.grid);

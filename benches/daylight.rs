@@ -9,6 +9,9 @@
 //! `target/bench/daylight.md`. The comparison with other programs is `benches/peer_radiance.py`
 //! and `benches/peer_mitsuba.py` (docs/benchmarks.md has the figures).
 
+#[path = "shared_scenes.rs"]
+mod shared_scenes;
+
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -123,7 +126,12 @@ fn main() {
     let mut table = String::from(
         "| scene | quality | elements | direct s | form factors s | solve s | total s | rays | M rays/s | peak MB | mean DF % | DF RMS err | max err |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
-    for case in cases() {
+    // The shared Radiance office only where the shared scenes are beside this checkout.
+    let cases: Vec<Case> = cases()
+        .into_iter()
+        .filter(|c| !c.scene.starts_with("../shared/") || shared_scenes::shared(c.scene).is_some())
+        .collect();
+    for case in &cases {
         if !filter.is_empty() && !filter.iter().any(|f| case.name.contains(f.as_str())) {
             continue;
         }
@@ -190,7 +198,7 @@ fn main() {
     // that gives the mesh is part of the time).
     let year = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/synthetic_year.epw");
     table.push_str("\n| scene | quality | sensors | hours | sources solved | bake s | element coefficients s | solve s | sensor coefficients s | hours s | total s | rays | peak MB | sDA % | ASE % |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
-    for case in cases() {
+    for case in &cases {
         if !filter.is_empty() && !filter.iter().any(|f| case.name.contains(f.as_str())) {
             continue;
         }

@@ -5,11 +5,19 @@
 //!
 //! `cargo bench --bench render`; images and reports go to `target/bench/`.
 
+#[path = "shared_scenes.rs"]
+mod shared_scenes;
+
 use serde_json::Value;
 use std::path::PathBuf;
 use std::process::Command;
 
 fn main() {
+    let Some(office) =
+        shared_scenes::shared("../shared/models/radiance-office/radiance_office.gltf")
+    else {
+        return;
+    };
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/bench");
     std::fs::create_dir_all(&dir).unwrap();
     let exe = env!("CARGO_BIN_EXE_lambert");
@@ -18,7 +26,7 @@ fn main() {
         let status = Command::new(exe)
             .args([
                 "bake",
-                "../shared/models/radiance-office/radiance_office.gltf",
+                office,
                 "--emissive-scale",
                 "179",
                 "--quality",

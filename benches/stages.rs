@@ -1,5 +1,6 @@
 //! Stage benchmarks (criterion): Embree ray throughput, form-factor rows, both solvers, on the
-//! shared Cornell box at draft quality. Inputs are built outside the timed closures from the
+//! project's Cornell box (models/cornell_box.gltf, from the published measurements) at draft
+//! quality. Inputs are built outside the timed closures from the
 //! fixed seed; throughput is reported in rays or rows.
 //!
 //! `cargo bench --bench stages`
@@ -11,11 +12,8 @@ use lambert::radiosity::solve::{self, SolverKind, System};
 use std::path::Path;
 
 fn cornell() -> (lambert::Scene, lambert::Bake) {
-    let imported = lambert::import(
-        Path::new("../shared/models/cornell-box/cornell_box.gltf"),
-        &Default::default(),
-    )
-    .expect("shared Cornell box");
+    let imported = lambert::import(Path::new("models/cornell_box.gltf"), &Default::default())
+        .expect("models/cornell_box.gltf");
     let bake = run(
         &imported.scene,
         &BakeSettings::preset(Quality::Draft),

@@ -6,6 +6,7 @@ surfaces wound counter-clockwise seen from the side that takes part in lighting.
 """
 import base64
 import json
+import math
 import struct
 
 
@@ -35,8 +36,9 @@ def box_outward(lo, hi):
     return {k: flip(v) for k, v in faces.items() if k != "floor"}
 
 
-def write(path, meshes, materials, lights=None, extras=None):
-    """meshes: list of (name, material index, triangles)."""
+def write(path, meshes, materials, lights=None, extras=None, cameras=None):
+    """meshes: list of (name, material index, triangles); cameras: list of (camera, node) where
+    node holds the camera node's transform."""
     blob = bytearray()
     accessors, views, gl_meshes, nodes = [], [], [], []
     for name, material, tris in meshes:
@@ -68,6 +70,11 @@ def write(path, meshes, materials, lights=None, extras=None):
         for i, (_, position) in enumerate(lights):
             doc["nodes"].append({"name": "light%d" % i, "translation": position,
                                  "extensions": {"KHR_lights_punctual": {"light": i}}})
+            doc["scenes"][0]["nodes"].append(len(doc["nodes"]) - 1)
+    if cameras:
+        doc["cameras"] = [c for c, _ in cameras]
+        for i, (_, node) in enumerate(cameras):
+            doc["nodes"].append(dict(node, camera=i))
             doc["scenes"][0]["nodes"].append(len(doc["nodes"]) - 1)
     if any("KHR_materials_emissive_strength" in m.get("extensions", {}) for m in materials):
         doc.setdefault("extensionsUsed", []).append("KHR_materials_emissive_strength")
@@ -162,6 +169,99 @@ def side_office():
         json.dump(doc, f, indent=1)
 
 
+def cornell_box():
+    """The Cornell box from its published measurements: the geometry of the Cornell Program of
+    Computer Graphics' "Cornell Box Data" page (www.graphics.cornell.edu/online/box/data.html,
+    millimetres, here metres; the box is not quite square, as measured), with the camera given
+    there (eye 0.278 0.273 -0.800 m looking along +Z, 35 mm lens on a 25 x 25 mm film).
+
+    Reflectances are the RGB values of the McGuire Computer Graphics Archive's
+    CornellBox-Original (Kd: white 0.725 0.71 0.68, red 0.63 0.065 0.05, green 0.14 0.45 0.091,
+    light 0.78), reduced from the measured spectra. The light fills a 130 x 105 mm hole in the
+    ceiling (the data page gives it in the ceiling's plane) with a warm white of the archive's
+    chromaticity (Ke 17 : 12 : 4) at a photometric luminance of 10,000 cd/m2. The front is open.
+
+    +X points to the camera's left (the red wall), +Y up. One-sided surfaces face into the box;
+    the blocks' faces face out.
+    """
+    mm = lambda x, y, z: (x / 1000.0, y / 1000.0, z / 1000.0)
+    inside = mm(278.0, 274.4, 279.6)
+
+    def facing(quads, toward=None, away=None, normal=None):
+        """Triangles of the quads, each wound so its normal points toward `toward`, away from
+        `away`, or along `normal`."""
+        tris = []
+        for q in quads:
+            a, b, c, d = [mm(*v) for v in q]
+            u = [b[i] - a[i] for i in range(3)]
+            v = [c[i] - a[i] for i in range(3)]
+            n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+            centre = [(a[i] + b[i] + c[i] + d[i]) / 4.0 for i in range(3)]
+            if normal is not None:
+                want = normal
+            elif toward is not None:
+                want = [toward[i] - centre[i] for i in range(3)]
+            else:
+                want = [centre[i] - away[i] for i in range(3)]
+            if sum(n[i] * want[i] for i in range(3)) < 0:
+                a, b, c, d = d, c, b, a
+            tris += quad(a, b, c, d)
+        return tris
+
+    floor = [[(552.8, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 559.2), (549.6, 0.0, 559.2)]]
+    # The ceiling (556 x 559.2 at y = 548.8) around the light's hole.
+    y = 548.8
+    ceiling = [[(0.0, y, 0.0), (213.0, y, 0.0), (213.0, y, 559.2), (0.0, y, 559.2)],
+               [(343.0, y, 0.0), (556.0, y, 0.0), (556.0, y, 559.2), (343.0, y, 559.2)],
+               [(213.0, y, 0.0), (343.0, y, 0.0), (343.0, y, 227.0), (213.0, y, 227.0)],
+               [(213.0, y, 332.0), (343.0, y, 332.0), (343.0, y, 559.2), (213.0, y, 559.2)]]
+    light = [[(343.0, y, 227.0), (343.0, y, 332.0), (213.0, y, 332.0), (213.0, y, 227.0)]]
+    back = [[(549.6, 0.0, 559.2), (0.0, 0.0, 559.2), (0.0, 548.8, 559.2), (556.0, 548.8, 559.2)]]
+    green = [[(0.0, 0.0, 559.2), (0.0, 0.0, 0.0), (0.0, 548.8, 0.0), (0.0, 548.8, 559.2)]]
+    red = [[(552.8, 0.0, 0.0), (549.6, 0.0, 559.2), (556.0, 548.8, 559.2), (556.0, 548.8, 0.0)]]
+    short = [[(130.0, 165.0, 65.0), (82.0, 165.0, 225.0), (240.0, 165.0, 272.0), (290.0, 165.0, 114.0)],
+             [(290.0, 0.0, 114.0), (290.0, 165.0, 114.0), (240.0, 165.0, 272.0), (240.0, 0.0, 272.0)],
+             [(130.0, 0.0, 65.0), (130.0, 165.0, 65.0), (290.0, 165.0, 114.0), (290.0, 0.0, 114.0)],
+             [(82.0, 0.0, 225.0), (82.0, 165.0, 225.0), (130.0, 165.0, 65.0), (130.0, 0.0, 65.0)],
+             [(240.0, 0.0, 272.0), (240.0, 165.0, 272.0), (82.0, 165.0, 225.0), (82.0, 0.0, 225.0)]]
+    tall = [[(423.0, 330.0, 247.0), (265.0, 330.0, 296.0), (314.0, 330.0, 456.0), (472.0, 330.0, 406.0)],
+            [(423.0, 0.0, 247.0), (423.0, 330.0, 247.0), (472.0, 330.0, 406.0), (472.0, 0.0, 406.0)],
+            [(472.0, 0.0, 406.0), (472.0, 330.0, 406.0), (314.0, 330.0, 456.0), (314.0, 0.0, 456.0)],
+            [(314.0, 0.0, 456.0), (314.0, 330.0, 456.0), (265.0, 330.0, 296.0), (265.0, 0.0, 296.0)],
+            [(265.0, 0.0, 296.0), (265.0, 330.0, 296.0), (423.0, 330.0, 247.0), (423.0, 0.0, 247.0)]]
+    centre = lambda block: mm(sum(v[0] for q in block for v in q) / (4 * len(block)), 100.0,
+                              sum(v[2] for q in block for v in q) / (4 * len(block)))
+
+    def rgb(name, r, g, b):
+        return {"name": name, "pbrMetallicRoughness": {"baseColorFactor": [r, g, b, 1.0],
+                                                       "metallicFactor": 0.0, "roughnessFactor": 1.0}}
+    # Luminance Y = s (0.2126 + 0.7152 * 12/17 + 0.0722 * 4/17) = 10,000 cd/m2.
+    chroma = [1.0, 12.0 / 17.0, 4.0 / 17.0]
+    strength = round(10000.0 / (0.2126 * chroma[0] + 0.7152 * chroma[1] + 0.0722 * chroma[2]), 3)
+    emitter = rgb("light", 0.78, 0.78, 0.78)
+    emitter["emissiveFactor"] = chroma
+    emitter["extensions"] = {"KHR_materials_emissive_strength": {"emissiveStrength": strength}}
+    materials = [rgb("white", 0.725, 0.71, 0.68), rgb("red", 0.63, 0.065, 0.05),
+                 rgb("green", 0.14, 0.45, 0.091), emitter]
+    meshes = [("floor", 0, facing(floor, toward=inside)),
+              ("ceiling", 0, facing(ceiling, normal=(0, -1, 0))),
+              ("light", 3, facing(light, normal=(0, -1, 0))),
+              ("back_wall", 0, facing(back, toward=inside)),
+              ("red_wall", 1, facing(red, toward=inside)),
+              ("green_wall", 2, facing(green, toward=inside)),
+              ("short_block", 0, facing(short, away=centre(short))),
+              ("tall_block", 0, facing(tall, away=centre(tall)))]
+    # A glTF camera looks along its node's -Z: turned half round +Y, it looks along +Z.
+    camera = ({"type": "perspective", "name": "cornell",
+               "perspective": {"yfov": 2 * math.atan(12.5 / 35.0), "aspectRatio": 1.0, "znear": 0.01}},
+              {"name": "cornell camera", "translation": [0.278, 0.273, -0.8], "rotation": [0.0, 1.0, 0.0, 0.0]})
+    write("cornell_box.gltf", meshes, materials, cameras=[camera],
+          extras={"title": "Cornell box from the Cornell Program of Computer Graphics' published measurements (m)",
+                  "geometry": "www.graphics.cornell.edu/online/box/data.html",
+                  "reflectance": "McGuire Computer Graphics Archive, CornellBox-Original.mtl (Kd)",
+                  "light": "10,000 cd/m2 warm white (chromaticity of the archive's Ke 17:12:4), filling the ceiling's hole"})
+
+
 def synthetic_year():
     """A synthetic hourly year in EPW format for tests and examples, NOT measured weather: the
     site of Amsterdam (52.37 N, 4.90 E, UTC+1), clear-sky irradiance after Meinel and Meinel
@@ -220,4 +320,5 @@ if __name__ == "__main__":
     two_plates()
     simple_room()
     side_office()
+    cornell_box()
     synthetic_year()

@@ -46,19 +46,7 @@ fn brute_force_illuminance(
 fn cie_171_5_3_direct_light_from_an_area_source() {
     // 5.3: a 1 x 1 m source of 1000 cd/m2 at the centre of the ceiling of a black 4 x 4 x 3 m
     // room. Illuminance at floor and wall points is E = pi L F; pointwise within 1%.
-    let mut b = Builder::default();
-    let black = b.material(material("black", 0.0, 0.0, false));
-    let lamp = b.material(material("source", 0.0, 1000.0, false));
-    b.closed_box(DVec3::ZERO, DVec3::new(4.0, 3.0, 4.0), [black; 6]);
-    let y = 3.0 - 1e-6;
-    b.quad(
-        DVec3::new(1.5, y, 1.5),
-        DVec3::new(2.5, y, 1.5),
-        DVec3::new(2.5, y, 2.5),
-        DVec3::new(1.5, y, 2.5),
-        lamp,
-    );
-    let scene = b.build();
+    let scene = cie_5_3_room();
     let mut v = Validation::new(
         "CIE 171 5.3, area source, black room (draft)",
         "E = pi L F, defining integral by 600 x 600 quadrature",

@@ -1,4 +1,4 @@
-//! The `lambert` command as a user meets it: the shared Cornell box and the project's room baked
+//! The `lambert` command as a user meets it: the project's Cornell box and room baked
 //! end to end, the baked file read back, and every kind of bad input refused with a one-line
 //! error that names the file and the place, exit code 2, and no output left behind.
 
@@ -47,13 +47,13 @@ fn split_glb(bytes: &[u8]) -> (Value, Vec<u8>) {
 }
 
 #[test]
-fn bakes_the_shared_cornell_box_and_the_file_round_trips() {
+fn bakes_the_cornell_box_and_the_file_round_trips() {
     let dir = temp_dir("cornell");
     let out = dir.join("cornell.glb");
     let report = dir.join("report.json");
     let o = lambert(&[
         "bake",
-        "../shared/models/cornell-box/cornell_box.gltf",
+        "models/cornell_box.gltf",
         "-o",
         s(&out),
         "--report",

@@ -117,12 +117,7 @@ fn furnace_radiosity_is_one_everywhere() {
 
 /// A 4 m cube, reflectance rho, an isotropic point source of `flux` lm at its centre.
 fn cie_5_8_cube(rho: f64, flux: f64) -> lambert::Scene {
-    let mut scene = uniform_box(4.0, rho, 0.0);
-    scene.lights.push(Light::Point {
-        position: DVec3::splat(2.0),
-        intensity_cd: Rgb::splat(flux / (4.0 * PI)),
-    });
-    scene
+    point_source_cube(4.0, rho, flux)
 }
 
 #[test]
@@ -204,10 +199,10 @@ fn solvers_agree_on_the_cornell_box() {
     // Gauss-Seidel and progressive refinement solve the same system: run both well below the
     // default tolerance 1e-4 and they must agree within it (area-weighted relative L1).
     let imported = lambert::import(
-        std::path::Path::new("../shared/models/cornell-box/cornell_box.gltf"),
+        std::path::Path::new("models/cornell_box.gltf"),
         &Default::default(),
     )
-    .expect("shared Cornell box");
+    .expect("the Cornell box (models/make_models.py)");
     let gs = bake(
         &imported.scene,
         Quality::Draft,
@@ -239,13 +234,13 @@ fn solvers_agree_on_the_cornell_box() {
 #[test]
 fn energy_balance_holds() {
     // Emitted = absorbed + escaped (+ lost on backs of one-sided surfaces), within 0.5%: an
-    // open box (the shared Cornell box, its front is open), a closed box with a point light and
+    // open box (the Cornell box, its front is open), a closed box with a point light and
     // a spot light.
     let imported = lambert::import(
-        std::path::Path::new("../shared/models/cornell-box/cornell_box.gltf"),
+        std::path::Path::new("models/cornell_box.gltf"),
         &Default::default(),
     )
-    .expect("shared Cornell box");
+    .expect("the Cornell box (models/make_models.py)");
     let mut scenes = vec![("cornell", imported.scene)];
     scenes.push(("cube with point", cie_5_8_cube(0.6, 1000.0)));
     let mut spot = uniform_box(3.0, 0.7, 0.0);
@@ -364,28 +359,34 @@ fn iterative_solvers_match_a_dense_direct_solve() {
 }
 
 #[test]
-fn energy_balance_holds_on_the_radiance_office() {
-    // A real model: 34k triangles, double-sided everywhere, two fluorescent fixtures and a
-    // 360-triangle lamp bulb (emission in W/sr/m2, x179 to cd/m2).
-    let options = lambert::ImportOptions {
-        emissive_scale: 179.0,
-        two_sided: false,
-        require_light: true,
-    };
-    let imported = lambert::import(
-        std::path::Path::new("../shared/models/radiance-office/radiance_office.gltf"),
-        &options,
-    )
-    .expect("shared office");
-    let b = bake(
-        &imported.scene,
-        Quality::Draft,
-        SolverKind::GaussSeidel,
-        1e-4,
+fn energy_balance_holds_in_a_furnished_office() {
+    // A room as users bake them: double-sided everywhere, furniture touching floor and walls,
+    // inconsistent winding, two luminaires and a 320-triangle lamp bulb (see
+    // common::furnished_office). Emitted = absorbed + escaped + lost on backs, within 0.5%, for
+    // the whole bake and for the direct stage alone.
+    let scene = common::furnished_office();
+    let (mut worst, mut worst_direct, mut seconds) = (0.0f64, 0.0f64, 0.0);
+    for quality in [Quality::Draft, Quality::Medium] {
+        let start = std::time::Instant::now();
+        let b = bake(&scene, quality, SolverKind::GaussSeidel, 1e-4);
+        seconds += start.elapsed().as_secs_f64();
+        let e = &b.report.energy;
+        assert!(e.relative_error < 0.005, "{quality:?}: {e:?}");
+        assert!(e.direct_relative_error < 0.005, "{quality:?}: {e:?}");
+        worst = worst.max(e.relative_error);
+        worst_direct = worst_direct.max(e.direct_relative_error);
+    }
+    validation_row(
+        "Flux conservation in a furnished office (528 triangles, double-sided, 322 emitters)",
+        "emitted = absorbed + escaped",
+        "draft and medium",
+        &format!(
+            "worst {:.3}%, direct stage {:.3}% (tolerance 0.5%)",
+            100.0 * worst,
+            100.0 * worst_direct
+        ),
+        seconds,
     );
-    let e = &b.report.energy;
-    assert!(e.relative_error < 0.005, "{e:?}");
-    assert!(e.direct_relative_error < 0.005, "{e:?}");
 }
 
 /// Solid angle of the planar quad `p` seen from `x`: two triangles by Van Oosterom and

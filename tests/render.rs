@@ -1,6 +1,6 @@
 //! The renderer: view independence, the specular pass's physics (mirror with Fresnel, Snell's
 //! offset through a glass slab, total internal reflection), an unlit scene, exposure and
-//! false-colour mappings, and a golden image of the shared Cornell box.
+//! false-colour mappings, and a golden image of the project's Cornell box.
 
 use lambert::daylight::glazing::fresnel_dielectric;
 use lambert::io::image::{self, Scale};
@@ -350,15 +350,13 @@ fn exposure_and_false_colour_map_known_values() {
 
 #[test]
 fn golden_image_of_the_cornell_box() {
-    // The shared Cornell box, baked at draft quality and rendered 128 x 128 from the canonical
-    // camera used here (eye (0, 1, 3.9), looking at (0, 1, 0), 40 degree field of view).
+    // The Cornell box (models/make_models.py, from the published measurements), baked at
+    // draft quality and rendered 128 x 128 from its own camera (the data page's: eye (0.278,
+    // 0.273, -0.8) m looking along +Z, 39.3 degree field of view), automatic exposure.
     // Compared with tests/golden/cornell_box.png within a tolerance; UPDATE_GOLDEN=1 rewrites it
     // and a failure writes target/cornell_box_diff.png.
-    let imported = lambert::import(
-        Path::new("../shared/models/cornell-box/cornell_box.gltf"),
-        &Default::default(),
-    )
-    .unwrap();
+    let imported =
+        lambert::import(Path::new("models/cornell_box.gltf"), &Default::default()).unwrap();
     let bake = lambert::run(
         &imported.scene,
         &lambert::BakeSettings::preset(lambert::Quality::Draft),
@@ -368,15 +366,7 @@ fn golden_image_of_the_cornell_box() {
     )
     .unwrap();
     let s = RenderScene::from_bake(&imported.scene, &bake);
-    let cam = Camera {
-        name: "canonical".into(),
-        position: DVec3::new(0.0, 1.0, 3.9),
-        forward: -DVec3::Z,
-        up: DVec3::Y,
-        projection: Projection::Perspective {
-            yfov: 40f64.to_radians(),
-        },
-    };
+    let cam = imported.scene.cameras[0].clone();
     let vis = s.visibility(0).unwrap();
     let settings = RenderSettings {
         width: 128,
@@ -385,7 +375,12 @@ fn golden_image_of_the_cornell_box() {
         ..Default::default()
     };
     let img = render(&s, &vis, &View::new(&cam).unwrap(), &settings, &|_| {});
-    let px = image::tone_map(128, 128, &img.luminance, 1.0);
+    let px = image::tone_map(
+        128,
+        128,
+        &img.luminance,
+        image::auto_exposure(&img.luminance),
+    );
     let golden = Path::new("tests/golden/cornell_box.png");
     if std::env::var_os("UPDATE_GOLDEN").is_some() || !golden.exists() {
         px.write_png(golden).unwrap();

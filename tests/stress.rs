@@ -35,15 +35,6 @@ fn all_finite(b: &Bake) -> bool {
         })
 }
 
-fn cube(size: f64, rho: f64, flux: f64) -> lambert::Scene {
-    let mut s = uniform_box(size, rho, 0.0);
-    s.lights.push(Light::Point {
-        position: DVec3::splat(size / 2.0),
-        intensity_cd: Rgb::splat(flux / (4.0 * PI)),
-    });
-    s
-}
-
 #[test]
 fn high_reflectance_converges_to_the_closed_form() {
     // CIE 171 5.8 up to rho = 0.99 (0.999: `f32_storage_of_the_matrix_at_rho_0_999`): with the tolerance tight enough for the amplification
@@ -55,7 +46,13 @@ fn high_reflectance_converges_to_the_closed_form() {
         0.005,
     );
     for rho in [0.9, 0.95, 0.99] {
-        let b = v.time(|| bake_with(&cube(4.0, rho, 10_000.0), 1e-4 * (1.0 - rho), 100_000));
+        let b = v.time(|| {
+            bake_with(
+                &point_source_cube(4.0, rho, 10_000.0),
+                1e-4 * (1.0 - rho),
+                100_000,
+            )
+        });
         assert!(
             b.solution.converged,
             "rho {rho}: residual {}",
@@ -77,7 +74,7 @@ fn a_solver_out_of_iterations_says_so() {
     // rho = 0.999 needs thousands of sweeps; with ten the solver must report it did not
     // converge, with its true residual, and the answer must fall short as truncated bounces
     // predict (biased low, never NaN).
-    let b = bake_with(&cube(4.0, 0.999, 10_000.0), 1e-6, 10);
+    let b = bake_with(&point_source_cube(4.0, 0.999, 10_000.0), 1e-6, 10);
     assert!(!b.solution.converged);
     assert_eq!(b.solution.iterations, 10);
     assert!(b.solution.residual > 1e-6 && b.solution.residual.is_finite());
@@ -96,9 +93,13 @@ fn millimetre_and_kilometre_scenes_agree_after_scaling() {
         "lux m2",
         0.01,
     );
-    let reference = mean_illuminance(&bake_with(&cube(1.0, 0.5, 100.0), 1e-6, 10_000));
+    let reference = mean_illuminance(&bake_with(
+        &point_source_cube(1.0, 0.5, 100.0),
+        1e-6,
+        10_000,
+    ));
     for size in [1e-3, 1e4] {
-        let b = v.time(|| bake_with(&cube(size, 0.5, 100.0), 1e-6, 10_000));
+        let b = v.time(|| bake_with(&point_source_cube(size, 0.5, 100.0), 1e-6, 10_000));
         assert!(all_finite(&b), "size {size}");
         v.check(
             format!("size {size} m"),
@@ -229,7 +230,7 @@ fn f32_storage_of_the_matrix_at_rho_0_999() {
         "lux",
         1e-4,
     );
-    let b = v.time(|| bake_with(&cube(4.0, rho, 10_000.0), 1e-7, 400_000));
+    let b = v.time(|| bake_with(&point_source_cube(4.0, rho, 10_000.0), 1e-7, 400_000));
     assert!(b.solution.converged, "residual {}", b.solution.residual);
     let expected = 10_000.0 / (96.0 * (1.0 - rho));
     let mean = mean_illuminance(&b);

@@ -10,14 +10,11 @@ use crate::math::{triangle_area, DMat4, DVec2, DVec3, Rgb};
 use crate::scene::light::Light;
 use crate::scene::{
     Camera, Material, MaterialId, Projection, Scene, Source, Texture, TextureRef, Triangle,
+    MAX_REFLECTANCE,
 };
 use gltf::mesh::Mode;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-
-/// Largest reflectance a clamped channel gets: a surface reflecting 1 or more would create
-/// energy and stall the solvers.
-pub const MAX_REFLECTANCE: f64 = 0.99;
 
 /// Diffuse reflectance given to primitives without a material. The glTF default material is
 /// metallic (it would reflect nothing diffusely), which is never what an architectural model

@@ -57,13 +57,7 @@ pub fn bake(
     light: &ElementLight,
 ) -> Baked {
     let region_of = |e: &crate::radiosity::mesh::Element| mesh.faces[e.face as usize].region;
-    // Every element corner, per region: the candidates for T-junction points.
-    let mut corners: HashSet<(u32, [i64; 3])> = HashSet::with_capacity(mesh.elements.len() * 2);
-    for e in &mesh.elements {
-        for c in e.corners {
-            corners.insert((region_of(e), mesh.weld_key(c)));
-        }
-    }
+    let corners = corner_keys(mesh);
     let mut groups: HashMap<u32, usize> = HashMap::new();
     let mut out: Vec<BakedGroup> = Vec::new();
     let mut vertex_of: Vec<HashMap<(u32, [i64; 3]), u32>> = Vec::new();
@@ -161,8 +155,25 @@ pub fn bake(
             }
         }
     }
-    // Resolve the accumulators. A vertex that only deeper neighbours touch always got their
-    // samples; one with no sample at all (cannot happen for corners) would stay black.
+    resolve(&mut out, acc);
+    Baked { groups: out }
+}
+
+/// Every element corner, per smoothing region: the candidates for T-junction points.
+fn corner_keys(mesh: &Mesh) -> HashSet<(u32, [i64; 3])> {
+    let mut corners = HashSet::with_capacity(mesh.elements.len() * 2);
+    for e in &mesh.elements {
+        for c in e.corners {
+            corners.insert((mesh.faces[e.face as usize].region, mesh.weld_key(c)));
+        }
+    }
+    corners
+}
+
+/// Resolve the accumulators into per-vertex values. A vertex that only deeper neighbours touch
+/// always got their samples; one with no sample at all (cannot happen for corners) would stay
+/// black.
+fn resolve(out: &mut [BakedGroup], acc: Vec<Vec<Accumulator>>) {
     for (group, acc) in out.iter_mut().zip(acc) {
         group.luminance = Vec::with_capacity(acc.len());
         group.illuminance = Vec::with_capacity(acc.len());
@@ -176,7 +187,6 @@ pub fn bake(
                 .push(a.normal.normalize_or_zero().as_vec3().to_array());
         }
     }
-    Baked { groups: out }
 }
 
 /// Points of a finer neighbour on edge `a`-`b`, in order from `a`, by recursive midpoints.

@@ -442,7 +442,7 @@ fn element_material(
 
 fn clamp_reflectance(r: f64) -> f64 {
     if r >= 1.0 {
-        crate::io::gltf::MAX_REFLECTANCE
+        crate::scene::MAX_REFLECTANCE
     } else {
         r.max(0.0)
     }

@@ -10,6 +10,10 @@ use crate::daylight::glazing::Glazing;
 use crate::math::{DVec2, DVec3, Rgb};
 use light::Light;
 
+/// Largest reflectance a clamped channel gets: a surface reflecting 1 or more would create
+/// energy and stall the solvers.
+pub const MAX_REFLECTANCE: f64 = 0.99;
+
 /// Index of a material in [`Scene::materials`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct MaterialId(pub u32);

@@ -111,6 +111,116 @@ impl Builder {
         );
     }
 
+    /// A closed solid `[lo, hi]`: its six faces facing out.
+    pub fn solid_box(&mut self, lo: DVec3, hi: DVec3, material: MaterialId) {
+        let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+        let (x0, y0, z0, x1, y1, z1) = (lo.x, lo.y, lo.z, hi.x, hi.y, hi.z);
+        self.quad(
+            p(x0, y0, z0),
+            p(x1, y0, z0),
+            p(x1, y0, z1),
+            p(x0, y0, z1),
+            material,
+        );
+        self.quad(
+            p(x0, y1, z0),
+            p(x0, y1, z1),
+            p(x1, y1, z1),
+            p(x1, y1, z0),
+            material,
+        );
+        self.quad(
+            p(x0, y0, z0),
+            p(x0, y0, z1),
+            p(x0, y1, z1),
+            p(x0, y1, z0),
+            material,
+        );
+        self.quad(
+            p(x1, y0, z0),
+            p(x1, y1, z0),
+            p(x1, y1, z1),
+            p(x1, y0, z1),
+            material,
+        );
+        self.quad(
+            p(x0, y0, z0),
+            p(x0, y1, z0),
+            p(x1, y1, z0),
+            p(x1, y0, z0),
+            material,
+        );
+        self.quad(
+            p(x0, y0, z1),
+            p(x1, y0, z1),
+            p(x1, y1, z1),
+            p(x0, y1, z1),
+            material,
+        );
+    }
+
+    /// A sphere of `radius` at `centre`: an icosahedron whose faces are split `levels` times
+    /// in four (20 x 4^levels triangles), facing out.
+    pub fn sphere(&mut self, centre: DVec3, radius: f64, levels: u32, material: MaterialId) {
+        let t = (1.0 + 5f64.sqrt()) / 2.0;
+        let v: Vec<DVec3> = [
+            (-1.0, t, 0.0),
+            (1.0, t, 0.0),
+            (-1.0, -t, 0.0),
+            (1.0, -t, 0.0),
+            (0.0, -1.0, t),
+            (0.0, 1.0, t),
+            (0.0, -1.0, -t),
+            (0.0, 1.0, -t),
+            (t, 0.0, -1.0),
+            (t, 0.0, 1.0),
+            (-t, 0.0, -1.0),
+            (-t, 0.0, 1.0),
+        ]
+        .iter()
+        .map(|&(x, y, z)| DVec3::new(x, y, z).normalize())
+        .collect();
+        let faces = [
+            [0, 11, 5],
+            [0, 5, 1],
+            [0, 1, 7],
+            [0, 7, 10],
+            [0, 10, 11],
+            [1, 5, 9],
+            [5, 11, 4],
+            [11, 10, 2],
+            [10, 7, 6],
+            [7, 1, 8],
+            [3, 9, 4],
+            [3, 4, 2],
+            [3, 2, 6],
+            [3, 6, 8],
+            [3, 8, 9],
+            [4, 9, 5],
+            [2, 4, 11],
+            [6, 2, 10],
+            [8, 6, 7],
+            [9, 8, 1],
+        ];
+        let mut tris: Vec<[DVec3; 3]> = faces.iter().map(|f| f.map(|i| v[i])).collect();
+        for _ in 0..levels {
+            tris = tris
+                .iter()
+                .flat_map(|&[a, b, c]| {
+                    let (ab, bc, ca) = (
+                        (a + b).normalize(),
+                        (b + c).normalize(),
+                        (c + a).normalize(),
+                    );
+                    [[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]
+                })
+                .collect();
+        }
+        for t in tris {
+            self.triangle(t.map(|p| centre + p * radius), material);
+        }
+    }
+
     pub fn light(&mut self, light: Light) {
         self.scene.lights.push(light);
     }
@@ -126,6 +236,90 @@ pub fn uniform_box(size: f64, reflectance: f64, emission: f64) -> Scene {
     let mut b = Builder::default();
     let m = b.material(material("wall", reflectance, emission, false));
     b.closed_box(DVec3::ZERO, DVec3::splat(size), [m; 6]);
+    b.build()
+}
+
+/// A closed cube of `size` metres and reflectance `rho` with an isotropic point source of
+/// `flux` lumen at its centre: CIE 171:2006 test 5.8 at 4 m.
+pub fn point_source_cube(size: f64, rho: f64, flux: f64) -> Scene {
+    let mut s = uniform_box(size, rho, 0.0);
+    s.lights.push(Light::Point {
+        position: DVec3::splat(size / 2.0),
+        intensity_cd: Rgb::splat(flux / (4.0 * std::f64::consts::PI)),
+    });
+    s
+}
+
+/// CIE 171:2006 test 5.3: a black 4 x 4 x 3 m room with a 1 x 1 m source of 1000 cd/m2 at the
+/// centre of its ceiling (a hair below it, facing down).
+pub fn cie_5_3_room() -> Scene {
+    let mut b = Builder::default();
+    let black = b.material(material("black", 0.0, 0.0, false));
+    let lamp = b.material(material("source", 0.0, 1000.0, false));
+    b.closed_box(DVec3::ZERO, DVec3::new(4.0, 3.0, 4.0), [black; 6]);
+    let y = 3.0 - 1e-6;
+    b.quad(
+        DVec3::new(1.5, y, 1.5),
+        DVec3::new(2.5, y, 1.5),
+        DVec3::new(2.5, y, 2.5),
+        DVec3::new(1.5, y, 2.5),
+        lamp,
+    );
+    b.build()
+}
+
+/// A furnished office, standing in for the real models a user bakes: a 4.6 x 2.7 x 4.6 m room,
+/// every surface double-sided (as the Radiance office and most CAD exports), a desk on four
+/// legs, a bookcase of boards touching one another and the wall, two ceiling luminaires (a
+/// housing resting on the ceiling, a 1.2 x 0.3 m diffuser of 2,000 cd/m2 under it) and a desk
+/// lamp whose bulb is a 320-triangle sphere of 20,000 cd/m2. Half of the bookcase's triangles
+/// are wound the other way, as inconsistent exports are.
+pub fn furnished_office() -> Scene {
+    let mut b = Builder::default();
+    let wall = b.material(material("wall", 0.6, 0.0, true));
+    let floor = b.material(material("floor", 0.2, 0.0, true));
+    let ceiling = b.material(material("ceiling", 0.8, 0.0, true));
+    let wood = b.material(material("wood", 0.35, 0.0, true));
+    let metal = b.material(material("metal", 0.5, 0.0, true));
+    let diffuser = b.material(material("diffuser", 0.7, 2_000.0, true));
+    let bulb = b.material(material("bulb", 0.7, 20_000.0, true));
+    let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+    b.closed_box(
+        p(0.0, 0.0, 0.0),
+        p(4.6, 2.7, 4.6),
+        [floor, ceiling, wall, wall, wall, wall],
+    );
+    // Desk: a top on four legs standing on the floor.
+    b.solid_box(p(1.5, 0.70, 2.8), p(3.1, 0.74, 3.6), wood);
+    for (x, z) in [(1.55, 2.85), (3.0, 2.85), (1.55, 3.5), (3.0, 3.5)] {
+        b.solid_box(p(x, 0.0, z), p(x + 0.05, 0.70, z + 0.05), metal);
+    }
+    // Bookcase against the wall x = 0: two sides, a back and five shelves between the sides.
+    let first = b.scene.triangles.len();
+    b.solid_box(p(0.0, 0.0, 0.5), p(0.35, 2.0, 0.52), wood);
+    b.solid_box(p(0.0, 0.0, 1.40), p(0.35, 2.0, 1.42), wood);
+    b.solid_box(p(0.0, 0.0, 0.52), p(0.02, 2.0, 1.40), wood);
+    for k in 0..5 {
+        let y = 0.05 + 0.45 * k as f64;
+        b.solid_box(p(0.02, y, 0.52), p(0.35, y + 0.02, 1.40), wood);
+    }
+    for t in b.scene.triangles[first..].iter_mut().step_by(2) {
+        t.positions.swap(1, 2);
+    }
+    // Ceiling luminaires: a housing on the ceiling, its diffuser facing down just below it.
+    for z in [1.5, 3.1] {
+        b.solid_box(p(1.7, 2.62, z - 0.2), p(2.9, 2.7, z + 0.2), metal);
+        b.quad(
+            p(1.7, 2.619, z - 0.15),
+            p(2.9, 2.619, z - 0.15),
+            p(2.9, 2.619, z + 0.15),
+            p(1.7, 2.619, z + 0.15),
+            diffuser,
+        );
+    }
+    // Desk lamp: a stand on the desk and its bulb.
+    b.solid_box(p(2.8, 0.74, 3.3), p(2.83, 1.1, 3.33), metal);
+    b.sphere(p(2.815, 1.14, 3.315), 0.03, 2, bulb);
     b.build()
 }
 
