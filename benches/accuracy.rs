@@ -24,7 +24,6 @@ mod shared_scenes;
 
 // The integration tests' scene builder and the CIE 171 5.6 / 5.7 reference, shared.
 #[path = "../tests/common/mod.rs"]
-#[allow(dead_code)]
 mod common;
 use common::one_reflection;
 

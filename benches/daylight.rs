@@ -137,7 +137,7 @@ fn main() {
         }
         let runs: Vec<Run> = ["draft", "medium", "high"]
             .iter()
-            .map(|q| run(&case, q, &dir))
+            .map(|q| run(case, q, &dir))
             .collect();
         let reference = &runs[2].df;
         let mean_ref = reference.iter().sum::<f64>() / reference.len() as f64;
@@ -204,7 +204,7 @@ fn main() {
         }
         for quality in ["draft", "medium"] {
             let (report, _, wall) = study(
-                &case,
+                case,
                 "annual",
                 quality,
                 json!({"annual": {"weather": year.display().to_string()}}),

@@ -192,6 +192,30 @@ pub enum Radiometry {
 const SOLAR_CONSTANT_W: f64 = 1367.0;
 const SOLAR_CONSTANT_LUX: f64 = 127_500.0;
 
+/// Perez et al. (1990) Table 4: diffuse and direct luminous efficacy per clearness bin, lm/W:
+/// `K = a + b W + c cos Z + d ln Delta` (diffuse), `a + b W + c exp(5.73 Z - 5) + d Delta`
+/// (direct, `DIRECT_EFFICACY`).
+const DIFFUSE_EFFICACY: [[f64; 4]; 8] = [
+    [97.24, -0.46, 12.00, -8.91],
+    [107.22, 1.15, 0.59, -3.95],
+    [104.97, 2.96, -5.53, -8.77],
+    [102.39, 5.59, -13.95, -13.90],
+    [100.71, 5.94, -22.75, -23.74],
+    [106.42, 3.83, -36.15, -28.83],
+    [141.88, 1.90, -53.24, -14.03],
+    [152.23, 0.35, -45.27, -7.98],
+];
+const DIRECT_EFFICACY: [[f64; 4]; 8] = [
+    [57.20, -4.55, -2.98, 117.12],
+    [98.99, -3.46, -1.21, 12.38],
+    [109.83, -4.90, -1.71, -8.81],
+    [110.34, -5.84, -1.99, -4.56],
+    [106.36, -3.97, -1.75, -6.16],
+    [107.19, -1.25, -1.51, -26.73],
+    [105.75, 0.77, -1.26, -34.44],
+    [101.18, 1.58, -1.10, -8.29],
+];
+
 impl PerezSky {
     /// From direct normal and diffuse horizontal irradiance (W/m2) or illuminance (lux) at sun
     /// zenith `zenith_deg`, on day `day_of_year` (for the extraterrestrial irradiance) with
@@ -237,34 +261,11 @@ impl PerezSky {
             let delta = (id * air_mass / (SOLAR_CONSTANT_W * eccentricity)).clamp(0.01, 0.6);
             (epsilon, delta)
         };
-        // Perez et al. (1990) Table 4: diffuse and direct luminous efficacy per clearness bin,
-        // lm/W: K = a + b W + c cos Z + d ln Delta (diffuse), a + b W + c exp(5.73 Z - 5) +
-        // d Delta (direct).
-        const DIFFUSE: [[f64; 4]; 8] = [
-            [97.24, -0.46, 12.00, -8.91],
-            [107.22, 1.15, 0.59, -3.95],
-            [104.97, 2.96, -5.53, -8.77],
-            [102.39, 5.59, -13.95, -13.90],
-            [100.71, 5.94, -22.75, -23.74],
-            [106.42, 3.83, -36.15, -28.83],
-            [141.88, 1.90, -53.24, -14.03],
-            [152.23, 0.35, -45.27, -7.98],
-        ];
-        const DIRECT: [[f64; 4]; 8] = [
-            [57.20, -4.55, -2.98, 117.12],
-            [98.99, -3.46, -1.21, 12.38],
-            [109.83, -4.90, -1.71, -8.81],
-            [110.34, -5.84, -1.99, -4.56],
-            [106.36, -3.97, -1.75, -6.16],
-            [107.19, -1.25, -1.51, -26.73],
-            [105.75, 0.77, -1.26, -34.44],
-            [101.18, 1.58, -1.10, -8.29],
-        ];
         let efficacies = |epsilon: f64, delta: f64| {
             let bin = perez_bin(epsilon);
-            let [a, b, c, d] = DIFFUSE[bin];
+            let [a, b, c, d] = DIFFUSE_EFFICACY[bin];
             let kd = a + b * water_cm + c * z.cos() + d * delta.ln();
-            let [a, b, c, d] = DIRECT[bin];
+            let [a, b, c, d] = DIRECT_EFFICACY[bin];
             let kb = (a + b * water_cm + c * (5.73 * z - 5.0).exp() + d * delta).max(0.0);
             (kd, kb)
         };

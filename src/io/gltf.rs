@@ -291,7 +291,8 @@ impl<'a> Importer<'a> {
         self.warnings.push(Warning::new(place, message));
     }
 
-    /// Convert every material; textures are decoded only when a material uses them.
+    /// Convert every material; textures are decoded only when a material uses them. (About 100
+    /// lines: the glTF fields of a material one after another, each with its own warning.)
     fn materials(&mut self, base: &Path) {
         let needs_images = self.document.materials().any(|m| {
             m.pbr_metallic_roughness().base_color_texture().is_some()

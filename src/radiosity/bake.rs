@@ -50,7 +50,9 @@ struct Accumulator {
     normal: DVec3,
 }
 
-/// Build the baked mesh.
+/// Build the baked mesh. (About 100 lines: one pass over the elements with every group's vertex
+/// map in hand; its closures share the element's light, and splitting them off would pass that
+/// state through six arguments.)
 pub fn bake(
     mesh: &Mesh,
     material_of_face: &dyn Fn(u32) -> MaterialId,

@@ -14,7 +14,7 @@
 //! pair, which also halves their noise; a row that would sum past 1 (closure) is scaled back.
 
 use crate::math::{cosine_direction, hash_offset, r2_point, triangle_sample, DVec3};
-use crate::radiosity::mesh::{Mesh, NONE};
+use crate::radiosity::mesh::{Element, Mesh, NONE};
 use crate::radiosity::visibility::Visibility;
 use rayon::prelude::*;
 use sprs::CsMatI;
@@ -265,28 +265,15 @@ struct Row {
     visibility_rays: u64,
 }
 
-fn element_row(
-    mesh: &Mesh,
-    vis: &Visibility,
-    radii: &[f64],
-    i: u32,
-    settings: &FormFactorSettings,
-    convex: bool,
-) -> Row {
+/// Cast `rays` cosine-distributed rays from stratified points of element `i`: the elements
+/// hit (sorted, with repeats), and how many rays escaped or met the back of a one-sided face.
+fn cast_rays(mesh: &Mesh, vis: &Visibility, i: u32, rays: u32, seed: u64) -> (Vec<u32>, u32, u32) {
     let e = &mesh.elements[i as usize];
-    // Emitters get more rays: their rows decide where the emitted flux is lost (open sides,
-    // backs of one-sided surfaces), and they are few.
-    let rays = settings.rays_per_element.max(1)
-        * if e.emission.max_element() > 0.0 {
-            EMITTER_RAY_FACTOR
-        } else {
-            1
-        };
-    let direction_rotation = hash_offset(settings.seed ^ (i as u64).wrapping_mul(0x9E37_79B9));
+    let direction_rotation = hash_offset(seed ^ (i as u64).wrapping_mul(0x9E37_79B9));
     let mut hits: Vec<u32> = Vec::with_capacity(rays as usize);
     let (mut escaped, mut back) = (0u32, 0u32);
     for k in 0..rays {
-        let (a, b) = hash_offset(settings.seed.wrapping_add(((i as u64) << 32) | k as u64));
+        let (a, b) = hash_offset(seed.wrapping_add(((i as u64) << 32) | k as u64));
         let (u, v) = triangle_sample(a, b);
         let p = crate::math::barycentric_point(&e.corners, u, v);
         let (d1, d2) = r2_point(k, direction_rotation);
@@ -305,6 +292,54 @@ fn element_row(
         }
     }
     hits.sort_unstable();
+    (hits, escaped, back)
+}
+
+/// The exact factor of an element pair `(i, j)`, `F_ij` by the contour integral (finer
+/// quadrature the closer they are against their sizes, `separation`) times the visibility
+/// `H_ij` (1 in a convex scene); and the visibility rays cast.
+fn exact_factor(
+    vis: &Visibility,
+    e: &Element,
+    ej: &Element,
+    separation: f64,
+    settings: &FormFactorSettings,
+    (i, j): (u32, u32),
+    convex: bool,
+) -> (f64, u64) {
+    let level = if separation > 3.0 {
+        0
+    } else if separation > 1.5 {
+        1
+    } else {
+        2
+    };
+    let unoccluded = area_to_polygon(&e.corners, e.normal, &ej.corners, ej.normal, level);
+    if convex || unoccluded == 0.0 {
+        return (unoccluded, 0);
+    }
+    let (h, cast) = fractional_visibility(vis, e, ej, settings, i, j);
+    (unoccluded * h, cast)
+}
+
+fn element_row(
+    mesh: &Mesh,
+    vis: &Visibility,
+    radii: &[f64],
+    i: u32,
+    settings: &FormFactorSettings,
+    convex: bool,
+) -> Row {
+    let e = &mesh.elements[i as usize];
+    // Emitters get more rays: their rows decide where the emitted flux is lost (open sides,
+    // backs of one-sided surfaces), and they are few.
+    let rays = settings.rays_per_element.max(1)
+        * if e.emission.max_element() > 0.0 {
+            EMITTER_RAY_FACTOR
+        } else {
+            1
+        };
+    let (hits, escaped, back) = cast_rays(mesh, vis, i, rays, settings.seed);
     // First the exact pairs; the sampled ones are kept as counts for now.
     let mut entries = Vec::new();
     let mut sampled_counts: Vec<(u32, u32)> = Vec::new();
@@ -332,22 +367,8 @@ fn element_row(
         exact += 1;
         exact_rays += count;
         let separation = distance / (radii[i as usize] + radii[j as usize]).max(f64::MIN_POSITIVE);
-        let level = if separation > 3.0 {
-            0
-        } else if separation > 1.5 {
-            1
-        } else {
-            2
-        };
-        let unoccluded = area_to_polygon(&e.corners, e.normal, &ej.corners, ej.normal, level);
-        let h = if convex || unoccluded == 0.0 {
-            1.0
-        } else {
-            let (h, cast) = fractional_visibility(vis, e, ej, settings, i, j);
-            visibility_rays += cast;
-            h
-        };
-        let value = unoccluded * h;
+        let (value, cast) = exact_factor(vis, e, ej, separation, settings, (i, j), convex);
+        visibility_rays += cast;
         if value > 0.0 {
             exact_sum += value;
             entries.push((j, value as f32, true));
@@ -425,6 +446,81 @@ fn fractional_visibility(
     (h, cast as u64)
 }
 
+/// `K^T` of the CSR matrix (`indptr`, `cols`, `vals`) by a counting sort on columns.
+#[allow(clippy::type_complexity)]
+fn transpose(
+    n: usize,
+    indptr: &[usize],
+    cols: &[u32],
+    vals: &[(f32, f32)],
+) -> (Vec<usize>, Vec<u32>, Vec<(f32, f32)>) {
+    let nnz = cols.len();
+    let mut t_ptr = vec![0usize; n + 1];
+    for &j in cols {
+        t_ptr[j as usize + 1] += 1;
+    }
+    for k in 0..n {
+        t_ptr[k + 1] += t_ptr[k];
+    }
+    let mut fill = t_ptr.clone();
+    let mut t_cols = vec![0u32; nnz];
+    let mut t_vals = vec![(0f32, 0f32); nnz];
+    for i in 0..n {
+        for k in indptr[i]..indptr[i + 1] {
+            let j = cols[k] as usize;
+            t_cols[fill[j]] = i as u32;
+            t_vals[fill[j]] = vals[k];
+            fill[j] += 1;
+        }
+    }
+    (t_ptr, t_cols, t_vals)
+}
+
+/// Scale the symmetric `K` (CSR `out_ptr`, `out_cols`, `out_vals`) to each row's target sum
+/// by symmetric Sinkhorn-Knopp, `s_i <- sqrt(s_i R_i / sum_j K_ij s_j)`, then turn it back
+/// into form factors, `F_ij = s_i K_ij s_j / A_i`. Returns the worst relative row error left.
+fn balance(
+    out_ptr: &[u32],
+    out_cols: &[u32],
+    out_vals: &mut [f32],
+    targets: &[f64],
+    areas: &[f64],
+) -> f64 {
+    let n = targets.len();
+    let row = |i: usize| (out_ptr[i] as usize)..(out_ptr[i + 1] as usize);
+    let mut scale = vec![1.0f64; n];
+    let mut worst = f64::INFINITY;
+    for _ in 0..60 {
+        let sums: Vec<f64> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                row(i)
+                    .map(|k| out_vals[k] as f64 * scale[out_cols[k] as usize])
+                    .sum::<f64>()
+            })
+            .collect();
+        worst = (0..n)
+            .filter(|&i| sums[i] > 0.0 && targets[i] > 0.0)
+            .map(|i| (scale[i] * sums[i] - targets[i]).abs() / targets[i])
+            .fold(0.0, f64::max);
+        if worst < 1e-6 {
+            break;
+        }
+        for i in 0..n {
+            if sums[i] > 0.0 && targets[i] > 0.0 {
+                scale[i] = (scale[i] * targets[i] / sums[i]).sqrt();
+            }
+        }
+    }
+    for i in 0..n {
+        for k in row(i) {
+            let j = out_cols[k] as usize;
+            out_vals[k] = (scale[i] * out_vals[k] as f64 * scale[j] / areas[i]) as f32;
+        }
+    }
+    worst
+}
+
 /// Impose reciprocity: combine the two estimates `A_i F_ij` (from `i`'s row) and `A_j F_ji`
 /// (from `j`'s row) of each pair, weighted by their inverse variance. A sampled estimate from
 /// `N_i` rays has variance `A_i^2 F_ij / N_i`, so its weight is `N_i / A_i`:
@@ -462,26 +558,7 @@ fn symmetrise(rows: Vec<Row>, areas: &[f64]) -> (CsMatI<f32, u32>, f64, u64) {
         }
         indptr.push(cols.len());
     }
-    // K^T by a counting sort on columns.
-    let mut t_ptr = vec![0usize; n + 1];
-    for &j in &cols {
-        t_ptr[j as usize + 1] += 1;
-    }
-    for k in 0..n {
-        t_ptr[k + 1] += t_ptr[k];
-    }
-    let mut fill = t_ptr.clone();
-    let mut t_cols = vec![0u32; nnz];
-    let mut t_vals = vec![(0f32, 0f32); nnz];
-    for i in 0..n {
-        for k in indptr[i]..indptr[i + 1] {
-            let j = cols[k] as usize;
-            t_cols[fill[j]] = i as u32;
-            t_vals[fill[j]] = vals[k];
-            fill[j] += 1;
-        }
-    }
-    drop(fill);
+    let (t_ptr, t_cols, t_vals) = transpose(n, &indptr, &cols, &vals);
     // Merge row i of K (pairs i -> j) with row i of K^T (pairs j -> i); both sorted.
     let mut out_ptr = Vec::with_capacity(n + 1);
     out_ptr.push(0u32);
@@ -526,38 +603,7 @@ fn symmetrise(rows: Vec<Row>, areas: &[f64]) -> (CsMatI<f32, u32>, f64, u64) {
         out_ptr.push(out_cols.len() as u32);
     }
     drop((cols, vals, t_cols, t_vals));
-    // Symmetric Sinkhorn-Knopp: s_i <- sqrt(s_i R_i / sum_j K_ij s_j).
-    let row = |i: usize| (out_ptr[i] as usize)..(out_ptr[i + 1] as usize);
-    let mut scale = vec![1.0f64; n];
-    let mut worst = f64::INFINITY;
-    for _ in 0..60 {
-        let sums: Vec<f64> = (0..n)
-            .into_par_iter()
-            .map(|i| {
-                row(i)
-                    .map(|k| out_vals[k] as f64 * scale[out_cols[k] as usize])
-                    .sum::<f64>()
-            })
-            .collect();
-        worst = (0..n)
-            .filter(|&i| sums[i] > 0.0 && targets[i] > 0.0)
-            .map(|i| (scale[i] * sums[i] - targets[i]).abs() / targets[i])
-            .fold(0.0, f64::max);
-        if worst < 1e-6 {
-            break;
-        }
-        for i in 0..n {
-            if sums[i] > 0.0 && targets[i] > 0.0 {
-                scale[i] = (scale[i] * targets[i] / sums[i]).sqrt();
-            }
-        }
-    }
-    for i in 0..n {
-        for k in row(i) {
-            let j = out_cols[k] as usize;
-            out_vals[k] = (scale[i] * out_vals[k] as f64 * scale[j] / areas[i]) as f32;
-        }
-    }
+    let worst = balance(&out_ptr, &out_cols, &mut out_vals, &targets, areas);
     (
         CsMatI::new((n, n), out_ptr, out_cols, out_vals),
         worst,

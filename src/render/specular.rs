@@ -5,7 +5,7 @@
 //! for rough surfaces; cast shadow feelers toward punctual lights for highlights. Every diffuse
 //! contribution comes from the bake. A recursion limit and a weight threshold end each path.
 
-use super::RenderScene;
+use super::{RenderScene, Surface};
 use crate::daylight::glazing::fresnel_dielectric;
 use crate::math::{hash_offset, tangent_frame, DVec3, Rgb};
 use crate::radiosity::visibility::Visibility;
@@ -169,57 +169,79 @@ impl Tracer<'_> {
         // Normal on the viewer's side, and the view vector of the seed (toward the viewer).
         let n = if entering { geometric } else { -geometric };
         let v_e = -direction;
-        let cos_e = n.dot(v_e).max(0.0);
-        let next = |k: u64| {
-            hash_offset(key.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (depth as u64) << 56 ^ k)
+        let at = SpecularHit {
+            p,
+            n,
+            direction,
+            v_e,
+            cos_e: n.dot(v_e).max(0.0),
+            entering,
+            diffuse,
+            depth,
+            weight,
+            key,
         };
         if surface.transmission > 0.0 {
-            // Glass: outside-in when the ray meets the front of a closed (one-sided) surface.
-            let ior = surface.ior.max(1.0);
-            let eta_r = if surface.double_sided || entering {
-                1.0 / ior
-            } else {
-                ior
-            };
-            let fresnel = if surface.double_sided {
-                fresnel_dielectric(cos_e, 1.0 / ior)
-            } else {
-                fresnel_dielectric(cos_e, eta_r)
-            };
-            let reflected_dir = reflect(direction, n);
-            let reflected = self.shade(
-                self.vis.offset(p, n),
-                reflected_dir,
-                None,
-                depth + 1,
-                weight * fresnel,
-                key,
-                counts,
-            );
-            let transmitted_dir = if surface.double_sided {
-                Some(direction) // a thin sheet: no offset, no bending
-            } else {
-                refract(v_e, n, eta_r)
-            };
-            let transmitted = match transmitted_dir {
-                Some(d) => {
-                    let tint = surface.base_color * surface.transmission;
-                    tint * self.shade(
-                        self.vis.offset(p, -n),
-                        d,
-                        None,
-                        depth + 1,
-                        weight * (1.0 - fresnel),
-                        key,
-                        counts,
-                    )
-                }
-                None => Rgb::ZERO, // total internal reflection: all of it is in `fresnel`
-            };
-            return diffuse * (1.0 - fresnel) + reflected * fresnel + transmitted * (1.0 - fresnel);
+            self.glass(&at, surface, counts)
+        } else {
+            self.opaque(&at, surface, counts)
         }
-        // Opaque: a metal reflects with its base colour (Schlick's F0), a dielectric coat with
-        // its Fresnel reflectance (ior, specular factor); the bake supplies the diffuse part.
+    }
+
+    /// Glass: Fresnel-weighted reflection and refraction (Snell's law; none past the critical
+    /// angle), outside-in when the ray meets the front of a closed (one-sided) surface; a
+    /// double-sided sheet is thin (no offset, no bending).
+    fn glass(&self, at: &SpecularHit, surface: &Surface, counts: &mut Counts) -> Rgb {
+        let (p, n, direction) = (at.p, at.n, at.direction);
+        let ior = surface.ior.max(1.0);
+        let eta_r = if surface.double_sided || at.entering {
+            1.0 / ior
+        } else {
+            ior
+        };
+        let fresnel = if surface.double_sided {
+            fresnel_dielectric(at.cos_e, 1.0 / ior)
+        } else {
+            fresnel_dielectric(at.cos_e, eta_r)
+        };
+        let reflected_dir = reflect(direction, n);
+        let reflected = self.shade(
+            self.vis.offset(p, n),
+            reflected_dir,
+            None,
+            at.depth + 1,
+            at.weight * fresnel,
+            at.key,
+            counts,
+        );
+        let transmitted_dir = if surface.double_sided {
+            Some(direction) // a thin sheet: no offset, no bending
+        } else {
+            refract(at.v_e, n, eta_r)
+        };
+        let transmitted = match transmitted_dir {
+            Some(d) => {
+                let tint = surface.base_color * surface.transmission;
+                tint * self.shade(
+                    self.vis.offset(p, -n),
+                    d,
+                    None,
+                    at.depth + 1,
+                    at.weight * (1.0 - fresnel),
+                    at.key,
+                    counts,
+                )
+            }
+            None => Rgb::ZERO, // total internal reflection: all of it is in `fresnel`
+        };
+        at.diffuse * (1.0 - fresnel) + reflected * fresnel + transmitted * (1.0 - fresnel)
+    }
+
+    /// Opaque: a metal reflects with its base colour (Schlick's F0), a dielectric coat with its
+    /// Fresnel reflectance (ior, specular factor); the bake supplies the diffuse part. Rough
+    /// surfaces sample their glossy lobe and add the punctual lights' highlights.
+    fn opaque(&self, at: &SpecularHit, surface: &Surface, counts: &mut Counts) -> Rgb {
+        let (p, n, direction, cos_e) = (at.p, at.n, at.direction, at.cos_e);
         let f_dielectric = fresnel_dielectric(cos_e, 1.0 / surface.ior.max(1.0))
             * surface.specular.clamp(0.0, 1.0);
         let schlick = |f0: Rgb| f0 + (Rgb::ONE - f0) * (1.0 - cos_e).powi(5);
@@ -233,7 +255,9 @@ impl Tracer<'_> {
             // Sample the glossy lobe around the mirror direction (cos^n lobe); below the surface
             // it folds back to the mirror direction.
             let exponent = phong_exponent(surface.roughness);
-            let (a, b) = next(1);
+            let (a, b) = hash_offset(
+                at.key.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (at.depth as u64) << 56 ^ 1,
+            );
             let cos_t = a.powf(1.0 / (exponent + 1.0));
             let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
             let phi = 2.0 * PI * b;
@@ -250,40 +274,66 @@ impl Tracer<'_> {
             self.vis.offset(p, n),
             lobe_dir,
             None,
-            depth + 1,
-            weight * f_weight,
-            key,
+            at.depth + 1,
+            at.weight * f_weight,
+            at.key,
             counts,
         );
-        let mut highlight = Rgb::ZERO;
-        if surface.roughness >= 0.02 {
-            // Shadow feelers toward punctual lights: normalised Blinn-Phong highlight.
-            let exponent = phong_exponent(surface.roughness);
-            for light in &self.scene.lights {
-                let Some(arrival) = light.arrival(p, n) else {
-                    continue;
-                };
-                counts.shadow += 1;
-                let origin = self.vis.offset(p, n);
-                let blocked = match light {
-                    Light::Directional { .. } => {
-                        self.vis
-                            .occluded_ray(origin, arrival.to_light, f64::INFINITY)
-                    }
-                    _ => self
-                        .vis
-                        .occluded(origin, p + arrival.to_light * arrival.distance),
-                };
-                if blocked {
-                    continue;
-                }
-                let half = (arrival.to_light + v_e).normalize_or_zero();
-                let brdf = (exponent + 2.0) / (2.0 * PI) * n.dot(half).max(0.0).powf(exponent);
-                highlight += arrival.illuminance_lux * f * brdf;
-            }
-        }
-        diffuse * (Rgb::ONE - f).max(Rgb::ZERO) + reflected * f + highlight
+        let highlight = if surface.roughness >= 0.02 {
+            self.highlight(at, phong_exponent(surface.roughness), f, counts)
+        } else {
+            Rgb::ZERO
+        };
+        at.diffuse * (Rgb::ONE - f).max(Rgb::ZERO) + reflected * f + highlight
     }
+
+    /// Shadow feelers toward the punctual lights: a normalised Blinn-Phong highlight of
+    /// `exponent`, weighted by the Fresnel reflectance `f`.
+    fn highlight(&self, at: &SpecularHit, exponent: f64, f: Rgb, counts: &mut Counts) -> Rgb {
+        let (p, n) = (at.p, at.n);
+        let mut highlight = Rgb::ZERO;
+        for light in &self.scene.lights {
+            let Some(arrival) = light.arrival(p, n) else {
+                continue;
+            };
+            counts.shadow += 1;
+            let origin = self.vis.offset(p, n);
+            let blocked = match light {
+                Light::Directional { .. } => {
+                    self.vis
+                        .occluded_ray(origin, arrival.to_light, f64::INFINITY)
+                }
+                _ => self
+                    .vis
+                    .occluded(origin, p + arrival.to_light * arrival.distance),
+            };
+            if blocked {
+                continue;
+            }
+            let half = (arrival.to_light + at.v_e).normalize_or_zero();
+            let brdf = (exponent + 2.0) / (2.0 * PI) * n.dot(half).max(0.0).powf(exponent);
+            highlight += arrival.illuminance_lux * f * brdf;
+        }
+        highlight
+    }
+}
+
+/// Where a ray meets a specular surface, and what it carries there.
+struct SpecularHit {
+    p: DVec3,
+    /// Geometric normal on the viewer's side.
+    n: DVec3,
+    direction: DVec3,
+    /// Toward the viewer (the seed's `v_e`).
+    v_e: DVec3,
+    cos_e: f64,
+    /// The ray meets the surface's front.
+    entering: bool,
+    /// The bake's radiance there.
+    diffuse: Rgb,
+    depth: u32,
+    weight: f64,
+    key: u64,
 }
 
 #[cfg(test)]

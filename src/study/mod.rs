@@ -83,27 +83,16 @@ pub fn run(
             study.cases.len(),
             case.name
         ));
-        let lit = case::case_scene(&input.scene, setup);
-        let (bake, settings) =
-            bake_case(study, path, case, setup, &lit, &input, threads, observer)?;
-        warnings.extend(bake.report.warnings.iter().map(|w| {
-            Warning::new(
-                format!("case '{}': {}", case.name, w.place),
-                w.message.clone(),
-            )
-        }));
-        let readings = CaseReadings::of(&bake, &input, case::daylight_factor_base(case, setup));
-        let mut report = case_report(study, case, setup, &lit, &bake, &readings, &input);
-        write_case(
-            &mut out,
+        let (report, bake) = run_case(
             study,
+            path,
             case,
-            &lit,
-            &bake,
-            &settings,
-            &readings,
+            setup,
             &input,
-            &mut report,
+            &mut out,
+            &mut warnings,
+            threads,
+            observer,
         )?;
         cases.push(report);
         // The year builds on the first daylight-factor case's bake (the same scene without
@@ -162,6 +151,44 @@ pub fn run(
         files: out.files,
         warnings,
     })
+}
+
+/// One case: its bake, readings, metrics and files; its report, and the bake for the year to
+/// build on.
+#[allow(clippy::too_many_arguments)]
+fn run_case(
+    study: &StudyFile,
+    path: &Path,
+    case: &CaseSpec,
+    setup: &CaseSetup,
+    input: &Input,
+    out: &mut OutputDir,
+    warnings: &mut Vec<Warning>,
+    threads: usize,
+    observer: &dyn Observer,
+) -> Result<(CaseReport, Bake)> {
+    let lit = case::case_scene(&input.scene, setup);
+    let (bake, settings) = bake_case(study, path, case, setup, &lit, input, threads, observer)?;
+    warnings.extend(bake.report.warnings.iter().map(|w| {
+        Warning::new(
+            format!("case '{}': {}", case.name, w.place),
+            w.message.clone(),
+        )
+    }));
+    let readings = CaseReadings::of(&bake, input, case::daylight_factor_base(case, setup));
+    let mut report = case_report(study, case, setup, &lit, &bake, &readings, input);
+    write_case(
+        out,
+        study,
+        case,
+        &lit,
+        &bake,
+        &settings,
+        &readings,
+        input,
+        &mut report,
+    )?;
+    Ok((report, bake))
 }
 
 /// Everything a study reads, checked before the first bake, so that a mistake in the last case
