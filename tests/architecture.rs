@@ -132,13 +132,9 @@ fn modules_import_only_from_lower_floors() {
                 .chars()
                 .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
                 .collect();
-            // `crate::{...}` and re-exports at the crate root (`crate::run`, `crate::Bake`)
-            // name the lib floor's items: the pipeline and import, below everything that uses
-            // them from above.
-            let target = match used.as_str() {
-                "" | "run" | "Bake" | "import" | "ImportOptions" | "Scene" => continue,
-                m => m.to_string(),
-            };
+            // The crate root's re-exports (`crate::run`) are for users of the library: inside
+            // it, a module names what it uses where it lives.
+            let target = used;
             let Some(their_floor) = floor_of(&target) else {
                 panic!(
                     "{} uses crate::{target}, which is on no floor",

@@ -102,75 +102,6 @@ fn cie_171_5_3_direct_light_from_an_area_source() {
     v.finish();
 }
 
-/// Inward-facing triangulated sphere (subdivided icosahedron).
-fn sphere(b: &mut Builder, centre: DVec3, radius: f64, levels: u32, m: lambert::scene::MaterialId) {
-    let t = (1.0 + 5f64.sqrt()) / 2.0;
-    let v: Vec<DVec3> = [
-        (-1.0, t, 0.0),
-        (1.0, t, 0.0),
-        (-1.0, -t, 0.0),
-        (1.0, -t, 0.0),
-        (0.0, -1.0, t),
-        (0.0, 1.0, t),
-        (0.0, -1.0, -t),
-        (0.0, 1.0, -t),
-        (t, 0.0, -1.0),
-        (t, 0.0, 1.0),
-        (-t, 0.0, -1.0),
-        (-t, 0.0, 1.0),
-    ]
-    .iter()
-    .map(|&(x, y, z)| DVec3::new(x, y, z).normalize())
-    .collect();
-    let f = [
-        (0, 11, 5),
-        (0, 5, 1),
-        (0, 1, 7),
-        (0, 7, 10),
-        (0, 10, 11),
-        (1, 5, 9),
-        (5, 11, 4),
-        (11, 10, 2),
-        (10, 7, 6),
-        (7, 1, 8),
-        (3, 9, 4),
-        (3, 4, 2),
-        (3, 2, 6),
-        (3, 6, 8),
-        (3, 8, 9),
-        (4, 9, 5),
-        (2, 4, 11),
-        (6, 2, 10),
-        (8, 6, 7),
-        (9, 8, 1),
-    ];
-    let mut tris: Vec<[DVec3; 3]> = f.iter().map(|&(a, b, c)| [v[a], v[b], v[c]]).collect();
-    for _ in 0..levels {
-        tris = tris
-            .iter()
-            .flat_map(|t| {
-                let (ab, bc, ca) = (
-                    ((t[0] + t[1]) * 0.5).normalize(),
-                    ((t[1] + t[2]) * 0.5).normalize(),
-                    ((t[2] + t[0]) * 0.5).normalize(),
-                );
-                [[t[0], ab, ca], [ab, t[1], bc], [ca, bc, t[2]], [ab, bc, ca]]
-            })
-            .collect();
-    }
-    for t in tris {
-        // Reverse the outward winding: the inside is lit.
-        b.triangle(
-            [
-                centre + t[0] * radius,
-                centre + t[2] * radius,
-                centre + t[1] * radius,
-            ],
-            m,
-        );
-    }
-}
-
 #[test]
 fn integrating_sphere_has_uniform_inter_reflected_illuminance() {
     // Inside a sphere every element sees every other with F_ij = A_j / A (Howell), so the
@@ -179,7 +110,7 @@ fn integrating_sphere_has_uniform_inter_reflected_illuminance() {
     let rho = 0.8;
     let mut b = Builder::default();
     let wall = b.material(material("sphere", rho, 0.0, false));
-    sphere(&mut b, DVec3::ZERO, 1.0, 3, wall);
+    b.sphere(DVec3::ZERO, 1.0, 3, wall, true);
     let flux = 1000.0;
     b.light(lambert::scene::light::Light::Point {
         position: DVec3::new(0.3, -0.2, 0.1),

@@ -5,10 +5,10 @@
 use super::require_extension;
 use crate::error::{Error, Result};
 use crate::io::baked::Extras;
+use crate::io::gltf::ImportOptions;
 use crate::pipeline::report::{peak_memory_bytes, Report, Stage};
 use crate::pipeline::{BakeSettings, Observer};
 use crate::radiosity::sensors::Sensor;
-use crate::ImportOptions;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -49,14 +49,14 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
         });
     }
     let import_start = Instant::now();
-    let imported = crate::import(&job.scene, &job.import)?;
+    let imported = crate::io::gltf::import(&job.scene, &job.import)?;
     let import_seconds = import_start.elapsed().as_secs_f64();
     let sensors: Vec<Sensor> = match &job.points {
         Some((points, _)) => crate::io::points::read(points)?,
         None => Vec::new(),
     };
     let scene = &imported.scene;
-    let bake = crate::run(scene, &job.settings, &sensors, job.threads, observer)?;
+    let bake = crate::pipeline::run(scene, &job.settings, &sensors, job.threads, observer)?;
 
     let write_start = Instant::now();
     let extras = Extras::new(&job.scene.display().to_string(), &job.settings, &bake);

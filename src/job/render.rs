@@ -3,12 +3,12 @@
 
 use super::require_extension;
 use crate::error::{Error, Result};
+use crate::io::gltf::ImportOptions;
 use crate::io::image::{self, Scale};
 use crate::math::{luminance, DVec3};
 use crate::pipeline::{BakeSettings, Observer, Quality};
 use crate::render::{self, RenderScene, RenderSettings, RenderStats, View};
 use crate::scene::{Camera, Projection};
-use crate::ImportOptions;
 use serde::Serialize;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -127,9 +127,9 @@ fn scene(job: &RenderJob, observer: &dyn Observer) -> Result<RenderScene> {
     if let Some(s) = crate::io::baked::read(&job.scene)? {
         return Ok(s);
     }
-    let imported = crate::import(&job.scene, &job.raw_import)?;
+    let imported = crate::io::gltf::import(&job.scene, &job.raw_import)?;
     let settings = BakeSettings::preset(job.raw_quality);
-    let bake = crate::run(&imported.scene, &settings, &[], job.threads, observer)?;
+    let bake = crate::pipeline::run(&imported.scene, &settings, &[], job.threads, observer)?;
     observer.note(&format!(
         "baked {} first: {} elements, residual {:.2e}",
         job.scene.display(),

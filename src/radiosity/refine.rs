@@ -93,8 +93,29 @@ pub fn refine(
                 / area.max(f64::MIN_POSITIVE);
             floor = settings.floor * mean;
         }
-        if pass >= settings.passes {
-            refinement.stopped_because = format!("all {pass} refinement passes done");
+        let stopped_because = if pass >= settings.passes {
+            Some(format!("all {pass} refinement passes done"))
+        } else {
+            let verdicts = split_verdicts(mesh, &samples, &full, floor, settings);
+            noise_limited += verdicts.iter().filter(|v| v.0 && !v.1).count();
+            let split: Vec<u32> = (0..mesh.elements.len() as u32)
+                .filter(|&e| verdicts[e as usize].1)
+                .collect();
+            refinement.split_per_pass.push(split.len());
+            if split.is_empty() {
+                Some(format!(
+                    "pass {}: linear interpolation misses no element's direct light by more than {:.0}%",
+                    pass + 1,
+                    settings.contrast * 100.0
+                ))
+            } else {
+                mesh.refine(scene, &split);
+                pass += 1;
+                None
+            }
+        };
+        if let Some(why) = stopped_because {
+            refinement.stopped_because = why;
             return Refined {
                 samples,
                 full,
@@ -104,29 +125,6 @@ pub fn refine(
                 noise_limited,
             };
         }
-        let verdicts = split_verdicts(mesh, &samples, &full, floor, settings);
-        noise_limited += verdicts.iter().filter(|v| v.0 && !v.1).count();
-        let split: Vec<u32> = (0..mesh.elements.len() as u32)
-            .filter(|&e| verdicts[e as usize].1)
-            .collect();
-        refinement.split_per_pass.push(split.len());
-        if split.is_empty() {
-            refinement.stopped_because = format!(
-                "pass {}: linear interpolation misses no element's direct light by more than {:.0}%",
-                pass + 1,
-                settings.contrast * 100.0
-            );
-            return Refined {
-                samples,
-                full,
-                refinement,
-                rays,
-                covered_points,
-                noise_limited,
-            };
-        }
-        mesh.refine(scene, &split);
-        pass += 1;
     }
 }
 

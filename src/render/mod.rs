@@ -108,7 +108,7 @@ impl RenderScene {
     }
 
     /// Build from an in-memory bake of `scene`.
-    pub fn from_bake(scene: &crate::Scene, bake: &crate::Bake) -> RenderScene {
+    pub fn from_bake(scene: &crate::scene::Scene, bake: &crate::pipeline::Bake) -> RenderScene {
         let mut triangles = Vec::new();
         let mut luminance = Vec::new();
         let mut illuminance = Vec::new();

@@ -1,7 +1,7 @@
 //! The study file as written (JSON; `//` and `/* */` comments allowed), and what the command
 //! line changes in it. `docs/study.md` documents the format; unknown fields are refused by name.
 
-use super::annual::AnnualSpec;
+use crate::annual::DaylightSaving;
 use crate::daylight::sky::Radiometry;
 use crate::error::{Error, Result};
 use crate::pipeline::Quality;
@@ -350,6 +350,76 @@ pub fn parse(value: Value, path: &Path) -> Result<StudyFile> {
         place: "study".into(),
         message: e.to_string(),
     })
+}
+
+/// `annual` in the study file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnnualSpec {
+    /// EnergyPlus weather file (EPW), relative to the study file. Its LOCATION gives the site.
+    pub weather: String,
+    /// Occupied hours, local standard time `[from, to)` (IES LM-83: 8 to 18).
+    #[serde(default = "default_occupied")]
+    pub occupied_hours: [f64; 2],
+    #[serde(default = "default_da")]
+    pub daylight_autonomy_lux: f64,
+    /// Share of occupied hours for spatial daylight autonomy (0.5).
+    #[serde(default = "default_share")]
+    pub sda_share: f64,
+    #[serde(default = "default_ase_lux")]
+    pub ase_lux: f64,
+    #[serde(default = "default_ase_hours")]
+    pub ase_hours: f64,
+    /// UDI band limits, lux (100, 300, 3000).
+    #[serde(default = "default_udi")]
+    pub udi_lux: [f64; 3],
+    /// Museum exposure over every hour of the file (true) or the occupied hours only.
+    #[serde(default = "default_true")]
+    pub exposure_all_hours: bool,
+    /// Clock-time rules for `occupied_hours`: `none` (standard time), `eu` or `us`.
+    #[serde(default)]
+    pub daylight_saving: DaylightSaving,
+    /// Also write every hour's illuminance per sensor (`annual_<grid>_hourly.csv`, one row per
+    /// record), for metrics of one's own.
+    #[serde(default)]
+    pub hourly_csv: bool,
+}
+
+impl AnnualSpec {
+    /// A year over the weather file `weather` with the LM-83 defaults.
+    pub fn new(weather: String) -> AnnualSpec {
+        AnnualSpec {
+            weather,
+            occupied_hours: default_occupied(),
+            daylight_autonomy_lux: default_da(),
+            sda_share: default_share(),
+            ase_lux: default_ase_lux(),
+            ase_hours: default_ase_hours(),
+            udi_lux: default_udi(),
+            exposure_all_hours: default_true(),
+            daylight_saving: DaylightSaving::default(),
+            hourly_csv: false,
+        }
+    }
+}
+
+fn default_occupied() -> [f64; 2] {
+    [8.0, 18.0]
+}
+fn default_da() -> f64 {
+    300.0
+}
+fn default_share() -> f64 {
+    0.5
+}
+fn default_ase_lux() -> f64 {
+    1000.0
+}
+fn default_ase_hours() -> f64 {
+    250.0
+}
+fn default_udi() -> [f64; 3] {
+    [100.0, 300.0, 3000.0]
 }
 
 /// What the command line changes in a study file. Paths are as the user gave them (relative

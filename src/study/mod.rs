@@ -235,7 +235,7 @@ impl<'a> Input<'a> {
         let scene_path = beside(path, scene_file);
         let imported = crate::io::gltf::import(
             &scene_path,
-            &crate::ImportOptions {
+            &crate::io::gltf::ImportOptions {
                 emissive_scale: study.emissive_scale,
                 two_sided: study.two_sided,
                 require_light: false,
@@ -431,7 +431,7 @@ fn bake_case(
     }
     let mut settings = BakeSettings::preset(study.quality);
     settings.sky = setup.sky;
-    let bake = crate::run(lit, &settings, &input.sensors, threads, observer)?;
+    let bake = crate::pipeline::run(lit, &settings, &input.sensors, threads, observer)?;
     Ok((bake, settings))
 }
 

@@ -111,57 +111,26 @@ impl Builder {
         );
     }
 
-    /// A closed solid `[lo, hi]`: its six faces facing out.
+    /// A closed solid `[lo, hi]`: its six faces facing out (a room's walls turned round).
     pub fn solid_box(&mut self, lo: DVec3, hi: DVec3, material: MaterialId) {
-        let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
-        let (x0, y0, z0, x1, y1, z1) = (lo.x, lo.y, lo.z, hi.x, hi.y, hi.z);
-        self.quad(
-            p(x0, y0, z0),
-            p(x1, y0, z0),
-            p(x1, y0, z1),
-            p(x0, y0, z1),
-            material,
-        );
-        self.quad(
-            p(x0, y1, z0),
-            p(x0, y1, z1),
-            p(x1, y1, z1),
-            p(x1, y1, z0),
-            material,
-        );
-        self.quad(
-            p(x0, y0, z0),
-            p(x0, y0, z1),
-            p(x0, y1, z1),
-            p(x0, y1, z0),
-            material,
-        );
-        self.quad(
-            p(x1, y0, z0),
-            p(x1, y1, z0),
-            p(x1, y1, z1),
-            p(x1, y0, z1),
-            material,
-        );
-        self.quad(
-            p(x0, y0, z0),
-            p(x0, y1, z0),
-            p(x1, y1, z0),
-            p(x1, y0, z0),
-            material,
-        );
-        self.quad(
-            p(x0, y0, z1),
-            p(x1, y0, z1),
-            p(x1, y1, z1),
-            p(x0, y1, z1),
-            material,
-        );
+        let first = self.scene.triangles.len();
+        self.closed_box(lo, hi, [material; 6]);
+        for t in &mut self.scene.triangles[first..] {
+            t.positions.swap(1, 2);
+        }
     }
 
     /// A sphere of `radius` at `centre`: an icosahedron whose faces are split `levels` times
-    /// in four (20 x 4^levels triangles), facing out.
-    pub fn sphere(&mut self, centre: DVec3, radius: f64, levels: u32, material: MaterialId) {
+    /// in four (20 x 4^levels triangles), facing out, or in (an integrating sphere) with
+    /// `inward`.
+    pub fn sphere(
+        &mut self,
+        centre: DVec3,
+        radius: f64,
+        levels: u32,
+        material: MaterialId,
+        inward: bool,
+    ) {
         let t = (1.0 + 5f64.sqrt()) / 2.0;
         let v: Vec<DVec3> = [
             (-1.0, t, 0.0),
@@ -216,7 +185,8 @@ impl Builder {
                 })
                 .collect();
         }
-        for t in tris {
+        for [a, b, c] in tris {
+            let t = if inward { [a, c, b] } else { [a, b, c] };
             self.triangle(t.map(|p| centre + p * radius), material);
         }
     }
@@ -319,7 +289,7 @@ pub fn furnished_office() -> Scene {
     }
     // Desk lamp: a stand on the desk and its bulb.
     b.solid_box(p(2.8, 0.74, 3.3), p(2.83, 1.1, 3.33), metal);
-    b.sphere(p(2.815, 1.14, 3.315), 0.03, 2, bulb);
+    b.sphere(p(2.815, 1.14, 3.315), 0.03, 2, bulb, false);
     b.build()
 }
 
