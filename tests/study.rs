@@ -283,6 +283,43 @@ fn refused(dir: &Path, body: &str, what: &str, expect: &str) -> String {
 }
 
 #[test]
+fn a_study_file_without_a_scene_takes_it_from_the_flags() {
+    // The flags are typed overrides of the file: --scene fills a file that names no scene (and
+    // --quality, --time and --north change it); without --scene the study is refused by name.
+    // The sun at 14:00 on 21 June in Amsterdam stands about 52 degrees high.
+    let dir = temp_dir("no-scene");
+    let body = r#"{"cases": [{"name": "a", "sky": {"model": "cie-general", "type": 12, "diffuse_horizontal_illuminance": 9000}}],
+        "site": {"latitude": 52.37, "longitude": 4.9, "time_zone": 1}}"#;
+    refused(
+        &dir,
+        r#"{"cases": [{"name": "a", "sky": {"model": "uniform"}}]}"#,
+        "no scene",
+        "the study names no scene",
+    );
+    let path = write_study(&dir, body);
+    let report = study_report(
+        &[
+            path.to_str().unwrap(),
+            "--scene",
+            "models/side_office.gltf",
+            "--time",
+            "2026-06-21T14:00",
+            "--north",
+            "10",
+        ],
+        &dir.join("out"),
+    );
+    assert!(report["scene"]
+        .as_str()
+        .unwrap()
+        .ends_with("models/side_office.gltf"));
+    assert_eq!(report["quality"], "draft");
+    assert_eq!(report["north_deg"], 10.0);
+    assert_eq!(report["cases"][0]["time"], "2026-06-21T14:00");
+    assert!(report["cases"][0]["sun"]["altitude_deg"].as_f64().unwrap() > 40.0);
+}
+
+#[test]
 fn a_daylight_factor_study_from_flags_alone() {
     // No study file: --scene and --sky make one daylight-factor case over a default work plane.
     let out = temp_dir("flags");
