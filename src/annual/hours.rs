@@ -42,7 +42,7 @@ pub(super) fn hour_sky(
     calendar_year: i32,
 ) -> (HourState, Option<HourSky>) {
     // Weather files of "typical years" mix years month by month; the sun's place is the same
-    // to a small fraction of a degree in any year of the span sun.rs covers.
+    // to a small fraction of a degree in any year of the span daylight::sun covers.
     let year = if (1900..=2100).contains(&h.year) {
         h.year
     } else {

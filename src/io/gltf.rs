@@ -334,7 +334,7 @@ impl<'a> Importer<'a> {
                 .unwrap_or(0.0);
             if transmission > 0.0 {
                 // A pane: what it transmits is not diffused. Light through it from the sky,
-                // the sun and light sources is transported (glazing.rs); inter-reflected light
+                // the sun and light sources is transported (daylight::glazing); inter-reflected light
                 // that reaches it leaves the solve there.
                 reflectance *= 1.0 - transmission.min(1.0);
                 self.warn(

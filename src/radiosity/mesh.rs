@@ -429,7 +429,7 @@ fn element_material(
         clamp_reflectance(reflectance.z),
     );
     // Glazing returns the Fresnel reflection of the light that reaches it, as diffuse light
-    // (its transmitted share leaves the scene; see glazing.rs and the energy balance).
+    // (its transmitted share leaves the scene; see daylight::glazing and radiosity::energy).
     if material.transmission > 0.0 {
         reflectance += Rgb::splat(material.glazing().diffuse_reflectance());
     }

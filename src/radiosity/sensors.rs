@@ -1,7 +1,7 @@
 //! Sensor points: illuminance at each from the solved radiosity (`io::points` reads points
 //! files and writes the answers as CSV).
 //!
-//! Direct light is evaluated exactly at the sensor (`direct.rs`); inter-reflected light is
+//! Direct light is evaluated exactly at the sensor (`radiosity::direct`); inter-reflected light is
 //! gathered by cosine-distributed rays around the sensor's direction, each taking the reflected
 //! radiance of the element it hits: `E_ind = pi * mean(L_r)`. Nothing is interpolated from
 //! vertices.

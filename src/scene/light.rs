@@ -1,7 +1,7 @@
 //! Punctual light sources from `KHR_lights_punctual`, in world space and photometric units:
 //! point and spot lights in candela, directional lights in lux.
 //!
-//! Emissive surfaces are not here: they are patches of the scene (see `direct.rs`).
+//! Emissive surfaces are not here: they are patches of the scene (see `radiosity::direct`).
 
 use crate::math::{DVec3, Rgb};
 use std::f64::consts::PI;

@@ -70,10 +70,10 @@ pub struct Material {
     pub base_color_factor: [f64; 4],
     pub metallic: f64,
     pub roughness: f64,
-    /// `KHR_materials_transmission` factor (glass): see `glazing.rs` for what is transported.
+    /// `KHR_materials_transmission` factor (glass): see `daylight::glazing` for what is transported.
     pub transmission: f64,
     /// A stated normal transmittance of glazing (a datasheet value, set by a study), which
-    /// scales the Fresnel pane curve instead of `transmission` (see `glazing.rs`).
+    /// scales the Fresnel pane curve instead of `transmission` (see `daylight::glazing`).
     pub normal_transmittance: Option<f64>,
     /// `KHR_materials_ior` (1.5 by default).
     pub ior: f64,

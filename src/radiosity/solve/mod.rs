@@ -2,7 +2,7 @@
 //!
 //! Per colour channel, element radiance is `L_i = L_em,i + L_r,i` with the reflected part
 //! `L_r,i = b_i + R_i sum_j F_ij L_r,j`, where `b_i = R_i E_direct,i / pi` is the first bounce
-//! of all direct light (computed exactly in `direct.rs`, so emitters are "shot first") and the
+//! of all direct light (computed exactly in `radiosity::direct`, so emitters are "shot first") and the
 //! sum carries every further bounce: `(I - R F) L_r = b`.
 //!
 //! Both solvers stop at the same relative residual `|b - (I - R F) L_r| / |b|`, in the
