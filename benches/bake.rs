@@ -121,6 +121,16 @@ fn errors(values: &[f64], reference: &[f64]) -> (f64, f64) {
     (rms / mean, max)
 }
 
+/// The bake's own viewer error (RMS, P95, max) as table cells.
+fn viewer(v: &Value) -> String {
+    let cell = |k: &str| {
+        v[k].as_f64()
+            .map(|x| format!("{:.1}%", 100.0 * x))
+            .unwrap_or_default()
+    };
+    format!("{} | {} | {}", cell("rms"), cell("p95"), cell("max"))
+}
+
 fn stage(report: &Value, prefix: &str) -> f64 {
     report["stages"]
         .as_array()
@@ -139,7 +149,7 @@ fn main() {
     let skip_high = std::env::var("LAMBERT_BENCH_SKIP_HIGH").unwrap_or_default();
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/bench");
     std::fs::create_dir_all(&dir).unwrap();
-    let mut md = String::from("| scene | quality | elements | links | direct s | form factors s | solve s | total s | rays | M rays/s | peak MB | sensor RMS err | max err | energy err |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    let mut md = String::from("| scene | quality | elements | links | direct s | form factors s | solve s | total s | rays | M rays/s | peak MB | sensor RMS err | max err | energy err | viewer RMS | viewer P95 | viewer max |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for scene in SCENES {
         if !filters.is_empty() && !filters.iter().any(|f| scene.name.contains(f.as_str())) {
             continue;
@@ -159,7 +169,7 @@ fn main() {
             let r = &run.report;
             let (rms, max) = errors(&run.lux, reference);
             let line = format!(
-                "| {} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {:.2} | {:.0} | {} | {} | {:.3}% |\n",
+                "| {} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {:.2} | {:.0} | {} | {} | {:.3}% | {} |\n",
                 scene.name,
                 run.quality,
                 r["counts"]["elements"],
@@ -174,6 +184,7 @@ fn main() {
                 if std::ptr::eq(run, runs.last().unwrap()) { "(reference)".to_string() } else { format!("{:.2}%", 100.0 * rms) },
                 if std::ptr::eq(run, runs.last().unwrap()) { "".to_string() } else { format!("{:.2}%", 100.0 * max) },
                 100.0 * r["energy"]["relative_error"].as_f64().unwrap(),
+                viewer(&r["viewer_error"]),
             );
             print!("{line}");
             md.push_str(&line);

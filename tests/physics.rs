@@ -115,6 +115,29 @@ fn furnace_radiosity_is_one_everywhere() {
     v.finish();
 }
 
+#[test]
+fn viewer_error_vanishes_in_the_furnace() {
+    // In the furnace every surface point reads E = pi (L = 1 everywhere), so what a viewer
+    // interpolates is exact: the bake's own viewer error must be nothing but the readings' noise.
+    let scene = uniform_box(2.0, 0.5, 0.5);
+    let start = std::time::Instant::now();
+    let b = bake(&scene, Quality::Draft, SolverKind::GaussSeidel, 1e-6);
+    let seconds = start.elapsed().as_secs_f64();
+    let e = b.report.viewer_error.as_ref().expect("measured");
+    assert!(e.points >= 190 && e.hidden_points == 0, "{e:?}");
+    assert!(e.max < 0.005, "{e:?}");
+    validation_row(
+        "Viewer error in the furnace (draft): interpolated bake against exact readings",
+        "E = pi at every surface point",
+        &format!("{} points", e.points),
+        &format!(
+            "RMS {:.1e}, P95 {:.1e}, max {:.1e} (tolerance 0.5%)",
+            e.rms, e.p95, e.max
+        ),
+        seconds,
+    );
+}
+
 /// A 4 m cube, reflectance rho, an isotropic point source of `flux` lm at its centre.
 fn cie_5_8_cube(rho: f64, flux: f64) -> lambert::Scene {
     point_source_cube(4.0, rho, flux)

@@ -190,6 +190,16 @@ fn print_summary(job: &BakeJob, done: &Baked) {
         r.illuminance.max_lux,
         r.warning_count
     );
+    if let Some(v) = &r.viewer_error {
+        println!(
+            "viewer error at {} surface points: RMS {:.1}%, P95 {:.1}%, max {:.1}% (interpolated bake against exact readings; their noise {:.1}%)",
+            v.points,
+            100.0 * v.rms,
+            100.0 * v.p95,
+            100.0 * v.max,
+            100.0 * v.reading_noise
+        );
+    }
     println!(
         "wrote {} in {:.2} s, peak memory {:.0} MB",
         job.output.display(),

@@ -20,6 +20,7 @@ use crate::radiosity::mesh::{Element, Mesh, MeshSettings, NONE};
 use crate::radiosity::refine::{self, RefineSettings, Refined, Refinement};
 use crate::radiosity::sensors::{self, Reading, Sensor};
 use crate::radiosity::solve::{self, Solution, SolverKind, System};
+use crate::radiosity::viewer::{self, ViewerError};
 use crate::radiosity::visibility::Visibility;
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -125,6 +126,7 @@ pub fn run(
     );
     let baked = run.bake(scene, &mesh, &direct_samples, &indirect_illuminance);
     let readings = run.sensors(sensors, &mesh, &visibility, &direct, &solution, settings);
+    let viewer_error = run.viewer_error(&mesh, &visibility, &direct, &solution, &baked, settings);
     run.warn_about_the_solve(&energy, &solution, settings);
     let report = run.report(
         scene,
@@ -138,6 +140,7 @@ pub fn run(
             energy,
             refinement,
             sensors: sensors.len(),
+            viewer_error,
         },
     );
     Ok(Bake {
@@ -176,6 +179,7 @@ struct Summary<'a> {
     energy: EnergyBalance,
     refinement: Refinement,
     sensors: usize,
+    viewer_error: Option<ViewerError>,
 }
 
 impl Run<'_> {
@@ -503,6 +507,37 @@ impl Run<'_> {
         })
     }
 
+    /// The bake's viewer error: the interpolated baked illuminance against exact readings at
+    /// random surface points, with the sensors' ray budget.
+    fn viewer_error(
+        &mut self,
+        mesh: &Mesh,
+        visibility: &Visibility,
+        direct: &DirectLight,
+        solution: &Solution,
+        baked: &Baked,
+        settings: &BakeSettings,
+    ) -> Option<ViewerError> {
+        if settings.viewer_points == 0 {
+            self.skipped
+                .push("viewer error: not measured (viewer_points 0)".into());
+            return None;
+        }
+        let direct = direct.with_emitter_rays(settings.sensor_emitter_rays);
+        let solved = viewer::Solved {
+            mesh,
+            visibility,
+            direct: &direct,
+            reflected: &solution.reflected,
+            baked,
+            rays: settings.sensor_rays,
+            seed: settings.form_factors.seed,
+        };
+        Some(self.stage("viewer error", 0, || {
+            viewer::measure(&solved, settings.viewer_points)
+        }))
+    }
+
     /// Warnings a user must see about the result: light lost on the backs of one-sided
     /// surfaces (inconsistent winding), and a solve that stopped short of its tolerance.
     fn warn_about_the_solve(
@@ -591,6 +626,7 @@ impl Run<'_> {
                 max_lux: if hi.is_finite() { hi } else { 0.0 },
             },
             illuminance_by_material: by_material,
+            viewer_error: s.viewer_error,
             sensors: s.sensors,
             skipped: self.skipped,
             warning_count: self.warnings.len(),

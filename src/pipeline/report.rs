@@ -6,6 +6,7 @@ use crate::radiosity::bake::IlluminanceSummary;
 use crate::radiosity::energy::EnergyBalance;
 use crate::radiosity::refine::Refinement;
 use crate::radiosity::solve::Solution;
+use crate::radiosity::viewer::ViewerError;
 use serde::Serialize;
 
 /// One timed stage.
@@ -63,6 +64,8 @@ pub struct Report {
     /// Area-weighted illuminance over all baked surfaces, lux.
     pub illuminance: IlluminanceSummary,
     pub illuminance_by_material: Vec<MaterialIlluminance>,
+    /// The baked illuminance a viewer interpolates against exact point readings.
+    pub viewer_error: Option<ViewerError>,
     pub sensors: usize,
     pub skipped: Vec<String>,
     pub warning_count: usize,

@@ -40,6 +40,8 @@ pub struct BakeSettings {
     pub sensor_emitter_rays: u32,
     /// A sky seen through openings (daylight), if any.
     pub sky: Option<crate::daylight::sky::Sky>,
+    /// Random surface points at which the bake measures its viewer error (0: not measured).
+    pub viewer_points: u32,
 }
 
 impl BakeSettings {
@@ -100,6 +102,7 @@ impl BakeSettings {
             sensor_rays: sensor,
             sensor_emitter_rays: sensor / 16,
             sky: None,
+            viewer_points: 200,
         }
     }
 

@@ -12,6 +12,7 @@
 //! - `energy`: where the light went (emitted, absorbed, escaped, lost on back faces).
 //! - `bake`: elements to a crack-free per-vertex mesh.
 //! - `sensors`: illuminance at points, exact direct plus gathered inter-reflection.
+//! - `viewer`: the bake's own error, the interpolated bake against exact point readings.
 
 pub mod bake;
 pub mod direct;
@@ -21,4 +22,5 @@ pub mod mesh;
 pub mod refine;
 pub mod sensors;
 pub mod solve;
+pub mod viewer;
 pub mod visibility;

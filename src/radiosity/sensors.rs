@@ -25,6 +25,9 @@ pub struct Reading {
     pub illuminance_lux: f64,
     pub direct_lux: f64,
     pub indirect_lux: f64,
+    /// Standard error of `indirect_lux` from the spread of the gather rays' values, lux.
+    #[serde(skip)]
+    pub indirect_standard_error_lux: f64,
 }
 
 /// Illuminance at every sensor, and the rays cast.
@@ -45,17 +48,24 @@ pub fn gather(
             let (e_direct, mut rays) =
                 direct.illuminance(vis, sensor.position, sensor.direction, key);
             let mut sum = Rgb::ZERO;
+            let mut squares = 0.0;
             rays += elements_seen(sensor, mesh, vis, rays_per_sensor, seed ^ key, |j| {
                 sum += reflected[j];
+                squares += crate::math::luminance(reflected[j]).powi(2);
             });
-            let e_indirect = sum * (std::f64::consts::PI / rays_per_sensor.max(1) as f64);
+            let n = rays_per_sensor.max(1) as f64;
+            let e_indirect = sum * (std::f64::consts::PI / n);
             let direct_lux = crate::math::luminance(e_direct);
             let indirect_lux = crate::math::luminance(e_indirect);
+            // E = pi mean(L) over the rays (misses count 0): its standard error.
+            let mean = indirect_lux / std::f64::consts::PI;
+            let variance = (squares / n - mean * mean).max(0.0);
             (
                 Reading {
                     illuminance_lux: direct_lux + indirect_lux,
                     direct_lux,
                     indirect_lux,
+                    indirect_standard_error_lux: std::f64::consts::PI * (variance / n).sqrt(),
                 },
                 rays,
             )
