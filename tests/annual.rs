@@ -116,7 +116,7 @@ fn check_hours_against_bakes(scene: lambert::Scene, label: &str) {
     let mut settings = BakeSettings::preset(Quality::Medium);
     settings.sky = Some(Sky::new(SkyModel::CieOvercast, 10_000.0, ground).unwrap());
     let bake = run(&scene, &settings, &[], 0, &Silent).unwrap();
-    let glazing = bake.mesh.glazing_faces(&scene);
+    let glazing = bake.mesh.glazing_faces(&bake.scene);
     let mut annual_settings =
         AnnualSettings::new(SITE, north, ground, &settings, Default::default());
     annual_settings.tolerance = 1e-5;
@@ -221,7 +221,7 @@ fn sky_coefficients_of_the_roof_opening_room_give_cie_171_5_9() {
     let mut settings = BakeSettings::preset(Quality::Medium);
     settings.sky = Some(Sky::new(SkyModel::Uniform, 10_000.0, 0.2).unwrap());
     let bake = run(&scene, &settings, &[], 0, &Silent).unwrap();
-    let glazing = bake.mesh.glazing_faces(&scene);
+    let glazing = bake.mesh.glazing_faces(&bake.scene);
     let points = [(2.0, 2.0), (1.0, 1.0), (3.5, 2.0), (0.5, 3.5)];
     let sensors = floor_sensors(&points);
     let mut annual_settings = AnnualSettings::new(SITE, 0.0, 0.2, &settings, Default::default());

@@ -77,6 +77,7 @@ fn base_color_texture_is_averaged_per_element() {
             max_depth: 8,
             crease_angle: 0.5,
         },
+        &[],
     );
     let floor: Vec<&lambert::radiosity::mesh::Element> = mesh
         .elements

@@ -26,6 +26,10 @@ pub struct BakeArgs {
     /// Relative residual at which the solver stops.
     #[arg(long, default_value_t = 1e-4)]
     pub tolerance: f64,
+    /// Gaps narrower than this share of the scene's diagonal are contacts, along which the mesh
+    /// is split (0: no conforming split).
+    #[arg(long, default_value_t = 5e-4)]
+    pub contact_tolerance: f64,
     /// Sensor points file (`x y z dx dy dz` a line).
     #[arg(long, requires = "points_out")]
     pub points: Option<PathBuf>,
@@ -93,6 +97,7 @@ fn job(args: &BakeArgs, threads: usize) -> Result<BakeJob> {
         SolverArg::Progressive => SolverKind::Progressive,
     };
     settings.solve.tolerance = args.tolerance;
+    settings.contact_tolerance_share = args.contact_tolerance;
     settings.sky = args.sky.map(|model| sky(args, model)).transpose()?;
     Ok(BakeJob {
         scene: args.scene.clone(),

@@ -13,6 +13,7 @@ use crate::daylight::glazing::Glazing;
 use crate::error::{Result, Warning};
 use crate::math::{DVec3, Rgb};
 use crate::radiosity::bake::{self, Baked, ElementLight};
+use crate::radiosity::conform::{self, ConformStats};
 use crate::radiosity::direct::{DirectLight, DirectSample, Portal, MAX_PORTALS};
 use crate::radiosity::energy::{self, EnergyBalance};
 use crate::radiosity::form_factor::{self, FormFactors};
@@ -46,6 +47,9 @@ impl Observer for Silent {}
 
 /// Everything the bake computed.
 pub struct Bake {
+    /// The scene as meshed: the input's triangles split along contacts (`radiosity::conform`);
+    /// the mesh's triangle indices refer to it.
+    pub scene: Scene,
     pub mesh: Mesh,
     pub visibility: Visibility,
     pub direct: DirectLight,
@@ -77,6 +81,7 @@ pub fn run(
     observer: &dyn Observer,
 ) -> Result<Bake> {
     settings.validate()?;
+    let triangles_in = scene.triangles.len();
     let mut run = Run {
         observer,
         stages: Vec::new(),
@@ -84,12 +89,22 @@ pub fn run(
         skipped: Vec::new(),
         warnings: Vec::new(),
     };
-    let triangles: Vec<[DVec3; 3]> = scene.triangles.iter().map(|t| t.positions).collect();
     let diagonal = scene.diagonal();
+    let conform::Conformed {
+        scene: conformed,
+        covered,
+        stats: mut conform_stats,
+    } = run.conform(scene, settings, diagonal);
+    let scene = &conformed;
+    let triangles: Vec<[DVec3; 3]> = scene.triangles.iter().map(|t| t.positions).collect();
 
     let panes = scene.panes();
-    let visibility = run.visibility(&panes, &triangles, diagonal, threads)?;
-    let (mut mesh, mesh_settings) = run.mesh(scene, settings, diagonal);
+    let mut visibility = run.visibility(&panes, &triangles, diagonal, threads)?;
+    let hidden = run.hidden_sides(scene, &visibility, &covered, settings, &mut conform_stats);
+    if let Some(v) = run.without_hidden(scene, &panes, &triangles, &hidden, diagonal, threads)? {
+        visibility = v;
+    }
+    let (mut mesh, mesh_settings) = run.mesh(scene, settings, diagonal, &hidden);
     let direct = run.direct_light(scene, &mesh, &visibility, &panes, &triangles, settings);
     // Faces (patches) do not change with refinement, only their elements.
     let glazing_face = mesh.glazing_faces(scene);
@@ -141,9 +156,12 @@ pub fn run(
             refinement,
             sensors: sensors.len(),
             viewer_error,
+            conform: conform_stats,
+            input_triangles: triangles_in,
         },
     );
     Ok(Bake {
+        scene: conformed,
         mesh,
         visibility,
         direct,
@@ -180,6 +198,8 @@ struct Summary<'a> {
     refinement: Refinement,
     sensors: usize,
     viewer_error: Option<ViewerError>,
+    conform: ConformStats,
+    input_triangles: usize,
 }
 
 impl Run<'_> {
@@ -195,6 +215,103 @@ impl Run<'_> {
             rays,
         });
         value
+    }
+
+    /// The scene split along its contacts (gaps under the tolerance), so that no element will
+    /// straddle the line where surfaces meet.
+    fn conform(
+        &mut self,
+        scene: &Scene,
+        settings: &BakeSettings,
+        diagonal: f64,
+    ) -> conform::Conformed {
+        if settings.contact_tolerance_share <= 0.0 {
+            self.skipped
+                .push("conforming split: off (contact tolerance 0)".into());
+            return conform::Conformed {
+                scene: scene.clone(),
+                covered: Vec::new(),
+                stats: ConformStats::default(),
+            };
+        }
+        let tolerance = settings.contact_tolerance_share * diagonal;
+        let conformed = self.stage("conform: split along contacts", 0, || {
+            (conform::conform(scene, tolerance), 0)
+        });
+        let stats = &conformed.stats;
+        if stats.triangles_split == 0 {
+            self.skipped.push(format!(
+                "conforming split: no surface touches or pierces another (tolerance {tolerance:.2e} m)"
+            ));
+        }
+        if stats.failures > 0 {
+            self.warnings.push(Warning::new(
+                "conform",
+                format!(
+                    "{} triangles could not be split along their contacts (degenerate) and were kept whole",
+                    stats.failures
+                ),
+            ));
+        }
+        conformed
+    }
+
+    /// Sides of triangles no light reaches (under or inside other geometry): they take no part.
+    fn hidden_sides(
+        &mut self,
+        scene: &Scene,
+        visibility: &Visibility,
+        covered: &[[bool; 2]],
+        settings: &BakeSettings,
+        stats: &mut ConformStats,
+    ) -> Vec<[bool; 2]> {
+        if settings.contact_tolerance_share <= 0.0 {
+            return Vec::new();
+        }
+        let hidden = self.stage("conform: hidden sides", 0, || {
+            let h = conform::hidden_sides(scene, visibility, covered, settings.form_factors.seed);
+            (h, 0)
+        });
+        stats.hidden_sides = hidden.iter().map(|h| h[0] as usize + h[1] as usize).sum();
+        if stats.hidden_sides > 0 {
+            self.skipped.push(format!(
+                "{} triangle sides under or inside other geometry take no part (no light reaches them)",
+                stats.hidden_sides
+            ));
+        }
+        hidden
+    }
+
+    /// The Embree scene again, without the triangles no light reaches on any lit side (so that
+    /// a ray meets the picture, not the wall it covers, wherever the two coincide); `None` when
+    /// no triangle is hidden whole. Hidden triangles become points, which no ray meets, so that
+    /// triangle indices stay.
+    fn without_hidden(
+        &mut self,
+        scene: &Scene,
+        panes: &[Option<(DVec3, Glazing)>],
+        triangles: &[[DVec3; 3]],
+        hidden: &[[bool; 2]],
+        diagonal: f64,
+        threads: usize,
+    ) -> Result<Option<Visibility>> {
+        let whole = |i: usize| {
+            let h = hidden.get(i).copied().unwrap_or([false; 2]);
+            h[0] && (h[1] || !scene.material_of(i).double_sided)
+        };
+        if !(0..triangles.len()).any(whole) {
+            return Ok(None);
+        }
+        let kept: Vec<[DVec3; 3]> = triangles
+            .iter()
+            .enumerate()
+            .map(|(i, t)| if whole(i) { [t[0]; 3] } else { *t })
+            .collect();
+        let mut visibility = self.stage("visibility: without hidden triangles", 0, || {
+            (Visibility::new(&kept, diagonal, threads), 0)
+        })?;
+        visibility.set_glazing(panes.to_vec());
+        Ok(Some(visibility))
     }
 
     /// One Embree scene for every query of the bake; glazing triangles attenuate rays.
@@ -223,6 +340,7 @@ impl Run<'_> {
         scene: &Scene,
         settings: &BakeSettings,
         diagonal: f64,
+        hidden: &[[bool; 2]],
     ) -> (Mesh, MeshSettings) {
         let mesh_settings = MeshSettings {
             max_edge_m: settings.base_edge_share * diagonal,
@@ -231,7 +349,7 @@ impl Run<'_> {
             crease_angle: settings.crease_angle_deg.to_radians(),
         };
         let mesh = self.stage("mesh: patches and base elements", 0, || {
-            (Mesh::build(scene, &mesh_settings), 0)
+            (Mesh::build(scene, &mesh_settings, hidden), 0)
         });
         let one_sided = mesh
             .face_of_triangle
@@ -583,7 +701,8 @@ impl Run<'_> {
             });
         }
         let counts = Counts {
-            triangles: scene.triangles.len(),
+            triangles: s.input_triangles,
+            meshed_triangles: scene.triangles.len(),
             patches: s.mesh.faces.len(),
             elements: s.mesh.elements.len(),
             links: s.form_factors.stats.links,
@@ -627,6 +746,7 @@ impl Run<'_> {
             },
             illuminance_by_material: by_material,
             viewer_error: s.viewer_error,
+            conform: s.conform,
             sensors: s.sensors,
             skipped: self.skipped,
             warning_count: self.warnings.len(),

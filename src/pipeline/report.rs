@@ -3,6 +3,7 @@
 
 use crate::error::Warning;
 use crate::radiosity::bake::IlluminanceSummary;
+use crate::radiosity::conform::ConformStats;
 use crate::radiosity::energy::EnergyBalance;
 use crate::radiosity::refine::Refinement;
 use crate::radiosity::solve::Solution;
@@ -21,7 +22,10 @@ pub struct Stage {
 /// Sizes of the problem.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct Counts {
+    /// Triangles of the scene as given.
     pub triangles: usize,
+    /// Triangles after the split along contacts (what the mesh is built on).
+    pub meshed_triangles: usize,
     /// Lit sides of triangles (one, or two when double-sided).
     pub patches: usize,
     pub elements: usize,
@@ -61,6 +65,8 @@ pub struct Report {
     pub solver: Option<Solution>,
     pub energy: EnergyBalance,
     pub refinement: Refinement,
+    /// The split along contacts and the sides left out.
+    pub conform: ConformStats,
     /// Area-weighted illuminance over all baked surfaces, lux.
     pub illuminance: IlluminanceSummary,
     pub illuminance_by_material: Vec<MaterialIlluminance>,

@@ -30,6 +30,9 @@ pub struct BakeSettings {
     /// Contrast below this share of the scene's mean direct illuminance never splits.
     pub refine_floor: f64,
     pub crease_angle_deg: f64,
+    /// Gaps narrower than this share of the scene diagonal are contacts, along which the mesh
+    /// is split (0: no conforming split).
+    pub contact_tolerance_share: f64,
     pub form_factors: FormFactorSettings,
     pub direct: DirectSettings,
     pub solver: SolverKind,
@@ -81,6 +84,7 @@ impl BakeSettings {
             refine_contrast: contrast,
             refine_floor: 0.05,
             crease_angle_deg: 30.0,
+            contact_tolerance_share: 5e-4,
             form_factors: FormFactorSettings {
                 rays_per_element: rays,
                 visibility_rays: vis,
@@ -125,6 +129,13 @@ impl BakeSettings {
             return Err(Error::Setting {
                 name: "rays",
                 message: "ray counts must be at least 1".into(),
+            });
+        }
+        let c = self.contact_tolerance_share;
+        if !(c.is_finite() && (0.0..0.05).contains(&c)) {
+            return Err(Error::Setting {
+                name: "--contact-tolerance",
+                message: format!("must be in [0, 0.05) of the scene diagonal, got {c}"),
             });
         }
         for (name, v) in [

@@ -161,8 +161,7 @@ fn punctual_losses(mesh: &Mesh, vis: &Visibility, light: &Light) -> (f64, f64, u
         match vis.intersect(position, d) {
             None => escaped += weight,
             Some(hit) => {
-                let front = &mesh.faces[mesh.face_of_triangle[hit.triangle as usize][0] as usize];
-                if mesh.face_hit(hit.triangle, d.dot(front.normal)) == NONE {
+                if mesh.face_seen(hit.triangle, d) == NONE {
                     back += weight;
                 }
             }

@@ -281,8 +281,7 @@ fn cast_rays(mesh: &Mesh, vis: &Visibility, i: u32, rays: u32, seed: u64) -> (Ve
         match vis.intersect(vis.offset(p, e.normal), direction) {
             None => escaped += 1,
             Some(hit) => {
-                let front = &mesh.faces[mesh.face_of_triangle[hit.triangle as usize][0] as usize];
-                let face = mesh.face_hit(hit.triangle, direction.dot(front.normal));
+                let face = mesh.face_seen(hit.triangle, direction);
                 if face == NONE {
                     back += 1;
                 } else {

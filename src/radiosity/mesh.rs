@@ -87,6 +87,8 @@ pub struct Mesh {
     pub elements: Vec<Element>,
     /// Per scene triangle, its front and back face (`NONE` where that side does not take part).
     pub face_of_triangle: Vec<[u32; 2]>,
+    /// Per scene triangle, the unit normal of its front (its winding's).
+    pub triangle_normals: Vec<DVec3>,
     pub n_regions: u32,
     /// Grid for welding positions, metres.
     pub weld_m: f64,
@@ -106,13 +108,18 @@ pub const SEVEN_POINT_WEIGHTS: [f64; 7] = [
 
 impl Mesh {
     /// Build faces and the uniform base subdivision.
-    pub fn build(scene: &Scene, settings: &MeshSettings) -> Mesh {
+    pub fn build(scene: &Scene, settings: &MeshSettings, hidden: &[[bool; 2]]) -> Mesh {
         let weld_m = 1e-7 * scene.diagonal().max(f64::MIN_POSITIVE);
         let mut mesh = Mesh {
             faces: Vec::new(),
             nodes: Vec::new(),
             elements: Vec::new(),
             face_of_triangle: vec![[NONE, NONE]; scene.triangles.len()],
+            triangle_normals: scene
+                .triangles
+                .iter()
+                .map(|t| triangle_normal(t.positions[0], t.positions[1], t.positions[2]))
+                .collect(),
             n_regions: 0,
             weld_m,
         };
@@ -125,6 +132,10 @@ impl Mesh {
                 &[Side::Front]
             };
             for &side in sides {
+                // A side no light reaches (under or inside other geometry) takes no part.
+                if hidden.get(t).is_some_and(|h| h[side as usize]) {
+                    continue;
+                }
                 let corners = match side {
                     Side::Front => p,
                     Side::Back => [p[0], p[2], p[1]],
@@ -242,6 +253,15 @@ impl Mesh {
     pub fn face_hit(&self, triangle: u32, direction_dot_normal: f64) -> u32 {
         let side = if direction_dot_normal < 0.0 { 0 } else { 1 };
         self.face_of_triangle[triangle as usize][side]
+    }
+
+    /// Face a ray travelling along `direction` meets on `triangle` (`NONE`: an unlit side).
+    #[inline]
+    pub fn face_seen(&self, triangle: u32, direction: DVec3) -> u32 {
+        self.face_hit(
+            triangle,
+            direction.dot(self.triangle_normals[triangle as usize]),
+        )
     }
 
     /// Element hit at Embree barycentrics `(u, v)` of `triangle` on `face`.

@@ -1,6 +1,7 @@
 //! The radiosity core: one stage of the bake a module, each taking the previous stage's value
 //! and returning a new one (`pipeline::run` strings them together). No file is touched here.
 //!
+//! - `conform`: scene triangles split along contacts; the sides no light reaches.
 //! - `mesh`: patches (one lit side of a triangle) and their quadtrees of elements.
 //! - `visibility`: the one Embree scene and its ray queries (the only module naming Embree).
 //! - `direct`: direct light from lamps, emissive patches, the sky and the sun at any point.
@@ -15,6 +16,7 @@
 //! - `viewer`: the bake's own error, the interpolated bake against exact point readings.
 
 pub mod bake;
+pub mod conform;
 pub mod direct;
 pub mod energy;
 pub mod form_factor;

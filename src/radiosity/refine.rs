@@ -303,8 +303,7 @@ fn sample_point(
     if let Some(hit) = vis.intersect(drop_from, -n) {
         let other = hit.triangle != f.triangle;
         if other && hit.distance < 3.0 * vis.epsilon_at(inside) {
-            let front = &mesh.faces[mesh.face_of_triangle[hit.triangle as usize][0] as usize];
-            if mesh.face_hit(hit.triangle, (-n).dot(front.normal)) != NONE {
+            if mesh.face_seen(hit.triangle, -n) != NONE {
                 return (DirectSample::default(), 1, true);
             }
         }

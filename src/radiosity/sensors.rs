@@ -92,8 +92,7 @@ pub fn elements_seen(
         let (a, b) = r2_point(k, rotation);
         let d = cosine_direction(sensor.direction, a, b);
         if let Some(hit) = vis.intersect(origin, d) {
-            let front = &mesh.faces[mesh.face_of_triangle[hit.triangle as usize][0] as usize];
-            let face = mesh.face_hit(hit.triangle, d.dot(front.normal));
+            let face = mesh.face_seen(hit.triangle, d);
             if face != NONE {
                 seen(mesh.element_at_hit(face, hit.u, hit.v) as usize);
             }

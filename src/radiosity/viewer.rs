@@ -63,9 +63,26 @@ struct Sample {
     baked_lux: f64,
 }
 
+/// One compared point.
+#[derive(Debug, Clone, Copy)]
+pub struct PointError {
+    pub sensor: Sensor,
+    /// What a viewer interpolates there, lux.
+    pub baked_lux: f64,
+    /// Lambert's exact reading there, lux, and its standard error.
+    pub exact_lux: f64,
+    pub exact_standard_error_lux: f64,
+}
+
 /// Measure the viewer error of `solved.baked` at `points` points; the measurement and the rays
 /// it cast.
 pub fn measure(solved: &Solved, points: u32) -> (ViewerError, u64) {
+    let (compared, hidden, rays) = compare(solved, points);
+    (summarise(&compared, hidden), rays)
+}
+
+/// The compared points (the visible ones of `points`), how many were hidden, and the rays cast.
+pub fn compare(solved: &Solved, points: u32) -> (Vec<PointError>, usize, u64) {
     let samples = sample_points(solved.baked, points, solved.seed);
     let mut rays = 0u64;
     let probes: Vec<(bool, u64)> = samples
@@ -91,43 +108,52 @@ pub fn measure(solved: &Solved, points: u32) -> (ViewerError, u64) {
         solved.seed ^ 0x7E3,
     );
     rays += gather_rays;
-    let n = readings.len();
+    let compared = seen
+        .iter()
+        .zip(&readings)
+        .map(|(s, r)| PointError {
+            sensor: s.sensor,
+            baked_lux: s.baked_lux,
+            exact_lux: r.illuminance_lux,
+            exact_standard_error_lux: r.indirect_standard_error_lux,
+        })
+        .collect();
+    (compared, samples.len() - seen.len(), rays)
+}
+
+/// The statistics of compared points (see the module's documentation).
+pub fn summarise(compared: &[PointError], hidden: usize) -> ViewerError {
+    let n = compared.len();
     let mut report = ViewerError {
         points: n,
-        hidden_points: samples.len() - n,
+        hidden_points: hidden,
         ..Default::default()
     };
     if n == 0 {
-        return (report, rays);
+        return report;
     }
-    let mean = readings.iter().map(|r| r.illuminance_lux).sum::<f64>() / n as f64;
+    let mean = compared.iter().map(|p| p.exact_lux).sum::<f64>() / n as f64;
     report.floor_lux = 0.01 * mean;
-    let mut errors: Vec<(f64, usize)> = seen
+    let scale = |p: &PointError| p.exact_lux.max(report.floor_lux).max(1e-30);
+    let mut errors: Vec<(f64, usize)> = compared
         .iter()
-        .zip(&readings)
         .enumerate()
-        .map(|(k, (s, r))| {
-            let exact = r.illuminance_lux;
-            (
-                (s.baked_lux - exact).abs() / exact.max(report.floor_lux).max(1e-30),
-                k,
-            )
-        })
+        .map(|(k, p)| ((p.baked_lux - p.exact_lux).abs() / scale(p), k))
         .collect();
     report.rms = (errors.iter().map(|e| e.0 * e.0).sum::<f64>() / n as f64).sqrt();
     errors.sort_by(|a, b| a.0.total_cmp(&b.0));
     report.p95 = errors[((0.95 * n as f64).ceil() as usize).clamp(1, n) - 1].0;
     let (max, worst) = errors[n - 1];
     report.max = max;
-    report.worst_position_m = seen[worst].sensor.position.to_array();
-    report.worst_baked_lux = seen[worst].baked_lux;
-    report.worst_exact_lux = readings[worst].illuminance_lux;
-    report.reading_noise = readings
+    report.worst_position_m = compared[worst].sensor.position.to_array();
+    report.worst_baked_lux = compared[worst].baked_lux;
+    report.worst_exact_lux = compared[worst].exact_lux;
+    report.reading_noise = compared
         .iter()
-        .map(|r| r.indirect_standard_error_lux / r.illuminance_lux.max(report.floor_lux).max(1e-30))
+        .map(|p| p.exact_standard_error_lux / scale(p))
         .sum::<f64>()
         / n as f64;
-    (report, rays)
+    report
 }
 
 /// `points` points spread over the baked triangles by area (seeded), with the interpolated
@@ -191,8 +217,7 @@ fn visible(solved: &Solved, sensor: &Sensor, key: u64) -> (bool, u64) {
         let (a, b) = r2_point(k, rotation);
         let d = cosine_direction(sensor.direction, a, b);
         if let Some(hit) = vis.intersect(origin, d) {
-            let front = &mesh.faces[mesh.face_of_triangle[hit.triangle as usize][0] as usize];
-            if mesh.face_hit(hit.triangle, d.dot(front.normal)) == NONE {
+            if mesh.face_seen(hit.triangle, d) == NONE {
                 backs += 1;
             }
         }

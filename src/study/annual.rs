@@ -168,7 +168,7 @@ pub(super) fn run(
     let settings = BakeSettings::preset(study.quality);
     let year_bake = YearBake::shared_or_own(shared, &lit, settings, context, warnings)?;
     let bake = year_bake.bake();
-    let a = simulate(input, bake, &lit, &year_bake.settings, context, warnings);
+    let a = simulate(input, bake, &year_bake.settings, context, warnings);
     let metrics: Vec<PointMetrics> = (0..context.sensors.len())
         .map(|s| annual::point_metrics(a.at(s), a.sun_at(s), &a.hours, &input.thresholds))
         .collect();
@@ -299,13 +299,12 @@ impl<'a> YearBake<'a> {
 fn simulate(
     input: &AnnualInput,
     bake: &Bake,
-    lit: &Scene,
     settings: &BakeSettings,
     context: &Context,
     warnings: &mut Vec<Warning>,
 ) -> Annual {
     let w = &input.weather;
-    let glazing = bake.mesh.glazing_faces(lit);
+    let glazing = bake.mesh.glazing_faces(&bake.scene);
     let run_settings = AnnualSettings::new(
         Site {
             latitude_deg: w.latitude_deg,

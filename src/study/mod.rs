@@ -176,7 +176,7 @@ fn run_case(
         )
     }));
     let readings = CaseReadings::of(&bake, input, case::daylight_factor_base(case, setup));
-    let mut report = case_report(study, case, setup, &lit, &bake, &readings, input);
+    let mut report = case_report(study, case, setup, &bake, &readings, input);
     write_case(
         out,
         study,
@@ -482,7 +482,6 @@ fn case_report(
     study: &StudyFile,
     case: &CaseSpec,
     setup: &CaseSetup,
-    lit: &Scene,
     bake: &Bake,
     readings: &CaseReadings,
     input: &Input,
@@ -537,7 +536,7 @@ fn case_report(
         // Every surface has a value: area-weighted summaries per material from the solved
         // elements, inside faces apart from outside ones (those that see the open sky over more
         // than half of their hemisphere: the outer skin of double-sided walls and roofs).
-        surfaces: surface_summaries(lit, bake, df_base),
+        surfaces: surface_summaries(bake, df_base),
         bake: CaseBake::of(bake),
     }
 }
@@ -655,7 +654,7 @@ fn write_case(
 
 /// Per material and side (inside, outside), the area, mean, minimum and maximum of the
 /// element-average illuminance (and the mean daylight factor against `df_base`).
-fn surface_summaries(scene: &Scene, bake: &Bake, df_base: Option<f64>) -> Vec<SurfaceReport> {
+fn surface_summaries(bake: &Bake, df_base: Option<f64>) -> Vec<SurfaceReport> {
     #[derive(Default)]
     struct Acc {
         area: f64,
@@ -666,7 +665,7 @@ fn surface_summaries(scene: &Scene, bake: &Bake, df_base: Option<f64>) -> Vec<Su
     let mut acc: std::collections::BTreeMap<(String, bool), Acc> = Default::default();
     for (i, e) in bake.mesh.elements.iter().enumerate() {
         let t = bake.mesh.faces[e.face as usize].triangle as usize;
-        let material = scene.material_of(t).name.clone();
+        let material = bake.scene.material_of(t).name.clone();
         let outside = bake.sky_view.get(i).is_some_and(|&v| v > 0.5);
         let lux = luminance(bake.direct_illuminance[i] + bake.indirect_illuminance[i]);
         let a = acc.entry((material, outside)).or_insert(Acc {

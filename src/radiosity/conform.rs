@@ -1,0 +1,660 @@
+//! A mesh that conforms to where surfaces meet (Baum, Mann, Smith and Winget 1991, "Making
+//! radiosity usable"): every scene triangle is split along the lines where other surfaces touch,
+//! rest on or pierce it, so that no element straddles a contact; and the sides of triangles that
+//! no light can reach (the floor under a closed box, a face inside another) are found and left
+//! out of the mesh.
+//!
+//! Contacts, on a receiver triangle A from another triangle B, with a tolerance `tol` relative to
+//! the scene (gaps under it count as contact):
+//! - B pierces A's plane, or one of B's edges lies within `tol` of it: the segment where B meets
+//!   the plane, clipped to A;
+//! - B lies in A's plane (within `tol`, a picture on a wall): B's edges, clipped to A.
+//! Segments along A's own edges (neighbours of the same surface) are no contacts.
+//!
+//! Each receiver is then re-triangulated in its plane by a constrained Delaunay triangulation
+//! (`spade`) of its corners, the segments (split where they cross) and the points that its
+//! neighbours' contacts put on its edges, so that neighbours keep sharing their edges exactly
+//! (no T-junction appears where none was). Texture coordinates are interpolated.
+//!
+//! A side of a triangle is hidden when at each of its 7 sample points (inset) either another
+//! surface facing the same way lies on it (a coplanar cover, as a box's bottom on a floor), or
+//! at least 15 of 16 cosine rays meet the backs of one-sided surfaces (inside or under a closed
+//! one-sided box). A cavity closed by double-sided surfaces is not hidden: it is solved, and being
+//! closed it stays dark.
+
+use crate::math::{cosine_direction, hash_offset, r2_point, triangle_area, DVec2, DVec3};
+use crate::radiosity::visibility::Visibility;
+use crate::scene::{Scene, Triangle};
+use rayon::prelude::*;
+use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
+use std::collections::HashMap;
+
+/// What the conforming split did.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct ConformStats {
+    /// Gaps below this are contacts, metres.
+    pub tolerance_m: f64,
+    /// Contact segments found on receivers (both ways for a mutual contact).
+    pub contact_segments: usize,
+    /// Input triangles split, and the triangles they became.
+    pub triangles_split: usize,
+    pub pieces: usize,
+    /// Triangles whose split failed (degenerate input): kept whole.
+    pub failures: usize,
+    /// Triangle sides left out of the mesh because no light reaches them.
+    pub hidden_sides: usize,
+}
+
+/// One receiver triangle's frame: origin at its first corner, `e1` along its first edge, `e2`
+/// in its plane with `e1 x e2` its normal.
+struct Frame {
+    origin: DVec3,
+    e1: DVec3,
+    e2: DVec3,
+    normal: DVec3,
+    /// The corners in the frame.
+    corners: [DVec2; 3],
+}
+
+impl Frame {
+    fn of(p: &[DVec3; 3]) -> Option<Frame> {
+        let normal = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+        let e1 = (p[1] - p[0]).normalize_or_zero();
+        if normal == DVec3::ZERO || e1 == DVec3::ZERO {
+            return None;
+        }
+        let e2 = normal.cross(e1);
+        let mut f = Frame {
+            origin: p[0],
+            e1,
+            e2,
+            normal,
+            corners: [DVec2::ZERO; 3],
+        };
+        f.corners = p.map(|q| f.local(q));
+        Some(f)
+    }
+
+    fn local(&self, q: DVec3) -> DVec2 {
+        let d = q - self.origin;
+        DVec2::new(d.dot(self.e1), d.dot(self.e2))
+    }
+
+    fn world(&self, q: DVec2) -> DVec3 {
+        self.origin + self.e1 * q.x + self.e2 * q.y
+    }
+
+    /// Barycentric coordinates (of corners 1 and 2) of a point of the plane.
+    fn barycentric(&self, q: DVec2) -> (f64, f64) {
+        let [a, b, c] = self.corners;
+        let (v0, v1, v2) = (b - a, c - a, q - a);
+        let d = v0.x * v1.y - v1.x * v0.y;
+        let u = (v2.x * v1.y - v1.x * v2.y) / d;
+        let v = (v0.x * v2.y - v2.x * v0.y) / d;
+        (u, v)
+    }
+}
+
+/// The scene split along its contacts.
+pub struct Conformed {
+    pub scene: Scene,
+    /// Per triangle of `scene`, its front and back side covered by a surface lying on it.
+    pub covered: Vec<[bool; 2]>,
+    pub stats: ConformStats,
+}
+
+/// Split the scene's triangles along their contacts with a gap tolerance of `tolerance_m`.
+/// Triangles without contacts are kept as they are, in order; a split one is replaced, in place,
+/// by its pieces.
+pub fn conform(scene: &Scene, tolerance_m: f64) -> Conformed {
+    let mut stats = ConformStats {
+        tolerance_m,
+        ..Default::default()
+    };
+    let frames: Vec<Option<Frame>> = scene
+        .triangles
+        .iter()
+        .map(|t| Frame::of(&t.positions))
+        .collect();
+    let contacts = contact_segments(scene, &frames, tolerance_m);
+    let (segments, covers): (Vec<Vec<[DVec2; 2]>>, Vec<Vec<Cover>>) = contacts.into_iter().unzip();
+    stats.contact_segments = segments.iter().map(Vec::len).sum();
+    let edge_points = edge_points(scene, &frames, &segments, tolerance_m);
+    let pieces: Vec<Option<Vec<Triangle>>> = (0..scene.triangles.len())
+        .into_par_iter()
+        .map(|i| {
+            let frame = frames[i].as_ref()?;
+            let boundary = edge_points_of(&scene.triangles[i], &edge_points, tolerance_m);
+            if segments[i].is_empty() && boundary.is_empty() {
+                return None;
+            }
+            // A triangulation that fails on degenerate input keeps the triangle whole.
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                split(&scene.triangles[i], frame, &segments[i], &boundary)
+            }))
+            .ok()
+            .flatten()
+            .or(Some(Vec::new()))
+        })
+        .collect();
+    let mut out = scene.clone();
+    out.triangles.clear();
+    let mut covered = Vec::with_capacity(scene.triangles.len());
+    for (i, t) in scene.triangles.iter().enumerate() {
+        let first = out.triangles.len();
+        match &pieces[i] {
+            Some(p) if !p.is_empty() => {
+                stats.triangles_split += 1;
+                stats.pieces += p.len();
+                out.triangles.extend(p.iter().cloned());
+            }
+            Some(_) => {
+                stats.failures += 1;
+                out.triangles.push(t.clone());
+            }
+            None => out.triangles.push(t.clone()),
+        }
+        for piece in &out.triangles[first..] {
+            covered.push(match &frames[i] {
+                Some(frame) => covered_sides(frame, piece, &covers[i], tolerance_m),
+                None => [false; 2],
+            });
+        }
+    }
+    Conformed {
+        scene: out,
+        covered,
+        stats,
+    }
+}
+
+/// Which sides of `piece` (of the receiver of `frame`) lie under a cover: its centroid inside
+/// the cover's triangle, by more than `tol`.
+fn covered_sides(frame: &Frame, piece: &Triangle, covers: &[Cover], tol: f64) -> [bool; 2] {
+    let mut sides = [false; 2];
+    let [a, b, c] = piece.positions;
+    let centre = frame.local((a + b + c) / 3.0);
+    for cover in covers {
+        let [p, q, r] = cover.corners;
+        let inside = [(p, q), (q, r), (r, p)].iter().all(|&(u, v)| {
+            let edge = v - u;
+            let d = (centre - u).perp_dot(edge) / edge.length().max(f64::MIN_POSITIVE);
+            d.abs() > tol && d.signum() == (r - p).perp_dot(q - p).signum()
+        });
+        if inside {
+            sides[0] |= cover.sides[0];
+            sides[1] |= cover.sides[1];
+        }
+    }
+    sides
+}
+
+/// Per receiver, its contact segments and the triangles lying in its plane, in its own frame.
+#[allow(clippy::type_complexity)]
+fn contact_segments(
+    scene: &Scene,
+    frames: &[Option<Frame>],
+    tol: f64,
+) -> Vec<(Vec<[DVec2; 2]>, Vec<Cover>)> {
+    let n = scene.triangles.len();
+    let boxes: Vec<(DVec3, DVec3)> = scene
+        .triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.positions;
+            (
+                a.min(b).min(c) - DVec3::splat(tol),
+                a.max(b).max(c) + DVec3::splat(tol),
+            )
+        })
+        .collect();
+    // Sort and sweep along x: the candidates of a receiver are the boxes whose x range meets
+    // its own.
+    let mut order: Vec<u32> = (0..n as u32).collect();
+    order.sort_by(|&a, &b| boxes[a as usize].0.x.total_cmp(&boxes[b as usize].0.x));
+    let starts: Vec<f64> = order.iter().map(|&i| boxes[i as usize].0.x).collect();
+    (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let Some(frame) = &frames[i] else {
+                return (Vec::new(), Vec::new());
+            };
+            let (lo, hi) = boxes[i];
+            let mut found: Vec<[DVec2; 2]> = Vec::new();
+            let mut covers: Vec<Cover> = Vec::new();
+            // Every box starting before this one ends; those that end before it starts fail
+            // the overlap test below.
+            let end = starts.partition_point(|&x| x <= hi.x);
+            for &j in &order[..end] {
+                let j = j as usize;
+                if j == i {
+                    continue;
+                }
+                let (lo_j, hi_j) = boxes[j];
+                if hi_j.x < lo.x || hi_j.y < lo.y || lo_j.y > hi.y || hi_j.z < lo.z || lo_j.z > hi.z
+                {
+                    continue;
+                }
+                let double = scene.material_of(j).double_sided;
+                let areas = (
+                    (area(&scene.triangles[i]), i),
+                    (area(&scene.triangles[j]), j),
+                );
+                let (segments, cover) =
+                    contact(frame, &scene.triangles[j].positions, double, areas, tol);
+                found.extend(segments);
+                covers.extend(cover);
+            }
+            (dedupe(found, tol), covers)
+        })
+        .collect()
+}
+
+/// A triangle lying in a receiver's plane (within the tolerance), in the receiver's frame, and
+/// which of the receiver's sides it covers: a side is covered where the other triangle lies on
+/// that side of it (or, exactly in the plane, is the smaller one) and has a lit side facing the
+/// same way, so that light arriving there lands on it instead.
+#[derive(Clone, Copy)]
+struct Cover {
+    corners: [DVec2; 3],
+    sides: [bool; 2],
+}
+
+/// Which sides of receiver `a` (area `area_a`, index `i`) the coplanar triangle `b` (index `j`)
+/// covers, given `b`'s mean offset from `a`'s plane along `a`'s normal and its facing.
+fn covered_by(
+    offset: f64,
+    facing: f64,
+    b_double_sided: bool,
+    (area_a, i): (f64, usize),
+    (area_b, j): (f64, usize),
+    tie: f64,
+) -> [bool; 2] {
+    // On a side by more than rounding, or exactly in the plane and the smaller (a picture on
+    // its wall; the index breaks a tie between equal triangles).
+    let on = |sign: f64| {
+        let o = sign * offset;
+        o > tie || (o.abs() <= tie && (area_b < area_a || (area_b == area_a && j < i)))
+    };
+    [
+        on(1.0) && (b_double_sided || facing > 0.0),
+        on(-1.0) && (b_double_sided || facing < 0.0),
+    ]
+}
+
+fn area(t: &Triangle) -> f64 {
+    let [a, b, c] = t.positions;
+    triangle_area(a, b, c)
+}
+
+/// The contacts of triangle `b` on the receiver of `frame`, as segments in the frame, clipped to
+/// the receiver and not lying along its edges; and `b` as a cover when it lies in the plane.
+fn contact(
+    frame: &Frame,
+    b: &[DVec3; 3],
+    b_double_sided: bool,
+    areas: ((f64, usize), (f64, usize)),
+    tol: f64,
+) -> (Vec<[DVec2; 2]>, Option<Cover>) {
+    let d: [f64; 3] = b.map(|p| (p - frame.origin).dot(frame.normal));
+    let s: [i32; 3] = d.map(|x| {
+        if x > tol {
+            1
+        } else if x < -tol {
+            -1
+        } else {
+            0
+        }
+    });
+    let mut raw: Vec<[DVec3; 2]> = Vec::new();
+    let mut cover = None;
+    if s == [0, 0, 0] {
+        // In the receiver's plane: its edges (a coplanar overlap's outline).
+        let nb = (b[1] - b[0]).cross(b[2] - b[0]).normalize_or_zero();
+        let facing = nb.dot(frame.normal);
+        if facing.abs() < 0.99 {
+            return (Vec::new(), None);
+        }
+        for k in 0..3 {
+            raw.push([b[k], b[(k + 1) % 3]]);
+        }
+        let offset = (d[0] + d[1] + d[2]) / 3.0;
+        cover = Some(Cover {
+            corners: b.map(|p| frame.local(p)),
+            sides: covered_by(offset, facing, b_double_sided, areas.0, areas.1, tol * 1e-3),
+        });
+    } else {
+        // Where b meets the plane: its vertices on it and its edges' crossings.
+        let mut points: Vec<DVec3> = Vec::new();
+        for k in 0..3 {
+            if s[k] == 0 {
+                points.push(b[k]);
+            }
+            let l = (k + 1) % 3;
+            if s[k] * s[l] < 0 {
+                let t = d[k] / (d[k] - d[l]);
+                points.push(b[k] + (b[l] - b[k]) * t);
+            }
+        }
+        if points.len() < 2 {
+            return (Vec::new(), None);
+        }
+        // The two farthest apart span the crossing.
+        let (mut best, mut pair) = (0.0, (0, 1));
+        for x in 0..points.len() {
+            for y in x + 1..points.len() {
+                let len = (points[x] - points[y]).length_squared();
+                if len > best {
+                    (best, pair) = (len, (x, y));
+                }
+            }
+        }
+        raw.push([points[pair.0], points[pair.1]]);
+    }
+    let segments = raw
+        .into_iter()
+        .filter_map(|[p, q]| clip(frame, frame.local(p), frame.local(q), tol))
+        .collect();
+    (segments, cover)
+}
+
+/// Clip the segment `p q` to the receiver triangle (2D); `None` when nothing longer than `tol`
+/// is left or what is left runs along one of the triangle's edges.
+fn clip(frame: &Frame, mut p: DVec2, mut q: DVec2, tol: f64) -> Option<[DVec2; 2]> {
+    let c = frame.corners;
+    for k in 0..3 {
+        let (a, b) = (c[k], c[(k + 1) % 3]);
+        let edge = b - a;
+        let inward = DVec2::new(-edge.y, edge.x).normalize_or_zero();
+        let (dp, dq) = ((p - a).dot(inward), (q - a).dot(inward));
+        // Along this edge (the neighbour's side of a shared edge), or outside it: no contact.
+        if (dp.abs() <= tol && dq.abs() <= tol) || (dp < 0.0 && dq < 0.0) {
+            return None;
+        }
+        // Cyrus-Beck: the end outside moves to the edge.
+        if dp < 0.0 {
+            p = p + (q - p) * (dp / (dp - dq));
+        } else if dq < 0.0 {
+            q = q + (p - q) * (dq / (dq - dp));
+        }
+    }
+    ((q - p).length() > tol).then_some([p, q])
+}
+
+/// Drop segments that repeat another within `tol` (a contact found from two triangles of one
+/// quad, say).
+fn dedupe(segments: Vec<[DVec2; 2]>, tol: f64) -> Vec<[DVec2; 2]> {
+    let mut out: Vec<[DVec2; 2]> = Vec::new();
+    for s in segments {
+        let same = |o: &[DVec2; 2]| {
+            (o[0].distance(s[0]) <= tol && o[1].distance(s[1]) <= tol)
+                || (o[0].distance(s[1]) <= tol && o[1].distance(s[0]) <= tol)
+        };
+        if !out.iter().any(same) {
+            out.push(s);
+        }
+    }
+    out
+}
+
+/// The key of an undirected edge: its endpoints' quantised positions, in order.
+type EdgeKey = ([i64; 3], [i64; 3]);
+
+fn quantise(p: DVec3, quantum: f64) -> [i64; 3] {
+    (p / quantum).round().as_i64vec3().to_array()
+}
+
+/// The edge `a b` as a key and its endpoints in key order.
+fn edge_key(a: DVec3, b: DVec3, quantum: f64) -> (EdgeKey, DVec3, DVec3) {
+    let (ka, kb) = (quantise(a, quantum), quantise(b, quantum));
+    if ka <= kb {
+        ((ka, kb), a, b)
+    } else {
+        ((kb, ka), b, a)
+    }
+}
+
+/// Quantum of the edge keys: far below any contact, far above rounding.
+fn key_quantum(tol: f64) -> f64 {
+    tol * 1e-3
+}
+
+/// Where contacts end on triangles' edges: per edge, the parameters (from the edge's first
+/// endpoint in key order) of the points every triangle along that edge must have.
+fn edge_points(
+    scene: &Scene,
+    frames: &[Option<Frame>],
+    segments: &[Vec<[DVec2; 2]>],
+    tol: f64,
+) -> HashMap<EdgeKey, Vec<f64>> {
+    let quantum = key_quantum(tol);
+    let mut out: HashMap<EdgeKey, Vec<f64>> = HashMap::new();
+    for (i, segs) in segments.iter().enumerate() {
+        let Some(frame) = &frames[i] else { continue };
+        let p = scene.triangles[i].positions;
+        for s in segs {
+            for q in s {
+                for k in 0..3 {
+                    let (a2, b2) = (frame.corners[k], frame.corners[(k + 1) % 3]);
+                    let edge = b2 - a2;
+                    let t = (*q - a2).dot(edge) / edge.length_squared();
+                    let off = (a2 + edge * t).distance(*q);
+                    if off > tol || t * edge.length() <= tol || (1.0 - t) * edge.length() <= tol {
+                        continue;
+                    }
+                    let (key, lo, _) = edge_key(p[k], p[(k + 1) % 3], quantum);
+                    let t = if lo == p[k] { t } else { 1.0 - t };
+                    let list = out.entry(key).or_default();
+                    let len = edge.length();
+                    if !list.iter().any(|&u| (u - t).abs() * len <= tol) {
+                        list.push(t);
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The points contacts put on the edges of triangle `t`, in world space (computed from each
+/// edge's endpoints in key order, so that both triangles along an edge get the same bits).
+fn edge_points_of(t: &Triangle, points: &HashMap<EdgeKey, Vec<f64>>, tol: f64) -> Vec<DVec3> {
+    let mut out = Vec::new();
+    if points.is_empty() {
+        return out;
+    }
+    let p = t.positions;
+    for k in 0..3 {
+        let (key, lo, hi) = edge_key(p[k], p[(k + 1) % 3], key_quantum(tol));
+        if let Some(list) = points.get(&key) {
+            out.extend(list.iter().map(|&u| lo + (hi - lo) * u));
+        }
+    }
+    out
+}
+
+/// Re-triangulate triangle `t` in its plane with `segments` as constraints and `boundary` points
+/// on its edges; `None` when the triangulation fails.
+fn split(
+    t: &Triangle,
+    frame: &Frame,
+    segments: &[[DVec2; 2]],
+    boundary: &[DVec3],
+) -> Option<Vec<Triangle>> {
+    let mut cdt: ConstrainedDelaunayTriangulation<Point2<f64>> =
+        ConstrainedDelaunayTriangulation::new();
+    // World positions of the vertices that must keep theirs exactly (corners, edge points).
+    let mut exact: HashMap<usize, DVec3> = HashMap::new();
+    for k in 0..3 {
+        let c = frame.corners[k];
+        let v = cdt.insert(Point2::new(c.x, c.y)).ok()?;
+        exact.insert(v.index(), t.positions[k]);
+    }
+    for &q in boundary {
+        let l = frame.local(q);
+        let v = cdt.insert(Point2::new(l.x, l.y)).ok()?;
+        exact.entry(v.index()).or_insert(q);
+    }
+    for s in segments {
+        let a = cdt.insert(Point2::new(s[0].x, s[0].y)).ok()?;
+        let b = cdt.insert(Point2::new(s[1].x, s[1].y)).ok()?;
+        if a != b {
+            cdt.add_constraint_and_split(a, b, |p| p);
+        }
+    }
+    let longest = (0..3)
+        .map(|k| (t.positions[(k + 1) % 3] - t.positions[k]).length())
+        .fold(0.0, f64::max);
+    let mut out = Vec::new();
+    for face in cdt.inner_faces() {
+        let vs = face.vertices();
+        let local: [DVec2; 3] = vs.map(|v| {
+            let p = v.position();
+            DVec2::new(p.x, p.y)
+        });
+        let centre = (local[0] + local[1] + local[2]) / 3.0;
+        let (u, v) = frame.barycentric(centre);
+        if u < -1e-9 || v < -1e-9 || u + v > 1.0 + 1e-9 {
+            continue;
+        }
+        let world: [DVec3; 3] = [0, 1, 2].map(|k| {
+            exact
+                .get(&vs[k].fix().index())
+                .copied()
+                .unwrap_or_else(|| frame.world(local[k]))
+        });
+        let area = triangle_area(world[0], world[1], world[2]);
+        if !(area > 1e-10 * longest * longest) {
+            continue;
+        }
+        // Wound like the receiver (the frame's e1 x e2 is its normal, and the faces are
+        // counter-clockwise in it).
+        let winding = (world[1] - world[0])
+            .cross(world[2] - world[0])
+            .dot(frame.normal);
+        let (world, local) = if winding >= 0.0 {
+            (world, local)
+        } else {
+            (
+                [world[0], world[2], world[1]],
+                [local[0], local[2], local[1]],
+            )
+        };
+        let uvs = t
+            .uvs
+            .iter()
+            .map(|set| {
+                local.map(|q| {
+                    let (u, v) = frame.barycentric(q);
+                    set[0] * (1.0 - u - v) + set[1] * u + set[2] * v
+                })
+            })
+            .collect();
+        out.push(Triangle {
+            positions: world,
+            uvs,
+            material: t.material,
+            source: t.source,
+        });
+    }
+    (!out.is_empty()).then_some(out)
+}
+
+/// Per triangle, its front and back side: hidden from all light (see the module's
+/// documentation). A back side counts only for double-sided materials.
+pub fn hidden_sides(
+    scene: &Scene,
+    vis: &Visibility,
+    covered: &[[bool; 2]],
+    seed: u64,
+) -> Vec<[bool; 2]> {
+    let normals: Vec<DVec3> = scene
+        .triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.positions;
+            (b - a).cross(c - a).normalize_or_zero()
+        })
+        .collect();
+    // A ray meets a lit side: double-sided, or against the front normal.
+    let lit = |t: u32, d: DVec3| {
+        scene.material_of(t as usize).double_sided || d.dot(normals[t as usize]) < 0.0
+    };
+    (0..scene.triangles.len())
+        .into_par_iter()
+        .map(|i| {
+            let double = scene.material_of(i).double_sided;
+            let n = normals[i];
+            let mut sides = [false; 2];
+            for (side, normal) in [(0, n), (1, -n)] {
+                if side == 1 && !double {
+                    continue;
+                }
+                if normal == DVec3::ZERO {
+                    continue;
+                }
+                if covered.get(i).is_some_and(|c| c[side]) {
+                    sides[side] = true;
+                    continue;
+                }
+                let key =
+                    seed ^ ((i as u64) << 1 | side as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+                sides[side] = seven_points(&scene.triangles[i].positions)
+                    .iter()
+                    .all(|&p| point_hidden(vis, p, normal, i as u32, key, &lit));
+            }
+            sides
+        })
+        .collect()
+}
+
+/// The 7 sample points of a triangle (corners, edge midpoints, centroid), pulled a hundredth of
+/// the way toward the centroid so that none lies on an edge.
+fn seven_points(p: &[DVec3; 3]) -> [DVec3; 7] {
+    let c = (p[0] + p[1] + p[2]) / 3.0;
+    let pts = [
+        p[0],
+        p[1],
+        p[2],
+        (p[0] + p[1]) * 0.5,
+        (p[1] + p[2]) * 0.5,
+        (p[2] + p[0]) * 0.5,
+        c,
+    ];
+    pts.map(|q| q + (c - q) * 0.01)
+}
+
+/// Whether no light reaches point `p` of triangle `own` facing `n`: a surface facing the same
+/// way lies on it, or at least 15 of 16 cosine rays meet unlit sides.
+fn point_hidden(
+    vis: &Visibility,
+    p: DVec3,
+    n: DVec3,
+    own: u32,
+    key: u64,
+    lit: &(dyn Fn(u32, DVec3) -> bool + Sync),
+) -> bool {
+    let eps = vis.epsilon_at(p);
+    // Covered: a ray dropped onto the point from just above meets another lit surface first.
+    if let Some(hit) = vis.intersect(vis.offset(p, n), -n) {
+        if hit.triangle != own && hit.distance < 3.0 * eps && lit(hit.triangle, -n) {
+            return true;
+        }
+    }
+    const RAYS: u32 = 16;
+    let origin = vis.offset(p, n);
+    let rotation = hash_offset(key);
+    let mut unlit = 0;
+    for k in 0..RAYS {
+        let (a, b) = r2_point(k, rotation);
+        let d = cosine_direction(n, a, b);
+        match vis.intersect(origin, d) {
+            Some(hit) if !lit(hit.triangle, d) => unlit += 1,
+            _ => {}
+        }
+        if k + 1 - unlit > 1 {
+            return false;
+        }
+    }
+    unlit >= RAYS - 1
+}

@@ -1,0 +1,225 @@
+//! Where surfaces meet: the mesh conforms to contacts (radiosity::conform). A box on a floor
+//! splits the floor along its footprint and the floor under it takes no part; walls in a T meet
+//! on an edge; a picture on a wall splits the wall along its outline and covers it; and light does
+//! not leak into a closed box through the floor it stands on.
+
+mod common;
+
+use common::*;
+use lambert::math::{DVec3, Rgb};
+use lambert::pipeline::{run, Bake, BakeSettings, Quality, Silent};
+use lambert::radiosity::sensors::Sensor;
+use lambert::scene::light::Light;
+use lambert::scene::Scene;
+
+fn bake(scene: &Scene, sensors: &[Sensor]) -> Bake {
+    run(
+        scene,
+        &BakeSettings::preset(Quality::Draft),
+        sensors,
+        0,
+        &Silent,
+    )
+    .unwrap()
+}
+
+/// Baked vertex positions of material `m`.
+fn baked_vertices(b: &Bake, m: u32) -> Vec<DVec3> {
+    b.baked
+        .groups
+        .iter()
+        .filter(|g| g.material == m)
+        .flat_map(|g| g.positions.iter().map(|p| DVec3::from(p.map(|c| c as f64))))
+        .collect()
+}
+
+fn has_vertex(vs: &[DVec3], p: DVec3) -> bool {
+    vs.iter().any(|v| v.distance(p) < 1e-5)
+}
+
+/// A 4 x 4 m floor at y = 0 facing up, a 1 m one-sided box standing at its centre, a lamp.
+fn box_on_floor(bottom: bool) -> Scene {
+    let mut b = Builder::default();
+    let floor = b.material(material("floor", 0.5, 0.0, false));
+    let block = b.material(material("block", 0.5, 0.0, false));
+    let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+    b.quad(
+        p(0.0, 0.0, 0.0),
+        p(0.0, 0.0, 4.0),
+        p(4.0, 0.0, 4.0),
+        p(4.0, 0.0, 0.0),
+        floor,
+    );
+    let first = b.scene.triangles.len();
+    b.solid_box(p(1.5, 0.0, 1.5), p(2.5, 1.0, 2.5), block);
+    if !bottom {
+        // The solid box's first face is its bottom (facing down): drop it.
+        b.scene.triangles.drain(first..first + 2);
+    }
+    b.light(Light::Point {
+        position: p(1.0, 3.0, 1.0),
+        intensity_cd: Rgb::splat(100.0),
+    });
+    b.build()
+}
+
+#[test]
+fn a_box_on_a_floor_splits_the_floor_along_its_footprint() {
+    for bottom in [false, true] {
+        let b = bake(&box_on_floor(bottom), &[]);
+        let floor = baked_vertices(&b, 0);
+        // An edge along the footprint: its corners are floor vertices.
+        for (x, z) in [(1.5, 1.5), (2.5, 1.5), (2.5, 2.5), (1.5, 2.5)] {
+            assert!(
+                has_vertex(&floor, DVec3::new(x, 0.0, z)),
+                "bottom {bottom}: no floor vertex at the footprint corner ({x}, {z})"
+            );
+        }
+        // No floor vertex under the box: that part takes no part.
+        let under: Vec<&DVec3> = floor
+            .iter()
+            .filter(|v| {
+                v.x > 1.5 + 1e-4 && v.x < 2.5 - 1e-4 && v.z > 1.5 + 1e-4 && v.z < 2.5 - 1e-4
+            })
+            .collect();
+        assert!(
+            under.is_empty(),
+            "bottom {bottom}: floor vertices under the box: {under:?}"
+        );
+        assert!(b.report.conform.hidden_sides >= 2, "{:?}", b.report.conform);
+        assert!(
+            b.report.energy.relative_error < 0.005,
+            "{:?}",
+            b.report.energy
+        );
+    }
+}
+
+#[test]
+fn walls_in_a_t_meet_on_an_edge() {
+    // Wall A in the plane x = 0 facing +x; wall B (x from 0 to 2 at z = 1.3) ends on A's face.
+    let mut b = Builder::default();
+    let a = b.material(material("a", 0.6, 0.0, false));
+    let m = b.material(material("b", 0.6, 0.0, true));
+    let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+    b.quad(
+        p(0.0, 0.0, 0.0),
+        p(0.0, 2.5, 0.0),
+        p(0.0, 2.5, 3.0),
+        p(0.0, 0.0, 3.0),
+        a,
+    );
+    b.quad(
+        p(0.0, 0.0, 1.3),
+        p(2.0, 0.0, 1.3),
+        p(2.0, 2.5, 1.3),
+        p(0.0, 2.5, 1.3),
+        m,
+    );
+    b.light(Light::Point {
+        position: p(1.0, 2.0, 0.5),
+        intensity_cd: Rgb::splat(100.0),
+    });
+    let bake = bake(&b.build(), &[]);
+    let wall = baked_vertices(&bake, 0);
+    for y in [0.0, 2.5] {
+        assert!(
+            has_vertex(&wall, DVec3::new(0.0, y, 1.3)),
+            "no vertex at y {y}"
+        );
+    }
+    // Every baked triangle of A lies on one side of the contact line z = 1.3.
+    for g in bake.baked.groups.iter().filter(|g| g.material == 0) {
+        for t in g.indices.chunks(3) {
+            let z: Vec<f64> = t
+                .iter()
+                .map(|&i| g.positions[i as usize][2] as f64)
+                .collect();
+            let (lo, hi) = z
+                .iter()
+                .fold((f64::MAX, f64::MIN), |(l, h), &v| (l.min(v), h.max(v)));
+            assert!(
+                !(lo < 1.3 - 1e-4 && hi > 1.3 + 1e-4),
+                "a triangle straddles the T: {z:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_picture_on_a_wall_splits_and_covers_it() {
+    // A 1 x 0.6 m picture lying in the wall's plane, facing the same way.
+    let mut b = Builder::default();
+    let wall = b.material(material("wall", 0.6, 0.0, false));
+    let picture = b.material(material("picture", 0.3, 0.0, false));
+    let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+    b.quad(
+        p(0.0, 0.0, 0.0),
+        p(0.0, 2.5, 0.0),
+        p(0.0, 2.5, 4.0),
+        p(0.0, 0.0, 4.0),
+        wall,
+    );
+    b.quad(
+        p(0.0, 1.2, 1.5),
+        p(0.0, 1.8, 1.5),
+        p(0.0, 1.8, 2.5),
+        p(0.0, 1.2, 2.5),
+        picture,
+    );
+    b.light(Light::Point {
+        position: p(2.0, 2.0, 2.0),
+        intensity_cd: Rgb::splat(100.0),
+    });
+    let bake = bake(&b.build(), &[]);
+    let vs = baked_vertices(&bake, 0);
+    for (y, z) in [(1.2, 1.5), (1.8, 1.5), (1.8, 2.5), (1.2, 2.5)] {
+        assert!(
+            has_vertex(&vs, DVec3::new(0.0, y, z)),
+            "no wall vertex at ({y}, {z})"
+        );
+    }
+    let behind = vs
+        .iter()
+        .filter(|v| v.y > 1.2 + 1e-4 && v.y < 1.8 - 1e-4 && v.z > 1.5 + 1e-4 && v.z < 2.5 - 1e-4)
+        .count();
+    assert_eq!(behind, 0, "the wall behind the picture is covered");
+}
+
+#[test]
+fn no_light_leaks_into_a_closed_box_through_its_floor() {
+    // A lit 4 x 3 x 4 m room and a closed 1 m box standing on its floor (one-sided, facing out,
+    // no bottom). A sensor inside the box, 0.1 m above the floor, facing up: what reaches it can
+    // only come through the contact. Against the same sensor with the box's walls gone, it
+    // reads at most 1% (the CIE-style leak test of issue 11).
+    let room = |with_box: bool| {
+        let mut b = Builder::default();
+        let wall = b.material(material("wall", 0.7, 0.0, false));
+        let block = b.material(material("block", 0.5, 0.0, false));
+        b.closed_box(DVec3::ZERO, DVec3::new(4.0, 3.0, 4.0), [wall; 6]);
+        if with_box {
+            let first = b.scene.triangles.len();
+            b.solid_box(DVec3::new(1.5, 0.0, 1.5), DVec3::new(2.5, 1.0, 2.5), block);
+            b.scene.triangles.drain(first..first + 2);
+        }
+        b.light(Light::Point {
+            position: DVec3::new(2.0, 2.8, 2.0),
+            intensity_cd: Rgb::splat(300.0),
+        });
+        b.build()
+    };
+    let sensor = [Sensor {
+        position: DVec3::new(2.0, 0.1, 2.0),
+        direction: DVec3::Y,
+    }];
+    let open = bake(&room(false), &sensor).readings[0].illuminance_lux;
+    let closed = bake(&room(true), &sensor).readings[0].illuminance_lux;
+    validation_row(
+        "Leak into a closed box standing on a lit floor (draft)",
+        "nothing enters: at most 1% of the reading without the box",
+        &format!("{closed:.3} of {open:.1} lux"),
+        &format!("{:.3}% (tolerance 1%)", 100.0 * closed / open),
+        0.0,
+    );
+    assert!(closed <= 0.01 * open, "{closed} of {open} lux leaked in");
+}
