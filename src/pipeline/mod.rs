@@ -235,8 +235,13 @@ impl Run<'_> {
             };
         }
         let tolerance = settings.contact_tolerance_share * diagonal;
+        let conform_settings = conform::ConformSettings {
+            tolerance_m: tolerance,
+            min_receiver_edge_m: 0.5 * settings.base_edge_share * diagonal,
+            min_segment_m: settings.min_edge_share * diagonal,
+        };
         let conformed = self.stage("conform: split along contacts", 0, || {
-            (conform::conform(scene, tolerance), 0)
+            (conform::conform(scene, &conform_settings), 0)
         });
         let stats = &conformed.stats;
         if stats.triangles_split == 0 {

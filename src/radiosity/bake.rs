@@ -203,7 +203,8 @@ fn edge_points(
     depth: u32,
     ring: &mut Vec<(DVec3, Option<usize>)>,
 ) {
-    if depth > 20 {
+    // An edge no longer than the weld grid has no points between its ends.
+    if depth > 20 || (b - a).length() <= 2.0 * mesh.weld_m {
         return;
     }
     let m = a * 0.5 + b * 0.5;

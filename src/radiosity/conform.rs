@@ -103,10 +103,22 @@ pub struct Conformed {
     pub stats: ConformStats,
 }
 
-/// Split the scene's triangles along their contacts with a gap tolerance of `tolerance_m`.
-/// Triangles without contacts are kept as they are, in order; a split one is replaced, in place,
-/// by its pieces.
-pub fn conform(scene: &Scene, tolerance_m: f64) -> Conformed {
+/// When a contact splits a triangle.
+#[derive(Debug, Clone, Copy)]
+pub struct ConformSettings {
+    /// Gaps narrower than this are contacts, metres.
+    pub tolerance_m: f64,
+    /// Only triangles with an edge longer than this are split: a smaller one is about one
+    /// element anyway, and its straddling error as small as it is.
+    pub min_receiver_edge_m: f64,
+    /// Contact segments shorter than this are ignored (a leg's tip on a floor), metres.
+    pub min_segment_m: f64,
+}
+
+/// Split the scene's triangles along their contacts. Triangles without contacts are kept as
+/// they are, in order; a split one is replaced, in place, by its pieces.
+pub fn conform(scene: &Scene, settings: &ConformSettings) -> Conformed {
+    let tolerance_m = settings.tolerance_m;
     let mut stats = ConformStats {
         tolerance_m,
         ..Default::default()
@@ -116,7 +128,7 @@ pub fn conform(scene: &Scene, tolerance_m: f64) -> Conformed {
         .iter()
         .map(|t| Frame::of(&t.positions))
         .collect();
-    let contacts = contact_segments(scene, &frames, tolerance_m);
+    let contacts = contact_segments(scene, &frames, settings);
     let (segments, covers): (Vec<Vec<[DVec2; 2]>>, Vec<Vec<Cover>>) = contacts.into_iter().unzip();
     stats.contact_segments = segments.iter().map(Vec::len).sum();
     let edge_points = edge_points(scene, &frames, &segments, tolerance_m);
@@ -130,7 +142,13 @@ pub fn conform(scene: &Scene, tolerance_m: f64) -> Conformed {
             }
             // A triangulation that fails on degenerate input keeps the triangle whole.
             std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                split(&scene.triangles[i], frame, &segments[i], &boundary)
+                split(
+                    &scene.triangles[i],
+                    frame,
+                    &segments[i],
+                    &boundary,
+                    tolerance_m,
+                )
             }))
             .ok()
             .flatten()
@@ -194,8 +212,9 @@ fn covered_sides(frame: &Frame, piece: &Triangle, covers: &[Cover], tol: f64) ->
 fn contact_segments(
     scene: &Scene,
     frames: &[Option<Frame>],
-    tol: f64,
+    settings: &ConformSettings,
 ) -> Vec<(Vec<[DVec2; 2]>, Vec<Cover>)> {
+    let tol = settings.tolerance_m;
     let n = scene.triangles.len();
     let boxes: Vec<(DVec3, DVec3)> = scene
         .triangles
@@ -219,6 +238,13 @@ fn contact_segments(
             let Some(frame) = &frames[i] else {
                 return (Vec::new(), Vec::new());
             };
+            let p = scene.triangles[i].positions;
+            let longest = (0..3)
+                .map(|k| (p[(k + 1) % 3] - p[k]).length())
+                .fold(0.0, f64::max);
+            if longest <= settings.min_receiver_edge_m {
+                return (Vec::new(), Vec::new());
+            }
             let (lo, hi) = boxes[i];
             let mut found: Vec<[DVec2; 2]> = Vec::new();
             let mut covers: Vec<Cover> = Vec::new();
@@ -242,7 +268,11 @@ fn contact_segments(
                 );
                 let (segments, cover) =
                     contact(frame, &scene.triangles[j].positions, double, areas, tol);
-                found.extend(segments);
+                found.extend(
+                    segments
+                        .into_iter()
+                        .filter(|s| s[0].distance(s[1]) >= settings.min_segment_m),
+                );
                 covers.extend(cover);
             }
             (dedupe(found, tol), covers)
@@ -480,6 +510,7 @@ fn split(
     frame: &Frame,
     segments: &[[DVec2; 2]],
     boundary: &[DVec3],
+    tol: f64,
 ) -> Option<Vec<Triangle>> {
     let mut cdt: ConstrainedDelaunayTriangulation<Point2<f64>> =
         ConstrainedDelaunayTriangulation::new();
@@ -490,14 +521,29 @@ fn split(
         let v = cdt.insert(Point2::new(c.x, c.y)).ok()?;
         exact.insert(v.index(), t.positions[k]);
     }
+    // Points closer than the tolerance are one point: no sliver between near-twins.
+    let mut placed: Vec<(DVec2, spade::handles::FixedVertexHandle)> = Vec::new();
+    for k in 0..3 {
+        placed.push((
+            frame.corners[k],
+            spade::handles::FixedVertexHandle::from_index(k),
+        ));
+    }
+    let mut place = |cdt: &mut ConstrainedDelaunayTriangulation<Point2<f64>>, q: DVec2| {
+        if let Some(&(_, v)) = placed.iter().find(|(p, _)| p.distance(q) <= tol) {
+            return Some(v);
+        }
+        let v = cdt.insert(Point2::new(q.x, q.y)).ok()?;
+        placed.push((q, v));
+        Some(v)
+    };
     for &q in boundary {
-        let l = frame.local(q);
-        let v = cdt.insert(Point2::new(l.x, l.y)).ok()?;
+        let v = place(&mut cdt, frame.local(q))?;
         exact.entry(v.index()).or_insert(q);
     }
     for s in segments {
-        let a = cdt.insert(Point2::new(s[0].x, s[0].y)).ok()?;
-        let b = cdt.insert(Point2::new(s[1].x, s[1].y)).ok()?;
+        let a = place(&mut cdt, s[0])?;
+        let b = place(&mut cdt, s[1])?;
         if a != b {
             cdt.add_constraint_and_split(a, b, |p| p);
         }
