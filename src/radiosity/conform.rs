@@ -242,9 +242,9 @@ fn contact_segments(
             let longest = (0..3)
                 .map(|k| (p[(k + 1) % 3] - p[k]).length())
                 .fold(0.0, f64::max);
-            if longest <= settings.min_receiver_edge_m {
-                return (Vec::new(), Vec::new());
-            }
+            // A small receiver is split only by what lies on it (a cover's outline is a total
+            // discontinuity), not by what touches or pierces it.
+            let small = longest <= settings.min_receiver_edge_m;
             let (lo, hi) = boxes[i];
             let mut found: Vec<[DVec2; 2]> = Vec::new();
             let mut covers: Vec<Cover> = Vec::new();
@@ -268,6 +268,9 @@ fn contact_segments(
                 );
                 let (segments, cover) =
                     contact(frame, &scene.triangles[j].positions, double, areas, tol);
+                if small && cover.is_none() {
+                    continue;
+                }
                 found.extend(
                     segments
                         .into_iter()
