@@ -240,8 +240,9 @@ impl Run<'_> {
             min_receiver_edge_m: 0.5 * settings.base_edge_share * diagonal,
             min_segment_m: settings.min_edge_share * diagonal,
         };
+        let shadows = self.shadow_boundaries(scene, &conform_settings, diagonal);
         let conformed = self.stage("conform: split along contacts", 0, || {
-            (conform::conform(scene, &conform_settings), 0)
+            (conform::conform(scene, &conform_settings, &shadows), 0)
         });
         let stats = &conformed.stats;
         if stats.triangles_split == 0 {
@@ -259,6 +260,27 @@ impl Run<'_> {
             ));
         }
         conformed
+    }
+
+    /// Hard shadow boundaries of the point-like lights, for the conforming split (an Embree
+    /// scene of the input is built for it; none without such lights).
+    fn shadow_boundaries(
+        &mut self,
+        scene: &Scene,
+        conform_settings: &conform::ConformSettings,
+        diagonal: f64,
+    ) -> Vec<Vec<[DVec3; 2]>> {
+        if scene.lights.is_empty() {
+            return Vec::new();
+        }
+        let triangles: Vec<[DVec3; 3]> = scene.triangles.iter().map(|t| t.positions).collect();
+        let shadows = self.stage("conform: shadow boundaries", 0, || {
+            match Visibility::new(&triangles, diagonal, 0) {
+                Ok(vis) => (conform::shadow_segments(scene, &vis, conform_settings), 0),
+                Err(_) => (Vec::new(), 0),
+            }
+        });
+        shadows
     }
 
     /// Sides of triangles no light reaches (under or inside other geometry): they take no part.

@@ -24,6 +24,7 @@
 
 use crate::math::{cosine_direction, hash_offset, r2_point, triangle_area, DVec2, DVec3};
 use crate::radiosity::visibility::Visibility;
+use crate::scene::light::Light;
 use crate::scene::{Scene, Triangle};
 use rayon::prelude::*;
 use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
@@ -36,6 +37,8 @@ pub struct ConformStats {
     pub tolerance_m: f64,
     /// Contact segments found on receivers (both ways for a mutual contact).
     pub contact_segments: usize,
+    /// Hard shadow boundaries of point-like lights put into the mesh.
+    pub shadow_segments: usize,
     /// Input triangles split, and the triangles they became.
     pub triangles_split: usize,
     pub pieces: usize,
@@ -117,7 +120,11 @@ pub struct ConformSettings {
 
 /// Split the scene's triangles along their contacts. Triangles without contacts are kept as
 /// they are, in order; a split one is replaced, in place, by its pieces.
-pub fn conform(scene: &Scene, settings: &ConformSettings) -> Conformed {
+pub fn conform(
+    scene: &Scene,
+    settings: &ConformSettings,
+    shadows: &[Vec<[DVec3; 2]>],
+) -> Conformed {
     let tolerance_m = settings.tolerance_m;
     let mut stats = ConformStats {
         tolerance_m,
@@ -129,8 +136,25 @@ pub fn conform(scene: &Scene, settings: &ConformSettings) -> Conformed {
         .map(|t| Frame::of(&t.positions))
         .collect();
     let contacts = contact_segments(scene, &frames, settings);
-    let (segments, covers): (Vec<Vec<[DVec2; 2]>>, Vec<Vec<Cover>>) = contacts.into_iter().unzip();
+    let (mut segments, covers): (Vec<Vec<[DVec2; 2]>>, Vec<Vec<Cover>>) =
+        contacts.into_iter().unzip();
     stats.contact_segments = segments.iter().map(Vec::len).sum();
+    // Shadow boundaries join the contacts as constraints, clipped to their receivers.
+    for (i, list) in shadows.iter().enumerate() {
+        let Some(frame) = &frames[i] else { continue };
+        let mut added = Vec::new();
+        for [p, q] in list {
+            if let Some(s) = clip(frame, frame.local(*p), frame.local(*q), tolerance_m) {
+                if s[0].distance(s[1]) >= settings.min_segment_m {
+                    added.push(s);
+                }
+            }
+        }
+        stats.shadow_segments += added.len();
+        let mut all = std::mem::take(&mut segments[i]);
+        all.extend(added);
+        segments[i] = dedupe(all, tolerance_m);
+    }
     let edge_points = edge_points(scene, &frames, &segments, tolerance_m);
     let pieces: Vec<Option<Vec<Triangle>>> = (0..scene.triangles.len())
         .into_par_iter()
@@ -607,6 +631,154 @@ fn split(
         });
     }
     (!out.is_empty()).then_some(out)
+}
+
+/// Hard shadow boundaries (discontinuity meshing, Heckbert 1992; Lischinski, Tampieri and
+/// Greenberg 1992): per receiver triangle, the segments where the shadows of occluders' silhouette
+/// edges fall on it, from every point, spot and directional light (the sun's 0.27 degree disk
+/// gives a penumbra a hundredth of the occluder's distance wide, centred on this line). Area
+/// sources get none: their penumbrae are left to adaptive refinement.
+///
+/// An edge is a silhouette seen from a light when the two triangles that share it fold to the
+/// same side of the plane through the edge and the light (whatever their winding), or when it
+/// bounds its surface. Its shadow is found by rays from the light past points along it; each
+/// receiver so met gets the edge projected from the light onto its plane (`clip` trims it to
+/// the receiver later). Edges shorter than `min_segment_m` cast none.
+pub fn shadow_segments(
+    scene: &Scene,
+    vis: &Visibility,
+    settings: &ConformSettings,
+) -> Vec<Vec<[DVec3; 2]>> {
+    let n = scene.triangles.len();
+    let mut out: Vec<Vec<[DVec3; 2]>> = vec![Vec::new(); n];
+    let sources: Vec<Source> = scene
+        .lights
+        .iter()
+        .map(|l| match *l {
+            Light::Point { position, .. } | Light::Spot { position, .. } => Source::At(position),
+            Light::Directional { direction, .. } => Source::Along(direction.normalize_or_zero()),
+        })
+        .collect();
+    if sources.is_empty() {
+        return out;
+    }
+    let edges = shared_edges(scene, key_quantum(settings.tolerance_m));
+    let found: Vec<(usize, [DVec3; 2])> = sources
+        .iter()
+        .flat_map(|source| {
+            edges
+                .par_iter()
+                .filter(|e| e.a.distance(e.b) >= settings.min_segment_m)
+                .flat_map_iter(|e| edge_shadow(scene, vis, source, e))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    for (r, s) in found {
+        out[r].push(s);
+    }
+    out
+}
+
+/// Where light comes from: a point, or a direction of travel.
+#[derive(Clone, Copy)]
+enum Source {
+    At(DVec3),
+    Along(DVec3),
+}
+
+impl Source {
+    /// Unit direction of travel of the light through `x`.
+    fn through(self, x: DVec3) -> DVec3 {
+        match self {
+            Source::At(p) => (x - p).normalize_or_zero(),
+            Source::Along(d) => d,
+        }
+    }
+}
+
+/// An edge of the scene with the third corners of the triangles that share it.
+struct SharedEdge {
+    a: DVec3,
+    b: DVec3,
+    thirds: Vec<DVec3>,
+    triangles: Vec<u32>,
+}
+
+/// Every edge of the scene once, welded at `quantum`.
+fn shared_edges(scene: &Scene, quantum: f64) -> Vec<SharedEdge> {
+    let mut map: HashMap<EdgeKey, SharedEdge> = HashMap::new();
+    for (t, tri) in scene.triangles.iter().enumerate() {
+        let p = tri.positions;
+        for k in 0..3 {
+            let (key, a, b) = edge_key(p[k], p[(k + 1) % 3], quantum);
+            let e = map.entry(key).or_insert(SharedEdge {
+                a,
+                b,
+                thirds: Vec::new(),
+                triangles: Vec::new(),
+            });
+            e.thirds.push(p[(k + 2) % 3]);
+            e.triangles.push(t as u32);
+        }
+    }
+    let mut edges: Vec<SharedEdge> = map.into_values().collect();
+    // A fixed order, so that the bake does not depend on the hash map's.
+    edges.sort_by(|x, y| {
+        (x.a.x, x.a.y, x.a.z, x.b.x, x.b.y, x.b.z)
+            .partial_cmp(&(y.a.x, y.a.y, y.a.z, y.b.x, y.b.y, y.b.z))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    edges
+}
+
+/// The shadow of edge `e` from `source` on the receivers it falls on, if `e` is a silhouette.
+fn edge_shadow(
+    scene: &Scene,
+    vis: &Visibility,
+    source: &Source,
+    e: &SharedEdge,
+) -> Vec<(usize, [DVec3; 2])> {
+    let mid = (e.a + e.b) * 0.5;
+    let toward = -source.through(mid);
+    let plane = (e.b - e.a).cross(toward);
+    if plane.length_squared() == 0.0 {
+        return Vec::new();
+    }
+    let side = |x: DVec3| (x - e.a).dot(plane).signum();
+    let silhouette = e.thirds.len() != 2 || side(e.thirds[0]) == side(e.thirds[1]);
+    if !silhouette {
+        return Vec::new();
+    }
+    let mut receivers: Vec<usize> = Vec::new();
+    for t in [0.1, 0.3, 0.5, 0.7, 0.9] {
+        let x = e.a + (e.b - e.a) * t;
+        let d = source.through(x);
+        // From just past the edge, away from the light.
+        let Some(hit) = vis.intersect(x + d * (3.0 * vis.epsilon_at(x)), d) else {
+            continue;
+        };
+        let r = hit.triangle as usize;
+        if !e.triangles.contains(&hit.triangle) && !receivers.contains(&r) {
+            receivers.push(r);
+        }
+    }
+    receivers
+        .into_iter()
+        .filter_map(|r| {
+            let [r0, r1, r2] = scene.triangles[r].positions;
+            let n = (r1 - r0).cross(r2 - r0).normalize_or_zero();
+            let project = |x: DVec3| {
+                let d = source.through(x);
+                let along = d.dot(n);
+                if along.abs() < 1e-9 {
+                    return None;
+                }
+                let s = (r0 - x).dot(n) / along;
+                (s > 0.0).then(|| x + d * s)
+            };
+            Some((r, [project(e.a)?, project(e.b)?]))
+        })
+        .collect()
 }
 
 /// Per triangle, its front and back side: hidden from all light (see the module's
