@@ -223,3 +223,95 @@ fn no_light_leaks_into_a_closed_box_through_its_floor() {
     );
     assert!(closed <= 0.01 * open, "{closed} of {open} lux leaked in");
 }
+
+#[test]
+fn a_hard_shadow_falls_on_element_edges() {
+    // A 1 x 1 m square occluder 1 m above a 4 x 4 m floor, a point light 3 m above the floor's
+    // centre: the shadow is the square scaled by 3 / 2 about the centre, [1.25, 2.75]^2.
+    let mut b = Builder::default();
+    let floor = b.material(material("floor", 0.5, 0.0, false));
+    let board = b.material(material("board", 0.5, 0.0, true));
+    let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+    b.quad(
+        p(0.0, 0.0, 0.0),
+        p(0.0, 0.0, 4.0),
+        p(4.0, 0.0, 4.0),
+        p(4.0, 0.0, 0.0),
+        floor,
+    );
+    b.quad(
+        p(1.5, 1.0, 1.5),
+        p(1.5, 1.0, 2.5),
+        p(2.5, 1.0, 2.5),
+        p(2.5, 1.0, 1.5),
+        board,
+    );
+    b.light(Light::Point {
+        position: p(2.0, 3.0, 2.0),
+        intensity_cd: Rgb::splat(100.0),
+    });
+    let scene = b.build();
+    let bake = bake(&scene, &[]);
+    let vs = baked_vertices(&bake, 0);
+    for (x, z) in [(1.25, 1.25), (2.75, 1.25), (2.75, 2.75), (1.25, 2.75)] {
+        assert!(
+            has_vertex(&vs, DVec3::new(x, 0.0, z)),
+            "no floor vertex at the shadow corner ({x}, {z})"
+        );
+    }
+    // No baked floor triangle straddles the shadow's sides.
+    let line = |v: DVec3| {
+        // Signed distance outside the shadow square (negative inside).
+        (v.x - 2.0).abs().max((v.z - 2.0).abs()) - 0.75
+    };
+    for g in bake.baked.groups.iter().filter(|g| g.material == 0) {
+        for t in g.indices.chunks(3) {
+            let d: Vec<f64> = t
+                .iter()
+                .map(|&i| line(DVec3::from(g.positions[i as usize].map(|c| c as f64))))
+                .collect();
+            let (lo, hi) = d
+                .iter()
+                .fold((f64::MAX, f64::MIN), |(l, h), &v| (l.min(v), h.max(v)));
+            assert!(
+                !(lo < -1e-4 && hi > 1e-4),
+                "a floor triangle straddles the shadow: {d:?}"
+            );
+        }
+    }
+    // What a viewer sees within 0.2 m of the shadow line against exact readings there.
+    let settings = BakeSettings::preset(Quality::Draft);
+    let direct = bake.direct.with_emitter_rays(settings.sensor_emitter_rays);
+    let solved = lambert::radiosity::viewer::Solved {
+        mesh: &bake.mesh,
+        visibility: &bake.visibility,
+        direct: &direct,
+        reflected: &bake.solution.reflected,
+        baked: &bake.baked,
+        rays: settings.sensor_rays,
+        seed: 3,
+    };
+    let (points, _, _) = lambert::radiosity::viewer::compare(&solved, 3000);
+    let near: Vec<_> = points
+        .iter()
+        .filter(|q| q.sensor.direction.y > 0.9 && q.sensor.position.y < 1e-3)
+        .filter(|q| line(q.sensor.position).abs() < 0.2)
+        .collect();
+    assert!(
+        near.len() > 20,
+        "{} points near the shadow line",
+        near.len()
+    );
+    let worst = near
+        .iter()
+        .map(|q| (q.baked_lux - q.exact_lux).abs() / q.exact_lux.max(1.0))
+        .fold(0.0, f64::max);
+    validation_row(
+        "Hard shadow of a square under a point light (draft): viewer error near the shadow line",
+        "exact point readings within 0.2 m of the line",
+        &format!("{} points", near.len()),
+        &format!("worst {:.2}% (tolerance 10%)", 100.0 * worst),
+        0.0,
+    );
+    assert!(worst < 0.10, "worst {worst}");
+}

@@ -298,8 +298,10 @@ fn energy_balance_holds() {
 
 #[test]
 fn refinement_follows_shadows_not_smooth_light() {
-    // A block under a point light: elements split along its shadow on the floor, and the
-    // smoothly lit floor far from it stays coarse.
+    // A block under a point light. Without the conforming split, adaptive refinement splits
+    // the elements along its shadow on the floor (as it does for area sources' penumbrae), and
+    // the smoothly lit floor far from it stays coarse. With it (the default), the shadow line
+    // is an edge of the mesh and no floor element straddles it.
     let mut b = Builder::default();
     let wall = b.material(material("wall", 0.5, 0.0, false));
     b.closed_box(DVec3::ZERO, DVec3::new(6.0, 3.0, 6.0), [wall; 6]);
@@ -318,7 +320,9 @@ fn refinement_follows_shadows_not_smooth_light() {
         intensity_cd: Rgb::splat(100.0),
     });
     let scene = b.build();
-    let bk = bake(&scene, Quality::Medium, SolverKind::GaussSeidel, 1e-4);
+    let mut settings = BakeSettings::preset(Quality::Medium);
+    settings.contact_tolerance_share = 0.0;
+    let bk = run(&scene, &settings, &[], 0, &Silent).expect("bake");
     let floor: Vec<&lambert::radiosity::mesh::Element> = bk
         .mesh
         .elements
@@ -342,6 +346,25 @@ fn refinement_follows_shadows_not_smooth_light() {
         edge * 8.0 < corner,
         "elements at the shadow edge {edge} m2, in the far corner {corner} m2"
     );
+    // Conforming: the shadow of the edge x = 2.5 (z from 2.5 to 3.5 on the block, from
+    // 2.222 to 3.778 on the floor) runs along element edges.
+    let conformed = bake(&scene, Quality::Medium, SolverKind::GaussSeidel, 1e-4);
+    for e in conformed
+        .mesh
+        .elements
+        .iter()
+        .filter(|e| e.normal.y > 0.9 && e.centroid.y < 0.01)
+    {
+        let xs = e.corners.map(|c| c.x - 2.2222);
+        let zs = e.corners.map(|c| c.z);
+        let across = xs.iter().any(|&x| x < -1e-4) && xs.iter().any(|&x| x > 1e-4);
+        let within = zs.iter().all(|&z| z > 2.3 && z < 3.7);
+        assert!(
+            !(across && within),
+            "a floor element straddles the shadow: {:?}",
+            e.corners
+        );
+    }
 }
 
 #[test]

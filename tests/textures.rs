@@ -78,6 +78,7 @@ fn base_color_texture_is_averaged_per_element() {
             crease_angle: 0.5,
         },
         &[],
+        &[],
     );
     let floor: Vec<&lambert::radiosity::mesh::Element> = mesh
         .elements

@@ -93,6 +93,7 @@ pub fn run(
     let conform::Conformed {
         scene: conformed,
         covered,
+        discontinuities,
         stats: mut conform_stats,
     } = run.conform(scene, settings, diagonal);
     let scene = &conformed;
@@ -104,7 +105,7 @@ pub fn run(
     if let Some(v) = run.without_hidden(scene, &panes, &triangles, &hidden, diagonal, threads)? {
         visibility = v;
     }
-    let (mut mesh, mesh_settings) = run.mesh(scene, settings, diagonal, &hidden);
+    let (mut mesh, mesh_settings) = run.mesh(scene, settings, diagonal, &hidden, &discontinuities);
     let direct = run.direct_light(scene, &mesh, &visibility, &panes, &triangles, settings);
     // Faces (patches) do not change with refinement, only their elements.
     let glazing_face = mesh.glazing_faces(scene);
@@ -231,6 +232,7 @@ impl Run<'_> {
             return conform::Conformed {
                 scene: scene.clone(),
                 covered: Vec::new(),
+                discontinuities: Vec::new(),
                 stats: ConformStats::default(),
             };
         }
@@ -368,6 +370,7 @@ impl Run<'_> {
         settings: &BakeSettings,
         diagonal: f64,
         hidden: &[[bool; 2]],
+        discontinuities: &[[DVec3; 2]],
     ) -> (Mesh, MeshSettings) {
         let mesh_settings = MeshSettings {
             max_edge_m: settings.base_edge_share * diagonal,
@@ -376,7 +379,10 @@ impl Run<'_> {
             crease_angle: settings.crease_angle_deg.to_radians(),
         };
         let mesh = self.stage("mesh: patches and base elements", 0, || {
-            (Mesh::build(scene, &mesh_settings, hidden), 0)
+            (
+                Mesh::build(scene, &mesh_settings, hidden, discontinuities),
+                0,
+            )
         });
         let one_sided = mesh
             .face_of_triangle

@@ -103,6 +103,9 @@ pub struct Conformed {
     pub scene: Scene,
     /// Per triangle of `scene`, its front and back side covered by a surface lying on it.
     pub covered: Vec<[bool; 2]>,
+    /// The edges along contacts and shadow boundaries: light may jump across them, so smoothing
+    /// regions end there.
+    pub discontinuities: Vec<[DVec3; 2]>,
     pub stats: ConformStats,
 }
 
@@ -156,7 +159,8 @@ pub fn conform(
         segments[i] = dedupe(all, tolerance_m);
     }
     let edge_points = edge_points(scene, &frames, &segments, tolerance_m);
-    let pieces: Vec<Option<Vec<Triangle>>> = (0..scene.triangles.len())
+    #[allow(clippy::type_complexity)]
+    let pieces: Vec<Option<(Vec<Triangle>, Vec<[DVec3; 2]>)>> = (0..scene.triangles.len())
         .into_par_iter()
         .map(|i| {
             let frame = frames[i].as_ref()?;
@@ -176,19 +180,21 @@ pub fn conform(
             }))
             .ok()
             .flatten()
-            .or(Some(Vec::new()))
+            .or(Some((Vec::new(), Vec::new())))
         })
         .collect();
     let mut out = scene.clone();
     out.triangles.clear();
     let mut covered = Vec::with_capacity(scene.triangles.len());
+    let mut discontinuities = Vec::new();
     for (i, t) in scene.triangles.iter().enumerate() {
         let first = out.triangles.len();
         match &pieces[i] {
-            Some(p) if !p.is_empty() => {
+            Some((p, edges)) if !p.is_empty() => {
                 stats.triangles_split += 1;
                 stats.pieces += p.len();
                 out.triangles.extend(p.iter().cloned());
+                discontinuities.extend(edges.iter().copied());
             }
             Some(_) => {
                 stats.failures += 1;
@@ -206,6 +212,7 @@ pub fn conform(
     Conformed {
         scene: out,
         covered,
+        discontinuities,
         stats,
     }
 }
@@ -538,7 +545,7 @@ fn split(
     segments: &[[DVec2; 2]],
     boundary: &[DVec3],
     tol: f64,
-) -> Option<Vec<Triangle>> {
+) -> Option<(Vec<Triangle>, Vec<[DVec3; 2]>)> {
     let mut cdt: ConstrainedDelaunayTriangulation<Point2<f64>> =
         ConstrainedDelaunayTriangulation::new();
     // World positions of the vertices that must keep theirs exactly (corners, edge points).
@@ -630,7 +637,25 @@ fn split(
             source: t.source,
         });
     }
-    (!out.is_empty()).then_some(out)
+    // The constraint edges, where the light may jump: the mesh keeps its smoothing regions
+    // apart across them.
+    let mut edges = Vec::new();
+    for e in cdt.undirected_edges() {
+        if !e.is_constraint_edge() {
+            continue;
+        }
+        let [a, b] = e.vertices();
+        let world =
+            |v: spade::handles::VertexHandle<'_, Point2<f64>, (), spade::CdtEdge<()>, ()>| {
+                let q = v.position();
+                exact
+                    .get(&v.fix().index())
+                    .copied()
+                    .unwrap_or_else(|| frame.world(DVec2::new(q.x, q.y)))
+            };
+        edges.push([world(a), world(b)]);
+    }
+    (!out.is_empty()).then_some((out, edges))
 }
 
 /// Hard shadow boundaries (discontinuity meshing, Heckbert 1992; Lischinski, Tampieri and

@@ -108,7 +108,12 @@ pub const SEVEN_POINT_WEIGHTS: [f64; 7] = [
 
 impl Mesh {
     /// Build faces and the uniform base subdivision.
-    pub fn build(scene: &Scene, settings: &MeshSettings, hidden: &[[bool; 2]]) -> Mesh {
+    pub fn build(
+        scene: &Scene,
+        settings: &MeshSettings,
+        hidden: &[[bool; 2]],
+        discontinuities: &[[DVec3; 2]],
+    ) -> Mesh {
         let weld_m = 1e-7 * scene.diagonal().max(f64::MIN_POSITIVE);
         let mut mesh = Mesh {
             faces: Vec::new(),
@@ -176,7 +181,7 @@ impl Mesh {
                 stack.extend(first..first + 4);
             }
         }
-        mesh.assign_regions(scene, settings.crease_angle);
+        mesh.assign_regions(scene, settings.crease_angle, discontinuities);
         mesh.rebuild_elements(scene);
         mesh
     }
@@ -280,10 +285,23 @@ impl Mesh {
         (p / self.weld_m).round().as_i64vec3().to_array()
     }
 
-    /// Join faces that share an edge, carry the same material and meet without a crease.
+    /// Join faces that share an edge, carry the same material and meet without a crease or a
+    /// discontinuity (a contact or shadow line of the conforming split).
     /// Normals are compared regardless of the side labels, so inconsistent winding in the
     /// input does not split a smooth surface.
-    fn assign_regions(&mut self, scene: &Scene, crease_angle: f64) {
+    fn assign_regions(&mut self, scene: &Scene, crease_angle: f64, discontinuities: &[[DVec3; 2]]) {
+        let edge_key = |a: DVec3, b: DVec3| {
+            let (a, b) = (self.weld_key(a), self.weld_key(b));
+            if a < b {
+                (a, b)
+            } else {
+                (b, a)
+            }
+        };
+        let apart: std::collections::HashSet<([i64; 3], [i64; 3])> = discontinuities
+            .iter()
+            .map(|&[a, b]| edge_key(a, b))
+            .collect();
         let n = self.faces.len();
         let mut parent: Vec<u32> = (0..n as u32).collect();
         fn find(parent: &mut [u32], mut x: u32) -> u32 {
@@ -303,7 +321,10 @@ impl Mesh {
                 edges.entry(key).or_default().push(f as u32);
             }
         }
-        for faces in edges.values() {
+        for (key, faces) in &edges {
+            if apart.contains(key) {
+                continue;
+            }
             for i in 0..faces.len() {
                 for j in i + 1..faces.len() {
                     let (fi, fj) = (
