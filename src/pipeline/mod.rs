@@ -276,13 +276,12 @@ impl Run<'_> {
             return Vec::new();
         }
         let triangles: Vec<[DVec3; 3]> = scene.triangles.iter().map(|t| t.positions).collect();
-        let shadows = self.stage("conform: shadow boundaries", 0, || {
+        self.stage("conform: shadow boundaries", 0, || {
             match Visibility::new(&triangles, diagonal, 0) {
                 Ok(vis) => (conform::shadow_segments(scene, &vis, conform_settings), 0),
                 Err(_) => (Vec::new(), 0),
             }
-        });
-        shadows
+        })
     }
 
     /// Sides of triangles no light reaches (under or inside other geometry): they take no part.

@@ -9,6 +9,7 @@
 //! - B pierces A's plane, or one of B's edges lies within `tol` of it: the segment where B meets
 //!   the plane, clipped to A;
 //! - B lies in A's plane (within `tol`, a picture on a wall): B's edges, clipped to A.
+//!
 //! Segments along A's own edges (neighbours of the same surface) are no contacts.
 //!
 //! Each receiver is then re-triangulated in its plane by a constrained Delaunay triangulation
@@ -604,7 +605,8 @@ fn split(
                 .unwrap_or_else(|| frame.world(local[k]))
         });
         let area = triangle_area(world[0], world[1], world[2]);
-        if !(area > 1e-10 * longest * longest) {
+        // Also drops a NaN area.
+        if area.partial_cmp(&(1e-10 * longest * longest)) != Some(std::cmp::Ordering::Greater) {
             continue;
         }
         // Wound like the receiver (the frame's e1 x e2 is its normal, and the faces are
@@ -854,20 +856,11 @@ pub fn hidden_sides(
         .collect()
 }
 
-/// The 7 sample points of a triangle (corners, edge midpoints, centroid), pulled a hundredth of
-/// the way toward the centroid so that none lies on an edge.
+/// The 7 sample points of a triangle (`math::seven_points`), pulled a hundredth of the way
+/// toward the centroid so that none lies on an edge.
 fn seven_points(p: &[DVec3; 3]) -> [DVec3; 7] {
     let c = (p[0] + p[1] + p[2]) / 3.0;
-    let pts = [
-        p[0],
-        p[1],
-        p[2],
-        (p[0] + p[1]) * 0.5,
-        (p[1] + p[2]) * 0.5,
-        (p[2] + p[0]) * 0.5,
-        c,
-    ];
-    pts.map(|q| q + (c - q) * 0.01)
+    crate::math::seven_points(p).map(|q| q + (c - q) * 0.01)
 }
 
 /// Whether no light reaches point `p` of triangle `own` facing `n`: a surface facing the same

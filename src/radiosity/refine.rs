@@ -311,10 +311,11 @@ fn sample_point(
     let drop_from = vis.offset(inside, n);
     if let Some(hit) = vis.intersect(drop_from, -n) {
         let other = hit.triangle != f.triangle;
-        if other && hit.distance < 3.0 * vis.epsilon_at(inside) {
-            if mesh.face_seen(hit.triangle, -n) != NONE {
-                return (DirectSample::default(), 1, true);
-            }
+        if other
+            && hit.distance < 3.0 * vis.epsilon_at(inside)
+            && mesh.face_seen(hit.triangle, -n) != NONE
+        {
+            return (DirectSample::default(), 1, true);
         }
     }
     let (mut sample, r) = direct.sample(vis, p, n, hash);
