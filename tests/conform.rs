@@ -315,3 +315,42 @@ fn a_hard_shadow_falls_on_element_edges() {
     );
     assert!(worst < 0.10, "worst {worst}");
 }
+
+#[test]
+fn two_coplanar_layers_leave_one_surface_everywhere() {
+    // The same 2 x 2 m floor twice, triangulated along different diagonals (a CAD export's
+    // duplicate layer): wherever they coincide exactly one is kept, so the baked floor covers
+    // the area once, with no hole and no second copy.
+    let mut b = Builder::default();
+    let a = b.material(material("layer a", 0.5, 0.0, false));
+    let c = b.material(material("layer b", 0.5, 0.0, false));
+    let p = |x: f64, z: f64| DVec3::new(x, 0.0, z);
+    b.triangle([p(0.0, 0.0), p(0.0, 2.0), p(2.0, 2.0)], a);
+    b.triangle([p(0.0, 0.0), p(2.0, 2.0), p(2.0, 0.0)], a);
+    let mut other = Builder::default();
+    other.triangle([p(0.0, 0.0), p(0.0, 2.0), p(2.0, 0.0)], c);
+    other.triangle([p(0.0, 2.0), p(2.0, 2.0), p(2.0, 0.0)], c);
+    for mut t in other.scene.triangles {
+        t.source.mesh = 1;
+        b.scene.triangles.push(t);
+    }
+    b.light(Light::Point {
+        position: DVec3::new(1.0, 2.0, 1.0),
+        intensity_cd: Rgb::splat(100.0),
+    });
+    let bake = bake(&b.build(), &[]);
+    let mut area = 0.0;
+    for g in &bake.baked.groups {
+        for t in g.indices.chunks(3) {
+            let q: Vec<DVec3> = t
+                .iter()
+                .map(|&i| DVec3::from(g.positions[i as usize].map(|c| c as f64)))
+                .collect();
+            area += 0.5 * (q[1] - q[0]).cross(q[2] - q[0]).length();
+        }
+    }
+    assert!(
+        (area - 4.0).abs() < 1e-3,
+        "baked area {area} m2 instead of 4"
+    );
+}

@@ -17,10 +17,10 @@
 //! neighbours' contacts put on its edges, so that neighbours keep sharing their edges exactly
 //! (no T-junction appears where none was). Texture coordinates are interpolated.
 //!
-//! A side of a triangle is hidden when at each of its 7 sample points (inset) either another
-//! surface facing the same way lies on it (a coplanar cover, as a box's bottom on a floor), or
-//! at least 15 of 16 cosine rays meet the backs of one-sided surfaces (inside or under a closed
-//! one-sided box). A cavity closed by double-sided surfaces is not hidden: it is solved, and being
+//! A side of a triangle is hidden when another surface with a lit side facing the same way lies
+//! on it (a coplanar cover, as a picture on a wall: of two coplanar layers the smaller surface is
+//! on top, consistently), or when at each of its 7 sample points (inset) at least 15 of 16 cosine
+//! rays meet the backs of one-sided surfaces (inside or under a closed one-sided box). A cavity closed by double-sided surfaces is not hidden: it is solved, and being
 //! closed it stays dark.
 
 use crate::math::{cosine_direction, hash_offset, r2_point, triangle_area, DVec2, DVec3};
@@ -247,6 +247,7 @@ fn contact_segments(
     settings: &ConformSettings,
 ) -> Vec<(Vec<[DVec2; 2]>, Vec<Cover>)> {
     let tol = settings.tolerance_m;
+    let surfaces = Surfaces::of_scene(scene);
     let n = scene.triangles.len();
     let boxes: Vec<(DVec3, DVec3)> = scene
         .triangles
@@ -295,8 +296,8 @@ fn contact_segments(
                 }
                 let double = scene.material_of(j).double_sided;
                 let areas = (
-                    (area(&scene.triangles[i]), i),
-                    (area(&scene.triangles[j]), j),
+                    surfaces.of(&scene.triangles[i]),
+                    surfaces.of(&scene.triangles[j]),
                 );
                 let (segments, cover) =
                     contact(frame, &scene.triangles[j].positions, double, areas, tol);
@@ -335,8 +336,10 @@ fn covered_by(
     (area_b, j): (f64, usize),
     tie: f64,
 ) -> [bool; 2] {
-    // On a side by more than rounding, or exactly in the plane and the smaller (a picture on
-    // its wall; the index breaks a tie between equal triangles).
+    // On a side by more than rounding, or exactly in the plane and the smaller surface (a
+    // picture on its wall; the surface's index breaks a tie). Surfaces, not triangles, are
+    // compared: two coplanar layers triangulated differently must agree everywhere on which is
+    // on top, or both would vanish where each is under a larger triangle of the other.
     let on = |sign: f64| {
         let o = sign * offset;
         o > tie || (o.abs() <= tie && (area_b < area_a || (area_b == area_a && j < i)))
@@ -350,6 +353,42 @@ fn covered_by(
 fn area(t: &Triangle) -> f64 {
     let [a, b, c] = t.positions;
     triangle_area(a, b, c)
+}
+
+/// The surfaces of the scene (glTF primitives in their nodes, by material), with their areas: which of two
+/// coplanar surfaces lies on top when neither is in front of the other.
+struct Surfaces {
+    index: HashMap<(u32, u32, u32, u32), (f64, usize)>,
+}
+
+impl Surfaces {
+    fn of_scene(scene: &Scene) -> Surfaces {
+        let mut index: HashMap<(u32, u32, u32, u32), (f64, usize)> = HashMap::new();
+        for t in &scene.triangles {
+            let key = (
+                t.source.node,
+                t.source.mesh,
+                t.source.primitive,
+                t.material.0,
+            );
+            let next = index.len();
+            index.entry(key).or_insert((0.0, next)).0 += area(t);
+        }
+        Surfaces { index }
+    }
+
+    /// The area and index of a triangle's surface.
+    fn of(&self, t: &Triangle) -> (f64, usize) {
+        self.index
+            .get(&(
+                t.source.node,
+                t.source.mesh,
+                t.source.primitive,
+                t.material.0,
+            ))
+            .copied()
+            .unwrap_or((area(t), usize::MAX))
+    }
 }
 
 /// The contacts of triangle `b` on the receiver of `frame`, as segments in the frame, clipped to
@@ -849,7 +888,7 @@ pub fn hidden_sides(
                     seed ^ ((i as u64) << 1 | side as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
                 sides[side] = seven_points(&scene.triangles[i].positions)
                     .iter()
-                    .all(|&p| point_hidden(vis, p, normal, i as u32, key, &lit));
+                    .all(|&p| point_hidden(vis, p, normal, key, &lit));
             }
             sides
         })
@@ -863,23 +902,16 @@ fn seven_points(p: &[DVec3; 3]) -> [DVec3; 7] {
     crate::math::seven_points(p).map(|q| q + (c - q) * 0.01)
 }
 
-/// Whether no light reaches point `p` of triangle `own` facing `n`: a surface facing the same
-/// way lies on it, or at least 15 of 16 cosine rays meet unlit sides.
+/// Whether no light reaches point `p` facing `n`: at least 15 of 16 cosine rays meet unlit
+/// sides. (Covers are found exactly, by geometry, in `conform`: a ray dropped onto the point
+/// could meet either of two coplanar layers.)
 fn point_hidden(
     vis: &Visibility,
     p: DVec3,
     n: DVec3,
-    own: u32,
     key: u64,
     lit: &(dyn Fn(u32, DVec3) -> bool + Sync),
 ) -> bool {
-    let eps = vis.epsilon_at(p);
-    // Covered: a ray dropped onto the point from just above meets another lit surface first.
-    if let Some(hit) = vis.intersect(vis.offset(p, n), -n) {
-        if hit.triangle != own && hit.distance < 3.0 * eps && lit(hit.triangle, -n) {
-            return true;
-        }
-    }
     const RAYS: u32 = 16;
     let origin = vis.offset(p, n);
     let rotation = hash_offset(key);
