@@ -241,6 +241,7 @@ impl Run<'_> {
             tolerance_m: tolerance,
             min_receiver_edge_m: 0.5 * settings.base_edge_share * diagonal,
             min_segment_m: settings.min_edge_share * diagonal,
+            grid_spacing_m: settings.base_edge_share * diagonal,
         };
         let shadows = self.shadow_boundaries(scene, &conform_settings, diagonal);
         let conformed = self.stage("conform: split along contacts", 0, || {

@@ -120,6 +120,9 @@ pub struct ConformSettings {
     pub min_receiver_edge_m: f64,
     /// Contact segments shorter than this are ignored (a leg's tip on a floor), metres.
     pub min_segment_m: f64,
+    /// Spacing of the points put inside a split triangle so that its pieces are compact (the
+    /// base element size), metres.
+    pub grid_spacing_m: f64,
 }
 
 /// Split the scene's triangles along their contacts. Triangles without contacts are kept as
@@ -177,6 +180,7 @@ pub fn conform(
                     &segments[i],
                     &boundary,
                     tolerance_m,
+                    settings.grid_spacing_m,
                 )
             }))
             .ok()
@@ -585,6 +589,7 @@ fn split(
     segments: &[[DVec2; 2]],
     boundary: &[DVec3],
     tol: f64,
+    spacing: f64,
 ) -> Option<(Vec<Triangle>, Vec<[DVec3; 2]>)> {
     let mut cdt: ConstrainedDelaunayTriangulation<Point2<f64>> =
         ConstrainedDelaunayTriangulation::new();
@@ -621,6 +626,13 @@ fn split(
         if a != b {
             cdt.add_constraint_and_split(a, b, |p| p);
         }
+    }
+    // Well-shaped pieces: without points inside, the triangulation fans out from each contact
+    // point to the far corners, and a long sliver carries that point's light along its whole
+    // length (dark streaks on a wall from a cabinet's corners). A grid of points at the base
+    // element spacing, none near an edge or a constraint, keeps the pieces compact.
+    for q in interior_grid(frame, segments, spacing) {
+        place(&mut cdt, q)?;
     }
     let longest = (0..3)
         .map(|k| (t.positions[(k + 1) % 3] - t.positions[k]).length())
@@ -845,6 +857,39 @@ fn edge_shadow(
             Some((r, [project(e.a)?, project(e.b)?]))
         })
         .collect()
+}
+
+/// Points on a square grid of `spacing` (in the frame) inside the receiver, at least a quarter
+/// of the spacing from its edges and from every segment.
+fn interior_grid(frame: &Frame, segments: &[[DVec2; 2]], spacing: f64) -> Vec<DVec2> {
+    let c = frame.corners;
+    let (lo, hi) = (c[0].min(c[1]).min(c[2]), c[0].max(c[1]).max(c[2]));
+    if !(spacing > 0.0) || ((hi - lo) / spacing).max_element() > 1e3 {
+        return Vec::new();
+    }
+    let margin = 0.25 * spacing;
+    let distance = |q: DVec2, a: DVec2, b: DVec2| {
+        let ab = b - a;
+        let t = ((q - a).dot(ab) / ab.length_squared().max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
+        q.distance(a + ab * t)
+    };
+    let mut out = Vec::new();
+    let mut y = (lo.y / spacing).floor() * spacing;
+    while y <= hi.y {
+        let mut x = (lo.x / spacing).floor() * spacing;
+        while x <= hi.x {
+            let q = DVec2::new(x, y);
+            let clear = (0..3).all(|k| distance(q, c[k], c[(k + 1) % 3]) > margin)
+                && segments.iter().all(|s| distance(q, s[0], s[1]) > margin);
+            let (u, v) = frame.barycentric(q);
+            if clear && u > 0.0 && v > 0.0 && u + v < 1.0 {
+                out.push(q);
+            }
+            x += spacing;
+        }
+        y += spacing;
+    }
+    out
 }
 
 /// Per triangle, its front and back side: hidden from all light (see the module's
