@@ -1,7 +1,8 @@
 //! Where surfaces meet: the mesh conforms to contacts (radiosity::conform). A box on a floor
 //! splits the floor along its footprint and the floor under it takes no part; walls in a T meet
-//! on an edge; a picture on a wall splits the wall along its outline and covers it; and light does
-//! not leak into a closed box through the floor it stands on.
+//! on an edge; a picture on a wall splits the wall along its outline and covers it; light does
+//! not leak into a closed box through the floor it stands on; and a shelf board's underside reads
+//! the exact one-reflection value of the wall below it.
 
 mod common;
 
@@ -353,4 +354,163 @@ fn two_coplanar_layers_leave_one_surface_everywhere() {
         (area - 4.0).abs() < 1e-3,
         "baked area {area} m2 instead of 4"
     );
+}
+
+/// The shelf-underside case: the black 4 x 3 x 4 m room of CIE 171 5.3 (1 x 1 m source of
+/// 1000 cd/m2 in the middle of the ceiling) with one grey wall (z = 0, rho 0.5) and a black
+/// shelf board standing out from it: x 1-3 m, y 1.48-1.50 m, z 0-0.4 m.
+const BOARD_LO: DVec3 = DVec3::new(1.0, 1.48, 0.0);
+const BOARD_HI: DVec3 = DVec3::new(3.0, 1.50, 0.4);
+const WALL_RHO: f64 = 0.5;
+
+fn shelf_room() -> Scene {
+    let mut b = Builder::default();
+    let black = b.material(material("black", 0.0, 0.0, false));
+    let grey = b.material(material("wall", WALL_RHO, 0.0, false));
+    let lamp = b.material(material("source", 0.0, one_reflection::SOURCE_L, false));
+    let board = b.material(material("board", 0.0, 0.0, false));
+    b.closed_box(
+        DVec3::ZERO,
+        DVec3::new(4.0, 3.0, 4.0),
+        [black, black, black, black, grey, black],
+    );
+    let s = one_reflection::source_square().map(|p| p - DVec3::new(0.0, 1e-6, 0.0));
+    b.quad(s[0], s[1], s[2], s[3], lamp);
+    b.solid_box(BOARD_LO, BOARD_HI, board);
+    b.build()
+}
+
+/// Exact direct illuminance at a point `x` of the grey wall below the board (facing +z): the
+/// source less the part the board hides. Seen from `x`, below the board, the convex board's
+/// shadow on the ceiling plane is the convex hull of its eight corners projected from `x`;
+/// the hidden part is the source clipped by that hull, and `E = pi L (F_source - F_hidden)`
+/// by the contour integral.
+fn wall_direct(x: DVec3) -> f64 {
+    let source = one_reflection::source_square();
+    let n = DVec3::Z;
+    let mut f = contour_factor(x, n, &source);
+    let h = 3.0;
+    let mut pts: Vec<(f64, f64)> = (0..8)
+        .map(|k| {
+            let c = DVec3::new(
+                if k & 1 == 0 { BOARD_LO.x } else { BOARD_HI.x },
+                if k & 2 == 0 { BOARD_LO.y } else { BOARD_HI.y },
+                if k & 4 == 0 { BOARD_LO.z } else { BOARD_HI.z },
+            );
+            let q = x + (c - x) * ((h - x.y) / (c.y - x.y));
+            (q.x, q.z)
+        })
+        .collect();
+    // Convex hull (monotone chain), counter-clockwise in (x, z).
+    pts.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    let mut hull: Vec<(f64, f64)> = Vec::new();
+    for pass in 0..2 {
+        let start = hull.len();
+        let seq: Vec<(f64, f64)> = if pass == 0 {
+            pts.clone()
+        } else {
+            pts.iter().rev().copied().collect()
+        };
+        for p in seq {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    let mut hidden: Vec<DVec3> = source.to_vec();
+    for k in 0..hull.len() {
+        let (a, b) = (hull[k], hull[(k + 1) % hull.len()]);
+        // Inside is to the left of a -> b in (x, z).
+        let normal = DVec3::new(-(b.1 - a.1), 0.0, b.0 - a.0);
+        hidden = one_reflection::clip(&hidden, DVec3::new(a.0, h, a.1), normal);
+        if hidden.len() < 3 {
+            return std::f64::consts::PI * one_reflection::SOURCE_L * f;
+        }
+    }
+    f -= contour_factor(x, n, &hidden);
+    std::f64::consts::PI * one_reflection::SOURCE_L * f
+}
+
+/// One reflection from the grey wall into a down-facing sensor under the board: the board is
+/// above the sensor's plane, so the sensor sees the wall below it unobstructed;
+/// `E = int (rho E_wall / pi) cos th_x cos th_wall / r^2 dA`, midpoint rule on cells of `h`.
+fn underside_reference(x: DVec3, h: f64) -> f64 {
+    let (nx, ny) = ((4.0 / h).round() as usize, (x.y / h).ceil() as usize);
+    let hy = x.y / ny as f64;
+    let hx = 4.0 / nx as f64;
+    let mut sum = 0.0;
+    for j in 0..ny {
+        for i in 0..nx {
+            let y = DVec3::new((i as f64 + 0.5) * hx, (j as f64 + 0.5) * hy, 0.0);
+            let d = y - x;
+            let r2 = d.length_squared();
+            let (cx, cy) = (-d.y, -d.z);
+            sum += WALL_RHO * wall_direct(y) / std::f64::consts::PI * cx * cy / (r2 * r2) * hx * hy;
+        }
+    }
+    sum
+}
+
+#[test]
+fn a_shelf_boards_underside_reads_the_one_reflection_reference() {
+    // The underside of a shelf board receives no direct light: all it reads is the wall below
+    // it, lit by the source past the board's shadow (umbra to about y = 1.19 m, penumbra to
+    // 0.93 m). A wall element straddling the board, lit above it, would leak into these
+    // readings. The reference is exact one-bounce physics (only the wall reflects): the
+    // direct light on the wall by the contour integral with the board's shadow clipped from
+    // the source, the reflection by quadrature, converged by halving the cell (2 cm -> 1 cm).
+    let y = BOARD_LO.y - 5e-4;
+    let points = [
+        DVec3::new(2.0, y, 0.1),
+        DVec3::new(2.0, y, 0.2),
+        DVec3::new(2.0, y, 0.35),
+        DVec3::new(1.2, y, 0.2),
+        DVec3::new(2.8, y, 0.3),
+    ];
+    let sensors: Vec<Sensor> = points
+        .iter()
+        .map(|&position| Sensor {
+            position,
+            direction: -DVec3::Y,
+        })
+        .collect();
+    // Issue 11 asks for 3% at the default quality; draft holds it too (without the conforming
+    // split draft read +3.5% at the first point: the wall's elements straddled the board).
+    let references: Vec<f64> = points
+        .iter()
+        .map(|x| {
+            let (coarse, fine) = (underside_reference(*x, 0.02), underside_reference(*x, 0.01));
+            assert!(
+                rel(coarse, fine) < 0.003,
+                "reference at {x}: {coarse} vs {fine}"
+            );
+            fine
+        })
+        .collect();
+    for (quality, name) in [(Quality::Medium, "medium"), (Quality::Draft, "draft")] {
+        let mut check = Validation::new(
+            &format!("Shelf board's underside, one reflection from the wall below it ({name})"),
+            "exact direct on the wall (contour integral, board's shadow clipped) + quadrature",
+            "lux",
+            0.03,
+        );
+        let settings = BakeSettings::preset(quality);
+        let bake = check.time(|| run(&shelf_room(), &settings, &sensors, 0, &Silent).unwrap());
+        for ((x, r), &reference) in points.iter().zip(&bake.readings).zip(&references) {
+            println!(
+                "{name} {x}: lambert {:.3} lux (direct {:.3}), reference {reference:.3} lux",
+                r.illuminance_lux, r.direct_lux
+            );
+            assert!(r.direct_lux < 1e-9, "{x}: direct {}", r.direct_lux);
+            check.check(x, r.illuminance_lux, reference);
+        }
+        check.finish();
+    }
 }
