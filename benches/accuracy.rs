@@ -14,7 +14,7 @@
 use lambert::io::image::Pixels;
 use lambert::math::{luminance, DVec3};
 use lambert::pipeline::{run, BakeSettings, Quality, Silent};
-use lambert::radiosity::sensors::{gather, Sensor};
+use lambert::radiosity::sensors::Sensor;
 use lambert::scene::Scene;
 use std::fmt::Write;
 use std::time::Instant;
@@ -378,19 +378,9 @@ fn main() {
             let start = Instant::now();
             let mut settings = c.settings.clone();
             settings.sky = case.sky;
-            let bake = run(&case.scene, &settings, &[], 0, &Silent).expect("bake");
-            let direct = bake
-                .direct
-                .with_emitter_rays(c.settings.sensor_emitter_rays);
-            let (readings, _) = gather(
-                &case.sensors,
-                &bake.mesh,
-                &bake.visibility,
-                &direct,
-                &bake.solution.reflected,
-                c.settings.sensor_rays,
-                11,
-            );
+            // The readings are the pipeline's own (final gather included), as a user gets them.
+            let bake = run(&case.scene, &settings, &case.sensors, 0, &Silent).expect("bake");
+            let readings = &bake.readings;
             // The viewer-error measurement is not part of the bake's cost.
             let measuring: f64 = bake
                 .report

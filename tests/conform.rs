@@ -284,10 +284,13 @@ fn a_hard_shadow_falls_on_element_edges() {
     let settings = BakeSettings::preset(Quality::Draft);
     let direct = bake.direct.with_emitter_rays(settings.sensor_emitter_rays);
     let solved = lambert::radiosity::viewer::Solved {
-        mesh: &bake.mesh,
-        visibility: &bake.visibility,
-        direct: &direct,
-        reflected: &bake.solution.reflected,
+        lighting: lambert::radiosity::sensors::Lighting {
+            mesh: &bake.mesh,
+            visibility: &bake.visibility,
+            direct: &direct,
+            reflected: &bake.solution.reflected,
+            final_gather: None,
+        },
         baked: &bake.baked,
         rays: settings.sensor_rays,
         seed: 3,
@@ -513,4 +516,86 @@ fn a_shelf_boards_underside_reads_the_one_reflection_reference() {
         }
         check.finish();
     }
+}
+
+#[test]
+fn the_final_gather_reads_what_a_point_sees_not_an_elements_mean() {
+    // CIE 171 5.7 in form (tests/common/one_reflection.rs: a grey floor, a black screen, exact
+    // one-bounce reference) at draft, whose elements are coarse (with medium's sensor rays): a
+    // wall sensor near the floor gathers most of its reflected light from the few floor
+    // elements beside it, whose means miss the direct light's gradient there (measured: 12.7%
+    // off at worst). With the final gather (the default) the reflected
+    // part is within 2% at every point where it is more than a tenth of the reading (the
+    // tolerance of issue 3 for inter-reflected light); with element means alone it is not.
+    let occluders = [one_reflection::screen()];
+    // Wall points a few centimetres above the floor, where the floor beside them fills half
+    // their hemisphere: in the open, in the screen's shadow, beside it.
+    let p = DVec3::new;
+    let points = [
+        (p(0.0, 0.05, 2.0), DVec3::X),
+        (p(0.0, 0.1, 1.0), DVec3::X),
+        (p(4.0, 0.05, 2.0), -DVec3::X),
+        (p(4.0, 0.1, 0.5), -DVec3::X),
+        (p(2.0, 0.05, 0.0), DVec3::Z),
+        (p(3.4, 0.1, 4.0), -DVec3::Z),
+    ];
+    let reference = one_reflection::one_reflection_reference(&points, &occluders, 800);
+    let coarse = one_reflection::one_reflection_reference(&points, &occluders, 400);
+    for (c, f) in coarse.iter().zip(&reference) {
+        assert!(
+            rel(c.1, f.1) < 0.003,
+            "reference not converged: {c:?} vs {f:?}"
+        );
+    }
+    let sensors: Vec<Sensor> = points
+        .iter()
+        .map(|&(position, direction)| Sensor {
+            position,
+            direction,
+        })
+        .collect();
+    let worst = |near: f64| {
+        let mut settings = BakeSettings::preset(Quality::Draft);
+        settings.final_gather.near = near;
+        // Medium's sensor rays: at draft's 4096 the gather's own noise is about 1.5% here.
+        settings.sensor_rays = BakeSettings::preset(Quality::Medium).sensor_rays;
+        let b = run(
+            &one_reflection::one_reflection_room(true),
+            &settings,
+            &sensors,
+            0,
+            &Silent,
+        )
+        .unwrap();
+        points
+            .iter()
+            .zip(&b.readings)
+            .zip(&reference)
+            .filter(|(_, (d, r))| *r > 0.1 * (d + r))
+            .map(|(((x, _), reading), (_, r))| {
+                println!(
+                    "near {near}: {x}: reflected {:.3} vs {r:.3}",
+                    reading.indirect_lux
+                );
+                (reading.indirect_lux - r).abs() / r
+            })
+            .fold(0.0, f64::max)
+    };
+    let (with, without) = (worst(3.0), worst(0.0));
+    validation_row(
+        "Final gather: reflected light at CIE 171 5.7-form points (draft mesh, medium sensor rays)",
+        "exact one-bounce quadrature; element means alone for comparison",
+        &format!(
+            "worst {:.2}% (element means {:.2}%)",
+            100.0 * with,
+            100.0 * without
+        ),
+        &format!("{:.2}% (tolerance 2%)", 100.0 * with),
+        0.0,
+    );
+    assert!(with <= 0.02, "final gather: worst {with}");
+    assert!(
+        without > with,
+        "element means {without} vs final gather {with}"
+    );
 }

@@ -216,7 +216,8 @@ fn sensor_coefficients(
                 vis,
                 count,
                 0xA11 ^ key,
-                |j| {
+                |seen| {
+                    let j = seen.element;
                     for (v, x) in rgb.iter_mut().zip(&radiance[j * width..(j + 1) * width]) {
                         *v += *x as f64;
                     }

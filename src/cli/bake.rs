@@ -30,6 +30,10 @@ pub struct BakeArgs {
     /// is split (0: no conforming split).
     #[arg(long, default_value_t = 5e-4)]
     pub contact_tolerance: f64,
+    /// Readings (sensors and the viewer-error check) take the light at the hit point of gather
+    /// rays nearer than this many element sizes, not the element's mean (0: off).
+    #[arg(long, default_value_t = 3.0)]
+    pub final_gather: f64,
     /// Sensor points file (`x y z dx dy dz` a line).
     #[arg(long, requires = "points_out")]
     pub points: Option<PathBuf>,
@@ -98,6 +102,7 @@ fn job(args: &BakeArgs, threads: usize) -> Result<BakeJob> {
     };
     settings.solve.tolerance = args.tolerance;
     settings.contact_tolerance_share = args.contact_tolerance;
+    settings.final_gather.near = args.final_gather;
     settings.sky = args.sky.map(|model| sky(args, model)).transpose()?;
     Ok(BakeJob {
         scene: args.scene.clone(),

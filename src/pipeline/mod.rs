@@ -141,8 +141,25 @@ pub fn run(
         &solution,
     );
     let baked = run.bake(scene, &mesh, &direct_samples, &indirect_illuminance);
-    let readings = run.sensors(sensors, &mesh, &visibility, &direct, &solution, settings);
-    let viewer_error = run.viewer_error(&mesh, &visibility, &direct, &solution, &baked, settings);
+    let sensor_direct = direct.with_emitter_rays(settings.sensor_emitter_rays);
+    let lighting = sensors::Lighting {
+        mesh: &mesh,
+        visibility: &visibility,
+        direct: &sensor_direct,
+        reflected: &solution.reflected,
+        final_gather: (settings.final_gather.near > 0.0).then_some(sensors::FinalGather {
+            direct: &direct,
+            direct_average: &direct_illuminance,
+            indirect_average: &indirect_illuminance,
+            rays: settings.final_gather.rays,
+            near: settings.final_gather.near,
+            share: settings.final_gather.share,
+            skip_face: &glazing_face,
+        }),
+    };
+    let readings = run.sensors(sensors, &lighting, settings);
+    let viewer_error = run.viewer_error(&lighting, &baked, settings);
+    drop(sensor_direct);
     run.warn_about_the_solve(&energy, &solution, settings);
     let report = run.report(
         scene,
@@ -636,22 +653,16 @@ impl Run<'_> {
     fn sensors(
         &mut self,
         sensors: &[Sensor],
-        mesh: &Mesh,
-        visibility: &Visibility,
-        direct: &DirectLight,
-        solution: &Solution,
+        lighting: &sensors::Lighting,
         settings: &BakeSettings,
     ) -> Vec<Reading> {
         if sensors.is_empty() {
             return Vec::new();
         }
         self.stage("sensors", sensors.len() as u64, || {
-            sensors::gather(
+            sensors::gather_with(
                 sensors,
-                mesh,
-                visibility,
-                &direct.with_emitter_rays(settings.sensor_emitter_rays),
-                &solution.reflected,
+                lighting,
                 settings.sensor_rays,
                 settings.form_factors.seed,
             )
@@ -662,10 +673,7 @@ impl Run<'_> {
     /// random surface points, with the sensors' ray budget.
     fn viewer_error(
         &mut self,
-        mesh: &Mesh,
-        visibility: &Visibility,
-        direct: &DirectLight,
-        solution: &Solution,
+        lighting: &sensors::Lighting,
         baked: &Baked,
         settings: &BakeSettings,
     ) -> Option<ViewerError> {
@@ -674,12 +682,8 @@ impl Run<'_> {
                 .push("viewer error: not measured (viewer_points 0)".into());
             return None;
         }
-        let direct = direct.with_emitter_rays(settings.sensor_emitter_rays);
         let solved = viewer::Solved {
-            mesh,
-            visibility,
-            direct: &direct,
-            reflected: &solution.reflected,
+            lighting: *lighting,
             baked,
             rays: settings.sensor_rays,
             seed: settings.form_factors.seed,

@@ -45,6 +45,21 @@ pub struct BakeSettings {
     pub sky: Option<crate::daylight::sky::Sky>,
     /// Random surface points at which the bake measures its viewer error (0: not measured).
     pub viewer_points: u32,
+    /// Readings' final gather (`radiosity::sensors`).
+    pub final_gather: FinalGatherSettings,
+}
+
+/// Where a reading's gather rays take the radiance at their hit point instead of the element's
+/// mean (`radiosity::sensors::FinalGather`): near hits, where one element fills much of the
+/// hemisphere and its mean is furthest from what the point sees.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct FinalGatherSettings {
+    /// Hits nearer than this many element sizes (square root of the area); 0: off.
+    pub near: f64,
+    /// One gather ray in this many evaluates the point's direct light.
+    pub share: u32,
+    /// Rays from such a hit point for its own inter-reflected light.
+    pub rays: u32,
 }
 
 impl BakeSettings {
@@ -107,6 +122,13 @@ impl BakeSettings {
             sensor_emitter_rays: sensor / 16,
             sky: None,
             viewer_points: 200,
+            // Measured on the Radiance office's 200 surface sensors against Mitsuba
+            // (docs/accuracy.md): RMS 2.2% -> 1.2% at medium for twice the sensors' time.
+            final_gather: FinalGatherSettings {
+                near: 3.0,
+                share: 8,
+                rays: 16,
+            },
         }
     }
 
@@ -129,6 +151,13 @@ impl BakeSettings {
             return Err(Error::Setting {
                 name: "rays",
                 message: "ray counts must be at least 1".into(),
+            });
+        }
+        let g = self.final_gather.near;
+        if !(g.is_finite() && (0.0..=1e3).contains(&g)) {
+            return Err(Error::Setting {
+                name: "--final-gather",
+                message: format!("must be in [0, 1000] element sizes, got {g}"),
             });
         }
         let c = self.contact_tolerance_share;

@@ -5,12 +5,22 @@
 //! gathered by cosine-distributed rays around the sensor's direction, each taking the reflected
 //! radiance of the element it hits: `E_ind = pi * mean(L_r)`. Nothing is interpolated from
 //! vertices.
+//!
+//! With a final gather (`FinalGather`), a ray that hits close to the sensor (within a few
+//! element sizes, where one element fills much of the hemisphere) takes the radiance at its hit
+//! point `y` rather than the element's mean: `L_r(y) = rho/pi (E_dir(y) + E_ind,j)`, the direct
+//! light evaluated at `y` and the element's inter-reflected part kept, that is
+//! `L_r,j + rho/pi (E_dir(y) - E_dir,j)` (the first bounce of the gather made exact; Reichert
+//! 1992, Lischinski, Tampieri and Greenberg 1993, section 5). Only one ray in `share` evaluates
+//! the correction (the first of the ray sequence, well spread), weighted by `share`, so the cost
+//! stays a fraction of the gather.
 
 use crate::math::{cosine_direction, hash_offset, r2_point, DVec3, Rgb};
 use crate::radiosity::direct::DirectLight;
 use crate::radiosity::mesh::{Mesh, NONE};
 use crate::radiosity::visibility::Visibility;
 use rayon::prelude::*;
+use std::f64::consts::PI;
 
 /// A sensor: a point and the unit direction its receiving surface faces.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -30,6 +40,27 @@ pub struct Reading {
     pub indirect_standard_error_lux: f64,
 }
 
+/// The final gather's data: direct light at hit points and what the elements' means hold.
+#[derive(Clone, Copy)]
+pub struct FinalGather<'a> {
+    /// Direct light at the hit points (the bake's, with its ray budget).
+    pub direct: &'a DirectLight,
+    /// Each element's mean direct illuminance, the part of `reflected` the point value replaces,
+    /// lux per channel.
+    pub direct_average: &'a [Rgb],
+    /// Each element's mean inter-reflected illuminance, lux per channel.
+    pub indirect_average: &'a [Rgb],
+    /// Gather rays from a hit point for its own inter-reflected light.
+    pub rays: u32,
+    /// Hits nearer than this many times the square root of the hit element's area are
+    /// evaluated at the point.
+    pub near: f64,
+    /// One gather ray in `share` evaluates the correction.
+    pub share: u32,
+    /// Faces whose light is not their own direct light (glazing): element means stand.
+    pub skip_face: &'a [bool],
+}
+
 /// Illuminance at every sensor, and the rays cast.
 pub fn gather(
     sensors: &[Sensor],
@@ -40,6 +71,41 @@ pub fn gather(
     rays_per_sensor: u32,
     seed: u64,
 ) -> (Vec<Reading>, u64) {
+    let lighting = Lighting {
+        mesh,
+        visibility: vis,
+        direct,
+        reflected,
+        final_gather: None,
+    };
+    gather_with(sensors, &lighting, rays_per_sensor, seed)
+}
+
+/// What a reading gathers from: the mesh, the scene's rays, direct light at the sensors, the
+/// solution, and optionally the final gather.
+#[derive(Clone, Copy)]
+pub struct Lighting<'a> {
+    pub mesh: &'a Mesh,
+    pub visibility: &'a Visibility,
+    pub direct: &'a DirectLight,
+    pub reflected: &'a [Rgb],
+    pub final_gather: Option<FinalGather<'a>>,
+}
+
+/// Illuminance at every sensor, and the rays cast.
+pub fn gather_with(
+    sensors: &[Sensor],
+    lighting: &Lighting,
+    rays_per_sensor: u32,
+    seed: u64,
+) -> (Vec<Reading>, u64) {
+    let Lighting {
+        mesh,
+        visibility: vis,
+        direct,
+        reflected,
+        final_gather,
+    } = *lighting;
     let results: Vec<(Reading, u64)> = sensors
         .par_iter()
         .enumerate()
@@ -49,10 +115,23 @@ pub fn gather(
                 direct.illuminance(vis, sensor.position, sensor.direction, key);
             let mut sum = Rgb::ZERO;
             let mut squares = 0.0;
-            rays += elements_seen(sensor, mesh, vis, rays_per_sensor, seed ^ key, |j| {
-                sum += reflected[j];
-                squares += crate::math::luminance(reflected[j]).powi(2);
+            let mut hit_rays = 0u64;
+            let origin = vis.offset(sensor.position, sensor.direction);
+            rays += elements_seen(sensor, mesh, vis, rays_per_sensor, seed ^ key, |seen| {
+                let j = seen.element;
+                let mut l = reflected[j];
+                if let Some(fg) = &final_gather {
+                    if let Some((correction, r)) =
+                        point_correction(fg, lighting, origin, &seen, key)
+                    {
+                        l += correction;
+                        hit_rays += r;
+                    }
+                }
+                sum += l;
+                squares += crate::math::luminance(l).powi(2);
             });
+            rays += hit_rays;
             let n = rays_per_sensor.max(1) as f64;
             let e_indirect = sum * (std::f64::consts::PI / n);
             let direct_lux = crate::math::luminance(e_direct);
@@ -75,8 +154,59 @@ pub fn gather(
     (results.into_iter().map(|r| r.0).collect(), rays)
 }
 
-/// Cast `rays` cosine-distributed rays from `sensor` and call `seen(element)` for the element
-/// each one hits first (none for rays that leave the scene or meet a back face): the mean of a
+/// The final gather's correction to an element's mean radiance at a hit point, weighted by
+/// `share`, and the rays it cast; `None` where the mean stands (a far hit, a ray not chosen, a
+/// glazing face).
+fn point_correction(
+    fg: &FinalGather,
+    lighting: &Lighting,
+    origin: DVec3,
+    seen: &Seen,
+    key: u64,
+) -> Option<(Rgb, u64)> {
+    if seen.ray % fg.share.max(1) != 0 || fg.skip_face[seen.face as usize] {
+        return None;
+    }
+    let (mesh, vis) = (lighting.mesh, lighting.visibility);
+    let j = seen.element;
+    let e = &mesh.elements[j];
+    if seen.distance >= fg.near * e.area_m2.sqrt() {
+        return None;
+    }
+    let y = origin + seen.direction * seen.distance;
+    let key = key ^ (seen.ray as u64) << 20;
+    let (direct, mut rays) = fg.direct.illuminance(vis, y, e.normal, key);
+    // The second bounce at the point, from the elements' means: what the point sees, not
+    // what its element sees on average (a wall element reaching out of a gap behind a
+    // cupboard sees the lit room; the wall in the gap does not).
+    let at_y = Sensor {
+        position: y,
+        direction: e.normal,
+    };
+    let mut sum = Rgb::ZERO;
+    rays += elements_seen(&at_y, mesh, vis, fg.rays, key ^ 0xF6, |s| {
+        sum += lighting.reflected[s.element];
+    });
+    let indirect = sum * (PI / fg.rays.max(1) as f64);
+    // Weighted by `share`, one term can be negative; their sum over the rays estimates
+    // rho/pi (E(y) - E_j) without bias.
+    let delta = (direct + indirect - fg.direct_average[j] - fg.indirect_average[j])
+        * (fg.share.max(1) as f64 / PI);
+    Some((e.reflectance * delta, rays))
+}
+
+/// A gather ray's first hit on a face that takes part.
+pub struct Seen {
+    /// Index of the ray in the sensor's sequence.
+    pub ray: u32,
+    pub direction: DVec3,
+    pub distance: f64,
+    pub face: u32,
+    pub element: usize,
+}
+
+/// Cast `rays` cosine-distributed rays from `sensor` and call `seen(hit)` for the element each
+/// one hits first (none for rays that leave the scene or meet a back face): the mean of a
 /// quantity over the calls, times pi, is the illuminance it stands for. Returns the rays cast.
 pub fn elements_seen(
     sensor: &Sensor,
@@ -84,7 +214,7 @@ pub fn elements_seen(
     vis: &Visibility,
     rays: u32,
     seed: u64,
-    mut seen: impl FnMut(usize),
+    mut seen: impl FnMut(Seen),
 ) -> u64 {
     let origin = vis.offset(sensor.position, sensor.direction);
     let rotation = hash_offset(seed);
@@ -94,7 +224,13 @@ pub fn elements_seen(
         if let Some(hit) = vis.intersect(origin, d) {
             let face = mesh.face_seen(hit.triangle, d);
             if face != NONE {
-                seen(mesh.element_at_hit(face, hit.u, hit.v) as usize);
+                seen(Seen {
+                    ray: k,
+                    direction: d,
+                    distance: hit.distance,
+                    face,
+                    element: mesh.element_at_hit(face, hit.u, hit.v) as usize,
+                });
             }
         }
     }

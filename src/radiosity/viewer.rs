@@ -14,12 +14,10 @@
 //! its mean relative standard error beside the error, so that a small error can be read against
 //! it.
 
-use crate::math::{cosine_direction, hash_offset, r2_point, triangle_sample, DVec3, Rgb};
+use crate::math::{cosine_direction, hash_offset, r2_point, triangle_sample, DVec3};
 use crate::radiosity::bake::Baked;
-use crate::radiosity::direct::DirectLight;
-use crate::radiosity::mesh::{Mesh, NONE};
+use crate::radiosity::mesh::NONE;
 use crate::radiosity::sensors::{self, Sensor};
-use crate::radiosity::visibility::Visibility;
 use rayon::prelude::*;
 
 /// How the baked illuminance a viewer interpolates compares with exact point readings, as
@@ -46,11 +44,8 @@ pub struct ViewerError {
 
 /// What the measurement needs of the bake.
 pub struct Solved<'a> {
-    pub mesh: &'a Mesh,
-    pub visibility: &'a Visibility,
-    /// Direct light with the sensors' ray budget.
-    pub direct: &'a DirectLight,
-    pub reflected: &'a [Rgb],
+    /// What exact readings gather from (direct light with the sensors' ray budget).
+    pub lighting: sensors::Lighting<'a>,
     pub baked: &'a Baked,
     /// Gather rays per point (the sensors').
     pub rays: u32,
@@ -98,15 +93,8 @@ pub fn compare(solved: &Solved, points: u32) -> (Vec<PointError>, usize, u64) {
         .map(|(s, _)| s)
         .collect();
     let sensors: Vec<Sensor> = seen.iter().map(|s| s.sensor).collect();
-    let (readings, gather_rays) = sensors::gather(
-        &sensors,
-        solved.mesh,
-        solved.visibility,
-        solved.direct,
-        solved.reflected,
-        solved.rays,
-        solved.seed ^ 0x7E3,
-    );
+    let (readings, gather_rays) =
+        sensors::gather_with(&sensors, &solved.lighting, solved.rays, solved.seed ^ 0x7E3);
     rays += gather_rays;
     let compared = seen
         .iter()
@@ -209,7 +197,7 @@ fn corners(group: &crate::radiosity::bake::BakedGroup, t: usize) -> [DVec3; 3] {
 /// of a one-sided surface. Returns the verdict and the rays cast.
 fn visible(solved: &Solved, sensor: &Sensor, key: u64) -> (bool, u64) {
     const PROBES: u32 = 32;
-    let (mesh, vis) = (solved.mesh, solved.visibility);
+    let (mesh, vis) = (solved.lighting.mesh, solved.lighting.visibility);
     let origin = vis.offset(sensor.position, sensor.direction);
     let rotation = hash_offset(solved.seed ^ 0xB0B ^ key);
     let mut backs = 0;
