@@ -123,7 +123,8 @@ impl BakeSettings {
             sky: None,
             viewer_points: 200,
             // Measured on the Radiance office's 200 surface sensors against Mitsuba
-            // (docs/accuracy.md): RMS 2.2% -> 1.2% at medium for twice the sensors' time.
+            // (`cargo bench --bench surface`): RMS 2.21% -> 1.33% at medium, 4.31% -> 1.63%
+            // at draft, for about 4 times the sensors' time.
             final_gather: FinalGatherSettings {
                 near: 3.0,
                 share: 8,
