@@ -243,6 +243,9 @@ fn covered_sides(frame: &Frame, piece: &Triangle, covers: &[Cover], tol: f64) ->
     sides
 }
 
+/// Boxes per block of the contact search's sweep.
+const BLOCK: usize = 64;
+
 /// Per receiver, its contact segments and the triangles lying in its plane, in its own frame.
 #[allow(clippy::type_complexity)]
 fn contact_segments(
@@ -269,6 +272,18 @@ fn contact_segments(
     let mut order: Vec<u32> = (0..n as u32).collect();
     order.sort_by(|&a, &b| boxes[a as usize].0.x.total_cmp(&boxes[b as usize].0.x));
     let starts: Vec<f64> = order.iter().map(|&i| boxes[i as usize].0.x).collect();
+    // The largest end of each block of the sorted boxes: a block that ends before a receiver
+    // starts holds no candidate and is skipped whole. Without it every receiver walked every
+    // box that starts before it ends (quadratic: the conference room's 331k triangles spent
+    // 24 minutes here).
+    let block_end: Vec<f64> = order
+        .chunks(BLOCK)
+        .map(|c| {
+            c.iter()
+                .map(|&j| boxes[j as usize].1.x)
+                .fold(f64::NEG_INFINITY, f64::max)
+        })
+        .collect();
     (0..n)
         .into_par_iter()
         .map(|i| {
@@ -288,7 +303,12 @@ fn contact_segments(
             // Every box starting before this one ends; those that end before it starts fail
             // the overlap test below.
             let end = starts.partition_point(|&x| x <= hi.x);
-            for &j in &order[..end] {
+            let candidates = order[..end]
+                .chunks(BLOCK)
+                .zip(&block_end)
+                .filter(|(_, &e)| e >= lo.x)
+                .flat_map(|(c, _)| c.iter());
+            for &j in candidates {
                 let j = j as usize;
                 if j == i {
                     continue;
