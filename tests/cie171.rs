@@ -363,13 +363,7 @@ fn check_one_reflection(with_screen: bool) {
     let points = one_reflection_points();
     let coarse = one_reflection_reference(&points, &occluders, 200);
     let fine = one_reflection_reference(&points, &occluders, 400);
-    let sensors: Vec<Sensor> = points
-        .iter()
-        .map(|&(position, direction)| Sensor {
-            position,
-            direction,
-        })
-        .collect();
+    let sensors = sensors_at(&points);
     let name = if with_screen {
         "CIE 171 5.7 in form, one reflection past a screen (medium)"
     } else {

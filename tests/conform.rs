@@ -547,13 +547,7 @@ fn the_final_gather_reads_what_a_point_sees_not_an_elements_mean() {
             "reference not converged: {c:?} vs {f:?}"
         );
     }
-    let sensors: Vec<Sensor> = points
-        .iter()
-        .map(|&(position, direction)| Sensor {
-            position,
-            direction,
-        })
-        .collect();
+    let sensors = sensors_at(&points);
     let worst = |near: f64| {
         let mut settings = BakeSettings::preset(Quality::Draft);
         settings.final_gather.near = near;

@@ -29,7 +29,7 @@ pub struct Cli {
 pub enum Command {
     /// Solve the diffuse light of a glTF scene and write it back onto the geometry.
     #[command(after_help = "Examples:
-  lambert bake ../shared/models/cornell-box/cornell_box.gltf -o cornell_baked.glb
+  lambert bake models/cornell_box.gltf -o cornell_baked.glb
   lambert bake office.gltf -o office_baked.glb --emissive-scale 179 --quality high --report office.json
   lambert bake room.glb -o room_baked.gltf --points desk.pts --points-out desk.csv --solver progressive
 

@@ -159,7 +159,6 @@ pub fn run(
     };
     let readings = run.sensors(sensors, &lighting, settings);
     let viewer_error = run.viewer_error(&lighting, &baked, settings);
-    drop(sensor_direct);
     run.warn_about_the_solve(&energy, &solution, settings);
     let report = run.report(
         scene,

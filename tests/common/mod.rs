@@ -409,6 +409,19 @@ impl Validation {
     }
 }
 
+/// Sensors at `(position, direction)` pairs.
+pub fn sensors_at(points: &[(DVec3, DVec3)]) -> Vec<lambert::radiosity::sensors::Sensor> {
+    points
+        .iter()
+        .map(
+            |&(position, direction)| lambert::radiosity::sensors::Sensor {
+                position,
+                direction,
+            },
+        )
+        .collect()
+}
+
 /// Up-facing sensors on the floor (y = 0) at `(x, z)`.
 pub fn floor_sensors(points: &[(f64, f64)]) -> Vec<lambert::radiosity::sensors::Sensor> {
     points
