@@ -11,7 +11,7 @@ pub use settings::{BakeSettings, Quality};
 
 use crate::daylight::glazing::Glazing;
 use crate::error::{Result, Warning};
-use crate::math::{DVec3, Rgb};
+use crate::math::{luminance, DVec3, Rgb};
 use crate::radiosity::bake::{self, Baked, ElementLight};
 use crate::radiosity::conform::{self, ConformStats};
 use crate::radiosity::direct::{DirectLight, DirectSample, Portal, MAX_PORTALS};
@@ -128,7 +128,14 @@ pub fn run(
     let external = refine::external_light(&full_samples);
     let sky_view = refine::sky_view(&full_samples);
     drop(full_samples);
-    let form_factors = run.form_factors(&mesh, &visibility, &triangles, diagonal, settings);
+    let form_factors = run.form_factors(
+        &mesh,
+        &visibility,
+        &triangles,
+        diagonal,
+        &first_bounce_power(&mesh, &direct_illuminance),
+        settings,
+    );
     let solution = run.solve(&mesh, &form_factors, &direct_illuminance, settings);
     let indirect_illuminance = indirect_illuminance(&form_factors, &solution);
     let energy = run.energy_balance(
@@ -140,7 +147,20 @@ pub fn run(
         [&direct_illuminance, &indirect_illuminance, &external],
         &solution,
     );
-    let baked = run.bake(scene, &mesh, &direct_samples, &indirect_illuminance);
+    let vertex_gather = (settings.vertex_gather_rays > 0).then_some(bake::VertexGather {
+        visibility: &visibility,
+        reflected: &solution.reflected,
+        rays: settings.vertex_gather_rays,
+        seed: settings.form_factors.seed ^ 0x7E47,
+        skip_face: &glazing_face,
+    });
+    let baked = run.bake(
+        scene,
+        &mesh,
+        &direct_samples,
+        &indirect_illuminance,
+        vertex_gather,
+    );
     let sensor_direct = direct.with_emitter_rays(settings.sensor_emitter_rays);
     let lighting = sensors::Lighting {
         mesh: &mesh,
@@ -529,6 +549,7 @@ impl Run<'_> {
         visibility: &Visibility,
         triangles: &[[DVec3; 3]],
         diagonal: f64,
+        power: &[f64],
         settings: &BakeSettings,
     ) -> FormFactors {
         let observer = self.observer;
@@ -539,6 +560,7 @@ impl Run<'_> {
                 visibility,
                 triangles,
                 diagonal,
+                power,
                 &settings.form_factors,
                 &|d| observer.advance(d),
             );
@@ -635,15 +657,21 @@ impl Run<'_> {
         mesh: &Mesh,
         direct_samples: &[[Rgb; 7]],
         indirect_illuminance: &[Rgb],
+        gather: Option<bake::VertexGather>,
     ) -> Baked {
+        if gather.is_none() {
+            self.skipped
+                .push("vertex gather: off (baked vertices take their elements' means)".into());
+        }
         self.stage("bake: per-vertex light", 0, || {
             let material_of_face =
                 |f: u32| scene.triangles[mesh.faces[f as usize].triangle as usize].material;
             let light = ElementLight {
                 direct: direct_samples,
                 indirect: indirect_illuminance,
+                gather,
             };
-            (bake::bake(mesh, &material_of_face, &light), 0)
+            bake::bake(mesh, &material_of_face, &light)
         })
     }
 
@@ -790,6 +818,19 @@ impl Run<'_> {
             ..Default::default()
         }
     }
+}
+
+/// Each element's first-bounce flux, lm: what it emits and reflects of its direct light,
+/// `A (pi L_em + R E_direct)` (photometric); the form factors' rays follow it.
+pub fn first_bounce_power(mesh: &Mesh, direct_illuminance: &[Rgb]) -> Vec<f64> {
+    let power = |(e, d): (&crate::radiosity::mesh::Element, &Rgb)| {
+        luminance(e.emission * std::f64::consts::PI + e.reflectance * *d) * e.area_m2
+    };
+    mesh.elements
+        .iter()
+        .zip(direct_illuminance)
+        .map(power)
+        .collect()
 }
 
 /// Element-average inter-reflected illuminance, lux per channel: `E_i = pi sum_j F_ij L_r,j`.

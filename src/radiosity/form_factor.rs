@@ -11,7 +11,18 @@
 //! Elements facing away from each other are never linked: no ray connects them.
 //!
 //! Reciprocity `A_i F_ij = A_j F_ji` is then imposed by averaging the two estimates of each
-//! pair, which also halves their noise; a row that would sum past 1 (closure) is scaled back.
+//! pair, weighted by their inverse variances (rays over area), which also lowers their noise;
+//! a row that would sum past 1 (closure) is scaled back.
+//!
+//! Rays go by power as well as by element (`ray_budget`): an element that will send out much
+//! light (a ceiling spot above a lamp, an emitter) casts rays in proportion to its
+//! first-bounce flux. A sampled link carries `pi L_j` per ray hit, and one hit of a small bright
+//! element by a small receiver's few rays makes a splotch of several times the receiver's true
+//! light (measured: +74 lux on a 96 lux floor element beside a wall in `models/simple_room`).
+//! With the bright element's own rays many, its side of the pair holds nearly all the
+//! weight, and each of its hits carries a bounded quantum of flux (power-proportional shooting:
+//! Shirley 1990; Neumann et al. 1994, "A new stochastic radiosity method for highly complex
+//! scenes"; Bekaert 1999, ch. 5).
 
 use crate::math::{cosine_direction, hash_offset, r2_point, triangle_sample, DVec3};
 use crate::radiosity::mesh::{Element, Mesh, NONE};
@@ -62,6 +73,8 @@ pub struct FormFactorStats {
     pub closure_error: f64,
     /// Visibility rays skipped because no surface can occlude another (convex scene).
     pub convex_scene: bool,
+    /// Elements given more hemisphere rays for their first-bounce flux (`ray_budget`).
+    pub power_raised: u64,
     /// Area-weighted mean row sum (1 in a closed room).
     pub mean_row_sum: f64,
 }
@@ -194,15 +207,53 @@ pub fn is_convex(mesh: &Mesh, triangles: &[[DVec3; 3]], diagonal: f64) -> bool {
 }
 
 /// Compute every element's row. `progress` is called with the number of rows done.
+/// Hemisphere rays of every element: `rays_per_element`, `EMITTER_RAY_FACTOR` times that for
+/// emitters, and for an element whose first-bounce flux `power` (lm) is more than twice its
+/// share of the total (that is, than a base ray's share if rays went by power), rays in
+/// proportion to it, at most 64 times the base. The extra rays are at most the base rays
+/// over 2. Returns the rays and how many elements the power raised.
+pub fn ray_budget(mesh: &Mesh, power: &[f64], settings: &FormFactorSettings) -> (Vec<u32>, u64) {
+    let base = settings.rays_per_element.max(1);
+    let total: f64 = power.iter().sum();
+    let quantum = 2.0 * total / (base as f64 * power.len().max(1) as f64);
+    let mut raised = 0;
+    let rays = mesh
+        .elements
+        .iter()
+        .zip(power)
+        .map(|(e, &p)| {
+            let own = if e.emission.max_element() > 0.0 {
+                base * EMITTER_RAY_FACTOR
+            } else {
+                base
+            };
+            let by_power = if quantum > 0.0 && p.is_finite() {
+                (p / quantum).ceil().min(base as f64 * 64.0) as u32
+            } else {
+                0
+            };
+            if by_power > own {
+                raised += 1;
+            }
+            own.max(by_power)
+        })
+        .collect();
+    (rays, raised)
+}
+
+/// Compute every element's row. `power` is each element's first-bounce flux, lm (emitted plus
+/// reflected direct light, `ray_budget`). `progress` is called with the number of rows done.
 pub fn compute(
     mesh: &Mesh,
     vis: &Visibility,
     triangles: &[[DVec3; 3]],
     diagonal: f64,
+    power: &[f64],
     settings: &FormFactorSettings,
     progress: &(dyn Fn(u64) + Sync),
 ) -> FormFactors {
     let n = mesh.elements.len();
+    let (budget, raised) = ray_budget(mesh, power, settings);
     let convex = is_convex(mesh, triangles, diagonal);
     let hemisphere_rays = AtomicU64::new(0);
     let visibility_rays = AtomicU64::new(0);
@@ -212,7 +263,7 @@ pub fn compute(
     let rows: Vec<Row> = (0..n as u32)
         .into_par_iter()
         .map(|i| {
-            let row = element_row(mesh, vis, &radii, i, settings, convex);
+            let row = element_row(mesh, vis, &radii, i, budget[i as usize], settings, convex);
             hemisphere_rays.fetch_add(row.rays as u64, Ordering::Relaxed);
             visibility_rays.fetch_add(row.visibility_rays, Ordering::Relaxed);
             exact_links.fetch_add(row.exact, Ordering::Relaxed);
@@ -247,6 +298,7 @@ pub fn compute(
             visibility_rays: visibility_rays.into_inner(),
             closure_error,
             convex_scene: convex,
+            power_raised: raised,
             mean_row_sum: row_sum_weighted / total_area.max(f64::MIN_POSITIVE),
         },
     }
@@ -326,18 +378,11 @@ fn element_row(
     vis: &Visibility,
     radii: &[f64],
     i: u32,
+    rays: u32,
     settings: &FormFactorSettings,
     convex: bool,
 ) -> Row {
     let e = &mesh.elements[i as usize];
-    // Emitters get more rays: their rows decide where the emitted flux is lost (open sides,
-    // backs of one-sided surfaces), and they are few.
-    let rays = settings.rays_per_element.max(1)
-        * if e.emission.max_element() > 0.0 {
-            EMITTER_RAY_FACTOR
-        } else {
-            1
-        };
     let (hits, escaped, back) = cast_rays(mesh, vis, i, rays, settings.seed);
     // First the exact pairs; the sampled ones are kept as counts for now.
     let mut entries = Vec::new();
