@@ -593,3 +593,71 @@ fn the_final_gather_reads_what_a_point_sees_not_an_elements_mean() {
         "element means {without} vs final gather {with}"
     );
 }
+
+/// No splotches from a small bright spot. `models/simple_room` hangs its lamp 10 cm below the
+/// ceiling, which makes a ceiling spot of up to 30,000 lux out of small elements. Each element's
+/// inter-reflected light (from the form factors) is compared with a converged gather of the
+/// solution at its centroid (4,096 rays over the same element means: the reference is the
+/// solution itself, so only the form factors' sampling is under test). Before the rays went by
+/// power (`form_factor::ray_budget`), a floor element beside a wall read 117 lux against 60 at its
+/// centroid, because one of its 256 rays had hit the spot; 192 of the 5,119 elements were more
+/// than 20% too bright and the worst 97%. A gradient across a large element also separates its
+/// mean from its centroid's value, so a few percent of elements above 20% would still be
+/// physics; splotches are what stand far above.
+#[test]
+fn a_small_bright_spot_makes_no_splotches() {
+    let imported = lambert::import(
+        std::path::Path::new("models/simple_room.gltf"),
+        &Default::default(),
+    )
+    .unwrap();
+    let b = run(
+        &imported.scene,
+        &BakeSettings::preset(Quality::Medium),
+        &[],
+        0,
+        &Silent,
+    )
+    .unwrap();
+    let centroids: Vec<Sensor> = b
+        .mesh
+        .elements
+        .iter()
+        .map(|e| Sensor {
+            position: e.centroid,
+            direction: e.normal,
+        })
+        .collect();
+    let (gathered, _) = lambert::radiosity::sensors::gather(
+        &centroids,
+        &b.mesh,
+        &b.visibility,
+        &b.direct,
+        &b.solution.reflected,
+        4096,
+        7,
+    );
+    let ratios: Vec<f64> = b
+        .indirect_illuminance
+        .iter()
+        .zip(&gathered)
+        .map(|(e, g)| lambert::math::luminance(*e) / g.indirect_lux.max(1e-9) - 1.0)
+        .collect();
+    let over = ratios.iter().filter(|&&r| r > 0.2).count();
+    let worst = ratios.iter().cloned().fold(f64::MIN, f64::max);
+    println!(
+        "{} elements, {over} more than 20% above their centroid's gather, worst {:+.1}%",
+        ratios.len(),
+        100.0 * worst
+    );
+    assert!(
+        over * 100 < ratios.len(),
+        "{over} of {} elements more than 20% above the gather at their centroid",
+        ratios.len()
+    );
+    assert!(
+        worst < 0.4,
+        "worst element {:+.1}% above its centroid's gather",
+        100.0 * worst
+    );
+}
