@@ -34,11 +34,6 @@ pub struct BakeArgs {
     /// rays nearer than this many element sizes, not the element's mean (0: off).
     #[arg(long, default_value_t = 3.0)]
     pub final_gather: f64,
-    /// Rays per baked vertex for the gradient of the inter-reflected light inside elements
-    /// (toward corners, along a wall's foot); default by quality: 16, 32, 64 (0: element
-    /// means only).
-    #[arg(long)]
-    pub vertex_gather: Option<u32>,
     /// Sensor points file (`x y z dx dy dz` a line).
     #[arg(long, requires = "points_out")]
     pub points: Option<PathBuf>,
@@ -108,9 +103,6 @@ fn job(args: &BakeArgs, threads: usize) -> Result<BakeJob> {
     settings.solve.tolerance = args.tolerance;
     settings.contact_tolerance_share = args.contact_tolerance;
     settings.final_gather.near = args.final_gather;
-    if let Some(rays) = args.vertex_gather {
-        settings.vertex_gather_rays = rays;
-    }
     settings.sky = args.sky.map(|model| sky(args, model)).transpose()?;
     Ok(BakeJob {
         scene: args.scene.clone(),

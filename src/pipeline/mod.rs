@@ -147,20 +147,7 @@ pub fn run(
         [&direct_illuminance, &indirect_illuminance, &external],
         &solution,
     );
-    let vertex_gather = (settings.vertex_gather_rays > 0).then_some(bake::VertexGather {
-        visibility: &visibility,
-        reflected: &solution.reflected,
-        rays: settings.vertex_gather_rays,
-        seed: settings.form_factors.seed ^ 0x7E47,
-        skip_face: &glazing_face,
-    });
-    let baked = run.bake(
-        scene,
-        &mesh,
-        &direct_samples,
-        &indirect_illuminance,
-        vertex_gather,
-    );
+    let baked = run.bake(scene, &mesh, &direct_samples, &indirect_illuminance);
     let sensor_direct = direct.with_emitter_rays(settings.sensor_emitter_rays);
     let lighting = sensors::Lighting {
         mesh: &mesh,
@@ -657,21 +644,15 @@ impl Run<'_> {
         mesh: &Mesh,
         direct_samples: &[[Rgb; 7]],
         indirect_illuminance: &[Rgb],
-        gather: Option<bake::VertexGather>,
     ) -> Baked {
-        if gather.is_none() {
-            self.skipped
-                .push("vertex gather: off (baked vertices take their elements' means)".into());
-        }
         self.stage("bake: per-vertex light", 0, || {
             let material_of_face =
                 |f: u32| scene.triangles[mesh.faces[f as usize].triangle as usize].material;
             let light = ElementLight {
                 direct: direct_samples,
                 indirect: indirect_illuminance,
-                gather,
             };
-            bake::bake(mesh, &material_of_face, &light)
+            (bake::bake(mesh, &material_of_face, &light), 0)
         })
     }
 

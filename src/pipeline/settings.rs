@@ -47,9 +47,6 @@ pub struct BakeSettings {
     pub viewer_points: u32,
     /// Readings' final gather (`radiosity::sensors`).
     pub final_gather: FinalGatherSettings,
-    /// Rays per point of the baked vertices' gather of the inter-reflected light's gradient
-    /// (`radiosity::bake::VertexGather`; 0: element means only).
-    pub vertex_gather_rays: u32,
 }
 
 /// Where a reading's gather rays take the radiance at their hit point instead of the element's
@@ -133,11 +130,6 @@ impl BakeSettings {
                 share: 8,
                 rays: 16,
             },
-            vertex_gather_rays: match quality {
-                Quality::Draft => 16,
-                Quality::Medium => 32,
-                Quality::High => 64,
-            },
         }
     }
 
@@ -167,15 +159,6 @@ impl BakeSettings {
             return Err(Error::Setting {
                 name: "--final-gather",
                 message: format!("must be in [0, 1000] element sizes, got {g}"),
-            });
-        }
-        if self.vertex_gather_rays > 65536 {
-            return Err(Error::Setting {
-                name: "--vertex-gather",
-                message: format!(
-                    "must be at most 65536 rays, got {}",
-                    self.vertex_gather_rays
-                ),
             });
         }
         let c = self.contact_tolerance_share;

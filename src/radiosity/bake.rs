@@ -9,24 +9,10 @@
 //! A vertex's illuminance is its exact direct illuminance (evaluated at that point) plus the
 //! area-weighted mean inter-reflected illuminance of the elements around it; its luminance is
 //! `L_em + R E / pi` with the elements' reflectance and emission.
-//!
-//! An element's mean inter-reflected light is flat across it, but the light is not: it falls
-//! toward a room's corners, along a wall's foot and around a table leg, where nearby surfaces
-//! fill the hemisphere. With a vertex gather (`VertexGather`) each element's light at its
-//! corners (and edge points) is its mean plus the difference a paired gather finds between that
-//! point and the centroid: the same directions cast from both, a pair of rays counted only where
-//! one of them hits nearer than a few element sizes. Far pairs are left out: they see the same
-//! far surfaces at nearly the same angle, and counting them would only add the noise of small
-//! bright far elements (a hot spot above a lamp) to a difference they do not change. The
-//! vertex then averages `E_i + dE_i(v)` over its elements as before; the element means still
-//! carry the level and the energy, the pairs only the change inside an element.
 
 use crate::math::{luminance, DVec3, Rgb};
 use crate::radiosity::mesh::Mesh;
-use crate::radiosity::sensors::{elements_seen, Sensor};
-use crate::radiosity::visibility::Visibility;
 use crate::scene::MaterialId;
-use rayon::prelude::*;
 use std::collections::{HashMap, HashSet};
 
 /// One output primitive: the baked triangles of one material.
@@ -54,21 +40,6 @@ pub struct ElementLight<'a> {
     pub direct: &'a [[Rgb; 7]],
     /// Inter-reflected illuminance of each element, lux per channel.
     pub indirect: &'a [Rgb],
-    /// The gradient of the inter-reflected light inside elements, if gathered.
-    pub gather: Option<VertexGather<'a>>,
-}
-
-/// What the vertex gather needs (see the module's documentation).
-#[derive(Clone, Copy)]
-pub struct VertexGather<'a> {
-    pub visibility: &'a Visibility,
-    /// Reflected radiance of each element, cd/m2 per channel (the solution).
-    pub reflected: &'a [Rgb],
-    /// Ray pairs per point.
-    pub rays: u32,
-    pub seed: u64,
-    /// Faces whose light is not their own (glazing): element means stand.
-    pub skip_face: &'a [bool],
 }
 
 #[derive(Default, Clone)]
@@ -79,14 +50,14 @@ struct Accumulator {
     normal: DVec3,
 }
 
-/// Build the baked mesh, and the rays the vertex gather cast. (About 100 lines: one pass over the elements with every group's vertex
+/// Build the baked mesh. (About 100 lines: one pass over the elements with every group's vertex
 /// map in hand; its closures share the element's light, and splitting them off would pass that
 /// state through six arguments.)
 pub fn bake(
     mesh: &Mesh,
     material_of_face: &dyn Fn(u32) -> MaterialId,
     light: &ElementLight,
-) -> (Baked, u64) {
+) -> Baked {
     let region_of = |e: &crate::radiosity::mesh::Element| mesh.faces[e.face as usize].region;
     let corners = corner_keys(mesh);
     let mut groups: HashMap<u32, usize> = HashMap::new();
@@ -94,10 +65,6 @@ pub fn bake(
     let mut vertex_of: Vec<HashMap<(u32, [i64; 3]), u32>> = Vec::new();
     let mut acc: Vec<Vec<Accumulator>> = Vec::new();
     let mut ring: Vec<(DVec3, Option<usize>)> = Vec::with_capacity(16);
-    let (gradients, rays) = match &light.gather {
-        Some(g) => gradients(mesh, g, &corners),
-        None => (Vec::new(), 0),
-    };
     for (ei, e) in mesh.elements.iter().enumerate() {
         let region = region_of(e);
         let material = material_of_face(e.face).0;
@@ -120,9 +87,8 @@ pub fn bake(
         }
         let direct = &light.direct[ei];
         let indirect = light.indirect[ei];
-        let contribution = |s: usize| {
-            let change = gradients.get(ei).map_or(Rgb::ZERO, |g| g[s]);
-            let e_total = direct[s] + (indirect + change).max(Rgb::ZERO);
+        let contribution = |direct_rgb: Rgb| {
+            let e_total = direct_rgb + indirect;
             (
                 e.emission + e.reflectance * e_total / std::f64::consts::PI,
                 luminance(e_total),
@@ -148,7 +114,7 @@ pub fn bake(
                 }
             };
             if let Some(s) = sample {
-                let (l, illuminance) = contribution(s);
+                let (l, illuminance) = contribution(direct[s]);
                 let a = &mut acc[index as usize];
                 a.weight += e.area_m2;
                 a.luminance += l * e.area_m2;
@@ -192,71 +158,7 @@ pub fn bake(
         }
     }
     resolve(&mut out, acc);
-    (Baked { groups: out }, rays)
-}
-
-/// Ray pairs where one ray hits nearer than this many element sizes (square root of the
-/// element's area) count toward the change inside the element: within about an element's
-/// reach the two points see the near surfaces differently; beyond, alike.
-const NEAR: f64 = 3.0;
-
-/// Per element, the change of its inter-reflected light from the centroid to each of its
-/// corners and to those edge midpoints that are vertices of the bake (`corners`: a finer
-/// neighbour's corner lies there), by paired near gathers (the module's documentation); the
-/// centroid's own is zero. And the rays cast.
-fn gradients(
-    mesh: &Mesh,
-    g: &VertexGather,
-    corners: &HashSet<(u32, [i64; 3])>,
-) -> (Vec<[Rgb; 7]>, u64) {
-    let n = g.rays.max(1) as usize;
-    let per: Vec<([Rgb; 7], u64)> = (0..mesh.elements.len())
-        .into_par_iter()
-        .map_init(
-            || (vec![None; n], vec![None; n]),
-            |(centre, here), ei| {
-                let e = &mesh.elements[ei];
-                let mut change = [Rgb::ZERO; 7];
-                if g.skip_face[e.face as usize] {
-                    return (change, 0);
-                }
-                let near = NEAR * e.area_m2.sqrt();
-                let region = mesh.faces[e.face as usize].region;
-                let record = |at: DVec3, hits: &mut Vec<Option<(usize, f64)>>| {
-                    hits.iter_mut().for_each(|h| *h = None);
-                    let sensor = Sensor {
-                        position: at,
-                        direction: e.normal,
-                    };
-                    elements_seen(&sensor, mesh, g.visibility, g.rays, g.seed, |s| {
-                        hits[s.ray as usize] = Some((s.element, s.distance));
-                    })
-                };
-                let mut rays = record(e.centroid, centre);
-                let points = mesh.seven_points(ei as u32);
-                for k in 0..6 {
-                    if k >= 3 && !corners.contains(&(region, mesh.weld_key(points[k]))) {
-                        continue;
-                    }
-                    rays += record(g.visibility.inset(points[k], e.centroid), here);
-                    let mut sum = Rgb::ZERO;
-                    for (a, b) in here.iter().zip(centre.iter()) {
-                        let is_near = |h: &Option<(usize, f64)>| h.is_some_and(|h| h.1 < near);
-                        if !(is_near(a) || is_near(b)) {
-                            continue;
-                        }
-                        let l =
-                            |h: &Option<(usize, f64)>| h.map_or(Rgb::ZERO, |h| g.reflected[h.0]);
-                        sum += l(a) - l(b);
-                    }
-                    change[k] = sum * (std::f64::consts::PI / n as f64);
-                }
-                (change, rays)
-            },
-        )
-        .collect();
-    let rays = per.iter().map(|p| p.1).sum();
-    (per.into_iter().map(|p| p.0).collect(), rays)
+    Baked { groups: out }
 }
 
 /// Every element corner, per smoothing region: the candidates for T-junction points.
