@@ -573,3 +573,32 @@ fn daylight_factor_under_an_open_sky() {
     assert!((df[0] - 100.0).abs() < 0.5, "facing up: {}", df[0]);
     assert!(df[1] > 10.0 && df[1] < 20.0, "facing down: {}", df[1]);
 }
+
+/// Specks (triangles far below any element: longest edge under 1e-5 of the diagonal) are left
+/// out at import with a warning naming the primitive, the count and their area; the rest of
+/// the primitive stays. The shared conference room holds 179,200 of them in two primitives, and
+/// their contact search with one another took over 8 minutes of a draft bake.
+#[test]
+fn specks_are_left_out_with_a_warning() {
+    let mut positions: Vec<f32> = TRIANGLE.to_vec();
+    // 500 triangles of 1 micrometre in a 5 cm row, as some exports leave collapsed objects.
+    for k in 0..500 {
+        let x = 0.2 + 1e-4 * k as f32;
+        positions.extend_from_slice(&[x, 0.0, 0.2, x, 0.0, 0.200_001, x + 1e-6, 0.0, 0.2]);
+    }
+    let path = temp_dir("specks").join("specks.gltf");
+    std::fs::write(
+        &path,
+        serde_json::to_vec(&minimal(&positions, None)).unwrap(),
+    )
+    .unwrap();
+    let imported = lambert::import(&path, &Default::default()).unwrap();
+    assert_eq!(imported.scene.triangles.len(), 1);
+    let w: Vec<String> = imported.warnings.iter().map(|w| w.to_string()).collect();
+    let speck = w
+        .iter()
+        .find(|w| w.contains("smaller than"))
+        .unwrap_or_else(|| panic!("no speck warning in {w:?}"));
+    assert!(speck.contains("meshes[0].primitives[0]"), "{speck}");
+    assert!(speck.contains("500 triangles"), "{speck}");
+}

@@ -125,6 +125,12 @@ pub fn import(path: &Path, options: &ImportOptions) -> Result<Imported> {
         .collect();
     let mut warnings = warnings;
     remove_duplicates(&mut scene, &mut warnings);
+    remove_specks(&mut scene, &mut warnings);
+    if scene.triangles.is_empty() {
+        return Err(Error::EmptyScene {
+            path: path.to_path_buf(),
+        });
+    }
     if options.require_light && !scene.has_light() {
         return Err(Error::NoLight {
             path: path.to_path_buf(),
@@ -905,6 +911,52 @@ fn remove_duplicates(scene: &mut Scene, warnings: &mut Vec<Warning>) {
         warnings.push(Warning::new(
             format!("meshes[{mesh}].primitives[{primitive}]"),
             format!("{count} triangles repeat another triangle exactly (same corners, same facing) and were removed"),
+        ));
+    }
+}
+
+/// A triangle whose longest edge is under this share of the scene's diagonal is a speck.
+pub const SPECK_SHARE: f64 = 1e-5;
+
+/// Drop specks: triangles whose longest edge is under `SPECK_SHARE` of the scene's diagonal
+/// (0.1 mm in a 10 m room), a thousandth of the smallest element any quality makes. No mesh can
+/// resolve them and their area is nothing, but each costs what any triangle costs in every
+/// stage, and clusters of them make the contact search quadratic: the shared conference room
+/// holds 179,200 (54% of its triangles), collapsed into a few spots of a few centimetres, and
+/// its draft bake spent over 8 minutes finding their contacts with one another. The warning
+/// names each primitive, how many were dropped and their area.
+fn remove_specks(scene: &mut Scene, warnings: &mut Vec<Warning>) {
+    let limit = SPECK_SHARE * scene.diagonal();
+    let mut removed: HashMap<(u32, u32), (usize, f64)> = HashMap::new();
+    scene.triangles.retain(|t| {
+        let p = t.positions;
+        let longest = (0..3)
+            .map(|k| (p[(k + 1) % 3] - p[k]).length())
+            .fold(0.0, f64::max);
+        if longest >= limit {
+            return true;
+        }
+        let r = removed
+            .entry((t.source.mesh, t.source.primitive))
+            .or_default();
+        r.0 += 1;
+        r.1 += triangle_area(p[0], p[1], p[2]);
+        false
+    });
+    if removed.is_empty() {
+        return;
+    }
+    scene.update_bounds();
+    let mut places: Vec<_> = removed.into_iter().collect();
+    places.sort_by_key(|p| p.0);
+    for ((mesh, primitive), (count, area)) in places {
+        warnings.push(Warning::new(
+            format!("meshes[{mesh}].primitives[{primitive}]"),
+            format!(
+                "{count} triangles smaller than {:.2} mm (longest edge under {SPECK_SHARE:e} of the scene's diagonal; {:.3} mm2 in all) were left out: no mesh can resolve them",
+                limit * 1e3,
+                area * 1e6
+            ),
         ));
     }
 }

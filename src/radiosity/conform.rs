@@ -254,7 +254,11 @@ fn contact_segments(
     settings: &ConformSettings,
 ) -> Vec<(Vec<[DVec2; 2]>, Vec<Cover>)> {
     let tol = settings.tolerance_m;
+    // Each triangle's surface, looked up once: hashing it for every candidate pair was a third
+    // of the conference room's contact search (perf, 2026-12-16).
     let surfaces = Surfaces::of_scene(scene);
+    let surface: Vec<(f64, usize)> = scene.triangles.iter().map(|t| surfaces.of(t)).collect();
+    drop(surfaces);
     let n = scene.triangles.len();
     let boxes: Vec<(DVec3, DVec3)> = scene
         .triangles
@@ -319,10 +323,7 @@ fn contact_segments(
                     continue;
                 }
                 let double = scene.material_of(j).double_sided;
-                let areas = (
-                    surfaces.of(&scene.triangles[i]),
-                    surfaces.of(&scene.triangles[j]),
-                );
+                let areas = (surface[i], surface[j]);
                 let (segments, cover) =
                     contact(frame, &scene.triangles[j].positions, double, areas, tol);
                 if small && cover.is_none() {
