@@ -164,30 +164,32 @@ pub fn conform(
     }
     let edge_points = edge_points(scene, &frames, &segments, tolerance_m);
     #[allow(clippy::type_complexity)]
-    let pieces: Vec<Option<(Vec<Triangle>, Vec<[DVec3; 2]>)>> = (0..scene.triangles.len())
-        .into_par_iter()
-        .map(|i| {
-            let frame = frames[i].as_ref()?;
-            let boundary = edge_points_of(&scene.triangles[i], &edge_points, tolerance_m);
-            if segments[i].is_empty() && boundary.is_empty() {
-                return None;
-            }
-            // A triangulation that fails on degenerate input keeps the triangle whole.
-            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                split(
-                    &scene.triangles[i],
-                    frame,
-                    &segments[i],
-                    &boundary,
-                    tolerance_m,
-                    settings.grid_spacing_m,
-                )
-            }))
-            .ok()
-            .flatten()
-            .or(Some((Vec::new(), Vec::new())))
-        })
-        .collect();
+    let pieces: Vec<Option<(Vec<Triangle>, Vec<[DVec3; 2]>)>> = quiet_triangulation(|| {
+        (0..scene.triangles.len())
+            .into_par_iter()
+            .map(|i| {
+                let frame = frames[i].as_ref()?;
+                let boundary = edge_points_of(&scene.triangles[i], &edge_points, tolerance_m);
+                if segments[i].is_empty() && boundary.is_empty() {
+                    return None;
+                }
+                // A triangulation that fails on degenerate input keeps the triangle whole.
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    split(
+                        &scene.triangles[i],
+                        frame,
+                        &segments[i],
+                        &boundary,
+                        tolerance_m,
+                        settings.grid_spacing_m,
+                    )
+                }))
+                .ok()
+                .flatten()
+                .or(Some((Vec::new(), Vec::new())))
+            })
+            .collect()
+    });
     let mut out = scene.clone();
     out.triangles.clear();
     let mut covered = Vec::with_capacity(scene.triangles.len());
@@ -241,6 +243,27 @@ fn covered_sides(frame: &Frame, piece: &Triangle, covers: &[Cover], tol: f64) ->
         }
     }
     sides
+}
+
+/// Run `f` with the panics of the triangulation (spade asserts on some degenerate constraint
+/// sets; `conform` catches them, keeps the triangle whole and counts it in
+/// `ConformStats::failures`) kept off the terminal: a caught panic is not the user's business,
+/// and the default hook printed a backtrace for each (two on the conference room at medium).
+/// Every other panic still reaches the hook that was installed before.
+fn quiet_triangulation<T>(f: impl FnOnce() -> T) -> T {
+    type Hook = dyn Fn(&std::panic::PanicHookInfo<'_>) + Send + Sync;
+    let previous: std::sync::Arc<Hook> = std::panic::take_hook().into();
+    let inner = previous.clone();
+    std::panic::set_hook(Box::new(move |info| {
+        let from_spade = info.location().is_some_and(|l| l.file().contains("spade"));
+        if !from_spade {
+            inner(info);
+        }
+    }));
+    let out = f();
+    drop(std::panic::take_hook());
+    std::panic::set_hook(Box::new(move |info| previous(info)));
+    out
 }
 
 /// Boxes per block of the contact search's sweep.

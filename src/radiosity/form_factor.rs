@@ -210,7 +210,7 @@ pub fn is_convex(mesh: &Mesh, triangles: &[[DVec3; 3]], diagonal: f64) -> bool {
 /// Hemisphere rays of every element: `rays_per_element`, `EMITTER_RAY_FACTOR` times that for
 /// emitters, and for an element whose first-bounce flux `power` (lm) is more than twice its
 /// share of the total (that is, than a base ray's share if rays went by power), rays in
-/// proportion to it, at most 64 times the base. The extra rays are at most the base rays
+/// proportion to it, at most 16 times the base. The extra rays are at most the base rays
 /// over 2. Returns the rays and how many elements the power raised.
 pub fn ray_budget(mesh: &Mesh, power: &[f64], settings: &FormFactorSettings) -> (Vec<u32>, u64) {
     let base = settings.rays_per_element.max(1);
@@ -228,7 +228,7 @@ pub fn ray_budget(mesh: &Mesh, power: &[f64], settings: &FormFactorSettings) -> 
                 base
             };
             let by_power = if quantum > 0.0 && p.is_finite() {
-                (p / quantum).ceil().min(base as f64 * 64.0) as u32
+                (p / quantum).ceil().min(base as f64 * 16.0) as u32
             } else {
                 0
             };
