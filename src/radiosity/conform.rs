@@ -251,18 +251,19 @@ fn covered_sides(frame: &Frame, piece: &Triangle, covers: &[Cover], tol: f64) ->
 /// and the default hook printed a backtrace for each (two on the conference room at medium).
 /// Every other panic still reaches the hook that was installed before.
 fn quiet_triangulation<T>(f: impl FnOnce() -> T) -> T {
-    type Hook = dyn Fn(&std::panic::PanicHookInfo<'_>) + Send + Sync;
-    let previous: std::sync::Arc<Hook> = std::panic::take_hook().into();
+    // The hook's type is left to inference: its name changed in Rust 1.81 (`PanicHookInfo`)
+    // and the crate's minimum is older.
+    let previous = std::sync::Arc::new(std::panic::take_hook());
     let inner = previous.clone();
     std::panic::set_hook(Box::new(move |info| {
         let from_spade = info.location().is_some_and(|l| l.file().contains("spade"));
         if !from_spade {
-            inner(info);
+            (*inner)(info);
         }
     }));
     let out = f();
     drop(std::panic::take_hook());
-    std::panic::set_hook(Box::new(move |info| previous(info)));
+    std::panic::set_hook(Box::new(move |info| (*previous)(info)));
     out
 }
 
