@@ -206,12 +206,11 @@ pub fn is_convex(mesh: &Mesh, triangles: &[[DVec3; 3]], diagonal: f64) -> bool {
     })
 }
 
-/// Compute every element's row. `progress` is called with the number of rows done.
 /// Hemisphere rays of every element: `rays_per_element`, `EMITTER_RAY_FACTOR` times that for
-/// emitters, and for an element whose first-bounce flux `power` (lm) is more than twice its
-/// share of the total (that is, than a base ray's share if rays went by power), rays in
-/// proportion to it, at most 16 times the base. The extra rays are at most the base rays
-/// over 2. Returns the rays and how many elements the power raised.
+/// emitters, and for an element whose first-bounce flux `power` (lm) is more than twice the
+/// mean element's, rays in proportion to it (each then carries at most twice the flux of an
+/// average base ray), at most 16 times the base. The rays the power asks for add up to half the
+/// base rays at most. Returns the rays and how many elements the power raised.
 pub fn ray_budget(mesh: &Mesh, power: &[f64], settings: &FormFactorSettings) -> (Vec<u32>, u64) {
     let base = settings.rays_per_element.max(1);
     let total: f64 = power.iter().sum();
