@@ -74,7 +74,7 @@ fn form_factors(c: &mut Criterion) {
                 &bake.visibility,
                 &triangles,
                 scene.diagonal(),
-                &lambert::pipeline::first_bounce_power(&bake.mesh, &bake.direct_illuminance),
+                &bake.direct_illuminance,
                 &settings.form_factors,
                 &|_| {},
             )

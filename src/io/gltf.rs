@@ -99,11 +99,6 @@ pub fn import(path: &Path, options: &ImportOptions) -> Result<Imported> {
         ..
     } = importer;
     let warnings: Vec<Warning> = warnings;
-    if scene.triangles.is_empty() {
-        return Err(Error::EmptyScene {
-            path: path.to_path_buf(),
-        });
-    }
     scene.update_bounds();
     scene.node_names = gltf
         .document
@@ -126,6 +121,7 @@ pub fn import(path: &Path, options: &ImportOptions) -> Result<Imported> {
     let mut warnings = warnings;
     remove_duplicates(&mut scene, &mut warnings);
     remove_specks(&mut scene, &mut warnings);
+    // Checked after every removal: a file of degenerate, repeated or speck triangles is empty.
     if scene.triangles.is_empty() {
         return Err(Error::EmptyScene {
             path: path.to_path_buf(),

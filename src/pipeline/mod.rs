@@ -11,7 +11,7 @@ pub use settings::{BakeSettings, Quality};
 
 use crate::daylight::glazing::Glazing;
 use crate::error::{Result, Warning};
-use crate::math::{luminance, DVec3, Rgb};
+use crate::math::{DVec3, Rgb};
 use crate::radiosity::bake::{self, Baked, ElementLight};
 use crate::radiosity::conform::{self, ConformStats};
 use crate::radiosity::direct::{DirectLight, DirectSample, Portal, MAX_PORTALS};
@@ -133,7 +133,7 @@ pub fn run(
         &visibility,
         &triangles,
         diagonal,
-        &first_bounce_power(&mesh, &direct_illuminance),
+        &direct_illuminance,
         settings,
     );
     let solution = run.solve(&mesh, &form_factors, &direct_illuminance, settings);
@@ -536,7 +536,7 @@ impl Run<'_> {
         visibility: &Visibility,
         triangles: &[[DVec3; 3]],
         diagonal: f64,
-        power: &[f64],
+        direct_illuminance: &[Rgb],
         settings: &BakeSettings,
     ) -> FormFactors {
         let observer = self.observer;
@@ -547,7 +547,7 @@ impl Run<'_> {
                 visibility,
                 triangles,
                 diagonal,
-                power,
+                direct_illuminance,
                 &settings.form_factors,
                 &|d| observer.advance(d),
             );
@@ -799,19 +799,6 @@ impl Run<'_> {
             ..Default::default()
         }
     }
-}
-
-/// Each element's first-bounce flux, lm: what it emits and reflects of its direct light,
-/// `A (pi L_em + R E_direct)` (photometric); the form factors' rays follow it.
-pub fn first_bounce_power(mesh: &Mesh, direct_illuminance: &[Rgb]) -> Vec<f64> {
-    let power = |(e, d): (&crate::radiosity::mesh::Element, &Rgb)| {
-        luminance(e.emission * std::f64::consts::PI + e.reflectance * *d) * e.area_m2
-    };
-    mesh.elements
-        .iter()
-        .zip(direct_illuminance)
-        .map(power)
-        .collect()
 }
 
 /// Element-average inter-reflected illuminance, lux per channel: `E_i = pi sum_j F_ij L_r,j`.

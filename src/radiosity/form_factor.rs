@@ -24,7 +24,9 @@
 //! Shirley 1990; Neumann et al. 1994, "A new stochastic radiosity method for highly complex
 //! scenes"; Bekaert 1999, ch. 5).
 
-use crate::math::{cosine_direction, hash_offset, r2_point, triangle_sample, DVec3};
+use crate::math::{
+    cosine_direction, hash_offset, luminance, r2_point, triangle_sample, DVec3, Rgb,
+};
 use crate::radiosity::mesh::{Element, Mesh, NONE};
 use crate::radiosity::visibility::Visibility;
 use rayon::prelude::*;
@@ -73,8 +75,6 @@ pub struct FormFactorStats {
     pub closure_error: f64,
     /// Visibility rays skipped because no surface can occlude another (convex scene).
     pub convex_scene: bool,
-    /// Elements given more hemisphere rays for their first-bounce flux (`ray_budget`).
-    pub power_raised: u64,
     /// Area-weighted mean row sum (1 in a closed room).
     pub mean_row_sum: f64,
 }
@@ -207,20 +207,23 @@ pub fn is_convex(mesh: &Mesh, triangles: &[[DVec3; 3]], diagonal: f64) -> bool {
 }
 
 /// Hemisphere rays of every element: `rays_per_element`, `EMITTER_RAY_FACTOR` times that for
-/// emitters, and for an element whose first-bounce flux `power` (lm) is more than twice the
-/// mean element's, rays in proportion to it (each then carries at most twice the flux of an
-/// average base ray), at most 16 times the base. The rays the power asks for add up to half the
-/// base rays at most. Returns the rays and how many elements the power raised.
-pub fn ray_budget(mesh: &Mesh, power: &[f64], settings: &FormFactorSettings) -> (Vec<u32>, u64) {
+/// emitters, and for an element whose first-bounce flux (`first_bounce_power`) is more than
+/// twice the mean element's, rays in proportion to it (each then carries at most twice the flux
+/// of an average base ray), at most 16 times the base. The rays the power asks for add up to
+/// half the base rays at most.
+pub fn ray_budget(
+    mesh: &Mesh,
+    direct_illuminance: &[Rgb],
+    settings: &FormFactorSettings,
+) -> Vec<u32> {
+    let power = first_bounce_power(mesh, direct_illuminance);
     let base = settings.rays_per_element.max(1);
     let total: f64 = power.iter().sum();
     let quantum = 2.0 * total / (base as f64 * power.len().max(1) as f64);
-    let mut raised = 0;
-    let rays = mesh
-        .elements
+    mesh.elements
         .iter()
         .zip(power)
-        .map(|(e, &p)| {
+        .map(|(e, p)| {
             let own = if e.emission.max_element() > 0.0 {
                 base * EMITTER_RAY_FACTOR
             } else {
@@ -231,28 +234,35 @@ pub fn ray_budget(mesh: &Mesh, power: &[f64], settings: &FormFactorSettings) -> 
             } else {
                 0
             };
-            if by_power > own {
-                raised += 1;
-            }
             own.max(by_power)
         })
-        .collect();
-    (rays, raised)
+        .collect()
 }
 
-/// Compute every element's row. `power` is each element's first-bounce flux, lm (emitted plus
-/// reflected direct light, `ray_budget`). `progress` is called with the number of rows done.
+/// Each element's first-bounce flux, lm: what it emits and reflects of its direct light,
+/// `A (pi L_em + R E_direct)` (photometric).
+fn first_bounce_power(mesh: &Mesh, direct_illuminance: &[Rgb]) -> Vec<f64> {
+    mesh.elements
+        .iter()
+        .zip(direct_illuminance)
+        .map(|(e, d)| luminance(e.emission * PI + e.reflectance * *d) * e.area_m2)
+        .collect()
+}
+
+/// Compute every element's row. `direct_illuminance` is each element's mean direct light, lux
+/// per channel, which sets its rays (`ray_budget`). `progress` is called with the number of
+/// rows done.
 pub fn compute(
     mesh: &Mesh,
     vis: &Visibility,
     triangles: &[[DVec3; 3]],
     diagonal: f64,
-    power: &[f64],
+    direct_illuminance: &[Rgb],
     settings: &FormFactorSettings,
     progress: &(dyn Fn(u64) + Sync),
 ) -> FormFactors {
     let n = mesh.elements.len();
-    let (budget, raised) = ray_budget(mesh, power, settings);
+    let budget = ray_budget(mesh, direct_illuminance, settings);
     let convex = is_convex(mesh, triangles, diagonal);
     let hemisphere_rays = AtomicU64::new(0);
     let visibility_rays = AtomicU64::new(0);
@@ -297,7 +307,6 @@ pub fn compute(
             visibility_rays: visibility_rays.into_inner(),
             closure_error,
             convex_scene: convex,
-            power_raised: raised,
             mean_row_sum: row_sum_weighted / total_area.max(f64::MIN_POSITIVE),
         },
     }

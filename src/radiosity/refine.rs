@@ -285,10 +285,20 @@ fn sample_point(
     key: [i64; 3],
     p: DVec3,
 ) -> (DirectSample, u64, bool) {
-    // Sample a hair inside the face (`Visibility::inset` says why).
+    // Sample a hair inside the face: on an edge shared with an emitter the point form factor
+    // jumps (0 on the edge, its limit just inside), and the limit is what the surface receives.
+    // On a shadow boundary of the conforming split the shadow ray must also see the face's own
+    // side of it: the hair is 20 ray offsets at least (about 2e-5 of the scene), far below any
+    // element.
     let f = &mesh.faces[face as usize];
     let centre = (f.corners[0] + f.corners[1] + f.corners[2]) / 3.0;
-    let p = vis.inset(p, centre);
+    let reach = (centre - p).length();
+    let hair = if reach > 0.0 {
+        (20.0 * vis.epsilon_at(p) / reach).clamp(1e-6, 0.1)
+    } else {
+        0.0
+    };
+    let p = p + (centre - p) * hair;
     let hash = ((face as u64) << 32)
         ^ (key[0] as u64).wrapping_mul(31)
         ^ (key[1] as u64).wrapping_mul(1_000_003)

@@ -183,32 +183,16 @@ fn point_correction(
         position: y,
         direction: e.normal,
     };
-    let indirect = gather_means(&at_y, mesh, vis, lighting.reflected, fg.rays, key ^ 0xF6);
-    rays += fg.rays as u64;
+    let mut sum = Rgb::ZERO;
+    rays += elements_seen(&at_y, mesh, vis, fg.rays, key ^ 0xF6, |s| {
+        sum += lighting.reflected[s.element];
+    });
+    let indirect = sum * (PI / fg.rays.max(1) as f64);
     // Weighted by `share`, one term can be negative; their sum over the rays estimates
     // rho/pi (E(y) - E_j) without bias.
     let delta = (direct + indirect - fg.direct_average[j] - fg.indirect_average[j])
         * (fg.share.max(1) as f64 / PI);
     Some((e.reflectance * delta, rays))
-}
-
-/// Inter-reflected illuminance at `sensor` from the elements' means, lux per channel: `rays`
-/// cosine rays from the sequence rotated by `seed`, each taking the reflected radiance of the
-/// element it hits. Two points gathered with the same seed on parallel surfaces cast the same
-/// directions, so the difference of their gathers is free of the far field's noise.
-pub fn gather_means(
-    sensor: &Sensor,
-    mesh: &Mesh,
-    vis: &Visibility,
-    reflected: &[Rgb],
-    rays: u32,
-    seed: u64,
-) -> Rgb {
-    let mut sum = Rgb::ZERO;
-    elements_seen(sensor, mesh, vis, rays, seed, |s| {
-        sum += reflected[s.element]
-    });
-    sum * (PI / rays.max(1) as f64)
 }
 
 /// A gather ray's first hit on a face that takes part.

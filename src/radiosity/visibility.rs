@@ -134,21 +134,6 @@ impl Visibility {
         p + n * self.epsilon_at(p)
     }
 
-    /// `p`, a point on an edge or corner of a surface, moved a hair toward `centre` (a point
-    /// inside the surface): on an edge shared with an emitter the point form factor jumps (0 on
-    /// the edge, its limit just inside), on a shadow boundary of the conforming split the ray
-    /// must see the surface's own side of it, and a ray from a corner of a room must not start
-    /// on the other wall's plane. The hair is 20 ray offsets at least (about 2e-5 of the
-    /// scene), far below any element.
-    pub fn inset(&self, p: DVec3, centre: DVec3) -> DVec3 {
-        let reach = (centre - p).length();
-        if reach <= 0.0 {
-            return p;
-        }
-        let hair = (20.0 * self.epsilon_at(p) / reach).clamp(1e-6, 0.1);
-        p + (centre - p) * hair
-    }
-
     /// Declare which triangles (by scene index) are glazing, with their unit normals: rays
     /// through them are attenuated by the pane's transmittance instead of stopped.
     pub fn set_glazing(&mut self, panes: Vec<Option<(DVec3, Glazing)>>) {
