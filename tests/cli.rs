@@ -207,6 +207,46 @@ fn sensors_and_gltf_output_on_the_project_room() {
     }
 }
 
+#[test]
+fn the_viewer_error_is_measured_at_as_many_points_as_asked() {
+    let dir = temp_dir("viewer");
+    let bake = |points: &str, name: &str| {
+        let out = dir.join(format!("{name}.glb"));
+        let report = dir.join(format!("{name}.json"));
+        let o = lambert(&[
+            "bake",
+            "models/simple_room.gltf",
+            "-o",
+            s(&out),
+            "--quality",
+            "draft",
+            "--viewer-points",
+            points,
+            "--report",
+            s(&report),
+            "-q",
+        ]);
+        (o, report)
+    };
+    let (o, report) = bake("500", "many");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let doc: Value = serde_json::from_str(&std::fs::read_to_string(report).unwrap()).unwrap();
+    let v = &doc["viewer_error"];
+    let counted = v["points"].as_u64().unwrap() + v["hidden_points"].as_u64().unwrap();
+    assert_eq!(counted, 500, "{v}");
+    let (o, report) = bake("0", "none");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let doc: Value = serde_json::from_str(&std::fs::read_to_string(report).unwrap()).unwrap();
+    assert!(doc["viewer_error"].is_null(), "{}", doc["viewer_error"]);
+    let skipped = doc["skipped"].to_string();
+    assert!(skipped.contains("viewer error: not measured"), "{skipped}");
+    let (o, _) = bake("1000000", "absurd");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--viewer-points"), "{stderr}");
+    assert!(!dir.join("absurd.glb").exists());
+}
+
 /// A minimal valid glTF: one triangle facing +Y under an emissive quad, buffer embedded.
 fn minimal(positions: &[f32], indices: Option<&[u32]>) -> Value {
     let mut blob: Vec<u8> = positions.iter().flat_map(|v| v.to_le_bytes()).collect();

@@ -187,6 +187,93 @@ fn a_picture_on_a_wall_splits_and_covers_it() {
     assert_eq!(behind, 0, "the wall behind the picture is covered");
 }
 
+/// A closed 4 x 2.5 x 4 m room lit by a 0.8 x 0.8 m emissive panel facing down, `gap` below the
+/// ceiling's centre (materials: 0 room, 1 panel).
+fn panel_under_ceiling(gap: f64) -> Scene {
+    let mut b = Builder::default();
+    let room = b.material(material("room", 0.6, 0.0, false));
+    let panel = b.material(material("panel", 0.0, 2000.0, false));
+    b.closed_box(DVec3::ZERO, DVec3::new(4.0, 2.5, 4.0), [room; 6]);
+    let (y, lo, hi) = (2.5 - gap, 1.6, 2.4);
+    let p = |x: f64, z: f64| DVec3::new(x, y, z);
+    b.quad(p(lo, lo), p(hi, lo), p(hi, hi), p(lo, hi), panel);
+    b.build()
+}
+
+#[test]
+fn a_panel_just_under_a_ceiling_covers_it() {
+    // A luminaire panel 1 cm under the ceiling (the shared Cornell box's light) is a cover, as a
+    // picture on a wall is, although the gap is beyond the contact tolerance: it is under 5% of
+    // the panel's width (conform::COVER_GAP_SHARE). The ceiling is split along the outline and
+    // the part above the panel, dark but for a 1 cm slit, takes no part; meshed across the
+    // outline it put its dark into the lit vertices beside it. 30 cm under the ceiling the same
+    // panel covers nothing: the ceiling above it is solved.
+    let on_ceiling = |v: &&DVec3| (v.y - 2.5).abs() < 1e-4;
+    let inside =
+        |v: &&DVec3| v.x > 1.6 + 1e-3 && v.x < 2.4 - 1e-3 && v.z > 1.6 + 1e-3 && v.z < 2.4 - 1e-3;
+    let near = bake(&panel_under_ceiling(0.01), &[]);
+    let ceiling: Vec<DVec3> = baked_vertices(&near, 0)
+        .into_iter()
+        .filter(|v| on_ceiling(&v))
+        .collect();
+    for (x, z) in [(1.6, 1.6), (2.4, 1.6), (2.4, 2.4), (1.6, 2.4)] {
+        assert!(
+            has_vertex(&ceiling, DVec3::new(x, 2.5, z)),
+            "no ceiling vertex at the panel's corner ({x}, {z})"
+        );
+    }
+    let above = ceiling.iter().filter(inside).count();
+    assert_eq!(
+        above, 0,
+        "{above} ceiling vertices above the panel 1 cm under it"
+    );
+    // What a viewer sees on the ceiling 3 to 40 cm outside the outline, against exact readings.
+    let settings = BakeSettings::preset(Quality::Draft);
+    let direct = near.direct.with_emitter_rays(settings.sensor_emitter_rays);
+    let solved = lambert::radiosity::viewer::Solved {
+        lighting: lambert::radiosity::sensors::Lighting {
+            mesh: &near.mesh,
+            visibility: &near.visibility,
+            direct: &direct,
+            reflected: &near.solution.reflected,
+            final_gather: None,
+        },
+        baked: &near.baked,
+        rays: settings.sensor_rays,
+        seed: 5,
+    };
+    let (points, _, _) = lambert::radiosity::viewer::compare(&solved, 4000);
+    let outside = |q: DVec3| (q.x - 2.0).abs().max((q.z - 2.0).abs()) - 0.4;
+    let ring: Vec<_> = points
+        .iter()
+        .filter(|q| q.sensor.direction.y < -0.9 && (q.sensor.position.y - 2.5).abs() < 1e-3)
+        .filter(|q| (0.03..0.4).contains(&outside(q.sensor.position)))
+        .collect();
+    assert!(ring.len() > 20, "{} points beside the panel", ring.len());
+    let worst = ring
+        .iter()
+        .map(|q| (q.baked_lux - q.exact_lux).abs() / q.exact_lux)
+        .fold(0.0, f64::max);
+    validation_row(
+        "Emissive panel 1 cm under a ceiling (draft): viewer error on the ceiling beside it",
+        "exact point readings 3 to 40 cm outside the outline",
+        &format!("{} points", ring.len()),
+        &format!("worst {:.2}% (tolerance 10%)", 100.0 * worst),
+        0.0,
+    );
+    assert!(worst < 0.10, "worst {worst}");
+    let far = bake(&panel_under_ceiling(0.3), &[]);
+    let above = baked_vertices(&far, 0)
+        .iter()
+        .filter(on_ceiling)
+        .filter(inside)
+        .count();
+    assert!(
+        above > 0,
+        "the ceiling above a panel 30 cm under it is solved"
+    );
+}
+
 #[test]
 fn no_light_leaks_into_a_closed_box_through_its_floor() {
     // A lit 4 x 3 x 4 m room and a closed 1 m box standing on its floor (one-sided, facing out,

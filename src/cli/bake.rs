@@ -34,6 +34,11 @@ pub struct BakeArgs {
     /// rays nearer than this many element sizes, not the element's mean (0: off).
     #[arg(long, default_value_t = 3.0)]
     pub final_gather: f64,
+    /// Random surface points (seeded) at which the bake measures what a viewer of the output
+    /// sees against exact readings: the summary's and the report's viewer error (0: not
+    /// measured; it costs about 5% of a medium bake at 200).
+    #[arg(long, default_value_t = 200)]
+    pub viewer_points: u32,
     /// Sensor points file (`x y z dx dy dz` a line).
     #[arg(long, requires = "points_out")]
     pub points: Option<PathBuf>,
@@ -103,6 +108,7 @@ fn job(args: &BakeArgs, threads: usize) -> Result<BakeJob> {
     settings.solve.tolerance = args.tolerance;
     settings.contact_tolerance_share = args.contact_tolerance;
     settings.final_gather.near = args.final_gather;
+    settings.viewer_points = args.viewer_points;
     settings.sky = args.sky.map(|model| sky(args, model)).transpose()?;
     Ok(BakeJob {
         scene: args.scene.clone(),

@@ -687,7 +687,7 @@ impl Run<'_> {
     ) -> Option<ViewerError> {
         if settings.viewer_points == 0 {
             self.skipped
-                .push("viewer error: not measured (viewer_points 0)".into());
+                .push("viewer error: not measured (--viewer-points 0)".into());
             return None;
         }
         let solved = viewer::Solved {

@@ -5,6 +5,10 @@ use crate::radiosity::direct::DirectSettings;
 use crate::radiosity::form_factor::FormFactorSettings;
 use crate::radiosity::solve::{SolveSettings, SolverKind};
 
+/// More viewer-error points than this are refused: at the sensors' ray count they would cost
+/// more than the bake.
+pub const MAX_VIEWER_POINTS: u32 = 100_000;
+
 /// Speed against accuracy, as one choice.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -159,6 +163,15 @@ impl BakeSettings {
             return Err(Error::Setting {
                 name: "--final-gather",
                 message: format!("must be in [0, 1000] element sizes, got {g}"),
+            });
+        }
+        if self.viewer_points > MAX_VIEWER_POINTS {
+            return Err(Error::Setting {
+                name: "--viewer-points",
+                message: format!(
+                    "at most {MAX_VIEWER_POINTS} (each costs a sensor reading), got {}",
+                    self.viewer_points
+                ),
             });
         }
         let c = self.contact_tolerance_share;

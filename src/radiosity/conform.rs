@@ -8,7 +8,9 @@
 //! the scene (gaps under it count as contact):
 //! - B pierces A's plane, or one of B's edges lies within `tol` of it: the segment where B meets
 //!   the plane, clipped to A;
-//! - B lies in A's plane (within `tol`, a picture on a wall): B's edges, clipped to A.
+//! - B lies in A's plane (within `tol`, a picture on a wall), or parallel to it nearer than
+//!   `COVER_GAP_SHARE` of B's width (a luminaire panel just under a ceiling): B's edges, clipped
+//!   to A, and B a cover.
 //!
 //! Segments along A's own edges (neighbours of the same surface) are no contacts.
 //!
@@ -288,10 +290,13 @@ fn contact_segments(
         .triangles
         .iter()
         .map(|t| {
+            // Grown by the contact tolerance, or by the gap under which the triangle covers a
+            // parallel one, whichever is larger (`COVER_GAP_SHARE`).
             let [a, b, c] = t.positions;
+            let reach = tol.max(COVER_GAP_SHARE * width(&t.positions));
             (
-                a.min(b).min(c) - DVec3::splat(tol),
-                a.max(b).max(c) + DVec3::splat(tol),
+                a.min(b).min(c) - DVec3::splat(reach),
+                a.max(b).max(c) + DVec3::splat(reach),
             )
         })
         .collect();
@@ -346,10 +351,14 @@ fn contact_segments(
                 {
                     continue;
                 }
-                let double = scene.material_of(j).double_sided;
+                let material = scene.material_of(j);
+                let b = Other {
+                    positions: &scene.triangles[j].positions,
+                    double_sided: material.double_sided,
+                    transmits: material.transmission > 0.0,
+                };
                 let areas = (surface[i], surface[j]);
-                let (segments, cover) =
-                    contact(frame, &scene.triangles[j].positions, double, areas, tol);
+                let (segments, cover) = contact(frame, &b, areas, tol);
                 if small && cover.is_none() {
                     continue;
                 }
@@ -399,6 +408,18 @@ fn covered_by(
     ]
 }
 
+/// A triangle's smallest altitude, metres.
+fn width(p: &[DVec3; 3]) -> f64 {
+    let longest = (0..3)
+        .map(|k| (p[(k + 1) % 3] - p[k]).length())
+        .fold(0.0, f64::max);
+    if longest > 0.0 {
+        2.0 * triangle_area(p[0], p[1], p[2]) / longest
+    } else {
+        0.0
+    }
+}
+
 fn area(t: &Triangle) -> f64 {
     let [a, b, c] = t.positions;
     triangle_area(a, b, c)
@@ -440,15 +461,35 @@ impl Surfaces {
     }
 }
 
+/// A parallel triangle nearer to a receiver than this share of its own width (its smallest
+/// altitude) covers it even beyond the contact tolerance: a luminaire panel 1 cm under a
+/// ceiling, a picture standing off its wall. Why the share is safe: under a parallel cover of
+/// width w at gap g the light reaching the covered part through the slits around it is, on
+/// average, g / w of what an open surface there receives (the point-to-half-plane configuration
+/// factor 0.5 (1 - x / sqrt(x^2 + g^2)) integrates to g / 2 per edge), so leaving that part out
+/// loses at most 5% of its light, while meshing across the outline put the dark of the covered
+/// part into the lit vertices beside it (the shared Cornell box's ceiling around its light: the
+/// viewer's largest errors, 44%).
+const COVER_GAP_SHARE: f64 = 0.05;
+
+/// Another triangle, as a possible contact of a receiver.
+struct Other<'a> {
+    positions: &'a [DVec3; 3],
+    double_sided: bool,
+    /// Glazing: light passes through it, so it covers nothing beyond the contact tolerance.
+    transmits: bool,
+}
+
 /// The contacts of triangle `b` on the receiver of `frame`, as segments in the frame, clipped to
-/// the receiver and not lying along its edges; and `b` as a cover when it lies in the plane.
+/// the receiver and not lying along its edges; and `b` as a cover when it lies in the plane
+/// (within `tol`, or parallel within `COVER_GAP_SHARE` of its width).
 fn contact(
     frame: &Frame,
-    b: &[DVec3; 3],
-    b_double_sided: bool,
+    other: &Other,
     areas: ((f64, usize), (f64, usize)),
     tol: f64,
 ) -> (Vec<[DVec2; 2]>, Option<Cover>) {
+    let b = other.positions;
     let d: [f64; 3] = b.map(|p| (p - frame.origin).dot(frame.normal));
     let s: [i32; 3] = d.map(|x| {
         if x > tol {
@@ -459,12 +500,21 @@ fn contact(
             0
         }
     });
+    let facing = (b[1] - b[0])
+        .cross(b[2] - b[0])
+        .normalize_or_zero()
+        .dot(frame.normal);
+    let near_parallel = || {
+        let gap = COVER_GAP_SHARE * width(b);
+        !other.transmits
+            && facing.abs() >= 0.99
+            && (s.iter().all(|&x| x >= 0) || s.iter().all(|&x| x <= 0))
+            && d.iter().all(|x| x.abs() <= gap)
+    };
     let mut raw: Vec<[DVec3; 2]> = Vec::new();
     let mut cover = None;
-    if s == [0, 0, 0] {
+    if s == [0, 0, 0] || near_parallel() {
         // In the receiver's plane: its edges (a coplanar overlap's outline).
-        let nb = (b[1] - b[0]).cross(b[2] - b[0]).normalize_or_zero();
-        let facing = nb.dot(frame.normal);
         if facing.abs() < 0.99 {
             return (Vec::new(), None);
         }
@@ -474,7 +524,14 @@ fn contact(
         let offset = (d[0] + d[1] + d[2]) / 3.0;
         cover = Some(Cover {
             corners: b.map(|p| frame.local(p)),
-            sides: covered_by(offset, facing, b_double_sided, areas.0, areas.1, tol * 1e-3),
+            sides: covered_by(
+                offset,
+                facing,
+                other.double_sided,
+                areas.0,
+                areas.1,
+                tol * 1e-3,
+            ),
         });
     } else {
         // Where b meets the plane: its vertices on it and its edges' crossings.
