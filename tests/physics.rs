@@ -574,3 +574,68 @@ fn cie_171_test_5_8_pointwise_at_rho_0_95() {
     }
     v.finish();
 }
+
+#[test]
+fn many_small_emitters_cost_a_bounded_number_of_shadow_rays() {
+    // A 4 x 3 x 4 m room lit by 1,000 emissive triangles (a 20 x 25 grid of 5 cm squares, 1 cm
+    // under the ceiling), a 1 m board at mid-height casting a penumbra on the floor. Shadow
+    // rays per point follow the emitters' share of the light (`direct::CUT_BUDGET` times the
+    // emitter rays in all, plus rounding), not their number. The reference is the same cut
+    // with every entry given its full ray count at 4,096 rays per patch: the unshadowed light
+    // is the same closed form (exactly), and the shadowed light, averaged over 256 seeds of
+    // the budgeted estimate (32 rays each), agrees within 1% (its noise there is about 0.5%).
+    let mut b = Builder::default();
+    let room = b.material(material("room", 0.5, 0.0, false));
+    let lamp = b.material(material("lamp", 0.0, 3000.0, false));
+    let board = b.material(material("board", 0.5, 0.0, true));
+    b.closed_box(DVec3::ZERO, DVec3::new(4.0, 3.0, 4.0), [room; 6]);
+    for i in 0..20 {
+        for k in 0..25 {
+            let (x, z) = (1.0 + 0.1 * i as f64, 0.8 + 0.1 * k as f64);
+            let p = |dx: f64, dz: f64| DVec3::new(x + dx, 2.99, z + dz);
+            b.quad(p(0.0, 0.0), p(0.05, 0.0), p(0.05, 0.05), p(0.0, 0.05), lamp);
+        }
+    }
+    let p = |x: f64, z: f64| DVec3::new(x, 1.5, z);
+    b.quad(p(1.5, 1.5), p(1.5, 2.5), p(2.5, 2.5), p(2.5, 1.5), board);
+    let settings = BakeSettings::preset(Quality::Draft);
+    let bake = run(&b.build(), &settings, &[], 0, &Silent).expect("bake");
+    assert_eq!(bake.direct.emitters.len(), 1000);
+    let budget = lambert::radiosity::direct::CUT_BUDGET * settings.direct.emitter_rays;
+    let reference = bake.direct.with_emitter_rays(4096);
+    let vis = &bake.visibility;
+    let mut worst = 0.0f64;
+    let mut most_rays = 0;
+    // Floor points from full light (x = 0.3) across the board's penumbra to its umbra.
+    for x in [0.3, 1.0, 1.3, 1.6, 2.0] {
+        let at = DVec3::new(x, 0.0, 2.0);
+        let (exact, _) = reference.sample(vis, at, DVec3::Y, 1);
+        let mut mean = 0.0;
+        const KEYS: u64 = 256;
+        for key in 0..KEYS {
+            let (s, rays) = bake.direct.sample(vis, at, DVec3::Y, 100 + key);
+            most_rays = most_rays.max(rays);
+            assert!(
+                (s.unoccluded.y - exact.unoccluded.y).abs() <= 1e-9 * exact.unoccluded.y,
+                "unshadowed {} against {}",
+                s.unoccluded.y,
+                exact.unoccluded.y
+            );
+            mean += s.occluded.y / KEYS as f64;
+        }
+        let error = (mean - exact.occluded.y).abs() / exact.unoccluded.y;
+        worst = worst.max(error);
+    }
+    validation_row(
+        "1,000 small emitters and a board's penumbra (draft): direct light with a bounded ray budget",
+        "the same cut at 4,096 rays per patch",
+        &format!("at most {most_rays} rays a point (budget {budget})"),
+        &format!("mean of 256 points' estimates: worst {:.2}% of the unshadowed light (tolerance 1%)", 100.0 * worst),
+        0.0,
+    );
+    assert!(
+        most_rays <= 2 * budget as u64 + 1,
+        "{most_rays} rays a point"
+    );
+    assert!(worst < 0.01, "worst {worst}");
+}

@@ -70,6 +70,43 @@ struct TreeNode {
     /// Children, or `u32::MAX` for a leaf.
     left: u32,
     right: u32,
+    /// Range of `DirectLight::bins` summing this node's members by facing (empty for a node
+    /// of at most `SMALL_GROUP` members, which is summed member by member).
+    bins: (u32, u32),
+}
+
+/// The members of a large far group that face alike (their normals in one of 26 direction
+/// cones, `facing_bin`), summed as one oriented point source: their power (sum of `L A`, cd
+/// per channel), power-weighted centroid and mean normal. Seen from beyond `far_factor` (8)
+/// times the group's radius, the first-order errors of position and orientation cancel about
+/// the centroid and the mean normal; what is left is of the order of (radius / distance)^2 and
+/// of the cone's spread squared. A fluorescent tube's facets face every way around its axis,
+/// so one normal per group would not do; summing member by member cost about 700 kernels a
+/// point on the Radiance office (724 emissive patches, nearly all in far groups).
+#[derive(Debug, Clone, Copy)]
+struct Bin {
+    power: Rgb,
+    centroid: DVec3,
+    normal: DVec3,
+}
+
+/// A far group of at most this many members is summed member by member.
+const SMALL_GROUP: u32 = 8;
+
+/// Which of the 26 direction cones (the cube's faces, edges and corners seen from its centre)
+/// unit normal `n` falls in: each component counts as -1, 0 or 1 about sin(22.5 degrees).
+fn facing_bin(n: DVec3) -> usize {
+    const T: f64 = 0.382_683_432;
+    let q = |c: f64| {
+        if c > T {
+            2
+        } else if c < -T {
+            0
+        } else {
+            1
+        }
+    };
+    q(n.x) * 9 + q(n.y) * 3 + q(n.z)
 }
 
 /// Settings for direct light.
@@ -99,12 +136,50 @@ pub struct Portal {
 /// every pane from every point would cost more than it saves.
 pub const MAX_PORTALS: usize = 256;
 
+/// An emitter's power summed over the channels (`L A`): what a member is drawn by.
+fn power_weight(em: &Emitter) -> f64 {
+    let p = em.luminance * em.area_m2;
+    p.x + p.y + p.z
+}
+
+/// Shadow rays toward all emissive patches together, per point, in units of
+/// `DirectSettings::emitter_rays`: what one large near patch gets alone
+/// (`DirectLight::emitter_light`).
+pub const CUT_BUDGET: u32 = 4;
+
+/// One entry of a point's cut through the emitter tree: a near patch (`leaf`) or a far group,
+/// its unshadowed light at the point (lux per channel), that light summed over the channels
+/// (the weight shadow rays follow) and the most rays it may get.
+struct CutEntry {
+    node: u32,
+    leaf: bool,
+    unoccluded: Rgb,
+    weight: f64,
+    cap: u32,
+}
+
+impl CutEntry {
+    fn new(node: u32, leaf: bool, unoccluded: Rgb, cap: u32) -> CutEntry {
+        CutEntry {
+            node,
+            leaf,
+            unoccluded,
+            weight: unoccluded.x + unoccluded.y + unoccluded.z,
+            cap,
+        }
+    }
+}
+
 /// All sources of direct light in a scene.
 pub struct DirectLight {
     pub lights: Vec<Light>,
     pub emitters: Vec<Emitter>,
     order: Vec<u32>,
+    /// Prefix sums of the members' power (summed over channels) along `order`: a member of a
+    /// node drawn in proportion to its power by bisection.
+    power_prefix: Vec<f64>,
     nodes: Vec<TreeNode>,
+    bins: Vec<Bin>,
     settings: DirectSettings,
     sky: Option<Sky>,
     portals: Vec<Portal>,
@@ -158,8 +233,10 @@ impl DirectLight {
         let mut direct = DirectLight {
             lights: lights.to_vec(),
             order: (0..emitters.len() as u32).collect(),
+            power_prefix: Vec::new(),
             emitters,
             nodes: Vec::new(),
+            bins: Vec::new(),
             settings,
             sky: None,
             portals: Vec::new(),
@@ -168,6 +245,13 @@ impl DirectLight {
         if !direct.emitters.is_empty() {
             direct.build(0, direct.emitters.len() as u32);
         }
+        let mut running = 0.0;
+        direct.power_prefix = std::iter::once(0.0)
+            .chain(direct.order.iter().map(|&e| {
+                running += power_weight(&direct.emitters[e as usize]);
+                running
+            }))
+            .collect();
         direct
     }
 
@@ -178,7 +262,9 @@ impl DirectLight {
             lights: lights.to_vec(),
             emitters: Vec::new(),
             order: Vec::new(),
+            power_prefix: Vec::new(),
             nodes: Vec::new(),
+            bins: Vec::new(),
             settings,
             sky: None,
             portals: Vec::new(),
@@ -193,7 +279,9 @@ impl DirectLight {
             lights: self.lights.clone(),
             emitters: self.emitters.clone(),
             order: self.order.clone(),
+            power_prefix: self.power_prefix.clone(),
             nodes: self.nodes.clone(),
+            bins: self.bins.clone(),
             settings: DirectSettings {
                 emitter_rays,
                 sky_rays: self.settings.sky_rays
@@ -218,6 +306,29 @@ impl DirectLight {
         }
         let centre = (lo + hi) * 0.5;
         let radius = (hi - lo).length() * 0.5;
+        let first_bin = self.bins.len() as u32;
+        if end - start > SMALL_GROUP {
+            let mut sums = [(Rgb::ZERO, 0.0, DVec3::ZERO, DVec3::ZERO); 27];
+            for &e in slice.iter() {
+                let em = &self.emitters[e as usize];
+                let w = power_weight(em);
+                let b = &mut sums[facing_bin(em.normal)];
+                b.0 += em.luminance * em.area_m2;
+                b.1 += w;
+                b.2 += em.centroid * w;
+                b.3 += em.normal * w;
+            }
+            for (power, w, c, n) in sums {
+                if w > 0.0 {
+                    self.bins.push(Bin {
+                        power,
+                        centroid: c / w,
+                        normal: n.normalize_or_zero(),
+                    });
+                }
+            }
+        }
+        let bins = (first_bin, self.bins.len() as u32);
         let index = self.nodes.len() as u32;
         self.nodes.push(TreeNode {
             centre,
@@ -226,6 +337,7 @@ impl DirectLight {
             end,
             left: u32::MAX,
             right: u32::MAX,
+            bins,
         });
         if end - start > 1 {
             let ext = hi - lo;
@@ -312,24 +424,10 @@ impl DirectLight {
             }
         }
         if !self.nodes.is_empty() {
-            let mut stack = vec![0u32];
-            while let Some(node) = stack.pop() {
-                let nd = &self.nodes[node as usize];
-                let distance = (nd.centre - x).length();
-                let (value, r) = if nd.left == u32::MAX {
-                    self.exact(vis, x, n, origin, self.order[nd.start as usize], key)
-                } else if distance > self.settings.far_factor * nd.radius {
-                    self.group(vis, x, n, origin, nd, key)
-                } else {
-                    stack.push(nd.left);
-                    stack.push(nd.right);
-                    continue;
-                };
-                total.occluded += value.occluded;
-                total.unoccluded += value.unoccluded;
-                total.sky += value.sky;
-                rays += r;
-            }
+            let (value, r) = self.emitter_light(vis, x, n, origin, key);
+            total.occluded += value.occluded;
+            total.unoccluded += value.unoccluded;
+            rays += r;
         }
         (total, rays)
     }
@@ -406,11 +504,7 @@ impl DirectLight {
                 );
                 total += em.luminance * (PI * f);
             } else if distance > self.settings.far_factor * (nd.radius + radius) {
-                for &e in &self.order[nd.start as usize..nd.end as usize] {
-                    let em = &self.emitters[e as usize];
-                    let kernel = crate::math::kernel(centroid, n, em.centroid, em.normal);
-                    total += em.luminance * (em.area_m2 * kernel);
-                }
+                total += self.group_sum(centroid, n, nd);
             } else {
                 stack.push(nd.left);
                 stack.push(nd.right);
@@ -591,8 +685,141 @@ impl DirectLight {
         (view, rays)
     }
 
-    /// One emitter by its exact form factor and kernel-weighted shadow rays.
-    fn exact(
+    /// The light of every emissive patch at `x`, with a number of shadow rays that does not grow
+    /// with the number of patches (lightcuts' bounded cut, Walter et al. 2005, with importance
+    /// sampling of the cut as Wang and Akerlund 2009 do).
+    ///
+    /// The emitter tree gives a cut: near patches with their exact point-to-polygon form factor,
+    /// far groups as sums of point sources; each entry's unshadowed light is exact. Shadow rays
+    /// then follow the entries' share of it: `CUT_BUDGET` times `emitter_rays` in all, an
+    /// entry with half a ray's share or more gets its rounded share (at most what it got alone
+    /// before: `emitter_rays`, four times that for a patch filling much of the view, half for a
+    /// group), and the rest, each below half a ray, share a pool of rays drawn in proportion to
+    /// their light, each hit weighted by the inverse of its probability (unbiased). A point
+    /// near one large lamp casts what it did before; a point under a ceiling of 500 small ones
+    /// casts about `CUT_BUDGET * emitter_rays`, not 500 times `emitter_rays`. Measured on the
+    /// Radiance office (724 emissive patches) at medium: see docs/benchmarks.md.
+    fn emitter_light(
+        &self,
+        vis: &Visibility,
+        x: DVec3,
+        n: DVec3,
+        origin: DVec3,
+        key: u64,
+    ) -> (DirectSample, u64) {
+        let er = self.settings.emitter_rays.max(1);
+        let mut cut: Vec<CutEntry> = Vec::new();
+        let mut stack = vec![0u32];
+        while let Some(node) = stack.pop() {
+            let nd = &self.nodes[node as usize];
+            if nd.left == u32::MAX {
+                let e = self.order[nd.start as usize];
+                let em = &self.emitters[e as usize];
+                if !crate::radiosity::form_factor::in_front(em.normal, em.centroid, x, &em.corners)
+                {
+                    continue; // behind the emitter: it sends nothing this way
+                }
+                let f = point_to_polygon(x, n, &em.corners);
+                if f <= 0.0 {
+                    continue;
+                }
+                // Emitters that fill much of the view get more rays: their penumbrae are wide.
+                let cap = if f > 0.05 { 4 * er } else { er };
+                cut.push(CutEntry::new(node, true, em.luminance * (PI * f), cap));
+            } else if (nd.centre - x).length() > self.settings.far_factor * nd.radius {
+                let sum = self.group_sum(x, n, nd);
+                cut.push(CutEntry::new(node, false, sum, (er / 2).max(1)));
+            } else {
+                stack.push(nd.left);
+                stack.push(nd.right);
+            }
+        }
+        cut.retain(|c| c.weight > 0.0);
+        let total_weight: f64 = cut.iter().map(|c| c.weight).sum();
+        let mut out = DirectSample::default();
+        if total_weight <= 0.0 {
+            return (out, 0);
+        }
+        let budget = (CUT_BUDGET * er) as f64;
+        let mut rays = 0u64;
+        let mut pool: Vec<usize> = Vec::new();
+        for (i, c) in cut.iter().enumerate() {
+            out.unoccluded += c.unoccluded;
+            let share = budget * c.weight / total_weight;
+            if share < 0.5 {
+                pool.push(i);
+                continue;
+            }
+            let count = (share.round() as u32).clamp(1, c.cap);
+            let nd = &self.nodes[c.node as usize];
+            let h = if c.leaf {
+                let e = self.order[nd.start as usize];
+                self.leaf_visibility(vis, x, n, origin, e, key, count)
+            } else {
+                self.group_visibility(vis, x, n, origin, nd, key, count)
+            };
+            out.occluded += c.unoccluded * h;
+            rays += count as u64;
+        }
+        if !pool.is_empty() {
+            let (r, occluded) =
+                self.pool_light(vis, x, n, origin, key, &cut, &pool, budget / total_weight);
+            out.occluded += occluded;
+            rays += r;
+        }
+        (out, rays)
+    }
+
+    /// The pooled entries of a cut (each below half a ray's share): rays drawn in proportion to
+    /// their unshadowed light (`rays_per_weight` rays per unit of it, at least one), each
+    /// visible hit counted as its entry's light over its probability.
+    #[allow(clippy::too_many_arguments)]
+    fn pool_light(
+        &self,
+        vis: &Visibility,
+        x: DVec3,
+        n: DVec3,
+        origin: DVec3,
+        key: u64,
+        cut: &[CutEntry],
+        pool: &[usize],
+        rays_per_weight: f64,
+    ) -> (u64, Rgb) {
+        let mut cumulative = Vec::with_capacity(pool.len());
+        let mut running = 0.0;
+        for &i in pool {
+            running += cut[i].weight;
+            cumulative.push(running);
+        }
+        let count = ((rays_per_weight * running).round() as u32).max(1);
+        let rotation = hash_offset(self.settings.seed ^ key.wrapping_mul(0x9E37_79B9) ^ 0x9001);
+        let mut occluded = Rgb::ZERO;
+        for k in 0..count {
+            let (a, b) = r2_point(k, rotation);
+            let m = cumulative
+                .partition_point(|&c| c < a * running)
+                .min(pool.len() - 1);
+            let c = &cut[pool[m]];
+            let nd = &self.nodes[c.node as usize];
+            let e = if c.leaf {
+                self.order[nd.start as usize]
+            } else {
+                self.group_member(x, n, nd, b)
+            };
+            let em = &self.emitters[e as usize];
+            let (p1, p2) = hash_offset(rotation.0.to_bits() ^ (k as u64).wrapping_mul(0x2545_F491));
+            let (u, v) = triangle_sample(p1, p2);
+            let y = barycentric_point(&em.corners, u, v);
+            let tau = vis.transmittance(origin, vis.offset(y, em.normal));
+            occluded += c.unoccluded * (tau * running / (c.weight * count as f64));
+        }
+        (count as u64, occluded)
+    }
+
+    /// Visibility of one emitter from `x`: `count` stratified shadow rays, weighted by the
+    /// point-to-point kernel so that the share matches the form factor it multiplies.
+    #[allow(clippy::too_many_arguments)]
+    fn leaf_visibility(
         &self,
         vis: &Visibility,
         x: DVec3,
@@ -600,28 +827,14 @@ impl DirectLight {
         origin: DVec3,
         e: u32,
         key: u64,
-    ) -> (DirectSample, u64) {
+        count: u32,
+    ) -> f64 {
         let em = &self.emitters[e as usize];
-        if !crate::radiosity::form_factor::in_front(em.normal, em.centroid, x, &em.corners) {
-            return (DirectSample::default(), 0); // behind the emitter: it sends nothing this way
-        }
-        let f = point_to_polygon(x, n, &em.corners);
-        if f <= 0.0 {
-            return (DirectSample::default(), 0);
-        }
-        // Emitters that fill much of the view get more rays: their penumbrae are wide.
-        let count = if f > 0.05 {
-            4 * self.settings.emitter_rays
-        } else {
-            self.settings.emitter_rays
-        }
-        .max(1);
         let rotation =
             hash_offset(self.settings.seed ^ key.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ e as u64);
         let (mut visible, mut weight, mut open) = (0.0, 0.0, 0u32);
         // Every ray is cast: stopping early when the first few agree misjudges penumbrae, and
         // the noise that leaves makes refinement split more than it saves.
-        let cast = count;
         for k in 0..count {
             let (a, b) = r2_point(k, rotation);
             let (u, v) = triangle_sample(a, b);
@@ -634,26 +847,88 @@ impl DirectLight {
                 open += 1;
             }
         }
-        let h = if weight > 0.0 {
+        if weight > 0.0 {
             visible / weight
         } else {
-            open as f64 / cast as f64
-        };
-        let unoccluded = em.luminance * (PI * f);
-        (
-            DirectSample {
-                occluded: unoccluded * h,
-                unoccluded,
-                ..Default::default()
-            },
-            cast as u64,
-        )
+            open as f64 / count as f64
+        }
     }
 
-    /// A far group of emitters as point sources, with shadow rays toward members chosen in
-    /// proportion to their contribution (so a member hidden behind another, like the inside of
-    /// a closed lamp bulb, weighs only what it would give).
-    fn group(
+    /// A far group's light at `x` as point sources (`E = L A cos_e cos_x / r^2`): one per
+    /// facing `Bin` of a large group, else one per member.
+    fn group_sum(&self, x: DVec3, n: DVec3, nd: &TreeNode) -> Rgb {
+        if nd.bins.1 > nd.bins.0 {
+            return self.bins[nd.bins.0 as usize..nd.bins.1 as usize]
+                .iter()
+                .map(|b| b.power * crate::math::kernel(x, n, b.centroid, b.normal))
+                .sum();
+        }
+        self.order[nd.start as usize..nd.end as usize]
+            .iter()
+            .map(|&e| {
+                let em = &self.emitters[e as usize];
+                em.luminance * (em.area_m2 * crate::math::kernel(x, n, em.centroid, em.normal))
+            })
+            .sum()
+    }
+
+    /// A member of the large group `nd` drawn in proportion to its power among those that send
+    /// light toward `x` (a few redraws past members facing away: the inside of a closed lamp
+    /// bulb must not take shadow rays that can only be blocked), with its kernel at `x` (0
+    /// when every draw faced away).
+    fn facing_member(&self, x: DVec3, n: DVec3, nd: &TreeNode, a: f64) -> (u32, f64) {
+        let mut u = a;
+        let mut e = self.member_by_power(nd, u);
+        for _ in 0..8 {
+            let em = &self.emitters[e as usize];
+            let k = crate::math::kernel(x, n, em.centroid, em.normal);
+            if k > 0.0 {
+                return (e, k);
+            }
+            u = (u + 0.618_033_988_749_895).fract();
+            e = self.member_by_power(nd, u);
+        }
+        (e, 0.0)
+    }
+
+    /// The member of `nd` at `a` in [0, 1) of its members' cumulative power (bisection).
+    fn member_by_power(&self, nd: &TreeNode, a: f64) -> u32 {
+        let (s, e) = (nd.start as usize, nd.end as usize);
+        let prefix = &self.power_prefix;
+        let target = prefix[s] + a * (prefix[e] - prefix[s]);
+        let k = s + prefix[s + 1..=e].partition_point(|&c| c < target);
+        self.order[k.min(e - 1)]
+    }
+
+    /// The member of a far group at `a` in [0, 1) of its members' cumulative contribution to
+    /// `x` (so a member hidden behind another, like the inside of a closed lamp bulb, is drawn
+    /// only as often as it gives).
+    fn group_member(&self, x: DVec3, n: DVec3, nd: &TreeNode, a: f64) -> u32 {
+        if nd.bins.1 > nd.bins.0 {
+            return self.facing_member(x, n, nd, a).0;
+        }
+        let members = &self.order[nd.start as usize..nd.end as usize];
+        let contribution = |e: u32| {
+            let em = &self.emitters[e as usize];
+            let c = em.luminance * (em.area_m2 * crate::math::kernel(x, n, em.centroid, em.normal));
+            c.x + c.y + c.z
+        };
+        let total: f64 = members.iter().map(|&e| contribution(e)).sum();
+        let target = a * total;
+        let mut running = 0.0;
+        for &e in members {
+            running += contribution(e);
+            if running >= target {
+                return e;
+            }
+        }
+        members[members.len() - 1]
+    }
+
+    /// Visibility of a far group from `x`: `count` shadow rays toward members chosen in
+    /// proportion to their contribution.
+    #[allow(clippy::too_many_arguments)]
+    fn group_visibility(
         &self,
         vis: &Visibility,
         x: DVec3,
@@ -661,23 +936,42 @@ impl DirectLight {
         origin: DVec3,
         nd: &TreeNode,
         key: u64,
-    ) -> (DirectSample, u64) {
+        count: u32,
+    ) -> f64 {
+        if nd.bins.1 > nd.bins.0 {
+            // Members facing `x` drawn by power, their shadow rays weighted by their kernel:
+            // the visible share of the group's light (self-normalised importance sampling).
+            let rotation = hash_offset(self.settings.seed ^ key ^ ((nd.start as u64) << 32));
+            let (mut open, mut weight, mut plain) = (0.0, 0.0, 0.0);
+            for k in 0..count {
+                let (a, b) = r2_point(k, rotation);
+                let (e, w) = self.facing_member(x, n, nd, a);
+                let em = &self.emitters[e as usize];
+                let (u, v) = triangle_sample(b, (a * 7.0 + b * 3.0).fract());
+                let y = barycentric_point(&em.corners, u, v);
+                let tau = vis.transmittance(origin, vis.offset(y, em.normal));
+                open += w * tau;
+                weight += w;
+                plain += tau;
+            }
+            return if weight > 0.0 {
+                open / weight
+            } else {
+                plain / count as f64
+            };
+        }
         let members = &self.order[nd.start as usize..nd.end as usize];
-        let mut sum = Rgb::ZERO;
         let mut cumulative: Vec<f64> = Vec::with_capacity(members.len());
         let mut running = 0.0;
         for &e in members {
             let em = &self.emitters[e as usize];
-            let kernel = crate::math::kernel(x, n, em.centroid, em.normal);
-            let contribution = em.luminance * (em.area_m2 * kernel);
-            sum += contribution;
-            running += contribution.x + contribution.y + contribution.z;
+            let c = em.luminance * (em.area_m2 * crate::math::kernel(x, n, em.centroid, em.normal));
+            running += c.x + c.y + c.z;
             cumulative.push(running);
         }
         if running <= 0.0 {
-            return (DirectSample::default(), 0);
+            return 0.0;
         }
-        let count = (self.settings.emitter_rays / 2).max(1);
         let rotation = hash_offset(self.settings.seed ^ key ^ ((nd.start as u64) << 32));
         let mut open = 0.0;
         for k in 0..count {
@@ -691,14 +985,7 @@ impl DirectLight {
             let y = barycentric_point(&em.corners, u, v);
             open += vis.transmittance(origin, vis.offset(y, em.normal));
         }
-        (
-            DirectSample {
-                occluded: sum * (open / count as f64),
-                unoccluded: sum,
-                ..Default::default()
-            },
-            count as u64,
-        )
+        open / count as f64
     }
 
     /// Luminous flux the emissive patches emit, lm per channel (`Phi = pi L A`).
