@@ -220,7 +220,9 @@ fn differential_area_under_a_parallel_rectangle() {
         "Differential area to a parallel 3 x 2 rectangle at 1.5 m (point_to_polygon)",
         "Howell B-3, at a corner and by superposition inside",
         "",
-        1e-9,
+        // The contour integral's edge angles come from a polynomial good to 3e-8 rad
+        // (`form_factor::edge_angle`): 1e-8 relative here (it was 1e-9 with libm's atan2).
+        1e-8,
     );
     let f = v.time(|| point_to_polygon(DVec3::ZERO, DVec3::Z, &rect));
     v.check("corner", f, corner(a, b, c));

@@ -582,8 +582,9 @@ fn many_small_emitters_cost_a_bounded_number_of_shadow_rays() {
     // rays per point follow the emitters' share of the light (`direct::CUT_BUDGET` times the
     // emitter rays in all, plus rounding), not their number. The reference is the same cut
     // with every entry given its full ray count at 4,096 rays per patch: the unshadowed light
-    // is the same closed form (exactly), and the shadowed light, averaged over 256 seeds of
-    // the budgeted estimate (32 rays each), agrees within 1% (its noise there is about 0.5%).
+    // is the same closed form (exactly), and the shadowed light, averaged over 1,024 seeds of
+    // the budgeted estimate (32 rays each), agrees within 1% of the unshadowed light (its
+    // noise there is about 0.3%).
     let mut b = Builder::default();
     let room = b.material(material("room", 0.5, 0.0, false));
     let lamp = b.material(material("lamp", 0.0, 3000.0, false));
@@ -611,7 +612,7 @@ fn many_small_emitters_cost_a_bounded_number_of_shadow_rays() {
         let at = DVec3::new(x, 0.0, 2.0);
         let (exact, _) = reference.sample(vis, at, DVec3::Y, 1);
         let mut mean = 0.0;
-        const KEYS: u64 = 256;
+        const KEYS: u64 = 1024;
         for key in 0..KEYS {
             let (s, rays) = bake.direct.sample(vis, at, DVec3::Y, 100 + key);
             most_rays = most_rays.max(rays);
@@ -630,7 +631,7 @@ fn many_small_emitters_cost_a_bounded_number_of_shadow_rays() {
         "1,000 small emitters and a board's penumbra (draft): direct light with a bounded ray budget",
         "the same cut at 4,096 rays per patch",
         &format!("at most {most_rays} rays a point (budget {budget})"),
-        &format!("mean of 256 points' estimates: worst {:.2}% of the unshadowed light (tolerance 1%)", 100.0 * worst),
+        &format!("mean of 1,024 seeds' estimates: worst {:.2}% of the unshadowed light (tolerance 1%)", 100.0 * worst),
         0.0,
     );
     assert!(

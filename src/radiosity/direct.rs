@@ -46,7 +46,7 @@ pub fn triangle_solid_angle(x: DVec3, t: &[DVec3; 3]) -> f64 {
     let (la, lb, lc) = (a.length(), b.length(), c.length());
     let numerator = a.dot(b.cross(c)).abs();
     let denominator = la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la;
-    2.0 * numerator.atan2(denominator)
+    2.0 * crate::radiosity::form_factor::edge_angle(numerator, denominator)
 }
 
 /// An emissive face: one side of a scene triangle with its mean emitted luminance.
@@ -156,16 +156,19 @@ struct CutEntry {
     unoccluded: Rgb,
     weight: f64,
     cap: u32,
+    /// A near patch's point-to-polygon form factor (0 for a group).
+    f: f64,
 }
 
 impl CutEntry {
-    fn new(node: u32, leaf: bool, unoccluded: Rgb, cap: u32) -> CutEntry {
+    fn new(node: u32, leaf: bool, unoccluded: Rgb, cap: u32, f: f64) -> CutEntry {
         CutEntry {
             node,
             leaf,
             unoccluded,
             weight: unoccluded.x + unoccluded.y + unoccluded.z,
             cap,
+            f,
         }
     }
 }
@@ -503,7 +506,7 @@ impl DirectLight {
                     level,
                 );
                 total += em.luminance * (PI * f);
-            } else if distance > self.settings.far_factor * (nd.radius + radius) {
+            } else if self.summable(nd, distance / (nd.radius + radius)) {
                 total += self.group_sum(centroid, n, nd);
             } else {
                 stack.push(nd.left);
@@ -686,19 +689,24 @@ impl DirectLight {
     }
 
     /// The light of every emissive patch at `x`, with a number of shadow rays that does not grow
-    /// with the number of patches (lightcuts' bounded cut, Walter et al. 2005, with importance
-    /// sampling of the cut as Wang and Akerlund 2009 do).
+    /// with the number of patches: the cut of lightcuts (Walter et al. 2005), its shadow rays
+    /// importance-sampled.
     ///
     /// The emitter tree gives a cut: near patches with their exact point-to-polygon form factor,
-    /// far groups as sums of point sources; each entry's unshadowed light is exact. Shadow rays
-    /// then follow the entries' share of it: `CUT_BUDGET` times `emitter_rays` in all, an
-    /// entry with half a ray's share or more gets its rounded share (at most what it got alone
-    /// before: `emitter_rays`, four times that for a patch filling much of the view, half for a
-    /// group), and the rest, each below half a ray, share a pool of rays drawn in proportion to
-    /// their light, each hit weighted by the inverse of its probability (unbiased). A point
-    /// near one large lamp casts what it did before; a point under a ceiling of 500 small ones
-    /// casts about `CUT_BUDGET * emitter_rays`, not 500 times `emitter_rays`. Measured on the
-    /// Radiance office (724 emissive patches) at medium: see docs/benchmarks.md.
+    /// far groups as point sources (member by member, or a large group by its facing bins).
+    /// Shadow rays then follow the entries' share of that unshadowed light: `CUT_BUDGET` times
+    /// `emitter_rays` in all; an entry with half a ray's share or more gets its rounded share (at
+    /// most what it got alone before: `emitter_rays`, four times that for a patch filling much
+    /// of the view, half for a group), and the rest, each below half a ray, share a pool of rays
+    /// drawn in proportion to their light, each weighted by the inverse of its probability and
+    /// by `ray_weight` (unbiased). A counted entry's visibility is the ratio estimate (the
+    /// kernel-weighted hits over the weights): steadier than the unbiased one, which with one or
+    /// two rays a patch made the bake's direct light noisy enough to refine 5% more elements
+    /// and raise the conference room's sensor error from 2.34% to 2.65% RMS; its bias (the
+    /// conference's direct light 0.2% low, by the energy balance) is the smaller evil. A point
+    /// near one large lamp casts what it did
+    /// before; a point under a ceiling of 1,000 small ones casts about `CUT_BUDGET *
+    /// emitter_rays`. Measured in docs/benchmarks.md (the Radiance office, the conference room).
     fn emitter_light(
         &self,
         vis: &Visibility,
@@ -725,10 +733,10 @@ impl DirectLight {
                 }
                 // Emitters that fill much of the view get more rays: their penumbrae are wide.
                 let cap = if f > 0.05 { 4 * er } else { er };
-                cut.push(CutEntry::new(node, true, em.luminance * (PI * f), cap));
-            } else if (nd.centre - x).length() > self.settings.far_factor * nd.radius {
+                cut.push(CutEntry::new(node, true, em.luminance * (PI * f), cap, f));
+            } else if self.summable(nd, (nd.centre - x).length() / nd.radius) {
                 let sum = self.group_sum(x, n, nd);
-                cut.push(CutEntry::new(node, false, sum, (er / 2).max(1)));
+                cut.push(CutEntry::new(node, false, sum, (er / 2).max(1), 0.0));
             } else {
                 stack.push(nd.left);
                 stack.push(nd.right);
@@ -752,14 +760,17 @@ impl DirectLight {
             }
             let count = (share.round() as u32).clamp(1, c.cap);
             let nd = &self.nodes[c.node as usize];
-            let h = if c.leaf {
+            let (h, r) = if c.leaf {
                 let e = self.order[nd.start as usize];
-                self.leaf_visibility(vis, x, n, origin, e, key, count)
+                (
+                    self.leaf_visibility(vis, x, n, origin, e, key, count),
+                    count as u64,
+                )
             } else {
-                self.group_visibility(vis, x, n, origin, nd, key, count)
+                self.group_visibility(vis, x, n, origin, c, key, count)
             };
             out.occluded += c.unoccluded * h;
-            rays += count as u64;
+            rays += r;
         }
         if !pool.is_empty() {
             let (r, occluded) =
@@ -794,6 +805,7 @@ impl DirectLight {
         let count = ((rays_per_weight * running).round() as u32).max(1);
         let rotation = hash_offset(self.settings.seed ^ key.wrapping_mul(0x9E37_79B9) ^ 0x9001);
         let mut occluded = Rgb::ZERO;
+        let mut cast = 0u64;
         for k in 0..count {
             let (a, b) = r2_point(k, rotation);
             let m = cumulative
@@ -803,6 +815,8 @@ impl DirectLight {
             let nd = &self.nodes[c.node as usize];
             let e = if c.leaf {
                 self.order[nd.start as usize]
+            } else if self.large(nd) {
+                self.member_by_power(nd, b)
             } else {
                 self.group_member(x, n, nd, b)
             };
@@ -810,10 +824,15 @@ impl DirectLight {
             let (p1, p2) = hash_offset(rotation.0.to_bits() ^ (k as u64).wrapping_mul(0x2545_F491));
             let (u, v) = triangle_sample(p1, p2);
             let y = barycentric_point(&em.corners, u, v);
+            let w = self.ray_weight(x, n, c, e, y);
+            if w <= 0.0 {
+                continue; // faces away: sends nothing to x, no ray needed
+            }
+            cast += 1;
             let tau = vis.transmittance(origin, vis.offset(y, em.normal));
-            occluded += c.unoccluded * (tau * running / (c.weight * count as f64));
+            occluded += c.unoccluded * (w * tau * running / (c.weight * count as f64));
         }
-        (count as u64, occluded)
+        (cast, occluded)
     }
 
     /// Visibility of one emitter from `x`: `count` stratified shadow rays, weighted by the
@@ -854,6 +873,45 @@ impl DirectLight {
         }
     }
 
+    /// Whether a group is summed by its facing bins (and its members drawn by power).
+    fn large(&self, nd: &TreeNode) -> bool {
+        nd.bins.1 > nd.bins.0
+    }
+
+    /// The weight of a shadow ray toward `y` on member `e` of cut entry `c`, drawn as that
+    /// entry draws (a patch's points uniformly, a large group's members by power, a small
+    /// group's by contribution), that makes the weighted visibility an unbiased estimate of
+    /// the entry's visible share of its light: the kernel over its mean for a patch (pi F / A),
+    /// the member's kernel times the group's power over its light for a large group, 1 for a
+    /// small one.
+    fn ray_weight(&self, x: DVec3, n: DVec3, c: &CutEntry, e: u32, y: DVec3) -> f64 {
+        let em = &self.emitters[e as usize];
+        if c.leaf {
+            return crate::math::kernel(x, n, y, em.normal) * em.area_m2 / (PI * c.f);
+        }
+        let nd = &self.nodes[c.node as usize];
+        if self.large(nd) {
+            let power = self.power_prefix[nd.end as usize] - self.power_prefix[nd.start as usize];
+            crate::math::kernel(x, n, em.centroid, em.normal) * power / c.weight
+        } else {
+            1.0
+        }
+    }
+
+    /// Whether the group `nd`, `ratio` times its radius away, is summed as point sources
+    /// (`group_sum`): a small one beyond `far_factor` radii, member by member; a large one by
+    /// its facing bins beyond twice that, since one point per bin underestimates the mean of
+    /// the members' 1 / r^2 (it is convex): about 0.6% of the conference room's direct light
+    /// at `far_factor`, four times less at twice it. Between the two a large group is opened.
+    fn summable(&self, nd: &TreeNode, ratio: f64) -> bool {
+        let far = self.settings.far_factor;
+        if nd.bins.1 > nd.bins.0 {
+            ratio > 2.0 * far
+        } else {
+            ratio > far
+        }
+    }
+
     /// A far group's light at `x` as point sources (`E = L A cos_e cos_x / r^2`): one per
     /// facing `Bin` of a large group, else one per member.
     fn group_sum(&self, x: DVec3, n: DVec3, nd: &TreeNode) -> Rgb {
@@ -872,23 +930,22 @@ impl DirectLight {
             .sum()
     }
 
-    /// A member of the large group `nd` drawn in proportion to its power among those that send
-    /// light toward `x` (a few redraws past members facing away: the inside of a closed lamp
-    /// bulb must not take shadow rays that can only be blocked), with its kernel at `x` (0
-    /// when every draw faced away).
-    fn facing_member(&self, x: DVec3, n: DVec3, nd: &TreeNode, a: f64) -> (u32, f64) {
+    /// A member of the large group `nd` drawn in proportion to its power among those that face
+    /// `x`: a few redraws past members facing away. Without them a closed lamp bulb's shadow
+    /// rays, one or two a point, all went to its far side half the time, and the visibility
+    /// read 0 (the furnished office's direct light 1.9% low).
+    fn facing_member(&self, x: DVec3, n: DVec3, nd: &TreeNode, a: f64) -> u32 {
         let mut u = a;
         let mut e = self.member_by_power(nd, u);
         for _ in 0..8 {
             let em = &self.emitters[e as usize];
-            let k = crate::math::kernel(x, n, em.centroid, em.normal);
-            if k > 0.0 {
-                return (e, k);
+            if crate::math::kernel(x, n, em.centroid, em.normal) > 0.0 {
+                break;
             }
             u = (u + 0.618_033_988_749_895).fract();
             e = self.member_by_power(nd, u);
         }
-        (e, 0.0)
+        e
     }
 
     /// The member of `nd` at `a` in [0, 1) of its members' cumulative power (bisection).
@@ -904,9 +961,6 @@ impl DirectLight {
     /// `x` (so a member hidden behind another, like the inside of a closed lamp bulb, is drawn
     /// only as often as it gives).
     fn group_member(&self, x: DVec3, n: DVec3, nd: &TreeNode, a: f64) -> u32 {
-        if nd.bins.1 > nd.bins.0 {
-            return self.facing_member(x, n, nd, a).0;
-        }
         let members = &self.order[nd.start as usize..nd.end as usize];
         let contribution = |e: u32| {
             let em = &self.emitters[e as usize];
@@ -925,8 +979,10 @@ impl DirectLight {
         members[members.len() - 1]
     }
 
-    /// Visibility of a far group from `x`: `count` shadow rays toward members chosen in
-    /// proportion to their contribution.
+    /// Visibility of a far group from `x`, and the rays cast: `count` draws of members, a
+    /// large group's by power among those facing `x` (`facing_member`; the hits weighted by
+    /// `ray_weight` over the weights' sum), a small group's in proportion to their
+    /// contribution.
     #[allow(clippy::too_many_arguments)]
     fn group_visibility(
         &self,
@@ -934,31 +990,29 @@ impl DirectLight {
         x: DVec3,
         n: DVec3,
         origin: DVec3,
-        nd: &TreeNode,
+        c: &CutEntry,
         key: u64,
         count: u32,
-    ) -> f64 {
-        if nd.bins.1 > nd.bins.0 {
-            // Members facing `x` drawn by power, their shadow rays weighted by their kernel:
-            // the visible share of the group's light (self-normalised importance sampling).
+    ) -> (f64, u64) {
+        let nd = &self.nodes[c.node as usize];
+        if self.large(nd) {
             let rotation = hash_offset(self.settings.seed ^ key ^ ((nd.start as u64) << 32));
-            let (mut open, mut weight, mut plain) = (0.0, 0.0, 0.0);
+            let (mut open, mut weight, mut cast) = (0.0, 0.0, 0u64);
             for k in 0..count {
                 let (a, b) = r2_point(k, rotation);
-                let (e, w) = self.facing_member(x, n, nd, a);
+                let e = self.facing_member(x, n, nd, a);
                 let em = &self.emitters[e as usize];
                 let (u, v) = triangle_sample(b, (a * 7.0 + b * 3.0).fract());
                 let y = barycentric_point(&em.corners, u, v);
-                let tau = vis.transmittance(origin, vis.offset(y, em.normal));
-                open += w * tau;
-                weight += w;
-                plain += tau;
+                let w = self.ray_weight(x, n, c, e, y);
+                if w > 0.0 {
+                    open += w * vis.transmittance(origin, vis.offset(y, em.normal));
+                    weight += w;
+                    cast += 1;
+                }
             }
-            return if weight > 0.0 {
-                open / weight
-            } else {
-                plain / count as f64
-            };
+            let h = if weight > 0.0 { open / weight } else { 0.0 };
+            return (h, cast);
         }
         let members = &self.order[nd.start as usize..nd.end as usize];
         let mut cumulative: Vec<f64> = Vec::with_capacity(members.len());
@@ -970,7 +1024,7 @@ impl DirectLight {
             cumulative.push(running);
         }
         if running <= 0.0 {
-            return 0.0;
+            return (0.0, 0);
         }
         let rotation = hash_offset(self.settings.seed ^ key ^ ((nd.start as u64) << 32));
         let mut open = 0.0;
@@ -985,7 +1039,7 @@ impl DirectLight {
             let y = barycentric_point(&em.corners, u, v);
             open += vis.transmittance(origin, vis.offset(y, em.normal));
         }
-        open / count as f64
+        (open / count as f64, count as u64)
     }
 
     /// Luminous flux the emissive patches emit, lm per channel (`Phi = pi L A`).

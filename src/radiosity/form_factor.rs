@@ -132,10 +132,42 @@ pub fn point_to_polygon(x: DVec3, n: DVec3, polygon: &[DVec3]) -> f64 {
         if cross_len <= 1e-300 {
             continue;
         }
-        let beta = cross_len.atan2(r0.dot(r1));
+        let beta = edge_angle(cross_len, r0.dot(r1));
         sum += beta * n.dot(cross) / cross_len;
     }
     (sum / (2.0 * PI)).abs()
+}
+
+/// The angle between two vectors from `|a x b|` (`y`, not negative) and `a . b` (`x`), in
+/// [0, pi]: `y.atan2(x)` to within 3e-8 rad, about three times faster (Lambert's contour
+/// integral takes one per edge, and it was an eighth of a bake's time in the libm call).
+/// Hastings' minimax polynomial for atan on [0, 1] (Abramowitz and Stegun 4.4.49, error at
+/// most 2e-8), reflected to the octant.
+#[inline]
+pub fn edge_angle(y: f64, x: f64) -> f64 {
+    let ax = x.abs();
+    let (lo, hi) = if ax < y { (ax, y) } else { (y, ax) };
+    if hi == 0.0 {
+        return 0.0;
+    }
+    let t = lo / hi;
+    let s = t * t;
+    let mut a = t
+        * (1.0
+            + s * (-0.333_331_452_8
+                + s * (0.199_935_508_5
+                    + s * (-0.142_088_994_4
+                        + s * (0.106_562_639_3
+                            + s * (-0.075_289_640_0
+                                + s * (0.042_909_613_8
+                                    + s * (-0.016_165_736_7 + s * 0.002_866_225_7))))))));
+    if ax < y {
+        a = std::f64::consts::FRAC_PI_2 - a;
+    }
+    if x < 0.0 {
+        a = PI - a;
+    }
+    a
 }
 
 /// Area-to-polygon form factor from triangle `receiver` (unit normal `n`) to the convex
@@ -695,11 +727,8 @@ mod tests {
         let quarter = (1.0 / (2.0 * PI))
             * (x / (1.0 + x * x).sqrt() * (y / (1.0 + x * x).sqrt()).atan()
                 + y / (1.0 + y * y).sqrt() * (x / (1.0 + y * y).sqrt()).atan());
-        assert!(
-            (f - 4.0 * quarter).abs() < 1e-12,
-            "{f} vs {}",
-            4.0 * quarter
-        );
+        // Within the edge angle's polynomial (3e-8 rad per edge, four edges over 2 pi).
+        assert!((f - 4.0 * quarter).abs() < 2e-8, "{f} vs {}", 4.0 * quarter);
     }
 
     #[test]
@@ -736,5 +765,26 @@ mod tests {
             }
         }
         assert!((f - 0.199825).abs() / 0.199825 < 0.005, "{f}");
+    }
+
+    #[test]
+    fn edge_angle_matches_atan2() {
+        // Against the library's atan2 over every octant and down to tiny angles: within the
+        // polynomial's stated 2e-8 rad (and a little rounding).
+        let mut worst = 0.0f64;
+        for i in 0..=20_000 {
+            let phi = PI * i as f64 / 20_000.0;
+            for r in [1e-6, 1.0, 3e5] {
+                let (y, x) = (r * phi.sin().abs(), r * phi.cos());
+                worst = worst.max((edge_angle(y, x) - y.atan2(x)).abs());
+            }
+        }
+        for k in 0..60 {
+            let y = 10f64.powi(-k / 4);
+            worst = worst.max((edge_angle(y, 1.0) - y.atan2(1.0)).abs() / y.max(1e-300).min(1.0));
+            worst = worst.max((edge_angle(y, -1.0) - y.atan2(-1.0)).abs());
+        }
+        assert_eq!(edge_angle(0.0, 0.0), 0.0);
+        assert!(worst < 3e-8, "worst {worst}");
     }
 }
