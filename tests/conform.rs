@@ -38,6 +38,26 @@ fn has_vertex(vs: &[DVec3], p: DVec3) -> bool {
     vs.iter().any(|v| v.distance(p) < 1e-5)
 }
 
+/// What a viewer sees against exact readings at `count` seeded points of a draft bake
+/// (`radiosity::viewer::compare`, with the sensors' rays and no final gather).
+fn viewer_points(b: &Bake, seed: u64, count: u32) -> Vec<lambert::radiosity::viewer::PointError> {
+    let settings = BakeSettings::preset(Quality::Draft);
+    let direct = b.direct.with_emitter_rays(settings.sensor_emitter_rays);
+    let solved = lambert::radiosity::viewer::Solved {
+        lighting: lambert::radiosity::sensors::Lighting {
+            mesh: &b.mesh,
+            visibility: &b.visibility,
+            direct: &direct,
+            reflected: &b.solution.reflected,
+            final_gather: None,
+        },
+        baked: &b.baked,
+        rays: settings.sensor_rays,
+        seed,
+    };
+    lambert::radiosity::viewer::compare(&solved, count).0
+}
+
 /// A 4 x 4 m floor at y = 0 facing up, a 1 m one-sided box standing at its centre, a lamp.
 fn box_on_floor(bottom: bool) -> Scene {
     let mut b = Builder::default();
@@ -228,21 +248,7 @@ fn a_panel_just_under_a_ceiling_covers_it() {
         "{above} ceiling vertices above the panel 1 cm under it"
     );
     // What a viewer sees on the ceiling 3 to 40 cm outside the outline, against exact readings.
-    let settings = BakeSettings::preset(Quality::Draft);
-    let direct = near.direct.with_emitter_rays(settings.sensor_emitter_rays);
-    let solved = lambert::radiosity::viewer::Solved {
-        lighting: lambert::radiosity::sensors::Lighting {
-            mesh: &near.mesh,
-            visibility: &near.visibility,
-            direct: &direct,
-            reflected: &near.solution.reflected,
-            final_gather: None,
-        },
-        baked: &near.baked,
-        rays: settings.sensor_rays,
-        seed: 5,
-    };
-    let (points, _, _) = lambert::radiosity::viewer::compare(&solved, 4000);
+    let points = viewer_points(&near, 5, 4000);
     let outside = |q: DVec3| (q.x - 2.0).abs().max((q.z - 2.0).abs()) - 0.4;
     let ring: Vec<_> = points
         .iter()
@@ -368,21 +374,7 @@ fn a_hard_shadow_falls_on_element_edges() {
         }
     }
     // What a viewer sees within 0.2 m of the shadow line against exact readings there.
-    let settings = BakeSettings::preset(Quality::Draft);
-    let direct = bake.direct.with_emitter_rays(settings.sensor_emitter_rays);
-    let solved = lambert::radiosity::viewer::Solved {
-        lighting: lambert::radiosity::sensors::Lighting {
-            mesh: &bake.mesh,
-            visibility: &bake.visibility,
-            direct: &direct,
-            reflected: &bake.solution.reflected,
-            final_gather: None,
-        },
-        baked: &bake.baked,
-        rays: settings.sensor_rays,
-        seed: 3,
-    };
-    let (points, _, _) = lambert::radiosity::viewer::compare(&solved, 3000);
+    let points = viewer_points(&bake, 3, 3000);
     let near: Vec<_> = points
         .iter()
         .filter(|q| q.sensor.direction.y > 0.9 && q.sensor.position.y < 1e-3)

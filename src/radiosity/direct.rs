@@ -75,6 +75,13 @@ struct TreeNode {
     bins: (u32, u32),
 }
 
+impl TreeNode {
+    /// Whether the group is summed by its facing bins (and its members drawn by power).
+    fn large(&self) -> bool {
+        self.bins.1 > self.bins.0
+    }
+}
+
 /// The members of a large far group that face alike (their normals in one of 26 direction
 /// cones, `facing_bin`), summed as one oriented point source: their power (sum of `L A`, cd
 /// per channel), power-weighted centroid and mean normal. Seen from beyond `far_factor` (8)
@@ -138,8 +145,7 @@ pub const MAX_PORTALS: usize = 256;
 
 /// An emitter's power summed over the channels (`L A`): what a member is drawn by.
 fn power_weight(em: &Emitter) -> f64 {
-    let p = em.luminance * em.area_m2;
-    p.x + p.y + p.z
+    (em.luminance * em.area_m2).element_sum()
 }
 
 /// Shadow rays toward all emissive patches together, per point, in units of
@@ -166,7 +172,7 @@ impl CutEntry {
             node,
             leaf,
             unoccluded,
-            weight: unoccluded.x + unoccluded.y + unoccluded.z,
+            weight: unoccluded.element_sum(),
             cap,
             f,
         }
@@ -815,7 +821,7 @@ impl DirectLight {
             let nd = &self.nodes[c.node as usize];
             let e = if c.leaf {
                 self.order[nd.start as usize]
-            } else if self.large(nd) {
+            } else if nd.large() {
                 self.member_by_power(nd, b)
             } else {
                 self.group_member(x, n, nd, b)
@@ -873,11 +879,6 @@ impl DirectLight {
         }
     }
 
-    /// Whether a group is summed by its facing bins (and its members drawn by power).
-    fn large(&self, nd: &TreeNode) -> bool {
-        nd.bins.1 > nd.bins.0
-    }
-
     /// The weight of a shadow ray toward `y` on member `e` of cut entry `c`, drawn as that
     /// entry draws (a patch's points uniformly, a large group's members by power, a small
     /// group's by contribution), that makes the weighted visibility an unbiased estimate of
@@ -890,7 +891,7 @@ impl DirectLight {
             return crate::math::kernel(x, n, y, em.normal) * em.area_m2 / (PI * c.f);
         }
         let nd = &self.nodes[c.node as usize];
-        if self.large(nd) {
+        if nd.large() {
             let power = self.power_prefix[nd.end as usize] - self.power_prefix[nd.start as usize];
             crate::math::kernel(x, n, em.centroid, em.normal) * power / c.weight
         } else {
@@ -905,7 +906,7 @@ impl DirectLight {
     /// at `far_factor`, four times less at twice it. Between the two a large group is opened.
     fn summable(&self, nd: &TreeNode, ratio: f64) -> bool {
         let far = self.settings.far_factor;
-        if nd.bins.1 > nd.bins.0 {
+        if nd.large() {
             ratio > 2.0 * far
         } else {
             ratio > far
@@ -915,7 +916,7 @@ impl DirectLight {
     /// A far group's light at `x` as point sources (`E = L A cos_e cos_x / r^2`): one per
     /// facing `Bin` of a large group, else one per member.
     fn group_sum(&self, x: DVec3, n: DVec3, nd: &TreeNode) -> Rgb {
-        if nd.bins.1 > nd.bins.0 {
+        if nd.large() {
             return self.bins[nd.bins.0 as usize..nd.bins.1 as usize]
                 .iter()
                 .map(|b| b.power * crate::math::kernel(x, n, b.centroid, b.normal))
@@ -923,10 +924,7 @@ impl DirectLight {
         }
         self.order[nd.start as usize..nd.end as usize]
             .iter()
-            .map(|&e| {
-                let em = &self.emitters[e as usize];
-                em.luminance * (em.area_m2 * crate::math::kernel(x, n, em.centroid, em.normal))
-            })
+            .map(|&e| self.member_light(x, n, e))
             .sum()
     }
 
@@ -957,16 +955,18 @@ impl DirectLight {
         self.order[k.min(e - 1)]
     }
 
+    /// Emitter `e`'s light at `x` as a point source at its centroid, lux per channel.
+    fn member_light(&self, x: DVec3, n: DVec3, e: u32) -> Rgb {
+        let em = &self.emitters[e as usize];
+        em.luminance * (em.area_m2 * crate::math::kernel(x, n, em.centroid, em.normal))
+    }
+
     /// The member of a far group at `a` in [0, 1) of its members' cumulative contribution to
     /// `x` (so a member hidden behind another, like the inside of a closed lamp bulb, is drawn
     /// only as often as it gives).
     fn group_member(&self, x: DVec3, n: DVec3, nd: &TreeNode, a: f64) -> u32 {
         let members = &self.order[nd.start as usize..nd.end as usize];
-        let contribution = |e: u32| {
-            let em = &self.emitters[e as usize];
-            let c = em.luminance * (em.area_m2 * crate::math::kernel(x, n, em.centroid, em.normal));
-            c.x + c.y + c.z
-        };
+        let contribution = |e: u32| self.member_light(x, n, e).element_sum();
         let total: f64 = members.iter().map(|&e| contribution(e)).sum();
         let target = a * total;
         let mut running = 0.0;
@@ -995,7 +995,7 @@ impl DirectLight {
         count: u32,
     ) -> (f64, u64) {
         let nd = &self.nodes[c.node as usize];
-        if self.large(nd) {
+        if nd.large() {
             let rotation = hash_offset(self.settings.seed ^ key ^ ((nd.start as u64) << 32));
             let (mut open, mut weight, mut cast) = (0.0, 0.0, 0u64);
             for k in 0..count {
@@ -1018,9 +1018,7 @@ impl DirectLight {
         let mut cumulative: Vec<f64> = Vec::with_capacity(members.len());
         let mut running = 0.0;
         for &e in members {
-            let em = &self.emitters[e as usize];
-            let c = em.luminance * (em.area_m2 * crate::math::kernel(x, n, em.centroid, em.normal));
-            running += c.x + c.y + c.z;
+            running += self.member_light(x, n, e).element_sum();
             cumulative.push(running);
         }
         if running <= 0.0 {
