@@ -3,11 +3,20 @@
 
 Run from this folder: python3 make_models.py. Every scene is in metres, +Y up, with one-sided
 surfaces wound counter-clockwise seen from the side that takes part in lighting.
+
+`python3 make_models.py block SOURCE.gltf OUT.gltf [--nx 6] [--nz 5] [--gap 0.5]` writes a
+block of copies of another scene (the shared Radiance office, for the scale benches) as glTF
+node instances: every copy's nodes point at the source's meshes, and its buffers at the
+source's files, so that nothing is copied and a 1M-triangle block is a few kilobytes.
 """
+import argparse
 import base64
+import copy
 import json
 import math
+import os
 import struct
+import sys
 
 
 def quad(a, b, c, d):
@@ -315,7 +324,76 @@ def synthetic_year():
         f.write("\n".join(lines) + "\n")
 
 
-if __name__ == "__main__":
+def block(source, out, nx, nz, gap):
+    """nx by nz copies of the scene `source` on a grid in x and z, `gap` metres apart, each
+    copy's node tree duplicated (glTF nodes have one parent) over the source's own meshes."""
+    with open(source) as f:
+        g = json.load(f)
+    lo, hi = [math.inf] * 3, [-math.inf] * 3
+    for node in g["nodes"]:
+        if "mesh" not in node:
+            continue
+        if any(k in node for k in ("matrix", "translation", "rotation", "scale")):
+            sys.exit(f"{source}: node {node.get('name')} has a transform; this generator "
+                     "reads bounds from untransformed mesh nodes only")
+        for prim in g["meshes"][node["mesh"]]["primitives"]:
+            acc = g["accessors"][prim["attributes"]["POSITION"]]
+            lo = [min(a, b) for a, b in zip(lo, acc["min"])]
+            hi = [max(a, b) for a, b in zip(hi, acc["max"])]
+    size = [b - a for a, b in zip(lo, hi)]
+    roots = g["scenes"][g.get("scene", 0)]["nodes"]
+    base = os.path.relpath(os.path.dirname(os.path.abspath(source)),
+                           os.path.dirname(os.path.abspath(out)))
+    for buf in g["buffers"]:
+        if "uri" in buf and not buf["uri"].startswith("data:"):
+            buf["uri"] = os.path.join(base, buf["uri"]).replace(os.sep, "/")
+    originals = g["nodes"]
+    nodes, scene_roots = [], []
+
+    def clone(index, offset):
+        node = copy.deepcopy(originals[index])
+        if offset:
+            # One set of cameras: the first copy's.
+            node.pop("camera", None)
+        children = [clone(c, offset) for c in node.pop("children", [])]
+        if children:
+            node["children"] = children
+        nodes.append(node)
+        return len(nodes) - 1
+
+    for i in range(nx):
+        for k in range(nz):
+            offset = len(scene_roots)
+            kids = [clone(r, offset) for r in roots]
+            nodes.append({
+                "name": f"room_{i}_{k}",
+                "translation": [i * (size[0] + gap), 0.0, k * (size[2] + gap)],
+                "children": kids,
+            })
+            scene_roots.append(len(nodes) - 1)
+    g["nodes"] = nodes
+    g["scenes"] = [{"name": f"block_{nx}x{nz}", "nodes": scene_roots}]
+    g["scene"] = 0
+    with open(out, "w") as f:
+        json.dump(g, f)
+    triangles = sum(
+        g["accessors"][p["indices"]]["count"] // 3
+        for n in originals if "mesh" in n
+        for p in g["meshes"][n["mesh"]]["primitives"]) * nx * nz
+    print(f"{out}: {nx} x {nz} copies of {source}, {triangles} triangles")
+
+
+if __name__ == "__main__" and len(sys.argv) > 1 and sys.argv[1] == "block":
+    parser = argparse.ArgumentParser(description="a block of node-instanced copies of a scene")
+    parser.add_argument("command")
+    parser.add_argument("source")
+    parser.add_argument("out")
+    parser.add_argument("--nx", type=int, default=6)
+    parser.add_argument("--nz", type=int, default=5)
+    parser.add_argument("--gap", type=float, default=0.5)
+    a = parser.parse_args()
+    block(a.source, a.out, a.nx, a.nz, a.gap)
+elif __name__ == "__main__":
     closed_box()
     two_plates()
     simple_room()

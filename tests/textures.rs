@@ -69,14 +69,18 @@ fn base_color_texture_is_averaged_per_element() {
     std::fs::write(&path, serde_json::to_vec(&doc).unwrap()).unwrap();
     let imported = lambert::import(&path, &Default::default()).expect("textured scene");
     assert!(imported.warnings.is_empty(), "{:?}", imported.warnings);
+    // Every side at the scene's diagonal, elements of 0.2 m at most.
+    let scales = lambert::radiosity::scale::Scales::uniform(&imported.scene);
+    let d = scales.stats.diagonal_m;
     let mesh = lambert::radiosity::mesh::Mesh::build(
         &imported.scene,
         &lambert::radiosity::mesh::MeshSettings {
-            max_edge_m: 0.2,
-            min_area_m2: 1e-6,
+            max_edge_share: 0.2 / d,
+            min_edge_share: 1.4e-3 / d,
             max_depth: 8,
             crease_angle: 0.5,
         },
+        &scales,
         &[],
         &[],
     );

@@ -19,6 +19,7 @@ use crate::radiosity::energy::{self, EnergyBalance};
 use crate::radiosity::form_factor::{self, FormFactors};
 use crate::radiosity::mesh::{Element, Mesh, MeshSettings, NONE};
 use crate::radiosity::refine::{self, RefineSettings, Refined, Refinement};
+use crate::radiosity::scale::{self, ScaleStats, Scales};
 use crate::radiosity::sensors::{self, Reading, Sensor};
 use crate::radiosity::solve::{self, Solution, SolverKind, System};
 use crate::radiosity::viewer::{self, ViewerError};
@@ -90,22 +91,30 @@ pub fn run(
         warnings: Vec::new(),
     };
     let diagonal = scene.diagonal();
+    let (input_visibility, input_scales) = run.scales(scene, settings, diagonal, threads)?;
     let conform::Conformed {
         scene: conformed,
         covered,
         discontinuities,
+        origin,
         stats: mut conform_stats,
-    } = run.conform(scene, settings, diagonal);
+    } = run.conform(scene, settings, &input_scales, &input_visibility);
+    drop(input_visibility);
+    let scales = input_scales.inherited(&origin);
+    drop(origin);
+    // Ray offsets and tolerances from here on follow the rooms, not the extent: a stray
+    // vertex 1 km away made every offset 2 mm (`Visibility::epsilon_at`).
+    let length = scales.stats.typical_m;
     let scene = &conformed;
-    let triangles: Vec<[DVec3; 3]> = scene.triangles.iter().map(|t| t.positions).collect();
+    let triangles = scene_triangles(scene);
 
     let panes = scene.panes();
-    let mut visibility = run.visibility(&panes, &triangles, diagonal, threads)?;
+    let mut visibility = run.visibility(&panes, &triangles, length, threads)?;
     let hidden = run.hidden_sides(scene, &visibility, &covered, settings, &mut conform_stats);
-    if let Some(v) = run.without_hidden(scene, &panes, &triangles, &hidden, diagonal, threads)? {
+    if let Some(v) = run.without_hidden(scene, &panes, &triangles, &hidden, length, threads)? {
         visibility = v;
     }
-    let (mut mesh, mesh_settings) = run.mesh(scene, settings, diagonal, &hidden, &discontinuities);
+    let (mut mesh, mesh_settings) = run.mesh(scene, settings, &scales, &hidden, &discontinuities);
     let direct = run.direct_light(scene, &mesh, &visibility, &panes, &triangles, settings);
     // Faces (patches) do not change with refinement, only their elements.
     let glazing_face = mesh.glazing_faces(scene);
@@ -132,7 +141,7 @@ pub fn run(
         &mesh,
         &visibility,
         &triangles,
-        diagonal,
+        length,
         &direct_illuminance,
         settings,
     );
@@ -181,6 +190,7 @@ pub fn run(
             sensors: sensors.len(),
             viewer_error,
             conform: conform_stats,
+            scale: scales.stats.clone(),
             input_triangles: triangles_in,
         },
     );
@@ -223,6 +233,7 @@ struct Summary<'a> {
     sensors: usize,
     viewer_error: Option<ViewerError>,
     conform: ConformStats,
+    scale: ScaleStats,
     input_triangles: usize,
 }
 
@@ -241,13 +252,35 @@ impl Run<'_> {
         value
     }
 
-    /// The scene split along its contacts (gaps under the tolerance), so that no element will
-    /// straddle the line where surfaces meet.
-    fn conform(
+    /// The Embree scene of the input and the length each of its sides is meshed against (the
+    /// extent of what it sees), for the conforming split and the mesh.
+    fn scales(
         &mut self,
         scene: &Scene,
         settings: &BakeSettings,
         diagonal: f64,
+        threads: usize,
+    ) -> Result<(Visibility, Scales)> {
+        let visibility = self.stage("scale: build Embree scene of the input", 0, || {
+            (Visibility::new(&scene_triangles(scene), diagonal, threads), 0)
+        })?;
+        let scales = self.stage("scale: what each surface sees", 0, || {
+            let s = scale::measure(scene, &visibility, settings.form_factors.seed);
+            let rays = s.stats.rays;
+            (s, rays)
+        });
+        Ok((visibility, scales))
+    }
+
+    /// The scene split along its contacts (gaps under the tolerance), so that no element will
+    /// straddle the line where surfaces meet. The tolerances are shares of the scene's typical
+    /// scale (its rooms, not its extent).
+    fn conform(
+        &mut self,
+        scene: &Scene,
+        settings: &BakeSettings,
+        scales: &Scales,
+        visibility: &Visibility,
     ) -> conform::Conformed {
         if settings.contact_tolerance_share <= 0.0 {
             self.skipped
@@ -256,17 +289,25 @@ impl Run<'_> {
                 scene: scene.clone(),
                 covered: Vec::new(),
                 discontinuities: Vec::new(),
+                origin: (0..scene.triangles.len() as u32).collect(),
                 stats: ConformStats::default(),
             };
         }
-        let tolerance = settings.contact_tolerance_share * diagonal;
+        let typical = scales.stats.typical_m;
+        let tolerance = settings.contact_tolerance_share * typical;
         let conform_settings = conform::ConformSettings {
             tolerance_m: tolerance,
-            min_receiver_edge_m: 0.5 * settings.base_edge_share * diagonal,
-            min_segment_m: settings.min_edge_share * diagonal,
-            grid_spacing_m: settings.base_edge_share * diagonal,
+            min_receiver_edge_m: 0.5 * settings.base_edge_share * typical,
+            min_segment_m: settings.min_edge_share * typical,
+            grid_spacing_m: settings.base_edge_share * typical,
         };
-        let shadows = self.shadow_boundaries(scene, &conform_settings, diagonal);
+        let shadows = if scene.lights.is_empty() {
+            Vec::new()
+        } else {
+            self.stage("conform: shadow boundaries", 0, || {
+                (conform::shadow_segments(scene, visibility, &conform_settings), 0)
+            })
+        };
         let conformed = self.stage("conform: split along contacts", 0, || {
             (conform::conform(scene, &conform_settings, &shadows), 0)
         });
@@ -286,26 +327,6 @@ impl Run<'_> {
             ));
         }
         conformed
-    }
-
-    /// Hard shadow boundaries of the point-like lights, for the conforming split (an Embree
-    /// scene of the input is built for it; none without such lights).
-    fn shadow_boundaries(
-        &mut self,
-        scene: &Scene,
-        conform_settings: &conform::ConformSettings,
-        diagonal: f64,
-    ) -> Vec<Vec<[DVec3; 2]>> {
-        if scene.lights.is_empty() {
-            return Vec::new();
-        }
-        let triangles: Vec<[DVec3; 3]> = scene.triangles.iter().map(|t| t.positions).collect();
-        self.stage("conform: shadow boundaries", 0, || {
-            match Visibility::new(&triangles, diagonal, 0) {
-                Ok(vis) => (conform::shadow_segments(scene, &vis, conform_settings), 0),
-                Err(_) => (Vec::new(), 0),
-            }
-        })
     }
 
     /// Sides of triangles no light reaches (under or inside other geometry): they take no part.
@@ -386,24 +407,25 @@ impl Run<'_> {
         Ok(visibility)
     }
 
-    /// Patches (lit sides of triangles) and their base elements, sized against the scene.
+    /// Patches (lit sides of triangles) and their base elements, each sized against what it
+    /// sees (`scales`).
     fn mesh(
         &mut self,
         scene: &Scene,
         settings: &BakeSettings,
-        diagonal: f64,
+        scales: &Scales,
         hidden: &[[bool; 2]],
         discontinuities: &[[DVec3; 2]],
     ) -> (Mesh, MeshSettings) {
         let mesh_settings = MeshSettings {
-            max_edge_m: settings.base_edge_share * diagonal,
-            min_area_m2: (settings.min_edge_share * diagonal).powi(2) * 0.5,
+            max_edge_share: settings.base_edge_share,
+            min_edge_share: settings.min_edge_share,
             max_depth: 14,
             crease_angle: settings.crease_angle_deg.to_radians(),
         };
         let mesh = self.stage("mesh: patches and base elements", 0, || {
             (
-                Mesh::build(scene, &mesh_settings, hidden, discontinuities),
+                Mesh::build(scene, &mesh_settings, scales, hidden, discontinuities),
                 0,
             )
         });
@@ -475,7 +497,7 @@ impl Run<'_> {
             passes: settings.refine_passes,
             contrast: settings.refine_contrast,
             floor: settings.refine_floor,
-            min_area_m2: mesh_settings.min_area_m2,
+            min_edge_share: mesh_settings.min_edge_share,
             max_depth: mesh_settings.max_depth,
         };
         let refined = self.stage("direct light and adaptive refinement", 0, || {
@@ -792,6 +814,7 @@ impl Run<'_> {
             illuminance_by_material: by_material,
             viewer_error: s.viewer_error,
             conform: s.conform,
+            scale: s.scale,
             sensors: s.sensors,
             skipped: self.skipped,
             warning_count: self.warnings.len(),
@@ -802,6 +825,11 @@ impl Run<'_> {
 }
 
 /// Element-average inter-reflected illuminance, lux per channel: `E_i = pi sum_j F_ij L_r,j`.
+/// The world-space corners of every triangle, as Embree takes them.
+fn scene_triangles(scene: &Scene) -> Vec<[DVec3; 3]> {
+    scene.triangles.iter().map(|t| t.positions).collect()
+}
+
 fn indirect_illuminance(form_factors: &FormFactors, solution: &Solution) -> Vec<Rgb> {
     (0..solution.reflected.len())
         .into_par_iter()

@@ -67,6 +67,8 @@ pub struct Report {
     pub refinement: Refinement,
     /// The split along contacts and the sides left out.
     pub conform: ConformStats,
+    /// The lengths the sides were meshed against (`radiosity::scale`).
+    pub scale: crate::radiosity::scale::ScaleStats,
     /// Area-weighted illuminance over all baked surfaces, lux.
     pub illuminance: IlluminanceSummary,
     pub illuminance_by_material: Vec<MaterialIlluminance>,

@@ -109,6 +109,8 @@ pub struct Conformed {
     /// The edges along contacts and shadow boundaries: light may jump across them, so smoothing
     /// regions end there.
     pub discontinuities: Vec<[DVec3; 2]>,
+    /// Per triangle of `scene`, the input triangle it is (a piece of), facing the same way.
+    pub origin: Vec<u32>,
     pub stats: ConformStats,
 }
 
@@ -195,6 +197,7 @@ pub fn conform(
     let mut out = scene.clone();
     out.triangles.clear();
     let mut covered = Vec::with_capacity(scene.triangles.len());
+    let mut origin = Vec::with_capacity(scene.triangles.len());
     let mut discontinuities = Vec::new();
     for (i, t) in scene.triangles.iter().enumerate() {
         let first = out.triangles.len();
@@ -212,6 +215,7 @@ pub fn conform(
             None => out.triangles.push(t.clone()),
         }
         for piece in &out.triangles[first..] {
+            origin.push(i as u32);
             covered.push(match &frames[i] {
                 Some(frame) => covered_sides(frame, piece, &covers[i], tolerance_m),
                 None => [false; 2],
@@ -222,6 +226,7 @@ pub fn conform(
         scene: out,
         covered,
         discontinuities,
+        origin,
         stats,
     }
 }

@@ -11,6 +11,7 @@
 //! export uses that to close T-junctions.
 
 use crate::math::{barycentric_point, triangle_area, triangle_normal, DVec2, DVec3, Rgb};
+use crate::radiosity::scale::Scales;
 use crate::scene::{Material, Scene};
 use std::collections::HashMap;
 
@@ -37,6 +38,9 @@ pub struct Face {
     pub root: u32,
     /// Smoothing region: faces of one material joined across edges without a crease.
     pub region: u32,
+    /// The length this side is meshed against, metres (`radiosity::scale`: the extent of what
+    /// it sees).
+    pub scale_m: f64,
 }
 
 /// A quadtree node. Children are four consecutive nodes.
@@ -66,13 +70,13 @@ pub struct Element {
     pub emission: Rgb,
 }
 
-/// Mesh sizes for the base subdivision.
+/// Mesh sizes for the base subdivision, as shares of each face's scale (`Face::scale_m`).
 #[derive(Debug, Clone, Copy)]
 pub struct MeshSettings {
-    /// Longest element edge before adaptive refinement, metres.
-    pub max_edge_m: f64,
-    /// No element smaller than this, m2.
-    pub min_area_m2: f64,
+    /// Longest element edge before adaptive refinement.
+    pub max_edge_share: f64,
+    /// No element's edge shorter than this (its area under half its square).
+    pub min_edge_share: f64,
     /// Deepest subdivision level of any face.
     pub max_depth: u8,
     /// Edges whose faces' normals differ by more than this are creases, radians.
@@ -107,14 +111,16 @@ pub const SEVEN_POINT_WEIGHTS: [f64; 7] = [
 ];
 
 impl Mesh {
-    /// Build faces and the uniform base subdivision.
+    /// Build faces and the uniform base subdivision, each side of triangle `t` at the scale
+    /// `scales.sides[t]`.
     pub fn build(
         scene: &Scene,
         settings: &MeshSettings,
+        scales: &Scales,
         hidden: &[[bool; 2]],
         discontinuities: &[[DVec3; 2]],
     ) -> Mesh {
-        let weld_m = 1e-7 * scene.diagonal().max(f64::MIN_POSITIVE);
+        let weld_m = 1e-7 * scales.stats.typical_m.max(f64::MIN_POSITIVE);
         let mut mesh = Mesh {
             faces: Vec::new(),
             nodes: Vec::new(),
@@ -161,6 +167,7 @@ impl Mesh {
                     area_m2: triangle_area(corners[0], corners[1], corners[2]),
                     root: mesh.nodes.len() as u32 - 1,
                     region: NONE,
+                    scale_m: scales.sides[t][side as usize],
                 });
                 mesh.face_of_triangle[t][side as usize] = face;
             }
@@ -173,8 +180,9 @@ impl Mesh {
                 .map(|k| (corners[(k + 1) % 3] - corners[k]).length())
                 .fold(0.0, f64::max);
             let area = triangle_area(corners[0], corners[1], corners[2]);
-            if longest > settings.max_edge_m
-                && area / 4.0 >= settings.min_area_m2
+            let scale = mesh.faces[mesh.nodes[node as usize].face as usize].scale_m;
+            if longest > settings.max_edge_share * scale
+                && area / 4.0 >= min_area_m2(settings.min_edge_share, scale)
                 && mesh.nodes[node as usize].depth < settings.max_depth
             {
                 let first = mesh.split_node(node);
@@ -479,6 +487,11 @@ fn element_material(
         emission *= t;
     }
     (reflectance, emission)
+}
+
+/// The smallest element's area at `scale`: half the square of its shortest edge.
+pub fn min_area_m2(min_edge_share: f64, scale_m: f64) -> f64 {
+    0.5 * (min_edge_share * scale_m).powi(2)
 }
 
 fn clamp_reflectance(r: f64) -> f64 {

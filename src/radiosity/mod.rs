@@ -2,6 +2,7 @@
 //! and returning a new one (`pipeline::run` strings them together). No file is touched here.
 //!
 //! - `conform`: scene triangles split along contacts; the sides no light reaches.
+//! - `scale`: the length each side is meshed against, the extent of what it sees.
 //! - `mesh`: patches (one lit side of a triangle) and their quadtrees of elements.
 //! - `visibility`: the one Embree scene and its ray queries (the only module naming Embree).
 //! - `direct`: direct light from lamps, emissive patches, the sky and the sun at any point.
@@ -22,6 +23,7 @@ pub mod energy;
 pub mod form_factor;
 pub mod mesh;
 pub mod refine;
+pub mod scale;
 pub mod sensors;
 pub mod solve;
 pub mod viewer;

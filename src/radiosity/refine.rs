@@ -12,7 +12,7 @@
 
 use crate::math::{luminance, DVec3, Rgb};
 use crate::radiosity::direct::{DirectLight, DirectSample};
-use crate::radiosity::mesh::{Mesh, NONE, SEVEN_POINT_WEIGHTS};
+use crate::radiosity::mesh::{min_area_m2, Mesh, NONE, SEVEN_POINT_WEIGHTS};
 use crate::radiosity::visibility::Visibility;
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -27,8 +27,9 @@ pub struct RefineSettings {
     pub contrast: f64,
     /// Contrast below this share of the scene's mean direct illuminance never splits.
     pub floor: f64,
-    /// An element whose quarter would be smaller than this does not split, m2.
-    pub min_area_m2: f64,
+    /// An element whose quarter would be smaller than `mesh::min_area_m2` of this share of
+    /// its face's scale does not split.
+    pub min_edge_share: f64,
     /// Nor one this deep in its face's quadtree.
     pub max_depth: u8,
 }
@@ -141,7 +142,8 @@ fn split_verdicts(
         .into_par_iter()
         .map(|e| {
             let el = &mesh.elements[e as usize];
-            if el.area_m2 / 4.0 < settings.min_area_m2 || mesh.depth(e) >= settings.max_depth {
+            let min_area = min_area_m2(settings.min_edge_share, mesh.faces[el.face as usize].scale_m);
+            if el.area_m2 / 4.0 < min_area || mesh.depth(e) >= settings.max_depth {
                 return (false, false);
             }
             let y: [f64; 7] = samples[e as usize].map(luminance);
