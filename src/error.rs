@@ -53,6 +53,15 @@ pub enum Error {
     #[error("invalid setting {name}: {message}")]
     Setting { name: &'static str, message: String },
 
+    /// The bake would pass its memory budget (`--max-memory`), found before allocating.
+    #[error("{stage}: the bake would need about {} MB ({what}), more than its memory budget of {} MB (--max-memory; by default 90% of the memory available): bake at a lower quality, or raise the budget", need_bytes / 1_000_000, limit_bytes / 1_000_000)]
+    Memory {
+        stage: String,
+        need_bytes: u64,
+        limit_bytes: u64,
+        what: String,
+    },
+
     /// Embree reported an error (device creation, scene build).
     #[error("embree: {0}")]
     Embree(String),

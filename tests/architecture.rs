@@ -62,11 +62,11 @@ fn only_io_and_the_command_line_touch_files() {
         ".to_file(",
         "image::open",
     ];
-    // The one exception: the report's peak memory reads the kernel's /proc/self/status, which
-    // is no user's file.
+    // The one exception: the memory budget and the report's peak memory read the kernel's
+    // /proc/self/status and /proc/meminfo, which are no user's files.
     let allowed = |path: &Path| {
         let m = module_of(path);
-        m == "io" || m == "cli" || m == "main" || path == Path::new("pipeline/report.rs")
+        m == "io" || m == "cli" || m == "main" || path == Path::new("pipeline/memory.rs")
     };
     let mut found = Vec::new();
     for (path, code) in sources(Path::new("src")) {

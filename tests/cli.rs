@@ -642,3 +642,68 @@ fn specks_are_left_out_with_a_warning() {
     assert!(speck.contains("meshes[0].primitives[0]"), "{speck}");
     assert!(speck.contains("500 triangles"), "{speck}");
 }
+
+#[test]
+fn a_bake_that_would_pass_its_memory_budget_is_refused_before_it_allocates() {
+    // The budget (`--max-memory`, `pipeline::memory`) is checked against the model of bytes per
+    // element and per link before the mesh is refined and before the form factors: a budget
+    // below what the Cornell box's base mesh needs is refused at the mesh stage with exit 2,
+    // naming the budget, and leaves no output; one that fits the base mesh but not its full
+    // refinement bakes a coarser mesh, says so, and reports the measured bytes per element and
+    // per link.
+    let dir = temp_dir("memory");
+    let out = dir.join("refused.glb");
+    let o = lambert(&[
+        "bake",
+        "models/cornell_box.gltf",
+        "-o",
+        s(&out),
+        "--max-memory",
+        "40M",
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("mesh:") && err.contains("memory budget of") && err.contains("--max-memory"),
+        "{err}"
+    );
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(!out.exists());
+    let report = dir.join("tight.json");
+    let tight = |budget: &str, name: &str| {
+        let report = dir.join(format!("{name}.json"));
+        let o = lambert(&[
+            "bake",
+            "models/cornell_box.gltf",
+            "-o",
+            s(&dir.join(format!("{name}.glb"))),
+            "--max-memory",
+            budget,
+            "--viewer-points",
+            "0",
+            "--report",
+            s(&report),
+            "-q",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let doc: Value = serde_json::from_str(&std::fs::read_to_string(report).unwrap()).unwrap();
+        (doc, String::from_utf8_lossy(&o.stderr).to_string())
+    };
+    let (free, _) = tight("20G", "free");
+    let (doc, err) = tight("150M", "tight");
+    assert!(doc["refinement"]["memory_limited"].as_bool().unwrap(), "{}", doc["refinement"]);
+    assert!(err.contains("memory budget"), "{err}");
+    let (n, m) = (
+        doc["counts"]["elements"].as_u64().unwrap(),
+        free["counts"]["elements"].as_u64().unwrap(),
+    );
+    assert!(n < m, "{n} elements under 150M, {m} under 20G");
+    assert!(!free["refinement"]["memory_limited"].as_bool().unwrap());
+    let memory = &free["memory"];
+    for key in ["per_element_bytes", "per_link_bytes", "links_per_ray"] {
+        let v = memory[key].as_f64().unwrap();
+        assert!(v > 0.0 && v.is_finite(), "{key}: {memory}");
+    }
+    assert!(report.exists());
+}

@@ -177,7 +177,7 @@ pub fn simulate(
         seconds_solve: c.seconds_solve,
         seconds_sensor_coefficients: c.seconds_sensors,
         seconds_hours: t3.elapsed().as_secs_f64(),
-        peak_memory_bytes: crate::pipeline::report::peak_memory_bytes(),
+        peak_memory_bytes: crate::pipeline::memory::peak_bytes(),
     };
     Annual {
         hours,

@@ -26,14 +26,20 @@ pub struct BakeArgs {
     /// Relative residual at which the solver stops.
     #[arg(long, default_value_t = 1e-4)]
     pub tolerance: f64,
-    /// Gaps narrower than this share of the scene's diagonal are contacts, along which the mesh
-    /// is split (0: no conforming split).
+    /// Gaps narrower than this share of the scene's typical scale (the extent its surfaces
+    /// see, about a room's diagonal) are contacts, along which the mesh is split (0: no
+    /// conforming split).
     #[arg(long, default_value_t = 5e-4)]
     pub contact_tolerance: f64,
     /// Readings (sensors and the viewer-error check) take the light at the hit point of gather
     /// rays nearer than this many element sizes, not the element's mean (0: off).
     #[arg(long, default_value_t = 3.0)]
     pub final_gather: f64,
+    /// Resident memory the bake may use (8G, 1500M, bytes). A bake that would need more is
+    /// refused before it allocates, naming the stage; refinement stops at it with a warning.
+    /// Default: 90% of the memory available when the bake starts.
+    #[arg(long, value_parser = lambert::pipeline::memory::parse_size)]
+    pub max_memory: Option<u64>,
     /// Random surface points (seeded) at which the bake measures what a viewer of the output
     /// sees against exact readings: the summary's and the report's viewer error (0: not
     /// measured; it costs about 5% of a medium bake at 200).
@@ -107,6 +113,7 @@ fn job(args: &BakeArgs, threads: usize) -> Result<BakeJob> {
     };
     settings.solve.tolerance = args.tolerance;
     settings.contact_tolerance_share = args.contact_tolerance;
+    settings.max_memory_bytes = args.max_memory.unwrap_or(0);
     settings.final_gather.near = args.final_gather;
     settings.viewer_points = args.viewer_points;
     settings.sky = args.sky.map(|model| sky(args, model)).transpose()?;

@@ -6,7 +6,7 @@ use super::require_extension;
 use crate::error::{Error, Result};
 use crate::io::baked::Extras;
 use crate::io::gltf::ImportOptions;
-use crate::pipeline::report::{peak_memory_bytes, Report, Stage};
+use crate::pipeline::report::{Report, Stage};
 use crate::pipeline::{BakeSettings, Observer};
 use crate::radiosity::sensors::Sensor;
 use std::path::PathBuf;
@@ -51,6 +51,7 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
     let import_start = Instant::now();
     let imported = crate::io::gltf::import(&job.scene, &job.import)?;
     let import_seconds = import_start.elapsed().as_secs_f64();
+    let import_memory = crate::pipeline::memory::resident_bytes();
     let sensors: Vec<Sensor> = match &job.points {
         Some((points, _)) => crate::io::points::read(points)?,
         None => Vec::new(),
@@ -77,6 +78,7 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
             name: "import".into(),
             seconds: import_seconds,
             rays: 0,
+            memory_bytes: import_memory,
         },
     );
     report.warning_count = warnings.len();
@@ -85,9 +87,10 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
         name: "write outputs".into(),
         seconds: write_start.elapsed().as_secs_f64(),
         rays: 0,
+        memory_bytes: crate::pipeline::memory::resident_bytes(),
     });
     report.total_seconds = start.elapsed().as_secs_f64();
-    report.peak_memory_bytes = peak_memory_bytes();
+    report.peak_memory_bytes = crate::pipeline::memory::peak_bytes();
     if let Some(path) = &job.report {
         let json = serde_json::to_vec_pretty(&report).unwrap_or_default();
         crate::io::write_atomic(path, &json)?;

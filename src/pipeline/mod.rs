@@ -4,6 +4,7 @@
 //! is their list, and records each stage's time and rays in the report. No file is touched
 //! here.
 
+pub mod memory;
 pub mod report;
 pub mod settings;
 
@@ -82,6 +83,7 @@ pub fn run(
     observer: &dyn Observer,
 ) -> Result<Bake> {
     settings.validate()?;
+    let budget = memory::Budget::new(settings.max_memory_bytes);
     let triangles_in = scene.triangles.len();
     let mut run = Run {
         observer,
@@ -102,6 +104,7 @@ pub fn run(
     drop(input_visibility);
     let scales = input_scales.inherited(&origin);
     drop(origin);
+    let memory_conformed = memory::resident_bytes();
     // Ray offsets and tolerances from here on follow the rooms, not the extent: a stray
     // vertex 1 km away made every offset 2 mm (`Visibility::epsilon_at`).
     let length = scales.stats.typical_m;
@@ -115,6 +118,22 @@ pub fn run(
         visibility = v;
     }
     let (mut mesh, mesh_settings) = run.mesh(scene, settings, &scales, &hidden, &discontinuities);
+    // Rays per element the form factors will cast on average (the power rays add at most half
+    // the base, the emitters' are few): what sets each element's share of links.
+    let rays_per_element = 1.5 * settings.form_factors.rays_per_element as f64;
+    let max_elements = budget.max_elements(rays_per_element);
+    if mesh.elements.len() > max_elements {
+        return Err(crate::error::Error::Memory {
+            stage: "mesh".into(),
+            need_bytes: memory::resident_bytes()
+                + (mesh.elements.len() as f64 * memory::per_element_bytes(rays_per_element)) as u64,
+            limit_bytes: budget.limit_bytes,
+            what: format!(
+                "{} base elements before refinement, at most {max_elements} fit",
+                mesh.elements.len()
+            ),
+        });
+    }
     let direct = run.direct_light(scene, &mesh, &visibility, &panes, &triangles, settings);
     // Faces (patches) do not change with refinement, only their elements.
     let glazing_face = mesh.glazing_faces(scene);
@@ -126,6 +145,7 @@ pub fn run(
         &glazing_face,
         settings,
         &mesh_settings,
+        max_elements,
     );
     let Refined {
         samples: direct_samples,
@@ -137,6 +157,20 @@ pub fn run(
     let external = refine::external_light(&full_samples);
     let sky_view = refine::sky_view(&full_samples);
     drop(full_samples);
+    let rays: u64 = form_factor::ray_budget(&mesh, &direct_illuminance, &settings.form_factors)
+        .iter()
+        .map(|&r| r as u64)
+        .sum();
+    let links = (memory::LINKS_PER_RAY * rays as f64) as u64;
+    budget.check(
+        "form factors",
+        links * memory::LINK_BYTES,
+        format!(
+            "{} elements casting {rays} hemisphere rays, about {links} links",
+            mesh.elements.len()
+        ),
+    )?;
+    let memory_before_links = (memory::resident_bytes(), memory::peak_bytes());
     let form_factors = run.form_factors(
         &mesh,
         &visibility,
@@ -145,6 +179,20 @@ pub fn run(
         &direct_illuminance,
         settings,
     );
+    let memory_after_links = memory::peak_bytes();
+    let memory = report::Memory {
+        budget_bytes: budget.limit_bytes,
+        per_element_bytes: memory_before_links.1.saturating_sub(memory_conformed) as f64
+            / mesh.elements.len().max(1) as f64,
+        per_link_bytes: if memory_after_links > memory_before_links.1 {
+            memory_after_links.saturating_sub(memory_before_links.0) as f64
+                / form_factors.stats.links.max(1) as f64
+        } else {
+            0.0
+        },
+        links_per_ray: form_factors.stats.links as f64
+            / form_factors.stats.hemisphere_rays.max(1) as f64,
+    };
     let solution = run.solve(&mesh, &form_factors, &direct_illuminance, settings);
     let indirect_illuminance = indirect_illuminance(&form_factors, &solution);
     let energy = run.energy_balance(
@@ -191,6 +239,7 @@ pub fn run(
             viewer_error,
             conform: conform_stats,
             scale: scales.stats.clone(),
+            memory,
             input_triangles: triangles_in,
         },
     );
@@ -234,6 +283,7 @@ struct Summary<'a> {
     viewer_error: Option<ViewerError>,
     conform: ConformStats,
     scale: ScaleStats,
+    memory: report::Memory,
     input_triangles: usize,
 }
 
@@ -248,6 +298,7 @@ impl Run<'_> {
             name: name.into(),
             seconds: t0.elapsed().as_secs_f64(),
             rays,
+            memory_bytes: memory::resident_bytes(),
         });
         value
     }
@@ -492,8 +543,10 @@ impl Run<'_> {
         glazing_face: &[bool],
         settings: &BakeSettings,
         mesh_settings: &MeshSettings,
+        max_elements: usize,
     ) -> Refined {
         let refine_settings = RefineSettings {
+            max_elements,
             passes: settings.refine_passes,
             contrast: settings.refine_contrast,
             floor: settings.refine_floor,
@@ -512,6 +565,15 @@ impl Run<'_> {
             let rays = r.rays;
             (r, rays)
         });
+        if refined.refinement.memory_limited {
+            self.warnings.push(Warning::new(
+                "refinement",
+                format!(
+                    "stopped early by the memory budget: {} (the mesh is coarser than the quality asks)",
+                    refined.refinement.stopped_because
+                ),
+            ));
+        }
         if refined.noise_limited > 0 {
             self.skipped.push(format!(
                 "refinement: {} element splits not made because the sky estimate's noise (3 standard deviations) explains the contrast",
@@ -801,7 +863,8 @@ impl Run<'_> {
             } else {
                 0.0
             },
-            peak_memory_bytes: report::peak_memory_bytes(),
+            peak_memory_bytes: memory::peak_bytes(),
+            memory: s.memory,
             solver: Some(s.solution.clone()),
             energy: s.energy,
             refinement: s.refinement,

@@ -17,6 +17,23 @@ pub struct Stage {
     pub seconds: f64,
     /// Rays the stage cast.
     pub rays: u64,
+    /// Resident memory when the stage ended (`VmRSS`), bytes; 0 where unknown.
+    pub memory_bytes: u64,
+}
+
+/// What the memory went to, measured (the model `pipeline::memory` predicts from).
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Memory {
+    /// The budget the bake ran under, bytes.
+    pub budget_bytes: u64,
+    /// Peak resident memory before the form factors less the resident memory after the
+    /// conforming split, per element.
+    pub per_element_bytes: f64,
+    /// Peak resident memory during the form factors over the resident memory before them,
+    /// per link (0 when the form factors did not set the peak).
+    pub per_link_bytes: f64,
+    /// Links per hemisphere ray.
+    pub links_per_ray: f64,
 }
 
 /// Sizes of the problem.
@@ -62,6 +79,7 @@ pub struct Report {
     pub rays_per_second: f64,
     /// Peak resident memory of the process (`VmHWM`), bytes; 0 where unknown.
     pub peak_memory_bytes: u64,
+    pub memory: Memory,
     pub solver: Option<Solution>,
     pub energy: EnergyBalance,
     pub refinement: Refinement,
@@ -80,16 +98,3 @@ pub struct Report {
     pub warnings: Vec<Warning>,
 }
 
-/// Peak resident set size of this process, bytes (Linux `/proc/self/status` `VmHWM`).
-pub fn peak_memory_bytes() -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1))
-                .and_then(|kb| kb.parse::<u64>().ok())
-        })
-        .map(|kb| kb * 1024)
-        .unwrap_or(0)
-}

@@ -51,6 +51,9 @@ pub struct BakeSettings {
     pub viewer_points: u32,
     /// Readings' final gather (`radiosity::sensors`).
     pub final_gather: FinalGatherSettings,
+    /// Resident memory the bake may use, bytes (0: 90% of what is available when it starts;
+    /// `pipeline::memory`).
+    pub max_memory_bytes: u64,
 }
 
 /// Where a reading's gather rays take the radiance at their hit point instead of the element's
@@ -134,6 +137,7 @@ impl BakeSettings {
                 share: 8,
                 rays: 16,
             },
+            max_memory_bytes: 0,
         }
     }
 

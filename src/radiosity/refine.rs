@@ -32,6 +32,8 @@ pub struct RefineSettings {
     pub min_edge_share: f64,
     /// Nor one this deep in its face's quadtree.
     pub max_depth: u8,
+    /// No pass splits past this many elements (the memory budget, `pipeline::memory`).
+    pub max_elements: usize,
 }
 
 /// Adaptive refinement, pass by pass.
@@ -40,6 +42,8 @@ pub struct Refinement {
     /// Elements split in each pass.
     pub split_per_pass: Vec<usize>,
     pub stopped_because: String,
+    /// Refinement stopped at the memory budget (`RefineSettings::max_elements`).
+    pub memory_limited: bool,
 }
 
 /// The direct light of the refined mesh and what finding it cost.
@@ -102,8 +106,17 @@ pub fn refine(
             let split: Vec<u32> = (0..mesh.elements.len() as u32)
                 .filter(|&e| verdicts[e as usize].1)
                 .collect();
-            refinement.split_per_pass.push(split.len());
-            if split.is_empty() {
+            let fits = mesh.elements.len() + 3 * split.len() <= settings.max_elements;
+            refinement.split_per_pass.push(if fits { split.len() } else { 0 });
+            if !fits {
+                refinement.memory_limited = true;
+                Some(format!(
+                    "pass {}: its {} splits would pass the {} elements the memory budget allows (--max-memory)",
+                    pass + 1,
+                    split.len(),
+                    settings.max_elements
+                ))
+            } else if split.is_empty() {
                 Some(format!(
                     "pass {}: linear interpolation misses no element's direct light by more than {:.0}%",
                     pass + 1,
