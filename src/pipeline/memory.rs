@@ -7,8 +7,10 @@
 //! `Report::memory` prints the measured values of every bake so that the model can be checked.
 //! Measured on the Radiance office at medium (143,569 elements, 29.7 M links, peak 1,072 MB):
 //! 1,530 bytes per element up to the form factors, 30.7 bytes per link at their peak, 0.70
-//! links per hemisphere ray (the project's Cornell box: 2,630, 34 and 1.19); the constants
-//! below are rounded up from these.
+//! links per hemisphere ray; at draft, 4,850 to 5,090 bytes per element (blocks of 1 to 8
+//! copies, `cargo bench --bench scale`: the direct-light samples and their cache weigh more
+//! against the fewer links); the project's Cornell box, 2,630, 34 and 1.19. The constants below
+//! are rounded up from the worst of these.
 //!
 //! Two checks use them: after the base mesh (its elements, each with its share of links, must
 //! fit; refinement then stops at the number that fits, with a warning), and before the form
@@ -16,8 +18,8 @@
 
 use crate::error::{Error, Result};
 
-/// Bytes per element up to the form factors (measured: 1,530; see the module's notes).
-pub const ELEMENT_BYTES: u64 = 2_000;
+/// Bytes per element up to the form factors (measured: 1,530 to 5,090; see the module's notes).
+pub const ELEMENT_BYTES: u64 = 5_200;
 
 /// Peak bytes per link while the form factors are built (rows of `(j, F, exact)`, 12 bytes;
 /// `K` and `K^T` with their weights, 12 each; the balanced matrix, 8).
