@@ -85,6 +85,12 @@ fn bakes_the_cornell_box_and_the_file_round_trips() {
     }
     assert!(report["solver"]["history"].as_array().unwrap().len() >= 2);
     assert!(report["energy"]["relative_error"].as_f64().unwrap() < 0.005);
+    // Time inside Embree: the stages that cast rays spent some, the share is a share.
+    let share = report["embree_share"].as_f64().unwrap();
+    assert!(share > 0.0 && share <= 1.0, "embree_share {share}");
+    let stages = report["stages"].as_array().unwrap();
+    let form_factors = stages.iter().find(|s| s["name"] == "form factors").unwrap();
+    assert!(form_factors["embree_seconds"].as_f64().unwrap() > 0.0, "{form_factors}");
 
     // The baked file loads with the gltf crate and carries the documented attributes.
     let (gltf, _, _) = gltf::import(&out).expect("baked file loads");

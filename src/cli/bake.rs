@@ -193,9 +193,10 @@ fn print_summary(job: &BakeJob, done: &Baked) {
         .map(|s| (s.iterations, s.residual, s.converged))
         .unwrap_or((0, 0.0, false));
     println!(
-        "rays {} ({:.1} M/s); {} {} to residual {:.2e}{}; energy balance error {:.3}%",
+        "rays {} ({:.1} M/s, {:.0}% of the thread time inside Embree); {} {} to residual {:.2e}{}; energy balance error {:.3}%",
         r.rays_total,
         r.rays_per_second / 1e6,
+        100.0 * r.embree_share,
         iterations,
         match job.settings.solver {
             SolverKind::GaussSeidel => "Gauss-Seidel sweeps",

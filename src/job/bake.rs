@@ -79,6 +79,7 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
             seconds: import_seconds,
             rays: 0,
             memory_bytes: import_memory,
+            embree_seconds: 0.0,
         },
     );
     report.warning_count = warnings.len();
@@ -88,6 +89,7 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
         seconds: write_start.elapsed().as_secs_f64(),
         rays: 0,
         memory_bytes: crate::pipeline::memory::resident_bytes(),
+        embree_seconds: 0.0,
     });
     report.total_seconds = start.elapsed().as_secs_f64();
     report.peak_memory_bytes = crate::pipeline::memory::peak_bytes();

@@ -292,6 +292,7 @@ impl Run<'_> {
     fn stage<T>(&mut self, name: &str, total: u64, f: impl FnOnce() -> (T, u64)) -> T {
         self.observer.begin(name, total);
         let t0 = Instant::now();
+        let embree0 = crate::radiosity::visibility::embree_seconds();
         let (value, rays) = f();
         self.observer.end();
         self.stages.push(Stage {
@@ -299,6 +300,7 @@ impl Run<'_> {
             seconds: t0.elapsed().as_secs_f64(),
             rays,
             memory_bytes: memory::resident_bytes(),
+            embree_seconds: crate::radiosity::visibility::embree_seconds() - embree0,
         });
         value
     }
@@ -844,6 +846,7 @@ impl Run<'_> {
             baked_triangles: s.baked.groups.iter().map(|g| g.indices.len() / 3).sum(),
         };
         let total_seconds = self.start.elapsed().as_secs_f64();
+        let embree_share = embree_share(&self.stages);
         let rays_total: u64 = self.stages.iter().map(|s| s.rays).sum();
         let ray_seconds: f64 = self
             .stages
@@ -863,6 +866,7 @@ impl Run<'_> {
             } else {
                 0.0
             },
+            embree_share,
             peak_memory_bytes: memory::peak_bytes(),
             memory: s.memory,
             solver: Some(s.solution.clone()),
@@ -888,6 +892,18 @@ impl Run<'_> {
 }
 
 /// Element-average inter-reflected illuminance, lux per channel: `E_i = pi sum_j F_ij L_r,j`.
+/// Share of the stages' thread time (wall time times rayon's threads) inside Embree queries.
+fn embree_share(stages: &[Stage]) -> f64 {
+    let thread_seconds: f64 =
+        stages.iter().map(|s| s.seconds).sum::<f64>() * rayon::current_num_threads() as f64;
+    let embree: f64 = stages.iter().map(|s| s.embree_seconds).sum();
+    if thread_seconds > 0.0 {
+        (embree / thread_seconds).min(1.0)
+    } else {
+        0.0
+    }
+}
+
 /// The world-space corners of every triangle, as Embree takes them.
 fn scene_triangles(scene: &Scene) -> Vec<[DVec3; 3]> {
     scene.triangles.iter().map(|t| t.positions).collect()

@@ -19,6 +19,9 @@ pub struct Stage {
     pub rays: u64,
     /// Resident memory when the stage ended (`VmRSS`), bytes; 0 where unknown.
     pub memory_bytes: u64,
+    /// CPU seconds inside Embree's ray queries during the stage, summed over threads
+    /// (estimated from one query in 64, `radiosity::visibility::embree_seconds`).
+    pub embree_seconds: f64,
 }
 
 /// What the memory went to, measured (the model `pipeline::memory` predicts from).
@@ -77,6 +80,9 @@ pub struct Report {
     pub total_seconds: f64,
     pub rays_total: u64,
     pub rays_per_second: f64,
+    /// Share of the bake's thread time (its stages' wall time times the threads) spent inside
+    /// Embree's ray queries.
+    pub embree_share: f64,
     /// Peak resident memory of the process (`VmHWM`), bytes; 0 where unknown.
     pub peak_memory_bytes: u64,
     pub memory: Memory,

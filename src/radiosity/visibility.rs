@@ -10,7 +10,45 @@ use crate::daylight::glazing::Glazing;
 use crate::error::{Error, Result};
 use crate::math::DVec3;
 use embree3::{BufferUsage, Device, Format, GeometryKind, IntersectContext, Ray, RayHit, Scene};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+/// One Embree query in this many is timed (`embree_seconds`): timing every one would cost
+/// about a tenth of a ray's time.
+const TIMED_EVERY: u32 = 64;
+
+/// Nanoseconds of the timed queries, process-wide.
+static TIMED_NANOS: AtomicU64 = AtomicU64::new(0);
+
+thread_local! {
+    static QUERIES: Cell<u32> = const { Cell::new(0) };
+}
+
+/// CPU seconds spent inside Embree's ray queries by this process so far, estimated from one
+/// query in `TIMED_EVERY` (summed over threads; several bakes at once in one process, as in the
+/// test harness, share it).
+pub fn embree_seconds() -> f64 {
+    TIMED_NANOS.load(Ordering::Relaxed) as f64 * TIMED_EVERY as f64 * 1e-9
+}
+
+/// Run one Embree query, timing one in `TIMED_EVERY` per thread.
+#[inline]
+fn query<T>(f: impl FnOnce() -> T) -> T {
+    let k = QUERIES.with(|q| {
+        let k = q.get().wrapping_add(1);
+        q.set(k);
+        k
+    });
+    if k % TIMED_EVERY != 0 {
+        return f();
+    }
+    let t0 = Instant::now();
+    let value = f();
+    TIMED_NANOS.fetch_add(t0.elapsed().as_nanos() as u64, Ordering::Relaxed);
+    value
+}
 
 /// A ray's first hit.
 #[derive(Debug, Clone, Copy)]
@@ -169,7 +207,7 @@ impl Visibility {
             far,
         );
         let mut ray_hit = RayHit::from(ray);
-        self.scene.intersect(&mut ctx, &mut ray_hit);
+        query(|| self.scene.intersect(&mut ctx, &mut ray_hit));
         if !ray_hit.hit.is_valid() {
             return None;
         }
@@ -212,7 +250,7 @@ impl Visibility {
             0.0,
             far,
         );
-        self.scene.occluded(&mut ctx, &mut ray)
+        query(|| self.scene.occluded(&mut ctx, &mut ray))
     }
 
     /// Share of light that passes along unit `direction` from `origin` within `max_distance`
