@@ -713,3 +713,38 @@ fn a_bake_that_would_pass_its_memory_budget_is_refused_before_it_allocates() {
     }
     assert!(report.exists());
 }
+
+#[test]
+fn previews_are_written_while_the_bake_runs_and_replaced_by_the_result() {
+    let dir = temp_dir("preview");
+    let out = dir.join("room.glb");
+    let o = lambert(&[
+        "bake",
+        "models/simple_room.gltf",
+        "-o",
+        s(&out),
+        "--quality",
+        "draft",
+        "--preview-every",
+        "0",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let said = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(said.contains("preview: wrote") && said.contains("direct light only"), "{said}");
+    // The finished bake replaced the last preview.
+    let text = String::from_utf8_lossy(&std::fs::read(&out).unwrap()).to_string();
+    assert!(!text.contains("\"preview\""), "the result still says preview");
+    let o = lambert(&[
+        "bake",
+        "models/simple_room.gltf",
+        "-o",
+        s(&dir.join("never.glb")),
+        "--preview-every=-1",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--preview-every"));
+}

@@ -40,6 +40,11 @@ pub struct BakeArgs {
     /// Default: 90% of the memory available when the bake starts.
     #[arg(long, value_parser = lambert::pipeline::memory::parse_size)]
     pub max_memory: Option<u64>,
+    /// Write the state so far to the output at most every SECONDS while the bake runs (the
+    /// direct light once it is found, then the solve's sweeps or shots), each write atomic;
+    /// the finished bake replaces it. Its asset extras say `preview`.
+    #[arg(long, value_name = "SECONDS")]
+    pub preview_every: Option<f64>,
     /// Random surface points (seeded) at which the bake measures what a viewer of the output
     /// sees against exact readings: the summary's and the report's viewer error (0: not
     /// measured; it costs about 5% of a medium bake at 200).
@@ -129,6 +134,12 @@ fn job(args: &BakeArgs, threads: usize) -> Result<BakeJob> {
         points: args.points.clone().zip(args.points_out.clone()),
         report: args.report.clone(),
         threads,
+        preview_every: match args.preview_every {
+            Some(s) if !(s.is_finite() && s >= 0.0) => {
+                bail!("--preview-every must be a number of seconds, 0 or more, got {s}")
+            }
+            other => other,
+        },
     })
 }
 

@@ -14,7 +14,7 @@
 
 use crate::error::{Error, Result};
 use crate::math::{DVec3, Rgb};
-use crate::pipeline::{Bake, BakeSettings, Quality};
+use crate::pipeline::{Bake, BakeSettings, Preview, Quality};
 use crate::radiosity::bake::{display_colors, Baked};
 use crate::radiosity::solve::SolverKind;
 use crate::render::{RenderScene, Surface};
@@ -59,11 +59,45 @@ pub struct Extras {
     /// `_DAYLIGHT_FACTOR` per lux of `_ILLUMINANCE` (studies only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub daylight_factor_percent_per_lux: Option<f64>,
+    /// A preview written while the bake runs (`--preview-every`): what its light is so far.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub preview: Option<String>,
 }
 
 impl Extras {
     /// The extras of `bake`, made with `settings` from the scene at `source`.
     pub fn new(source: &str, settings: &BakeSettings, bake: &Bake) -> Extras {
+        Extras {
+            residual: bake.solution.residual,
+            converged: bake.solution.converged,
+            iterations: bake.solution.iterations,
+            mean_illuminance_lux: bake.report.illuminance.mean_lux,
+            ..Extras::new_unsolved(source, settings)
+        }
+    }
+
+    /// The extras of a preview of a bake still running.
+    pub fn preview(source: &str, settings: &BakeSettings, preview: &Preview) -> Extras {
+        let summaries = preview
+            .baked
+            .groups
+            .iter()
+            .map(|g| crate::radiosity::bake::summarise(&g.positions, &g.illuminance, &g.indices));
+        let (area, integral) = summaries.fold((0.0, 0.0), |(a, i), s| {
+            (a + s.area_m2, i + s.area_m2 * s.mean_lux)
+        });
+        Extras {
+            residual: preview.residual,
+            converged: false,
+            iterations: preview.iterations,
+            mean_illuminance_lux: if area > 0.0 { integral / area } else { 0.0 },
+            preview: Some(preview.state.clone()),
+            ..Extras::new_unsolved(source, settings)
+        }
+    }
+
+    /// The units and settings, before any solve.
+    fn new_unsolved(source: &str, settings: &BakeSettings) -> Extras {
         Extras {
             units: json!({
                 "POSITION": "m",
@@ -75,13 +109,14 @@ impl Extras {
             quality: settings.quality,
             solver: settings.solver,
             tolerance: settings.solve.tolerance,
-            residual: bake.solution.residual,
-            converged: bake.solution.converged,
-            iterations: bake.solution.iterations,
+            residual: 1.0,
+            converged: false,
+            iterations: 0,
             settings: serde_json::to_value(settings).unwrap_or_default(),
-            mean_illuminance_lux: bake.report.illuminance.mean_lux,
+            mean_illuminance_lux: 0.0,
             study_case: None,
             daylight_factor_percent_per_lux: None,
+            preview: None,
         }
     }
 }
@@ -161,11 +196,11 @@ impl SourceMaterial {
 pub fn write(
     path: &Path,
     scene: &Scene,
-    bake: &Bake,
+    baked: &Baked,
     extras: &Extras,
     daylight_reference_lux: Option<f64>,
 ) -> Result<()> {
-    let (colors, exposure) = display_colors(&bake.baked);
+    let (colors, exposure) = display_colors(baked);
     let binary = path
         .extension()
         .map(|e| e.eq_ignore_ascii_case("glb"))
@@ -180,7 +215,7 @@ pub fn write(
     let extras = json!({ ASSET_EXTRAS: extras });
     let (document, buffer) = document(
         scene,
-        &bake.baked,
+        baked,
         &colors,
         extras,
         if binary { None } else { Some(&bin_uri) },

@@ -7,7 +7,7 @@ use crate::error::{Error, Result};
 use crate::io::baked::Extras;
 use crate::io::gltf::ImportOptions;
 use crate::pipeline::report::{Report, Stage};
-use crate::pipeline::{BakeSettings, Observer};
+use crate::pipeline::{BakeSettings, Observer, Preview};
 use crate::radiosity::sensors::Sensor;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -27,6 +27,64 @@ pub struct BakeJob {
     pub report: Option<PathBuf>,
     /// Worker threads the Embree scene is built for (0: all).
     pub threads: usize,
+    /// Write the state so far to `output` (atomically) at most this often while the bake runs,
+    /// seconds (`--preview-every`): the direct light first, then the solve's sweeps or shots.
+    pub preview_every: Option<f64>,
+}
+
+/// An observer that forwards to `inner` and writes previews to the output path.
+struct PreviewWriter<'a> {
+    inner: &'a dyn Observer,
+    job: &'a BakeJob,
+    every: std::time::Duration,
+    last: std::sync::Mutex<Instant>,
+    /// The first error of a preview write: the bake goes on, and the error is the command's.
+    failed: std::sync::Mutex<Option<Error>>,
+}
+
+impl Observer for PreviewWriter<'_> {
+    fn begin(&self, stage: &str, total: u64) {
+        self.inner.begin(stage, total)
+    }
+    fn advance(&self, done: u64) {
+        self.inner.advance(done)
+    }
+    fn end(&self) {
+        self.inner.end()
+    }
+    fn note(&self, text: &str) {
+        self.inner.note(text)
+    }
+    fn preview_due(&self) -> bool {
+        let last = self.last.lock().unwrap_or_else(|p| p.into_inner());
+        last.elapsed() >= self.every
+            && self.failed.lock().map(|f| f.is_none()).unwrap_or(false)
+    }
+    fn preview(&self, preview: &Preview) {
+        let source = self.job.scene.display().to_string();
+        let extras = Extras::preview(&source, &self.job.settings, preview);
+        let daylight_reference = self.job.settings.sky.map(|s| s.horizontal_illuminance_lux);
+        let written = crate::io::baked::write(
+            &self.job.output,
+            preview.scene,
+            preview.baked,
+            &extras,
+            daylight_reference,
+        );
+        match written {
+            Ok(()) => self.inner.note(&format!(
+                "preview: wrote {} ({})",
+                self.job.output.display(),
+                preview.state
+            )),
+            Err(e) => {
+                if let Ok(mut f) = self.failed.lock() {
+                    f.get_or_insert(e);
+                }
+            }
+        }
+        *self.last.lock().unwrap_or_else(|p| p.into_inner()) = Instant::now();
+    }
 }
 
 /// What the bake wrote and its report (also written as JSON when asked).
@@ -57,12 +115,26 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
         None => Vec::new(),
     };
     let scene = &imported.scene;
-    let bake = crate::pipeline::run(scene, &job.settings, &sensors, job.threads, observer)?;
+    let writer = job.preview_every.map(|every| PreviewWriter {
+        inner: observer,
+        job,
+        every: std::time::Duration::from_secs_f64(every),
+        last: std::sync::Mutex::new(Instant::now()),
+        failed: std::sync::Mutex::new(None),
+    });
+    let observing: &dyn Observer = match &writer {
+        Some(w) => w,
+        None => observer,
+    };
+    let bake = crate::pipeline::run(scene, &job.settings, &sensors, job.threads, observing)?;
+    if let Some(e) = writer.and_then(|w| w.failed.into_inner().ok().flatten()) {
+        return Err(e);
+    }
 
     let write_start = Instant::now();
     let extras = Extras::new(&job.scene.display().to_string(), &job.settings, &bake);
     let daylight_reference = job.settings.sky.map(|s| s.horizontal_illuminance_lux);
-    crate::io::baked::write(&job.output, scene, &bake, &extras, daylight_reference)?;
+    crate::io::baked::write(&job.output, scene, &bake.baked, &extras, daylight_reference)?;
     if let Some((_, csv)) = &job.points {
         let text = crate::io::points::to_csv(&sensors, &bake.readings, daylight_reference);
         crate::io::write_atomic(csv, text.as_bytes())?;

@@ -41,6 +41,26 @@ pub trait Observer: Sync {
     fn end(&self) {}
     /// A line worth keeping on screen (which of several runs this is).
     fn note(&self, _text: &str) {}
+    /// Whether a preview of the current state is wanted now (`--preview-every`); asked
+    /// after the direct light and after each step of the solve.
+    fn preview_due(&self) -> bool {
+        false
+    }
+    /// The current state, baked per vertex, when `preview_due` said so.
+    fn preview(&self, _preview: &Preview) {}
+}
+
+/// A bake's state before it is done, for a front end to write or show: the meshed scene and
+/// its per-vertex light so far.
+pub struct Preview<'a> {
+    pub scene: &'a Scene,
+    pub baked: &'a Baked,
+    /// What the light so far is: "direct light only", "solve: sweep 3, residual 2.1e-2".
+    pub state: String,
+    /// The solve's relative residual so far (1 before it starts).
+    pub residual: f64,
+    /// Sweeps or shots so far.
+    pub iterations: u64,
 }
 
 /// An observer that shows nothing.
@@ -154,6 +174,7 @@ pub fn run(
         ..
     } = refined;
     let direct_illuminance = run.element_averages(&mesh, &direct, &full_samples, &glazing_face);
+    run.preview(scene, &mesh, &direct_samples, None, "direct light only: inter-reflection still to come".into(), 1.0, 0);
     let external = refine::external_light(&full_samples);
     let sky_view = refine::sky_view(&full_samples);
     drop(full_samples);
@@ -193,8 +214,15 @@ pub fn run(
         links_per_ray: form_factors.stats.links as f64
             / form_factors.stats.hemisphere_rays.max(1) as f64,
     };
-    let solution = run.solve(&mesh, &form_factors, &direct_illuminance, settings);
-    let indirect_illuminance = indirect_illuminance(&form_factors, &solution);
+    let solution = run.solve(
+        scene,
+        &mesh,
+        &form_factors,
+        &direct_illuminance,
+        &direct_samples,
+        settings,
+    );
+    let indirect_illuminance = indirect_illuminance(&form_factors, &solution.reflected);
     let energy = run.energy_balance(
         scene,
         &mesh,
@@ -649,9 +677,11 @@ impl Run<'_> {
     /// `(I - R F) L_r = b` with the direct light as the first bounce, `b = R E_direct / pi`.
     fn solve(
         &mut self,
+        scene: &Scene,
         mesh: &Mesh,
         form_factors: &FormFactors,
         direct_illuminance: &[Rgb],
+        direct_samples: &[[Rgb; 7]],
         settings: &BakeSettings,
     ) -> Solution {
         let areas: Vec<f64> = mesh.elements.iter().map(|e| e.area_m2).collect();
@@ -667,8 +697,20 @@ impl Run<'_> {
             source: &source,
             areas: &areas,
         };
+        let observer = self.observer;
         let solution = self.stage("solve", 0, || {
-            (solve::solve(&system, settings.solver, &settings.solve), 0)
+            let mut progress = |reflected: &[Rgb], step: u64, residual: f64| {
+                if observer.preview_due() {
+                    let indirect = indirect_illuminance(form_factors, reflected);
+                    let state = format!(
+                        "solve: {} {step}, residual {residual:.1e}",
+                        if settings.solver == SolverKind::GaussSeidel { "sweep" } else { "shot" }
+                    );
+                    preview(observer, scene, mesh, direct_samples, &indirect, state, residual, step);
+                }
+            };
+            let solution = solve::solve_with(&system, settings.solver, &settings.solve, &mut progress);
+            (solution, 0)
         });
         if solution.converged {
             self.skipped.push(format!(
@@ -724,6 +766,32 @@ impl Run<'_> {
     }
 
     /// Elements to per-vertex light.
+    /// A preview of the state so far, if the observer wants one now.
+    #[allow(clippy::too_many_arguments)]
+    fn preview(
+        &mut self,
+        scene: &Scene,
+        mesh: &Mesh,
+        direct_samples: &[[Rgb; 7]],
+        indirect: Option<&[Rgb]>,
+        state: String,
+        residual: f64,
+        iterations: u64,
+    ) {
+        if !self.observer.preview_due() {
+            return;
+        }
+        let zero;
+        let indirect = match indirect {
+            Some(i) => i,
+            None => {
+                zero = vec![Rgb::ZERO; mesh.elements.len()];
+                &zero
+            }
+        };
+        preview(self.observer, scene, mesh, direct_samples, indirect, state, residual, iterations);
+    }
+
     fn bake(
         &mut self,
         scene: &Scene,
@@ -892,6 +960,34 @@ impl Run<'_> {
 }
 
 /// Element-average inter-reflected illuminance, lux per channel: `E_i = pi sum_j F_ij L_r,j`.
+/// Bake the state so far per vertex and hand it to `observer` (the direct light alone when
+/// `indirect` is `None`).
+#[allow(clippy::too_many_arguments)]
+fn preview(
+    observer: &dyn Observer,
+    scene: &Scene,
+    mesh: &Mesh,
+    direct_samples: &[[Rgb; 7]],
+    indirect: &[Rgb],
+    state: String,
+    residual: f64,
+    iterations: u64,
+) {
+    let material_of_face = |f: u32| scene.triangles[mesh.faces[f as usize].triangle as usize].material;
+    let light = ElementLight {
+        direct: direct_samples,
+        indirect,
+    };
+    let baked = bake::bake(mesh, &material_of_face, &light);
+    observer.preview(&Preview {
+        scene,
+        baked: &baked,
+        state,
+        residual,
+        iterations,
+    });
+}
+
 /// Share of the stages' thread time (wall time times rayon's threads) inside Embree queries.
 fn embree_share(stages: &[Stage]) -> f64 {
     let thread_seconds: f64 =
@@ -909,14 +1005,16 @@ fn scene_triangles(scene: &Scene) -> Vec<[DVec3; 3]> {
     scene.triangles.iter().map(|t| t.positions).collect()
 }
 
-fn indirect_illuminance(form_factors: &FormFactors, solution: &Solution) -> Vec<Rgb> {
-    (0..solution.reflected.len())
+/// Each element's inter-reflected illuminance, lux: `pi sum_j F_ij L_j` over the reflected
+/// radiance `reflected`.
+fn indirect_illuminance(form_factors: &FormFactors, reflected: &[Rgb]) -> Vec<Rgb> {
+    (0..reflected.len())
         .into_par_iter()
         .map(|i| {
             let row = form_factors.matrix.outer_view(i).expect("row");
             let mut sum = Rgb::ZERO;
             for (&j, &f) in row.indices().iter().zip(row.data()) {
-                sum += solution.reflected[j as usize] * f as f64;
+                sum += reflected[j as usize] * f as f64;
             }
             sum * PI
         })

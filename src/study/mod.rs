@@ -647,7 +647,7 @@ fn write_case(
         extras.study_case = Some(case.name.clone());
         extras.daylight_factor_percent_per_lux = df_base.map(|e| 100.0 / e);
         let p = out.path(format!("{slug_case}.glb"));
-        crate::io::baked::write(&p, lit, bake, &extras, df_base)?;
+        crate::io::baked::write(&p, lit, &bake.baked, &extras, df_base)?;
     }
     Ok(())
 }

@@ -5,8 +5,13 @@
 use super::{ResidualStep, Solution, SolveSettings, SolverKind, System};
 use crate::math::Rgb;
 
-/// Sweep until the relative residual reaches `settings.tolerance` or the sweep budget is spent.
-pub fn solve(system: &System, settings: &SolveSettings) -> Solution {
+/// Sweep until the relative residual reaches `settings.tolerance` or the sweep budget is spent,
+/// showing `progress` each sweep's state.
+pub fn solve(
+    system: &System,
+    settings: &SolveSettings,
+    progress: &mut dyn FnMut(&[Rgb], u64, f64),
+) -> Solution {
     let n = system.len();
     let mut x: Vec<Rgb> = system.source.to_vec();
     let mut history = Vec::new();
@@ -24,6 +29,7 @@ pub fn solve(system: &System, settings: &SolveSettings) -> Solution {
             step: sweeps,
             residual,
         });
+        progress(&x, sweeps, residual);
     }
     Solution {
         reflected: x,

@@ -108,8 +108,20 @@ impl System<'_> {
 
 /// Solve with the chosen solver.
 pub fn solve(system: &System, kind: SolverKind, settings: &SolveSettings) -> Solution {
+    solve_with(system, kind, settings, &mut |_, _, _| {})
+}
+
+/// Solve, showing `progress` the current reflected radiance, the sweep (Gauss-Seidel) or shot
+/// (progressive, every twentieth of the element count) and the relative residual (the unshot
+/// share for progressive) as it goes: what a preview writes.
+pub fn solve_with(
+    system: &System,
+    kind: SolverKind,
+    settings: &SolveSettings,
+    progress: &mut dyn FnMut(&[Rgb], u64, f64),
+) -> Solution {
     match kind {
-        SolverKind::GaussSeidel => gauss_seidel::solve(system, settings),
-        SolverKind::Progressive => progressive::solve(system, settings),
+        SolverKind::GaussSeidel => gauss_seidel::solve(system, settings, progress),
+        SolverKind::Progressive => progressive::solve(system, settings, progress),
     }
 }

@@ -33,8 +33,13 @@ impl Ord for Candidate {
     }
 }
 
-/// Shoot until the unshot flux falls to `settings.tolerance` of the first bounce.
-pub fn solve(system: &System, settings: &SolveSettings) -> Solution {
+/// Shoot until the unshot flux falls to `settings.tolerance` of the first bounce, showing
+/// `progress` the state every twentieth of the element count of shots.
+pub fn solve(
+    system: &System,
+    settings: &SolveSettings,
+    progress: &mut dyn FnMut(&[Rgb], u64, f64),
+) -> Solution {
     let n = system.len();
     let columns = system.matrix.transpose_view().to_csr();
     let mut x: Vec<Rgb> = system.source.to_vec();
@@ -91,6 +96,9 @@ pub fn solve(system: &System, settings: &SolveSettings) -> Solution {
                 step: shots,
                 residual: relative(unshot_norm.max(0.0)),
             });
+        }
+        if shots % record_every == 0 {
+            progress(&x, shots, relative(unshot_norm.max(0.0)));
         }
         // The running sum drifts with rounding: refresh it now and then.
         if shots % (4 * n as u64).max(1024) == 0 {
