@@ -8,28 +8,112 @@
 
 use super::{ResidualStep, Solution, SolveSettings, SolverKind, System};
 use crate::math::Rgb;
-use std::cmp::Ordering;
-use std::collections::BinaryHeap;
 
-#[derive(PartialEq)]
-struct Candidate {
-    flux: f64,
-    element: u32,
+/// A max-heap of the elements by unshot flux with one entry per element and its position kept,
+/// so that a shot raises its receivers' keys in place. The lazy heap it replaces pushed a new
+/// entry per receiver per shot and skipped the stale ones when popped: on the office at medium
+/// it grew to tens of millions of entries, and its cache misses made a shot cost 1.6 ms (572 s
+/// for the solve against Gauss-Seidel's 1.1 s).
+struct FluxHeap {
+    /// Heap order: element indices.
+    heap: Vec<u32>,
+    /// Per element, its place in `heap` (`u32::MAX`: not in it).
+    place: Vec<u32>,
+    flux: Vec<f64>,
 }
 
-impl Eq for Candidate {}
-
-impl PartialOrd for Candidate {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
+impl FluxHeap {
+    fn new(flux: Vec<f64>) -> FluxHeap {
+        let n = flux.len();
+        let mut h = FluxHeap {
+            heap: Vec::with_capacity(n),
+            place: vec![u32::MAX; n],
+            flux,
+        };
+        for i in 0..n {
+            if h.flux[i] > 0.0 {
+                h.place[i] = h.heap.len() as u32;
+                h.heap.push(i as u32);
+            }
+        }
+        for k in (0..h.heap.len() / 2).rev() {
+            h.down(k);
+        }
+        h
     }
-}
 
-impl Ord for Candidate {
-    fn cmp(&self, other: &Self) -> Ordering {
-        self.flux
-            .total_cmp(&other.flux)
-            .then(other.element.cmp(&self.element))
+    /// `a` before `b`: more flux first, then the lower index (a deterministic order).
+    fn before(&self, a: u32, b: u32) -> bool {
+        let (fa, fb) = (self.flux[a as usize], self.flux[b as usize]);
+        fa > fb || (fa == fb && a < b)
+    }
+
+    fn swap(&mut self, i: usize, j: usize) {
+        self.heap.swap(i, j);
+        self.place[self.heap[i] as usize] = i as u32;
+        self.place[self.heap[j] as usize] = j as u32;
+    }
+
+    fn up(&mut self, mut k: usize) {
+        while k > 0 {
+            let parent = (k - 1) / 2;
+            if !self.before(self.heap[k], self.heap[parent]) {
+                break;
+            }
+            self.swap(k, parent);
+            k = parent;
+        }
+    }
+
+    fn down(&mut self, mut k: usize) {
+        loop {
+            let (l, r) = (2 * k + 1, 2 * k + 2);
+            let mut top = k;
+            if l < self.heap.len() && self.before(self.heap[l], self.heap[top]) {
+                top = l;
+            }
+            if r < self.heap.len() && self.before(self.heap[r], self.heap[top]) {
+                top = r;
+            }
+            if top == k {
+                break;
+            }
+            self.swap(k, top);
+            k = top;
+        }
+    }
+
+    /// The element with the most unshot flux, taken out.
+    fn pop(&mut self) -> Option<u32> {
+        let top = *self.heap.first()?;
+        let last = self.heap.len() - 1;
+        self.swap(0, last);
+        self.heap.pop();
+        self.place[top as usize] = u32::MAX;
+        if !self.heap.is_empty() {
+            self.down(0);
+        }
+        Some(top)
+    }
+
+    /// Element `i`'s flux is now `flux` (never lower than before while it is in the heap:
+    /// shots only add to their receivers' unshot radiance).
+    fn raise(&mut self, i: usize, flux: f64) {
+        self.flux[i] = flux;
+        match self.place[i] {
+            u32::MAX => {
+                if flux > 0.0 {
+                    self.place[i] = self.heap.len() as u32;
+                    self.heap.push(i as u32);
+                    self.up(self.heap.len() - 1);
+                }
+            }
+            k => {
+                let k = k as usize;
+                self.up(k);
+                self.down(self.place[i] as usize);
+            }
+        }
     }
 }
 
@@ -47,14 +131,7 @@ pub fn solve(
     let flux = |i: usize, u: &Rgb| system.areas[i] * (u.x.abs() + u.y.abs() + u.z.abs());
     let b_norm = system.norm(system.source);
     let mut unshot_norm = b_norm;
-    // A max-heap with lazy deletion: stale entries are skipped when popped.
-    let mut heap: BinaryHeap<Candidate> = (0..n)
-        .filter(|&i| flux(i, &unshot[i]) > 0.0)
-        .map(|i| Candidate {
-            flux: flux(i, &unshot[i]),
-            element: i as u32,
-        })
-        .collect();
+    let mut heap = FluxHeap::new((0..n).map(|i| flux(i, &unshot[i])).collect());
     let max_shots = settings.max_iterations as u64 * n.max(1) as u64;
     let record_every = (n as u64 / 20).max(1);
     let mut history = vec![ResidualStep {
@@ -65,11 +142,8 @@ pub fn solve(
     let relative = |norm: f64| if b_norm > 0.0 { norm / b_norm } else { 0.0 };
     while relative(unshot_norm) > settings.tolerance && shots < max_shots {
         let Some(top) = heap.pop() else { break };
-        let j = top.element as usize;
+        let j = top as usize;
         let current = flux(j, &unshot[j]);
-        if current <= 0.0 || (current - top.flux).abs() > 1e-12 * top.flux.max(1e-300) {
-            continue; // stale
-        }
         let shoot = unshot[j];
         unshot[j] = Rgb::ZERO;
         unshot_norm -= current;
@@ -85,10 +159,7 @@ pub fn solve(
             unshot[i] += dx;
             let after = flux(i, &unshot[i]);
             unshot_norm += after - before;
-            heap.push(Candidate {
-                flux: after,
-                element: i as u32,
-            });
+            heap.raise(i, after);
         }
         shots += 1;
         if shots <= 100 || shots % record_every == 0 {
