@@ -545,3 +545,26 @@ fn an_annual_run_shares_the_daylight_factor_bake() {
         b["annual"]["grids"][0]["daylight_factor"]
     );
 }
+
+#[test]
+fn a_study_whose_bake_would_pass_its_memory_budget_is_refused() {
+    // `lambert study --max-memory` gives every bake of the study the budget of `lambert bake
+    // --max-memory` (pipeline::memory): 30M is less than the side-lit office's base mesh needs.
+    let out = temp_dir("study-memory");
+    let o = lambert(&[
+        "study",
+        "--scene",
+        "models/side_office.gltf",
+        "--sky",
+        "cie-overcast",
+        "--max-memory",
+        "30M",
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("memory budget of"), "{err}");
+    assert!(!out.join("report.json").exists());
+}

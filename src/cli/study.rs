@@ -48,6 +48,9 @@ pub struct StudyArgs {
     pub out: Option<PathBuf>,
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Resident memory each bake may use (8G, 1500M, bytes); as `lambert bake --max-memory`.
+    #[arg(long, value_parser = lambert::pipeline::memory::parse_size)]
+    pub max_memory: Option<u64>,
     #[arg(long, short)]
     pub quiet: bool,
 }
@@ -73,6 +76,7 @@ fn overrides(args: &StudyArgs) -> Overrides {
         ground_reflectance: args.ground_reflectance,
         quality: args.quality.map(Into::into),
         points: args.points.clone(),
+        max_memory_bytes: args.max_memory,
     }
 }
 

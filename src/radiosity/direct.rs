@@ -100,6 +100,12 @@ struct Bin {
 /// A far group of at most this many members is summed member by member.
 const SMALL_GROUP: u32 = 8;
 
+/// An emitter patch further than this many of its radii (and the receiver's) is a point
+/// source: the point-to-point kernel's error against the contour integral is second order in
+/// radius over distance (a disc of radius a seen on its axis from d: a^2 / d^2 against
+/// a^2 / (a^2 + d^2)), (1/32)^2 = 0.1% of the patch's light here, high.
+const FAR_LEAF: f64 = 32.0;
+
 /// Which of the 26 direction cones (the cube's faces, edges and corners seen from its centre)
 /// unit normal `n` falls in: each component counts as -1, 0 or 1 about sin(22.5 degrees).
 fn facing_bin(n: DVec3) -> usize {
@@ -495,6 +501,12 @@ impl DirectLight {
                 let em = &self.emitters[self.order[nd.start as usize] as usize];
                 let separation =
                     (em.centroid - centroid).length() / (radius + nd.radius).max(f64::MIN_POSITIVE);
+                if separation > FAR_LEAF {
+                    // Far: point to point between the two centroids (see `emitter_light`).
+                    total += em.luminance
+                        * (em.area_m2 * crate::math::kernel(centroid, n, em.centroid, em.normal));
+                    continue;
+                }
                 let level = if separation > 6.0 {
                     0
                 } else if separation > 3.0 {
@@ -729,11 +741,22 @@ impl DirectLight {
             if nd.left == u32::MAX {
                 let e = self.order[nd.start as usize];
                 let em = &self.emitters[e as usize];
-                if !crate::radiosity::form_factor::in_front(em.normal, em.centroid, x, &em.corners)
-                {
+                let f = if (nd.centre - x).length() > FAR_LEAF * nd.radius {
+                    // Far: the patch as a point source (0.1% of its light high at FAR_LEAF
+                    // radii) instead of the contour integral,
+                    // which in a building was most of the cut's cost, for the lamps of the
+                    // other rooms.
+                    em.area_m2 * crate::math::kernel(x, n, em.centroid, em.normal) / PI
+                } else if !crate::radiosity::form_factor::in_front(
+                    em.normal,
+                    em.centroid,
+                    x,
+                    &em.corners,
+                ) {
                     continue; // behind the emitter: it sends nothing this way
-                }
-                let f = point_to_polygon(x, n, &em.corners);
+                } else {
+                    point_to_polygon(x, n, &em.corners)
+                };
                 if f <= 0.0 {
                     continue;
                 }

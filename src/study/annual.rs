@@ -165,7 +165,8 @@ pub(super) fn run(
         }
     ));
     let lit = daylight_scene(context.scene);
-    let settings = BakeSettings::preset(study.quality);
+    let mut settings = BakeSettings::preset(study.quality);
+    settings.max_memory_bytes = study.max_memory_bytes;
     let year_bake = YearBake::shared_or_own(shared, &lit, settings, context, warnings)?;
     let bake = year_bake.bake();
     let a = simulate(input, bake, &year_bake.settings, context, warnings);

@@ -44,6 +44,11 @@ pub struct StudyFile {
     pub metrics: MetricsSpec,
     #[serde(default)]
     pub outputs: OutputsSpec,
+    /// Each bake's memory budget, bytes (the command line's `--max-memory`; 0: 90% of the
+    /// memory available, `pipeline::memory`). Not a study file's field: it belongs to the
+    /// machine, not the study.
+    #[serde(skip)]
+    pub max_memory_bytes: u64,
 }
 
 fn default_quality() -> Quality {
@@ -442,6 +447,8 @@ pub struct Overrides {
     pub quality: Option<Quality>,
     /// Points files to add, each named after its file's stem.
     pub points: Vec<PathBuf>,
+    /// Each bake's memory budget, bytes.
+    pub max_memory_bytes: Option<u64>,
 }
 
 impl StudyFile {
@@ -462,6 +469,7 @@ impl StudyFile {
             points: Vec::new(),
             metrics: MetricsSpec::default(),
             outputs: OutputsSpec::default(),
+            max_memory_bytes: 0,
         }
     }
 
@@ -516,6 +524,9 @@ impl StudyFile {
         }
         if let Some(q) = overrides.quality {
             self.quality = q;
+        }
+        if let Some(m) = overrides.max_memory_bytes {
+            self.max_memory_bytes = m;
         }
         for p in &overrides.points {
             let name = p

@@ -431,6 +431,7 @@ fn bake_case(
     }
     let mut settings = BakeSettings::preset(study.quality);
     settings.sky = setup.sky;
+    settings.max_memory_bytes = study.max_memory_bytes;
     let bake = crate::pipeline::run(lit, &settings, &input.sensors, threads, observer)?;
     Ok((bake, settings))
 }
