@@ -118,7 +118,8 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
     let writer = job.preview_every.map(|every| PreviewWriter {
         inner: observer,
         job,
-        every: std::time::Duration::from_secs_f64(every),
+        // Clamped: a duration past about 1.8e19 s would panic, and 1e9 s is never reached.
+        every: std::time::Duration::from_secs_f64(every.clamp(0.0, 1e9)),
         last: std::sync::Mutex::new(Instant::now()),
         failed: std::sync::Mutex::new(None),
     });
