@@ -202,7 +202,8 @@ pub fn direct_averages(
             let sky = weighted(&full_samples[i].map(|s| s.sky));
             // Panes keep only the light of inside sources (see `evaluate_direct`): their
             // 7-point average, without the closed form, which would count the sun again.
-            if unoccluded <= 0.0 || glazing_face[e.face as usize] {
+            // A fully shadowed element's closed form would be scaled by zero: skip it.
+            if unoccluded <= 0.0 || luminance(occluded) <= 0.0 || glazing_face[e.face as usize] {
                 return occluded + sky;
             }
             direct.unoccluded_average(&e.corners, e.normal) * (luminance(occluded) / unoccluded)

@@ -22,8 +22,11 @@
 //!   sides' scales, `MIN_SHARE`), so that a closed cavity (a drawer, the gap under a panel) or
 //!   a piece of furniture is meshed as its room is, not as a room of its own size would be.
 //!
-//! In a single room this is the old rule within a few per cent (the typical scale is about the
-//! room's diagonal); what changes is that copies of the room, or a stray vertex, change nothing.
+//! In the Radiance office this is the old rule within 5% (typical scale 6.7 m, diagonal 7.0 m).
+//! In the shared conference room, whose chairs and tables see less than the room, the typical
+//! scale is 6.6 m against a 9.8 m diagonal: 34% more elements than the old rule at medium, 60%
+//! more time, 42% more memory, for sensors of 1.81% against 2.34% RMS (docs/benchmarks.md).
+//! What changes everywhere is that copies of the room, or a stray vertex, change nothing.
 
 use crate::math::{barycentric_point, hash_offset, r2_point, tangent_frame, triangle_sample, DVec3};
 use crate::radiosity::visibility::Visibility;
