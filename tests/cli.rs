@@ -90,7 +90,10 @@ fn bakes_the_cornell_box_and_the_file_round_trips() {
     assert!(share > 0.0 && share <= 1.0, "embree_share {share}");
     let stages = report["stages"].as_array().unwrap();
     let form_factors = stages.iter().find(|s| s["name"] == "form factors").unwrap();
-    assert!(form_factors["embree_seconds"].as_f64().unwrap() > 0.0, "{form_factors}");
+    assert!(
+        form_factors["embree_seconds"].as_f64().unwrap() > 0.0,
+        "{form_factors}"
+    );
 
     // The baked file loads with the gltf crate and carries the documented attributes.
     let (gltf, _, _) = gltf::import(&out).expect("baked file loads");
@@ -698,7 +701,11 @@ fn a_bake_that_would_pass_its_memory_budget_is_refused_before_it_allocates() {
     };
     let (free, _) = tight("20G", "free");
     let (doc, err) = tight("150M", "tight");
-    assert!(doc["refinement"]["memory_limited"].as_bool().unwrap(), "{}", doc["refinement"]);
+    assert!(
+        doc["refinement"]["memory_limited"].as_bool().unwrap(),
+        "{}",
+        doc["refinement"]
+    );
     assert!(err.contains("memory budget"), "{err}");
     let (n, m) = (
         doc["counts"]["elements"].as_u64().unwrap(),
@@ -734,10 +741,16 @@ fn previews_are_written_while_the_bake_runs_and_replaced_by_the_result() {
         String::from_utf8_lossy(&o.stdout),
         String::from_utf8_lossy(&o.stderr)
     );
-    assert!(said.contains("preview: wrote") && said.contains("direct light only"), "{said}");
+    assert!(
+        said.contains("preview: wrote") && said.contains("direct light only"),
+        "{said}"
+    );
     // The finished bake replaced the last preview.
     let text = String::from_utf8_lossy(&std::fs::read(&out).unwrap()).to_string();
-    assert!(!text.contains("\"preview\""), "the result still says preview");
+    assert!(
+        !text.contains("\"preview\""),
+        "the result still says preview"
+    );
     let o = lambert(&[
         "bake",
         "models/simple_room.gltf",

@@ -55,7 +55,14 @@ fn previews_show_the_direct_light_then_each_sweep_of_the_solve() {
         seen: Mutex::new(Vec::new()),
         written: written.clone(),
     };
-    let bake = run(&scene, &BakeSettings::preset(Quality::Draft), &[], 0, &recorder).unwrap();
+    let bake = run(
+        &scene,
+        &BakeSettings::preset(Quality::Draft),
+        &[],
+        0,
+        &recorder,
+    )
+    .unwrap();
     let seen = recorder.seen.into_inner().unwrap();
     let last = mean_lux(&bake.baked);
     assert!(seen.len() >= 3, "{seen:?}");
@@ -73,7 +80,11 @@ fn previews_show_the_direct_light_then_each_sweep_of_the_solve() {
             .mesh
             .elements
             .iter()
-            .zip(bake.direct_illuminance.iter().zip(&bake.indirect_illuminance))
+            .zip(
+                bake.direct_illuminance
+                    .iter()
+                    .zip(&bake.indirect_illuminance),
+            )
             .map(|(e, (d, i))| e.area_m2 * lambert::math::luminance(*d + *i))
             .sum::<f64>();
     assert!(
@@ -82,16 +93,34 @@ fn previews_show_the_direct_light_then_each_sweep_of_the_solve() {
     );
     // Then the sweeps: residuals fall, and the light rises to the finished bake's.
     let sweeps: Vec<_> = seen[1..].iter().collect();
-    assert!(sweeps.iter().all(|s| s.0.starts_with("solve: sweep")), "{sweeps:?}");
+    assert!(
+        sweeps.iter().all(|s| s.0.starts_with("solve: sweep")),
+        "{sweeps:?}"
+    );
     for w in sweeps.windows(2) {
         assert!(w[1].1 <= w[0].1 && w[1].2 >= w[0].2 * 0.999, "{w:?}");
     }
     let (_, residual, final_preview) = sweeps.last().unwrap();
     assert!(*residual <= 1e-4, "{residual}");
-    assert!((final_preview / last - 1.0).abs() < 1e-3, "{final_preview} against {last}");
+    assert!(
+        (final_preview / last - 1.0).abs() < 1e-3,
+        "{final_preview} against {last}"
+    );
     // The written preview reads back as a baked file and says it is a preview.
-    let read = lambert::io::baked::read(&written).unwrap().expect("a baked file");
-    assert_eq!(read.triangles.len(), bake.baked.groups.iter().map(|g| g.indices.len() / 3).sum::<usize>());
+    let read = lambert::io::baked::read(&written)
+        .unwrap()
+        .expect("a baked file");
+    assert_eq!(
+        read.triangles.len(),
+        bake.baked
+            .groups
+            .iter()
+            .map(|g| g.indices.len() / 3)
+            .sum::<usize>()
+    );
     let text = String::from_utf8_lossy(&std::fs::read(&written).unwrap()).to_string();
-    assert!(text.contains("\"preview\":\"solve: sweep 1"), "no preview state in the extras");
+    assert!(
+        text.contains("\"preview\":\"solve: sweep 1"),
+        "no preview state in the extras"
+    );
 }

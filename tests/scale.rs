@@ -42,13 +42,16 @@ fn row_of(room: &Scene, n: usize, step: f64) -> Scene {
 /// The floor's centre and a point on the desk of the furnished office copy `k`, facing up.
 fn sensors_in(k: usize, step: f64) -> Vec<Sensor> {
     let x = k as f64 * step;
-    [DVec3::new(x + 2.3, 0.0, 1.5), DVec3::new(x + 2.0, 0.74, 3.0)]
-        .into_iter()
-        .map(|position| Sensor {
-            position,
-            direction: DVec3::Y,
-        })
-        .collect()
+    [
+        DVec3::new(x + 2.3, 0.0, 1.5),
+        DVec3::new(x + 2.0, 0.74, 3.0),
+    ]
+    .into_iter()
+    .map(|position| Sensor {
+        position,
+        direction: DVec3::Y,
+    })
+    .collect()
 }
 
 #[test]
@@ -56,7 +59,10 @@ fn a_room_is_meshed_alike_alone_and_in_a_row_of_rooms() {
     let room = furnished_office();
     let step = 5.1;
     let alone = bake(&room, &sensors_in(0, step));
-    let row = bake(&row_of(&room, 3, step), &[sensors_in(0, step), sensors_in(2, step)].concat());
+    let row = bake(
+        &row_of(&room, 3, step),
+        &[sensors_in(0, step), sensors_in(2, step)].concat(),
+    );
     let per_room = row.mesh.elements.len() as f64 / 3.0;
     let one = alone.mesh.elements.len() as f64;
     assert!(

@@ -57,8 +57,7 @@ impl Observer for PreviewWriter<'_> {
     }
     fn preview_due(&self) -> bool {
         let last = self.last.lock().unwrap_or_else(|p| p.into_inner());
-        last.elapsed() >= self.every
-            && self.failed.lock().map(|f| f.is_none()).unwrap_or(false)
+        last.elapsed() >= self.every && self.failed.lock().map(|f| f.is_none()).unwrap_or(false)
     }
     fn preview(&self, preview: &Preview) {
         let source = self.job.scene.display().to_string();

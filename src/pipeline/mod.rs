@@ -174,7 +174,15 @@ pub fn run(
         ..
     } = refined;
     let direct_illuminance = run.element_averages(&mesh, &direct, &full_samples, &glazing_face);
-    run.preview(scene, &mesh, &direct_samples, None, "direct light only: inter-reflection still to come".into(), 1.0, 0);
+    run.preview(
+        scene,
+        &mesh,
+        &direct_samples,
+        None,
+        "direct light only: inter-reflection still to come".into(),
+        1.0,
+        0,
+    );
     let external = refine::external_light(&full_samples);
     let sky_view = refine::sky_view(&full_samples);
     drop(full_samples);
@@ -343,7 +351,10 @@ impl Run<'_> {
         threads: usize,
     ) -> Result<(Visibility, Scales)> {
         let visibility = self.stage("scale: build Embree scene of the input", 0, || {
-            (Visibility::new(&scene_triangles(scene), diagonal, threads), 0)
+            (
+                Visibility::new(&scene_triangles(scene), diagonal, threads),
+                0,
+            )
         })?;
         let scales = self.stage("scale: what each surface sees", 0, || {
             let s = scale::measure(scene, &visibility, settings.form_factors.seed);
@@ -386,7 +397,10 @@ impl Run<'_> {
             Vec::new()
         } else {
             self.stage("conform: shadow boundaries", 0, || {
-                (conform::shadow_segments(scene, visibility, &conform_settings), 0)
+                (
+                    conform::shadow_segments(scene, visibility, &conform_settings),
+                    0,
+                )
             })
         };
         let conformed = self.stage("conform: split along contacts", 0, || {
@@ -704,12 +718,26 @@ impl Run<'_> {
                     let indirect = indirect_illuminance(form_factors, reflected);
                     let state = format!(
                         "solve: {} {step}, residual {residual:.1e}",
-                        if settings.solver == SolverKind::GaussSeidel { "sweep" } else { "shot" }
+                        if settings.solver == SolverKind::GaussSeidel {
+                            "sweep"
+                        } else {
+                            "shot"
+                        }
                     );
-                    preview(observer, scene, mesh, direct_samples, &indirect, state, residual, step);
+                    preview(
+                        observer,
+                        scene,
+                        mesh,
+                        direct_samples,
+                        &indirect,
+                        state,
+                        residual,
+                        step,
+                    );
                 }
             };
-            let solution = solve::solve_with(&system, settings.solver, &settings.solve, &mut progress);
+            let solution =
+                solve::solve_with(&system, settings.solver, &settings.solve, &mut progress);
             (solution, 0)
         });
         if solution.converged {
@@ -789,7 +817,16 @@ impl Run<'_> {
                 &zero
             }
         };
-        preview(self.observer, scene, mesh, direct_samples, indirect, state, residual, iterations);
+        preview(
+            self.observer,
+            scene,
+            mesh,
+            direct_samples,
+            indirect,
+            state,
+            residual,
+            iterations,
+        );
     }
 
     fn bake(
@@ -973,7 +1010,8 @@ fn preview(
     residual: f64,
     iterations: u64,
 ) {
-    let material_of_face = |f: u32| scene.triangles[mesh.faces[f as usize].triangle as usize].material;
+    let material_of_face =
+        |f: u32| scene.triangles[mesh.faces[f as usize].triangle as usize].material;
     let light = ElementLight {
         direct: direct_samples,
         indirect,

@@ -103,4 +103,3 @@ pub struct Report {
     pub warning_count: usize,
     pub warnings: Vec<Warning>,
 }
-

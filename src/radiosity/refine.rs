@@ -107,7 +107,9 @@ pub fn refine(
                 .filter(|&e| verdicts[e as usize].1)
                 .collect();
             let fits = mesh.elements.len() + 3 * split.len() <= settings.max_elements;
-            refinement.split_per_pass.push(if fits { split.len() } else { 0 });
+            refinement
+                .split_per_pass
+                .push(if fits { split.len() } else { 0 });
             if !fits {
                 refinement.memory_limited = true;
                 Some(format!(
@@ -155,7 +157,10 @@ fn split_verdicts(
         .into_par_iter()
         .map(|e| {
             let el = &mesh.elements[e as usize];
-            let min_area = min_area_m2(settings.min_edge_share, mesh.faces[el.face as usize].scale_m);
+            let min_area = min_area_m2(
+                settings.min_edge_share,
+                mesh.faces[el.face as usize].scale_m,
+            );
             if el.area_m2 / 4.0 < min_area || mesh.depth(e) >= settings.max_depth {
                 return (false, false);
             }

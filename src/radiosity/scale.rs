@@ -28,7 +28,9 @@
 //! more time, 42% more memory, for sensors of 1.81% against 2.34% RMS (docs/benchmarks.md).
 //! What changes everywhere is that copies of the room, or a stray vertex, change nothing.
 
-use crate::math::{barycentric_point, hash_offset, r2_point, tangent_frame, triangle_sample, DVec3};
+use crate::math::{
+    barycentric_point, hash_offset, r2_point, tangent_frame, triangle_sample, DVec3,
+};
 use crate::radiosity::visibility::Visibility;
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -166,7 +168,13 @@ pub fn measure(scene: &Scene, vis: &Visibility, seed: u64) -> Scales {
 
 /// The diagonal of the box around a side's corners and what its rays meet, and whether it
 /// faces the open.
-fn side_scale(vis: &Visibility, p: &[DVec3; 3], normal: DVec3, key: u64, diagonal: f64) -> (f64, bool) {
+fn side_scale(
+    vis: &Visibility,
+    p: &[DVec3; 3],
+    normal: DVec3,
+    key: u64,
+    diagonal: f64,
+) -> (f64, bool) {
     let (t, b) = tangent_frame(normal);
     let rotation = hash_offset(key);
     let (mut lo, mut hi) = (p[0].min(p[1]).min(p[2]), p[0].max(p[1]).max(p[2]));
