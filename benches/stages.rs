@@ -74,7 +74,11 @@ fn form_factors(c: &mut Criterion) {
                 &bake.visibility,
                 &triangles,
                 scene.diagonal(),
-                &bake.direct_illuminance,
+                &lambert::radiosity::form_factor::ray_budget(
+                    &bake.mesh,
+                    &bake.direct_illuminance,
+                    &settings.form_factors,
+                ),
                 &settings.form_factors,
                 &|_| {},
             )

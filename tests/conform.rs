@@ -13,17 +13,6 @@ use lambert::radiosity::sensors::Sensor;
 use lambert::scene::light::Light;
 use lambert::scene::Scene;
 
-fn bake(scene: &Scene, sensors: &[Sensor]) -> Bake {
-    run(
-        scene,
-        &BakeSettings::preset(Quality::Draft),
-        sensors,
-        0,
-        &Silent,
-    )
-    .unwrap()
-}
-
 /// Baked vertex positions of material `m`.
 fn baked_vertices(b: &Bake, m: u32) -> Vec<DVec3> {
     b.baked
@@ -87,7 +76,7 @@ fn box_on_floor(bottom: bool) -> Scene {
 #[test]
 fn a_box_on_a_floor_splits_the_floor_along_its_footprint() {
     for bottom in [false, true] {
-        let b = bake(&box_on_floor(bottom), &[]);
+        let b = bake_draft(&box_on_floor(bottom), &[]);
         let floor = baked_vertices(&b, 0);
         // An edge along the footprint: its corners are floor vertices.
         for (x, z) in [(1.5, 1.5), (2.5, 1.5), (2.5, 2.5), (1.5, 2.5)] {
@@ -141,7 +130,7 @@ fn walls_in_a_t_meet_on_an_edge() {
         position: p(1.0, 2.0, 0.5),
         intensity_cd: Rgb::splat(100.0),
     });
-    let bake = bake(&b.build(), &[]);
+    let bake = bake_draft(&b.build(), &[]);
     let wall = baked_vertices(&bake, 0);
     for y in [0.0, 2.5] {
         assert!(
@@ -192,7 +181,7 @@ fn a_picture_on_a_wall_splits_and_covers_it() {
         position: p(2.0, 2.0, 2.0),
         intensity_cd: Rgb::splat(100.0),
     });
-    let bake = bake(&b.build(), &[]);
+    let bake = bake_draft(&b.build(), &[]);
     let vs = baked_vertices(&bake, 0);
     for (y, z) in [(1.2, 1.5), (1.8, 1.5), (1.8, 2.5), (1.2, 2.5)] {
         assert!(
@@ -231,7 +220,7 @@ fn a_panel_just_under_a_ceiling_covers_it() {
     let on_ceiling = |v: &&DVec3| (v.y - 2.5).abs() < 1e-4;
     let inside =
         |v: &&DVec3| v.x > 1.6 + 1e-3 && v.x < 2.4 - 1e-3 && v.z > 1.6 + 1e-3 && v.z < 2.4 - 1e-3;
-    let near = bake(&panel_under_ceiling(0.01), &[]);
+    let near = bake_draft(&panel_under_ceiling(0.01), &[]);
     let ceiling: Vec<DVec3> = baked_vertices(&near, 0)
         .into_iter()
         .filter(|v| on_ceiling(&v))
@@ -268,7 +257,7 @@ fn a_panel_just_under_a_ceiling_covers_it() {
         0.0,
     );
     assert!(worst < 0.10, "worst {worst}");
-    let far = bake(&panel_under_ceiling(0.3), &[]);
+    let far = bake_draft(&panel_under_ceiling(0.3), &[]);
     let above = baked_vertices(&far, 0)
         .iter()
         .filter(on_ceiling)
@@ -306,8 +295,8 @@ fn no_light_leaks_into_a_closed_box_through_its_floor() {
         position: DVec3::new(2.0, 0.1, 2.0),
         direction: DVec3::Y,
     }];
-    let open = bake(&room(false), &sensor).readings[0].illuminance_lux;
-    let closed = bake(&room(true), &sensor).readings[0].illuminance_lux;
+    let open = bake_draft(&room(false), &sensor).readings[0].illuminance_lux;
+    let closed = bake_draft(&room(true), &sensor).readings[0].illuminance_lux;
     validation_row(
         "Leak into a closed box standing on a lit floor (draft)",
         "nothing enters: at most 1% of the reading without the box",
@@ -345,7 +334,7 @@ fn a_hard_shadow_falls_on_element_edges() {
         intensity_cd: Rgb::splat(100.0),
     });
     let scene = b.build();
-    let bake = bake(&scene, &[]);
+    let bake = bake_draft(&scene, &[]);
     let vs = baked_vertices(&bake, 0);
     for (x, z) in [(1.25, 1.25), (2.75, 1.25), (2.75, 2.75), (1.25, 2.75)] {
         assert!(
@@ -421,7 +410,7 @@ fn two_coplanar_layers_leave_one_surface_everywhere() {
         position: DVec3::new(1.0, 2.0, 1.0),
         intensity_cd: Rgb::splat(100.0),
     });
-    let bake = bake(&b.build(), &[]);
+    let bake = bake_draft(&b.build(), &[]);
     let mut area = 0.0;
     for g in &bake.baked.groups {
         for t in g.indices.chunks(3) {

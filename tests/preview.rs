@@ -7,18 +7,12 @@
 mod common;
 use common::*;
 use lambert::pipeline::{run, BakeSettings, Observer, Preview, Quality};
-use lambert::radiosity::bake::{summarise, Baked};
+use lambert::radiosity::bake::Baked;
 use std::sync::Mutex;
 
 /// Area-weighted mean illuminance of a per-vertex bake, lux.
 fn mean_lux(baked: &Baked) -> f64 {
-    let (mut area, mut integral) = (0.0, 0.0);
-    for g in &baked.groups {
-        let s = summarise(&g.positions, &g.illuminance, &g.indices);
-        area += s.area_m2;
-        integral += s.area_m2 * s.mean_lux;
-    }
-    integral / area
+    baked.summary().mean_lux
 }
 
 /// Keeps every preview's state, residual and mean illuminance; writes the first solve preview.

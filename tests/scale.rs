@@ -6,20 +6,8 @@
 mod common;
 use common::*;
 use lambert::math::DVec3;
-use lambert::pipeline::{run, Bake, BakeSettings, Quality, Silent};
-use lambert::radiosity::sensors::Sensor;
+use lambert::radiosity::sensors::{Reading, Sensor};
 use lambert::Scene;
-
-fn bake(scene: &Scene, sensors: &[Sensor]) -> Bake {
-    run(
-        scene,
-        &BakeSettings::preset(Quality::Draft),
-        sensors,
-        0,
-        &Silent,
-    )
-    .expect("bake")
-}
 
 /// `n` copies of `room` along x, `step` metres apart (its emitters are surfaces, so copying
 /// the triangles copies the light).
@@ -42,24 +30,34 @@ fn row_of(room: &Scene, n: usize, step: f64) -> Scene {
 /// The floor's centre and a point on the desk of the furnished office copy `k`, facing up.
 fn sensors_in(k: usize, step: f64) -> Vec<Sensor> {
     let x = k as f64 * step;
-    [
-        DVec3::new(x + 2.3, 0.0, 1.5),
-        DVec3::new(x + 2.0, 0.74, 3.0),
-    ]
-    .into_iter()
-    .map(|position| Sensor {
-        position,
-        direction: DVec3::Y,
-    })
-    .collect()
+    sensors_at(&[
+        (DVec3::new(x + 2.3, 0.0, 1.5), DVec3::Y),
+        (DVec3::new(x + 2.0, 0.74, 3.0), DVec3::Y),
+    ])
+}
+
+/// Each reading of `got` within 3% of the one of `want` at the same place (`want` repeats
+/// when it is shorter: the same sensors in several rooms). The readings' own noise is under
+/// 1% at draft (the final gather's standard error).
+fn same_light(got: &[Reading], want: &[Reading], what: &str) {
+    for (k, r) in got.iter().enumerate() {
+        let a = &want[k % want.len()];
+        let e = r.illuminance_lux / a.illuminance_lux - 1.0;
+        assert!(
+            e.abs() < 0.03,
+            "sensor {k}: {:.1} lux {what}, {:.1} without",
+            r.illuminance_lux,
+            a.illuminance_lux
+        );
+    }
 }
 
 #[test]
 fn a_room_is_meshed_alike_alone_and_in_a_row_of_rooms() {
     let room = furnished_office();
     let step = 5.1;
-    let alone = bake(&room, &sensors_in(0, step));
-    let row = bake(
+    let alone = bake_draft(&room, &sensors_in(0, step));
+    let row = bake_draft(
         &row_of(&room, 3, step),
         &[sensors_in(0, step), sensors_in(2, step)].concat(),
     );
@@ -69,18 +67,8 @@ fn a_room_is_meshed_alike_alone_and_in_a_row_of_rooms() {
         (per_room / one - 1.0).abs() < 0.05,
         "{per_room:.0} elements per room in a row of three, {one:.0} alone"
     );
-    // The same light in the first and the last room of the row as alone: the readings' own
-    // noise is under 1% at draft (the final gather's standard error).
-    for (k, r) in row.readings.iter().enumerate() {
-        let a = &alone.readings[k % 2];
-        let e = r.illuminance_lux / a.illuminance_lux - 1.0;
-        assert!(
-            e.abs() < 0.03,
-            "sensor {k}: {:.1} lux in the row, {:.1} alone",
-            r.illuminance_lux,
-            a.illuminance_lux
-        );
-    }
+    // The same light in the first and the last room of the row as alone.
+    same_light(&row.readings, &alone.readings, "in the row");
     let typical = (row.report.scale.typical_m, alone.report.scale.typical_m);
     assert!(
         (typical.0 / typical.1 - 1.0).abs() < 0.05,
@@ -102,17 +90,13 @@ fn a_stray_triangle_far_away_does_not_coarsen_the_room() {
     stray.update_bounds();
     assert!(stray.diagonal() > 100.0 * room.diagonal());
     let sensors = sensors_in(0, 0.0);
-    let (a, b) = (bake(&room, &sensors), bake(&stray, &sensors));
+    let (a, b) = (bake_draft(&room, &sensors), bake_draft(&stray, &sensors));
     let (na, nb) = (a.mesh.elements.len() as f64, b.mesh.elements.len() as f64);
-    for (ra, rb) in a.readings.iter().zip(&b.readings) {
-        let e = rb.illuminance_lux / ra.illuminance_lux - 1.0;
-        assert!(
-            e.abs() < 0.03,
-            "{:.1} lux with the stray triangle, {:.1} without",
-            rb.illuminance_lux,
-            ra.illuminance_lux
-        );
-    }
+    assert!(
+        (nb / na - 1.0).abs() < 0.05,
+        "{nb:.0} elements with the stray triangle, {na:.0} without"
+    );
+    same_light(&b.readings, &a.readings, "with the stray triangle");
     // The stray triangle's two sides see nothing; they do not count in the typical scale.
     assert_eq!(
         b.report.scale.open_sides,

@@ -78,18 +78,11 @@ impl Extras {
 
     /// The extras of a preview of a bake still running.
     pub fn preview(source: &str, settings: &BakeSettings, preview: &Preview) -> Extras {
-        let summaries =
-            preview.baked.groups.iter().map(|g| {
-                crate::radiosity::bake::summarise(&g.positions, &g.illuminance, &g.indices)
-            });
-        let (area, integral) = summaries.fold((0.0, 0.0), |(a, i), s| {
-            (a + s.area_m2, i + s.area_m2 * s.mean_lux)
-        });
         Extras {
             residual: preview.residual,
             converged: false,
             iterations: preview.iterations,
-            mean_illuminance_lux: if area > 0.0 { integral / area } else { 0.0 },
+            mean_illuminance_lux: preview.baked.summary().mean_lux,
             preview: Some(preview.state.clone()),
             ..Extras::new_unsolved(source, settings)
         }

@@ -142,18 +142,14 @@ pub fn run(
     // the base, the emitters' are few): what sets each element's share of links.
     let rays_per_element = 1.5 * settings.form_factors.rays_per_element as f64;
     let max_elements = budget.max_elements(rays_per_element);
-    if mesh.elements.len() > max_elements {
-        return Err(crate::error::Error::Memory {
-            stage: "mesh".into(),
-            need_bytes: memory::resident_bytes()
-                + (mesh.elements.len() as f64 * memory::per_element_bytes(rays_per_element)) as u64,
-            limit_bytes: budget.limit_bytes,
-            what: format!(
-                "{} base elements before refinement, at most {max_elements} fit",
-                mesh.elements.len()
-            ),
-        });
-    }
+    budget.check(
+        "mesh",
+        (mesh.elements.len() as f64 * memory::per_element_bytes(rays_per_element)) as u64,
+        format!(
+            "{} base elements before refinement, at most {max_elements} fit",
+            mesh.elements.len()
+        ),
+    )?;
     let direct = run.direct_light(scene, &mesh, &visibility, &panes, &triangles, settings);
     // Faces (patches) do not change with refinement, only their elements.
     let glazing_face = mesh.glazing_faces(scene);
@@ -174,22 +170,23 @@ pub fn run(
         ..
     } = refined;
     let direct_illuminance = run.element_averages(&mesh, &direct, &full_samples, &glazing_face);
-    run.preview(
-        scene,
-        &mesh,
-        &direct_samples,
-        None,
-        "direct light only: inter-reflection still to come".into(),
-        1.0,
-        0,
-    );
+    if observer.preview_due() {
+        preview(
+            observer,
+            scene,
+            &mesh,
+            &direct_samples,
+            &vec![Rgb::ZERO; mesh.elements.len()],
+            "direct light only: inter-reflection still to come".into(),
+            1.0,
+            0,
+        );
+    }
     let external = refine::external_light(&full_samples);
     let sky_view = refine::sky_view(&full_samples);
     drop(full_samples);
-    let rays: u64 = form_factor::ray_budget(&mesh, &direct_illuminance, &settings.form_factors)
-        .iter()
-        .map(|&r| r as u64)
-        .sum();
+    let ray_budget = form_factor::ray_budget(&mesh, &direct_illuminance, &settings.form_factors);
+    let rays: u64 = ray_budget.iter().map(|&r| r as u64).sum();
     let links = (memory::LINKS_PER_RAY * rays as f64) as u64;
     budget.check(
         "form factors",
@@ -205,9 +202,10 @@ pub fn run(
         &visibility,
         &triangles,
         length,
-        &direct_illuminance,
+        &ray_budget,
         settings,
     );
+    drop(ray_budget);
     let memory_after_links = memory::peak_bytes();
     let memory = report::Memory {
         budget_bytes: budget.limit_bytes,
@@ -664,7 +662,7 @@ impl Run<'_> {
         visibility: &Visibility,
         triangles: &[[DVec3; 3]],
         diagonal: f64,
-        direct_illuminance: &[Rgb],
+        ray_budget: &[u32],
         settings: &BakeSettings,
     ) -> FormFactors {
         let observer = self.observer;
@@ -675,7 +673,7 @@ impl Run<'_> {
                 visibility,
                 triangles,
                 diagonal,
-                direct_illuminance,
+                ray_budget,
                 &settings.form_factors,
                 &|d| observer.advance(d),
             );
@@ -794,41 +792,6 @@ impl Run<'_> {
     }
 
     /// Elements to per-vertex light.
-    /// A preview of the state so far, if the observer wants one now.
-    #[allow(clippy::too_many_arguments)]
-    fn preview(
-        &mut self,
-        scene: &Scene,
-        mesh: &Mesh,
-        direct_samples: &[[Rgb; 7]],
-        indirect: Option<&[Rgb]>,
-        state: String,
-        residual: f64,
-        iterations: u64,
-    ) {
-        if !self.observer.preview_due() {
-            return;
-        }
-        let zero;
-        let indirect = match indirect {
-            Some(i) => i,
-            None => {
-                zero = vec![Rgb::ZERO; mesh.elements.len()];
-                &zero
-            }
-        };
-        preview(
-            self.observer,
-            scene,
-            mesh,
-            direct_samples,
-            indirect,
-            state,
-            residual,
-            iterations,
-        );
-    }
-
     fn bake(
         &mut self,
         scene: &Scene,
@@ -837,13 +800,10 @@ impl Run<'_> {
         indirect_illuminance: &[Rgb],
     ) -> Baked {
         self.stage("bake: per-vertex light", 0, || {
-            let material_of_face =
-                |f: u32| scene.triangles[mesh.faces[f as usize].triangle as usize].material;
-            let light = ElementLight {
-                direct: direct_samples,
-                indirect: indirect_illuminance,
-            };
-            (bake::bake(mesh, &material_of_face, &light), 0)
+            (
+                bake_vertices(scene, mesh, direct_samples, indirect_illuminance),
+                0,
+            )
         })
     }
 
@@ -923,19 +883,16 @@ impl Run<'_> {
     /// The report: counts, stage times, rays, energy, the baked illuminance as a viewer of the
     /// file would compute it, and what was skipped and warned about.
     fn report(self, scene: &Scene, settings: &BakeSettings, s: Summary) -> Report {
-        let mut by_material = Vec::new();
-        let (mut area, mut integral, mut lo, mut hi) = (0.0, 0.0, f64::INFINITY, f64::NEG_INFINITY);
-        for g in &s.baked.groups {
-            let summary = bake::summarise(&g.positions, &g.illuminance, &g.indices);
-            area += summary.area_m2;
-            integral += summary.area_m2 * summary.mean_lux;
-            lo = lo.min(summary.min_lux);
-            hi = hi.max(summary.max_lux);
-            by_material.push(MaterialIlluminance {
+        let by_material: Vec<MaterialIlluminance> = s
+            .baked
+            .groups
+            .iter()
+            .map(|g| MaterialIlluminance {
                 material: scene.materials[g.material as usize].name.clone(),
-                summary,
-            });
-        }
+                summary: bake::summarise(&g.positions, &g.illuminance, &g.indices),
+            })
+            .collect();
+        let summaries: Vec<_> = by_material.iter().map(|m| m.summary.clone()).collect();
         let counts = Counts {
             triangles: s.input_triangles,
             meshed_triangles: scene.triangles.len(),
@@ -977,12 +934,7 @@ impl Run<'_> {
             solver: Some(s.solution.clone()),
             energy: s.energy,
             refinement: s.refinement,
-            illuminance: bake::IlluminanceSummary {
-                area_m2: area,
-                mean_lux: if area > 0.0 { integral / area } else { 0.0 },
-                min_lux: if lo.is_finite() { lo } else { 0.0 },
-                max_lux: if hi.is_finite() { hi } else { 0.0 },
-            },
+            illuminance: bake::combine(&summaries),
             illuminance_by_material: by_material,
             viewer_error: s.viewer_error,
             conform: s.conform,
@@ -996,9 +948,7 @@ impl Run<'_> {
     }
 }
 
-/// Element-average inter-reflected illuminance, lux per channel: `E_i = pi sum_j F_ij L_r,j`.
-/// Bake the state so far per vertex and hand it to `observer` (the direct light alone when
-/// `indirect` is `None`).
+/// Bake the state so far per vertex and hand it to `observer`.
 #[allow(clippy::too_many_arguments)]
 fn preview(
     observer: &dyn Observer,
@@ -1010,13 +960,7 @@ fn preview(
     residual: f64,
     iterations: u64,
 ) {
-    let material_of_face =
-        |f: u32| scene.triangles[mesh.faces[f as usize].triangle as usize].material;
-    let light = ElementLight {
-        direct: direct_samples,
-        indirect,
-    };
-    let baked = bake::bake(mesh, &material_of_face, &light);
+    let baked = bake_vertices(scene, mesh, direct_samples, indirect);
     observer.preview(&Preview {
         scene,
         baked: &baked,
@@ -1038,13 +982,30 @@ fn embree_share(stages: &[Stage]) -> f64 {
     }
 }
 
+/// Elements to per-vertex light (`radiosity::bake`): exact direct light at the vertices,
+/// `indirect` per element averaged.
+fn bake_vertices(
+    scene: &Scene,
+    mesh: &Mesh,
+    direct_samples: &[[Rgb; 7]],
+    indirect: &[Rgb],
+) -> Baked {
+    let material_of_face =
+        |f: u32| scene.triangles[mesh.faces[f as usize].triangle as usize].material;
+    let light = ElementLight {
+        direct: direct_samples,
+        indirect,
+    };
+    bake::bake(mesh, &material_of_face, &light)
+}
+
 /// The world-space corners of every triangle, as Embree takes them.
 fn scene_triangles(scene: &Scene) -> Vec<[DVec3; 3]> {
     scene.triangles.iter().map(|t| t.positions).collect()
 }
 
-/// Each element's inter-reflected illuminance, lux: `pi sum_j F_ij L_j` over the reflected
-/// radiance `reflected`.
+/// Element-average inter-reflected illuminance, lux per channel: `E_i = pi sum_j F_ij L_r,j`
+/// over the reflected radiance `reflected` (the solution's, or a preview's so far).
 fn indirect_illuminance(form_factors: &FormFactors, reflected: &[Rgb]) -> Vec<Rgb> {
     (0..reflected.len())
         .into_par_iter()

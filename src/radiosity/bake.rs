@@ -255,6 +255,35 @@ pub fn summarise(
     }
 }
 
+/// The summary of several groups' summaries together (area-weighted mean, overall extremes).
+pub fn combine(summaries: &[IlluminanceSummary]) -> IlluminanceSummary {
+    let (mut area, mut integral, mut lo, mut hi) = (0.0, 0.0, f64::INFINITY, f64::NEG_INFINITY);
+    for s in summaries {
+        area += s.area_m2;
+        integral += s.area_m2 * s.mean_lux;
+        lo = lo.min(s.min_lux);
+        hi = hi.max(s.max_lux);
+    }
+    IlluminanceSummary {
+        area_m2: area,
+        mean_lux: if area > 0.0 { integral / area } else { 0.0 },
+        min_lux: if lo.is_finite() { lo } else { 0.0 },
+        max_lux: if hi.is_finite() { hi } else { 0.0 },
+    }
+}
+
+impl Baked {
+    /// The illuminance summary of every group together.
+    pub fn summary(&self) -> IlluminanceSummary {
+        let groups: Vec<IlluminanceSummary> = self
+            .groups
+            .iter()
+            .map(|g| summarise(&g.positions, &g.illuminance, &g.indices))
+            .collect();
+        combine(&groups)
+    }
+}
+
 /// Display colours in [0, 1] for `COLOR_0`: luminance scaled so that the scene's log-average
 /// luminance maps to middle grey 0.18, then Reinhard's global operator `c / (1 + c)` per
 /// channel (Reinhard et al. 2002, "Photographic Tone Reproduction"). Returns the colours per

@@ -498,13 +498,13 @@ impl DirectLight {
             let nd = &self.nodes[node as usize];
             let distance = (nd.centre - centroid).length();
             if nd.left == u32::MAX {
-                let em = &self.emitters[self.order[nd.start as usize] as usize];
+                let e = self.order[nd.start as usize];
+                let em = &self.emitters[e as usize];
                 let separation =
                     (em.centroid - centroid).length() / (radius + nd.radius).max(f64::MIN_POSITIVE);
                 if separation > FAR_LEAF {
                     // Far: point to point between the two centroids (see `emitter_light`).
-                    total += em.luminance
-                        * (em.area_m2 * crate::math::kernel(centroid, n, em.centroid, em.normal));
+                    total += self.member_light(centroid, n, e);
                     continue;
                 }
                 let level = if separation > 6.0 {

@@ -281,20 +281,18 @@ fn first_bounce_power(mesh: &Mesh, direct_illuminance: &[Rgb]) -> Vec<f64> {
         .collect()
 }
 
-/// Compute every element's row. `direct_illuminance` is each element's mean direct light, lux
-/// per channel, which sets its rays (`ray_budget`). `progress` is called with the number of
-/// rows done.
+/// Compute every element's row, element `i` casting `budget[i]` hemisphere rays
+/// (`ray_budget`). `progress` is called with the number of rows done.
 pub fn compute(
     mesh: &Mesh,
     vis: &Visibility,
     triangles: &[[DVec3; 3]],
     diagonal: f64,
-    direct_illuminance: &[Rgb],
+    budget: &[u32],
     settings: &FormFactorSettings,
     progress: &(dyn Fn(u64) + Sync),
 ) -> FormFactors {
     let n = mesh.elements.len();
-    let budget = ray_budget(mesh, direct_illuminance, settings);
     let convex = is_convex(mesh, triangles, diagonal);
     let hemisphere_rays = AtomicU64::new(0);
     let visibility_rays = AtomicU64::new(0);

@@ -409,6 +409,21 @@ impl Validation {
     }
 }
 
+/// A draft bake with the library's defaults, all threads, no progress shown.
+pub fn bake_draft(
+    scene: &Scene,
+    sensors: &[lambert::radiosity::sensors::Sensor],
+) -> lambert::pipeline::Bake {
+    lambert::pipeline::run(
+        scene,
+        &lambert::pipeline::BakeSettings::preset(lambert::pipeline::Quality::Draft),
+        sensors,
+        0,
+        &lambert::pipeline::Silent,
+    )
+    .expect("draft bake")
+}
+
 /// Sensors at `(position, direction)` pairs.
 pub fn sensors_at(points: &[(DVec3, DVec3)]) -> Vec<lambert::radiosity::sensors::Sensor> {
     points

@@ -99,6 +99,7 @@ impl FluxHeap {
     /// Element `i`'s flux is now `flux` (never lower than before while it is in the heap:
     /// shots only add to their receivers' unshot radiance).
     fn raise(&mut self, i: usize, flux: f64) {
+        debug_assert!(flux >= self.flux[i] || self.place[i] == u32::MAX);
         self.flux[i] = flux;
         match self.place[i] {
             u32::MAX => {
@@ -108,11 +109,8 @@ impl FluxHeap {
                     self.up(self.heap.len() - 1);
                 }
             }
-            k => {
-                let k = k as usize;
-                self.up(k);
-                self.down(self.place[i] as usize);
-            }
+            // A larger key only moves up.
+            k => self.up(k as usize),
         }
     }
 }
