@@ -79,6 +79,7 @@ fn form_factors(c: &mut Criterion) {
                     &bake.direct_illuminance,
                     &settings.form_factors,
                 ),
+                &bake.direct_illuminance,
                 &settings.form_factors,
                 &|_| {},
             )
@@ -100,7 +101,7 @@ fn solvers(c: &mut Criterion) {
         .map(|(e, r)| *r * *e / std::f64::consts::PI)
         .collect();
     let system = System {
-        matrix: &bake.form_factors.matrix,
+        transport: &bake.form_factors.transport,
         reflectance: &reflectance,
         source: &source,
         areas: &areas,

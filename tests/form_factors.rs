@@ -299,7 +299,8 @@ fn bake_matrix_between_two_facing_plates() {
     });
     let is_lower = |e: usize| bake.mesh.elements[e].centroid.y < 0.5;
     let (mut af, mut area) = (0.0, 0.0);
-    for (i, row) in bake.form_factors.matrix.outer_iterator().enumerate() {
+    let f = bake.form_factors.transport.expand();
+    for (i, row) in f.outer_iterator().enumerate() {
         if !is_lower(i) {
             continue;
         }

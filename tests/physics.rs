@@ -45,7 +45,7 @@ fn closed_box_rows_sum_to_one_and_pairs_are_reciprocal() {
         0.01,
     );
     let b = v.time(|| bake(&scene, Quality::Medium, SolverKind::GaussSeidel, 1e-6));
-    let f = &b.form_factors.matrix;
+    let f = &b.form_factors.transport.expand();
     let areas: Vec<f64> = b.mesh.elements.iter().map(|e| e.area_m2).collect();
     let mut wall_flux = [[0.0f64; 6]; 6];
     let mut wall_area = [0.0f64; 6];
@@ -380,7 +380,7 @@ fn iterative_solvers_match_a_dense_direct_solve() {
         let b = bake(&imported.scene, Quality::Draft, solver, 1e-9);
         let n = b.mesh.elements.len();
         assert!(n < 3000, "{n} elements is too many for the dense reference");
-        let f = &b.form_factors.matrix;
+        let f = &b.form_factors.transport.expand();
         for channel in 0..3 {
             let mut a = nalgebra::DMatrix::<f64>::identity(n, n);
             let mut rhs = nalgebra::DVector::<f64>::zeros(n);

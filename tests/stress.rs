@@ -239,7 +239,7 @@ fn f32_storage_of_the_matrix_at_rho_0_999() {
         b.solution.iterations
     );
     v.check("f64 sweeps", mean, expected);
-    let f = &b.form_factors.matrix;
+    let f = &b.form_factors.transport.expand();
     let mut worst: f64 = 0.0;
     let mut worst_f32: f64 = 0.0;
     for row in f.outer_iterator() {

@@ -156,7 +156,7 @@ fn solve_sources(
                 }
             }
             let chan: Vec<usize> = cols.iter().map(|&(_, ch)| ch).collect();
-            let solved = block::solve(&bake.form_factors.matrix, &rho, &chan, &rhs, tolerance);
+            let solved = block::solve(&bake.form_factors.transport, &rho, &chan, &rhs, tolerance);
             (cols, solved)
         })
         .collect();

@@ -203,6 +203,7 @@ pub fn run(
         &triangles,
         length,
         &ray_budget,
+        &direct_illuminance,
         settings,
     );
     drop(ray_budget);
@@ -663,6 +664,7 @@ impl Run<'_> {
         triangles: &[[DVec3; 3]],
         diagonal: f64,
         ray_budget: &[u32],
+        direct_illuminance: &[Rgb],
         settings: &BakeSettings,
     ) -> FormFactors {
         let observer = self.observer;
@@ -674,6 +676,7 @@ impl Run<'_> {
                 triangles,
                 diagonal,
                 ray_budget,
+                direct_illuminance,
                 &settings.form_factors,
                 &|d| observer.advance(d),
             );
@@ -704,7 +707,7 @@ impl Run<'_> {
             .map(|(e, r)| *r * *e / PI)
             .collect();
         let system = System {
-            matrix: &form_factors.matrix,
+            transport: &form_factors.transport,
             reflectance: &reflectance,
             source: &source,
             areas: &areas,
@@ -899,6 +902,9 @@ impl Run<'_> {
             patches: s.mesh.faces.len(),
             elements: s.mesh.elements.len(),
             links: s.form_factors.stats.links,
+            cluster_links: s.form_factors.stats.cluster_links,
+            clusters: s.form_factors.stats.clusters,
+            receiving_clusters: s.form_factors.stats.receiving_clusters,
             exact_links: s.form_factors.stats.exact_links,
             sampled_links: s.form_factors.stats.sampled_links,
             smoothing_regions: s.mesh.n_regions,
@@ -1007,15 +1013,7 @@ fn scene_triangles(scene: &Scene) -> Vec<[DVec3; 3]> {
 /// Element-average inter-reflected illuminance, lux per channel: `E_i = pi sum_j F_ij L_r,j`
 /// over the reflected radiance `reflected` (the solution's, or a preview's so far).
 fn indirect_illuminance(form_factors: &FormFactors, reflected: &[Rgb]) -> Vec<Rgb> {
-    (0..reflected.len())
-        .into_par_iter()
-        .map(|i| {
-            let row = form_factors.matrix.outer_view(i).expect("row");
-            let mut sum = Rgb::ZERO;
-            for (&j, &f) in row.indices().iter().zip(row.data()) {
-                sum += reflected[j as usize] * f as f64;
-            }
-            sum * PI
-        })
-        .collect()
+    let mut e = form_factors.transport.apply(reflected);
+    e.par_iter_mut().for_each(|v| *v *= PI);
+    e
 }

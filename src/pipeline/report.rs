@@ -49,8 +49,15 @@ pub struct Counts {
     /// Lit sides of triangles (one, or two when double-sided).
     pub patches: usize,
     pub elements: usize,
-    /// Non-zero form factors.
+    /// Links stored, between elements or clusters, each pair once per direction.
     pub links: u64,
+    /// Links with a cluster at one end or both (hierarchical radiosity's coarse links).
+    pub cluster_links: u64,
+    /// Clusters above the elements, and those that receive as one.
+    pub clusters: u64,
+    pub receiving_clusters: u64,
+    /// Element pairs computed exactly, and element pairs the rays sampled (before they were
+    /// gathered into cluster links).
     pub exact_links: u64,
     pub sampled_links: u64,
     pub smoothing_regions: u32,

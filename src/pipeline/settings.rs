@@ -112,6 +112,7 @@ impl BakeSettings {
                 visibility_rays: vis,
                 exact_threshold: exact,
                 near_factor: 1.5,
+                link_share: 0.25,
                 seed,
             },
             direct: DirectSettings {
@@ -160,6 +161,13 @@ impl BakeSettings {
             return Err(Error::Setting {
                 name: "rays",
                 message: "ray counts must be at least 1".into(),
+            });
+        }
+        let share = self.form_factors.link_share;
+        if !(share.is_finite() && (0.0..1.0).contains(&share)) {
+            return Err(Error::Setting {
+                name: "link_share",
+                message: format!("must be in [0, 1), got {share}"),
             });
         }
         let g = self.final_gather.near;

@@ -61,12 +61,9 @@ pub fn energy_balance(
     let (mut direct_escaped, mut direct_back) = (0.0, 0.0);
     let (mut escaped, mut back) = (0.0, 0.0);
     let (mut received, mut absorbed, mut reflected_lm) = (0.0, 0.0, 0.0);
+    let row_sums = ff.transport.row_sums();
     for (i, e) in mesh.elements.iter().enumerate() {
-        let row_sum: f64 = ff
-            .matrix
-            .outer_view(i)
-            .map(|r| r.data().iter().map(|&f| f as f64).sum())
-            .unwrap_or(0.0);
+        let row_sum = row_sums[i];
         let loss = (1.0 - row_sum).max(0.0);
         let (esc, bk) = (ff.escape[i] as f64, ff.back[i] as f64);
         let (esc_share, back_share) = if esc + bk > 0.0 {

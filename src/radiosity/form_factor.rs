@@ -27,6 +27,7 @@
 use crate::math::{
     cosine_direction, hash_offset, luminance, r2_point, triangle_sample, DVec3, Rgb,
 };
+use crate::radiosity::hierarchy::{Hierarchy, Transport};
 use crate::radiosity::mesh::{Element, Mesh, NONE};
 use crate::radiosity::visibility::Visibility;
 use rayon::prelude::*;
@@ -48,14 +49,17 @@ pub struct FormFactorSettings {
     pub exact_threshold: f64,
     /// A pair closer than this many times the sum of their radii is computed exactly.
     pub near_factor: f64,
+    /// A cluster links to what is further than its radius over this share (the refinement
+    /// oracle of `radiosity::hierarchy`): smaller is finer, 0 links element to element only.
+    pub link_share: f64,
     /// Seed of every sample sequence.
     pub seed: u64,
 }
 
 /// The form-factor matrix and what the rays learnt about the rest of each element's hemisphere.
 pub struct FormFactors {
-    /// `F_ij`, receiver `i` by row, `f32` values.
-    pub matrix: CsMatI<f32, u32>,
+    /// `F_ij` as links between clusters of elements at the level each pair allows.
+    pub transport: Transport,
     /// Share of each element's hemisphere that leaves the scene.
     pub escape: Vec<f32>,
     /// Share of each element's hemisphere that ends on the back of a one-sided surface.
@@ -66,7 +70,14 @@ pub struct FormFactors {
 /// Counts for the report.
 #[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct FormFactorStats {
+    /// Links stored, between elements or clusters (each pair counted in both directions).
     pub links: u64,
+    /// Of those, links with a cluster at one end or both.
+    pub cluster_links: u64,
+    /// Clusters above the elements.
+    pub clusters: u64,
+    /// Clusters that receive as one (their elements see alike).
+    pub receiving_clusters: u64,
     pub exact_links: u64,
     pub sampled_links: u64,
     pub hemisphere_rays: u64,
@@ -289,20 +300,29 @@ pub fn compute(
     triangles: &[[DVec3; 3]],
     diagonal: f64,
     budget: &[u32],
+    direct_illuminance: &[Rgb],
     settings: &FormFactorSettings,
     progress: &(dyn Fn(u64) + Sync),
 ) -> FormFactors {
     let n = mesh.elements.len();
     let convex = is_convex(mesh, triangles, diagonal);
+    let tree = Hierarchy::build(mesh);
     let hemisphere_rays = AtomicU64::new(0);
     let visibility_rays = AtomicU64::new(0);
     let exact_links = AtomicU64::new(0);
     let done = AtomicU64::new(0);
-    let radii: Vec<f64> = (0..n as u32).map(|e| mesh.radius(e)).collect();
     let rows: Vec<Row> = (0..n as u32)
         .into_par_iter()
         .map(|i| {
-            let row = element_row(mesh, vis, &radii, i, budget[i as usize], settings, convex);
+            let row = element_row(
+                mesh,
+                vis,
+                &tree.radius,
+                i,
+                budget[i as usize],
+                settings,
+                convex,
+            );
             hemisphere_rays.fetch_add(row.rays as u64, Ordering::Relaxed);
             visibility_rays.fetch_add(row.visibility_rays, Ordering::Relaxed);
             exact_links.fetch_add(row.exact, Ordering::Relaxed);
@@ -316,30 +336,326 @@ pub fn compute(
     progress(n as u64);
     let escape = rows.iter().map(|r| r.escape).collect();
     let back = rows.iter().map(|r| r.back).collect();
-    let areas: Vec<f64> = mesh.elements.iter().map(|e| e.area_m2).collect();
-    let (matrix, closure_error, sampled_links_before) = symmetrise(rows, &areas);
-    let mut row_sum_weighted = 0.0;
-    for (i, row) in matrix.outer_iterator().enumerate() {
-        row_sum_weighted += areas[i] * row.data().iter().map(|&f| f as f64).sum::<f64>();
+    let mut oracle = Oracle::new(&tree, mesh, direct_illuminance, settings.link_share);
+    oracle.usable = receiving_clusters(&tree, &rows, &oracle);
+    let receiving = oracle.usable.clone();
+    let sampled_links: u64 = rows.iter().map(|r| r.sampled).sum();
+    let targets: Vec<f64> = rows
+        .iter()
+        .enumerate()
+        .map(|(i, r)| r.target * tree.area_m2[i])
+        .collect();
+    let (indptr, cols, vals, zero_weight) = link_cells(&tree, rows, &oracle);
+    let (out_ptr, out_cols, mut out_vals) = symmetrise(&indptr, &cols, &vals, &zero_weight);
+    drop((indptr, cols, vals));
+    // K_pq = A_p F_pq to G_pq = K_pq / (A_p A_q).
+    for p in 0..tree.len() {
+        for k in out_ptr[p] as usize..out_ptr[p + 1] as usize {
+            let q = out_cols[k] as usize;
+            out_vals[k] = (out_vals[k] as f64 / (tree.area_m2[p] * tree.area_m2[q])) as f32;
+        }
     }
+    let links = CsMatI::new((tree.len(), tree.len()), out_ptr, out_cols, out_vals);
+    let mut transport = Transport {
+        hierarchy: tree,
+        links,
+        scale: vec![1.0; n],
+    };
+    let closure_error = balance(&mut transport, &targets);
+    let row_sums = transport.row_sums();
+    let areas = &transport.hierarchy.area_m2[..n];
+    let row_sum_weighted: f64 = row_sums.iter().zip(areas).map(|(s, a)| s * a).sum();
     let total_area: f64 = areas.iter().sum();
-    let links = matrix.nnz() as u64;
-    let exact = exact_links.into_inner();
+    let cluster_links = transport
+        .links
+        .outer_iterator()
+        .enumerate()
+        .map(|(p, row)| {
+            if p >= n {
+                row.nnz() as u64
+            } else {
+                row.indices().iter().filter(|&&q| q as usize >= n).count() as u64
+            }
+        })
+        .sum();
     FormFactors {
-        matrix,
         escape,
         back,
         stats: FormFactorStats {
-            links,
-            exact_links: exact,
-            sampled_links: sampled_links_before,
+            links: transport.links(),
+            cluster_links,
+            clusters: (transport.hierarchy.len() - n) as u64,
+            receiving_clusters: receiving.iter().skip(n).filter(|&&r| r).count() as u64,
+            exact_links: exact_links.into_inner(),
+            sampled_links,
             hemisphere_rays: hemisphere_rays.into_inner(),
             visibility_rays: visibility_rays.into_inner(),
             closure_error,
             convex_scene: convex,
             mean_row_sum: row_sum_weighted / total_area.max(f64::MIN_POSITIVE),
         },
+        transport,
     }
+}
+
+/// Hierarchical radiosity's refinement oracle: may two nodes link as one?
+struct Oracle {
+    /// Per node: it may link as one (`receiving_clusters`).
+    usable: Vec<bool>,
+    /// Per node, the spread of its elements' first-bounce radiance `R E_direct / pi`, cd/m2.
+    spread: Vec<f64>,
+    /// Error a link may make in a receiver's radiance, cd/m2: `BF_SHARE` of the scene's
+    /// area-weighted mean first-bounce radiance.
+    allowed: f64,
+    link_share: f64,
+}
+
+/// A link may err by this share of the scene's mean first-bounce radiance (see `Oracle`).
+const BF_SHARE: f64 = 0.01;
+
+impl Oracle {
+    fn new(tree: &Hierarchy, mesh: &Mesh, direct_illuminance: &[Rgb], link_share: f64) -> Oracle {
+        let total = tree.len();
+        let (mut lo, mut hi) = (vec![f64::MAX; total], vec![f64::MIN; total]);
+        let mut mean = 0.0;
+        for (l, e) in mesh.elements.iter().enumerate() {
+            let b = luminance(e.reflectance * direct_illuminance[l]) / PI;
+            lo[l] = b;
+            hi[l] = b;
+            mean += b * e.area_m2;
+        }
+        for node in tree.upward() {
+            let up = tree.parent[node];
+            if up != NONE {
+                let up = up as usize;
+                lo[up] = lo[up].min(lo[node]);
+                hi[up] = hi[up].max(hi[node]);
+            }
+        }
+        let area: f64 = tree.area_m2[..tree.leaves].iter().sum();
+        Oracle {
+            usable: vec![true; total],
+            spread: lo.iter().zip(&hi).map(|(a, b)| b - a).collect(),
+            allowed: BF_SHARE * mean / area.max(f64::MIN_POSITIVE),
+            link_share,
+        }
+    }
+
+    /// Nodes `a` and `b` may link as one: both may (`usable`), the larger radius is within
+    /// `link_share` of their distance (the light varies little across either), and the link
+    /// errs little in what each receives from the other: a source's radiance is taken as its
+    /// mean, which errs by up to its spread, times the form factor toward it, at most
+    /// `A / (pi d^2)` (Hanrahan et al.'s BF refinement, with the first bounce for `B`).
+    fn links(&self, tree: &Hierarchy, a: usize, b: usize) -> bool {
+        if !(self.usable[a] && self.usable[b]) {
+            return false;
+        }
+        let d = (tree.center[a] - tree.center[b]).length();
+        if tree.radius[a].max(tree.radius[b]) > self.link_share * d {
+            return false;
+        }
+        let gap = (d - tree.radius[a] - tree.radius[b]).max(f64::MIN_POSITIVE);
+        let f = |k: usize| tree.area_m2[k] / (PI * gap * gap);
+        f(b) * self.spread[b] <= self.allowed && f(a) * self.spread[a] <= self.allowed
+    }
+}
+
+/// The link that carries the pair of leaves whose clusters, root first, are `chain_l` and
+/// `chain_h`: hierarchical radiosity's refinement (Hanrahan et al. 1991, `Refine`) followed
+/// down the two chains. A pair of nodes links if the oracle allows (`Oracle::links`);
+/// otherwise the larger node (or the one that may not link as one) is split, toward the
+/// pair's leaf. Every decision depends on the two nodes alone, so all pairs of leaves under a
+/// link reach that same link, each pair is carried by exactly one link, and the pair `(h, l)`
+/// gets the mirror of the link of `(l, h)`.
+fn link_pair(tree: &Hierarchy, chain_l: &[u32], chain_h: &[u32], oracle: &Oracle) -> (u32, u32) {
+    let (mut i, mut j) = (0, 0);
+    loop {
+        let (a, b) = (chain_l[i], chain_h[j]);
+        let (ka, kb) = (a as usize, b as usize);
+        let (leaf_a, leaf_b) = (i + 1 == chain_l.len(), j + 1 == chain_h.len());
+        if leaf_a && leaf_b || oracle.links(tree, ka, kb) {
+            return (a, b);
+        }
+        // Split a, or b: the one that may not link as one, else the larger (ties by index, so
+        // that the mirror pair decides alike).
+        let (ok_a, ok_b) = (oracle.usable[ka], oracle.usable[kb]);
+        let split_a = if leaf_a {
+            false
+        } else if leaf_b {
+            true
+        } else if ok_a != ok_b {
+            !ok_a
+        } else {
+            (tree.radius[ka], a) > (tree.radius[kb], b)
+        };
+        if split_a {
+            i += 1;
+        } else {
+            j += 1;
+        }
+    }
+}
+
+/// `leaf`'s clusters from its root down to it.
+fn chain(tree: &Hierarchy, leaf: u32, out: &mut Vec<u32>) {
+    out.clear();
+    out.extend(tree.ancestors(leaf));
+    out.reverse();
+}
+
+/// Which clusters may link as one. A cluster's elements share its links, so they must see
+/// alike what those links carry: for each element, the share of its hemisphere (its sampled
+/// pairs' factors) whose links the oracle would place at the cluster or above it (with every
+/// cluster allowed). A cluster whose elements' shares spread beyond their sampling noise
+/// (three standard deviations at the fewest rays among them) would carry light past an
+/// occluder that shades some of them (the floor under a desk beside the open floor), and is
+/// split instead. Measured on the Radiance office at medium, allowing 0.1 beyond the noise
+/// (or 0.03) put the viewer error's 95th percentile at 59% (21%) against 17% without
+/// clusters; allowing nothing beyond the noise, 21% and the sensors unchanged (1.14% RMS). Its elements' normals must also agree (`Hierarchy::coherent`). This
+/// is the visibility part of the refinement oracle (Hanrahan et al. 1991, sec. 4), measured by
+/// the rays already cast.
+fn receiving_clusters(tree: &Hierarchy, rows: &[Row], oracle: &Oracle) -> Vec<bool> {
+    let n = tree.leaves;
+    // Per leaf, per node of its chain (root first), the factor its links there take; summed
+    // from the root down, the share at or above each node.
+    let shares: Vec<Vec<f32>> = rows
+        .par_iter()
+        .enumerate()
+        .map(|(l, row)| {
+            let (mut chain_l, mut chain_h) = (Vec::new(), Vec::new());
+            chain(tree, l as u32, &mut chain_l);
+            let mut at = vec![0.0f64; chain_l.len()];
+            for &(h, f, exact) in &row.entries {
+                if exact {
+                    continue;
+                }
+                chain(tree, h, &mut chain_h);
+                let (p, _) = link_pair(tree, &chain_l, &chain_h, oracle);
+                let depth = chain_l.iter().position(|&k| k == p).expect("on the chain");
+                at[depth] += f as f64;
+            }
+            let mut sum = 0.0;
+            at.iter()
+                .map(|f| {
+                    sum += f;
+                    sum as f32
+                })
+                .collect()
+        })
+        .collect();
+    let total = tree.len();
+    let (mut lo, mut hi) = (vec![f64::MAX; total], vec![f64::MIN; total]);
+    let (mut weighted, mut fewest) = (vec![0.0f64; total], vec![u32::MAX; total]);
+    let mut chain_l = Vec::new();
+    for (l, row) in rows.iter().enumerate() {
+        chain(tree, l as u32, &mut chain_l);
+        for (&node, &share) in chain_l.iter().zip(&shares[l]) {
+            let k = node as usize;
+            let share = share as f64;
+            lo[k] = lo[k].min(share);
+            hi[k] = hi[k].max(share);
+            weighted[k] += share * tree.area_m2[l];
+            fewest[k] = fewest[k].min(row.rays);
+        }
+    }
+    (0..total)
+        .map(|k| {
+            if k < n {
+                return true;
+            }
+            let mean = (weighted[k] / tree.area_m2[k]).clamp(0.0, 1.0);
+            let noise = 3.0 * (mean * (1.0 - mean) / fewest[k].max(1) as f64).sqrt();
+            tree.coherent[k] && hi[k] - lo[k] <= noise
+        })
+        .collect()
+}
+
+/// Every row's pairs as links between the nodes the oracle allows (`link_pair`), `K_pq = A_l
+/// F_lh` summed over the pairs each link stands for, in CSR over all nodes, with each entry's
+/// weight for `symmetrise`; and each node's weight for a pair it did not find (its rays per
+/// square metre). Exact pairs stay between their elements.
+#[allow(clippy::type_complexity)]
+fn link_cells(
+    tree: &Hierarchy,
+    rows: Vec<Row>,
+    oracle: &Oracle,
+) -> (Vec<usize>, Vec<u32>, Vec<(f32, f32)>, Vec<f64>) {
+    const EXACT_WEIGHT: f64 = 16.0;
+    let total = tree.len();
+    let mut rays_under = vec![0.0f64; total];
+    for (l, r) in rows.iter().enumerate() {
+        rays_under[l] = r.rays as f64;
+    }
+    for node in tree.upward() {
+        let up = tree.parent[node];
+        if up != NONE {
+            rays_under[up as usize] += rays_under[node];
+        }
+    }
+    let density: Vec<f64> = (0..total)
+        .map(|k| rays_under[k] / tree.area_m2[k].max(f64::MIN_POSITIVE))
+        .collect();
+    // (p, q, K, exact) of every row, merged within the row.
+    let mut cells: Vec<(u32, u32, f32, bool)> = rows
+        .into_par_iter()
+        .enumerate()
+        .flat_map_iter(|(l, row)| {
+            let l = l as u32;
+            let area = tree.area_m2[l as usize];
+            let (mut chain_l, mut chain_h) = (Vec::new(), Vec::new());
+            chain(tree, l, &mut chain_l);
+            let mut own: Vec<(u32, u32, f32, bool)> = row
+                .entries
+                .iter()
+                .map(|&(h, f, exact)| {
+                    let k = (area * f as f64) as f32;
+                    if exact {
+                        (l, h, k, true)
+                    } else {
+                        chain(tree, h, &mut chain_h);
+                        let (p, q) = link_pair(tree, &chain_l, &chain_h, oracle);
+                        (p, q, k, false)
+                    }
+                })
+                .collect();
+            own.sort_unstable_by_key(|c| (c.0, c.1));
+            let mut merged: Vec<(u32, u32, f32, bool)> = Vec::with_capacity(own.len());
+            for c in own {
+                match merged.last_mut() {
+                    Some(m) if (m.0, m.1) == (c.0, c.1) => {
+                        m.2 += c.2;
+                        m.3 |= c.3;
+                    }
+                    _ => merged.push(c),
+                }
+            }
+            merged
+        })
+        .collect();
+    cells.par_sort_unstable_by_key(|c| (c.0, c.1));
+    let mut indptr = vec![0usize; total + 1];
+    let mut cols: Vec<u32> = Vec::with_capacity(cells.len());
+    let mut vals: Vec<(f32, f32)> = Vec::with_capacity(cells.len());
+    let mut last = (NONE, NONE);
+    for (p, q, k, exact) in cells {
+        if (p, q) == last {
+            let v = vals.last_mut().expect("merged entry");
+            v.0 += k;
+            if exact {
+                v.1 = (EXACT_WEIGHT * density[p as usize]) as f32;
+            }
+            continue;
+        }
+        last = (p, q);
+        indptr[p as usize + 1] += 1;
+        cols.push(q);
+        let w = if exact { EXACT_WEIGHT } else { 1.0 } * density[p as usize];
+        vals.push((k, w as f32));
+    }
+    for k in 0..total {
+        indptr[k + 1] += indptr[k];
+    }
+    (indptr, cols, vals, density)
 }
 
 struct Row {
@@ -460,10 +776,17 @@ fn element_row(
     // room, whatever the noise in the individual counts). The sampled pairs share what the
     // exact ones leave of it, in proportion to their counts: a ratio estimator that keeps
     // closure instead of adding the exact pairs' sampling noise to the row.
+    // A row whose rays all found exact pairs can sum to no more than they do (the exact
+    // factor of a pair the rays reached may be zero: a touching, coplanar neighbour); balancing
+    // it toward the rays' share would scale up light its links do not carry.
     let reached = rays - escaped - back;
-    let target = (reached as f64 / rays as f64).max(exact_sum).min(1.0);
-    let rest = (target - exact_sum).max(0.0);
     let sampled_rays = reached - exact_rays;
+    let target = if sampled_rays > 0 {
+        (reached as f64 / rays as f64).max(exact_sum).min(1.0)
+    } else {
+        exact_sum.min(1.0)
+    };
+    let rest = (target - exact_sum).max(0.0);
     let sampled = sampled_counts.len() as u64;
     if sampled_rays > 0 && rest > 0.0 {
         for (j, count) in sampled_counts {
@@ -558,29 +881,24 @@ fn transpose(
     (t_ptr, t_cols, t_vals)
 }
 
-/// Scale the symmetric `K` (CSR `out_ptr`, `out_cols`, `out_vals`) to each row's target sum
-/// by symmetric Sinkhorn-Knopp, `s_i <- sqrt(s_i R_i / sum_j K_ij s_j)`, then turn it back
-/// into form factors, `F_ij = s_i K_ij s_j / A_i`. Returns the worst relative row error left.
-fn balance(
-    out_ptr: &[u32],
-    out_cols: &[u32],
-    out_vals: &mut [f32],
-    targets: &[f64],
-    areas: &[f64],
-) -> f64 {
+/// No leaf's links are scaled by more than this (or less than its inverse) in balancing: a
+/// row that would need more has links that miss what its rays saw, and scaling them up would
+/// make a bright spot of it and of what it lights.
+const MAX_SCALE: f64 = 2.0;
+
+/// Scale the links so that each leaf's row sums to its target `T_l = A_l target_l` while
+/// they stay symmetric: symmetric Sinkhorn-Knopp, `s_l <- sqrt(s_l T_l / sum_h K_lh s_h)`,
+/// with the sums taken through the hierarchy (`Transport::apply` on `s` with unit scales).
+/// Leaves the scales in `transport.scale` and returns the worst relative row error left.
+fn balance(transport: &mut Transport, targets: &[f64]) -> f64 {
     let n = targets.len();
-    let row = |i: usize| (out_ptr[i] as usize)..(out_ptr[i + 1] as usize);
+    let areas: Vec<f64> = transport.hierarchy.area_m2[..n].to_vec();
     let mut scale = vec![1.0f64; n];
+    transport.scale = vec![1.0; n];
     let mut worst = f64::INFINITY;
     for _ in 0..60 {
-        let sums: Vec<f64> = (0..n)
-            .into_par_iter()
-            .map(|i| {
-                row(i)
-                    .map(|k| out_vals[k] as f64 * scale[out_cols[k] as usize])
-                    .sum::<f64>()
-            })
-            .collect();
+        let gathered = transport.apply(&scale);
+        let sums: Vec<f64> = gathered.iter().zip(&areas).map(|(g, a)| g * a).collect();
         worst = (0..n)
             .filter(|&i| sums[i] > 0.0 && targets[i] > 0.0)
             .map(|i| (scale[i] * sums[i] - targets[i]).abs() / targets[i])
@@ -590,57 +908,34 @@ fn balance(
         }
         for i in 0..n {
             if sums[i] > 0.0 && targets[i] > 0.0 {
-                scale[i] = (scale[i] * targets[i] / sums[i]).sqrt();
+                scale[i] = (scale[i] * targets[i] / sums[i])
+                    .sqrt()
+                    .clamp(1.0 / MAX_SCALE, MAX_SCALE);
             }
         }
     }
-    for i in 0..n {
-        for k in row(i) {
-            let j = out_cols[k] as usize;
-            out_vals[k] = (scale[i] * out_vals[k] as f64 * scale[j] / areas[i]) as f32;
-        }
-    }
+    transport.scale = scale.iter().map(|&s| s as f32).collect();
     worst
 }
 
-/// Impose reciprocity: combine the two estimates `A_i F_ij` (from `i`'s row) and `A_j F_ji`
-/// (from `j`'s row) of each pair, weighted by their inverse variance. A sampled estimate from
-/// `N_i` rays has variance `A_i^2 F_ij / N_i`, so its weight is `N_i / A_i`:
-/// a tiny element's own rays know its pairs far better than a large neighbour's rare hits on
-/// it. An exact estimate weighs `EXACT_WEIGHT` times more (its `N` stands for the rays that
-/// found the pair). A pair that only one row found
-/// counts the other row's estimate as zero, as it is.
+/// Impose reciprocity: combine the two estimates `K_pq` (from `p`'s rays) and `K_qp` (from
+/// `q`'s) of each pair of nodes, weighted by their inverse variance. A sampled estimate from
+/// `N_p` rays has variance `A_p^2 F_pq / N_p`, so its weight is `N_p / A_p`, the node's rays per
+/// square metre: a tiny element's own rays know its pairs far better than a large neighbour's
+/// rare hits on it. An exact estimate weighs more (`link_cells`). A pair that only one side
+/// found counts the other side's estimate as zero, at that side's weight, as it is.
 ///
-/// The symmetric `K` is then balanced, `K' = S K S` with diagonal `S` (symmetric
-/// Sinkhorn-Knopp scaling), so that each row sums to its own estimate `A_i target_i`: the
-/// result has reciprocity and closure at once, which is what energy conservation needs.
-/// Returns the matrix, the worst relative closure error left, and the number of sampled links.
-fn symmetrise(rows: Vec<Row>, areas: &[f64]) -> (CsMatI<f32, u32>, f64, u64) {
-    const EXACT_WEIGHT: f64 = 16.0;
-    let n = rows.len();
-    let sampled: u64 = rows.iter().map(|r| r.sampled).sum();
-    let targets: Vec<f64> = rows.iter().zip(areas).map(|(r, a)| r.target * a).collect();
-    // K = diag(A) F in CSR, with each entry's weight.
-    let mut indptr = Vec::with_capacity(n + 1);
-    indptr.push(0usize);
-    let nnz: usize = rows.iter().map(|r| r.entries.len()).sum();
-    let mut cols: Vec<u32> = Vec::with_capacity(nnz);
-    let mut vals: Vec<(f32, f32)> = Vec::with_capacity(nnz);
-    // Weight of a row's missing entry (an estimate of zero): rays / area.
-    let zero_weight: Vec<f64> = rows
-        .iter()
-        .zip(areas)
-        .map(|(r, a)| r.rays as f64 / a)
-        .collect();
-    for (i, row) in rows.into_iter().enumerate() {
-        for (j, f, exact) in row.entries {
-            let weight = if exact { EXACT_WEIGHT } else { 1.0 } * zero_weight[i];
-            cols.push(j);
-            vals.push(((areas[i] * f as f64) as f32, weight as f32));
-        }
-        indptr.push(cols.len());
-    }
-    let (t_ptr, t_cols, t_vals) = transpose(n, &indptr, &cols, &vals);
+/// The symmetric `K` is then balanced (`balance`), so that each row sums to its own estimate:
+/// reciprocity and closure at once, which is what energy conservation needs.
+fn symmetrise(
+    indptr: &[usize],
+    cols: &[u32],
+    vals: &[(f32, f32)],
+    zero_weight: &[f64],
+) -> (Vec<u32>, Vec<u32>, Vec<f32>) {
+    let n = zero_weight.len();
+    let nnz = cols.len();
+    let (t_ptr, t_cols, t_vals) = transpose(n, indptr, cols, vals);
     // Merge row i of K (pairs i -> j) with row i of K^T (pairs j -> i); both sorted.
     let mut out_ptr = Vec::with_capacity(n + 1);
     out_ptr.push(0u32);
@@ -684,13 +979,7 @@ fn symmetrise(rows: Vec<Row>, areas: &[f64]) -> (CsMatI<f32, u32>, f64, u64) {
         }
         out_ptr.push(out_cols.len() as u32);
     }
-    drop((cols, vals, t_cols, t_vals));
-    let worst = balance(&out_ptr, &out_cols, &mut out_vals, &targets, areas);
-    (
-        CsMatI::new((n, n), out_ptr, out_cols, out_vals),
-        worst,
-        sampled,
-    )
+    (out_ptr, out_cols, out_vals)
 }
 
 #[cfg(test)]

@@ -8,7 +8,9 @@
 //! - `direct`: direct light from lamps, emissive patches, the sky and the sun at any point.
 //! - `refine`: direct light at element sample points, refined where the per-vertex bake would
 //!   interpolate it wrongly; element averages.
-//! - `form_factor`: the sparse matrix `F` with visibility `H_ij`.
+//! - `hierarchy`: clusters of elements and the transport operator `F` over them (hierarchical
+//!   radiosity's links, pull and push).
+//! - `form_factor`: the links of `F` with visibility `H_ij`.
 //! - `solve`: `(I - R F) L_r = b` by Gauss-Seidel or progressive refinement, and the block
 //!   Gauss-Seidel for many right-hand sides at once.
 //! - `energy`: where the light went (emitted, absorbed, escaped, lost on back faces).
@@ -21,6 +23,7 @@ pub mod conform;
 pub mod direct;
 pub mod energy;
 pub mod form_factor;
+pub mod hierarchy;
 pub mod mesh;
 pub mod refine;
 pub mod scale;

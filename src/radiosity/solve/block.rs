@@ -3,6 +3,10 @@
 //! column per sky patch, sun bin and channel over the same `F`; sweeping all columns of a block
 //! together reads each row of `F` once per sweep instead of once per column.
 
+use crate::radiosity::hierarchy::Transport;
+use crate::radiosity::mesh::NONE;
+use rayon::prelude::*;
+
 /// The solved columns, row-major like the right-hand sides.
 pub struct BlockSolution {
     pub x: Vec<f32>,
@@ -14,39 +18,98 @@ pub struct BlockSolution {
 /// Gauss-Seidel on several right-hand sides at once (`rhs` row-major, one column per entry
 /// of `channel`, the colour channel whose reflectance that column bounces with):
 /// `x_i = b_i + rho_i sum_j F_ij x_j` until the relative change of a sweep is below
-/// `tolerance`.
+/// `tolerance`. As in `gauss_seidel`, the clusters' links are gathered once a sweep.
 pub fn solve(
-    matrix: &sprs::CsMatI<f32, u32>,
+    transport: &Transport,
     rho: &[[f32; 3]],
     channel: &[usize],
     rhs: &[f32],
     tolerance: f64,
 ) -> BlockSolution {
-    let n = rho.len();
+    let tree = &transport.hierarchy;
+    let (n, total) = (rho.len(), tree.len());
     let columns = channel.len();
     let mut x = rhs.to_vec();
     let mut acc = vec![0.0f32; columns];
+    let mut pulled = vec![0.0f32; total * columns];
+    let mut down = vec![0.0f32; (total - n) * columns];
     for sweep in 1..=10_000u64 {
-        let (mut change, mut total) = (0.0f64, 0.0f64);
-        for i in 0..n {
-            acc.iter_mut().for_each(|a| *a = 0.0);
-            let row = matrix.outer_view(i).expect("row");
-            for (&j, &f) in row.indices().iter().zip(row.data()) {
-                let xj = &x[j as usize * columns..(j as usize + 1) * columns];
-                for (a, v) in acc.iter_mut().zip(xj) {
-                    *a += f * v;
+        // Pull: P_q = sum s_h A_h x_h up the tree.
+        for l in 0..n {
+            let w = (transport.scale[l] as f64 * tree.area_m2[l]) as f32;
+            for m in 0..columns {
+                pulled[l * columns + m] = w * x[l * columns + m];
+            }
+        }
+        pulled[n * columns..].iter_mut().for_each(|v| *v = 0.0);
+        for node in tree.upward() {
+            let up = tree.parent[node];
+            if up != NONE {
+                // A leaf's cluster comes after it, a cluster's before it.
+                let up = up as usize * columns;
+                for m in 0..columns {
+                    let v = pulled[node * columns + m];
+                    pulled[up + m] += v;
                 }
             }
+        }
+        // The clusters' rows, then down the tree.
+        down.par_chunks_mut(columns)
+            .enumerate()
+            .for_each(|(c, out)| {
+                out.iter_mut().for_each(|v| *v = 0.0);
+                let row = transport.links.outer_view(n + c).expect("row");
+                for (&q, &g) in row.indices().iter().zip(row.data()) {
+                    let q = q as usize * columns;
+                    for (o, v) in out.iter_mut().zip(&pulled[q..q + columns]) {
+                        *o += g * v;
+                    }
+                }
+            });
+        for c in 0..total - n {
+            let up = tree.parent[n + c];
+            if up != NONE {
+                let (lo, hi) = down.split_at_mut(c * columns);
+                let up = (up as usize - n) * columns;
+                for m in 0..columns {
+                    hi[m] += lo[up + m];
+                }
+            }
+        }
+        let (mut change, mut total_abs) = (0.0f64, 0.0f64);
+        for i in 0..n {
+            let up = tree.parent[i];
+            if up == NONE {
+                acc.iter_mut().for_each(|a| *a = 0.0);
+            } else {
+                let up = (up as usize - n) * columns;
+                acc.copy_from_slice(&down[up..up + columns]);
+            }
+            let row = transport.links.outer_view(i).expect("row");
+            for (&j, &f) in row.indices().iter().zip(row.data()) {
+                let j = j as usize;
+                if j < n {
+                    let w = f * transport.scale[j] * tree.area_m2[j] as f32;
+                    for (a, v) in acc.iter_mut().zip(&x[j * columns..(j + 1) * columns]) {
+                        *a += w * v;
+                    }
+                } else {
+                    for (a, v) in acc.iter_mut().zip(&pulled[j * columns..(j + 1) * columns]) {
+                        *a += f * v;
+                    }
+                }
+            }
+            let s = transport.scale[i];
             let xi = &mut x[i * columns..(i + 1) * columns];
             let bi = &rhs[i * columns..(i + 1) * columns];
             for (((v, b), a), &ch) in xi.iter_mut().zip(bi).zip(&acc).zip(channel) {
-                let next = b + rho[i][ch] * a;
+                let next = b + rho[i][ch] * s * a;
                 change += (next - *v).abs() as f64;
-                total += next.abs() as f64;
+                total_abs += next.abs() as f64;
                 *v = next;
             }
         }
-        if total == 0.0 || change <= tolerance * total {
+        if total_abs == 0.0 || change <= tolerance * total_abs {
             return BlockSolution {
                 x,
                 sweeps: sweep,

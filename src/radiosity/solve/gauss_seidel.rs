@@ -1,6 +1,9 @@
-//! Gauss-Seidel sweeps: `x_i <- b_i + R_i sum_j F_ij x_j`, in place, row by row. Converges
-//! because every reflectance is below 1 and every row of `F` sums to at most 1, so `R F` has
-//! spectral radius below 1.
+//! Gauss-Seidel sweeps: `x_i <- b_i + R_i sum_j F_ij x_j`, in place, element by element. The
+//! links of the clusters above the elements are gathered once at the start of a sweep (a pull
+//! and a push, `Transport::inherited`), each element's own links with the values of this sweep:
+//! Gauss-Seidel on the element links, Jacobi on the cluster links. Converges because every
+//! reflectance is below 1 and every row of `F` sums to at most 1, so `R F` has spectral radius
+//! below 1.
 
 use super::{ResidualStep, Solution, SolveSettings, SolverKind, System};
 use crate::math::Rgb;
@@ -19,9 +22,13 @@ pub fn solve(
     history.push(ResidualStep { step: 0, residual });
     let mut sweeps = 0u64;
     while residual > settings.tolerance && sweeps < settings.max_iterations as u64 {
+        let t = system.transport;
+        let pulled = t.pull(&x);
+        let inherited = t.inherited(&pulled);
         for i in 0..n {
             // A planar element never sees itself; F_ii is zero, so no division is needed.
-            x[i] = system.source[i] + system.gather(i, &x);
+            let gathered = (inherited[i] + t.gather_current(i, &x, &pulled)) * t.scale[i] as f64;
+            x[i] = system.source[i] + system.reflectance[i] * gathered;
         }
         sweeps += 1;
         residual = system.residual(&x);

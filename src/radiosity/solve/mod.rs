@@ -13,22 +13,23 @@ pub mod gauss_seidel;
 pub mod progressive;
 
 use crate::math::Rgb;
-use sprs::CsMatI;
+use crate::radiosity::hierarchy::Transport;
+use rayon::prelude::*;
 
 /// Which solver.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum SolverKind {
-    /// Gauss-Seidel sweeps over the rows of `F`.
+    /// Gauss-Seidel sweeps over the elements, the clusters' links gathered once a sweep.
     GaussSeidel,
-    /// Progressive refinement (Cohen, Chen, Wallace, Greenberg 1988): shoot the element with the
-    /// most unshot flux.
+    /// Progressive refinement (Cohen, Chen, Wallace, Greenberg 1988): shoot the nodes (elements
+    /// or clusters) with the most unshot flux.
     Progressive,
 }
 
 /// The linear system `(I - R F) x = b`.
 pub struct System<'a> {
-    pub matrix: &'a CsMatI<f32, u32>,
+    pub transport: &'a Transport,
     pub reflectance: &'a [Rgb],
     pub source: &'a [Rgb],
     pub areas: &'a [f64],
@@ -82,15 +83,13 @@ impl System<'_> {
             .sum()
     }
 
-    /// `(R F x)_i`.
-    #[inline]
-    pub fn gather(&self, i: usize, x: &[Rgb]) -> Rgb {
-        let row = self.matrix.outer_view(i).expect("row in range");
-        let mut sum = Rgb::ZERO;
-        for (&j, &f) in row.indices().iter().zip(row.data()) {
-            sum += x[j as usize] * f as f64;
-        }
-        self.reflectance[i] * sum
+    /// `R F x`.
+    pub fn apply(&self, x: &[Rgb]) -> Vec<Rgb> {
+        let mut y = self.transport.apply(x);
+        y.par_iter_mut()
+            .zip(self.reflectance)
+            .for_each(|(v, r)| *v = *r * *v);
+        y
     }
 
     /// Relative residual `|b - (I - R F) x| / |b|`.
@@ -99,8 +98,11 @@ impl System<'_> {
         if b_norm == 0.0 {
             return 0.0;
         }
-        let r: Vec<Rgb> = (0..self.len())
-            .map(|i| self.source[i] + self.gather(i, x) - x[i])
+        let r: Vec<Rgb> = self
+            .apply(x)
+            .into_iter()
+            .enumerate()
+            .map(|(i, g)| self.source[i] + g - x[i])
             .collect();
         self.norm(&r) / b_norm
     }
