@@ -374,3 +374,44 @@ impl Transport {
         tri.to_csr()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn morton_interleaves_the_axes() {
+        assert_eq!(morton(DVec3::new(1.0, 0.0, 0.0)), 0b001);
+        assert_eq!(morton(DVec3::new(0.0, 1.0, 0.0)), 0b010);
+        assert_eq!(morton(DVec3::new(0.0, 0.0, 1.0)), 0b100);
+        assert_eq!(morton(DVec3::new(3.0, 0.0, 0.0)), 0b001_001);
+        let top = ((1u64 << 21) - 1) as f64;
+        assert_eq!(morton(DVec3::splat(top)), (1u64 << 63) - 1);
+    }
+
+    #[test]
+    fn a_split_keeps_both_sides_non_empty_and_ordered() {
+        let run =
+            |codes: &[u64]| -> Vec<(u32, u64, u32)> { codes.iter().map(|&c| (0, c, 0)).collect() };
+        // Codes 0b000, 0b001 | 0b100, 0b101: the highest differing bit (2) splits them 2 + 2.
+        assert_eq!(split_point(&run(&[0, 1, 4, 5])), 2);
+        // Equal codes: the middle.
+        assert_eq!(split_point(&run(&[7, 7, 7])), 1);
+        // One code apart from the rest at the top.
+        assert_eq!(split_point(&run(&[1, 2, 3, 64])), 3);
+    }
+
+    #[test]
+    fn normals_a_cell_apart_are_told_apart() {
+        assert_ne!(normal_cell(DVec3::Y), normal_cell(-DVec3::Y));
+        assert_ne!(normal_cell(DVec3::Y), normal_cell(DVec3::X));
+        let tilted = DVec3::new(0.0, 1.0, 0.02).normalize();
+        assert_eq!(normal_cell(DVec3::Y), normal_cell(tilted));
+        // Every cell index is in range.
+        for k in 0..1000 {
+            let t = k as f64 * 0.37;
+            let n = DVec3::new(t.sin() * t.cos(), t.cos(), (2.0 * t).sin()).normalize();
+            assert!(normal_cell(n) < 6 * NORMAL_CELLS * NORMAL_CELLS);
+        }
+    }
+}
