@@ -450,10 +450,12 @@ impl Oracle {
         if !(self.usable[a] && self.usable[b]) {
             return false;
         }
-        let d = (tree.center[a] - tree.center[b]).length();
-        if tree.radius[a].max(tree.radius[b]) > self.link_share * d {
+        let d2 = (tree.center[a] - tree.center[b]).length_squared();
+        let r = tree.radius[a].max(tree.radius[b]);
+        if r * r > self.link_share * self.link_share * d2 {
             return false;
         }
+        let d = d2.sqrt();
         let gap = (d - tree.radius[a] - tree.radius[b]).max(f64::MIN_POSITIVE);
         let f = |k: usize| tree.area_m2[k] / (PI * gap * gap);
         f(b) * self.spread[b] <= self.allowed && f(a) * self.spread[a] <= self.allowed
