@@ -27,7 +27,7 @@
 use crate::math::{
     cosine_direction, hash_offset, luminance, r2_point, triangle_sample, DVec3, Rgb,
 };
-use crate::radiosity::hierarchy::{Hierarchy, Transport};
+use crate::radiosity::hierarchy::{Chains, Hierarchy, Transport};
 use crate::radiosity::mesh::{Element, Mesh, NONE};
 use crate::radiosity::visibility::Visibility;
 use rayon::prelude::*;
@@ -337,7 +337,8 @@ pub fn compute(
     let escape = rows.iter().map(|r| r.escape).collect();
     let back = rows.iter().map(|r| r.back).collect();
     let mut oracle = Oracle::new(&tree, mesh, direct_illuminance, settings.link_share);
-    oracle.usable = receiving_clusters(&tree, &rows, &oracle);
+    let chains = tree.chains();
+    oracle.usable = receiving_clusters(&tree, &chains, &rows, &oracle);
     let receiving = oracle.usable.clone();
     let sampled_links: u64 = rows.iter().map(|r| r.sampled).sum();
     let targets: Vec<f64> = rows
@@ -345,7 +346,8 @@ pub fn compute(
         .enumerate()
         .map(|(i, r)| r.target * tree.area_m2[i])
         .collect();
-    let (indptr, cols, vals, zero_weight) = link_cells(&tree, rows, &oracle);
+    let (indptr, cols, vals, zero_weight) = link_cells(&tree, &chains, rows, &oracle);
+    drop(chains);
     let (out_ptr, out_cols, mut out_vals) = symmetrise(&indptr, &cols, &vals, &zero_weight);
     drop((indptr, cols, vals));
     // K_pq = A_p F_pq to G_pq = K_pq / (A_p A_q).
@@ -463,20 +465,25 @@ impl Oracle {
 }
 
 /// The link that carries the pair of leaves whose clusters, root first, are `chain_l` and
-/// `chain_h`: hierarchical radiosity's refinement (Hanrahan et al. 1991, `Refine`) followed
+/// `chain_h` (its two nodes' places on them): hierarchical radiosity's refinement (Hanrahan et al. 1991, `Refine`) followed
 /// down the two chains. A pair of nodes links if the oracle allows (`Oracle::links`);
 /// otherwise the larger node (or the one that may not link as one) is split, toward the
 /// pair's leaf. Every decision depends on the two nodes alone, so all pairs of leaves under a
 /// link reach that same link, each pair is carried by exactly one link, and the pair `(h, l)`
 /// gets the mirror of the link of `(l, h)`.
-fn link_pair(tree: &Hierarchy, chain_l: &[u32], chain_h: &[u32], oracle: &Oracle) -> (u32, u32) {
+fn link_pair(
+    tree: &Hierarchy,
+    chain_l: &[u32],
+    chain_h: &[u32],
+    oracle: &Oracle,
+) -> (usize, usize) {
     let (mut i, mut j) = (0, 0);
     loop {
         let (a, b) = (chain_l[i], chain_h[j]);
         let (ka, kb) = (a as usize, b as usize);
         let (leaf_a, leaf_b) = (i + 1 == chain_l.len(), j + 1 == chain_h.len());
         if leaf_a && leaf_b || oracle.links(tree, ka, kb) {
-            return (a, b);
+            return (i, j);
         }
         // Split a, or b: the one that may not link as one, else the larger (ties by index, so
         // that the mirror pair decides alike).
@@ -498,13 +505,6 @@ fn link_pair(tree: &Hierarchy, chain_l: &[u32], chain_h: &[u32], oracle: &Oracle
     }
 }
 
-/// `leaf`'s clusters from its root down to it.
-fn chain(tree: &Hierarchy, leaf: u32, out: &mut Vec<u32>) {
-    out.clear();
-    out.extend(tree.ancestors(leaf));
-    out.reverse();
-}
-
 /// Which clusters may link as one. A cluster's elements share its links, so they must see
 /// alike what those links carry: for each element, the share of its hemisphere (its sampled
 /// pairs' factors) whose links the oracle would place at the cluster or above it (with every
@@ -516,7 +516,12 @@ fn chain(tree: &Hierarchy, leaf: u32, out: &mut Vec<u32>) {
 /// clusters; allowing nothing beyond the noise, 21% and the sensors unchanged (1.14% RMS). Its elements' normals must also agree (`Hierarchy::coherent`). This
 /// is the visibility part of the refinement oracle (Hanrahan et al. 1991, sec. 4), measured by
 /// the rays already cast.
-fn receiving_clusters(tree: &Hierarchy, rows: &[Row], oracle: &Oracle) -> Vec<bool> {
+fn receiving_clusters(
+    tree: &Hierarchy,
+    chains: &Chains,
+    rows: &[Row],
+    oracle: &Oracle,
+) -> Vec<bool> {
     let n = tree.leaves;
     // Per leaf, per node of its chain (root first), the factor its links there take; summed
     // from the root down, the share at or above each node.
@@ -524,16 +529,13 @@ fn receiving_clusters(tree: &Hierarchy, rows: &[Row], oracle: &Oracle) -> Vec<bo
         .par_iter()
         .enumerate()
         .map(|(l, row)| {
-            let (mut chain_l, mut chain_h) = (Vec::new(), Vec::new());
-            chain(tree, l as u32, &mut chain_l);
+            let chain_l = chains.of(l as u32);
             let mut at = vec![0.0f64; chain_l.len()];
             for &(h, f, exact) in &row.entries {
                 if exact {
                     continue;
                 }
-                chain(tree, h, &mut chain_h);
-                let (p, _) = link_pair(tree, &chain_l, &chain_h, oracle);
-                let depth = chain_l.iter().position(|&k| k == p).expect("on the chain");
+                let (depth, _) = link_pair(tree, chain_l, chains.of(h), oracle);
                 at[depth] += f as f64;
             }
             let mut sum = 0.0;
@@ -548,10 +550,8 @@ fn receiving_clusters(tree: &Hierarchy, rows: &[Row], oracle: &Oracle) -> Vec<bo
     let total = tree.len();
     let (mut lo, mut hi) = (vec![f64::MAX; total], vec![f64::MIN; total]);
     let (mut weighted, mut fewest) = (vec![0.0f64; total], vec![u32::MAX; total]);
-    let mut chain_l = Vec::new();
     for (l, row) in rows.iter().enumerate() {
-        chain(tree, l as u32, &mut chain_l);
-        for (&node, &share) in chain_l.iter().zip(&shares[l]) {
+        for (&node, &share) in chains.of(l as u32).iter().zip(&shares[l]) {
             let k = node as usize;
             let share = share as f64;
             lo[k] = lo[k].min(share);
@@ -579,6 +579,7 @@ fn receiving_clusters(tree: &Hierarchy, rows: &[Row], oracle: &Oracle) -> Vec<bo
 #[allow(clippy::type_complexity)]
 fn link_cells(
     tree: &Hierarchy,
+    chains: &Chains,
     rows: Vec<Row>,
     oracle: &Oracle,
 ) -> (Vec<usize>, Vec<u32>, Vec<(f32, f32)>, Vec<f64>) {
@@ -604,8 +605,7 @@ fn link_cells(
         .flat_map_iter(|(l, row)| {
             let l = l as u32;
             let area = tree.area_m2[l as usize];
-            let (mut chain_l, mut chain_h) = (Vec::new(), Vec::new());
-            chain(tree, l, &mut chain_l);
+            let chain_l = chains.of(l);
             let mut own: Vec<(u32, u32, f32, bool)> = row
                 .entries
                 .iter()
@@ -614,9 +614,9 @@ fn link_cells(
                     if exact {
                         (l, h, k, true)
                     } else {
-                        chain(tree, h, &mut chain_h);
-                        let (p, q) = link_pair(tree, &chain_l, &chain_h, oracle);
-                        (p, q, k, false)
+                        let chain_h = chains.of(h);
+                        let (i, j) = link_pair(tree, chain_l, chain_h, oracle);
+                        (chain_l[i], chain_h[j], k, false)
                     }
                 })
                 .collect();
@@ -901,15 +901,22 @@ fn balance(transport: &mut Transport, targets: &[f64]) -> f64 {
     for _ in 0..60 {
         let gathered = transport.apply(&scale);
         let sums: Vec<f64> = gathered.iter().zip(&areas).map(|(g, a)| g * a).collect();
+        let error = |i: usize| (scale[i] * sums[i] - targets[i]).abs() / targets[i];
+        let balanced = |i: usize| sums[i] > 0.0 && targets[i] > 0.0;
         worst = (0..n)
-            .filter(|&i| sums[i] > 0.0 && targets[i] > 0.0)
-            .map(|i| (scale[i] * sums[i] - targets[i]).abs() / targets[i])
+            .filter(|&i| balanced(i))
+            .map(error)
             .fold(0.0, f64::max);
-        if worst < 1e-6 {
+        // Rows held at a bound cannot reach their targets; the rest decide when to stop.
+        let free = (0..n)
+            .filter(|&i| balanced(i) && scale[i] > 1.0 / MAX_SCALE && scale[i] < MAX_SCALE)
+            .map(error)
+            .fold(0.0, f64::max);
+        if free < 1e-6 {
             break;
         }
         for i in 0..n {
-            if sums[i] > 0.0 && targets[i] > 0.0 {
+            if balanced(i) {
                 scale[i] = (scale[i] * targets[i] / sums[i])
                     .sqrt()
                     .clamp(1.0 / MAX_SCALE, MAX_SCALE);

@@ -167,6 +167,21 @@ impl Hierarchy {
         upward(self.leaves, self.len())
     }
 
+    /// Every leaf's clusters from its root down to it, flat (the refinement follows them for
+    /// every pair of elements, so they are walked once here, not once per pair).
+    pub fn chains(&self) -> Chains {
+        let mut start = Vec::with_capacity(self.leaves + 1);
+        let mut nodes = Vec::new();
+        start.push(0u32);
+        for l in 0..self.leaves as u32 {
+            let from = nodes.len();
+            nodes.extend(self.ancestors(l));
+            nodes[from..].reverse();
+            start.push(nodes.len() as u32);
+        }
+        Chains { start, nodes }
+    }
+
     /// `node` and its clusters up to the root.
     pub fn ancestors(&self, node: u32) -> impl Iterator<Item = u32> + '_ {
         std::iter::successors(Some(node), |&k| {
@@ -178,6 +193,21 @@ impl Hierarchy {
 
 fn upward(leaves: usize, total: usize) -> impl Iterator<Item = usize> {
     (0..leaves).chain((leaves..total).rev())
+}
+
+/// Each leaf's chain of clusters, root first (`Hierarchy::chains`).
+pub struct Chains {
+    start: Vec<u32>,
+    nodes: Vec<u32>,
+}
+
+impl Chains {
+    /// Leaf `leaf`'s root, its clusters down, and the leaf itself last.
+    #[inline]
+    pub fn of(&self, leaf: u32) -> &[u32] {
+        let l = leaf as usize;
+        &self.nodes[self.start[l] as usize..self.start[l + 1] as usize]
+    }
 }
 
 /// The cell of the sphere of directions a normal falls in: a cube face and a cell of it.
