@@ -531,10 +531,11 @@ fn receiving_clusters(
         .map(|(l, row)| {
             let chain_l = chains.of(l as u32);
             let mut at = vec![0.0f64; chain_l.len()];
-            for &(h, f, exact) in &row.entries {
-                if exact {
+            for pair in &row.entries {
+                if pair.exact() {
                     continue;
                 }
+                let (h, f) = (pair.element(), pair.f);
                 let (depth, _) = link_pair(tree, chain_l, chains.of(h), oracle);
                 at[depth] += f as f64;
             }
@@ -598,54 +599,50 @@ fn link_cells(
     let density: Vec<f64> = (0..total)
         .map(|k| rays_under[k] / tree.area_m2[k].max(f64::MIN_POSITIVE))
         .collect();
-    // (p, q, K, exact) of every row, merged within the row.
-    let mut cells: Vec<(u32, u32, f32, bool)> = rows
+    // (p, q, K) of every row, merged within the row; an exact pair is marked in q's top bit.
+    let mut cells: Vec<(u32, u32, f32)> = rows
         .into_par_iter()
         .enumerate()
         .flat_map_iter(|(l, row)| {
             let l = l as u32;
             let area = tree.area_m2[l as usize];
             let chain_l = chains.of(l);
-            let mut own: Vec<(u32, u32, f32, bool)> = row
+            let mut own: Vec<(u32, u32, f32)> = row
                 .entries
                 .iter()
-                .map(|&(h, f, exact)| {
-                    let k = (area * f as f64) as f32;
-                    if exact {
-                        (l, h, k, true)
+                .map(|pair| {
+                    let (h, k) = (pair.element(), (area * pair.f as f64) as f32);
+                    if pair.exact() {
+                        (l, h | EXACT_BIT, k)
                     } else {
                         let chain_h = chains.of(h);
                         let (i, j) = link_pair(tree, chain_l, chain_h, oracle);
-                        (chain_l[i], chain_h[j], k, false)
+                        (chain_l[i], chain_h[j], k)
                     }
                 })
                 .collect();
-            own.sort_unstable_by_key(|c| (c.0, c.1));
-            let mut merged: Vec<(u32, u32, f32, bool)> = Vec::with_capacity(own.len());
+            own.sort_unstable_by_key(|c| (c.0, c.1 & !EXACT_BIT));
+            // Only this row makes cells whose receiver is this leaf, so an exact pair's cell
+            // (leaf to leaf) takes no other pair.
+            let mut merged: Vec<(u32, u32, f32)> = Vec::with_capacity(own.len());
             for c in own {
                 match merged.last_mut() {
-                    Some(m) if (m.0, m.1) == (c.0, c.1) => {
-                        m.2 += c.2;
-                        m.3 |= c.3;
-                    }
+                    Some(m) if (m.0, m.1) == (c.0, c.1) => m.2 += c.2,
                     _ => merged.push(c),
                 }
             }
             merged
         })
         .collect();
-    cells.par_sort_unstable_by_key(|c| (c.0, c.1));
+    cells.par_sort_unstable_by_key(|c| (c.0, c.1 & !EXACT_BIT));
     let mut indptr = vec![0usize; total + 1];
     let mut cols: Vec<u32> = Vec::with_capacity(cells.len());
     let mut vals: Vec<(f32, f32)> = Vec::with_capacity(cells.len());
     let mut last = (NONE, NONE);
-    for (p, q, k, exact) in cells {
+    for (p, q, k) in cells {
+        let (exact, q) = (q & EXACT_BIT != 0, q & !EXACT_BIT);
         if (p, q) == last {
-            let v = vals.last_mut().expect("merged entry");
-            v.0 += k;
-            if exact {
-                v.1 = (EXACT_WEIGHT * density[p as usize]) as f32;
-            }
+            vals.last_mut().expect("merged entry").0 += k;
             continue;
         }
         last = (p, q);
@@ -660,9 +657,39 @@ fn link_cells(
     (indptr, cols, vals, density)
 }
 
+/// Marks an exact pair in an element index (elements and clusters number below 2^31).
+const EXACT_BIT: u32 = 1 << 31;
+
+/// One pair of a row: the other element (`EXACT_BIT` set if the pair was computed exactly)
+/// and `F_ij`. Every element's row is held until the links are built, so 8 bytes here rather
+/// than a 12-byte tuple take a third off the form factors' peak.
+#[derive(Debug, Clone, Copy)]
+struct Pair {
+    key: u32,
+    f: f32,
+}
+
+impl Pair {
+    fn new(j: u32, f: f32, exact: bool) -> Pair {
+        debug_assert!(j & EXACT_BIT == 0);
+        Pair {
+            key: if exact { j | EXACT_BIT } else { j },
+            f,
+        }
+    }
+
+    fn element(&self) -> u32 {
+        self.key & !EXACT_BIT
+    }
+
+    fn exact(&self) -> bool {
+        self.key & EXACT_BIT != 0
+    }
+}
+
 struct Row {
-    /// `(j, F_ij, exact)`, sorted by `j`.
-    entries: Vec<(u32, f32, bool)>,
+    /// The row's pairs, sorted by element.
+    entries: Vec<Pair>,
     /// Best estimate of the row's sum.
     target: f64,
     rays: u32,
@@ -771,7 +798,7 @@ fn element_row(
         visibility_rays += cast;
         if value > 0.0 {
             exact_sum += value;
-            entries.push((j, value as f32, true));
+            entries.push(Pair::new(j, value as f32, true));
         }
     }
     // The rays' share that reached any element estimates the row's sum (exactly 1 in a closed
@@ -792,10 +819,14 @@ fn element_row(
     let sampled = sampled_counts.len() as u64;
     if sampled_rays > 0 && rest > 0.0 {
         for (j, count) in sampled_counts {
-            entries.push((j, (rest * count as f64 / sampled_rays as f64) as f32, false));
+            entries.push(Pair::new(
+                j,
+                (rest * count as f64 / sampled_rays as f64) as f32,
+                false,
+            ));
         }
     }
-    entries.sort_unstable_by_key(|e| e.0);
+    entries.sort_unstable_by_key(|e| e.element());
     Row {
         entries,
         target,
