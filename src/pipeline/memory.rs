@@ -21,12 +21,17 @@ use crate::error::{Error, Result};
 /// Bytes per element up to the form factors (measured: 1,530 to 5,090; see the module's notes).
 pub const ELEMENT_BYTES: u64 = 5_200;
 
-/// Peak bytes per link while the form factors are built (rows of `(j, F, exact)`, 12 bytes;
-/// `K` and `K^T` with their weights, 12 each; the balanced matrix, 8).
+/// Peak bytes per link while the form factors are built (each element's pairs, 8 bytes; their
+/// cells on the links between clusters, 12; `K` and `K^T` with their weights, 12 each; the
+/// balanced links, 8). The budget prices the form factors per hemisphere ray, `LINKS_PER_RAY
+/// * LINK_BYTES` = 32 bytes a ray: measured on the office at medium, 0.70 links a ray at 31
+/// bytes before clusters (22 bytes a ray) and 0.41 at 41 with them (17 bytes a ray: fewer
+/// links, each with the pairs it gathered behind it while it is built).
 pub const LINK_BYTES: u64 = 32;
 
-/// Links per hemisphere ray (measured: 0.70 on the office at medium, 1.19 on the project's
-/// Cornell box, whose few elements' rays find more pairs from both ends; the bound is 2).
+/// Links per hemisphere ray, as priced (measured: 0.41 on the office at medium with clusters,
+/// 0.70 without; 1.19 on the project's Cornell box without clusters, whose few elements' rays
+/// find more pairs from both ends; the bound is 2).
 pub const LINKS_PER_RAY: f64 = 1.0;
 
 /// An element's bytes with its share of links, `rays_per_element` hemisphere rays.
