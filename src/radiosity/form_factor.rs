@@ -1,14 +1,20 @@
-//! Form factors `F_ij` between elements, with fractional visibility `H_ij`, into one sparse
-//! matrix (CSR, `sprs`), memory linear in the number of elements.
+//! Form factors `F_ij` between elements, with fractional visibility `H_ij`, as links between
+//! elements and clusters of them (`radiosity::hierarchy`), memory linear in the number of
+//! elements.
 //!
 //! Each receiving element `i` casts `rays_per_element` rays from stratified points with a
 //! cosine-weighted distribution (Malley's method): the share of rays that land on element `j`
 //! estimates `F_ij H_ij` directly and costs the same whatever the scene's size, and the rays
-//! also say which elements `i` can see at all. Elements that take a large share, or lie close
-//! to `i` (room corners, furniture on a floor), get the exact value instead: a quadrature over
-//! `i` of the differential-area-to-polygon form factor (Lambert's contour integral, clipped to
-//! the receiver's half-space), times `H_ij` from `visibility_rays` rays between the two.
-//! Elements facing away from each other are never linked: no ray connects them.
+//! also say which elements `i` can see at all. Optionally (`exact_threshold`, `near_factor`),
+//! elements that take a large share, or lie close to `i`, get an "exact" value instead: a
+//! quadrature over `i` of the differential-area-to-polygon form factor (Lambert's contour
+//! integral, clipped to the receiver's half-space), times `H_ij` from `visibility_rays` rays
+//! between the two. No preset uses it since session 9: against Mitsuba on the shared scenes'
+//! sensors it made the bake worse, not better (the Radiance office at medium's mesh, 128 rays:
+//! 0.67% RMS without exact pairs, 1.40% with the old presets' 3.9 M; more exact pairs, 8.7%
+//! and 7% low; `H_ij = 1` for them changed nothing, so it is the factors or the way the row's
+//! sampled pairs share what they leave, not the visibility; not found). Elements facing away
+//! from each other are never linked: no ray connects them.
 //!
 //! Reciprocity `A_i F_ij = A_j F_ji` is then imposed by averaging the two estimates of each
 //! pair, weighted by their inverse variances (rays over area), which also lowers their noise;
@@ -45,9 +51,11 @@ pub struct FormFactorSettings {
     pub rays_per_element: u32,
     /// Rays between two elements to estimate their fractional visibility `H_ij`.
     pub visibility_rays: u32,
-    /// A pair whose ray estimate reaches this form factor is computed exactly.
+    /// A pair whose ray estimate reaches this form factor is computed "exactly" (above 1: never;
+    /// see the module's notes for why no preset does).
     pub exact_threshold: f64,
-    /// A pair closer than this many times the sum of their radii is computed exactly.
+    /// A pair closer than this many times the sum of their radii is computed "exactly" (0:
+    /// never).
     pub near_factor: f64,
     /// A cluster links to what is further than its radius over this share (the refinement
     /// oracle of `radiosity::hierarchy`): smaller is finer, 0 links element to element only.
