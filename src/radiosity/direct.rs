@@ -811,8 +811,9 @@ impl DirectLight {
     }
 
     /// The pooled entries of a cut (each below half a ray's share): rays drawn in proportion to
-    /// their unshadowed light (`rays_per_weight` rays per unit of it, at least one), each
-    /// visible hit counted as its entry's light over its probability.
+    /// their unshadowed light (`rays_per_weight` rays per unit of it, at least one); their
+    /// shadowed light is their unshadowed light times the visible share of what the rays
+    /// sampled (a ratio estimate, exact where nothing occludes).
     #[allow(clippy::too_many_arguments)]
     fn pool_light(
         &self,
@@ -833,7 +834,17 @@ impl DirectLight {
         }
         let count = ((rays_per_weight * running).round() as u32).max(1);
         let rotation = hash_offset(self.settings.seed ^ key.wrapping_mul(0x9E37_79B9) ^ 0x9001);
-        let mut occluded = Rgb::ZERO;
+        // A ratio estimate: the pool's unshadowed light (known) times the visible share of the
+        // light the rays sampled. The plain estimate (each visible hit's light over its
+        // probability) carried the noise of the kernel weights even with nothing in the way
+        // (the furnace read L within 0.53% of 1, not 1e-6). The ratio is exact where nothing
+        // occludes and consistent elsewhere; its bias is of order 1 / rays: the office's
+        // direct flux 0.07% lower than the plain estimate's. A control variate (the known
+        // light less the blocked light the rays estimate) was tried: the kernel weights do not
+        // average to exactly 1 over a group drawn by power, and the office's direct flux came
+        // out 0.86% above what the lamps emit.
+        let mut seen = Rgb::ZERO;
+        let mut sampled = Rgb::ZERO;
         let mut cast = 0u64;
         for k in 0..count {
             let (a, b) = r2_point(k, rotation);
@@ -859,9 +870,18 @@ impl DirectLight {
             }
             cast += 1;
             let tau = vis.transmittance(origin, vis.offset(y, em.normal));
-            occluded += c.unoccluded * (w * tau * running / (c.weight * count as f64));
+            let light = c.unoccluded * (w / c.weight);
+            seen += light * tau;
+            sampled += light;
         }
-        (cast, occluded)
+        let unshadowed: Rgb = pool.iter().map(|&i| cut[i].unoccluded).sum();
+        let share = |s: f64, t: f64| if t > 0.0 { s / t } else { 0.0 };
+        let visible = Rgb::new(
+            share(seen.x, sampled.x),
+            share(seen.y, sampled.y),
+            share(seen.z, sampled.z),
+        );
+        (cast, unshadowed * visible)
     }
 
     /// Visibility of one emitter from `x`: `count` stratified shadow rays, weighted by the
