@@ -716,8 +716,9 @@ impl DirectLight {
     /// `emitter_rays` in all; an entry with half a ray's share or more gets its rounded share (at
     /// most what it got alone before: `emitter_rays`, four times that for a patch filling much
     /// of the view, half for a group), and the rest, each below half a ray, share a pool of rays
-    /// drawn in proportion to their light, each weighted by the inverse of its probability and
-    /// by `ray_weight` (unbiased). A counted entry's visibility is the ratio estimate (the
+    /// drawn in proportion to their light, weighted by `ray_weight`, whose visible share of the
+    /// sampled light scales the pool's unshadowed light (`pool_light`, a ratio estimate like the
+    /// counted entries', exact where nothing occludes). A counted entry's visibility is the ratio estimate (the
     /// kernel-weighted hits over the weights): steadier than the unbiased one, which with one or
     /// two rays a patch made the bake's direct light noisy enough to refine 5% more elements
     /// and raise the conference room's sensor error from 2.34% to 2.65% RMS; its bias (the
