@@ -61,8 +61,7 @@ fn visibility(c: &mut Criterion) {
 }
 
 fn form_factors(c: &mut Criterion) {
-    let (scene, bake) = cornell();
-    let triangles: Vec<[DVec3; 3]> = scene.triangles.iter().map(|t| t.positions).collect();
+    let (_, bake) = cornell();
     let settings = BakeSettings::preset(Quality::Draft);
     let mut group = c.benchmark_group("form factors");
     group.sample_size(10);
@@ -72,8 +71,6 @@ fn form_factors(c: &mut Criterion) {
             lambert::radiosity::form_factor::compute(
                 &bake.mesh,
                 &bake.visibility,
-                &triangles,
-                scene.diagonal(),
                 &lambert::radiosity::form_factor::ray_budget(
                     &bake.mesh,
                     &bake.direct_illuminance,

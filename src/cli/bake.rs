@@ -190,15 +190,14 @@ pub fn run(args: BakeArgs) -> Result<()> {
 fn print_summary(job: &BakeJob, done: &Baked) {
     let r = &done.report;
     println!(
-        "baked {}: {} triangles, {} patches, {} elements, {} links ({} to or from {} clusters, {} exact)",
+        "baked {}: {} triangles, {} patches, {} elements, {} links ({} to or from {} clusters)",
         job.scene.display(),
         r.counts.triangles,
         r.counts.patches,
         r.counts.elements,
         r.counts.links,
         r.counts.cluster_links,
-        r.counts.clusters,
-        r.counts.exact_links
+        r.counts.clusters
     );
     let (iterations, residual, converged) = r
         .solver

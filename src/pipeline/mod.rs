@@ -200,8 +200,6 @@ pub fn run(
     let form_factors = run.form_factors(
         &mesh,
         &visibility,
-        &triangles,
-        length,
         &ray_budget,
         &direct_illuminance,
         settings,
@@ -656,13 +654,11 @@ impl Run<'_> {
         })
     }
 
-    /// The sparse matrix `F` with visibility.
+    /// The links of `F` with visibility.
     fn form_factors(
         &mut self,
         mesh: &Mesh,
         visibility: &Visibility,
-        triangles: &[[DVec3; 3]],
-        diagonal: f64,
         ray_budget: &[u32],
         direct_illuminance: &[Rgb],
         settings: &BakeSettings,
@@ -673,19 +669,14 @@ impl Run<'_> {
             let ff = form_factor::compute(
                 mesh,
                 visibility,
-                triangles,
-                diagonal,
                 ray_budget,
                 direct_illuminance,
                 &settings.form_factors,
                 &|d| observer.advance(d),
             );
-            let rays = ff.stats.hemisphere_rays + ff.stats.visibility_rays;
+            let rays = ff.stats.hemisphere_rays;
             (ff, rays)
         });
-        if form_factors.stats.convex_scene {
-            self.skipped.push("visibility rays between linked elements: the scene is convex, no surface can shadow another".into());
-        }
         form_factors
     }
 
@@ -905,7 +896,6 @@ impl Run<'_> {
             cluster_links: s.form_factors.stats.cluster_links,
             clusters: s.form_factors.stats.clusters,
             receiving_clusters: s.form_factors.stats.receiving_clusters,
-            exact_links: s.form_factors.stats.exact_links,
             sampled_links: s.form_factors.stats.sampled_links,
             smoothing_regions: s.mesh.n_regions,
             punctual_lights: scene.lights.len(),

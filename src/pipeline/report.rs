@@ -56,9 +56,7 @@ pub struct Counts {
     /// Clusters above the elements, and those that receive as one.
     pub clusters: u64,
     pub receiving_clusters: u64,
-    /// Element pairs computed exactly, and element pairs the rays sampled (before they were
-    /// gathered into cluster links).
-    pub exact_links: u64,
+    /// Element pairs the rays found (before they were gathered into cluster links).
     pub sampled_links: u64,
     pub smoothing_regions: u32,
     pub punctual_lights: usize,

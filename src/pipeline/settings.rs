@@ -70,16 +70,16 @@ pub struct FinalGatherSettings {
 }
 
 impl BakeSettings {
-    /// The preset of a quality level, with the default solver and tolerance. No preset computes
-    /// "exact" pairs (`exact` above 1, `near_factor` 0): every pair is estimated by the rays,
-    /// which measured better against Mitsuba (docs/benchmarks.md, session 9), and medium casts
-    /// 128 hemisphere rays an element where it cast 256 with exact pairs.
+    /// The preset of a quality level, with the default solver and tolerance. Every pair of
+    /// elements is estimated by the rays; medium casts 128 hemisphere rays an element, where it
+    /// cast 256 with "exact" near pairs before session 9, which measured worse against Mitsuba
+    /// (docs/benchmarks.md, session 9).
     pub fn preset(quality: Quality) -> BakeSettings {
         let seed = 0x1A3B_E27;
-        let (base, min, passes, contrast, rays, vis, exact, emitter, sensor) = match quality {
-            Quality::Draft => (1.0 / 6.0, 1.0 / 200.0, 2, 0.25, 64, 4, 2.0, 8, 4096),
-            Quality::Medium => (1.0 / 12.0, 1.0 / 400.0, 3, 0.1, 128, 8, 2.0, 16, 16384),
-            Quality::High => (1.0 / 20.0, 1.0 / 800.0, 4, 0.05, 512, 16, 2.0, 32, 65536),
+        let (base, min, passes, contrast, rays, emitter, sensor) = match quality {
+            Quality::Draft => (1.0 / 6.0, 1.0 / 200.0, 2, 0.25, 64, 8, 4096),
+            Quality::Medium => (1.0 / 12.0, 1.0 / 400.0, 3, 0.1, 128, 16, 16384),
+            Quality::High => (1.0 / 20.0, 1.0 / 800.0, 4, 0.05, 512, 32, 65536),
         };
         BakeSettings {
             quality,
@@ -92,9 +92,6 @@ impl BakeSettings {
             contact_tolerance_share: 5e-4,
             form_factors: FormFactorSettings {
                 rays_per_element: rays,
-                visibility_rays: vis,
-                exact_threshold: exact,
-                near_factor: 0.0,
                 link_share: 0.25,
                 seed,
             },

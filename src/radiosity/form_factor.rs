@@ -5,16 +5,14 @@
 //! Each receiving element `i` casts `rays_per_element` rays from stratified points with a
 //! cosine-weighted distribution (Malley's method): the share of rays that land on element `j`
 //! estimates `F_ij H_ij` directly and costs the same whatever the scene's size, and the rays
-//! also say which elements `i` can see at all. Optionally (`exact_threshold`, `near_factor`),
-//! elements that take a large share, or lie close to `i`, get an "exact" value instead: a
-//! quadrature over `i` of the differential-area-to-polygon form factor (Lambert's contour
-//! integral, clipped to the receiver's half-space), times `H_ij` from `visibility_rays` rays
-//! between the two. No preset uses it since session 9: against Mitsuba on the shared scenes'
-//! sensors it made the bake worse, not better (the Radiance office at medium's mesh, 128 rays:
-//! 0.67% RMS without exact pairs, 1.40% with the old presets' 3.9 M; more exact pairs, 8.7%
-//! and 7% low; `H_ij = 1` for them changed nothing, so it is the factors or the way the row's
-//! sampled pairs share what they leave, not the visibility; not found). Elements facing away
-//! from each other are never linked: no ray connects them.
+//! also say which elements `i` can see at all. Elements facing away from each other are never
+//! linked: no ray connects them. Until session 9, pairs that took a large share or lay close
+//! got an "exact" value instead (a quadrature of Lambert's contour integral times `H_ij` from
+//! visibility rays between the two). On the shared scenes' sensors against Mitsuba that made
+//! the bake worse, not better: the Radiance office at medium's mesh read 0.67% RMS with every
+//! pair from the rays at 128 of them, 1.14% with the 3.9 M exact pairs at 256, and 8.7% (7%
+//! low) with more exact pairs; their visibility rays were not the fault (`H_ij = 1` read the
+//! same). The fault was not found; the path was removed (docs/benchmarks.md, session 9).
 //!
 //! Reciprocity `A_i F_ij = A_j F_ji` is then imposed by averaging the two estimates of each
 //! pair, weighted by their inverse variances (rays over area), which also lowers their noise;
@@ -34,7 +32,7 @@ use crate::math::{
     cosine_direction, hash_offset, luminance, r2_point, triangle_sample, DVec3, Rgb,
 };
 use crate::radiosity::hierarchy::{Chains, Hierarchy, Transport};
-use crate::radiosity::mesh::{Element, Mesh, NONE};
+use crate::radiosity::mesh::{Mesh, NONE};
 use crate::radiosity::visibility::Visibility;
 use rayon::prelude::*;
 use sprs::CsMatI;
@@ -49,14 +47,6 @@ pub const EMITTER_RAY_FACTOR: u32 = 16;
 pub struct FormFactorSettings {
     /// Cosine-distributed rays cast from each element.
     pub rays_per_element: u32,
-    /// Rays between two elements to estimate their fractional visibility `H_ij`.
-    pub visibility_rays: u32,
-    /// A pair whose ray estimate reaches this form factor is computed "exactly" (above 1: never;
-    /// see the module's notes for why no preset does).
-    pub exact_threshold: f64,
-    /// A pair closer than this many times the sum of their radii is computed "exactly" (0:
-    /// never).
-    pub near_factor: f64,
     /// A cluster links to what is further than its radius over this share (the refinement
     /// oracle of `radiosity::hierarchy`): smaller is finer, 0 links element to element only.
     pub link_share: f64,
@@ -86,14 +76,11 @@ pub struct FormFactorStats {
     pub clusters: u64,
     /// Clusters that receive as one (their elements see alike).
     pub receiving_clusters: u64,
-    pub exact_links: u64,
+    /// Element pairs the rays found, before they were gathered into links.
     pub sampled_links: u64,
     pub hemisphere_rays: u64,
-    pub visibility_rays: u64,
     /// Worst relative error of a row sum against its target after balancing.
     pub closure_error: f64,
-    /// Visibility rays skipped because no surface can occlude another (convex scene).
-    pub convex_scene: bool,
     /// Area-weighted mean row sum (1 in a closed room).
     pub mean_row_sum: f64,
 }
@@ -242,21 +229,6 @@ pub fn subtriangle_centroids(t: &[DVec3; 3], level: u32, out: &mut Vec<DVec3>) {
     }
 }
 
-/// True when every element sees every other one it faces: each face's plane has the whole
-/// scene on its front side (a convex room seen from inside). Checked only for small scenes.
-pub fn is_convex(mesh: &Mesh, triangles: &[[DVec3; 3]], diagonal: f64) -> bool {
-    if mesh.faces.len() > 4096 {
-        return false;
-    }
-    let tolerance = 1e-7 * diagonal;
-    mesh.faces.iter().all(|f| {
-        triangles.iter().all(|t| {
-            t.iter()
-                .all(|&v| f.normal.dot(v - f.corners[0]) >= -tolerance)
-        })
-    })
-}
-
 /// Hemisphere rays of every element: `rays_per_element`, `EMITTER_RAY_FACTOR` times that for
 /// emitters, and for an element whose first-bounce flux (`first_bounce_power`) is more than
 /// twice the mean element's, rays in proportion to it (each then carries at most twice the flux
@@ -305,35 +277,20 @@ fn first_bounce_power(mesh: &Mesh, direct_illuminance: &[Rgb]) -> Vec<f64> {
 pub fn compute(
     mesh: &Mesh,
     vis: &Visibility,
-    triangles: &[[DVec3; 3]],
-    diagonal: f64,
     budget: &[u32],
     direct_illuminance: &[Rgb],
     settings: &FormFactorSettings,
     progress: &(dyn Fn(u64) + Sync),
 ) -> FormFactors {
     let n = mesh.elements.len();
-    let convex = is_convex(mesh, triangles, diagonal);
     let tree = Hierarchy::build(mesh);
     let hemisphere_rays = AtomicU64::new(0);
-    let visibility_rays = AtomicU64::new(0);
-    let exact_links = AtomicU64::new(0);
     let done = AtomicU64::new(0);
     let rows: Vec<Row> = (0..n as u32)
         .into_par_iter()
         .map(|i| {
-            let row = element_row(
-                mesh,
-                vis,
-                &tree.radius,
-                i,
-                budget[i as usize],
-                settings,
-                convex,
-            );
+            let row = element_row(mesh, vis, i, budget[i as usize], settings);
             hemisphere_rays.fetch_add(row.rays as u64, Ordering::Relaxed);
-            visibility_rays.fetch_add(row.visibility_rays, Ordering::Relaxed);
-            exact_links.fetch_add(row.exact, Ordering::Relaxed);
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
             if d % 1024 == 0 {
                 progress(d);
@@ -348,7 +305,7 @@ pub fn compute(
     let chains = tree.chains();
     oracle.usable = receiving_clusters(&tree, &chains, &rows, &oracle);
     let receiving = oracle.usable.clone();
-    let sampled_links: u64 = rows.iter().map(|r| r.sampled).sum();
+    let sampled_links: u64 = rows.iter().map(|r| r.entries.len() as u64).sum();
     let targets: Vec<f64> = rows
         .iter()
         .enumerate()
@@ -396,12 +353,9 @@ pub fn compute(
             cluster_links,
             clusters: (transport.hierarchy.len() - n) as u64,
             receiving_clusters: receiving.iter().skip(n).filter(|&&r| r).count() as u64,
-            exact_links: exact_links.into_inner(),
             sampled_links,
             hemisphere_rays: hemisphere_rays.into_inner(),
-            visibility_rays: visibility_rays.into_inner(),
             closure_error,
-            convex_scene: convex,
             mean_row_sum: row_sum_weighted / total_area.max(f64::MIN_POSITIVE),
         },
         transport,
@@ -539,11 +493,7 @@ fn receiving_clusters(
         .map(|(l, row)| {
             let chain_l = chains.of(l as u32);
             let mut at = vec![0.0f64; chain_l.len()];
-            for pair in &row.entries {
-                if pair.exact() {
-                    continue;
-                }
-                let (h, f) = (pair.element(), pair.f);
+            for &(h, f) in &row.entries {
                 let (depth, _) = link_pair(tree, chain_l, chains.of(h), oracle);
                 at[depth] += f as f64;
             }
@@ -592,7 +542,6 @@ fn link_cells(
     rows: Vec<Row>,
     oracle: &Oracle,
 ) -> (Vec<usize>, Vec<u32>, Vec<(f32, f32)>, Vec<f64>) {
-    const EXACT_WEIGHT: f64 = 16.0;
     let total = tree.len();
     let mut rays_under = vec![0.0f64; total];
     for (l, r) in rows.iter().enumerate() {
@@ -607,7 +556,7 @@ fn link_cells(
     let density: Vec<f64> = (0..total)
         .map(|k| rays_under[k] / tree.area_m2[k].max(f64::MIN_POSITIVE))
         .collect();
-    // (p, q, K) of every row, merged within the row; an exact pair is marked in q's top bit.
+    // (p, q, K) of every row, merged within the row.
     let mut cells: Vec<(u32, u32, f32)> = rows
         .into_par_iter()
         .enumerate()
@@ -618,20 +567,13 @@ fn link_cells(
             let mut own: Vec<(u32, u32, f32)> = row
                 .entries
                 .iter()
-                .map(|pair| {
-                    let (h, k) = (pair.element(), (area * pair.f as f64) as f32);
-                    if pair.exact() {
-                        (l, h | EXACT_BIT, k)
-                    } else {
-                        let chain_h = chains.of(h);
-                        let (i, j) = link_pair(tree, chain_l, chain_h, oracle);
-                        (chain_l[i], chain_h[j], k)
-                    }
+                .map(|&(h, f)| {
+                    let chain_h = chains.of(h);
+                    let (i, j) = link_pair(tree, chain_l, chain_h, oracle);
+                    (chain_l[i], chain_h[j], (area * f as f64) as f32)
                 })
                 .collect();
-            own.sort_unstable_by_key(|c| (c.0, c.1 & !EXACT_BIT));
-            // Only this row makes cells whose receiver is this leaf, so an exact pair's cell
-            // (leaf to leaf) takes no other pair.
+            own.sort_unstable_by_key(|c| (c.0, c.1));
             let mut merged: Vec<(u32, u32, f32)> = Vec::with_capacity(own.len());
             for c in own {
                 match merged.last_mut() {
@@ -642,13 +584,12 @@ fn link_cells(
             merged
         })
         .collect();
-    cells.par_sort_unstable_by_key(|c| (c.0, c.1 & !EXACT_BIT));
+    cells.par_sort_unstable_by_key(|c| (c.0, c.1));
     let mut indptr = vec![0usize; total + 1];
     let mut cols: Vec<u32> = Vec::with_capacity(cells.len());
     let mut vals: Vec<(f32, f32)> = Vec::with_capacity(cells.len());
     let mut last = (NONE, NONE);
     for (p, q, k) in cells {
-        let (exact, q) = (q & EXACT_BIT != 0, q & !EXACT_BIT);
         if (p, q) == last {
             vals.last_mut().expect("merged entry").0 += k;
             continue;
@@ -656,8 +597,7 @@ fn link_cells(
         last = (p, q);
         indptr[p as usize + 1] += 1;
         cols.push(q);
-        let w = if exact { EXACT_WEIGHT } else { 1.0 } * density[p as usize];
-        vals.push((k, w as f32));
+        vals.push((k, density[p as usize] as f32));
     }
     for k in 0..total {
         indptr[k + 1] += indptr[k];
@@ -665,47 +605,15 @@ fn link_cells(
     (indptr, cols, vals, density)
 }
 
-/// Marks an exact pair in an element index (elements and clusters number below 2^31).
-const EXACT_BIT: u32 = 1 << 31;
-
-/// One pair of a row: the other element (`EXACT_BIT` set if the pair was computed exactly)
-/// and `F_ij`. Every element's row is held until the links are built, so 8 bytes here rather
-/// than a 12-byte tuple take a third off the form factors' peak.
-#[derive(Debug, Clone, Copy)]
-struct Pair {
-    key: u32,
-    f: f32,
-}
-
-impl Pair {
-    fn new(j: u32, f: f32, exact: bool) -> Pair {
-        debug_assert!(j & EXACT_BIT == 0);
-        Pair {
-            key: if exact { j | EXACT_BIT } else { j },
-            f,
-        }
-    }
-
-    fn element(&self) -> u32 {
-        self.key & !EXACT_BIT
-    }
-
-    fn exact(&self) -> bool {
-        self.key & EXACT_BIT != 0
-    }
-}
-
 struct Row {
-    /// The row's pairs, sorted by element.
-    entries: Vec<Pair>,
+    /// The row's pairs `(j, F_ij)`, sorted by `j` (8 bytes each: every element's row is held
+    /// until the links are built).
+    entries: Vec<(u32, f32)>,
     /// Best estimate of the row's sum.
     target: f64,
     rays: u32,
     escape: f32,
     back: f32,
-    exact: u64,
-    sampled: u64,
-    visibility_rays: u64,
 }
 
 /// Cast `rays` cosine-distributed rays from stratified points of element `i`: the elements
@@ -737,49 +645,15 @@ fn cast_rays(mesh: &Mesh, vis: &Visibility, i: u32, rays: u32, seed: u64) -> (Ve
     (hits, escaped, back)
 }
 
-/// The exact factor of an element pair `(i, j)`, `F_ij` by the contour integral (finer
-/// quadrature the closer they are against their sizes, `separation`) times the visibility
-/// `H_ij` (1 in a convex scene); and the visibility rays cast.
-fn exact_factor(
-    vis: &Visibility,
-    e: &Element,
-    ej: &Element,
-    separation: f64,
-    settings: &FormFactorSettings,
-    (i, j): (u32, u32),
-    convex: bool,
-) -> (f64, u64) {
-    let level = if separation > 3.0 {
-        0
-    } else if separation > 1.5 {
-        1
-    } else {
-        2
-    };
-    let unoccluded = area_to_polygon(&e.corners, e.normal, &ej.corners, ej.normal, level);
-    if convex || unoccluded == 0.0 {
-        return (unoccluded, 0);
-    }
-    let (h, cast) = fractional_visibility(vis, e, ej, settings, i, j);
-    (unoccluded * h, cast)
-}
-
 fn element_row(
     mesh: &Mesh,
     vis: &Visibility,
-    radii: &[f64],
     i: u32,
     rays: u32,
     settings: &FormFactorSettings,
-    convex: bool,
 ) -> Row {
-    let e = &mesh.elements[i as usize];
     let (hits, escaped, back) = cast_rays(mesh, vis, i, rays, settings.seed);
-    // First the exact pairs; the sampled ones are kept as counts for now.
     let mut entries = Vec::new();
-    let mut sampled_counts: Vec<(u32, u32)> = Vec::new();
-    let (mut exact, mut visibility_rays) = (0u64, 0u64);
-    let (mut exact_sum, mut exact_rays) = (0.0f64, 0u32);
     let mut k = 0;
     while k < hits.len() {
         let j = hits[k];
@@ -788,108 +662,20 @@ fn element_row(
             count += 1;
             k += 1;
         }
-        if j == i {
-            continue;
-        }
-        let estimate = count as f64 / rays as f64;
-        let ej = &mesh.elements[j as usize];
-        let distance = (ej.centroid - e.centroid).length();
-        let near = distance < settings.near_factor * (radii[i as usize] + radii[j as usize]);
-        if !(estimate >= settings.exact_threshold || near) {
-            sampled_counts.push((j, count));
-            continue;
-        }
-        exact += 1;
-        exact_rays += count;
-        let separation = distance / (radii[i as usize] + radii[j as usize]).max(f64::MIN_POSITIVE);
-        let (value, cast) = exact_factor(vis, e, ej, separation, settings, (i, j), convex);
-        visibility_rays += cast;
-        if value > 0.0 {
-            exact_sum += value;
-            entries.push(Pair::new(j, value as f32, true));
+        if j != i {
+            entries.push((j, (count as f64 / rays as f64) as f32));
         }
     }
     // The rays' share that reached any element estimates the row's sum (exactly 1 in a closed
-    // room, whatever the noise in the individual counts). The sampled pairs share what the
-    // exact ones leave of it, in proportion to their counts: a ratio estimator that keeps
-    // closure instead of adding the exact pairs' sampling noise to the row.
-    // A row whose rays all found exact pairs can sum to no more than they do (the exact
-    // factor of a pair the rays reached may be zero: a touching, coplanar neighbour); balancing
-    // it toward the rays' share would scale up light its links do not carry.
+    // room, whatever the noise in the individual counts).
     let reached = rays - escaped - back;
-    let sampled_rays = reached - exact_rays;
-    let target = if sampled_rays > 0 {
-        (reached as f64 / rays as f64).max(exact_sum).min(1.0)
-    } else {
-        exact_sum.min(1.0)
-    };
-    let rest = (target - exact_sum).max(0.0);
-    let sampled = sampled_counts.len() as u64;
-    if sampled_rays > 0 && rest > 0.0 {
-        for (j, count) in sampled_counts {
-            entries.push(Pair::new(
-                j,
-                (rest * count as f64 / sampled_rays as f64) as f32,
-                false,
-            ));
-        }
-    }
-    entries.sort_unstable_by_key(|e| e.element());
     Row {
         entries,
-        target,
+        target: (reached as f64 / rays as f64).min(1.0),
         rays,
         escape: escaped as f32 / rays as f32,
         back: back as f32 / rays as f32,
-        exact,
-        sampled,
-        visibility_rays,
     }
-}
-
-/// `H_ij`: the kernel-weighted share of unblocked rays between stratified points of the two
-/// elements (weights `cos_i cos_j / r^2`, so that the estimate is exact when nothing blocks),
-/// and the rays cast.
-fn fractional_visibility(
-    vis: &Visibility,
-    ei: &crate::radiosity::mesh::Element,
-    ej: &crate::radiosity::mesh::Element,
-    settings: &FormFactorSettings,
-    i: u32,
-    j: u32,
-) -> (f64, u64) {
-    let count = settings.visibility_rays.max(1);
-    let rot_i = hash_offset(settings.seed ^ ((i as u64) << 20) ^ j as u64);
-    let rot_j = hash_offset(settings.seed ^ ((j as u64) << 20) ^ i as u64 ^ 0xABCD);
-    let (mut visible, mut total) = (0.0, 0.0);
-    let mut unblocked = 0u32;
-    let mut cast = 0u32;
-    for k in 0..count {
-        // Unanimous first rays settle it (fully visible or fully hidden pairs).
-        if k == 4 && count > 4 && (unblocked == 0 || unblocked == k) {
-            break;
-        }
-        cast += 1;
-        let (a, b) = r2_point(k, rot_i);
-        let (u, v) = triangle_sample(a, b);
-        let x = crate::math::barycentric_point(&ei.corners, u, v);
-        let (a, b) = r2_point(k, rot_j);
-        let (u, v) = triangle_sample(a, b);
-        let y = crate::math::barycentric_point(&ej.corners, u, v);
-        let w = crate::math::kernel(x, ei.normal, y, ej.normal);
-        let open = !vis.occluded(vis.offset(x, ei.normal), vis.offset(y, ej.normal));
-        total += w;
-        if open {
-            visible += w;
-            unblocked += 1;
-        }
-    }
-    let h = if total > 0.0 {
-        visible / total
-    } else {
-        unblocked as f64 / cast as f64
-    };
-    (h, cast as u64)
 }
 
 /// `K^T` of the CSR matrix (`indptr`, `cols`, `vals`) by a counting sort on columns.
@@ -970,7 +756,7 @@ fn balance(transport: &mut Transport, targets: &[f64]) -> f64 {
 /// `q`'s) of each pair of nodes, weighted by their inverse variance. A sampled estimate from
 /// `N_p` rays has variance `A_p^2 F_pq / N_p`, so its weight is `N_p / A_p`, the node's rays per
 /// square metre: a tiny element's own rays know its pairs far better than a large neighbour's
-/// rare hits on it. An exact estimate weighs more (`link_cells`). A pair that only one side
+/// rare hits on it. A pair that only one side
 /// found counts the other side's estimate as zero, at that side's weight, as it is.
 ///
 /// The symmetric `K` is then balanced (`balance`), so that each row sums to its own estimate:
