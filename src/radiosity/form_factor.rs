@@ -532,16 +532,15 @@ fn receiving_clusters(
 }
 
 /// Every row's pairs as links between the nodes the oracle allows (`link_pair`), `K_pq = A_l
-/// F_lh` summed over the pairs each link stands for, in CSR over all nodes, with each entry's
-/// weight for `symmetrise`; and each node's weight for a pair it did not find (its rays per
-/// square metre). Exact pairs stay between their elements.
+/// F_lh` summed over the pairs each link stands for, in CSR over all nodes; and each node's
+/// weight for `symmetrise` (its rays per square metre).
 #[allow(clippy::type_complexity)]
 fn link_cells(
     tree: &Hierarchy,
     chains: &Chains,
     rows: Vec<Row>,
     oracle: &Oracle,
-) -> (Vec<usize>, Vec<u32>, Vec<(f32, f32)>, Vec<f64>) {
+) -> (Vec<usize>, Vec<u32>, Vec<f32>, Vec<f64>) {
     let total = tree.len();
     let mut rays_under = vec![0.0f64; total];
     for (l, r) in rows.iter().enumerate() {
@@ -587,17 +586,17 @@ fn link_cells(
     cells.par_sort_unstable_by_key(|c| (c.0, c.1));
     let mut indptr = vec![0usize; total + 1];
     let mut cols: Vec<u32> = Vec::with_capacity(cells.len());
-    let mut vals: Vec<(f32, f32)> = Vec::with_capacity(cells.len());
+    let mut vals: Vec<f32> = Vec::with_capacity(cells.len());
     let mut last = (NONE, NONE);
     for (p, q, k) in cells {
         if (p, q) == last {
-            vals.last_mut().expect("merged entry").0 += k;
+            *vals.last_mut().expect("merged entry") += k;
             continue;
         }
         last = (p, q);
         indptr[p as usize + 1] += 1;
         cols.push(q);
-        vals.push((k, density[p as usize] as f32));
+        vals.push(k);
     }
     for k in 0..total {
         indptr[k + 1] += indptr[k];
@@ -684,8 +683,8 @@ fn transpose(
     n: usize,
     indptr: &[usize],
     cols: &[u32],
-    vals: &[(f32, f32)],
-) -> (Vec<usize>, Vec<u32>, Vec<(f32, f32)>) {
+    vals: &[f32],
+) -> (Vec<usize>, Vec<u32>, Vec<f32>) {
     let nnz = cols.len();
     let mut t_ptr = vec![0usize; n + 1];
     for &j in cols {
@@ -696,7 +695,7 @@ fn transpose(
     }
     let mut fill = t_ptr.clone();
     let mut t_cols = vec![0u32; nnz];
-    let mut t_vals = vec![(0f32, 0f32); nnz];
+    let mut t_vals = vec![0f32; nnz];
     for i in 0..n {
         for k in indptr[i]..indptr[i + 1] {
             let j = cols[k] as usize;
@@ -764,10 +763,10 @@ fn balance(transport: &mut Transport, targets: &[f64]) -> f64 {
 fn symmetrise(
     indptr: &[usize],
     cols: &[u32],
-    vals: &[(f32, f32)],
-    zero_weight: &[f64],
+    vals: &[f32],
+    weight: &[f64],
 ) -> (Vec<u32>, Vec<u32>, Vec<f32>) {
-    let n = zero_weight.len();
+    let n = weight.len();
     let nnz = cols.len();
     let (t_ptr, t_cols, t_vals) = transpose(n, indptr, cols, vals);
     // Merge row i of K (pairs i -> j) with row i of K^T (pairs j -> i); both sorted.
@@ -789,16 +788,11 @@ fn symmetrise(
             let take_a = q >= b_cols.len() || (p < a_cols.len() && a_cols[p] <= b_cols[q]);
             let take_b = p >= a_cols.len() || (q < b_cols.len() && b_cols[q] <= a_cols[p]);
             let col = if take_a { a_cols[p] } else { b_cols[q] };
-            let (va, wa) = if take_a {
-                (a_vals[p].0 as f64, a_vals[p].1 as f64)
-            } else {
-                (0.0, zero_weight[i])
-            };
-            let (vb, wb) = if take_b {
-                (b_vals[q].0 as f64, b_vals[q].1 as f64)
-            } else {
-                (0.0, zero_weight[col as usize])
-            };
+            // Each side's estimate weighs its node's rays per square metre, whether it found
+            // the pair or not.
+            let va = if take_a { a_vals[p] as f64 } else { 0.0 };
+            let vb = if take_b { b_vals[q] as f64 } else { 0.0 };
+            let (wa, wb) = (weight[i], weight[col as usize]);
             if take_a {
                 p += 1;
             }

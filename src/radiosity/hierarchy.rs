@@ -336,6 +336,31 @@ impl Transport {
         sum
     }
 
+    /// Per-node values summed down the tree to the leaves: each leaf gets its own and every
+    /// cluster's above it (the push of hierarchical radiosity).
+    pub fn push<T>(&self, mut node: Vec<T>) -> Vec<T>
+    where
+        T: Copy + Add<Output = T>,
+    {
+        let h = &self.hierarchy;
+        let n = h.leaves;
+        // Clusters come after their parents: one ascending pass sums down among them.
+        for c in n..h.len() {
+            let up = h.parent[c];
+            if up != NONE {
+                node[c] = node[c] + node[up as usize];
+            }
+        }
+        for l in 0..n {
+            let up = h.parent[l];
+            if up != NONE {
+                node[l] = node[l] + node[up as usize];
+            }
+        }
+        node.truncate(n);
+        node
+    }
+
     /// What each leaf inherits from its clusters' links: `sum_{p cluster above l} sum_q G_pq P_q`
     /// (without the leaf's own row and its scale).
     pub fn inherited<T>(&self, pulled: &[T]) -> Vec<T>
@@ -344,28 +369,17 @@ impl Transport {
     {
         let h = &self.hierarchy;
         let n = h.leaves;
-        let mut down: Vec<T> = (n..h.len())
+        let node: Vec<T> = (0..h.len())
             .into_par_iter()
-            .map(|p| self.gather(p, pulled))
-            .collect();
-        // Clusters come after their parents: one ascending pass sums down the tree.
-        for c in 0..down.len() {
-            let up = h.parent[n + c];
-            if up != NONE {
-                let above = down[up as usize - n];
-                down[c] = down[c] + above;
-            }
-        }
-        (0..n)
-            .map(|l| {
-                let up = h.parent[l];
-                if up == NONE {
+            .map(|p| {
+                if p < n {
                     T::default()
                 } else {
-                    down[up as usize - n]
+                    self.gather(p, pulled)
                 }
             })
-            .collect()
+            .collect();
+        self.push(node)
     }
 
     /// `F x` for leaf values `x`.

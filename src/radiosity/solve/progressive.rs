@@ -17,7 +17,6 @@
 
 use super::{ResidualStep, Solution, SolveSettings, SolverKind, System};
 use crate::math::Rgb;
-use crate::radiosity::mesh::NONE;
 use rayon::prelude::*;
 
 /// Each round shoots the brightest nodes holding this share of the unshot flux.
@@ -90,20 +89,8 @@ pub fn solve(
             }
         }
         shots += chosen.len() as u64;
-        // Push the received light down the tree (clusters follow their parents) to the leaves.
-        for node in n..total {
-            let up = tree.parent[node];
-            if up != NONE {
-                let above = received[up as usize];
-                received[node] += above;
-            }
-        }
-        for l in 0..n {
-            let up = tree.parent[l];
-            let mut r = received[l];
-            if up != NONE {
-                r += received[up as usize];
-            }
+        // Push the received light down the tree to the leaves.
+        for (l, r) in t.push(received).into_iter().enumerate() {
             x[l] += system.reflectance[l] * r * t.scale[l] as f64;
         }
         progress(&x, shots, relative(bound));
