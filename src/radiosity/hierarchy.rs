@@ -51,6 +51,9 @@ pub struct Hierarchy {
     pub radius: Vec<f64>,
     /// The node's elements face the same way within `NORMAL_CONE`.
     pub coherent: Vec<bool>,
+    /// Per leaf, its place in the tree's order (normal cell, then Morton code): leaves near in
+    /// it share most of their clusters.
+    pub rank: Vec<u32>,
 }
 
 impl Hierarchy {
@@ -101,6 +104,10 @@ impl Hierarchy {
             start = end;
         }
         parent.extend(cluster_parent);
+        let mut rank = vec![0u32; n];
+        for (place, k) in keyed.iter().enumerate() {
+            rank[k.2 as usize] = place as u32;
+        }
         let total = parent.len();
         let mut area_m2 = vec![0.0; total];
         let mut normal = vec![DVec3::ZERO; total];
@@ -149,6 +156,7 @@ impl Hierarchy {
             center,
             radius,
             coherent,
+            rank,
         }
     }
 
