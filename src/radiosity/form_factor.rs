@@ -771,6 +771,7 @@ const MAX_SCALE: f64 = 2.0;
 /// with the sums taken through the hierarchy (`Transport::apply` on `s` with unit scales).
 /// Leaves the scales in `transport.scale` and returns the worst relative row error left.
 fn balance(transport: &mut Transport, targets: &[f64]) -> f64 {
+    const HELD_SHARE: f64 = 0.25;
     let n = targets.len();
     let areas: Vec<f64> = transport.hierarchy.area_m2[..n].to_vec();
     let mut scale = vec![1.0f64; n];
@@ -785,12 +786,22 @@ fn balance(transport: &mut Transport, targets: &[f64]) -> f64 {
             .filter(|&i| balanced(i))
             .map(error)
             .fold(0.0, f64::max);
-        // Rows held at a bound cannot reach their targets; the rest decide when to stop.
-        let free = (0..n)
-            .filter(|&i| balanced(i) && scale[i] > 1.0 / MAX_SCALE && scale[i] < MAX_SCALE)
-            .map(error)
-            .fold(0.0, f64::max);
-        if free < 1e-6 {
+        // Rows held at a bound cannot reach their targets; the rest decide when to stop: when
+        // each is within 1e-6 of its target, or when together they miss less of the flux than
+        // `HELD_SHARE` of what the held rows miss (on the Radiance office at medium the free
+        // rows' miss fell from 2.8e-2 of the flux to 1.1e-4 in 20 iterations and to 1.8e-5 in
+        // 60, while the 826 held rows missed 4.3e-4 throughout).
+        let (mut free, mut free_miss, mut held_miss) = (0.0f64, 0.0f64, 0.0f64);
+        for i in (0..n).filter(|&i| balanced(i)) {
+            let miss = (scale[i] * sums[i] - targets[i]).abs();
+            if scale[i] > 1.0 / MAX_SCALE && scale[i] < MAX_SCALE {
+                free = free.max(miss / targets[i]);
+                free_miss += miss;
+            } else {
+                held_miss += miss;
+            }
+        }
+        if free < 1e-6 || free_miss < HELD_SHARE * held_miss {
             break;
         }
         for i in 0..n {
