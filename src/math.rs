@@ -173,3 +173,47 @@ mod tests {
         assert!((mean - 2.0 / 3.0).abs() < 2e-3, "{mean}");
     }
 }
+
+/// A hasher for the program's own keys (welded positions, indices): one multiply and rotate per
+/// word, the scheme of Firefox's FxHash. The standard SipHash defends against keys chosen to
+/// collide, which quantised positions are not, and was 4% of the Radiance office's bake in
+/// the refinement's point cache alone.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct WordHasher(u64);
+
+impl WordHasher {
+    #[inline]
+    fn add(&mut self, word: u64) {
+        self.0 = (self.0.rotate_left(5) ^ word).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+impl std::hash::Hasher for WordHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for chunk in bytes.chunks(8) {
+            let mut word = [0u8; 8];
+            word[..chunk.len()].copy_from_slice(chunk);
+            self.add(u64::from_le_bytes(word));
+        }
+    }
+    fn write_u32(&mut self, i: u32) {
+        self.add(i as u64);
+    }
+    fn write_u64(&mut self, i: u64) {
+        self.add(i);
+    }
+    fn write_i64(&mut self, i: i64) {
+        self.add(i as u64);
+    }
+    fn write_usize(&mut self, i: usize) {
+        self.add(i as u64);
+    }
+    fn finish(&self) -> u64 {
+        // hashbrown takes the bucket from the low bits and a tag from the top seven: fold the
+        // well-mixed high half down.
+        self.0 ^ (self.0 >> 32)
+    }
+}
+
+/// A `HashMap` keyed by the program's own values (`WordHasher`).
+pub type WordMap<K, V> = std::collections::HashMap<K, V, std::hash::BuildHasherDefault<WordHasher>>;

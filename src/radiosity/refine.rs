@@ -10,13 +10,12 @@
 //! The element averages that feed the solve are then the closed-form unshadowed average times
 //! the shadowed share the 7 samples see: exact wherever nothing casts a shadow.
 
-use crate::math::{luminance, DVec3, Rgb};
+use crate::math::{luminance, DVec3, Rgb, WordMap};
 use crate::radiosity::direct::{DirectLight, DirectSample};
 use crate::radiosity::mesh::{min_area_m2, Mesh, NONE, SEVEN_POINT_WEIGHTS};
 use crate::radiosity::visibility::Visibility;
 use crate::scene::Scene;
 use rayon::prelude::*;
-use std::collections::{HashMap, HashSet};
 
 /// When an element splits.
 #[derive(Debug, Clone, Copy)]
@@ -72,7 +71,7 @@ pub fn refine(
     glazing_face: &[bool],
     settings: &RefineSettings,
 ) -> Refined {
-    let mut cache: HashMap<(u32, [i64; 3]), DirectSample> = HashMap::new();
+    let mut cache = PointCache::default();
     let mut refinement = Refinement::default();
     let (mut rays, mut covered_points, mut noise_limited) = (0u64, 0u64, 0usize);
     let mut floor = 0.0;
@@ -251,47 +250,52 @@ fn weighted(samples: &[Rgb; 7]) -> Rgb {
 
 /// Direct illuminance at the 7 points of every element, reusing points already evaluated
 /// (shared corners, and the points refinement keeps).
+/// The direct light at every sample point met so far: welded points (face, `Mesh::weld_key`)
+/// to their place in `values`.
+#[derive(Default)]
+struct PointCache {
+    places: WordMap<(u32, [i64; 3]), u32>,
+    values: Vec<DirectSample>,
+}
+
 fn evaluate_direct(
     mesh: &Mesh,
     vis: &Visibility,
     direct: &DirectLight,
     glazing_face: &[bool],
-    cache: &mut HashMap<(u32, [i64; 3]), DirectSample>,
+    cache: &mut PointCache,
     rays: &mut u64,
     covered_points: &mut u64,
 ) -> Vec<[DirectSample; 7]> {
-    let points: Vec<[DVec3; 7]> = (0..mesh.elements.len() as u32)
-        .map(|e| mesh.seven_points(e))
-        .collect();
+    let known = cache.values.len();
     let mut missing: Vec<(u32, [i64; 3], DVec3)> = Vec::new();
-    let mut queued: HashSet<(u32, [i64; 3])> = HashSet::new();
-    for (e, pts) in points.iter().enumerate() {
-        let face = mesh.elements[e].face;
-        for &p in pts {
-            let key = (face, mesh.weld_key(p));
-            if !cache.contains_key(&key) && queued.insert(key) {
-                missing.push((face, key.1, p));
-            }
-        }
-    }
+    let places: Vec<[u32; 7]> = (0..mesh.elements.len() as u32)
+        .map(|e| {
+            let face = mesh.elements[e as usize].face;
+            mesh.seven_points(e).map(|p| {
+                let key = mesh.weld_key(p);
+                let next = (known + missing.len()) as u32;
+                *cache.places.entry((face, key)).or_insert_with(|| {
+                    missing.push((face, key, p));
+                    next
+                })
+            })
+        })
+        .collect();
     let values: Vec<(DirectSample, u64, bool)> = missing
         .par_iter()
         .map(|&(face, key, p)| sample_point(mesh, vis, direct, glazing_face, face, key, p))
         .collect();
-    for ((face, key, _), (value, r, covered)) in missing.into_iter().zip(values) {
-        cache.insert((face, key), value);
+    for (value, r, covered) in values {
+        cache.values.push(value);
         *rays += r;
         if covered {
             *covered_points += 1;
         }
     }
-    points
+    places
         .iter()
-        .enumerate()
-        .map(|(e, pts)| {
-            let face = mesh.elements[e].face;
-            pts.map(|p| cache[&(face, mesh.weld_key(p))])
-        })
+        .map(|at| at.map(|k| cache.values[k as usize]))
         .collect()
 }
 
