@@ -366,8 +366,10 @@ pub fn compute(
 struct Oracle {
     /// Per node: it may link as one (`receiving_clusters`).
     usable: Vec<bool>,
-    /// Per node, the spread of its elements' first-bounce radiance `R E_direct / pi`, cd/m2.
-    spread: Vec<f64>,
+    /// Per node, its area times the spread of its elements' first-bounce radiance `R E_direct
+    /// / pi`, over pi: the radiance error of taking its mean, seen across a unit gap, cd/m2
+    /// times m2. Kept as one product so that the oracle divides nothing.
+    spread_power: Vec<f64>,
     /// Error a link may make in a receiver's radiance, cd/m2: `BF_SHARE` of the scene's
     /// area-weighted mean first-bounce radiance.
     allowed: f64,
@@ -399,7 +401,9 @@ impl Oracle {
         let area: f64 = tree.area_m2[..tree.leaves].iter().sum();
         Oracle {
             usable: vec![true; total],
-            spread: lo.iter().zip(&hi).map(|(a, b)| b - a).collect(),
+            spread_power: (0..total)
+                .map(|k| tree.area_m2[k] * (hi[k] - lo[k]) / PI)
+                .collect(),
             allowed: BF_SHARE * mean / area.max(f64::MIN_POSITIVE),
             link_share,
         }
@@ -422,8 +426,8 @@ impl Oracle {
         let d = d2.sqrt();
         // One sum of the radii, so that the mirror pair decides alike to the last bit.
         let gap = (d - (tree.radius[a] + tree.radius[b])).max(f64::MIN_POSITIVE);
-        let f = |k: usize| tree.area_m2[k] / (PI * gap * gap);
-        f(b) * self.spread[b] <= self.allowed && f(a) * self.spread[a] <= self.allowed
+        let bound = self.allowed * gap * gap;
+        self.spread_power[a] <= bound && self.spread_power[b] <= bound
     }
 }
 
