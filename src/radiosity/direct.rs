@@ -106,6 +106,42 @@ const SMALL_GROUP: u32 = 8;
 /// a^2 / (a^2 + d^2)), (1/32)^2 = 0.1% of the patch's light here, high.
 const FAR_LEAF: f64 = 32.0;
 
+/// The mean point form factor from the receiver triangle `corners` (unit normal `n`, centroid
+/// and bounding radius) to emitter `em` (its leaf's radius `em_radius`): the midpoint rule
+/// over `4^level` sub-triangles of the receiver around the exact inner integral
+/// (`area_to_polygon`). The level is the coarser of two that each keep the rule's error
+/// small: by the distance between centroids against both radii (6, 3 and 1.5 of them for
+/// levels 0 to 2), and by the receiver's gap to the emitter's nearest point against its own
+/// radius (24, 12 and 6), since the point form factor changes across the receiver on the
+/// scale of that gap, whatever the emitter's size: a small element beside a large lamp panel
+/// needs a few points, not 64. With the first alone the conference room spent 21 s of its
+/// 125 s bake here, 2.4 million pairs at 64 points.
+fn receiver_form_factor(
+    corners: &[DVec3; 3],
+    n: DVec3,
+    centroid: DVec3,
+    radius: f64,
+    em: &Emitter,
+    em_radius: f64,
+) -> f64 {
+    let level = |separation: f64, step: f64| {
+        if separation > 4.0 * step {
+            0
+        } else if separation > 2.0 * step {
+            1
+        } else if separation > step {
+            2
+        } else {
+            3
+        }
+    };
+    let apart = (em.centroid - centroid).length() / (radius + em_radius).max(f64::MIN_POSITIVE);
+    let gap = (crate::math::closest_point_on_triangle(centroid, &em.corners) - centroid).length();
+    let beside = gap / radius.max(f64::MIN_POSITIVE);
+    let level = level(apart, 1.5).min(level(beside, 6.0));
+    crate::radiosity::form_factor::area_to_polygon(corners, n, &em.corners, em.normal, level)
+}
+
 /// Which of the 26 direction cones (the cube's faces, edges and corners seen from its centre)
 /// unit normal `n` falls in: each component counts as -1, 0 or 1 about sin(22.5 degrees).
 fn facing_bin(n: DVec3) -> usize {
@@ -507,22 +543,7 @@ impl DirectLight {
                     total += self.member_light(centroid, n, e);
                     continue;
                 }
-                let level = if separation > 6.0 {
-                    0
-                } else if separation > 3.0 {
-                    1
-                } else if separation > 1.5 {
-                    2
-                } else {
-                    3
-                };
-                let f = crate::radiosity::form_factor::area_to_polygon(
-                    corners,
-                    n,
-                    &em.corners,
-                    em.normal,
-                    level,
-                );
+                let f = receiver_form_factor(corners, n, centroid, radius, em, nd.radius);
                 total += em.luminance * (PI * f);
             } else if self.summable(nd, distance / (nd.radius + radius)) {
                 total += self.group_sum(centroid, n, nd);
@@ -1090,5 +1111,103 @@ impl DirectLight {
             .iter()
             .map(|e| e.luminance * (PI * e.area_m2))
             .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::radiosity::form_factor::area_to_polygon;
+
+    fn emitter(corners: [DVec3; 3]) -> Emitter {
+        let normal = crate::math::triangle_normal(corners[0], corners[1], corners[2]);
+        Emitter {
+            corners,
+            normal,
+            centroid: (corners[0] + corners[1] + corners[2]) / 3.0,
+            area_m2: crate::math::triangle_area(corners[0], corners[1], corners[2]),
+            luminance: Rgb::ONE,
+        }
+    }
+
+    /// Half the diagonal of the emitter's bounding box, as the emitter tree's leaves take it.
+    fn em_radius(em: &Emitter) -> f64 {
+        let lo = em.corners[0].min(em.corners[1]).min(em.corners[2]);
+        let hi = em.corners[0].max(em.corners[1]).max(em.corners[2]);
+        (hi - lo).length() * 0.5
+    }
+
+    /// A receiver triangle of half-size `r` around `c`, in the plane of normal `n`.
+    fn receiver(c: DVec3, n: DVec3, r: f64) -> [DVec3; 3] {
+        let (t1, t2) = crate::math::tangent_frame(n);
+        let mut t = [
+            c + t1 * r,
+            c + (t1 * -0.5 + t2 * 0.866) * r,
+            c + (t1 * -0.5 - t2 * 0.866) * r,
+        ];
+        if crate::math::triangle_normal(t[0], t[1], t[2]).dot(n) < 0.0 {
+            t.swap(1, 2);
+        }
+        t
+    }
+
+    /// The receiver's mean form factor by the chosen rule against the midpoint rule over 4^6
+    /// sub-triangles (the inner integral exact in both: Lambert's contour integral), for small
+    /// and large receivers over, beside and under the edge of a large and a small emitter:
+    /// within 0.05%, or no worse than the rule before session 10 (levels by the distance
+    /// between centroids over both radii alone; a large receiver close under a small emitter
+    /// needs more points than either gives).
+    #[test]
+    fn receiver_rule_matches_a_fine_quadrature() {
+        // Facing down, a 2 m triangle in the plane z = 0.
+        let big = emitter([
+            DVec3::new(-1.0, -1.0, 0.0),
+            DVec3::new(1.0, 1.0, 0.0),
+            DVec3::new(1.0, -1.0, 0.0),
+        ]);
+        let small = emitter([
+            DVec3::new(-0.05, -0.05, 0.0),
+            DVec3::new(0.05, 0.05, 0.0),
+            DVec3::new(0.05, -0.05, 0.0),
+        ]);
+        assert!(big.normal.z < 0.0 && small.normal.z < 0.0);
+        let up = DVec3::Z;
+        let cases = [
+            // (emitter, receiver centre, receiver normal, receiver half-size)
+            (&big, DVec3::new(0.3, -0.3, -0.05), up, 0.01),
+            (&big, DVec3::new(0.3, -0.3, -0.02), up, 0.01),
+            (&big, DVec3::new(1.1, 0.0, -0.05), up, 0.01),
+            (&big, DVec3::new(1.02, 0.0, -0.02), -DVec3::X, 0.01),
+            (&big, DVec3::new(0.3, -0.3, -0.5), up, 0.3),
+            (&small, DVec3::new(0.0, 0.0, -0.3), up, 0.5),
+            (&small, DVec3::new(0.2, 0.0, -0.05), up, 0.02),
+            (&small, DVec3::new(0.06, -0.02, -0.01), -DVec3::X, 0.005),
+        ];
+        for (em, c, n, r) in cases {
+            let corners = receiver(c, n, r);
+            let centroid = (corners[0] + corners[1] + corners[2]) / 3.0;
+            let radius = corners
+                .iter()
+                .map(|k| (*k - centroid).length())
+                .fold(0.0, f64::max);
+            let rule = receiver_form_factor(&corners, n, centroid, radius, em, em_radius(em));
+            let fine = area_to_polygon(&corners, n, &em.corners, em.normal, 6);
+            let separation = (em.centroid - centroid).length() / (radius + em_radius(em));
+            let before = match separation {
+                s if s > 6.0 => 0,
+                s if s > 3.0 => 1,
+                s if s > 1.5 => 2,
+                _ => 3,
+            };
+            let old = area_to_polygon(&corners, n, &em.corners, em.normal, before);
+            let error = (rule / fine - 1.0).abs();
+            let old_error = (old / fine - 1.0).abs();
+            eprintln!("centre {c} r {r}: F {fine:.6}, error {error:.2e}, before {old_error:.2e}");
+            assert!(fine > 1e-4, "a case that sees the emitter: {fine}");
+            assert!(
+                error < 5e-4 || error <= old_error * 1.01,
+                "centre {c}, r {r}: {rule} against {fine} ({old} before)"
+            );
+        }
     }
 }
