@@ -763,7 +763,8 @@ impl DirectLight {
             if nd.left == u32::MAX {
                 let e = self.order[nd.start as usize];
                 let em = &self.emitters[e as usize];
-                let f = if (nd.centre - x).length() > FAR_LEAF * nd.radius {
+                let distance2 = (nd.centre - x).length_squared();
+                let f = if distance2 > (FAR_LEAF * nd.radius).powi(2) {
                     // Far: the patch as a point source (0.1% of its light high at FAR_LEAF
                     // radii) instead of the contour integral,
                     // which in a building was most of the cut's cost, for the lamps of the
@@ -785,7 +786,7 @@ impl DirectLight {
                 // Emitters that fill much of the view get more rays: their penumbrae are wide.
                 let cap = if f > 0.05 { 4 * er } else { er };
                 cut.push(CutEntry::new(node, true, em.luminance * (PI * f), cap, f));
-            } else if self.summable(nd, (nd.centre - x).length() / nd.radius) {
+            } else if self.summable_squared(nd, (nd.centre - x).length_squared(), nd.radius) {
                 let sum = self.group_sum(x, n, nd);
                 cut.push(CutEntry::new(node, false, sum, (er / 2).max(1), 0.0));
             } else {
@@ -976,6 +977,14 @@ impl DirectLight {
         } else {
             ratio > far
         }
+    }
+
+    /// `summable` at distance `sqrt(distance2)` against `radius`, without the square root (a
+    /// point's cut asks it of every node it passes).
+    #[inline]
+    fn summable_squared(&self, nd: &TreeNode, distance2: f64, radius: f64) -> bool {
+        let far = self.settings.far_factor * if nd.large() { 2.0 } else { 1.0 };
+        distance2 > (far * radius).powi(2)
     }
 
     /// A far group's light at `x` as point sources (`E = L A cos_e cos_x / r^2`): one per

@@ -94,11 +94,11 @@ pub struct FormFactorStats {
 pub fn point_to_polygon(x: DVec3, n: DVec3, polygon: &[DVec3]) -> f64 {
     // Clip against a plane a hair above the tangent plane: a polygon lying in the receiver's
     // own plane (within rounding) must count as unseen, not as the whole hemisphere.
-    let scale = polygon
+    let scale2 = polygon
         .iter()
-        .map(|v| (*v - x).length())
+        .map(|v| (*v - x).length_squared())
         .fold(0.0, f64::max);
-    let lift = 1e-9 * scale;
+    let lift = 1e-9 * scale2.sqrt();
     // Clipping a convex polygon by a plane adds at most one vertex; triangles (the hot path)
     // stay on the stack.
     let mut stack_buffer = [DVec3::ZERO; 8];
@@ -206,11 +206,12 @@ pub fn area_to_polygon(
 /// more than rounding: a point in the plane sees none of it.
 #[inline]
 pub fn in_front(n: DVec3, origin: DVec3, x: DVec3, polygon: &[DVec3]) -> bool {
-    let scale = polygon
+    let scale2 = polygon
         .iter()
-        .map(|v| (*v - x).length())
+        .map(|v| (*v - x).length_squared())
         .fold(0.0, f64::max);
-    n.dot(x - origin) > 1e-9 * scale
+    let height = n.dot(x - origin);
+    height > 0.0 && height * height > 1e-18 * scale2
 }
 
 /// Centroids of the `4^level` sub-triangles of the midpoint subdivision of `t`.
