@@ -2,7 +2,8 @@
 //! Radiance office (`models/make_models.py block`, glTF node instances over the office's own
 //! buffers, written to target/bench), each baked by the CLI with `--report`. The table gives
 //! elements (and per room), links, rays, time, peak memory and the report's measured bytes per
-//! element and per link, then the exponents of time, links and memory against the element
+//! element and per link (the peak's growth while the links are built, 0 when something else
+//! set the peak; and what the finished operator holds), then the exponents of time, links and memory against the element
 //! count, fitted by least squares on the logarithms (issue 12 asks for no more than n^1.1).
 //!
 //! `cargo bench --bench scale` (draft); `LAMBERT_BENCH_QUALITY=medium cargo bench --bench scale`
@@ -41,7 +42,7 @@ fn main() {
     let out = root.join("target/bench");
     std::fs::create_dir_all(&out).expect("target/bench");
     let mut md = String::from(
-        "| copies | triangles | elements | per room | links | rays | bake s | peak MB | B/element | B/link | energy err |\n|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        "| copies | triangles | elements | per room | links | rays | bake s | peak MB | B/element | B/link at the peak | B/link held | energy err |\n|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     let (mut n, mut t, mut l, mut m) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for &k in &copies {
@@ -77,13 +78,14 @@ fn main() {
         let seconds = r["total_seconds"].as_f64().unwrap();
         let peak = r["peak_memory_bytes"].as_f64().unwrap();
         md += &format!(
-            "| {k} | {} | {elements} | {:.0} | {links} | {} | {seconds:.1} | {:.0} | {:.0} | {:.1} | {:.3}% |\n",
+            "| {k} | {} | {elements} | {:.0} | {links} | {} | {seconds:.1} | {:.0} | {:.0} | {:.1} | {:.1} | {:.3}% |\n",
             c["triangles"],
             elements / k as f64,
             r["rays_total"],
             peak / 1e6,
             r["memory"]["per_element_bytes"].as_f64().unwrap_or(0.0),
             r["memory"]["per_link_bytes"].as_f64().unwrap_or(0.0),
+            r["memory"]["held_bytes_per_link"].as_f64().unwrap_or(0.0),
             100.0 * r["energy"]["relative_error"].as_f64().unwrap_or(f64::NAN),
         );
         n.push(elements);

@@ -714,7 +714,12 @@ fn a_bake_that_would_pass_its_memory_budget_is_refused_before_it_allocates() {
     assert!(n < m, "{n} elements under 150M, {m} under 20G");
     assert!(!free["refinement"]["memory_limited"].as_bool().unwrap());
     let memory = &free["memory"];
-    for key in ["per_element_bytes", "per_link_bytes", "links_per_ray"] {
+    for key in [
+        "per_element_bytes",
+        "per_link_bytes",
+        "held_bytes_per_link",
+        "links_per_ray",
+    ] {
         let v = memory[key].as_f64().unwrap();
         assert!(v > 0.0 && v.is_finite(), "{key}: {memory}");
     }

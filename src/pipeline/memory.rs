@@ -9,7 +9,11 @@
 //! 1,530 bytes per element up to the form factors, 30.7 bytes per link at their peak, 0.70
 //! links per hemisphere ray; at draft, 4,850 to 5,090 bytes per element (blocks of 1 to 8
 //! copies, `cargo bench --bench scale`: the direct-light samples and their cache weigh more
-//! against the fewer links); the project's Cornell box, 2,630, 34 and 1.19. The constants below
+//! against the fewer links); the project's Cornell box, 2,630, 34 and 1.19. Since session 10
+//! the refinement's point cache keeps its samples in a list, not in the hash table: 2,530
+//! bytes per element on the office at medium, 2,820 to 3,190 at draft (blocks of 1 to 8
+//! copies; 3,130 for the 6 x 5 block of a million triangles), 2,410 on the conference room at
+//! medium, 2,270 on the side office with a sky, 2,170 on the Cornell box. The constants below
 //! are rounded up from the worst of these.
 //!
 //! Two checks use them: after the base mesh (its elements, each with its share of links, must
@@ -18,8 +22,8 @@
 
 use crate::error::{Error, Result};
 
-/// Bytes per element up to the form factors (measured: 1,530 to 5,090; see the module's notes).
-pub const ELEMENT_BYTES: u64 = 5_200;
+/// Bytes per element up to the form factors (measured: 2,170 to 3,190; see the module's notes).
+pub const ELEMENT_BYTES: u64 = 3_600;
 
 /// Peak bytes per link while the form factors are built (each element's pairs, 8 bytes; their
 /// cells on the links between clusters, 12; `K` and `K^T` with their weights, 12 each; the

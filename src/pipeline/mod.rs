@@ -216,6 +216,8 @@ pub fn run(
         } else {
             0.0
         },
+        held_bytes_per_link: form_factors.transport.held_bytes() as f64
+            / form_factors.stats.links.max(1) as f64,
         links_per_ray: form_factors.stats.links as f64
             / form_factors.stats.hemisphere_rays.max(1) as f64,
     };

@@ -35,6 +35,9 @@ pub struct Memory {
     /// Peak resident memory during the form factors over the resident memory before them,
     /// per link (0 when the form factors did not set the peak).
     pub per_link_bytes: f64,
+    /// Bytes the finished operator holds per link (`Transport::held_bytes`: the links, their
+    /// rows, the cluster tree), what the solve keeps whoever set the peak.
+    pub held_bytes_per_link: f64,
     /// Links per hemisphere ray.
     pub links_per_ray: f64,
 }

@@ -289,6 +289,21 @@ impl Transport {
         self.links.nnz() as u64
     }
 
+    /// Bytes the operator holds: its links (column and value, 8 bytes each), their row
+    /// pointers, the tree's arrays per node and the leaves' scales. What the solve keeps, unlike
+    /// the peak of building it.
+    pub fn held_bytes(&self) -> u64 {
+        let h = &self.hierarchy;
+        let per_node = std::mem::size_of::<u32>() // parent
+            + std::mem::size_of::<f64>() * 2 // area, radius
+            + std::mem::size_of::<DVec3>() // centre
+            + std::mem::size_of::<bool>(); // coherent
+        let links = self.links.nnz() * (std::mem::size_of::<u32>() + std::mem::size_of::<f32>());
+        let rows = (self.links.rows() + 1) * std::mem::size_of::<u32>();
+        let leaves = h.leaves * (std::mem::size_of::<u32>() + std::mem::size_of::<f32>()); // rank, scale
+        (links + rows + h.len() * per_node + leaves) as u64
+    }
+
     /// `P_q` at every node: `s_h A_h x_h` summed up the tree.
     pub fn pull<T>(&self, x: &[T]) -> Vec<T>
     where
