@@ -1,0 +1,124 @@
+#!/usr/bin/env python3
+"""Electric-light cross-check of Lambert against Radiance (rtrace -I), at surface sensors.
+
+    pip install pyradiance
+    python3 benches/peer_radiance_lamps.py SCENE.gltf SENSORS.pts REFERENCE.csv [--ab 8] [--ad 1024]
+        [--emissive-scale 179] [--processes 2] [--out RADIANCE.csv]
+
+SENSORS.pts has a point and a direction a line (glTF axes); REFERENCE.csv the converged
+illuminance at them, one value a line after its header (the stored Mitsuba reference,
+benches/reference/office_surface_mitsuba.csv). The glTF is converted as Lambert reads it
+(benches/gltf_triangles.py, as peer_radiance.py does): world triangles as Radiance polygons,
+`plastic` of the diffuse reflectance, emissive materials as `light` of the emissive factor
+times KHR_materials_emissive_strength (the shared Radiance office's lamps are in Radiance's
+W/sr/m2, which Lambert reads with --emissive-scale 179 as cd/m2). A double-sided emitter also
+gets a reversed copy 10 um behind it, as in peer_mitsuba.py. rtrace runs without the
+irradiance cache (-aa 0) at -ab bounces and -ad divisions, the lamps sampled with -dj jitter
+over -ds subdivisions. Prints the RMS, bias and maximum of
+(Radiance - reference) / max(reference, 10% of the mean), the metric of docs/benchmarks.md.
+"""
+import argparse
+import math
+import os
+import subprocess
+import sys
+import tempfile
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from gltf_triangles import diffuse_reflectance, load  # noqa: E402
+from peer_radiance import EFFICACY, radiance_env, to_rad  # noqa: E402
+
+
+def behind(t, gap):
+    """Triangle `t` reversed and moved `gap` metres against its normal."""
+    a, b, c = t
+    u = [b[i] - a[i] for i in range(3)]
+    v = [c[i] - a[i] for i in range(3)]
+    n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+    length = math.sqrt(sum(x * x for x in n)) or 1.0
+    shift = [-gap * x / length for x in n]
+    moved = [tuple(p[i] + shift[i] for i in range(3)) for p in (a, c, b)]
+    return moved
+
+
+def write_scene(path, folder):
+    doc, tris_by_material, _ = load(path)
+    lines = []
+    for mat_index, tris in tris_by_material.items():
+        mat = doc["materials"][mat_index] if mat_index >= 0 else {}
+        name = "m%d" % (mat_index + 1)
+        strength = mat.get("extensions", {}).get("KHR_materials_emissive_strength", {}).get("emissiveStrength", 1.0)
+        emission = [c * strength for c in mat.get("emissiveFactor", [0, 0, 0])]
+        if max(emission) > 0:
+            lines.append("void light %s 0 0 3 %.6f %.6f %.6f" % ((name,) + tuple(emission)))
+            if mat.get("doubleSided"):
+                tris = list(tris) + [behind(t, 1e-5) for t in tris]
+        else:
+            r, g, b = diffuse_reflectance(doc, mat_index)
+            lines.append("void plastic %s 0 0 5 %.6f %.6f %.6f 0 0" % (name, r, g, b))
+        for k, t in enumerate(tris):
+            pts = " ".join("%.7f %.7f %.7f" % to_rad(p) for p in t)
+            lines.append("%s polygon %s_%d 0 0 9 %s" % (name, name, k, pts))
+    rad = os.path.join(folder, "scene.rad")
+    with open(rad, "w") as f:
+        f.write("\n".join(lines) + "\n")
+    return rad
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("scene")
+    ap.add_argument("sensors")
+    ap.add_argument("reference")
+    ap.add_argument("--ab", type=int, default=8)
+    ap.add_argument("--ad", type=int, default=1024)
+    ap.add_argument("--emissive-scale", type=float, default=179.0)
+    ap.add_argument("--processes", type=int, default=2)
+    ap.add_argument("--dj", type=float, default=0.0, help="rtrace -dj: source jitter (0: Radiance's default)")
+    ap.add_argument("--ds", type=float, default=0.2, help="rtrace -ds: source subdivision (0.2: Radiance's default)")
+    ap.add_argument("--out")
+    args = ap.parse_args()
+    folder = tempfile.mkdtemp(prefix="lambert-radiance-lamps-")
+    rad = write_scene(args.scene, folder)
+    octree = os.path.join(folder, "scene.oct")
+    with open(octree, "wb") as f:
+        subprocess.run(["oconv", rad], stdout=f, check=True, env=radiance_env())
+    points = []
+    for line in open(args.sensors):
+        v = line.split()
+        if len(v) == 6 and not line.startswith("#"):
+            p = to_rad(tuple(map(float, v[:3])))
+            d = to_rad(tuple(map(float, v[3:])))
+            points.append("%r %r %r %r %r %r" % (p + d))
+    out = subprocess.run(
+        ["rtrace", "-h", "-I", "-w", "-n", str(args.processes), "-ab", str(args.ab), "-aa", "0",
+         "-ad", str(args.ad), "-as", str(args.ad // 4), "-lw", "1e-6", "-dj", str(args.dj),
+         "-ds", str(args.ds), octree],
+        input="\n".join(points) + "\n", capture_output=True, text=True, env=radiance_env())
+    if out.returncode != 0:
+        sys.exit("rtrace failed: %s" % out.stderr)
+    # Radiance's W/m2 per channel to lux (its own luminous efficacy, 179 lm/W), times the
+    # factor by which Lambert's run scaled the lamps over Radiance's units.
+    scale = args.emissive_scale / EFFICACY
+    theirs = []
+    for line in out.stdout.split("\n"):
+        if line.strip():
+            r, g, b = map(float, line.split()[:3])
+            theirs.append(scale * EFFICACY * (0.265 * r + 0.670 * g + 0.065 * b))
+    ref_lines = [l.strip() for l in open(args.reference) if l.strip() and not l.startswith("#")]
+    ref = [float(x.split(",")[0]) for x in ref_lines[1:]]
+    if len(ref) != len(theirs):
+        sys.exit("%d reference values, %d readings" % (len(ref), len(theirs)))
+    mean = sum(ref) / len(ref)
+    e = [(v - r) / max(r, 0.1 * mean) for v, r in zip(theirs, ref)]
+    rms = math.sqrt(sum(x * x for x in e) / len(e))
+    if args.out:
+        with open(args.out, "w") as f:
+            f.write("illuminance_lux\n" + "".join("%.6f\n" % v for v in theirs))
+    print("radiance -ab %d -ad %d -aa 0 -dj %g -ds %g: %d sensors, mean %.2f lux (reference %.2f), RMS %.2f%%, bias %+.2f%%, max %.1f%%" % (
+        args.ab, args.ad, args.dj, args.ds, len(theirs), sum(theirs) / len(theirs), mean, 100 * rms, 100 * sum(e) / len(e),
+        100 * max(abs(x) for x in e)))
+
+
+if __name__ == "__main__":
+    main()
