@@ -76,6 +76,8 @@ def main():
     ap.add_argument("--processes", type=int, default=2)
     ap.add_argument("--dj", type=float, default=0.0, help="rtrace -dj: source jitter (0: Radiance's default)")
     ap.add_argument("--ds", type=float, default=0.2, help="rtrace -ds: source subdivision (0.2: Radiance's default)")
+    ap.add_argument("--lift", type=float, default=0.0,
+                    help="move each sensor this many metres along its direction (rtrace does not offset)")
     ap.add_argument("--out")
     args = ap.parse_args()
     folder = tempfile.mkdtemp(prefix="lambert-radiance-lamps-")
@@ -87,8 +89,8 @@ def main():
     for line in open(args.sensors):
         v = line.split()
         if len(v) == 6 and not line.startswith("#"):
-            p = to_rad(tuple(map(float, v[:3])))
             d = to_rad(tuple(map(float, v[3:])))
+            p = tuple(a + args.lift * b for a, b in zip(to_rad(tuple(map(float, v[:3]))), d))
             points.append("%r %r %r %r %r %r" % (p + d))
     out = subprocess.run(
         ["rtrace", "-h", "-I", "-w", "-n", str(args.processes), "-ab", str(args.ab), "-aa", "0",
