@@ -76,6 +76,9 @@ def main():
     ap.add_argument("--processes", type=int, default=2)
     ap.add_argument("--dj", type=float, default=0.0, help="rtrace -dj: source jitter (0: Radiance's default)")
     ap.add_argument("--ds", type=float, default=0.2, help="rtrace -ds: source subdivision (0.2: Radiance's default)")
+    ap.add_argument("--dt", type=float, default=0.05,
+                    help="rtrace -dt: sources below this share are not shadow-tested (0.05: Radiance's default)")
+    ap.add_argument("--dc", type=float, default=0.5, help="rtrace -dc: direct certainty (0.5: Radiance's default)")
     ap.add_argument("--lift", type=float, default=0.0,
                     help="move each sensor this many metres along its direction (rtrace does not offset)")
     ap.add_argument("--out")
@@ -95,7 +98,7 @@ def main():
     out = subprocess.run(
         ["rtrace", "-h", "-I", "-w", "-n", str(args.processes), "-ab", str(args.ab), "-aa", "0",
          "-ad", str(args.ad), "-as", str(args.ad // 4), "-lw", "1e-6", "-dj", str(args.dj),
-         "-ds", str(args.ds), octree],
+         "-ds", str(args.ds), "-dt", str(args.dt), "-dc", str(args.dc), octree],
         input="\n".join(points) + "\n", capture_output=True, text=True, env=radiance_env())
     if out.returncode != 0:
         sys.exit("rtrace failed: %s" % out.stderr)
@@ -117,8 +120,8 @@ def main():
     if args.out:
         with open(args.out, "w") as f:
             f.write("illuminance_lux\n" + "".join("%.6f\n" % v for v in theirs))
-    print("radiance -ab %d -ad %d -aa 0 -dj %g -ds %g: %d sensors, mean %.2f lux (reference %.2f), RMS %.2f%%, bias %+.2f%%, max %.1f%%" % (
-        args.ab, args.ad, args.dj, args.ds, len(theirs), sum(theirs) / len(theirs), mean, 100 * rms, 100 * sum(e) / len(e),
+    print("radiance -ab %d -ad %d -aa 0 -dj %g -ds %g -dt %g -dc %g: %d sensors, mean %.2f lux (reference %.2f), RMS %.2f%%, bias %+.2f%%, max %.1f%%" % (
+        args.ab, args.ad, args.dj, args.ds, args.dt, args.dc, len(theirs), sum(theirs) / len(theirs), mean, 100 * rms, 100 * sum(e) / len(e),
         100 * max(abs(x) for x in e)))
 
 
