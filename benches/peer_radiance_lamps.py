@@ -13,8 +13,8 @@ benches/reference/office_surface_mitsuba.csv). The glTF is converted as Lambert 
 times KHR_materials_emissive_strength (the shared Radiance office's lamps are in Radiance's
 W/sr/m2, which Lambert reads with --emissive-scale 179 as cd/m2). A double-sided emitter also
 gets a reversed copy 10 um behind it, as in peer_mitsuba.py. rtrace runs without the
-irradiance cache (-aa 0) at -ab bounces and -ad divisions, the lamps sampled with -dj jitter
-over -ds subdivisions. Prints the RMS, bias and maximum of
+irradiance cache (-aa 0) at -ab bounces and -ad divisions, every lamp shadow-tested (-dt 0 -dc
+1) with jittered, fine samples (-dj 0.7 -ds 0.05) unless told otherwise. Prints the RMS, bias and maximum of
 (Radiance - reference) / max(reference, 10% of the mean), the metric of docs/benchmarks.md.
 """
 import argparse
@@ -74,11 +74,14 @@ def main():
     ap.add_argument("--ad", type=int, default=1024)
     ap.add_argument("--emissive-scale", type=float, default=179.0)
     ap.add_argument("--processes", type=int, default=2)
-    ap.add_argument("--dj", type=float, default=0.0, help="rtrace -dj: source jitter (0: Radiance's default)")
-    ap.add_argument("--ds", type=float, default=0.2, help="rtrace -ds: source subdivision (0.2: Radiance's default)")
-    ap.add_argument("--dt", type=float, default=0.05,
-                    help="rtrace -dt: sources below this share are not shadow-tested (0.05: Radiance's default)")
-    ap.add_argument("--dc", type=float, default=0.5, help="rtrace -dc: direct certainty (0.5: Radiance's default)")
+    # The direct settings default to every source shadow-tested, with jittered and fine source
+    # samples: under Radiance's own defaults (-dt 0.05 -dc 0.5 -dj 0 -ds 0.2) the office's
+    # 724 weak lamp facets went untested, and its sensors read 6.2% RMS off at any -ad.
+    ap.add_argument("--dj", type=float, default=0.7, help="rtrace -dj: source jitter (Radiance's default 0)")
+    ap.add_argument("--ds", type=float, default=0.05, help="rtrace -ds: source subdivision (Radiance's 0.2)")
+    ap.add_argument("--dt", type=float, default=0.0,
+                    help="rtrace -dt: sources below this share are not shadow-tested (Radiance's 0.05)")
+    ap.add_argument("--dc", type=float, default=1.0, help="rtrace -dc: direct certainty (Radiance's 0.5)")
     ap.add_argument("--lift", type=float, default=0.0,
                     help="move each sensor this many metres along its direction (rtrace does not offset)")
     ap.add_argument("--out")
