@@ -2,6 +2,7 @@
 triangles per material (node transforms applied), materials and punctual lights."""
 import base64
 import json
+import math
 import os
 import struct
 import sys
@@ -85,6 +86,18 @@ def load(path):
     for root in doc["scenes"][doc.get("scene", 0)]["nodes"]:
         visit(root, identity)
     return doc, tris_by_material, lights_out
+
+
+def behind(t, distance):
+    """The triangle reversed (so that it faces the other way) and moved `distance` against its normal."""
+    a, b, c = t
+    u = [b[i] - a[i] for i in range(3)]
+    v = [c[i] - a[i] for i in range(3)]
+    n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+    length = math.sqrt(sum(x * x for x in n)) or 1.0
+    d = [-distance * x / length for x in n]
+    move = lambda p: tuple(p[i] + d[i] for i in range(3))
+    return (move(a), move(c), move(b))
 
 
 def diffuse_reflectance(doc, mat_index):

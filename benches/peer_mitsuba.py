@@ -29,7 +29,7 @@ import tempfile
 import mitsuba as mi
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from gltf_triangles import diffuse_reflectance, load  # noqa: E402
+from gltf_triangles import behind, diffuse_reflectance, load  # noqa: E402
 
 mi.set_variant("scalar_rgb")
 T = mi.ScalarTransform4f
@@ -82,18 +82,6 @@ def write_obj(folder, name, tris):
         for k in range(len(tris)):
             f.write("f %d %d %d\n" % (3 * k + 1, 3 * k + 2, 3 * k + 3))
     return path
-
-
-def behind(t, distance):
-    """The triangle reversed and moved `distance` against its normal."""
-    a, b, c = t
-    u = [b[i] - a[i] for i in range(3)]
-    v = [c[i] - a[i] for i in range(3)]
-    n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
-    length = math.sqrt(sum(x * x for x in n)) or 1.0
-    d = [-distance * x / length for x in n]
-    move = lambda p: tuple(p[i] + d[i] for i in range(3))
-    return (move(a), move(c), move(b))
 
 
 def read_points(path):

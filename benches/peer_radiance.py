@@ -35,7 +35,7 @@ import tempfile
 import pyradiance
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from gltf_triangles import diffuse_reflectance, load  # noqa: E402
+from gltf_triangles import behind, diffuse_reflectance, load  # noqa: E402
 
 E_H = 10_000.0
 EFFICACY = 179.0
@@ -55,15 +55,24 @@ def transmissivity(tau):
     return (math.sqrt(0.8402528435 + 0.0072522239 * tau * tau) - 0.9166530661) / 0.0036261119 / tau
 
 
-def write_geometry(path, folder, glass_ior):
-    """The glTF's triangles as Radiance polygons in `folder`/scene.rad (see the module doc)."""
+def write_geometry(path, folder, glass_ior, lamps=False):
+    """The glTF's triangles as Radiance polygons in `folder`/scene.rad (see the module doc).
+    With `lamps`, emissive materials are Radiance `light` of the emissive factor times
+    KHR_materials_emissive_strength, a double-sided one with a reversed copy 10 um behind it
+    (as peer_mitsuba.py makes it); without, emission is left out."""
     doc, tris_by_material, _ = load(path)
     lines = []
     for mat_index, tris in tris_by_material.items():
         mat = doc["materials"][mat_index] if mat_index >= 0 else {}
         name = "m%d" % (mat_index + 1)
         transmission = mat.get("extensions", {}).get("KHR_materials_transmission", {}).get("transmissionFactor", 0.0)
-        if transmission > 0:
+        strength = mat.get("extensions", {}).get("KHR_materials_emissive_strength", {}).get("emissiveStrength", 1.0)
+        emission = [c * strength for c in mat.get("emissiveFactor", [0, 0, 0])]
+        if lamps and max(emission) > 0:
+            lines.append("void light %s 0 0 3 %.6f %.6f %.6f" % ((name,) + tuple(emission)))
+            if mat.get("doubleSided"):
+                tris = list(tris) + [behind(t, 1e-5) for t in tris]
+        elif transmission > 0:
             tn = transmissivity(transmission * pane_transmittance(glass_ior))
             lines.append("void glass %s 0 0 3 %.6f %.6f %.6f" % (name, tn, tn, tn))
         else:

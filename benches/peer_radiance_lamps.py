@@ -8,11 +8,9 @@
 SENSORS.pts has a point and a direction a line (glTF axes); REFERENCE.csv the converged
 illuminance at them, one value a line after its header (the stored Mitsuba reference,
 benches/reference/office_surface_mitsuba.csv). The glTF is converted as Lambert reads it
-(benches/gltf_triangles.py, as peer_radiance.py does): world triangles as Radiance polygons,
-`plastic` of the diffuse reflectance, emissive materials as `light` of the emissive factor
-times KHR_materials_emissive_strength (the shared Radiance office's lamps are in Radiance's
-W/sr/m2, which Lambert reads with --emissive-scale 179 as cd/m2). A double-sided emitter also
-gets a reversed copy 10 um behind it, as in peer_mitsuba.py. rtrace runs without the
+by peer_radiance.write_geometry with its lamps: emissive materials as `light` of the emissive
+factor times KHR_materials_emissive_strength (the shared Radiance office's lamps are in
+Radiance's W/sr/m2, which Lambert reads with --emissive-scale 179 as cd/m2). rtrace runs without the
 irradiance cache (-aa 0) at -ab bounces and -ad divisions, every lamp shadow-tested (-dt 0 -dc
 1) with jittered, fine samples (-dj 0.7 -ds 0.05) unless told otherwise. Prints the RMS, bias and maximum of
 (Radiance - reference) / max(reference, 10% of the mean), the metric of docs/benchmarks.md.
@@ -25,44 +23,7 @@ import sys
 import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from gltf_triangles import diffuse_reflectance, load  # noqa: E402
-from peer_radiance import EFFICACY, radiance_env, to_rad  # noqa: E402
-
-
-def behind(t, gap):
-    """Triangle `t` reversed and moved `gap` metres against its normal."""
-    a, b, c = t
-    u = [b[i] - a[i] for i in range(3)]
-    v = [c[i] - a[i] for i in range(3)]
-    n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
-    length = math.sqrt(sum(x * x for x in n)) or 1.0
-    shift = [-gap * x / length for x in n]
-    moved = [tuple(p[i] + shift[i] for i in range(3)) for p in (a, c, b)]
-    return moved
-
-
-def write_scene(path, folder):
-    doc, tris_by_material, _ = load(path)
-    lines = []
-    for mat_index, tris in tris_by_material.items():
-        mat = doc["materials"][mat_index] if mat_index >= 0 else {}
-        name = "m%d" % (mat_index + 1)
-        strength = mat.get("extensions", {}).get("KHR_materials_emissive_strength", {}).get("emissiveStrength", 1.0)
-        emission = [c * strength for c in mat.get("emissiveFactor", [0, 0, 0])]
-        if max(emission) > 0:
-            lines.append("void light %s 0 0 3 %.6f %.6f %.6f" % ((name,) + tuple(emission)))
-            if mat.get("doubleSided"):
-                tris = list(tris) + [behind(t, 1e-5) for t in tris]
-        else:
-            r, g, b = diffuse_reflectance(doc, mat_index)
-            lines.append("void plastic %s 0 0 5 %.6f %.6f %.6f 0 0" % (name, r, g, b))
-        for k, t in enumerate(tris):
-            pts = " ".join("%.7f %.7f %.7f" % to_rad(p) for p in t)
-            lines.append("%s polygon %s_%d 0 0 9 %s" % (name, name, k, pts))
-    rad = os.path.join(folder, "scene.rad")
-    with open(rad, "w") as f:
-        f.write("\n".join(lines) + "\n")
-    return rad
+from peer_radiance import EFFICACY, radiance_env, to_rad, write_geometry  # noqa: E402
 
 
 def main():
@@ -87,7 +48,7 @@ def main():
     ap.add_argument("--out")
     args = ap.parse_args()
     folder = tempfile.mkdtemp(prefix="lambert-radiance-lamps-")
-    rad = write_scene(args.scene, folder)
+    rad = write_geometry(args.scene, folder, glass_ior=1.52, lamps=True)
     octree = os.path.join(folder, "scene.oct")
     with open(octree, "wb") as f:
         subprocess.run(["oconv", rad], stdout=f, check=True, env=radiance_env())

@@ -785,20 +785,17 @@ fn balance(transport: &mut Transport, targets: &[f64]) -> f64 {
     for _ in 0..60 {
         let gathered = transport.apply(&scale);
         let sums: Vec<f64> = gathered.iter().zip(&areas).map(|(g, a)| g * a).collect();
-        let error = |i: usize| (scale[i] * sums[i] - targets[i]).abs() / targets[i];
         let balanced = |i: usize| sums[i] > 0.0 && targets[i] > 0.0;
-        worst = (0..n)
-            .filter(|&i| balanced(i))
-            .map(error)
-            .fold(0.0, f64::max);
         // Rows held at a bound cannot reach their targets; the rest decide when to stop: when
         // each is within 1e-6 of its target, or when together they miss less of the flux than
         // `HELD_SHARE` of what the held rows miss (on the Radiance office at medium the free
         // rows' miss fell from 2.8e-2 of the flux to 1.1e-4 in 20 iterations and to 1.8e-5 in
         // 60, while the 826 held rows missed 4.3e-4 throughout).
         let (mut free, mut free_miss, mut held_miss) = (0.0f64, 0.0f64, 0.0f64);
+        worst = 0.0;
         for i in (0..n).filter(|&i| balanced(i)) {
             let miss = (scale[i] * sums[i] - targets[i]).abs();
+            worst = worst.max(miss / targets[i]);
             if scale[i] > 1.0 / MAX_SCALE && scale[i] < MAX_SCALE {
                 free = free.max(miss / targets[i]);
                 free_miss += miss;
