@@ -546,7 +546,25 @@ impl Run<'_> {
         triangles: &[[DVec3; 3]],
         settings: &BakeSettings,
     ) -> DirectLight {
+        let (lo, hi) = triangles.iter().flatten().fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        );
         let direct = DirectLight::new(mesh, &scene.lights, settings.direct).with_sky(settings.sky);
+        let direct = self.stage("direct light: where emitter groups reach", 0, || {
+            let direct = direct.with_reach(visibility, lo, hi);
+            let rays = direct.reach_summary().rays;
+            (direct, rays)
+        });
+        let reach = direct.reach_summary();
+        if reach.groups > 0 {
+            self.skipped.push(format!(
+                "direct light: {} emitter groups are not opened where their light cannot reach ({} rays found where it can, {:.1} MB)",
+                reach.groups,
+                reach.rays,
+                reach.bytes as f64 / 1e6
+            ));
+        }
         if settings.sky.is_none() || !visibility.has_glazing() {
             return direct;
         }

@@ -12,9 +12,12 @@ use crate::daylight::sky::Sky;
 use crate::math::{barycentric_point, hash_offset, r2_point, triangle_sample, DVec3, Rgb};
 use crate::radiosity::form_factor::point_to_polygon;
 use crate::radiosity::mesh::Mesh;
+use crate::radiosity::reach::{Grid, Reach, CELL_M};
 use crate::radiosity::visibility::Visibility;
 use crate::scene::light::Light;
+use rayon::prelude::*;
 use std::f64::consts::PI;
+use std::sync::Arc;
 
 /// Direct illuminance at a point, lux per channel: with shadows, and as if nothing blocked.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -185,9 +188,46 @@ pub struct Portal {
 /// every pane from every point would cost more than it saves.
 pub const MAX_PORTALS: usize = 256;
 
+/// Distance along unit `d` from `o` (inside the box `lo`-`hi`) to where it leaves the box.
+fn box_exit(o: DVec3, d: DVec3, lo: DVec3, hi: DVec3) -> f64 {
+    let mut t = f64::INFINITY;
+    for k in 0..3 {
+        if d[k] > 0.0 {
+            t = t.min((hi[k] - o[k]) / d[k]);
+        } else if d[k] < 0.0 {
+            t = t.min((lo[k] - o[k]) / d[k]);
+        }
+    }
+    t.max(0.0)
+}
+
 /// An emitter's power summed over the channels (`L A`): what a member is drawn by.
 fn power_weight(em: &Emitter) -> f64 {
     (em.luminance * em.area_m2).element_sum()
+}
+
+/// A tree node of at least this many members keeps its reach (`reach`): below it, opening the
+/// node costs less than the test saves.
+const REACH_MEMBERS: u32 = 4 * SMALL_GROUP;
+
+/// Rays shot from each node of `REACH_MEMBERS` to twice that many members: a cell no ray came
+/// within one cell of receives about 1/16384 of the group's flux or less, in expectation.
+const REACH_RAYS: u32 = 16_384;
+
+/// Where each large group's light reaches (`reach::Reach`), per tree node; `None` for a node
+/// too small to keep one or whose reach would be too large.
+#[derive(Debug, Default)]
+struct Reaches {
+    grid: Option<Grid>,
+    node: Vec<Option<Reach>>,
+}
+
+/// What finding the reaches cost: groups, rays, bytes held.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ReachSummary {
+    pub groups: usize,
+    pub rays: u64,
+    pub bytes: usize,
 }
 
 /// Shadow rays toward all emissive patches together, per point, in units of
@@ -236,6 +276,7 @@ pub struct DirectLight {
     portals: Vec<Portal>,
     /// Scene triangle index to portal index.
     portal_of: std::collections::HashMap<u32, usize>,
+    reaches: Arc<Reaches>,
 }
 
 impl DirectLight {
@@ -281,6 +322,15 @@ impl DirectLight {
                 luminance: *s / f.area_m2,
             })
             .collect();
+        DirectLight::from_emitters(emitters, lights, settings)
+    }
+
+    /// The emissive patches `emitters` (the tree built over them) and the punctual lights.
+    pub fn from_emitters(
+        emitters: Vec<Emitter>,
+        lights: &[Light],
+        settings: DirectSettings,
+    ) -> DirectLight {
         let mut direct = DirectLight {
             lights: lights.to_vec(),
             order: (0..emitters.len() as u32).collect(),
@@ -292,6 +342,7 @@ impl DirectLight {
             sky: None,
             portals: Vec::new(),
             portal_of: Default::default(),
+            reaches: Arc::default(),
         };
         if !direct.emitters.is_empty() {
             direct.build(0, direct.emitters.len() as u32);
@@ -320,6 +371,7 @@ impl DirectLight {
             sky: None,
             portals: Vec::new(),
             portal_of: Default::default(),
+            reaches: Arc::default(),
         }
     }
 
@@ -342,7 +394,112 @@ impl DirectLight {
             sky: self.sky,
             portals: self.portals.clone(),
             portal_of: self.portal_of.clone(),
+            reaches: Arc::clone(&self.reaches),
         }
+    }
+
+    /// Find where each large emitter group's light reaches in the scene `vis` (bounds `lo` to
+    /// `hi`): `REACH_RAYS` rays from the members of each node of `REACH_MEMBERS` to twice that
+    /// many, drawn by power and the cosine law, followed to the first opaque surface (through
+    /// panes) or out of the bounds; larger nodes take the union of their children's.
+    pub fn with_reach(mut self, vis: &Visibility, lo: DVec3, hi: DVec3) -> DirectLight {
+        let members = |i: usize| self.nodes[i].end - self.nodes[i].start;
+        let count = self.nodes.len();
+        if !(0..count).any(|i| members(i) >= REACH_MEMBERS) {
+            return self;
+        }
+        let grid = Grid {
+            origin: lo - DVec3::splat(2.0 * CELL_M),
+            cell: CELL_M,
+        };
+        let pad = DVec3::splat(CELL_M);
+        let shot: Vec<(usize, Option<Reach>)> = (0..count)
+            .into_par_iter()
+            .filter(|&i| (REACH_MEMBERS..2 * REACH_MEMBERS).contains(&members(i)))
+            .map(|i| (i, self.shoot(vis, &grid, i, lo - pad, hi + pad)))
+            .collect();
+        let mut node: Vec<Option<Reach>> = vec![None; count];
+        for (i, r) in shot {
+            node[i] = r;
+        }
+        // Children come after their parent in `nodes`: the reverse order unites them first.
+        for i in (0..count).rev() {
+            if members(i) >= 2 * REACH_MEMBERS {
+                let nd = &self.nodes[i];
+                if let (Some(a), Some(b)) = (&node[nd.left as usize], &node[nd.right as usize]) {
+                    node[i] = Reach::union(a, b);
+                }
+            }
+        }
+        self.reaches = Arc::new(Reaches {
+            grid: Some(grid),
+            node,
+        });
+        self
+    }
+
+    /// Groups with a reach, the rays that found them and the bytes they hold.
+    pub fn reach_summary(&self) -> ReachSummary {
+        let r = &self.reaches;
+        ReachSummary {
+            groups: r.node.iter().flatten().count(),
+            rays: r
+                .node
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| {
+                    let nd = &self.nodes[*i];
+                    (REACH_MEMBERS..2 * REACH_MEMBERS).contains(&(nd.end - nd.start))
+                })
+                .count() as u64
+                * REACH_RAYS as u64,
+            bytes: r.node.iter().flatten().map(Reach::bytes).sum(),
+        }
+    }
+
+    /// The reach of node `i` from its own rays (see `with_reach`).
+    fn shoot(
+        &self,
+        vis: &Visibility,
+        grid: &Grid,
+        i: usize,
+        lo: DVec3,
+        hi: DVec3,
+    ) -> Option<Reach> {
+        let nd = &self.nodes[i];
+        let rotation = hash_offset(self.settings.seed ^ 0x4EAC_4000 ^ ((i as u64) << 24));
+        let segments: Vec<(DVec3, DVec3)> = (0..REACH_RAYS)
+            .map(|k| {
+                let (a, b) = r2_point(k, rotation);
+                let (c, d) = hash_offset(
+                    rotation.0.to_bits() ^ (k as u64).wrapping_mul(0x2545_F491_4F6C_DD1D),
+                );
+                let em = &self.emitters[self.member_by_power(nd, c) as usize];
+                let (u, v) = triangle_sample(d, (c * 7.0 + d * 3.0).fract());
+                let y = barycentric_point(&em.corners, u, v);
+                let origin = vis.offset(y, em.normal);
+                let dir = crate::math::cosine_direction(em.normal, a, b);
+                let t = vis
+                    .opaque_distance(origin, dir)
+                    .min(box_exit(origin, dir, lo, hi));
+                (y, origin + dir * t)
+            })
+            .collect();
+        Reach::from_segments(grid, &segments)
+    }
+
+    /// Whether node `node` keeps a reach that does not hold `cell`: its light is taken as
+    /// blocked there.
+    #[inline]
+    fn unreached(&self, node: u32, cell: Option<[i64; 3]>) -> bool {
+        let Some(c) = cell else { return false };
+        matches!(self.reaches.node.get(node as usize), Some(Some(r)) if !r.contains(c))
+    }
+
+    /// The reach grid's cell of `x`, when there are reaches.
+    #[inline]
+    fn reach_cell(&self, x: DVec3) -> Option<[i64; 3]> {
+        self.reaches.grid.map(|g| g.cell_of(x))
     }
 
     /// Build the subtree over `order[start..end]`; returns its node index.
@@ -529,6 +686,7 @@ impl DirectLight {
             .iter()
             .map(|c| (*c - centroid).length())
             .fold(0.0, f64::max);
+        let cell = self.reach_cell(centroid);
         let mut stack = vec![0u32];
         while let Some(node) = stack.pop() {
             let nd = &self.nodes[node as usize];
@@ -545,7 +703,9 @@ impl DirectLight {
                 }
                 let f = receiver_form_factor(corners, n, centroid, radius, em, nd.radius);
                 total += em.luminance * (PI * f);
-            } else if self.summable(nd, distance / (nd.radius + radius)) {
+            } else if self.summable(nd, distance / (nd.radius + radius))
+                || self.unreached(node, cell)
+            {
                 total += self.group_sum(centroid, n, nd);
             } else {
                 stack.push(nd.left);
@@ -757,6 +917,9 @@ impl DirectLight {
     ) -> (DirectSample, u64) {
         let er = self.settings.emitter_rays.max(1);
         let mut cut: Vec<CutEntry> = Vec::new();
+        // Groups whose light cannot reach `x` (`reach`): unshadowed light only.
+        let mut unreached = Rgb::ZERO;
+        let cell = self.reach_cell(x);
         let mut stack = vec![0u32];
         while let Some(node) = stack.pop() {
             let nd = &self.nodes[node as usize];
@@ -789,6 +952,8 @@ impl DirectLight {
             } else if self.summable_squared(nd, (nd.centre - x).length_squared(), nd.radius) {
                 let sum = self.group_sum(x, n, nd);
                 cut.push(CutEntry::new(node, false, sum, (er / 2).max(1), 0.0));
+            } else if self.unreached(node, cell) {
+                unreached += self.group_sum(x, n, nd);
             } else {
                 stack.push(nd.left);
                 stack.push(nd.right);
@@ -796,7 +961,10 @@ impl DirectLight {
         }
         cut.retain(|c| c.weight > 0.0);
         let total_weight: f64 = cut.iter().map(|c| c.weight).sum();
-        let mut out = DirectSample::default();
+        let mut out = DirectSample {
+            unoccluded: unreached,
+            ..DirectSample::default()
+        };
         if total_weight <= 0.0 {
             return (out, 0);
         }
@@ -1217,6 +1385,130 @@ mod tests {
                 error < 5e-4 || error <= old_error * 1.01,
                 "centre {c}, r {r}: {rule} against {fine} ({old} before)"
             );
+        }
+    }
+
+    /// The two triangles of the axis-aligned quad spanning `lo`-`hi` (flat in one axis).
+    fn quad(lo: DVec3, hi: DVec3) -> [[DVec3; 3]; 2] {
+        let flat = (0..3).find(|&k| lo[k] == hi[k]).expect("a flat quad");
+        let (u, v) = ((flat + 1) % 3, (flat + 2) % 3);
+        let corner = |a: bool, b: bool| {
+            let mut p = lo;
+            p[u] = if a { hi[u] } else { lo[u] };
+            p[v] = if b { hi[v] } else { lo[v] };
+            p
+        };
+        let (p00, p10, p11, p01) = (
+            corner(false, false),
+            corner(true, false),
+            corner(true, true),
+            corner(false, true),
+        );
+        [[p00, p10, p11], [p00, p11, p01]]
+    }
+
+    /// A 2 m box at `x0` in x, its six walls; `open_east` leaves out the wall at `x0 + 2`.
+    fn room(x0: f64, open_east: bool) -> Vec<[DVec3; 3]> {
+        let (lo, hi) = (DVec3::new(x0, 0.0, 0.0), DVec3::new(x0 + 2.0, 2.0, 2.0));
+        let mut t = Vec::new();
+        for k in 0..3 {
+            for side in [lo[k], hi[k]] {
+                if k == 0 && side == hi[0] && open_east {
+                    continue;
+                }
+                let (mut a, mut b) = (lo, hi);
+                a[k] = side;
+                b[k] = side;
+                t.extend(quad(a, b));
+            }
+        }
+        t
+    }
+
+    /// Two 2 m rooms 0.5 m apart, the first lit by a ceiling of 128 small downward patches:
+    /// closed, the second room's points cut no group of the first's (no shadow ray, nothing
+    /// shadowed, the unshadowed light still summed), and the first room's points read exactly
+    /// what they read without reaches; with both facing walls left out, every point of the
+    /// second room that sees the light reads exactly what it read without them.
+    #[test]
+    fn reach_culls_groups_behind_walls_and_nothing_they_light() {
+        let settings = DirectSettings {
+            emitter_rays: 16,
+            far_factor: 8.0,
+            sky_rays: 0,
+            seed: 7,
+        };
+        let mut emitters = Vec::new();
+        for i in 0..8 {
+            for j in 0..8 {
+                let (x, z) = (0.2 + 0.2 * i as f64, 0.2 + 0.2 * j as f64);
+                let [a, b] = quad(DVec3::new(x, 1.95, z), DVec3::new(x + 0.1, 1.95, z + 0.1));
+                for t in [a, b] {
+                    let e = emitter(t);
+                    // Face down.
+                    emitters.push(if e.normal.y < 0.0 {
+                        e
+                    } else {
+                        emitter([t[0], t[2], t[1]])
+                    });
+                }
+            }
+        }
+        assert_eq!(emitters.len(), 128);
+        let floor_points: Vec<DVec3> = (0..40)
+            .map(|k| {
+                let (a, b) = r2_point(k, (0.3, 0.6));
+                DVec3::new(0.05 + 1.9 * a, 0.0, 0.05 + 1.9 * b)
+            })
+            .collect();
+        for open in [false, true] {
+            let mut triangles = room(0.0, open);
+            triangles.extend(room(2.5, false).into_iter().filter(|t| {
+                // The second room's west wall goes with the first room's east wall.
+                !(open && t.iter().all(|p| p.x == 2.5))
+            }));
+            triangles.extend(emitters.iter().map(|e| e.corners));
+            let vis = Visibility::new(&triangles, 5.0, 1).unwrap();
+            let plain = DirectLight::from_emitters(emitters.clone(), &[], settings);
+            let culling = DirectLight::from_emitters(emitters.clone(), &[], settings).with_reach(
+                &vis,
+                DVec3::ZERO,
+                DVec3::new(4.5, 2.0, 2.0),
+            );
+            assert_eq!(culling.reach_summary().groups, 7); // 4 shot, 2 + 1 united
+            for (k, p) in floor_points.iter().enumerate() {
+                let key = k as u64;
+                let (a, ra) = plain.sample(&vis, *p, DVec3::Y, key);
+                let (b, rb) = culling.sample(&vis, *p, DVec3::Y, key);
+                assert!(a.occluded.x > 0.0);
+                assert_eq!((a, ra), (b, rb), "first room, {p}");
+                let q = *p + DVec3::new(2.5, 0.0, 0.0);
+                let (a, ra) = plain.sample(&vis, q, DVec3::Y, key);
+                let (b, rb) = culling.sample(&vis, q, DVec3::Y, key);
+                if open {
+                    if a.occluded.x > 0.0 {
+                        assert_eq!((a, ra), (b, rb), "second room, open, {q}");
+                    }
+                } else {
+                    assert!(ra > 0 && a.occluded == Rgb::ZERO, "{q}");
+                    assert_eq!((b.occluded, rb), (Rgb::ZERO, 0), "second room, closed, {q}");
+                    let sum = culling.group_sum(q, DVec3::Y, &culling.nodes[0]);
+                    assert_eq!(b.unoccluded, sum);
+                    // The root's sum by facing bins, near (2.5 m against a 1.1 m radius):
+                    // within 10% of the exact unshadowed light.
+                    assert!((b.unoccluded.x / a.unoccluded.x - 1.0).abs() < 0.1, "{q}");
+                }
+            }
+            if open {
+                let lit = floor_points
+                    .iter()
+                    .filter(|p| {
+                        let q = **p + DVec3::new(2.5, 0.0, 0.0);
+                        plain.sample(&vis, q, DVec3::Y, 0).0.occluded.x > 0.0
+                    })
+                    .count();
+                assert!(lit > 10, "{lit} of 40 points of the open second room lit");
+            }
         }
     }
 }

@@ -267,6 +267,24 @@ impl Visibility {
         self.walk(origin, direction, f64::INFINITY)
     }
 
+    /// Distance along unit `direction` from `origin` to the first opaque surface, through any
+    /// panes (`f64::INFINITY` when the ray leaves the scene): how far light can go that way.
+    pub fn opaque_distance(&self, origin: DVec3, direction: DVec3) -> f64 {
+        let mut travelled = 0.0;
+        for _ in 0..MAX_PANES {
+            let from = origin + direction * travelled;
+            let Some(hit) = self.intersect(from, direction) else {
+                return f64::INFINITY;
+            };
+            travelled += hit.distance;
+            if !matches!(self.panes.get(hit.triangle as usize), Some(Some(_))) {
+                return travelled;
+            }
+            travelled += self.epsilon_at(from + direction * hit.distance);
+        }
+        travelled
+    }
+
     /// Follow a ray through the panes it meets within `max_distance`: the transmittance and
     /// the first pane crossed. Without glazing, one occlusion query.
     fn walk(
