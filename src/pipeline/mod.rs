@@ -556,6 +556,12 @@ impl Run<'_> {
             let rays = direct.reach_summary().rays;
             (direct, rays)
         });
+        let (outlines, pieces) = direct.outline_summary();
+        if outlines > 0 {
+            self.skipped.push(format!(
+                "direct light: {pieces} coplanar emissive patches are {outlines} sources, each integrated over its outline rather than piece by piece"
+            ));
+        }
         let reach = direct.reach_summary();
         if reach.groups > 0 {
             self.skipped.push(format!(

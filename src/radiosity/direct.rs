@@ -12,6 +12,7 @@ use crate::daylight::sky::Sky;
 use crate::math::{barycentric_point, hash_offset, r2_point, triangle_sample, DVec3, Rgb};
 use crate::radiosity::form_factor::point_to_polygon;
 use crate::radiosity::mesh::Mesh;
+use crate::radiosity::outline::Outline;
 use crate::radiosity::reach::{Grid, Reach, CELL_M};
 use crate::radiosity::visibility::Visibility;
 use crate::scene::light::Light;
@@ -55,13 +56,20 @@ pub fn triangle_solid_angle(x: DVec3, t: &[DVec3; 3]) -> f64 {
 /// An emissive face: one side of a scene triangle with its mean emitted luminance.
 #[derive(Debug, Clone)]
 pub struct Emitter {
+    /// The triangle, or for an outline the first of its pieces.
     pub corners: [DVec3; 3],
     pub normal: DVec3,
     pub centroid: DVec3,
     pub area_m2: f64,
     /// Mean emitted luminance, cd/m2.
     pub luminance: Rgb,
+    /// Index into `DirectLight::outlines` when this emitter is coplanar pieces joined
+    /// (`radiosity::outline`), else `NO_OUTLINE`.
+    pub outline: u32,
 }
+
+/// `Emitter::outline` of a single triangle.
+pub const NO_OUTLINE: u32 = u32::MAX;
 
 #[derive(Debug, Clone)]
 struct TreeNode {
@@ -119,13 +127,17 @@ const FAR_LEAF: f64 = 32.0;
 /// scale of that gap, whatever the emitter's size: a small element beside a large lamp panel
 /// needs a few points, not 64. With the first alone the conference room spent 21 s of its
 /// 125 s bake here, 2.4 million pairs at 64 points.
+///
+/// `inner` is the point form factor to the emitter (0 behind it), `gap` the receiver
+/// centroid's distance to the emitter's nearest point.
 fn receiver_form_factor(
     corners: &[DVec3; 3],
-    n: DVec3,
     centroid: DVec3,
     radius: f64,
     em: &Emitter,
     em_radius: f64,
+    gap: f64,
+    inner: impl Fn(DVec3) -> f64,
 ) -> f64 {
     let level = |separation: f64, step: f64| {
         if separation > 4.0 * step {
@@ -139,10 +151,11 @@ fn receiver_form_factor(
         }
     };
     let apart = (em.centroid - centroid).length() / (radius + em_radius).max(f64::MIN_POSITIVE);
-    let gap = (crate::math::closest_point_on_triangle(centroid, &em.corners) - centroid).length();
     let beside = gap / radius.max(f64::MIN_POSITIVE);
     let level = level(apart, 1.5).min(level(beside, 6.0));
-    crate::radiosity::form_factor::area_to_polygon(corners, n, &em.corners, em.normal, level)
+    let mut points = Vec::with_capacity(1 << (2 * level));
+    crate::radiosity::form_factor::subtriangle_centroids(corners, level, &mut points);
+    points.iter().map(|&p| inner(p)).sum::<f64>() / points.len() as f64
 }
 
 /// Which of the 26 direction cones (the cube's faces, edges and corners seen from its centre)
@@ -199,6 +212,116 @@ fn box_exit(o: DVec3, d: DVec3, lo: DVec3, hi: DVec3) -> f64 {
         }
     }
     t.max(0.0)
+}
+
+/// An outline is kept only where it has fewer edges than this share of its pieces' (3 each):
+/// else the pieces cost less one by one than their outline does.
+const OUTLINE_EDGE_SHARE: f64 = 0.5;
+
+/// An outline holds at most this many pieces.
+const MAX_OUTLINE_PIECES: usize = 256;
+
+/// Emissive pieces (each with its smoothing region, `mesh::Face::region`) joined where they
+/// lie in one plane of one region, face the same way and emit the same luminance (to 1e-6):
+/// such a group becomes one emitter over its outline (`radiosity::outline`), when that saves
+/// edges. The pieces' order is kept otherwise.
+pub fn join_coplanar(pieces: Vec<(u32, Emitter)>) -> (Vec<Emitter>, Vec<Outline>) {
+    // A key per plane, facing and luminance, rounded: pieces that round apart are not joined,
+    // which costs time, never accuracy.
+    let key = |region: u32, em: &Emitter| {
+        let q = |v: f64, s: f64| (v * s).round() as i64;
+        let offset = em.normal.dot(em.corners[0]);
+        let l = em.luminance;
+        let scale = 1e6 / l.max_element().max(f64::MIN_POSITIVE);
+        (
+            region,
+            [
+                q(em.normal.x, 1e6),
+                q(em.normal.y, 1e6),
+                q(em.normal.z, 1e6),
+            ],
+            q(offset, 1e6),
+            [q(l.x, scale), q(l.y, scale), q(l.z, scale)],
+        )
+    };
+    let mut groups: std::collections::HashMap<_, Vec<usize>> = Default::default();
+    for (i, (region, em)) in pieces.iter().enumerate() {
+        groups.entry(key(*region, em)).or_default().push(i);
+    }
+    let mut joined: Vec<Option<usize>> = vec![None; pieces.len()];
+    let mut outlines = Vec::new();
+    let mut luminance = Vec::new();
+    let mut members: Vec<Vec<usize>> = Vec::new();
+    let mut whole: Vec<Vec<usize>> = groups.into_values().filter(|g| g.len() > 1).collect();
+    whole.sort_unstable_by_key(|g| g[0]);
+    for mut group in whole {
+        // Runs of at most `MAX_OUTLINE_PIECES` along the group's longest extent: a shadow
+        // ray's draw weighs every piece of its outline (`Outline::sampler`).
+        if group.len() > MAX_OUTLINE_PIECES {
+            let (lo, hi) = group.iter().fold(
+                (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+                |(lo, hi), &i| (lo.min(pieces[i].1.centroid), hi.max(pieces[i].1.centroid)),
+            );
+            let ext = hi - lo;
+            let axis = if ext.x >= ext.y && ext.x >= ext.z {
+                0
+            } else if ext.y >= ext.z {
+                1
+            } else {
+                2
+            };
+            group.sort_by(|&a, &b| {
+                pieces[a].1.centroid[axis].total_cmp(&pieces[b].1.centroid[axis])
+            });
+        }
+        for run in group.chunks(MAX_OUTLINE_PIECES) {
+            if run.len() > 1 {
+                let mut run = run.to_vec();
+                run.sort_unstable();
+                members.push(run);
+            }
+        }
+    }
+    for group in &members {
+        let first = &pieces[group[0]].1;
+        let outline = Outline::new(
+            group.iter().map(|&i| pieces[i].1.corners).collect(),
+            first.normal,
+        );
+        if (outline.edge_count() as f64) < OUTLINE_EDGE_SHARE * 3.0 * group.len() as f64 {
+            for &i in group.iter() {
+                joined[i] = Some(outlines.len());
+            }
+            // The area-weighted mean (the pieces agree to 1e-6): the same flux.
+            let power: Rgb = group
+                .iter()
+                .map(|&i| pieces[i].1.luminance * pieces[i].1.area_m2)
+                .sum();
+            luminance.push(power / outline.area_m2);
+            outlines.push(outline);
+        }
+    }
+    let mut emitters = Vec::new();
+    let mut placed = vec![false; outlines.len()];
+    for (i, (_, em)) in pieces.into_iter().enumerate() {
+        match joined[i] {
+            None => emitters.push(em),
+            Some(o) if !placed[o] => {
+                placed[o] = true;
+                let outline = &outlines[o];
+                emitters.push(Emitter {
+                    corners: em.corners,
+                    normal: outline.normal,
+                    centroid: outline.centroid,
+                    area_m2: outline.area_m2,
+                    luminance: luminance[o],
+                    outline: o as u32,
+                });
+            }
+            Some(_) => {}
+        }
+    }
+    (emitters, outlines)
 }
 
 /// An emitter's power summed over the channels (`L A`): what a member is drawn by.
@@ -277,6 +400,8 @@ pub struct DirectLight {
     /// Scene triangle index to portal index.
     portal_of: std::collections::HashMap<u32, usize>,
     reaches: Arc<Reaches>,
+    /// Coplanar emitting pieces joined (`Emitter::outline`).
+    outlines: Arc<Vec<Outline>>,
 }
 
 impl DirectLight {
@@ -309,25 +434,82 @@ impl DirectLight {
         for e in &mesh.elements {
             sum[e.face as usize] += e.emission * e.area_m2;
         }
-        let emitters: Vec<Emitter> = mesh
+        let pieces: Vec<(u32, Emitter)> = mesh
             .faces
             .iter()
             .zip(&sum)
             .filter(|(f, s)| s.max_element() > 0.0 && f.area_m2 > 0.0)
-            .map(|(f, s)| Emitter {
-                corners: f.corners,
-                normal: f.normal,
-                centroid: (f.corners[0] + f.corners[1] + f.corners[2]) / 3.0,
-                area_m2: f.area_m2,
-                luminance: *s / f.area_m2,
+            .map(|(f, s)| {
+                (
+                    f.region,
+                    Emitter {
+                        corners: f.corners,
+                        normal: f.normal,
+                        centroid: (f.corners[0] + f.corners[1] + f.corners[2]) / 3.0,
+                        area_m2: f.area_m2,
+                        luminance: *s / f.area_m2,
+                        outline: NO_OUTLINE,
+                    },
+                )
             })
             .collect();
-        DirectLight::from_emitters(emitters, lights, settings)
+        let (emitters, outlines) = join_coplanar(pieces);
+        DirectLight::assemble(emitters, outlines, lights, settings)
     }
 
-    /// The emissive patches `emitters` (the tree built over them) and the punctual lights.
+    /// Emissive pieces joined into outlines (`join_coplanar`), and the pieces they hold.
+    pub fn outline_summary(&self) -> (usize, usize) {
+        (
+            self.outlines.len(),
+            self.outlines.iter().map(Outline::piece_count).sum(),
+        )
+    }
+
+    /// A point of emitter `em` from a point `(a, b)` of the unit square, uniform by area.
+    #[inline]
+    fn emitter_point(&self, em: &Emitter, a: f64, b: f64) -> DVec3 {
+        if em.outline == NO_OUTLINE {
+            let (u, v) = triangle_sample(a, b);
+            barycentric_point(&em.corners, u, v)
+        } else {
+            self.outlines[em.outline as usize].point(a, b)
+        }
+    }
+
+    /// Exact point form factor from `x` (unit normal `n`) to emitter `em`, 0 behind it.
+    #[inline]
+    fn emitter_form_factor(&self, em: &Emitter, x: DVec3, n: DVec3) -> f64 {
+        if em.outline != NO_OUTLINE {
+            return self.outlines[em.outline as usize].form_factor(x, n);
+        }
+        if crate::radiosity::form_factor::in_front(em.normal, em.centroid, x, &em.corners) {
+            point_to_polygon(x, n, &em.corners)
+        } else {
+            0.0
+        }
+    }
+
+    /// Distance from `x` to emitter `em`'s nearest point.
+    fn emitter_gap(&self, em: &Emitter, x: DVec3) -> f64 {
+        if em.outline == NO_OUTLINE {
+            (crate::math::closest_point_on_triangle(x, &em.corners) - x).length()
+        } else {
+            self.outlines[em.outline as usize].gap(x)
+        }
+    }
+
+    /// The emissive triangles `emitters` (the tree built over them) and the punctual lights.
     pub fn from_emitters(
         emitters: Vec<Emitter>,
+        lights: &[Light],
+        settings: DirectSettings,
+    ) -> DirectLight {
+        DirectLight::assemble(emitters, Vec::new(), lights, settings)
+    }
+
+    fn assemble(
+        emitters: Vec<Emitter>,
+        outlines: Vec<Outline>,
         lights: &[Light],
         settings: DirectSettings,
     ) -> DirectLight {
@@ -343,6 +525,7 @@ impl DirectLight {
             portals: Vec::new(),
             portal_of: Default::default(),
             reaches: Arc::default(),
+            outlines: Arc::new(outlines),
         };
         if !direct.emitters.is_empty() {
             direct.build(0, direct.emitters.len() as u32);
@@ -372,6 +555,7 @@ impl DirectLight {
             portals: Vec::new(),
             portal_of: Default::default(),
             reaches: Arc::default(),
+            outlines: Arc::default(),
         }
     }
 
@@ -395,6 +579,7 @@ impl DirectLight {
             portals: self.portals.clone(),
             portal_of: self.portal_of.clone(),
             reaches: Arc::clone(&self.reaches),
+            outlines: Arc::clone(&self.outlines),
         }
     }
 
@@ -475,8 +660,7 @@ impl DirectLight {
                     rotation.0.to_bits() ^ (k as u64).wrapping_mul(0x2545_F491_4F6C_DD1D),
                 );
                 let em = &self.emitters[self.member_by_power(nd, c) as usize];
-                let (u, v) = triangle_sample(d, (c * 7.0 + d * 3.0).fract());
-                let y = barycentric_point(&em.corners, u, v);
+                let y = self.emitter_point(em, d, (c * 7.0 + d * 3.0).fract());
                 let origin = vis.offset(y, em.normal);
                 let dir = crate::math::cosine_direction(em.normal, a, b);
                 let t = vis
@@ -507,9 +691,16 @@ impl DirectLight {
         let slice = &mut self.order[start as usize..end as usize];
         let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
         for &e in slice.iter() {
-            for c in self.emitters[e as usize].corners {
-                lo = lo.min(c);
-                hi = hi.max(c);
+            let em = &self.emitters[e as usize];
+            if em.outline == NO_OUTLINE {
+                for c in em.corners {
+                    lo = lo.min(c);
+                    hi = hi.max(c);
+                }
+            } else {
+                let o = &self.outlines[em.outline as usize];
+                lo = lo.min(o.lo);
+                hi = hi.max(o.hi);
             }
         }
         let centre = (lo + hi) * 0.5;
@@ -701,7 +892,10 @@ impl DirectLight {
                     total += self.member_light(centroid, n, e);
                     continue;
                 }
-                let f = receiver_form_factor(corners, n, centroid, radius, em, nd.radius);
+                let gap = self.emitter_gap(em, centroid);
+                let f = receiver_form_factor(corners, centroid, radius, em, nd.radius, gap, |p| {
+                    self.emitter_form_factor(em, p, n)
+                });
                 total += em.luminance * (PI * f);
             } else if self.summable(nd, distance / (nd.radius + radius))
                 || self.unreached(node, cell)
@@ -933,15 +1127,9 @@ impl DirectLight {
                     // which in a building was most of the cut's cost, for the lamps of the
                     // other rooms.
                     em.area_m2 * crate::math::kernel(x, n, em.centroid, em.normal) / PI
-                } else if !crate::radiosity::form_factor::in_front(
-                    em.normal,
-                    em.centroid,
-                    x,
-                    &em.corners,
-                ) {
-                    continue; // behind the emitter: it sends nothing this way
                 } else {
-                    point_to_polygon(x, n, &em.corners)
+                    // Behind the emitter: 0, it sends nothing this way.
+                    self.emitter_form_factor(em, x, n)
                 };
                 if f <= 0.0 {
                     continue;
@@ -1053,8 +1241,7 @@ impl DirectLight {
             };
             let em = &self.emitters[e as usize];
             let (p1, p2) = hash_offset(rotation.0.to_bits() ^ (k as u64).wrapping_mul(0x2545_F491));
-            let (u, v) = triangle_sample(p1, p2);
-            let y = barycentric_point(&em.corners, u, v);
+            let y = self.emitter_point(em, p1, p2);
             let w = self.ray_weight(x, n, c, e, y);
             if w <= 0.0 {
                 continue; // faces away: sends nothing to x, no ray needed
@@ -1092,13 +1279,21 @@ impl DirectLight {
         let rotation =
             hash_offset(self.settings.seed ^ key.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ e as u64);
         let (mut visible, mut weight, mut open) = (0.0, 0.0, 0u32);
+        // An outline's points by its pieces' light at `x` (`Outline::sampler`), each weighted
+        // over its density; a triangle's uniformly.
+        let outline = (em.outline != NO_OUTLINE).then(|| {
+            let o = &self.outlines[em.outline as usize];
+            (o, o.sampler(x, n))
+        });
         // Every ray is cast: stopping early when the first few agree misjudges penumbrae, and
         // the noise that leaves makes refinement split more than it saves.
         for k in 0..count {
             let (a, b) = r2_point(k, rotation);
-            let (u, v) = triangle_sample(a, b);
-            let y = barycentric_point(&em.corners, u, v);
-            let w = crate::math::kernel(x, n, y, em.normal);
+            let (y, density) = match &outline {
+                Some((o, sampler)) => o.point_from(sampler, a, b),
+                None => (self.emitter_point(em, a, b), 1.0),
+            };
+            let w = crate::math::kernel(x, n, y, em.normal) / density;
             let tau = vis.transmittance(origin, vis.offset(y, em.normal));
             weight += w;
             visible += w * tau;
@@ -1244,8 +1439,7 @@ impl DirectLight {
                 let (a, b) = r2_point(k, rotation);
                 let e = self.facing_member(x, n, nd, a);
                 let em = &self.emitters[e as usize];
-                let (u, v) = triangle_sample(b, (a * 7.0 + b * 3.0).fract());
-                let y = barycentric_point(&em.corners, u, v);
+                let y = self.emitter_point(em, b, (a * 7.0 + b * 3.0).fract());
                 let w = self.ray_weight(x, n, c, e, y);
                 if w > 0.0 {
                     open += w * vis.transmittance(origin, vis.offset(y, em.normal));
@@ -1275,8 +1469,7 @@ impl DirectLight {
                 .partition_point(|&c| c < target)
                 .min(members.len() - 1);
             let em = &self.emitters[members[m] as usize];
-            let (u, v) = triangle_sample(b, (a * 7.0 + b * 3.0).fract());
-            let y = barycentric_point(&em.corners, u, v);
+            let y = self.emitter_point(em, b, (a * 7.0 + b * 3.0).fract());
             open += vis.transmittance(origin, vis.offset(y, em.normal));
         }
         (open / count as f64, count as u64)
@@ -1304,6 +1497,7 @@ mod tests {
             centroid: (corners[0] + corners[1] + corners[2]) / 3.0,
             area_m2: crate::math::triangle_area(corners[0], corners[1], corners[2]),
             luminance: Rgb::ONE,
+            outline: NO_OUTLINE,
         }
     }
 
@@ -1367,7 +1561,21 @@ mod tests {
                 .iter()
                 .map(|k| (*k - centroid).length())
                 .fold(0.0, f64::max);
-            let rule = receiver_form_factor(&corners, n, centroid, radius, em, em_radius(em));
+            let gap =
+                (crate::math::closest_point_on_triangle(centroid, &em.corners) - centroid).length();
+            let rule =
+                receiver_form_factor(&corners, centroid, radius, em, em_radius(em), gap, |p| {
+                    if crate::radiosity::form_factor::in_front(
+                        em.normal,
+                        em.corners[0],
+                        p,
+                        &em.corners,
+                    ) {
+                        point_to_polygon(p, n, &em.corners)
+                    } else {
+                        0.0
+                    }
+                });
             let fine = area_to_polygon(&corners, n, &em.corners, em.normal, 6);
             let separation = (em.centroid - centroid).length() / (radius + em_radius(em));
             let before = match separation {
@@ -1510,5 +1718,94 @@ mod tests {
                 assert!(lit > 10, "{lit} of 40 points of the open second room lit");
             }
         }
+    }
+
+    /// A 2 m by 1 m downward panel cut into 64 triangles joins into one emitter over its
+    /// outline (24 edges), with the same flux. From points below it, against the exact sum of
+    /// the pieces' contour integrals: the outline's unshadowed light to 1e-6 (they differ in
+    /// rounding only), the pieces through the tree within 1% (far pieces and groups are point
+    /// sources there); element averages within 0.5% of the pieces' by 4^4-point quadrature;
+    /// the shadowed light (a plate hanging under part of the panel) within 2% of the pieces'
+    /// on average over the points (different rays).
+    #[test]
+    fn coplanar_pieces_join_into_one_outline_with_the_same_light() {
+        let mut pieces = Vec::new();
+        for i in 0..8 {
+            for j in 0..4 {
+                let (x, z) = (0.25 * i as f64, 0.25 * j as f64);
+                let [a, b] = quad(DVec3::new(x, 2.0, z), DVec3::new(x + 0.25, 2.0, z + 0.25));
+                for t in [a, b] {
+                    let e = emitter(t);
+                    let e = if e.normal.y < 0.0 {
+                        e
+                    } else {
+                        emitter([t[0], t[2], t[1]])
+                    };
+                    pieces.push((0u32, e));
+                }
+            }
+        }
+        let plain: Vec<Emitter> = pieces.iter().map(|p| p.1.clone()).collect();
+        let (joined, outlines) = join_coplanar(pieces);
+        assert_eq!((joined.len(), outlines.len()), (1, 1));
+        assert_eq!(outlines[0].edge_count(), 24);
+        let settings = DirectSettings {
+            emitter_rays: 16,
+            far_factor: 8.0,
+            sky_rays: 0,
+            seed: 3,
+        };
+        let one = DirectLight::assemble(joined, outlines, &[], settings);
+        let many = DirectLight::from_emitters(plain.clone(), &[], settings);
+        assert!((one.emitter_flux().x / many.emitter_flux().x - 1.0).abs() < 1e-12);
+        let mut triangles: Vec<[DVec3; 3]> = plain.iter().map(|e| e.corners).collect();
+        triangles.extend(quad(DVec3::new(0.2, 1.5, 0.2), DVec3::new(0.9, 1.5, 0.7)));
+        let vis = Visibility::new(&triangles, 3.0, 1).unwrap();
+        let (mut shadowed_one, mut shadowed_many) = (0.0, 0.0);
+        for k in 0..64 {
+            let (a, b) = r2_point(k, (0.2, 0.4));
+            let x = DVec3::new(-0.5 + 3.0 * a, 0.0, -0.5 + 2.0 * b);
+            let n = if k % 4 == 0 {
+                DVec3::new(0.6, 0.8, 0.0)
+            } else {
+                DVec3::Y
+            };
+            let (s1, _) = one.sample(&vis, x, n, k as u64);
+            let (s2, _) = many.sample(&vis, x, n, k as u64);
+            let exact: f64 = plain
+                .iter()
+                .filter(|e| {
+                    crate::radiosity::form_factor::in_front(e.normal, e.corners[0], x, &e.corners)
+                })
+                .map(|e| PI * point_to_polygon(x, n, &e.corners))
+                .sum();
+            assert!(exact > 0.0);
+            assert!(
+                (s1.unoccluded.x - exact).abs() <= 1e-6 * exact,
+                "{x}: outline {} against {exact}",
+                s1.unoccluded.x
+            );
+            assert!(
+                (s2.unoccluded.x - exact).abs() <= 1e-2 * exact,
+                "{x}: pieces {} against {exact}",
+                s2.unoccluded.x
+            );
+            shadowed_one += s1.occluded.x;
+            shadowed_many += s2.occluded.x;
+            let r = receiver(x, n, 0.2);
+            let fine: f64 = plain
+                .iter()
+                .map(|e| PI * area_to_polygon(&r, n, &e.corners, e.normal, 4))
+                .sum();
+            let average = one.unoccluded_average(&r, n).x;
+            assert!(
+                (average - fine).abs() <= 5e-3 * fine,
+                "{x}: average {average} against {fine}"
+            );
+        }
+        assert!(
+            (shadowed_one / shadowed_many - 1.0).abs() < 0.02,
+            "{shadowed_one} against {shadowed_many}"
+        );
     }
 }

@@ -6,6 +6,8 @@
 //! - `mesh`: patches (one lit side of a triangle) and their quadtrees of elements.
 //! - `visibility`: the one Embree scene and its ray queries (the only module naming Embree).
 //! - `direct`: direct light from lamps, emissive patches, the sky and the sun at any point.
+//! - `outline`: coplanar pieces of one emitting surface as one source (Lambert's contour
+//!   integral over their outline).
 //! - `reach`: the grid cells an emitter group's light can reach, so that the direct light's
 //!   cut does not open groups behind walls.
 //! - `refine`: direct light at element sample points, refined where the per-vertex bake would
@@ -27,6 +29,7 @@ pub mod energy;
 pub mod form_factor;
 pub mod hierarchy;
 pub mod mesh;
+pub mod outline;
 pub mod reach;
 pub mod refine;
 pub mod scale;

@@ -1,0 +1,374 @@
+//! Coplanar pieces of one emitting surface as one source: their outline.
+//!
+//! The conforming split cuts an emissive surface along every contact and hard shadow line (the
+//! conference room's luminous ceiling, one quad, became 212 patches), and the direct light then
+//! took Lambert's contour integral over each piece that lay near a point: about 40 a point. The
+//! point-to-polygon form factor is a sum over the polygon's edges (`F = 1/(2 pi) sum_i beta_i
+//! n . (r_i x r_i+1) / |r_i x r_i+1|`), so over pieces that share edges the shared edges cancel
+//! and the union's form factor is the sum over its outline alone, whatever its shape (non-convex,
+//! with holes, in several parts).
+//!
+//! Where the receiver's tangent plane cuts the pieces, each clipped piece gains a chord along
+//! the line where that plane meets the pieces' plane. A chord's term is the signed angle it
+//! subtends about the receiver's normal, so the chords' terms telescope: each outline edge that
+//! crosses the line contributes plus or minus the polar angle of its crossing point (minus where
+//! the outline leaves the front half-space, plus where it enters). The angles are measured from
+//! the direction toward that line, so they lie within a quarter turn of it and never wrap.
+
+use crate::math::DVec3;
+use crate::radiosity::form_factor::edge_angle;
+use std::collections::HashMap;
+use std::f64::consts::PI;
+
+/// Pieces of one plane, wound counter-clockwise seen from the side they light.
+#[derive(Debug, Clone)]
+pub struct Outline {
+    /// Unit normal of the lit side, and the plane's offset along it (`normal . y = offset`).
+    pub normal: DVec3,
+    pub offset: f64,
+    /// Directed edges not shared with another piece.
+    edges: Vec<[DVec3; 2]>,
+    pieces: Vec<[DVec3; 3]>,
+    /// Running sum of the pieces' areas, from 0.
+    area_prefix: Vec<f64>,
+    pub area_m2: f64,
+    /// Area-weighted centroid, and the corners' bounding box.
+    pub centroid: DVec3,
+    pub lo: DVec3,
+    pub hi: DVec3,
+}
+
+impl Outline {
+    /// The outline of `pieces` (at least one, all in the plane through their first corner with
+    /// unit normal `normal`): their edges less those a neighbour runs the other way. Edges that
+    /// meet a neighbour's at a T-junction do not cancel; they cost time, not accuracy (collinear
+    /// pieces of one edge sum to the edge's term).
+    pub fn new(pieces: Vec<[DVec3; 3]>, normal: DVec3) -> Outline {
+        let key = |p: DVec3| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
+        let mut open: HashMap<([u64; 3], [u64; 3]), (usize, [DVec3; 2])> = HashMap::new();
+        let mut order = 0usize;
+        for t in &pieces {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                if a == b {
+                    continue;
+                }
+                if open.remove(&(key(b), key(a))).is_none() {
+                    open.insert((key(a), key(b)), (order, [a, b]));
+                    order += 1;
+                }
+            }
+        }
+        // In the order they were met: the same pieces give the same sum to the last bit.
+        let mut edges: Vec<(usize, [DVec3; 2])> = open.into_values().collect();
+        edges.sort_unstable_by_key(|e| e.0);
+        let mut area_prefix = Vec::with_capacity(pieces.len() + 1);
+        area_prefix.push(0.0);
+        let (mut area, mut moment) = (0.0, DVec3::ZERO);
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        for t in &pieces {
+            let a = crate::math::triangle_area(t[0], t[1], t[2]);
+            area += a;
+            moment += (t[0] + t[1] + t[2]) * (a / 3.0);
+            area_prefix.push(area);
+            for c in t {
+                lo = lo.min(*c);
+                hi = hi.max(*c);
+            }
+        }
+        Outline {
+            normal,
+            offset: normal.dot(pieces[0][0]),
+            edges: edges.into_iter().map(|e| e.1).collect(),
+            pieces,
+            area_prefix,
+            area_m2: area,
+            centroid: if area > 0.0 {
+                moment / area
+            } else {
+                (lo + hi) * 0.5
+            },
+            lo,
+            hi,
+        }
+    }
+
+    /// Edges in the outline.
+    pub fn edge_count(&self) -> usize {
+        self.edges.len()
+    }
+
+    pub fn piece_count(&self) -> usize {
+        self.pieces.len()
+    }
+
+    /// True when `x` is in front of the plane by more than rounding (as
+    /// `form_factor::in_front`).
+    pub fn in_front(&self, x: DVec3) -> bool {
+        let height = self.normal.dot(x) - self.offset;
+        let far2 = (self.lo - x)
+            .abs()
+            .max((self.hi - x).abs())
+            .length_squared();
+        height > 0.0 && height * height > 1e-18 * far2
+    }
+
+    /// Point form factor from `x` (unit normal `n`) to the union of the pieces, 0 when `x` is
+    /// not in front of them: Lambert's contour integral over the outline, clipped a hair
+    /// above the tangent plane (as `form_factor::point_to_polygon`).
+    pub fn form_factor(&self, x: DVec3, n: DVec3) -> f64 {
+        if !self.in_front(x) {
+            return 0.0;
+        }
+        let far = (self.lo - x).abs().max((self.hi - x).abs()).length();
+        let lift = 1e-9 * far;
+        // Toward the line where the lifted tangent plane meets the pieces' plane, within the
+        // tangent plane: the pieces' normal less its part along `n`, reversed (`x` is in
+        // front, so the plane lies the other way).
+        let toward = -(self.normal - n * self.normal.dot(n));
+        let frame = (toward.length() > 1e-12).then(|| {
+            let t = toward.normalize();
+            (t, n.cross(t))
+        });
+        let polar = |c: DVec3| {
+            frame.map_or(0.0, |(t, b)| {
+                let r = c - x;
+                b.dot(r).atan2(t.dot(r))
+            })
+        };
+        let mut sum = 0.0;
+        for &[a, b] in &self.edges {
+            let da = n.dot(a - x) - lift;
+            let db = n.dot(b - x) - lift;
+            if da < 0.0 && db < 0.0 {
+                continue;
+            }
+            let (mut p, mut q) = (a, b);
+            if da < 0.0 {
+                p = a + (b - a) * (da / (da - db));
+                sum += polar(p); // enters the front half-space: a chord ends here
+            } else if db < 0.0 {
+                q = a + (b - a) * (da / (da - db));
+                sum -= polar(q); // leaves it: a chord starts here
+            }
+            let (r0, r1) = (p - x, q - x);
+            let cross = r0.cross(r1);
+            let cross_len = cross.length();
+            if cross_len > 1e-300 {
+                sum += edge_angle(cross_len, r0.dot(r1)) * n.dot(cross) / cross_len;
+            }
+        }
+        (sum / (2.0 * PI)).abs()
+    }
+
+    /// A point of the union from a point `(a, b)` of the unit square, uniform by area: a piece
+    /// by `a` among the running areas, `a` stretched over that piece's share, then the
+    /// square-root warp within it (stratification carries over).
+    pub fn point(&self, a: f64, b: f64) -> DVec3 {
+        let target = a * self.area_m2;
+        let k = self.area_prefix[1..]
+            .partition_point(|&s| s < target)
+            .min(self.pieces.len() - 1);
+        let (s0, s1) = (self.area_prefix[k], self.area_prefix[k + 1]);
+        let a = if s1 > s0 {
+            ((target - s0) / (s1 - s0)).clamp(0.0, 1.0)
+        } else {
+            a
+        };
+        let (u, v) = crate::math::triangle_sample(a, b);
+        crate::math::barycentric_point(&self.pieces[k], u, v)
+    }
+
+    /// Draws of points for shadow rays from `x` (unit normal `n`): a piece by an even mixture
+    /// of its share of the area and its share of the light at `x` as a point source (`A_k
+    /// cos cos / r^2` at its centroid), then uniform within it. Uniform points alone put a few
+    /// of 1,024 rays into the part of a 38 m2 luminous ceiling that lights a point 0.3 m
+    /// below it; the mixture keeps every piece drawn (a piece cut by the horizon has no light
+    /// at its centroid, yet some in front).
+    pub fn sampler(&self, x: DVec3, n: DVec3) -> OutlineSampler {
+        let light: Vec<f64> = self
+            .pieces
+            .iter()
+            .zip(self.area_prefix.windows(2))
+            .map(|(t, s)| {
+                let c = (t[0] + t[1] + t[2]) / 3.0;
+                (s[1] - s[0]) * crate::math::kernel(x, n, c, self.normal)
+            })
+            .collect();
+        let total: f64 = light.iter().sum();
+        let mut cdf = Vec::with_capacity(self.pieces.len() + 1);
+        cdf.push(0.0);
+        let mut running = 0.0;
+        for (l, s) in light.iter().zip(self.area_prefix.windows(2)) {
+            let by_area = (s[1] - s[0]) / self.area_m2;
+            running += if total > 0.0 {
+                0.5 * by_area + 0.5 * l / total
+            } else {
+                by_area
+            };
+            cdf.push(running);
+        }
+        OutlineSampler { cdf }
+    }
+
+    /// The point of draw `(a, b)` from `sampler`, and its density (per m2).
+    pub fn point_from(&self, sampler: &OutlineSampler, a: f64, b: f64) -> (DVec3, f64) {
+        let cdf = &sampler.cdf;
+        let target = a * cdf[cdf.len() - 1];
+        let k = cdf[1..]
+            .partition_point(|&s| s < target)
+            .min(self.pieces.len() - 1);
+        let (c0, c1) = (cdf[k], cdf[k + 1]);
+        let a = if c1 > c0 {
+            ((target - c0) / (c1 - c0)).clamp(0.0, 1.0)
+        } else {
+            a
+        };
+        let area = self.area_prefix[k + 1] - self.area_prefix[k];
+        let (u, v) = crate::math::triangle_sample(a, b);
+        let y = crate::math::barycentric_point(&self.pieces[k], u, v);
+        let density = (c1 - c0) / (cdf[cdf.len() - 1] * area.max(f64::MIN_POSITIVE));
+        (y, density)
+    }
+
+    /// Distance from `x` to the union's nearest point.
+    pub fn gap(&self, x: DVec3) -> f64 {
+        self.pieces
+            .iter()
+            .map(|t| (crate::math::closest_point_on_triangle(x, t) - x).length_squared())
+            .fold(f64::INFINITY, f64::min)
+            .sqrt()
+    }
+}
+
+/// A receiver's cumulative draw weights over an outline's pieces (`Outline::sampler`).
+pub struct OutlineSampler {
+    cdf: Vec<f64>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::{hash_offset, r2_point};
+    use crate::radiosity::form_factor::{in_front, point_to_polygon};
+
+    /// A 2 m by 1 m panel at height 2, facing down, as 2 x 8 x 4 triangles, and a strip beside
+    /// it whose long edge meets three of the panel's short ones (T-junctions).
+    fn panel() -> Vec<[DVec3; 3]> {
+        let mut t = Vec::new();
+        let p = |x: f64, z: f64| DVec3::new(x, 2.0, z);
+        for i in 0..8 {
+            for j in 0..4 {
+                let (x0, z0) = (0.25 * i as f64, 0.25 * j as f64);
+                let (x1, z1) = (x0 + 0.25, z0 + 0.25);
+                // Counter-clockwise seen from below (normal -y).
+                t.push([p(x0, z0), p(x1, z0), p(x1, z1)]);
+                t.push([p(x0, z0), p(x1, z1), p(x0, z1)]);
+            }
+        }
+        t.push([p(0.0, 1.0), p(2.0, 1.0), p(2.0, 1.5)]);
+        t.push([p(0.0, 1.0), p(2.0, 1.5), p(0.0, 1.5)]);
+        t
+    }
+
+    #[test]
+    fn shared_edges_cancel_and_the_rest_stay() {
+        let o = Outline::new(panel(), -DVec3::Y);
+        for t in panel() {
+            let n = crate::math::triangle_normal(t[0], t[1], t[2]);
+            assert!((n + DVec3::Y).length() < 1e-12, "{n}");
+        }
+        // The panel's 24 outer edges; the strip's long edge does not meet the panel's 8 edges
+        // along z = 1 end to end, so both stay; the strip's other 3.
+        assert_eq!(o.edge_count(), 24 + 1 + 3);
+        assert!((o.area_m2 - 3.0).abs() < 1e-12);
+        assert!((o.centroid - DVec3::new(1.0, 2.0, 0.75)).length() < 1e-12);
+    }
+
+    /// The union's form factor equals the sum of its pieces' (each by
+    /// `form_factor::point_to_polygon`) to 1e-6 of it, from points below, beside and level with
+    /// the panel, facing every way, so that the tangent plane cuts the panel in many of them.
+    /// The pieces' chords go through `edge_angle` (within 3e-8 rad an edge) and the outline's
+    /// crossings through `atan2`: the two differ by about 1e-8 of the form factor.
+    #[test]
+    fn the_outline_integral_is_the_sum_over_the_pieces() {
+        let pieces = panel();
+        let o = Outline::new(pieces.clone(), -DVec3::Y);
+        let mut cut = 0;
+        for k in 0..400 {
+            let (a, b) = r2_point(k, (0.1, 0.7));
+            let (c, d) = hash_offset(k as u64 + 11);
+            let x = DVec3::new(-1.0 + 4.0 * a, 0.2 + 1.79 * c, -1.0 + 3.5 * b);
+            let n = crate::math::cosine_direction(DVec3::new(d - 0.5, 1.0, 0.3 - d), c, d);
+            let n = if k % 3 == 0 { -n } else { n };
+            let sum: f64 = pieces
+                .iter()
+                .filter(|t| in_front(-DVec3::Y, t[0], x, &t[..]))
+                .map(|t| point_to_polygon(x, n, &t[..]))
+                .sum();
+            let whole = o.form_factor(x, n);
+            if pieces.iter().any(|t| {
+                let s: Vec<bool> = t.iter().map(|p| n.dot(*p - x) > 0.0).collect();
+                s.iter().any(|&v| v) && s.iter().any(|&v| !v)
+            }) {
+                cut += 1;
+            }
+            assert!(
+                (whole - sum).abs() <= 1e-6 * sum.max(1e-2),
+                "x {x} n {n}: outline {whole}, pieces {sum}"
+            );
+        }
+        assert!(cut > 100, "only {cut} of 400 cases cut the panel");
+        // Above the panel (behind it) nothing.
+        assert_eq!(o.form_factor(DVec3::new(1.0, 2.5, 0.5), -DVec3::Y), 0.0);
+    }
+
+    /// The sampler's points weighted by the kernel over their density estimate the form
+    /// factor (`F = 1/pi int cos cos / r^2 dA`) within 1% at 4,096 draws, from a point close
+    /// under the panel and one beside it whose tangent plane cuts it.
+    #[test]
+    fn sampled_points_over_their_density_estimate_the_form_factor() {
+        let o = Outline::new(panel(), -DVec3::Y);
+        for (x, n) in [
+            (DVec3::new(0.3, 1.7, 0.2), DVec3::Y),
+            (DVec3::new(1.0, 1.5, 0.5), DVec3::new(0.8, 0.6, 0.0)),
+        ] {
+            let sampler = o.sampler(x, n);
+            let count = 4096;
+            let mut sum = 0.0;
+            for k in 0..count {
+                let (a, b) = r2_point(k, (0.4, 0.1));
+                let (y, density) = o.point_from(&sampler, a, b);
+                sum += crate::math::kernel(x, n, y, o.normal) / density;
+            }
+            let estimate = sum / count as f64 / PI;
+            let exact = o.form_factor(x, n);
+            assert!(
+                (estimate / exact - 1.0).abs() < 0.01,
+                "{x}: {estimate} against {exact}"
+            );
+        }
+    }
+
+    #[test]
+    fn points_are_uniform_over_the_union() {
+        let o = Outline::new(panel(), -DVec3::Y);
+        let count = 20_000;
+        let mut mean = DVec3::ZERO;
+        let mut strip = 0;
+        for k in 0..count {
+            let (a, b) = r2_point(k, (0.3, 0.9));
+            let p = o.point(a, b);
+            assert!((p.y - 2.0).abs() < 1e-12 && p.x >= -1e-12 && p.x <= 2.0 + 1e-12);
+            mean += p / count as f64;
+            if p.z > 1.0 {
+                strip += 1;
+            }
+        }
+        assert!((mean - o.centroid).length() < 2e-3, "{mean}");
+        // The strip holds a third of the area.
+        assert!((strip as f64 / count as f64 - 1.0 / 3.0).abs() < 2e-3);
+        assert!((o.gap(DVec3::new(1.0, 1.0, 0.5)) - 1.0).abs() < 1e-12);
+        assert!((o.gap(DVec3::new(3.0, 2.0, 0.5)) - 1.0).abs() < 1e-12);
+    }
+}
