@@ -1286,18 +1286,25 @@ impl DirectLight {
             (o, o.sampler(x, n))
         });
         // Every ray is cast: stopping early when the first few agree misjudges penumbrae, and
-        // the noise that leaves makes refinement split more than it saves.
+        // the noise that leaves makes refinement split more than it saves. All from one
+        // origin, so in packets (`Visibility::transmittance_many`).
+        let mut targets = Vec::with_capacity(count as usize);
+        let mut weights = Vec::with_capacity(count as usize);
         for k in 0..count {
             let (a, b) = r2_point(k, rotation);
             let (y, density) = match &outline {
                 Some((o, sampler)) => o.point_from(sampler, a, b),
                 None => (self.emitter_point(em, a, b), 1.0),
             };
-            let w = crate::math::kernel(x, n, y, em.normal) / density;
-            let tau = vis.transmittance(origin, vis.offset(y, em.normal));
+            weights.push(crate::math::kernel(x, n, y, em.normal) / density);
+            targets.push(vis.offset(y, em.normal));
+        }
+        let mut taus = vec![0.0; targets.len()];
+        vis.transmittance_many(origin, &targets, &mut taus);
+        for (w, tau) in weights.iter().zip(&taus) {
             weight += w;
             visible += w * tau;
-            if tau > 0.0 {
+            if *tau > 0.0 {
                 open += 1;
             }
         }

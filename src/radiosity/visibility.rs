@@ -9,7 +9,10 @@
 use crate::daylight::glazing::Glazing;
 use crate::error::{Error, Result};
 use crate::math::DVec3;
-use embree3::{BufferUsage, Device, Format, GeometryKind, IntersectContext, Ray, RayHit, Scene};
+use embree3::{
+    BufferUsage, Device, Format, GeometryKind, IntersectContext, Ray, Ray8, RayHit, Scene, ValidMask,
+    ValidMaskN,
+};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -73,6 +76,12 @@ pub struct Visibility {
     /// when nothing in the scene does, and then every query is a plain occlusion test.
     panes: Vec<Option<(DVec3, Glazing)>>,
 }
+
+/// An 8-lane validity mask on a 32-byte boundary: Embree loads it with 256-bit aligned loads
+/// (`ValidMaskN` alone is aligned to 16 bytes, enough for 4 lanes only, and 8 lanes read
+/// from it crashed).
+#[repr(C, align(32))]
+struct Lanes8(ValidMaskN<8>);
 
 /// A ray crossing at most this many panes is taken as blocked (a runaway stack of glass).
 const MAX_PANES: u32 = 16;
@@ -319,6 +328,49 @@ impl Visibility {
         (0.0, first)
     }
 
+    /// `transmittance(from, to)` for each of `targets`, into `out`: without glazing, in packets
+    /// of 8 rays (Embree's `rtcOccluded8`), which share the origin and so traverse the tree
+    /// together; with glazing, one walk each.
+    pub fn transmittance_many(&self, from: DVec3, targets: &[DVec3], out: &mut [f64]) {
+        debug_assert_eq!(targets.len(), out.len());
+        if !self.panes.is_empty() {
+            for (t, o) in targets.iter().zip(out.iter_mut()) {
+                *o = self.transmittance(from, *t);
+            }
+            return;
+        }
+        let origin = from.as_vec3().to_array();
+        for (chunk, result) in targets.chunks(8).zip(out.chunks_mut(8)) {
+            let mut ray = Ray8::empty();
+            let mut valid = Lanes8(ValidMaskN::<8>::new([ValidMask::Invalid; 8]));
+            for (k, t) in chunk.iter().enumerate() {
+                match self.open_segment(from, *t) {
+                    Some((d, length)) => {
+                        let d = d.as_vec3();
+                        ray.org_x[k] = origin[0];
+                        ray.org_y[k] = origin[1];
+                        ray.org_z[k] = origin[2];
+                        ray.dir_x[k] = d.x;
+                        ray.dir_y[k] = d.y;
+                        ray.dir_z[k] = d.z;
+                        ray.tnear[k] = 0.0;
+                        ray.tfar[k] = length as f32;
+                        ray.mask[k] = u32::MAX;
+                        valid.0.lanes_mut()[k] = ValidMask::Valid;
+                    }
+                    // Nothing of the segment is left: nothing can block it.
+                    None => ray.tfar[k] = f32::INFINITY,
+                }
+            }
+            let mut ctx = IntersectContext::coherent();
+            query(|| self.scene.occluded8(&mut ctx, &mut ray, &valid.0));
+            for (k, o) in result.iter_mut().enumerate() {
+                // Embree sets an occluded ray's `tfar` to minus infinity.
+                *o = if ray.tfar[k] == f32::NEG_INFINITY { 0.0 } else { 1.0 };
+            }
+        }
+    }
+
     /// Share of light that passes along the open segment from `from` to `to` (shortened at
     /// both ends like `occluded`).
     pub fn transmittance(&self, from: DVec3, to: DVec3) -> f64 {
@@ -370,4 +422,28 @@ mod tests {
             );
         }
     }
+
+    /// Packets of 8 read what single rays read: 21 targets (two full packets and a part), on
+    /// both sides of a quad, one of them the origin itself (nothing left of the segment).
+    #[test]
+    fn packets_read_as_single_rays() {
+        let vis = Visibility::new(&quad(1.0), 3.0, 1).unwrap();
+        let from = DVec3::new(0.1, 0.0, -0.2);
+        let targets: Vec<DVec3> = (0..21)
+            .map(|k| {
+                let t = k as f64 / 20.0;
+                if k == 7 {
+                    from
+                } else {
+                    DVec3::new(-1.5 + 3.0 * t, 0.4 + 1.5 * (k % 3) as f64 * 0.5, 0.5 - t)
+                }
+            })
+            .collect();
+        let mut many = vec![0.5; targets.len()];
+        vis.transmittance_many(from, &targets, &mut many);
+        let single: Vec<f64> = targets.iter().map(|t| vis.transmittance(from, *t)).collect();
+        assert_eq!(many, single);
+        assert!(single.contains(&0.0) && single.contains(&1.0));
+    }
+
 }
