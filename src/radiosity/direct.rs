@@ -1137,11 +1137,12 @@ impl DirectLight {
                 // Emitters that fill much of the view get more rays: their penumbrae are wide.
                 let cap = if f > 0.05 { 4 * er } else { er };
                 cut.push(CutEntry::new(node, true, em.luminance * (PI * f), cap, f));
+            } else if self.unreached(node, cell) {
+                // Before the distance test: a far group behind walls would still draw rays.
+                unreached += self.group_sum(x, n, nd);
             } else if self.summable_squared(nd, (nd.centre - x).length_squared(), nd.radius) {
                 let sum = self.group_sum(x, n, nd);
                 cut.push(CutEntry::new(node, false, sum, (er / 2).max(1), 0.0));
-            } else if self.unreached(node, cell) {
-                unreached += self.group_sum(x, n, nd);
             } else {
                 stack.push(nd.left);
                 stack.push(nd.right);
