@@ -274,8 +274,112 @@ fn quiet_triangulation<T>(f: impl FnOnce() -> T) -> T {
     out
 }
 
-/// Boxes per block of the contact search's sweep.
-const BLOCK: usize = 64;
+/// A bounding-volume tree over boxes: median splits of their centres along the longest
+/// axis, up to `BoxTree::LEAF` boxes a leaf. Until session 11 the contact search swept the
+/// boxes sorted along x, and each receiver walked every box of its x slab: in a 6 x 5 block
+/// of office copies, the five rooms of a column, and the split took 27.8 s against 30 times
+/// the single office's 0.34 s.
+struct BoxTree {
+    nodes: Vec<BoxNode>,
+    items: Vec<u32>,
+}
+
+struct BoxNode {
+    lo: DVec3,
+    hi: DVec3,
+    /// Range of `items` under the node.
+    start: u32,
+    end: u32,
+    /// Children, or `u32::MAX` for a leaf.
+    left: u32,
+    right: u32,
+}
+
+impl BoxTree {
+    const LEAF: usize = 8;
+
+    fn new(boxes: &[(DVec3, DVec3)]) -> BoxTree {
+        let mut tree = BoxTree {
+            nodes: Vec::new(),
+            items: (0..boxes.len() as u32).collect(),
+        };
+        if !boxes.is_empty() {
+            tree.build(boxes, 0, boxes.len());
+        }
+        tree
+    }
+
+    fn build(&mut self, boxes: &[(DVec3, DVec3)], start: usize, end: usize) -> u32 {
+        let slice = &mut self.items[start..end];
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        let (mut clo, mut chi) = (lo, hi);
+        for &i in slice.iter() {
+            let (a, b) = boxes[i as usize];
+            lo = lo.min(a);
+            hi = hi.max(b);
+            clo = clo.min((a + b) * 0.5);
+            chi = chi.max((a + b) * 0.5);
+        }
+        let index = self.nodes.len() as u32;
+        self.nodes.push(BoxNode {
+            lo,
+            hi,
+            start: start as u32,
+            end: end as u32,
+            left: u32::MAX,
+            right: u32::MAX,
+        });
+        if end - start > Self::LEAF {
+            let ext = chi - clo;
+            let axis = if ext.x >= ext.y && ext.x >= ext.z {
+                0
+            } else if ext.y >= ext.z {
+                1
+            } else {
+                2
+            };
+            let mid = (end - start) / 2;
+            let centre = |i: u32| {
+                let (a, b) = boxes[i as usize];
+                a[axis] + b[axis]
+            };
+            slice.select_nth_unstable_by(mid, |&a, &b| centre(a).total_cmp(&centre(b)));
+            let left = self.build(boxes, start, start + mid);
+            let right = self.build(boxes, start + mid, end);
+            self.nodes[index as usize].left = left;
+            self.nodes[index as usize].right = right;
+        }
+        index
+    }
+
+    /// Push the boxes that meet the closed box `lo`-`hi` onto `out`, in no order.
+    fn overlapping(&self, boxes: &[(DVec3, DVec3)], lo: DVec3, hi: DVec3, out: &mut Vec<u32>) {
+        let meets = |a: DVec3, b: DVec3| {
+            a.x <= hi.x && b.x >= lo.x && a.y <= hi.y && b.y >= lo.y && a.z <= hi.z && b.z >= lo.z
+        };
+        if self.nodes.is_empty() {
+            return;
+        }
+        let mut stack = vec![0u32];
+        while let Some(k) = stack.pop() {
+            let node = &self.nodes[k as usize];
+            if !meets(node.lo, node.hi) {
+                continue;
+            }
+            if node.left == u32::MAX {
+                for &i in &self.items[node.start as usize..node.end as usize] {
+                    let (a, b) = boxes[i as usize];
+                    if meets(a, b) {
+                        out.push(i);
+                    }
+                }
+            } else {
+                stack.push(node.left);
+                stack.push(node.right);
+            }
+        }
+    }
+}
 
 /// Per receiver, its contact segments and the triangles lying in its plane, in its own frame.
 #[allow(clippy::type_complexity)]
@@ -305,23 +409,17 @@ fn contact_segments(
             )
         })
         .collect();
-    // Sort and sweep along x: the candidates of a receiver are the boxes whose x range meets
-    // its own.
+    // Candidates come in the order of their boxes' lower x (ties by index), the order of the
+    // sort-and-sweep this search used until session 11, so that the pieces are the same to
+    // the last bit; a tree finds them (`BoxTree`).
     let mut order: Vec<u32> = (0..n as u32).collect();
     order.sort_by(|&a, &b| boxes[a as usize].0.x.total_cmp(&boxes[b as usize].0.x));
-    let starts: Vec<f64> = order.iter().map(|&i| boxes[i as usize].0.x).collect();
-    // The largest end of each block of the sorted boxes: a block that ends before a receiver
-    // starts holds no candidate and is skipped whole. Without it every receiver walked every
-    // box that starts before it ends (quadratic: the conference room's 331k triangles spent
-    // 24 minutes here).
-    let block_end: Vec<f64> = order
-        .chunks(BLOCK)
-        .map(|c| {
-            c.iter()
-                .map(|&j| boxes[j as usize].1.x)
-                .fold(f64::NEG_INFINITY, f64::max)
-        })
-        .collect();
+    let mut rank = vec![0u32; n];
+    for (r, &i) in order.iter().enumerate() {
+        rank[i as usize] = r as u32;
+    }
+    drop(order);
+    let tree = BoxTree::new(&boxes);
     (0..n)
         .into_par_iter()
         .map(|i| {
@@ -338,22 +436,12 @@ fn contact_segments(
             let (lo, hi) = boxes[i];
             let mut found: Vec<[DVec2; 2]> = Vec::new();
             let mut covers: Vec<Cover> = Vec::new();
-            // Every box starting before this one ends; those that end before it starts fail
-            // the overlap test below.
-            let end = starts.partition_point(|&x| x <= hi.x);
-            let candidates = order[..end]
-                .chunks(BLOCK)
-                .zip(&block_end)
-                .filter(|(_, &e)| e >= lo.x)
-                .flat_map(|(c, _)| c.iter());
-            for &j in candidates {
+            let mut candidates = Vec::new();
+            tree.overlapping(&boxes, lo, hi, &mut candidates);
+            candidates.sort_unstable_by_key(|&j| rank[j as usize]);
+            for j in candidates {
                 let j = j as usize;
                 if j == i {
-                    continue;
-                }
-                let (lo_j, hi_j) = boxes[j];
-                if hi_j.x < lo.x || hi_j.y < lo.y || lo_j.y > hi.y || hi_j.z < lo.z || lo_j.z > hi.z
-                {
                     continue;
                 }
                 let material = scene.material_of(j);

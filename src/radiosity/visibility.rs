@@ -10,8 +10,8 @@ use crate::daylight::glazing::Glazing;
 use crate::error::{Error, Result};
 use crate::math::DVec3;
 use embree3::{
-    BufferUsage, Device, Format, GeometryKind, IntersectContext, Ray, Ray8, RayHit, Scene, ValidMask,
-    ValidMaskN,
+    BufferUsage, Device, Format, GeometryKind, IntersectContext, Ray, Ray8, RayHit, Scene,
+    ValidMask, ValidMaskN,
 };
 use std::cell::Cell;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -366,7 +366,11 @@ impl Visibility {
             query(|| self.scene.occluded8(&mut ctx, &mut ray, &valid.0));
             for (k, o) in result.iter_mut().enumerate() {
                 // Embree sets an occluded ray's `tfar` to minus infinity.
-                *o = if ray.tfar[k] == f32::NEG_INFINITY { 0.0 } else { 1.0 };
+                *o = if ray.tfar[k] == f32::NEG_INFINITY {
+                    0.0
+                } else {
+                    1.0
+                };
             }
         }
     }
@@ -441,9 +445,11 @@ mod tests {
             .collect();
         let mut many = vec![0.5; targets.len()];
         vis.transmittance_many(from, &targets, &mut many);
-        let single: Vec<f64> = targets.iter().map(|t| vis.transmittance(from, *t)).collect();
+        let single: Vec<f64> = targets
+            .iter()
+            .map(|t| vis.transmittance(from, *t))
+            .collect();
         assert_eq!(many, single);
         assert!(single.contains(&0.0) && single.contains(&1.0));
     }
-
 }
