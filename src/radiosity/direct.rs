@@ -597,11 +597,14 @@ impl DirectLight {
             origin: lo - DVec3::splat(2.0 * CELL_M),
             cell: CELL_M,
         };
+        // The memory all reaches may hold, shared among the groups that keep one.
+        let groups = (0..count).filter(|&i| members(i) >= REACH_MEMBERS).count();
+        let max_cells = crate::radiosity::reach::MAX_BYTES * 8 / groups.max(1);
         let pad = DVec3::splat(CELL_M);
         let shot: Vec<(usize, Option<Reach>)> = (0..count)
             .into_par_iter()
             .filter(|&i| (REACH_MEMBERS..2 * REACH_MEMBERS).contains(&members(i)))
-            .map(|i| (i, self.shoot(vis, &grid, i, lo - pad, hi + pad)))
+            .map(|i| (i, self.shoot(vis, &grid, i, lo - pad, hi + pad, max_cells)))
             .collect();
         let mut node: Vec<Option<Reach>> = vec![None; count];
         for (i, r) in shot {
@@ -612,7 +615,7 @@ impl DirectLight {
             if members(i) >= 2 * REACH_MEMBERS {
                 let nd = &self.nodes[i];
                 if let (Some(a), Some(b)) = (&node[nd.left as usize], &node[nd.right as usize]) {
-                    node[i] = Reach::union(a, b);
+                    node[i] = Reach::union(a, b, max_cells);
                 }
             }
         }
@@ -650,6 +653,7 @@ impl DirectLight {
         i: usize,
         lo: DVec3,
         hi: DVec3,
+        max_cells: usize,
     ) -> Option<Reach> {
         let nd = &self.nodes[i];
         let rotation = hash_offset(self.settings.seed ^ 0x4EAC_4000 ^ ((i as u64) << 24));
@@ -669,7 +673,7 @@ impl DirectLight {
                 (y, origin + dir * t)
             })
             .collect();
-        Reach::from_segments(grid, &segments)
+        Reach::from_segments(grid, &segments, max_cells)
     }
 
     /// Whether node `node` keeps a reach that does not hold `cell`: its light is taken as

@@ -27,6 +27,10 @@ pub const CELL_M: f64 = 0.25;
 /// scene (a site plan seen by sky-lit lamps) would otherwise cost memory without culling.
 pub const MAX_CELLS: usize = 1 << 24;
 
+/// All groups' reaches together hold at most this many bytes (256 MB): each group's limit is
+/// this over the number of groups, below `MAX_CELLS`.
+pub const MAX_BYTES: usize = 1 << 28;
+
 /// The grid: cell `floor((x - origin) / cell)` per axis.
 #[derive(Debug, Clone, Copy)]
 pub struct Grid {
@@ -94,8 +98,12 @@ pub struct Reach {
 
 impl Reach {
     /// The cells the segments pass through, grown by one cell on every side (the 26 neighbours),
-    /// or `None` when that box would hold more than `MAX_CELLS`.
-    pub fn from_segments(grid: &Grid, segments: &[(DVec3, DVec3)]) -> Option<Reach> {
+    /// or `None` when that box would hold more than `max_cells` (at most `MAX_CELLS`).
+    pub fn from_segments(
+        grid: &Grid,
+        segments: &[(DVec3, DVec3)],
+        max_cells: usize,
+    ) -> Option<Reach> {
         let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
         for &(a, b) in segments {
             for c in [grid.cell_of(a), grid.cell_of(b)] {
@@ -105,8 +113,8 @@ impl Reach {
                 }
             }
         }
-        let mut reach = Reach::empty(lo, hi)?;
-        let mut core = Reach::empty(lo, hi)?;
+        let mut reach = Reach::empty(lo, hi, max_cells)?;
+        let mut core = Reach::empty(lo, hi, max_cells)?;
         for &(a, b) in segments {
             grid.walk(a, b, |c| core.set(c));
         }
@@ -124,12 +132,13 @@ impl Reach {
         Some(reach)
     }
 
-    /// The union of two reaches, or `None` when its box would hold more than `MAX_CELLS`.
-    pub fn union(a: &Reach, b: &Reach) -> Option<Reach> {
+    /// The union of two reaches, or `None` when its box would hold more than `max_cells` (at
+    /// most `MAX_CELLS`).
+    pub fn union(a: &Reach, b: &Reach, max_cells: usize) -> Option<Reach> {
         let lo = [0, 1, 2].map(|k| a.lo[k].min(b.lo[k]));
         let hi =
             [0, 1, 2].map(|k| (a.lo[k] + a.dims[k] as i64 - 1).max(b.lo[k] + b.dims[k] as i64 - 1));
-        let mut out = Reach::empty(lo, hi)?;
+        let mut out = Reach::empty(lo, hi, max_cells)?;
         for r in [a, b] {
             for index in r.cells() {
                 out.set(r.cell_at(index));
@@ -159,13 +168,13 @@ impl Reach {
         self.bits.len() * 8
     }
 
-    fn empty(lo: [i64; 3], hi: [i64; 3]) -> Option<Reach> {
+    fn empty(lo: [i64; 3], hi: [i64; 3], max_cells: usize) -> Option<Reach> {
         if (0..3).any(|k| hi[k] < lo[k]) {
             return None;
         }
         let dims = [0, 1, 2].map(|k| (hi[k] - lo[k] + 1) as usize);
         let cells = dims[0].checked_mul(dims[1])?.checked_mul(dims[2])?;
-        if cells > MAX_CELLS {
+        if cells > max_cells.min(MAX_CELLS) {
             return None;
         }
         Some(Reach {
@@ -260,6 +269,7 @@ mod tests {
         let r = Reach::from_segments(
             &g,
             &[(DVec3::new(0.5, 0.5, 0.5), DVec3::new(4.5, 0.5, 0.5))],
+            MAX_CELLS,
         )
         .unwrap();
         // The path is 5 cells in x; grown, 7 x 3 x 3.
@@ -269,9 +279,13 @@ mod tests {
         let s = Reach::from_segments(
             &g,
             &[(DVec3::new(10.5, 0.5, 0.5), DVec3::new(10.5, 0.5, 0.5))],
+            MAX_CELLS,
         )
         .unwrap();
-        let u = Reach::union(&r, &s).unwrap();
+        let u = Reach::union(&r, &s, MAX_CELLS).unwrap();
+        // A union past its limit is refused (its box is 13 x 3 x 3 cells).
+        assert!(Reach::union(&r, &s, 13 * 3 * 3 - 1).is_none());
+        assert!(Reach::union(&r, &s, 13 * 3 * 3).is_some());
         assert_eq!(u.len(), r.len() + 27);
         assert!(u.contains([11, 1, 1]) && u.contains([0, 0, 0]) && !u.contains([7, 0, 0]));
     }
@@ -283,6 +297,6 @@ mod tests {
             cell: 1e-3,
         };
         let far = DVec3::splat(1e3);
-        assert!(Reach::from_segments(&g, &[(DVec3::ZERO, far)]).is_none());
+        assert!(Reach::from_segments(&g, &[(DVec3::ZERO, far)], MAX_CELLS).is_none());
     }
 }
