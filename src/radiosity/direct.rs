@@ -10,7 +10,7 @@
 
 use crate::daylight::sky::Sky;
 use crate::math::{barycentric_point, hash_offset, r2_point, triangle_sample, DVec3, Rgb};
-use crate::radiosity::form_factor::point_to_polygon;
+use crate::radiosity::form_factor::{point_to_polygon, triangle_solid_angle};
 use crate::radiosity::mesh::Mesh;
 use crate::radiosity::outline::Outline;
 use crate::radiosity::reach::{Grid, Reach, CELL_M};
@@ -42,15 +42,6 @@ impl DirectSample {
     pub fn total(&self) -> Rgb {
         self.occluded + self.sky
     }
-}
-
-/// Solid angle subtended by triangle `t` at `x`, steradians (Van Oosterom and Strackee 1983).
-pub fn triangle_solid_angle(x: DVec3, t: &[DVec3; 3]) -> f64 {
-    let (a, b, c) = (t[0] - x, t[1] - x, t[2] - x);
-    let (la, lb, lc) = (a.length(), b.length(), c.length());
-    let numerator = a.dot(b.cross(c)).abs();
-    let denominator = la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la;
-    2.0 * crate::radiosity::form_factor::edge_angle(numerator, denominator)
 }
 
 /// An emissive face: one side of a scene triangle with its mean emitted luminance.
@@ -1284,11 +1275,11 @@ impl DirectLight {
         let rotation =
             hash_offset(self.settings.seed ^ key.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ e as u64);
         let (mut visible, mut weight, mut open) = (0.0, 0.0, 0u32);
-        // An outline's points by its pieces' light at `x` (`Outline::sampler`), each weighted
-        // over its density; a triangle's uniformly.
+        // An outline's points by its pieces' solid angles at `x` (`Outline::sampler`), each
+        // weighted over its density; a triangle's uniformly.
         let outline = (em.outline != NO_OUTLINE).then(|| {
             let o = &self.outlines[em.outline as usize];
-            (o, o.sampler(x, n))
+            (o, o.sampler(x))
         });
         // Every ray is cast: stopping early when the first few agree misjudges penumbrae, and
         // the noise that leaves makes refinement split more than it saves. All from one

@@ -144,6 +144,15 @@ pub fn point_to_polygon(x: DVec3, n: DVec3, polygon: &[DVec3]) -> f64 {
     (sum / (2.0 * PI)).abs()
 }
 
+/// Solid angle subtended by triangle `t` at `x`, steradians (Van Oosterom and Strackee 1983).
+pub fn triangle_solid_angle(x: DVec3, t: &[DVec3; 3]) -> f64 {
+    let (a, b, c) = (t[0] - x, t[1] - x, t[2] - x);
+    let (la, lb, lc) = (a.length(), b.length(), c.length());
+    let numerator = a.dot(b.cross(c)).abs();
+    let denominator = la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la;
+    2.0 * crate::radiosity::form_factor::edge_angle(numerator, denominator)
+}
+
 /// The angle between two vectors from `|a x b|` (`y`, not negative) and `a . b` (`x`), in
 /// [0, pi]: `y.atan2(x)` to within 3e-8 rad, about three times faster (Lambert's contour
 /// integral takes one per edge, and it was an eighth of a bake's time in the libm call).
@@ -202,8 +211,16 @@ pub fn area_to_polygon(
     mean
 }
 
+/// A point nearer a polygon's plane than this share of its distance to the polygon's corners
+/// is in the plane: it sees none of it. Ray hit points carry `f32` rounding, about 1e-7 of
+/// their coordinates: with 1e-9, a gather ray's hit on the lower face of the conference room's
+/// double-sided luminous ceiling, 3e-8 m above the plane, saw the upper face's light as the
+/// whole hemisphere (pi times its luminance, counted where no light arrives).
+pub const IN_PLANE_SHARE: f64 = 1e-6;
+
 /// True when `x` is in front of the plane of `polygon` (through `origin`, unit normal `n`) by
-/// more than rounding: a point in the plane sees none of it.
+/// more than `IN_PLANE_SHARE` of its distance to the corners: a point in the plane sees none
+/// of it.
 #[inline]
 pub fn in_front(n: DVec3, origin: DVec3, x: DVec3, polygon: &[DVec3]) -> bool {
     let scale2 = polygon
@@ -211,7 +228,7 @@ pub fn in_front(n: DVec3, origin: DVec3, x: DVec3, polygon: &[DVec3]) -> bool {
         .map(|v| (*v - x).length_squared())
         .fold(0.0, f64::max);
     let height = n.dot(x - origin);
-    height > 0.0 && height * height > 1e-18 * scale2
+    height > 0.0 && height * height > IN_PLANE_SHARE * IN_PLANE_SHARE * scale2
 }
 
 /// Centroids of the `4^level` sub-triangles of the midpoint subdivision of `t`.

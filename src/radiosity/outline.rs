@@ -45,7 +45,9 @@ impl Outline {
     /// pieces of one edge sum to the edge's term).
     pub fn new(pieces: Vec<[DVec3; 3]>, normal: DVec3) -> Outline {
         let key = |p: DVec3| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
-        let mut open: HashMap<([u64; 3], [u64; 3]), (usize, [DVec3; 2])> = HashMap::new();
+        // Directed edge by its ends' bits: the order it was met in, and the edge.
+        type Edges = HashMap<([u64; 3], [u64; 3]), (usize, [DVec3; 2])>;
+        let mut open: Edges = HashMap::new();
         let mut order = 0usize;
         for t in &pieces {
             for k in 0..3 {
@@ -102,15 +104,16 @@ impl Outline {
         self.pieces.len()
     }
 
-    /// True when `x` is in front of the plane by more than rounding (as
-    /// `form_factor::in_front`).
+    /// True when `x` is in front of the plane by more than `form_factor::IN_PLANE_SHARE` of
+    /// its distance to the far corner of the pieces' box (as `form_factor::in_front`).
     pub fn in_front(&self, x: DVec3) -> bool {
         let height = self.normal.dot(x) - self.offset;
         let far2 = (self.lo - x)
             .abs()
             .max((self.hi - x).abs())
             .length_squared();
-        height > 0.0 && height * height > 1e-18 * far2
+        let share = crate::radiosity::form_factor::IN_PLANE_SHARE;
+        height > 0.0 && height * height > share * share * far2
     }
 
     /// Point form factor from `x` (unit normal `n`) to the union of the pieces, 0 when `x` is
@@ -179,42 +182,48 @@ impl Outline {
         crate::math::barycentric_point(&self.pieces[k], u, v)
     }
 
-    /// Draws of points for shadow rays from `x` (unit normal `n`): a piece by an even mixture
-    /// of its share of the area and its share of the light at `x` as a point source (`A_k
-    /// cos cos / r^2` at its centroid), then uniform within it. Uniform points alone put a few
-    /// of 1,024 rays into the part of a 38 m2 luminous ceiling that lights a point 0.3 m
-    /// below it; the mixture keeps every piece drawn (a piece cut by the horizon has no light
-    /// at its centroid, yet some in front).
-    pub fn sampler(&self, x: DVec3, n: DVec3) -> OutlineSampler {
-        let light: Vec<f64> = self
+    /// Draws of points for shadow rays from `x`: a piece in proportion to the solid angle it
+    /// subtends at `x` (Van Oosterom and Strackee's closed form), then, for a piece that
+    /// subtends `ARVO_SOLID_ANGLE` or more, a direction uniform in its solid angle (Arvo 1995,
+    /// `math::spherical_triangle_direction`), else a point uniform by its area (nearly the
+    /// same for a small piece, where the construction loses precision). A ray's weight over
+    /// its density is then about the cosine at the receiver times the pieces' solid angle,
+    /// never large. Uniform points by area put a few of 1,024 rays into the part of a 38 m2
+    /// luminous ceiling that lights a point 0.3 m below it, and pieces drawn by the light at
+    /// their centroids, uniform by area within, missed that a long sliver along the ceiling's
+    /// edge lights a wall point beside it from its near end (the conference room's wall under
+    /// that edge read 30% low at 1,024 rays against 262,144).
+    pub fn sampler(&self, x: DVec3) -> OutlineSampler {
+        let solid: Vec<f64> = self
             .pieces
             .iter()
-            .zip(self.area_prefix.windows(2))
-            .map(|(t, s)| {
-                let c = (t[0] + t[1] + t[2]) / 3.0;
-                (s[1] - s[0]) * crate::math::kernel(x, n, c, self.normal)
-            })
+            .map(|t| crate::radiosity::form_factor::triangle_solid_angle(x, t))
             .collect();
-        let total: f64 = light.iter().sum();
         let mut cdf = Vec::with_capacity(self.pieces.len() + 1);
         cdf.push(0.0);
         let mut running = 0.0;
-        for (l, s) in light.iter().zip(self.area_prefix.windows(2)) {
-            let by_area = (s[1] - s[0]) / self.area_m2;
-            running += if total > 0.0 {
-                0.5 * by_area + 0.5 * l / total
-            } else {
-                by_area
-            };
+        for w in &solid {
+            running += w;
             cdf.push(running);
         }
-        OutlineSampler { cdf }
+        let by_area = !(running > 0.0);
+        if by_area {
+            // Seen edge-on from here.
+            cdf.clone_from(&self.area_prefix);
+        }
+        OutlineSampler {
+            cdf,
+            solid,
+            by_area,
+            x,
+        }
     }
 
-    /// The point of draw `(a, b)` from `sampler`, and its density (per m2).
+    /// The point of draw `(a, b)` from `sampler`, and its density (per m2 of the pieces).
     pub fn point_from(&self, sampler: &OutlineSampler, a: f64, b: f64) -> (DVec3, f64) {
         let cdf = &sampler.cdf;
-        let target = a * cdf[cdf.len() - 1];
+        let total = cdf[cdf.len() - 1];
+        let target = a * total;
         let k = cdf[1..]
             .partition_point(|&s| s < target)
             .min(self.pieces.len() - 1);
@@ -224,11 +233,24 @@ impl Outline {
         } else {
             a
         };
+        let chosen = (c1 - c0) / total;
+        let piece = &self.pieces[k];
+        if !sampler.by_area && sampler.solid[k] >= ARVO_SOLID_ANGLE {
+            let x = sampler.x;
+            if let Some(d) = crate::math::spherical_triangle_direction(x, piece, a, b) {
+                let facing = self.normal.dot(d);
+                let distance = (self.offset - self.normal.dot(x)) / facing;
+                if facing < 0.0 && distance > 0.0 && distance.is_finite() {
+                    // Per steradian `chosen / omega`; per m2 that times cos / r^2 there.
+                    let density = chosen / sampler.solid[k] * -facing / (distance * distance);
+                    return (x + d * distance, density);
+                }
+            }
+        }
         let area = self.area_prefix[k + 1] - self.area_prefix[k];
         let (u, v) = crate::math::triangle_sample(a, b);
-        let y = crate::math::barycentric_point(&self.pieces[k], u, v);
-        let density = (c1 - c0) / (cdf[cdf.len() - 1] * area.max(f64::MIN_POSITIVE));
-        (y, density)
+        let y = crate::math::barycentric_point(piece, u, v);
+        (y, chosen / area.max(f64::MIN_POSITIVE))
     }
 
     /// Distance from `x` to the union's nearest point.
@@ -241,9 +263,18 @@ impl Outline {
     }
 }
 
-/// A receiver's cumulative draw weights over an outline's pieces (`Outline::sampler`).
+/// A piece that subtends at least this solid angle (sr) at the receiver is sampled by
+/// direction, a smaller one by area (`Outline::sampler`).
+pub const ARVO_SOLID_ANGLE: f64 = 0.05;
+
+/// A receiver's draw weights over an outline's pieces (`Outline::sampler`).
 pub struct OutlineSampler {
     cdf: Vec<f64>,
+    /// Each piece's solid angle at `x`, sr.
+    solid: Vec<f64>,
+    /// Drawn by area (every piece seen edge-on).
+    by_area: bool,
+    x: DVec3,
 }
 
 #[cfg(test)]
@@ -333,7 +364,7 @@ mod tests {
             (DVec3::new(0.3, 1.7, 0.2), DVec3::Y),
             (DVec3::new(1.0, 1.5, 0.5), DVec3::new(0.8, 0.6, 0.0)),
         ] {
-            let sampler = o.sampler(x, n);
+            let sampler = o.sampler(x);
             let count = 4096;
             let mut sum = 0.0;
             for k in 0..count {
@@ -370,5 +401,78 @@ mod tests {
         assert!((strip as f64 / count as f64 - 1.0 / 3.0).abs() < 2e-3);
         assert!((o.gap(DVec3::new(1.0, 1.0, 0.5)) - 1.0).abs() < 1e-12);
         assert!((o.gap(DVec3::new(3.0, 2.0, 0.5)) - 1.0).abs() < 1e-12);
+    }
+    /// Directions uniform in a triangle's solid angle: the mean cosine to a receiver's normal
+    /// times the solid angle (Van Oosterom and Strackee) is the projected solid angle, pi times
+    /// the point form factor (Lambert's contour integral), within 0.5% at 16,384 draws, for a
+    /// near, a far and an oblique triangle and one whose edge lies in the receiver's plane (a
+    /// wall point under a ceiling panel that meets the wall); every direction meets the
+    /// triangle.
+    #[test]
+    fn spherical_triangle_directions_are_uniform_in_solid_angle() {
+        let x = DVec3::ZERO;
+        for (t, n) in [
+            (
+                [
+                    DVec3::new(-0.5, 0.3, -0.4),
+                    DVec3::new(0.6, 0.3, -0.2),
+                    DVec3::new(0.1, 0.3, 0.7),
+                ],
+                DVec3::Y,
+            ),
+            (
+                [
+                    DVec3::new(2.0, 5.0, 1.0),
+                    DVec3::new(2.5, 5.0, 1.0),
+                    DVec3::new(2.0, 5.2, 1.6),
+                ],
+                DVec3::Y,
+            ),
+            (
+                [
+                    DVec3::new(3.0, 0.1, -1.0),
+                    DVec3::new(3.0, 1.5, -1.0),
+                    DVec3::new(3.2, 0.2, 2.0),
+                ],
+                DVec3::Y,
+            ),
+            (
+                [
+                    DVec3::new(0.0, 0.2, -3.0),
+                    DVec3::new(0.0, 0.2, 3.0),
+                    DVec3::new(-2.0, 0.2, 0.5),
+                ],
+                -DVec3::X,
+            ),
+        ] {
+            let count = 16_384;
+            let mut sum = 0.0;
+            let normal = crate::math::triangle_normal(t[0], t[1], t[2]);
+            for k in 0..count {
+                let (u1, u2) = r2_point(k, (0.2, 0.5));
+                let d = crate::math::spherical_triangle_direction(x, &t, u1, u2).unwrap();
+                sum += n.dot(d).max(0.0);
+                let s = normal.dot(t[0] - x) / normal.dot(d);
+                let p = x + d * s;
+                let (v0, v1, v2) = (t[1] - t[0], t[2] - t[0], p - t[0]);
+                let (d00, d01, d11) = (v0.dot(v0), v0.dot(v1), v1.dot(v1));
+                let (d20, d21) = (v2.dot(v0), v2.dot(v1));
+                let den = d00 * d11 - d01 * d01;
+                let v = (d11 * d20 - d01 * d21) / den;
+                let w = (d00 * d21 - d01 * d20) / den;
+                assert!(
+                    s > 0.0 && v > -1e-9 && w > -1e-9 && v + w < 1.0 + 1e-9,
+                    "{p}"
+                );
+            }
+            let omega = crate::radiosity::form_factor::triangle_solid_angle(x, &t);
+            let projected = omega * sum / count as f64;
+            let exact = std::f64::consts::PI
+                * crate::radiosity::form_factor::point_to_polygon(x, n, &t[..]);
+            assert!(
+                (projected / exact - 1.0).abs() < 5e-3,
+                "{projected} against {exact}"
+            );
+        }
     }
 }
