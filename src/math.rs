@@ -27,43 +27,63 @@ pub fn triangle_normal(a: DVec3, b: DVec3, c: DVec3) -> DVec3 {
     (b - a).cross(c - a).normalize_or_zero()
 }
 
-/// A direction from `x` uniform in the solid angle of triangle `t`, from a point `(u1, u2)` of
-/// the unit square (Arvo 1995, "Stratified sampling of spherical triangles"), or `None` for a
-/// triangle seen edge-on. The construction loses precision as the triangle's solid angle
-/// shrinks (its area is the angles' sum less pi): for a small one, sample its area instead.
-pub fn spherical_triangle_direction(x: DVec3, t: &[DVec3; 3], u1: f64, u2: f64) -> Option<DVec3> {
-    let a = (t[0] - x).normalize_or_zero();
-    let b = (t[1] - x).normalize_or_zero();
-    let c = (t[2] - x).normalize_or_zero();
-    // The angle at a corner: between the great circles to the two others.
-    let corner = |p: DVec3, q: DVec3, r: DVec3| {
-        let (m, n) = (p.cross(q), p.cross(r));
-        let (lm, ln) = (m.length(), n.length());
-        if lm < 1e-12 || ln < 1e-12 {
-            return None;
-        }
-        Some((m.dot(n) / (lm * ln)).clamp(-1.0, 1.0).acos())
-    };
-    let alpha = corner(a, b, c)?;
-    let beta = corner(b, c, a)?;
-    let gamma = corner(c, a, b)?;
-    let area = alpha + beta + gamma - std::f64::consts::PI;
-    if !(area > 0.0) {
-        return None;
+/// A spherical triangle seen from a point, set up for directions uniform in its solid angle
+/// (Arvo 1995, "Stratified sampling of spherical triangles"): its corners as unit vectors, the
+/// angle at the first and the solid angle. The set-up (three arc cosines) is paid once per
+/// triangle and point, each direction after it costs a sine and cosine and two square roots.
+#[derive(Debug, Clone, Copy)]
+pub struct SphericalTriangle {
+    a: DVec3,
+    b: DVec3,
+    c: DVec3,
+    alpha: f64,
+    area: f64,
+}
+
+impl SphericalTriangle {
+    /// Triangle `t` seen from `x`, or `None` edge-on. The construction loses precision as the
+    /// solid angle shrinks (it is the angles' sum less pi): for a small one, sample its area.
+    pub fn new(x: DVec3, t: &[DVec3; 3]) -> Option<SphericalTriangle> {
+        let a = (t[0] - x).normalize_or_zero();
+        let b = (t[1] - x).normalize_or_zero();
+        let c = (t[2] - x).normalize_or_zero();
+        // The angle at a corner: between the great circles to the two others.
+        let corner = |p: DVec3, q: DVec3, r: DVec3| {
+            let (m, n) = (p.cross(q), p.cross(r));
+            let (lm, ln) = (m.length(), n.length());
+            if lm < 1e-12 || ln < 1e-12 {
+                return None;
+            }
+            Some((m.dot(n) / (lm * ln)).clamp(-1.0, 1.0).acos())
+        };
+        let alpha = corner(a, b, c)?;
+        let area = alpha + corner(b, c, a)? + corner(c, a, b)? - std::f64::consts::PI;
+        (area > 0.0).then_some(SphericalTriangle {
+            a,
+            b,
+            c,
+            alpha,
+            area,
+        })
     }
-    // The sub-triangle of area u1 * area: its third corner on the arc from a to c.
-    let (s, tc) = (u1 * area - alpha).sin_cos();
-    let (sin_a, cos_a) = alpha.sin_cos();
-    let u = tc - cos_a;
-    let v = s + sin_a * a.dot(b);
-    let q = (((v * tc - u * s) * cos_a - v) / ((v * s + u * tc) * sin_a)).clamp(-1.0, 1.0);
-    let along = (c - a * c.dot(a)).normalize_or_zero();
-    let c_hat = a * q + along * (1.0 - q * q).max(0.0).sqrt();
-    // Then uniform in the cosine from b along the arc to that corner.
-    let z = 1.0 - u2 * (1.0 - c_hat.dot(b));
-    let toward = (c_hat - b * c_hat.dot(b)).normalize_or_zero();
-    let d = b * z + toward * (1.0 - z * z).max(0.0).sqrt();
-    (d.is_finite() && d.length_squared() > 0.5).then(|| d.normalize())
+
+    /// The direction of a point `(u1, u2)` of the unit square.
+    pub fn direction(&self, u1: f64, u2: f64) -> Option<DVec3> {
+        let (a, b, c, alpha) = (self.a, self.b, self.c, self.alpha);
+        // The sub-triangle of area u1 * area: its third corner on the arc from a to c.
+        let (s, tc) = (u1 * self.area - alpha).sin_cos();
+        let (sin_a, cos_a) = alpha.sin_cos();
+        let u = tc - cos_a;
+        let v = s + sin_a * a.dot(b);
+        let q = (((v * tc - u * s) * cos_a - v) / ((v * s + u * tc) * sin_a)).clamp(-1.0, 1.0);
+        let along = (c - a * c.dot(a)).normalize_or_zero();
+        let c_hat = a * q + along * (1.0 - q * q).max(0.0).sqrt();
+        // Then uniform in the cosine from b along the arc to that corner.
+        let z = 1.0 - u2 * (1.0 - c_hat.dot(b));
+        let toward = (c_hat - b * c_hat.dot(b)).normalize_or_zero();
+        let d = b * z + toward * (1.0 - z * z).max(0.0).sqrt();
+        (d.is_finite() && d.length_squared() > 0.5).then(|| d.normalize())
+    }
 }
 
 /// The point of triangle `t` nearest to `p`, by the Voronoi regions of its corners, edges and

@@ -185,7 +185,7 @@ impl Outline {
     /// Draws of points for shadow rays from `x`: a piece in proportion to the solid angle it
     /// subtends at `x` (Van Oosterom and Strackee's closed form), then, for a piece that
     /// subtends `ARVO_SOLID_ANGLE` or more, a direction uniform in its solid angle (Arvo 1995,
-    /// `math::spherical_triangle_direction`), else a point uniform by its area (nearly the
+    /// `math::SphericalTriangle`, set up here), else a point uniform by its area (nearly the
     /// same for a small piece, where the construction loses precision). A ray's weight over
     /// its density is then about the cosine at the receiver times the pieces' solid angle,
     /// never large. Uniform points by area put a few of 1,024 rays into the part of a 38 m2
@@ -211,10 +211,22 @@ impl Outline {
             // Seen edge-on from here.
             cdf.clone_from(&self.area_prefix);
         }
+        let spherical = self
+            .pieces
+            .iter()
+            .zip(&solid)
+            .map(|(t, &w)| {
+                if !by_area && w >= ARVO_SOLID_ANGLE {
+                    crate::math::SphericalTriangle::new(x, t)
+                } else {
+                    None
+                }
+            })
+            .collect();
         OutlineSampler {
             cdf,
             solid,
-            by_area,
+            spherical,
             x,
         }
     }
@@ -235,16 +247,14 @@ impl Outline {
         };
         let chosen = (c1 - c0) / total;
         let piece = &self.pieces[k];
-        if !sampler.by_area && sampler.solid[k] >= ARVO_SOLID_ANGLE {
+        if let Some(d) = sampler.spherical[k].and_then(|st| st.direction(a, b)) {
             let x = sampler.x;
-            if let Some(d) = crate::math::spherical_triangle_direction(x, piece, a, b) {
-                let facing = self.normal.dot(d);
-                let distance = (self.offset - self.normal.dot(x)) / facing;
-                if facing < 0.0 && distance > 0.0 && distance.is_finite() {
-                    // Per steradian `chosen / omega`; per m2 that times cos / r^2 there.
-                    let density = chosen / sampler.solid[k] * -facing / (distance * distance);
-                    return (x + d * distance, density);
-                }
+            let facing = self.normal.dot(d);
+            let distance = (self.offset - self.normal.dot(x)) / facing;
+            if facing < 0.0 && distance > 0.0 && distance.is_finite() {
+                // Per steradian `chosen / omega`; per m2 that times cos / r^2 there.
+                let density = chosen / sampler.solid[k] * -facing / (distance * distance);
+                return (x + d * distance, density);
             }
         }
         let area = self.area_prefix[k + 1] - self.area_prefix[k];
@@ -272,8 +282,8 @@ pub struct OutlineSampler {
     cdf: Vec<f64>,
     /// Each piece's solid angle at `x`, sr.
     solid: Vec<f64>,
-    /// Drawn by area (every piece seen edge-on).
-    by_area: bool,
+    /// Each piece set up for directions, where it subtends `ARVO_SOLID_ANGLE` or more.
+    spherical: Vec<Option<crate::math::SphericalTriangle>>,
     x: DVec3,
 }
 
@@ -450,7 +460,9 @@ mod tests {
             let normal = crate::math::triangle_normal(t[0], t[1], t[2]);
             for k in 0..count {
                 let (u1, u2) = r2_point(k, (0.2, 0.5));
-                let d = crate::math::spherical_triangle_direction(x, &t, u1, u2).unwrap();
+                let d = crate::math::SphericalTriangle::new(x, &t)
+                    .and_then(|st| st.direction(u1, u2))
+                    .unwrap();
                 sum += n.dot(d).max(0.0);
                 let s = normal.dot(t[0] - x) / normal.dot(d);
                 let p = x + d * s;
