@@ -27,6 +27,19 @@ pub fn triangle_normal(a: DVec3, b: DVec3, c: DVec3) -> DVec3 {
     (b - a).cross(c - a).normalize_or_zero()
 }
 
+/// The axis (0, 1, 2 for x, y, z) along which `extent` is largest, x before y before z on ties:
+/// where a median split of a box cuts.
+#[inline]
+pub fn longest_axis(extent: DVec3) -> usize {
+    if extent.x >= extent.y && extent.x >= extent.z {
+        0
+    } else if extent.y >= extent.z {
+        1
+    } else {
+        2
+    }
+}
+
 /// A spherical triangle seen from a point, set up for directions uniform in its solid angle
 /// (Arvo 1995, "Stratified sampling of spherical triangles"): its corners as unit vectors, the
 /// angle at the first and the solid angle. The set-up (three arc cosines) is paid once per

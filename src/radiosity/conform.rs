@@ -330,14 +330,7 @@ impl BoxTree {
             right: u32::MAX,
         });
         if end - start > Self::LEAF {
-            let ext = chi - clo;
-            let axis = if ext.x >= ext.y && ext.x >= ext.z {
-                0
-            } else if ext.y >= ext.z {
-                1
-            } else {
-                2
-            };
+            let axis = crate::math::longest_axis(chi - clo);
             let mid = (end - start) / 2;
             let centre = |i: u32| {
                 let (a, b) = boxes[i as usize];

@@ -10,7 +10,9 @@
 
 use crate::daylight::sky::Sky;
 use crate::math::{barycentric_point, hash_offset, r2_point, triangle_sample, DVec3, Rgb};
-use crate::radiosity::form_factor::{point_to_polygon, triangle_solid_angle};
+use crate::radiosity::form_factor::{
+    point_to_front_polygon, point_to_polygon, triangle_solid_angle,
+};
 use crate::radiosity::mesh::Mesh;
 use crate::radiosity::outline::Outline;
 use crate::radiosity::reach::{Grid, Reach, CELL_M};
@@ -144,9 +146,7 @@ fn receiver_form_factor(
     let apart = (em.centroid - centroid).length() / (radius + em_radius).max(f64::MIN_POSITIVE);
     let beside = gap / radius.max(f64::MIN_POSITIVE);
     let level = level(apart, 1.5).min(level(beside, 6.0));
-    let mut points = Vec::with_capacity(1 << (2 * level));
-    crate::radiosity::form_factor::subtriangle_centroids(corners, level, &mut points);
-    points.iter().map(|&p| inner(p)).sum::<f64>() / points.len() as f64
+    crate::radiosity::form_factor::mean_over_receiver(corners, level, inner)
 }
 
 /// Which of the 26 direction cones (the cube's faces, edges and corners seen from its centre)
@@ -253,14 +253,7 @@ pub fn join_coplanar(pieces: Vec<(u32, Emitter)>) -> (Vec<Emitter>, Vec<Outline>
                 (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
                 |(lo, hi), &i| (lo.min(pieces[i].1.centroid), hi.max(pieces[i].1.centroid)),
             );
-            let ext = hi - lo;
-            let axis = if ext.x >= ext.y && ext.x >= ext.z {
-                0
-            } else if ext.y >= ext.z {
-                1
-            } else {
-                2
-            };
+            let axis = crate::math::longest_axis(hi - lo);
             group.sort_by(|&a, &b| {
                 pieces[a].1.centroid[axis].total_cmp(&pieces[b].1.centroid[axis])
             });
@@ -334,6 +327,8 @@ const REACH_RAYS: u32 = 16_384;
 struct Reaches {
     grid: Option<Grid>,
     node: Vec<Option<Reach>>,
+    /// Rays shot to find them.
+    rays: u64,
 }
 
 /// What finding the reaches cost: groups, rays, bytes held.
@@ -473,11 +468,7 @@ impl DirectLight {
         if em.outline != NO_OUTLINE {
             return self.outlines[em.outline as usize].form_factor(x, n);
         }
-        if crate::radiosity::form_factor::in_front(em.normal, em.centroid, x, &em.corners) {
-            point_to_polygon(x, n, &em.corners)
-        } else {
-            0.0
-        }
+        point_to_front_polygon(x, n, &em.corners, em.normal)
     }
 
     /// Distance from `x` to emitter `em`'s nearest point.
@@ -597,6 +588,7 @@ impl DirectLight {
             .filter(|&i| (REACH_MEMBERS..2 * REACH_MEMBERS).contains(&members(i)))
             .map(|i| (i, self.shoot(vis, &grid, i, lo - pad, hi + pad, max_cells)))
             .collect();
+        let rays = shot.len() as u64 * REACH_RAYS as u64;
         let mut node: Vec<Option<Reach>> = vec![None; count];
         for (i, r) in shot {
             node[i] = r;
@@ -613,6 +605,7 @@ impl DirectLight {
         self.reaches = Arc::new(Reaches {
             grid: Some(grid),
             node,
+            rays,
         });
         self
     }
@@ -622,16 +615,7 @@ impl DirectLight {
         let r = &self.reaches;
         ReachSummary {
             groups: r.node.iter().flatten().count(),
-            rays: r
-                .node
-                .iter()
-                .enumerate()
-                .filter(|(i, _)| {
-                    let nd = &self.nodes[*i];
-                    (REACH_MEMBERS..2 * REACH_MEMBERS).contains(&(nd.end - nd.start))
-                })
-                .count() as u64
-                * REACH_RAYS as u64,
+            rays: r.rays,
             bytes: r.node.iter().flatten().map(Reach::bytes).sum(),
         }
     }
@@ -734,14 +718,7 @@ impl DirectLight {
             bins,
         });
         if end - start > 1 {
-            let ext = hi - lo;
-            let axis = if ext.x >= ext.y && ext.x >= ext.z {
-                0
-            } else if ext.y >= ext.z {
-                1
-            } else {
-                2
-            };
+            let axis = crate::math::longest_axis(hi - lo);
             let emitters = &self.emitters;
             slice.sort_unstable_by(|&a, &b| {
                 emitters[a as usize].centroid[axis].total_cmp(&emitters[b as usize].centroid[axis])
@@ -1283,25 +1260,26 @@ impl DirectLight {
         });
         // Every ray is cast: stopping early when the first few agree misjudges penumbrae, and
         // the noise that leaves makes refinement split more than it saves. All from one
-        // origin, so in packets (`Visibility::transmittance_many`).
-        let mut targets = Vec::with_capacity(count as usize);
-        let mut weights = Vec::with_capacity(count as usize);
-        for k in 0..count {
-            let (a, b) = r2_point(k, rotation);
-            let (y, density) = match &outline {
-                Some((o, sampler)) => o.point_from(sampler, a, b),
-                None => (self.emitter_point(em, a, b), 1.0),
-            };
-            weights.push(crate::math::kernel(x, n, y, em.normal) / density);
-            targets.push(vis.offset(y, em.normal));
-        }
-        let mut taus = vec![0.0; targets.len()];
-        vis.transmittance_many(origin, &targets, &mut taus);
-        for (w, tau) in weights.iter().zip(&taus) {
-            weight += w;
-            visible += w * tau;
-            if *tau > 0.0 {
-                open += 1;
+        // origin, so in packets of 8 (`Visibility::transmittance_many`), on the stack.
+        for first in (0..count).step_by(8) {
+            let lanes = (count - first).min(8) as usize;
+            let (mut targets, mut weights, mut taus) = ([DVec3::ZERO; 8], [0.0; 8], [0.0; 8]);
+            for lane in 0..lanes {
+                let (a, b) = r2_point(first + lane as u32, rotation);
+                let (y, density) = match &outline {
+                    Some((o, sampler)) => o.point_from(sampler, a, b),
+                    None => (self.emitter_point(em, a, b), 1.0),
+                };
+                weights[lane] = crate::math::kernel(x, n, y, em.normal) / density;
+                targets[lane] = vis.offset(y, em.normal);
+            }
+            vis.transmittance_many(origin, &targets[..lanes], &mut taus[..lanes]);
+            for (w, tau) in weights[..lanes].iter().zip(&taus[..lanes]) {
+                weight += w;
+                visible += w * tau;
+                if *tau > 0.0 {
+                    open += 1;
+                }
             }
         }
         if weight > 0.0 {
@@ -1568,16 +1546,7 @@ mod tests {
                 (crate::math::closest_point_on_triangle(centroid, &em.corners) - centroid).length();
             let rule =
                 receiver_form_factor(&corners, centroid, radius, em, em_radius(em), gap, |p| {
-                    if crate::radiosity::form_factor::in_front(
-                        em.normal,
-                        em.corners[0],
-                        p,
-                        &em.corners,
-                    ) {
-                        point_to_polygon(p, n, &em.corners)
-                    } else {
-                        0.0
-                    }
+                    point_to_front_polygon(p, n, &em.corners, em.normal)
                 });
             let fine = area_to_polygon(&corners, n, &em.corners, em.normal, 6);
             let separation = (em.centroid - centroid).length() / (radius + em_radius(em));
@@ -1777,10 +1746,7 @@ mod tests {
             let (s2, _) = many.sample(&vis, x, n, k as u64);
             let exact: f64 = plain
                 .iter()
-                .filter(|e| {
-                    crate::radiosity::form_factor::in_front(e.normal, e.corners[0], x, &e.corners)
-                })
-                .map(|e| PI * point_to_polygon(x, n, &e.corners))
+                .map(|e| PI * point_to_front_polygon(x, n, &e.corners, e.normal))
                 .sum();
             assert!(exact > 0.0);
             assert!(

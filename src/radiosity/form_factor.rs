@@ -150,7 +150,7 @@ pub fn triangle_solid_angle(x: DVec3, t: &[DVec3; 3]) -> f64 {
     let (la, lb, lc) = (a.length(), b.length(), c.length());
     let numerator = a.dot(b.cross(c)).abs();
     let denominator = la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la;
-    2.0 * crate::radiosity::form_factor::edge_angle(numerator, denominator)
+    2.0 * edge_angle(numerator, denominator)
 }
 
 /// The angle between two vectors from `|a x b|` (`y`, not negative) and `a . b` (`x`), in
@@ -195,20 +195,28 @@ pub fn area_to_polygon(
     source_normal: DVec3,
     level: u32,
 ) -> f64 {
+    mean_over_receiver(receiver, level, |x| {
+        point_to_front_polygon(x, n, source, source_normal)
+    })
+}
+
+/// The midpoint rule over the `4^level` sub-triangles of `receiver` (`subtriangle_centroids`):
+/// the mean of `f` at their centroids.
+pub fn mean_over_receiver(receiver: &[DVec3; 3], level: u32, f: impl Fn(DVec3) -> f64) -> f64 {
     let mut points = Vec::with_capacity(1 << (2 * level));
     subtriangle_centroids(receiver, level, &mut points);
-    let mean: f64 = points
-        .iter()
-        .map(|&x| {
-            if !in_front(source_normal, source[0], x, source) {
-                0.0
-            } else {
-                point_to_polygon(x, n, source)
-            }
-        })
-        .sum::<f64>()
-        / points.len() as f64;
-    mean
+    points.iter().map(|&x| f(x)).sum::<f64>() / points.len() as f64
+}
+
+/// `point_to_polygon` where `x` is in front of `polygon` (unit normal `polygon_normal`,
+/// `in_front`), else 0: the polygon sends nothing backwards.
+#[inline]
+pub fn point_to_front_polygon(x: DVec3, n: DVec3, polygon: &[DVec3], polygon_normal: DVec3) -> f64 {
+    if in_front(polygon_normal, polygon[0], x, polygon) {
+        point_to_polygon(x, n, polygon)
+    } else {
+        0.0
+    }
 }
 
 /// A point nearer a polygon's plane than this share of its distance to the polygon's corners

@@ -15,9 +15,8 @@
 //! the outline leaves the front half-space, plus where it enters). The angles are measured from
 //! the direction toward that line, so they lie within a quarter turn of it and never wrap.
 
-use crate::math::DVec3;
+use crate::math::{DVec3, WordMap};
 use crate::radiosity::form_factor::edge_angle;
-use std::collections::HashMap;
 use std::f64::consts::PI;
 
 /// Pieces of one plane, wound counter-clockwise seen from the side they light.
@@ -46,8 +45,8 @@ impl Outline {
     pub fn new(pieces: Vec<[DVec3; 3]>, normal: DVec3) -> Outline {
         let key = |p: DVec3| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
         // Directed edge by its ends' bits: the order it was met in, and the edge.
-        type Edges = HashMap<([u64; 3], [u64; 3]), (usize, [DVec3; 2])>;
-        let mut open: Edges = HashMap::new();
+        type Edges = WordMap<([u64; 3], [u64; 3]), (usize, [DVec3; 2])>;
+        let mut open: Edges = WordMap::default();
         let mut order = 0usize;
         for t in &pieces {
             for k in 0..3 {
@@ -168,16 +167,12 @@ impl Outline {
     /// by `a` among the running areas, `a` stretched over that piece's share, then the
     /// square-root warp within it (stratification carries over).
     pub fn point(&self, a: f64, b: f64) -> DVec3 {
-        let target = a * self.area_m2;
-        let k = self.area_prefix[1..]
-            .partition_point(|&s| s < target)
-            .min(self.pieces.len() - 1);
-        let (s0, s1) = (self.area_prefix[k], self.area_prefix[k + 1]);
-        let a = if s1 > s0 {
-            ((target - s0) / (s1 - s0)).clamp(0.0, 1.0)
-        } else {
-            a
-        };
+        let (k, _, a) = draw(&self.area_prefix, a);
+        self.point_in(k, a, b)
+    }
+
+    /// A point uniform by area in piece `k` (the square-root warp).
+    fn point_in(&self, k: usize, a: f64, b: f64) -> DVec3 {
         let (u, v) = crate::math::triangle_sample(a, b);
         crate::math::barycentric_point(&self.pieces[k], u, v)
     }
@@ -233,20 +228,7 @@ impl Outline {
 
     /// The point of draw `(a, b)` from `sampler`, and its density (per m2 of the pieces).
     pub fn point_from(&self, sampler: &OutlineSampler, a: f64, b: f64) -> (DVec3, f64) {
-        let cdf = &sampler.cdf;
-        let total = cdf[cdf.len() - 1];
-        let target = a * total;
-        let k = cdf[1..]
-            .partition_point(|&s| s < target)
-            .min(self.pieces.len() - 1);
-        let (c0, c1) = (cdf[k], cdf[k + 1]);
-        let a = if c1 > c0 {
-            ((target - c0) / (c1 - c0)).clamp(0.0, 1.0)
-        } else {
-            a
-        };
-        let chosen = (c1 - c0) / total;
-        let piece = &self.pieces[k];
+        let (k, chosen, a) = draw(&sampler.cdf, a);
         if let Some(d) = sampler.spherical[k].and_then(|st| st.direction(a, b)) {
             let x = sampler.x;
             let facing = self.normal.dot(d);
@@ -258,9 +240,7 @@ impl Outline {
             }
         }
         let area = self.area_prefix[k + 1] - self.area_prefix[k];
-        let (u, v) = crate::math::triangle_sample(a, b);
-        let y = crate::math::barycentric_point(piece, u, v);
-        (y, chosen / area.max(f64::MIN_POSITIVE))
+        (self.point_in(k, a, b), chosen / area.max(f64::MIN_POSITIVE))
     }
 
     /// Distance from `x` to the union's nearest point.
@@ -271,6 +251,22 @@ impl Outline {
             .fold(f64::INFINITY, f64::min)
             .sqrt()
     }
+}
+
+/// The piece at `a` in [0, 1) of the running weights `cdf` (from 0, one more than the
+/// pieces), its probability, and `a` stretched over its share (so that stratification carries
+/// over into the piece).
+fn draw(cdf: &[f64], a: f64) -> (usize, f64, f64) {
+    let total = cdf[cdf.len() - 1];
+    let target = a * total;
+    let k = cdf[1..].partition_point(|&s| s < target).min(cdf.len() - 2);
+    let (c0, c1) = (cdf[k], cdf[k + 1]);
+    let a = if c1 > c0 {
+        ((target - c0) / (c1 - c0)).clamp(0.0, 1.0)
+    } else {
+        a
+    };
+    (k, (c1 - c0) / total, a)
 }
 
 /// A piece that subtends at least this solid angle (sr) at the receiver is sampled by
@@ -291,7 +287,7 @@ pub struct OutlineSampler {
 mod tests {
     use super::*;
     use crate::math::{hash_offset, r2_point};
-    use crate::radiosity::form_factor::{in_front, point_to_polygon};
+    use crate::radiosity::form_factor::point_to_front_polygon;
 
     /// A 2 m by 1 m panel at height 2, facing down, as 2 x 8 x 4 triangles, and a strip beside
     /// it whose long edge meets three of the panel's short ones (T-junctions).
@@ -344,8 +340,7 @@ mod tests {
             let n = if k % 3 == 0 { -n } else { n };
             let sum: f64 = pieces
                 .iter()
-                .filter(|t| in_front(-DVec3::Y, t[0], x, &t[..]))
-                .map(|t| point_to_polygon(x, n, &t[..]))
+                .map(|t| point_to_front_polygon(x, n, &t[..], -DVec3::Y))
                 .sum();
             let whole = o.form_factor(x, n);
             if pieces.iter().any(|t| {
