@@ -15,7 +15,7 @@ use crate::error::{Result, Warning};
 use crate::math::{DVec3, Rgb};
 use crate::radiosity::bake::{self, Baked, ElementLight};
 use crate::radiosity::conform::{self, ConformStats};
-use crate::radiosity::direct::{DirectLight, DirectSample, Portal, MAX_PORTALS};
+use crate::radiosity::direct::{DirectLight, Portal, MAX_PORTALS};
 use crate::radiosity::energy::{self, EnergyBalance};
 use crate::radiosity::form_factor::{self, FormFactors};
 use crate::radiosity::mesh::{Element, Mesh, MeshSettings, NONE};
@@ -169,6 +169,11 @@ pub fn run(
         refinement,
         ..
     } = refined;
+    eprintln!(
+        "HACKMEM refined rss {} peak {}",
+        crate::pipeline::memory::resident_bytes() / 1000000,
+        crate::pipeline::memory::peak_bytes() / 1000000
+    );
     let direct_illuminance = run.element_averages(&mesh, &direct, &full_samples, &glazing_face);
     if observer.preview_due() {
         preview(
@@ -669,7 +674,7 @@ impl Run<'_> {
         &mut self,
         mesh: &Mesh,
         direct: &DirectLight,
-        full_samples: &[[DirectSample; 7]],
+        full_samples: &refine::DirectPoints,
         glazing_face: &[bool],
     ) -> Vec<Rgb> {
         self.stage("direct light: element averages", 0, || {

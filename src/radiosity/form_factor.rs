@@ -312,35 +312,39 @@ pub fn compute(
     let tree = Hierarchy::build(mesh);
     let hemisphere_rays = AtomicU64::new(0);
     let done = AtomicU64::new(0);
-    let rows: Vec<Row> = (0..n as u32)
-        .into_par_iter()
-        .map(|i| {
-            let row = element_row(mesh, vis, i, budget[i as usize], &tree.rank, settings);
-            hemisphere_rays.fetch_add(row.rays as u64, Ordering::Relaxed);
-            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-            if d % 1024 == 0 {
-                progress(d);
-            }
-            row
-        })
-        .collect();
+    let mut rows = Rows::default();
+    for first in (0..n).step_by(ROWS_A_CHUNK) {
+        let part: Vec<Row> = (first as u32..(first + ROWS_A_CHUNK).min(n) as u32)
+            .into_par_iter()
+            .map(|i| {
+                let row = element_row(mesh, vis, i, budget[i as usize], &tree.rank, settings);
+                hemisphere_rays.fetch_add(row.rays as u64, Ordering::Relaxed);
+                let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+                if d % 1024 == 0 {
+                    progress(d);
+                }
+                row
+            })
+            .collect();
+        rows.extend(part);
+    }
     progress(n as u64);
-    let escape = rows.iter().map(|r| r.escape).collect();
-    let back = rows.iter().map(|r| r.back).collect();
+    let escape = std::mem::take(&mut rows.escape);
+    let back = std::mem::take(&mut rows.back);
     let mut oracle = Oracle::new(&tree, mesh, direct_illuminance, settings.link_share);
     let chains = tree.chains();
     oracle.usable = receiving_clusters(&tree, &chains, &rows, &oracle);
     let receiving = oracle.usable.clone();
-    let sampled_links: u64 = rows.iter().map(|r| r.entries.len() as u64).sum();
+    let sampled_links = rows.entries.len() as u64;
     let targets: Vec<f64> = rows
+        .target
         .iter()
         .enumerate()
-        .map(|(i, r)| r.target * tree.area_m2[i])
+        .map(|(i, t)| t * tree.area_m2[i])
         .collect();
-    let (indptr, cols, vals, zero_weight) = link_cells(&tree, &chains, rows, &oracle);
+    let (cells, weight) = link_cells(&tree, &chains, rows, &oracle);
     drop(chains);
-    let (out_ptr, out_cols, mut out_vals) = symmetrise(&indptr, &cols, &vals, &zero_weight);
-    drop((indptr, cols, vals));
+    let (out_ptr, out_cols, mut out_vals) = symmetrise(cells, &weight);
     // K_pq = A_p F_pq to G_pq = K_pq / (A_p A_q).
     for p in 0..tree.len() {
         for k in out_ptr[p] as usize..out_ptr[p + 1] as usize {
@@ -560,20 +564,19 @@ impl<'a> RowRefinement<'a> {
 fn receiving_clusters(
     tree: &Hierarchy,
     chains: &Chains,
-    rows: &[Row],
+    rows: &Rows,
     oracle: &Oracle,
 ) -> Vec<bool> {
     let n = tree.leaves;
     // Per leaf, per node of its chain (root first), the factor its links there take; summed
     // from the root down, the share at or above each node.
-    let shares: Vec<Vec<f32>> = rows
-        .par_iter()
-        .enumerate()
-        .map(|(l, row)| {
+    let shares: Vec<Vec<f32>> = (0..rows.len())
+        .into_par_iter()
+        .map(|l| {
             let chain_l = chains.of(l as u32);
             let mut at = vec![0.0f64; chain_l.len()];
             let mut refinement = RowRefinement::new(tree, oracle, chain_l);
-            for &(h, f) in &row.entries {
+            for &(h, f) in rows.of(l) {
                 let (depth, _) = refinement.link(chains.of(h));
                 at[depth] += f as f64;
             }
@@ -589,14 +592,14 @@ fn receiving_clusters(
     let total = tree.len();
     let (mut lo, mut hi) = (vec![f64::MAX; total], vec![f64::MIN; total]);
     let (mut weighted, mut fewest) = (vec![0.0f64; total], vec![u32::MAX; total]);
-    for (l, row) in rows.iter().enumerate() {
+    for (l, &rays) in rows.rays.iter().enumerate() {
         for (&node, &share) in chains.of(l as u32).iter().zip(&shares[l]) {
             let k = node as usize;
             let share = share as f64;
             lo[k] = lo[k].min(share);
             hi[k] = hi[k].max(share);
             weighted[k] += share * tree.area_m2[l];
-            fewest[k] = fewest[k].min(row.rays);
+            fewest[k] = fewest[k].min(rays);
         }
     }
     (0..total)
@@ -611,20 +614,53 @@ fn receiving_clusters(
         .collect()
 }
 
+/// One link's `K` as one row found it, filed under its unordered pair of nodes (`lo` < `hi`)
+/// so that the two sides' estimates sort together: `k` > 0 is `K_lo,hi` (from `lo`'s rays),
+/// `k` < 0 is `-K_hi,lo`. 12 bytes: all rows' cells are held at once.
+#[derive(Clone, Copy)]
+struct Cell {
+    lo: u32,
+    hi: u32,
+    k: f32,
+}
+
+impl Cell {
+    fn new(p: u32, q: u32, k: f32) -> Cell {
+        if p < q {
+            Cell { lo: p, hi: q, k }
+        } else {
+            Cell {
+                lo: q,
+                hi: p,
+                k: -k,
+            }
+        }
+    }
+
+    fn pair(&self) -> u64 {
+        (self.lo as u64) << 32 | self.hi as u64
+    }
+}
+
+/// Rows made at once, in `compute` and `link_cells`: their per-row vectors are the only copy
+/// beside the growing whole.
+const ROWS_A_CHUNK: usize = 1 << 14;
+
 /// Every row's pairs as links between the nodes the oracle allows (`RowRefinement`), `K_pq = A_l
-/// F_lh` summed over the pairs each link stands for, in CSR over all nodes; and each node's
-/// weight for `symmetrise` (its rays per square metre).
-#[allow(clippy::type_complexity)]
+/// F_lh` summed over the pairs each link stands for, merged within the row (`Cell`); and each
+/// node's weight for `symmetrise` (its rays per square metre). Rows are taken a chunk at a
+/// time: collecting all rows' cells in one parallel pass held them twice (rayon's per-thread
+/// lists, then their concatenation).
 fn link_cells(
     tree: &Hierarchy,
     chains: &Chains,
-    rows: Vec<Row>,
+    rows: Rows,
     oracle: &Oracle,
-) -> (Vec<usize>, Vec<u32>, Vec<f32>, Vec<f64>) {
+) -> (Vec<Cell>, Vec<f64>) {
     let total = tree.len();
     let mut rays_under = vec![0.0f64; total];
-    for (l, r) in rows.iter().enumerate() {
-        rays_under[l] = r.rays as f64;
+    for (l, &r) in rows.rays.iter().enumerate() {
+        rays_under[l] = r as f64;
     }
     for node in tree.upward() {
         let up = tree.parent[node];
@@ -635,54 +671,43 @@ fn link_cells(
     let density: Vec<f64> = (0..total)
         .map(|k| rays_under[k] / tree.area_m2[k].max(f64::MIN_POSITIVE))
         .collect();
-    // (p, q, K) of every row, merged within the row.
-    let mut cells: Vec<(u32, u32, f32)> = rows
-        .into_par_iter()
-        .enumerate()
-        .flat_map_iter(|(l, row)| {
-            let l = l as u32;
-            let area = tree.area_m2[l as usize];
-            let chain_l = chains.of(l);
-            let mut refinement = RowRefinement::new(tree, oracle, chain_l);
-            let mut own: Vec<(u32, u32, f32)> = row
-                .entries
-                .iter()
-                .map(|&(h, f)| {
-                    let chain_h = chains.of(h);
-                    let (i, j) = refinement.link(chain_h);
-                    (chain_l[i], chain_h[j], (area * f as f64) as f32)
-                })
-                .collect();
-            own.sort_unstable_by_key(|c| (c.0, c.1));
-            let mut merged: Vec<(u32, u32, f32)> = Vec::with_capacity(own.len());
-            for c in own {
-                match merged.last_mut() {
-                    Some(m) if (m.0, m.1) == (c.0, c.1) => m.2 += c.2,
-                    _ => merged.push(c),
+    let mut cells: Vec<Cell> = Vec::new();
+    for first in (0..rows.len()).step_by(ROWS_A_CHUNK) {
+        let parts: Vec<Vec<Cell>> = (first..(first + ROWS_A_CHUNK).min(rows.len()))
+            .into_par_iter()
+            .map(|l| {
+                let entries = rows.of(l);
+                let l = l as u32;
+                let area = tree.area_m2[l as usize];
+                let chain_l = chains.of(l);
+                let mut refinement = RowRefinement::new(tree, oracle, chain_l);
+                let mut own: Vec<(u32, u32, f32)> = entries
+                    .iter()
+                    .map(|&(h, f)| {
+                        let chain_h = chains.of(h);
+                        let (i, j) = refinement.link(chain_h);
+                        (chain_l[i], chain_h[j], (area * f as f64) as f32)
+                    })
+                    .collect();
+                own.sort_unstable_by_key(|c| (c.0, c.1));
+                let mut merged: Vec<Cell> = Vec::with_capacity(own.len());
+                let mut last = (NONE, NONE);
+                for (p, q, k) in own {
+                    if (p, q) == last {
+                        merged.last_mut().expect("merged cell").k += if p < q { k } else { -k };
+                    } else {
+                        last = (p, q);
+                        merged.push(Cell::new(p, q, k));
+                    }
                 }
-            }
-            merged
-        })
-        .collect();
-    cells.par_sort_unstable_by_key(|c| (c.0, c.1));
-    let mut indptr = vec![0usize; total + 1];
-    let mut cols: Vec<u32> = Vec::with_capacity(cells.len());
-    let mut vals: Vec<f32> = Vec::with_capacity(cells.len());
-    let mut last = (NONE, NONE);
-    for (p, q, k) in cells {
-        if (p, q) == last {
-            *vals.last_mut().expect("merged entry") += k;
-            continue;
+                merged
+            })
+            .collect();
+        for part in parts {
+            cells.extend_from_slice(&part);
         }
-        last = (p, q);
-        indptr[p as usize + 1] += 1;
-        cols.push(q);
-        vals.push(k);
     }
-    for k in 0..total {
-        indptr[k + 1] += indptr[k];
-    }
-    (indptr, cols, vals, density)
+    (cells, density)
 }
 
 struct Row {
@@ -694,6 +719,44 @@ struct Row {
     rays: u32,
     escape: f32,
     back: f32,
+}
+
+/// Every element's row, packed in one allocation (made a chunk of rows at a time), so that
+/// dropping it gives its memory back whole: per-row vectors left the freed memory in the
+/// allocator's heap, resident while the links were built beside it.
+#[derive(Default)]
+struct Rows {
+    /// Row `l`'s pairs are `entries[start[l]..start[l + 1]]`.
+    start: Vec<usize>,
+    entries: Vec<(u32, f32)>,
+    target: Vec<f64>,
+    rays: Vec<u32>,
+    escape: Vec<f32>,
+    back: Vec<f32>,
+}
+
+impl Rows {
+    fn extend(&mut self, part: Vec<Row>) {
+        if self.start.is_empty() {
+            self.start.push(0);
+        }
+        for row in part {
+            self.entries.extend_from_slice(&row.entries);
+            self.start.push(self.entries.len());
+            self.target.push(row.target);
+            self.rays.push(row.rays);
+            self.escape.push(row.escape);
+            self.back.push(row.back);
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.rays.len()
+    }
+
+    fn of(&self, l: usize) -> &[(u32, f32)] {
+        &self.entries[self.start[l]..self.start[l + 1]]
+    }
 }
 
 /// Cast `rays` cosine-distributed rays from stratified points of element `i`: the elements
@@ -761,36 +824,6 @@ fn element_row(
     }
 }
 
-/// `K^T` of the CSR matrix (`indptr`, `cols`, `vals`) by a counting sort on columns.
-#[allow(clippy::type_complexity)]
-fn transpose(
-    n: usize,
-    indptr: &[usize],
-    cols: &[u32],
-    vals: &[f32],
-) -> (Vec<usize>, Vec<u32>, Vec<f32>) {
-    let nnz = cols.len();
-    let mut t_ptr = vec![0usize; n + 1];
-    for &j in cols {
-        t_ptr[j as usize + 1] += 1;
-    }
-    for k in 0..n {
-        t_ptr[k + 1] += t_ptr[k];
-    }
-    let mut fill = t_ptr.clone();
-    let mut t_cols = vec![0u32; nnz];
-    let mut t_vals = vec![0f32; nnz];
-    for i in 0..n {
-        for k in indptr[i]..indptr[i + 1] {
-            let j = cols[k] as usize;
-            t_cols[fill[j]] = i as u32;
-            t_vals[fill[j]] = vals[k];
-            fill[j] += 1;
-        }
-    }
-    (t_ptr, t_cols, t_vals)
-}
-
 /// No leaf's links are scaled by more than this (or less than its inverse) in balancing: a
 /// row that would need more has links that miss what its rays saw, and scaling them up would
 /// make a bright spot of it and of what it lights.
@@ -852,52 +885,60 @@ fn balance(transport: &mut Transport, targets: &[f64]) -> f64 {
 ///
 /// The symmetric `K` is then balanced (`balance`), so that each row sums to its own estimate:
 /// reciprocity and closure at once, which is what energy conservation needs.
-fn symmetrise(
-    indptr: &[usize],
-    cols: &[u32],
-    vals: &[f32],
-    weight: &[f64],
-) -> (Vec<u32>, Vec<u32>, Vec<f32>) {
+fn symmetrise(mut cells: Vec<Cell>, weight: &[f64]) -> (Vec<u32>, Vec<u32>, Vec<f32>) {
     let n = weight.len();
-    let nnz = cols.len();
-    let (t_ptr, t_cols, t_vals) = transpose(n, indptr, cols, vals);
-    // Merge row i of K (pairs i -> j) with row i of K^T (pairs j -> i); both sorted.
-    let mut out_ptr = Vec::with_capacity(n + 1);
-    out_ptr.push(0u32);
-    let mut out_cols = Vec::with_capacity(nnz + nnz / 4);
-    let mut out_vals: Vec<f32> = Vec::with_capacity(nnz + nnz / 4);
-    for i in 0..n {
-        let (a_cols, a_vals) = (
-            &cols[indptr[i]..indptr[i + 1]],
-            &vals[indptr[i]..indptr[i + 1]],
-        );
-        let (b_cols, b_vals) = (
-            &t_cols[t_ptr[i]..t_ptr[i + 1]],
-            &t_vals[t_ptr[i]..t_ptr[i + 1]],
-        );
-        let (mut p, mut q) = (0, 0);
-        while p < a_cols.len() || q < b_cols.len() {
-            let take_a = q >= b_cols.len() || (p < a_cols.len() && a_cols[p] <= b_cols[q]);
-            let take_b = p >= a_cols.len() || (q < b_cols.len() && b_cols[q] <= a_cols[p]);
-            let col = if take_a { a_cols[p] } else { b_cols[q] };
-            // Each side's estimate weighs its node's rays per square metre, whether it found
-            // the pair or not.
-            let va = if take_a { a_vals[p] as f64 } else { 0.0 };
-            let vb = if take_b { b_vals[q] as f64 } else { 0.0 };
-            let (wa, wb) = (weight[i], weight[col as usize]);
-            if take_a {
-                p += 1;
-            }
-            if take_b {
-                q += 1;
-            }
-            let k = (wa * va + wb * vb) / (wa + wb);
+    cells.par_sort_unstable_by_key(Cell::pair);
+    // One cell per pair, in place: the weighted mean of the two sides' sums.
+    let mut kept = 0;
+    let mut r = 0;
+    while r < cells.len() {
+        let (lo, hi) = (cells[r].lo, cells[r].hi);
+        let (mut from_lo, mut from_hi) = (0.0f64, 0.0f64);
+        while r < cells.len() && (cells[r].lo, cells[r].hi) == (lo, hi) {
+            let k = cells[r].k as f64;
             if k > 0.0 {
-                out_cols.push(col);
-                out_vals.push(k as f32);
+                from_lo += k;
+            } else {
+                from_hi -= k;
             }
+            r += 1;
         }
-        out_ptr.push(out_cols.len() as u32);
+        // Each side's estimate weighs its node's rays per square metre, whether it found
+        // the pair or not.
+        let (wa, wb) = (weight[lo as usize], weight[hi as usize]);
+        let k = (wa * from_lo + wb * from_hi) / (wa + wb);
+        if k > 0.0 {
+            cells[kept] = Cell {
+                lo,
+                hi,
+                k: k as f32,
+            };
+            kept += 1;
+        }
+    }
+    cells.truncate(kept);
+    cells.shrink_to_fit();
+    // Both orientations of every pair, in CSR. Taken in the pairs' order, row `i` gets its
+    // columns below `i` (pairs `(lo, i)`, `lo` rising) before those above (`(i, hi)`, `hi`
+    // rising): each row comes out sorted.
+    let mut out_ptr = vec![0u32; n + 1];
+    for c in &cells {
+        out_ptr[c.lo as usize + 1] += 1;
+        out_ptr[c.hi as usize + 1] += 1;
+    }
+    for i in 0..n {
+        out_ptr[i + 1] += out_ptr[i];
+    }
+    let mut fill: Vec<u32> = out_ptr[..n].to_vec();
+    let mut out_cols = vec![0u32; 2 * cells.len()];
+    let mut out_vals = vec![0f32; 2 * cells.len()];
+    for c in &cells {
+        for (row, col) in [(c.lo, c.hi), (c.hi, c.lo)] {
+            let at = fill[row as usize] as usize;
+            out_cols[at] = col;
+            out_vals[at] = c.k;
+            fill[row as usize] += 1;
+        }
     }
     (out_ptr, out_cols, out_vals)
 }

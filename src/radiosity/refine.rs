@@ -50,7 +50,7 @@ pub struct Refined {
     /// Direct illuminance (shadowed sources plus sky) at each element's 7 points, lux.
     pub samples: Vec<[Rgb; 7]>,
     /// The same points with every part of the direct light kept apart.
-    pub full: Vec<[DirectSample; 7]>,
+    pub full: DirectPoints,
     pub refinement: Refinement,
     pub rays: u64,
     /// Sample points found under another surface facing the same way (overlapping coplanar
@@ -58,6 +58,30 @@ pub struct Refined {
     pub covered_points: u64,
     /// Splits the contrast asked for but the sky estimate's noise explained.
     pub noise_limited: usize,
+}
+
+/// The direct light at every distinct sample point, and each element's 7 points among them:
+/// a point shared by the elements around it is held once. Holding `[DirectSample; 7]` per
+/// element instead took 784 bytes an element, a third of the bake's peak on the Radiance office
+/// at medium.
+pub struct DirectPoints {
+    pub values: Vec<DirectSample>,
+    pub places: Vec<[u32; 7]>,
+}
+
+impl DirectPoints {
+    /// Element `e`'s 7 samples (`Mesh::seven_points` order).
+    pub fn of(&self, e: usize) -> [DirectSample; 7] {
+        self.places[e].map(|k| self.values[k as usize])
+    }
+
+    pub fn len(&self) -> usize {
+        self.places.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.places.is_empty()
+    }
 }
 
 /// Evaluate the direct light on `mesh` and split its elements where the per-vertex bake would
@@ -77,7 +101,7 @@ pub fn refine(
     let mut floor = 0.0;
     let mut pass = 0;
     loop {
-        let full = evaluate_direct(
+        let places = evaluate_direct(
             mesh,
             visibility,
             direct,
@@ -86,7 +110,10 @@ pub fn refine(
             &mut rays,
             &mut covered_points,
         );
-        let samples: Vec<[Rgb; 7]> = full.iter().map(|s| s.map(|d| d.total())).collect();
+        let samples: Vec<[Rgb; 7]> = places
+            .iter()
+            .map(|at| at.map(|k| cache.values[k as usize].total()))
+            .collect();
         if pass == 0 {
             let area: f64 = mesh.total_area_m2();
             let mean: f64 = samples
@@ -100,7 +127,7 @@ pub fn refine(
         let stopped_because = if pass >= settings.passes {
             Some(format!("all {pass} refinement passes done"))
         } else {
-            let verdicts = split_verdicts(mesh, &samples, &full, floor, settings);
+            let verdicts = split_verdicts(mesh, &samples, &cache.values, &places, floor, settings);
             noise_limited += verdicts.iter().filter(|v| v.0 && !v.1).count();
             let split: Vec<u32> = (0..mesh.elements.len() as u32)
                 .filter(|&e| verdicts[e as usize].1)
@@ -133,7 +160,10 @@ pub fn refine(
             refinement.stopped_because = why;
             return Refined {
                 samples,
-                full,
+                full: DirectPoints {
+                    values: cache.values,
+                    places,
+                },
                 refinement,
                 rays,
                 covered_points,
@@ -148,7 +178,8 @@ pub fn refine(
 fn split_verdicts(
     mesh: &Mesh,
     samples: &[[Rgb; 7]],
-    full: &[[DirectSample; 7]],
+    values: &[DirectSample],
+    places: &[[u32; 7]],
     floor: f64,
     settings: &RefineSettings,
 ) -> Vec<(bool, bool)> {
@@ -171,7 +202,11 @@ fn split_verdicts(
             }
             // A midpoint test combines three samples (sd x sqrt(1.5)); a gap within 3 sd of
             // that is Monte Carlo noise, not an edge.
-            let variance = full[e as usize].iter().map(|s| s.sky_variance).sum::<f64>() / 7.0;
+            let variance = places[e as usize]
+                .iter()
+                .map(|&k| values[k as usize].sky_variance)
+                .sum::<f64>()
+                / 7.0;
             (true, error > 3.0 * (1.5 * variance).sqrt())
         })
         .collect()
@@ -193,17 +228,18 @@ fn interpolation_error(y: &[f64; 7]) -> f64 {
 pub fn direct_averages(
     mesh: &Mesh,
     direct: &DirectLight,
-    full_samples: &[[DirectSample; 7]],
+    full_samples: &DirectPoints,
     glazing_face: &[bool],
 ) -> Vec<Rgb> {
     (0..mesh.elements.len())
         .into_par_iter()
         .map(|i| {
             let e = &mesh.elements[i];
-            let occluded = weighted(&full_samples[i].map(|s| s.occluded));
-            let unoccluded = luminance(weighted(&full_samples[i].map(|s| s.unoccluded)));
+            let full = full_samples.of(i);
+            let occluded = weighted(&full.map(|s| s.occluded));
+            let unoccluded = luminance(weighted(&full.map(|s| s.unoccluded)));
             // The sky has no closed form through openings: its 7-point average stands.
-            let sky = weighted(&full_samples[i].map(|s| s.sky));
+            let sky = weighted(&full.map(|s| s.sky));
             // Panes keep only the light of inside sources (see `evaluate_direct`): their
             // 7-point average, without the closed form, which would count the sun again.
             // A fully shadowed element's closed form would be scaled by zero: skip it.
@@ -219,19 +255,19 @@ pub fn direct_averages(
 /// Light from outside (sky, ground, sun) on each element, lux per channel, from the same
 /// samples as the elements' averages: the scene's intake of it is what the energy balance
 /// counts as emitted.
-pub fn external_light(full_samples: &[[DirectSample; 7]]) -> Vec<Rgb> {
-    full_samples
-        .iter()
-        .map(|s| weighted(&s.map(|d| d.sky + d.beam)))
+pub fn external_light(full_samples: &DirectPoints) -> Vec<Rgb> {
+    (0..full_samples.len())
+        .map(|e| weighted(&full_samples.of(e).map(|d| d.sky + d.beam)))
         .collect()
 }
 
 /// Element-average cosine-weighted share of the hemisphere that sees the sky.
-pub fn sky_view(full_samples: &[[DirectSample; 7]]) -> Vec<f32> {
-    full_samples
-        .iter()
-        .map(|s| {
-            s.iter()
+pub fn sky_view(full_samples: &DirectPoints) -> Vec<f32> {
+    (0..full_samples.len())
+        .map(|e| {
+            full_samples
+                .of(e)
+                .iter()
                 .zip(SEVEN_POINT_WEIGHTS)
                 .map(|(d, w)| d.sky_view * w)
                 .sum::<f64>() as f32
@@ -248,8 +284,6 @@ fn weighted(samples: &[Rgb; 7]) -> Rgb {
         .sum()
 }
 
-/// Direct illuminance at the 7 points of every element, reusing points already evaluated
-/// (shared corners, and the points refinement keeps).
 /// The direct light at every sample point met so far: welded points (face, `Mesh::weld_key`)
 /// to their place in `values`.
 #[derive(Default)]
@@ -258,6 +292,9 @@ struct PointCache {
     values: Vec<DirectSample>,
 }
 
+/// Direct illuminance at the 7 points of every element, reusing points already evaluated
+/// (shared corners, and the points refinement keeps): each element's places in
+/// `cache.values`.
 fn evaluate_direct(
     mesh: &Mesh,
     vis: &Visibility,
@@ -266,7 +303,7 @@ fn evaluate_direct(
     cache: &mut PointCache,
     rays: &mut u64,
     covered_points: &mut u64,
-) -> Vec<[DirectSample; 7]> {
+) -> Vec<[u32; 7]> {
     let known = cache.values.len();
     let mut missing: Vec<(u32, [i64; 3], DVec3)> = Vec::new();
     let places: Vec<[u32; 7]> = (0..mesh.elements.len() as u32)
@@ -294,9 +331,6 @@ fn evaluate_direct(
         }
     }
     places
-        .iter()
-        .map(|at| at.map(|k| cache.values[k as usize]))
-        .collect()
 }
 
 /// The direct light at one sample point `p` of `face` (welded key `key`): the sample, its rays,
