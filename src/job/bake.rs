@@ -108,7 +108,10 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
     let import_start = Instant::now();
     let imported = crate::io::gltf::import(&job.scene, &job.import)?;
     let import_seconds = import_start.elapsed().as_secs_f64();
-    let import_memory = crate::pipeline::memory::resident_bytes();
+    let import_memory = (
+        crate::pipeline::memory::resident_bytes(),
+        crate::pipeline::memory::peak_bytes(),
+    );
     let sensors: Vec<Sensor> = match &job.points {
         Some((points, _)) => crate::io::points::read(points)?,
         None => Vec::new(),
@@ -150,7 +153,8 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
             name: "import".into(),
             seconds: import_seconds,
             rays: 0,
-            memory_bytes: import_memory,
+            memory_bytes: import_memory.0,
+            peak_bytes: import_memory.1,
             embree_seconds: 0.0,
         },
     );
@@ -161,6 +165,7 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
         seconds: write_start.elapsed().as_secs_f64(),
         rays: 0,
         memory_bytes: crate::pipeline::memory::resident_bytes(),
+        peak_bytes: crate::pipeline::memory::peak_bytes(),
         embree_seconds: 0.0,
     });
     report.total_seconds = start.elapsed().as_secs_f64();

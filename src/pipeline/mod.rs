@@ -340,6 +340,7 @@ impl Run<'_> {
             seconds: t0.elapsed().as_secs_f64(),
             rays,
             memory_bytes: memory::resident_bytes(),
+            peak_bytes: memory::peak_bytes(),
             embree_seconds: crate::radiosity::visibility::embree_seconds() - embree0,
         });
         value

@@ -19,6 +19,9 @@ pub struct Stage {
     pub rays: u64,
     /// Resident memory when the stage ended (`VmRSS`), bytes; 0 where unknown.
     pub memory_bytes: u64,
+    /// The process's peak resident memory when the stage ended (`VmHWM`), bytes: the first
+    /// stage that reaches the bake's peak is the one that set it.
+    pub peak_bytes: u64,
     /// CPU seconds inside Embree's ray queries during the stage, summed over threads
     /// (estimated from one query in 64, `radiosity::visibility::embree_seconds`).
     pub embree_seconds: f64,

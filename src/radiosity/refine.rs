@@ -16,6 +16,7 @@ use crate::radiosity::mesh::{min_area_m2, Mesh, NONE, SEVEN_POINT_WEIGHTS};
 use crate::radiosity::visibility::Visibility;
 use crate::scene::Scene;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// When an element splits.
 #[derive(Debug, Clone, Copy)]
@@ -319,17 +320,21 @@ fn evaluate_direct(
             })
         })
         .collect();
-    let values: Vec<(DirectSample, u64, bool)> = missing
-        .par_iter()
-        .map(|&(face, key, p)| sample_point(mesh, vis, direct, glazing_face, face, key, p))
-        .collect();
-    for (value, r, covered) in values {
-        cache.values.push(value);
-        *rays += r;
-        if covered {
-            *covered_points += 1;
-        }
-    }
+    // Straight into the cache (an indexed `par_extend` writes in place): a vector of
+    // (sample, rays, covered) beside it was 128 bytes a new point, the refinement's peak.
+    let (cast, covered) = (AtomicU64::new(0), AtomicU64::new(0));
+    cache
+        .values
+        .par_extend(missing.par_iter().map(|&(face, key, p)| {
+            let (value, r, under) = sample_point(mesh, vis, direct, glazing_face, face, key, p);
+            cast.fetch_add(r, Ordering::Relaxed);
+            if under {
+                covered.fetch_add(1, Ordering::Relaxed);
+            }
+            value
+        }));
+    *rays += cast.into_inner();
+    *covered_points += covered.into_inner();
     places
 }
 
