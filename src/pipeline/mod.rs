@@ -169,11 +169,6 @@ pub fn run(
         refinement,
         ..
     } = refined;
-    eprintln!(
-        "HACKMEM refined rss {} peak {}",
-        crate::pipeline::memory::resident_bytes() / 1000000,
-        crate::pipeline::memory::peak_bytes() / 1000000
-    );
     let direct_illuminance = run.element_averages(&mesh, &direct, &full_samples, &glazing_face);
     if observer.preview_due() {
         preview(
