@@ -70,6 +70,20 @@ pub struct Element {
     pub emission: Rgb,
 }
 
+/// Steps of the grid `face_place` puts barycentric coordinates on: every quadtree corner,
+/// edge midpoint and centroid down to depth 30 lies on it (denominators `3 * 2^d`), and it fits
+/// a `u32`.
+const PLACE_STEPS: f64 = 3.0 * (1u64 << 30) as f64;
+
+/// Where a point of a face lies on it, as integers: its barycentric `(u, v)` on a grid of
+/// `PLACE_STEPS`, rounded (the float error of a centroid, 1e-16, is far below a step, 3e-10).
+/// The same point of two elements of one face gets one place; 8 bytes where a welded world
+/// position took 24.
+pub fn face_place(q: DVec2) -> [u32; 2] {
+    let step = |t: f64| (t.clamp(0.0, 1.0) * PLACE_STEPS).round() as u32;
+    [step(q.x), step(q.y)]
+}
+
 /// Mesh sizes for the base subdivision, as shares of each face's scale (`Face::scale_m`).
 #[derive(Debug, Clone, Copy)]
 pub struct MeshSettings {
@@ -409,6 +423,14 @@ impl Mesh {
         let face = &self.faces[e.face as usize];
         let pts = crate::math::seven_points(&self.nodes[e.node as usize].bary);
         pts.map(|q| barycentric_point(&face.corners, q.x, q.y))
+    }
+
+    /// `seven_points`, each with its exact place on the element's face (`face_place`).
+    pub fn seven_points_placed(&self, element: u32) -> [(DVec3, [u32; 2]); 7] {
+        let e = &self.elements[element as usize];
+        let face = &self.faces[e.face as usize];
+        let pts = crate::math::seven_points(&self.nodes[e.node as usize].bary);
+        pts.map(|q| (barycentric_point(&face.corners, q.x, q.y), face_place(q)))
     }
 
     /// Radius of the element's bounding sphere about its centroid, metres.

@@ -285,11 +285,12 @@ fn weighted(samples: &[Rgb; 7]) -> Rgb {
         .sum()
 }
 
-/// The direct light at every sample point met so far: welded points (face, `Mesh::weld_key`)
-/// to their place in `values`.
+/// The direct light at every sample point met so far: points (face and `mesh::face_place`)
+/// to their place in `values`. 16 bytes a slot: keyed by welded world position (40 bytes a
+/// slot) the table and its rehash were the refinement's peak on the million-triangle block.
 #[derive(Default)]
 struct PointCache {
-    places: WordMap<(u32, [i64; 3]), u32>,
+    places: WordMap<(u32, u32, u32), u32>,
     values: Vec<DirectSample>,
 }
 
@@ -306,15 +307,14 @@ fn evaluate_direct(
     covered_points: &mut u64,
 ) -> Vec<[u32; 7]> {
     let known = cache.values.len();
-    let mut missing: Vec<(u32, [i64; 3], DVec3)> = Vec::new();
+    let mut missing: Vec<(u32, DVec3)> = Vec::new();
     let places: Vec<[u32; 7]> = (0..mesh.elements.len() as u32)
         .map(|e| {
             let face = mesh.elements[e as usize].face;
-            mesh.seven_points(e).map(|p| {
-                let key = mesh.weld_key(p);
+            mesh.seven_points_placed(e).map(|(p, [u, v])| {
                 let next = (known + missing.len()) as u32;
-                *cache.places.entry((face, key)).or_insert_with(|| {
-                    missing.push((face, key, p));
+                *cache.places.entry((face, u, v)).or_insert_with(|| {
+                    missing.push((face, p));
                     next
                 })
             })
@@ -325,7 +325,8 @@ fn evaluate_direct(
     let (cast, covered) = (AtomicU64::new(0), AtomicU64::new(0));
     cache
         .values
-        .par_extend(missing.par_iter().map(|&(face, key, p)| {
+        .par_extend(missing.par_iter().map(|&(face, p)| {
+            let key = mesh.weld_key(p);
             let (value, r, under) = sample_point(mesh, vis, direct, glazing_face, face, key, p);
             cast.fetch_add(r, Ordering::Relaxed);
             if under {
