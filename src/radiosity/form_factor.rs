@@ -326,7 +326,7 @@ pub fn compute(
                 row
             })
             .collect();
-        rows.extend(part);
+        rows.push(part);
     }
     progress(n as u64);
     let escape = std::mem::take(&mut rows.escape);
@@ -335,7 +335,7 @@ pub fn compute(
     let chains = tree.chains();
     oracle.usable = receiving_clusters(&tree, &chains, &rows, &oracle);
     let receiving = oracle.usable.clone();
-    let sampled_links = rows.entries.len() as u64;
+    let sampled_links = rows.pairs() as u64;
     let targets: Vec<f64> = rows
         .target
         .iter()
@@ -654,7 +654,7 @@ const ROWS_A_CHUNK: usize = 1 << 14;
 fn link_cells(
     tree: &Hierarchy,
     chains: &Chains,
-    rows: Rows,
+    mut rows: Rows,
     oracle: &Oracle,
 ) -> (Vec<Cell>, Vec<f64>) {
     let total = tree.len();
@@ -672,12 +672,13 @@ fn link_cells(
         .map(|k| rays_under[k] / tree.area_m2[k].max(f64::MIN_POSITIVE))
         .collect();
     let mut cells: Vec<Cell> = Vec::new();
-    for first in (0..rows.len()).step_by(ROWS_A_CHUNK) {
-        let parts: Vec<Vec<Cell>> = (first..(first + ROWS_A_CHUNK).min(rows.len()))
+    for (c, chunk) in std::mem::take(&mut rows.chunks).into_iter().enumerate() {
+        let first = c * ROWS_A_CHUNK;
+        let parts: Vec<Vec<Cell>> = (0..chunk.start.len() - 1)
             .into_par_iter()
-            .map(|l| {
-                let entries = rows.of(l);
-                let l = l as u32;
+            .map(|k| {
+                let entries = chunk.of(k);
+                let l = (first + k) as u32;
                 let area = tree.area_m2[l as usize];
                 let chain_l = chains.of(l);
                 let mut refinement = RowRefinement::new(tree, oracle, chain_l);
@@ -721,41 +722,60 @@ struct Row {
     back: f32,
 }
 
-/// Every element's row, packed in one allocation (made a chunk of rows at a time), so that
-/// dropping it gives its memory back whole: per-row vectors left the freed memory in the
-/// allocator's heap, resident while the links were built beside it.
+/// Every element's row, packed a chunk of `ROWS_A_CHUNK` rows to an allocation, so that
+/// `link_cells` gives each chunk's memory back whole once it has made its cells: per-row
+/// vectors left the freed memory in the allocator's heap, resident while the links were built
+/// beside it.
 #[derive(Default)]
 struct Rows {
-    /// Row `l`'s pairs are `entries[start[l]..start[l + 1]]`.
-    start: Vec<usize>,
-    entries: Vec<(u32, f32)>,
+    chunks: Vec<RowChunk>,
     target: Vec<f64>,
     rays: Vec<u32>,
     escape: Vec<f32>,
     back: Vec<f32>,
 }
 
+/// The pairs of a chunk's rows: row `k` of the chunk has `entries[start[k]..start[k + 1]]`.
+struct RowChunk {
+    start: Vec<usize>,
+    entries: Vec<(u32, f32)>,
+}
+
+impl RowChunk {
+    fn of(&self, k: usize) -> &[(u32, f32)] {
+        &self.entries[self.start[k]..self.start[k + 1]]
+    }
+}
+
 impl Rows {
-    fn extend(&mut self, part: Vec<Row>) {
-        if self.start.is_empty() {
-            self.start.push(0);
-        }
+    /// Append the next chunk of rows (`ROWS_A_CHUNK` of them, fewer only for the last).
+    fn push(&mut self, part: Vec<Row>) {
+        let mut chunk = RowChunk {
+            start: Vec::with_capacity(part.len() + 1),
+            entries: Vec::with_capacity(part.iter().map(|r| r.entries.len()).sum()),
+        };
+        chunk.start.push(0);
         for row in part {
-            self.entries.extend_from_slice(&row.entries);
-            self.start.push(self.entries.len());
+            chunk.entries.extend_from_slice(&row.entries);
+            chunk.start.push(chunk.entries.len());
             self.target.push(row.target);
             self.rays.push(row.rays);
             self.escape.push(row.escape);
             self.back.push(row.back);
         }
+        self.chunks.push(chunk);
     }
 
     fn len(&self) -> usize {
         self.rays.len()
     }
 
+    fn pairs(&self) -> usize {
+        self.chunks.iter().map(|c| c.entries.len()).sum()
+    }
+
     fn of(&self, l: usize) -> &[(u32, f32)] {
-        &self.entries[self.start[l]..self.start[l + 1]]
+        self.chunks[l / ROWS_A_CHUNK].of(l % ROWS_A_CHUNK)
     }
 }
 
