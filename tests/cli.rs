@@ -668,7 +668,7 @@ fn a_bake_that_would_pass_its_memory_budget_is_refused_before_it_allocates() {
         "-o",
         s(&out),
         "--max-memory",
-        "40M",
+        "24M",
         "-q",
     ]);
     assert_eq!(o.status.code(), Some(2));
@@ -700,7 +700,7 @@ fn a_bake_that_would_pass_its_memory_budget_is_refused_before_it_allocates() {
         (doc, String::from_utf8_lossy(&o.stderr).to_string())
     };
     let (free, _) = tight("20G", "free");
-    let (doc, err) = tight("150M", "tight");
+    let (doc, err) = tight("60M", "tight");
     assert!(
         doc["refinement"]["memory_limited"].as_bool().unwrap(),
         "{}",
@@ -711,7 +711,13 @@ fn a_bake_that_would_pass_its_memory_budget_is_refused_before_it_allocates() {
         doc["counts"]["elements"].as_u64().unwrap(),
         free["counts"]["elements"].as_u64().unwrap(),
     );
-    assert!(n < m, "{n} elements under 150M, {m} under 20G");
+    assert!(n < m, "{n} elements under 60M, {m} under 20G");
+    // The model holds: the bake stayed within the budget it was given.
+    let peak = doc["peak_memory_bytes"].as_f64().unwrap();
+    assert!(
+        peak < 60.0 * 1024.0 * 1024.0,
+        "peak {peak} bytes under a 60M budget"
+    );
     assert!(!free["refinement"]["memory_limited"].as_bool().unwrap());
     let memory = &free["memory"];
     for key in [

@@ -549,7 +549,8 @@ fn an_annual_run_shares_the_daylight_factor_bake() {
 #[test]
 fn a_study_whose_bake_would_pass_its_memory_budget_is_refused() {
     // `lambert study --max-memory` gives every bake of the study the budget of `lambert bake
-    // --max-memory` (pipeline::memory): 30M is less than the side-lit office's base mesh needs.
+    // --max-memory` (pipeline::memory): 16M is less than the side-lit office's base mesh needs
+    // (about 33 MB with what is resident).
     let out = temp_dir("study-memory");
     let o = lambert(&[
         "study",
@@ -558,7 +559,7 @@ fn a_study_whose_bake_would_pass_its_memory_budget_is_refused() {
         "--sky",
         "cie-overcast",
         "--max-memory",
-        "30M",
+        "16M",
         "--out",
         out.to_str().unwrap(),
         "-q",

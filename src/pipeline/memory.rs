@@ -1,20 +1,20 @@
 //! The memory budget (`--max-memory`): the bake says what it will need before it allocates,
 //! and refuses with an error naming the stage instead of being killed by the system.
 //!
-//! The bake's memory is the elements' (the mesh, each element's seven direct-light samples and
-//! their cache, the solution and the baked vertices) plus the links' (the form-factor rows,
-//! then the symmetric matrix built from them and its transpose). Both are linear, and
-//! `Report::memory` prints the measured values of every bake so that the model can be checked.
-//! Measured on the Radiance office at medium (143,569 elements, 29.7 M links, peak 1,072 MB):
-//! 1,530 bytes per element up to the form factors, 30.7 bytes per link at their peak, 0.70
-//! links per hemisphere ray; at draft, 4,850 to 5,090 bytes per element (blocks of 1 to 8
-//! copies, `cargo bench --bench scale`: the direct-light samples and their cache weigh more
-//! against the fewer links); the project's Cornell box, 2,630, 34 and 1.19. Since session 10
-//! the refinement's point cache keeps its samples in a list, not in the hash table: 2,530
-//! bytes per element on the office at medium, 2,820 to 3,190 at draft (blocks of 1 to 8
-//! copies; 3,130 for the 6 x 5 block of a million triangles), 2,410 on the conference room at
-//! medium, 2,270 on the side office with a sky, 2,170 on the Cornell box. The constants below
-//! are rounded up from the worst of these.
+//! The bake's memory is the elements' (the mesh, the direct light at each distinct sample
+//! point and its cache, the solution and the baked vertices) plus the links' (the form-factor
+//! rows a chunk at a time, their cells filed by pair, then the symmetric matrix). Both are
+//! linear, and `Report::memory` prints the measured values of every bake so that the model can
+//! be checked. Measured in session 12 (docs/benchmarks.md), bytes per element up to the form
+//! factors: 1,710 on the Radiance office at medium, 2,290 at draft, 1,600 on the conference
+//! room, 1,630 on the million-triangle office block at medium, 1,300 to 1,500 on the project's
+//! small models; bytes a hemisphere ray for the links at their peak (links per ray times bytes
+//! per link): 12.0 on the office (0.56 x 21.5), 11.6 on the conference (0.67 x 17.5), 11.7 on
+//! the block (0.63 x 18.6); the small models read up to 1.1 links a ray at 27 to 46 bytes,
+//! where fixed costs dominate a peak of 20 to 100 MB. Elements cast 1.16 times the base rays
+//! on the office, the conference and the block. The constants below are the worst large
+//! scene's, rounded up by about a quarter: the model of session 11 (3,600 bytes an element,
+//! 32 bytes a ray at 1.5 times the base rays) read the block at 34 GB, which baked in 10.9.
 //!
 //! Two checks use them: after the base mesh (its elements, each with its share of links, must
 //! fit; refinement then stops at the number that fits, with a warning), and before the form
@@ -22,21 +22,22 @@
 
 use crate::error::{Error, Result};
 
-/// Bytes per element up to the form factors (measured: 2,170 to 3,190; see the module's notes).
-pub const ELEMENT_BYTES: u64 = 3_600;
+/// Bytes per element up to the form factors (measured: 1,300 to 2,290; see the module's notes).
+pub const ELEMENT_BYTES: u64 = 2_400;
 
-/// Peak bytes per link while the form factors are built (each element's pairs, 8 bytes; their
-/// cells on the links between clusters, 12; `K` and `K^T` with their weights, 12 each; the
-/// balanced links, 8). The budget prices the form factors per hemisphere ray, `LINKS_PER_RAY
-/// * LINK_BYTES` = 32 bytes a ray: measured on the office at medium, 0.70 links a ray at 31
-/// bytes before clusters (22 bytes a ray) and 0.41 at 41 with them (17 bytes a ray: fewer
-/// links, each with the pairs it gathered behind it while it is built).
-pub const LINK_BYTES: u64 = 32;
+/// Peak bytes per link while the form factors are built (measured 17.5 to 21.5 on large
+/// scenes: the cells, 12 bytes a pair, beside the symmetric links, 16 a pair, both ways).
+pub const LINK_BYTES: u64 = 20;
 
-/// Links per hemisphere ray, as priced (measured: 0.41 on the office at medium with clusters,
-/// 0.70 without; 1.19 on the project's Cornell box without clusters, whose few elements' rays
-/// find more pairs from both ends; the bound is 2).
-pub const LINKS_PER_RAY: f64 = 1.0;
+/// Links per hemisphere ray, as priced (measured 0.56 to 0.67 on large scenes with clusters;
+/// up to 1.1 on small ones; the bound is 2).
+pub const LINKS_PER_RAY: f64 = 0.75;
+
+/// Hemisphere rays an element casts per base ray before the form factors know its
+/// `form_factor::ray_budget` (measured 1.16; the bound is 1.5 besides emitters): the checks
+/// after the base mesh and during refinement estimate with it, the one before the form factors
+/// counts the budget's rays.
+pub const RAYS_PER_BASE_RAY: f64 = 1.25;
 
 /// An element's bytes with its share of links, `rays_per_element` hemisphere rays.
 pub fn per_element_bytes(rays_per_element: f64) -> f64 {

@@ -138,9 +138,10 @@ pub fn run(
         visibility = v;
     }
     let (mut mesh, mesh_settings) = run.mesh(scene, settings, &scales, &hidden, &discontinuities);
-    // Rays per element the form factors will cast on average (the power rays add at most half
-    // the base, the emitters' are few): what sets each element's share of links.
-    let rays_per_element = 1.5 * settings.form_factors.rays_per_element as f64;
+    // Rays per element the form factors will cast on average: what sets each element's share
+    // of links.
+    let rays_per_element =
+        memory::RAYS_PER_BASE_RAY * settings.form_factors.rays_per_element as f64;
     let max_elements = budget.max_elements(rays_per_element);
     budget.check(
         "mesh",
