@@ -13,8 +13,11 @@
 //! the block (0.63 x 18.6); the small models read up to 1.1 links a ray at 27 to 46 bytes,
 //! where fixed costs dominate a peak of 20 to 100 MB. Elements cast 1.16 times the base rays
 //! on the office, the conference and the block. The constants below are the worst large
-//! scene's, rounded up by about a quarter: the model of session 11 (3,600 bytes an element,
-//! 32 bytes a ray at 1.5 times the base rays) read the block at 34 GB, which baked in 10.9.
+//! scene's, rounded up: together they price an element at medium at 4,550 bytes, where the
+//! block's peak came to 2,840 an element all told. The model of session 11 (3,600 bytes an
+//! element, 32 bytes a ray at 1.5 times the base rays) read the block at 34 GB and refused it;
+//! it bakes in 11. With links priced at 0.75 a ray and 1.25 times the base rays, the budget
+//! (90% of this machine's 24 GB) stopped the block's refinement a pass early.
 //!
 //! Two checks use them: after the base mesh (its elements, each with its share of links, must
 //! fit; refinement then stops at the number that fits, with a warning), and before the form
@@ -31,13 +34,13 @@ pub const LINK_BYTES: u64 = 20;
 
 /// Links per hemisphere ray, as priced (measured 0.56 to 0.67 on large scenes with clusters;
 /// up to 1.1 on small ones; the bound is 2).
-pub const LINKS_PER_RAY: f64 = 0.75;
+pub const LINKS_PER_RAY: f64 = 0.7;
 
 /// Hemisphere rays an element casts per base ray before the form factors know its
 /// `form_factor::ray_budget` (measured 1.16; the bound is 1.5 besides emitters): the checks
 /// after the base mesh and during refinement estimate with it, the one before the form factors
 /// counts the budget's rays.
-pub const RAYS_PER_BASE_RAY: f64 = 1.25;
+pub const RAYS_PER_BASE_RAY: f64 = 1.2;
 
 /// An element's bytes with its share of links, `rays_per_element` hemisphere rays.
 pub fn per_element_bytes(rays_per_element: f64) -> f64 {

@@ -326,7 +326,7 @@ pub fn compute(
                 row
             })
             .collect();
-        rows.push(part);
+        rows.extend(part);
     }
     progress(n as u64);
     let escape = std::mem::take(&mut rows.escape);
@@ -335,7 +335,7 @@ pub fn compute(
     let chains = tree.chains();
     oracle.usable = receiving_clusters(&tree, &chains, &rows, &oracle);
     let receiving = oracle.usable.clone();
-    let sampled_links = rows.pairs() as u64;
+    let sampled_links = rows.entries.len() as u64;
     let targets: Vec<f64> = rows
         .target
         .iter()
@@ -570,36 +570,42 @@ fn receiving_clusters(
     let n = tree.leaves;
     // Per leaf, per node of its chain (root first), the factor its links there take; summed
     // from the root down, the share at or above each node.
-    let shares: Vec<Vec<f32>> = (0..rows.len())
-        .into_par_iter()
-        .map(|l| {
-            let chain_l = chains.of(l as u32);
-            let mut at = vec![0.0f64; chain_l.len()];
-            let mut refinement = RowRefinement::new(tree, oracle, chain_l);
-            for &(h, f) in rows.of(l) {
-                let (depth, _) = refinement.link(chains.of(h));
-                at[depth] += f as f64;
-            }
-            let mut sum = 0.0;
-            at.iter()
-                .map(|f| {
-                    sum += f;
-                    sum as f32
-                })
-                .collect()
-        })
-        .collect();
     let total = tree.len();
     let (mut lo, mut hi) = (vec![f64::MAX; total], vec![f64::MIN; total]);
     let (mut weighted, mut fewest) = (vec![0.0f64; total], vec![u32::MAX; total]);
-    for (l, &rays) in rows.rays.iter().enumerate() {
-        for (&node, &share) in chains.of(l as u32).iter().zip(&shares[l]) {
-            let k = node as usize;
-            let share = share as f64;
-            lo[k] = lo[k].min(share);
-            hi[k] = hi[k].max(share);
-            weighted[k] += share * tree.area_m2[l];
-            fewest[k] = fewest[k].min(rays);
+    // A chunk of leaves at a time: all leaves' shares at once were small vectors that stayed
+    // resident in the allocator's heap through the form factors.
+    for first in (0..rows.len()).step_by(ROWS_A_CHUNK) {
+        let leaves = first..(first + ROWS_A_CHUNK).min(rows.len());
+        let shares: Vec<Vec<f32>> = leaves
+            .clone()
+            .into_par_iter()
+            .map(|l| {
+                let chain_l = chains.of(l as u32);
+                let mut at = vec![0.0f64; chain_l.len()];
+                let mut refinement = RowRefinement::new(tree, oracle, chain_l);
+                for &(h, f) in rows.of(l) {
+                    let (depth, _) = refinement.link(chains.of(h));
+                    at[depth] += f as f64;
+                }
+                let mut sum = 0.0;
+                at.iter()
+                    .map(|f| {
+                        sum += f;
+                        sum as f32
+                    })
+                    .collect()
+            })
+            .collect();
+        for (l, share) in leaves.zip(&shares) {
+            for (&node, &share) in chains.of(l as u32).iter().zip(share) {
+                let k = node as usize;
+                let share = share as f64;
+                lo[k] = lo[k].min(share);
+                hi[k] = hi[k].max(share);
+                weighted[k] += share * tree.area_m2[l];
+                fewest[k] = fewest[k].min(rows.rays[l]);
+            }
         }
     }
     (0..total)
@@ -672,13 +678,15 @@ fn link_cells(
         .map(|k| rays_under[k] / tree.area_m2[k].max(f64::MIN_POSITIVE))
         .collect();
     let mut cells: Vec<Cell> = Vec::new();
-    for (c, chunk) in std::mem::take(&mut rows.chunks).into_iter().enumerate() {
+    // Last chunk first, so that the rows' allocation can shrink behind it.
+    let chunks = rows.len().div_ceil(ROWS_A_CHUNK);
+    for c in (0..chunks).rev() {
         let first = c * ROWS_A_CHUNK;
-        let parts: Vec<Vec<Cell>> = (0..chunk.start.len() - 1)
+        let parts: Vec<Vec<Cell>> = (first..(first + ROWS_A_CHUNK).min(rows.len()))
             .into_par_iter()
-            .map(|k| {
-                let entries = chunk.of(k);
-                let l = (first + k) as u32;
+            .map(|l| {
+                let entries = rows.of(l);
+                let l = l as u32;
                 let area = tree.area_m2[l as usize];
                 let chain_l = chains.of(l);
                 let mut refinement = RowRefinement::new(tree, oracle, chain_l);
@@ -707,6 +715,8 @@ fn link_cells(
         for part in parts {
             cells.extend_from_slice(&part);
         }
+        rows.entries.truncate(rows.start[first]);
+        rows.entries.shrink_to_fit();
     }
     (cells, density)
 }
@@ -722,60 +732,43 @@ struct Row {
     back: f32,
 }
 
-/// Every element's row, packed a chunk of `ROWS_A_CHUNK` rows to an allocation, so that
-/// `link_cells` gives each chunk's memory back whole once it has made its cells: per-row
-/// vectors left the freed memory in the allocator's heap, resident while the links were built
-/// beside it.
+/// Every element's row, packed in one allocation (made a chunk of `ROWS_A_CHUNK` rows at a
+/// time), which `link_cells` shrinks from the end as it goes, giving the pages back: rows in
+/// allocations of their own (per row, or per chunk of rows) left their freed memory resident
+/// in the allocator's heap while the links were built beside it (1.9 GB more at the form
+/// factors' end on the million-triangle block).
 #[derive(Default)]
 struct Rows {
-    chunks: Vec<RowChunk>,
+    /// Row `l`'s pairs are `entries[start[l]..start[l + 1]]`.
+    start: Vec<usize>,
+    entries: Vec<(u32, f32)>,
     target: Vec<f64>,
     rays: Vec<u32>,
     escape: Vec<f32>,
     back: Vec<f32>,
 }
 
-/// The pairs of a chunk's rows: row `k` of the chunk has `entries[start[k]..start[k + 1]]`.
-struct RowChunk {
-    start: Vec<usize>,
-    entries: Vec<(u32, f32)>,
-}
-
-impl RowChunk {
-    fn of(&self, k: usize) -> &[(u32, f32)] {
-        &self.entries[self.start[k]..self.start[k + 1]]
-    }
-}
-
 impl Rows {
-    /// Append the next chunk of rows (`ROWS_A_CHUNK` of them, fewer only for the last).
-    fn push(&mut self, part: Vec<Row>) {
-        let mut chunk = RowChunk {
-            start: Vec::with_capacity(part.len() + 1),
-            entries: Vec::with_capacity(part.iter().map(|r| r.entries.len()).sum()),
-        };
-        chunk.start.push(0);
+    fn extend(&mut self, part: Vec<Row>) {
+        if self.start.is_empty() {
+            self.start.push(0);
+        }
         for row in part {
-            chunk.entries.extend_from_slice(&row.entries);
-            chunk.start.push(chunk.entries.len());
+            self.entries.extend_from_slice(&row.entries);
+            self.start.push(self.entries.len());
             self.target.push(row.target);
             self.rays.push(row.rays);
             self.escape.push(row.escape);
             self.back.push(row.back);
         }
-        self.chunks.push(chunk);
     }
 
     fn len(&self) -> usize {
         self.rays.len()
     }
 
-    fn pairs(&self) -> usize {
-        self.chunks.iter().map(|c| c.entries.len()).sum()
-    }
-
     fn of(&self, l: usize) -> &[(u32, f32)] {
-        self.chunks[l / ROWS_A_CHUNK].of(l % ROWS_A_CHUNK)
+        &self.entries[self.start[l]..self.start[l + 1]]
     }
 }
 
