@@ -931,9 +931,11 @@ fn symmetrise(mut cells: Vec<Cell>, weight: &[f64]) -> (Vec<u32>, Vec<u32>, Vec<
     }
     cells.truncate(kept);
     cells.shrink_to_fit();
-    // Both orientations of every pair, in CSR. Taken in the pairs' order, row `i` gets its
-    // columns below `i` (pairs `(lo, i)`, `lo` rising) before those above (`(i, hi)`, `hi`
-    // rising): each row comes out sorted.
+    // Both orientations of every pair, in CSR. Each row holds its columns below it (pairs
+    // `(lo, i)`) before those above (`(i, hi)`); filled from the rows' ends with the pairs
+    // taken last first, each row comes out sorted, and the pairs already taken are given back
+    // a block at a time (the output's untouched pages are not yet resident): holding all the
+    // pairs beside the whole output was the form factors' peak.
     let mut out_ptr = vec![0u32; n + 1];
     for c in &cells {
         out_ptr[c.lo as usize + 1] += 1;
@@ -942,16 +944,22 @@ fn symmetrise(mut cells: Vec<Cell>, weight: &[f64]) -> (Vec<u32>, Vec<u32>, Vec<
     for i in 0..n {
         out_ptr[i + 1] += out_ptr[i];
     }
-    let mut fill: Vec<u32> = out_ptr[..n].to_vec();
+    let mut end: Vec<u32> = out_ptr[1..].to_vec();
     let mut out_cols = vec![0u32; 2 * cells.len()];
     let mut out_vals = vec![0f32; 2 * cells.len()];
-    for c in &cells {
-        for (row, col) in [(c.lo, c.hi), (c.hi, c.lo)] {
-            let at = fill[row as usize] as usize;
-            out_cols[at] = col;
-            out_vals[at] = c.k;
-            fill[row as usize] += 1;
+    const BLOCK: usize = 1 << 20;
+    while !cells.is_empty() {
+        let from = cells.len().saturating_sub(BLOCK);
+        for c in cells[from..].iter().rev() {
+            for (row, col) in [(c.hi, c.lo), (c.lo, c.hi)] {
+                end[row as usize] -= 1;
+                let at = end[row as usize] as usize;
+                out_cols[at] = col;
+                out_vals[at] = c.k;
+            }
         }
+        cells.truncate(from);
+        cells.shrink_to_fit();
     }
     (out_ptr, out_cols, out_vals)
 }
