@@ -76,7 +76,7 @@ pub struct Bake {
     pub visibility: Visibility,
     pub direct: DirectLight,
     /// Direct illuminance at each element's 7 sample points, lux per channel.
-    pub direct_samples: Vec<[Rgb; 7]>,
+    pub direct_samples: refine::SampleTotals,
     /// Element-average direct illuminance, lux per channel.
     pub direct_illuminance: Vec<Rgb>,
     /// Element-average inter-reflected illuminance, lux per channel.
@@ -715,7 +715,7 @@ impl Run<'_> {
         mesh: &Mesh,
         form_factors: &FormFactors,
         direct_illuminance: &[Rgb],
-        direct_samples: &[[Rgb; 7]],
+        direct_samples: &refine::SampleTotals,
         settings: &BakeSettings,
     ) -> Solution {
         let areas: Vec<f64> = mesh.elements.iter().map(|e| e.area_m2).collect();
@@ -818,7 +818,7 @@ impl Run<'_> {
         &mut self,
         scene: &Scene,
         mesh: &Mesh,
-        direct_samples: &[[Rgb; 7]],
+        direct_samples: &refine::SampleTotals,
         indirect_illuminance: &[Rgb],
     ) -> Baked {
         self.stage("bake: per-vertex light", 0, || {
@@ -978,7 +978,7 @@ fn preview(
     observer: &dyn Observer,
     scene: &Scene,
     mesh: &Mesh,
-    direct_samples: &[[Rgb; 7]],
+    direct_samples: &refine::SampleTotals,
     indirect: &[Rgb],
     state: String,
     residual: f64,
@@ -1011,7 +1011,7 @@ fn embree_share(stages: &[Stage]) -> f64 {
 fn bake_vertices(
     scene: &Scene,
     mesh: &Mesh,
-    direct_samples: &[[Rgb; 7]],
+    direct_samples: &refine::SampleTotals,
     indirect: &[Rgb],
 ) -> Baked {
     let material_of_face =

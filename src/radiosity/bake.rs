@@ -37,7 +37,7 @@ pub struct Baked {
 /// Per-element light, the input of the bake.
 pub struct ElementLight<'a> {
     /// Direct illuminance at the 7 points of each element (corners, edge midpoints, centroid).
-    pub direct: &'a [[Rgb; 7]],
+    pub direct: &'a crate::radiosity::refine::SampleTotals,
     /// Inter-reflected illuminance of each element, lux per channel.
     pub indirect: &'a [Rgb],
 }
@@ -85,7 +85,7 @@ pub fn bake(
             ring.push((a, Some(k)));
             edge_points(mesh, &corners, region, a, b, Some(3 + k), 0, &mut ring);
         }
-        let direct = &light.direct[ei];
+        let direct = light.direct.of(ei);
         let indirect = light.indirect[ei];
         let contribution = |direct_rgb: Rgb| {
             let e_total = direct_rgb + indirect;

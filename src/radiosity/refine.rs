@@ -49,7 +49,7 @@ pub struct Refinement {
 /// The direct light of the refined mesh and what finding it cost.
 pub struct Refined {
     /// Direct illuminance (shadowed sources plus sky) at each element's 7 points, lux.
-    pub samples: Vec<[Rgb; 7]>,
+    pub samples: SampleTotals,
     /// The same points with every part of the direct light kept apart.
     pub full: DirectPoints,
     pub refinement: Refinement,
@@ -68,6 +68,21 @@ pub struct Refined {
 pub struct DirectPoints {
     pub values: Vec<DirectSample>,
     pub places: Vec<[u32; 7]>,
+}
+
+/// Each element's 7 direct-light totals (shadowed sources plus sky, lux per channel), held
+/// once per point as `DirectPoints` holds the samples: 24 bytes a point and 28 an element where
+/// `[Rgb; 7]` an element took 168 (720 MB on the million-triangle block, held to the end).
+pub struct SampleTotals {
+    pub values: Vec<Rgb>,
+    pub places: Vec<[u32; 7]>,
+}
+
+impl SampleTotals {
+    /// Element `e`'s 7 totals (`Mesh::seven_points` order).
+    pub fn of(&self, e: usize) -> [Rgb; 7] {
+        self.places[e].map(|k| self.values[k as usize])
+    }
 }
 
 impl DirectPoints {
@@ -159,12 +174,19 @@ pub fn refine(
         };
         if let Some(why) = stopped_because {
             refinement.stopped_because = why;
+            // The table of points is done with: drop it before the totals are made.
+            drop(samples);
+            let PointCache {
+                places: table,
+                values,
+            } = cache;
+            drop(table);
             return Refined {
-                samples,
-                full: DirectPoints {
-                    values: cache.values,
-                    places,
+                samples: SampleTotals {
+                    values: values.iter().map(|v| v.total()).collect(),
+                    places: places.clone(),
                 },
+                full: DirectPoints { values, places },
                 refinement,
                 rays,
                 covered_points,
