@@ -30,6 +30,9 @@ pub fn solve(
             let gathered = (inherited[i] + t.gather_current(i, &x, &pulled)) * t.scale[i] as f64;
             x[i] = system.source[i] + system.reflectance[i] * gathered;
         }
+        // Before the residual, which pulls and gathers again: the two at once were the bake's
+        // peak on the million-triangle block.
+        drop((pulled, inherited));
         sweeps += 1;
         residual = system.residual(&x);
         history.push(ResidualStep {

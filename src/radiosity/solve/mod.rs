@@ -98,13 +98,17 @@ impl System<'_> {
         if b_norm == 0.0 {
             return 0.0;
         }
-        let r: Vec<Rgb> = self
+        // Summed as it goes, in the order `norm` sums (no vector of the residual beside `R F x`).
+        let r_norm: f64 = self
             .apply(x)
-            .into_iter()
+            .iter()
             .enumerate()
-            .map(|(i, g)| self.source[i] + g - x[i])
-            .collect();
-        self.norm(&r) / b_norm
+            .map(|(i, g)| {
+                let c = self.source[i] + *g - x[i];
+                self.areas[i] * (c.x.abs() + c.y.abs() + c.z.abs())
+            })
+            .sum();
+        r_norm / b_norm
     }
 }
 
