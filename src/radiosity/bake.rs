@@ -163,7 +163,10 @@ pub fn bake(
 
 /// Every element corner, per smoothing region: the candidates for T-junction points.
 fn corner_keys(mesh: &Mesh) -> HashSet<(u32, [i64; 3])> {
-    let mut corners = HashSet::with_capacity(mesh.elements.len() * 2);
+    // Grown as it fills: there are about as many distinct corners as baked vertices, two thirds
+    // of the elements, and a table sized for two an element was 500 MB on the million-triangle
+    // block, the bake's peak.
+    let mut corners = HashSet::new();
     for e in &mesh.elements {
         for c in e.corners {
             corners.insert((mesh.faces[e.face as usize].region, mesh.weld_key(c)));
