@@ -235,7 +235,13 @@ pub fn in_front(n: DVec3, origin: DVec3, x: DVec3, polygon: &[DVec3]) -> bool {
         .iter()
         .map(|v| (*v - x).length_squared())
         .fold(0.0, f64::max);
-    let height = n.dot(x - origin);
+    clear_of_plane(n.dot(x - origin), scale2)
+}
+
+/// A point at signed `height` over a plane, `scale2` the squared distance to the farthest of
+/// what it looks at in the plane, is in front of it by more than `IN_PLANE_SHARE` of that.
+#[inline]
+pub fn clear_of_plane(height: f64, scale2: f64) -> bool {
     height > 0.0 && height * height > IN_PLANE_SHARE * IN_PLANE_SHARE * scale2
 }
 
@@ -703,7 +709,7 @@ fn link_cells(
                 let mut last = (NONE, NONE);
                 for (p, q, k) in own {
                     if (p, q) == last {
-                        merged.last_mut().expect("merged cell").k += if p < q { k } else { -k };
+                        merged.last_mut().expect("merged cell").k += Cell::new(p, q, k).k;
                     } else {
                         last = (p, q);
                         merged.push(Cell::new(p, q, k));

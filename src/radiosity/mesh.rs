@@ -417,16 +417,9 @@ impl Mesh {
         self.elements = elements;
     }
 
-    /// The 7 sample points of an element: corners, edge midpoints (01, 12, 20), centroid.
-    pub fn seven_points(&self, element: u32) -> [DVec3; 7] {
-        let e = &self.elements[element as usize];
-        let face = &self.faces[e.face as usize];
-        let pts = crate::math::seven_points(&self.nodes[e.node as usize].bary);
-        pts.map(|q| barycentric_point(&face.corners, q.x, q.y))
-    }
-
-    /// `seven_points`, each with its exact place on the element's face (`face_place`).
-    pub fn seven_points_placed(&self, element: u32) -> [(DVec3, [u32; 2]); 7] {
+    /// The 7 sample points of an element (corners, edge midpoints 01, 12, 20, centroid), each
+    /// with its exact place on the element's face (`face_place`).
+    pub fn seven_points(&self, element: u32) -> [(DVec3, [u32; 2]); 7] {
         let e = &self.elements[element as usize];
         let face = &self.faces[e.face as usize];
         let pts = crate::math::seven_points(&self.nodes[e.node as usize].bary);

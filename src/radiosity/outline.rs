@@ -111,8 +111,7 @@ impl Outline {
             .abs()
             .max((self.hi - x).abs())
             .length_squared();
-        let share = crate::radiosity::form_factor::IN_PLANE_SHARE;
-        height > 0.0 && height * height > share * share * far2
+        crate::radiosity::form_factor::clear_of_plane(height, far2)
     }
 
     /// Point form factor from `x` (unit normal `n`) to the union of the pieces, 0 when `x` is

@@ -17,6 +17,7 @@ use crate::radiosity::visibility::Visibility;
 use crate::scene::Scene;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
 
 /// When an element splits.
 #[derive(Debug, Clone, Copy)]
@@ -61,34 +62,26 @@ pub struct Refined {
     pub noise_limited: usize,
 }
 
-/// The direct light at every distinct sample point, and each element's 7 points among them:
-/// a point shared by the elements around it is held once. Holding `[DirectSample; 7]` per
-/// element instead took 784 bytes an element, a third of the bake's peak on the Radiance office
-/// at medium.
-pub struct DirectPoints {
-    pub values: Vec<DirectSample>,
-    pub places: Vec<[u32; 7]>,
+/// Values at every distinct sample point, and each element's 7 points among them: a point
+/// shared by the elements around it is held once. Holding 7 values an element instead took
+/// 784 bytes an element for the samples (a third of the bake's peak on the Radiance office at
+/// medium) and 168 for their totals (720 MB on the million-triangle block, held to the end).
+/// The places are shared (`Arc`) between the samples and their totals.
+pub struct PointValues<T> {
+    pub values: Vec<T>,
+    pub places: Arc<Vec<[u32; 7]>>,
 }
 
-/// Each element's 7 direct-light totals (shadowed sources plus sky, lux per channel), held
-/// once per point as `DirectPoints` holds the samples: 24 bytes a point and 28 an element where
-/// `[Rgb; 7]` an element took 168 (720 MB on the million-triangle block, held to the end).
-pub struct SampleTotals {
-    pub values: Vec<Rgb>,
-    pub places: Vec<[u32; 7]>,
-}
+/// The direct light at each point with every part kept apart.
+pub type DirectPoints = PointValues<DirectSample>;
 
-impl SampleTotals {
-    /// Element `e`'s 7 totals (`Mesh::seven_points` order).
-    pub fn of(&self, e: usize) -> [Rgb; 7] {
-        self.places[e].map(|k| self.values[k as usize])
-    }
-}
+/// The direct light's total at each point (shadowed sources plus sky), lux per channel.
+pub type SampleTotals = PointValues<Rgb>;
 
-impl DirectPoints {
-    /// Element `e`'s 7 samples (`Mesh::seven_points` order).
-    pub fn of(&self, e: usize) -> [DirectSample; 7] {
-        self.places[e].map(|k| self.values[k as usize])
+impl<T: Copy> PointValues<T> {
+    /// Element `e`'s 7 values (`Mesh::seven_points` order).
+    pub fn of(&self, e: usize) -> [T; 7] {
+        at(&self.values, &self.places[e])
     }
 
     pub fn len(&self) -> usize {
@@ -98,6 +91,11 @@ impl DirectPoints {
     pub fn is_empty(&self) -> bool {
         self.places.is_empty()
     }
+}
+
+/// The values at an element's 7 places.
+fn at<T: Copy>(values: &[T], places: &[u32; 7]) -> [T; 7] {
+    places.map(|k| values[k as usize])
 }
 
 /// Evaluate the direct light on `mesh` and split its elements where the per-vertex bake would
@@ -126,16 +124,12 @@ pub fn refine(
             &mut rays,
             &mut covered_points,
         );
-        let samples: Vec<[Rgb; 7]> = places
-            .iter()
-            .map(|at| at.map(|k| cache.values[k as usize].total()))
-            .collect();
         if pass == 0 {
             let area: f64 = mesh.total_area_m2();
-            let mean: f64 = samples
+            let mean: f64 = places
                 .iter()
                 .zip(&mesh.elements)
-                .map(|(s, e)| e.area_m2 * luminance(weighted(s)))
+                .map(|(p, e)| e.area_m2 * luminance(weighted(&at(&cache.totals, p))))
                 .sum::<f64>()
                 / area.max(f64::MIN_POSITIVE);
             floor = settings.floor * mean;
@@ -143,7 +137,7 @@ pub fn refine(
         let stopped_because = if pass >= settings.passes {
             Some(format!("all {pass} refinement passes done"))
         } else {
-            let verdicts = split_verdicts(mesh, &samples, &cache.values, &places, floor, settings);
+            let verdicts = split_verdicts(mesh, &cache, &places, floor, settings);
             noise_limited += verdicts.iter().filter(|v| v.0 && !v.1).count();
             let split: Vec<u32> = (0..mesh.elements.len() as u32)
                 .filter(|&e| verdicts[e as usize].1)
@@ -174,19 +168,16 @@ pub fn refine(
         };
         if let Some(why) = stopped_because {
             refinement.stopped_because = why;
-            // The table of points is done with: drop it before the totals are made.
-            drop(samples);
-            let PointCache {
-                places: table,
-                values,
-            } = cache;
-            drop(table);
+            let places = Arc::new(places);
             return Refined {
                 samples: SampleTotals {
-                    values: values.iter().map(|v| v.total()).collect(),
+                    values: cache.totals,
                     places: places.clone(),
                 },
-                full: DirectPoints { values, places },
+                full: DirectPoints {
+                    values: cache.values,
+                    places,
+                },
                 refinement,
                 rays,
                 covered_points,
@@ -200,8 +191,7 @@ pub fn refine(
 /// allows, and does it also by more than the sky estimate's noise explains).
 fn split_verdicts(
     mesh: &Mesh,
-    samples: &[[Rgb; 7]],
-    values: &[DirectSample],
+    cache: &PointCache,
     places: &[[u32; 7]],
     floor: f64,
     settings: &RefineSettings,
@@ -217,8 +207,9 @@ fn split_verdicts(
             if el.area_m2 / 4.0 < min_area || mesh.depth(e) >= settings.max_depth {
                 return (false, false);
             }
-            let y: [f64; 7] = samples[e as usize].map(luminance);
-            let mean = luminance(weighted(&samples[e as usize]));
+            let samples = at(&cache.totals, &places[e as usize]);
+            let y: [f64; 7] = samples.map(luminance);
+            let mean = luminance(weighted(&samples));
             let error = interpolation_error(&y);
             if error <= settings.contrast * mean.max(floor) {
                 return (false, false);
@@ -227,7 +218,7 @@ fn split_verdicts(
             // that is Monte Carlo noise, not an edge.
             let variance = places[e as usize]
                 .iter()
-                .map(|&k| values[k as usize].sky_variance)
+                .map(|&k| cache.values[k as usize].sky_variance)
                 .sum::<f64>()
                 / 7.0;
             (true, error > 3.0 * (1.5 * variance).sqrt())
@@ -314,6 +305,8 @@ fn weighted(samples: &[Rgb; 7]) -> Rgb {
 struct PointCache {
     places: WordMap<(u32, u32, u32), u32>,
     values: Vec<DirectSample>,
+    /// `values`' totals, made once as the points come.
+    totals: Vec<Rgb>,
 }
 
 /// Direct illuminance at the 7 points of every element, reusing points already evaluated
@@ -333,7 +326,7 @@ fn evaluate_direct(
     let places: Vec<[u32; 7]> = (0..mesh.elements.len() as u32)
         .map(|e| {
             let face = mesh.elements[e as usize].face;
-            mesh.seven_points_placed(e).map(|(p, [u, v])| {
+            mesh.seven_points(e).map(|(p, [u, v])| {
                 let next = (known + missing.len()) as u32;
                 *cache.places.entry((face, u, v)).or_insert_with(|| {
                     missing.push((face, p));
@@ -358,6 +351,8 @@ fn evaluate_direct(
         }));
     *rays += cast.into_inner();
     *covered_points += covered.into_inner();
+    let new = &cache.values[known..];
+    cache.totals.extend(new.iter().map(DirectSample::total));
     places
 }
 

@@ -77,8 +77,12 @@ impl System<'_> {
 
     /// Area-weighted L1 norm summed over channels.
     pub fn norm(&self, v: &[Rgb]) -> f64 {
-        v.iter()
-            .zip(self.areas)
+        self.norm_of(v.iter().copied())
+    }
+
+    /// `norm` of values as they come.
+    fn norm_of(&self, v: impl Iterator<Item = Rgb>) -> f64 {
+        v.zip(self.areas)
             .map(|(c, a)| a * (c.x.abs() + c.y.abs() + c.z.abs()))
             .sum()
     }
@@ -98,17 +102,13 @@ impl System<'_> {
         if b_norm == 0.0 {
             return 0.0;
         }
-        // Summed as it goes, in the order `norm` sums (no vector of the residual beside `R F x`).
-        let r_norm: f64 = self
-            .apply(x)
+        // Summed as it goes (no vector of the residual beside `R F x`).
+        let y = self.apply(x);
+        let r = y
             .iter()
             .enumerate()
-            .map(|(i, g)| {
-                let c = self.source[i] + *g - x[i];
-                self.areas[i] * (c.x.abs() + c.y.abs() + c.z.abs())
-            })
-            .sum();
-        r_norm / b_norm
+            .map(|(i, g)| self.source[i] + *g - x[i]);
+        self.norm_of(r) / b_norm
     }
 }
 
