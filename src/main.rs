@@ -1,5 +1,7 @@
 //! The `lambert` command: parse the arguments and hand them to their command's module in
-//! `cli/`; print an error as one line and exit 2 (0 on success).
+//! `cli/`; print an error as one line and exit 2 (0 on success). SIGINT, SIGTERM and SIGHUP
+//! remove the run's temporary files before the process exits, so that an interrupted run
+//! leaves every earlier output as it was.
 
 mod cli;
 
@@ -7,13 +9,58 @@ use clap::Parser;
 use cli::{Cli, Command};
 
 fn main() {
+    watch_signals();
     let result = match Cli::parse().command {
         Command::Bake(args) => cli::bake::run(args),
         Command::Render(args) => cli::render::run(args),
         Command::Study(args) => cli::study::run(args),
     };
     if let Err(e) = result {
-        eprintln!("error: {e:#}");
+        eprintln!("error: {}", one_line(&e));
         std::process::exit(2);
+    }
+}
+
+/// The error and its causes on one line, each cause once: an I/O error's text is part of the
+/// message that wraps it, and printing the chain as it is said it twice.
+fn one_line(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if line.contains(&text) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(&text);
+    }
+    line
+}
+
+/// Block the termination signals in this thread before any other starts (threads inherit the
+/// mask), and take them in one thread of their own with `sigwait`: no code runs in a signal
+/// handler, so removing files and printing are safe there.
+fn watch_signals() {
+    // SAFETY: plain libc calls on a sigset_t owned here; pthread_sigmask changes only this
+    // thread's mask, and sigwait blocks the watcher thread.
+    unsafe {
+        let mut set: libc::sigset_t = std::mem::zeroed();
+        libc::sigemptyset(&mut set);
+        for s in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
+            libc::sigaddset(&mut set, s);
+        }
+        if libc::pthread_sigmask(libc::SIG_BLOCK, &set, std::ptr::null_mut()) != 0 {
+            return;
+        }
+        let watched = set;
+        std::thread::spawn(move || {
+            let mut signal: libc::c_int = 0;
+            if libc::sigwait(&watched, &mut signal) == 0 {
+                lambert::io::remove_temporaries();
+                eprintln!("error: interrupted (signal {signal}); its temporary files are removed");
+                std::process::exit(128 + signal);
+            }
+        });
     }
 }

@@ -22,7 +22,7 @@ use crate::scene::light::Light;
 use crate::scene::{Camera, Material, Projection, Scene};
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Linear RGB exitant luminance per vertex, cd/m2 (float VEC3).
 pub const LUMINANCE: &str = "_LUMINANCE";
@@ -179,25 +179,43 @@ impl SourceMaterial {
     }
 }
 
-/// Write the bake of `scene` to `path` (`.glb`, or `.gltf` plus `.bin`), with its display
-/// colours (`bake::display_colors`) and `extras` and their exposure on the asset. With `daylight_reference_lux` (the unobstructed
-/// horizontal illuminance of the sky) every vertex also gets `_DAYLIGHT_FACTOR`, percent.
+/// The files of a bake at `path`, in the order they must be put in place: a `.glb` alone, or
+/// a `.bin` and then the `.gltf` that names it.
+pub struct BakedFiles {
+    pub files: Vec<(PathBuf, Vec<u8>)>,
+    /// For a `.gltf` that replaces an earlier bake: the `.bin` the earlier one named, to be
+    /// removed once the new `.gltf` is in place.
+    pub replaced_bin: Option<PathBuf>,
+}
+
+/// The bake of `scene` as the files for `path` (`.glb`, or `.gltf` plus `.bin`), with its
+/// display colours (`bake::display_colors`) and `extras` and their exposure on the asset. With
+/// `daylight_reference_lux` (the unobstructed horizontal illuminance of the sky) every vertex
+/// also gets `_DAYLIGHT_FACTOR`, percent.
+///
+/// A `.gltf`'s buffer gets a name that no file has yet (`NAME.bin`, else `NAME.1.bin`, ...),
+/// so that while the new `.bin` and `.gltf` are renamed into place one after the other, the
+/// earlier `.gltf` still reads its own `.bin`: no reader sees an old file with a new buffer.
 ///
 /// # Errors
-/// The output cannot be written; nothing is left at `path` then.
-pub fn write(
+/// The document cannot be serialised, or no free buffer name is left.
+pub fn encode(
     path: &Path,
     scene: &Scene,
     baked: &Baked,
     extras: &Extras,
     daylight_reference_lux: Option<f64>,
-) -> Result<()> {
+) -> Result<BakedFiles> {
     let (colors, exposure) = display_colors(baked);
     let binary = path
         .extension()
         .map(|e| e.eq_ignore_ascii_case("glb"))
         .unwrap_or(false);
-    let bin_path = path.with_extension("bin");
+    let (bin_path, replaced_bin) = if binary {
+        (PathBuf::new(), None)
+    } else {
+        buffer_names(path)?
+    };
     let bin_uri = bin_path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -217,13 +235,96 @@ pub fn write(
         path: path.to_path_buf(),
         source: std::io::Error::other(e),
     })?;
-    if binary {
-        super::write_atomic(path, &glb(&json, &buffer))
+    let files = if binary {
+        vec![(path.to_path_buf(), glb(&json, &buffer))]
     } else {
-        super::write_atomic(&bin_path, &buffer)?;
-        super::write_atomic(path, &json).inspect_err(|_| {
-            let _ = std::fs::remove_file(&bin_path);
-        })
+        vec![(bin_path, buffer), (path.to_path_buf(), json)]
+    };
+    Ok(BakedFiles {
+        files,
+        replaced_bin,
+    })
+}
+
+/// A free name for the buffer of the `.gltf` at `path`, and the buffer of the earlier bake
+/// there (when `path` holds a Lambert bake whose buffer has one of these names).
+fn buffer_names(path: &Path) -> Result<(PathBuf, Option<PathBuf>)> {
+    let stem = path
+        .file_stem()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "baked".into());
+    let folder = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let name = |k: u32| {
+        if k == 0 {
+            format!("{stem}.bin")
+        } else {
+            format!("{stem}.{k}.bin")
+        }
+    };
+    let ours = |uri: &str| (0..1000).any(|k| uri == name(k));
+    let replaced = std::fs::read(path)
+        .ok()
+        .and_then(|b| serde_json::from_slice::<Value>(&b).ok())
+        .filter(|d| d["asset"]["extras"].get(ASSET_EXTRAS).is_some())
+        .and_then(|d| d["buffers"][0]["uri"].as_str().map(str::to_owned))
+        .filter(|u| ours(u))
+        .map(|u| folder.join(u));
+    let free = (0..1000)
+        .map(|k| folder.join(name(k)))
+        .find(|p| std::fs::symlink_metadata(p).is_err())
+        .ok_or_else(|| Error::Unusable {
+            path: path.to_path_buf(),
+            message: format!("no free name for its buffer: {stem}.bin to {stem}.999.bin all exist"),
+        })?;
+    Ok((free, replaced))
+}
+
+/// Write the bake to `path` at once (`encode`; a preview while the bake runs): each file
+/// atomically, the `.bin` before its `.gltf`, then the earlier bake's buffer removed.
+///
+/// # Errors
+/// The output cannot be written; the files of this write are removed then.
+pub fn write(
+    path: &Path,
+    scene: &Scene,
+    baked: &Baked,
+    extras: &Extras,
+    daylight_reference_lux: Option<f64>,
+) -> Result<()> {
+    let encoded = encode(path, scene, baked, extras, daylight_reference_lux)?;
+    let mut written: Vec<&Path> = Vec::new();
+    for (p, bytes) in &encoded.files {
+        if let Err(e) = super::write_atomic(p, bytes) {
+            for w in written {
+                let _ = std::fs::remove_file(w);
+            }
+            return Err(e);
+        }
+        written.push(p);
+    }
+    encoded.remove_replaced();
+    Ok(())
+}
+
+impl BakedFiles {
+    /// Remove the earlier bake's buffer (`replaced_bin`), once the new files are in place.
+    pub fn remove_replaced(&self) {
+        if let Some(old) = &self.replaced_bin {
+            if self.files.iter().all(|(p, _)| p != old) {
+                let _ = std::fs::remove_file(old);
+            }
+        }
+    }
+
+    /// Stage every file in `outputs`, in order.
+    ///
+    /// # Errors
+    /// As `Outputs::stage`.
+    pub fn stage(&self, outputs: &mut super::Outputs) -> Result<()> {
+        for (p, bytes) in &self.files {
+            outputs.stage(p, bytes)?;
+        }
+        Ok(())
     }
 }
 

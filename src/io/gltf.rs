@@ -135,6 +135,33 @@ pub fn import(path: &Path, options: &ImportOptions) -> Result<Imported> {
     Ok(Imported { scene, warnings })
 }
 
+/// The files a glTF at `path` consists of: itself and the buffer and image files it names (not
+/// `data:` URIs), as far as its JSON can be read; what no output may overwrite.
+pub fn files_of(path: &Path) -> Vec<PathBuf> {
+    let mut files = vec![path.to_path_buf()];
+    let Ok(bytes) = std::fs::read(path) else {
+        return files;
+    };
+    let json = if bytes.starts_with(b"glTF") && bytes.len() >= 20 {
+        let length = u32::from_le_bytes([bytes[12], bytes[13], bytes[14], bytes[15]]) as usize;
+        bytes.get(20..20usize.saturating_add(length)).unwrap_or(&[])
+    } else {
+        &bytes[..]
+    };
+    let Ok(document) = serde_json::from_slice::<serde_json::Value>(json) else {
+        return files;
+    };
+    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    for list in ["buffers", "images"] {
+        for item in document[list].as_array().into_iter().flatten() {
+            if let Some(uri) = item["uri"].as_str().filter(|u| !u.starts_with("data:")) {
+                files.push(base.join(percent_decode(uri)));
+            }
+        }
+    }
+    files
+}
+
 /// The gltf crate subtracts header sizes without checking them; refuse short or inconsistent
 /// GLB headers before it sees them.
 fn check_glb_header(bytes: &[u8]) -> std::result::Result<(), String> {

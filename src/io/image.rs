@@ -225,6 +225,14 @@ impl Pixels {
     /// # Errors
     /// Encoding or writing failed; nothing is left at `path`.
     pub fn write_png(&self, path: &Path) -> Result<()> {
+        super::write_atomic(path, &self.png(path)?)
+    }
+
+    /// The picture as PNG bytes (`path` names it in an error).
+    ///
+    /// # Errors
+    /// Encoding failed.
+    pub fn png(&self, path: &Path) -> Result<Vec<u8>> {
         let mut bytes = Vec::new();
         let flat: Vec<u8> = self.rgb.iter().flatten().copied().collect();
         image::codecs::png::PngEncoder::new(&mut bytes)
@@ -238,7 +246,7 @@ impl Pixels {
                 path: path.to_path_buf(),
                 source: std::io::Error::other(e),
             })?;
-        super::write_atomic(path, &bytes)
+        Ok(bytes)
     }
 }
 
@@ -326,19 +334,19 @@ fn glyph(c: char) -> [u8; 7] {
     }
 }
 
-/// Write an OpenEXR file: `R`, `G`, `B` luminance in cd/m2, and when given, `illuminance`
+/// An OpenEXR file's bytes: `R`, `G`, `B` luminance in cd/m2, and when given, `illuminance`
 /// (lux) and `Z` (metres) channels, all 32-bit float.
 ///
 /// # Errors
-/// Writing failed; nothing is left at `path`.
-pub fn write_exr(
+/// Encoding failed (`path` names the image in the error).
+pub fn exr(
     path: &Path,
     width: u32,
     height: u32,
     luminance_rgb: &[[f32; 3]],
     illuminance: Option<&[f32]>,
     depth: Option<&[f32]>,
-) -> crate::error::Result<()> {
+) -> crate::error::Result<Vec<u8>> {
     use exr::prelude::*;
     let (w, h) = (width as usize, height as usize);
     let channel = |name: &str, data: Vec<f32>| AnyChannel::new(name, FlatSamples::F32(data));
@@ -375,5 +383,5 @@ pub fn write_exr(
             path: path.to_path_buf(),
             source: std::io::Error::other(e.to_string()),
         })?;
-    super::write_atomic(path, bytes.get_ref())
+    Ok(bytes.into_inner())
 }

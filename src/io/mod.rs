@@ -9,7 +9,8 @@
 //! - `epw`: EnergyPlus weather files.
 //!
 //! Every output is written to a temporary name beside its place and renamed when complete, so a
-//! failed run never leaves a half-written file.
+//! failed run never leaves a half-written file; a run's outputs are one set (`Outputs`): checked
+//! against its inputs and their folders before the work starts, renamed together at the end.
 
 pub mod baked;
 pub mod epw;
@@ -19,6 +20,8 @@ pub mod points;
 
 use crate::error::{Error, Result};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
 
 /// Read a text file whole.
 ///
@@ -31,28 +34,203 @@ pub fn read_text(path: &Path) -> Result<String> {
     })
 }
 
-/// Write `bytes` to a temporary file beside `path`, then rename it into place.
+/// Write `bytes` to a temporary file beside `path`, then rename it into place (one file on its
+/// own, such as a preview; a run's outputs go through [`Outputs`] as one set).
 ///
 /// # Errors
 /// Creating, writing or renaming failed; the temporary file is removed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = temporary_name(path);
-    let result = std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, path));
-    result.map_err(|source| {
-        let _ = std::fs::remove_file(&tmp);
+    let tmp = write_temporary(path, bytes)?;
+    std::fs::rename(&tmp, path).map_err(|source| {
+        forget_temporary(&tmp, true);
         Error::Io {
             path: path.to_path_buf(),
             source,
         }
-    })
+    })?;
+    forget_temporary(&tmp, false);
+    Ok(())
+}
+
+/// Temporary files this process has written and not yet renamed or removed: what a signal
+/// handler removes before the process exits (`remove_temporaries`).
+static TEMPORARIES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn temporaries() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    TEMPORARIES.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Write `bytes` to a fresh temporary name beside `path` (listed for `remove_temporaries`).
+fn write_temporary(path: &Path, bytes: &[u8]) -> Result<PathBuf> {
+    let tmp = temporary_name(path);
+    temporaries().push(tmp.clone());
+    std::fs::write(&tmp, bytes).map_err(|source| {
+        forget_temporary(&tmp, true);
+        Error::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    })?;
+    Ok(tmp)
+}
+
+/// Take `tmp` off the list of temporaries, removing the file when `remove`.
+fn forget_temporary(tmp: &Path, remove: bool) {
+    if remove {
+        let _ = std::fs::remove_file(tmp);
+    }
+    temporaries().retain(|t| t != tmp);
+}
+
+/// Remove every temporary file this process has not renamed into place: for a signal
+/// handler (SIGINT, SIGTERM) before it exits, so that an interrupted run leaves every
+/// previous output as it was and nothing of its own.
+pub fn remove_temporaries() {
+    for t in temporaries().drain(..) {
+        let _ = std::fs::remove_file(t);
+    }
 }
 
 fn temporary_name(path: &Path) -> PathBuf {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    path.with_file_name(format!(".{name}.{}.partial", std::process::id()))
+    let k = COUNTER.fetch_add(1, Ordering::Relaxed);
+    path.with_file_name(format!(".{name}.{}.{k}.partial", std::process::id()))
+}
+
+/// The files one run writes, as one set: each output is checked before the work starts (it is
+/// none of the run's inputs, by file identity, and its folder takes a new file), written to a
+/// temporary name when it is ready, and all are renamed into place together at the end
+/// (`commit`), in the order they were staged. A run that fails or is dropped before `commit`
+/// removes its temporaries and leaves every previous output as it was.
+pub struct Outputs {
+    /// The inputs' paths and file identities (device, inode).
+    inputs: Vec<(PathBuf, (u64, u64))>,
+    /// Staged outputs: temporary name and final place.
+    staged: Vec<(PathBuf, PathBuf)>,
+}
+
+/// A file's identity: the same file whatever the path that names it (`./a`, an absolute path,
+/// a symbolic or hard link).
+fn identity(path: &Path) -> Option<(u64, u64)> {
+    use std::os::unix::fs::MetadataExt;
+    std::fs::metadata(path).ok().map(|m| (m.dev(), m.ino()))
+}
+
+impl Outputs {
+    /// A set of outputs that must not touch `inputs` (missing ones are skipped: they cannot be
+    /// overwritten).
+    pub fn new<P: AsRef<Path>>(inputs: &[P]) -> Outputs {
+        let mut outputs = Outputs {
+            inputs: Vec::new(),
+            staged: Vec::new(),
+        };
+        outputs.add_inputs(inputs);
+        outputs
+    }
+
+    /// More files the run reads (a glTF's buffers and images, a weather file).
+    pub fn add_inputs<P: AsRef<Path>>(&mut self, inputs: &[P]) {
+        for p in inputs {
+            let p = p.as_ref();
+            if let Some(id) = identity(p) {
+                self.inputs.push((p.to_path_buf(), id));
+            }
+        }
+    }
+
+    /// Refuse `path` as an output before any work: it is one of the inputs (the same file by
+    /// any name), or its folder is missing or takes no new file.
+    ///
+    /// # Errors
+    /// `Error::Unusable` naming the output and why.
+    pub fn check(&self, path: &Path) -> Result<()> {
+        if let Some(id) = identity(path) {
+            if let Some((input, _)) = self.inputs.iter().find(|(_, i)| *i == id) {
+                return Err(Error::Unusable {
+                    path: path.to_path_buf(),
+                    message: format!(
+                        "the output would overwrite the input {} (the same file)",
+                        input.display()
+                    ),
+                });
+            }
+            if std::fs::metadata(path).is_ok_and(|m| m.is_dir()) {
+                return Err(Error::Unusable {
+                    path: path.to_path_buf(),
+                    message: "the output is a folder".into(),
+                });
+            }
+        }
+        let folder = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        if !folder.is_dir() {
+            return Err(Error::Unusable {
+                path: path.to_path_buf(),
+                message: format!("its folder {} does not exist", folder.display()),
+            });
+        }
+        let probe = temporary_name(path);
+        temporaries().push(probe.clone());
+        let made = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&probe);
+        forget_temporary(&probe, made.is_ok());
+        made.map(|_| ()).map_err(|e| Error::Unusable {
+            path: path.to_path_buf(),
+            message: format!("cannot write in its folder {}: {e}", folder.display()),
+        })
+    }
+
+    /// Check `path` (`check`) and write `bytes` to a temporary name beside it, to be renamed
+    /// into place by `commit`.
+    ///
+    /// # Errors
+    /// As `check`, or the temporary cannot be written.
+    pub fn stage(&mut self, path: &Path, bytes: &[u8]) -> Result<()> {
+        self.check(path)?;
+        let tmp = write_temporary(path, bytes)?;
+        self.staged.push((tmp, path.to_path_buf()));
+        Ok(())
+    }
+
+    /// Rename every staged output into place, in the order staged.
+    ///
+    /// # Errors
+    /// A rename failed; the outputs not yet renamed are removed (those before stay written).
+    pub fn commit(mut self) -> Result<()> {
+        let staged = std::mem::take(&mut self.staged);
+        // The list of temporaries stays locked while the set is renamed, so that a signal
+        // (`remove_temporaries`) waits for the whole set rather than cutting it in two.
+        let mut list = temporaries();
+        let mut failed = None;
+        for (tmp, path) in staged {
+            list.retain(|t| *t != tmp);
+            if failed.is_some() {
+                let _ = std::fs::remove_file(&tmp);
+                continue;
+            }
+            if let Err(source) = std::fs::rename(&tmp, &path) {
+                let _ = std::fs::remove_file(&tmp);
+                failed = Some(Error::Io { path, source });
+            }
+        }
+        failed.map_or(Ok(()), Err)
+    }
+}
+
+impl Drop for Outputs {
+    fn drop(&mut self) {
+        for (tmp, _) in self.staged.drain(..) {
+            forget_temporary(&tmp, true);
+        }
+    }
 }
 
 /// Create a directory and its parents (for outputs).
@@ -66,38 +244,47 @@ pub fn create_dir(path: &Path) -> Result<()> {
     })
 }
 
-/// An output directory and what has been written into it.
+/// An output directory and what a run writes into it, as one set (`Outputs`): nothing is in
+/// place until `commit`.
 pub struct OutputDir {
     pub directory: PathBuf,
     pub files: Vec<PathBuf>,
+    outputs: Outputs,
 }
 
 impl OutputDir {
-    /// The directory, created if missing.
+    /// The directory, created if missing, for a run that reads `inputs` (none of which an
+    /// output may replace).
     ///
     /// # Errors
-    /// It cannot be created.
-    pub fn create(directory: PathBuf) -> Result<OutputDir> {
+    /// It cannot be created, or takes no new file.
+    pub fn create<P: AsRef<Path>>(directory: PathBuf, inputs: &[P]) -> Result<OutputDir> {
         create_dir(&directory)?;
+        let outputs = Outputs::new(inputs);
+        outputs.check(&directory.join("report.json"))?;
         Ok(OutputDir {
             directory,
             files: Vec::new(),
+            outputs,
         })
     }
 
-    /// A path in the directory, listed as written (its writer writes it atomically).
-    pub fn path(&mut self, name: String) -> PathBuf {
-        let p = self.directory.join(name);
-        self.files.push(p.clone());
-        p
-    }
-
-    /// Write `bytes` as `name` in the directory.
+    /// Stage `bytes` as `name` in the directory; the path it will have.
     ///
     /// # Errors
-    /// The file cannot be written.
-    pub fn bytes(&mut self, name: String, bytes: &[u8]) -> Result<()> {
-        let p = self.path(name);
-        write_atomic(&p, bytes)
+    /// The file is an input, or cannot be written.
+    pub fn bytes(&mut self, name: String, bytes: &[u8]) -> Result<PathBuf> {
+        let p = self.directory.join(name);
+        self.outputs.stage(&p, bytes)?;
+        self.files.push(p.clone());
+        Ok(p)
+    }
+
+    /// Put every staged file in place.
+    ///
+    /// # Errors
+    /// A rename failed.
+    pub fn commit(&mut self) -> Result<()> {
+        std::mem::replace(&mut self.outputs, Outputs::new::<&Path>(&[])).commit()
     }
 }

@@ -6,6 +6,7 @@ use super::require_extension;
 use crate::error::{Error, Result};
 use crate::io::baked::Extras;
 use crate::io::gltf::ImportOptions;
+use crate::io::Outputs;
 use crate::pipeline::report::{Report, Stage};
 use crate::pipeline::{BakeSettings, Observer, Preview};
 use crate::radiosity::sensors::Sensor;
@@ -99,14 +100,21 @@ pub struct Baked {
 pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
     let start = Instant::now();
     require_extension(&job.output, &["glb", "gltf"], ".glb or .gltf")?;
-    if job.output == job.scene {
-        return Err(Error::Unusable {
-            path: job.output.clone(),
-            message: "the output would overwrite the input".into(),
-        });
+    let mut inputs = crate::io::gltf::files_of(&job.scene);
+    let mut targets = vec![&job.output];
+    if let Some((points, csv)) = &job.points {
+        inputs.push(points.clone());
+        targets.push(csv);
+    }
+    targets.extend(&job.report);
+    let mut outputs = Outputs::new(&inputs);
+    super::distinct_outputs(&targets)?;
+    for t in &targets {
+        outputs.check(t)?;
     }
     let import_start = Instant::now();
     let imported = crate::io::gltf::import(&job.scene, &job.import)?;
+
     let import_seconds = import_start.elapsed().as_secs_f64();
     let import_memory = (
         crate::pipeline::memory::resident_bytes(),
@@ -137,10 +145,12 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
     let write_start = Instant::now();
     let extras = Extras::new(&job.scene.display().to_string(), &job.settings, &bake);
     let daylight_reference = job.settings.sky.map(|s| s.horizontal_illuminance_lux);
-    crate::io::baked::write(&job.output, scene, &bake.baked, &extras, daylight_reference)?;
+    let baked_files =
+        crate::io::baked::encode(&job.output, scene, &bake.baked, &extras, daylight_reference)?;
+    baked_files.stage(&mut outputs)?;
     if let Some((_, csv)) = &job.points {
         let text = crate::io::points::to_csv(&sensors, &bake.readings, daylight_reference);
-        crate::io::write_atomic(csv, text.as_bytes())?;
+        outputs.stage(csv, text.as_bytes())?;
     }
     let mut report = bake.report;
     let mut warnings = imported.warnings;
@@ -172,8 +182,10 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
     report.peak_memory_bytes = crate::pipeline::memory::peak_bytes();
     if let Some(path) = &job.report {
         let json = serde_json::to_vec_pretty(&report).unwrap_or_default();
-        crate::io::write_atomic(path, &json)?;
+        outputs.stage(path, &json)?;
     }
+    outputs.commit()?;
+    baked_files.remove_replaced();
     Ok(Baked {
         report,
         sensors: sensors.len(),

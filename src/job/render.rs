@@ -97,6 +97,13 @@ pub fn run(job: &RenderJob, observer: &dyn Observer) -> Result<RenderReport> {
         ImageOutput::Png { .. } => require_extension(&job.output, &["png"], ".png")?,
         ImageOutput::Exr { .. } => require_extension(&job.output, &["exr"], ".exr")?,
     }
+    let mut outputs = crate::io::Outputs::new(&crate::io::gltf::files_of(&job.scene));
+    let mut targets = vec![&job.output];
+    targets.extend(&job.report);
+    super::distinct_outputs(&targets)?;
+    for t in &targets {
+        outputs.check(t)?;
+    }
     let scene = scene(job, observer)?;
     let view = View::new(&camera(job, &scene)?)?;
     let vis = scene.visibility(job.threads)?;
@@ -106,7 +113,7 @@ pub fn run(job: &RenderJob, observer: &dyn Observer) -> Result<RenderReport> {
     let ev = job
         .exposure_ev
         .unwrap_or_else(|| image::auto_exposure(&rendered.luminance));
-    write_image(job, &rendered, ev)?;
+    outputs.stage(&job.output, &image_bytes(job, &rendered, ev)?)?;
     let report = RenderReport {
         input: job.scene.display().to_string(),
         output: job.output.display().to_string(),
@@ -117,8 +124,9 @@ pub fn run(job: &RenderJob, observer: &dyn Observer) -> Result<RenderReport> {
     };
     if let Some(path) = &job.report {
         let json = serde_json::to_vec_pretty(&report).unwrap_or_default();
-        crate::io::write_atomic(path, &json)?;
+        outputs.stage(path, &json)?;
     }
+    outputs.commit()?;
     Ok(report)
 }
 
@@ -194,8 +202,8 @@ fn camera(job: &RenderJob, scene: &RenderScene) -> Result<Camera> {
     })
 }
 
-/// Write the image: tone-mapped or false-colour PNG, or EXR with its layers.
-fn write_image(job: &RenderJob, rendered: &render::Rendered, ev: f64) -> Result<()> {
+/// The image's bytes: tone-mapped or false-colour PNG, or EXR with its layers.
+fn image_bytes(job: &RenderJob, rendered: &render::Rendered, ev: f64) -> Result<Vec<u8>> {
     let (w, h) = (job.settings.width, job.settings.height);
     match &job.image {
         ImageOutput::Png {
@@ -217,12 +225,12 @@ fn write_image(job: &RenderJob, rendered: &render::Rendered, ev: f64) -> Result<
                     log: false,
                 }
             });
-            image::false_color(w, h, &values, &scale, what.unit()).write_png(&job.output)
+            image::false_color(w, h, &values, &scale, what.unit()).png(&job.output)
         }
         ImageOutput::Png { false_color: None } => {
-            image::tone_map(w, h, &rendered.luminance, ev).write_png(&job.output)
+            image::tone_map(w, h, &rendered.luminance, ev).png(&job.output)
         }
-        ImageOutput::Exr { illuminance, depth } => image::write_exr(
+        ImageOutput::Exr { illuminance, depth } => image::exr(
             &job.output,
             w,
             h,

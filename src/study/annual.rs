@@ -400,8 +400,9 @@ fn write_set(
             g.name, input.thresholds.da_lux
         );
         let picture = plan::picture(g, &values, &scale, "DA %", &title, study.north_deg);
-        let p = out.path(format!("{stem}.png"));
-        picture.write_png(&p)?;
+        let name = format!("{stem}.png");
+        let png = picture.png(&out.directory.join(&name))?;
+        let p = out.bytes(name, &png)?;
         entry.picture = Some(p.display().to_string());
     }
     Ok(())

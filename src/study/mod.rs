@@ -62,7 +62,11 @@ pub fn run(
 ) -> Result<StudyOutcome> {
     let start = Instant::now();
     let input = Input::prepare(study, path)?;
-    let mut out = OutputDir::create(output_directory(study, path, out_dir))?;
+    let mut inputs = vec![path.to_path_buf()];
+    inputs.extend(crate::io::gltf::files_of(&input.scene_path));
+    inputs.extend(study.points.iter().map(|p| file::beside(path, &p.file)));
+    inputs.extend(study.annual.iter().map(|a| file::beside(path, &a.weather)));
+    let mut out = OutputDir::create(output_directory(study, path, out_dir), &inputs)?;
     let mut warnings = input.warnings.clone();
     let annual_context = annual::Context {
         study,
@@ -145,6 +149,7 @@ pub fn run(
         "report.json".into(),
         &serde_json::to_vec_pretty(&report).unwrap_or_default(),
     )?;
+    out.commit()?;
     Ok(StudyOutcome {
         report,
         directory: out.directory,
@@ -631,8 +636,9 @@ fn write_case(
             };
             let title = format!("{}: {} ({})", case.name, g.name, unit);
             let picture = plan::picture(g, &values, &scale, unit, &title, study.north_deg);
-            let p = out.path(format!("{stem}.png"));
-            picture.write_png(&p)?;
+            let name = format!("{stem}.png");
+            let png = picture.png(&out.directory.join(&name))?;
+            let p = out.bytes(name, &png)?;
             report.grids[k].picture = Some(p.display().to_string());
         }
     }
@@ -647,8 +653,12 @@ fn write_case(
         let mut extras = Extras::new(&input.scene_path.display().to_string(), settings, bake);
         extras.study_case = Some(case.name.clone());
         extras.daylight_factor_percent_per_lux = df_base.map(|e| 100.0 / e);
-        let p = out.path(format!("{slug_case}.glb"));
-        crate::io::baked::write(&p, lit, &bake.baked, &extras, df_base)?;
+        let p = out.directory.join(format!("{slug_case}.glb"));
+        for (file, bytes) in crate::io::baked::encode(&p, lit, &bake.baked, &extras, df_base)?.files
+        {
+            let name = file.file_name().map(|n| n.to_string_lossy().into_owned());
+            out.bytes(name.unwrap_or_default(), &bytes)?;
+        }
     }
     Ok(())
 }
