@@ -28,13 +28,14 @@ pub enum Error {
         message: String,
     },
 
-    /// Nothing to light: no triangles survived import.
-    #[error("{}: the scene has no usable triangles (after skipping points, lines and degenerate triangles)", path.display())]
-    EmptyScene { path: PathBuf },
+    /// Nothing to light: no triangles survived import (`why`: the warnings that explain it,
+    /// as "; after: ...", or empty).
+    #[error("{}: the scene has no usable triangles (after skipping points, lines and degenerate triangles){why}", path.display())]
+    EmptyScene { path: PathBuf, why: String },
 
     /// Nothing lights the scene: no emissive material on any triangle and no punctual light.
-    #[error("{}: the scene has no light source (no KHR_lights_punctual light and no emissive material on any triangle)", path.display())]
-    NoLight { path: PathBuf },
+    #[error("{}: the scene has no light source (no KHR_lights_punctual light and no emissive material on any triangle){why}", path.display())]
+    NoLight { path: PathBuf, why: String },
 
     /// A path that cannot be used as asked: an output that would overwrite an input or has the
     /// wrong extension, a camera the file does not have.
@@ -61,6 +62,10 @@ pub enum Error {
         limit_bytes: u64,
         what: String,
     },
+
+    /// The bake produced a value that is not a number or infinite: nothing is written.
+    #[error("the bake produced a non-finite value at {place}; nothing was written (please report the input)")]
+    NotFinite { place: String },
 
     /// Embree reported an error (device creation, scene build).
     #[error("embree: {0}")]
@@ -93,4 +98,28 @@ impl std::fmt::Display for Warning {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "{}: {}", self.place, self.message)
     }
+}
+
+thread_local! {
+    /// Set while `quiet_panics` runs its closure on this thread.
+    static QUIET: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Run `f`; a panic inside it becomes `None`, without the panic's message on stderr (the
+/// caller turns it into an error of its own that names the input). For third-party code
+/// reached with untrusted input; Lambert's own code does not panic on input.
+pub fn quiet_panics<T>(f: impl FnOnce() -> T) -> Option<T> {
+    static HOOK: std::sync::Once = std::sync::Once::new();
+    HOOK.call_once(|| {
+        let default = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !QUIET.with(|q| q.get()) {
+                default(info);
+            }
+        }));
+    });
+    let was = QUIET.with(|q| q.replace(true));
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    QUIET.with(|q| q.set(was));
+    result.ok()
 }

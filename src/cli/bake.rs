@@ -12,6 +12,7 @@ use lambert::ImportOptions;
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct BakeArgs {
     /// Input scene, .gltf or .glb.
     pub scene: PathBuf,
@@ -21,6 +22,7 @@ pub struct BakeArgs {
     /// Speed against accuracy.
     #[arg(long, value_enum, default_value_t = QualityArg::Medium)]
     pub quality: QualityArg,
+    /// Gauss-Seidel sweeps, or progressive refinement (shooting the most unshot flux first).
     #[arg(long, value_enum, default_value_t = SolverArg::GaussSeidel)]
     pub solver: SolverArg,
     /// Relative residual at which the solver stops.

@@ -85,6 +85,11 @@ impl From<QualityArg> for Quality {
 /// Start the global thread pool with `threads` workers (none given or 0: all cores); returns
 /// the count for the Embree scene (0: all).
 pub fn set_threads(threads: Option<usize>) -> Result<usize> {
+    if let Some(t) = threads {
+        if t == 0 || t > 4096 {
+            anyhow::bail!("--threads must be in 1..=4096, got {t} (leave it out for all cores)");
+        }
+    }
     let threads = threads.unwrap_or(0);
     if threads > 0 {
         rayon::ThreadPoolBuilder::new()

@@ -11,6 +11,7 @@ use lambert::ImportOptions;
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct RenderArgs {
     /// Baked scene from `lambert bake`, or a raw .gltf/.glb (baked first, at --quality).
     pub scene: PathBuf,
@@ -32,8 +33,10 @@ pub struct RenderArgs {
     /// Vertical field of view for --look-from, degrees.
     #[arg(long, default_value_t = 50.0)]
     pub fov: f64,
+    /// Image width, pixels (1 to 16384; width x height at most 8192 x 8192).
     #[arg(long, default_value_t = 960)]
     pub width: u32,
+    /// Image height, pixels (1 to 16384).
     #[arg(long, default_value_t = 540)]
     pub height: u32,
     /// Samples per pixel (antialiasing, and the glossy lobe with --specular).
@@ -66,11 +69,16 @@ pub struct RenderArgs {
     /// JSON report of the render: rays, time, rays per second, what was skipped.
     #[arg(long)]
     pub report: Option<PathBuf>,
+    /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// No progress bars.
     #[arg(long, short)]
     pub quiet: bool,
 }
+
+/// Samples per pixel at most: 4096 already resolves a glossy lobe to well under 1% noise.
+const MAX_SAMPLES: u32 = 4096;
 
 fn extension_is(path: &Path, options: &[&str]) -> bool {
     path.extension()
@@ -92,6 +100,25 @@ fn job(args: &RenderArgs, threads: usize) -> Result<RenderJob> {
     }
     if args.width == 0 || args.height == 0 || args.width > 16384 || args.height > 16384 {
         bail!("--width and --height must be in 1..=16384");
+    }
+    // About 24 bytes a pixel are held (luminance, illuminance, depth, the 8-bit picture).
+    const MAX_PIXELS: u64 = 1 << 26;
+    if args.width as u64 * args.height as u64 > MAX_PIXELS {
+        bail!(
+            "--width {} x --height {} is {} pixels, more than {MAX_PIXELS} (8192 x 8192, about 1.6 GB held)",
+            args.width,
+            args.height,
+            args.width as u64 * args.height as u64
+        );
+    }
+    if args.samples == 0 || args.samples > MAX_SAMPLES {
+        bail!(
+            "--samples must be in 1..={MAX_SAMPLES}, got {}",
+            args.samples
+        );
+    }
+    if !(args.fov.is_finite() && args.fov > 0.0 && args.fov < 180.0) {
+        bail!("--fov must be in (0, 180) degrees, got {}", args.fov);
     }
     for layer in &args.layers {
         if layer != "illuminance" && layer != "depth" {

@@ -9,6 +9,7 @@ use lambert::study::{Overrides, StudyFile, StudyReport};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub struct StudyArgs {
     /// Study file (JSON); optional when --scene and --sky or --weather are given.
     pub study: Option<PathBuf>,
@@ -36,21 +37,25 @@ pub struct StudyArgs {
     /// True north, degrees from model -Z toward +X.
     #[arg(long, allow_hyphen_values = true)]
     pub north: Option<f64>,
+    /// Reflectance of the ground below the horizon, 0 to 1 (overrides the file's).
     #[arg(long)]
     pub ground_reflectance: Option<f64>,
     /// A points file to add (`x y z dx dy dz` a line).
     #[arg(long)]
     pub points: Vec<PathBuf>,
+    /// Speed against accuracy (overrides the file's).
     #[arg(long, value_enum)]
     pub quality: Option<QualityArg>,
     /// Output directory (default: the study's, or <study>_results beside it).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
     /// Resident memory each bake may use (8G, 1500M, bytes); as `lambert bake --max-memory`.
     #[arg(long, value_parser = lambert::pipeline::memory::parse_size)]
     pub max_memory: Option<u64>,
+    /// No progress bars.
     #[arg(long, short)]
     pub quiet: bool,
 }

@@ -577,7 +577,20 @@ fn light_nodes(lights: &[Light], nodes: &mut Vec<Value>) -> Vec<Value> {
 /// # Errors
 /// The file cannot be read or its baked attributes are malformed.
 pub fn read(path: &Path) -> Result<Option<RenderScene>> {
-    let (document, buffers, _) = gltf::import(path).map_err(|e| Error::Gltf {
+    // Lambert's own import first: it refuses what would make the gltf crate panic (and contains
+    // what it does not know of), so the crate's own import below only sees files it can read.
+    let imported = super::gltf::import(
+        path,
+        &super::gltf::ImportOptions {
+            require_light: false,
+            ..Default::default()
+        },
+    )?;
+    let crate_import = crate::error::quiet_panics(|| gltf::import(path)).ok_or_else(|| Error::Gltf {
+        path: path.to_path_buf(),
+        message: "the glTF library failed while reading this file; check it with the Khronos glTF validator".into(),
+    })?;
+    let (document, buffers, _) = crate_import.map_err(|e| Error::Gltf {
         path: path.to_path_buf(),
         message: format!("cannot read glTF: {e}"),
     })?;
@@ -588,17 +601,7 @@ pub fn read(path: &Path) -> Result<Option<RenderScene>> {
     if !baked {
         return Ok(None);
     }
-    let imported = super::gltf::import(
-        path,
-        &super::gltf::ImportOptions {
-            require_light: false,
-            ..Default::default()
-        },
-    );
-    let (cameras, lights) = match &imported {
-        Ok(i) => (i.scene.cameras.clone(), i.scene.lights.clone()),
-        Err(_) => (Vec::new(), Vec::new()),
-    };
+    let (cameras, lights) = (imported.scene.cameras, imported.scene.lights);
     let mut surfaces: Vec<Surface> = document
         .materials()
         .map(|m| {
@@ -630,6 +633,7 @@ pub fn read(path: &Path) -> Result<Option<RenderScene>> {
     if triangles.positions.is_empty() {
         return Err(Error::EmptyScene {
             path: path.to_path_buf(),
+            why: String::new(),
         });
     }
     Ok(Some(RenderScene::new(

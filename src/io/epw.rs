@@ -155,6 +155,17 @@ fn parse_record(path: &Path, n: usize, fields: &[&str]) -> Result<Hour> {
             format!("month {month}, day {day}, hour {hour}: month 1-12, day 1-31, hour 1-24"),
         ));
     }
+    // February may have 29 days: weather files of actual years keep their leap day.
+    const DAYS: [f64; 12] = [
+        31.0, 29.0, 31.0, 30.0, 31.0, 30.0, 31.0, 31.0, 30.0, 31.0, 30.0, 31.0,
+    ];
+    if day > DAYS[month as usize - 1] || month.fract() != 0.0 || day.fract() != 0.0 {
+        return Err(invalid(
+            path,
+            n,
+            format!("month {month}, day {day}: no such date"),
+        ));
+    }
     let mut dew_point_c = number(path, n, fields, 7, "dew point")?;
     if dew_point_c >= 99.9 {
         // Missing: Radiance gendaylit's default (2 cm of precipitable water).

@@ -21,6 +21,28 @@ use std::path::{Path, PathBuf};
 /// without materials means.
 pub const DEFAULT_REFLECTANCE: f64 = 0.5;
 
+/// World coordinates beyond this many metres from the origin are refused: `f32` (Embree's
+/// precision) resolves about 1 m there, and every value that feeds a ray must stay finite
+/// through the bake's arithmetic (10,000 km; a building, a campus or a city fits many times).
+pub const MAX_COORDINATE_M: f64 = 1e7;
+
+/// Triangles a scene may instance in all, counted from the accessors before any is read: a
+/// node graph that lists a child twice on each of 40 levels instances a mesh 2^40 times.
+/// Fifty million is fifty times the largest scene measured on this machine (the office block,
+/// 1.02 M triangles, 8 GB at medium).
+pub const MAX_TRIANGLES: u64 = 50_000_000;
+
+/// Nodes deeper than this under a root are refused (the traversal recurses once a level).
+pub const MAX_NODE_DEPTH: usize = 1000;
+
+/// Accessor elements at most (2^28): a sparse accessor without a buffer view declares its count
+/// freely, and the crate allocates it whole.
+pub const MAX_ACCESSOR_COUNT: usize = 1 << 28;
+
+/// Light intensity (cd) or illuminance (lux) at most: the Sun gives about 1.3e5 lux, the
+/// brightest lamps about 1e7 cd; past 1e15 a light's flux overflows `f32` outputs.
+pub const MAX_LIGHT_VALUE: f64 = 1e15;
+
 /// How to read the file.
 #[derive(Debug, Clone)]
 pub struct ImportOptions {
@@ -75,12 +97,23 @@ pub fn import(path: &Path, options: &ImportOptions) -> Result<Imported> {
         message,
     };
     check_glb_header(&bytes).map_err(gltf_error)?;
-    let gltf = gltf::Gltf::from_slice_without_validation(&bytes)
-        .map_err(|e| gltf_error(describe_gltf_error(&e)))?;
+    let gltf = contained(path, "parsing", || {
+        gltf::Gltf::from_slice_without_validation(&bytes)
+            .map_err(|e| gltf_error(describe_gltf_error(&e)))
+    })?;
+    check_version(&gltf.document.as_json().asset).map_err(gltf_error)?;
+    check_references(gltf.document.as_json()).map_err(gltf_error)?;
     let mut early_warnings = Vec::new();
-    validate(&gltf.document, &mut early_warnings).map_err(gltf_error)?;
+    contained(path, "validation", || {
+        validate(&gltf.document, &mut early_warnings).map_err(gltf_error)
+    })?;
+    check_budget(&gltf.document).map_err(|(place, message)| Error::Invalid {
+        path: path.to_path_buf(),
+        place,
+        message,
+    })?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    let buffers = load_buffers(path, &base, &gltf)?;
+    let buffers = contained(path, "loading buffers", || load_buffers(path, &base, &gltf))?;
     let mut importer = Importer {
         path: path.to_path_buf(),
         document: &gltf.document,
@@ -91,8 +124,10 @@ pub fn import(path: &Path, options: &ImportOptions) -> Result<Imported> {
         default_material: None,
         texture_of_image: HashMap::new(),
     };
-    importer.materials(&base);
-    importer.traverse()?;
+    contained(path, "reading", || {
+        importer.materials(&base);
+        importer.traverse()
+    })?;
     let Importer {
         mut scene,
         warnings,
@@ -122,17 +157,240 @@ pub fn import(path: &Path, options: &ImportOptions) -> Result<Imported> {
     remove_duplicates(&mut scene, &mut warnings);
     remove_specks(&mut scene, &mut warnings);
     // Checked after every removal: a file of degenerate, repeated or speck triangles is empty.
+    // A run that fails here says what import dropped on the way (its warnings are not
+    // printed otherwise): a light skipped for a negative intensity explains "no light".
+    let why = || {
+        if warnings.is_empty() {
+            return String::new();
+        }
+        let mut listed: Vec<String> = warnings.iter().take(3).map(|w| w.to_string()).collect();
+        if warnings.len() > 3 {
+            listed.push(format!("and {} more warnings", warnings.len() - 3));
+        }
+        format!("; import warned: {}", listed.join("; "))
+    };
     if scene.triangles.is_empty() {
         return Err(Error::EmptyScene {
             path: path.to_path_buf(),
+            why: why(),
         });
     }
     if options.require_light && !scene.has_light() {
         return Err(Error::NoLight {
             path: path.to_path_buf(),
+            why: why(),
         });
     }
     Ok(Imported { scene, warnings })
+}
+
+/// Run `f`, turning a panic inside the gltf crates into an error naming the file: they index
+/// and unwrap on inputs their validation does not catch (gltf-json 1.4's primitive hook reads
+/// `accessors[POSITION]` before checking it is in range). The checks before each call refuse
+/// every such input found (`check_references`, `check_kind`); this is the boundary for the ones
+/// not yet found, and the panic's own text (a crate's internals) is not shown.
+fn contained<T>(path: &Path, stage: &str, f: impl FnOnce() -> Result<T>) -> Result<T> {
+    crate::error::quiet_panics(f).unwrap_or_else(|| {
+        Err(Error::Gltf {
+            path: path.to_path_buf(),
+            message: format!(
+                "the glTF library failed while {stage} this file (an inconsistency Lambert's checks do not name yet); check it with the Khronos glTF validator"
+            ),
+        })
+    })
+}
+
+/// glTF 2.x only: `asset.version` "2.0" (any minor version reads as 2.0, glTF 2.0 3.2) and no
+/// `minVersion` past 2.0.
+fn check_version(asset: &gltf::json::Asset) -> std::result::Result<(), String> {
+    let major = |v: &str| v.split('.').next().and_then(|m| m.parse::<u32>().ok());
+    if major(&asset.version) != Some(2) {
+        return Err(format!(
+            "asset.version is \"{}\": Lambert reads glTF 2.0 (convert a glTF 1.0 file with a tool such as gltf-pipeline)",
+            asset.version
+        ));
+    }
+    if let Some(min) = &asset.min_version {
+        if min.as_str() != "2.0" {
+            return Err(format!(
+                "asset.minVersion is \"{min}\": Lambert reads glTF 2.0"
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Every mesh primitive's accessor and material indices in range, before the crate's
+/// validation reads them unchecked.
+fn check_references(root: &gltf::json::Root) -> std::result::Result<(), String> {
+    let (accessors, materials) = (root.accessors.len(), root.materials.len());
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            let place = format!("meshes[{m}].primitives[{p}]");
+            let attributes = primitive.attributes.iter().map(|(key, index)| {
+                let name = match key {
+                    gltf::json::validation::Checked::Valid(s) => s.to_string(),
+                    gltf::json::validation::Checked::Invalid => "attribute".into(),
+                };
+                (format!("attributes.{name}"), index.value())
+            });
+            let targets = primitive
+                .targets
+                .iter()
+                .flatten()
+                .enumerate()
+                .flat_map(|(t, target)| {
+                    [
+                        ("POSITION", &target.positions),
+                        ("NORMAL", &target.normals),
+                        ("TANGENT", &target.tangents),
+                    ]
+                    .into_iter()
+                    .filter_map(move |(name, index)| {
+                        index.map(|i| (format!("targets[{t}].{name}"), i.value()))
+                    })
+                });
+            let indices = primitive
+                .indices
+                .map(|i| ("indices".to_string(), i.value()));
+            for (what, index) in attributes.chain(targets).chain(indices) {
+                if index >= accessors {
+                    return Err(format!(
+                        "{place}.{what}: accessor {index} does not exist (the file has {accessors})"
+                    ));
+                }
+            }
+            if let Some(material) = primitive.material.map(|i| i.value()) {
+                if material >= materials {
+                    return Err(format!(
+                        "{place}.material: material {material} does not exist (the file has {materials})"
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// What the scene would instance, counted from the JSON before any data is read: node chains
+/// deeper than `MAX_NODE_DEPTH`, more than `MAX_TRIANGLES` triangles in all, or an accessor of
+/// more than `MAX_ACCESSOR_COUNT` elements are refused (the place and the message).
+fn check_budget(document: &gltf::Document) -> std::result::Result<(), (String, String)> {
+    for accessor in document.accessors() {
+        if accessor.count() > MAX_ACCESSOR_COUNT {
+            return Err((
+                format!("accessors[{}]", accessor.index()),
+                format!(
+                    "count {} is more than Lambert reads from one accessor ({MAX_ACCESSOR_COUNT})",
+                    accessor.count()
+                ),
+            ));
+        }
+        if let Some(sparse) = accessor.sparse() {
+            if sparse.count() > accessor.count() {
+                return Err((
+                    format!("accessors[{}].sparse", accessor.index()),
+                    format!(
+                        "{} sparse values for an accessor of {} elements",
+                        sparse.count(),
+                        accessor.count()
+                    ),
+                ));
+            }
+        }
+    }
+    let mesh_triangles: Vec<u64> = document
+        .meshes()
+        .map(|m| {
+            m.primitives()
+                .map(|p| {
+                    let count = p
+                        .indices()
+                        .or_else(|| p.get(&gltf::Semantic::Positions))
+                        .map_or(0, |a| a.count() as u64);
+                    count / 3 + u64::from(!matches!(p.mode(), Mode::Triangles)) * count
+                })
+                .sum()
+        })
+        .collect();
+    // Per node, the triangles under it and its depth, children first (an explicit stack: the
+    // graph may be a deep chain or have cycles, which the traversal refuses later).
+    let n = document.nodes().len();
+    let nodes: Vec<gltf::Node> = document.nodes().collect();
+    let (mut triangles, mut depth) = (vec![0u64; n], vec![0usize; n]);
+    let mut state = vec![0u8; n]; // 0 unseen, 1 on the stack, 2 done
+    for start in 0..n {
+        if state[start] != 0 {
+            continue;
+        }
+        let mut stack = vec![(start, false)];
+        while let Some((k, children_done)) = stack.pop() {
+            if children_done {
+                let node = &nodes[k];
+                let mut t = node.mesh().map_or(0, |m| mesh_triangles[m.index()]);
+                let mut d = 0;
+                for c in node.children() {
+                    t = t.saturating_add(triangles[c.index()]);
+                    d = d.max(depth[c.index()] + 1);
+                }
+                triangles[k] = t;
+                depth[k] = d;
+                state[k] = 2;
+                if d > MAX_NODE_DEPTH {
+                    return Err((
+                        format!("nodes[{k}]"),
+                        format!("the node hierarchy is more than {MAX_NODE_DEPTH} levels deep"),
+                    ));
+                }
+                continue;
+            }
+            if state[k] == 2 {
+                continue;
+            }
+            state[k] = 1;
+            stack.push((k, true));
+            for c in nodes[k].children() {
+                match state[c.index()] {
+                    0 => stack.push((c.index(), false)),
+                    1 => {
+                        return Err((
+                            format!("nodes[{k}]"),
+                            "the node hierarchy has a cycle".into(),
+                        ))
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
+    // The roots the traversal takes (`Importer::traverse`), each as often as it is listed.
+    let roots: Vec<usize> = match document
+        .default_scene()
+        .or_else(|| document.scenes().next())
+    {
+        Some(scene) => scene.nodes().map(|r| r.index()).collect(),
+        None => {
+            let mut is_child = vec![false; n];
+            for node in &nodes {
+                for c in node.children() {
+                    is_child[c.index()] = true;
+                }
+            }
+            (0..n).filter(|&k| !is_child[k]).collect()
+        }
+    };
+    let total = roots
+        .iter()
+        .fold(0u64, |sum, &k| sum.saturating_add(triangles[k]));
+    if total > MAX_TRIANGLES {
+        return Err((
+            "nodes".into(),
+            format!(
+                "the node graph instances {total} triangles, more than Lambert takes ({MAX_TRIANGLES}): are nodes listed as children more than once?"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The files a glTF at `path` consists of: itself and the buffer and image files it names (not
@@ -347,7 +605,16 @@ impl<'a> Importer<'a> {
             let place = format!("materials[{}]", material.index().unwrap_or(0));
             let pbr = material.pbr_metallic_roughness();
             let factor = pbr.base_color_factor();
-            let metallic = pbr.metallic_factor().clamp(0.0, 1.0) as f64;
+            let metallic_factor = pbr.metallic_factor();
+            if !(0.0..=1.0).contains(&metallic_factor) {
+                self.warn(
+                    &place,
+                    format!(
+                        "metallicFactor {metallic_factor} is outside [0, 1] (glTF 2.0); clamped"
+                    ),
+                );
+            }
+            let metallic = metallic_factor.clamp(0.0, 1.0) as f64;
             let mut reflectance =
                 Rgb::new(factor[0] as f64, factor[1] as f64, factor[2] as f64) * (1.0 - metallic);
             if !reflectance.is_finite() || reflectance.min_element() < 0.0 {
@@ -390,6 +657,16 @@ impl<'a> Importer<'a> {
                 self.warn(
                     &place,
                     format!("emission {emission:?} is negative or not finite; set to 0"),
+                );
+                emission = Rgb::ZERO;
+            }
+            if emission.max_element() > MAX_LIGHT_VALUE {
+                self.warn(
+                    &place,
+                    format!(
+                        "emitted luminance {:.3e} cd/m2 is more than {MAX_LIGHT_VALUE:.0e} (the Sun's disc is 1.6e9); set to 0",
+                        emission.max_element()
+                    ),
                 );
                 emission = Rgb::ZERO;
             }
@@ -606,7 +883,25 @@ impl<'a> Importer<'a> {
                 "light range is ignored: light follows the inverse-square law to any distance",
             );
         }
+        if (color * intensity).max_element() > MAX_LIGHT_VALUE {
+            self.warn(
+                place,
+                format!(
+                    "light intensity {intensity:.3e} is more than {MAX_LIGHT_VALUE:.0e} (cd or lux); light skipped"
+                ),
+            );
+            return;
+        }
         let position = world_from_node.transform_point3(DVec3::ZERO);
+        if position.abs().max_element() > MAX_COORDINATE_M {
+            self.warn(
+                place,
+                format!(
+                    "light at {position:?} m is further than {MAX_COORDINATE_M:.0e} m from the origin; light skipped"
+                ),
+            );
+            return;
+        }
         let direction = world_from_node
             .transform_vector3(DVec3::NEG_Z)
             .normalize_or_zero();
@@ -619,13 +914,27 @@ impl<'a> Importer<'a> {
             gltf::khr_lights_punctual::Kind::Spot {
                 inner_cone_angle,
                 outer_cone_angle,
-            } => Light::Spot {
-                position,
-                direction,
-                intensity_cd: value,
-                inner_cone: (inner_cone_angle as f64).max(0.0),
-                outer_cone: (outer_cone_angle as f64).clamp(1e-6, std::f64::consts::FRAC_PI_2),
-            },
+            } => {
+                // glTF 2.0 (KHR_lights_punctual): 0 <= inner < outer <= pi/2.
+                let (inner, outer) = (inner_cone_angle as f64, outer_cone_angle as f64);
+                let outer_cone = outer.clamp(1e-6, std::f64::consts::FRAC_PI_2);
+                let inner_cone = inner.clamp(0.0, outer_cone);
+                if !(0.0 <= inner && inner < outer && outer <= std::f64::consts::FRAC_PI_2) {
+                    self.warn(
+                        &place,
+                        format!(
+                            "spot cone angles inner {inner} and outer {outer} rad break 0 <= inner < outer <= pi/2; taken as {inner_cone} and {outer_cone}"
+                        ),
+                    );
+                }
+                Light::Spot {
+                    position,
+                    direction,
+                    intensity_cd: value,
+                    inner_cone,
+                    outer_cone,
+                }
+            }
             gltf::khr_lights_punctual::Kind::Directional => Light::Directional {
                 direction,
                 illuminance_lux: value,
@@ -640,6 +949,35 @@ impl<'a> Importer<'a> {
             return;
         }
         self.scene.lights.push(light);
+    }
+
+    /// Check that `accessor` has one of the component types and the element type the glTF
+    /// specification allows for its use (3.7.2.1): the crate's readers assume them and panic
+    /// on others.
+    fn check_kind(
+        &self,
+        accessor: &gltf::Accessor,
+        place: &str,
+        types: &[gltf::accessor::DataType],
+        dimensions: gltf::accessor::Dimensions,
+    ) -> Result<()> {
+        if types.contains(&accessor.data_type()) && accessor.dimensions() == dimensions {
+            return Ok(());
+        }
+        Err(self.invalid(
+            place,
+            format!(
+                "accessors[{}] is {:?} {:?}; glTF 2.0 requires {dimensions:?} of {}",
+                accessor.index(),
+                accessor.dimensions(),
+                accessor.data_type(),
+                types
+                    .iter()
+                    .map(|t| format!("{t:?}"))
+                    .collect::<Vec<_>>()
+                    .join(" or ")
+            ),
+        ))
     }
 
     /// Check that `accessor` lies inside its buffer view and buffer.
@@ -716,9 +1054,24 @@ impl<'a> Importer<'a> {
             self.warn(&place, "primitive without POSITION skipped");
             return Ok(());
         };
-        self.check_accessor(&position_accessor, &format!("{place}.attributes.POSITION"))?;
+        use gltf::accessor::{DataType, Dimensions};
+        let position_place = format!("{place}.attributes.POSITION");
+        self.check_accessor(&position_accessor, &position_place)?;
+        self.check_kind(
+            &position_accessor,
+            &position_place,
+            &[DataType::F32],
+            Dimensions::Vec3,
+        )?;
         if let Some(indices) = primitive.indices() {
-            self.check_accessor(&indices, &format!("{place}.indices"))?;
+            let indices_place = format!("{place}.indices");
+            self.check_accessor(&indices, &indices_place)?;
+            self.check_kind(
+                &indices,
+                &indices_place,
+                &[DataType::U8, DataType::U16, DataType::U32],
+                Dimensions::Scalar,
+            )?;
         }
         let material = match primitive.material().index() {
             Some(i) => MaterialId(i as u32),
@@ -739,6 +1092,18 @@ impl<'a> Importer<'a> {
                 world_from_node.transform_point3(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
             })
             .collect();
+        if let Some(far) = world
+            .iter()
+            .position(|p| p.abs().max_element() > MAX_COORDINATE_M)
+        {
+            return Err(self.invalid(
+                format!("{place}.attributes.POSITION"),
+                format!(
+                    "vertex {far} lies at {:?} m in the world (node {node_index}), further than {MAX_COORDINATE_M:.0e} m from the origin",
+                    world[far]
+                ),
+            ));
+        }
         let source = Source {
             node: node_index as u32,
             mesh: mesh.index() as u32,
@@ -828,7 +1193,15 @@ impl<'a> Importer<'a> {
         for set in 0..=max_set {
             let uvs: Option<Vec<[f32; 2]>> = match primitive.get(&gltf::Semantic::TexCoords(set)) {
                 Some(acc) => {
-                    self.check_accessor(&acc, &format!("{place}.attributes.TEXCOORD_{set}"))?;
+                    use gltf::accessor::{DataType, Dimensions};
+                    let uv_place = format!("{place}.attributes.TEXCOORD_{set}");
+                    self.check_accessor(&acc, &uv_place)?;
+                    self.check_kind(
+                        &acc,
+                        &uv_place,
+                        &[DataType::F32, DataType::U8, DataType::U16],
+                        Dimensions::Vec2,
+                    )?;
                     reader.read_tex_coords(set).map(|t| t.into_f32().collect())
                 }
                 None => None,

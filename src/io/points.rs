@@ -42,13 +42,30 @@ pub fn read(path: &Path) -> Result<Vec<Sensor>> {
         if values.iter().any(|v| !v.is_finite()) {
             return Err(bad("a value is not finite".into()));
         }
+        let position = DVec3::new(values[0], values[1], values[2]);
+        let limit = crate::io::gltf::MAX_COORDINATE_M;
+        if position.abs().max_element() > limit {
+            return Err(bad(format!(
+                "the position is further than {limit:.0e} m from the origin"
+            )));
+        }
         let direction = DVec3::new(values[3], values[4], values[5]);
-        if direction.length() == 0.0 {
+        // Scaled by its largest component before its length is taken: (0, 1e200, 1e200)
+        // squared overflows, and a tiny direction underflows, though both have a direction.
+        let largest = direction.abs().max_element();
+        if largest == 0.0 {
             return Err(bad("the direction is zero".into()));
         }
         sensors.push(Sensor {
-            position: DVec3::new(values[0], values[1], values[2]),
-            direction: direction.normalize(),
+            position,
+            direction: (direction / largest).normalize(),
+        });
+    }
+    if sensors.is_empty() {
+        return Err(Error::Points {
+            path: path.to_path_buf(),
+            line: text.lines().count(),
+            message: "the file has no sensor points (x y z dx dy dz a line)".into(),
         });
     }
     Ok(sensors)

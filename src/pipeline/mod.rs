@@ -258,6 +258,7 @@ pub fn run(
         }),
     };
     let readings = run.sensors(sensors, &lighting, settings);
+    finite_results(scene, &baked, &readings)?;
     let viewer_error = run.viewer_error(&lighting, &baked, settings);
     run.warn_about_the_solve(&energy, &solution, settings);
     let report = run.report(
@@ -294,6 +295,47 @@ pub fn run(
         readings,
         report,
     })
+}
+
+/// A result with a non-finite value is a failed run, not an output: the first such baked
+/// vertex (with the glTF primitive it belongs to) or sensor is named.
+fn finite_results(
+    scene: &Scene,
+    baked: &crate::radiosity::bake::Baked,
+    readings: &[sensors::Reading],
+) -> Result<()> {
+    for group in &baked.groups {
+        let bad = group
+            .illuminance
+            .iter()
+            .position(|v| !v.is_finite())
+            .or_else(|| {
+                group
+                    .luminance
+                    .iter()
+                    .position(|c| !c.iter().all(|v| v.is_finite()))
+            });
+        if let Some(v) = bad {
+            let material = scene
+                .materials
+                .get(group.material as usize)
+                .map_or("?", |m| m.name.as_str());
+            return Err(crate::error::Error::NotFinite {
+                place: format!(
+                    "baked vertex {v} of material '{material}' at {:?} m",
+                    group.positions[v]
+                ),
+            });
+        }
+    }
+    if let Some(k) = readings.iter().position(|r| {
+        !(r.illuminance_lux.is_finite() && r.direct_lux.is_finite() && r.indirect_lux.is_finite())
+    }) {
+        return Err(crate::error::Error::NotFinite {
+            place: format!("sensor {} (line order of the points)", k + 1),
+        });
+    }
+    Ok(())
 }
 
 /// A bake in progress: the stages done so far with their times and rays, and what was skipped

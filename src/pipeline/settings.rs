@@ -125,13 +125,15 @@ impl BakeSettings {
     /// Refuse settings that cannot work.
     ///
     /// # Errors
-    /// A tolerance outside (0, 1), zero rays, or shares outside (0, 1].
+    /// A tolerance outside [1e-10, 1), zero rays, or shares outside (0, 1].
     pub fn validate(&self) -> Result<()> {
+        // Below 1e-10 the residual is the links' f32 rounding (about 1e-7 of a row, summed in
+        // f64): no sweep would reach it, and the solve would run out of iterations.
         let t = self.solve.tolerance;
-        if !(t > 0.0 && t < 1.0) {
+        if !(1e-10..1.0).contains(&t) {
             return Err(Error::Setting {
                 name: "--tolerance",
-                message: format!("must be in (0, 1), got {t}"),
+                message: format!("must be in [1e-10, 1), got {t:e}"),
             });
         }
         if self.form_factors.rays_per_element == 0

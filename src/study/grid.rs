@@ -9,6 +9,24 @@ use crate::radiosity::sensors::Sensor;
 use crate::scene::Scene;
 use std::path::Path;
 
+/// Sensor points a grid may have.
+const MAX_GRID_POINTS: f64 = 1e6;
+
+/// Columns and rows of a grid of spacing `p` over `w` by `h` metres: counted in `f64` before
+/// anything is allocated, so that a spacing of 0 or 1e-300 is refused, not overflowed.
+fn grid_size(w: f64, h: f64, p: f64) -> std::result::Result<(usize, usize), String> {
+    if !(p > 0.0 && p.is_finite()) {
+        return Err(format!("spacing {p} must be a positive number of metres"));
+    }
+    let (columns, rows) = ((w / p).ceil().max(1.0), (h / p).ceil().max(1.0));
+    if columns * rows > MAX_GRID_POINTS {
+        return Err(format!(
+            "spacing {p} m gives {columns:.0} x {rows:.0} points over {w:.2} x {h:.2} m, more than {MAX_GRID_POINTS:.0}; give a larger spacing"
+        ));
+    }
+    Ok((columns as usize, rows as usize))
+}
+
 /// The grid spacing of EN 12464-1 for an area whose longer side is `d` metres (at most 10 m).
 pub fn en12464_spacing(d: f64) -> f64 {
     (0.2 * 5f64.powf(d.max(1e-3).log10())).min(10.0)
@@ -136,12 +154,7 @@ pub fn horizontal(
     if !(p > 0.0 && p.is_finite()) {
         return Err(invalid(format!("spacing {p} must be > 0")));
     }
-    let (columns, rows) = ((lx / p).ceil() as usize, (lz / p).ceil() as usize);
-    if columns * rows > 1_000_000 {
-        return Err(invalid(format!(
-            "{columns} x {rows} points: more than a million; give a larger spacing"
-        )));
-    }
+    let (columns, rows) = grid_size(lx, lz, p).map_err(&invalid)?;
     let (su, sv) = (lx / columns as f64, lz / rows as f64);
     // Columns run along +x; rows run along -z (up the page of a plan).
     let x_of = |i: usize| lo[0] + border + (i as f64 + 0.5) * su;
@@ -344,7 +357,7 @@ pub fn wall(
     }
     let (w, h) = (t1 - t0, z1 - z0);
     let p = spacing.unwrap_or_else(|| en12464_spacing(w.max(h)));
-    let (columns, rows) = ((w / p).ceil() as usize, (h / p).ceil() as usize);
+    let (columns, rows) = grid_size(w, h, p).map_err(&invalid)?;
     let (su, sv) = (w / columns as f64, h / rows as f64);
     let plane_point = |i: usize, j: usize| {
         let s = t0 + (i as f64 + 0.5) * su;
