@@ -92,13 +92,22 @@ pub fn import(path: &Path, options: &ImportOptions) -> Result<Imported> {
         path: path.to_path_buf(),
         source,
     })?;
+    import_bytes(&bytes, path, options)
+}
+
+/// `import` of a file's `bytes` already read (`path` names it in errors and is where its
+/// external buffers and images are looked for): the fuzz targets' entry.
+///
+/// # Errors
+/// As `import`.
+pub fn import_bytes(bytes: &[u8], path: &Path, options: &ImportOptions) -> Result<Imported> {
     let gltf_error = |message: String| Error::Gltf {
         path: path.to_path_buf(),
         message,
     };
-    check_glb_header(&bytes).map_err(gltf_error)?;
+    check_glb_header(bytes).map_err(gltf_error)?;
     let gltf = contained(path, "parsing", || {
-        gltf::Gltf::from_slice_without_validation(&bytes)
+        gltf::Gltf::from_slice_without_validation(bytes)
             .map_err(|e| gltf_error(describe_gltf_error(&e)))
     })?;
     check_version(&gltf.document.as_json().asset).map_err(gltf_error)?;
@@ -541,9 +550,11 @@ fn percent_decode(uri: &str) -> String {
     let mut out = Vec::with_capacity(bytes.len());
     let mut i = 0;
     while i < bytes.len() {
+        // From the bytes, not a slice of the string: "%é" would cut a character in two.
+        let hex = |b: u8| (b as char).to_digit(16);
         if bytes[i] == b'%' && i + 2 < bytes.len() {
-            if let Ok(v) = u8::from_str_radix(&uri[i + 1..i + 3], 16) {
-                out.push(v);
+            if let (Some(hi), Some(lo)) = (hex(bytes[i + 1]), hex(bytes[i + 2])) {
+                out.push((hi * 16 + lo) as u8);
                 i += 3;
                 continue;
             }
@@ -585,7 +596,25 @@ impl<'a> Importer<'a> {
             m.pbr_metallic_roughness().base_color_texture().is_some()
                 || m.emissive_texture().is_some()
         });
-        let images = if needs_images {
+        // An image file that is not a regular file (a device such as /dev/zero, a folder)
+        // would be read without end.
+        let irregular = self.document.images().find_map(|i| match i.source() {
+            gltf::image::Source::Uri { uri, .. } if !uri.starts_with("data:") => {
+                let file = base.join(percent_decode(uri));
+                (!file.is_file()).then(|| (i.index(), file))
+            }
+            _ => None,
+        });
+        if let Some((k, file)) = &irregular {
+            self.warn(
+                format!("images[{k}]"),
+                format!(
+                    "'{}' is missing or not a regular file; textures are ignored, factors used alone",
+                    file.display()
+                ),
+            );
+        }
+        let images = if needs_images && irregular.is_none() {
             match gltf::import_images(self.document, Some(base), self.buffers) {
                 Ok(images) => Some(images),
                 Err(e) => {

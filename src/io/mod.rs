@@ -14,6 +14,7 @@
 
 pub mod baked;
 pub mod epw;
+pub mod fuzz;
 pub mod gltf;
 pub mod image;
 pub mod points;

@@ -13,7 +13,14 @@ use std::path::Path;
 /// # Errors
 /// The file cannot be read, a line does not hold six finite numbers, or a direction is zero.
 pub fn read(path: &Path) -> Result<Vec<Sensor>> {
-    let text = super::read_text(path)?;
+    parse(&super::read_text(path)?, path)
+}
+
+/// Parse a points file's text (`path` names it in errors).
+///
+/// # Errors
+/// As `read`, but for reading.
+pub fn parse(text: &str, path: &Path) -> Result<Vec<Sensor>> {
     let mut sensors = Vec::new();
     for (n, line) in text.lines().enumerate() {
         let line = line.split('#').next().unwrap_or("").trim();

@@ -1,0 +1,9 @@
+//! Fuzz the epw reader: `cargo +nightly fuzz run epw tests/fuzz/epw` (docs/robustness.md).
+#![no_main]
+use lambert::io::fuzz::{read, Input};
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    // A refusal is fine; a panic, an abort or a hang is the bug the fuzzer is after.
+    let _ = read(Input::Epw, data);
+});
