@@ -680,3 +680,86 @@ fn a_gltf_output_never_replaces_a_buffer_that_exists() {
     assert_eq!(doc["buffers"][0]["uri"], "X.bin");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// One vertex of the project's room moved far off (a stray vertex, common in CAD exports): the
+/// import names it, nothing of the room is dropped as a speck, and the room keeps its mesh (at
+/// most 30% fewer elements: the floor triangle the vertex stretches is the only one that
+/// changes). Before, the mesh size followed the bounding box: 1,276 elements fell to 22-85.
+#[test]
+fn a_stray_vertex_is_named_and_does_not_coarsen_the_room() {
+    let dir = temp_dir("malformed-stray-vertex");
+    let room = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/simple_room.gltf");
+    let elements = |scene: &Path| {
+        let report = dir.join("r.json");
+        let o = lambert(&[
+            "bake",
+            scene.to_str().unwrap(),
+            "-o",
+            dir.join("r.glb").to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+            "-q",
+            "--quality",
+            "draft",
+            "--viewer-points",
+            "0",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let r: Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+        (
+            r["counts"]["elements"].as_u64().unwrap(),
+            String::from_utf8_lossy(&o.stderr).to_string(),
+        )
+    };
+    let (clean, _) = elements(&room);
+    for far in [1e3f32, 1e5, 2e6] {
+        let mut doc: Value = serde_json::from_slice(&std::fs::read(&room).unwrap()).unwrap();
+        let uri = doc["buffers"][0]["uri"].as_str().unwrap().to_string();
+        let (head, data) = uri.split_once(',').unwrap();
+        let mut bytes = decode_base64(data);
+        let a = &doc["accessors"][0];
+        let offset = doc["bufferViews"][a["bufferView"].as_u64().unwrap() as usize]["byteOffset"]
+            .as_u64()
+            .unwrap_or(0) as usize;
+        // The x of the last vertex of the first mesh's positions.
+        let at = offset + 5 * 12;
+        bytes[at..at + 4].copy_from_slice(&far.to_le_bytes());
+        doc["buffers"][0]["uri"] = json!(format!("{head},{}", common::base64(&bytes)));
+        doc["accessors"][0]["max"][0] = json!(far);
+        let stray = dir.join(format!("stray_{far}.gltf"));
+        std::fs::write(&stray, serde_json::to_vec(&doc).unwrap()).unwrap();
+        let (n, stderr) = elements(&stray);
+        assert!(
+            stderr.contains("meshes[0].primitives[0]") && stderr.contains("far outside the rest"),
+            "{far}: {stderr}"
+        );
+        assert!(!stderr.contains("left out"), "{far}: {stderr}");
+        assert!(
+            n as f64 >= 0.7 * clean as f64,
+            "{far}: {n} elements against {clean}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn decode_base64(text: &str) -> Vec<u8> {
+    let value = |c: u8| match c {
+        b'A'..=b'Z' => c - b'A',
+        b'a'..=b'z' => c - b'a' + 26,
+        b'0'..=b'9' => c - b'0' + 52,
+        b'+' => 62,
+        _ => 63,
+    };
+    let clean: Vec<u8> = text.bytes().filter(|&c| c != b'=').collect();
+    let mut out = Vec::new();
+    for chunk in clean.chunks(4) {
+        let mut n = 0u32;
+        for (k, &c) in chunk.iter().enumerate() {
+            n |= (value(c) as u32) << (18 - 6 * k);
+        }
+        for k in 0..chunk.len().saturating_sub(1) {
+            out.push((n >> (16 - 8 * k)) as u8);
+        }
+    }
+    out
+}

@@ -163,6 +163,7 @@ pub fn import_bytes(bytes: &[u8], path: &Path, options: &ImportOptions) -> Resul
         })
         .collect();
     let mut warnings = warnings;
+    warn_about_outliers(&scene, &mut warnings);
     remove_duplicates(&mut scene, &mut warnings);
     remove_specks(&mut scene, &mut warnings);
     // Checked after every removal: a file of degenerate, repeated or speck triangles is empty.
@@ -1342,6 +1343,35 @@ fn remove_duplicates(scene: &mut Scene, warnings: &mut Vec<Warning>) {
 
 /// A triangle whose longest edge is under this share of the scene's diagonal is a speck.
 pub const SPECK_SHARE: f64 = 1e-5;
+
+/// Name the vertices far outside the scene's body (`Scene::outliers`), a warning per glTF
+/// primitive: the scale the bake takes (element sizes, ray offsets, the speck limit) follows the
+/// body, but the stray triangles stay in the scene, and are most often an export's mistake.
+fn warn_about_outliers(scene: &Scene, warnings: &mut Vec<Warning>) {
+    let mut by_primitive: std::collections::BTreeMap<(u32, u32), (usize, DVec3)> =
+        std::collections::BTreeMap::new();
+    for (t, c) in scene.outliers() {
+        let tri = &scene.triangles[t];
+        let entry = by_primitive
+            .entry((tri.source.mesh, tri.source.primitive))
+            .or_insert((0, tri.positions[c]));
+        entry.0 += 1;
+    }
+    for ((mesh, primitive), (count, first)) in by_primitive {
+        warnings.push(Warning::new(
+            format!("meshes[{mesh}].primitives[{primitive}]"),
+            format!(
+                "{count} triangle corners lie far outside the rest of the scene (the first at {:.3}, {:.3}, {:.3} m; the rest spans {:.3} to {:.3} m): a stray vertex? Sizes follow the rest (diagonal {:.2} m)",
+                first.x,
+                first.y,
+                first.z,
+                scene.body_min,
+                scene.body_max,
+                scene.diagonal()
+            ),
+        ));
+    }
+}
 
 /// Drop specks: triangles whose longest edge is under `SPECK_SHARE` of the scene's diagonal
 /// (0.1 mm in a 10 m room), a thousandth of the smallest element any quality makes. No mesh can

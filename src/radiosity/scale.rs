@@ -65,7 +65,7 @@ pub struct ScaleStats {
     /// The area-weighted median of the sides' scales: the scene's rooms, not its extent. The
     /// conforming split's tolerances are shares of it.
     pub typical_m: f64,
-    /// The scene's bounding-box diagonal (no side's scale is larger).
+    /// The diagonal of the scene's bounds, outliers and all (no side's scale is larger).
     pub diagonal_m: f64,
     /// Sides that face the open (fewer than a quarter of their rays meet the scene); they do
     /// not count in the typical scale.
@@ -102,7 +102,9 @@ impl Scales {
 
 /// Measure every side that can take part (the back only of double-sided materials).
 pub fn measure(scene: &Scene, vis: &Visibility, seed: u64) -> Scales {
-    let diagonal = scene.diagonal().max(f64::MIN_POSITIVE);
+    // What a side sees is capped by the whole extent, stray vertices and all: a triangle
+    // stretched to a stray vertex a kilometre off sees that far, and is meshed at that scale.
+    let diagonal = scene.extent().max(f64::MIN_POSITIVE);
     // Per side: (scale, open), `None` where the side cannot take part.
     let measured: Vec<[Option<(f64, bool)>; 2]> = scene
         .triangles

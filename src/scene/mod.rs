@@ -134,6 +134,17 @@ pub struct Camera {
     pub projection: Projection,
 }
 
+/// A vertex is an outlier on an axis when the gap to the nearest other vertex is more than
+/// this many times the extent of all the others.
+const OUTLIER_GAP: f64 = 10.0;
+
+/// Triangle corners that may be taken for outliers at either end of an axis: 8 (a stray vertex
+/// shared by a few triangles), or 0.1% of a large scene's (a cluster of more is a part of the
+/// scene, not a stray).
+fn max_outliers(corners: usize) -> usize {
+    (corners / 1000).max(8)
+}
+
 /// The imported scene.
 #[derive(Debug, Clone, Default)]
 pub struct Scene {
@@ -145,6 +156,10 @@ pub struct Scene {
     /// Axis-aligned bounds of all triangles, metres.
     pub bounds_min: DVec3,
     pub bounds_max: DVec3,
+    /// The bounds of the scene's body: all vertices but a few far from the rest
+    /// (`body_bounds`), metres; what the scene's scale (`diagonal`) is taken from.
+    pub body_min: DVec3,
+    pub body_max: DVec3,
     /// Names of the glTF nodes and meshes (`nodes[i]`, `meshes[i]` when unnamed), indexed by
     /// `Source::node` and `Source::mesh`.
     pub node_names: Vec<String>,
@@ -152,12 +167,20 @@ pub struct Scene {
 }
 
 impl Scene {
-    /// Length of the bounding-box diagonal, metres: the scene's scale for offsets and sizes.
+    /// Length of the diagonal of the scene's body (`body_min`, `body_max`), metres: the scene's
+    /// scale for offsets and sizes, which one stray vertex a kilometre off (common in CAD
+    /// exports) does not stretch.
     pub fn diagonal(&self) -> f64 {
+        (self.body_max - self.body_min).length()
+    }
+
+    /// Length of the diagonal of all the triangles' bounds, outliers and all, metres: no
+    /// surface sees further.
+    pub fn extent(&self) -> f64 {
         (self.bounds_max - self.bounds_min).length()
     }
 
-    /// Recompute the bounds from the triangles.
+    /// Recompute the bounds and the body's bounds from the triangles.
     pub fn update_bounds(&mut self) {
         let mut lo = DVec3::splat(f64::INFINITY);
         let mut hi = DVec3::splat(f64::NEG_INFINITY);
@@ -169,6 +192,59 @@ impl Scene {
         }
         self.bounds_min = lo;
         self.bounds_max = hi;
+        (self.body_min, self.body_max) = self.body_bounds();
+    }
+
+    /// The bounds of the vertices without the outliers: on each axis, the sorted coordinates
+    /// lose from either end the vertices that a gap of more than `OUTLIER_GAP` times the
+    /// extent of the rest separates from it, a few (`max_outliers`) at most, so that a second
+    /// building across a campus (many vertices) stays in the body while a stray point does
+    /// not.
+    fn body_bounds(&self) -> (DVec3, DVec3) {
+        let n = self.triangles.len() * 3;
+        if n == 0 {
+            return (self.bounds_min, self.bounds_max);
+        }
+        let cut = max_outliers(n);
+        let (mut lo, mut hi) = (DVec3::ZERO, DVec3::ZERO);
+        for axis in 0..3 {
+            let mut v: Vec<f64> = self
+                .triangles
+                .iter()
+                .flat_map(|t| t.positions.map(|p| p[axis]))
+                .collect();
+            v.sort_by(f64::total_cmp);
+            // From each end, the most vertices (up to `cut`) that a gap wider than
+            // `OUTLIER_GAP` times the extent of the rest separates from it.
+            let last = v.len() - 1;
+            let a = (1..=cut.min(last))
+                .filter(|&k| v[k] - v[k - 1] > OUTLIER_GAP * (v[last] - v[k]))
+                .max()
+                .unwrap_or(0);
+            let b = last
+                - (1..=cut.min(last.saturating_sub(a)))
+                    .filter(|&k| v[last + 1 - k] - v[last - k] > OUTLIER_GAP * (v[last - k] - v[a]))
+                    .max()
+                    .unwrap_or(0);
+            lo[axis] = v[a];
+            hi[axis] = v[b];
+        }
+        (lo, hi)
+    }
+
+    /// Vertices outside the body's bounds by more than the body's diagonal: (triangle, corner).
+    pub fn outliers(&self) -> Vec<(usize, usize)> {
+        let margin = DVec3::splat(self.diagonal());
+        let (lo, hi) = (self.body_min - margin, self.body_max + margin);
+        let mut out = Vec::new();
+        for (k, t) in self.triangles.iter().enumerate() {
+            for (c, p) in t.positions.iter().enumerate() {
+                if p.cmplt(lo).any() || p.cmpgt(hi).any() {
+                    out.push((k, c));
+                }
+            }
+        }
+        out
     }
 
     /// Indices of the triangles whose node, mesh or material is called `name`.
