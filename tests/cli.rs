@@ -623,6 +623,55 @@ fn daylight_factor_under_an_open_sky() {
     assert!(df[1] > 10.0 && df[1] < 20.0, "facing down: {}", df[1]);
 }
 
+/// A daylight factor is daylight alone: the project's closed box, lit by a lamp and no window,
+/// under `--sky` reads a daylight factor of (nearly) 0 at its centre, with a warning that the
+/// lamps are off. Before, the lamp counted: 0.82%. What is left, 1e-4 of the sky (about 1 lux
+/// of 10,000), is light that reaches the inside through the box's closed edges: a leak of the
+/// contact handling, not daylight.
+#[test]
+fn the_daylight_factor_of_a_windowless_room_with_a_lamp_is_zero() {
+    let dir = temp_dir("windowless");
+    let pts = dir.join("c.pts");
+    std::fs::write(
+        &pts,
+        "0.5 0.2 0.5 0 1 0
+",
+    )
+    .unwrap();
+    let (out, csv) = (dir.join("c.glb"), dir.join("c.csv"));
+    let o = lambert(&[
+        "bake",
+        "models/closed_box.gltf",
+        "-o",
+        s(&out),
+        "--points",
+        s(&pts),
+        "--points-out",
+        s(&csv),
+        "--sky",
+        "cie-overcast",
+        "--quality",
+        "draft",
+        "--viewer-points",
+        "0",
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("--sky: the model's lamps"), "{stderr}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let df: f64 = text
+        .lines()
+        .nth(1)
+        .unwrap()
+        .rsplit(',')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(df < 0.02, "daylight factor {df}% in a closed box");
+}
+
 /// Specks (triangles far below any element: longest edge under 1e-5 of the diagonal) are left
 /// out at import with a warning naming the primitive, the count and their area; the rest of
 /// the primitive stays. The shared conference room holds 179,200 of them in two primitives, and

@@ -124,7 +124,20 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
         Some((points, _)) => crate::io::points::read(points)?,
         None => Vec::new(),
     };
-    let scene = &imported.scene;
+    // Under a sky the readings are daylight factors, which are daylight alone: the model's
+    // lamps are switched off, as in a study's daylight-factor case, and the user is told.
+    let mut import_warnings = imported.warnings.clone();
+    let daylight;
+    let scene = if job.settings.sky.is_some() && imported.scene.has_light() {
+        import_warnings.push(crate::error::Warning::new(
+            "--sky",
+            "the model's lamps and emissive surfaces are off: the bake and its daylight factors are daylight alone (bake without --sky for electric light, or use a study case for both)",
+        ));
+        daylight = imported.scene.daylight_only();
+        &daylight
+    } else {
+        &imported.scene
+    };
     let writer = job.preview_every.map(|every| PreviewWriter {
         inner: observer,
         job,
@@ -153,7 +166,7 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
         outputs.stage(csv, text.as_bytes())?;
     }
     let mut report = bake.report;
-    let mut warnings = imported.warnings;
+    let mut warnings = import_warnings;
     warnings.append(&mut report.warnings);
     report.input = job.scene.display().to_string();
     report.output = job.output.display().to_string();

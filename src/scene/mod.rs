@@ -280,6 +280,18 @@ impl Scene {
             .collect()
     }
 
+    /// The scene without its lamps and emissive surfaces: what daylight alone lights (a
+    /// daylight factor is daylight alone).
+    pub fn daylight_only(&self) -> Scene {
+        let mut s = self.clone();
+        s.lights.clear();
+        for m in &mut s.materials {
+            m.emission = Rgb::ZERO;
+            m.emission_texture = None;
+        }
+        s
+    }
+
     /// True when some triangle emits or some punctual light exists.
     pub fn has_light(&self) -> bool {
         !self.lights.is_empty()

@@ -2,7 +2,7 @@
 //! daylight coefficients (`crate::annual`), with IES LM-83 spatial daylight autonomy and annual
 //! sunlight exposure, useful daylight illuminance, and museum exposure in lux hours.
 
-use super::case::{daylight_scene, CaseSetup};
+use super::case::CaseSetup;
 use super::file::{beside, AnnualSpec, CaseSpec, SkySpec, StudyFile};
 use super::grid::{Grid, GridKind};
 use super::report::{
@@ -164,7 +164,7 @@ pub(super) fn run(
             &w.place
         }
     ));
-    let lit = daylight_scene(context.scene);
+    let lit = context.scene.daylight_only();
     let mut settings = BakeSettings::preset(study.quality);
     settings.max_memory_bytes = study.max_memory_bytes;
     let year_bake = YearBake::shared_or_own(shared, &lit, settings, context, warnings)?;

@@ -239,23 +239,12 @@ pub fn daylight_factor_base(case: &CaseSpec, setup: &CaseSetup) -> Option<f64> {
     }
 }
 
-/// The scene without the model's lamps and emissive surfaces: daylight alone.
-pub fn daylight_scene(scene: &Scene) -> Scene {
-    let mut s = scene.clone();
-    s.lights.clear();
-    for m in &mut s.materials {
-        m.emission = Rgb::ZERO;
-        m.emission_texture = None;
-    }
-    s
-}
-
 /// The scene a case lights: without the model's lamps unless asked, plus the sun.
 pub fn case_scene(scene: &Scene, setup: &CaseSetup) -> Scene {
     let mut s = if setup.electric {
         scene.clone()
     } else {
-        daylight_scene(scene)
+        scene.daylight_only()
     };
     if let Some(sun) = &setup.sun_light {
         s.lights.push(sun.clone());
