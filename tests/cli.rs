@@ -60,7 +60,6 @@ fn bakes_the_cornell_box_and_the_file_round_trips() {
         s(&report),
         "--quality",
         "draft",
-        "--quiet",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);

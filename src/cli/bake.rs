@@ -90,9 +90,12 @@ pub struct BakeArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// No progress bars.
+    /// No progress bars and no summary: only errors and warnings, on stderr.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Do not print warnings (the report still lists them).
+    #[arg(long)]
+    pub no_warnings: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -183,8 +186,12 @@ pub fn run(args: BakeArgs) -> Result<()> {
     let threads = super::set_threads(args.threads)?;
     let job = job(&args, threads)?;
     let done = lambert::job::bake::run(&job, &Bars::new(args.quiet))?;
-    print_warnings(&done.report.warnings, "--report");
-    print_summary(&job, &done);
+    if !args.no_warnings {
+        print_warnings(&done.report.warnings, "--report");
+    }
+    if !args.quiet {
+        print_summary(&job, &done);
+    }
     Ok(())
 }
 

@@ -72,7 +72,7 @@ pub struct RenderArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// No progress bars.
+    /// No progress bars and no summary: only errors and warnings, on stderr.
     #[arg(long, short)]
     pub quiet: bool,
 }
@@ -195,7 +195,9 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let threads = super::set_threads(args.threads)?;
     let job = RenderJob { threads, ..job };
     let report = lambert::job::render::run(&job, &Bars::new(args.quiet))?;
-    print_summary(&report);
+    if !args.quiet {
+        print_summary(&report);
+    }
     Ok(())
 }
 

@@ -55,9 +55,12 @@ pub struct StudyArgs {
     /// Resident memory each bake may use (8G, 1500M, bytes); as `lambert bake --max-memory`.
     #[arg(long, value_parser = lambert::pipeline::memory::parse_size)]
     pub max_memory: Option<u64>,
-    /// No progress bars.
+    /// No progress bars and no summary: only errors and warnings, on stderr.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Do not print warnings (the report still lists them).
+    #[arg(long)]
+    pub no_warnings: bool,
 }
 
 /// The overrides the flags ask for.
@@ -106,14 +109,18 @@ pub fn run(args: StudyArgs) -> Result<()> {
         threads,
         &Bars::new(args.quiet),
     )?;
-    print_warnings(&outcome.warnings, "report.json");
-    print_summary(&outcome.report);
-    println!(
-        "wrote {} files to {} in {:.1} s",
-        outcome.files.len(),
-        outcome.directory.display(),
-        outcome.report.total_seconds
-    );
+    if !args.no_warnings {
+        print_warnings(&outcome.warnings, "report.json");
+    }
+    if !args.quiet {
+        print_summary(&outcome.report);
+        println!(
+            "wrote {} files to {} in {:.1} s",
+            outcome.files.len(),
+            outcome.directory.display(),
+            outcome.report.total_seconds
+        );
+    }
     Ok(())
 }
 
