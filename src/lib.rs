@@ -19,6 +19,7 @@
 pub mod annual;
 pub mod daylight;
 pub mod error;
+pub mod fuzz;
 pub mod io;
 pub mod job;
 pub mod math;

@@ -111,6 +111,7 @@ fn modules_import_only_from_lower_floors() {
         &["annual", "render"],
         &["io"],
         &["study", "job"],
+        &["fuzz"],
         &["lib"],
     ];
     let floor_of = |m: &str| floors.iter().position(|f| f.contains(&m));

@@ -1,13 +1,13 @@
 //! The fuzz corpus and every past crash, replayed (issue 13): each file of `tests/fuzz/KIND/`
 //! and `tests/fuzz/crashes/KIND/`, and the project's own models, points, study and weather
-//! files, go through the reader the fuzz target `KIND` runs (`lambert::io::fuzz::read`), which
+//! files, go through the reader the fuzz target `KIND` runs (`lambert::fuzz::read`), which
 //! may refuse them but must not panic or break its promise (finite values within bounds for
 //! everything that reaches a ray). New crashes found by `cargo fuzz` (docs/robustness.md) are
 //! added under `crashes/` once fixed. Also a few thousand cheap mutations of each seed
 //! (truncations, byte flips, spliced digits), seeded, so that this test fuzzes a little on
 //! every run without the nightly toolchain.
 
-use lambert::io::fuzz::{read, Input};
+use lambert::fuzz::{read, Input};
 use std::path::{Path, PathBuf};
 
 fn files_in(dir: &Path) -> Vec<PathBuf> {

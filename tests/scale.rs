@@ -88,7 +88,10 @@ fn a_stray_triangle_far_away_does_not_coarsen_the_room() {
     t.positions = [far, far + DVec3::X * 0.1, far + DVec3::Z * 0.1];
     stray.triangles.push(t);
     stray.update_bounds();
-    assert!(stray.diagonal() > 100.0 * room.diagonal());
+    assert!(stray.extent() > 100.0 * room.extent());
+    // The body, and so the scene's scale, is the room's: the stray triangle is an outlier.
+    assert_eq!(stray.diagonal(), room.diagonal());
+    assert_eq!(stray.outliers().len(), 3);
     let sensors = sensors_in(0, 0.0);
     let (a, b) = (bake_draft(&room, &sensors), bake_draft(&stray, &sensors));
     let (na, nb) = (a.mesh.elements.len() as f64, b.mesh.elements.len() as f64);

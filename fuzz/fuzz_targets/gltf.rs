@@ -1,6 +1,6 @@
 //! Fuzz the gltf reader: `cargo +nightly fuzz run gltf tests/fuzz/gltf` (docs/robustness.md).
 #![no_main]
-use lambert::io::fuzz::{read, Input};
+use lambert::fuzz::{read, Input};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

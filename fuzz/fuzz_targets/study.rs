@@ -1,6 +1,6 @@
 //! Fuzz the study reader: `cargo +nightly fuzz run study tests/fuzz/study` (docs/robustness.md).
 #![no_main]
-use lambert::io::fuzz::{read, Input};
+use lambert::fuzz::{read, Input};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

@@ -14,7 +14,6 @@
 
 pub mod baked;
 pub mod epw;
-pub mod fuzz;
 pub mod gltf;
 pub mod image;
 pub mod points;

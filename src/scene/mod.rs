@@ -140,9 +140,9 @@ const OUTLIER_GAP: f64 = 10.0;
 
 /// Triangle corners that may be taken for outliers at either end of an axis: 8 (a stray vertex
 /// shared by a few triangles), or 0.1% of a large scene's (a cluster of more is a part of the
-/// scene, not a stray).
+/// scene, not a stray); in a small scene at most a twentieth of its corners (none below 20).
 fn max_outliers(corners: usize) -> usize {
-    (corners / 1000).max(8)
+    (corners / 1000).max(8).min(corners / 20)
 }
 
 /// The imported scene.
@@ -196,38 +196,50 @@ impl Scene {
     }
 
     /// The bounds of the vertices without the outliers: on each axis, the sorted coordinates
-    /// lose from either end the vertices that a gap of more than `OUTLIER_GAP` times the
-    /// extent of the rest separates from it, a few (`max_outliers`) at most, so that a second
-    /// building across a campus (many vertices) stays in the body while a stray point does
-    /// not.
+    /// lose from either end the corners that a gap of more than `OUTLIER_GAP` times the
+    /// scene's trimmed extent separates from the rest, a few (`max_outliers`) at most, so that
+    /// a second building across a campus (many vertices) stays in the body while a stray point
+    /// does not.
     fn body_bounds(&self) -> (DVec3, DVec3) {
         let n = self.triangles.len() * 3;
-        if n == 0 {
+        let cut = max_outliers(n);
+        if cut == 0 {
             return (self.bounds_min, self.bounds_max);
         }
-        let cut = max_outliers(n);
+        let sorted: Vec<Vec<f64>> = (0..3)
+            .map(|axis| {
+                let mut v: Vec<f64> = self
+                    .triangles
+                    .iter()
+                    .flat_map(|t| t.positions.map(|p| p[axis]))
+                    .collect();
+                v.sort_by(f64::total_cmp);
+                v
+            })
+            .collect();
+        let last = n - 1;
+        // The yardstick: the largest extent over the axes once `cut` corners are trimmed from
+        // each end, so that a flat axis (a floor and a ceiling panel) is not read as a gap.
+        let extent = sorted
+            .iter()
+            .map(|v| v[last - cut] - v[cut])
+            .fold(0.0, f64::max);
         let (mut lo, mut hi) = (DVec3::ZERO, DVec3::ZERO);
-        for axis in 0..3 {
-            let mut v: Vec<f64> = self
-                .triangles
-                .iter()
-                .flat_map(|t| t.positions.map(|p| p[axis]))
-                .collect();
-            v.sort_by(f64::total_cmp);
-            // From each end, the most vertices (up to `cut`) that a gap wider than
-            // `OUTLIER_GAP` times the extent of the rest separates from it.
-            let last = v.len() - 1;
-            let a = (1..=cut.min(last))
-                .filter(|&k| v[k] - v[k - 1] > OUTLIER_GAP * (v[last] - v[k]))
+        for (axis, v) in sorted.iter().enumerate() {
+            // From each end, the most corners (up to `cut`) that a gap wider than
+            // `OUTLIER_GAP` times the yardstick separates from the rest.
+            let wide = |gap: f64| gap > OUTLIER_GAP * extent;
+            let a = (1..=cut)
+                .filter(|&k| wide(v[k] - v[k - 1]))
                 .max()
                 .unwrap_or(0);
             let b = last
-                - (1..=cut.min(last.saturating_sub(a)))
-                    .filter(|&k| v[last + 1 - k] - v[last - k] > OUTLIER_GAP * (v[last - k] - v[a]))
+                - (1..=cut)
+                    .filter(|&k| wide(v[last + 1 - k] - v[last - k]))
                     .max()
                     .unwrap_or(0);
             lo[axis] = v[a];
-            hi[axis] = v[b];
+            hi[axis] = v[b.max(a)];
         }
         (lo, hi)
     }
