@@ -305,6 +305,33 @@ fn cases() -> Vec<Case> {
             &["no light source", "intensity", "light skipped"],
         ),
     ];
+    let textured = |uri: &str| {
+        edited(|d| {
+            d["images"] = json!([{"uri": uri}]);
+            d["textures"] = json!([{"source": 0}]);
+            d["materials"][0]["pbrMetallicRoughness"] = json!({"baseColorTexture": {"index": 0}});
+        })
+    };
+    cases.push(Case {
+        name: "texture_not_an_image",
+        files: vec![
+            ("scene.gltf", json_bytes(&textured("wall.png"))),
+            ("wall.png", b"not a picture".to_vec()),
+        ],
+        args: bake("scene.gltf"),
+        needles: vec![
+            "scene.gltf",
+            "images[0]",
+            "cannot be decoded",
+            "baseColorTexture",
+        ],
+    });
+    cases.push(Case {
+        name: "texture_a_device",
+        files: vec![("scene.gltf", json_bytes(&textured("/dev/zero")))],
+        args: bake("scene.gltf"),
+        needles: vec!["images[0]", "not a regular file"],
+    });
     let (files, args) = points("0 0.5 0 0 1\n");
     cases.push(Case {
         name: "points_five_columns",

@@ -134,7 +134,7 @@ pub fn import_bytes(bytes: &[u8], path: &Path, options: &ImportOptions) -> Resul
         texture_of_image: HashMap::new(),
     };
     contained(path, "reading", || {
-        importer.materials(&base);
+        importer.materials(&base)?;
         importer.traverse()
     })?;
     let Importer {
@@ -592,45 +592,7 @@ impl<'a> Importer<'a> {
 
     /// Convert every material; textures are decoded only when a material uses them. (About 100
     /// lines: the glTF fields of a material one after another, each with its own warning.)
-    fn materials(&mut self, base: &Path) {
-        let needs_images = self.document.materials().any(|m| {
-            m.pbr_metallic_roughness().base_color_texture().is_some()
-                || m.emissive_texture().is_some()
-        });
-        // An image file that is not a regular file (a device such as /dev/zero, a folder)
-        // would be read without end.
-        let irregular = self.document.images().find_map(|i| match i.source() {
-            gltf::image::Source::Uri { uri, .. } if !uri.starts_with("data:") => {
-                let file = base.join(percent_decode(uri));
-                (!file.is_file()).then(|| (i.index(), file))
-            }
-            _ => None,
-        });
-        if let Some((k, file)) = &irregular {
-            self.warn(
-                format!("images[{k}]"),
-                format!(
-                    "'{}' is missing or not a regular file; textures are ignored, factors used alone",
-                    file.display()
-                ),
-            );
-        }
-        let images = if needs_images && irregular.is_none() {
-            match gltf::import_images(self.document, Some(base), self.buffers) {
-                Ok(images) => Some(images),
-                Err(e) => {
-                    self.warn(
-                        "images",
-                        format!(
-                            "cannot decode images ({e}); textures are ignored, factors used alone"
-                        ),
-                    );
-                    None
-                }
-            }
-        } else {
-            None
-        };
+    fn materials(&mut self, base: &Path) -> Result<()> {
         for material in self.document.materials() {
             let place = format!("materials[{}]", material.index().unwrap_or(0));
             let pbr = material.pbr_metallic_roughness();
@@ -700,16 +662,18 @@ impl<'a> Importer<'a> {
                 );
                 emission = Rgb::ZERO;
             }
-            let reflectance_texture = pbr.base_color_texture().and_then(|info| {
-                self.texture(
-                    &images,
+            let reflectance_texture = match pbr.base_color_texture() {
+                Some(info) => self.texture(
+                    base,
                     &info,
                     &format!("{place}.pbrMetallicRoughness.baseColorTexture"),
-                )
-            });
-            let emission_texture = material
-                .emissive_texture()
-                .and_then(|info| self.texture(&images, &info, &format!("{place}.emissiveTexture")));
+                )?,
+                None => None,
+            };
+            let emission_texture = match material.emissive_texture() {
+                Some(info) => self.texture(base, &info, &format!("{place}.emissiveTexture"))?,
+                None => None,
+            };
             self.scene.materials.push(Material {
                 name: material
                     .name()
@@ -732,33 +696,51 @@ impl<'a> Importer<'a> {
                     .unwrap_or(1.0),
             });
         }
+        Ok(())
     }
 
+    /// The texture a material uses, its image decoded once. An image that cannot be read or
+    /// decoded is an error naming it: its colours set a reflectance or an emission, which Lambert
+    /// does not guess.
     fn texture(
         &mut self,
-        images: &Option<Vec<gltf::image::Data>>,
+        base: &Path,
         info: &gltf::texture::Info,
         place: &str,
-    ) -> Option<TextureRef> {
-        let images = images.as_ref()?;
+    ) -> Result<Option<TextureRef>> {
         if info.texture_transform().is_some() {
             self.warn(place, "KHR_texture_transform is ignored");
         }
-        let image_index = info.texture().source().index();
+        let image = info.texture().source();
+        let image_index = image.index();
         if let Some(&texture) = self.texture_of_image.get(&image_index) {
-            return Some(TextureRef {
+            return Ok(Some(TextureRef {
                 texture,
                 tex_coord: info.tex_coord(),
-            });
+            }));
         }
-        let Some(data) = images.get(image_index) else {
-            self.warn(
-                place,
-                format!("image {image_index} is missing; texture ignored"),
-            );
-            return None;
-        };
-        let Some(texture) = decode_srgb(data) else {
+        let image_place = format!("images[{image_index}]");
+        if let gltf::image::Source::Uri { uri, .. } = image.source() {
+            let file = base.join(percent_decode(uri));
+            // A device such as /dev/zero, or a folder, would be read without end.
+            if !uri.starts_with("data:") && !file.is_file() {
+                return Err(self.invalid(
+                    image_place,
+                    format!(
+                        "'{}' (used by {place}) is missing or not a regular file",
+                        file.display()
+                    ),
+                ));
+            }
+        }
+        let data = gltf::image::Data::from_source(image.source(), Some(base), self.buffers)
+            .map_err(|e| {
+                self.invalid(
+                    &image_place,
+                    format!("cannot be decoded ({e}); {place} uses it"),
+                )
+            })?;
+        let Some(texture) = decode_srgb(&data) else {
             self.warn(
                 place,
                 format!(
@@ -766,15 +748,15 @@ impl<'a> Importer<'a> {
                     data.format
                 ),
             );
-            return None;
+            return Ok(None);
         };
         self.scene.textures.push(texture);
         let index = self.scene.textures.len() - 1;
         self.texture_of_image.insert(image_index, index);
-        Some(TextureRef {
+        Ok(Some(TextureRef {
             texture: index,
             tex_coord: info.tex_coord(),
-        })
+        }))
     }
 
     fn default_material(&mut self) -> MaterialId {
