@@ -584,7 +584,9 @@ fn contents(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
 #[test]
 fn every_malformed_input_is_refused_in_one_line_and_changes_nothing() {
     let mut failures = Vec::new();
-    for case in cases() {
+    let cases = cases();
+    println!("{} malformed inputs", cases.len());
+    for case in cases {
         let dir = temp_dir(&format!("malformed-{}", case.name));
         for (name, bytes) in &case.files {
             std::fs::write(dir.join(name), bytes).unwrap();
