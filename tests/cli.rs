@@ -255,42 +255,7 @@ fn the_viewer_error_is_measured_at_as_many_points_as_asked() {
     assert!(!dir.join("absurd.glb").exists());
 }
 
-/// A minimal valid glTF: one triangle facing +Y under an emissive quad, buffer embedded.
-fn minimal(positions: &[f32], indices: Option<&[u32]>) -> Value {
-    let mut blob: Vec<u8> = positions.iter().flat_map(|v| v.to_le_bytes()).collect();
-    let pos_len = blob.len();
-    let mut doc = json!({
-        "asset": {"version": "2.0"},
-        "scene": 0,
-        "scenes": [{"nodes": [0]}],
-        "nodes": [{"mesh": 0}],
-        "materials": [{"emissiveFactor": [1.0, 1.0, 1.0]}],
-        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 0}]}],
-        "accessors": [{"bufferView": 0, "componentType": 5126, "count": positions.len() / 3, "type": "VEC3"}],
-        "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": pos_len}],
-        "buffers": [{"byteLength": pos_len}]
-    });
-    if let Some(idx) = indices {
-        let start = blob.len();
-        blob.extend(idx.iter().flat_map(|v| v.to_le_bytes()));
-        doc["bufferViews"]
-            .as_array_mut()
-            .unwrap()
-            .push(json!({"buffer": 0, "byteOffset": start, "byteLength": idx.len() * 4}));
-        doc["accessors"].as_array_mut().unwrap().push(
-            json!({"bufferView": 1, "componentType": 5125, "count": idx.len(), "type": "SCALAR"}),
-        );
-        doc["meshes"][0]["primitives"][0]["indices"] = json!(1);
-    }
-    doc["buffers"][0]["byteLength"] = json!(blob.len());
-    doc["buffers"][0]["uri"] = json!(format!(
-        "data:application/octet-stream;base64,{}",
-        common::base64(&blob)
-    ));
-    doc
-}
-
-const TRIANGLE: [f32; 9] = [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0];
+use common::{minimal, TRIANGLE};
 
 /// Run a bake that must fail: exit code 2, one line on stderr containing every `needle`, no
 /// output file.

@@ -15,40 +15,12 @@ use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// A minimal valid glTF: one triangle facing +Y with an emissive material, its buffer (and an
-/// index buffer when `indices`) embedded as a data URI.
+/// The project's minimal glTF (`common::minimal`): one triangle facing +Y with an emissive
+/// material, indexed when `indices`, with the POSITION bounds the specification asks for.
 fn triangle(indices: bool) -> Value {
-    let positions: [f32; 9] = [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0];
-    let mut blob: Vec<u8> = positions.iter().flat_map(|v| v.to_le_bytes()).collect();
-    let mut doc = json!({
-        "asset": {"version": "2.0"},
-        "scene": 0,
-        "scenes": [{"nodes": [0]}],
-        "nodes": [{"mesh": 0}],
-        "materials": [{"emissiveFactor": [1.0, 1.0, 1.0]}],
-        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 0}]}],
-        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
-                       "min": [0.0, 0.0, 0.0], "max": [1.0, 0.0, 1.0]}],
-        "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36}],
-        "buffers": [{"byteLength": 36}]
-    });
-    if indices {
-        blob.extend([0u32, 1, 2].iter().flat_map(|v| v.to_le_bytes()));
-        doc["bufferViews"]
-            .as_array_mut()
-            .unwrap()
-            .push(json!({"buffer": 0, "byteOffset": 36, "byteLength": 12}));
-        doc["accessors"]
-            .as_array_mut()
-            .unwrap()
-            .push(json!({"bufferView": 1, "componentType": 5125, "count": 3, "type": "SCALAR"}));
-        doc["meshes"][0]["primitives"][0]["indices"] = json!(1);
-    }
-    doc["buffers"][0]["byteLength"] = json!(blob.len());
-    doc["buffers"][0]["uri"] = json!(format!(
-        "data:application/octet-stream;base64,{}",
-        common::base64(&blob)
-    ));
+    let mut doc = common::minimal(&common::TRIANGLE, indices.then_some(&[0u32, 1, 2][..]));
+    doc["accessors"][0]["min"] = json!([0.0, 0.0, 0.0]);
+    doc["accessors"][0]["max"] = json!([1.0, 0.0, 1.0]);
     doc
 }
 
@@ -199,7 +171,7 @@ fn cases() -> Vec<Case> {
             "index_past_the_vertices",
             {
                 let mut d = triangle(true);
-                let blob: Vec<u8> = [0.0f32, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0]
+                let blob: Vec<u8> = common::TRIANGLE
                     .iter()
                     .flat_map(|v| v.to_le_bytes())
                     .chain([0u32, 1, 7].iter().flat_map(|v| v.to_le_bytes()))
@@ -745,7 +717,7 @@ fn a_stray_vertex_is_named_and_does_not_coarsen_the_room() {
         let mut doc: Value = serde_json::from_slice(&std::fs::read(&room).unwrap()).unwrap();
         let uri = doc["buffers"][0]["uri"].as_str().unwrap().to_string();
         let (head, data) = uri.split_once(',').unwrap();
-        let mut bytes = decode_base64(data);
+        let mut bytes = common::decode_base64(data);
         let a = &doc["accessors"][0];
         let offset = doc["bufferViews"][a["bufferView"].as_u64().unwrap() as usize]["byteOffset"]
             .as_u64()
@@ -769,26 +741,4 @@ fn a_stray_vertex_is_named_and_does_not_coarsen_the_room() {
         );
     }
     let _ = std::fs::remove_dir_all(&dir);
-}
-
-fn decode_base64(text: &str) -> Vec<u8> {
-    let value = |c: u8| match c {
-        b'A'..=b'Z' => c - b'A',
-        b'a'..=b'z' => c - b'a' + 26,
-        b'0'..=b'9' => c - b'0' + 52,
-        b'+' => 62,
-        _ => 63,
-    };
-    let clean: Vec<u8> = text.bytes().filter(|&c| c != b'=').collect();
-    let mut out = Vec::new();
-    for chunk in clean.chunks(4) {
-        let mut n = 0u32;
-        for (k, &c) in chunk.iter().enumerate() {
-            n |= (value(c) as u32) << (18 - 6 * k);
-        }
-        for k in 0..chunk.len().saturating_sub(1) {
-            out.push((n >> (16 - 8 * k)) as u8);
-        }
-    }
-    out
 }

@@ -197,7 +197,7 @@ pub fn import_bytes(bytes: &[u8], path: &Path, options: &ImportOptions) -> Resul
 /// Run `f`, turning a panic inside the gltf crates into an error naming the file: they index
 /// and unwrap on inputs their validation does not catch (gltf-json 1.4's primitive hook reads
 /// `accessors[POSITION]` before checking it is in range). The checks before each call refuse
-/// every such input found (`check_references`, `check_kind`); this is the boundary for the ones
+/// every such input found (`check_references`, `Importer::check_accessor`); this is the boundary for the ones
 /// not yet found, and the panic's own text (a crate's internals) is not shown.
 fn contained<T>(path: &Path, stage: &str, f: impl FnOnce() -> Result<T>) -> Result<T> {
     crate::error::quiet_panics(f).unwrap_or_else(|| {
@@ -964,36 +964,28 @@ impl<'a> Importer<'a> {
     }
 
     /// Check that `accessor` has one of the component types and the element type the glTF
-    /// specification allows for its use (3.7.2.1): the crate's readers assume them and panic
-    /// on others.
-    fn check_kind(
+    /// specification allows for its use (3.7.2.1: the crate's readers assume them and panic on
+    /// others), and that it lies inside its buffer view and buffer.
+    fn check_accessor(
         &self,
         accessor: &gltf::Accessor,
         place: &str,
         types: &[gltf::accessor::DataType],
         dimensions: gltf::accessor::Dimensions,
     ) -> Result<()> {
-        if types.contains(&accessor.data_type()) && accessor.dimensions() == dimensions {
-            return Ok(());
+        if !(types.contains(&accessor.data_type()) && accessor.dimensions() == dimensions) {
+            let allowed: Vec<String> = types.iter().map(|t| format!("{t:?}")).collect();
+            return Err(self.invalid(
+                place,
+                format!(
+                    "accessors[{}] is {:?} {:?}; glTF 2.0 requires {dimensions:?} of {}",
+                    accessor.index(),
+                    accessor.dimensions(),
+                    accessor.data_type(),
+                    allowed.join(" or ")
+                ),
+            ));
         }
-        Err(self.invalid(
-            place,
-            format!(
-                "accessors[{}] is {:?} {:?}; glTF 2.0 requires {dimensions:?} of {}",
-                accessor.index(),
-                accessor.dimensions(),
-                accessor.data_type(),
-                types
-                    .iter()
-                    .map(|t| format!("{t:?}"))
-                    .collect::<Vec<_>>()
-                    .join(" or ")
-            ),
-        ))
-    }
-
-    /// Check that `accessor` lies inside its buffer view and buffer.
-    fn check_accessor(&self, accessor: &gltf::Accessor, place: &str) -> Result<()> {
         let Some(view) = accessor.view() else {
             if accessor.sparse().is_some() {
                 return Ok(());
@@ -1068,8 +1060,7 @@ impl<'a> Importer<'a> {
         };
         use gltf::accessor::{DataType, Dimensions};
         let position_place = format!("{place}.attributes.POSITION");
-        self.check_accessor(&position_accessor, &position_place)?;
-        self.check_kind(
+        self.check_accessor(
             &position_accessor,
             &position_place,
             &[DataType::F32],
@@ -1077,8 +1068,7 @@ impl<'a> Importer<'a> {
         )?;
         if let Some(indices) = primitive.indices() {
             let indices_place = format!("{place}.indices");
-            self.check_accessor(&indices, &indices_place)?;
-            self.check_kind(
+            self.check_accessor(
                 &indices,
                 &indices_place,
                 &[DataType::U8, DataType::U16, DataType::U32],
@@ -1207,8 +1197,7 @@ impl<'a> Importer<'a> {
                 Some(acc) => {
                     use gltf::accessor::{DataType, Dimensions};
                     let uv_place = format!("{place}.attributes.TEXCOORD_{set}");
-                    self.check_accessor(&acc, &uv_place)?;
-                    self.check_kind(
+                    self.check_accessor(
                         &acc,
                         &uv_place,
                         &[DataType::F32, DataType::U8, DataType::U16],

@@ -491,6 +491,29 @@ pub fn base64(bytes: &[u8]) -> String {
     out
 }
 
+/// The bytes of standard base64 `text` (padding optional): `base64`'s inverse.
+pub fn decode_base64(text: &str) -> Vec<u8> {
+    let value = |c: u8| match c {
+        b'A'..=b'Z' => c - b'A',
+        b'a'..=b'z' => c - b'a' + 26,
+        b'0'..=b'9' => c - b'0' + 52,
+        b'+' => 62,
+        _ => 63,
+    };
+    let clean: Vec<u8> = text.bytes().filter(|&c| c != b'=').collect();
+    let mut out = Vec::new();
+    for chunk in clean.chunks(4) {
+        let mut n = 0u32;
+        for (k, &c) in chunk.iter().enumerate() {
+            n |= (value(c) as u32) << (18 - 6 * k);
+        }
+        for k in 0..chunk.len().saturating_sub(1) {
+            out.push((n >> (16 - 8 * k)) as u8);
+        }
+    }
+    out
+}
+
 /// CIE 171 5.9 and 5.10: a black 4 x 4 x 3 m room with a 1 x 1 m opening in the middle of
 /// its roof, open or glazed with `glass` (a downward-facing pane in the opening).
 pub fn roof_opening_room(glass: Option<Material>) -> Scene {
@@ -569,4 +592,44 @@ pub fn temp_dir(name: &str) -> std::path::PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
+}
+
+/// One triangle in the floor plane facing +Y.
+pub const TRIANGLE: [f32; 9] = [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0];
+
+/// A minimal valid glTF: the triangles of `positions` (with `indices` when given) under one
+/// emissive material, the buffer embedded as a data URI; `TRIANGLE` faces +Y.
+pub fn minimal(positions: &[f32], indices: Option<&[u32]>) -> serde_json::Value {
+    use serde_json::json;
+    let mut blob: Vec<u8> = positions.iter().flat_map(|v| v.to_le_bytes()).collect();
+    let pos_len = blob.len();
+    let mut doc = json!({
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "materials": [{"emissiveFactor": [1.0, 1.0, 1.0]}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "material": 0}]}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": positions.len() / 3, "type": "VEC3"}],
+        "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": pos_len}],
+        "buffers": [{"byteLength": pos_len}]
+    });
+    if let Some(idx) = indices {
+        let start = blob.len();
+        blob.extend(idx.iter().flat_map(|v| v.to_le_bytes()));
+        doc["bufferViews"]
+            .as_array_mut()
+            .unwrap()
+            .push(json!({"buffer": 0, "byteOffset": start, "byteLength": idx.len() * 4}));
+        doc["accessors"].as_array_mut().unwrap().push(
+            json!({"bufferView": 1, "componentType": 5125, "count": idx.len(), "type": "SCALAR"}),
+        );
+        doc["meshes"][0]["primitives"][0]["indices"] = json!(1);
+    }
+    doc["buffers"][0]["byteLength"] = json!(blob.len());
+    doc["buffers"][0]["uri"] = json!(format!(
+        "data:application/octet-stream;base64,{}",
+        base64(&blob)
+    ));
+    doc
 }
