@@ -474,6 +474,19 @@ fn cases() -> Vec<Case> {
         needles: vec!["study.json", "colour"],
     });
     cases.push(Case {
+        name: "study_emissive_scale_negative",
+        files: study(json!({"scene": "scene.gltf", "emissive_scale": -1,
+                            "cases": [{"name": "a", "sky": {"model": "cie-overcast"}}]})),
+        args: study_args.clone(),
+        needles: vec!["study.json: emissive_scale"],
+    });
+    cases.push(Case {
+        name: "missing_scene",
+        files: Vec::new(),
+        args: bake("gone.gltf"),
+        needles: vec!["gone.gltf: No such file or directory (os error 2)"],
+    });
+    cases.push(Case {
         name: "study_latitude_out_of_range",
         files: study(json!({"scene": "scene.gltf", "site": {"latitude": 123.0, "longitude": 0.0, "time_zone": 0.0},
                             "cases": [{"name": "a", "sky": {"model": "cie-overcast"}}]})),
@@ -588,6 +601,10 @@ fn every_malformed_input_is_refused_in_one_line_and_changes_nothing() {
             if !stderr.contains(needle) {
                 wrong.push(format!("'{needle}' missing"));
             }
+        }
+        // Each cause is said once (an I/O error's text was printed twice).
+        if stderr.matches("(os error").count() > 1 {
+            wrong.push("a system error repeated".into());
         }
         let after = contents(&dir);
         if after != before {

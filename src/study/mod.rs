@@ -312,6 +312,12 @@ fn check_study(study: &StudyFile, path: &Path) -> Result<()> {
     if !(study.north_deg.is_finite()) {
         return Err(invalid("north_deg", "must be a number of degrees".into()));
     }
+    if !(study.emissive_scale.is_finite() && study.emissive_scale >= 0.0) {
+        return Err(invalid(
+            "emissive_scale",
+            format!("must be a finite number >= 0, got {}", study.emissive_scale),
+        ));
+    }
     if let Some(site) = &study.site {
         if !((-90.0..=90.0).contains(&site.latitude)
             && (-180.0..=180.0).contains(&site.longitude)
