@@ -665,6 +665,41 @@ fn specks_are_left_out_with_a_warning() {
     assert!(speck.contains("500 triangles"), "{speck}");
 }
 
+/// A run that fails after import has printed the import's warnings first, so that what might
+/// explain the failure is on screen (issue 13: they were kept for the summary that never came).
+#[test]
+fn warnings_are_printed_before_a_later_failure() {
+    let dir = temp_dir("warned-then-refused");
+    let mut doc = minimal(&TRIANGLE, None);
+    doc["materials"][0]["pbrMetallicRoughness"] = json!({"metallicFactor": 2.0});
+    let scene = dir.join("metal.gltf");
+    std::fs::write(&scene, serde_json::to_vec(&doc).unwrap()).unwrap();
+    let o = lambert(&[
+        "bake",
+        s(&scene),
+        "-o",
+        s(&dir.join("o.glb")),
+        "--max-memory",
+        "1M",
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    let lines: Vec<&str> = err.lines().collect();
+    assert!(lines.len() >= 2, "{err}");
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.starts_with("warning: materials[0]") && l.contains("metallicFactor")),
+        "{err}"
+    );
+    assert!(
+        lines.last().unwrap().starts_with("error: ") && err.contains("memory budget"),
+        "{err}"
+    );
+    assert!(!dir.join("o.glb").exists());
+}
+
 #[test]
 fn a_bake_that_would_pass_its_memory_budget_is_refused_before_it_allocates() {
     // The budget (`--max-memory`, `pipeline::memory`) is checked against the model of bytes per

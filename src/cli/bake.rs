@@ -1,7 +1,7 @@
 //! `lambert bake`: the arguments, turned once into a `job::bake::BakeJob`, and the summary
 //! printed from the job's report.
 
-use super::{print_warnings, Bars, QualityArg};
+use super::{Bars, QualityArg};
 use anyhow::{bail, Context, Result};
 use clap::ValueEnum;
 use lambert::daylight::sky::{Sky, SkyModel};
@@ -185,10 +185,7 @@ fn sky(args: &BakeArgs, model: SkyArg) -> Result<Sky> {
 pub fn run(args: BakeArgs) -> Result<()> {
     let threads = super::set_threads(args.threads)?;
     let job = job(&args, threads)?;
-    let done = lambert::job::bake::run(&job, &Bars::new(args.quiet))?;
-    if !args.no_warnings {
-        print_warnings(&done.report.warnings, "--report");
-    }
+    let done = lambert::job::bake::run(&job, &Bars::new(args.quiet, !args.no_warnings))?;
     if !args.quiet {
         print_summary(&job, &done);
     }

@@ -129,17 +129,22 @@ pub fn print_warnings(warnings: &[Warning], where_all: &str) {
     }
 }
 
-/// Progress bars on stderr, one per stage.
+/// Progress bars on stderr, one per stage, and the warnings as they come (the first dozen).
 pub struct Bars {
     quiet: bool,
+    warnings: bool,
     bar: Mutex<Option<ProgressBar>>,
+    warned: std::sync::atomic::AtomicUsize,
 }
 
 impl Bars {
-    pub fn new(quiet: bool) -> Bars {
+    /// Bars unless `quiet`; warnings printed when `warnings`.
+    pub fn new(quiet: bool, warnings: bool) -> Bars {
         Bars {
             quiet,
+            warnings,
             bar: Mutex::new(None),
+            warned: std::sync::atomic::AtomicUsize::new(0),
         }
     }
 }
@@ -187,6 +192,25 @@ impl Observer for Bars {
     fn note(&self, text: &str) {
         if !self.quiet {
             eprintln!("{text}");
+        }
+    }
+
+    fn warn(&self, warning: &Warning) {
+        if !self.warnings {
+            return;
+        }
+        let k = self
+            .warned
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let bar = self.bar.lock().unwrap_or_else(|p| p.into_inner());
+        let line = match k {
+            0..12 => format!("warning: {warning}"),
+            12 => "warning: ... more warnings not shown (the report lists them all)".into(),
+            _ => return,
+        };
+        match bar.as_ref() {
+            Some(b) => b.suspend(|| eprintln!("{line}")),
+            None => eprintln!("{line}"),
         }
     }
 }

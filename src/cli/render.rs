@@ -194,7 +194,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let job = job(&args, 0)?;
     let threads = super::set_threads(args.threads)?;
     let job = RenderJob { threads, ..job };
-    let report = lambert::job::render::run(&job, &Bars::new(args.quiet))?;
+    let report = lambert::job::render::run(&job, &Bars::new(args.quiet, true))?;
     if !args.quiet {
         print_summary(&report);
     }

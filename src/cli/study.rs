@@ -107,7 +107,7 @@ pub fn run(args: StudyArgs) -> Result<()> {
         &path,
         args.out.as_deref(),
         threads,
-        &Bars::new(args.quiet),
+        &Bars::new(args.quiet, !args.no_warnings),
     )?;
     if !args.no_warnings {
         print_warnings(&outcome.warnings, "report.json");

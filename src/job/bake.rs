@@ -56,6 +56,9 @@ impl Observer for PreviewWriter<'_> {
     fn note(&self, text: &str) {
         self.inner.note(text)
     }
+    fn warn(&self, warning: &crate::error::Warning) {
+        self.inner.warn(warning)
+    }
     fn preview_due(&self) -> bool {
         let last = self.last.lock().unwrap_or_else(|p| p.into_inner());
         last.elapsed() >= self.every && self.failed.lock().map(|f| f.is_none()).unwrap_or(false)
@@ -127,12 +130,17 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
     // Under a sky the readings are daylight factors, which are daylight alone: the model's
     // lamps are switched off, as in a study's daylight-factor case, and the user is told.
     let mut import_warnings = imported.warnings.clone();
+    for w in &import_warnings {
+        observer.warn(w);
+    }
     let daylight;
     let scene = if job.settings.sky.is_some() && imported.scene.has_light() {
-        import_warnings.push(crate::error::Warning::new(
+        let off = crate::error::Warning::new(
             "--sky",
             "the model's lamps and emissive surfaces are off: the bake and its daylight factors are daylight alone (bake without --sky for electric light, or use a study case for both)",
-        ));
+        );
+        observer.warn(&off);
+        import_warnings.push(off);
         daylight = imported.scene.daylight_only();
         &daylight
     } else {
@@ -166,6 +174,9 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
         outputs.stage(csv, text.as_bytes())?;
     }
     let mut report = bake.report;
+    for w in &report.warnings {
+        observer.warn(w);
+    }
     let mut warnings = import_warnings;
     warnings.append(&mut report.warnings);
     report.input = job.scene.display().to_string();

@@ -41,6 +41,8 @@ pub trait Observer: Sync {
     fn end(&self) {}
     /// A line worth keeping on screen (which of several runs this is).
     fn note(&self, _text: &str) {}
+    /// A warning, as soon as it is known: a run that then fails has said why it might.
+    fn warn(&self, _warning: &crate::error::Warning) {}
     /// Whether a preview of the current state is wanted now (`--preview-every`); asked
     /// after the direct light and after each step of the solve.
     fn preview_due(&self) -> bool {
