@@ -588,10 +588,10 @@ fn daylight_factor_under_an_open_sky() {
 }
 
 /// A daylight factor is daylight alone: the project's closed box, lit by a lamp and no window,
-/// under `--sky` reads a daylight factor of (nearly) 0 at its centre, with a warning that the
-/// lamps are off. Before, the lamp counted: 0.82%. What is left, 1e-4 of the sky (about 1 lux
-/// of 10,000), is light that reaches the inside through the box's closed edges: a leak of the
-/// contact handling, not daylight.
+/// under `--sky` reads a daylight factor of 0 at its centre, with a warning that the lamps are
+/// off. Before, the lamp counted (0.82%); and then 1e-4 of the sky still came in, through the
+/// slot around the panel hung 1 mm under the ceiling, whose covered part had been left out of
+/// the Embree scene (`conform::Conformed::coincident`).
 #[test]
 fn the_daylight_factor_of_a_windowless_room_with_a_lamp_is_zero() {
     let dir = temp_dir("windowless");
@@ -633,7 +633,7 @@ fn the_daylight_factor_of_a_windowless_room_with_a_lamp_is_zero() {
         .unwrap()
         .parse()
         .unwrap();
-    assert!(df < 0.02, "daylight factor {df}% in a closed box");
+    assert_eq!(df, 0.0, "daylight factor {df}% in a closed box");
 }
 
 /// Specks (triangles far below any element: longest edge under 1e-5 of the diagonal) are left

@@ -119,6 +119,7 @@ pub fn run(
     let conform::Conformed {
         scene: conformed,
         covered,
+        coincident,
         discontinuities,
         origin,
         stats: mut conform_stats,
@@ -136,7 +137,16 @@ pub fn run(
     let panes = scene.panes();
     let mut visibility = run.visibility(&panes, &triangles, length, threads)?;
     let hidden = run.hidden_sides(scene, &visibility, &covered, settings, &mut conform_stats);
-    if let Some(v) = run.without_hidden(scene, &panes, &triangles, &hidden, length, threads)? {
+    // A triangle covered across a gap only (not by a surface in its plane) stays an occluder.
+    let occluders: Vec<bool> = (0..triangles.len())
+        .map(|i| {
+            covered.get(i).is_some_and(|c| c[0] || c[1])
+                && !coincident.get(i).copied().unwrap_or(false)
+        })
+        .collect();
+    if let Some(v) = run.without_hidden(
+        scene, &panes, &triangles, &hidden, &occluders, length, threads,
+    )? {
         visibility = v;
     }
     let (mut mesh, mesh_settings) = run.mesh(scene, settings, &scales, &hidden, &discontinuities);
@@ -425,6 +435,7 @@ impl Run<'_> {
             return conform::Conformed {
                 scene: scene.clone(),
                 covered: Vec::new(),
+                coincident: Vec::new(),
                 discontinuities: Vec::new(),
                 origin: (0..scene.triangles.len() as u32).collect(),
                 stats: ConformStats::default(),
@@ -496,21 +507,25 @@ impl Run<'_> {
     }
 
     /// The Embree scene again, without the triangles no light reaches on any lit side (so that
-    /// a ray meets the picture, not the wall it covers, wherever the two coincide); `None` when
-    /// no triangle is hidden whole. Hidden triangles become points, which no ray meets, so that
-    /// triangle indices stay.
+    /// a ray meets the picture, not the wall it covers, wherever the two coincide), except the
+    /// `occluders` (covered only across a gap: they still stop light); `None` when no triangle
+    /// is left out. Hidden triangles become points, which no ray meets, so that triangle
+    /// indices stay.
+    #[allow(clippy::too_many_arguments)]
     fn without_hidden(
         &mut self,
         scene: &Scene,
         panes: &[Option<(DVec3, Glazing)>],
         triangles: &[[DVec3; 3]],
         hidden: &[[bool; 2]],
+        occluders: &[bool],
         diagonal: f64,
         threads: usize,
     ) -> Result<Option<Visibility>> {
         let whole = |i: usize| {
             let h = hidden.get(i).copied().unwrap_or([false; 2]);
             h[0] && (h[1] || !scene.material_of(i).double_sided)
+                && !occluders.get(i).copied().unwrap_or(false)
         };
         if !(0..triangles.len()).any(whole) {
             return Ok(None);

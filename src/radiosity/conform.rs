@@ -106,6 +106,11 @@ pub struct Conformed {
     pub scene: Scene,
     /// Per triangle of `scene`, its front and back side covered by a surface lying on it.
     pub covered: Vec<[bool; 2]>,
+    /// Per triangle of `scene`: covered by a surface in its own plane (a picture on a wall),
+    /// where a ray could meet either layer. A triangle covered only across a gap (the ceiling
+    /// over a panel hung 1 mm under it) still stops rays: without it the slot around the
+    /// panel let the sky into a closed box (issue 13).
+    pub coincident: Vec<bool>,
     /// The edges along contacts and shadow boundaries: light may jump across them, so smoothing
     /// regions end there.
     pub discontinuities: Vec<[DVec3; 2]>,
@@ -197,6 +202,7 @@ pub fn conform(
     let mut out = scene.clone();
     out.triangles.clear();
     let mut covered = Vec::with_capacity(scene.triangles.len());
+    let mut coincident = Vec::with_capacity(scene.triangles.len());
     let mut origin = Vec::with_capacity(scene.triangles.len());
     let mut discontinuities = Vec::new();
     for (i, t) in scene.triangles.iter().enumerate() {
@@ -216,15 +222,18 @@ pub fn conform(
         }
         for piece in &out.triangles[first..] {
             origin.push(i as u32);
-            covered.push(match &frames[i] {
+            let (sides, under) = match &frames[i] {
                 Some(frame) => covered_sides(frame, piece, &covers[i], tolerance_m),
-                None => [false; 2],
-            });
+                None => ([false; 2], false),
+            };
+            covered.push(sides);
+            coincident.push(under);
         }
     }
     Conformed {
         scene: out,
         covered,
+        coincident,
         discontinuities,
         origin,
         stats,
@@ -232,9 +241,9 @@ pub fn conform(
 }
 
 /// Which sides of `piece` (of the receiver of `frame`) lie under a cover: its centroid inside
-/// the cover's triangle, by more than `tol`.
-fn covered_sides(frame: &Frame, piece: &Triangle, covers: &[Cover], tol: f64) -> [bool; 2] {
-    let mut sides = [false; 2];
+/// the cover's triangle, by more than `tol`; and whether a cover in its plane is among them.
+fn covered_sides(frame: &Frame, piece: &Triangle, covers: &[Cover], tol: f64) -> ([bool; 2], bool) {
+    let (mut sides, mut coincident) = ([false; 2], false);
     let [a, b, c] = piece.positions;
     let centre = frame.local((a + b + c) / 3.0);
     for cover in covers {
@@ -247,9 +256,10 @@ fn covered_sides(frame: &Frame, piece: &Triangle, covers: &[Cover], tol: f64) ->
         if inside {
             sides[0] |= cover.sides[0];
             sides[1] |= cover.sides[1];
+            coincident |= cover.coincident && (cover.sides[0] || cover.sides[1]);
         }
     }
-    sides
+    (sides, coincident)
 }
 
 /// Run `f` with the panics of the triangulation (spade asserts on some degenerate constraint
@@ -468,6 +478,8 @@ fn contact_segments(
 struct Cover {
     corners: [DVec2; 3],
     sides: [bool; 2],
+    /// In the receiver's plane (within the contact tolerance), not parallel over a gap.
+    coincident: bool,
 }
 
 /// Which sides of receiver `a` (area `area_a`, index `i`) the coplanar triangle `b` (index `j`)
@@ -609,6 +621,7 @@ fn contact(
         }
         let offset = (d[0] + d[1] + d[2]) / 3.0;
         cover = Some(Cover {
+            coincident: s == [0, 0, 0],
             corners: b.map(|p| frame.local(p)),
             sides: covered_by(
                 offset,
