@@ -1,7 +1,7 @@
 //! The command line, one module per command: each turns its clap arguments into the library's
 //! typed settings once, calls the library, and prints from the typed result. This module holds
-//! what the commands share: the progress bars, the thread pool, the quality choice, and the
-//! warnings' print-out.
+//! what the commands share: the progress bars and the warnings as they come (`Bars`), the
+//! thread pool, and the quality choice.
 
 pub mod bake;
 pub mod render;
@@ -114,19 +114,6 @@ pub fn parse_vec3(s: &str) -> std::result::Result<[f64; 3], String> {
         return Err(format!("expected X,Y,Z, got '{s}'"));
     }
     Ok([v[0], v[1], v[2]])
-}
-
-/// Print the first dozen warnings to stderr, and how many more `where_all` holds.
-pub fn print_warnings(warnings: &[Warning], where_all: &str) {
-    for w in warnings.iter().take(12) {
-        eprintln!("warning: {w}");
-    }
-    if warnings.len() > 12 {
-        eprintln!(
-            "warning: ... and {} more (see {where_all})",
-            warnings.len() - 12
-        );
-    }
 }
 
 /// Progress bars on stderr, one per stage, and the warnings as they come (the first dozen).

@@ -1,7 +1,7 @@
 //! `lambert study`: the arguments, turned once into typed `study::Overrides` of the study file,
 //! and the summary printed from the typed `StudyReport`.
 
-use super::{print_warnings, Bars, QualityArg};
+use super::{Bars, QualityArg};
 use anyhow::{bail, Context, Result};
 use lambert::study::file::SkySpec;
 use lambert::study::report::{AnnualReport, CaseReport};
@@ -109,9 +109,6 @@ pub fn run(args: StudyArgs) -> Result<()> {
         threads,
         &Bars::new(args.quiet, !args.no_warnings),
     )?;
-    if !args.no_warnings {
-        print_warnings(&outcome.warnings, "report.json");
-    }
     if !args.quiet {
         print_summary(&outcome.report);
         println!(

@@ -68,6 +68,15 @@ pub fn run(
     inputs.extend(study.annual.iter().map(|a| file::beside(path, &a.weather)));
     let mut out = OutputDir::create(output_directory(study, path, out_dir), &inputs)?;
     let mut warnings = input.warnings.clone();
+    // Each warning reaches the observer once, as soon as it is known (`told`: how many have).
+    let mut told = 0;
+    let tell = |warnings: &[Warning], told: &mut usize| {
+        for w in &warnings[*told..] {
+            observer.warn(w);
+        }
+        *told = warnings.len();
+    };
+    tell(&warnings, &mut told);
     let annual_context = annual::Context {
         study,
         path,
@@ -98,6 +107,7 @@ pub fn run(
             threads,
             observer,
         )?;
+        tell(&warnings, &mut told);
         cases.push(report);
         // The year builds on the first daylight-factor case's bake (the same scene without
         // lamps, quality and sky) instead of baking it again.
@@ -117,6 +127,7 @@ pub fn run(
                 &mut out,
                 &mut warnings,
             )?);
+            tell(&warnings, &mut told);
         }
     }
     let annual_report = match (&input.annual, annual_report) {
@@ -130,6 +141,7 @@ pub fn run(
         )?),
         (None, None) => None,
     };
+    tell(&warnings, &mut told);
     let report = StudyReport {
         lambert_version: env!("CARGO_PKG_VERSION").into(),
         study: path.display().to_string(),
