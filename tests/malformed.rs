@@ -56,11 +56,14 @@ fn json_bytes(v: &Value) -> Vec<u8> {
     serde_json::to_vec(v).unwrap()
 }
 
+/// Command-line arguments as owned strings.
+fn argv(a: &[&str]) -> Vec<String> {
+    a.iter().map(|s| s.to_string()).collect()
+}
+
 /// `lambert bake FILE -o out.glb -q --quality draft` on the case's scene.
 fn bake(scene: &str) -> Vec<String> {
-    ["bake", scene, "-o", "out.glb", "-q", "--quality", "draft"]
-        .map(String::from)
-        .to_vec()
+    argv(&["bake", scene, "-o", "out.glb", "-q", "--quality", "draft"])
 }
 
 fn gltf_case(name: &'static str, doc: Value, needles: &[&'static str]) -> Case {
@@ -343,17 +346,13 @@ fn cases() -> Vec<Case> {
     cases.push(Case {
         name: "output_is_the_input",
         files: vec![("scene.gltf", good.clone())],
-        args: ["bake", "scene.gltf", "-o", "./scene.gltf", "-q"]
-            .map(String::from)
-            .to_vec(),
+        args: argv(&["bake", "scene.gltf", "-o", "./scene.gltf", "-q"]),
         needles: vec!["./scene.gltf", "overwrite the input"],
     });
     cases.push(Case {
         name: "output_is_the_input_by_absolute_path",
         files: vec![("scene.gltf", good.clone())],
-        args: ["bake", "scene.gltf", "-o", "{dir}/scene.gltf", "-q"]
-            .map(String::from)
-            .to_vec(),
+        args: argv(&["bake", "scene.gltf", "-o", "{dir}/scene.gltf", "-q"]),
         needles: vec!["scene.gltf", "overwrite the input"],
     });
     cases.push(Case {
@@ -362,7 +361,7 @@ fn cases() -> Vec<Case> {
             ("scene.gltf", good.clone()),
             ("p.pts", b"0.2 0.1 0.2 0 1 0\n".to_vec()),
         ],
-        args: [
+        args: argv(&[
             "bake",
             "scene.gltf",
             "-o",
@@ -372,15 +371,13 @@ fn cases() -> Vec<Case> {
             "--points-out",
             "p.pts",
             "-q",
-        ]
-        .map(String::from)
-        .to_vec(),
+        ]),
         needles: vec!["p.pts", "overwrite the input"],
     });
     cases.push(Case {
         name: "report_is_the_scene",
         files: vec![("scene.gltf", good.clone())],
-        args: [
+        args: argv(&[
             "bake",
             "scene.gltf",
             "-o",
@@ -388,15 +385,13 @@ fn cases() -> Vec<Case> {
             "--report",
             "scene.gltf",
             "-q",
-        ]
-        .map(String::from)
-        .to_vec(),
+        ]),
         needles: vec!["scene.gltf", "overwrite the input"],
     });
     cases.push(Case {
         name: "report_in_a_missing_folder",
         files: vec![("scene.gltf", good.clone())],
-        args: [
+        args: argv(&[
             "bake",
             "scene.gltf",
             "-o",
@@ -404,9 +399,7 @@ fn cases() -> Vec<Case> {
             "--report",
             "gone/r.json",
             "-q",
-        ]
-        .map(String::from)
-        .to_vec(),
+        ]),
         needles: vec!["gone/r.json", "does not exist"],
     });
     // Settings out of range, and negative numbers read as numbers.
@@ -437,7 +430,7 @@ fn cases() -> Vec<Case> {
         ),
         ("render_fov_negative", vec!["--fov", "-30"], "--fov"),
     ] {
-        let mut args = [
+        let mut args = argv(&[
             "render",
             "scene.gltf",
             "-o",
@@ -447,9 +440,7 @@ fn cases() -> Vec<Case> {
             "0,1,0",
             "--look-at",
             "0,0,0",
-        ]
-        .map(String::from)
-        .to_vec();
+        ]);
         args.extend(extra.iter().map(|s| s.to_string()));
         cases.push(Case {
             name,
@@ -464,9 +455,7 @@ fn cases() -> Vec<Case> {
         files.push(("study.json", json_bytes(&body)));
         files
     };
-    let study_args = ["study", "study.json", "--out", "{dir}/results", "-q"]
-        .map(String::from)
-        .to_vec();
+    let study_args = argv(&["study", "study.json", "--out", "{dir}/results", "-q"]);
     cases.push(Case {
         name: "study_unknown_field",
         files: study(json!({"scene": "scene.gltf", "cases": [{"name": "a", "sky": {"model": "cie-overcast"}}], "colour": 1})),

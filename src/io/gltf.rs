@@ -373,22 +373,7 @@ fn check_budget(document: &gltf::Document) -> std::result::Result<(), (String, S
             }
         }
     }
-    // The roots the traversal takes (`Importer::traverse`), each as often as it is listed.
-    let roots: Vec<usize> = match document
-        .default_scene()
-        .or_else(|| document.scenes().next())
-    {
-        Some(scene) => scene.nodes().map(|r| r.index()).collect(),
-        None => {
-            let mut is_child = vec![false; n];
-            for node in &nodes {
-                for c in node.children() {
-                    is_child[c.index()] = true;
-                }
-            }
-            (0..n).filter(|&k| !is_child[k]).collect()
-        }
-    };
+    let roots = root_nodes(document);
     let total = roots
         .iter()
         .fold(0u64, |sum, &k| sum.saturating_add(triangles[k]));
@@ -401,6 +386,27 @@ fn check_budget(document: &gltf::Document) -> std::result::Result<(), (String, S
         ));
     }
     Ok(())
+}
+
+/// The nodes the scene is walked from, by index, each as often as it is listed: the default
+/// scene's, or the first scene's, or every node that is no other's child when the file has no
+/// scene.
+fn root_nodes(document: &gltf::Document) -> Vec<usize> {
+    match document
+        .default_scene()
+        .or_else(|| document.scenes().next())
+    {
+        Some(scene) => scene.nodes().map(|r| r.index()).collect(),
+        None => {
+            let mut is_child = vec![false; document.nodes().len()];
+            for node in document.nodes() {
+                for c in node.children() {
+                    is_child[c.index()] = true;
+                }
+            }
+            (0..is_child.len()).filter(|&k| !is_child[k]).collect()
+        }
+    }
 }
 
 /// The files a glTF at `path` consists of: itself and the buffer and image files it names (not
@@ -785,28 +791,10 @@ impl<'a> Importer<'a> {
 
     /// Walk the default scene (or the first, or every root node when the file has no scene).
     fn traverse(&mut self) -> Result<()> {
-        let roots: Vec<gltf::Node> = match self
-            .document
-            .default_scene()
-            .or_else(|| self.document.scenes().next())
-        {
-            Some(scene) => scene.nodes().collect(),
-            None => {
-                let mut is_child = vec![false; self.document.nodes().len()];
-                for node in self.document.nodes() {
-                    for child in node.children() {
-                        is_child[child.index()] = true;
-                    }
-                }
-                self.document
-                    .nodes()
-                    .filter(|n| !is_child[n.index()])
-                    .collect()
-            }
-        };
-        let mut on_path = vec![false; self.document.nodes().len()];
-        for root in roots {
-            self.node(&root, DMat4::IDENTITY, &mut on_path)?;
+        let nodes: Vec<gltf::Node> = self.document.nodes().collect();
+        let mut on_path = vec![false; nodes.len()];
+        for k in root_nodes(self.document) {
+            self.node(&nodes[k], DMat4::IDENTITY, &mut on_path)?;
         }
         Ok(())
     }

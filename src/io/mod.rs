@@ -121,25 +121,39 @@ fn identity(path: &Path) -> Option<(u64, u64)> {
 }
 
 impl Outputs {
-    /// A set of outputs that must not touch `inputs` (missing ones are skipped: they cannot be
-    /// overwritten).
-    pub fn new<P: AsRef<Path>>(inputs: &[P]) -> Outputs {
-        let mut outputs = Outputs {
-            inputs: Vec::new(),
+    /// The outputs `targets` of a run that reads `inputs`, each checked before any work
+    /// (`check`), and no two at one place (`--report` naming the baked file: the later would
+    /// replace the earlier; compared as absolute paths, before any of them exists). Missing
+    /// inputs are skipped: they cannot be overwritten.
+    ///
+    /// # Errors
+    /// `Error::Unusable` naming the first output that cannot be used, and why.
+    pub fn plan<P: AsRef<Path>, Q: AsRef<Path>>(inputs: &[P], targets: &[Q]) -> Result<Outputs> {
+        let outputs = Outputs {
+            inputs: inputs
+                .iter()
+                .filter_map(|p| identity(p.as_ref()).map(|id| (p.as_ref().to_path_buf(), id)))
+                .collect(),
             staged: Vec::new(),
         };
-        outputs.add_inputs(inputs);
-        outputs
-    }
-
-    /// More files the run reads (a glTF's buffers and images, a weather file).
-    pub fn add_inputs<P: AsRef<Path>>(&mut self, inputs: &[P]) {
-        for p in inputs {
-            let p = p.as_ref();
-            if let Some(id) = identity(p) {
-                self.inputs.push((p.to_path_buf(), id));
+        let absolute: Vec<PathBuf> = targets
+            .iter()
+            .map(|p| std::path::absolute(p).unwrap_or_else(|_| p.as_ref().to_path_buf()))
+            .collect();
+        for (k, target) in targets.iter().enumerate() {
+            let target = target.as_ref();
+            if let Some(j) = absolute[..k].iter().position(|b| *b == absolute[k]) {
+                return Err(Error::Unusable {
+                    path: target.to_path_buf(),
+                    message: format!(
+                        "two outputs at one place ({} too)",
+                        targets[j].as_ref().display()
+                    ),
+                });
             }
+            outputs.check(target)?;
         }
+        Ok(outputs)
     }
 
     /// Refuse `path` as an output before any work: it is one of the inputs (the same file by
@@ -260,8 +274,7 @@ impl OutputDir {
     /// It cannot be created, or takes no new file.
     pub fn create<P: AsRef<Path>>(directory: PathBuf, inputs: &[P]) -> Result<OutputDir> {
         create_dir(&directory)?;
-        let outputs = Outputs::new(inputs);
-        outputs.check(&directory.join("report.json"))?;
+        let outputs = Outputs::plan(inputs, &[directory.join("report.json")])?;
         Ok(OutputDir {
             directory,
             files: Vec::new(),
@@ -280,11 +293,12 @@ impl OutputDir {
         Ok(p)
     }
 
-    /// Put every staged file in place.
+    /// Put every staged file in place; the directory and the files written.
     ///
     /// # Errors
     /// A rename failed.
-    pub fn commit(&mut self) -> Result<()> {
-        std::mem::replace(&mut self.outputs, Outputs::new::<&Path>(&[])).commit()
+    pub fn commit(self) -> Result<(PathBuf, Vec<PathBuf>)> {
+        self.outputs.commit()?;
+        Ok((self.directory, self.files))
     }
 }

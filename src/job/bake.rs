@@ -110,11 +110,7 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
         targets.push(csv);
     }
     targets.extend(&job.report);
-    let mut outputs = Outputs::new(&inputs);
-    super::distinct_outputs(&targets)?;
-    for t in &targets {
-        outputs.check(t)?;
-    }
+    let mut outputs = Outputs::plan(&inputs, &targets)?;
     let import_start = Instant::now();
     let imported = crate::io::gltf::import(&job.scene, &job.import)?;
 

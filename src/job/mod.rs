@@ -21,21 +21,3 @@ fn require_extension(output: &Path, allowed: &[&str], what: &str) -> Result<()> 
         message: format!("the output must end in {what}"),
     })
 }
-
-/// Refuse two outputs at one place (`--report` naming the baked file): the later would
-/// replace the earlier. Compared as absolute paths, before any of them exists.
-fn distinct_outputs(outputs: &[&std::path::PathBuf]) -> Result<()> {
-    let absolute: Vec<_> = outputs
-        .iter()
-        .map(|p| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf()))
-        .collect();
-    for (k, a) in absolute.iter().enumerate() {
-        if let Some(j) = absolute[..k].iter().position(|b| b == a) {
-            return Err(Error::Unusable {
-                path: outputs[k].clone(),
-                message: format!("two outputs at one place ({} too)", outputs[j].display()),
-            });
-        }
-    }
-    Ok(())
-}

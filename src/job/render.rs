@@ -97,13 +97,9 @@ pub fn run(job: &RenderJob, observer: &dyn Observer) -> Result<RenderReport> {
         ImageOutput::Png { .. } => require_extension(&job.output, &["png"], ".png")?,
         ImageOutput::Exr { .. } => require_extension(&job.output, &["exr"], ".exr")?,
     }
-    let mut outputs = crate::io::Outputs::new(&crate::io::gltf::files_of(&job.scene));
     let mut targets = vec![&job.output];
     targets.extend(&job.report);
-    super::distinct_outputs(&targets)?;
-    for t in &targets {
-        outputs.check(t)?;
-    }
+    let mut outputs = crate::io::Outputs::plan(&crate::io::gltf::files_of(&job.scene), &targets)?;
     let scene = scene(job, observer)?;
     let view = View::new(&camera(job, &scene)?)?;
     let vis = scene.visibility(job.threads)?;

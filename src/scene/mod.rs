@@ -206,6 +206,10 @@ impl Scene {
         if cut == 0 {
             return (self.bounds_min, self.bounds_max);
         }
+        let last = n - 1;
+        // Only the `cut + 1` smallest and largest coordinates are read: put them in order at
+        // either end (selection, then a sort of the ends), not the whole axis (3 M corners on
+        // the million-triangle block, twice an import).
         let sorted: Vec<Vec<f64>> = (0..3)
             .map(|axis| {
                 let mut v: Vec<f64> = self
@@ -213,11 +217,14 @@ impl Scene {
                     .iter()
                     .flat_map(|t| t.positions.map(|p| p[axis]))
                     .collect();
-                v.sort_by(f64::total_cmp);
+                let top = last - cut;
+                v.select_nth_unstable_by(top, f64::total_cmp);
+                v[top + 1..].sort_unstable_by(f64::total_cmp);
+                v[..top].select_nth_unstable_by(cut, f64::total_cmp);
+                v[..cut].sort_unstable_by(f64::total_cmp);
                 v
             })
             .collect();
-        let last = n - 1;
         // The yardstick: the largest extent over the axes once `cut` corners are trimmed from
         // each end, so that a flat axis (a floor and a ceiling panel) is not read as a gap.
         let extent = sorted

@@ -161,11 +161,11 @@ pub fn run(
         "report.json".into(),
         &serde_json::to_vec_pretty(&report).unwrap_or_default(),
     )?;
-    out.commit()?;
+    let (directory, files) = out.commit()?;
     Ok(StudyOutcome {
         report,
-        directory: out.directory,
-        files: out.files,
+        directory,
+        files,
         warnings,
     })
 }
