@@ -58,6 +58,12 @@ pub struct BakeArgs {
     /// CSV of illuminance at the sensors, one line each, in order.
     #[arg(long, requires = "points")]
     pub points_out: Option<PathBuf>,
+    /// Nearby sensors share their inter-reflected light where Ward's error estimate (distance
+    /// over the gather's harmonic mean distance, plus the turn between the facings) stays
+    /// below this; each sensor's direct light stays its own (0: every sensor gathers; default
+    /// by quality: draft and medium 0.2, high 0.1).
+    #[arg(long, value_name = "ACCURACY")]
+    pub sensor_reuse: Option<f64>,
     /// JSON report: timings, counts, rays, memory, residuals, energy balance, warnings.
     #[arg(long)]
     pub report: Option<PathBuf>,
@@ -126,6 +132,9 @@ fn job(args: &BakeArgs, threads: usize) -> Result<BakeJob> {
     settings.max_memory_bytes = args.max_memory.unwrap_or(0);
     settings.final_gather.near = args.final_gather;
     settings.viewer_points = args.viewer_points;
+    if let Some(a) = args.sensor_reuse {
+        settings.sensor_reuse = a;
+    }
     settings.sky = args.sky.map(|model| sky(args, model)).transpose()?;
     Ok(BakeJob {
         scene: args.scene.clone(),

@@ -899,14 +899,27 @@ impl Run<'_> {
         if sensors.is_empty() {
             return Vec::new();
         }
-        self.stage("sensors", sensors.len() as u64, || {
-            sensors::gather_with(
+        let r = self.stage("sensors", sensors.len() as u64, || {
+            let r = sensors::gather_with(
                 sensors,
                 lighting,
                 settings.sensor_rays,
                 settings.form_factors.seed,
-            )
-        })
+                settings.sensor_reuse,
+            );
+            let rays = r.rays;
+            (r, rays)
+        });
+        if r.gathered < sensors.len() {
+            self.skipped.push(format!(
+                "sensor gathers: {} of {} sensors took their inter-reflected light from nearby \
+                 sensors' gathers (Ward's accuracy {}; --sensor-reuse 0 gathers at each)",
+                sensors.len() - r.gathered,
+                sensors.len(),
+                settings.sensor_reuse
+            ));
+        }
+        r.values
     }
 
     /// The bake's viewer error: the interpolated baked illuminance against exact readings at

@@ -45,6 +45,9 @@ pub struct BakeSettings {
     pub sensor_rays: u32,
     /// Shadow rays per near emissive patch for a sensor's direct light.
     pub sensor_emitter_rays: u32,
+    /// Ward's accuracy within which nearby sensors share their inter-reflected light
+    /// (`radiosity::reuse`; 0: every sensor gathers its own).
+    pub sensor_reuse: f64,
     /// A sky seen through openings (daylight), if any.
     pub sky: Option<crate::daylight::sky::Sky>,
     /// Random surface points at which the bake measures its viewer error (0: not measured).
@@ -76,10 +79,10 @@ impl BakeSettings {
     /// (docs/benchmarks.md, session 9).
     pub fn preset(quality: Quality) -> BakeSettings {
         let seed = 0x1A3B_E27;
-        let (base, min, passes, contrast, rays, emitter, sensor) = match quality {
-            Quality::Draft => (1.0 / 6.0, 1.0 / 200.0, 2, 0.25, 64, 8, 4096),
-            Quality::Medium => (1.0 / 12.0, 1.0 / 400.0, 3, 0.1, 128, 16, 16384),
-            Quality::High => (1.0 / 20.0, 1.0 / 800.0, 4, 0.05, 512, 32, 65536),
+        let (base, min, passes, contrast, rays, emitter, sensor, reuse) = match quality {
+            Quality::Draft => (1.0 / 6.0, 1.0 / 200.0, 2, 0.25, 64, 8, 4096, 0.2),
+            Quality::Medium => (1.0 / 12.0, 1.0 / 400.0, 3, 0.1, 128, 16, 16384, 0.2),
+            Quality::High => (1.0 / 20.0, 1.0 / 800.0, 4, 0.05, 512, 32, 65536, 0.1),
         };
         BakeSettings {
             quality,
@@ -108,6 +111,7 @@ impl BakeSettings {
             },
             sensor_rays: sensor,
             sensor_emitter_rays: sensor / 16,
+            sensor_reuse: reuse,
             sky: None,
             viewer_points: 200,
             // Measured on the Radiance office's 200 surface sensors against Mitsuba
@@ -166,6 +170,13 @@ impl BakeSettings {
                     "at most {MAX_VIEWER_POINTS} (each costs a sensor reading), got {}",
                     self.viewer_points
                 ),
+            });
+        }
+        let a = self.sensor_reuse;
+        if !(a.is_finite() && (0.0..1.0).contains(&a)) {
+            return Err(Error::Setting {
+                name: "--sensor-reuse",
+                message: format!("must be in [0, 1) (Ward's accuracy; 0: off), got {a}"),
             });
         }
         let c = self.contact_tolerance_share;

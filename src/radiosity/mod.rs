@@ -20,6 +20,7 @@
 //! - `energy`: where the light went (emitted, absorbed, escaped, lost on back faces).
 //! - `bake`: elements to a crack-free per-vertex mesh.
 //! - `sensors`: illuminance at points, exact direct plus gathered inter-reflection.
+//! - `reuse`: nearby sensors sharing their gathers (irradiance caching).
 //! - `viewer`: the bake's own error, the interpolated bake against exact point readings.
 
 pub mod bake;
@@ -32,6 +33,7 @@ pub mod mesh;
 pub mod outline;
 pub mod reach;
 pub mod refine;
+pub mod reuse;
 pub mod scale;
 pub mod sensors;
 pub mod solve;

@@ -18,6 +18,7 @@
 use crate::math::{cosine_direction, hash_offset, r2_point, DVec3, Rgb};
 use crate::radiosity::direct::DirectLight;
 use crate::radiosity::mesh::{Mesh, NONE};
+use crate::radiosity::reuse::{self, Gathered};
 use crate::radiosity::visibility::Visibility;
 use rayon::prelude::*;
 use std::f64::consts::PI;
@@ -78,7 +79,8 @@ pub fn gather(
         reflected,
         final_gather: None,
     };
-    gather_with(sensors, &lighting, rays_per_sensor, seed)
+    let r = gather_with(sensors, &lighting, rays_per_sensor, seed, 0.0);
+    (r.values, r.rays)
 }
 
 /// What a reading gathers from: the mesh, the scene's rays, direct light at the sensors, the
@@ -92,66 +94,112 @@ pub struct Lighting<'a> {
     pub final_gather: Option<FinalGather<'a>>,
 }
 
-/// Illuminance at every sensor, and the rays cast.
+/// Illuminance at every sensor, and the rays cast. With `reuse` > 0, sensors near one another
+/// share their inter-reflected light within that accuracy (`radiosity::reuse`); direct light is
+/// always each sensor's own.
 pub fn gather_with(
     sensors: &[Sensor],
     lighting: &Lighting,
     rays_per_sensor: u32,
     seed: u64,
-) -> (Vec<Reading>, u64) {
-    let Lighting {
-        mesh,
-        visibility: vis,
-        direct,
-        reflected,
-        final_gather,
-    } = *lighting;
-    let results: Vec<(Reading, u64)> = sensors
+    reuse: f64,
+) -> Readings {
+    let direct: Vec<(f64, u64)> = sensors
         .par_iter()
         .enumerate()
         .map(|(s, sensor)| {
-            let key = 0x5E45_0000_0000_0000 ^ s as u64;
-            let (e_direct, mut rays) =
-                direct.illuminance(vis, sensor.position, sensor.direction, key);
-            let mut sum = Rgb::ZERO;
-            let mut squares = 0.0;
-            let mut hit_rays = 0u64;
-            let origin = vis.offset(sensor.position, sensor.direction);
-            rays += elements_seen(sensor, mesh, vis, rays_per_sensor, seed ^ key, |seen| {
-                let j = seen.element;
-                let mut l = reflected[j];
-                if let Some(fg) = &final_gather {
-                    if let Some((correction, r)) =
-                        point_correction(fg, lighting, origin, &seen, key)
-                    {
-                        l += correction;
-                        hit_rays += r;
-                    }
-                }
-                sum += l;
-                squares += crate::math::luminance(l).powi(2);
-            });
-            rays += hit_rays;
-            let n = rays_per_sensor.max(1) as f64;
-            let e_indirect = sum * (std::f64::consts::PI / n);
-            let direct_lux = crate::math::luminance(e_direct);
-            let indirect_lux = crate::math::luminance(e_indirect);
-            // E = pi mean(L) over the rays (misses count 0): its standard error.
-            let mean = indirect_lux / std::f64::consts::PI;
-            let variance = (squares / n - mean * mean).max(0.0);
-            (
-                Reading {
-                    illuminance_lux: direct_lux + indirect_lux,
-                    direct_lux,
-                    indirect_lux,
-                    indirect_standard_error_lux: std::f64::consts::PI * (variance / n).sqrt(),
-                },
-                rays,
-            )
+            let (e, rays) = lighting.direct.illuminance(
+                lighting.visibility,
+                sensor.position,
+                sensor.direction,
+                sensor_key(s),
+            );
+            (crate::math::luminance(e), rays)
         })
         .collect();
-    let rays = results.iter().map(|r| r.1).sum();
-    (results.into_iter().map(|r| r.0).collect(), rays)
+    let gather = |s: usize| inter_reflected(s, &sensors[s], lighting, rays_per_sensor, seed);
+    let shared = if reuse > 0.0 {
+        reuse::share(sensors, reuse, lighting.visibility, gather)
+    } else {
+        reuse::each(sensors.len(), gather)
+    };
+    let rays = direct.iter().map(|d| d.1).sum::<u64>() + shared.rays;
+    let values = direct
+        .iter()
+        .zip(&shared.indirect)
+        .map(|(&(direct_lux, _), g)| Reading {
+            illuminance_lux: direct_lux + g.indirect_lux,
+            direct_lux,
+            indirect_lux: g.indirect_lux,
+            indirect_standard_error_lux: g.standard_error_lux,
+        })
+        .collect();
+    Readings {
+        values,
+        rays,
+        gathered: shared.gathered,
+    }
+}
+
+/// The readings of a set of sensors.
+pub struct Readings {
+    /// One per sensor, in order.
+    pub values: Vec<Reading>,
+    /// Rays cast.
+    pub rays: u64,
+    /// Sensors that cast their own gather (the others shared nearby sensors').
+    pub gathered: usize,
+}
+
+/// The seed key of sensor `s`, for its direct light and its gather.
+fn sensor_key(s: usize) -> u64 {
+    0x5E45_0000_0000_0000 ^ s as u64
+}
+
+/// Sensor `s`'s inter-reflected illuminance from its own gather rays, and the rays cast.
+fn inter_reflected(
+    s: usize,
+    sensor: &Sensor,
+    lighting: &Lighting,
+    rays_per_sensor: u32,
+    seed: u64,
+) -> (Gathered, u64) {
+    let (mesh, vis, reflected) = (lighting.mesh, lighting.visibility, lighting.reflected);
+    let key = sensor_key(s);
+    let mut sum = Rgb::ZERO;
+    let mut squares = 0.0;
+    let mut inverse_distances = 0.0;
+    let mut hit_rays = 0u64;
+    let origin = vis.offset(sensor.position, sensor.direction);
+    let mut rays = elements_seen(sensor, mesh, vis, rays_per_sensor, seed ^ key, |seen| {
+        let j = seen.element;
+        let mut l = reflected[j];
+        if let Some(fg) = &lighting.final_gather {
+            if let Some((correction, r)) = point_correction(fg, lighting, origin, &seen, key) {
+                l += correction;
+                hit_rays += r;
+            }
+        }
+        sum += l;
+        squares += crate::math::luminance(l).powi(2);
+        inverse_distances += 1.0 / seen.distance.max(f64::MIN_POSITIVE);
+    });
+    rays += hit_rays;
+    let n = rays_per_sensor.max(1) as f64;
+    let indirect_lux = crate::math::luminance(sum * (PI / n));
+    // E = pi mean(L) over the rays (misses count 0): its standard error.
+    let mean = indirect_lux / PI;
+    let variance = (squares / n - mean * mean).max(0.0);
+    (
+        Gathered {
+            indirect_lux,
+            standard_error_lux: PI * (variance / n).sqrt(),
+            // Ward, Rubinstein and Clear 1988: the harmonic mean of the rays' distances
+            // (misses are infinitely far) sets how far the value may be reused.
+            harmonic_distance_m: n / inverse_distances,
+        },
+        rays,
+    )
 }
 
 /// The final gather's correction to an element's mean radiance at a hit point, weighted by

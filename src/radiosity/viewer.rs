@@ -93,12 +93,18 @@ pub fn compare(solved: &Solved, points: u32) -> (Vec<PointError>, usize, u64) {
         .map(|(s, _)| s)
         .collect();
     let sensors: Vec<Sensor> = seen.iter().map(|s| s.sensor).collect();
-    let (readings, gather_rays) =
-        sensors::gather_with(&sensors, &solved.lighting, solved.rays, solved.seed ^ 0x7E3);
-    rays += gather_rays;
+    // Exact readings: each point its own gather, none shared.
+    let readings = sensors::gather_with(
+        &sensors,
+        &solved.lighting,
+        solved.rays,
+        solved.seed ^ 0x7E3,
+        0.0,
+    );
+    rays += readings.rays;
     let compared = seen
         .iter()
-        .zip(&readings)
+        .zip(&readings.values)
         .map(|(s, r)| PointError {
             sensor: s.sensor,
             baked_lux: s.baked_lux,

@@ -70,6 +70,8 @@ pub struct Visibility {
     // Field order matters for drop: the scene before the device it came from.
     scene: Scene<'static>,
     _device: Device,
+    /// The scene diagonal it was built for, metres.
+    diagonal: f64,
     /// Offset scale, metres: a fixed share of the scene diagonal.
     epsilon: f64,
     /// Per scene triangle, the pane it is (unit normal and glazing) if it transmits; empty
@@ -163,9 +165,15 @@ impl Visibility {
         Ok(Visibility {
             scene,
             _device: device,
+            diagonal,
             epsilon: 1e-6 * diagonal.max(f64::MIN_POSITIVE),
             panes: Vec::new(),
         })
+    }
+
+    /// The scene diagonal it was built for, metres.
+    pub fn diagonal(&self) -> f64 {
+        self.diagonal
     }
 
     /// Offset distance for a ray leaving `p`, metres: relative to the scene's scale and to the

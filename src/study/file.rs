@@ -32,6 +32,10 @@ pub struct StudyFile {
     pub emissive_scale: f64,
     #[serde(default)]
     pub two_sided: bool,
+    /// Ward's accuracy within which nearby grid points share their inter-reflected light
+    /// (`radiosity::reuse`; 0: every point gathers; absent: the quality's).
+    #[serde(default)]
+    pub sensor_reuse: Option<f64>,
     #[serde(default)]
     pub cases: Vec<CaseSpec>,
     /// A year of a weather file at the grids and points (climate-based metrics).
@@ -463,6 +467,7 @@ impl StudyFile {
             glazing: Vec::new(),
             emissive_scale: one(),
             two_sided: false,
+            sensor_reuse: None,
             cases: Vec::new(),
             annual: None,
             grids: Vec::new(),

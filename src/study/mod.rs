@@ -330,6 +330,14 @@ fn check_study(study: &StudyFile, path: &Path) -> Result<()> {
             format!("must be a finite number >= 0, got {}", study.emissive_scale),
         ));
     }
+    if let Some(a) = study.sensor_reuse {
+        if !(a.is_finite() && (0.0..1.0).contains(&a)) {
+            return Err(invalid(
+                "sensor_reuse",
+                format!("must be in [0, 1) (Ward's accuracy; 0: off), got {a}"),
+            ));
+        }
+    }
     if let Some(site) = &study.site {
         if !((-90.0..=90.0).contains(&site.latitude)
             && (-180.0..=180.0).contains(&site.longitude)
@@ -455,6 +463,9 @@ fn bake_case(
     let mut settings = BakeSettings::preset(study.quality);
     settings.sky = setup.sky;
     settings.max_memory_bytes = study.max_memory_bytes;
+    if let Some(a) = study.sensor_reuse {
+        settings.sensor_reuse = a;
+    }
     let bake = crate::pipeline::run(lit, &settings, &input.sensors, threads, observer)?;
     Ok((bake, settings))
 }

@@ -1,0 +1,369 @@
+//! Inter-reflected light shared between nearby sensors: irradiance caching (Ward, Rubinstein
+//! and Clear 1988, "A ray tracing solution for diffuse interreflection", SIGGRAPH 88).
+//!
+//! Inter-reflected illuminance varies slowly, except near surfaces. A sensor's gather gives,
+//! besides its value, the harmonic mean `R_i` of its rays' distances. Another sensor at `x`
+//! facing `n` may take that value while Ward's error estimate
+//!
+//! `eps_i(x, n) = |x - x_i| / R_i + sqrt(1 - n . n_i)`
+//!
+//! stays below the accuracy `a`; where several records qualify it takes their mean weighted by
+//! `1/eps_i - 1/a`, which is zero at the edge of a record's reach so that readings do not jump
+//! where a record starts to count (Tabellion and Lamorlette 2004, section 3.2). A record is used
+//! only from in front of its tangent plane and when nothing blocks the segment between the two
+//! points: however far a record's rays reached, its value never crosses a wall.
+//!
+//! Which sensors gather is chosen so that the answer does not depend on the thread count: in
+//! rounds over a grid whose cells halve each round, the pending sensor nearest each cell's
+//! centre gathers (one per facing: the dominant axis of its direction), and then every pending
+//! sensor that a record covers stops pending. After `MAX_ROUNDS` every sensor still pending
+//! gathers. A sensor that gathers reads exactly what it would read without reuse.
+
+use crate::math::DVec3;
+use crate::radiosity::sensors::Sensor;
+use crate::radiosity::visibility::Visibility;
+use glam::{DMat4, DVec4};
+use rayon::prelude::*;
+use std::collections::HashMap;
+
+/// One gather's result at a sensor.
+#[derive(Debug, Clone, Copy)]
+pub struct Gathered {
+    /// Inter-reflected illuminance, lux.
+    pub indirect_lux: f64,
+    /// Its standard error from the spread of the rays' values, lux.
+    pub standard_error_lux: f64,
+    /// Harmonic mean of the gather rays' distances (misses infinitely far), metres.
+    pub harmonic_distance_m: f64,
+}
+
+/// Every sensor's inter-reflected light, and what it cost.
+pub struct Shared {
+    /// Per sensor: gathered or taken from records (then `harmonic_distance_m` is 0).
+    pub indirect: Vec<Gathered>,
+    /// Sensors that cast their own gather.
+    pub gathered: usize,
+    /// Rays cast: the gathers' and the visibility tests between sensors and records.
+    pub rays: u64,
+}
+
+/// Rounds of the halving grid before every pending sensor gathers: 2^-20 of the sensors'
+/// extent is below any spacing a points file can mean.
+const MAX_ROUNDS: u32 = 20;
+
+/// A record's reach `R_i` is at most this share of the scene diagonal: a sensor whose rays
+/// mostly escape (outdoors) would otherwise cover the whole site with one value.
+const MAX_REACH_SHARE: f64 = 0.25;
+
+/// A sensor is covered once a record's error estimate there is below this share of the
+/// accuracy, while every record within the full accuracy takes part in its value: covered
+/// sensors then lie among about ten records rather than at the edge of one or two, and the fit
+/// through them has both less noise and less bias than the nearest record alone (measured on
+/// 10,000 work-plane sensors in the simple room, docs/benchmarks.md).
+const COVER_SHARE: f64 = 0.5;
+
+/// The gradient fit is taken when its noise is at most this many times the weighted mean's.
+const FIT_NOISE: f64 = 1.5;
+
+/// Cell size of the records' finest grid level, metres; level `l` has `BASE_CELL_M * 2^l`.
+const BASE_CELL_M: f64 = 1e-5;
+
+/// Every sensor gathers its own (no reuse).
+pub fn each(count: usize, gather: impl Fn(usize) -> (Gathered, u64) + Sync) -> Shared {
+    let all: Vec<(Gathered, u64)> = (0..count).into_par_iter().map(&gather).collect();
+    Shared {
+        rays: all.iter().map(|g| g.1).sum(),
+        indirect: all.into_iter().map(|g| g.0).collect(),
+        gathered: count,
+    }
+}
+
+/// Sensors share their inter-reflected light within Ward's `accuracy` (in (0, 1)); `gather(s)`
+/// is sensor `s`'s own gather.
+pub fn share(
+    sensors: &[Sensor],
+    accuracy: f64,
+    vis: &Visibility,
+    gather: impl Fn(usize) -> (Gathered, u64) + Sync,
+) -> Shared {
+    let n = sensors.len();
+    if n == 0 {
+        return each(0, gather);
+    }
+    let (lo, hi) = sensors.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), s| (lo.min(s.position), hi.max(s.position)),
+    );
+    let first_cell = ((hi - lo).max_element() / 4.0).max(BASE_CELL_M);
+    let max_reach = MAX_REACH_SHARE * vis.diagonal();
+    let mut own: Vec<Option<Gathered>> = vec![None; n];
+    let mut records = Records::new(accuracy);
+    let mut pending: Vec<u32> = (0..n as u32).collect();
+    let mut rays = 0u64;
+    for round in 0..MAX_ROUNDS {
+        if pending.is_empty() {
+            break;
+        }
+        let chosen = if round + 1 == MAX_ROUNDS {
+            pending.clone()
+        } else {
+            nearest_centres(&pending, sensors, lo, first_cell / f64::from(1u32 << round))
+        };
+        let gathered: Vec<(Gathered, u64)> =
+            chosen.par_iter().map(|&s| gather(s as usize)).collect();
+        for (&s, (g, r)) in chosen.iter().zip(gathered) {
+            rays += r;
+            let sensor = &sensors[s as usize];
+            records.insert(Record {
+                position: sensor.position,
+                direction: sensor.direction,
+                origin: vis.offset(sensor.position, sensor.direction),
+                reach_m: g.harmonic_distance_m.min(max_reach),
+                value: g,
+            });
+            own[s as usize] = Some(g);
+        }
+        let kept: Vec<(u32, bool, u64)> = pending
+            .par_iter()
+            .filter(|&&s| own[s as usize].is_none())
+            .map(|&s| {
+                let (covered, r) = records.covers(&sensors[s as usize], vis);
+                (s, covered, r)
+            })
+            .collect();
+        rays += kept.iter().map(|k| k.2).sum::<u64>();
+        pending = kept.into_iter().filter(|k| !k.1).map(|k| k.0).collect();
+    }
+    let interpolated: Vec<(Gathered, u64)> = (0..n)
+        .into_par_iter()
+        .map(|s| match own[s] {
+            Some(g) => (g, 0),
+            // A sensor leaves `pending` only once a record covers it, and records are never
+            // removed, so the weights are not empty; the gather stands guard all the same.
+            None => records
+                .interpolate(&sensors[s], vis)
+                .unwrap_or_else(|| gather(s)),
+        })
+        .collect();
+    rays += interpolated.iter().map(|g| g.1).sum::<u64>();
+    Shared {
+        gathered: own.iter().filter(|g| g.is_some()).count(),
+        indirect: interpolated.into_iter().map(|g| g.0).collect(),
+        rays,
+    }
+}
+
+/// For each cell of side `cell` (from `lo`) and facing, the pending sensor nearest the cell's
+/// centre (ties to the lower index), in index order.
+fn nearest_centres(pending: &[u32], sensors: &[Sensor], lo: DVec3, cell: f64) -> Vec<u32> {
+    let keyed: Vec<((i64, i64, i64, u8), f64)> = pending
+        .par_iter()
+        .map(|&s| {
+            let sensor = &sensors[s as usize];
+            let q = (sensor.position - lo) / cell;
+            let c = q.floor();
+            let d2 = (q - c - DVec3::splat(0.5)).length_squared();
+            (
+                (c.x as i64, c.y as i64, c.z as i64, facing(sensor.direction)),
+                d2,
+            )
+        })
+        .collect();
+    let mut best: HashMap<(i64, i64, i64, u8), (f64, u32)> = HashMap::new();
+    for (&s, &(key, d2)) in pending.iter().zip(&keyed) {
+        best.entry(key)
+            .and_modify(|b| {
+                if (d2, s) < *b {
+                    *b = (d2, s);
+                }
+            })
+            .or_insert((d2, s));
+    }
+    let mut chosen: Vec<u32> = best.into_values().map(|b| b.1).collect();
+    chosen.sort_unstable();
+    chosen
+}
+
+/// The dominant axis of `d` and its sign, 0 to 5.
+fn facing(d: DVec3) -> u8 {
+    let a = d.abs();
+    let axis = if a.x >= a.y && a.x >= a.z {
+        0
+    } else if a.y >= a.z {
+        1
+    } else {
+        2
+    };
+    2 * axis + u8::from(d[axis as usize] < 0.0)
+}
+
+/// A gathered sensor whose value others may take.
+struct Record {
+    position: DVec3,
+    direction: DVec3,
+    /// Where its rays left from (pushed off its surface).
+    origin: DVec3,
+    /// `R_i`, metres.
+    reach_m: f64,
+    value: Gathered,
+}
+
+/// The records, found by position: each is filed at the grid level whose cells are at least
+/// its reach `a R_i`, in the (at most 8) cells that reach overlaps, so that one cell per level
+/// holds every record that can cover a point.
+struct Records {
+    accuracy: f64,
+    list: Vec<Record>,
+    cells: HashMap<(u8, i64, i64, i64), Vec<u32>>,
+    /// Levels in use, ascending.
+    levels: Vec<u8>,
+}
+
+impl Records {
+    fn new(accuracy: f64) -> Records {
+        Records {
+            accuracy,
+            list: Vec::new(),
+            cells: HashMap::new(),
+            levels: Vec::new(),
+        }
+    }
+
+    fn cell_size(level: u8) -> f64 {
+        BASE_CELL_M * f64::from(level).exp2()
+    }
+
+    fn cell(p: DVec3, level: u8) -> (i64, i64, i64) {
+        let q = (p / Self::cell_size(level)).floor();
+        (q.x as i64, q.y as i64, q.z as i64)
+    }
+
+    fn insert(&mut self, record: Record) {
+        let id = self.list.len() as u32;
+        let radius = self.accuracy * record.reach_m;
+        let level = (radius / BASE_CELL_M).log2().ceil().clamp(0.0, 63.0) as u8;
+        let (lo, hi) = (
+            Self::cell(record.position - DVec3::splat(radius), level),
+            Self::cell(record.position + DVec3::splat(radius), level),
+        );
+        for x in lo.0..=hi.0 {
+            for y in lo.1..=hi.1 {
+                for z in lo.2..=hi.2 {
+                    self.cells.entry((level, x, y, z)).or_default().push(id);
+                }
+            }
+        }
+        if let Err(at) = self.levels.binary_search(&level) {
+            self.levels.insert(at, level);
+        }
+        self.list.push(record);
+    }
+
+    /// Records whose error estimate at `sensor` is below the accuracy and that it sees in
+    /// front of them, with their weights, in filing order (not yet tested for visibility).
+    fn valid<'a>(&'a self, sensor: &'a Sensor) -> impl Iterator<Item = (&'a Record, f64)> + 'a {
+        self.levels.iter().flat_map(move |&level| {
+            let (x, y, z) = Self::cell(sensor.position, level);
+            let ids = self
+                .cells
+                .get(&(level, x, y, z))
+                .map_or(&[][..], |v| v.as_slice());
+            ids.iter().filter_map(move |&id| {
+                let r = &self.list[id as usize];
+                let offset = sensor.position - r.position;
+                let distance = offset.length();
+                // Behind the record's tangent plane (averaged with the sensor's) by more than
+                // a tenth of the distance: a step or a fold between them.
+                if offset.dot(r.direction + sensor.direction) < -0.2 * distance {
+                    return None;
+                }
+                let turn = (1.0 - r.direction.dot(sensor.direction)).max(0.0).sqrt();
+                let eps = distance / r.reach_m.max(f64::MIN_POSITIVE) + turn;
+                (eps < self.accuracy).then(|| {
+                    // A sensor on a record takes it alone (to 1e-12 of the rest).
+                    (r, 1.0 / eps.max(1e-12) - 1.0 / self.accuracy)
+                })
+            })
+        })
+    }
+
+    /// Whether some record covers `sensor`, and the visibility rays it took to know.
+    fn covers(&self, sensor: &Sensor, vis: &Visibility) -> (bool, u64) {
+        let origin = vis.offset(sensor.position, sensor.direction);
+        let mut rays = 0;
+        let least = (1.0 / COVER_SHARE - 1.0) / self.accuracy;
+        for (r, _) in self.valid(sensor).filter(|v| v.1 > least) {
+            rays += 1;
+            if !vis.occluded(r.origin, origin) {
+                return (true, rays);
+            }
+        }
+        (false, rays)
+    }
+
+    /// Inter-reflected light at `sensor` from the records covering it, and the rays cast;
+    /// `None` where none covers it.
+    ///
+    /// Ward's weighted mean alone is off by the gradient times the offset of the records'
+    /// centroid from the sensor, largest on the flanks of a bright patch and near walls, where
+    /// records lie more to one side. A weighted least-squares fit of a value and a gradient
+    /// about the sensor (moving least squares; Lancaster and Salkauskas 1981) removes that
+    /// first-order error, but on few or lopsided records it extrapolates their noise. The fit
+    /// is its records' values combined with effective weights `h_i`; its noise is
+    /// `sqrt(sum h_i^2)` times a record's where the mean's is `sqrt(sum (w_i / W)^2)`, and
+    /// the fit is taken when it costs at most `FIT_NOISE` times the mean's noise.
+    fn interpolate(&self, sensor: &Sensor, vis: &Visibility) -> Option<(Gathered, u64)> {
+        let origin = vis.offset(sensor.position, sensor.direction);
+        let mut used: Vec<(DVec4, f64, f64)> = Vec::new();
+        let (mut weights, mut error, mut rays) = (0.0, 0.0, 0u64);
+        let mut normal = DMat4::ZERO;
+        for (r, w) in self.valid(sensor) {
+            rays += 1;
+            if vis.occluded(r.origin, origin) {
+                continue;
+            }
+            let d = r.position - sensor.position;
+            let row = DVec4::new(1.0, d.x, d.y, d.z);
+            let wr = w * row;
+            normal += DMat4::from_cols(wr * row.x, wr * row.y, wr * row.z, wr * row.w);
+            weights += w;
+            error += w * r.value.standard_error_lux;
+            used.push((row, w, r.value.indirect_lux));
+        }
+        if weights <= 0.0 {
+            return None;
+        }
+        let mean = used.iter().map(|u| u.1 * u.2).sum::<f64>() / weights;
+        let mean_noise: f64 = used.iter().map(|u| (u.1 / weights).powi(2)).sum();
+        // Records in a plane or on a line leave the gradient along the normal (or across the
+        // line) undetermined; a small ridge on the gradient keeps the system definite and
+        // leaves that component zero, which the sensor, in the same plane, does not see.
+        let spread = (normal.y_axis.y + normal.z_axis.z + normal.w_axis.w) / 3.0;
+        let ridge = 1e-6 * spread + 1e-300;
+        normal += DMat4::from_diagonal(DVec4::new(0.0, ridge, ridge, ridge));
+        // The fit's value is e0 . A^-1 sum(w_i row_i E_i): effective weights h_i = w_i
+        // (A^-1 e0) . row_i (A symmetric).
+        let u = normal.inverse().x_axis;
+        let (mut fitted, mut fit_noise) = (0.0, 0.0);
+        for &(row, w, value) in &used {
+            let h = w * u.dot(row);
+            fitted += h * value;
+            fit_noise += h * h;
+        }
+        let value = if fitted.is_finite() && fit_noise <= FIT_NOISE.powi(2) * mean_noise {
+            fitted
+        } else {
+            mean
+        };
+        Some((
+            Gathered {
+                indirect_lux: value,
+                // The records' errors are not independent of one another's: their mean, not
+                // its reduction by the count.
+                standard_error_lux: error / weights,
+                harmonic_distance_m: 0.0,
+            },
+            rays,
+        ))
+    }
+}
