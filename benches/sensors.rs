@@ -1,32 +1,30 @@
 //! Sensor readings at scale (issue 13 asks for 1M sensors on the simple room in under a
-//! minute): N seeded work-plane sensors 0.8 m over the floor of `models/simple_room.gltf`,
-//! baked by the CLI at each quality with `--report`. The table gives the sensors stage's
-//! time, sensors per second, rays per sensor and rays per second, and the bake's reading noise
-//! (the viewer error's mean relative standard error of exact readings, which use the same
-//! gather), so that a change to the sensors is judged by time and noise together.
+//! minute): seeded work-plane sensors 0.8 m over the floor of `models/simple_room.gltf`,
+//! baked by the CLI with `--report`.
 //!
-//! `cargo bench --bench sensors` (100,000 sensors at draft and medium);
-//! `LAMBERT_BENCH_SENSORS=1000000 LAMBERT_BENCH_QUALITY=draft cargo bench --bench sensors`.
+//! Two tables:
+//! - **time**: N sensors (default 1,000,000) at each quality with its default sharing
+//!   (`radiosity::reuse`): the sensors stage's time, sensors per second, the sensors that cast
+//!   their own gather, rays per sensor and rays per second.
+//! - **accuracy**: 10,000 sensors, each reading against a reference, the mean of K more
+//!   gathers at the same point with other rays (K = 8 at draft, 4 at medium: the points file
+//!   repeated, each copy a sensor of its own seed). "own" is each sensor's own gather (sharing
+//!   off), "shared" the default. The error against the truth is estimated by taking the
+//!   reference's noise (one gather's over sqrt(K)) out in quadrature. RMS in per cent of the
+//!   mean, of the total and of the inter-reflected part (direct light is exact and the same in
+//!   both).
+//!
+//! `cargo bench --bench sensors`; `LAMBERT_BENCH_SENSORS=100000 LAMBERT_BENCH_QUALITY=draft
+//! cargo bench --bench sensors`; `LAMBERT_BENCH_ACCURACY=0` skips the accuracy table.
 
 use serde_json::Value;
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn main() {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let exe = PathBuf::from(env!("CARGO_BIN_EXE_lambert"));
-    let out = root.join("target/bench");
-    std::fs::create_dir_all(&out).expect("target/bench");
-    let count: usize = std::env::var("LAMBERT_BENCH_SENSORS")
-        .ok()
-        .map(|v| v.parse().expect("LAMBERT_BENCH_SENSORS: a number"))
-        .unwrap_or(100_000);
-    let qualities =
-        std::env::var("LAMBERT_BENCH_QUALITY").unwrap_or_else(|_| "draft,medium".into());
-    // The room is 5 x 4 m; sensors 0.1 m clear of the walls, on a seeded random scatter.
-    let points = out.join(format!("simple_room_{count}.pts"));
-    let mut text = String::with_capacity(count * 24);
+/// Up-facing sensors 0.8 m over the room's 5 x 4 m floor, 0.1 m clear of the walls, on a
+/// seeded random scatter, the scatter written `copies` times over.
+fn points(path: &Path, count: usize, copies: usize) {
     let mut state = 0x9E37_79B9_7F4A_7C15u64;
     let mut uniform = || {
         state ^= state << 13;
@@ -34,51 +32,185 @@ fn main() {
         state ^= state << 17;
         (state >> 11) as f64 / (1u64 << 53) as f64
     };
+    let mut one = String::with_capacity(count * 24);
     for _ in 0..count {
         let (x, z) = (0.1 + 4.8 * uniform(), 0.1 + 3.8 * uniform());
-        writeln!(text, "{x:.4} 0.8 {z:.4} 0 1 0").unwrap();
+        writeln!(one, "{x:.4} 0.8 {z:.4} 0 1 0").unwrap();
     }
-    std::fs::write(&points, text).expect("points file");
-    let mut md = String::from(
-        "| quality | sensors | sensors s | sensors/s | rays/sensor | M rays/s | reading noise |\n|---|---:|---:|---:|---:|---:|---:|\n",
+    std::fs::write(path, one.repeat(copies)).expect("points file");
+}
+
+/// Bake the room with `points`, and return the report and the CSV's (total, indirect) lux.
+fn bake(
+    root: &Path,
+    out: &Path,
+    name: &str,
+    points: &Path,
+    quality: &str,
+    extra: &[&str],
+) -> (Value, Vec<(f64, f64)>) {
+    let exe = PathBuf::from(env!("CARGO_BIN_EXE_lambert"));
+    let (csv, report) = (
+        out.join(format!("{name}.csv")),
+        out.join(format!("{name}.json")),
     );
-    for quality in qualities.split(',') {
-        let report = out.join(format!("sensors_{count}_{quality}.json"));
-        let status = Command::new(&exe)
-            .current_dir(&root)
-            .args(["bake", "models/simple_room.gltf", "-o"])
-            .arg(out.join("sensors_room.glb"))
-            .arg("--points")
-            .arg(&points)
-            .arg("--points-out")
-            .arg(out.join(format!("sensors_{count}_{quality}.csv")))
-            .arg("--report")
-            .arg(&report)
-            .args(["--quality", quality, "-q"])
-            .status()
-            .expect("run lambert");
-        assert!(status.success(), "bake failed");
-        let r: Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
-        let stage = r["stages"]
-            .as_array()
-            .unwrap()
+    let status = Command::new(exe)
+        .current_dir(root)
+        .args(["bake", "models/simple_room.gltf", "-o"])
+        .arg(out.join("sensors_room.glb"))
+        .arg("--points")
+        .arg(points)
+        .arg("--points-out")
+        .arg(&csv)
+        .arg("--report")
+        .arg(&report)
+        .args(["--quality", quality, "-q"])
+        .args(extra)
+        .status()
+        .expect("run lambert");
+    assert!(status.success(), "bake failed");
+    let r: Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let values = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<f64> = l.split(',').take(3).map(|v| v.parse().unwrap()).collect();
+            (f[0], f[2])
+        })
+        .collect();
+    (r, values)
+}
+
+fn stage<'a>(r: &'a Value, name: &str) -> &'a Value {
+    r["stages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["name"] == name)
+        .expect("a sensors stage")
+}
+
+/// RMS of `a - b` in per cent of the mean of `b`, for the total and the indirect part.
+fn rms_percent(a: &[(f64, f64)], b: &[(f64, f64)]) -> (f64, f64) {
+    let n = b.len() as f64;
+    let mean = |k: usize| {
+        b.iter()
+            .map(|v| if k == 0 { v.0 } else { v.1 })
+            .sum::<f64>()
+            / n
+    };
+    let rms = |k: usize| {
+        let s: f64 = a
             .iter()
-            .find(|s| s["name"] == "sensors")
-            .expect("a sensors stage");
-        let seconds = stage["seconds"].as_f64().unwrap();
-        let rays = stage["rays"].as_f64().unwrap();
-        let noise = r["viewer_error"]["reading_noise"]
-            .as_f64()
-            .unwrap_or(f64::NAN);
+            .zip(b)
+            .map(|(x, y)| if k == 0 { x.0 - y.0 } else { x.1 - y.1 })
+            .map(|d| d * d)
+            .sum();
+        100.0 * (s / n).sqrt() / mean(k)
+    };
+    (rms(0), rms(1))
+}
+
+fn main() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let out = root.join("target/bench");
+    std::fs::create_dir_all(&out).expect("target/bench");
+    let count: usize = std::env::var("LAMBERT_BENCH_SENSORS")
+        .ok()
+        .map(|v| v.parse().expect("LAMBERT_BENCH_SENSORS: a number"))
+        .unwrap_or(1_000_000);
+    let qualities =
+        std::env::var("LAMBERT_BENCH_QUALITY").unwrap_or_else(|_| "draft,medium".into());
+    let accuracy = std::env::var("LAMBERT_BENCH_ACCURACY").map_or(true, |v| v != "0");
+
+    let mut md = String::from(
+        "| quality | sensors | sensors s | sensors/s | gathered | rays/sensor | M rays/s |\n\
+         |---|---:|---:|---:|---:|---:|---:|\n",
+    );
+    let many = out.join(format!("simple_room_{count}.pts"));
+    points(&many, count, 1);
+    for quality in qualities.split(',') {
+        let (r, _) = bake(
+            &root,
+            &out,
+            &format!("sensors_{count}_{quality}"),
+            &many,
+            quality,
+            &[],
+        );
+        let s = stage(&r, "sensors");
+        let (seconds, rays) = (s["seconds"].as_f64().unwrap(), s["rays"].as_f64().unwrap());
         let row = format!(
-            "| {quality} | {count} | {seconds:.1} | {:.0} | {:.0} | {:.1} | {:.1}% |\n",
+            "| {quality} | {count} | {seconds:.1} | {:.0} | {} | {:.0} | {:.1} |\n",
             count as f64 / seconds,
+            r["sensors_gathered"],
             rays / count as f64,
             rays / seconds / 1e6,
-            100.0 * noise
         );
         print!("{row}");
         md.push_str(&row);
+    }
+
+    if accuracy {
+        md.push_str(
+            "\n| quality | K | own s | shared s | gathered | own RMS total | shared RMS total | \
+             own RMS indirect | shared RMS indirect | own indirect vs truth | shared indirect vs truth |\n\
+             |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        );
+        let n = 10_000;
+        let few = out.join("simple_room_10000.pts");
+        points(&few, n, 1);
+        for quality in qualities.split(',') {
+            let k = if quality == "draft" { 8 } else { 4 };
+            let repeated = out.join(format!("simple_room_10000x{}.pts", k + 1));
+            points(&repeated, n, k + 1);
+            let (r_own, all) = bake(
+                &root,
+                &out,
+                &format!("sensors_exact_{quality}"),
+                &repeated,
+                quality,
+                &["--sensor-reuse", "0"],
+            );
+            let (r_shared, shared) = bake(
+                &root,
+                &out,
+                &format!("sensors_shared_{quality}"),
+                &few,
+                quality,
+                &[],
+            );
+            // Copy 0 has the shared run's seeds (sensor s's key is its index): it is "own";
+            // copies 1..=K are the reference.
+            let own = &all[..n];
+            let reference: Vec<(f64, f64)> = (0..n)
+                .map(|s| {
+                    let sum = (1..=k).fold((0.0, 0.0), |a, c| {
+                        (a.0 + all[c * n + s].0, a.1 + all[c * n + s].1)
+                    });
+                    (sum.0 / k as f64, sum.1 / k as f64)
+                })
+                .collect();
+            let (own_t, own_i) = rms_percent(own, &reference);
+            let (sh_t, sh_i) = rms_percent(&shared, &reference);
+            // own - reference has variance s^2 (1 + 1/K): one gather's noise s, and the
+            // reference's s^2 / K taken out of either in quadrature.
+            let one = own_i / (1.0 + 1.0 / k as f64).sqrt();
+            let truth = |x: f64| (x * x - one * one / k as f64).max(0.0).sqrt();
+            let own_seconds =
+                stage(&r_own, "sensors")["seconds"].as_f64().unwrap() / (k + 1) as f64;
+            let row = format!(
+                "| {quality} | {k} | {own_seconds:.1} | {:.2} | {} | {own_t:.2}% | {sh_t:.2}% | \
+                 {own_i:.2}% | {sh_i:.2}% | {:.2}% | {:.2}% |\n",
+                stage(&r_shared, "sensors")["seconds"].as_f64().unwrap(),
+                r_shared["sensors_gathered"],
+                truth(own_i),
+                truth(sh_i),
+            );
+            print!("{row}");
+            md.push_str(&row);
+        }
     }
     std::fs::write(out.join("sensors.md"), &md).expect("target/bench/sensors.md");
     println!("{md}");

@@ -166,7 +166,7 @@ fn shared_readings_are_as_close_to_the_truth_as_a_sensors_own_gather() {
     let other = read(&b, &sensors, 12, 0.0);
     let shared = read(&b, &sensors, 11, 0.2);
     assert_eq!(own.gathered, sensors.len());
-    assert!(shared.gathered * 3 < sensors.len(), "{}", shared.gathered);
+    assert!(shared.gathered * 2 < sensors.len(), "{}", shared.gathered);
     let lux = |r: &Readings| {
         r.values
             .iter()

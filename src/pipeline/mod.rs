@@ -269,7 +269,7 @@ pub fn run(
             skip_face: &glazing_face,
         }),
     };
-    let readings = run.sensors(sensors, &lighting, settings);
+    let (readings, sensors_gathered) = run.sensors(sensors, &lighting, settings);
     finite_results(scene, &baked, &readings)?;
     let viewer_error = run.viewer_error(&lighting, &baked, settings);
     run.warn_about_the_solve(&energy, &solution, settings);
@@ -285,6 +285,7 @@ pub fn run(
             energy,
             refinement,
             sensors: sensors.len(),
+            sensors_gathered,
             viewer_error,
             conform: conform_stats,
             scale: scales.stats.clone(),
@@ -370,6 +371,7 @@ struct Summary<'a> {
     energy: EnergyBalance,
     refinement: Refinement,
     sensors: usize,
+    sensors_gathered: usize,
     viewer_error: Option<ViewerError>,
     conform: ConformStats,
     scale: ScaleStats,
@@ -889,15 +891,16 @@ impl Run<'_> {
     }
 
     /// Illuminance at the sensors: exact direct light with the sensors' larger ray budget,
-    /// plus what their hemispheres gather of the solution.
+    /// plus what their hemispheres gather of the solution (shared between nearby sensors
+    /// within the settings' accuracy); and how many sensors gathered.
     fn sensors(
         &mut self,
         sensors: &[Sensor],
         lighting: &sensors::Lighting,
         settings: &BakeSettings,
-    ) -> Vec<Reading> {
+    ) -> (Vec<Reading>, usize) {
         if sensors.is_empty() {
-            return Vec::new();
+            return (Vec::new(), 0);
         }
         let r = self.stage("sensors", sensors.len() as u64, || {
             let r = sensors::gather_with(
@@ -919,7 +922,7 @@ impl Run<'_> {
                 settings.sensor_reuse
             ));
         }
-        r.values
+        (r.values, r.gathered)
     }
 
     /// The bake's viewer error: the interpolated baked illuminance against exact readings at
@@ -1036,6 +1039,7 @@ impl Run<'_> {
             conform: s.conform,
             scale: s.scale,
             sensors: s.sensors,
+            sensors_gathered: s.sensors_gathered,
             skipped: self.skipped,
             warning_count: self.warnings.len(),
             warnings: self.warnings,

@@ -110,6 +110,9 @@ pub struct Report {
     /// The baked illuminance a viewer interpolates against exact point readings.
     pub viewer_error: Option<ViewerError>,
     pub sensors: usize,
+    /// Sensors that cast their own gather; the others shared nearby sensors'
+    /// (`radiosity::reuse`).
+    pub sensors_gathered: usize,
     pub skipped: Vec<String>,
     pub warning_count: usize,
     pub warnings: Vec<Warning>,

@@ -1,23 +1,30 @@
 //! Inter-reflected light shared between nearby sensors: irradiance caching (Ward, Rubinstein
 //! and Clear 1988, "A ray tracing solution for diffuse interreflection", SIGGRAPH 88).
 //!
-//! Inter-reflected illuminance varies slowly, except near surfaces. A sensor's gather gives,
-//! besides its value, the harmonic mean `R_i` of its rays' distances. Another sensor at `x`
-//! facing `n` may take that value while Ward's error estimate
+//! Inter-reflected illuminance varies slowly, except near surfaces and bright spots. A sensor's
+//! gather gives, besides its value, the harmonic mean `R_i` of its rays' distances. Another
+//! sensor at `x` facing `n` may use that record while Ward's error estimate
 //!
 //! `eps_i(x, n) = |x - x_i| / R_i + sqrt(1 - n . n_i)`
 //!
-//! stays below the accuracy `a`; where several records qualify it takes their mean weighted by
-//! `1/eps_i - 1/a`, which is zero at the edge of a record's reach so that readings do not jump
-//! where a record starts to count (Tabellion and Lamorlette 2004, section 3.2). A record is used
-//! only from in front of its tangent plane and when nothing blocks the segment between the two
-//! points: however far a record's rays reached, its value never crosses a wall.
+//! stays below the accuracy `a`, weighted by `1/eps_i - 1/a`, which is zero at the edge of a
+//! record's reach so that readings do not jump where a record starts to count (Tabellion and
+//! Lamorlette 2004, section 3.2). A record is used only from in front of its tangent plane and
+//! when nothing blocks the segment between the two points: however far a record's rays
+//! reached, its value never crosses a wall.
+//!
+//! The records a sensor uses are fitted by weighted least squares, a value and a gradient
+//! about the sensor (`Records::fit`), and the fit must agree with them: where the light varies
+//! faster than the geometry says (beside a desk lamp), the records disagree with any plane
+//! through them, and the sensor gathers itself.
 //!
 //! Which sensors gather is chosen so that the answer does not depend on the thread count: in
 //! rounds over a grid whose cells halve each round, the pending sensor nearest each cell's
 //! centre gathers (one per facing: the dominant axis of its direction), and then every pending
-//! sensor that a record covers stops pending. After `MAX_ROUNDS` every sensor still pending
-//! gathers. A sensor that gathers reads exactly what it would read without reuse.
+//! sensor that the records cover (`Records::covers`) stops pending. After `MAX_ROUNDS` every
+//! sensor still pending gathers. At the end every sensor that did not gather is fitted again
+//! over all the records, and gathers if they no longer agree there. A sensor that gathers
+//! reads exactly what it would read without sharing.
 
 use crate::math::DVec3;
 use crate::radiosity::sensors::Sensor;
@@ -61,6 +68,14 @@ const MAX_REACH_SHARE: f64 = 0.25;
 /// through them has both less noise and less bias than the nearest record alone (measured on
 /// 10,000 work-plane sensors in the simple room, docs/benchmarks.md).
 const COVER_SHARE: f64 = 0.5;
+
+/// Records that disagree with the fit through them by more than this share of its value
+/// plus their standard error leave a sensor pending (and, at the end, make it gather): the
+/// light varies there faster than the geometry says. Measured on 5,000 work-plane sensors in
+/// the Radiance office, beside its desk lamps: indirect RMS 7.1% against a reference without
+/// the test, 1.42% with twice the standard error allowed, 1.16% with once (each sensor's own
+/// gather: 1.12%); on the simple room it changes nothing.
+const RESIDUAL_SHARE: f64 = 0.02;
 
 /// The gradient fit is taken when its noise is at most this many times the weighted mean's.
 const FIT_NOISE: f64 = 1.5;
@@ -134,21 +149,26 @@ pub fn share(
         rays += kept.iter().map(|k| k.2).sum::<u64>();
         pending = kept.into_iter().filter(|k| !k.1).map(|k| k.0).collect();
     }
-    let interpolated: Vec<(Gathered, u64)> = (0..n)
+    // Every record is in place now: a sensor covered in an early round is fitted again over
+    // all of them, and where they no longer agree with the fit (a bright spot that later
+    // rounds found) it gathers after all. Those gathers serve no other sensor.
+    let finished: Vec<(Gathered, u64, bool)> = (0..n)
         .into_par_iter()
         .map(|s| match own[s] {
-            Some(g) => (g, 0),
-            // A sensor leaves `pending` only once a record covers it, and records are never
-            // removed, so the weights are not empty; the gather stands guard all the same.
-            None => records
-                .interpolate(&sensors[s], vis)
-                .unwrap_or_else(|| gather(s)),
+            Some(g) => (g, 0, true),
+            None => match records.interpolate(&sensors[s], vis) {
+                (Some(g), rays) => (g, rays, false),
+                (None, rays) => {
+                    let (g, more) = gather(s);
+                    (g, rays + more, true)
+                }
+            },
         })
         .collect();
-    rays += interpolated.iter().map(|g| g.1).sum::<u64>();
+    rays += finished.iter().map(|g| g.1).sum::<u64>();
     Shared {
-        gathered: own.iter().filter(|g| g.is_some()).count(),
-        indirect: interpolated.into_iter().map(|g| g.0).collect(),
+        gathered: finished.iter().filter(|g| g.2).count(),
+        indirect: finished.into_iter().map(|g| g.0).collect(),
         rays,
     }
 }
@@ -195,6 +215,18 @@ fn facing(d: DVec3) -> u8 {
         2
     };
     2 * axis + u8::from(d[axis as usize] < 0.0)
+}
+
+/// What the records covering a sensor say there.
+struct Fit {
+    value: Gathered,
+    /// Whether the records agree with the fit: their weighted RMS about it (over the degrees
+    /// of freedom left) within `RESIDUAL_SHARE` of the value plus their standard error.
+    agrees: bool,
+    /// The largest weight among them (the nearest record by Ward's estimate).
+    nearest_weight: f64,
+    /// Visibility rays cast.
+    rays: u64,
 }
 
 /// A gathered sensor whose value others may take.
@@ -287,22 +319,33 @@ impl Records {
         })
     }
 
-    /// Whether some record covers `sensor`, and the visibility rays it took to know.
+    /// Whether the records cover `sensor`: one's error estimate there is under
+    /// `COVER_SHARE` of the accuracy, and the records within the accuracy agree with the fit
+    /// through them (`Fit::agrees`). The second
+    /// test is what the light asks where the geometry does not: beside a desk lamp or under a
+    /// sunlit patch, records a few centimetres apart differ by tens of per cent however far
+    /// their rays reached, and sensors there keep gathering until the records agree. Also the
+    /// visibility rays it took to know.
     fn covers(&self, sensor: &Sensor, vis: &Visibility) -> (bool, u64) {
-        let origin = vis.offset(sensor.position, sensor.direction);
-        let mut rays = 0;
-        let least = (1.0 / COVER_SHARE - 1.0) / self.accuracy;
-        for (r, _) in self.valid(sensor).filter(|v| v.1 > least) {
-            rays += 1;
-            if !vis.occluded(r.origin, origin) {
-                return (true, rays);
+        match self.fit(sensor, vis) {
+            Some(f) => {
+                let least = (1.0 / COVER_SHARE - 1.0) / self.accuracy;
+                (f.nearest_weight > least && f.agrees, f.rays)
             }
+            None => (false, 0),
         }
-        (false, rays)
     }
 
-    /// Inter-reflected light at `sensor` from the records covering it, and the rays cast;
-    /// `None` where none covers it.
+    /// Inter-reflected light at `sensor` from the records covering it if they agree there,
+    /// and the rays cast.
+    fn interpolate(&self, sensor: &Sensor, vis: &Visibility) -> (Option<Gathered>, u64) {
+        match self.fit(sensor, vis) {
+            Some(f) => (f.agrees.then_some(f.value), f.rays),
+            None => (None, 0),
+        }
+    }
+
+    /// The records within the accuracy of `sensor` that it sees unblocked, fitted.
     ///
     /// Ward's weighted mean alone is off by the gradient times the offset of the records'
     /// centroid from the sensor, largest on the flanks of a bright patch and near walls, where
@@ -312,11 +355,12 @@ impl Records {
     /// is its records' values combined with effective weights `h_i`; its noise is
     /// `sqrt(sum h_i^2)` times a record's where the mean's is `sqrt(sum (w_i / W)^2)`, and
     /// the fit is taken when it costs at most `FIT_NOISE` times the mean's noise.
-    fn interpolate(&self, sensor: &Sensor, vis: &Visibility) -> Option<(Gathered, u64)> {
+    fn fit(&self, sensor: &Sensor, vis: &Visibility) -> Option<Fit> {
         let origin = vis.offset(sensor.position, sensor.direction);
         let mut used: Vec<(DVec4, f64, f64)> = Vec::new();
-        let (mut weights, mut error, mut rays) = (0.0, 0.0, 0u64);
+        let (mut weights, mut error, mut rays, mut nearest) = (0.0, 0.0, 0u64, 0.0f64);
         let mut normal = DMat4::ZERO;
+        let mut right = DVec4::ZERO;
         for (r, w) in self.valid(sensor) {
             rays += 1;
             if vis.occluded(r.origin, origin) {
@@ -326,14 +370,16 @@ impl Records {
             let row = DVec4::new(1.0, d.x, d.y, d.z);
             let wr = w * row;
             normal += DMat4::from_cols(wr * row.x, wr * row.y, wr * row.z, wr * row.w);
+            right += r.value.indirect_lux * wr;
             weights += w;
             error += w * r.value.standard_error_lux;
+            nearest = nearest.max(w);
             used.push((row, w, r.value.indirect_lux));
         }
         if weights <= 0.0 {
             return None;
         }
-        let mean = used.iter().map(|u| u.1 * u.2).sum::<f64>() / weights;
+        let mean = right.x / weights;
         let mean_noise: f64 = used.iter().map(|u| (u.1 / weights).powi(2)).sum();
         // Records in a plane or on a line leave the gradient along the normal (or across the
         // line) undetermined; a small ridge on the gradient keeps the system definite and
@@ -341,29 +387,44 @@ impl Records {
         let spread = (normal.y_axis.y + normal.z_axis.z + normal.w_axis.w) / 3.0;
         let ridge = 1e-6 * spread + 1e-300;
         normal += DMat4::from_diagonal(DVec4::new(0.0, ridge, ridge, ridge));
+        let inverse = normal.inverse();
         // The fit's value is e0 . A^-1 sum(w_i row_i E_i): effective weights h_i = w_i
         // (A^-1 e0) . row_i (A symmetric).
-        let u = normal.inverse().x_axis;
-        let (mut fitted, mut fit_noise) = (0.0, 0.0);
-        for &(row, w, value) in &used {
-            let h = w * u.dot(row);
-            fitted += h * value;
-            fit_noise += h * h;
-        }
-        let value = if fitted.is_finite() && fit_noise <= FIT_NOISE.powi(2) * mean_noise {
-            fitted
-        } else {
-            mean
-        };
-        Some((
-            Gathered {
+        let u = inverse.x_axis;
+        let fit_noise: f64 = used
+            .iter()
+            .map(|&(row, w, _)| (w * u.dot(row)).powi(2))
+            .sum();
+        let beta = inverse * right;
+        let fitted = beta.is_finite() && fit_noise <= FIT_NOISE.powi(2) * mean_noise;
+        let model = |row: DVec4| if fitted { beta.dot(row) } else { mean };
+        // The residual over the records' degrees of freedom left by the fit (a value and an
+        // in-plane gradient, or the value alone): a fit through as many records as it has
+        // parameters passes through them all and says nothing about how well it fits.
+        let parameters = if fitted { 3.0 } else { 1.0 };
+        let count = used.len() as f64;
+        let residual = used
+            .iter()
+            .map(|&(row, w, value)| w * (value - model(row)).powi(2))
+            .sum::<f64>()
+            / weights
+            * count
+            / (count - parameters).max(0.0);
+        let standard_error = error / weights;
+        let value = if fitted { beta.x } else { mean };
+        let agrees =
+            count > parameters && residual.sqrt() <= RESIDUAL_SHARE * value.abs() + standard_error;
+        Some(Fit {
+            value: Gathered {
                 indirect_lux: value,
                 // The records' errors are not independent of one another's: their mean, not
                 // its reduction by the count.
-                standard_error_lux: error / weights,
+                standard_error_lux: standard_error,
                 harmonic_distance_m: 0.0,
             },
+            agrees,
+            nearest_weight: nearest,
             rays,
-        ))
+        })
     }
 }
