@@ -17,18 +17,33 @@ fn bake(scene: &lambert::Scene) -> Bake {
     lambert::pipeline::run(scene, &settings, &[], 0, &Silent).expect("bake")
 }
 
-fn lighting(b: &Bake) -> Lighting<'_> {
-    Lighting {
+/// Readings off a bake, with the sensors' budget of shadow rays (as `pipeline::run` reads
+/// them) and without the final gather.
+fn read(b: &Bake, sensors: &[Sensor], seed: u64, reuse: f64) -> Readings {
+    let draft = BakeSettings::preset(Quality::Draft);
+    let direct = b.direct.with_emitter_rays(draft.sensor_emitter_rays);
+    let lighting = Lighting {
         mesh: &b.mesh,
         visibility: &b.visibility,
-        direct: &b.direct,
+        direct: &direct,
         reflected: &b.solution.reflected,
         final_gather: None,
-    }
+    };
+    gather_with(sensors, &lighting, draft.sensor_rays, seed, reuse)
 }
 
-fn read(b: &Bake, sensors: &[Sensor], seed: u64, reuse: f64) -> Readings {
-    gather_with(sensors, &lighting(b), 4096, seed, reuse)
+/// Each sensor's own reading with other rays than `read(.., seed, 0.0)` casts: every sample
+/// pattern is keyed by the sensor's index as well as the seed, so the sensors are read in
+/// reverse order.
+fn read_again(b: &Bake, sensors: &[Sensor], seed: u64) -> Vec<f64> {
+    let reversed: Vec<Sensor> = sensors.iter().rev().copied().collect();
+    let mut lux: Vec<f64> = read(b, &reversed, seed, 0.0)
+        .values
+        .iter()
+        .map(|v| v.illuminance_lux)
+        .collect();
+    lux.reverse();
+    lux
 }
 
 fn rms(pairs: impl Iterator<Item = (f64, f64)>) -> f64 {
@@ -193,6 +208,61 @@ fn shared_readings_are_as_close_to_the_truth_as_a_sensors_own_gather() {
     for (a, e) in alone.values.iter().zip(&exact.values) {
         assert_eq!(a.illuminance_lux, e.illuminance_lux);
     }
+}
+
+#[test]
+fn shared_daylight_stays_within_twice_a_gathers_noise() {
+    // Sky light is shared with the inter-reflected light (the sun and lamps are not): the
+    // side office under the CIE overcast sky, 2,000 work-plane sensors from the window to
+    // the back wall, where sky light falls from about 2,700 to 30 lux. Against each sensor's
+    // own gather, shared readings may differ by at most twice what a second gather with other
+    // rays does (on 10,000 random sensors against a reference of four gathers: shared 0.40%
+    // RMS of the mean, own 0.31%, docs/benchmarks.md).
+    use lambert::daylight::sky::{Sky, SkyModel};
+    let imported = lambert::import(
+        std::path::Path::new("models/side_office.gltf"),
+        &lambert::io::gltf::ImportOptions {
+            require_light: false,
+            ..Default::default()
+        },
+    )
+    .expect("models/side_office.gltf");
+    let mut settings = BakeSettings::preset(Quality::Draft);
+    settings.sky = Some(Sky::new(SkyModel::CieOvercast, 10_000.0, 0.2).unwrap());
+    let b = lambert::pipeline::run(&imported.scene.daylight_only(), &settings, &[], 0, &Silent)
+        .expect("bake");
+    let sensors = plane(0.8, (0.3, 3.7, 25), (0.3, 5.7, 80));
+    let own = read(&b, &sensors, 11, 0.0);
+    let other = read_again(&b, &sensors, 12);
+    let shared = read(&b, &sensors, 11, 0.2);
+    assert!(shared.gathered * 2 < sensors.len(), "{}", shared.gathered);
+    let lux = |r: &Readings| {
+        r.values
+            .iter()
+            .map(|v| v.illuminance_lux)
+            .collect::<Vec<_>>()
+    };
+    let (own, shared) = (lux(&own), lux(&shared));
+    // Relative differences: the sky's light spans two decades across the room.
+    let relative = |a: &[f64], b: &[f64]| {
+        (a.iter()
+            .zip(b)
+            .map(|(x, y)| ((x - y) / y).powi(2))
+            .sum::<f64>()
+            / a.len() as f64)
+            .sqrt()
+    };
+    let noise = relative(&other, &own);
+    let shared_off = relative(&shared, &own);
+    // Measured: 0.45% against a second gather's 0.30%, that is about 0.38% from the truth
+    // against one gather's 0.21%: the sky's fall-off is fitted to second order, not removed,
+    // and within 0.3 m of the window's jambs it bends faster than that. Less close than an
+    // own gather, by a margin this bounds.
+    assert!(
+        shared_off <= 2.0 * noise,
+        "shared readings are {shared_off} RMS from own gathers; a second gather {noise}"
+    );
+    assert!(noise < 0.01, "the gathers' noise {noise}");
 }
 
 #[test]

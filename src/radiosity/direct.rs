@@ -746,16 +746,47 @@ impl DirectLight {
 
     /// Direct illuminance at `x` with and without shadows, and the shadow rays cast.
     pub fn sample(&self, vis: &Visibility, x: DVec3, n: DVec3, key: u64) -> (DirectSample, u64) {
+        let (mut total, sky_rays) = self.sky_sample(vis, x, n, key);
+        let (sources, rays) = self.source_sample(vis, x, n, key);
+        total.occluded = sources.occluded;
+        total.unoccluded = sources.unoccluded;
+        total.beam = sources.beam;
+        (total, sky_rays + rays)
+    }
+
+    /// The sky's part of `sample` alone (its `sky`, `sky_view` and `sky_variance`; nothing
+    /// without a sky), and the rays cast.
+    pub fn sky_sample(
+        &self,
+        vis: &Visibility,
+        x: DVec3,
+        n: DVec3,
+        key: u64,
+    ) -> (DirectSample, u64) {
+        let mut total = DirectSample::default();
+        let Some(sky) = self.sky else {
+            return (total, 0);
+        };
+        let origin = vis.offset(x, n);
+        let (e, view, variance, rays) = self.sky_light(vis, &sky, x, n, origin, key);
+        total.sky = Rgb::splat(e);
+        total.sky_view = view;
+        total.sky_variance = variance;
+        (total, rays)
+    }
+
+    /// The sources' part of `sample` alone (lights, the sun and emissive surfaces: `occluded`,
+    /// `unoccluded` and `beam`), and the rays cast.
+    pub fn source_sample(
+        &self,
+        vis: &Visibility,
+        x: DVec3,
+        n: DVec3,
+        key: u64,
+    ) -> (DirectSample, u64) {
         let mut total = DirectSample::default();
         let mut rays = 0u64;
         let origin = vis.offset(x, n);
-        if let Some(sky) = self.sky {
-            let (e, view, variance, r) = self.sky_light(vis, &sky, x, n, origin, key);
-            total.sky = Rgb::splat(e);
-            total.sky_view = view;
-            total.sky_variance = variance;
-            rays += r;
-        }
         for light in &self.lights {
             let Some(arrival) = light.arrival(x, n) else {
                 continue;

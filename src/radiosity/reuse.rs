@@ -29,17 +29,22 @@
 use crate::math::DVec3;
 use crate::radiosity::sensors::Sensor;
 use crate::radiosity::visibility::Visibility;
-use glam::{DMat4, DVec4};
+use glam::DVec2;
 use rayon::prelude::*;
 use std::collections::HashMap;
 
-/// One gather's result at a sensor.
+/// What a sensor shares: its inter-reflected light and the sky's (both gathered over its
+/// hemisphere, smooth away from surfaces); its light from sources stays its own.
 #[derive(Debug, Clone, Copy)]
 pub struct Gathered {
     /// Inter-reflected illuminance, lux.
     pub indirect_lux: f64,
     /// Its standard error from the spread of the rays' values, lux.
     pub standard_error_lux: f64,
+    /// Sky and ground light through openings, lux (0 without a sky).
+    pub sky_lux: f64,
+    /// Its standard error, lux.
+    pub sky_standard_error_lux: f64,
     /// Harmonic mean of the gather rays' distances (misses infinitely far), metres.
     pub harmonic_distance_m: f64,
 }
@@ -77,8 +82,9 @@ const COVER_SHARE: f64 = 0.5;
 /// gather: 1.12%); on the simple room it changes nothing.
 const RESIDUAL_SHARE: f64 = 0.02;
 
-/// The gradient fit is taken when its noise is at most this many times the weighted mean's.
-const FIT_NOISE: f64 = 1.5;
+/// A fit whose variance exceeds the weighted mean's by more than this factor is an
+/// extrapolation and is not taken (`Records::fit`).
+const MAX_NOISE: f64 = 4.0;
 
 /// Cell size of the records' finest grid level, metres; level `l` has `BASE_CELL_M * 2^l`.
 const BASE_CELL_M: f64 = 1e-5;
@@ -348,83 +354,258 @@ impl Records {
     /// The records within the accuracy of `sensor` that it sees unblocked, fitted.
     ///
     /// Ward's weighted mean alone is off by the gradient times the offset of the records'
-    /// centroid from the sensor, largest on the flanks of a bright patch and near walls, where
-    /// records lie more to one side. A weighted least-squares fit of a value and a gradient
-    /// about the sensor (moving least squares; Lancaster and Salkauskas 1981) removes that
-    /// first-order error, but on few or lopsided records it extrapolates their noise. The fit
-    /// is its records' values combined with effective weights `h_i`; its noise is
-    /// `sqrt(sum h_i^2)` times a record's where the mean's is `sqrt(sum (w_i / W)^2)`, and
-    /// the fit is taken when it costs at most `FIT_NOISE` times the mean's noise.
+    /// centroid from the sensor, largest on the flanks of a bright patch and at the edge of a
+    /// grid, where records lie more to one side; and a plane through them is off by the
+    /// curvature, high wherever light falls off convexly (away from a window). Three nested
+    /// weighted least-squares models about the sensor (moving least squares; Lancaster and
+    /// Salkauskas 1981) are fitted at once: the mean, a value and gradient, and those with the
+    /// curvature in the sensor's plane. Each is its records' values combined with effective
+    /// weights `h_i`, and its noise is `sum h_i^2` times a record's variance. Per channel the
+    /// richest model stands unless a simpler one differs from it by less than the noise it
+    /// saves (the simpler model's bias, as the richer one sees it, against the richer one's
+    /// extra variance).
     fn fit(&self, sensor: &Sensor, vis: &Visibility) -> Option<Fit> {
         let origin = vis.offset(sensor.position, sensor.direction);
-        let mut used: Vec<(DVec4, f64, f64)> = Vec::new();
-        let (mut weights, mut error, mut rays, mut nearest) = (0.0, 0.0, 0u64, 0.0f64);
-        let mut normal = DMat4::ZERO;
-        let mut right = DVec4::ZERO;
+        let (t1, t2) = crate::math::tangent_frame(sensor.direction);
+        // Per record: its basis row, weight, and values (inter-reflected, sky).
+        let mut used: Vec<([f64; BASIS], f64, DVec2)> = Vec::new();
+        let (mut weights, mut error, mut rays, mut nearest) = (0.0, DVec2::ZERO, 0u64, 0.0f64);
+        let mut normal = [[0.0; BASIS]; BASIS];
+        let mut right = [[0.0; BASIS]; 2];
         for (r, w) in self.valid(sensor) {
             rays += 1;
             if vis.occluded(r.origin, origin) {
                 continue;
             }
-            let d = r.position - sensor.position;
-            let row = DVec4::new(1.0, d.x, d.y, d.z);
-            let wr = w * row;
-            normal += DMat4::from_cols(wr * row.x, wr * row.y, wr * row.z, wr * row.w);
-            right += r.value.indirect_lux * wr;
+            let row = basis(r.position - sensor.position, t1, t2);
+            let value = DVec2::new(r.value.indirect_lux, r.value.sky_lux);
+            for i in 0..BASIS {
+                for j in 0..BASIS {
+                    normal[i][j] += w * row[i] * row[j];
+                }
+                right[0][i] += w * row[i] * value.x;
+                right[1][i] += w * row[i] * value.y;
+            }
             weights += w;
-            error += w * r.value.standard_error_lux;
+            error += w * DVec2::new(r.value.standard_error_lux, r.value.sky_standard_error_lux);
             nearest = nearest.max(w);
-            used.push((row, w, r.value.indirect_lux));
+            used.push((row, w, value));
         }
         if weights <= 0.0 {
             return None;
         }
-        let mean = right.x / weights;
-        let mean_noise: f64 = used.iter().map(|u| (u.1 / weights).powi(2)).sum();
-        // Records in a plane or on a line leave the gradient along the normal (or across the
-        // line) undetermined; a small ridge on the gradient keeps the system definite and
-        // leaves that component zero, which the sensor, in the same plane, does not see.
-        let spread = (normal.y_axis.y + normal.z_axis.z + normal.w_axis.w) / 3.0;
-        let ridge = 1e-6 * spread + 1e-300;
-        normal += DMat4::from_diagonal(DVec4::new(0.0, ridge, ridge, ridge));
-        let inverse = normal.inverse();
-        // The fit's value is e0 . A^-1 sum(w_i row_i E_i): effective weights h_i = w_i
-        // (A^-1 e0) . row_i (A symmetric).
-        let u = inverse.x_axis;
-        let fit_noise: f64 = used
+        let count = used.len();
+        // Records in a plane or on a line leave some terms undetermined (the gradient along
+        // the normal of a work plane); a small ridge per block keeps the system definite and
+        // leaves those terms zero, which a sensor in the same plane does not see.
+        for block in [1..4, 4..BASIS] {
+            let spread = block.clone().map(|k| normal[k][k]).sum::<f64>() / block.len() as f64;
+            for k in block {
+                normal[k][k] += 1e-6 * spread + 1e-300;
+            }
+        }
+        let factor = Cholesky::new(&normal);
+        // The models that the records can carry: the quadratic one needs a few more records
+        // than its six in-plane terms.
+        let models: Vec<Model> = MODELS
             .iter()
-            .map(|&(row, w, _)| (w * u.dot(row)).powi(2))
-            .sum();
-        let beta = inverse * right;
-        let fitted = beta.is_finite() && fit_noise <= FIT_NOISE.powi(2) * mean_noise;
-        let model = |row: DVec4| if fitted { beta.dot(row) } else { mean };
-        // The residual over the records' degrees of freedom left by the fit (a value and an
-        // in-plane gradient, or the value alone): a fit through as many records as it has
-        // parameters passes through them all and says nothing about how well it fits.
-        let parameters = if fitted { 3.0 } else { 1.0 };
-        let count = used.len() as f64;
+            .filter(|m| m.size <= factor.rank && (m.size == 1 || count >= m.needs))
+            .map(|m| {
+                let u = factor.solve(m.size, &unit());
+                let noise = used
+                    .iter()
+                    .map(|(row, w, _)| (w * dot(&u, row, m.size)).powi(2))
+                    .sum::<f64>();
+                let beta = [0, 1].map(|c| factor.solve(m.size, &right[c]));
+                Model {
+                    spec: *m,
+                    noise,
+                    beta,
+                }
+            })
+            .collect();
+        let richest = models.last()?;
+        // Measured on 10,000 work-plane sensors against a reference of four more gathers each
+        // (docs/benchmarks.md): sky light in the side office 0.94% RMS with the plane alone,
+        // 0.55% with the curvature (one gather: 0.39%); the simple room's inter-reflected light
+        // at draft 1.70% and 1.92% (one gather: 2.5%).
+        let standard_error = error / weights;
+        let mut chosen = [models.len() - 1; 2];
+        for (c, pick) in chosen.iter_mut().enumerate() {
+            // A record's variance: the smaller of its standard error (which, computed as if
+            // the rays were independent, overstates the error of their low-discrepancy
+            // sequence about fourfold: 2.3% against 0.5% measured for the side office's sky
+            // light) and the records' scatter about the richest model, which bounds it from
+            // the data.
+            let scatter = scatter(
+                &used,
+                weights,
+                |row| dot(&richest.beta[c], row, richest.spec.size),
+                c,
+                richest.spec.parameters,
+            );
+            let variance = standard_error[c].powi(2).min(scatter);
+            for simpler in (0..*pick).rev() {
+                let (rich, simple) = (&models[*pick], &models[simpler]);
+                let saved = (rich.noise - simple.noise) * variance;
+                // A model with over `MAX_NOISE` times the mean's variance extrapolates (a
+                // sensor at a grid's corner, every record in one quadrant): it is not trusted
+                // whatever its scatter says.
+                let wild = rich.noise > MAX_NOISE * models[0].noise;
+                if wild || (rich.beta[c][0] - simple.beta[c][0]).powi(2) <= saved {
+                    *pick = simpler;
+                }
+            }
+        }
+        let value_of = |c: usize, row: &[f64; BASIS]| {
+            let m = &models[chosen[c]];
+            dot(&m.beta[c], row, m.spec.size)
+        };
+        // Whether the records agree with what is shared (inter-reflected plus sky), over the
+        // degrees of freedom left by the models taken: a fit through as many records as it
+        // has parameters passes through them all and says nothing about how well it fits.
+        let parameters = chosen
+            .iter()
+            .map(|&k| models[k].spec.parameters)
+            .fold(1, usize::max);
         let residual = used
             .iter()
-            .map(|&(row, w, value)| w * (value - model(row)).powi(2))
+            .map(|(row, w, value)| {
+                w * (value.x + value.y - value_of(0, row) - value_of(1, row)).powi(2)
+            })
             .sum::<f64>()
             / weights
-            * count
-            / (count - parameters).max(0.0);
-        let standard_error = error / weights;
-        let value = if fitted { beta.x } else { mean };
-        let agrees =
-            count > parameters && residual.sqrt() <= RESIDUAL_SHARE * value.abs() + standard_error;
+            * count as f64
+            / (count as f64 - parameters as f64).max(0.0);
+        let value = DVec2::new(value_of(0, &unit()), value_of(1, &unit()));
+        let agrees = value.is_finite()
+            && count > parameters
+            && residual.sqrt()
+                <= RESIDUAL_SHARE * value.element_sum().abs() + standard_error.length();
         Some(Fit {
             value: Gathered {
-                indirect_lux: value,
+                indirect_lux: value.x,
+                sky_lux: value.y,
                 // The records' errors are not independent of one another's: their mean, not
                 // its reduction by the count.
-                standard_error_lux: standard_error,
+                standard_error_lux: standard_error.x,
+                sky_standard_error_lux: standard_error.y,
                 harmonic_distance_m: 0.0,
             },
             agrees,
             nearest_weight: nearest,
             rays,
         })
+    }
+}
+
+/// Terms of the fits about a sensor, for a record at offset `d`: 1, the offset, and the
+/// quadratic terms in the sensor's plane (`t1`, `t2`).
+const BASIS: usize = 7;
+
+fn basis(d: DVec3, t1: DVec3, t2: DVec3) -> [f64; BASIS] {
+    let (u, v) = (d.dot(t1), d.dot(t2));
+    [1.0, d.x, d.y, d.z, u * u, u * v, v * v]
+}
+
+fn unit() -> [f64; BASIS] {
+    let mut e = [0.0; BASIS];
+    e[0] = 1.0;
+    e
+}
+
+fn dot(a: &[f64; BASIS], b: &[f64; BASIS], size: usize) -> f64 {
+    (0..size).map(|k| a[k] * b[k]).sum()
+}
+
+/// One of the nested models: its leading basis terms, the terms a sensor in a plane sees,
+/// and the records it needs.
+#[derive(Clone, Copy)]
+struct ModelSpec {
+    size: usize,
+    parameters: usize,
+    needs: usize,
+}
+
+const MODELS: [ModelSpec; 3] = [
+    ModelSpec {
+        size: 1,
+        parameters: 1,
+        needs: 1,
+    },
+    ModelSpec {
+        size: 4,
+        parameters: 3,
+        needs: 2,
+    },
+    ModelSpec {
+        size: BASIS,
+        parameters: 6,
+        needs: 10,
+    },
+];
+
+struct Model {
+    spec: ModelSpec,
+    /// `sum h_i^2`: the model's variance over a record's.
+    noise: f64,
+    /// Coefficients per channel.
+    beta: [[f64; BASIS]; 2],
+}
+
+/// Weighted scatter of channel `c` about `model`, over the degrees of freedom left.
+fn scatter(
+    used: &[([f64; BASIS], f64, DVec2)],
+    weights: f64,
+    model: impl Fn(&[f64; BASIS]) -> f64,
+    c: usize,
+    parameters: usize,
+) -> f64 {
+    if used.len() <= parameters {
+        return f64::INFINITY;
+    }
+    used.iter()
+        .map(|(row, w, value)| w * (value[c] - model(row)).powi(2))
+        .sum::<f64>()
+        / weights
+        * used.len() as f64
+        / (used.len() - parameters) as f64
+}
+
+/// The Cholesky factor of a symmetric matrix; its leading `k x k` block is the factor of the
+/// matrix's leading block, so one factor serves every nested model. `rank`: how many leading
+/// pivots came out positive.
+struct Cholesky {
+    l: [[f64; BASIS]; BASIS],
+    rank: usize,
+}
+
+impl Cholesky {
+    fn new(a: &[[f64; BASIS]; BASIS]) -> Cholesky {
+        let mut l = [[0.0; BASIS]; BASIS];
+        for j in 0..BASIS {
+            let d = a[j][j] - (0..j).map(|k| l[j][k] * l[j][k]).sum::<f64>();
+            if !(d > 1e-12 * a[j][j].abs()) || !d.is_finite() {
+                return Cholesky { l, rank: j };
+            }
+            l[j][j] = d.sqrt();
+            for i in j + 1..BASIS {
+                l[i][j] = (a[i][j] - (0..j).map(|k| l[i][k] * l[j][k]).sum::<f64>()) / l[j][j];
+            }
+        }
+        Cholesky { l, rank: BASIS }
+    }
+
+    /// `x` with `A_size x = b` on the leading block (the rest 0).
+    fn solve(&self, size: usize, b: &[f64; BASIS]) -> [f64; BASIS] {
+        let mut y = [0.0; BASIS];
+        for i in 0..size {
+            y[i] = (b[i] - (0..i).map(|k| self.l[i][k] * y[k]).sum::<f64>()) / self.l[i][i];
+        }
+        let mut x = [0.0; BASIS];
+        for i in (0..size).rev() {
+            x[i] = (y[i] - (i + 1..size).map(|k| self.l[k][i] * x[k]).sum::<f64>()) / self.l[i][i];
+        }
+        x
     }
 }

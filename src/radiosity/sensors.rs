@@ -104,20 +104,22 @@ pub fn gather_with(
     seed: u64,
     reuse: f64,
 ) -> Readings {
+    // Light from sources (lamps, the sun, emissive surfaces) is each sensor's own; the sky's
+    // and the inter-reflected light are gathered over the hemisphere and may be shared.
     let direct: Vec<(f64, u64)> = sensors
         .par_iter()
         .enumerate()
         .map(|(s, sensor)| {
-            let (e, rays) = lighting.direct.illuminance(
+            let (e, rays) = lighting.direct.source_sample(
                 lighting.visibility,
                 sensor.position,
                 sensor.direction,
                 sensor_key(s),
             );
-            (crate::math::luminance(e), rays)
+            (crate::math::luminance(e.occluded), rays)
         })
         .collect();
-    let gather = |s: usize| inter_reflected(s, &sensors[s], lighting, rays_per_sensor, seed);
+    let gather = |s: usize| hemisphere(s, &sensors[s], lighting, rays_per_sensor, seed);
     let shared = if reuse > 0.0 {
         reuse::share(sensors, reuse, lighting.visibility, gather)
     } else {
@@ -127,11 +129,14 @@ pub fn gather_with(
     let values = direct
         .iter()
         .zip(&shared.indirect)
-        .map(|(&(direct_lux, _), g)| Reading {
-            illuminance_lux: direct_lux + g.indirect_lux,
-            direct_lux,
-            indirect_lux: g.indirect_lux,
-            indirect_standard_error_lux: g.standard_error_lux,
+        .map(|(&(sources_lux, _), g)| {
+            let direct_lux = sources_lux + g.sky_lux;
+            Reading {
+                illuminance_lux: direct_lux + g.indirect_lux,
+                direct_lux,
+                indirect_lux: g.indirect_lux,
+                indirect_standard_error_lux: g.standard_error_lux,
+            }
         })
         .collect();
     Readings {
@@ -156,8 +161,9 @@ fn sensor_key(s: usize) -> u64 {
     0x5E45_0000_0000_0000 ^ s as u64
 }
 
-/// Sensor `s`'s inter-reflected illuminance from its own gather rays, and the rays cast.
-fn inter_reflected(
+/// Sensor `s`'s inter-reflected illuminance from its own gather rays and its sky light, and
+/// the rays cast.
+fn hemisphere(
     s: usize,
     sensor: &Sensor,
     lighting: &Lighting,
@@ -185,6 +191,10 @@ fn inter_reflected(
         inverse_distances += 1.0 / seen.distance.max(f64::MIN_POSITIVE);
     });
     rays += hit_rays;
+    let (sky, sky_rays) = lighting
+        .direct
+        .sky_sample(vis, sensor.position, sensor.direction, key);
+    rays += sky_rays;
     let n = rays_per_sensor.max(1) as f64;
     let indirect_lux = crate::math::luminance(sum * (PI / n));
     // E = pi mean(L) over the rays (misses count 0): its standard error.
@@ -194,6 +204,8 @@ fn inter_reflected(
         Gathered {
             indirect_lux,
             standard_error_lux: PI * (variance / n).sqrt(),
+            sky_lux: crate::math::luminance(sky.sky),
+            sky_standard_error_lux: sky.sky_variance.sqrt(),
             // Ward, Rubinstein and Clear 1988: the harmonic mean of the rays' distances
             // (misses are infinitely far) sets how far the value may be reused.
             harmonic_distance_m: n / inverse_distances,
