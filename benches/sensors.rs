@@ -8,11 +8,12 @@
 //!   their own gather, rays per sensor and rays per second.
 //! - **accuracy**: 10,000 sensors, each reading against a reference, the mean of K more
 //!   gathers at the same point with other rays (K = 8 at draft, 4 at medium: the points file
-//!   repeated, each copy a sensor of its own seed). "own" is each sensor's own gather (sharing
-//!   off), "shared" the default. The error against the truth is estimated by taking the
-//!   reference's noise (one gather's over sqrt(K)) out in quadrature. RMS in per cent of the
-//!   mean, of the total and of the inter-reflected part (direct light is exact and the same in
-//!   both).
+//!   repeated, each copy a sensor of its own seed), in the simple room (a lamp) at each
+//!   quality and in `models/side_office.gltf` under the CIE overcast sky at draft (sky light
+//!   is shared too). "own" is each sensor's own gather (sharing off), "shared" the default.
+//!   The error against the truth is estimated by taking the reference's noise (one gather's
+//!   over sqrt(K)) out in quadrature. RMS in per cent of the mean, of the total and of the
+//!   inter-reflected part.
 //!
 //! `cargo bench --bench sensors`; `LAMBERT_BENCH_SENSORS=100000 LAMBERT_BENCH_QUALITY=draft
 //! cargo bench --bench sensors`; `LAMBERT_BENCH_ACCURACY=0` skips the accuracy table.
@@ -22,9 +23,9 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// Up-facing sensors 0.8 m over the room's 5 x 4 m floor, 0.1 m clear of the walls, on a
-/// seeded random scatter, the scatter written `copies` times over.
-fn points(path: &Path, count: usize, copies: usize) {
+/// Up-facing sensors 0.8 m over a floor `[x0, x1] x [z0, z1]`, on a seeded random scatter,
+/// the scatter written `copies` times over.
+fn points_over(path: &Path, count: usize, copies: usize, (x0, x1, z0, z1): (f64, f64, f64, f64)) {
     let mut state = 0x9E37_79B9_7F4A_7C15u64;
     let mut uniform = || {
         state ^= state << 13;
@@ -34,15 +35,26 @@ fn points(path: &Path, count: usize, copies: usize) {
     };
     let mut one = String::with_capacity(count * 24);
     for _ in 0..count {
-        let (x, z) = (0.1 + 4.8 * uniform(), 0.1 + 3.8 * uniform());
+        let (x, z) = (x0 + (x1 - x0) * uniform(), z0 + (z1 - z0) * uniform());
         writeln!(one, "{x:.4} 0.8 {z:.4} 0 1 0").unwrap();
     }
     std::fs::write(path, one.repeat(copies)).expect("points file");
 }
 
-/// Bake the room with `points`, and return the report and the CSV's (total, indirect) lux.
+/// The simple room's 5 x 4 m floor, 0.1 m clear of the walls.
+const ROOM: (f64, f64, f64, f64) = (0.1, 4.9, 0.1, 3.9);
+/// The side office's 4 x 6 m floor, 0.3 m clear of the walls (the window at z = 6).
+const SIDE_OFFICE: (f64, f64, f64, f64) = (0.3, 3.7, 0.3, 5.7);
+
+fn points(path: &Path, count: usize, copies: usize) {
+    points_over(path, count, copies, ROOM);
+}
+
+/// Bake `scene` with `points`, and return the report and the CSV's (total, indirect) lux.
+#[allow(clippy::too_many_arguments)]
 fn bake(
     root: &Path,
+    scene: &str,
     out: &Path,
     name: &str,
     points: &Path,
@@ -56,7 +68,7 @@ fn bake(
     );
     let status = Command::new(exe)
         .current_dir(root)
-        .args(["bake", "models/simple_room.gltf", "-o"])
+        .args(["bake", scene, "-o"])
         .arg(out.join("sensors_room.glb"))
         .arg("--points")
         .arg(points)
@@ -133,6 +145,7 @@ fn main() {
     for quality in qualities.split(',') {
         let (r, _) = bake(
             &root,
+            "models/simple_room.gltf",
             &out,
             &format!("sensors_{count}_{quality}"),
             &many,
@@ -154,32 +167,57 @@ fn main() {
 
     if accuracy {
         md.push_str(
-            "\n| quality | K | own s | shared s | gathered | own RMS total | shared RMS total | \
-             own RMS indirect | shared RMS indirect | own indirect vs truth | shared indirect vs truth |\n\
-             |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+            "\n| case | quality | K | own s | shared s | gathered | own RMS total | shared RMS \
+             total | own RMS indirect | shared RMS indirect | own total vs truth | shared total \
+             vs truth |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
         );
         let n = 10_000;
-        let few = out.join("simple_room_10000.pts");
-        points(&few, n, 1);
+        let mut cases: Vec<(String, &str, &str, usize, (f64, f64, f64, f64), Vec<&str>)> =
+            Vec::new();
         for quality in qualities.split(',') {
             let k = if quality == "draft" { 8 } else { 4 };
-            let repeated = out.join(format!("simple_room_10000x{}.pts", k + 1));
-            points(&repeated, n, k + 1);
+            let lamp = ("simple room, lamp".to_string(), "models/simple_room.gltf");
+            cases.push((lamp.0, lamp.1, quality, k, ROOM, vec![]));
+        }
+        cases.push((
+            "side office, CIE overcast sky".into(),
+            "models/side_office.gltf",
+            "draft",
+            4,
+            SIDE_OFFICE,
+            vec!["--sky", "cie-overcast"],
+        ));
+        for (case, scene, quality, k, floor, extra) in &cases {
+            let (quality, k) = (*quality, *k);
+            let tag = format!(
+                "{}_{quality}",
+                scene
+                    .trim_start_matches("models/")
+                    .trim_end_matches(".gltf")
+            );
+            let few = out.join(format!("{tag}_10000.pts"));
+            points_over(&few, n, 1, *floor);
+            let repeated = out.join(format!("{tag}_10000x{}.pts", k + 1));
+            points_over(&repeated, n, k + 1, *floor);
+            let mut exact = extra.clone();
+            exact.extend(["--sensor-reuse", "0"]);
             let (r_own, all) = bake(
                 &root,
+                scene,
                 &out,
-                &format!("sensors_exact_{quality}"),
+                &format!("sensors_exact_{tag}"),
                 &repeated,
                 quality,
-                &["--sensor-reuse", "0"],
+                &exact,
             );
             let (r_shared, shared) = bake(
                 &root,
+                scene,
                 &out,
-                &format!("sensors_shared_{quality}"),
+                &format!("sensors_shared_{tag}"),
                 &few,
                 quality,
-                &[],
+                extra,
             );
             // Copy 0 has the shared run's seeds (sensor s's key is its index): it is "own";
             // copies 1..=K are the reference.
@@ -196,17 +234,19 @@ fn main() {
             let (sh_t, sh_i) = rms_percent(&shared, &reference);
             // own - reference has variance s^2 (1 + 1/K): one gather's noise s, and the
             // reference's s^2 / K taken out of either in quadrature.
-            let one = own_i / (1.0 + 1.0 / k as f64).sqrt();
-            let truth = |x: f64| (x * x - one * one / k as f64).max(0.0).sqrt();
+            let truth = |x: f64, own: f64| {
+                let one = own / (1.0 + 1.0 / k as f64).sqrt();
+                (x * x - one * one / k as f64).max(0.0).sqrt()
+            };
             let own_seconds =
                 stage(&r_own, "sensors")["seconds"].as_f64().unwrap() / (k + 1) as f64;
             let row = format!(
-                "| {quality} | {k} | {own_seconds:.1} | {:.2} | {} | {own_t:.2}% | {sh_t:.2}% | \
-                 {own_i:.2}% | {sh_i:.2}% | {:.2}% | {:.2}% |\n",
+                "| {case} | {quality} | {k} | {own_seconds:.1} | {:.2} | {} | {own_t:.2}% | \
+                 {sh_t:.2}% | {own_i:.2}% | {sh_i:.2}% | {:.2}% | {:.2}% |\n",
                 stage(&r_shared, "sensors")["seconds"].as_f64().unwrap(),
                 r_shared["sensors_gathered"],
-                truth(own_i),
-                truth(sh_i),
+                truth(own_t, own_t),
+                truth(sh_t, own_t),
             );
             print!("{row}");
             md.push_str(&row);
