@@ -46,6 +46,27 @@ fn read_again(b: &Bake, sensors: &[Sensor], seed: u64) -> Vec<f64> {
     lux
 }
 
+/// Illuminance at `sensors`, lux: each sensor's own gather, its own gather with other rays,
+/// and shared at accuracy 0.2 (most sensors sharing).
+fn own_again_and_shared(b: &Bake, sensors: &[Sensor]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let own = read(b, sensors, 11, 0.0);
+    assert_eq!(own.gathered, sensors.len());
+    let shared = read(b, sensors, 11, 0.2);
+    assert_most_shared(&shared);
+    let lux = |r: &Readings| r.values.iter().map(|v| v.illuminance_lux).collect();
+    (lux(&own), read_again(b, sensors, 12), lux(&shared))
+}
+
+/// Most sensors took their light from others' gathers: the test tests sharing.
+fn assert_most_shared(r: &Readings) {
+    assert!(
+        r.gathered * 2 < r.values.len(),
+        "{} of {} sensors gathered: too little was shared",
+        r.gathered,
+        r.values.len()
+    );
+}
+
 fn rms(pairs: impl Iterator<Item = (f64, f64)>) -> f64 {
     let (mut sum, mut n) = (0.0, 0usize);
     for (a, b) in pairs {
@@ -97,12 +118,7 @@ fn shared_readings_in_the_furnace_are_the_closed_form() {
         }
     }
     let r = read(&b, &sensors, 7, 0.2);
-    assert!(
-        r.gathered * 2 < sensors.len(),
-        "{} of {} sensors gathered: too little was shared",
-        r.gathered,
-        sensors.len()
-    );
+    assert_most_shared(&r);
     for (s, reading) in sensors.iter().zip(&r.values) {
         assert!(
             rel(reading.indirect_lux, 0.5 * PI) < 1e-3,
@@ -138,12 +154,7 @@ fn shared_light_never_crosses_a_wall() {
         .filter(|s| (s.position.z - 1.5).abs() > 0.005 && (s.position.z - 2.0).abs() > 0.005)
         .collect();
     let r = read(&b, &sensors, 3, 0.2);
-    assert!(
-        r.gathered * 2 < sensors.len(),
-        "{} of {} sensors gathered",
-        r.gathered,
-        sensors.len()
-    );
+    assert_most_shared(&r);
     let (mut dark, mut lit) = (0, 0);
     for (s, reading) in sensors.iter().zip(&r.values) {
         if inside(s.position) {
@@ -177,18 +188,7 @@ fn shared_readings_are_as_close_to_the_truth_as_a_sensors_own_gather() {
     .expect("models/simple_room.gltf");
     let b = bake(&imported.scene);
     let sensors = plane(0.8, (0.1, 4.9, 60), (0.1, 3.9, 40));
-    let own = read(&b, &sensors, 11, 0.0);
-    let other = read(&b, &sensors, 12, 0.0);
-    let shared = read(&b, &sensors, 11, 0.2);
-    assert_eq!(own.gathered, sensors.len());
-    assert!(shared.gathered * 2 < sensors.len(), "{}", shared.gathered);
-    let lux = |r: &Readings| {
-        r.values
-            .iter()
-            .map(|v| v.illuminance_lux)
-            .collect::<Vec<_>>()
-    };
-    let (own, other, shared) = (lux(&own), lux(&other), lux(&shared));
+    let (own, other, shared) = own_again_and_shared(&b, &sensors);
     let noise = rms(own.iter().copied().zip(other.iter().copied()));
     let shared_off = rms(own.iter().copied().zip(shared.iter().copied()));
     assert!(
@@ -232,17 +232,7 @@ fn shared_daylight_stays_within_twice_a_gathers_noise() {
     let b = lambert::pipeline::run(&imported.scene.daylight_only(), &settings, &[], 0, &Silent)
         .expect("bake");
     let sensors = plane(0.8, (0.3, 3.7, 25), (0.3, 5.7, 80));
-    let own = read(&b, &sensors, 11, 0.0);
-    let other = read_again(&b, &sensors, 12);
-    let shared = read(&b, &sensors, 11, 0.2);
-    assert!(shared.gathered * 2 < sensors.len(), "{}", shared.gathered);
-    let lux = |r: &Readings| {
-        r.values
-            .iter()
-            .map(|v| v.illuminance_lux)
-            .collect::<Vec<_>>()
-    };
-    let (own, shared) = (lux(&own), lux(&shared));
+    let (own, other, shared) = own_again_and_shared(&b, &sensors);
     // Relative differences: the sky's light spans two decades across the room.
     let relative = |a: &[f64], b: &[f64]| {
         (a.iter()
