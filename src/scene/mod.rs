@@ -5,6 +5,7 @@
 //! the punctual light sources.
 
 pub mod light;
+pub mod photometry;
 
 use crate::daylight::glazing::Glazing;
 use crate::math::{DVec2, DVec3, Rgb};

@@ -1,0 +1,637 @@
+//! Luminaire photometry: the candela table of an IES LM-63 file (the 1986, 1991, 1995, 2002 and
+//! 2019 revisions; photometric type C), read into one full table over `gamma` (0 at nadir to
+//! 180 at zenith) and `C` (0 to 360, counter-clockwise seen from above), and interpolated
+//! smoothly in both angles.
+//!
+//! The file's intensities are multiplied as LM-63-2002 section 5 defines: by the candela
+//! multiplier, the ballast factor and (1991 and 1995 files) the ballast-lamp photometric factor;
+//! with `TILT=INCLUDE`, by the tilt factor at the luminaire's tilt. The lamp lumens only name
+//! what the table was measured with (-1: absolute photometry); they scale nothing.
+
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+
+/// A luminaire's intensity distribution, in candela.
+#[derive(Debug, Clone)]
+pub struct Photometry {
+    /// Where it was read from.
+    pub file: PathBuf,
+    /// Vertical angles, degrees from nadir, ascending, within [0, 180] (no light outside).
+    pub gamma_deg: Vec<f64>,
+    /// Horizontal angles, degrees, ascending, from 0 to 360 (the last equal to the first
+    /// plane, so that interpolation wraps).
+    pub c_deg: Vec<f64>,
+    /// `candela[c][g]`: intensity toward (`c_deg[c]`, `gamma_deg[g]`) with every factor
+    /// applied, cd.
+    pub candela: Vec<Vec<f64>>,
+    /// Tilt factors against the lamp's tilt angle (degrees), from `TILT=INCLUDE`; empty for
+    /// `TILT=NONE`.
+    pub tilt: Vec<(f64, f64)>,
+    /// The luminous opening: width (along C0), length (along C90) and height, metres
+    /// (LM-63-2002 section 5.11; negative values mean a round opening of that diameter).
+    pub opening_m: [f64; 3],
+    /// Input watts, if the file gives them.
+    pub watts: Option<f64>,
+    /// Rated lumens of all the lamps (`None` for absolute photometry).
+    pub lamp_lumens: Option<f64>,
+    /// `[MANUFAC]`, `[LUMCAT]`, `[LUMINAIRE]` as the file has them, for the report.
+    pub label: String,
+}
+
+/// A file that cannot be read as photometry: the file, the line (1-based) and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PhotometryError {
+    pub file: PathBuf,
+    pub line: usize,
+    pub message: String,
+}
+
+impl std::fmt::Display for PhotometryError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}:{}: {}", self.file.display(), self.line, self.message)
+    }
+}
+
+/// More angles than this in either direction are refused: no goniophotometer measures them,
+/// and the table would be the memory.
+const MAX_ANGLES: usize = 10_000;
+
+/// Intensities above this are refused, cd (a lighthouse is about 2e7).
+const MAX_CANDELA: f64 = 1e9;
+
+impl Photometry {
+    /// Read an IES LM-63 file.
+    ///
+    /// # Errors
+    /// An unreadable or malformed file, naming the line.
+    pub fn read(path: &Path) -> Result<Photometry, PhotometryError> {
+        let bytes = std::fs::read(path).map_err(|e| PhotometryError {
+            file: path.to_path_buf(),
+            line: 0,
+            message: format!("cannot read: {e}"),
+        })?;
+        Photometry::parse_ies(&String::from_utf8_lossy(&bytes), path)
+    }
+
+    /// Parse the text of an IES LM-63 file read from `path`.
+    ///
+    /// # Errors
+    /// A malformed file, naming the line.
+    pub fn parse_ies(text: &str, path: &Path) -> Result<Photometry, PhotometryError> {
+        let fail = |line: usize, message: String| PhotometryError {
+            file: path.to_path_buf(),
+            line,
+            message,
+        };
+        let lines: Vec<&str> = text.lines().collect();
+        let mut at = 0;
+        let mut label = Vec::new();
+        let mut revision = 1986;
+        if let Some(first) = lines.first() {
+            let f = first.trim().to_ascii_uppercase();
+            if f.starts_with("IESNA:LM-63-2019") || f.starts_with("IES:LM-63-2019") {
+                revision = 2019;
+            } else if f.starts_with("IESNA:LM-63-2002") {
+                revision = 2002;
+            } else if f.starts_with("IESNA:LM-63-1995") {
+                revision = 1995;
+            } else if f.starts_with("IESNA91") {
+                revision = 1991;
+            }
+            if revision != 1986 {
+                at = 1;
+            }
+        }
+        // Keyword lines up to TILT=.
+        let tilt_line = loop {
+            let Some(line) = lines.get(at) else {
+                return Err(fail(at, "no TILT= line: not an IES LM-63 file".into()));
+            };
+            let t = line.trim();
+            if t.to_ascii_uppercase().starts_with("TILT") {
+                break at;
+            }
+            for key in ["[MANUFAC]", "[LUMCAT]", "[LUMINAIRE]"] {
+                if let Some(rest) = t.strip_prefix(key) {
+                    label.push(rest.trim().to_string());
+                }
+            }
+            at += 1;
+        };
+        let tilt_value = lines[tilt_line]
+            .split_once('=')
+            .map(|(_, v)| v.trim().to_ascii_uppercase())
+            .ok_or_else(|| fail(tilt_line + 1, "TILT line without '='".into()))?;
+        // The numbers after TILT=, with the line each came from.
+        let mut numbers = Vec::new();
+        for (k, line) in lines.iter().enumerate().skip(tilt_line + 1) {
+            for word in line.split(|c: char| c.is_whitespace() || c == ',') {
+                if word.is_empty() {
+                    continue;
+                }
+                let v: f64 = word
+                    .parse()
+                    .map_err(|_| fail(k + 1, format!("'{word}' is not a number")))?;
+                if !v.is_finite() {
+                    return Err(fail(k + 1, format!("'{word}' is not finite")));
+                }
+                numbers.push((v, k + 1));
+            }
+        }
+        let last_line = lines.len();
+        let mut next = {
+            let mut i = 0;
+            move |what: &str| -> Result<(f64, usize), PhotometryError> {
+                let n = numbers.get(i).copied();
+                i += 1;
+                n.ok_or_else(|| PhotometryError {
+                    file: path.to_path_buf(),
+                    line: last_line,
+                    message: format!("the file ends before {what}"),
+                })
+            }
+        };
+        let mut tilt = Vec::new();
+        match tilt_value.as_str() {
+            "NONE" => {}
+            "INCLUDE" => {
+                let (geometry, line) = next("the lamp-to-luminaire geometry")?;
+                if ![1.0, 2.0, 3.0].contains(&geometry) {
+                    return Err(fail(line, format!("lamp-to-luminaire geometry {geometry}: must be 1, 2 or 3")));
+                }
+                let (count, line) = next("the number of tilt angles")?;
+                let count = whole(count, line, "number of tilt angles", &fail)?;
+                let angles: Vec<(f64, usize)> =
+                    (0..count).map(|_| next("a tilt angle")).collect::<Result<_, _>>()?;
+                for (k, &(a, line)) in angles.iter().enumerate() {
+                    let (f, _) = next("a tilt factor")?;
+                    if k > 0 && a <= angles[k - 1].0 {
+                        return Err(fail(line, "tilt angles must increase".into()));
+                    }
+                    if f < 0.0 {
+                        return Err(fail(line, format!("tilt factor {f} is negative")));
+                    }
+                    tilt.push((a, f));
+                }
+            }
+            other => {
+                return Err(fail(
+                    tilt_line + 1,
+                    format!("TILT={other}: a separate tilt file is not supported (give TILT=NONE or TILT=INCLUDE)"),
+                ))
+            }
+        }
+        let (lamps, _) = next("the number of lamps")?;
+        let (lumens, _) = next("the lumens per lamp")?;
+        let (multiplier, line) = next("the candela multiplier")?;
+        if multiplier <= 0.0 {
+            return Err(fail(
+                line,
+                format!("candela multiplier {multiplier} must be positive"),
+            ));
+        }
+        let (n_vertical, line) = next("the number of vertical angles")?;
+        let n_vertical = whole(n_vertical, line, "number of vertical angles", &fail)?;
+        let (n_horizontal, line) = next("the number of horizontal angles")?;
+        let n_horizontal = whole(n_horizontal, line, "number of horizontal angles", &fail)?;
+        let (kind, line) = next("the photometric type")?;
+        match kind as i64 {
+            1 => {}
+            2 | 3 => {
+                return Err(fail(
+                    line,
+                    format!(
+                        "photometric type {} ({kind}) is not supported: only type C (1)",
+                        if kind == 2.0 { "B" } else { "A" }
+                    ),
+                ))
+            }
+            _ => {
+                return Err(fail(
+                    line,
+                    format!("photometric type {kind}: must be 1, 2 or 3"),
+                ))
+            }
+        }
+        let (units, line) = next("the units type")?;
+        let to_metres = match units as i64 {
+            1 => 0.3048,
+            2 => 1.0,
+            _ => {
+                return Err(fail(
+                    line,
+                    format!("units type {units}: must be 1 (feet) or 2 (metres)"),
+                ))
+            }
+        };
+        let (width, _) = next("the luminous width")?;
+        let (length, _) = next("the luminous length")?;
+        let (height, _) = next("the luminous height")?;
+        let (ballast, line) = next("the ballast factor")?;
+        if ballast <= 0.0 {
+            return Err(fail(
+                line,
+                format!("ballast factor {ballast} must be positive"),
+            ));
+        }
+        let (lamp_factor, line) = next("the ballast-lamp photometric factor")?;
+        if lamp_factor <= 0.0 {
+            return Err(fail(
+                line,
+                format!("ballast-lamp photometric factor {lamp_factor} must be positive"),
+            ));
+        }
+        // LM-63-2002 reserves the field ("future use", 1); the 1991 and 1995 revisions
+        // define it as a factor on the intensities.
+        let lamp_factor = if revision >= 2002 { 1.0 } else { lamp_factor };
+        let (watts, _) = next("the input watts")?;
+        let read_angles =
+            |count: usize,
+             what: &str,
+             next: &mut dyn FnMut(&str) -> Result<(f64, usize), PhotometryError>| {
+                let mut v: Vec<(f64, usize)> = Vec::with_capacity(count);
+                for _ in 0..count {
+                    let (a, line) = next(what)?;
+                    if let Some(&(prev, _)) = v.last() {
+                        if a <= prev {
+                            return Err(fail(
+                                line,
+                                format!("{what}s must increase ({prev} then {a})"),
+                            ));
+                        }
+                    }
+                    v.push((a, line));
+                }
+                Ok(v)
+            };
+        let vertical = read_angles(n_vertical, "vertical angle", &mut next)?;
+        let horizontal = read_angles(n_horizontal, "horizontal angle", &mut next)?;
+        let (first_v, last_v) = (vertical[0], vertical[n_vertical - 1]);
+        if first_v.0 < 0.0 || last_v.0 > 180.0 {
+            return Err(fail(
+                first_v.1,
+                format!(
+                    "vertical angles run from {} to {}: must lie in [0, 180] (type C)",
+                    first_v.0, last_v.0
+                ),
+            ));
+        }
+        let (first_h, last_h) = (horizontal[0], horizontal[n_horizontal - 1]);
+        let symmetry = match (first_h.0, last_h.0) {
+            (a, _) if n_horizontal == 1 && a == 0.0 => Symmetry::Axial,
+            (a, b) if a == 0.0 && b == 90.0 => Symmetry::Quadrant,
+            (a, b) if a == 0.0 && b == 180.0 => Symmetry::Bilateral,
+            (a, b) if a == 90.0 && b == 270.0 => Symmetry::BilateralAcross,
+            (a, b) if a == 0.0 && b == 360.0 => Symmetry::Full,
+            (a, b) => {
+                return Err(fail(first_h.1, format!("horizontal angles from {a} to {b}: type C needs 0 (one plane), 0-90, 0-180, 90-270 or 0-360")))
+            }
+        };
+        let factor = multiplier * ballast * lamp_factor;
+        let mut table = Vec::with_capacity(n_horizontal);
+        for _ in 0..n_horizontal {
+            let mut row = Vec::with_capacity(n_vertical);
+            for _ in 0..n_vertical {
+                let (v, line) = next("a candela value")?;
+                if v < 0.0 {
+                    return Err(fail(line, format!("candela value {v} is negative")));
+                }
+                if v * factor > MAX_CANDELA {
+                    return Err(fail(line, format!("candela value {v} times the factors {factor} is over {MAX_CANDELA:e} cd")));
+                }
+                row.push(v * factor);
+            }
+            table.push(row);
+        }
+        if let Ok((_, line)) = next("") {
+            return Err(fail(
+                line,
+                format!("more numbers than {n_horizontal} x {n_vertical} candela values"),
+            ));
+        }
+        let gamma: Vec<f64> = vertical.iter().map(|v| v.0).collect();
+        let c: Vec<f64> = horizontal.iter().map(|h| h.0).collect();
+        let (c_deg, candela) = symmetry.expand(&c, table);
+        Ok(Photometry {
+            file: path.to_path_buf(),
+            gamma_deg: gamma,
+            c_deg,
+            candela,
+            tilt,
+            opening_m: [width * to_metres, length * to_metres, height * to_metres],
+            watts: (watts > 0.0).then_some(watts),
+            lamp_lumens: (lumens > 0.0).then_some(lumens * lamps),
+            label: label.join(" "),
+        })
+    }
+
+    /// Intensity toward `gamma_deg` from nadir in the plane `c_deg`, cd: cubic Hermite in both
+    /// angles with Catmull-Rom slopes over the actual angle steps (C periodic), never
+    /// negative; 0 beyond the vertical angles the file gives (LM-63: no light there).
+    pub fn intensity(&self, gamma_deg: f64, c_deg: f64) -> f64 {
+        let gammas = &self.gamma_deg;
+        let (g0, g1) = (gammas[0], gammas[gammas.len() - 1]);
+        if gamma_deg < g0 - 1e-9 || gamma_deg > g1 + 1e-9 {
+            return 0.0;
+        }
+        let along_gamma = |row: &Vec<f64>| -> f64 {
+            let n = gammas.len();
+            if n == 1 {
+                return row[0];
+            }
+            let (i, _) = locate(gammas, gamma_deg);
+            let x = |k: isize| gammas[k.clamp(0, n as isize - 1) as usize];
+            let y = |k: isize| row[k.clamp(0, n as isize - 1) as usize];
+            let k = i as isize;
+            hermite(
+                [x(k - 1), x(k), x(k + 1), x(k + 2)],
+                [y(k - 1), y(k), y(k + 1), y(k + 2)],
+                gamma_deg,
+            )
+        };
+        let nc = self.c_deg.len();
+        let value = if nc == 1 {
+            along_gamma(&self.candela[0])
+        } else {
+            // The last plane repeats the first at +360: neighbours wrap over the others.
+            let c = c_deg.rem_euclid(360.0);
+            let (i, _) = locate(&self.c_deg, c);
+            let m = (nc - 1) as isize;
+            let angle = |k: isize| {
+                let wraps = k.div_euclid(m) as f64;
+                self.c_deg[k.rem_euclid(m) as usize] + 360.0 * wraps
+            };
+            let plane = |k: isize| along_gamma(&self.candela[k.rem_euclid(m) as usize]);
+            let k = i as isize;
+            hermite(
+                [angle(k - 1), angle(k), angle(k + 1), angle(k + 2)],
+                [plane(k - 1), plane(k), plane(k + 1), plane(k + 2)],
+                c,
+            )
+        };
+        value.max(0.0)
+    }
+
+    /// The tilt factor at the lamp's tilt angle (degrees), linear between the file's angles
+    /// and held at its ends; 1 for `TILT=NONE`.
+    pub fn tilt_factor(&self, tilt_deg: f64) -> f64 {
+        if self.tilt.is_empty() {
+            return 1.0;
+        }
+        let angles: Vec<f64> = self.tilt.iter().map(|t| t.0).collect();
+        let (i, t) = locate(&angles, tilt_deg);
+        let j = (i + 1).min(self.tilt.len() - 1);
+        self.tilt[i].1 * (1.0 - t) + self.tilt[j].1 * t
+    }
+
+    /// Luminous flux, lm: the interpolated distribution integrated over the sphere,
+    /// `sum I(gamma, C) sin(gamma) dgamma dC` by the midpoint rule on a 0.5 degree grid.
+    pub fn flux_lm(&self) -> f64 {
+        let (ng, nc) = (360, if self.c_deg.len() == 1 { 1 } else { 720 });
+        let (dg, dc) = (PI / ng as f64, 2.0 * PI / nc as f64);
+        let mut sum = 0.0;
+        for i in 0..ng {
+            let g = (i as f64 + 0.5) * dg;
+            let mut ring = 0.0;
+            for j in 0..nc {
+                ring += self.intensity(g.to_degrees(), ((j as f64 + 0.5) * dc).to_degrees());
+            }
+            sum += ring / nc as f64 * g.sin() * dg;
+        }
+        sum * 2.0 * PI
+    }
+
+    /// The largest intensity in the table, cd.
+    pub fn peak_cd(&self) -> f64 {
+        self.candela.iter().flatten().fold(0.0, |a, &b| a.max(b))
+    }
+}
+
+/// How the file's horizontal angles cover the circle (LM-63-2002 section 5.16).
+#[derive(Debug, Clone, Copy)]
+enum Symmetry {
+    /// One plane for all C.
+    Axial,
+    /// 0 to 90, mirrored into each quadrant.
+    Quadrant,
+    /// 0 to 180, mirrored about the 0-180 plane.
+    Bilateral,
+    /// 90 to 270, mirrored about the 90-270 plane.
+    BilateralAcross,
+    /// 0 to 360.
+    Full,
+}
+
+impl Symmetry {
+    /// The table over C from 0 to 360 (the last plane a copy of the first).
+    fn expand(self, c: &[f64], table: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
+        let mut planes: Vec<(f64, Vec<f64>)> = c.iter().copied().zip(table).collect();
+        let mirror = |planes: &mut Vec<(f64, Vec<f64>)>, about: f64| {
+            let mirrored: Vec<(f64, Vec<f64>)> = planes
+                .iter()
+                .map(|(a, row)| ((2.0 * about - a).rem_euclid(360.0), row.clone()))
+                .collect();
+            planes.extend(mirrored);
+        };
+        match self {
+            Symmetry::Axial => return (vec![0.0], vec![planes.remove(0).1]),
+            Symmetry::Quadrant => {
+                mirror(&mut planes, 90.0);
+                mirror(&mut planes, 180.0);
+            }
+            Symmetry::Bilateral => mirror(&mut planes, 180.0),
+            Symmetry::BilateralAcross => mirror(&mut planes, 90.0),
+            Symmetry::Full => {}
+        }
+        // Sort, drop repeated angles (a mirror's own planes), and close the circle.
+        planes.sort_by(|a, b| a.0.total_cmp(&b.0));
+        planes.dedup_by(|a, b| (a.0 - b.0).abs() < 1e-9);
+        if planes.last().is_some_and(|p| (p.0 - 360.0).abs() < 1e-9) {
+            planes.pop();
+        }
+        let first = planes[0].clone();
+        if first.0 > 1e-9 {
+            // Full files start at 0; mirrored halves may start past it: wrap the last plane.
+            let last = planes.last().cloned().unwrap_or(first.clone());
+            planes.insert(0, (last.0 - 360.0, last.1));
+        }
+        let first = planes[0].clone();
+        planes.push((first.0 + 360.0, first.1));
+        planes.into_iter().unzip()
+    }
+}
+
+/// The interval of ascending `angles` holding `x` and where in it (0 to 1), held at the ends.
+fn locate(angles: &[f64], x: f64) -> (usize, f64) {
+    if angles.len() < 2 || x <= angles[0] {
+        return (0, 0.0);
+    }
+    let n = angles.len();
+    if x >= angles[n - 1] {
+        return (n - 2, 1.0);
+    }
+    let i = angles.partition_point(|&a| a <= x) - 1;
+    let span = angles[i + 1] - angles[i];
+    (
+        i,
+        if span > 0.0 {
+            (x - angles[i]) / span
+        } else {
+            0.0
+        },
+    )
+}
+
+/// Cubic Hermite through `(x1, y1)` and `(x2, y2)` at `x`, with Catmull-Rom slopes from the
+/// neighbours (one-sided where a neighbour repeats an end: clamped tables).
+fn hermite(x: [f64; 4], y: [f64; 4], at: f64) -> f64 {
+    let h = x[2] - x[1];
+    if h <= 0.0 {
+        return y[1];
+    }
+    let slope = |a: usize, b: usize| {
+        if x[b] > x[a] {
+            (y[b] - y[a]) / (x[b] - x[a])
+        } else {
+            0.0
+        }
+    };
+    let (m1, m2) = (slope(0, 2), slope(1, 3));
+    let t = ((at - x[1]) / h).clamp(0.0, 1.0);
+    let (t2, t3) = (t * t, t * t * t);
+    (2.0 * t3 - 3.0 * t2 + 1.0) * y[1]
+        + (t3 - 2.0 * t2 + t) * h * m1
+        + (-2.0 * t3 + 3.0 * t2) * y[2]
+        + (t3 - t2) * h * m2
+}
+
+fn whole(
+    v: f64,
+    line: usize,
+    what: &str,
+    fail: &dyn Fn(usize, String) -> PhotometryError,
+) -> Result<usize, PhotometryError> {
+    if v.fract() != 0.0 || v < 1.0 || v > MAX_ANGLES as f64 {
+        return Err(fail(
+            line,
+            format!("{what} {v}: must be a whole number from 1 to {MAX_ANGLES}"),
+        ));
+    }
+    Ok(v as usize)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A type C file with axial symmetry, `I(gamma) = 1000 cos(gamma)` below the horizon.
+    fn cosine_ies() -> String {
+        let angles: Vec<String> = (0..=18).map(|k| format!("{}", 5 * k)).collect();
+        let values: Vec<String> = (0..=18)
+            .map(|k| {
+                format!(
+                    "{:.6}",
+                    1000.0 * (5.0 * k as f64).to_radians().cos().max(0.0)
+                )
+            })
+            .collect();
+        format!(
+            "IESNA:LM-63-2002\n[TEST] cosine\n[MANUFAC] Lambert\nTILT=NONE\n1 -1 1 19 1 1 2 0 0 0\n1 1 40\n{}\n0\n{}\n",
+            angles.join(" "),
+            values.join(" ")
+        )
+    }
+
+    #[test]
+    fn a_cosine_distribution_reads_back_and_integrates_to_pi_i0() {
+        let p = Photometry::parse_ies(&cosine_ies(), Path::new("cos.ies")).unwrap();
+        for g in [0.0, 12.5, 33.0, 61.0, 89.0] {
+            let want = 1000.0 * f64::to_radians(g).cos();
+            for c in [0.0, 47.0, 200.0] {
+                assert!((p.intensity(g, c) - want).abs() < 5e-4 * 1000.0, "{g} {c}");
+            }
+        }
+        assert_eq!(p.intensity(120.0, 0.0), 0.0);
+        // A Lambertian downlight: Phi = pi I0.
+        assert!(
+            (p.flux_lm() / (PI * 1000.0) - 1.0).abs() < 2e-3,
+            "{}",
+            p.flux_lm()
+        );
+        assert_eq!(p.watts, Some(40.0));
+        assert_eq!(p.label, "Lambert");
+    }
+
+    #[test]
+    fn quadrant_and_bilateral_tables_are_mirrored() {
+        // I = 100 + C (degrees) over 0..90, quadrant symmetry: I(C) = I(180 - C) = I(180 + C).
+        let text = "IESNA:LM-63-2002\nTILT=NONE\n1 -1 1 2 4 1 2 0 0 0\n1 1 0\n0 90\n0 30 60 90\n100 100 130 130 160 160 190 190\n";
+        let p = Photometry::parse_ies(text, Path::new("q.ies")).unwrap();
+        for (c, want) in [
+            (30.0, 130.0),
+            (150.0, 130.0),
+            (210.0, 130.0),
+            (330.0, 130.0),
+            (90.0, 190.0),
+            (270.0, 190.0),
+        ] {
+            assert!(
+                (p.intensity(0.0, c) - want).abs() < 1e-9,
+                "C {c}: {}",
+                p.intensity(0.0, c)
+            );
+        }
+    }
+
+    #[test]
+    fn factors_and_tilt_apply() {
+        let text = "IESNA:LM-63-1995\nTILT=INCLUDE\n1\n3\n0 45 90\n1 0.9 0.5\n2 1000 2 2 1 1 2 0.6 0.6 0\n0.5 0.8 30\n0 90\n0\n100 50\n";
+        let p = Photometry::parse_ies(text, Path::new("t.ies")).unwrap();
+        // 100 x multiplier 2 x ballast 0.5 x ballast-lamp factor 0.8 (1995 revision).
+        assert!((p.intensity(0.0, 0.0) - 80.0).abs() < 1e-9);
+        assert!((p.tilt_factor(22.5) - 0.95).abs() < 1e-12);
+        assert_eq!(p.lamp_lumens, Some(2000.0));
+    }
+
+    #[test]
+    fn malformed_files_name_the_line() {
+        let cases = [
+            ("IESNA:LM-63-2002\n[TEST]\n", 2, "no TILT"),
+            (
+                "IESNA:LM-63-2002\nTILT=NONE\n1 -1 1 2 1 1 2 0 0 0\n1 1 0\n0 x\n0\n1 1\n",
+                5,
+                "'x' is not a number",
+            ),
+            (
+                "IESNA:LM-63-2002\nTILT=NONE\n1 -1 1 2 1 1 2 0 0 0\n1 1 0\n0 90\n0\n1\n",
+                7,
+                "ends before a candela value",
+            ),
+            (
+                "IESNA:LM-63-2002\nTILT=NONE\n1 -1 1 2 1 2 2 0 0 0\n1 1 0\n0 90\n0\n1 1\n",
+                3,
+                "type B",
+            ),
+            (
+                "IESNA:LM-63-2002\nTILT=NONE\n1 -1 1 2 1 1 2 0 0 0\n1 1 0\n90 0\n0\n1 1\n",
+                5,
+                "must increase",
+            ),
+            (
+                "IESNA:LM-63-2002\nTILT=NONE\n1 -1 1 2 1 1 2 0 0 0\n1 1 0\n0 90\n0\n1 -1\n",
+                7,
+                "negative",
+            ),
+            ("IESNA:LM-63-2002\nTILT=lamp.tlt\n", 2, "tilt file"),
+        ];
+        for (text, line, says) in cases {
+            let e = Photometry::parse_ies(text, Path::new("bad.ies")).unwrap_err();
+            assert_eq!(e.line, line, "{e}");
+            assert!(e.message.contains(says), "{e}");
+            assert!(
+                e.to_string().starts_with(&format!("bad.ies:{line}: ")),
+                "{e}"
+            );
+        }
+    }
+}
