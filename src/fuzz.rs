@@ -76,6 +76,12 @@ pub fn read(input: Input, bytes: &[u8]) -> Result<()> {
                         illuminance_lux,
                         ..
                     } => (crate::math::DVec3::ZERO, direction, illuminance_lux),
+                    Light::Goniometric {
+                        position,
+                        nadir,
+                        scale,
+                        ..
+                    } => (position, nadir, scale),
                 };
                 assert!(
                     inside(position) && direction.is_finite() && value.is_finite(),

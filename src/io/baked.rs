@@ -549,6 +549,20 @@ fn light_nodes(lights: &[Light], nodes: &mut Vec<Value>) -> Vec<Value> {
                 illuminance_lux,
                 ..
             } => ("directional", illuminance_lux, DVec3::ZERO, direction, None),
+            // A viewer without the photometry sees a point light of the same flux.
+            Light::Goniometric {
+                position,
+                nadir,
+                ref photometry,
+                scale,
+                ..
+            } => (
+                "point",
+                scale * (photometry.flux / (4.0 * std::f64::consts::PI)),
+                position,
+                nadir,
+                None,
+            ),
         };
         let intensity = value.max_element();
         let color = if intensity > 0.0 {
@@ -562,10 +576,27 @@ fn light_nodes(lights: &[Light], nodes: &mut Vec<Value>) -> Vec<Value> {
         }
         out.push(light);
         let z = -direction.normalize();
-        let helper = if z.y.abs() < 0.9 { DVec3::Y } else { DVec3::X };
-        let x = helper.cross(z).normalize();
+        let x = match l {
+            // The node's +X is the C0 plane, as the import reads it.
+            Light::Goniometric { c0, .. } => *c0,
+            _ => {
+                let helper = if z.y.abs() < 0.9 { DVec3::Y } else { DVec3::X };
+                helper.cross(z).normalize()
+            }
+        };
         let y = z.cross(x);
-        nodes.push(json!({"name": format!("light{}", out.len() - 1), "matrix": frame_matrix(x, y, z, position), "extensions": {"KHR_lights_punctual": {"light": out.len() - 1}}}));
+        let mut node = json!({"name": format!("light{}", out.len() - 1), "matrix": frame_matrix(x, y, z, position), "extensions": {"KHR_lights_punctual": {"light": out.len() - 1}}});
+        if let Light::Goniometric {
+            photometry, scale, ..
+        } = l
+        {
+            let file = std::fs::canonicalize(&photometry.file).unwrap_or(photometry.file.clone());
+            node["extras"] = json!({
+                "photometry": file.display().to_string(),
+                "scale": scale.to_array(),
+            });
+        }
+        nodes.push(node);
     }
     out
 }

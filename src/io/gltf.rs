@@ -572,6 +572,15 @@ fn percent_decode(uri: &str) -> String {
     String::from_utf8_lossy(&out).into_owned()
 }
 
+/// A light node's photometry and what multiplies it (`Importer::luminaire`).
+struct Luminaire {
+    photometry: std::sync::Arc<crate::scene::photometry::Photometry>,
+    /// Dimming times maintenance factor.
+    factor: f64,
+    /// Per channel, replacing colour and factors (a baked file's).
+    scale: Option<Rgb>,
+}
+
 struct Importer<'a> {
     path: PathBuf,
     document: &'a gltf::Document,
@@ -816,7 +825,8 @@ impl<'a> Importer<'a> {
             }
         }
         if let Some(light) = node.light() {
-            self.light(&light, &world_from_node, &place);
+            let luminaire = self.luminaire(node, &light, &place)?;
+            self.light(&light, &world_from_node, &place, luminaire);
         }
         if let Some(camera) = node.camera() {
             let projection = match camera.projection() {
@@ -856,11 +866,87 @@ impl<'a> Importer<'a> {
         Ok(())
     }
 
+    /// A light node's photometry, from `extras.photometry` on the node (or on the light): an
+    /// IES file relative to the glTF, with optional `dimming` and `maintenance_factor` (each in
+    /// (0, 1]) and `scale` (per channel, as `lambert bake` writes it: replaces colour and
+    /// factors).
+    fn luminaire(
+        &mut self,
+        node: &gltf::Node,
+        light: &gltf::khr_lights_punctual::Light,
+        place: &str,
+    ) -> Result<Option<Luminaire>> {
+        let parse = |raw: &Option<Box<serde_json::value::RawValue>>| {
+            raw.as_ref()
+                .and_then(|r| serde_json::from_str::<serde_json::Value>(r.get()).ok())
+                .filter(|v| v.get("photometry").is_some())
+        };
+        let (extras, where_) = match (parse(node.extras()), parse(light.extras())) {
+            (Some(e), _) => (e, format!("{place}.extras")),
+            (None, Some(e)) => (
+                e,
+                format!(
+                    "{place}.KHR_lights_punctual.light[{}].extras",
+                    light.index()
+                ),
+            ),
+            (None, None) => return Ok(None),
+        };
+        let Some(file) = extras["photometry"].as_str() else {
+            return Err(self.invalid(
+                format!("{where_}.photometry"),
+                "must be a file name (a string)",
+            ));
+        };
+        let folder = self.path.parent().unwrap_or(Path::new("."));
+        let path = folder.join(file);
+        let photometry = crate::scene::photometry::Photometry::read(&path)
+            .map_err(|e| self.invalid(format!("{where_}.photometry"), e.to_string()))?;
+        let mut factor = 1.0;
+        for key in ["dimming", "maintenance_factor"] {
+            if let Some(v) = extras.get(key) {
+                match v.as_f64() {
+                    Some(f) if f > 0.0 && f <= 1.0 => factor *= f,
+                    _ => {
+                        return Err(self.invalid(
+                            format!("{where_}.{key}"),
+                            format!("must be a number in (0, 1], got {v}"),
+                        ))
+                    }
+                }
+            }
+        }
+        let scale = match extras.get("scale") {
+            None => None,
+            Some(v) => {
+                let c: Option<Vec<f64>> = v
+                    .as_array()
+                    .map(|a| a.iter().filter_map(|x| x.as_f64()).collect());
+                match c {
+                    Some(c) if c.len() == 3 && c.iter().all(|x| x.is_finite() && *x >= 0.0) => {
+                        Some(Rgb::new(c[0], c[1], c[2]))
+                    }
+                    _ => {
+                        return Err(
+                            self.invalid(format!("{where_}.scale"), "must be three numbers >= 0")
+                        )
+                    }
+                }
+            }
+        };
+        Ok(Some(Luminaire {
+            photometry: std::sync::Arc::new(photometry),
+            factor,
+            scale,
+        }))
+    }
+
     fn light(
         &mut self,
         light: &gltf::khr_lights_punctual::Light,
         world_from_node: &DMat4,
         place: &str,
+        luminaire: Option<Luminaire>,
     ) {
         let color = light.color();
         let color = Rgb::new(color[0] as f64, color[1] as f64, color[2] as f64);
@@ -906,6 +992,44 @@ impl<'a> Importer<'a> {
             .transform_vector3(DVec3::NEG_Z)
             .normalize_or_zero();
         let value = color * intensity;
+        if let Some(l) = luminaire {
+            if matches!(light.kind(), gltf::khr_lights_punctual::Kind::Directional) {
+                self.warn(
+                    &place,
+                    "a directional light cannot carry photometry; photometry ignored",
+                );
+            } else {
+                let nadir = direction;
+                let c0 = world_from_node.transform_vector3(DVec3::X);
+                let c0 = (c0 - nadir * c0.dot(nadir)).normalize_or_zero();
+                if nadir == DVec3::ZERO || c0 == DVec3::ZERO {
+                    self.warn(
+                        place,
+                        "luminaire frame is degenerate (singular transform); light skipped",
+                    );
+                    return;
+                }
+                // The tilt factor at the lamp's tilt: the angle of the nadir from straight down.
+                let tilt = nadir.dot(DVec3::NEG_Y).clamp(-1.0, 1.0).acos().to_degrees();
+                let scale = l
+                    .scale
+                    .unwrap_or(color * (l.factor * l.photometry.tilt_factor(tilt)));
+                if matches!(light.kind(), gltf::khr_lights_punctual::Kind::Spot { .. }) {
+                    self.warn(
+                        &place,
+                        "a spot light with photometry: the cone is ignored, the photometry rules",
+                    );
+                }
+                self.scene.lights.push(Light::Goniometric {
+                    position,
+                    nadir,
+                    c0,
+                    photometry: l.photometry,
+                    scale,
+                });
+                return;
+            }
+        }
         let light = match light.kind() {
             gltf::khr_lights_punctual::Kind::Point => Light::Point {
                 position,

@@ -934,7 +934,9 @@ pub fn shadow_segments(
         .lights
         .iter()
         .map(|l| match *l {
-            Light::Point { position, .. } | Light::Spot { position, .. } => Source::At(position),
+            Light::Point { position, .. }
+            | Light::Spot { position, .. }
+            | Light::Goniometric { position, .. } => Source::At(position),
             Light::Directional { direction, .. } => Source::Along(direction.normalize_or_zero()),
         })
         .collect();

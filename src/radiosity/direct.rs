@@ -860,7 +860,7 @@ impl DirectLight {
                 } => {
                     total += illuminance_lux * n.dot(-direction).max(0.0);
                 }
-                Light::Spot { .. } => {
+                Light::Spot { .. } | Light::Goniometric { .. } => {
                     let points = crate::math::seven_points(corners);
                     for (p, w) in points
                         .iter()

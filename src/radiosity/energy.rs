@@ -133,6 +133,7 @@ fn punctual_losses(mesh: &Mesh, vis: &Visibility, light: &Light) -> (f64, f64, u
             outer_cone,
             ..
         } => (position, Some((direction, inner_cone, outer_cone))),
+        Light::Goniometric { position, .. } => (position, None),
         Light::Directional { .. } => return (0.0, 0.0, 0),
     };
     let count = 65_536u32;
@@ -149,7 +150,7 @@ fn punctual_losses(mesh: &Mesh, vis: &Visibility, light: &Light) -> (f64, f64, u
             Some((axis, inner, outer)) => {
                 crate::scene::light::spot_falloff(d.dot(axis), inner, outer)
             }
-            None => 1.0,
+            None => light.intensity_toward(d).unwrap_or(1.0),
         };
         if weight <= 0.0 {
             continue;

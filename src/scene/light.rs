@@ -4,7 +4,9 @@
 //! Emissive surfaces are not here: they are patches of the scene (see `radiosity::direct`).
 
 use crate::math::{DVec3, Rgb};
+use crate::scene::photometry::Photometry;
 use std::f64::consts::PI;
+use std::sync::Arc;
 
 /// A punctual light. Colour times intensity per channel (the glTF convention), so the
 /// photometric intensity is `luminance(intensity_cd)`.
@@ -29,6 +31,17 @@ pub enum Light {
         direction: DVec3,
         illuminance_lux: Rgb,
         angular_radius: f64,
+    },
+    /// A luminaire with measured photometry (`scene::photometry`) at `position`: `nadir`
+    /// (unit) is the photometric nadir, gamma 0; `c0` (unit, perpendicular to it) the C0
+    /// plane; C angles turn counter-clockwise seen from above (from -nadir). The table's
+    /// intensity times `scale` per channel (colour, dimming, maintenance and tilt factors).
+    Goniometric {
+        position: DVec3,
+        nadir: DVec3,
+        c0: DVec3,
+        photometry: Arc<Photometry>,
+        scale: Rgb,
     },
 }
 
@@ -78,6 +91,41 @@ impl Light {
                     distance: f64::INFINITY,
                 })
             }
+            Light::Goniometric {
+                position, scale, ..
+            } => {
+                let intensity = self.intensity_toward(x - position)?;
+                point_arrival(x, n, position, scale, intensity)
+            }
+        }
+    }
+
+    /// A goniometric light's table intensity toward `offset` from it (before `scale`), cd;
+    /// `None` for other lights or a zero offset.
+    pub fn intensity_toward(&self, offset: DVec3) -> Option<f64> {
+        let Light::Goniometric {
+            nadir,
+            c0,
+            ref photometry,
+            ..
+        } = *self
+        else {
+            return None;
+        };
+        let d = offset.try_normalize()?;
+        let gamma = d.dot(nadir).clamp(-1.0, 1.0).acos().to_degrees();
+        let c90 = c0.cross(nadir);
+        let c = d.dot(c90).atan2(d.dot(c0)).to_degrees();
+        Some(photometry.intensity(gamma, c))
+    }
+
+    /// Where a light is, for those that are at a point.
+    pub fn position(&self) -> Option<DVec3> {
+        match *self {
+            Light::Point { position, .. }
+            | Light::Spot { position, .. }
+            | Light::Goniometric { position, .. } => Some(position),
+            Light::Directional { .. } => None,
         }
     }
 
@@ -102,6 +150,11 @@ impl Light {
                 Some(intensity_cd * 2.0 * PI * sum * 2.0 / steps as f64)
             }
             Light::Directional { .. } => None,
+            Light::Goniometric {
+                ref photometry,
+                scale,
+                ..
+            } => Some(scale * photometry.flux),
         }
     }
 }

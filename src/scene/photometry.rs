@@ -36,6 +36,8 @@ pub struct Photometry {
     pub lamp_lumens: Option<f64>,
     /// `[MANUFAC]`, `[LUMCAT]`, `[LUMINAIRE]` as the file has them, for the report.
     pub label: String,
+    /// Luminous flux of the table (`flux_lm`), lm.
+    pub flux: f64,
 }
 
 /// A file that cannot be read as photometry: the file, the line (1-based) and why.
@@ -312,7 +314,7 @@ impl Photometry {
         let gamma: Vec<f64> = vertical.iter().map(|v| v.0).collect();
         let c: Vec<f64> = horizontal.iter().map(|h| h.0).collect();
         let (c_deg, candela) = symmetry.expand(&c, table);
-        Ok(Photometry {
+        let mut p = Photometry {
             file: path.to_path_buf(),
             gamma_deg: gamma,
             c_deg,
@@ -322,7 +324,10 @@ impl Photometry {
             watts: (watts > 0.0).then_some(watts),
             lamp_lumens: (lumens > 0.0).then_some(lumens * lamps),
             label: label.join(" "),
-        })
+            flux: 0.0,
+        };
+        p.flux = p.flux_lm();
+        Ok(p)
     }
 
     /// Intensity toward `gamma_deg` from nadir in the plane `c_deg`, cd: cubic Hermite in both

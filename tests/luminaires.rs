@@ -1,0 +1,206 @@
+//! Luminaires with measured photometry (issue 14): an IES LM-63 file named by a glTF light
+//! node's `extras.photometry`, over a black floor, read at sensors against the closed form of
+//! a point source, `E = I(gamma, C) cos(gamma) / d^2` (no inter-reflection from a black floor).
+
+mod common;
+use common::*;
+use serde_json::json;
+
+/// `I(gamma, C) = 1000 cos(gamma) (1 + 0.5 sin(gamma) cos(2 C))` below the horizon: the
+/// analytic distribution the files tabulate (one value at nadir, as any real one has).
+fn analytic(gamma_deg: f64, c_deg: f64) -> f64 {
+    let g = gamma_deg.to_radians();
+    if g >= std::f64::consts::FRAC_PI_2 {
+        return 0.0;
+    }
+    1000.0 * g.cos() * (1.0 + 0.5 * g.sin() * (2.0 * c_deg.to_radians()).cos())
+}
+
+/// A distribution with no mirror symmetry, `1000 cos(gamma) (1 + 0.5 sin(gamma) sin(C))`:
+/// brighter toward C90 than C270, so that it tells counter-clockwise from clockwise.
+fn lopsided(gamma_deg: f64, c_deg: f64) -> f64 {
+    let g = gamma_deg.to_radians();
+    if g >= std::f64::consts::FRAC_PI_2 {
+        return 0.0;
+    }
+    1000.0 * g.cos() * (1.0 + 0.5 * g.sin() * c_deg.to_radians().sin())
+}
+
+/// An IES LM-63-2002 file of `analytic` on 2.5 degree steps, with the horizontal angles of
+/// `symmetry`: 0-90 (quadrant), 0-180 (bilateral) or 0-360 (full).
+fn ies(last_c: u32) -> String {
+    ies_of(last_c, analytic)
+}
+
+fn ies_of(last_c: u32, analytic: fn(f64, f64) -> f64) -> String {
+    let gammas: Vec<f64> = (0..=36).map(|k| 2.5 * k as f64).collect();
+    let cs: Vec<f64> = (0..=last_c / 5).map(|k| 5.0 * k as f64).collect();
+    let mut text = format!(
+        "IESNA:LM-63-2002\n[TEST] analytic\n[MANUFAC] Lambert tests\nTILT=NONE\n1 -1 1 {} {} 1 2 0 0 0\n1 1 25\n",
+        gammas.len(),
+        cs.len()
+    );
+    let line = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{x:.6}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    text += &format!("{}\n{}\n", line(&gammas), line(&cs));
+    for &c in &cs {
+        let row: Vec<f64> = gammas.iter().map(|&g| analytic(g, c)).collect();
+        text += &(line(&row) + "\n");
+    }
+    text
+}
+
+/// A black 20 x 20 m floor at y = 0 and one light node 3 m over the origin whose -Z is the
+/// nadir (straight down) and whose +X, the C0 plane, is turned `spin_deg` counter-clockwise
+/// seen from above.
+fn scene(photometry: &str, spin_deg: f64) -> serde_json::Value {
+    let s = 10.0f32;
+    let positions = [
+        -s, 0.0, -s, -s, 0.0, s, s, 0.0, s, -s, 0.0, -s, s, 0.0, s, s, 0.0, -s,
+    ];
+    let mut doc = minimal(&positions, None);
+    doc["materials"] = json!([{"pbrMetallicRoughness": {"baseColorFactor": [0.0, 0.0, 0.0, 1.0], "metallicFactor": 0.0}}]);
+    // Rotation about Y by the spin, after -90 degrees about X (-Z to -Y).
+    let (a, b) = ((spin_deg / 2.0).to_radians(), (-45.0f64).to_radians());
+    let qy = [0.0, a.sin(), 0.0, a.cos()];
+    let qx = [b.sin(), 0.0, 0.0, b.cos()];
+    let q = [
+        qy[3] * qx[0] + qy[0] * qx[3] + qy[1] * qx[2] - qy[2] * qx[1],
+        qy[3] * qx[1] - qy[0] * qx[2] + qy[1] * qx[3] + qy[2] * qx[0],
+        qy[3] * qx[2] + qy[0] * qx[1] - qy[1] * qx[0] + qy[2] * qx[3],
+        qy[3] * qx[3] - qy[0] * qx[0] - qy[1] * qx[1] - qy[2] * qx[2],
+    ];
+    doc["extensionsUsed"] = json!(["KHR_lights_punctual"]);
+    doc["extensions"] =
+        json!({"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 1000.0}]}});
+    doc["nodes"].as_array_mut().unwrap().push(json!({
+        "translation": [0.0, 3.0, 0.0],
+        "rotation": q,
+        "extensions": {"KHR_lights_punctual": {"light": 0}},
+        "extras": {"photometry": photometry}
+    }));
+    doc["scenes"][0]["nodes"] = json!([0, 1]);
+    doc
+}
+
+/// Bake `doc` in `dir` with up-facing sensors at `points` on the floor; their illuminance.
+fn readings(dir: &std::path::Path, doc: &serde_json::Value, points: &[(f64, f64)]) -> Vec<f64> {
+    let gltf = dir.join("floor.gltf");
+    std::fs::write(&gltf, serde_json::to_string(doc).unwrap()).unwrap();
+    let pts = dir.join("floor.pts");
+    let text: String = points
+        .iter()
+        .map(|(x, z)| format!("{x} 0 {z} 0 1 0\n"))
+        .collect();
+    std::fs::write(&pts, text).unwrap();
+    let csv = dir.join("floor.csv");
+    let out = lambert(&[
+        "bake",
+        gltf.to_str().unwrap(),
+        "-o",
+        dir.join("floor.glb").to_str().unwrap(),
+        "--points",
+        pts.to_str().unwrap(),
+        "--points-out",
+        csv.to_str().unwrap(),
+        "--quality",
+        "draft",
+        "-q",
+    ]);
+    assert!(
+        out.status.success(),
+        "bake failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::read_to_string(&csv)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect()
+}
+
+/// Floor points in several C planes and at several angles from nadir, with the C angle each
+/// lies in for a C0 plane turned `spin_deg` counter-clockwise seen from above.
+fn points(spin_deg: f64) -> Vec<((f64, f64), f64, f64)> {
+    let mut out = Vec::new();
+    for world_deg in [0.0, 20.0, 55.0, 100.0, 160.0, 215.0, 300.0] {
+        for r in [0.0, 1.0, 2.5, 4.0] {
+            let w = f64::to_radians(world_deg);
+            // Counter-clockwise seen from above (+Y) turns +X toward -Z.
+            let (x, z) = (r * w.cos(), -r * w.sin());
+            let h = 3.0f64;
+            let gamma = r.atan2(h).to_degrees();
+            let c = (world_deg - spin_deg).rem_euclid(360.0);
+            out.push(((x, z), gamma, c));
+        }
+    }
+    out
+}
+
+#[test]
+fn a_photometric_luminaire_lights_a_black_floor_as_its_table_says() {
+    // Reference: E = I(gamma, C) cos(gamma) / d^2 with d = h / cos(gamma), from the analytic
+    // distribution the file tabulates (2.5 degree by 5 degree steps; interpolation error well
+    // under 0.1%). Quadrant, bilateral and full files of the same distribution must agree, and
+    // turning the node about its nadir must turn the C planes with it.
+    let dir = temp_dir("luminaire-floor");
+    let cases: [(u32, f64, fn(f64, f64) -> f64); 6] = [
+        (90, 0.0, analytic),
+        (180, 0.0, analytic),
+        (360, 0.0, analytic),
+        (90, 30.0, analytic),
+        (360, 0.0, lopsided),
+        (360, 30.0, lopsided),
+    ];
+    for (k, (last_c, spin, analytic)) in cases.into_iter().enumerate() {
+        let file = format!("case{k}.ies");
+        std::fs::write(dir.join(&file), ies_of(last_c, analytic)).unwrap();
+        let pts = points(spin);
+        let xy: Vec<(f64, f64)> = pts.iter().map(|p| p.0).collect();
+        let got = readings(&dir, &scene(&file, spin), &xy);
+        for ((p, gamma, c), e) in pts.iter().zip(&got) {
+            let g = gamma.to_radians();
+            let d2 = 9.0 + p.0 * p.0 + p.1 * p.1;
+            let want = analytic(*gamma, *c) * g.cos() / d2;
+            assert!(
+                rel(*e, want) < 0.005,
+                "C 0..{last_c}, spin {spin}: at {p:?} (gamma {gamma:.1}, C {c:.1}) {e} lux, closed form {want}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_malformed_photometry_file_is_refused_naming_its_line() {
+    let dir = temp_dir("luminaire-bad");
+    let mut text = ies(90);
+    text = text.replacen("1 1 25", "1 1 x25", 1);
+    std::fs::write(dir.join("bad.ies"), text).unwrap();
+    let gltf = dir.join("bad.gltf");
+    std::fs::write(
+        &gltf,
+        serde_json::to_string(&scene("bad.ies", 0.0)).unwrap(),
+    )
+    .unwrap();
+    let out = lambert(&[
+        "bake",
+        gltf.to_str().unwrap(),
+        "-o",
+        dir.join("bad.glb").to_str().unwrap(),
+        "--quality",
+        "draft",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.ies:6: 'x25' is not a number")
+            && err.contains("nodes[1].extras.photometry"),
+        "{err}"
+    );
+    assert!(!dir.join("bad.glb").exists());
+}
