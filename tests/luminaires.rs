@@ -110,6 +110,8 @@ fn readings(dir: &std::path::Path, doc: &serde_json::Value, points: &[(f64, f64)
         "--quality",
         "draft",
         "-q",
+        "--report",
+        dir.join("floor.json").to_str().unwrap(),
     ]);
     assert!(
         out.status.success(),
@@ -172,6 +174,21 @@ fn a_photometric_luminaire_lights_a_black_floor_as_its_table_says() {
                 "C 0..{last_c}, spin {spin}: at {p:?} (gamma {gamma:.1}, C {c:.1}) {e} lux, closed form {want}"
             );
         }
+        // The report's luminaire: the flux of either distribution is that of its cosine part,
+        // pi I0 = 1000 pi lm (the C terms integrate to 0 over the circle), and the file's 25 W.
+        let report: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.join("floor.json")).unwrap()).unwrap();
+        let l = &report["luminaires"][0];
+        assert!(
+            rel(
+                l["flux_lm"].as_f64().unwrap(),
+                1000.0 * std::f64::consts::PI
+            ) < 2e-3,
+            "{l}"
+        );
+        assert_eq!(l["watts"].as_f64(), Some(25.0));
+        assert_eq!(report["luminaire_watts"].as_f64(), Some(25.0));
+        assert!(l["file"].as_str().unwrap().ends_with(&file));
     }
 }
 
@@ -203,4 +220,36 @@ fn a_malformed_photometry_file_is_refused_naming_its_line() {
         "{err}"
     );
     assert!(!dir.join("bad.glb").exists());
+}
+
+#[test]
+fn an_output_onto_a_photometry_file_is_refused() {
+    // The photometry file is an input like the glTF's buffers: no output may replace it.
+    let dir = temp_dir("luminaire-overwrite");
+    std::fs::write(dir.join("lamp.ies"), ies(90)).unwrap();
+    let gltf = dir.join("lamp.gltf");
+    std::fs::write(
+        &gltf,
+        serde_json::to_string(&scene("lamp.ies", 0.0)).unwrap(),
+    )
+    .unwrap();
+    let before = std::fs::read(dir.join("lamp.ies")).unwrap();
+    let out = lambert(&[
+        "bake",
+        gltf.to_str().unwrap(),
+        "-o",
+        dir.join("lamp.glb").to_str().unwrap(),
+        "--report",
+        dir.join("lamp.ies").to_str().unwrap(),
+        "--quality",
+        "draft",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(std::fs::read(dir.join("lamp.ies")).unwrap(), before);
+    assert!(!dir.join("lamp.glb").exists());
 }

@@ -409,8 +409,9 @@ fn root_nodes(document: &gltf::Document) -> Vec<usize> {
     }
 }
 
-/// The files a glTF at `path` consists of: itself and the buffer and image files it names (not
-/// `data:` URIs), as far as its JSON can be read; what no output may overwrite.
+/// The files a glTF at `path` consists of: itself, the buffer and image files it names (not
+/// `data:` URIs) and its luminaires' photometry files, as far as its JSON can be read; what
+/// no output may overwrite.
 pub fn files_of(path: &Path) -> Vec<PathBuf> {
     let mut files = vec![path.to_path_buf()];
     let Ok(bytes) = std::fs::read(path) else {
@@ -431,6 +432,18 @@ pub fn files_of(path: &Path) -> Vec<PathBuf> {
             if let Some(uri) = item["uri"].as_str().filter(|u| !u.starts_with("data:")) {
                 files.push(base.join(percent_decode(uri)));
             }
+        }
+    }
+    // Luminaires' photometry files (`extras.photometry` on nodes and lights).
+    let lights = &document["extensions"]["KHR_lights_punctual"]["lights"];
+    for item in document["nodes"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .chain(lights.as_array().into_iter().flatten())
+    {
+        if let Some(file) = item["extras"]["photometry"].as_str() {
+            files.push(base.join(file));
         }
     }
     files

@@ -980,6 +980,7 @@ impl Run<'_> {
     /// The report: counts, stage times, rays, energy, the baked illuminance as a viewer of the
     /// file would compute it, and what was skipped and warned about.
     fn report(self, scene: &Scene, settings: &BakeSettings, s: Summary) -> Report {
+        let luminaires = report::LuminaireReport::of(&scene.lights);
         let by_material: Vec<MaterialIlluminance> = s
             .baked
             .groups
@@ -1040,6 +1041,10 @@ impl Run<'_> {
             scale: s.scale,
             sensors: s.sensors,
             sensors_gathered: s.sensors_gathered,
+            luminaire_watts: (!luminaires.is_empty())
+                .then(|| luminaires.iter().map(|l| l.watts).sum::<Option<f64>>())
+                .flatten(),
+            luminaires,
             skipped: self.skipped,
             warning_count: self.warnings.len(),
             warnings: self.warnings,

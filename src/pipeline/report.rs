@@ -79,6 +79,60 @@ pub struct MaterialIlluminance {
     pub summary: IlluminanceSummary,
 }
 
+/// One luminaire with measured photometry, as the bake used it.
+#[derive(Debug, Clone, Serialize)]
+pub struct LuminaireReport {
+    /// The photometry file.
+    pub file: String,
+    /// Its `[MANUFAC]`, `[LUMCAT]` and `[LUMINAIRE]` keywords.
+    pub label: String,
+    pub position_m: [f64; 3],
+    /// The photometric nadir (unit).
+    pub nadir: [f64; 3],
+    /// Luminous flux emitted, lm: the table's flux times the luminaire's factors.
+    pub flux_lm: f64,
+    /// The table's peak times the luminaire's factors, cd.
+    pub peak_cd: f64,
+    /// What multiplies the table (colour's luminance times dimming, maintenance and tilt).
+    pub factor: f64,
+    /// Input watts, if the file gives them.
+    pub watts: Option<f64>,
+    /// Rated lamp lumens (`None`: absolute photometry).
+    pub lamp_lumens: Option<f64>,
+}
+
+impl LuminaireReport {
+    /// The report of each goniometric light of `lights`.
+    pub fn of(lights: &[crate::scene::light::Light]) -> Vec<LuminaireReport> {
+        lights
+            .iter()
+            .filter_map(|l| match l {
+                crate::scene::light::Light::Goniometric {
+                    position,
+                    nadir,
+                    photometry,
+                    scale,
+                    ..
+                } => {
+                    let factor = crate::math::luminance(*scale);
+                    Some(LuminaireReport {
+                        file: photometry.file.display().to_string(),
+                        label: photometry.label.clone(),
+                        position_m: position.to_array(),
+                        nadir: nadir.to_array(),
+                        flux_lm: photometry.flux * factor,
+                        peak_cd: photometry.peak_cd() * factor,
+                        factor,
+                        watts: photometry.watts,
+                        lamp_lumens: photometry.lamp_lumens,
+                    })
+                }
+                _ => None,
+            })
+            .collect()
+    }
+}
+
 /// The whole report.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct Report {
@@ -113,6 +167,10 @@ pub struct Report {
     /// Sensors that cast their own gather; the others shared nearby sensors'
     /// (`radiosity::reuse`).
     pub sensors_gathered: usize,
+    /// Luminaires with measured photometry; the total of their input watts where every file
+    /// gives them.
+    pub luminaires: Vec<LuminaireReport>,
+    pub luminaire_watts: Option<f64>,
     pub skipped: Vec<String>,
     pub warning_count: usize,
     pub warnings: Vec<Warning>,
