@@ -54,6 +54,47 @@ fn ies_of(last_c: u32, analytic: fn(f64, f64) -> f64) -> String {
     text
 }
 
+/// A EULUMDAT file of `analytic` on the same steps, for symmetry indicator `isym` (0: full,
+/// 2: about C0-C180, 4: about both planes), 1,000 lm of lamps so that cd/klm are cd.
+fn ldt_of(isym: u32, analytic: fn(f64, f64) -> f64) -> String {
+    let gammas: Vec<f64> = (0..=36).map(|k| 2.5 * k as f64).collect();
+    let all_c: Vec<f64> = (0..72).map(|k| 5.0 * k as f64).collect();
+    let kept: Vec<f64> = match isym {
+        0 => all_c.clone(),
+        2 => all_c.iter().copied().filter(|&c| c <= 180.0).collect(),
+        4 => all_c.iter().copied().filter(|&c| c <= 90.0).collect(),
+        _ => unreachable!(),
+    };
+    let mut l: Vec<String> = vec![
+        "Lambert tests".into(),
+        "1".into(),
+        isym.to_string(),
+        all_c.len().to_string(),
+        "5".into(),
+        gammas.len().to_string(),
+        "2.5".into(),
+        "report".into(),
+        "analytic luminaire".into(),
+        "A-1".into(),
+        "analytic.ldt".into(),
+        "2026-12-18".into(),
+    ];
+    l.extend(
+        [
+            "100", "100", "50", "80", "80", "0", "0", "0", "0", "100", "100", "1", "0", "1",
+        ]
+        .map(String::from),
+    );
+    l.extend(["1", "LED", "1000", "3000", "80", "25"].map(String::from));
+    l.extend((0..10).map(|_| "0.5".to_string()));
+    l.extend(all_c.iter().map(|c| format!("{c}")));
+    l.extend(gammas.iter().map(|g| format!("{g}")));
+    for &c in &kept {
+        l.extend(gammas.iter().map(|&g| format!("{:.6}", analytic(g, c))));
+    }
+    l.join("\n") + "\n"
+}
+
 /// A black 20 x 20 m floor at y = 0 and one light node 3 m over the origin whose -Z is the
 /// nadir (straight down) and whose +X, the C0 plane, is turned `spin_deg` counter-clockwise
 /// seen from above.
@@ -151,17 +192,27 @@ fn a_photometric_luminaire_lights_a_black_floor_as_its_table_says() {
     // under 0.1%). Quadrant, bilateral and full files of the same distribution must agree, and
     // turning the node about its nadir must turn the C planes with it.
     let dir = temp_dir("luminaire-floor");
-    let cases: [(u32, f64, fn(f64, f64) -> f64); 6] = [
-        (90, 0.0, analytic),
-        (180, 0.0, analytic),
-        (360, 0.0, analytic),
-        (90, 30.0, analytic),
-        (360, 0.0, lopsided),
-        (360, 30.0, lopsided),
+    // IES files by their last horizontal angle, EULUMDAT files (.ldt) by their symmetry
+    // indicator: the same distributions must read the same.
+    let cases: [(&str, u32, f64, fn(f64, f64) -> f64); 9] = [
+        ("ies", 90, 0.0, analytic),
+        ("ies", 180, 0.0, analytic),
+        ("ies", 360, 0.0, analytic),
+        ("ies", 90, 30.0, analytic),
+        ("ies", 360, 0.0, lopsided),
+        ("ies", 360, 30.0, lopsided),
+        ("ldt", 4, 30.0, analytic),
+        ("ldt", 2, 0.0, analytic),
+        ("ldt", 0, 30.0, lopsided),
     ];
-    for (k, (last_c, spin, analytic)) in cases.into_iter().enumerate() {
-        let file = format!("case{k}.ies");
-        std::fs::write(dir.join(&file), ies_of(last_c, analytic)).unwrap();
+    for (k, (format, last_c, spin, analytic)) in cases.into_iter().enumerate() {
+        let file = format!("case{k}.{format}");
+        let text = if format == "ies" {
+            ies_of(last_c, analytic)
+        } else {
+            ldt_of(last_c, analytic)
+        };
+        std::fs::write(dir.join(&file), text).unwrap();
         let pts = points(spin);
         let xy: Vec<(f64, f64)> = pts.iter().map(|p| p.0).collect();
         let got = readings(&dir, &scene(&file, spin), &xy);
@@ -186,7 +237,7 @@ fn a_photometric_luminaire_lights_a_black_floor_as_its_table_says() {
             ) < 2e-3,
             "{l}"
         );
-        assert_eq!(l["watts"].as_f64(), Some(25.0));
+        assert_eq!(l["watts"].as_f64(), Some(25.0), "{file}");
         assert_eq!(report["luminaire_watts"].as_f64(), Some(25.0));
         assert!(l["file"].as_str().unwrap().ends_with(&file));
     }

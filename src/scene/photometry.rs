@@ -1,5 +1,6 @@
 //! Luminaire photometry: the candela table of an IES LM-63 file (the 1986, 1991, 1995, 2002 and
-//! 2019 revisions; photometric type C), read into one full table over `gamma` (0 at nadir to
+//! 2019 revisions; photometric type C) or a EULUMDAT file (symmetry indicators 0 to 4), read
+//! into one full table over `gamma` (0 at nadir to
 //! 180 at zenith) and `C` (0 to 360, counter-clockwise seen from above), and interpolated
 //! smoothly in both angles.
 //!
@@ -27,8 +28,8 @@ pub struct Photometry {
     /// Tilt factors against the lamp's tilt angle (degrees), from `TILT=INCLUDE`; empty for
     /// `TILT=NONE`.
     pub tilt: Vec<(f64, f64)>,
-    /// The luminous opening: width (along C0), length (along C90) and height, metres
-    /// (LM-63-2002 section 5.11; negative values mean a round opening of that diameter).
+    /// The luminous opening: its size along C0-C180, along C90-C270, and its height, metres
+    /// (negative sizes: a round opening of that diameter, as LM-63 writes it).
     pub opening_m: [f64; 3],
     /// Input watts, if the file gives them.
     pub watts: Option<f64>,
@@ -72,7 +73,186 @@ impl Photometry {
             line: 0,
             message: format!("cannot read: {e}"),
         })?;
-        Photometry::parse_ies(&String::from_utf8_lossy(&bytes), path)
+        let text = String::from_utf8_lossy(&bytes);
+        let ldt = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("ldt"));
+        if ldt {
+            Photometry::parse_ldt(&text, path)
+        } else {
+            Photometry::parse_ies(&text, path)
+        }
+    }
+
+    /// Parse the text of a EULUMDAT (`.ldt`) file read from `path`: one field a line, the
+    /// intensities in cd per 1,000 lm of lamp flux, times the lamps' total flux (the first
+    /// set of lamps) and the conversion factor (line 24).
+    ///
+    /// # Errors
+    /// A malformed file, naming the line.
+    pub fn parse_ldt(text: &str, path: &Path) -> Result<Photometry, PhotometryError> {
+        let fail = |line: usize, message: String| PhotometryError {
+            file: path.to_path_buf(),
+            line,
+            message,
+        };
+        let lines: Vec<&str> = text.lines().collect();
+        let field = |k: usize| -> Result<&str, PhotometryError> {
+            lines
+                .get(k - 1)
+                .map(|l| l.trim())
+                .ok_or_else(|| fail(lines.len(), format!("the file ends before line {k}")))
+        };
+        let number = |k: usize, what: &str| -> Result<f64, PhotometryError> {
+            let t = field(k)?;
+            let v: f64 = t
+                .replace(',', ".")
+                .parse()
+                .map_err(|_| fail(k, format!("{what}: '{t}' is not a number")))?;
+            if !v.is_finite() {
+                return Err(fail(k, format!("{what}: '{t}' is not finite")));
+            }
+            Ok(v)
+        };
+        let count = |k: usize, what: &str, least: f64| -> Result<usize, PhotometryError> {
+            let v = number(k, what)?;
+            if v.fract() != 0.0 || v < least || v > MAX_ANGLES as f64 {
+                return Err(fail(
+                    k,
+                    format!("{what} {v}: must be a whole number from {least} to {MAX_ANGLES}"),
+                ));
+            }
+            Ok(v as usize)
+        };
+        let symmetry = match count(3, "symmetry indicator Isym", 0.0)? {
+            0 => Symmetry::Full,
+            1 => Symmetry::Axial,
+            2 => Symmetry::Bilateral,
+            3 => Symmetry::BilateralAcross,
+            4 => Symmetry::Quadrant,
+            i => {
+                return Err(fail(
+                    3,
+                    format!("symmetry indicator Isym {i}: must be 0 to 4"),
+                ))
+            }
+        };
+        let mc = count(4, "number of C planes Mc", 1.0)?;
+        let ng = count(6, "number of intensities per plane Ng", 1.0)?;
+        let label = [9, 10]
+            .iter()
+            .filter_map(|&k| field(k).ok())
+            .filter(|t| !t.is_empty())
+            .collect::<Vec<_>>()
+            .join(" ");
+        let mm = 1e-3;
+        // The luminous area: length (or diameter, width 0) and width, and its mean height.
+        let (length, width) = (
+            number(16, "luminous length")?,
+            number(17, "luminous width")?,
+        );
+        let heights: Vec<f64> = (18..=21)
+            .map(|k| number(k, "luminous height"))
+            .collect::<Result<_, _>>()?;
+        let height = heights.iter().sum::<f64>() / 4.0;
+        let conversion = number(24, "conversion factor")?;
+        if conversion <= 0.0 {
+            return Err(fail(
+                24,
+                format!("conversion factor {conversion} must be positive"),
+            ));
+        }
+        let sets = count(26, "number of lamp sets", 1.0)?;
+        // Per set, one line each of: lamp count, type, total flux, colour temperature,
+        // colour rendering, watts.
+        let at = |field: usize, set: usize| 27 + field * sets + set;
+        let lamp_flux = number(at(2, 0), "total lamp flux")?;
+        if lamp_flux <= 0.0 {
+            return Err(fail(
+                at(2, 0),
+                format!("total lamp flux {lamp_flux} must be positive"),
+            ));
+        }
+        let watts = number(at(5, 0), "wattage")?;
+        let after_sets = 27 + 6 * sets;
+        // Ten direct ratios, then the C angles and the gamma angles.
+        let c_first = after_sets + 10;
+        let angles = |first: usize, n: usize, what: &str| -> Result<Vec<f64>, PhotometryError> {
+            let mut v: Vec<f64> = Vec::with_capacity(n);
+            for k in first..first + n {
+                let a = number(k, what)?;
+                if v.last().is_some_and(|&p| a <= p) {
+                    return Err(fail(k, format!("{what}s must increase")));
+                }
+                v.push(a);
+            }
+            Ok(v)
+        };
+        let c_all = angles(c_first, mc, "C angle")?;
+        let g_first = c_first + mc;
+        let gamma = angles(g_first, ng, "gamma angle")?;
+        if gamma[0] < 0.0 || gamma[ng - 1] > 180.0 {
+            return Err(fail(g_first, "gamma angles must lie in [0, 180]".into()));
+        }
+        if c_all[0] < 0.0 || c_all[mc - 1] >= 360.0 {
+            return Err(fail(c_first, "C angles must lie in [0, 360)".into()));
+        }
+        // The planes the file holds for its symmetry.
+        let kept: Vec<f64> = match symmetry {
+            Symmetry::Full => c_all.clone(),
+            Symmetry::Axial => vec![0.0],
+            Symmetry::Bilateral => c_all.iter().copied().filter(|&c| c <= 180.0).collect(),
+            Symmetry::BilateralAcross => c_all
+                .iter()
+                .copied()
+                .filter(|&c| (90.0..=270.0).contains(&c))
+                .collect(),
+            Symmetry::Quadrant => c_all.iter().copied().filter(|&c| c <= 90.0).collect(),
+        };
+        let factor = lamp_flux / 1000.0 * conversion;
+        let mut table = Vec::with_capacity(kept.len());
+        let mut k = g_first + ng;
+        for _ in &kept {
+            let mut row = Vec::with_capacity(ng);
+            for _ in 0..ng {
+                let v = number(k, "intensity")?;
+                if v < 0.0 {
+                    return Err(fail(k, format!("intensity {v} is negative")));
+                }
+                if v * factor > MAX_CANDELA {
+                    return Err(fail(
+                        k,
+                        format!(
+                            "intensity {v} cd/klm times {factor} klm is over {MAX_CANDELA:e} cd"
+                        ),
+                    ));
+                }
+                row.push(v * factor);
+                k += 1;
+            }
+            table.push(row);
+        }
+        let (c_deg, candela) = symmetry.expand(&kept, table);
+        let mut p = Photometry {
+            file: path.to_path_buf(),
+            gamma_deg: gamma,
+            c_deg,
+            candela,
+            tilt: Vec::new(),
+            // EULUMDAT's length runs along C0-C180 and its width along C90-C270 (a round
+            // area: width 0, as LM-63's negative width).
+            opening_m: if width > 0.0 {
+                [length * mm, width * mm, height * mm]
+            } else {
+                [-length * mm, -length * mm, height * mm]
+            },
+            watts: (watts > 0.0).then_some(watts),
+            lamp_lumens: Some(lamp_flux),
+            label,
+            flux: 0.0,
+        };
+        p.flux = p.flux_lm();
+        Ok(p)
     }
 
     /// Parse the text of an IES LM-63 file read from `path`.
@@ -320,7 +500,8 @@ impl Photometry {
             c_deg,
             candela,
             tilt,
-            opening_m: [width * to_metres, length * to_metres, height * to_metres],
+            // LM-63-2002 5.9: the length runs along the 0-180 axis, the width along 90-270.
+            opening_m: [length * to_metres, width * to_metres, height * to_metres],
             watts: (watts > 0.0).then_some(watts),
             lamp_lumens: (lumens > 0.0).then_some(lumens * lamps),
             label: label.join(" "),
@@ -596,6 +777,48 @@ mod tests {
         assert!((p.intensity(0.0, 0.0) - 80.0).abs() < 1e-9);
         assert!((p.tilt_factor(22.5) - 0.95).abs() < 1e-12);
         assert_eq!(p.lamp_lumens, Some(2000.0));
+    }
+
+    /// A EULUMDAT file with axial symmetry: one plane, `I = 500, 250` cd/klm at 0 and 90
+    /// degrees, 2,000 lm of lamps.
+    fn axial_ldt() -> Vec<String> {
+        let mut l: Vec<String> = [
+            "maker", "1", "1", "1", "0", "2", "90", "r", "name", "n", "f", "d",
+        ]
+        .map(String::from)
+        .to_vec();
+        l.extend(
+            [
+                "600", "600", "80", "500", "500", "10", "10", "10", "10", "100", "80", "1", "0",
+                "1",
+            ]
+            .map(String::from),
+        );
+        l.extend(["2", "LED", "2000", "4000", "90", "30"].map(String::from));
+        l.extend((0..10).map(|_| "0.5".to_string()));
+        l.extend(["0", "0", "90", "500", "250"].map(String::from));
+        l
+    }
+
+    #[test]
+    fn a_eulumdat_file_reads_in_cd_per_klm_of_its_lamps() {
+        let p = Photometry::parse_ldt(&axial_ldt().join("\n"), Path::new("a.ldt")).unwrap();
+        assert!((p.intensity(0.0, 123.0) - 1000.0).abs() < 1e-9);
+        assert!((p.intensity(90.0, 0.0) - 500.0).abs() < 1e-9);
+        assert_eq!(p.watts, Some(30.0));
+        assert_eq!(p.lamp_lumens, Some(2000.0));
+        assert!((p.opening_m[0] - 0.5).abs() < 1e-12);
+        let mut bad = axial_ldt();
+        bad[23] = "abc".into();
+        let e = Photometry::parse_ldt(&bad.join("\n"), Path::new("a.ldt")).unwrap_err();
+        assert_eq!(e.line, 24, "{e}");
+        assert!(
+            e.to_string().starts_with("a.ldt:24: conversion factor"),
+            "{e}"
+        );
+        let short = axial_ldt()[..40].join("\n");
+        let e = Photometry::parse_ldt(&short, Path::new("a.ldt")).unwrap_err();
+        assert!(e.message.contains("ends before line"), "{e}");
     }
 
     #[test]
