@@ -383,6 +383,38 @@ def block(source, out, nx, nz, gap):
     print(f"{out}: {nx} x {nz} copies of {source}, {triangles} triangles")
 
 
+def luminaires():
+    """Two luminaires of made-up photometry for docs/luminaires.md: a downlight as IES LM-63-2002
+    (axial, I = 900 cos(g)^1.5 cd, 15 W) and a wall washer as EULUMDAT (symmetric about
+    C0-C180, I = 250 cos(g) (1 + 0.6 sin(g) cos C) cd per 1000 lm of its 1200 lm lamp)."""
+    os.makedirs("luminaires", exist_ok=True)
+    gammas = [5.0 * k for k in range(19)]
+    values = [900.0 * max(math.cos(math.radians(g)), 0.0) ** 1.5 for g in gammas]
+    with open("luminaires/downlight.ies", "w") as f:
+        f.write("IESNA:LM-63-2002\n[TEST] made up for Lambert's documentation\n")
+        f.write("[MANUFAC] Lambert\n[LUMINAIRE] downlight, I = 900 cos^1.5\nTILT=NONE\n")
+        f.write("1 -1 1 %d 1 1 2 0.15 0.15 0\n1 1 15\n" % len(gammas))
+        f.write(" ".join("%g" % g for g in gammas) + "\n0\n")
+        f.write(" ".join("%.3f" % v for v in values) + "\n")
+    cs = [15.0 * k for k in range(24)]
+    gammas = [5.0 * k for k in range(37)]
+    lines = ["Lambert (made up for the documentation)", "1", "2", "24", "15", "37", "5",
+             "-", "wall washer", "WW-1", "wallwasher.ldt", "2026-12-18",
+             "300", "100", "80", "280", "80", "0", "0", "0", "0", "95", "70", "1", "0", "1",
+             "1", "LED", "1200", "3000", "90", "12"]
+    lines += ["0.5"] * 10
+    lines += ["%g" % c for c in cs] + ["%g" % g for g in gammas]
+    for c in cs:
+        if c > 180.0:
+            continue
+        for g in gammas:
+            r = math.radians(g)
+            v = 250.0 * math.cos(r) * (1 + 0.6 * math.sin(r) * math.cos(math.radians(c))) if g < 90 else 0.0
+            lines.append("%.3f" % v)
+    with open("luminaires/wallwasher.ldt", "w") as f:
+        f.write("\n".join(lines) + "\n")
+
+
 if __name__ == "__main__" and len(sys.argv) > 1 and sys.argv[1] == "block":
     parser = argparse.ArgumentParser(description="a block of node-instanced copies of a scene")
     parser.add_argument("command")
@@ -400,3 +432,4 @@ elif __name__ == "__main__":
     side_office()
     cornell_box()
     synthetic_year()
+    luminaires()

@@ -304,3 +304,104 @@ fn an_output_onto_a_photometry_file_is_refused() {
     assert_eq!(std::fs::read(dir.join("lamp.ies")).unwrap(), before);
     assert!(!dir.join("lamp.glb").exists());
 }
+
+#[test]
+fn a_schedule_places_aims_and_spins_luminaires() {
+    // The same black floor with no light of its own; a schedule puts the lopsided EULUMDAT
+    // luminaire 3 m over the origin, aimed down and spun 30 degrees, dimmed to 0.5 with a
+    // maintenance factor of 0.8: E = 0.4 I(gamma, C) cos(gamma) / d^2 within 0.5%.
+    let dir = temp_dir("luminaire-schedule");
+    std::fs::write(dir.join("lamp.ldt"), ldt_of(0, lopsided)).unwrap();
+    let mut doc = scene("lamp.ldt", 0.0);
+    doc["nodes"].as_array_mut().unwrap().pop();
+    doc["scenes"][0]["nodes"] = json!([0]);
+    doc.as_object_mut().unwrap().remove("extensions");
+    doc.as_object_mut().unwrap().remove("extensionsUsed");
+    let gltf = dir.join("floor.gltf");
+    std::fs::write(&gltf, serde_json::to_string(&doc).unwrap()).unwrap();
+    let schedule = json!({"luminaires": [{"file": "lamp.ldt", "position": [0, 3, 0], "aim": [0, -1, 0],
+        "spin": 30, "dimming": 0.5, "maintenance_factor": 0.8, "group": "task"}]});
+    std::fs::write(dir.join("schedule.json"), schedule.to_string()).unwrap();
+    let pts = points(30.0);
+    let text: String = pts
+        .iter()
+        .map(|((x, z), _, _)| format!("{x} 0 {z} 0 1 0\n"))
+        .collect();
+    std::fs::write(dir.join("floor.pts"), text).unwrap();
+    let out = lambert(&[
+        "bake",
+        gltf.to_str().unwrap(),
+        "-o",
+        dir.join("floor.glb").to_str().unwrap(),
+        "--luminaires",
+        dir.join("schedule.json").to_str().unwrap(),
+        "--points",
+        dir.join("floor.pts").to_str().unwrap(),
+        "--points-out",
+        dir.join("floor.csv").to_str().unwrap(),
+        "--report",
+        dir.join("floor.json").to_str().unwrap(),
+        "--quality",
+        "draft",
+        "-q",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let got: Vec<f64> = std::fs::read_to_string(dir.join("floor.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    for ((p, gamma, c), e) in pts.iter().zip(&got) {
+        let d2 = 9.0 + p.0 * p.0 + p.1 * p.1;
+        let want = 0.4 * lopsided(*gamma, *c) * gamma.to_radians().cos() / d2;
+        assert!(
+            rel(*e, want) < 0.005,
+            "at {p:?} (gamma {gamma:.1}, C {c:.1}) {e} lux, closed form {want}"
+        );
+    }
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("floor.json")).unwrap()).unwrap();
+    assert_eq!(report["luminaires"][0]["group"], "task");
+    assert!(rel(report["luminaires"][0]["factor"].as_f64().unwrap(), 0.4) < 1e-12);
+}
+
+#[test]
+fn the_documented_schedule_lights_the_simple_room() {
+    // docs/luminaires.md's example: four downlights (I = 900 cos^1.5, so 2 pi 900 / 2.5 =
+    // 2,262 lm each, times the maintenance factor 0.8) and a wall washer.
+    let dir = temp_dir("luminaire-docs");
+    let report = dir.join("room.json");
+    let out = lambert(&[
+        "bake",
+        "models/simple_room.gltf",
+        "-o",
+        dir.join("room.glb").to_str().unwrap(),
+        "--luminaires",
+        "docs/luminaires_example.json",
+        "--report",
+        report.to_str().unwrap(),
+        "--quality",
+        "draft",
+        "-q",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let l = r["luminaires"].as_array().unwrap();
+    assert_eq!(l.len(), 5);
+    let downlight = 2.0 * std::f64::consts::PI * 900.0 / 2.5 * 0.8;
+    for d in &l[..4] {
+        assert!(rel(d["flux_lm"].as_f64().unwrap(), downlight) < 2e-3, "{d}");
+        assert_eq!(d["group"], "downlights");
+    }
+    assert_eq!(l[4]["group"], "wall");
+    assert_eq!(r["luminaire_watts"].as_f64(), Some(72.0));
+}

@@ -52,6 +52,11 @@ pub struct BakeArgs {
     /// measured; it costs about 5% of a medium bake at 200).
     #[arg(long, default_value_t = 200)]
     pub viewer_points: u32,
+    /// A luminaire schedule (JSON: each luminaire's IES or EULUMDAT file, position, aim, spin,
+    /// dimming, maintenance factor and group; docs/luminaires.md), added to the scene's
+    /// lights.
+    #[arg(long, value_name = "SCHEDULE")]
+    pub luminaires: Option<PathBuf>,
     /// Sensor points file (`x y z dx dy dz` a line).
     #[arg(long, requires = "points_out")]
     pub points: Option<PathBuf>,
@@ -146,6 +151,7 @@ fn job(args: &BakeArgs, threads: usize) -> Result<BakeJob> {
         },
         settings,
         points: args.points.clone().zip(args.points_out.clone()),
+        luminaires: args.luminaires.clone(),
         report: args.report.clone(),
         threads,
         preview_every: match args.preview_every {

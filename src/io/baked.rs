@@ -587,7 +587,10 @@ fn light_nodes(lights: &[Light], nodes: &mut Vec<Value>) -> Vec<Value> {
         let y = z.cross(x);
         let mut node = json!({"name": format!("light{}", out.len() - 1), "matrix": frame_matrix(x, y, z, position), "extensions": {"KHR_lights_punctual": {"light": out.len() - 1}}});
         if let Light::Goniometric {
-            photometry, scale, ..
+            photometry,
+            scale,
+            group,
+            ..
         } = l
         {
             let file = std::fs::canonicalize(&photometry.file).unwrap_or(photometry.file.clone());
@@ -595,6 +598,9 @@ fn light_nodes(lights: &[Light], nodes: &mut Vec<Value>) -> Vec<Value> {
                 "photometry": file.display().to_string(),
                 "scale": scale.to_array(),
             });
+            if let Some(g) = group {
+                node["extras"]["group"] = json!(g.as_ref());
+            }
         }
         nodes.push(node);
     }

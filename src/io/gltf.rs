@@ -592,6 +592,7 @@ struct Luminaire {
     factor: f64,
     /// Per channel, replacing colour and factors (a baked file's).
     scale: Option<Rgb>,
+    group: Option<std::sync::Arc<str>>,
 }
 
 struct Importer<'a> {
@@ -880,9 +881,9 @@ impl<'a> Importer<'a> {
     }
 
     /// A light node's photometry, from `extras.photometry` on the node (or on the light): an
-    /// IES file relative to the glTF, with optional `dimming` and `maintenance_factor` (each in
-    /// (0, 1]) and `scale` (per channel, as `lambert bake` writes it: replaces colour and
-    /// factors).
+    /// IES or EULUMDAT file relative to the glTF, with optional `dimming` and
+    /// `maintenance_factor` (each in (0, 1]), `group` (a name), and `scale` (per channel, as
+    /// `lambert bake` writes it: replaces colour and factors).
     fn luminaire(
         &mut self,
         node: &gltf::Node,
@@ -947,10 +948,20 @@ impl<'a> Importer<'a> {
                 }
             }
         };
+        let group = match extras.get("group") {
+            None => None,
+            Some(g) => match g.as_str() {
+                Some(name) => Some(std::sync::Arc::from(name)),
+                None => {
+                    return Err(self.invalid(format!("{where_}.group"), "must be a name (a string)"))
+                }
+            },
+        };
         Ok(Some(Luminaire {
             photometry: std::sync::Arc::new(photometry),
             factor,
             scale,
+            group,
         }))
     }
 
@@ -1039,6 +1050,7 @@ impl<'a> Importer<'a> {
                     c0,
                     photometry: l.photometry,
                     scale,
+                    group: l.group,
                 });
                 return;
             }

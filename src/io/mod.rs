@@ -16,6 +16,7 @@ pub mod baked;
 pub mod epw;
 pub mod gltf;
 pub mod image;
+pub mod luminaires;
 pub mod points;
 
 use crate::error::{Error, Result};

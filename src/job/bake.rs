@@ -24,6 +24,8 @@ pub struct BakeJob {
     pub settings: BakeSettings,
     /// Sensor points file and the CSV of their readings.
     pub points: Option<(PathBuf, PathBuf)>,
+    /// A luminaire schedule (`io::luminaires`) adding luminaires to the scene's lights.
+    pub luminaires: Option<PathBuf>,
     /// JSON report.
     pub report: Option<PathBuf>,
     /// Worker threads the Embree scene is built for (0: all).
@@ -110,9 +112,20 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
         targets.push(csv);
     }
     targets.extend(&job.report);
+    let scheduled = match &job.luminaires {
+        Some(schedule) => {
+            let (lights, files) = crate::io::luminaires::read(schedule)?;
+            inputs.extend(files);
+            lights
+        }
+        None => Vec::new(),
+    };
     let mut outputs = Outputs::plan(&inputs, &targets)?;
     let import_start = Instant::now();
-    let imported = crate::io::gltf::import(&job.scene, &job.import)?;
+    let mut import = job.import.clone();
+    import.require_light &= scheduled.is_empty();
+    let mut imported = crate::io::gltf::import(&job.scene, &import)?;
+    imported.scene.lights.extend(scheduled);
 
     let import_seconds = import_start.elapsed().as_secs_f64();
     let import_memory = (

@@ -95,6 +95,8 @@ pub struct LuminaireReport {
     pub peak_cd: f64,
     /// What multiplies the table (colour's luminance times dimming, maintenance and tilt).
     pub factor: f64,
+    /// The light group it belongs to, if named.
+    pub group: Option<String>,
     /// Input watts, if the file gives them.
     pub watts: Option<f64>,
     /// Rated lamp lumens (`None`: absolute photometry).
@@ -112,6 +114,7 @@ impl LuminaireReport {
                     nadir,
                     photometry,
                     scale,
+                    group,
                     ..
                 } => {
                     let factor = crate::math::luminance(*scale);
@@ -123,6 +126,7 @@ impl LuminaireReport {
                         flux_lm: photometry.flux * factor,
                         peak_cd: photometry.peak_cd() * factor,
                         factor,
+                        group: group.as_deref().map(String::from),
                         watts: photometry.watts,
                         lamp_lumens: photometry.lamp_lumens,
                     })

@@ -42,6 +42,8 @@ pub enum Light {
         c0: DVec3,
         photometry: Arc<Photometry>,
         scale: Rgb,
+        /// The light group it switches and dims with, if named.
+        group: Option<Arc<str>>,
     },
 }
 
