@@ -21,15 +21,21 @@ pub enum Input {
     Study,
     /// An EnergyPlus weather file.
     Epw,
+    /// An IES LM-63 photometric file.
+    Ies,
+    /// A EULUMDAT photometric file.
+    Ldt,
 }
 
 impl Input {
     /// Every kind, with the folder its corpus lives in under `tests/fuzz/`.
-    pub const ALL: [(Input, &'static str); 4] = [
+    pub const ALL: [(Input, &'static str); 6] = [
         (Input::Gltf, "gltf"),
         (Input::Points, "points"),
         (Input::Study, "study"),
         (Input::Epw, "epw"),
+        (Input::Ies, "ies"),
+        (Input::Ldt, "ldt"),
     ];
 }
 
@@ -126,6 +132,29 @@ pub fn read(input: Input, bytes: &[u8]) -> Result<()> {
             let text = String::from_utf8_lossy(bytes);
             let weather = crate::io::epw::parse_epw(&text, Path::new("fuzz.epw"))?;
             assert!(!weather.hours.is_empty());
+        }
+        Input::Ies | Input::Ldt => {
+            use crate::scene::photometry::Photometry;
+            let text = String::from_utf8_lossy(bytes);
+            let refused =
+                |e: crate::scene::photometry::PhotometryError| crate::error::Error::Invalid {
+                    path: e.file.clone(),
+                    place: format!("line {}", e.line),
+                    message: e.message,
+                };
+            let p = if input == Input::Ies {
+                Photometry::parse_ies(&text, Path::new("fuzz.ies"))
+            } else {
+                Photometry::parse_ldt(&text, Path::new("fuzz.ldt"))
+            }
+            .map_err(refused)?;
+            // What reaches the direct light: finite, non-negative intensities everywhere.
+            assert!(p.flux.is_finite() && p.flux >= 0.0, "flux {}", p.flux);
+            for k in 0..64 {
+                let (g, c) = (k as f64 * 2.9, k as f64 * 5.7);
+                let i = p.intensity(g, c);
+                assert!(i.is_finite() && i >= 0.0, "I({g}, {c}) = {i}");
+            }
         }
     }
     Ok(())

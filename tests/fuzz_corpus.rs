@@ -33,8 +33,10 @@ fn seeds(kind: Input, folder: &str) -> Vec<PathBuf> {
         Input::Points => "pts",
         Input::Study => "json",
         Input::Epw => "epw",
+        Input::Ies => "ies",
+        Input::Ldt => "ldt",
     };
-    for dir in ["models", "docs"] {
+    for dir in ["models", "docs", "models/luminaires"] {
         files.extend(
             files_in(&root.join(dir))
                 .into_iter()

@@ -404,4 +404,25 @@ fn the_documented_schedule_lights_the_simple_room() {
     }
     assert_eq!(l[4]["group"], "wall");
     assert_eq!(r["luminaire_watts"].as_f64(), Some(72.0));
+    // The baked file keeps the luminaires (a point light of the same flux for other viewers,
+    // the photometry, its scale and group in the node's extras): imported again, they are
+    // the same luminaires, their factors applied once.
+    let again = lambert::import(&dir.join("room.glb"), &Default::default()).expect("baked file");
+    let mut found = 0;
+    for light in &again.scene.lights {
+        if let lambert::scene::light::Light::Goniometric {
+            scale,
+            group,
+            photometry,
+            ..
+        } = light
+        {
+            found += 1;
+            let flux = photometry.flux * lambert::math::luminance(*scale);
+            if group.as_deref() == Some("downlights") {
+                assert!(rel(flux, downlight) < 2e-3, "{flux}");
+            }
+        }
+    }
+    assert_eq!(found, 5);
 }
