@@ -1,0 +1,9 @@
+//! Fuzz the EULUMDAT reader: `cargo +nightly fuzz run ldt tests/fuzz/ldt` (docs/robustness.md).
+#![no_main]
+use lambert::fuzz::{read, Input};
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    // A refusal is fine; a panic, an abort or a hang is the bug the fuzzer is after.
+    let _ = read(Input::Ldt, data);
+});
