@@ -250,9 +250,59 @@ pub fn hash_offset(key: u64) -> (f64, f64) {
     )
 }
 
+/// Gauss-Legendre nodes and weights on [0, 1] (weights sum to 1), `n` of them: exact for
+/// polynomials of degree `2n - 1`. Newton's method on the Legendre polynomial from the
+/// Chebyshev-like first guesses (Numerical Recipes 4.6).
+pub fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
+    let n = n.max(1);
+    let mut out = Vec::with_capacity(n);
+    for i in 0..n {
+        let mut x = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
+        let mut derivative = 1.0;
+        for _ in 0..100 {
+            let (mut p0, mut p1) = (1.0, x);
+            for k in 2..=n {
+                let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
+                p0 = p1;
+                p1 = p2;
+            }
+            let (p, q) = if n == 1 { (x, 1.0) } else { (p1, p0) };
+            derivative = n as f64 * (x * p - q) / (x * x - 1.0);
+            if n == 1 {
+                derivative = 1.0;
+            }
+            let step = p / derivative;
+            x -= step;
+            if step.abs() < 1e-15 {
+                break;
+            }
+        }
+        let w = 2.0 / ((1.0 - x * x) * derivative * derivative);
+        out.push((0.5 * (1.0 - x), 0.5 * w));
+    }
+    out.reverse();
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn gauss_legendre_integrates_polynomials_exactly() {
+        for n in [1usize, 2, 5, 16] {
+            let rule = gauss_legendre(n);
+            assert!((rule.iter().map(|r| r.1).sum::<f64>() - 1.0).abs() < 1e-13);
+            // int_0^1 x^k dx = 1 / (k + 1), exact up to degree 2n - 1.
+            for k in 0..2 * n {
+                let q: f64 = rule.iter().map(|&(x, w)| w * x.powi(k as i32)).sum();
+                assert!(
+                    (q - 1.0 / (k as f64 + 1.0)).abs() < 1e-12,
+                    "n {n} k {k}: {q}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn tangent_frame_is_orthonormal() {

@@ -99,6 +99,11 @@ fn ldt_of(isym: u32, analytic: fn(f64, f64) -> f64) -> String {
 /// nadir (straight down) and whose +X, the C0 plane, is turned `spin_deg` counter-clockwise
 /// seen from above.
 fn scene(photometry: &str, spin_deg: f64) -> serde_json::Value {
+    scene_at(photometry, spin_deg, 3.0)
+}
+
+/// `scene` with the light `height` metres over the floor.
+fn scene_at(photometry: &str, spin_deg: f64, height: f64) -> serde_json::Value {
     let s = 10.0f32;
     let positions = [
         -s, 0.0, -s, -s, 0.0, s, s, 0.0, s, -s, 0.0, -s, s, 0.0, s, s, 0.0, -s,
@@ -119,7 +124,7 @@ fn scene(photometry: &str, spin_deg: f64) -> serde_json::Value {
     doc["extensions"] =
         json!({"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 1000.0}]}});
     doc["nodes"].as_array_mut().unwrap().push(json!({
-        "translation": [0.0, 3.0, 0.0],
+        "translation": [0.0, height, 0.0],
         "rotation": q,
         "extensions": {"KHR_lights_punctual": {"light": 0}},
         "extras": {"photometry": photometry}
@@ -425,4 +430,63 @@ fn the_documented_schedule_lights_the_simple_room() {
         }
     }
     assert_eq!(found, 5);
+}
+
+#[test]
+fn a_luminous_opening_near_the_floor_is_an_area_source() {
+    // A Lambertian luminaire (I = I0 cos(gamma), I0 = 360 cd) with a 0.6 m square opening,
+    // 0.5 m over the black floor: its luminance is I0 / A = 1,000 cd/m2, and the floor under
+    // it reads E = pi L F, F the point-to-square factor (Lambert's contour integral,
+    // `common::contour_factor`). A point source would read I0 cos^2 / d^2 there: 44% high
+    // right under it. Beyond ten opening sizes (6 m) the point source stands, within 1%.
+    let dir = temp_dir("luminaire-near");
+    let gammas: Vec<String> = (0..=36).map(|k| format!("{}", 2.5 * k as f64)).collect();
+    let values: Vec<String> = (0..=36)
+        .map(|k| {
+            format!(
+                "{:.6}",
+                360.0 * (2.5 * k as f64).to_radians().cos().max(0.0)
+            )
+        })
+        .collect();
+    let text = format!(
+        "IESNA:LM-63-2002\n[TEST] Lambertian square\nTILT=NONE\n1 -1 1 37 1 1 2 0.6 0.6 0\n1 1 0\n{}\n0\n{}\n",
+        gammas.join(" "),
+        values.join(" ")
+    );
+    std::fs::write(dir.join("square.ies"), text).unwrap();
+    let h = 0.5;
+    let pts: Vec<(f64, f64)> = vec![
+        (0.0, 0.0),
+        (0.2, 0.1),
+        (0.5, 0.0),
+        (1.0, -0.4),
+        (2.0, 0.0),
+        (3.3, 0.0),
+        (5.0, 3.0),
+        (6.5, 0.0),
+        (8.0, -4.0),
+    ];
+    let got = readings(&dir, &scene_at("square.ies", 0.0, h), &pts);
+    for ((x, z), e) in pts.iter().zip(&got) {
+        let p = lambert::math::DVec3::new(*x, 0.0, *z);
+        let s = 0.3;
+        let square = [
+            lambert::math::DVec3::new(-s, h, -s),
+            lambert::math::DVec3::new(s, h, -s),
+            lambert::math::DVec3::new(s, h, s),
+            lambert::math::DVec3::new(-s, h, s),
+        ];
+        let f = contour_factor(p, lambert::math::DVec3::Y, &square).abs();
+        let want = std::f64::consts::PI * 1000.0 * f;
+        let tolerance = if (x * x + z * z + h * h).sqrt() < 6.0 {
+            0.005
+        } else {
+            0.01
+        };
+        assert!(
+            rel(*e, want) < tolerance,
+            "at ({x}, {z}): {e} lux, area source {want}"
+        );
+    }
 }

@@ -788,6 +788,16 @@ impl DirectLight {
         let mut rays = 0u64;
         let origin = vis.offset(x, n);
         for light in &self.lights {
+            // A luminaire's opening near the point: one shadow ray to each part of it.
+            if let Some(parts) = light.near_field(x, n, self.settings.emitter_rays) {
+                for a in parts {
+                    rays += 1;
+                    let tau = vis.transmittance(origin, x + a.to_light * a.distance);
+                    total.unoccluded += a.illuminance_lux;
+                    total.occluded += a.illuminance_lux * tau;
+                }
+                continue;
+            }
             let Some(arrival) = light.arrival(x, n) else {
                 continue;
             };

@@ -47,6 +47,13 @@ pub enum Light {
     },
 }
 
+/// Within this many times its luminous opening's largest size, a goniometric light is an area
+/// source (`Light::near_field`). The photometrists' five-times rule holds straight below an
+/// opening but not at grazing light: a 0.6 m Lambertian square 0.5 m over the floor reads
+/// 2.1% low as a point source at 5.6 sizes and 81 degrees from nadir (`tests/luminaires.rs`).
+/// At ten sizes the point source is within 1% there too.
+pub const NEAR_FIELD: f64 = 10.0;
+
 /// What a light delivers to a receiving point before the shadow test.
 pub struct Arrival {
     /// Illuminance on the receiver if unoccluded, lux.
@@ -119,6 +126,63 @@ impl Light {
         let c90 = c0.cross(nadir);
         let c = d.dot(c90).atan2(d.dot(c0)).to_degrees();
         Some(photometry.intensity(gamma, c))
+    }
+
+    /// Near a goniometric light whose file gives a luminous opening (within `NEAR_FIELD` times
+    /// its largest size), its light at `x` (unit normal `n`) as from about `count` points
+    /// over the opening (a product Gauss-Legendre rule, `m x m` with `m = sqrt(count)` up to
+    /// 32; polar for a round opening): the table distributed uniformly over the area, which
+    /// is the luminance `I / A_proj` that Radiance's `ies2rad` gives an emitting polygon. What
+    /// each point delivers before its shadow test; `None` where the point source stands (far,
+    /// no opening, not goniometric).
+    pub fn near_field(&self, x: DVec3, n: DVec3, count: u32) -> Option<Vec<Arrival>> {
+        let Light::Goniometric {
+            position,
+            nadir,
+            c0,
+            ref photometry,
+            scale,
+            ..
+        } = *self
+        else {
+            return None;
+        };
+        let [along, across, _] = photometry.opening_m;
+        let size = along.abs().max(across.abs());
+        if size <= 0.0 || (x - position).length() >= NEAR_FIELD * size {
+            return None;
+        }
+        let c90 = c0.cross(nadir);
+        let m = ((count.max(1) as f64).sqrt() as usize).clamp(1, 32);
+        let rule = crate::math::gauss_legendre(m);
+        let round = along < 0.0 || across < 0.0;
+        let mut out = Vec::with_capacity(m * m);
+        for &(u, wu) in &rule {
+            for (j, &(v, wv)) in rule.iter().enumerate() {
+                let (y, w) = if round {
+                    // Uniform over the disk: Gauss in r^2, and m equal steps around (the
+                    // periodic trapezoid rule).
+                    let (r, phi) = (
+                        0.5 * size * u.sqrt(),
+                        2.0 * PI * (j as f64 + 0.5) / m as f64,
+                    );
+                    (
+                        position + (c0 * phi.cos() + c90 * phi.sin()) * r,
+                        wu / m as f64,
+                    )
+                } else {
+                    let y = position + c0 * (along * (u - 0.5)) + c90 * (across * (v - 0.5));
+                    (y, wu * wv)
+                };
+                let Some(i) = self.intensity_toward(x - y) else {
+                    continue;
+                };
+                if let Some(a) = point_arrival(x, n, y, scale, i * w) {
+                    out.push(a);
+                }
+            }
+        }
+        Some(out)
     }
 
     /// Where a light is, for those that are at a point.
