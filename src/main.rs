@@ -14,6 +14,7 @@ fn main() {
         Command::Bake(args) => cli::bake::run(args),
         Command::Render(args) => cli::render::run(args),
         Command::Study(args) => cli::study::run(args),
+        Command::Glare(args) => cli::glare::run(args),
     };
     if let Err(e) = result {
         eprintln!("error: {}", one_line(&e));

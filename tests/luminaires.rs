@@ -430,6 +430,31 @@ fn the_documented_schedule_lights_the_simple_room() {
         }
     }
     assert_eq!(found, 5);
+    // `lambert glare` on the bake: a seated eye looking at the wall washer's wall.
+    let json_out = dir.join("glare.json");
+    let out = lambert(&[
+        "glare",
+        dir.join("room.glb").to_str().unwrap(),
+        "--observer",
+        "2.5,1.2,3.5",
+        "--view",
+        "0,0,-1",
+        "--rays",
+        "2048",
+        "--json",
+        json_out.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.starts_with("UGR "), "{text}");
+    let g: serde_json::Value = serde_json::from_slice(&std::fs::read(&json_out).unwrap()).unwrap();
+    let ugr = g["ugr"].as_f64().unwrap();
+    assert!((0.0..40.0).contains(&ugr), "{g}");
+    assert_eq!(g["terms"].as_array().unwrap().len(), 5);
 }
 
 #[test]
@@ -489,4 +514,73 @@ fn a_luminous_opening_near_the_floor_is_an_area_source() {
             "at ({x}, {z}): {e} lux, area source {want}"
         );
     }
+}
+
+#[test]
+fn ugr_of_one_luminaire_against_the_hand_computed_value() {
+    // CIE 117-1995: UGR = 8 log10(0.25 / L_b * L^2 omega / p^2). A closed black room whose
+    // walls glow at 10 cd/m2 (so the background is L_b = 10 cd/m2 exactly: black walls
+    // reflect nothing of the luminaire), and one Lambertian luminaire, I = 1000 cos(gamma) cd,
+    // with a flat 0.5 x 0.5 m opening: L = I / (A cos gamma) = 4,000 cd/m2 from any side.
+    // Eye at (2, 1.2, 3.5) looking along -Z; luminaire at (2, 2.8, 1): offset (0, 1.6, -2.5),
+    // d^2 = 8.81, so sigma = acos(2.5 / 2.968) = 32.62 degrees, tau = 0 (straight above the
+    // line of sight), omega = 0.25 * (1.6 / 2.968) / 8.81 = 0.015297 sr, and the Guth index
+    // p = exp((35.2 - 1.22) 1e-3 sigma + 21e-5 sigma^2) = 3.7859. UGR = 8 log10(0.025 *
+    // 4000^2 * 0.015297 / 3.7859^2) = 21.04.
+    use lambert::math::{DVec3, Rgb};
+    use lambert::scene::light::Light;
+    use lambert::scene::photometry::Photometry;
+    let gammas: Vec<String> = (0..=36).map(|k| format!("{}", 2.5 * k as f64)).collect();
+    let values: Vec<String> = (0..=36)
+        .map(|k| {
+            format!(
+                "{:.6}",
+                1000.0 * (2.5 * k as f64).to_radians().cos().max(0.0)
+            )
+        })
+        .collect();
+    let text = format!(
+        "IESNA:LM-63-2002\nTILT=NONE\n1 -1 1 37 1 1 2 0.5 0.5 0\n1 1 0\n{}\n0\n{}\n",
+        gammas.join(" "),
+        values.join(" ")
+    );
+    let photometry =
+        std::sync::Arc::new(Photometry::parse_ies(&text, std::path::Path::new("l.ies")).unwrap());
+    let mut b = Builder::default();
+    let glow = b.material(material("glowing black", 0.0, 10.0, false));
+    b.closed_box(DVec3::ZERO, DVec3::new(4.0, 3.0, 4.0), [glow; 6]);
+    let lamp = |position: DVec3| Light::Goniometric {
+        position,
+        nadir: DVec3::NEG_Y,
+        c0: DVec3::X,
+        photometry: photometry.clone(),
+        scale: Rgb::ONE,
+        group: None,
+    };
+    b.light(lamp(DVec3::new(2.0, 2.8, 1.0)));
+    // Behind the observer: no term.
+    b.light(lamp(DVec3::new(2.0, 2.8, 3.9)));
+    let scene = b.build();
+    let bake = bake_draft(&scene, &[]);
+    let render = lambert::render::RenderScene::from_bake(&bake.scene, &bake);
+    let vis = render.visibility(0).unwrap();
+    let (eye, view) = (DVec3::new(2.0, 1.2, 3.5), DVec3::NEG_Z);
+    let r = lambert::render::glare::ugr(&render, &vis, eye, view, DVec3::Y, 4096);
+    assert!(
+        rel(r.background_cd_m2, 10.0) < 1e-3,
+        "background {}",
+        r.background_cd_m2
+    );
+    let t = &r.terms[0];
+    let (sigma, d2) = ((2.5f64 / 8.81f64.sqrt()).acos().to_degrees(), 8.81);
+    let omega = 0.25 * (1.6 / 8.81f64.sqrt()) / d2;
+    let p = ((35.2 - 1.22) * 1e-3 * sigma + 21e-5 * sigma * sigma).exp();
+    assert!(rel(t.luminance_cd_m2, 4000.0) < 1e-3, "{t:?}");
+    assert!(rel(t.solid_angle_sr, omega) < 1e-9, "{t:?}");
+    assert!(rel(t.position_index, p) < 1e-9, "{t:?}");
+    let want = 8.0 * (0.25 / 10.0 * 4000.0f64.powi(2) * omega / (p * p)).log10();
+    assert!((want - 21.04).abs() < 0.01, "hand value {want}");
+    let ugr = r.ugr.expect("a rating");
+    assert!((ugr - want).abs() < 0.1, "UGR {ugr}, by hand {want}");
+    assert_eq!(r.terms[1].left_out.as_deref(), Some("behind the observer"));
 }

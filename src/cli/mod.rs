@@ -4,6 +4,7 @@
 //! thread pool, and the quality choice.
 
 pub mod bake;
+pub mod glare;
 pub mod render;
 pub mod study;
 
@@ -62,6 +63,15 @@ annual part over an EPW file, --time sets every case's time,
 the whole model, inside a 0.5 m border, is used. Results go to DIR/report.json, one CSV and
 one PNG per grid and case, and one baked .glb per case.")]
     Study(study::StudyArgs),
+    /// Discomfort glare: the Unified Glare Rating (CIE 117) of a baked scene's luminaires.
+    #[command(after_help = "Example:
+  lambert glare room_baked.glb --observer 2.5,1.2,3.5 --view 0,0,-1
+
+UGR = 8 log10(0.25 / L_b sum(L^2 omega / p^2)) over the luminaires with photometry that the
+eye sees unblocked in front of it: L their luminance toward the eye (intensity over the
+projected luminous area), omega that area's solid angle, p the Guth position index; L_b the
+background luminance, the bake's mean luminance over the eye's hemisphere (docs/luminaires.md).")]
+    Glare(glare::GlareArgs),
 }
 
 /// Speed against accuracy.

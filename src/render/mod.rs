@@ -4,6 +4,7 @@
 //! on top, taking every diffuse hit's radiance from the bake (the two-pass method, Wallace,
 //! Cohen, Greenberg 1987). Units: cd/m2 out, lux for the illuminance layer, metres for depth.
 
+pub mod glare;
 pub mod specular;
 
 use crate::error::{Error, Result};
