@@ -95,6 +95,20 @@ fn ldt_of(isym: u32, analytic: fn(f64, f64) -> f64) -> String {
     l.join("\n") + "\n"
 }
 
+/// An IES file of a Lambertian luminaire, `I = i0 cos(gamma)` cd, with a flat square opening
+/// of side `size` metres.
+fn lambertian_ies(i0: f64, size: f64) -> String {
+    let gammas: Vec<String> = (0..=36).map(|k| format!("{}", 2.5 * k as f64)).collect();
+    let values: Vec<String> = (0..=36)
+        .map(|k| format!("{:.6}", i0 * (2.5 * k as f64).to_radians().cos().max(0.0)))
+        .collect();
+    format!(
+        "IESNA:LM-63-2002\n[TEST] Lambertian square\nTILT=NONE\n1 -1 1 37 1 1 2 {size} {size} 0\n1 1 0\n{}\n0\n{}\n",
+        gammas.join(" "),
+        values.join(" ")
+    )
+}
+
 /// A black 20 x 20 m floor at y = 0 and one light node 3 m over the origin whose -Z is the
 /// nadir (straight down) and whose +X, the C0 plane, is turned `spin_deg` counter-clockwise
 /// seen from above.
@@ -465,20 +479,7 @@ fn a_luminous_opening_near_the_floor_is_an_area_source() {
     // `common::contour_factor`). A point source would read I0 cos^2 / d^2 there: 44% high
     // right under it. Beyond ten opening sizes (6 m) the point source stands, within 1%.
     let dir = temp_dir("luminaire-near");
-    let gammas: Vec<String> = (0..=36).map(|k| format!("{}", 2.5 * k as f64)).collect();
-    let values: Vec<String> = (0..=36)
-        .map(|k| {
-            format!(
-                "{:.6}",
-                360.0 * (2.5 * k as f64).to_radians().cos().max(0.0)
-            )
-        })
-        .collect();
-    let text = format!(
-        "IESNA:LM-63-2002\n[TEST] Lambertian square\nTILT=NONE\n1 -1 1 37 1 1 2 0.6 0.6 0\n1 1 0\n{}\n0\n{}\n",
-        gammas.join(" "),
-        values.join(" ")
-    );
+    let text = lambertian_ies(360.0, 0.6);
     std::fs::write(dir.join("square.ies"), text).unwrap();
     let h = 0.5;
     let pts: Vec<(f64, f64)> = vec![
@@ -530,20 +531,7 @@ fn ugr_of_one_luminaire_against_the_hand_computed_value() {
     use lambert::math::{DVec3, Rgb};
     use lambert::scene::light::Light;
     use lambert::scene::photometry::Photometry;
-    let gammas: Vec<String> = (0..=36).map(|k| format!("{}", 2.5 * k as f64)).collect();
-    let values: Vec<String> = (0..=36)
-        .map(|k| {
-            format!(
-                "{:.6}",
-                1000.0 * (2.5 * k as f64).to_radians().cos().max(0.0)
-            )
-        })
-        .collect();
-    let text = format!(
-        "IESNA:LM-63-2002\nTILT=NONE\n1 -1 1 37 1 1 2 0.5 0.5 0\n1 1 0\n{}\n0\n{}\n",
-        gammas.join(" "),
-        values.join(" ")
-    );
+    let text = lambertian_ies(1000.0, 0.5);
     let photometry =
         std::sync::Arc::new(Photometry::parse_ies(&text, std::path::Path::new("l.ies")).unwrap());
     let mut b = Builder::default();
