@@ -914,7 +914,7 @@ impl<'a> Importer<'a> {
         };
         let folder = self.path.parent().unwrap_or(Path::new("."));
         let path = folder.join(file);
-        let photometry = crate::scene::photometry::Photometry::read(&path)
+        let photometry = super::luminaires::read_photometry(&path)
             .map_err(|e| self.invalid(format!("{where_}.photometry"), e.to_string()))?;
         let mut factor = 1.0;
         for key in ["dimming", "maintenance_factor"] {

@@ -17,7 +17,7 @@
 use crate::error::{Error, Result};
 use crate::math::{DVec3, Rgb};
 use crate::scene::light::Light;
-use crate::scene::photometry::Photometry;
+use crate::scene::photometry::{Photometry, PhotometryError};
 use serde::Deserialize;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -109,7 +109,7 @@ pub fn read(path: &Path) -> Result<(Vec<Light>, Vec<PathBuf>)> {
             Some(p) => Arc::clone(p),
             None => {
                 let p = Arc::new(
-                    Photometry::read(&file)
+                    read_photometry(&file)
                         .map_err(|err| invalid(place("file"), err.to_string()))?,
                 );
                 read.insert(file.clone(), Arc::clone(&p));
@@ -130,6 +130,19 @@ pub fn read(path: &Path) -> Result<(Vec<Light>, Vec<PathBuf>)> {
         });
     }
     Ok((lights, files))
+}
+
+/// Read a photometric file: EULUMDAT for a `.ldt` name, IES LM-63 otherwise.
+///
+/// # Errors
+/// An unreadable or malformed file, naming the line (0: the file as a whole).
+pub fn read_photometry(path: &Path) -> std::result::Result<Photometry, PhotometryError> {
+    let bytes = std::fs::read(path).map_err(|e| PhotometryError {
+        file: path.to_path_buf(),
+        line: 0,
+        message: format!("cannot read: {e}"),
+    })?;
+    Photometry::parse(&String::from_utf8_lossy(&bytes), path)
 }
 
 /// The C0 direction of a luminaire aimed along unit `nadir`, turned `spin_deg` about it:

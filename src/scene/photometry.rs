@@ -51,7 +51,11 @@ pub struct PhotometryError {
 
 impl std::fmt::Display for PhotometryError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}:{}: {}", self.file.display(), self.line, self.message)
+        if self.line == 0 {
+            write!(f, "{}: {}", self.file.display(), self.message)
+        } else {
+            write!(f, "{}:{}: {}", self.file.display(), self.line, self.message)
+        }
     }
 }
 
@@ -63,24 +67,19 @@ const MAX_ANGLES: usize = 10_000;
 const MAX_CANDELA: f64 = 1e9;
 
 impl Photometry {
-    /// Read an IES LM-63 file.
+    /// Parse the text of a photometric file read from `path`: EULUMDAT for a `.ldt` name, IES
+    /// LM-63 otherwise (`io::luminaires::read_photometry` reads the file).
     ///
     /// # Errors
-    /// An unreadable or malformed file, naming the line.
-    pub fn read(path: &Path) -> Result<Photometry, PhotometryError> {
-        let bytes = std::fs::read(path).map_err(|e| PhotometryError {
-            file: path.to_path_buf(),
-            line: 0,
-            message: format!("cannot read: {e}"),
-        })?;
-        let text = String::from_utf8_lossy(&bytes);
+    /// A malformed file, naming the line.
+    pub fn parse(text: &str, path: &Path) -> Result<Photometry, PhotometryError> {
         let ldt = path
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("ldt"));
         if ldt {
-            Photometry::parse_ldt(&text, path)
+            Photometry::parse_ldt(text, path)
         } else {
-            Photometry::parse_ies(&text, path)
+            Photometry::parse_ies(text, path)
         }
     }
 
