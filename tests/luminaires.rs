@@ -572,3 +572,73 @@ fn ugr_of_one_luminaire_against_the_hand_computed_value() {
     assert!((ugr - want).abs() < 0.1, "UGR {ugr}, by hand {want}");
     assert_eq!(r.terms[1].left_out.as_deref(), Some("behind the observer"));
 }
+
+#[test]
+fn study_cases_switch_and_dim_light_groups() {
+    // A study over the simple room with docs/luminaires_example.json: the pendant alone (both
+    // groups off), the downlights at full, and the downlights at 0.3. Light adds linearly,
+    // so the work plane at 0.3 reads the pendant plus 0.3 of what the downlights add, within
+    // the readings' noise; an unknown group is refused naming the case.
+    let dir = temp_dir("luminaire-study");
+    let root = env!("CARGO_MANIFEST_DIR");
+    let study = json!({
+        "scene": format!("{root}/models/simple_room.gltf"),
+        "luminaires": format!("{root}/docs/luminaires_example.json"),
+        "sensor_reuse": 0,
+        "cases": [
+            {"name": "pendant", "sky": {"model": "none"}, "groups": {"downlights": 0, "wall": 0}},
+            {"name": "downlights", "sky": {"model": "none"}, "groups": {"wall": 0}},
+            {"name": "dimmed", "sky": {"model": "none"}, "groups": {"downlights": 0.3, "wall": 0}}
+        ],
+        "grids": [{"name": "desk", "type": "horizontal", "region": {"min": [0.5, 0.5], "max": [4.5, 3.5]}, "spacing": 0.5}]
+    });
+    let file = dir.join("study.json");
+    std::fs::write(&file, study.to_string()).unwrap();
+    let out = dir.join("out");
+    let o = lambert(&[
+        "study",
+        file.to_str().unwrap(),
+        "--quality",
+        "draft",
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let mean = |k: usize| {
+        report["cases"][k]["grids"][0]["illuminance"]["average"]
+            .as_f64()
+            .unwrap()
+    };
+    let (pendant, full, dimmed) = (mean(0), mean(1), mean(2));
+    let want = pendant + 0.3 * (full - pendant);
+    assert!(
+        full > 1.5 * pendant,
+        "the downlights add light: {pendant} -> {full}"
+    );
+    assert!(
+        rel(dimmed, want) < 0.01,
+        "dimmed {dimmed} lux, pendant + 0.3 downlights {want}"
+    );
+
+    let mut bad = study.clone();
+    bad["cases"][2]["groups"] = json!({"spots": 0.5});
+    std::fs::write(&file, bad.to_string()).unwrap();
+    let o = lambert(&[
+        "study",
+        file.to_str().unwrap(),
+        "--quality",
+        "draft",
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("case 'dimmed'.groups.spots") && err.contains("downlights, wall"),
+        "{err}"
+    );
+}

@@ -31,6 +31,8 @@ pub struct CaseSetup {
     pub sun_light: Option<Light>,
     pub perez: Option<PerezSky>,
     pub electric: bool,
+    /// Light groups dimmed for the case (name to factor; 0: off).
+    pub groups: std::collections::BTreeMap<String, f64>,
 }
 
 /// The sun's altitude and true azimuth (degrees) and the day of the year: at the case's time
@@ -216,6 +218,7 @@ pub fn setup(study: &StudyFile, case: &CaseSpec, path: &Path) -> Result<CaseSetu
         electric: case
             .electric_light
             .unwrap_or(matches!(case.sky, SkySpec::None)),
+        groups: case.groups.clone(),
     })
 }
 
@@ -246,6 +249,25 @@ pub fn case_scene(scene: &Scene, setup: &CaseSetup) -> Scene {
     } else {
         scene.daylight_only()
     };
+    // The case's dimming of light groups: a factor on each luminaire of the group, 0 off.
+    s.lights.retain_mut(|l| {
+        let Light::Goniometric {
+            group: Some(g),
+            scale,
+            ..
+        } = l
+        else {
+            return true;
+        };
+        match setup.groups.get(g.as_ref()) {
+            Some(&f) if f <= 0.0 => false,
+            Some(&f) => {
+                *scale *= f;
+                true
+            }
+            None => true,
+        }
+    });
     if let Some(sun) = &setup.sun_light {
         s.lights.push(sun.clone());
     }

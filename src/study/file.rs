@@ -36,6 +36,10 @@ pub struct StudyFile {
     /// (`radiosity::reuse`; 0: every point gathers; absent: the quality's).
     #[serde(default)]
     pub sensor_reuse: Option<f64>,
+    /// A luminaire schedule (docs/luminaires.md), relative to the study file: luminaires added
+    /// to the scene's lights.
+    #[serde(default)]
+    pub luminaires: Option<String>,
     #[serde(default)]
     pub cases: Vec<CaseSpec>,
     /// A year of a weather file at the grids and points (climate-based metrics).
@@ -108,6 +112,10 @@ pub struct CaseSpec {
     /// Include the model's own lamps and emissive surfaces (default: only when there is no
     /// sky).
     pub electric_light: Option<bool>,
+    /// Light groups dimmed for this case, name to factor in [0, 1] (0: off); groups not named
+    /// stay as the scene and schedule have them.
+    #[serde(default)]
+    pub groups: std::collections::BTreeMap<String, f64>,
 }
 
 #[derive(Debug, Clone, Deserialize, serde::Serialize)]
@@ -468,6 +476,7 @@ impl StudyFile {
             emissive_scale: one(),
             two_sided: false,
             sensor_reuse: None,
+            luminaires: None,
             cases: Vec::new(),
             annual: None,
             grids: Vec::new(),
@@ -491,6 +500,7 @@ impl StudyFile {
                 sky: sky.clone(),
                 time: None,
                 electric_light: None,
+                groups: Default::default(),
             }];
         }
         if let Some(w) = &overrides.weather {

@@ -66,6 +66,7 @@ pub fn run(
     inputs.extend(crate::io::gltf::files_of(&input.scene_path));
     inputs.extend(study.points.iter().map(|p| file::beside(path, &p.file)));
     inputs.extend(study.annual.iter().map(|a| file::beside(path, &a.weather)));
+    inputs.extend(input.luminaire_files.iter().cloned());
     let mut out = OutputDir::create(output_directory(study, path, out_dir), &inputs)?;
     let mut warnings = input.warnings.clone();
     // Each warning reaches the observer once, as soon as it is known (`told`: how many have).
@@ -213,6 +214,8 @@ fn run_case(
 struct Input<'a> {
     setups: Vec<CaseSetup>,
     scene_path: PathBuf,
+    /// The luminaire schedule and the photometry files it read.
+    luminaire_files: Vec<PathBuf>,
     /// The scene with the study's glazing applied.
     scene: Scene,
     grids: Vec<Grid>,
@@ -259,6 +262,13 @@ impl<'a> Input<'a> {
             },
         )?;
         let mut scene = imported.scene;
+        let mut luminaire_files = Vec::new();
+        if let Some(schedule) = &study.luminaires {
+            let (lights, files) = crate::io::luminaires::read(&beside(path, schedule))?;
+            scene.lights.extend(lights);
+            luminaire_files = files;
+        }
+        check_groups(study, &scene, path)?;
         apply_glazing(study, &mut scene, &scene_path, path)?;
         let mut warnings = imported.warnings;
         let grids = grids(study, &scene, path)?;
@@ -286,6 +296,7 @@ impl<'a> Input<'a> {
         Ok(Input {
             setups,
             scene_path,
+            luminaire_files,
             scene,
             grids,
             point_sets,
@@ -347,6 +358,47 @@ fn check_study(study: &StudyFile, path: &Path) -> Result<()> {
                 "site",
                 format!("latitude {} must be in [-90, 90], longitude {} in [-180, 180], time_zone {} in [-14, 14] hours", site.latitude, site.longitude, site.time_zone),
             ));
+        }
+    }
+    Ok(())
+}
+
+/// Each case's dimmed groups must name groups the scene's luminaires have, with factors in
+/// [0, 1].
+fn check_groups(study: &StudyFile, scene: &crate::scene::Scene, path: &Path) -> Result<()> {
+    let known: std::collections::BTreeSet<&str> = scene
+        .lights
+        .iter()
+        .filter_map(|l| match l {
+            crate::scene::light::Light::Goniometric { group: Some(g), .. } => Some(g.as_ref()),
+            _ => None,
+        })
+        .collect();
+    for case in &study.cases {
+        for (name, &f) in &case.groups {
+            let place = format!("case '{}'.groups.{name}", case.name);
+            if !known.contains(name.as_str()) {
+                let names: Vec<&str> = known.iter().copied().collect();
+                return Err(Error::Invalid {
+                    path: path.to_path_buf(),
+                    place,
+                    message: format!(
+                        "no luminaire is in this group (the groups: {})",
+                        if names.is_empty() {
+                            "none".to_string()
+                        } else {
+                            names.join(", ")
+                        }
+                    ),
+                });
+            }
+            if !(0.0..=1.0).contains(&f) {
+                return Err(Error::Invalid {
+                    path: path.to_path_buf(),
+                    place,
+                    message: format!("must be a factor in [0, 1] (0: off), got {f}"),
+                });
+            }
         }
     }
     Ok(())
