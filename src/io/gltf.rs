@@ -1033,11 +1033,9 @@ impl<'a> Importer<'a> {
                     );
                     return;
                 }
-                // The tilt factor at the lamp's tilt: the angle of the nadir from straight down.
-                let tilt = nadir.dot(DVec3::NEG_Y).clamp(-1.0, 1.0).acos().to_degrees();
                 let scale = l
                     .scale
-                    .unwrap_or(color * (l.factor * l.photometry.tilt_factor(tilt)));
+                    .unwrap_or(color * (l.factor * l.photometry.tilt_factor_aimed(nadir)));
                 if matches!(light.kind(), gltf::khr_lights_punctual::Kind::Spot { .. }) {
                     self.warn(
                         &place,

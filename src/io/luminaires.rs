@@ -118,8 +118,7 @@ pub fn read(path: &Path) -> Result<(Vec<Light>, Vec<PathBuf>)> {
             }
         };
         let c0 = spun_c0(nadir, e.spin);
-        let tilt = nadir.dot(DVec3::NEG_Y).clamp(-1.0, 1.0).acos().to_degrees();
-        let factor = e.dimming * e.maintenance_factor * photometry.tilt_factor(tilt);
+        let factor = e.dimming * e.maintenance_factor * photometry.tilt_factor_aimed(nadir);
         lights.push(Light::Goniometric {
             position,
             nadir,

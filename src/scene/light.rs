@@ -185,16 +185,6 @@ impl Light {
         Some(out)
     }
 
-    /// Where a light is, for those that are at a point.
-    pub fn position(&self) -> Option<DVec3> {
-        match *self {
-            Light::Point { position, .. }
-            | Light::Spot { position, .. }
-            | Light::Goniometric { position, .. } => Some(position),
-            Light::Directional { .. } => None,
-        }
-    }
-
     /// Luminous flux the light emits into all directions, lm per channel (directional lights
     /// have none of their own: `None`).
     pub fn emitted_flux(&self) -> Option<Rgb> {

@@ -154,24 +154,22 @@ impl Photometry {
             .map(|k| number(k, "luminous height"))
             .collect::<Result<_, _>>()?;
         let height = heights.iter().sum::<f64>() / 4.0;
-        let conversion = number(24, "conversion factor")?;
-        if conversion <= 0.0 {
-            return Err(fail(
-                24,
-                format!("conversion factor {conversion} must be positive"),
-            ));
-        }
+        let conversion = positive(
+            number(24, "conversion factor")?,
+            24,
+            "conversion factor",
+            &fail,
+        )?;
         let sets = count(26, "number of lamp sets", 1.0)?;
         // Per set, one line each of: lamp count, type, total flux, colour temperature,
         // colour rendering, watts.
         let at = |field: usize, set: usize| 27 + field * sets + set;
-        let lamp_flux = number(at(2, 0), "total lamp flux")?;
-        if lamp_flux <= 0.0 {
-            return Err(fail(
-                at(2, 0),
-                format!("total lamp flux {lamp_flux} must be positive"),
-            ));
-        }
+        let lamp_flux = positive(
+            number(at(2, 0), "total lamp flux")?,
+            at(2, 0),
+            "total lamp flux",
+            &fail,
+        )?;
         let watts = number(at(5, 0), "wattage")?;
         let after_sets = 27 + 6 * sets;
         // Ten direct ratios, then the C angles and the gamma angles.
@@ -214,44 +212,38 @@ impl Photometry {
         for _ in &kept {
             let mut row = Vec::with_capacity(ng);
             for _ in 0..ng {
-                let v = number(k, "intensity")?;
-                if v < 0.0 {
-                    return Err(fail(k, format!("intensity {v} is negative")));
-                }
-                if v * factor > MAX_CANDELA {
-                    return Err(fail(
-                        k,
-                        format!(
-                            "intensity {v} cd/klm times {factor} klm is over {MAX_CANDELA:e} cd"
-                        ),
-                    ));
-                }
-                row.push(v * factor);
+                row.push(scaled(
+                    number(k, "intensity")?,
+                    factor,
+                    k,
+                    "intensity",
+                    &fail,
+                )?);
                 k += 1;
             }
             table.push(row);
         }
-        let (c_deg, candela) = symmetry.expand(&kept, table);
-        let mut p = Photometry {
-            file: path.to_path_buf(),
-            gamma_deg: gamma,
-            c_deg,
-            candela,
-            tilt: Vec::new(),
-            // EULUMDAT's length runs along C0-C180 and its width along C90-C270 (a round
-            // area: width 0, as LM-63's negative width).
-            opening_m: if width > 0.0 {
-                [length * mm, width * mm, height * mm]
-            } else {
-                [-length * mm, -length * mm, height * mm]
+        Ok(Photometry::assemble(
+            Photometry {
+                file: path.to_path_buf(),
+                gamma_deg: gamma,
+                c_deg: kept,
+                candela: table,
+                tilt: Vec::new(),
+                // EULUMDAT's length runs along C0-C180 and its width along C90-C270 (a round
+                // area: width 0, as LM-63's negative width).
+                opening_m: if width > 0.0 {
+                    [length * mm, width * mm, height * mm]
+                } else {
+                    [-length * mm, -length * mm, height * mm]
+                },
+                watts: (watts > 0.0).then_some(watts),
+                lamp_lumens: Some(lamp_flux),
+                label,
+                flux: 0.0,
             },
-            watts: (watts > 0.0).then_some(watts),
-            lamp_lumens: Some(lamp_flux),
-            label,
-            flux: 0.0,
-        };
-        p.flux = p.flux_lm();
-        Ok(p)
+            symmetry,
+        ))
     }
 
     /// Parse the text of an IES LM-63 file read from `path`.
@@ -365,12 +357,7 @@ impl Photometry {
         let (lamps, _) = next("the number of lamps")?;
         let (lumens, _) = next("the lumens per lamp")?;
         let (multiplier, line) = next("the candela multiplier")?;
-        if multiplier <= 0.0 {
-            return Err(fail(
-                line,
-                format!("candela multiplier {multiplier} must be positive"),
-            ));
-        }
+        let multiplier = positive(multiplier, line, "candela multiplier", &fail)?;
         let (n_vertical, line) = next("the number of vertical angles")?;
         let n_vertical = whole(n_vertical, line, "number of vertical angles", &fail)?;
         let (n_horizontal, line) = next("the number of horizontal angles")?;
@@ -409,19 +396,9 @@ impl Photometry {
         let (length, _) = next("the luminous length")?;
         let (height, _) = next("the luminous height")?;
         let (ballast, line) = next("the ballast factor")?;
-        if ballast <= 0.0 {
-            return Err(fail(
-                line,
-                format!("ballast factor {ballast} must be positive"),
-            ));
-        }
+        let ballast = positive(ballast, line, "ballast factor", &fail)?;
         let (lamp_factor, line) = next("the ballast-lamp photometric factor")?;
-        if lamp_factor <= 0.0 {
-            return Err(fail(
-                line,
-                format!("ballast-lamp photometric factor {lamp_factor} must be positive"),
-            ));
-        }
+        let lamp_factor = positive(lamp_factor, line, "ballast-lamp photometric factor", &fail)?;
         // LM-63-2002 reserves the field ("future use", 1); the 1991 and 1995 revisions
         // define it as a factor on the intensities.
         let lamp_factor = if revision >= 2002 { 1.0 } else { lamp_factor };
@@ -474,13 +451,7 @@ impl Photometry {
             let mut row = Vec::with_capacity(n_vertical);
             for _ in 0..n_vertical {
                 let (v, line) = next("a candela value")?;
-                if v < 0.0 {
-                    return Err(fail(line, format!("candela value {v} is negative")));
-                }
-                if v * factor > MAX_CANDELA {
-                    return Err(fail(line, format!("candela value {v} times the factors {factor} is over {MAX_CANDELA:e} cd")));
-                }
-                row.push(v * factor);
+                row.push(scaled(v, factor, line, "candela value", &fail)?);
             }
             table.push(row);
         }
@@ -492,22 +463,22 @@ impl Photometry {
         }
         let gamma: Vec<f64> = vertical.iter().map(|v| v.0).collect();
         let c: Vec<f64> = horizontal.iter().map(|h| h.0).collect();
-        let (c_deg, candela) = symmetry.expand(&c, table);
-        let mut p = Photometry {
-            file: path.to_path_buf(),
-            gamma_deg: gamma,
-            c_deg,
-            candela,
-            tilt,
-            // LM-63-2002 5.9: the length runs along the 0-180 axis, the width along 90-270.
-            opening_m: [length * to_metres, width * to_metres, height * to_metres],
-            watts: (watts > 0.0).then_some(watts),
-            lamp_lumens: (lumens > 0.0).then_some(lumens * lamps),
-            label: label.join(" "),
-            flux: 0.0,
-        };
-        p.flux = p.flux_lm();
-        Ok(p)
+        Ok(Photometry::assemble(
+            Photometry {
+                file: path.to_path_buf(),
+                gamma_deg: gamma,
+                c_deg: c,
+                candela: table,
+                tilt,
+                // LM-63-2002 5.9: the length runs along the 0-180 axis, the width along 90-270.
+                opening_m: [length * to_metres, width * to_metres, height * to_metres],
+                watts: (watts > 0.0).then_some(watts),
+                lamp_lumens: (lumens > 0.0).then_some(lumens * lamps),
+                label: label.join(" "),
+                flux: 0.0,
+            },
+            symmetry,
+        ))
     }
 
     /// Intensity toward `gamma_deg` from nadir in the plane `c_deg`, cd: cubic Hermite in both
@@ -555,6 +526,22 @@ impl Photometry {
             )
         };
         value.max(0.0)
+    }
+
+    /// A table as a file gives it (the planes its symmetry keeps) made whole: expanded to C
+    /// 0-360 and its flux integrated. Both readers end here.
+    fn assemble(mut p: Photometry, symmetry: Symmetry) -> Photometry {
+        let table = std::mem::take(&mut p.candela);
+        (p.c_deg, p.candela) = symmetry.expand(&p.c_deg, table);
+        p.flux = p.flux_lm();
+        p
+    }
+
+    /// The tilt factor of a luminaire aimed along unit `nadir`: at the angle of its nadir
+    /// from straight down (world -Y).
+    pub fn tilt_factor_aimed(&self, nadir: crate::math::DVec3) -> f64 {
+        let tilt = nadir.dot(crate::math::DVec3::NEG_Y).clamp(-1.0, 1.0).acos();
+        self.tilt_factor(tilt.to_degrees())
     }
 
     /// The tilt factor at the lamp's tilt angle (degrees), linear between the file's angles
@@ -688,6 +675,41 @@ fn hermite(x: [f64; 4], y: [f64; 4], at: f64) -> f64 {
         + (t3 - 2.0 * t2 + t) * h * m1
         + (-2.0 * t3 + 3.0 * t2) * y[2]
         + (t3 - t2) * h * m2
+}
+
+/// `v` where it is positive, else the error naming `what` at `line`.
+fn positive(
+    v: f64,
+    line: usize,
+    what: &str,
+    fail: &dyn Fn(usize, String) -> PhotometryError,
+) -> Result<f64, PhotometryError> {
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(fail(line, format!("{what} {v} must be positive")))
+    }
+}
+
+/// A table value times the file's `factor`, cd: refused if negative or, scaled, over
+/// `MAX_CANDELA`.
+fn scaled(
+    v: f64,
+    factor: f64,
+    line: usize,
+    what: &str,
+    fail: &dyn Fn(usize, String) -> PhotometryError,
+) -> Result<f64, PhotometryError> {
+    if v < 0.0 {
+        return Err(fail(line, format!("{what} {v} is negative")));
+    }
+    if v * factor > MAX_CANDELA {
+        return Err(fail(
+            line,
+            format!("{what} {v} times the file's factors {factor} is over {MAX_CANDELA:e} cd"),
+        ));
+    }
+    Ok(v * factor)
 }
 
 fn whole(
