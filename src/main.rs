@@ -15,6 +15,7 @@ fn main() {
         Command::Render(args) => cli::render::run(args),
         Command::Study(args) => cli::study::run(args),
         Command::Glare(args) => cli::glare::run(args),
+        Command::Relight(args) => cli::relight::run(args),
     };
     if let Err(e) = result {
         eprintln!("error: {}", one_line(&e));

@@ -69,6 +69,10 @@ pub struct BakeArgs {
     /// by quality: draft and medium 0.2, high 0.1).
     #[arg(long, value_name = "ACCURACY")]
     pub sensor_reuse: Option<f64>,
+    /// Do not solve each light group apart: the baked file then cannot be relit
+    /// (`lambert relight`), and the bake is faster by about one direct-light pass a group.
+    #[arg(long)]
+    pub no_light_groups: bool,
     /// JSON report: timings, counts, rays, memory, residuals, energy balance, warnings.
     #[arg(long)]
     pub report: Option<PathBuf>,
@@ -137,6 +141,7 @@ fn job(args: &BakeArgs, threads: usize) -> Result<BakeJob> {
     settings.max_memory_bytes = args.max_memory.unwrap_or(0);
     settings.final_gather.near = args.final_gather;
     settings.viewer_points = args.viewer_points;
+    settings.light_groups = !args.no_light_groups;
     if let Some(a) = args.sensor_reuse {
         settings.sensor_reuse = a;
     }

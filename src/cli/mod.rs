@@ -5,6 +5,7 @@
 
 pub mod bake;
 pub mod glare;
+pub mod relight;
 pub mod render;
 pub mod study;
 
@@ -72,6 +73,16 @@ eye sees unblocked in front of it: L their luminance toward the eye (intensity o
 projected luminous area), omega that area's solid angle, p the Guth position index; L_b the
 background luminance, the bake's mean luminance over the eye's hemisphere (docs/luminaires.md).")]
     Glare(glare::GlareArgs),
+    /// Dim or switch a baked file's light groups without solving again.
+    #[command(after_help = "Examples:
+  lambert relight room_baked.glb --list
+  lambert relight room_baked.glb -o evening.glb --group downlights=0.3 --group daylight=0
+
+A bake keeps each light group's part of the light (a luminaire group, each other glTF light by
+its name, each emissive material, the daylight) when it has two groups or more. The factors
+multiply the light as baked (groups not named keep 1; 0 is off); the result equals a bake of
+the dimmed scene within 0.5% (docs/luminaires.md).")]
+    Relight(relight::RelightArgs),
 }
 
 /// Speed against accuracy.

@@ -30,6 +30,11 @@ pub const LUMINANCE: &str = "_LUMINANCE";
 pub const ILLUMINANCE: &str = "_ILLUMINANCE";
 /// Daylight factor per vertex, percent (float SCALAR), with a sky.
 pub const DAYLIGHT_FACTOR: &str = "_DAYLIGHT_FACTOR";
+/// Prefix of a light group's part of `_LUMINANCE` and `_ILLUMINANCE` (`_LUMINANCE_G0`, ...),
+/// named in the asset's `extras.lambert.light_groups`.
+pub const GROUP_SUFFIX: &str = "_G";
+/// Key of a light node's light group in its `extras`.
+pub const LIGHT_GROUP: &str = "lambert_group";
 /// Tone-mapped display colour in [0, 1] (float VEC3).
 pub const DISPLAY_COLOR: &str = "COLOR_0";
 /// Key of a material's source parameters in its `extras`.
@@ -207,6 +212,35 @@ pub fn encode(
     daylight_reference_lux: Option<f64>,
 ) -> Result<BakedFiles> {
     let (colors, exposure) = display_colors(baked);
+    let mut extras = serde_json::to_value(extras).unwrap_or_default();
+    extras["exposure_per_cd_m2"] = json!(exposure);
+    if let Some(e) = daylight_reference_lux.filter(|e| *e > 0.0) {
+        extras["daylight_reference_lux"] = json!(e);
+    }
+    if !baked.light_groups.is_empty() {
+        extras["light_groups"] = json!(baked
+            .light_groups
+            .iter()
+            .enumerate()
+            .map(|(k, name)| json!({
+                "name": name,
+                "factor": 1.0,
+                "luminance": format!("{LUMINANCE}{GROUP_SUFFIX}{k}"),
+                "illuminance": format!("{ILLUMINANCE}{GROUP_SUFFIX}{k}"),
+            }))
+            .collect::<Vec<_>>());
+    }
+    let extras = json!({ ASSET_EXTRAS: extras });
+    let (document, buffer) = document(scene, baked, &colors, extras, daylight_reference_lux);
+    package(path, document, buffer)
+}
+
+/// The files of the glTF `document` with its binary `buffer`, for `path`: one `.glb`, or a
+/// `.bin` under a free name (`buffer_names`) and the `.gltf` naming it.
+///
+/// # Errors
+/// The document cannot be serialised, or no free buffer name is left.
+pub(super) fn package(path: &Path, mut document: Value, buffer: Vec<u8>) -> Result<BakedFiles> {
     let binary = path
         .extension()
         .map(|e| e.eq_ignore_ascii_case("glb"))
@@ -216,21 +250,17 @@ pub fn encode(
     } else {
         buffer_names(path)?
     };
-    let bin_uri = bin_path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "baked.bin".into());
-    let mut extras = serde_json::to_value(extras).unwrap_or_default();
-    extras["exposure_per_cd_m2"] = json!(exposure);
-    let extras = json!({ ASSET_EXTRAS: extras });
-    let (document, buffer) = document(
-        scene,
-        baked,
-        &colors,
-        extras,
-        if binary { None } else { Some(&bin_uri) },
-        daylight_reference_lux,
-    );
+    if binary {
+        if let Some(b) = document["buffers"][0].as_object_mut() {
+            b.remove("uri");
+        }
+    } else {
+        let uri = bin_path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "baked.bin".into());
+        document["buffers"][0]["uri"] = json!(uri);
+    }
     let json = serde_json::to_vec(&document).map_err(|e| Error::Io {
         path: path.to_path_buf(),
         source: std::io::Error::other(e),
@@ -328,7 +358,7 @@ impl BakedFiles {
     }
 }
 
-fn glb(json: &[u8], bin: &[u8]) -> Vec<u8> {
+pub(super) fn glb(json: &[u8], bin: &[u8]) -> Vec<u8> {
     let json_padded = json.len().div_ceil(4) * 4;
     let bin_padded = bin.len().div_ceil(4) * 4;
     let total = 12 + 8 + json_padded + 8 + bin_padded;
@@ -402,7 +432,6 @@ fn document(
     baked: &Baked,
     colors: &[Vec<[f32; 3]>],
     extras: Value,
-    bin_uri: Option<&str>,
     daylight_reference_lux: Option<f64>,
 ) -> (Value, Vec<u8>) {
     let mut b = Builder {
@@ -413,12 +442,9 @@ fn document(
     let (meshes, materials, mut nodes) =
         baked_meshes(&mut b, scene, baked, colors, daylight_reference_lux);
     let cameras = camera_nodes(&scene.cameras, &mut nodes);
-    let lights = light_nodes(&scene.lights, &mut nodes);
+    let lights = light_nodes(scene, &mut nodes);
     let node_indices: Vec<usize> = (0..nodes.len()).collect();
-    let mut buffer = json!({"byteLength": b.buffer.len()});
-    if let Some(uri) = bin_uri {
-        buffer["uri"] = json!(uri);
-    }
+    let buffer = json!({"byteLength": b.buffer.len()});
     let mut doc = json!({
         "asset": {"version": "2.0", "generator": concat!("Lambert ", env!("CARGO_PKG_VERSION")), "extras": extras},
         "extensionsUsed": if lights.is_empty() { json!(["KHR_materials_unlit"]) } else { json!(["KHR_materials_unlit", "KHR_lights_punctual"]) },
@@ -479,6 +505,12 @@ fn baked_meshes(
         if let Some(df) = daylight {
             attributes[DAYLIGHT_FACTOR] = json!(df);
         }
+        for (k, share) in group.shares.iter().enumerate() {
+            attributes[format!("{LUMINANCE}{GROUP_SUFFIX}{k}")] =
+                json!(b.floats(&flat(&share.luminance), 3, "VEC3", false));
+            attributes[format!("{ILLUMINANCE}{GROUP_SUFFIX}{k}")] =
+                json!(b.floats(&share.illuminance, 1, "SCALAR", false));
+        }
         meshes.push(json!({
             "name": m.name,
             "primitives": [{
@@ -523,9 +555,9 @@ fn camera_nodes(cameras: &[Camera], nodes: &mut Vec<Value>) -> Vec<Value> {
 }
 
 /// The punctual lights as `KHR_lights_punctual`, each with its node (shining along -Z).
-fn light_nodes(lights: &[Light], nodes: &mut Vec<Value>) -> Vec<Value> {
+fn light_nodes(scene: &Scene, nodes: &mut Vec<Value>) -> Vec<Value> {
     let mut out = Vec::new();
-    for l in lights {
+    for (i, l) in scene.lights.iter().enumerate() {
         let (kind, value, position, direction, cones) = match *l {
             Light::Point {
                 position,
@@ -570,7 +602,8 @@ fn light_nodes(lights: &[Light], nodes: &mut Vec<Value>) -> Vec<Value> {
         } else {
             DVec3::ONE
         };
-        let mut light = json!({"type": kind, "color": color.to_array(), "intensity": intensity});
+        // As baked, for `lambert relight` to scale by its group's factor.
+        let mut light = json!({"name": scene.light_group_member(i), "type": kind, "color": color.to_array(), "intensity": intensity, "extras": {"lambert_baked_intensity": intensity}});
         if let Some((inner, outer)) = cones {
             light["spot"] = json!({"innerConeAngle": inner, "outerConeAngle": outer});
         }
@@ -585,7 +618,7 @@ fn light_nodes(lights: &[Light], nodes: &mut Vec<Value>) -> Vec<Value> {
             }
         };
         let y = z.cross(x);
-        let mut node = json!({"name": format!("light{}", out.len() - 1), "matrix": frame_matrix(x, y, z, position), "extensions": {"KHR_lights_punctual": {"light": out.len() - 1}}});
+        let mut node = json!({"name": format!("light{}", out.len() - 1), "matrix": frame_matrix(x, y, z, position), "extensions": {"KHR_lights_punctual": {"light": out.len() - 1}}, "extras": {LIGHT_GROUP: scene.light_group(i)}});
         if let Light::Goniometric {
             photometry,
             scale,
@@ -594,10 +627,9 @@ fn light_nodes(lights: &[Light], nodes: &mut Vec<Value>) -> Vec<Value> {
         } = l
         {
             let file = std::fs::canonicalize(&photometry.file).unwrap_or(photometry.file.clone());
-            node["extras"] = json!({
-                "photometry": file.display().to_string(),
-                "scale": scale.to_array(),
-            });
+            node["extras"]["photometry"] = json!(file.display().to_string());
+            node["extras"]["scale"] = json!(scale.to_array());
+            node["extras"]["lambert_baked_scale"] = json!(scale.to_array());
             if let Some(g) = group {
                 node["extras"]["group"] = json!(g.as_ref());
             }

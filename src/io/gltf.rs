@@ -840,7 +840,8 @@ impl<'a> Importer<'a> {
         }
         if let Some(light) = node.light() {
             let luminaire = self.luminaire(node, &light, &place)?;
-            self.light(&light, &world_from_node, &place, luminaire);
+            let name = light.name().or(node.name()).unwrap_or("").to_string();
+            self.light(&light, &world_from_node, &place, luminaire, name);
         }
         if let Some(camera) = node.camera() {
             let projection = match camera.projection() {
@@ -971,6 +972,7 @@ impl<'a> Importer<'a> {
         world_from_node: &DMat4,
         place: &str,
         luminaire: Option<Luminaire>,
+        name: String,
     ) {
         let color = light.color();
         let color = Rgb::new(color[0] as f64, color[1] as f64, color[2] as f64);
@@ -1042,14 +1044,17 @@ impl<'a> Importer<'a> {
                         "a spot light with photometry: the cone is ignored, the photometry rules",
                     );
                 }
-                self.scene.lights.push(Light::Goniometric {
-                    position,
-                    nadir,
-                    c0,
-                    photometry: l.photometry,
-                    scale,
-                    group: l.group,
-                });
+                self.scene.push_light(
+                    Light::Goniometric {
+                        position,
+                        nadir,
+                        c0,
+                        photometry: l.photometry,
+                        scale,
+                        group: l.group,
+                    },
+                    name,
+                );
                 return;
             }
         }
@@ -1095,7 +1100,7 @@ impl<'a> Importer<'a> {
             );
             return;
         }
-        self.scene.lights.push(light);
+        self.scene.push_light(light, name);
     }
 
     /// Check that `accessor` has one of the component types and the element type the glTF

@@ -58,11 +58,12 @@ fn one() -> f64 {
 /// Positions further than this from the origin are refused, metres (as the glTF import's).
 const MAX_COORDINATE_M: f64 = 1e7;
 
-/// The schedule's luminaires as lights, and the files they read (for the outputs' check).
+/// The schedule's luminaires as lights with their names (`luminaires[K] FILE`), and the files
+/// they read (for the outputs' check).
 ///
 /// # Errors
 /// An unreadable or malformed schedule, or photometry file, naming the entry and field.
-pub fn read(path: &Path) -> Result<(Vec<Light>, Vec<PathBuf>)> {
+pub fn read(path: &Path) -> Result<(Vec<(Light, String)>, Vec<PathBuf>)> {
     let invalid = |place: String, message: String| Error::Invalid {
         path: path.to_path_buf(),
         place,
@@ -119,14 +120,17 @@ pub fn read(path: &Path) -> Result<(Vec<Light>, Vec<PathBuf>)> {
         };
         let c0 = spun_c0(nadir, e.spin);
         let factor = e.dimming * e.maintenance_factor * photometry.tilt_factor_aimed(nadir);
-        lights.push(Light::Goniometric {
-            position,
-            nadir,
-            c0,
-            photometry,
-            scale: Rgb::splat(factor),
-            group: e.group.as_deref().map(Arc::from),
-        });
+        lights.push((
+            Light::Goniometric {
+                position,
+                nadir,
+                c0,
+                photometry,
+                scale: Rgb::splat(factor),
+                group: e.group.as_deref().map(Arc::from),
+            },
+            format!("luminaires[{k}] {}", e.file),
+        ));
     }
     Ok((lights, files))
 }

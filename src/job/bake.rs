@@ -125,7 +125,9 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
     let mut import = job.import.clone();
     import.require_light &= scheduled.is_empty();
     let mut imported = crate::io::gltf::import(&job.scene, &import)?;
-    imported.scene.lights.extend(scheduled);
+    for (light, name) in scheduled {
+        imported.scene.push_light(light, name);
+    }
 
     let import_seconds = import_start.elapsed().as_secs_f64();
     let import_memory = (

@@ -1,7 +1,8 @@
-//! The `bake` and `render` commands as library calls: typed settings in, files written through
+//! The `bake`, `relight` and `render` commands as library calls: typed settings in, files written through
 //! `io`, typed results back for the caller to print. (A study is `study::run`.)
 
 pub mod bake;
+pub mod relight;
 pub mod render;
 
 use crate::error::{Error, Result};

@@ -18,6 +18,7 @@ use crate::radiosity::conform::{self, ConformStats};
 use crate::radiosity::direct::{DirectLight, Portal, MAX_PORTALS};
 use crate::radiosity::energy::{self, EnergyBalance};
 use crate::radiosity::form_factor::{self, FormFactors};
+use crate::radiosity::groups;
 use crate::radiosity::mesh::{Element, Mesh, MeshSettings, NONE};
 use crate::radiosity::refine::{self, RefineSettings, Refined, Refinement};
 use crate::radiosity::scale::{self, ScaleStats, Scales};
@@ -252,7 +253,22 @@ pub fn run(
         [&direct_illuminance, &indirect_illuminance, &external],
         &solution,
     );
-    let baked = run.bake(scene, &mesh, &direct_samples, &indirect_illuminance);
+    let mut baked = run.bake(scene, &mesh, &direct_samples, &indirect_illuminance);
+    let light_groups = run.light_groups(
+        &mut baked,
+        &groups::Inputs {
+            scene,
+            mesh: &mesh,
+            visibility: &visibility,
+            whole: &direct,
+            glazing_face: &glazing_face,
+            direct_settings: settings.direct,
+            sky: settings.sky,
+            transport: &form_factors.transport,
+            tolerance: settings.solve.tolerance,
+        },
+        settings,
+    );
     let sensor_direct = direct.with_emitter_rays(settings.sensor_emitter_rays);
     let lighting = sensors::Lighting {
         mesh: &mesh,
@@ -273,7 +289,7 @@ pub fn run(
     finite_results(scene, &baked, &readings)?;
     let viewer_error = run.viewer_error(&lighting, &baked, settings);
     run.warn_about_the_solve(&energy, &solution, settings);
-    let report = run.report(
+    let mut report = run.report(
         scene,
         settings,
         Summary {
@@ -293,6 +309,7 @@ pub fn run(
             input_triangles: triangles_in,
         },
     );
+    report.light_groups = light_groups;
     Ok(Bake {
         scene: conformed,
         mesh,
@@ -884,10 +901,99 @@ impl Run<'_> {
     ) -> Baked {
         self.stage("bake: per-vertex light", 0, || {
             (
-                bake_vertices(scene, mesh, direct_samples, indirect_illuminance),
+                bake_vertices(scene, mesh, direct_samples, indirect_illuminance, None),
                 0,
             )
         })
+    }
+
+    /// Each light group solved apart and baked on the same vertices, its parts kept in
+    /// `baked` for `lambert relight` (`radiosity::groups`); what each group holds, for the
+    /// report. Skipped (and said so) with fewer than two groups or more than `MAX_GROUPS`.
+    fn light_groups(
+        &mut self,
+        baked: &mut Baked,
+        inputs: &groups::Inputs,
+        settings: &BakeSettings,
+    ) -> Vec<report::LightGroupReport> {
+        let scene = inputs.scene;
+        let found = groups::of(scene, settings.sky.is_some());
+        let names = |g: &groups::LightGroup| report::LightGroupReport {
+            name: g.name.clone(),
+            lights: g
+                .lights
+                .iter()
+                .map(|&i| scene.light_group_member(i))
+                .collect(),
+            materials: g
+                .materials
+                .iter()
+                .map(|&m| scene.materials[m as usize].name.clone())
+                .collect(),
+            daylight: g.daylight,
+            mean_illuminance_lux: None,
+        };
+        let mut reports: Vec<report::LightGroupReport> = found.iter().map(names).collect();
+        if !settings.light_groups {
+            self.skipped.push(
+                "light groups: not solved apart (--no-light-groups); the file cannot be relit"
+                    .into(),
+            );
+            return reports;
+        }
+        if found.len() < 2 {
+            self.skipped.push(format!(
+                "light groups: the scene has {} ({}); relighting it is a scale of the whole, so none is solved apart",
+                found.len(),
+                found.iter().map(|g| g.name.as_str()).collect::<Vec<_>>().join(", ")
+            ));
+            return reports;
+        }
+        if found.len() > groups::MAX_GROUPS {
+            self.skipped.push(format!(
+                "light groups: {} groups, more than {}; none is solved apart and the file cannot be relit (name luminaire groups to join them)",
+                found.len(),
+                groups::MAX_GROUPS
+            ));
+            return reports;
+        }
+        let solved = self.stage("light groups: direct light and solve", 0, || {
+            let s = groups::solve(&found, inputs);
+            let rays = s.rays;
+            (s, rays)
+        });
+        if !solved.converged {
+            self.warnings.push(Warning::new(
+                "light groups",
+                format!(
+                    "the groups' solve stopped after {} sweeps before its tolerance",
+                    solved.sweeps
+                ),
+            ));
+        }
+        self.stage("light groups: bake", 0, || {
+            for light in &solved.lights {
+                let part = bake_vertices(
+                    scene,
+                    inputs.mesh,
+                    &light.samples,
+                    &light.indirect,
+                    Some(&light.emitting),
+                );
+                for (whole, part) in baked.groups.iter_mut().zip(part.groups) {
+                    whole.shares.push(bake::GroupShare {
+                        luminance: part.luminance,
+                        illuminance: part.illuminance,
+                    });
+                }
+            }
+            ((), 0)
+        });
+        baked.light_groups = found.iter().map(|g| g.name.clone()).collect();
+        for (r, light) in reports.iter_mut().zip(&solved.lights) {
+            r.mean_illuminance_lux = Some(light.mean_lux);
+        }
+        reports
     }
 
     /// Illuminance at the sensors: exact direct light with the sensors' larger ray budget,
@@ -1065,7 +1171,7 @@ fn preview(
     residual: f64,
     iterations: u64,
 ) {
-    let baked = bake_vertices(scene, mesh, direct_samples, indirect);
+    let baked = bake_vertices(scene, mesh, direct_samples, indirect, None);
     observer.preview(&Preview {
         scene,
         baked: &baked,
@@ -1094,12 +1200,14 @@ fn bake_vertices(
     mesh: &Mesh,
     direct_samples: &refine::SampleTotals,
     indirect: &[Rgb],
+    emitting: Option<&[bool]>,
 ) -> Baked {
     let material_of_face =
         |f: u32| scene.triangles[mesh.faces[f as usize].triangle as usize].material;
     let light = ElementLight {
         direct: direct_samples,
         indirect,
+        emitting,
     };
     bake::bake(mesh, &material_of_face, &light)
 }

@@ -137,6 +137,20 @@ impl LuminaireReport {
     }
 }
 
+/// One light group: what switches and dims together.
+#[derive(Debug, Clone, Serialize)]
+pub struct LightGroupReport {
+    pub name: String,
+    /// Its lights, by name.
+    pub lights: Vec<String>,
+    /// Its emissive materials.
+    pub materials: Vec<String>,
+    /// It holds the sky and ground (and the sun among its lights).
+    pub daylight: bool,
+    /// Its area-weighted mean illuminance over the scene's surfaces, lux (when solved apart).
+    pub mean_illuminance_lux: Option<f64>,
+}
+
 /// The whole report.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct Report {
@@ -175,6 +189,9 @@ pub struct Report {
     /// gives them.
     pub luminaires: Vec<LuminaireReport>,
     pub luminaire_watts: Option<f64>,
+    /// The light groups (`radiosity::groups`), solved apart for `lambert relight` when there
+    /// are two or more.
+    pub light_groups: Vec<LightGroupReport>,
     pub skipped: Vec<String>,
     pub warning_count: usize,
     pub warnings: Vec<Warning>,

@@ -57,6 +57,9 @@ pub struct BakeSettings {
     /// Resident memory the bake may use, bytes (0: 90% of what is available when it starts;
     /// `pipeline::memory`).
     pub max_memory_bytes: u64,
+    /// Solve each light group apart as well, for `lambert relight` (`radiosity::groups`;
+    /// with two groups or more, at most `groups::MAX_GROUPS`).
+    pub light_groups: bool,
 }
 
 /// Where a reading's gather rays take the radiance at their hit point instead of the element's
@@ -123,6 +126,7 @@ impl BakeSettings {
                 rays: 16,
             },
             max_memory_bytes: 0,
+            light_groups: true,
         }
     }
 

@@ -26,12 +26,26 @@ pub struct BakedGroup {
     /// Incident illuminance, lux (photometric).
     pub illuminance: Vec<f32>,
     pub indices: Vec<u32>,
+    /// Each light group's part of `luminance` and `illuminance`, in `Baked::light_groups`
+    /// order (empty when the bake kept no groups): what `lambert relight` recombines.
+    pub shares: Vec<GroupShare>,
+}
+
+/// One light group's part of a baked group's per-vertex light, as baked (factor 1).
+#[derive(Debug, Clone, Default)]
+pub struct GroupShare {
+    /// Exitant luminance, cd/m2, linear RGB.
+    pub luminance: Vec<[f32; 3]>,
+    /// Incident illuminance, lux.
+    pub illuminance: Vec<f32>,
 }
 
 /// The baked mesh, one group per material that has triangles.
 #[derive(Debug, Clone, Default)]
 pub struct Baked {
     pub groups: Vec<BakedGroup>,
+    /// The light groups whose parts each group's `shares` hold (`radiosity::groups`).
+    pub light_groups: Vec<String>,
 }
 
 /// Per-element light, the input of the bake.
@@ -40,6 +54,8 @@ pub struct ElementLight<'a> {
     pub direct: &'a crate::radiosity::refine::SampleTotals,
     /// Inter-reflected illuminance of each element, lux per channel.
     pub indirect: &'a [Rgb],
+    /// Which faces' emission counts (one light group's), by face; `None`: every face's.
+    pub emitting: Option<&'a [bool]>,
 }
 
 #[derive(Default, Clone)]
@@ -87,10 +103,14 @@ pub fn bake(
         }
         let direct = light.direct.of(ei);
         let indirect = light.indirect[ei];
+        let emission = match light.emitting {
+            Some(emits) if !emits[e.face as usize] => Rgb::ZERO,
+            _ => e.emission,
+        };
         let contribution = |direct_rgb: Rgb| {
             let e_total = direct_rgb + indirect;
             (
-                e.emission + e.reflectance * e_total / std::f64::consts::PI,
+                emission + e.reflectance * e_total / std::f64::consts::PI,
                 luminance(e_total),
             )
         };
@@ -158,7 +178,10 @@ pub fn bake(
         }
     }
     resolve(&mut out, acc);
-    Baked { groups: out }
+    Baked {
+        groups: out,
+        light_groups: Vec::new(),
+    }
 }
 
 /// Every element corner, per smoothing region: the candidates for T-junction points.

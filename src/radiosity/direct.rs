@@ -401,6 +401,11 @@ impl DirectLight {
         self.sky
     }
 
+    /// The glazing triangles the sky is sampled through (`with_portals`).
+    pub fn portals(&self) -> &[Portal] {
+        &self.portals
+    }
+
     /// Sample sky light through these glazing triangles as area sources; hemisphere rays then
     /// count only the light that leaves through no glass (unglazed openings).
     pub fn with_portals(mut self, portals: Vec<Portal>) -> DirectLight {
@@ -416,6 +421,17 @@ impl DirectLight {
     /// Gather the emissive faces of `mesh` (emission averaged over each face's elements) and
     /// the punctual lights.
     pub fn new(mesh: &Mesh, lights: &[Light], settings: DirectSettings) -> DirectLight {
+        DirectLight::new_where(mesh, lights, settings, &|_| true)
+    }
+
+    /// `new` with only the faces for which `emits` (by face index) says so emitting: one light
+    /// group's sources (`radiosity::groups`).
+    pub fn new_where(
+        mesh: &Mesh,
+        lights: &[Light],
+        settings: DirectSettings,
+        emits: &(dyn Fn(u32) -> bool + Sync),
+    ) -> DirectLight {
         let mut sum = vec![Rgb::ZERO; mesh.faces.len()];
         for e in &mesh.elements {
             sum[e.face as usize] += e.emission * e.area_m2;
@@ -424,8 +440,9 @@ impl DirectLight {
             .faces
             .iter()
             .zip(&sum)
-            .filter(|(f, s)| s.max_element() > 0.0 && f.area_m2 > 0.0)
-            .map(|(f, s)| {
+            .enumerate()
+            .filter(|(k, (f, s))| s.max_element() > 0.0 && f.area_m2 > 0.0 && emits(*k as u32))
+            .map(|(_, (f, s))| {
                 (
                     f.region,
                     Emitter {

@@ -28,6 +28,7 @@ pub mod conform;
 pub mod direct;
 pub mod energy;
 pub mod form_factor;
+pub mod groups;
 pub mod hierarchy;
 pub mod mesh;
 pub mod outline;

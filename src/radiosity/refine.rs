@@ -187,6 +187,39 @@ pub fn refine(
     }
 }
 
+/// The direct light of `direct` at the 7 points of every element of `mesh` as it stands (no
+/// refinement): one light group's light on the bake's mesh (`radiosity::groups`). Sampled as
+/// `refine` samples, point by point, so that the groups' samples add up to the whole's.
+pub fn evaluate(
+    mesh: &Mesh,
+    visibility: &Visibility,
+    direct: &DirectLight,
+    glazing_face: &[bool],
+) -> (SampleTotals, DirectPoints, u64) {
+    let mut cache = PointCache::default();
+    let (mut rays, mut covered_points) = (0u64, 0u64);
+    let places = Arc::new(evaluate_direct(
+        mesh,
+        visibility,
+        direct,
+        glazing_face,
+        &mut cache,
+        &mut rays,
+        &mut covered_points,
+    ));
+    (
+        SampleTotals {
+            values: cache.totals,
+            places: places.clone(),
+        },
+        DirectPoints {
+            values: cache.values,
+            places,
+        },
+        rays,
+    )
+}
+
 /// Per element: (does its light depart from linear interpolation by more than the contrast
 /// allows, and does it also by more than the sky estimate's noise explains).
 fn split_verdicts(

@@ -11,6 +11,9 @@ use crate::daylight::glazing::Glazing;
 use crate::math::{DVec2, DVec3, Rgb};
 use light::Light;
 
+/// The light group of the sky, the ground and the sun.
+pub const DAYLIGHT: &str = "daylight";
+
 /// Largest reflectance a clamped channel gets: a surface reflecting 1 or more would create
 /// energy and stall the solvers.
 pub const MAX_REFLECTANCE: f64 = 0.99;
@@ -153,6 +156,10 @@ pub struct Scene {
     pub materials: Vec<Material>,
     pub textures: Vec<Texture>,
     pub lights: Vec<Light>,
+    /// The name of each light, beside `lights` (the glTF light's, else its node's; a schedule
+    /// entry's file name; empty where there is none): what names its light group
+    /// (`light_group`). Changed only together with `lights` (`push_light`, `retain_lights`).
+    pub light_names: Vec<String>,
     pub cameras: Vec<Camera>,
     /// Axis-aligned bounds of all triangles, metres.
     pub bounds_min: DVec3,
@@ -305,11 +312,64 @@ impl Scene {
     pub fn daylight_only(&self) -> Scene {
         let mut s = self.clone();
         s.lights.clear();
+        s.light_names.clear();
         for m in &mut s.materials {
             m.emission = Rgb::ZERO;
             m.emission_texture = None;
         }
         s
+    }
+
+    /// Add a light and its name.
+    pub fn push_light(&mut self, light: Light, name: String) {
+        self.light_names.resize(self.lights.len(), String::new());
+        self.lights.push(light);
+        self.light_names.push(name);
+    }
+
+    /// Keep the lights (with their names) for which `keep` says so; it may change them.
+    pub fn retain_lights(&mut self, mut keep: impl FnMut(&mut Light) -> bool) {
+        self.light_names.resize(self.lights.len(), String::new());
+        let mut names = std::mem::take(&mut self.light_names).into_iter();
+        let mut kept_names = Vec::new();
+        self.lights.retain_mut(|l| {
+            let name = names.next().unwrap_or_default();
+            let keep = keep(l);
+            if keep {
+                kept_names.push(name);
+            }
+            keep
+        });
+        self.light_names = kept_names;
+    }
+
+    /// The light group light `i` switches and dims with: a luminaire's named group, the
+    /// sun's `DAYLIGHT`, else the light's own name (`light N`, counted from 1, without one).
+    pub fn light_group(&self, i: usize) -> String {
+        match &self.lights[i] {
+            Light::Goniometric { group: Some(g), .. } => g.to_string(),
+            Light::Directional { angular_radius, .. } if *angular_radius > 0.0 => DAYLIGHT.into(),
+            _ => self.light_group_member(i),
+        }
+    }
+
+    /// Light `i` as a member of its group: its name, else `light N` (counted from 1).
+    pub fn light_group_member(&self, i: usize) -> String {
+        match self.light_names.get(i) {
+            Some(n) if !n.is_empty() => n.clone(),
+            _ => format!("light {}", i + 1),
+        }
+    }
+
+    /// The light group an emissive material switches with: its name (`material N` without
+    /// one). A material and a light of the same name are one group.
+    pub fn material_group(&self, m: usize) -> String {
+        let name = &self.materials[m].name;
+        if name.is_empty() {
+            format!("material {m}")
+        } else {
+            name.clone()
+        }
     }
 
     /// True when some triangle emits or some punctual light exists.

@@ -250,7 +250,7 @@ pub fn case_scene(scene: &Scene, setup: &CaseSetup) -> Scene {
         scene.daylight_only()
     };
     // The case's dimming of light groups: a factor on each luminaire of the group, 0 off.
-    s.lights.retain_mut(|l| {
+    s.retain_lights(|l| {
         let Light::Goniometric {
             group: Some(g),
             scale,
@@ -269,7 +269,7 @@ pub fn case_scene(scene: &Scene, setup: &CaseSetup) -> Scene {
         }
     });
     if let Some(sun) = &setup.sun_light {
-        s.lights.push(sun.clone());
+        s.push_light(sun.clone(), crate::scene::DAYLIGHT.into());
     }
     s
 }

@@ -265,7 +265,9 @@ impl<'a> Input<'a> {
         let mut luminaire_files = Vec::new();
         if let Some(schedule) = &study.luminaires {
             let (lights, files) = crate::io::luminaires::read(&beside(path, schedule))?;
-            scene.lights.extend(lights);
+            for (light, name) in lights {
+                scene.push_light(light, name);
+            }
             luminaire_files = files;
         }
         check_groups(study, &scene, path)?;

@@ -1,0 +1,204 @@
+//! Light groups: the sources that switch and dim together, each solved on its own over the
+//! bake's mesh and form factors, so that `lambert relight` can recombine them without solving.
+//!
+//! The radiosity system `(I - R F) L_r = R E_direct / pi` is linear in its right-hand side, and
+//! the direct light is a sum over sources; so the solution for sources dimmed by factors `f_g`
+//! is `sum_g f_g L_g`, with `L_g` the solution of group `g` alone. A group is each luminaire
+//! group of a schedule or glTF `extras.group`, each other glTF light (by its name), each
+//! emissive material (by its name; a light and a material of one name are one group), and the
+//! daylight (sky, ground and sun, `scene::DAYLIGHT`).
+//!
+//! Each group's direct light is sampled point by point as the whole's is (`refine::evaluate`,
+//! the same sample keys), and all groups are solved together, three columns a group, by block
+//! Gauss-Seidel (`solve::block`), which reads each row of `F` once a sweep for all of them.
+
+use crate::daylight::sky::Sky;
+use crate::math::{luminance, DVec3, Rgb};
+use crate::radiosity::direct::{DirectLight, DirectSettings};
+use crate::radiosity::hierarchy::Transport;
+use crate::radiosity::mesh::Mesh;
+use crate::radiosity::refine::{self, SampleTotals};
+use crate::radiosity::solve::block;
+use crate::radiosity::visibility::Visibility;
+use crate::scene::{Scene, DAYLIGHT};
+use rayon::prelude::*;
+use std::f64::consts::PI;
+
+/// More light groups than this are not solved apart (each costs a direct-light pass and three
+/// columns of the solve); the bake says so, and the file cannot be relit.
+pub const MAX_GROUPS: usize = 32;
+
+/// One light group: what it holds.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct LightGroup {
+    pub name: String,
+    /// Indices into the scene's lights.
+    pub lights: Vec<usize>,
+    /// Emissive materials (indices into the scene's materials).
+    pub materials: Vec<u32>,
+    /// The sky and the ground seen through openings.
+    pub daylight: bool,
+}
+
+/// The light groups of `scene` (with a sky: `sky`), in the order they first appear: lights,
+/// emissive materials, then the daylight.
+pub fn of(scene: &Scene, sky: bool) -> Vec<LightGroup> {
+    let mut groups: Vec<LightGroup> = Vec::new();
+    let find = |groups: &mut Vec<LightGroup>, name: String| -> usize {
+        if let Some(k) = groups.iter().position(|g| g.name == name) {
+            return k;
+        }
+        groups.push(LightGroup {
+            name,
+            lights: Vec::new(),
+            materials: Vec::new(),
+            daylight: false,
+        });
+        groups.len() - 1
+    };
+    for i in 0..scene.lights.len() {
+        let k = find(&mut groups, scene.light_group(i));
+        groups[k].lights.push(i);
+    }
+    let mut used = vec![false; scene.materials.len()];
+    for t in &scene.triangles {
+        used[t.material.0 as usize] = true;
+    }
+    for (m, material) in scene.materials.iter().enumerate() {
+        if used[m] && material.is_emissive() {
+            let k = find(&mut groups, scene.material_group(m));
+            groups[k].materials.push(m as u32);
+        }
+    }
+    if sky {
+        let k = find(&mut groups, DAYLIGHT.into());
+        groups[k].daylight = true;
+    }
+    groups
+}
+
+/// What the groups' solve reads: the bake's mesh, its rays and form factors.
+pub struct Inputs<'a> {
+    pub scene: &'a Scene,
+    pub mesh: &'a Mesh,
+    pub visibility: &'a Visibility,
+    /// The whole scene's direct light (its glazing portals are the daylight group's).
+    pub whole: &'a DirectLight,
+    pub glazing_face: &'a [bool],
+    pub direct_settings: DirectSettings,
+    pub sky: Option<Sky>,
+    pub transport: &'a Transport,
+    /// Relative change of a sweep at which the block solve stops.
+    pub tolerance: f64,
+}
+
+/// One group's light on the bake's mesh.
+pub struct GroupLight {
+    /// Direct illuminance at each element's 7 points, lux per channel.
+    pub samples: SampleTotals,
+    /// Element-average inter-reflected illuminance, lux per channel.
+    pub indirect: Vec<Rgb>,
+    /// Which faces emit in this group.
+    pub emitting: Vec<bool>,
+    /// Area-weighted mean illuminance (direct plus inter-reflected) over the mesh, lux.
+    pub mean_lux: f64,
+}
+
+/// The groups solved, and what it cost.
+pub struct Solved {
+    pub lights: Vec<GroupLight>,
+    /// Shadow and sky rays of the groups' direct light.
+    pub rays: u64,
+    pub sweeps: u64,
+    pub converged: bool,
+}
+
+/// Solve every group of `groups` apart over `inputs`.
+pub fn solve(groups: &[LightGroup], inputs: &Inputs) -> Solved {
+    let Inputs { scene, mesh, .. } = *inputs;
+    let (lo, hi) = scene.triangles.iter().flat_map(|t| t.positions).fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(p), hi.max(p)),
+    );
+    let mut rays = 0u64;
+    let mut direct: Vec<(SampleTotals, Vec<Rgb>, Vec<bool>)> = Vec::new();
+    for g in groups {
+        let lights: Vec<_> = g.lights.iter().map(|&i| scene.lights[i].clone()).collect();
+        let emitting: Vec<bool> = mesh
+            .faces
+            .iter()
+            .map(|f| {
+                let m = scene.triangles[f.triangle as usize].material.0;
+                g.materials.contains(&m)
+            })
+            .collect();
+        let mut light = DirectLight::new_where(mesh, &lights, inputs.direct_settings, &|f| {
+            emitting[f as usize]
+        })
+        .with_sky(if g.daylight { inputs.sky } else { None });
+        light = light.with_reach(inputs.visibility, lo, hi);
+        rays += light.reach_summary().rays;
+        if g.daylight && !inputs.whole.portals().is_empty() {
+            light = light.with_portals(inputs.whole.portals().to_vec());
+        }
+        let (samples, full, r) =
+            refine::evaluate(mesh, inputs.visibility, &light, inputs.glazing_face);
+        rays += r;
+        let averages = refine::direct_averages(mesh, &light, &full, inputs.glazing_face);
+        direct.push((samples, averages, emitting));
+    }
+    // All groups at once: three columns a group, each bouncing with its channel.
+    let n = mesh.elements.len();
+    let columns = 3 * groups.len();
+    let rho: Vec<[f32; 3]> = mesh
+        .elements
+        .iter()
+        .map(|e| e.reflectance.as_vec3().to_array())
+        .collect();
+    let channel: Vec<usize> = (0..columns).map(|m| m % 3).collect();
+    let mut rhs = vec![0.0f32; n * columns];
+    rhs.par_chunks_mut(columns.max(1))
+        .enumerate()
+        .for_each(|(i, row)| {
+            for (g, (_, averages, _)) in direct.iter().enumerate() {
+                let b = mesh.elements[i].reflectance * averages[i] / PI;
+                row[3 * g..3 * g + 3].copy_from_slice(&b.as_vec3().to_array());
+            }
+        });
+    let solved = block::solve(inputs.transport, &rho, &channel, &rhs, inputs.tolerance);
+    drop(rhs);
+    let area: f64 = mesh.elements.iter().map(|e| e.area_m2).sum();
+    let lights = direct
+        .into_iter()
+        .enumerate()
+        .map(|(g, (samples, averages, emitting))| {
+            let reflected: Vec<Rgb> = (0..n)
+                .map(|i| {
+                    let x = &solved.x[i * columns + 3 * g..i * columns + 3 * g + 3];
+                    Rgb::new(x[0] as f64, x[1] as f64, x[2] as f64)
+                })
+                .collect();
+            let mut indirect = inputs.transport.apply(&reflected);
+            indirect.par_iter_mut().for_each(|v| *v *= PI);
+            let mean_lux = mesh
+                .elements
+                .iter()
+                .zip(averages.iter().zip(&indirect))
+                .map(|(e, (d, i))| e.area_m2 * luminance(*d + *i))
+                .sum::<f64>()
+                / area.max(f64::MIN_POSITIVE);
+            GroupLight {
+                samples,
+                indirect,
+                emitting,
+                mean_lux,
+            }
+        })
+        .collect();
+    Solved {
+        lights,
+        rays,
+        sweeps: solved.sweeps,
+        converged: solved.converged,
+    }
+}
