@@ -638,7 +638,225 @@ fn study_cases_switch_and_dim_light_groups() {
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("case 'dimmed'.groups.spots") && err.contains("downlights, wall"),
+        err.contains("case 'dimmed'.groups.spots") && err.contains("downlights, pendant, wall"),
+        "{err}"
+    );
+}
+
+/// Every vertex's `_ILLUMINANCE` of a baked `.glb`, primitive after primitive, lux.
+fn vertex_lux(path: &std::path::Path) -> Vec<f32> {
+    let bytes = std::fs::read(path).unwrap();
+    let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let doc: serde_json::Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+    let bin = &bytes[20 + json_len + 8..];
+    let mut out = Vec::new();
+    for mesh in doc["meshes"].as_array().unwrap() {
+        let k = mesh["primitives"][0]["attributes"]["_ILLUMINANCE"]
+            .as_u64()
+            .unwrap() as usize;
+        let a = &doc["accessors"][k];
+        let view = &doc["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
+        let offset = view["byteOffset"].as_u64().unwrap_or(0) as usize;
+        let count = a["count"].as_u64().unwrap() as usize;
+        out.extend(
+            bin[offset..offset + 4 * count]
+                .chunks_exact(4)
+                .map(|b| f32::from_le_bytes(b.try_into().unwrap())),
+        );
+    }
+    out
+}
+
+#[test]
+fn relighting_a_bake_equals_a_bake_of_the_dimmed_scene() {
+    // The documented schedule in the simple room: three light groups (the glTF pendant, the
+    // downlights, the wall washer). The radiosity system is linear in its sources, so one
+    // bake's groups recombined (`lambert relight`) must give what a bake of the dimmed scene
+    // gives: downlights at 0.3, the pendant off, the wall washer as it was.
+    let dir = temp_dir("relight");
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut scene = lambert::import(&root.join("models/simple_room.gltf"), &Default::default())
+        .unwrap()
+        .scene;
+    let (lights, _) =
+        lambert::io::luminaires::read(&root.join("docs/luminaires_example.json")).unwrap();
+    for (light, name) in lights {
+        scene.push_light(light, name);
+    }
+    let mut settings = lambert::BakeSettings::preset(lambert::Quality::Draft);
+    // 1. On one mesh: no refinement (which follows the light, and so the dimming), the
+    // pendant kept at intensity 0 (its shadow lines stay in the conforming split), so that
+    // the two files have the same vertices.
+    settings.refine_passes = 0;
+    let whole = lambert::run(&scene, &settings, &[], 0, &lambert::Silent).unwrap();
+    let names: Vec<String> = whole
+        .report
+        .light_groups
+        .iter()
+        .map(|g| g.name.clone())
+        .collect();
+    assert_eq!(names, ["pendant", "downlights", "wall"]);
+    let extras = lambert::io::baked::Extras::new("room", &settings, &whole);
+    let baked = dir.join("whole.glb");
+    lambert::io::baked::write(&baked, &whole.scene, &whole.baked, &extras, None).unwrap();
+    let mut dimmed_scene = scene.clone();
+    for i in 0..dimmed_scene.lights.len() {
+        let f = match dimmed_scene.light_group(i).as_str() {
+            "pendant" => 0.0,
+            "downlights" => 0.3,
+            _ => 1.0,
+        };
+        dimmed_scene.lights[i].scale_by(f);
+    }
+    let dimmed = lambert::run(&dimmed_scene, &settings, &[], 0, &lambert::Silent).unwrap();
+    let dimmed_file = dir.join("dimmed.glb");
+    let extras = lambert::io::baked::Extras::new("room", &settings, &dimmed);
+    lambert::io::baked::write(&dimmed_file, &dimmed.scene, &dimmed.baked, &extras, None).unwrap();
+    let relit = dir.join("relit.glb");
+    let out = lambert(&[
+        "relight",
+        baked.to_str().unwrap(),
+        "-o",
+        relit.to_str().unwrap(),
+        "--group",
+        "downlights=0.3",
+        "--group",
+        "pendant=0",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut other = settings.clone();
+    other.form_factors.seed ^= 0x9E37_79B9;
+    let dimmed2 = lambert::run(&dimmed_scene, &other, &[], 0, &lambert::Silent).unwrap();
+    let d2 = dir.join("dimmed2.glb");
+    lambert::io::baked::write(&d2, &dimmed2.scene, &dimmed2.baked, &extras, None).unwrap();
+    let (a, b) = (vertex_lux(&relit), vertex_lux(&dimmed_file));
+    assert_eq!(a.len(), b.len(), "one mesh, the same vertices");
+    let l1 = |x: &[f32], y: &[f32]| {
+        let diff: f64 = x
+            .iter()
+            .zip(y)
+            .map(|(&p, &q)| (p as f64 - q as f64).abs())
+            .sum();
+        diff / y.iter().map(|&q| q as f64).sum::<f64>()
+    };
+    // The bake's own noise: the form factors' rays (and the links the light refines) differ
+    // between the two bakes; a second bake of the dimmed state with other seeds differs from
+    // the first by as much (0.6% measured at draft, against 0.3% for the relit file).
+    let noise = l1(&vertex_lux(&d2), &b);
+    let error = l1(&a, &b);
+    assert!(
+        error < 5e-3 && error < noise,
+        "relit against the dimmed bake: {:.3}% (mean absolute difference over the vertices); two bakes of the dimmed state: {:.3}%",
+        100.0 * error,
+        100.0 * noise
+    );
+    // All factors 1: the groups add up to the whole bake.
+    let same = dir.join("same.glb");
+    let out = lambert(&[
+        "relight",
+        baked.to_str().unwrap(),
+        "-o",
+        same.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (s, w) = (vertex_lux(&same), vertex_lux(&baked));
+    let total: f64 = w.iter().map(|&v| v as f64).sum();
+    let diff: f64 = s
+        .iter()
+        .zip(&w)
+        .map(|(&x, &y)| (x as f64 - y as f64).abs())
+        .sum();
+    assert!(
+        diff / total < 1e-3,
+        "sum of groups against the whole: {:.2e}",
+        diff / total
+    );
+
+    // 2. As a designer works: a study case of the dimmed state, baked on its own mesh
+    // (refined as its own light asks), against the relit file: each surface's mean
+    // illuminance within 0.5%. (Point by point the two meshes interpolate differently: two
+    // bakes of one state on different meshes differ so too.)
+    let study = json!({
+        "scene": root.join("models/simple_room.gltf"),
+        "luminaires": root.join("docs/luminaires_example.json"),
+        "cases": [
+            {"name": "all", "sky": {"model": "none"}},
+            {"name": "dimmed", "sky": {"model": "none"}, "groups": {"downlights": 0.3, "pendant": 0}}
+        ],
+        "grids": [{"name": "desk", "type": "horizontal", "region": {"min": [0.5, 0.5], "max": [4.5, 3.5]}, "spacing": 1.0}]
+    });
+    let file = dir.join("study.json");
+    std::fs::write(&file, study.to_string()).unwrap();
+    let results = dir.join("out");
+    let o = lambert(&[
+        "study",
+        file.to_str().unwrap(),
+        "--quality",
+        "draft",
+        "--out",
+        results.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let relit = dir.join("relit_study.glb");
+    let o = lambert(&[
+        "relight",
+        results.join("all.glb").to_str().unwrap(),
+        "-o",
+        relit.to_str().unwrap(),
+        "--group",
+        "downlights=0.3",
+        "--group",
+        "pendant=0",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let by_material = |path: &std::path::Path| {
+        let r = lambert::io::baked::read(path).unwrap().unwrap();
+        let mut sums = vec![(0.0f64, 0.0f64); r.surfaces.len()];
+        for ((t, e), &s) in r.triangles.iter().zip(&r.illuminance).zip(&r.surface_of) {
+            let area = 0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length();
+            sums[s as usize].0 += area * (e[0] + e[1] + e[2]) / 3.0;
+            sums[s as usize].1 += area;
+        }
+        r.surfaces
+            .iter()
+            .zip(sums)
+            .filter(|(_, (_, a))| *a > 0.0)
+            .map(|(surface, (e, a))| (surface.name.clone(), e / a))
+            .collect::<Vec<_>>()
+    };
+    let (relit_means, case_means) = (
+        by_material(&relit),
+        by_material(&results.join("dimmed.glb")),
+    );
+    assert_eq!(relit_means.len(), case_means.len());
+    for ((name, r), (_, c)) in relit_means.iter().zip(&case_means) {
+        assert!(
+            rel(*r, *c) < 5e-3,
+            "{name}: relit {r} lx, bake of the dimmed case {c} lx"
+        );
+    }
+    // A group the file does not have is refused, naming the groups it has.
+    let o = lambert(&[
+        "relight",
+        baked.to_str().unwrap(),
+        "-o",
+        dir.join("x.glb").to_str().unwrap(),
+        "--group",
+        "spots=1",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--group spots") && err.contains("pendant, downlights, wall"),
         "{err}"
     );
 }

@@ -65,6 +65,19 @@ pub struct Arrival {
 }
 
 impl Light {
+    /// The light dimmed (or brightened) by `factor`: its intensity, illuminance or scale.
+    pub fn scale_by(&mut self, factor: f64) {
+        match self {
+            Light::Point { intensity_cd, .. } | Light::Spot { intensity_cd, .. } => {
+                *intensity_cd *= factor
+            }
+            Light::Directional {
+                illuminance_lux, ..
+            } => *illuminance_lux *= factor,
+            Light::Goniometric { scale, .. } => *scale *= factor,
+        }
+    }
+
     /// Unoccluded illuminance at `x` on a surface with unit normal `n` (inverse-square law and
     /// Lambert's cosine law), or `None` when the light cannot reach that side.
     pub fn arrival(&self, x: DVec3, n: DVec3) -> Option<Arrival> {

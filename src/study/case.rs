@@ -249,25 +249,33 @@ pub fn case_scene(scene: &Scene, setup: &CaseSetup) -> Scene {
     } else {
         scene.daylight_only()
     };
-    // The case's dimming of light groups: a factor on each luminaire of the group, 0 off.
+    // The case's dimming of light groups (`radiosity::groups`): a factor on each light and
+    // emissive material of the group, 0 off.
+    let light_groups: Vec<String> = (0..s.lights.len()).map(|i| s.light_group(i)).collect();
+    let mut k = 0;
     s.retain_lights(|l| {
-        let Light::Goniometric {
-            group: Some(g),
-            scale,
-            ..
-        } = l
-        else {
-            return true;
-        };
-        match setup.groups.get(g.as_ref()) {
-            Some(&f) if f <= 0.0 => false,
-            Some(&f) => {
-                *scale *= f;
+        let factor = setup.groups.get(&light_groups[k]).copied();
+        k += 1;
+        match factor {
+            Some(f) if f <= 0.0 => false,
+            Some(f) => {
+                l.scale_by(f);
                 true
             }
             None => true,
         }
     });
+    let material_groups: Vec<String> = (0..s.materials.len())
+        .map(|m| s.material_group(m))
+        .collect();
+    for (m, material) in s.materials.iter_mut().enumerate() {
+        if let Some(&f) = setup.groups.get(&material_groups[m]) {
+            material.emission *= f.max(0.0);
+            if f <= 0.0 {
+                material.emission_texture = None;
+            }
+        }
+    }
     if let Some(sun) = &setup.sun_light {
         s.push_light(sun.clone(), crate::scene::DAYLIGHT.into());
     }

@@ -365,27 +365,23 @@ fn check_study(study: &StudyFile, path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Each case's dimmed groups must name groups the scene's luminaires have, with factors in
-/// [0, 1].
+/// Each case's dimmed groups must name light groups of the scene (`radiosity::groups`: its
+/// luminaire groups, other lights by name, emissive materials), with factors in [0, 1].
 fn check_groups(study: &StudyFile, scene: &crate::scene::Scene, path: &Path) -> Result<()> {
-    let known: std::collections::BTreeSet<&str> = scene
-        .lights
-        .iter()
-        .filter_map(|l| match l {
-            crate::scene::light::Light::Goniometric { group: Some(g), .. } => Some(g.as_ref()),
-            _ => None,
-        })
+    let known: std::collections::BTreeSet<String> = crate::radiosity::groups::of(scene, false)
+        .into_iter()
+        .map(|g| g.name)
         .collect();
     for case in &study.cases {
         for (name, &f) in &case.groups {
             let place = format!("case '{}'.groups.{name}", case.name);
             if !known.contains(name.as_str()) {
-                let names: Vec<&str> = known.iter().copied().collect();
+                let names: Vec<&str> = known.iter().map(String::as_str).collect();
                 return Err(Error::Invalid {
                     path: path.to_path_buf(),
                     place,
                     message: format!(
-                        "no luminaire is in this group (the groups: {})",
+                        "no light or emissive material is in this group (the groups: {})",
                         if names.is_empty() {
                             "none".to_string()
                         } else {
