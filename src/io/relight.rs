@@ -125,12 +125,24 @@ pub fn relight(
                     *o += f * v;
                 }
             }
-            let (lk, _) = accessor(LUMINANCE, 3, &bin)?;
-            let (ek, _) = accessor(ILLUMINANCE, 1, &bin)?;
+            // Every attribute written over must hold one value a vertex.
+            let sized = |a: &str, width: usize, bin: &[u8]| -> Result<usize> {
+                let (k, values) = accessor(a, width, bin)?;
+                if values.len() != width * count {
+                    return Err(invalid(
+                        place(a),
+                        format!("holds {} values for {count} vertices", values.len() / width),
+                    ));
+                }
+                Ok(k)
+            };
+            let lk = sized(LUMINANCE, 3, &bin)?;
+            let ek = sized(ILLUMINANCE, 1, &bin)?;
+            sized(DISPLAY_COLOR, 3, &bin)?;
             write_floats(&doc, &mut bin, lk, &luminance);
             write_floats(&doc, &mut bin, ek, &illuminance);
             if attrs.get(DAYLIGHT_FACTOR).is_some() {
-                let (dk, _) = accessor(DAYLIGHT_FACTOR, 1, &bin)?;
+                let dk = sized(DAYLIGHT_FACTOR, 1, &bin)?;
                 let Some(reference) = reference.filter(|r| *r > 0.0) else {
                     return Err(invalid(
                         "asset.extras.lambert.daylight_reference_lux".into(),
