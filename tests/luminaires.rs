@@ -613,6 +613,17 @@ fn study_cases_switch_and_dim_light_groups() {
             .unwrap()
     };
     let (pendant, full, dimmed) = (mean(0), mean(1), mean(2));
+    // Installed power density over the grid's 4 x 3 m region: four 15 W downlights on (the
+    // wall washer off), and none without luminaires.
+    let grid = |k: usize| &report["cases"][k]["grids"][0];
+    assert_eq!(grid(1)["floor_area_m2"].as_f64(), Some(12.0));
+    assert!(
+        rel(
+            grid(1)["lighting_power_density_w_m2"].as_f64().unwrap(),
+            60.0 / 12.0
+        ) < 1e-9
+    );
+    assert!(grid(0).get("lighting_power_density_w_m2").is_none());
     let want = pendant + 0.3 * (full - pendant);
     assert!(
         full > 1.5 * pendant,
@@ -858,5 +869,58 @@ fn relighting_a_bake_equals_a_bake_of_the_dimmed_scene() {
     assert!(
         err.contains("--group spots") && err.contains("pendant, downlights, wall"),
         "{err}"
+    );
+}
+
+#[test]
+fn a_baked_file_keeps_its_luminaires_when_their_files_are_gone() {
+    // The baked file carries each luminaire's table (`photometry_text`): moved to a machine
+    // without the photometry files, it is the same lighting design.
+    let dir = temp_dir("luminaire-move");
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let ies = dir.join("downlight.ies");
+    std::fs::copy(root.join("models/luminaires/downlight.ies"), &ies).unwrap();
+    let schedule = dir.join("schedule.json");
+    std::fs::write(
+        &schedule,
+        json!({"luminaires": [{"file": "downlight.ies", "position": [2.5, 2.9, 2.0], "group": "downlights"}]})
+            .to_string(),
+    )
+    .unwrap();
+    let baked = dir.join("room.glb");
+    let out = lambert(&[
+        "bake",
+        "models/simple_room.gltf",
+        "-o",
+        baked.to_str().unwrap(),
+        "--luminaires",
+        schedule.to_str().unwrap(),
+        "--quality",
+        "draft",
+        "-q",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::remove_file(&ies).unwrap();
+    let again = lambert::import(&baked, &Default::default()).expect("the baked file alone");
+    let flux: Vec<f64> = again
+        .scene
+        .lights
+        .iter()
+        .filter_map(|l| match l {
+            lambert::scene::light::Light::Goniometric {
+                photometry, scale, ..
+            } => Some(photometry.flux * lambert::math::luminance(*scale)),
+            _ => None,
+        })
+        .collect();
+    // I = 900 cos^1.5 over the lower hemisphere: 2 pi 900 / 2.5 lm.
+    assert_eq!(flux.len(), 1);
+    assert!(
+        rel(flux[0], 2.0 * std::f64::consts::PI * 900.0 / 2.5) < 2e-3,
+        "{flux:?}"
     );
 }

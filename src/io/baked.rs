@@ -628,6 +628,9 @@ fn light_nodes(scene: &Scene, nodes: &mut Vec<Value>) -> Vec<Value> {
         {
             let file = std::fs::canonicalize(&photometry.file).unwrap_or(photometry.file.clone());
             node["extras"]["photometry"] = json!(file.display().to_string());
+            // The table itself too: a baked file moved to another machine keeps its
+            // luminaires (the import reads `photometry_text` before the file named).
+            node["extras"]["photometry_text"] = json!(photometry.text.as_ref());
             node["extras"]["scale"] = json!(scale.to_array());
             node["extras"]["lambert_baked_scale"] = json!(scale.to_array());
             if let Some(g) = group {

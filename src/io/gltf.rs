@@ -915,8 +915,13 @@ impl<'a> Importer<'a> {
         };
         let folder = self.path.parent().unwrap_or(Path::new("."));
         let path = folder.join(file);
-        let photometry = super::luminaires::read_photometry(&path)
-            .map_err(|e| self.invalid(format!("{where_}.photometry"), e.to_string()))?;
+        // A baked file carries its luminaires' photometry (`photometry_text`), so that it
+        // keeps them wherever it is moved; the file named is then only their name.
+        let photometry = match extras.get("photometry_text").and_then(|t| t.as_str()) {
+            Some(text) => crate::scene::photometry::Photometry::parse(text, &path),
+            None => super::luminaires::read_photometry(&path),
+        }
+        .map_err(|e| self.invalid(format!("{where_}.photometry"), e.to_string()))?;
         let mut factor = 1.0;
         for key in ["dimming", "maintenance_factor"] {
             if let Some(v) = extras.get(key) {

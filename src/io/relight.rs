@@ -136,6 +136,11 @@ pub fn relight(
                 }
                 Ok(k)
             };
+            // One group taken alone may dip a hair below zero where the others' sampling
+            // noise exceeds its light (its part is the whole's less theirs): no light is
+            // negative.
+            luminance.iter_mut().for_each(|v| *v = v.max(0.0));
+            illuminance.iter_mut().for_each(|v| *v = v.max(0.0));
             let lk = sized(LUMINANCE, 3, &bin)?;
             let ek = sized(ILLUMINANCE, 1, &bin)?;
             sized(DISPLAY_COLOR, 3, &bin)?;

@@ -262,6 +262,8 @@ pub fn run(
             visibility: &visibility,
             whole: &direct,
             glazing_face: &glazing_face,
+            whole_samples: &direct_samples,
+            whole_averages: &direct_illuminance,
             direct_settings: settings.direct,
             sky: settings.sky,
             transport: &form_factors.transport,

@@ -9,8 +9,10 @@
 //! daylight (sky, ground and sun, `scene::DAYLIGHT`).
 //!
 //! Each group's direct light is sampled point by point as the whole's is (`refine::evaluate`,
-//! the same sample keys), and all groups are solved together, three columns a group, by block
-//! Gauss-Seidel (`solve::block`), which reads each row of `F` once a sweep for all of them.
+//! the same sample keys), but for the costliest group's, which is the whole's less the others'
+//! (one direct-light pass fewer, and the groups add up to the whole exactly). All groups are
+//! then solved together, three columns a group, by block Gauss-Seidel (`solve::block`), which
+//! reads each row of `F` once a sweep for all of them.
 
 use crate::daylight::sky::Sky;
 use crate::math::{luminance, DVec3, Rgb};
@@ -85,6 +87,10 @@ pub struct Inputs<'a> {
     /// The whole scene's direct light (its glazing portals are the daylight group's).
     pub whole: &'a DirectLight,
     pub glazing_face: &'a [bool],
+    /// The whole scene's direct light at each element's 7 points and its element averages,
+    /// lux: the costliest group's is what the others leave of them.
+    pub whole_samples: &'a SampleTotals,
+    pub whole_averages: &'a [Rgb],
     pub direct_settings: DirectSettings,
     pub sky: Option<Sky>,
     pub transport: &'a Transport,
@@ -120,18 +126,34 @@ pub fn solve(groups: &[LightGroup], inputs: &Inputs) -> Solved {
         (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
         |(lo, hi), p| (lo.min(p), hi.max(p)),
     );
-    let mut rays = 0u64;
-    let mut direct: Vec<(SampleTotals, Vec<Rgb>, Vec<bool>)> = Vec::new();
-    for g in groups {
-        let lights: Vec<_> = g.lights.iter().map(|&i| scene.lights[i].clone()).collect();
-        let emitting: Vec<bool> = mesh
-            .faces
+    let emitting_of = |g: &LightGroup| -> Vec<bool> {
+        mesh.faces
             .iter()
             .map(|f| {
-                let m = scene.triangles[f.triangle as usize].material.0;
-                g.materials.contains(&m)
+                g.materials
+                    .contains(&scene.triangles[f.triangle as usize].material.0)
             })
-            .collect();
+            .collect()
+    };
+    // The costliest group (by its sources: lights, emitting faces, the sky's many rays) is
+    // not sampled: by linearity its direct light is the whole's less the others'. This also
+    // makes the groups add up to the whole bake exactly.
+    let cost = |g: &LightGroup| {
+        let faces = emitting_of(g).iter().filter(|&&e| e).count();
+        g.lights.len() + faces + if g.daylight { 1 << 20 } else { 0 }
+    };
+    let remainder = (0..groups.len())
+        .max_by_key(|&k| cost(&groups[k]))
+        .unwrap_or(0);
+    let mut rays = 0u64;
+    let mut direct: Vec<Option<(SampleTotals, Vec<Rgb>)>> = Vec::new();
+    for (k, g) in groups.iter().enumerate() {
+        if k == remainder {
+            direct.push(None);
+            continue;
+        }
+        let lights: Vec<_> = g.lights.iter().map(|&i| scene.lights[i].clone()).collect();
+        let emitting = emitting_of(g);
         let mut light = DirectLight::new_where(mesh, &lights, inputs.direct_settings, &|f| {
             emitting[f as usize]
         })
@@ -145,8 +167,17 @@ pub fn solve(groups: &[LightGroup], inputs: &Inputs) -> Solved {
             refine::evaluate(mesh, inputs.visibility, &light, inputs.glazing_face);
         rays += r;
         let averages = refine::direct_averages(mesh, &light, &full, inputs.glazing_face);
-        direct.push((samples, averages, emitting));
+        direct.push(Some((samples, averages)));
     }
+    let mut rest = Some(remainder_light(inputs, &direct));
+    let direct: Vec<(SampleTotals, Vec<Rgb>, Vec<bool>)> = direct
+        .into_iter()
+        .zip(groups)
+        .map(|(d, g)| {
+            let (samples, averages) = d.or_else(|| rest.take()).expect("one remainder");
+            (samples, averages, emitting_of(g))
+        })
+        .collect();
     // All groups at once: three columns a group, each bouncing with its channel.
     let n = mesh.elements.len();
     let columns = 3 * groups.len();
@@ -201,4 +232,39 @@ pub fn solve(groups: &[LightGroup], inputs: &Inputs) -> Solved {
         sweeps: solved.sweeps,
         converged: solved.converged,
     }
+}
+
+/// The whole's direct light less the sampled groups' (`None`: the one left), at the same
+/// points and elements.
+fn remainder_light(
+    inputs: &Inputs,
+    sampled: &[Option<(SampleTotals, Vec<Rgb>)>],
+) -> (SampleTotals, Vec<Rgb>) {
+    let n = inputs.mesh.elements.len();
+    let mut averages = inputs.whole_averages.to_vec();
+    let first = sampled.iter().flatten().next();
+    let (places, count) = match first {
+        Some((s, _)) => (s.places.clone(), s.values.len()),
+        // One group only: the whole's own points.
+        None => (
+            inputs.whole_samples.places.clone(),
+            inputs.whole_samples.values.len(),
+        ),
+    };
+    let mut values = vec![Rgb::ZERO; count];
+    for e in 0..n {
+        let whole = inputs.whole_samples.of(e);
+        for (k, &p) in places[e].iter().enumerate() {
+            values[p as usize] = whole[k];
+        }
+    }
+    for (samples, group_averages) in sampled.iter().flatten() {
+        for (v, s) in values.iter_mut().zip(&samples.values) {
+            *v -= *s;
+        }
+        for (a, g) in averages.iter_mut().zip(group_averages) {
+            *a -= *g;
+        }
+    }
+    (SampleTotals { values, places }, averages)
 }

@@ -17,6 +17,9 @@ use std::path::{Path, PathBuf};
 pub struct Photometry {
     /// Where it was read from.
     pub file: PathBuf,
+    /// The file's text, which a baked file carries (`io::baked`), so that it keeps its
+    /// luminaires wherever it goes.
+    pub text: std::sync::Arc<str>,
     /// Vertical angles, degrees from nadir, ascending, within [0, 180] (no light outside).
     pub gamma_deg: Vec<f64>,
     /// Horizontal angles, degrees, ascending, from 0 to 360 (the last equal to the first
@@ -226,6 +229,7 @@ impl Photometry {
         Ok(Photometry::assemble(
             Photometry {
                 file: path.to_path_buf(),
+                text: std::sync::Arc::from(text),
                 gamma_deg: gamma,
                 c_deg: kept,
                 candela: table,
@@ -466,6 +470,7 @@ impl Photometry {
         Ok(Photometry::assemble(
             Photometry {
                 file: path.to_path_buf(),
+                text: std::sync::Arc::from(text),
                 gamma_deg: gamma,
                 c_deg: c,
                 candela: table,

@@ -97,6 +97,9 @@ pub struct Grid {
     pub spacing_v_m: f64,
     /// Which cells have a sensor, as (column, row); `sensors[k]` is at `cells[k]`.
     pub cells: Vec<(usize, usize)>,
+    /// The floor a horizontal grid lies over, seen from above (the border included), m2;
+    /// `None` for a wall.
+    pub floor_area_m2: Option<f64>,
     #[serde(skip)]
     pub sensors: Vec<Sensor>,
 }
@@ -195,6 +198,14 @@ pub fn horizontal(
         spacing_u_m: su,
         spacing_v_m: sv,
         cells,
+        floor_area_m2: Some(
+            floor
+                .iter()
+                .map(|[a, b, c]| {
+                    0.5 * ((b.x - a.x) * (c.z - a.z) - (c.x - a.x) * (b.z - a.z)).abs()
+                })
+                .sum(),
+        ),
         sensors,
     })
 }
@@ -401,6 +412,7 @@ pub fn wall(
         spacing_u_m: su,
         spacing_v_m: sv,
         cells,
+        floor_area_m2: None,
         sensors,
     })
 }

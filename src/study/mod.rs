@@ -586,6 +586,12 @@ fn case_report(
             columns: g.columns,
             rows: g.rows,
             spacing_m: [g.spacing_u_m, g.spacing_v_m],
+            floor_area_m2: g.floor_area_m2,
+            lighting_power_density_w_m2: g
+                .floor_area_m2
+                .filter(|a| *a > 0.0)
+                .zip(bake.report.luminaire_watts)
+                .map(|(a, w)| w / a),
             illuminance: metrics::stats(readings.lux(k), "lx", &m.illuminance_thresholds_lux),
             daylight_factor: df_stats(readings.daylight_factor(k)),
             picture: None,

@@ -78,6 +78,13 @@ pub struct GridReport {
     pub columns: usize,
     pub rows: usize,
     pub spacing_m: [f64; 2],
+    /// The floor under a horizontal grid, seen from above, border included, m2.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub floor_area_m2: Option<f64>,
+    /// Installed lighting power density: the input watts of the case's luminaires over the
+    /// grid's floor, W/m2 (where every luminaire's file gives its watts).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lighting_power_density_w_m2: Option<f64>,
     pub illuminance: Stats,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub daylight_factor: Option<Stats>,
