@@ -590,7 +590,8 @@ fn study_cases_switch_and_dim_light_groups() {
             {"name": "downlights", "sky": {"model": "none"}, "groups": {"wall": 0}},
             {"name": "dimmed", "sky": {"model": "none"}, "groups": {"downlights": 0.3, "wall": 0}}
         ],
-        "grids": [{"name": "desk", "type": "horizontal", "region": {"min": [0.5, 0.5], "max": [4.5, 3.5]}, "spacing": 0.5}]
+        "grids": [{"name": "desk", "type": "horizontal", "region": {"min": [0.5, 0.5], "max": [4.5, 3.5]}, "spacing": 0.5}],
+        "glare": [{"name": "seat", "observer": [2.5, 1.2, 3.5], "view": [0, 0, -1], "rays": 2048, "limit": 19}]
     });
     let file = dir.join("study.json");
     std::fs::write(&file, study.to_string()).unwrap();
@@ -624,6 +625,31 @@ fn study_cases_switch_and_dim_light_groups() {
         ) < 1e-9
     );
     assert!(grid(0).get("lighting_power_density_w_m2").is_none());
+    // The study's glare observer: none without luminaires (the pendant alone); with the
+    // downlights, what `lambert glare` gives on that case's baked file.
+    assert!(report["cases"][0]["glare"].as_array().unwrap().is_empty());
+    let seat = &report["cases"][1]["glare"][0];
+    let json_out = dir.join("glare.json");
+    let o = lambert(&[
+        "glare",
+        out.join("downlights.glb").to_str().unwrap(),
+        "--observer",
+        "2.5,1.2,3.5",
+        "--view",
+        "0,0,-1",
+        "--rays",
+        "2048",
+        "--json",
+        json_out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let g: serde_json::Value = serde_json::from_slice(&std::fs::read(&json_out).unwrap()).unwrap();
+    let (study_ugr, file_ugr) = (seat["ugr"].as_f64().unwrap(), g["ugr"].as_f64().unwrap());
+    assert!(
+        (study_ugr - file_ugr).abs() < 0.1,
+        "study {study_ugr}, lambert glare {file_ugr}"
+    );
+    assert_eq!(seat["within_limit"].as_bool(), Some(study_ugr <= 19.0));
     let want = pendant + 0.3 * (full - pendant);
     assert!(
         full > 1.5 * pendant,

@@ -187,6 +187,19 @@ fn print_case(case: &CaseReport) {
             pass(m.passes)
         );
     }
+    for g in &case.glare {
+        let rating = g.ugr.map_or("no glare from luminaires".to_string(), |u| {
+            format!("UGR {u:.1}")
+        });
+        let verdict = match (g.limit, g.within_limit) {
+            (Some(l), Some(ok)) => format!(" (limit {l}): {}", pass(ok)),
+            _ => String::new(),
+        };
+        println!(
+            "  glare '{}': {rating}, background {:.1} cd/m2{verdict}",
+            g.name, g.background_cd_m2
+        );
+    }
 }
 
 fn print_annual(annual: &AnnualReport) {

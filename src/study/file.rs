@@ -48,6 +48,9 @@ pub struct StudyFile {
     pub grids: Vec<GridSpec>,
     #[serde(default)]
     pub points: Vec<PointsSpec>,
+    /// Observers whose Unified Glare Rating each case with electric light reports.
+    #[serde(default)]
+    pub glare: Vec<GlareSpec>,
     #[serde(default)]
     pub metrics: MetricsSpec,
     #[serde(default)]
@@ -202,6 +205,32 @@ pub struct PointsSpec {
     pub name: String,
     /// Points file (`x y z dx dy dz` a line), relative to the study file.
     pub file: String,
+}
+
+/// An observer for the Unified Glare Rating (CIE 117, `render::glare`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GlareSpec {
+    pub name: String,
+    /// The eye, metres.
+    pub observer: [f64; 3],
+    /// The line of sight.
+    pub view: [f64; 3],
+    #[serde(default = "up")]
+    pub up: [f64; 3],
+    /// Rays for the background luminance.
+    #[serde(default = "glare_rays")]
+    pub rays: u32,
+    /// The limit the rating must not pass (EN 12464-1's UGR_L, e.g. 19 for offices).
+    #[serde(default)]
+    pub limit: Option<f64>,
+}
+
+fn up() -> [f64; 3] {
+    [0.0, 1.0, 0.0]
+}
+fn glare_rays() -> u32 {
+    16384
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -481,6 +510,7 @@ impl StudyFile {
             annual: None,
             grids: Vec::new(),
             points: Vec::new(),
+            glare: Vec::new(),
             metrics: MetricsSpec::default(),
             outputs: OutputsSpec::default(),
             max_memory_bytes: 0,

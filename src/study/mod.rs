@@ -195,6 +195,7 @@ fn run_case(
     }));
     let readings = CaseReadings::of(&bake, input, case::daylight_factor_base(case, setup));
     let mut report = case_report(study, case, setup, &bake, &readings, input);
+    report.glare = glare(study, &lit, &bake, threads)?;
     write_case(
         out,
         study,
@@ -319,6 +320,23 @@ fn check_study(study: &StudyFile, path: &Path) -> Result<()> {
         place: place.into(),
         message,
     };
+    for (k, g) in study.glare.iter().enumerate() {
+        let [eye, view, up] = [g.observer, g.view, g.up].map(crate::math::DVec3::from_array);
+        let sideways =
+            (up - view.normalize_or_zero() * up.dot(view.normalize_or_zero())).try_normalize();
+        if !(eye.is_finite() && view.try_normalize().is_some() && sideways.is_some()) {
+            return Err(invalid(
+                &format!("glare[{k}] ('{}')", g.name),
+                "observer must be finite, view a direction, and up not along it".into(),
+            ));
+        }
+        if !(1..=1 << 24).contains(&g.rays) || g.limit.is_some_and(|l| !l.is_finite()) {
+            return Err(invalid(
+                &format!("glare[{k}] ('{}')", g.name),
+                "rays must be in 1..=16777216 and limit a number".into(),
+            ));
+        }
+    }
     if study.cases.is_empty() && study.annual.is_none() {
         return Err(invalid(
             "cases",
@@ -624,12 +642,50 @@ fn case_report(
         grids,
         points,
         museum: museum_limits(study, &input.grids, readings),
+        glare: Vec::new(),
         // Every surface has a value: area-weighted summaries per material from the solved
         // elements, inside faces apart from outside ones (those that see the open sky over more
         // than half of their hemisphere: the outer skin of double-sided walls and roofs).
         surfaces: surface_summaries(bake, df_base),
         bake: CaseBake::of(bake),
     }
+}
+
+/// The Unified Glare Rating at each of the study's observers, on the case's bake (none for a
+/// case without luminaires with photometry).
+fn glare(
+    study: &StudyFile,
+    lit: &Scene,
+    bake: &Bake,
+    threads: usize,
+) -> Result<Vec<report::GlareReport>> {
+    let luminaires = lit
+        .lights
+        .iter()
+        .any(|l| matches!(l, crate::scene::light::Light::Goniometric { .. }));
+    if study.glare.is_empty() || !luminaires {
+        return Ok(Vec::new());
+    }
+    let scene = crate::render::RenderScene::from_bake(lit, bake);
+    let vis = scene.visibility(threads)?;
+    Ok(study
+        .glare
+        .iter()
+        .map(|g| {
+            let [eye, view, up] = [g.observer, g.view, g.up].map(crate::math::DVec3::from_array);
+            let u = crate::render::glare::ugr(&scene, &vis, eye, view, up, g.rays);
+            report::GlareReport {
+                name: g.name.clone(),
+                observer: g.observer,
+                view: g.view,
+                ugr: u.ugr,
+                background_cd_m2: u.background_cd_m2,
+                limit: g.limit,
+                within_limit: g.limit.map(|l| u.ugr.is_none_or(|v| v <= l)),
+                terms: u.terms,
+            }
+        })
+        .collect())
 }
 
 /// Museum: vertical illuminance against conservation limits, every exceedance listed.

@@ -65,8 +65,27 @@ pub struct CaseReport {
     pub grids: Vec<GridReport>,
     pub points: Vec<PointsReport>,
     pub museum: Vec<MuseumReport>,
+    /// The study's glare observers, for a case with electric light.
+    pub glare: Vec<GlareReport>,
     pub surfaces: Vec<SurfaceReport>,
     pub bake: CaseBake,
+}
+
+/// One observer's Unified Glare Rating in one case.
+#[derive(Debug, Clone, Serialize)]
+pub struct GlareReport {
+    pub name: String,
+    pub observer: [f64; 3],
+    pub view: [f64; 3],
+    /// `None`: no luminaire adds glare there.
+    pub ugr: Option<f64>,
+    pub background_cd_m2: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub limit: Option<f64>,
+    /// The rating is at most the limit (no glare passes it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub within_limit: Option<bool>,
+    pub terms: Vec<crate::render::glare::GlareTerm>,
 }
 
 /// A grid's readings in one case.
