@@ -680,6 +680,96 @@ fn study_cases_switch_and_dim_light_groups() {
     );
 }
 
+/// Bake `scene` at draft without refinement (so that both bakes have the same vertices), relight
+/// it by `factors` with `lambert relight`, and check it against a bake of `dimmed`: the mean
+/// absolute difference over the vertices under 0.5% and under that between two bakes of the
+/// dimmed state with other seeds (the form factors' own noise); all factors 1 add up to the
+/// whole within 0.1%. Returns the baked file.
+fn assert_relit_equals_dimmed(
+    dir: &std::path::Path,
+    scene: &lambert::Scene,
+    groups: &[&str],
+    factors: &[(&str, f64)],
+    dimmed_scene: &lambert::Scene,
+) -> std::path::PathBuf {
+    let mut settings = lambert::BakeSettings::preset(lambert::Quality::Draft);
+    settings.refine_passes = 0;
+    let bake_to = |scene: &lambert::Scene, settings: &lambert::BakeSettings, name: &str| {
+        let bake = lambert::run(scene, settings, &[], 0, &lambert::Silent).unwrap();
+        let extras = lambert::io::baked::Extras::new("test", settings, &bake);
+        let path = dir.join(name);
+        lambert::io::baked::write(&path, &bake.scene, &bake.baked, &extras, None).unwrap();
+        (bake, path)
+    };
+    let (whole, baked) = bake_to(scene, &settings, "whole.glb");
+    let names: Vec<&str> = whole
+        .report
+        .light_groups
+        .iter()
+        .map(|g| g.name.as_str())
+        .collect();
+    assert_eq!(names, groups);
+    let (_, dimmed) = bake_to(dimmed_scene, &settings, "dimmed.glb");
+    let mut other = settings.clone();
+    other.form_factors.seed ^= 0x9E37_79B9;
+    let (_, dimmed2) = bake_to(dimmed_scene, &other, "dimmed2.glb");
+    let relit = dir.join("relit.glb");
+    let mut args = vec![
+        "relight".to_string(),
+        baked.to_string_lossy().into_owned(),
+        "-o".into(),
+        relit.to_string_lossy().into_owned(),
+    ];
+    for (g, f) in factors {
+        args.push("--group".into());
+        args.push(format!("{g}={f}"));
+    }
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = lambert(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let l1 = |x: &[f32], y: &[f32]| {
+        let diff: f64 = x
+            .iter()
+            .zip(y)
+            .map(|(&p, &q)| (p as f64 - q as f64).abs())
+            .sum();
+        diff / y.iter().map(|&q| q as f64).sum::<f64>()
+    };
+    let (a, b) = (vertex_lux(&relit), vertex_lux(&dimmed));
+    assert_eq!(a.len(), b.len(), "one mesh, the same vertices");
+    let noise = l1(&vertex_lux(&dimmed2), &b);
+    let error = l1(&a, &b);
+    assert!(
+        error < 5e-3 && error < noise,
+        "relit against the dimmed bake: {:.3}% (mean absolute difference over the vertices); two bakes of the dimmed state: {:.3}%",
+        100.0 * error,
+        100.0 * noise
+    );
+    let same = dir.join("same.glb");
+    let out = lambert(&[
+        "relight",
+        baked.to_str().unwrap(),
+        "-o",
+        same.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (s, w) = (vertex_lux(&same), vertex_lux(&baked));
+    assert!(
+        l1(&s, &w) < 1e-3,
+        "sum of groups against the whole: {:.2e}",
+        l1(&s, &w)
+    );
+    baked
+}
+
 /// Every vertex's `_ILLUMINANCE` of a baked `.glb`, primitive after primitive, lux.
 fn vertex_lux(path: &std::path::Path) -> Vec<f32> {
     let bytes = std::fs::read(path).unwrap();
@@ -720,22 +810,8 @@ fn relighting_a_bake_equals_a_bake_of_the_dimmed_scene() {
     for (light, name) in lights {
         scene.push_light(light, name);
     }
-    let mut settings = lambert::BakeSettings::preset(lambert::Quality::Draft);
-    // 1. On one mesh: no refinement (which follows the light, and so the dimming), the
-    // pendant kept at intensity 0 (its shadow lines stay in the conforming split), so that
-    // the two files have the same vertices.
-    settings.refine_passes = 0;
-    let whole = lambert::run(&scene, &settings, &[], 0, &lambert::Silent).unwrap();
-    let names: Vec<String> = whole
-        .report
-        .light_groups
-        .iter()
-        .map(|g| g.name.clone())
-        .collect();
-    assert_eq!(names, ["pendant", "downlights", "wall"]);
-    let extras = lambert::io::baked::Extras::new("room", &settings, &whole);
-    let baked = dir.join("whole.glb");
-    lambert::io::baked::write(&baked, &whole.scene, &whole.baked, &extras, None).unwrap();
+    // 1. On one mesh, the pendant kept at intensity 0 (its shadow lines stay in the
+    // conforming split).
     let mut dimmed_scene = scene.clone();
     for i in 0..dimmed_scene.lights.len() {
         let f = match dimmed_scene.light_group(i).as_str() {
@@ -745,76 +821,12 @@ fn relighting_a_bake_equals_a_bake_of_the_dimmed_scene() {
         };
         dimmed_scene.lights[i].scale_by(f);
     }
-    let dimmed = lambert::run(&dimmed_scene, &settings, &[], 0, &lambert::Silent).unwrap();
-    let dimmed_file = dir.join("dimmed.glb");
-    let extras = lambert::io::baked::Extras::new("room", &settings, &dimmed);
-    lambert::io::baked::write(&dimmed_file, &dimmed.scene, &dimmed.baked, &extras, None).unwrap();
-    let relit = dir.join("relit.glb");
-    let out = lambert(&[
-        "relight",
-        baked.to_str().unwrap(),
-        "-o",
-        relit.to_str().unwrap(),
-        "--group",
-        "downlights=0.3",
-        "--group",
-        "pendant=0",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let mut other = settings.clone();
-    other.form_factors.seed ^= 0x9E37_79B9;
-    let dimmed2 = lambert::run(&dimmed_scene, &other, &[], 0, &lambert::Silent).unwrap();
-    let d2 = dir.join("dimmed2.glb");
-    lambert::io::baked::write(&d2, &dimmed2.scene, &dimmed2.baked, &extras, None).unwrap();
-    let (a, b) = (vertex_lux(&relit), vertex_lux(&dimmed_file));
-    assert_eq!(a.len(), b.len(), "one mesh, the same vertices");
-    let l1 = |x: &[f32], y: &[f32]| {
-        let diff: f64 = x
-            .iter()
-            .zip(y)
-            .map(|(&p, &q)| (p as f64 - q as f64).abs())
-            .sum();
-        diff / y.iter().map(|&q| q as f64).sum::<f64>()
-    };
-    // The bake's own noise: the form factors' rays (and the links the light refines) differ
-    // between the two bakes; a second bake of the dimmed state with other seeds differs from
-    // the first by as much (0.6% measured at draft, against 0.3% for the relit file).
-    let noise = l1(&vertex_lux(&d2), &b);
-    let error = l1(&a, &b);
-    assert!(
-        error < 5e-3 && error < noise,
-        "relit against the dimmed bake: {:.3}% (mean absolute difference over the vertices); two bakes of the dimmed state: {:.3}%",
-        100.0 * error,
-        100.0 * noise
-    );
-    // All factors 1: the groups add up to the whole bake.
-    let same = dir.join("same.glb");
-    let out = lambert(&[
-        "relight",
-        baked.to_str().unwrap(),
-        "-o",
-        same.to_str().unwrap(),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let (s, w) = (vertex_lux(&same), vertex_lux(&baked));
-    let total: f64 = w.iter().map(|&v| v as f64).sum();
-    let diff: f64 = s
-        .iter()
-        .zip(&w)
-        .map(|(&x, &y)| (x as f64 - y as f64).abs())
-        .sum();
-    assert!(
-        diff / total < 1e-3,
-        "sum of groups against the whole: {:.2e}",
-        diff / total
+    let baked = assert_relit_equals_dimmed(
+        &dir,
+        &scene,
+        &["pendant", "downlights", "wall"],
+        &[("downlights", 0.3), ("pendant", 0.0)],
+        &dimmed_scene,
     );
 
     // 2. As a designer works: a study case of the dimmed state, baked on its own mesh
@@ -949,4 +961,53 @@ fn a_baked_file_keeps_its_luminaires_when_their_files_are_gone() {
         rel(flux[0], 2.0 * std::f64::consts::PI * 900.0 / 2.5) < 2e-3,
         "{flux:?}"
     );
+}
+
+#[test]
+fn relighting_switches_emissive_materials() {
+    // Two ceiling panels of two emissive materials in a grey box: each material is a light
+    // group. The bright one off and the other at half, against a bake with those emissions;
+    // the relit file's source parameters carry the new emissions.
+    let dir = temp_dir("relight-emissive");
+    let mut b = Builder {
+        scene: lambert::Scene::default(),
+    };
+    let grey = b.material(material("grey", 0.5, 0.0, false));
+    let a = b.material(material("panel a", 0.0, 800.0, false));
+    let c = b.material(material("panel b", 0.0, 300.0, false));
+    let p = lambert::math::DVec3::new;
+    b.closed_box(p(0.0, 0.0, 0.0), p(4.0, 3.0, 4.0), [grey; 6]);
+    let panel = |b: &mut Builder, x0: f64, z0: f64, m| {
+        let (x1, z1, h) = (x0 + 0.6, z0 + 0.6, 2.95);
+        b.quad(p(x0, h, z0), p(x1, h, z0), p(x1, h, z1), p(x0, h, z1), m);
+    };
+    panel(&mut b, 0.7, 0.7, a);
+    panel(&mut b, 2.7, 2.7, c);
+    let scene = b.build();
+    let mut dimmed = scene.clone();
+    dimmed.materials[a.0 as usize].emission *= 0.0;
+    dimmed.materials[c.0 as usize].emission *= 0.5;
+    assert_relit_equals_dimmed(
+        &dir,
+        &scene,
+        &["panel a", "panel b"],
+        &[("panel a", 0.0), ("panel b", 0.5)],
+        &dimmed,
+    );
+    let bytes = std::fs::read(dir.join("relit.glb")).unwrap();
+    let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let doc: serde_json::Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+    let emitted = |name: &str| {
+        let m = doc["materials"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|m| m["name"] == name)
+            .unwrap();
+        m["extras"]["lambert_source_material"]["emitted_luminance_cd_m2"][0]
+            .as_f64()
+            .unwrap()
+    };
+    assert_eq!(emitted("panel a"), 0.0);
+    assert!(rel(emitted("panel b"), 150.0) < 1e-9);
 }

@@ -495,11 +495,17 @@ fn baked_meshes(
         });
         let indices = b.indices(&group.indices);
         let m = &scene.materials[group.material as usize];
+        let mut extras = json!({ SOURCE_MATERIAL: SourceMaterial::of(m) });
+        if m.is_emissive() {
+            // Its light group, and its emission as baked, for `lambert relight` to scale.
+            extras[LIGHT_GROUP] = json!(scene.material_group(group.material as usize));
+            extras["lambert_baked_emission"] = json!(m.emission.to_array());
+        }
         materials.push(json!({
             "name": m.name,
             "pbrMetallicRoughness": {"baseColorFactor": [1.0, 1.0, 1.0, 1.0], "metallicFactor": 0.0, "roughnessFactor": 1.0},
             "extensions": {"KHR_materials_unlit": {}},
-            "extras": { SOURCE_MATERIAL: SourceMaterial::of(m) }
+            "extras": extras
         }));
         let mut attributes = json!({"POSITION": position, "NORMAL": normal, DISPLAY_COLOR: color, LUMINANCE: luminance, ILLUMINANCE: illuminance});
         if let Some(df) = daylight {

@@ -5,13 +5,14 @@
 //! groups dimmed by `f_g` is `sum_g f_g L_g` at every vertex. The file is rewritten in place:
 //! the same document and buffer with `_LUMINANCE`, `_ILLUMINANCE`, `_DAYLIGHT_FACTOR` and
 //! `COLOR_0` recomputed (the display colours as a bake makes them, `bake::display_colors`),
-//! each light's intensity scaled by its group's factor, and the factors, the mean illuminance
+//! each light's intensity and each emissive material's emission scaled by its group's factor,
+//! and the factors, the mean illuminance
 //! and the exposure in the asset's extras. Factors apply to the light as baked: relighting a
 //! relit file starts again from the bake, not from its last factors.
 
 use super::baked::{
     package, BakedFiles, ASSET_EXTRAS, DAYLIGHT_FACTOR, DISPLAY_COLOR, ILLUMINANCE, LIGHT_GROUP,
-    LUMINANCE,
+    LUMINANCE, SOURCE_MATERIAL,
 };
 use crate::error::{Error, Result};
 use crate::radiosity::bake::{display_colors, Baked, BakedGroup};
@@ -251,8 +252,23 @@ fn group_list(doc: &Value, path: &Path) -> Result<Vec<(String, String, String)>>
 }
 
 /// Each light node's light scaled by its group's factor, from its intensity as baked (and a
-/// luminaire's `scale`, which a new import of the file reads).
+/// luminaire's `scale`, which a new import of the file reads); so too each emissive material's
+/// emission in its source parameters.
 fn relight_lights(doc: &mut Value, groups: &[(String, String, String)], factor: &[f64]) {
+    let group_factor = |name: &str| groups.iter().position(|x| x.0 == name).map(|g| factor[g]);
+    if let Some(materials) = doc["materials"].as_array_mut() {
+        for m in materials {
+            let Some(f) = m["extras"][LIGHT_GROUP].as_str().and_then(group_factor) else {
+                continue;
+            };
+            if let Some(e) = m["extras"]["lambert_baked_emission"].as_array() {
+                let scaled: Vec<f64> = e.iter().filter_map(Value::as_f64).map(|v| v * f).collect();
+                if m["extras"][SOURCE_MATERIAL].is_object() {
+                    m["extras"][SOURCE_MATERIAL]["emitted_luminance_cd_m2"] = json!(scaled);
+                }
+            }
+        }
+    }
     let nodes = doc["nodes"].as_array().cloned().unwrap_or_default();
     for (n, node) in nodes.iter().enumerate() {
         let Some(group) = node["extras"][LIGHT_GROUP].as_str() else {
