@@ -691,9 +691,13 @@ fn assert_relit_equals_dimmed(
     groups: &[&str],
     factors: &[(&str, f64)],
     dimmed_scene: &lambert::Scene,
+    skies: [Option<lambert::daylight::sky::Sky>; 2],
 ) -> std::path::PathBuf {
     let mut settings = lambert::BakeSettings::preset(lambert::Quality::Draft);
     settings.refine_passes = 0;
+    settings.sky = skies[0];
+    let mut dimmed_settings = settings.clone();
+    dimmed_settings.sky = skies[1];
     let bake_to = |scene: &lambert::Scene, settings: &lambert::BakeSettings, name: &str| {
         let bake = lambert::run(scene, settings, &[], 0, &lambert::Silent).unwrap();
         let extras = lambert::io::baked::Extras::new("test", settings, &bake);
@@ -709,8 +713,8 @@ fn assert_relit_equals_dimmed(
         .map(|g| g.name.as_str())
         .collect();
     assert_eq!(names, groups);
-    let (_, dimmed) = bake_to(dimmed_scene, &settings, "dimmed.glb");
-    let mut other = settings.clone();
+    let (_, dimmed) = bake_to(dimmed_scene, &dimmed_settings, "dimmed.glb");
+    let mut other = dimmed_settings.clone();
     other.form_factors.seed ^= 0x9E37_79B9;
     let (_, dimmed2) = bake_to(dimmed_scene, &other, "dimmed2.glb");
     let relit = dir.join("relit.glb");
@@ -827,6 +831,7 @@ fn relighting_a_bake_equals_a_bake_of_the_dimmed_scene() {
         &["pendant", "downlights", "wall"],
         &[("downlights", 0.3), ("pendant", 0.0)],
         &dimmed_scene,
+        [None, None],
     );
 
     // 2. As a designer works: a study case of the dimmed state, baked on its own mesh
@@ -993,6 +998,7 @@ fn relighting_switches_emissive_materials() {
         &["panel a", "panel b"],
         &[("panel a", 0.0), ("panel b", 0.5)],
         &dimmed,
+        [None, None],
     );
     let bytes = std::fs::read(dir.join("relit.glb")).unwrap();
     let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
@@ -1010,4 +1016,32 @@ fn relighting_switches_emissive_materials() {
     };
     assert_eq!(emitted("panel a"), 0.0);
     assert!(rel(emitted("panel b"), 150.0) < 1e-9);
+}
+
+#[test]
+fn relighting_dims_the_daylight_and_switches_a_lamp() {
+    // CIE 171's room with a roof opening under the overcast sky, and a lamp: two groups, the
+    // lamp (`light 1`) and the daylight. The daylight at half and the lamp off, against a bake
+    // under a sky of half the illuminance with the lamp at intensity 0.
+    use lambert::daylight::sky::{Sky, SkyModel};
+    let dir = temp_dir("relight-daylight");
+    let mut scene = roof_opening_room(None);
+    scene.push_light(
+        lambert::scene::light::Light::Point {
+            position: lambert::math::DVec3::new(1.0, 2.0, 1.0),
+            intensity_cd: lambert::math::Rgb::splat(300.0),
+        },
+        String::new(),
+    );
+    let mut dimmed = scene.clone();
+    dimmed.lights[0].scale_by(0.0);
+    let sky = |lux| Some(Sky::new(SkyModel::CieOvercast, lux, 0.2).unwrap());
+    assert_relit_equals_dimmed(
+        &dir,
+        &scene,
+        &["light 1", "daylight"],
+        &[("daylight", 0.5), ("light 1", 0.0)],
+        &dimmed,
+        [sky(10_000.0), sky(5_000.0)],
+    );
 }
