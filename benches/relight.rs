@@ -35,19 +35,10 @@ fn lambert(args: &[&str]) -> f64 {
 
 /// Area-weighted mean illuminance of each surface of a baked file, lux.
 fn means(path: &Path) -> Vec<(String, f64)> {
-    let r = lambert::io::baked::read(path).unwrap().unwrap();
-    let mut sums = vec![(0.0f64, 0.0f64); r.surfaces.len()];
-    for ((t, e), &s) in r.triangles.iter().zip(&r.illuminance).zip(&r.surface_of) {
-        let area = 0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length();
-        sums[s as usize].0 += area * (e[0] + e[1] + e[2]) / 3.0;
-        sums[s as usize].1 += area;
-    }
-    r.surfaces
-        .iter()
-        .zip(sums)
-        .filter(|(_, (_, a))| *a > 0.0)
-        .map(|(s, (e, a))| (s.name.clone(), e / a))
-        .collect()
+    lambert::io::baked::read(path)
+        .unwrap()
+        .unwrap()
+        .mean_illuminance_by_surface()
 }
 
 fn main() {

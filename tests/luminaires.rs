@@ -593,19 +593,7 @@ fn study_cases_switch_and_dim_light_groups() {
         "grids": [{"name": "desk", "type": "horizontal", "region": {"min": [0.5, 0.5], "max": [4.5, 3.5]}, "spacing": 0.5}],
         "glare": [{"name": "seat", "observer": [2.5, 1.2, 3.5], "view": [0, 0, -1], "rays": 2048, "limit": 19}]
     });
-    let file = dir.join("study.json");
-    std::fs::write(&file, study.to_string()).unwrap();
-    let out = dir.join("out");
-    let o = lambert(&[
-        "study",
-        file.to_str().unwrap(),
-        "--quality",
-        "draft",
-        "--out",
-        out.to_str().unwrap(),
-        "-q",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (file, out) = run_study(&dir, &study);
     let report: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
     let mean = |k: usize| {
@@ -774,6 +762,28 @@ fn assert_relit_equals_dimmed(
     baked
 }
 
+/// Write `study` as `DIR/study.json` and run it at draft into `DIR/out`, which must succeed:
+/// the study file and the results folder.
+fn run_study(
+    dir: &std::path::Path,
+    study: &serde_json::Value,
+) -> (std::path::PathBuf, std::path::PathBuf) {
+    let file = dir.join("study.json");
+    std::fs::write(&file, study.to_string()).unwrap();
+    let out = dir.join("out");
+    let o = lambert(&[
+        "study",
+        file.to_str().unwrap(),
+        "--quality",
+        "draft",
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    (file, out)
+}
+
 /// Every vertex's `_ILLUMINANCE` of a baked `.glb`, primitive after primitive, lux.
 fn vertex_lux(path: &std::path::Path) -> Vec<f32> {
     let bytes = std::fs::read(path).unwrap();
@@ -847,19 +857,7 @@ fn relighting_a_bake_equals_a_bake_of_the_dimmed_scene() {
         ],
         "grids": [{"name": "desk", "type": "horizontal", "region": {"min": [0.5, 0.5], "max": [4.5, 3.5]}, "spacing": 1.0}]
     });
-    let file = dir.join("study.json");
-    std::fs::write(&file, study.to_string()).unwrap();
-    let results = dir.join("out");
-    let o = lambert(&[
-        "study",
-        file.to_str().unwrap(),
-        "--quality",
-        "draft",
-        "--out",
-        results.to_str().unwrap(),
-        "-q",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (_, results) = run_study(&dir, &study);
     let relit = dir.join("relit_study.glb");
     let o = lambert(&[
         "relight",
@@ -873,19 +871,8 @@ fn relighting_a_bake_equals_a_bake_of_the_dimmed_scene() {
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let by_material = |path: &std::path::Path| {
-        let r = lambert::io::baked::read(path).unwrap().unwrap();
-        let mut sums = vec![(0.0f64, 0.0f64); r.surfaces.len()];
-        for ((t, e), &s) in r.triangles.iter().zip(&r.illuminance).zip(&r.surface_of) {
-            let area = 0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length();
-            sums[s as usize].0 += area * (e[0] + e[1] + e[2]) / 3.0;
-            sums[s as usize].1 += area;
-        }
-        r.surfaces
-            .iter()
-            .zip(sums)
-            .filter(|(_, (_, a))| *a > 0.0)
-            .map(|(surface, (e, a))| (surface.name.clone(), e / a))
-            .collect::<Vec<_>>()
+        let scene = lambert::io::baked::read(path).unwrap().unwrap();
+        scene.mean_illuminance_by_surface()
     };
     let (relit_means, case_means) = (
         by_material(&relit),

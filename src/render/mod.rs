@@ -108,6 +108,28 @@ impl RenderScene {
         }
     }
 
+    /// Each surface's area-weighted mean illuminance over its triangles (the corners' mean
+    /// a triangle), lux, in surface order; surfaces without triangles left out.
+    pub fn mean_illuminance_by_surface(&self) -> Vec<(String, f64)> {
+        let mut sums = vec![(0.0f64, 0.0f64); self.surfaces.len()];
+        for ((t, e), &s) in self
+            .triangles
+            .iter()
+            .zip(&self.illuminance)
+            .zip(&self.surface_of)
+        {
+            let area = 0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length();
+            sums[s as usize].0 += area * (e[0] + e[1] + e[2]) / 3.0;
+            sums[s as usize].1 += area;
+        }
+        self.surfaces
+            .iter()
+            .zip(sums)
+            .filter(|(_, (_, a))| *a > 0.0)
+            .map(|(s, (e, a))| (s.name.clone(), e / a))
+            .collect()
+    }
+
     /// Build from an in-memory bake of `scene`.
     pub fn from_bake(scene: &crate::scene::Scene, bake: &crate::pipeline::Bake) -> RenderScene {
         let mut triangles = Vec::new();
