@@ -445,27 +445,8 @@ fn the_documented_schedule_lights_the_simple_room() {
     }
     assert_eq!(found, 5);
     // `lambert glare` on the bake: a seated eye looking at the wall washer's wall.
-    let json_out = dir.join("glare.json");
-    let out = lambert(&[
-        "glare",
-        dir.join("room.glb").to_str().unwrap(),
-        "--observer",
-        "2.5,1.2,3.5",
-        "--view",
-        "0,0,-1",
-        "--rays",
-        "2048",
-        "--json",
-        json_out.to_str().unwrap(),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8_lossy(&out.stdout);
+    let (g, text) = seated_glare(&dir, &dir.join("room.glb"));
     assert!(text.starts_with("UGR "), "{text}");
-    let g: serde_json::Value = serde_json::from_slice(&std::fs::read(&json_out).unwrap()).unwrap();
     let ugr = g["ugr"].as_f64().unwrap();
     assert!((0.0..40.0).contains(&ugr), "{g}");
     assert_eq!(g["terms"].as_array().unwrap().len(), 5);
@@ -617,21 +598,7 @@ fn study_cases_switch_and_dim_light_groups() {
     // downlights, what `lambert glare` gives on that case's baked file.
     assert!(report["cases"][0]["glare"].as_array().unwrap().is_empty());
     let seat = &report["cases"][1]["glare"][0];
-    let json_out = dir.join("glare.json");
-    let o = lambert(&[
-        "glare",
-        out.join("downlights.glb").to_str().unwrap(),
-        "--observer",
-        "2.5,1.2,3.5",
-        "--view",
-        "0,0,-1",
-        "--rays",
-        "2048",
-        "--json",
-        json_out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let g: serde_json::Value = serde_json::from_slice(&std::fs::read(&json_out).unwrap()).unwrap();
+    let (g, _) = seated_glare(&dir, &out.join("downlights.glb"));
     let (study_ugr, file_ugr) = (seat["ugr"].as_f64().unwrap(), g["ugr"].as_f64().unwrap());
     assert!(
         (study_ugr - file_ugr).abs() < 0.1,
@@ -760,6 +727,31 @@ fn assert_relit_equals_dimmed(
         l1(&s, &w)
     );
     baked
+}
+
+/// `lambert glare` on `baked` for a seated eye at (2.5, 1.2, 3.5) m looking along -Z with 2048
+/// background rays, which must succeed: its JSON and what it printed.
+fn seated_glare(dir: &std::path::Path, baked: &std::path::Path) -> (serde_json::Value, String) {
+    let json_out = dir.join("glare.json");
+    let out = lambert(&[
+        "glare",
+        baked.to_str().unwrap(),
+        "--observer",
+        "2.5,1.2,3.5",
+        "--view",
+        "0,0,-1",
+        "--rays",
+        "2048",
+        "--json",
+        json_out.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let g = serde_json::from_slice(&std::fs::read(&json_out).unwrap()).unwrap();
+    (g, String::from_utf8_lossy(&out.stdout).into_owned())
 }
 
 /// Write `study` as `DIR/study.json` and run it at draft into `DIR/out`, which must succeed:
