@@ -415,3 +415,102 @@ fn golden_image_of_the_cornell_box() {
         panic!("image differs from the golden one: mean {mean:.2}/255, {big} pixels over 12/255 (diff in target/cornell_box_diff.png)");
     }
 }
+
+#[allow(dead_code)]
+mod common;
+
+#[test]
+fn a_fisheye_of_the_uniform_sky_gives_pi_l_and_hdr_matches_exr() {
+    // A 4 x 4 m floor under the uniform sky of 10,000 lux, looked at from 1 m above it
+    // straight up through Radiance's angular fisheye (-vta, 180 degrees). The picture's
+    // illuminance on a plane facing up, sum of L cos(theta) d(omega) over its pixels, must be
+    // the sky's horizontal illuminance, pi L, within 1%. Pixel solid angle of the equidistant
+    // projection: d(omega) = sin(theta) (pi/2) / r dA for image radius r (theta = r pi/2) and
+    // pixel area dA = (2/W)(2/H). The Radiance picture reads back (`read_hdr`) as the EXR does
+    // within RGBE's 8-bit mantissa; `benches` check it with Radiance's own `pvalue`.
+    let dir = common::temp_dir("fisheye");
+    let q = [
+        -2.0f32, 0.0, -2.0, -2.0, 0.0, 2.0, 2.0, 0.0, 2.0, 2.0, 0.0, -2.0,
+    ];
+    let floor = common::minimal(&q, Some(&[0, 1, 2, 0, 2, 3]));
+    let gltf = dir.join("floor.gltf");
+    std::fs::write(&gltf, floor.to_string()).unwrap();
+    let baked = dir.join("floor.glb");
+    let run = |args: &[&str]| {
+        let o = common::lambert(args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    run(&[
+        "bake",
+        gltf.to_str().unwrap(),
+        "-o",
+        baked.to_str().unwrap(),
+        "--sky",
+        "uniform",
+        "--sky-illuminance",
+        "10000",
+        "--quality",
+        "draft",
+        "-q",
+    ]);
+    let view = "-vta -vp 0 1 0 -vd 0 1 0 -vu 0 0 -1 -vh 180 -vv 180";
+    let (hdr, exr) = (dir.join("up.hdr"), dir.join("up.exr"));
+    for out in [&hdr, &exr] {
+        run(&[
+            "render",
+            baked.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--view",
+            view,
+            "--width",
+            "400",
+            "--height",
+            "400",
+            "-q",
+        ]);
+    }
+    let bytes = std::fs::read(&hdr).unwrap();
+    let (w, h, header, pixels) = image::read_hdr(&hdr, &bytes).unwrap();
+    assert_eq!((w, h), (400, 400));
+    assert!(
+        header.iter().any(|l| l.starts_with("VIEW= -vta")),
+        "{header:?}"
+    );
+    assert!(
+        header.iter().any(|l| l == "EXPOSURE=1.000000e+00"),
+        "{header:?}"
+    );
+    let lum =
+        |c: &[f32; 3]| lambert::math::luminance(DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64));
+    let mut e = 0.0;
+    for y in 0..h {
+        for x in 0..w {
+            let sx = 2.0 * (x as f64 + 0.5) / w as f64 - 1.0;
+            let sy = 1.0 - 2.0 * (y as f64 + 0.5) / h as f64;
+            let r = sx.hypot(sy);
+            if r > 1.0 {
+                continue;
+            }
+            let theta = r * std::f64::consts::FRAC_PI_2;
+            let omega = theta.sin() * std::f64::consts::FRAC_PI_2 / r * 4.0 / (w * h) as f64;
+            e += lum(&pixels[(y * w + x) as usize]) * theta.cos() * omega;
+        }
+    }
+    assert!(
+        (e / 10_000.0 - 1.0).abs() < 0.01,
+        "E = {e} lux from the fisheye, pi L = 10000"
+    );
+    let layer = exr::prelude::read_first_rgba_layer_from_file(
+        &exr,
+        |size, _| vec![[0f32; 3]; size.width() * size.height()],
+        |px: &mut Vec<[f32; 3]>, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+            px[pos.y() * 400 + pos.x()] = [r, g, b]
+        },
+    )
+    .unwrap();
+    let from_exr = &layer.layer_data.channel_data.pixels;
+    let mean = |p: &[[f32; 3]]| p.iter().map(lum).sum::<f64>() / p.len() as f64;
+    let (a, b) = (mean(&pixels), mean(from_exr));
+    assert!((a / b - 1.0).abs() < 5e-3, "HDR {a} cd/m2, EXR {b} cd/m2");
+}

@@ -15,9 +15,17 @@ use std::path::{Path, PathBuf};
 pub struct RenderArgs {
     /// Baked scene from `lambert bake`, or a raw .gltf/.glb (baked first, at --quality).
     pub scene: PathBuf,
-    /// Output image, .png or .exr.
+    /// Output image: .png, .exr, or .hdr (a Radiance picture, its view in the header).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// A Radiance view, as rpict's options: "-vta -vp X Y Z -vd DX DY DZ -vu UX UY UZ -vh 180
+    /// -vv 180" (types v, l, a, h); --width and --height are then the largest picture, fitted
+    /// to the view's aspect.
+    #[arg(long, value_name = "OPTIONS", allow_hyphen_values = true, conflicts_with_all = ["camera", "look_from", "vf"])]
+    pub view: Option<String>,
+    /// A Radiance view file (.vf), as --view.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["camera", "look_from"])]
+    pub vf: Option<PathBuf>,
     /// A camera of the glTF, by name or index (default: the first, unless --look-from is given).
     #[arg(long)]
     pub camera: Option<String>,
@@ -89,9 +97,10 @@ fn extension_is(path: &Path, options: &[&str]) -> bool {
 /// The job the arguments ask for.
 fn job(args: &RenderArgs, threads: usize) -> Result<RenderJob> {
     let png = extension_is(&args.output, &["png"]);
-    if !png && !extension_is(&args.output, &["exr"]) {
+    let hdr = extension_is(&args.output, &["hdr", "pic"]);
+    if !png && !hdr && !extension_is(&args.output, &["exr"]) {
         bail!(
-            "{}: the output must end in .png or .exr",
+            "{}: the output must end in .png, .exr or .hdr",
             args.output.display()
         );
     }
@@ -135,7 +144,9 @@ fn job(args: &RenderArgs, threads: usize) -> Result<RenderJob> {
         ),
     };
     let scale = args.scale.as_deref().map(Scale::parse).transpose()?;
-    let image = if png {
+    let image = if hdr {
+        ImageOutput::Hdr
+    } else if png {
         ImageOutput::Png {
             false_color: args.false_color.as_deref().map(|unit| {
                 let what = if unit == "lux" {
@@ -153,7 +164,18 @@ fn job(args: &RenderArgs, threads: usize) -> Result<RenderJob> {
             depth: want("depth"),
         }
     };
+    let radiance = match (&args.view, &args.vf) {
+        (Some(text), _) => {
+            Some(lambert::io::radiance::parse(text).map_err(|e| anyhow::anyhow!("--view: {e}"))?)
+        }
+        (None, Some(file)) => Some(lambert::io::radiance::read_view_file(file)?),
+        _ => None,
+    };
+    let (width, height) = radiance.as_ref().map_or((args.width, args.height), |v| {
+        v.fit(args.width, args.height)
+    });
     let camera = match (&args.look_from, &args.look_at) {
+        _ if radiance.is_some() => CameraChoice::Given(radiance.unwrap().camera),
         (Some(from), Some(at)) => CameraChoice::LookAt {
             from: DVec3::from(*from),
             at: DVec3::from(*at),
@@ -171,8 +193,8 @@ fn job(args: &RenderArgs, threads: usize) -> Result<RenderJob> {
         image,
         camera,
         settings: RenderSettings {
-            width: args.width,
-            height: args.height,
+            width,
+            height,
             samples: args.samples.max(1),
             specular: args.specular,
             ..Default::default()

@@ -10,7 +10,7 @@ use crate::math::DVec3;
 use std::f64::consts::PI;
 
 /// Which sky luminance distribution.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum SkyModel {
     /// The same luminance in every direction.
@@ -385,6 +385,20 @@ impl Sky {
         let e = dome_integral(|d| sky.relative(d), 180, 360);
         sky.zenith_per_lux = 1.0 / e;
         Ok(sky)
+    }
+
+    /// The sky a baked file's settings record (`settings.sky`, as `Sky` serialises), or
+    /// `None` when they hold none or it does not make a sky.
+    pub fn from_settings(v: &serde_json::Value) -> Option<Sky> {
+        let model: SkyModel = serde_json::from_value(v.get("model")?.clone()).ok()?;
+        let e = v.get("horizontal_illuminance_lux")?.as_f64()?;
+        let rho = v.get("ground_reflectance")?.as_f64()?;
+        let sky = Sky::new(model, e, rho).ok()?;
+        let ground = v
+            .get("ground_illuminance_lux")
+            .and_then(|g| g.as_f64())
+            .unwrap_or(e);
+        Some(sky.with_sun_on_ground(ground - e))
     }
 
     /// The same sky with the sun's beam, `sun_horizontal_lux` on a horizontal plane, also

@@ -553,6 +553,8 @@ fn camera_nodes(cameras: &[Camera], nodes: &mut Vec<Value>) -> Vec<Value> {
             Projection::Orthographic { ymag } => {
                 json!({"type": "orthographic", "orthographic": {"xmag": ymag, "ymag": ymag, "znear": 0.0, "zfar": 1e6}})
             }
+            // glTF has no fisheye camera.
+            Projection::Angular { .. } | Projection::Hemispherical => continue,
         };
         out.push(projection);
         nodes.push(json!({"name": c.name, "camera": out.len() - 1, "matrix": frame_matrix(x, y, z, c.position)}));
@@ -714,15 +716,28 @@ pub fn read(path: &Path) -> Result<Option<RenderScene>> {
             why: String::new(),
         });
     }
-    Ok(Some(RenderScene::new(
-        triangles.positions,
-        triangles.luminance,
-        triangles.illuminance,
-        triangles.surface_of,
-        surfaces,
-        cameras,
-        lights,
-    )))
+    // The sky the bake was lit by, for the rays that leave the scene.
+    let sky = document
+        .as_json()
+        .asset
+        .extras
+        .as_ref()
+        .and_then(|x| serde_json::from_str::<Value>(x.get()).ok())
+        .and_then(|v| {
+            crate::daylight::sky::Sky::from_settings(&v[ASSET_EXTRAS]["settings"]["sky"])
+        });
+    Ok(Some(RenderScene {
+        sky,
+        ..RenderScene::new(
+            triangles.positions,
+            triangles.luminance,
+            triangles.illuminance,
+            triangles.surface_of,
+            surfaces,
+            cameras,
+            lights,
+        )
+    }))
 }
 
 /// The glTF semantic of one of our per-vertex attributes (`_NAME` is application-specific).

@@ -367,13 +367,24 @@ pub fn exr(
         ));
     }
     let channels = AnyChannels::sort(list.into());
-    let layer = Layer::new(
-        (w, h),
-        LayerAttributes::named("lambert"),
-        Encoding::SMALL_LOSSLESS,
-        channels,
+    let mut attributes = LayerAttributes::named("lambert");
+    // What the numbers mean: R, G, B of 1 is 1 cd/m2 (OpenEXR's whiteLuminance) in linear
+    // Rec. 709 primaries with a D65 white, and the units of every channel.
+    attributes.white_luminance = Some(1.0);
+    attributes.other.insert(
+        Text::from("units"),
+        AttributeValue::Text(Text::from(
+            "R, G, B: luminance cd/m2 (linear Rec. 709); illuminance: lux; Z: metres",
+        )),
     );
-    let image = Image::from_layer(layer);
+    let layer = Layer::new((w, h), attributes, Encoding::SMALL_LOSSLESS, channels);
+    let mut image = Image::from_layer(layer);
+    image.attributes.chromaticities = Some(exr::meta::attribute::Chromaticities {
+        red: Vec2(0.64, 0.33),
+        green: Vec2(0.30, 0.60),
+        blue: Vec2(0.15, 0.06),
+        white: Vec2(0.3127, 0.3290),
+    });
     // Encoded in memory, then written like every other output (temporary name, rename).
     let mut bytes = std::io::Cursor::new(Vec::new());
     image
@@ -384,4 +395,160 @@ pub fn exr(
             source: std::io::Error::other(e.to_string()),
         })?;
     Ok(bytes.into_inner())
+}
+
+/// Radiance's luminous efficacy of its "white" watt, lm/W: a Radiance pixel of value 1 is
+/// 179 cd/m2 (its tools multiply by it to give photometric units).
+pub const RADIANCE_EFFICACY: f64 = 179.0;
+
+/// Rec. 709 primaries and D65 white, as a Radiance `PRIMARIES=` line gives them.
+const REC709_PRIMARIES: &str = "0.6400 0.3300 0.3000 0.6000 0.1500 0.0600 0.3127 0.3290";
+
+/// A Radiance RGBE picture (`.hdr`) of `luminance_rgb` (cd/m2 per channel, rows from the top):
+/// pixels in Radiance's units (cd/m2 / 179, `RADIANCE_EFFICACY`), with the Rec. 709
+/// `PRIMARIES`, `EXPOSURE=1` and, when given, the `VIEW` line (`-vt.. -vp .. -vd .. -vu ..
+/// -vh .. -vv ..`) in its header, so that `getinfo`, `pvalue`, `ximage` and `evalglare` read it.
+/// Scanlines are flat (not run-length encoded), which every Radiance reader takes.
+pub fn hdr(width: u32, height: u32, luminance_rgb: &[[f32; 3]], view: Option<&str>) -> Vec<u8> {
+    let mut out = String::from("#?RADIANCE\n");
+    out.push_str(concat!(
+        "SOFTWARE= Lambert ",
+        env!("CARGO_PKG_VERSION"),
+        "\n"
+    ));
+    if let Some(v) = view {
+        out.push_str(&format!("VIEW= {v}\n"));
+    }
+    out.push_str(&format!("PRIMARIES= {REC709_PRIMARIES}\n"));
+    out.push_str("EXPOSURE=1.000000e+00\nFORMAT=32-bit_rle_rgbe\n\n");
+    out.push_str(&format!("-Y {height} +X {width}\n"));
+    let mut bytes = out.into_bytes();
+    bytes.reserve(4 * luminance_rgb.len());
+    for c in luminance_rgb {
+        bytes.extend_from_slice(&rgbe(c.map(|v| v as f64 / RADIANCE_EFFICACY)));
+    }
+    bytes
+}
+
+/// One pixel as RGBE: a shared exponent and three 8-bit mantissas (Ward, Graphics Gems II,
+/// "Real pixels"); negative and non-finite values are 0.
+fn rgbe(c: [f64; 3]) -> [u8; 4] {
+    let c = c.map(|v| if v.is_finite() { v.max(0.0) } else { 0.0 });
+    let max = c[0].max(c[1]).max(c[2]);
+    if max < 1e-32 {
+        return [0; 4];
+    }
+    // max = m 2^e with m in [0.5, 1).
+    let e = max.log2().floor() as i32 + 1;
+    let scale = 256.0 / 2f64.powi(e);
+    let m = c.map(|v| (v * scale).min(255.0) as u8);
+    [m[0], m[1], m[2], (e + 128).clamp(0, 255) as u8]
+}
+
+/// A Radiance picture read back: its width, height, header lines and pixels in cd/m2 (Radiance
+/// units times 179, divided by the header's `EXPOSURE`), rows from the top. Flat and
+/// run-length-encoded scanlines; `-Y H +X W` orientation only.
+///
+/// # Errors
+/// Not a Radiance picture, another orientation, or truncated (naming `path`).
+pub fn read_hdr(
+    path: &Path,
+    bytes: &[u8],
+) -> crate::error::Result<(u32, u32, Vec<String>, Vec<[f32; 3]>)> {
+    let bad = |message: String| crate::error::Error::Invalid {
+        path: path.to_path_buf(),
+        place: "Radiance picture".into(),
+        message,
+    };
+    let mut at = 0;
+    let mut line = || -> Option<String> {
+        let end = bytes[at..].iter().position(|&b| b == b'\n')? + at;
+        let text = String::from_utf8_lossy(&bytes[at..end]).into_owned();
+        at = end + 1;
+        Some(text)
+    };
+    let mut header = Vec::new();
+    loop {
+        let l = line().ok_or_else(|| bad("the header does not end".into()))?;
+        if l.is_empty() {
+            break;
+        }
+        header.push(l);
+    }
+    if !header.first().is_some_and(|h| h.starts_with("#?")) {
+        return Err(bad("no #? magic line".into()));
+    }
+    let size = line().ok_or_else(|| bad("no resolution line".into()))?;
+    let parts: Vec<&str> = size.split_whitespace().collect();
+    let (h, w) = match parts.as_slice() {
+        ["-Y", h, "+X", w] => (h.parse::<u32>().ok(), w.parse::<u32>().ok()),
+        _ => (None, None),
+    };
+    let (Some(h), Some(w)) = (h, w) else {
+        return Err(bad(format!("resolution '{size}': only -Y H +X W is read")));
+    };
+    if w as u64 * h as u64 > 1 << 28 {
+        return Err(bad(format!("{w} x {h} pixels is too large")));
+    }
+    let exposure: f64 = header
+        .iter()
+        .filter_map(|l| l.strip_prefix("EXPOSURE="))
+        .filter_map(|v| v.trim().parse::<f64>().ok())
+        .product();
+    let mut pixels = Vec::with_capacity((w * h) as usize);
+    let data = &bytes[at..];
+    let mut p = 0usize;
+    let truncated = || bad("the pixels end early".into());
+    for _ in 0..h {
+        let start = data.get(p..p + 4).ok_or_else(truncated)?;
+        let rle = (8..0x8000).contains(&w)
+            && start[0] == 2
+            && start[1] == 2
+            && start[2] & 0x80 == 0
+            && ((start[2] as u32) << 8 | start[3] as u32) == w;
+        let mut row = vec![[0u8; 4]; w as usize];
+        if rle {
+            p += 4;
+            for ch in 0..4 {
+                let mut x = 0usize;
+                while x < w as usize {
+                    let n = *data.get(p).ok_or_else(truncated)? as usize;
+                    p += 1;
+                    if n > 128 {
+                        let v = *data.get(p).ok_or_else(truncated)?;
+                        p += 1;
+                        for _ in 0..n - 128 {
+                            *row.get_mut(x)
+                                .ok_or_else(|| bad("a run passes the scanline".into()))?
+                                .get_mut(ch)
+                                .unwrap() = v;
+                            x += 1;
+                        }
+                    } else {
+                        for _ in 0..n {
+                            let v = *data.get(p).ok_or_else(truncated)?;
+                            p += 1;
+                            row.get_mut(x)
+                                .ok_or_else(|| bad("a run passes the scanline".into()))?[ch] = v;
+                            x += 1;
+                        }
+                    }
+                }
+            }
+        } else {
+            for px in row.iter_mut() {
+                px.copy_from_slice(data.get(p..p + 4).ok_or_else(truncated)?);
+                p += 4;
+            }
+        }
+        for [r, g, b, e] in row {
+            let f = if e == 0 {
+                0.0
+            } else {
+                2f64.powi(e as i32 - 136) * RADIANCE_EFFICACY / exposure
+            };
+            pixels.push([r, g, b].map(|m| ((m as f64 + 0.5) * f) as f32));
+        }
+    }
+    Ok((w, h, header, pixels))
 }

@@ -18,6 +18,7 @@ pub mod gltf;
 pub mod image;
 pub mod luminaires;
 pub mod points;
+pub mod radiance;
 pub mod relight;
 
 use crate::error::{Error, Result};

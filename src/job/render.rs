@@ -1,5 +1,6 @@
 //! `lambert render`: read a baked glTF (or bake a raw one first), render it from a camera, and
-//! write a PNG (tone-mapped or false colour) or an OpenEXR image, and optionally a JSON report.
+//! write a PNG (tone-mapped or false colour), an OpenEXR image or a Radiance picture, and
+//! optionally a JSON report.
 
 use super::require_extension;
 use crate::error::{Error, Result};
@@ -20,6 +21,8 @@ pub enum CameraChoice {
     First,
     /// A camera of the file, by name or index.
     Named(String),
+    /// A camera given whole (a Radiance view, `-vf`).
+    Given(Camera),
     /// An eye at `from` looking at `at`, `up` up, with a vertical field of view in degrees.
     LookAt {
         from: DVec3,
@@ -56,6 +59,8 @@ pub enum ImageOutput {
     },
     /// Scene-referred OpenEXR with optional illuminance and depth layers.
     Exr { illuminance: bool, depth: bool },
+    /// Radiance RGBE picture, with its view in the header.
+    Hdr,
 }
 
 /// Everything `lambert render` was asked to do.
@@ -96,6 +101,7 @@ pub fn run(job: &RenderJob, observer: &dyn Observer) -> Result<RenderReport> {
     match job.image {
         ImageOutput::Png { .. } => require_extension(&job.output, &["png"], ".png")?,
         ImageOutput::Exr { .. } => require_extension(&job.output, &["exr"], ".exr")?,
+        ImageOutput::Hdr => require_extension(&job.output, &["hdr", "pic"], ".hdr or .pic")?,
     }
     let mut targets = vec![&job.output];
     targets.extend(&job.report);
@@ -109,7 +115,7 @@ pub fn run(job: &RenderJob, observer: &dyn Observer) -> Result<RenderReport> {
     let ev = job
         .exposure_ev
         .unwrap_or_else(|| image::auto_exposure(&rendered.luminance));
-    outputs.stage(&job.output, &image_bytes(job, &rendered, ev)?)?;
+    outputs.stage(&job.output, &image_bytes(job, &rendered, &view, ev)?)?;
     let report = RenderReport {
         input: job.scene.display().to_string(),
         output: job.output.display().to_string(),
@@ -162,6 +168,7 @@ fn camera(job: &RenderJob, scene: &RenderScene) -> Result<Camera> {
                 },
             })
         }
+        CameraChoice::Given(camera) => return Ok(camera.clone()),
         CameraChoice::First => None,
         CameraChoice::Named(key) => Some(key),
     };
@@ -199,9 +206,20 @@ fn camera(job: &RenderJob, scene: &RenderScene) -> Result<Camera> {
 }
 
 /// The image's bytes: tone-mapped or false-colour PNG, or EXR with its layers.
-fn image_bytes(job: &RenderJob, rendered: &render::Rendered, ev: f64) -> Result<Vec<u8>> {
+fn image_bytes(
+    job: &RenderJob,
+    rendered: &render::Rendered,
+    view: &View,
+    ev: f64,
+) -> Result<Vec<u8>> {
     let (w, h) = (job.settings.width, job.settings.height);
     match &job.image {
+        ImageOutput::Hdr => Ok(image::hdr(
+            w,
+            h,
+            &rendered.luminance,
+            Some(&view.radiance(w as f64 / h as f64)),
+        )),
         ImageOutput::Png {
             false_color: Some((what, scale)),
         } => {

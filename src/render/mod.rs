@@ -70,6 +70,9 @@ pub struct RenderScene {
     pub cameras: Vec<Camera>,
     pub lights: Vec<Light>,
     pub diagonal: f64,
+    /// The sky (and ground) the bake was lit by, which rays that leave the scene see; `None`:
+    /// they see black.
+    pub sky: Option<crate::daylight::sky::Sky>,
 }
 
 impl RenderScene {
@@ -105,7 +108,13 @@ impl RenderScene {
             cameras,
             lights,
             diagonal,
+            sky: None,
         }
+    }
+
+    /// The luminance a ray that leaves the scene along unit `d` sees, cd/m2 (grey).
+    pub fn background(&self, d: DVec3) -> Rgb {
+        self.sky.map_or(Rgb::ZERO, |s| Rgb::splat(s.luminance(d)))
     }
 
     /// Each surface's area-weighted mean illuminance over its triangles (the corners' mean
@@ -164,15 +173,18 @@ impl RenderScene {
                 double_sided: m.double_sided,
             })
             .collect();
-        RenderScene::new(
-            triangles,
-            luminance,
-            illuminance,
-            surface_of,
-            surfaces,
-            scene.cameras.clone(),
-            scene.lights.clone(),
-        )
+        RenderScene {
+            sky: bake.direct.sky(),
+            ..RenderScene::new(
+                triangles,
+                luminance,
+                illuminance,
+                surface_of,
+                surfaces,
+                scene.cameras.clone(),
+                scene.lights.clone(),
+            )
+        }
     }
 
     /// The Embree scene to render with: every triangle nudged along its normal (see above).
@@ -228,6 +240,17 @@ impl View {
                 ),
             });
         }
+        if let Projection::Angular { fov } = camera.projection {
+            if !(fov > 0.0 && fov <= 2.0 * std::f64::consts::PI) {
+                return Err(Error::Setting {
+                    name: "-vta",
+                    message: format!(
+                        "an angular fisheye's field must be in (0, 360] degrees, got {:.3}",
+                        fov.to_degrees()
+                    ),
+                });
+            }
+        }
         if let Projection::Perspective { yfov } = camera.projection {
             if !(yfov > 0.0 && yfov < std::f64::consts::PI) {
                 return Err(Error::Setting {
@@ -248,19 +271,66 @@ impl View {
         })
     }
 
-    /// Ray through image-plane point `(sx, sy)` in [-1, 1]^2 (+y up), `aspect` = width / height.
-    pub fn ray(&self, sx: f64, sy: f64, aspect: f64) -> (DVec3, DVec3) {
+    /// Ray through image-plane point `(sx, sy)` in [-1, 1]^2 (+y up), `aspect` = width / height;
+    /// `None` outside a fisheye's circle.
+    pub fn ray(&self, sx: f64, sy: f64, aspect: f64) -> Option<(DVec3, DVec3)> {
+        let (x, y) = (sx * aspect, sy);
+        let around = |theta: f64, r: f64| {
+            // At angle `theta` from the line of sight, toward (x, y) in the image.
+            let side = if r > 0.0 {
+                (self.right * x + self.up * y) / r
+            } else {
+                DVec3::ZERO
+            };
+            (
+                self.position,
+                self.forward * theta.cos() + side * theta.sin(),
+            )
+        };
         match self.projection {
             Projection::Perspective { yfov } => {
                 let h = (0.5 * yfov).tan();
-                let d = self.forward + self.right * (sx * h * aspect) + self.up * (sy * h);
-                (self.position, d.normalize())
+                let d = self.forward + self.right * (x * h) + self.up * (y * h);
+                Some((self.position, d.normalize()))
             }
-            Projection::Orthographic { ymag } => (
-                self.position + self.right * (sx * ymag * aspect) + self.up * (sy * ymag),
+            Projection::Orthographic { ymag } => Some((
+                self.position + self.right * (x * ymag) + self.up * (y * ymag),
                 self.forward,
-            ),
+            )),
+            Projection::Angular { fov } => {
+                let r = x.hypot(y);
+                (r <= 1.0).then(|| around(r * 0.5 * fov, r))
+            }
+            Projection::Hemispherical => {
+                let r = x.hypot(y);
+                (r <= 1.0).then(|| around(r.asin(), r))
+            }
         }
+    }
+
+    /// The view as Radiance's options (`-vt? -vp -vd -vu -vh -vv`), for a picture's `VIEW=`
+    /// line, `aspect` = width / height.
+    pub fn radiance(&self, aspect: f64) -> String {
+        let v = |d: DVec3| format!("{} {} {}", d.x, d.y, d.z);
+        let (kind, vh, vv) = match self.projection {
+            Projection::Perspective { yfov } => {
+                let h = (0.5 * yfov).tan();
+                (
+                    'v',
+                    2.0 * (h * aspect).atan().to_degrees(),
+                    yfov.to_degrees(),
+                )
+            }
+            Projection::Orthographic { ymag } => ('l', 2.0 * ymag * aspect, 2.0 * ymag),
+            Projection::Angular { fov } => ('a', fov.to_degrees() * aspect, fov.to_degrees()),
+            Projection::Hemispherical => ('h', 180.0 * aspect, 180.0),
+        };
+        format!(
+            "-vt{kind} -vp {} -vd {} -vu {} -vh {vh} -vv {vv} -vs 0 -vl 0",
+            v(self.position),
+            v(self.forward),
+            v(self.up)
+        )
     }
 }
 
@@ -356,7 +426,9 @@ pub fn render(
                     };
                     let sx = 2.0 * (x as f64 + jx) / w as f64 - 1.0;
                     let sy = 1.0 - 2.0 * (y as f64 + jy) / h as f64;
-                    let (origin, direction) = view.ray(sx, sy, aspect);
+                    let Some((origin, direction)) = view.ray(sx, sy, aspect) else {
+                        continue;
+                    };
                     counts.primary += 1;
                     let sample = tracer.primary(
                         origin,

@@ -80,7 +80,7 @@ impl Tracer<'_> {
     ) -> Sample {
         let Some(hit) = self.vis.intersect(origin, direction) else {
             return Sample {
-                luminance: Rgb::ZERO,
+                luminance: self.scene.background(direction),
                 illuminance: 0.0,
                 depth: f64::INFINITY,
             };
@@ -152,7 +152,7 @@ impl Tracer<'_> {
                 counts.secondary += 1;
                 match self.vis.intersect(origin, direction) {
                     Some(h) => h,
-                    None => return Rgb::ZERO,
+                    None => return self.scene.background(direction),
                 }
             }
         };

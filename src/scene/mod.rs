@@ -126,6 +126,14 @@ pub enum Projection {
     Perspective { yfov: f64 },
     /// Half the view's height, metres.
     Orthographic { ymag: f64 },
+    /// Angular (equidistant) fisheye, Radiance's `-vta`: the distance from the image's
+    /// centre is proportional to the angle from the line of sight; `fov` (radians) across the
+    /// inscribed circle.
+    Angular { fov: f64 },
+    /// Hemispherical fisheye, Radiance's `-vth`: the distance from the centre is the sine of
+    /// the angle from the line of sight (the hemisphere projected straight down: each pixel's
+    /// solid angle times the cosine is the same).
+    Hemispherical,
 }
 
 /// A camera in world space: it looks along `forward` with `up` up (glTF: the node's -Z and +Y).
