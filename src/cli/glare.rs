@@ -1,8 +1,10 @@
-//! `lambert glare`: the Unified Glare Rating of a baked scene's luminaires at an observer.
+//! `lambert glare`: the Unified Glare Rating of a baked scene's luminaires at an observer, and
+//! with `--dgp` the daylight glare probability of a fisheye rendered there.
 
 use anyhow::{Context, Result};
 use clap::Args;
 use lambert::math::DVec3;
+use lambert::render::glare::{dgp, Threshold};
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -27,6 +29,20 @@ pub struct GlareArgs {
     /// Write the rating and each luminaire's term as JSON.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
+    /// Also the daylight glare probability (Wienold and Christoffersen 2006), from an angular
+    /// fisheye (180 degrees) rendered at the eye with the specular pass.
+    #[arg(long)]
+    pub dgp: bool,
+    /// Pixels across the fisheye for --dgp.
+    #[arg(long, default_value_t = 800, requires = "dgp")]
+    pub resolution: u32,
+    /// Write the --dgp fisheye as a Radiance picture (for evalglare).
+    #[arg(long, value_name = "FILE.hdr", requires = "dgp")]
+    pub fisheye: Option<PathBuf>,
+    /// Glare source threshold for --dgp: a luminance in cd/m2, or KX for K times the view's
+    /// mean luminance.
+    #[arg(long, default_value = "5x", requires = "dgp")]
+    pub threshold: String,
 }
 
 /// Run `lambert glare`.
@@ -80,12 +96,82 @@ pub fn run(args: GlareArgs) -> Result<()> {
             ),
         }
     }
-    if let Some(path) = &args.json {
-        let text = serde_json::to_string_pretty(&r)?;
-        let mut outputs =
-            lambert::io::Outputs::plan(&lambert::io::gltf::files_of(&args.baked), &[path])?;
-        outputs.stage(path, text.as_bytes())?;
-        outputs.commit()?;
+    let mut json = serde_json::to_value(&r)?;
+    let mut targets: Vec<&PathBuf> = args.json.iter().collect();
+    targets.extend(&args.fisheye);
+    let mut outputs =
+        lambert::io::Outputs::plan(&lambert::io::gltf::files_of(&args.baked), &targets)?;
+    if args.dgp {
+        let threshold = match args.threshold.strip_suffix(['x', 'X']) {
+            Some(k) => k.parse::<f64>().ok().map(Threshold::TimesMean),
+            None => args.threshold.parse::<f64>().ok().map(Threshold::Luminance),
+        }
+        .filter(|t| matches!(*t, Threshold::TimesMean(v) | Threshold::Luminance(v) if v > 0.0 && v.is_finite()))
+        .with_context(|| format!("--threshold '{}': a luminance > 0, or K x the mean as KX", args.threshold))?;
+        if !(16..=8192).contains(&args.resolution) {
+            anyhow::bail!("--resolution must be in 16..=8192, got {}", args.resolution);
+        }
+        let camera = lambert::scene::Camera {
+            name: "--dgp fisheye".into(),
+            position: eye,
+            forward: view,
+            up,
+            projection: lambert::scene::Projection::Angular {
+                fov: std::f64::consts::PI,
+            },
+        };
+        let view_of = lambert::render::View::new(&camera)?;
+        let settings = lambert::render::RenderSettings {
+            width: args.resolution,
+            height: args.resolution,
+            specular: true,
+            ..Default::default()
+        };
+        let picture = lambert::render::render(&scene, &vis, &view_of, &settings, &|_| {});
+        let d = dgp(
+            args.resolution,
+            args.resolution,
+            &picture.luminance,
+            std::f64::consts::PI,
+            threshold,
+        );
+        println!(
+            "DGP {:.3}: eye illuminance {:.0} lux, {} glare sources over {:.0} cd/m2 (view mean {:.1} cd/m2)",
+            d.dgp,
+            d.eye_illuminance_lux,
+            d.sources.len(),
+            d.threshold_cd_m2,
+            d.mean_cd_m2
+        );
+        println!("  source: L cd/m2, omega sr, angle from the line of sight, position index P");
+        for (k, s) in d.sources.iter().enumerate() {
+            println!(
+                "  {}: {:.4e}, {:.4e}, {:.1} deg, {:.3}",
+                k + 1,
+                s.luminance_cd_m2,
+                s.solid_angle_sr,
+                s.angle_deg,
+                s.position_index
+            );
+        }
+        if let Some(path) = &args.fisheye {
+            let line = view_of.radiance(1.0);
+            outputs.stage(
+                path,
+                &lambert::io::image::hdr(
+                    args.resolution,
+                    args.resolution,
+                    &picture.luminance,
+                    Some(&line),
+                ),
+            )?;
+        }
+        json["dgp"] = serde_json::to_value(&d)?;
     }
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&json)?;
+        outputs.stage(path, text.as_bytes())?;
+    }
+    outputs.commit()?;
     Ok(())
 }

@@ -161,3 +161,234 @@ pub fn ugr(
         ugr,
     }
 }
+
+/// One glare source of a fisheye picture: a connected patch of pixels over the threshold.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct GlareSource {
+    /// Solid-angle-weighted mean luminance, cd/m2.
+    pub luminance_cd_m2: f64,
+    pub solid_angle_sr: f64,
+    /// Its centre's angle from the line of sight, degrees.
+    pub angle_deg: f64,
+    /// Guth position index at its centre.
+    pub position_index: f64,
+    pub pixels: usize,
+}
+
+/// Daylight glare probability of an angular fisheye picture.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Dgp {
+    /// Vertical illuminance at the eye (on a plane facing the line of sight), lux.
+    pub eye_illuminance_lux: f64,
+    /// Luminance above which a pixel belongs to a glare source, cd/m2.
+    pub threshold_cd_m2: f64,
+    /// Mean luminance over the picture's circle (the task luminance without a task area).
+    pub mean_cd_m2: f64,
+    pub sources: Vec<GlareSource>,
+    /// Wienold and Christoffersen's DGP, in [0, 1] (values over 1 are clipped).
+    pub dgp: f64,
+}
+
+/// What makes a pixel glare: a fixed luminance, or a factor on the picture's mean.
+#[derive(Debug, Clone, Copy)]
+pub enum Threshold {
+    Luminance(f64),
+    TimesMean(f64),
+}
+
+/// The daylight glare probability (Wienold and Christoffersen 2006):
+/// `DGP = 5.87e-5 E_v + 9.18e-2 log10(1 + sum L_s^2 omega_s / (E_v^1.87 P_s^2)) + 0.16`, of a
+/// `width` x `height` angular fisheye picture (`fov` radians across its inscribed circle, the
+/// line of sight at its centre, up at its top; luminance per channel, cd/m2, rows from the
+/// top). `E_v` is `sum L cos(theta) omega` over the pixels; the sources are the 4-connected
+/// patches of pixels over the threshold, each with its mean luminance, solid angle and the
+/// Guth position index at its centre (below the line of sight as its mirror image above it, as
+/// for the UGR).
+pub fn dgp(width: u32, height: u32, pixels: &[[f32; 3]], fov: f64, threshold: Threshold) -> Dgp {
+    let (w, h) = (width as usize, height as usize);
+    let aspect = w as f64 / h as f64;
+    // Per pixel: the view-frame direction (x right, y up, z along the line of sight), its
+    // solid angle (the equidistant projection's Jacobian at its centre) and luminance.
+    let mut dir = vec![None; w * h];
+    let (mut e_v, mut sum, mut omega_all) = (0.0, 0.0, 0.0);
+    for y in 0..h {
+        for x in 0..w {
+            let sx = (2.0 * (x as f64 + 0.5) / w as f64 - 1.0) * aspect;
+            let sy = 1.0 - 2.0 * (y as f64 + 0.5) / h as f64;
+            let r = sx.hypot(sy);
+            if r > 1.0 {
+                continue;
+            }
+            let theta = r * 0.5 * fov;
+            let jac = if r > 0.0 { theta.sin() / r } else { 0.5 * fov };
+            let omega = jac * 0.5 * fov * 4.0 * aspect / (w * h) as f64;
+            let (c, s) = (theta.cos(), theta.sin());
+            let d = if r > 0.0 {
+                DVec3::new(s * sx / r, s * sy / r, c)
+            } else {
+                DVec3::Z
+            };
+            let p = pixels[y * w + x];
+            let l = luminance(DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64));
+            dir[y * w + x] = Some((d, omega, l));
+            if c > 0.0 {
+                e_v += l * c * omega;
+            }
+            sum += l * omega;
+            omega_all += omega;
+        }
+    }
+    let mean = sum / omega_all.max(f64::MIN_POSITIVE);
+    let limit = match threshold {
+        Threshold::Luminance(v) => v,
+        Threshold::TimesMean(k) => k * mean,
+    };
+    // Connected patches over the threshold.
+    let mut seen = vec![false; w * h];
+    let mut sources = Vec::new();
+    for start in 0..w * h {
+        if seen[start] || !dir[start].is_some_and(|(_, _, l)| l > limit) {
+            continue;
+        }
+        let (mut stack, mut lw, mut om, mut centre, mut count) =
+            (vec![start], 0.0, 0.0, DVec3::ZERO, 0usize);
+        seen[start] = true;
+        while let Some(k) = stack.pop() {
+            let (d, o, l) = dir[k].expect("a glare pixel");
+            lw += l * o;
+            om += o;
+            centre += d * o;
+            count += 1;
+            let (x, y) = (k % w, k / w);
+            let mut near = Vec::with_capacity(4);
+            if x > 0 {
+                near.push(k - 1);
+            }
+            if x + 1 < w {
+                near.push(k + 1);
+            }
+            if y > 0 {
+                near.push(k - w);
+            }
+            if y + 1 < h {
+                near.push(k + w);
+            }
+            for n in near {
+                if !seen[n] && dir[n].is_some_and(|(_, _, l)| l > limit) {
+                    seen[n] = true;
+                    stack.push(n);
+                }
+            }
+        }
+        let c = centre.normalize_or_zero();
+        let sigma = c.z.clamp(-1.0, 1.0).acos().to_degrees();
+        let tau = c.x.abs().atan2(c.y.abs()).to_degrees();
+        sources.push(GlareSource {
+            luminance_cd_m2: lw / om,
+            solid_angle_sr: om,
+            angle_deg: sigma,
+            position_index: guth_position_index(sigma, tau),
+            pixels: count,
+        });
+    }
+    let glare: f64 = sources
+        .iter()
+        .map(|s| s.luminance_cd_m2.powi(2) * s.solid_angle_sr / s.position_index.powi(2))
+        .sum();
+    let dgp = if e_v > 0.0 {
+        5.87e-5 * e_v + 9.18e-2 * (1.0 + glare / e_v.powf(1.87)).log10() + 0.16
+    } else {
+        0.0
+    };
+    Dgp {
+        eye_illuminance_lux: e_v,
+        threshold_cd_m2: limit,
+        mean_cd_m2: mean,
+        sources,
+        dgp: dgp.min(1.0),
+    }
+}
+
+#[cfg(test)]
+mod dgp_tests {
+    use super::*;
+
+    #[test]
+    fn one_disc_source_against_the_formula() {
+        // A synthetic angular fisheye (180 degrees, 1001 x 1001 px): a uniform background of
+        // 100 cd/m2 and a disc of 20,000 cd/m2 and 5 degrees' radius, 20 degrees above the
+        // line of sight. Exact: E_v = pi L_b + (L_s - L_b) int_disc cos(theta) d(omega) (the
+        // disc's cosine integral by a fine quadrature), omega_s = 2 pi (1 - cos 5 deg), P the
+        // Guth index at (20 deg, tau 0); DGP by Wienold and Christoffersen's formula.
+        let n = 1001usize;
+        let (lb, ls, radius, above) =
+            (100.0f64, 20_000.0f64, 5f64.to_radians(), 20f64.to_radians());
+        let centre = DVec3::new(0.0, above.sin(), above.cos());
+        let mut pixels = vec![[0f32; 3]; n * n];
+        for y in 0..n {
+            for x in 0..n {
+                let sx = 2.0 * (x as f64 + 0.5) / n as f64 - 1.0;
+                let sy = 1.0 - 2.0 * (y as f64 + 0.5) / n as f64;
+                let r = sx.hypot(sy);
+                let theta = r * std::f64::consts::FRAC_PI_2;
+                let d = if r > 0.0 {
+                    DVec3::new(theta.sin() * sx / r, theta.sin() * sy / r, theta.cos())
+                } else {
+                    DVec3::Z
+                };
+                let l = if d.dot(centre) >= radius.cos() {
+                    ls
+                } else {
+                    lb
+                };
+                pixels[y * n + x] = [l as f32; 3];
+            }
+        }
+        let got = dgp(
+            n as u32,
+            n as u32,
+            &pixels,
+            std::f64::consts::PI,
+            Threshold::TimesMean(5.0),
+        );
+        // int over the disc of cos(theta) d(omega), in the disc's own polar frame.
+        let (mut cos_integral, steps) = (0.0, 400);
+        for i in 0..steps {
+            let a = (i as f64 + 0.5) / steps as f64 * radius;
+            for j in 0..steps {
+                let phi = (j as f64 + 0.5) / steps as f64 * 2.0 * std::f64::consts::PI;
+                let (t1, t2) = (DVec3::X, centre.cross(DVec3::X));
+                let d = centre * a.cos() + (t1 * phi.cos() + t2 * phi.sin()) * a.sin();
+                cos_integral += d.z
+                    * a.sin()
+                    * (radius / steps as f64)
+                    * (2.0 * std::f64::consts::PI / steps as f64);
+            }
+        }
+        let e_v = std::f64::consts::PI * lb + (ls - lb) * cos_integral;
+        let omega = 2.0 * std::f64::consts::PI * (1.0 - radius.cos());
+        let p = guth_position_index(20.0, 0.0);
+        let want = 5.87e-5 * e_v
+            + 9.18e-2 * (1.0 + ls * ls * omega / (e_v.powf(1.87) * p * p)).log10()
+            + 0.16;
+        assert_eq!(got.sources.len(), 1, "{:?}", got.sources);
+        let s = &got.sources[0];
+        assert!(
+            (got.eye_illuminance_lux / e_v - 1.0).abs() < 5e-3,
+            "E_v {} against {e_v}",
+            got.eye_illuminance_lux
+        );
+        assert!(
+            (s.solid_angle_sr / omega - 1.0).abs() < 0.02,
+            "omega {} against {omega}",
+            s.solid_angle_sr
+        );
+        assert!((s.luminance_cd_m2 / ls - 1.0).abs() < 1e-6);
+        assert!((s.angle_deg - 20.0).abs() < 0.2, "{}", s.angle_deg);
+        assert!(
+            (got.dgp - want).abs() < 2e-3,
+            "DGP {} against {want}",
+            got.dgp
+        );
+    }
+}
