@@ -39,6 +39,29 @@ fn documented_example_study_runs_and_its_numbers_agree() {
     let report = study_report(&["docs/study_example.json"], &out);
     let cases = report["cases"].as_array().unwrap();
     assert_eq!(cases.len(), 4);
+    // The HTML report: self-contained (nothing fetched: no link, script or picture but
+    // embedded ones), every case and grid with its average as report.json has it, every plan
+    // embedded.
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(!html.contains("http://") && !html.contains("https://") && !html.contains("<script"));
+    let sources = html.matches("src=\"").count();
+    let embedded = html.matches("src=\"data:image/png;base64,").count();
+    assert_eq!(sources, embedded);
+    let pictures: usize = cases
+        .iter()
+        .map(|c| c["grids"].as_array().unwrap().len())
+        .sum();
+    assert_eq!(embedded, pictures);
+    for case in cases {
+        assert!(html.contains(&format!("Case '{}'", case["name"].as_str().unwrap())));
+        for g in case["grids"].as_array().unwrap() {
+            let average = g["illuminance"]["average"].as_f64().unwrap();
+            assert!(
+                html.contains(&format!("<td>{average:.1}</td>")),
+                "{average:.1}"
+            );
+        }
+    }
     for case in cases {
         let name = case["name"].as_str().unwrap();
         let e = case["bake"]["energy_relative_error"].as_f64().unwrap();

@@ -49,6 +49,9 @@ pub struct StudyArgs {
     /// Output directory (default: the study's, or <study>_results beside it).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// The self-contained HTML report (default: report.html in the results).
+    #[arg(long, value_name = "REPORT.html")]
+    pub html: Option<PathBuf>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -85,6 +88,7 @@ fn overrides(args: &StudyArgs) -> Overrides {
         quality: args.quality.map(Into::into),
         points: args.points.clone(),
         max_memory_bytes: args.max_memory,
+        html: args.html.clone(),
     }
 }
 

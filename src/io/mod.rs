@@ -267,6 +267,8 @@ pub struct OutputDir {
     pub directory: PathBuf,
     pub files: Vec<PathBuf>,
     outputs: Outputs,
+    /// Files staged with `bytes_kept`, by their path: what a report embeds.
+    kept: Vec<(PathBuf, Vec<u8>)>,
 }
 
 impl OutputDir {
@@ -282,6 +284,7 @@ impl OutputDir {
             directory,
             files: Vec::new(),
             outputs,
+            kept: Vec::new(),
         })
     }
 
@@ -296,6 +299,34 @@ impl OutputDir {
         Ok(p)
     }
 
+    /// `bytes`, keeping a copy for `kept` (pictures a report embeds).
+    ///
+    /// # Errors
+    /// As `bytes`.
+    pub fn bytes_kept(&mut self, name: String, bytes: &[u8]) -> Result<PathBuf> {
+        let p = self.bytes(name, bytes)?;
+        self.kept.push((p.clone(), bytes.to_vec()));
+        Ok(p)
+    }
+
+    /// The bytes staged at `path` by `bytes_kept`.
+    pub fn kept(&self, path: &Path) -> Option<&[u8]> {
+        self.kept
+            .iter()
+            .find(|(p, _)| p == path)
+            .map(|(_, b)| b.as_slice())
+    }
+
+    /// Stage `bytes` at `path`, in or outside the directory.
+    ///
+    /// # Errors
+    /// The file is an input, or cannot be written.
+    pub fn stage_at(&mut self, path: &Path, bytes: &[u8]) -> Result<()> {
+        self.outputs.stage(path, bytes)?;
+        self.files.push(path.to_path_buf());
+        Ok(())
+    }
+
     /// Put every staged file in place; the directory and the files written.
     ///
     /// # Errors
@@ -304,4 +335,26 @@ impl OutputDir {
         self.outputs.commit()?;
         Ok((self.directory, self.files))
     }
+}
+
+/// Standard base64 (RFC 4648, with padding): how a self-contained page embeds its pictures.
+pub fn base64(bytes: &[u8]) -> String {
+    const ABC: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for chunk in bytes.chunks(3) {
+        let b = [
+            chunk[0],
+            *chunk.get(1).unwrap_or(&0),
+            *chunk.get(2).unwrap_or(&0),
+        ];
+        let n = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
+        for k in 0..4 {
+            if k <= chunk.len() {
+                out.push(ABC[(n >> (18 - 6 * k) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
 }

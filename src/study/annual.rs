@@ -402,7 +402,7 @@ fn write_set(
         let picture = plan::picture(g, &values, &scale, "DA %", &title, study.north_deg);
         let name = format!("{stem}.png");
         let png = picture.png(&out.directory.join(&name))?;
-        let p = out.bytes(name, &png)?;
+        let p = out.bytes_kept(name, &png)?;
         entry.picture = Some(p.display().to_string());
     }
     Ok(())

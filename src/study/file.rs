@@ -299,6 +299,8 @@ pub struct OutputsSpec {
     /// illuminance (lux); default from 0 to a round number above the largest value.
     pub daylight_factor_scale: Option<String>,
     pub illuminance_scale: Option<String>,
+    /// The HTML report, relative to the study file (default `report.html` in the results).
+    pub html: Option<String>,
 }
 
 impl Default for OutputsSpec {
@@ -310,6 +312,7 @@ impl Default for OutputsSpec {
             pictures: true,
             daylight_factor_scale: None,
             illuminance_scale: None,
+            html: None,
         }
     }
 }
@@ -490,6 +493,8 @@ pub struct Overrides {
     pub points: Vec<PathBuf>,
     /// Each bake's memory budget, bytes.
     pub max_memory_bytes: Option<u64>,
+    /// Where the HTML report goes.
+    pub html: Option<PathBuf>,
 }
 
 impl StudyFile {
@@ -572,6 +577,9 @@ impl StudyFile {
         }
         if let Some(m) = overrides.max_memory_bytes {
             self.max_memory_bytes = m;
+        }
+        if let Some(h) = &overrides.html {
+            self.outputs.html = Some(absolute(h));
         }
         for p in &overrides.points {
             let name = p

@@ -16,6 +16,7 @@ pub mod annual;
 pub mod case;
 pub mod file;
 pub mod grid;
+pub mod html;
 pub mod metrics;
 pub mod plan;
 pub mod report;
@@ -162,6 +163,12 @@ pub fn run(
         "report.json".into(),
         &serde_json::to_vec_pretty(&report).unwrap_or_default(),
     )?;
+    let html_path = match &study.outputs.html {
+        Some(h) => file::beside(path, h),
+        None => out.directory.join("report.html"),
+    };
+    let page = html::page(&report, &|p: &Path| out.kept(p).map(<[u8]>::to_vec));
+    out.stage_at(&html_path, page.as_bytes())?;
     let (directory, files) = out.commit()?;
     Ok(StudyOutcome {
         report,
@@ -779,7 +786,7 @@ fn write_case(
             let picture = plan::picture(g, &values, &scale, unit, &title, study.north_deg);
             let name = format!("{stem}.png");
             let png = picture.png(&out.directory.join(&name))?;
-            let p = out.bytes(name, &png)?;
+            let p = out.bytes_kept(name, &png)?;
             report.grids[k].picture = Some(p.display().to_string());
         }
     }

@@ -1,0 +1,219 @@
+//! The study's report as one self-contained HTML page: per case and grid its plan in false
+//! colour (embedded), its statistics, glare and power density; the museum checks; the year's
+//! metrics with their plans. Nothing is fetched when it is opened (no scripts, no links out):
+//! it works from `file://` and can be mailed. `report.json` stays the machine-readable record.
+
+use super::report::{CaseReport, StudyReport};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Text made safe for HTML.
+fn esc(text: &str) -> String {
+    text.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn num(v: f64, digits: usize) -> String {
+    if v.is_finite() {
+        format!("{v:.digits$}")
+    } else {
+        "-".into()
+    }
+}
+
+/// The page of `report`; `picture` gives a picture's PNG bytes by the path the report names.
+pub fn page(report: &StudyReport, picture: &dyn Fn(&Path) -> Option<Vec<u8>>) -> String {
+    let mut h = String::new();
+    let title = format!("Lambert study: {}", report.study);
+    let _ = write!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title>\n<style>\
+body{{font-family:sans-serif;margin:2em;max-width:70em;color:#222}}\
+table{{border-collapse:collapse;margin:0.5em 0 1.5em}}td,th{{border:1px solid #bbb;padding:0.2em 0.6em;text-align:right}}\
+th{{background:#eee}}td:first-child,th:first-child{{text-align:left}}img{{max-width:100%;border:1px solid #ccc}}\
+.pass{{color:#060}}.fail{{color:#a00;font-weight:bold}}</style></head><body>\n",
+        esc(&title)
+    );
+    let _ = write!(
+        h,
+        "<h1>{}</h1>\n<p>Scene <code>{}</code>, quality {:?}, Lambert {}; {} cases; {:.1} s. \
+Illuminance in lux, daylight factor in % of the unobstructed sky's horizontal illuminance, \
+lengths in metres.</p>\n",
+        esc(&title),
+        esc(&report.scene),
+        report.quality,
+        esc(&report.lambert_version),
+        report.cases.len(),
+        report.total_seconds
+    );
+    let embed = |path: &Option<String>, alt: &str| -> String {
+        path.as_ref()
+            .and_then(|p| picture(Path::new(p)))
+            .map(|png| {
+                format!(
+                    "<p><img alt=\"{}\" src=\"data:image/png;base64,{}\"></p>\n",
+                    esc(alt),
+                    crate::io::base64(&png)
+                )
+            })
+            .unwrap_or_default()
+    };
+    for case in &report.cases {
+        case_section(&mut h, case, &embed);
+    }
+    if let Some(a) = &report.annual {
+        let _ = write!(
+            h,
+            "<h2>The year: {}</h2>\n<p>{} records, {}; daylight autonomy at {} lx.</p>\n<table><tr><th>grid</th><th>points</th>\
+<th>sDA %</th><th>ASE %</th><th>mean DA %</th><th>UDI &lt;100, 100-300, 300-3000, &gt;3000 %</th><th>max exposure lx h</th></tr>\n",
+            esc(&a.weather.place),
+            a.weather.records,
+            esc(a.method),
+            a.thresholds.da_lux
+        );
+        for g in &a.grids {
+            let s = &g.summary;
+            let _ = writeln!(
+                h,
+                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                esc(&g.name),
+                g.points,
+                num(s.sda_percent, 1),
+                num(s.ase_percent, 1),
+                num(s.mean_daylight_autonomy_percent, 1),
+                s.mean_udi_percent.map(|v| num(v, 1)).join(", "),
+                num(s.max_exposure_lux_hours, 0)
+            );
+        }
+        h.push_str("</table>\n");
+        for g in &a.grids {
+            h.push_str(&embed(
+                &g.picture,
+                &format!("daylight autonomy, {}", g.name),
+            ));
+        }
+        for m in &a.museum_exposure {
+            let _ = writeln!(
+                h,
+                "<p>Annual exposure '{}' (limit {} lx h a year): {} of {} points over, maximum {} lx h: {}</p>",
+                esc(&m.category),
+                num(m.limit_lux_hours_per_year, 0),
+                m.points_over,
+                m.points_checked,
+                num(m.maximum_lux_hours, 0),
+                verdict(m.passes)
+            );
+        }
+    }
+    if !report.warnings.is_empty() {
+        h.push_str("<h2>Warnings</h2>\n<ul>\n");
+        for w in &report.warnings {
+            let _ = writeln!(h, "<li>{}: {}</li>", esc(&w.place), esc(&w.message));
+        }
+        h.push_str("</ul>\n");
+    }
+    h.push_str("</body></html>\n");
+    h
+}
+
+fn verdict(passes: bool) -> &'static str {
+    if passes {
+        "<span class=\"pass\">passes</span>"
+    } else {
+        "<span class=\"fail\">fails</span>"
+    }
+}
+
+/// One case: its sky, a table of its grids and points, glare, museum checks and plans.
+fn case_section(
+    h: &mut String,
+    case: &CaseReport,
+    embed: &dyn Fn(&Option<String>, &str) -> String,
+) {
+    let _ = write!(
+        h,
+        "<h2>Case '{}'</h2>\n<p>Sky {}{}{}; electric light {}.</p>\n",
+        esc(&case.name),
+        esc(&serde_json::to_string(&case.sky).unwrap_or_default()),
+        case.time
+            .as_ref()
+            .map(|t| format!(", {}", esc(t)))
+            .unwrap_or_default(),
+        case.sun
+            .as_ref()
+            .map(|s| format!(", sun at {:.1} degrees altitude", s.altitude_deg))
+            .unwrap_or_default(),
+        if case.electric_light { "on" } else { "off" }
+    );
+    h.push_str(
+        "<table><tr><th>grid</th><th>points</th><th>average lx</th><th>min lx</th><th>max lx</th>\
+<th>U0</th><th>DF average %</th><th>DF median %</th><th>floor m2</th><th>LPD W/m2</th></tr>\n",
+    );
+    for g in &case.grids {
+        let e = &g.illuminance;
+        let df = g.daylight_factor.as_ref();
+        let _ = writeln!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            esc(&g.name),
+            g.points,
+            num(e.average, 1),
+            num(e.minimum, 1),
+            num(e.maximum, 1),
+            num(e.uniformity_min_over_average, 2),
+            df.map_or("-".into(), |d| num(d.average, 2)),
+            df.map_or("-".into(), |d| num(d.median, 2)),
+            g.floor_area_m2.map_or("-".into(), |a| num(a, 1)),
+            g.lighting_power_density_w_m2.map_or("-".into(), |v| num(v, 2)),
+        );
+    }
+    for p in &case.points {
+        let e = &p.illuminance;
+        let _ = writeln!(
+            h,
+            "<tr><td>{} (points)</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>-</td><td>-</td></tr>",
+            esc(&p.name),
+            p.points,
+            num(e.average, 1),
+            num(e.minimum, 1),
+            num(e.maximum, 1),
+            num(e.uniformity_min_over_average, 2),
+            p.daylight_factor.as_ref().map_or("-".into(), |d| num(d.average, 2)),
+            p.daylight_factor.as_ref().map_or("-".into(), |d| num(d.median, 2)),
+        );
+    }
+    h.push_str("</table>\n");
+    for g in &case.glare {
+        let _ = writeln!(
+            h,
+            "<p>Glare '{}' at {:?} looking {:?}: {} (background {} cd/m2){}</p>",
+            esc(&g.name),
+            g.observer,
+            g.view,
+            g.ugr
+                .map_or("no glare from luminaires".into(), |u| format!("UGR {u:.1}")),
+            num(g.background_cd_m2, 1),
+            match (g.limit, g.within_limit) {
+                (Some(l), Some(ok)) => format!(", limit {l}: {}", verdict(ok)),
+                _ => String::new(),
+            }
+        );
+    }
+    for m in &case.museum {
+        let _ = writeln!(
+            h,
+            "<p>Museum '{}' (limit {} lx): {} of {} points over, maximum {} lx: {}</p>",
+            esc(&m.category),
+            num(m.limit_lux, 0),
+            m.points_over,
+            m.points_checked,
+            num(m.maximum_lux, 1),
+            verdict(m.passes)
+        );
+    }
+    for g in &case.grids {
+        h.push_str(&embed(&g.picture, &format!("{}: {}", case.name, g.name)));
+    }
+}
