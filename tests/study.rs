@@ -52,6 +52,23 @@ fn documented_example_study_runs_and_its_numbers_agree() {
         .map(|c| c["grids"].as_array().unwrap().len())
         .sum();
     assert_eq!(embedded, pictures);
+    // The work plane's targets, checked against its CSV in the daylight-factor case: the
+    // average and U0 (EN 12464-1), the shares at or above D_T and D_TM (EN 17037).
+    let plane = &cases[0]["grids"][0];
+    let csv = PathBuf::from(plane["picture"].as_str().unwrap()).with_extension("csv");
+    let (lux, df) = (
+        csv_column(&csv, "illuminance_lux"),
+        csv_column(&csv, "daylight_factor_percent"),
+    );
+    let checks = plane["targets"].as_array().unwrap();
+    assert_eq!(checks.len(), 4, "{checks:?}");
+    let mean = lux.iter().sum::<f64>() / lux.len() as f64;
+    let share = |t: f64| df.iter().filter(|&&v| v >= t).count() as f64 / df.len() as f64;
+    let achieved = |k: usize| checks[k]["achieved"].as_f64().unwrap();
+    assert!((achieved(0) - mean).abs() < 1e-6 * mean);
+    assert_eq!(checks[0]["passes"].as_bool(), Some(mean >= 500.0));
+    assert!((achieved(2) - share(2.1)).abs() < 1e-12 && (achieved(3) - share(0.7)).abs() < 1e-12);
+    assert_eq!(checks[3]["passes"].as_bool(), Some(share(0.7) >= 0.95));
     for case in cases {
         assert!(html.contains(&format!("Case '{}'", case["name"].as_str().unwrap())));
         for g in case["grids"].as_array().unwrap() {

@@ -175,6 +175,8 @@ pub enum GridSpec {
         #[serde(default = "default_border")]
         border: f64,
         spacing: Option<f64>,
+        #[serde(default)]
+        targets: Targets,
     },
     /// A vertical grid on the wall called `surface`, over the art zone.
     Wall {
@@ -186,7 +188,32 @@ pub enum GridSpec {
         offset: f64,
         facing: Option<[f64; 3]>,
         spacing: Option<f64>,
+        #[serde(default)]
+        targets: Targets,
     },
+}
+
+impl GridSpec {
+    /// What the grid must reach.
+    pub fn targets(&self) -> Targets {
+        match self {
+            GridSpec::Horizontal { targets, .. } | GridSpec::Wall { targets, .. } => *targets,
+        }
+    }
+}
+
+/// What a grid must reach in every case, checked in the report.
+#[derive(Debug, Clone, Copy, Default, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Targets {
+    /// EN 12464-1: the maintained illuminance the grid's average must reach, lux.
+    pub maintained_lux: Option<f64>,
+    /// EN 12464-1: the uniformity U0 = minimum / average it must reach.
+    pub uniformity: Option<f64>,
+    /// EN 17037: the target daylight factor D_T, to be reached over half of the grid, %.
+    pub daylight_factor_percent: Option<f64>,
+    /// EN 17037: the minimum target daylight factor D_TM, over 95% of the grid, %.
+    pub minimum_daylight_factor_percent: Option<f64>,
 }
 
 #[derive(Debug, Clone, Deserialize)]

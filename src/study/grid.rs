@@ -100,6 +100,8 @@ pub struct Grid {
     /// The floor a horizontal grid lies over, seen from above (the border included), m2;
     /// `None` for a wall.
     pub floor_area_m2: Option<f64>,
+    /// What it must reach (the study file's `targets`).
+    pub targets: super::file::Targets,
     #[serde(skip)]
     pub sensors: Vec<Sensor>,
 }
@@ -206,6 +208,7 @@ pub fn horizontal(
                 })
                 .sum(),
         ),
+        targets: Default::default(),
         sensors,
     })
 }
@@ -413,6 +416,7 @@ pub fn wall(
         spacing_v_m: sv,
         cells,
         floor_area_m2: None,
+        targets: Default::default(),
         sensors,
     })
 }

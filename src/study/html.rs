@@ -185,6 +185,28 @@ fn case_section(
         );
     }
     h.push_str("</table>\n");
+    let checks: Vec<_> = case
+        .grids
+        .iter()
+        .flat_map(|g| g.targets.iter().map(move |t| (g, t)))
+        .collect();
+    if !checks.is_empty() {
+        h.push_str("<table><tr><th>grid</th><th>target</th><th>required</th><th>achieved</th><th></th></tr>\n");
+        for (g, t) in checks {
+            let _ = writeln!(
+                h,
+                "<tr><td>{}</td><td>{}</td><td>{} {}</td><td>{} {}</td><td>{}</td></tr>",
+                esc(&g.name),
+                esc(t.target),
+                num(t.required, 2),
+                t.unit,
+                num(t.achieved, 2),
+                t.unit,
+                verdict(t.passes)
+            );
+        }
+        h.push_str("</table>\n");
+    }
     for g in &case.glare {
         let _ = writeln!(
             h,

@@ -123,3 +123,80 @@ mod tests {
         assert_eq!(s.diversity_max_over_min, None);
     }
 }
+
+/// One target of a grid against what it reached.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct TargetCheck {
+    /// What is checked, with its standard.
+    pub target: &'static str,
+    pub required: f64,
+    pub achieved: f64,
+    pub unit: &'static str,
+    pub passes: bool,
+}
+
+/// `targets` against a grid's readings (`lux`, and its daylight factors `df` where the case has
+/// them): EN 12464-1's maintained illuminance (the average) and uniformity U0; EN 17037's target
+/// daylight factor over half the grid and its minimum over 95% (the share of points at or
+/// above it, the points standing for equal cells). A daylight target without daylight factors
+/// (a sunny or electric case) is not checked.
+pub fn check_targets(
+    targets: &super::file::Targets,
+    lux: &[f64],
+    df: Option<&[f64]>,
+) -> Vec<TargetCheck> {
+    let mut out = Vec::new();
+    let n = lux.len().max(1) as f64;
+    let average = lux.iter().sum::<f64>() / n;
+    let minimum = lux.iter().cloned().fold(f64::INFINITY, f64::min);
+    if let Some(e) = targets.maintained_lux {
+        out.push(TargetCheck {
+            target: "maintained illuminance, average (EN 12464-1)",
+            required: e,
+            achieved: average,
+            unit: "lx",
+            passes: average >= e,
+        });
+    }
+    if let Some(u) = targets.uniformity {
+        let u0 = if average > 0.0 {
+            minimum / average
+        } else {
+            0.0
+        };
+        out.push(TargetCheck {
+            target: "uniformity U0 = min / average (EN 12464-1)",
+            required: u,
+            achieved: u0,
+            unit: "",
+            passes: u0 >= u,
+        });
+    }
+    if let Some(df) = df {
+        let share = |t: f64| df.iter().filter(|&&v| v >= t).count() as f64 / df.len().max(1) as f64;
+        for (t, over, name) in [
+            (
+                targets.daylight_factor_percent,
+                0.5,
+                "share of the grid at or above D_T (EN 17037, 50%)",
+            ),
+            (
+                targets.minimum_daylight_factor_percent,
+                0.95,
+                "share of the grid at or above D_TM (EN 17037, 95%)",
+            ),
+        ] {
+            if let Some(t) = t {
+                let s = share(t);
+                out.push(TargetCheck {
+                    target: name,
+                    required: over,
+                    achieved: s,
+                    unit: "share",
+                    passes: s >= over,
+                });
+            }
+        }
+    }
+    out
+}

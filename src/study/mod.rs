@@ -619,6 +619,11 @@ fn case_report(
                 .map(|(a, w)| w / a),
             illuminance: metrics::stats(readings.lux(k), "lx", &m.illuminance_thresholds_lux),
             daylight_factor: df_stats(readings.daylight_factor(k)),
+            targets: metrics::check_targets(
+                &g.targets,
+                readings.lux(k),
+                readings.daylight_factor(k).as_deref(),
+            ),
             picture: None,
         })
         .collect();
@@ -891,6 +896,7 @@ pub fn grids(study: &StudyFile, scene: &Scene, path: &Path) -> Result<Vec<Grid>>
                 height,
                 border,
                 spacing,
+                ..
             } => {
                 let area = match (surface, region) {
                     (Some(s), None) => Area::Surface(s),
@@ -917,6 +923,7 @@ pub fn grids(study: &StudyFile, scene: &Scene, path: &Path) -> Result<Vec<Grid>>
                 offset,
                 facing,
                 spacing,
+                ..
             } => grid::wall(
                 scene,
                 name,
@@ -929,6 +936,8 @@ pub fn grids(study: &StudyFile, scene: &Scene, path: &Path) -> Result<Vec<Grid>>
                 path,
             )?,
         };
+        let mut g = g;
+        g.targets = spec.targets();
         if out.iter().any(|o| o.name == g.name) {
             return Err(Error::Invalid {
                 path: path.to_path_buf(),

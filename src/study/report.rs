@@ -107,6 +107,8 @@ pub struct GridReport {
     pub illuminance: Stats,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub daylight_factor: Option<Stats>,
+    /// The grid's targets (EN 12464-1, EN 17037) against what it reached.
+    pub targets: Vec<super::metrics::TargetCheck>,
     /// The false-colour picture's path.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub picture: Option<String>,
