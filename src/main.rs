@@ -16,6 +16,7 @@ fn main() {
         Command::Study(args) => cli::study::run(args),
         Command::Glare(args) => cli::glare::run(args),
         Command::Relight(args) => cli::relight::run(args),
+        Command::View(args) => cli::view::run(args),
     };
     if let Err(e) = result {
         eprintln!("error: {}", one_line(&e));

@@ -8,6 +8,7 @@ pub mod glare;
 pub mod relight;
 pub mod render;
 pub mod study;
+pub mod view;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
@@ -83,6 +84,15 @@ its name, each emissive material, the daylight) when it has two groups or more. 
 multiply the light as baked (groups not named keep 1; 0 is off); the result equals a bake of
 the dimmed scene within 0.5% (docs/luminaires.md).")]
     Relight(relight::RelightArgs),
+    /// A baked file as one self-contained HTML page to orbit, read and share.
+    #[command(after_help = "Example:
+  lambert view room_baked.glb -o room.html
+
+The page needs no network and no server: open it from the disk. Drag to orbit, right-drag or
+shift-drag to pan, wheel to zoom; the glTF's cameras are buttons; show display colour or false
+colour of illuminance (lx) or luminance (cd/m2), linear or log; click a surface to read its
+illuminance and luminance as the bake stores them.")]
+    View(view::ViewArgs),
 }
 
 /// Speed against accuracy.

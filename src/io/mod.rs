@@ -20,6 +20,7 @@ pub mod luminaires;
 pub mod points;
 pub mod radiance;
 pub mod relight;
+pub mod viewer;
 
 use crate::error::{Error, Result};
 use std::path::{Path, PathBuf};

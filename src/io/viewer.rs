@@ -1,0 +1,94 @@
+//! `lambert view`: a baked file as one self-contained HTML page (`viewer.html`, plain WebGL2,
+//! no library): orbit, pan and zoom, the glTF's cameras as bookmarks, display colour or false
+//! colour of illuminance or luminance (linear or log, with a legend), and a click reads the
+//! surface's illuminance and luminance, interpolated from the triangle's corners as the bake
+//! stores them. The bake is embedded (base64 float arrays): the page fetches nothing, so it
+//! opens from `file://` and can be mailed.
+//!
+//! Plain WebGL2 rather than three.js: the page draws one unlit triangle list with per-vertex
+//! values and reads a clicked point; three.js (about 600 KB minified) would be most of the
+//! page and a pinned npm dependency for CI to install, for nothing the page needs.
+
+use crate::math::luminance;
+use crate::render::RenderScene;
+use crate::scene::Projection;
+use serde_json::json;
+
+const TEMPLATE: &str = include_str!("viewer.html");
+
+/// The page of `scene`, titled `title`.
+pub fn page(scene: &RenderScene, title: &str) -> String {
+    let n = scene.triangles.len();
+    let (mut positions, mut lux, mut lum) = (
+        Vec::with_capacity(9 * n),
+        Vec::with_capacity(3 * n),
+        Vec::with_capacity(3 * n),
+    );
+    for (t, (l, e)) in scene
+        .triangles
+        .iter()
+        .zip(scene.luminance.iter().zip(&scene.illuminance))
+    {
+        for k in 0..3 {
+            positions.extend(t[k].to_array().map(|v| v as f32));
+            lux.push(e[k] as f32);
+            lum.push(luminance(l[k]) as f32);
+        }
+    }
+    // Display colour: as the bake's COLOR_0 (log-average to 0.18, Reinhard), sRGB-encoded for
+    // the canvas.
+    let (mut log_sum, mut count) = (0.0, 0usize);
+    for &y in &lum {
+        log_sum += (y.max(0.0) as f64 + 1e-4).ln();
+        count += 1;
+    }
+    let exposure = 0.18 / (log_sum / count.max(1) as f64).exp().max(1e-9);
+    let colour: Vec<f32> = scene
+        .luminance
+        .iter()
+        .flat_map(|l| l.iter().copied())
+        .flat_map(|c| {
+            c.to_array().map(|v| {
+                let x = (v * exposure).max(0.0);
+                super::image::srgb_encode(x / (1.0 + x)) as f32
+            })
+        })
+        .collect();
+    let bytes =
+        |v: &[f32]| super::base64(&v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>());
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for t in &scene.triangles {
+        for p in t {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+    }
+    let cameras: Vec<_> = scene
+        .cameras
+        .iter()
+        .filter_map(|c| match c.projection {
+            Projection::Perspective { yfov } => Some(json!({
+                "name": c.name, "position": c.position.to_array(), "forward": c.forward.to_array(), "yfov": yfov
+            })),
+            _ => None,
+        })
+        .collect();
+    let data = json!({
+        "positions": bytes(&positions),
+        "lux": bytes(&lux),
+        "luminance": bytes(&lum),
+        "colour": bytes(&colour),
+        "bounds": [lo, hi],
+        "cameras": cameras,
+    });
+    let safe_title = title
+        .replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;");
+    TEMPLATE
+        .replace("__TITLE__", &safe_title)
+        // Inside a script: no "</" may end it early (a camera's name).
+        .replace("__DATA__", &data.to_string().replace("</", "<\\/"))
+}

@@ -1,0 +1,161 @@
+//! `lambert view` in a real browser: Debian's headless Chromium (`chromium-headless-shell`,
+//! which .ci/run installs; SwiftShader gives WebGL2 without a GPU) opens the page from the
+//! disk, with no network. The screenshot is not blank and shows the false-colour legend; the
+//! page's own reading at a pixel (its click handler's code, run by the `#probe=` hook) equals
+//! the baked file's value interpolated at the point it reports; the network log holds no
+//! request.
+
+mod common;
+use common::*;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn browser() -> PathBuf {
+    for name in ["chromium-headless-shell", "chromium", "chromium-browser"] {
+        if let Ok(out) = Command::new("which").arg(name).output() {
+            if out.status.success() {
+                return PathBuf::from(String::from_utf8_lossy(&out.stdout).trim());
+            }
+        }
+    }
+    panic!("no headless Chromium: apt-get install chromium-headless-shell (as .ci/run does)");
+}
+
+/// Run the browser on `url` with `extra` (a screenshot, or the DOM dumped), no network.
+fn chromium(dir: &Path, url: &str, extra: &[&str]) -> std::process::Output {
+    let profile = dir.join(format!("profile-{}", extra.len()));
+    let mut args = vec![
+        "--headless".to_string(),
+        "--no-sandbox".into(),
+        "--disable-background-networking".into(),
+        "--disable-component-update".into(),
+        "--disable-sync".into(),
+        "--enable-unsafe-swiftshader".into(),
+        "--use-angle=swiftshader".into(),
+        "--window-size=800,600".into(),
+        format!("--user-data-dir={}", profile.display()),
+    ];
+    args.extend(extra.iter().map(|s| s.to_string()));
+    args.push(url.into());
+    let out = Command::new(browser())
+        .args(&args)
+        .output()
+        .expect("run chromium");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+#[test]
+fn the_viewer_opens_offline_shows_the_bake_and_reads_what_it_stores() {
+    let dir = temp_dir("viewer");
+    let baked = dir.join("cornell.glb");
+    let o = lambert(&[
+        "bake",
+        "models/cornell_box.gltf",
+        "-o",
+        baked.to_str().unwrap(),
+        "--quality",
+        "draft",
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let page = dir.join("cornell.html");
+    let o = lambert(&[
+        "view",
+        baked.to_str().unwrap(),
+        "-o",
+        page.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert!(
+        !html.contains("http://") && !html.contains("https://"),
+        "the page names no address"
+    );
+    assert!(!html.contains(" src="), "the page loads nothing");
+    let url = format!("file://{}#cam=0&mode=1&probe=400,300", page.display());
+
+    // The screenshot: the box in false colour, and the legend's palette at the right.
+    let shot = dir.join("shot.png");
+    let netlog = dir.join("net.json");
+    chromium(
+        &dir,
+        &url,
+        &[
+            &format!("--screenshot={}", shot.display()),
+            &format!("--log-net-log={}", netlog.display()),
+        ],
+    );
+    let img = image::open(&shot).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), (800, 600));
+    let mut colours = std::collections::HashSet::new();
+    for (_, _, p) in img.enumerate_pixels() {
+        colours.insert(p.0);
+    }
+    assert!(
+        colours.len() > 200,
+        "a blank page: {} colours",
+        colours.len()
+    );
+    let background = [34u8, 34, 34];
+    assert_ne!(
+        img.get_pixel(400, 300).0,
+        background,
+        "nothing drawn at the centre"
+    );
+    // The legend's bar (8 px in from its box at the right, 20 px down): magenta at its top, dark
+    // blue at its foot, as the palette runs.
+    let (top, foot) = (
+        img.get_pixel(800 - 110 + 16, 32).0,
+        img.get_pixel(800 - 110 + 16, 294).0,
+    );
+    assert!(
+        top[0] > 150 && top[1] < 80 && top[2] > 150,
+        "legend top {top:?}"
+    );
+    assert!(
+        foot[2] > 60 && foot[0] < 40 && foot[1] < 60,
+        "legend foot {foot:?}"
+    );
+    // No request left the page: the network log names no http(s) address.
+    let log = std::fs::read_to_string(&netlog).unwrap_or_default();
+    assert!(
+        !log.contains("\"http://") && !log.contains("\"https://"),
+        "a request in the net log"
+    );
+
+    // The page's reading at the centre pixel against the baked file at the point it hit.
+    let dom = chromium(&dir, &url, &["--dump-dom"]);
+    let dom = String::from_utf8_lossy(&dom.stdout);
+    let start = dom.find("<pre id=\"probe\">").expect("the probe") + "<pre id=\"probe\">".len();
+    let text = &dom[start..start + dom[start..].find("</pre>").unwrap()];
+    let probe: serde_json::Value = serde_json::from_str(&text.replace("&quot;", "\"")).unwrap();
+    assert_eq!(probe["webgl"], true, "WebGL2 in the headless browser");
+    let reading = &probe["reading"];
+    let t = reading["triangle"].as_u64().unwrap() as usize;
+    let at: Vec<f64> = reading["at"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let scene = lambert::io::baked::read(&baked).unwrap().unwrap();
+    let [a, b, c] = scene.triangles[t];
+    let p = lambert::math::DVec3::new(at[0], at[1], at[2]);
+    // Barycentric coordinates of the hit in its triangle.
+    let (v0, v1, v2) = (b - a, c - a, p - a);
+    let (d00, d01, d11, d20, d21) = (v0.dot(v0), v0.dot(v1), v1.dot(v1), v2.dot(v0), v2.dot(v1));
+    let den = d00 * d11 - d01 * d01;
+    let (v, w) = ((d11 * d20 - d01 * d21) / den, (d00 * d21 - d01 * d20) / den);
+    let e = scene.illuminance[t];
+    let want = (1.0 - v - w) * e[0] + v * e[1] + w * e[2];
+    let got = reading["lux"].as_f64().unwrap();
+    assert!(
+        want > 0.0 && rel(got, want) < 1e-4,
+        "the page reads {got} lx, the bake stores {want} lx"
+    );
+}
