@@ -15,6 +15,15 @@ fn esc(text: &str) -> String {
         .replace('"', "&quot;")
 }
 
+/// One table row of `cells` (already HTML).
+fn row(h: &mut String, cells: &[String]) {
+    h.push_str("<tr>");
+    for c in cells {
+        let _ = write!(h, "<td>{c}</td>");
+    }
+    h.push_str("</tr>\n");
+}
+
 fn num(v: f64, digits: usize) -> String {
     if v.is_finite() {
         format!("{v:.digits$}")
@@ -75,16 +84,17 @@ lengths in metres.</p>\n",
         );
         for g in &a.grids {
             let s = &g.summary;
-            let _ = writeln!(
-                h,
-                "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-                esc(&g.name),
-                g.points,
-                num(s.sda_percent, 1),
-                num(s.ase_percent, 1),
-                num(s.mean_daylight_autonomy_percent, 1),
-                s.mean_udi_percent.map(|v| num(v, 1)).join(", "),
-                num(s.max_exposure_lux_hours, 0)
+            row(
+                &mut h,
+                &[
+                    esc(&g.name),
+                    g.points.to_string(),
+                    num(s.sda_percent, 1),
+                    num(s.ase_percent, 1),
+                    num(s.mean_daylight_autonomy_percent, 1),
+                    s.mean_udi_percent.map(|v| num(v, 1)).join(", "),
+                    num(s.max_exposure_lux_hours, 0),
+                ],
             );
         }
         h.push_str("</table>\n");
@@ -154,34 +164,23 @@ fn case_section(
     for g in &case.grids {
         let e = &g.illuminance;
         let df = g.daylight_factor.as_ref();
-        let _ = writeln!(
-            h,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-            esc(&g.name),
-            g.points,
-            num(e.average, 1),
-            num(e.minimum, 1),
-            num(e.maximum, 1),
-            num(e.uniformity_min_over_average, 2),
-            df.map_or("-".into(), |d| num(d.average, 2)),
-            df.map_or("-".into(), |d| num(d.median, 2)),
+        let extra = [
             g.floor_area_m2.map_or("-".into(), |a| num(a, 1)),
-            g.lighting_power_density_w_m2.map_or("-".into(), |v| num(v, 2)),
-        );
+            g.lighting_power_density_w_m2
+                .map_or("-".into(), |v| num(v, 2)),
+        ];
+        stats_row(h, esc(&g.name), g.points, e, df, extra);
     }
     for p in &case.points {
-        let e = &p.illuminance;
-        let _ = writeln!(
+        let name = format!("{} (points)", esc(&p.name));
+        let extra = ["-".to_string(), "-".to_string()];
+        stats_row(
             h,
-            "<tr><td>{} (points)</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>-</td><td>-</td></tr>",
-            esc(&p.name),
+            name,
             p.points,
-            num(e.average, 1),
-            num(e.minimum, 1),
-            num(e.maximum, 1),
-            num(e.uniformity_min_over_average, 2),
-            p.daylight_factor.as_ref().map_or("-".into(), |d| num(d.average, 2)),
-            p.daylight_factor.as_ref().map_or("-".into(), |d| num(d.median, 2)),
+            &p.illuminance,
+            p.daylight_factor.as_ref(),
+            extra,
         );
     }
     h.push_str("</table>\n");
@@ -193,16 +192,15 @@ fn case_section(
     if !checks.is_empty() {
         h.push_str("<table><tr><th>grid</th><th>target</th><th>required</th><th>achieved</th><th></th></tr>\n");
         for (g, t) in checks {
-            let _ = writeln!(
+            row(
                 h,
-                "<tr><td>{}</td><td>{}</td><td>{} {}</td><td>{} {}</td><td>{}</td></tr>",
-                esc(&g.name),
-                esc(t.target),
-                num(t.required, 2),
-                t.unit,
-                num(t.achieved, 2),
-                t.unit,
-                verdict(t.passes)
+                &[
+                    esc(&g.name),
+                    esc(t.target),
+                    format!("{} {}", num(t.required, 2), t.unit),
+                    format!("{} {}", num(t.achieved, 2), t.unit),
+                    verdict(t.passes).into(),
+                ],
             );
         }
         h.push_str("</table>\n");
@@ -238,4 +236,31 @@ fn case_section(
     for g in &case.grids {
         h.push_str(&embed(&g.picture, &format!("{}: {}", case.name, g.name)));
     }
+}
+
+/// A grid's or points file's row: its statistics, daylight factors and two more cells.
+fn stats_row(
+    h: &mut String,
+    name: String,
+    points: usize,
+    e: &super::metrics::Stats,
+    df: Option<&super::metrics::Stats>,
+    extra: [String; 2],
+) {
+    let [area, density] = extra;
+    row(
+        h,
+        &[
+            name,
+            points.to_string(),
+            num(e.average, 1),
+            num(e.minimum, 1),
+            num(e.maximum, 1),
+            num(e.uniformity_min_over_average, 2),
+            df.map_or("-".into(), |d| num(d.average, 2)),
+            df.map_or("-".into(), |d| num(d.median, 2)),
+            area,
+            density,
+        ],
+    );
 }
