@@ -159,3 +159,46 @@ fn the_viewer_opens_offline_shows_the_bake_and_reads_what_it_stores() {
         "the page reads {got} lx, the bake stores {want} lx"
     );
 }
+
+#[test]
+fn the_study_report_opens_offline_with_its_plans_and_viewers() {
+    // docs/study_example.json's report.html in the browser: each case's bake in an embedded
+    // viewer (an iframe from srcdoc), the plans as data URIs; the page draws and fetches nothing.
+    let dir = temp_dir("report-browser");
+    let out = dir.join("out");
+    let o = lambert(&[
+        "study",
+        "docs/study_example.json",
+        "--quality",
+        "draft",
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let page = out.join("report.html");
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert_eq!(html.matches("<iframe").count(), 4, "a viewer per case");
+    let shot = dir.join("report.png");
+    let netlog = dir.join("net.json");
+    chromium(
+        &dir,
+        &format!("file://{}", page.display()),
+        &[
+            &format!("--screenshot={}", shot.display()),
+            &format!("--log-net-log={}", netlog.display()),
+        ],
+    );
+    let img = image::open(&shot).unwrap().to_rgb8();
+    let colours: std::collections::HashSet<_> = img.pixels().map(|p| p.0).collect();
+    assert!(
+        colours.len() > 50,
+        "a blank report: {} colours",
+        colours.len()
+    );
+    let log = std::fs::read_to_string(&netlog).unwrap_or_default();
+    assert!(
+        !log.contains("\"http://") && !log.contains("\"https://"),
+        "a request in the net log"
+    );
+}

@@ -1,7 +1,9 @@
 //! The study's report as one self-contained HTML page: per case and grid its plan in false
 //! colour (embedded), its statistics, glare and power density; the museum checks; the year's
-//! metrics with their plans. Nothing is fetched when it is opened (no scripts, no links out):
-//! it works from `file://` and can be mailed. `report.json` stays the machine-readable record.
+//! metrics with their plans; each case's bake in the viewer (`io::viewer`, an `iframe` from
+//! `srcdoc`). Nothing is fetched when it is opened (no links out; the only scripts are the
+//! viewers'): it works from `file://` and can be mailed. `report.json` stays the
+//! machine-readable record.
 
 use super::report::{CaseReport, StudyReport};
 use std::fmt::Write as _;
@@ -32,8 +34,26 @@ fn num(v: f64, digits: usize) -> String {
     }
 }
 
-/// The page of `report`; `picture` gives a picture's PNG bytes by the path the report names.
-pub fn page(report: &StudyReport, picture: &dyn Fn(&Path) -> Option<Vec<u8>>) -> String {
+/// A case's bake as a viewer page (`io::viewer`) to embed, unless it has more than
+/// `MAX_EMBEDDED_TRIANGLES` triangles (the page would be tens of megabytes: `lambert view` on
+/// the case's `.glb` makes it on its own).
+pub fn viewer_of(bake: &crate::pipeline::Bake) -> Option<String> {
+    let scene = crate::render::RenderScene::from_bake(&bake.scene, bake);
+    (scene.triangles.len() <= MAX_EMBEDDED_TRIANGLES)
+        .then(|| crate::io::viewer::page(&scene, "the bake"))
+}
+
+/// Above this many triangles a case's viewer is not embedded.
+pub const MAX_EMBEDDED_TRIANGLES: usize = 300_000;
+
+/// The page of `report`, with each case's `viewers` page (in an `iframe` of its own, from
+/// `srcdoc`: still nothing fetched); `picture` gives a picture's PNG bytes by the path the
+/// report names.
+pub fn page(
+    report: &StudyReport,
+    viewers: &[Option<String>],
+    picture: &dyn Fn(&Path) -> Option<Vec<u8>>,
+) -> String {
     let mut h = String::new();
     let title = format!("Lambert study: {}", report.study);
     let _ = write!(
@@ -69,8 +89,22 @@ lengths in metres.</p>\n",
             })
             .unwrap_or_default()
     };
-    for case in &report.cases {
+    for (k, case) in report.cases.iter().enumerate() {
         case_section(&mut h, case, &embed);
+        match viewers.get(k) {
+            Some(Some(v)) => {
+                let _ = writeln!(
+                    h,
+                    "<p><iframe title=\"{}: the bake\" style=\"width:100%;height:32em;border:1px solid #ccc\" srcdoc=\"{}\"></iframe></p>",
+                    esc(&case.name),
+                    esc(v)
+                );
+            }
+            Some(None) => h.push_str(
+                "<p>The bake has too many triangles to embed here: <code>lambert view</code> on the case's <code>.glb</code> shows it.</p>\n",
+            ),
+            None => {}
+        }
     }
     if let Some(a) = &report.annual {
         let _ = write!(

@@ -90,6 +90,8 @@ pub fn run(
         observer,
     };
     let mut cases = Vec::new();
+    // Each case's bake as a viewer page, for the HTML report.
+    let mut viewers: Vec<Option<String>> = Vec::new();
     let mut annual_report = None;
     for (k, (case, setup)) in study.cases.iter().zip(&input.setups).enumerate() {
         observer.note(&format!(
@@ -110,6 +112,7 @@ pub fn run(
             observer,
         )?;
         tell(&warnings, &mut told);
+        viewers.push(html::viewer_of(&bake));
         cases.push(report);
         // The year builds on the first daylight-factor case's bake (the same scene without
         // lamps, quality and sky) instead of baking it again.
@@ -167,7 +170,9 @@ pub fn run(
         Some(h) => file::beside(path, h),
         None => out.directory.join("report.html"),
     };
-    let page = html::page(&report, &|p: &Path| out.kept(p).map(<[u8]>::to_vec));
+    let page = html::page(&report, &viewers, &|p: &Path| {
+        out.kept(p).map(<[u8]>::to_vec)
+    });
     out.stage_at(&html_path, page.as_bytes())?;
     let (directory, files) = out.commit()?;
     Ok(StudyOutcome {
