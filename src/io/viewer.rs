@@ -35,22 +35,15 @@ pub fn page(scene: &RenderScene, title: &str) -> String {
             lum.push(luminance(l[k]) as f32);
         }
     }
-    // Display colour: as the bake's COLOR_0 (log-average to 0.18, Reinhard), sRGB-encoded for
-    // the canvas.
-    let (mut log_sum, mut count) = (0.0, 0usize);
-    for &y in &lum {
-        log_sum += (y.max(0.0) as f64 + 1e-4).ln();
-        count += 1;
-    }
-    let exposure = 0.18 / (log_sum / count.max(1) as f64).exp().max(1e-9);
+    // Display colour: the bake's COLOR_0, sRGB-encoded for the canvas.
+    let exposure = crate::radiosity::bake::display_exposure(lum.iter().map(|&y| y as f64));
     let colour: Vec<f32> = scene
         .luminance
         .iter()
         .flat_map(|l| l.iter().copied())
         .flat_map(|c| {
             c.to_array().map(|v| {
-                let x = (v * exposure).max(0.0);
-                super::image::srgb_encode(x / (1.0 + x)) as f32
+                super::image::srgb_encode(crate::radiosity::bake::display_value(v, exposure)) as f32
             })
         })
         .collect();

@@ -315,35 +315,42 @@ impl Baked {
 /// channel (Reinhard et al. 2002, "Photographic Tone Reproduction"). Returns the colours per
 /// group and the scale used (1 / (cd/m2)).
 pub fn display_colors(baked: &Baked) -> (Vec<Vec<[f32; 3]>>, f64) {
-    let mut log_sum = 0.0;
-    let mut count = 0usize;
-    for g in &baked.groups {
-        for l in &g.luminance {
-            let y = luminance(DVec3::from(l.map(|c| c as f64)));
-            log_sum += (y.max(0.0) + 1e-4).ln();
-            count += 1;
-        }
-    }
-    let log_average = if count > 0 {
-        (log_sum / count as f64).exp()
-    } else {
-        1.0
-    };
-    let scale = 0.18 / log_average.max(1e-9);
+    let scale = display_exposure(baked.groups.iter().flat_map(|g| {
+        g.luminance
+            .iter()
+            .map(|l| luminance(DVec3::from(l.map(|c| c as f64))))
+    }));
     let colors = baked
         .groups
         .iter()
         .map(|g| {
             g.luminance
                 .iter()
-                .map(|l| {
-                    l.map(|c| {
-                        let v = c as f64 * scale;
-                        (v / (1.0 + v)).clamp(0.0, 1.0) as f32
-                    })
-                })
+                .map(|l| l.map(|c| display_value(c as f64, scale) as f32))
                 .collect()
         })
         .collect();
     (colors, scale)
+}
+
+/// The display colours' exposure, 1 / (cd/m2): middle grey 0.18 over the log-average of the
+/// photometric luminances `y` (see `display_colors`).
+pub fn display_exposure(y: impl Iterator<Item = f64>) -> f64 {
+    let (mut log_sum, mut count) = (0.0, 0usize);
+    for y in y {
+        log_sum += (y.max(0.0) + 1e-4).ln();
+        count += 1;
+    }
+    let log_average = if count > 0 {
+        (log_sum / count as f64).exp()
+    } else {
+        1.0
+    };
+    0.18 / log_average.max(1e-9)
+}
+
+/// One channel's display value in [0, 1]: Reinhard's `c / (1 + c)` of `luminance x scale`.
+pub fn display_value(luminance: f64, scale: f64) -> f64 {
+    let v = luminance * scale;
+    (v / (1.0 + v)).clamp(0.0, 1.0)
 }

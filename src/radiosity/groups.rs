@@ -138,13 +138,12 @@ pub fn solve(groups: &[LightGroup], inputs: &Inputs) -> Solved {
     // The costliest group (by its sources: lights, emitting faces, the sky's many rays) is
     // not sampled: by linearity its direct light is the whole's less the others'. This also
     // makes the groups add up to the whole bake exactly.
-    let cost = |g: &LightGroup| {
-        let faces = emitting_of(g).iter().filter(|&&e| e).count();
-        g.lights.len() + faces + if g.daylight { 1 << 20 } else { 0 }
+    let emitting: Vec<Vec<bool>> = groups.iter().map(emitting_of).collect();
+    let cost = |k: usize| {
+        let faces = emitting[k].iter().filter(|&&e| e).count();
+        groups[k].lights.len() + faces + if groups[k].daylight { 1 << 20 } else { 0 }
     };
-    let remainder = (0..groups.len())
-        .max_by_key(|&k| cost(&groups[k]))
-        .unwrap_or(0);
+    let remainder = (0..groups.len()).max_by_key(|&k| cost(k)).unwrap_or(0);
     let mut rays = 0u64;
     let mut direct: Vec<Option<(SampleTotals, Vec<Rgb>)>> = Vec::new();
     for (k, g) in groups.iter().enumerate() {
@@ -153,9 +152,9 @@ pub fn solve(groups: &[LightGroup], inputs: &Inputs) -> Solved {
             continue;
         }
         let lights: Vec<_> = g.lights.iter().map(|&i| scene.lights[i].clone()).collect();
-        let emitting = emitting_of(g);
+        let emits = &emitting[k];
         let mut light = DirectLight::new_where(mesh, &lights, inputs.direct_settings, &|f| {
-            emitting[f as usize]
+            emits[f as usize]
         })
         .with_sky(if g.daylight { inputs.sky } else { None });
         light = light.with_reach(inputs.visibility, lo, hi);
@@ -172,10 +171,10 @@ pub fn solve(groups: &[LightGroup], inputs: &Inputs) -> Solved {
     let mut rest = Some(remainder_light(inputs, &direct));
     let direct: Vec<(SampleTotals, Vec<Rgb>, Vec<bool>)> = direct
         .into_iter()
-        .zip(groups)
-        .map(|(d, g)| {
+        .zip(emitting)
+        .map(|(d, emits)| {
             let (samples, averages) = d.or_else(|| rest.take()).expect("one remainder");
-            (samples, averages, emitting_of(g))
+            (samples, averages, emits)
         })
         .collect();
     // All groups at once: three columns a group, each bouncing with its channel.
