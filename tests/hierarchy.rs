@@ -56,6 +56,24 @@ fn links_across_levels_are_reciprocal_and_closed() {
     );
     assert!(worst_closure < 1e-4, "closure {worst_closure}");
     assert!(worst_reciprocity < 1e-4, "reciprocity {worst_reciprocity}");
+    // The many-column operator (the annual run's per-source gather) is the same `F`, column by
+    // column, up to f32 rounding.
+    let t = &b.form_factors.transport;
+    let columns = 3;
+    let x: Vec<f32> = (0..t.len() * columns)
+        .map(|k| ((k * 7919) % 101) as f32 / 100.0)
+        .collect();
+    let many = t.apply_columns(&x, columns);
+    for m in 0..columns {
+        let one: Vec<f64> = (0..t.len()).map(|l| x[l * columns + m] as f64).collect();
+        for (l, v) in t.apply(&one).iter().enumerate() {
+            let w = many[l * columns + m] as f64;
+            assert!(
+                (w - v).abs() <= 1e-5 * v.abs().max(1.0),
+                "column {m}, leaf {l}: {w} vs {v}"
+            );
+        }
+    }
 }
 
 #[test]

@@ -609,3 +609,156 @@ fn a_study_whose_bake_would_pass_its_memory_budget_is_refused() {
     assert!(err.contains("memory budget of"), "{err}");
     assert!(!out.join("report.json").exists());
 }
+
+/// The corner values of the baked triangle under `x` (on a triangle facing along `d`, within
+/// 2 cm of its plane), interpolated there, of channel `values`.
+fn on_surface(
+    scene: &lambert::render::RenderScene,
+    values: &[[f32; 3]],
+    x: DVec3,
+    d: DVec3,
+) -> Option<f64> {
+    for (t, (n, v)) in scene.triangles.iter().zip(scene.normals.iter().zip(values)) {
+        if n.dot(d) < 0.99 || (x - t[0]).dot(*n).abs() > 0.02 {
+            continue;
+        }
+        let (e1, e2, p) = (t[1] - t[0], t[2] - t[0], x - t[0]);
+        let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+        let (p1, p2) = (p.dot(e1), p.dot(e2));
+        let det = d11 * d22 - d12 * d12;
+        let b = (d22 * p1 - d12 * p2) / det;
+        let c = (d11 * p2 - d12 * p1) / det;
+        if b >= -1e-9 && c >= -1e-9 && b + c <= 1.0 + 1e-9 {
+            return Some((1.0 - b - c) * v[0] as f64 + b * v[1] as f64 + c * v[2] as f64);
+        }
+    }
+    None
+}
+
+#[test]
+fn the_year_on_every_surface_agrees_with_its_grids() {
+    // The annual metrics baked on every vertex (annual.glb: _DAYLIGHT_AUTONOMY, _UDI,
+    // _LUX_HOURS, _DIRECT_SUN_HOURS) against the sensor grids' at the same points: a grid on
+    // the floor itself (height 0) and grids on two walls. Both come from one multi-source solve
+    // over the synthetic year; they differ in how each point gathers (a sensor's hemisphere of
+    // rays against the elements' inter-reflected light averaged to the vertices, and its own
+    // direct rays against the bake's), and in the viewer's linear interpolation of a metric
+    // between vertices. The reference is the grids', the quantity a consultant reports.
+    let dir = temp_dir("surfaces");
+    let study = dir.join("surfaces.json");
+    let root = env!("CARGO_MANIFEST_DIR");
+    std::fs::write(
+        &study,
+        format!(
+            r#"{{"scene": "{root}/models/side_office.gltf", "north_deg": 0.0,
+                "glazing": [ {{ "material": "clear_glass", "normal_transmittance": 0.78 }} ],
+                "annual": {{ "weather": "{root}/models/synthetic_year.epw", "daylight_autonomy_lux": 2000 }},
+                "grids": [
+                  {{ "type": "horizontal", "name": "floor", "surface": "Floor", "height": 0.0, "border": 0.3 }},
+                  {{ "type": "wall", "name": "north wall", "surface": "WallNorth", "spacing": 0.3 }},
+                  {{ "type": "wall", "name": "east wall", "surface": "WallEast", "spacing": 0.3 }}
+                ],
+                "outputs": {{ "baked_gltf": true }} }}"#
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let report = study_report(&[study.to_str().unwrap()], &out);
+    let surfaces = &report["annual"]["surfaces"];
+    assert_eq!(
+        surfaces["attributes"],
+        serde_json::json!([
+            "_DAYLIGHT_AUTONOMY",
+            "_UDI",
+            "_LUX_HOURS",
+            "_DIRECT_SUN_HOURS"
+        ])
+    );
+    let scene = lambert::io::baked::read(&out.join("annual.glb"))
+        .unwrap()
+        .expect("a baked file");
+    let channel = |name: &str| {
+        &scene
+            .channels
+            .iter()
+            .find(|c| c.name.starts_with(name))
+            .unwrap_or_else(|| panic!("no channel {name}"))
+            .values
+    };
+    let (da, exposure) = (channel("daylight autonomy"), channel("exposure"));
+    // The UDI bands of every corner make up its occupied hours.
+    let bands: Vec<&Vec<[f32; 3]>> = [
+        "useful daylight illuminance: fell",
+        "useful daylight illuminance: supp",
+        "useful daylight illuminance: auto",
+        "useful daylight illuminance: exce",
+    ]
+    .iter()
+    .map(|n| channel(n))
+    .collect();
+    for t in 0..scene.triangles.len() {
+        for k in 0..3 {
+            let total: f32 = bands.iter().map(|b| b[t][k]).sum();
+            assert!((total - 100.0).abs() < 0.05, "UDI sums to {total}");
+        }
+    }
+    for grid in ["floor", "north wall", "east wall"] {
+        let csv = out.join(format!("annual_{}.csv", grid.replace(' ', "_")));
+        let col = |c: &str| csv_column(&csv, c);
+        let (x, y, z, dx, dy, dz) = (
+            col("x"),
+            col("y"),
+            col("z"),
+            col("dx"),
+            col("dy"),
+            col("dz"),
+        );
+        let (grid_da, grid_exposure) =
+            (col("daylight_autonomy_percent"), col("exposure_lux_hours"));
+        let (mut da_diff, mut exposure_ratio, mut n, mut hidden) = (0.0, 0.0, 0, 0);
+        let (mut sum_grid, mut sum_surface) = (0.0, 0.0);
+        for k in 0..x.len() {
+            let p = DVec3::new(x[k], y[k], z[k]);
+            let d = DVec3::new(dx[k], dy[k], dz[k]);
+            let (Some(a), Some(e)) = (
+                on_surface(&scene, da, p, d),
+                on_surface(&scene, exposure, p, d),
+            ) else {
+                // Floor under the desk's foot is hidden, so not baked: the sensor sees nothing.
+                assert_eq!(
+                    grid_da[k], 0.0,
+                    "{grid} point {k} at {p} is on no baked triangle"
+                );
+                hidden += 1;
+                continue;
+            };
+            da_diff += (a - grid_da[k]).abs();
+            exposure_ratio += (e / grid_exposure[k] - 1.0).abs();
+            sum_grid += grid_exposure[k];
+            sum_surface += e;
+            n += 1;
+        }
+        let (da_diff, exposure_diff) = (da_diff / n as f64, 100.0 * exposure_ratio / n as f64);
+        let mean_exposure_diff = 100.0 * (sum_surface / sum_grid - 1.0);
+        println!(
+            "{grid}: {n} points ({hidden} hidden); mean |DA surface - DA grid| {da_diff:.2} points, mean |exposure| difference {exposure_diff:.2}%, of the mean exposure {mean_exposure_diff:+.2}%"
+        );
+        // Measured at draft: DA within 0.9-1.9 points, exposure 3.0-5.6% a point and 2.3-3.2%
+        // in the mean; at medium 0.6-0.9 points, 1.8-2.9% and 0.3-1.7%: the differences shrink
+        // with the rays, as the noise of two estimates of one quantity should.
+        assert!(
+            hidden * 20 <= x.len(),
+            "{grid}: {hidden} of {} hidden",
+            x.len()
+        );
+        assert!(da_diff < 3.0, "{grid}: DA differs by {da_diff:.2} points");
+        assert!(
+            exposure_diff < 8.0,
+            "{grid}: exposure differs by {exposure_diff:.2}%"
+        );
+        assert!(
+            mean_exposure_diff.abs() < 5.0,
+            "{grid}: mean exposure differs by {mean_exposure_diff:.2}%"
+        );
+    }
+}

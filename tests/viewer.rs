@@ -202,3 +202,66 @@ fn the_study_report_opens_offline_with_its_plans_and_viewers() {
         "a request in the net log"
     );
 }
+
+#[test]
+fn the_viewer_shows_the_year_on_every_surface() {
+    // The annual study's per-vertex metrics (annual.glb) in the viewer: daylight autonomy is
+    // a false-colour mode over 0-100 %, and the page's reading of it at a pixel equals the
+    // baked value interpolated at the point it hit; the HTML report embeds this viewer.
+    let dir = temp_dir("viewer-annual");
+    let out = dir.join("out");
+    let o = lambert(&[
+        "study",
+        "docs/study_annual_example.json",
+        "--quality",
+        "draft",
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(report.contains("<iframe title=\"the year on every surface\""));
+    let baked = out.join("annual.glb");
+    let page = dir.join("annual.html");
+    let o = lambert(&[
+        "view",
+        baked.to_str().unwrap(),
+        "-o",
+        page.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Modes: 1 illuminance, 2 luminance, then the channels: 3 daylight autonomy.
+    let url = format!("file://{}#mode=3&probe=400,300", page.display());
+    let dom = chromium(&dir, &url, &["--dump-dom"]);
+    let dom = String::from_utf8_lossy(&dom.stdout);
+    assert!(dom.contains("daylight autonomy (300 lx), % of occupied hours"));
+    let start = dom.find("<pre id=\"probe\">").expect("the probe") + "<pre id=\"probe\">".len();
+    let text = &dom[start..start + dom[start..].find("</pre>").unwrap()];
+    let probe: serde_json::Value = serde_json::from_str(&text.replace("&quot;", "\"")).unwrap();
+    assert_eq!(probe["webgl"], true, "WebGL2 in the headless browser");
+    let reading = &probe["reading"];
+    let field = &reading["fields"][0];
+    assert_eq!(field["name"], "daylight autonomy (300 lx)");
+    let t = reading["triangle"].as_u64().unwrap() as usize;
+    let at: Vec<f64> = reading["at"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let scene = lambert::io::baked::read(&baked).unwrap().unwrap();
+    let [a, b, c] = scene.triangles[t];
+    let p = lambert::math::DVec3::new(at[0], at[1], at[2]);
+    let (v0, v1, v2) = (b - a, c - a, p - a);
+    let (d00, d01, d11, d20, d21) = (v0.dot(v0), v0.dot(v1), v1.dot(v1), v2.dot(v0), v2.dot(v1));
+    let den = d00 * d11 - d01 * d01;
+    let (v, w) = ((d11 * d20 - d01 * d21) / den, (d00 * d21 - d01 * d20) / den);
+    let da = scene.channels[0].values[t].map(f64::from);
+    let want = (1.0 - v - w) * da[0] + v * da[1] + w * da[2];
+    let got = field["value"].as_f64().unwrap();
+    assert!(
+        (got - want).abs() < 1e-3 && want > 0.0 && want <= 100.0,
+        "the page reads DA {got} %, the bake stores {want} %"
+    );
+}

@@ -28,6 +28,11 @@ pub struct Coefficients {
     pub seconds_elements: f64,
     pub seconds_solve: f64,
     pub seconds_sensors: f64,
+    /// Per element, row-major `[i * columns + k]`: the inter-reflected illuminance each source
+    /// gives it (`pi sum_j F_ij L_j`, photometric), for the vertices of the surfaces
+    /// (`annual::surfaces`); empty unless asked for.
+    pub element_indirect: Vec<f32>,
+    pub seconds_element_indirect: f64,
 }
 
 /// The daylight coefficients of `sensors` on the mesh, form factors and visibility of `bake`,
@@ -40,6 +45,19 @@ pub fn coefficients(
     sun_bins: &[DVec3],
     settings: &AnnualSettings,
 ) -> Coefficients {
+    coefficients_kept(bake, glazing_face, sensors, sun_bins, settings, false)
+}
+
+/// `coefficients`, keeping each element's inter-reflected illuminance per source when
+/// `keep_elements` (`Coefficients::element_indirect`).
+pub(super) fn coefficients_kept(
+    bake: &Bake,
+    glazing_face: &[bool],
+    sensors: &[Sensor],
+    sun_bins: &[DVec3],
+    settings: &AnnualSettings,
+    keep_elements: bool,
+) -> Coefficients {
     let columns = PATCHES + sun_bins.len();
     let t0 = Instant::now();
     let (per_element, element_rays) = element_sources(bake, glazing_face, sun_bins, settings);
@@ -51,7 +69,15 @@ pub fn coefficients(
     let (per_sensor, sensor_rays) =
         sensor_coefficients(bake, sensors, &solved.radiance, 3 * columns, settings);
     let seconds_sensors = t2.elapsed().as_secs_f64();
+    let t3 = Instant::now();
+    let element_indirect = if keep_elements {
+        indirect_per_source(bake, &solved.radiance, columns)
+    } else {
+        Vec::new()
+    };
     Coefficients {
+        element_indirect,
+        seconds_element_indirect: t3.elapsed().as_secs_f64(),
         per_sensor,
         sources_solved: solved.live,
         sources_skipped: columns - solved.live,
@@ -180,6 +206,21 @@ fn solve_sources(
         sweeps_max,
         converged,
     }
+}
+
+/// Every element's inter-reflected illuminance per source, photometric: `pi F L` over the
+/// sources' reflected luminance (`radiance`, 3 channels a source), one gather of all columns.
+fn indirect_per_source(bake: &Bake, radiance: &[f32], columns: usize) -> Vec<f32> {
+    let photometric: Vec<f32> = radiance
+        .chunks_exact(3)
+        .map(|v| luminance(Rgb::new(v[0] as f64, v[1] as f64, v[2] as f64)) as f32)
+        .collect();
+    let mut e = bake
+        .form_factors
+        .transport
+        .apply_columns(&photometric, columns);
+    e.par_iter_mut().for_each(|v| *v *= PI as f32);
+    e
 }
 
 /// Sensor coefficients: direct sky (binned samples, with the sensors' larger ray budget) plus

@@ -20,12 +20,14 @@ pub mod calendar;
 pub mod coefficients;
 pub mod hours;
 pub mod metrics;
+pub mod surfaces;
 pub mod tregenza;
 
 pub use calendar::DaylightSaving;
 pub use coefficients::{coefficients, Coefficients};
 pub use hours::HourState;
 pub use metrics::{grid_metrics, point_metrics, GridMetrics, PointMetrics, Thresholds};
+pub use surfaces::SurfaceMetrics;
 pub use tregenza::{patch_of, patches, Patch, GROUND, PATCHES, SKY_PATCHES};
 
 use crate::daylight::sun::Site;
@@ -58,6 +60,11 @@ pub struct AnnualStats {
     pub seconds_solve: f64,
     pub seconds_sensor_coefficients: f64,
     pub seconds_hours: f64,
+    /// Baked vertices given the year's metrics (`annual::surfaces`; 0: not asked for), the
+    /// rays they cast, and the time: the elements' gather per source, then the vertices.
+    pub surface_vertices: usize,
+    pub surface_rays: u64,
+    pub seconds_surfaces: f64,
     /// Peak resident memory of the process at the end of the run, bytes.
     pub peak_memory_bytes: u64,
 }
@@ -138,6 +145,38 @@ pub fn simulate(
     weather: &Weather,
     settings: &AnnualSettings,
 ) -> Annual {
+    simulate_with(bake, glazing_face, sensors, weather, settings, None).0
+}
+
+/// `simulate`, and the metrics under `thresholds` at every vertex of `bake.baked` from the same
+/// solve (`annual::surfaces`).
+pub fn simulate_surfaces(
+    bake: &Bake,
+    glazing_face: &[bool],
+    sensors: &[Sensor],
+    weather: &Weather,
+    settings: &AnnualSettings,
+    thresholds: &Thresholds,
+) -> (Annual, SurfaceMetrics) {
+    let (a, s) = simulate_with(
+        bake,
+        glazing_face,
+        sensors,
+        weather,
+        settings,
+        Some(thresholds),
+    );
+    (a, s.unwrap_or_default())
+}
+
+fn simulate_with(
+    bake: &Bake,
+    glazing_face: &[bool],
+    sensors: &[Sensor],
+    weather: &Weather,
+    settings: &AnnualSettings,
+    surfaces: Option<&Thresholds>,
+) -> (Annual, Option<SurfaceMetrics>) {
     let patches = patches();
     // The sky of every record, and the sun's bins.
     // Typical-year files mix years month by month: one calendar serves the whole file.
@@ -159,9 +198,29 @@ pub fn simulate(
         .filter(|(h, (s, _))| !s.daylit && h.diffuse_horizontal > 0.0)
         .count();
     let bins = SunBins::of(&skies);
-    let c = coefficients(bake, glazing_face, sensors, &bins.directions, settings);
+    let c = coefficients::coefficients_kept(
+        bake,
+        glazing_face,
+        sensors,
+        &bins.directions,
+        settings,
+        surfaces.is_some(),
+    );
     let t3 = Instant::now();
     let (illuminance, direct_sun, hour_rays) = hourly(bake, sensors, &skies, &bins, &c, settings);
+    let seconds_hours = t3.elapsed().as_secs_f64();
+    let surfaces = surfaces.map(|thresholds| {
+        surfaces::surface_metrics(
+            bake,
+            glazing_face,
+            &c.element_indirect,
+            PATCHES + bins.directions.len(),
+            &skies,
+            &bins,
+            settings,
+            thresholds,
+        )
+    });
     let hours: Vec<HourState> = skies.iter().map(|(s, _)| *s).collect();
     let stats = AnnualStats {
         records: weather.hours.len(),
@@ -176,23 +235,31 @@ pub fn simulate(
         seconds_element_coefficients: c.seconds_elements,
         seconds_solve: c.seconds_solve,
         seconds_sensor_coefficients: c.seconds_sensors,
-        seconds_hours: t3.elapsed().as_secs_f64(),
+        seconds_hours,
+        surface_vertices: surfaces.as_ref().map_or(0, |s| s.vertices),
+        surface_rays: surfaces.as_ref().map_or(0, |s| s.rays),
+        seconds_surfaces: surfaces
+            .as_ref()
+            .map_or(0.0, |s| s.seconds + c.seconds_element_indirect),
         peak_memory_bytes: crate::pipeline::memory::peak_bytes(),
     };
-    Annual {
-        hours,
-        illuminance,
-        direct_sun,
-        stats,
-    }
+    (
+        Annual {
+            hours,
+            illuminance,
+            direct_sun,
+            stats,
+        },
+        surfaces,
+    )
 }
 
 /// The sun's positions over the year, binned by the Tregenza patch it shines from.
 struct SunBins {
     /// Bin of each patch (`usize::MAX`: the sun never shines from it with direct light).
-    of_patch: Vec<usize>,
+    pub(crate) of_patch: Vec<usize>,
     /// Mean direction toward the sun of each bin's hours, model frame.
-    directions: Vec<DVec3>,
+    pub(crate) directions: Vec<DVec3>,
 }
 
 impl SunBins {

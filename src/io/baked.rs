@@ -35,6 +35,14 @@ pub const DAYLIGHT_FACTOR: &str = "_DAYLIGHT_FACTOR";
 pub const GROUP_SUFFIX: &str = "_G";
 /// Key of a light node's light group in its `extras`.
 pub const LIGHT_GROUP: &str = "lambert_group";
+/// The year's metrics per vertex (studies with a year, `annual::surfaces`), each described in
+/// the asset's `extras.lambert.channels` with its unit and threshold: daylight autonomy,
+/// percent of occupied hours (float SCALAR); the four UDI bands, percent (float VEC4); exposure,
+/// lux hours (float SCALAR); occupied hours of direct sun over the ASE threshold (float SCALAR).
+pub const DAYLIGHT_AUTONOMY: &str = "_DAYLIGHT_AUTONOMY";
+pub const UDI: &str = "_UDI";
+pub const LUX_HOURS: &str = "_LUX_HOURS";
+pub const DIRECT_SUN_HOURS: &str = "_DIRECT_SUN_HOURS";
 /// Tone-mapped display colour in [0, 1] (float VEC3).
 pub const DISPLAY_COLOR: &str = "COLOR_0";
 /// Key of a material's source parameters in its `extras`.
@@ -67,6 +75,10 @@ pub struct Extras {
     /// A preview written while the bake runs (`--preview-every`): what its light is so far.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub preview: Option<String>,
+    /// The year the per-vertex annual channels were computed over: weather, thresholds,
+    /// method (studies with a year only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub annual: Option<Value>,
 }
 
 impl Extras {
@@ -114,6 +126,7 @@ impl Extras {
             study_case: None,
             daylight_factor_percent_per_lux: None,
             preview: None,
+            annual: None,
         }
     }
 }
@@ -230,9 +243,47 @@ pub fn encode(
             }))
             .collect::<Vec<_>>());
     }
+    for c in &baked.channels {
+        extras["units"][c.attribute.as_str()] = json!(c.unit);
+    }
+    if !baked.channels.is_empty() {
+        extras["channels"] = json!(baked
+            .channels
+            .iter()
+            .map(|c| ChannelInfo {
+                attribute: c.attribute.clone(),
+                description: c.description.clone(),
+                unit: c.unit.clone(),
+                components: c.components.clone(),
+                range: c.range,
+            })
+            .collect::<Vec<_>>());
+    }
     let extras = json!({ ASSET_EXTRAS: extras });
     let (document, buffer) = document(scene, baked, &colors, extras, daylight_reference_lux);
     package(path, document, buffer)
+}
+
+/// How the asset's `extras.lambert.channels` describe a further per-vertex attribute
+/// (`bake::VertexChannel`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct ChannelInfo {
+    attribute: String,
+    description: String,
+    unit: String,
+    components: Vec<String>,
+    #[serde(default)]
+    range: Option<[f64; 2]>,
+}
+
+/// The glTF accessor type of `width` floats.
+fn float_type(width: usize) -> &'static str {
+    match width {
+        1 => "SCALAR",
+        2 => "VEC2",
+        3 => "VEC3",
+        _ => "VEC4",
+    }
 }
 
 /// The files of the glTF `document` with its binary `buffer`, for `path`: one `.glb`, or a
@@ -511,6 +562,11 @@ fn baked_meshes(
         if let Some(df) = daylight {
             attributes[DAYLIGHT_FACTOR] = json!(df);
         }
+        for c in &baked.channels {
+            let width = c.components.len();
+            attributes[c.attribute.as_str()] =
+                json!(b.floats(&c.values[g], width, float_type(width), false));
+        }
         for (k, share) in group.shares.iter().enumerate() {
             attributes[format!("{LUMINANCE}{GROUP_SUFFIX}{k}")] =
                 json!(b.floats(&flat(&share.luminance), 3, "VEC3", false));
@@ -697,7 +753,42 @@ pub fn read(path: &Path) -> Result<Option<RenderScene>> {
         .collect();
     let default_surface = surfaces.len() as u32;
     surfaces.push(Surface::diffuse("default"));
-    let mut triangles = BakedTriangles::default();
+    let asset_extras = document
+        .as_json()
+        .asset
+        .extras
+        .as_ref()
+        .and_then(|x| serde_json::from_str::<Value>(x.get()).ok())
+        .map(|v| v[ASSET_EXTRAS].clone())
+        .unwrap_or(Value::Null);
+    // Further per-vertex channels (the year's metrics), as the extras describe them; one
+    // that is described but malformed is refused below, one of more than 4 components here.
+    let infos: Vec<ChannelInfo> = asset_extras
+        .get("channels")
+        .and_then(|c| serde_json::from_value(c.clone()).ok())
+        .unwrap_or_default();
+    if let Some((k, c)) = infos
+        .iter()
+        .enumerate()
+        .find(|(_, c)| !(1..=4).contains(&c.components.len()))
+    {
+        return Err(Error::Invalid {
+            path: path.to_path_buf(),
+            place: format!("asset.extras.{ASSET_EXTRAS}.channels[{k}]"),
+            message: format!(
+                "{} has {} components; 1 to 4 are allowed",
+                c.attribute,
+                c.components.len()
+            ),
+        });
+    }
+    let mut triangles = BakedTriangles {
+        channels: infos
+            .iter()
+            .flat_map(|c| c.components.iter().map(|_| Vec::new()))
+            .collect(),
+        ..Default::default()
+    };
     for node in document.nodes() {
         let Some(mesh) = node.mesh() else { continue };
         let world = glam::Mat4::from_cols_array_2d(&node.transform().matrix()).as_dmat4();
@@ -707,7 +798,7 @@ pub fn read(path: &Path) -> Result<Option<RenderScene>> {
                 .index()
                 .map(|i| i as u32)
                 .unwrap_or(default_surface);
-            triangles.read_primitive(path, &buffers, &mesh, &p, &world, surface)?;
+            triangles.read_primitive(path, &buffers, &mesh, &p, &world, surface, &infos)?;
         }
     }
     if triangles.positions.is_empty() {
@@ -717,17 +808,21 @@ pub fn read(path: &Path) -> Result<Option<RenderScene>> {
         });
     }
     // The sky the bake was lit by, for the rays that leave the scene.
-    let sky = document
-        .as_json()
-        .asset
-        .extras
-        .as_ref()
-        .and_then(|x| serde_json::from_str::<Value>(x.get()).ok())
-        .and_then(|v| {
-            crate::daylight::sky::Sky::from_settings(&v[ASSET_EXTRAS]["settings"]["sky"])
-        });
+    let sky = crate::daylight::sky::Sky::from_settings(&asset_extras["settings"]["sky"]);
+    let mut values = triangles.channels.into_iter();
+    let channels = infos
+        .iter()
+        .flat_map(|c| (0..c.components.len()).map(|k| (c, k)).collect::<Vec<_>>())
+        .map(|(c, k)| crate::render::CornerChannel {
+            name: crate::render::CornerChannel::component_name(&c.description, &c.components, k),
+            unit: c.unit.clone(),
+            range: c.range,
+            values: values.next().unwrap_or_default(),
+        })
+        .collect();
     Ok(Some(RenderScene {
         sky,
+        channels,
         ..RenderScene::new(
             triangles.positions,
             triangles.luminance,
@@ -752,10 +847,13 @@ struct BakedTriangles {
     luminance: Vec<[Rgb; 3]>,
     illuminance: Vec<[f64; 3]>,
     surface_of: Vec<u32>,
+    /// Per component of each described channel, per triangle, its corners' values.
+    channels: Vec<Vec<[f32; 3]>>,
 }
 
 impl BakedTriangles {
-    /// Append the triangles of one primitive.
+    /// Append the triangles of one primitive (with the channels `infos` describes).
+    #[allow(clippy::too_many_arguments)]
     fn read_primitive(
         &mut self,
         path: &Path,
@@ -764,6 +862,7 @@ impl BakedTriangles {
         p: &gltf::Primitive,
         world: &glam::DMat4,
         surface: u32,
+        infos: &[ChannelInfo],
     ) -> Result<()> {
         let place = format!("meshes[{}].primitives[{}]", mesh.index(), p.index());
         let bad = |place: String, message: String| Error::Invalid {
@@ -801,8 +900,34 @@ impl BakedTriangles {
                 "an index is past the vertex count".into(),
             ));
         }
+        // A described channel is on every baked primitive, with one value per vertex and
+        // component.
+        let mut channel_values = Vec::with_capacity(infos.len());
+        for c in infos {
+            let width = c.components.len();
+            let v = read_floats(buffers, p, &semantic(&c.attribute), width)
+                .filter(|v| v.len() == width * positions.len())
+                .ok_or_else(|| {
+                    bad(
+                        format!("{place}.attributes.{}", c.attribute),
+                        format!(
+                            "missing, unreadable or of the wrong size (expected float {} per vertex, as asset.extras.{ASSET_EXTRAS}.channels says)",
+                            float_type(width)
+                        ),
+                    )
+                })?;
+            channel_values.push((width, v));
+        }
         for t in indices.chunks_exact(3) {
             let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
+            let mut out = self.channels.iter_mut();
+            for (width, v) in &channel_values {
+                for k in 0..*width {
+                    if let Some(o) = out.next() {
+                        o.push([a, b, c].map(|i| v[i * width + k] as f32));
+                    }
+                }
+            }
             self.positions
                 .push([positions[a], positions[b], positions[c]]);
             let l = |i: usize| DVec3::new(lum[3 * i], lum[3 * i + 1], lum[3 * i + 2]);

@@ -1,8 +1,8 @@
 //! `lambert view`: a baked file as one self-contained HTML page (`viewer.html`, plain WebGL2,
 //! no library): orbit, pan and zoom, the glTF's cameras as bookmarks, display colour or false
-//! colour of illuminance or luminance (linear or log, with a legend), and a click reads the
-//! surface's illuminance and luminance, interpolated from the triangle's corners as the bake
-//! stores them. The bake is embedded (base64 float arrays): the page fetches nothing, so it
+//! colour of illuminance or luminance (linear or log, with a legend) or of any further channel
+//! the bake carries (the year's daylight autonomy, UDI bands, exposure), and a click reads the
+//! surface's values, interpolated from the triangle's corners as the bake stores them. The bake is embedded (base64 float arrays): the page fetches nothing, so it
 //! opens from `file://` and can be mailed.
 //!
 //! Plain WebGL2 rather than three.js: the page draws one unlit triangle list with per-vertex
@@ -68,10 +68,19 @@ pub fn page(scene: &RenderScene, title: &str) -> String {
             _ => None,
         })
         .collect();
+    let mut fields = vec![
+        json!({"name": "illuminance", "unit": "lx", "values": bytes(&lux), "range": null}),
+        json!({"name": "luminance", "unit": "cd/m2", "values": bytes(&lum), "range": null}),
+    ];
+    for c in &scene.channels {
+        let values: Vec<f32> = c.values.iter().flatten().copied().collect();
+        fields.push(
+            json!({"name": c.name, "unit": c.unit, "values": bytes(&values), "range": c.range}),
+        );
+    }
     let data = json!({
         "positions": bytes(&positions),
-        "lux": bytes(&lux),
-        "luminance": bytes(&lum),
+        "fields": fields,
         "colour": bytes(&colour),
         "bounds": [lo, hi],
         "cameras": cameras,

@@ -1204,14 +1204,25 @@ fn bake_vertices(
     indirect: &[Rgb],
     emitting: Option<&[bool]>,
 ) -> Baked {
-    let material_of_face =
-        |f: u32| scene.triangles[mesh.faces[f as usize].triangle as usize].material;
     let light = ElementLight {
         direct: direct_samples,
         indirect,
         emitting,
     };
-    bake::bake(mesh, &material_of_face, &light)
+    bake::bake(mesh, &|f| material_of_face(scene, mesh, f), &light)
+}
+
+/// The material of mesh face `f`, which decides the baked group it goes to.
+fn material_of_face(scene: &Scene, mesh: &Mesh, f: u32) -> crate::scene::MaterialId {
+    scene.triangles[mesh.faces[f as usize].triangle as usize].material
+}
+
+/// Where each vertex of `bake.baked` takes its light from (`radiosity::bake::Stencil`): other
+/// light on the bake's elements bakes onto the same vertices through it.
+pub fn vertex_stencil(bake: &Bake) -> bake::Stencil {
+    bake::stencil(&bake.mesh, &|f| {
+        material_of_face(&bake.scene, &bake.mesh, f)
+    })
 }
 
 /// The world-space corners of every triangle, as Embree takes them.

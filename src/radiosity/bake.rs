@@ -46,6 +46,25 @@ pub struct Baked {
     pub groups: Vec<BakedGroup>,
     /// The light groups whose parts each group's `shares` hold (`radiosity::groups`).
     pub light_groups: Vec<String>,
+    /// Further quantities on the same vertices (the year's metrics, `annual::surfaces`).
+    pub channels: Vec<VertexChannel>,
+}
+
+/// A further per-vertex quantity on the baked vertices: one glTF attribute of up to four
+/// floats a vertex, described in the asset's extras so that a reader knows what it holds.
+#[derive(Debug, Clone, Default)]
+pub struct VertexChannel {
+    /// glTF attribute name (application-specific: starts with `_`).
+    pub attribute: String,
+    /// What it is, with its threshold (`daylight autonomy (300 lx)`).
+    pub description: String,
+    pub unit: String,
+    /// The components' names: one for a scalar, up to four.
+    pub components: Vec<String>,
+    /// The range to show it over (`None`: the values' own).
+    pub range: Option<[f64; 2]>,
+    /// Per baked group, `components.len()` values a vertex.
+    pub values: Vec<Vec<f32>>,
 }
 
 /// Per-element light, the input of the bake.
@@ -66,20 +85,137 @@ struct Accumulator {
     normal: DVec3,
 }
 
-/// Build the baked mesh. (About 100 lines: one pass over the elements with every group's vertex
-/// map in hand; its closures share the element's light, and splitting them off would pass that
-/// state through six arguments.)
+/// Build the baked mesh: the output triangles (`walk`) with every vertex's light, the
+/// area-weighted mean of its elements' samples (direct at the sample point plus the element's
+/// inter-reflected light).
 pub fn bake(
     mesh: &Mesh,
     material_of_face: &dyn Fn(u32) -> MaterialId,
     light: &ElementLight,
 ) -> Baked {
+    let mut acc: Vec<Vec<Accumulator>> = Vec::new();
+    let mut out = walk(mesh, material_of_face, &mut |g, v, ei, sample| {
+        let e = &mesh.elements[ei];
+        let emission = match light.emitting {
+            Some(emits) if !emits[e.face as usize] => Rgb::ZERO,
+            _ => e.emission,
+        };
+        let e_total = light.direct.of(ei)[sample] + light.indirect[ei];
+        if acc.len() <= g {
+            acc.resize(g + 1, Vec::new());
+        }
+        let group = &mut acc[g];
+        if group.len() <= v as usize {
+            group.resize(v as usize + 1, Accumulator::default());
+        }
+        let a = &mut group[v as usize];
+        a.weight += e.area_m2;
+        a.luminance += (emission + e.reflectance * e_total / std::f64::consts::PI) * e.area_m2;
+        a.illuminance += luminance(e_total) * e.area_m2;
+        a.normal += e.normal * e.area_m2;
+    });
+    acc.resize(out.len(), Vec::new());
+    resolve(&mut out, acc);
+    Baked {
+        groups: out,
+        light_groups: Vec::new(),
+        channels: Vec::new(),
+    }
+}
+
+/// Where each baked vertex's light comes from: the element samples around it and their
+/// shares of its weight (element areas, normalised to sum to 1). A baked value is
+/// `sum_t weight_t (direct at sample_t of element_t + indirect of element_t)`, so any other
+/// light on the same elements (the annual run's daylight coefficients) bakes onto the same
+/// vertices through it. Built by the same `walk` as `bake`: its vertices are the bake's.
+#[derive(Debug, Clone, Default)]
+pub struct Stencil {
+    pub groups: Vec<GroupStencil>,
+}
+
+/// One baked group's stencil: vertex `v`'s terms are `terms[starts[v]..starts[v + 1]]`.
+#[derive(Debug, Clone, Default)]
+pub struct GroupStencil {
+    pub starts: Vec<u32>,
+    pub terms: Vec<StencilTerm>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StencilTerm {
+    pub element: u32,
+    /// Which of the element's 7 sample points (`Mesh::seven_points` order).
+    pub sample: u8,
+    pub weight: f32,
+}
+
+impl GroupStencil {
+    pub fn vertices(&self) -> usize {
+        self.starts.len().saturating_sub(1)
+    }
+
+    pub fn terms_of(&self, v: usize) -> &[StencilTerm] {
+        &self.terms[self.starts[v] as usize..self.starts[v + 1] as usize]
+    }
+}
+
+/// The stencil of the bake of `mesh` (see `Stencil`).
+pub fn stencil(mesh: &Mesh, material_of_face: &dyn Fn(u32) -> MaterialId) -> Stencil {
+    let mut visits: Vec<Vec<(u32, StencilTerm)>> = Vec::new();
+    let out = walk(mesh, material_of_face, &mut |g, v, ei, sample| {
+        if visits.len() <= g {
+            visits.resize(g + 1, Vec::new());
+        }
+        visits[g].push((
+            v,
+            StencilTerm {
+                element: ei as u32,
+                sample: sample as u8,
+                weight: mesh.elements[ei].area_m2 as f32,
+            },
+        ));
+    });
+    visits.resize(out.len(), Vec::new());
+    let groups = out
+        .iter()
+        .zip(visits)
+        .map(|(group, mut visits)| {
+            visits.sort_by_key(|&(v, _)| v);
+            let mut starts = Vec::with_capacity(group.positions.len() + 1);
+            let mut terms: Vec<StencilTerm> = Vec::with_capacity(visits.len());
+            let mut k = 0;
+            for v in 0..group.positions.len() as u32 {
+                starts.push(terms.len() as u32);
+                let first = terms.len();
+                while k < visits.len() && visits[k].0 == v {
+                    terms.push(visits[k].1);
+                    k += 1;
+                }
+                let total: f32 = terms[first..].iter().map(|t| t.weight).sum();
+                for t in &mut terms[first..] {
+                    t.weight /= total.max(f32::MIN_POSITIVE);
+                }
+            }
+            starts.push(terms.len() as u32);
+            GroupStencil { starts, terms }
+        })
+        .collect();
+    Stencil { groups }
+}
+
+/// The output triangles of `mesh`, one group per material (positions, indices and material
+/// only), calling `visit(group, vertex, element, sample)` for every element sample that a
+/// vertex takes its light from. Each element becomes one triangle, or a fan around its
+/// centroid through a finer neighbour's edge points (see the module's documentation).
+fn walk(
+    mesh: &Mesh,
+    material_of_face: &dyn Fn(u32) -> MaterialId,
+    visit: &mut dyn FnMut(usize, u32, usize, usize),
+) -> Vec<BakedGroup> {
     let region_of = |e: &crate::radiosity::mesh::Element| mesh.faces[e.face as usize].region;
     let corners = corner_keys(mesh);
     let mut groups: HashMap<u32, usize> = HashMap::new();
     let mut out: Vec<BakedGroup> = Vec::new();
     let mut vertex_of: Vec<HashMap<(u32, [i64; 3]), u32>> = Vec::new();
-    let mut acc: Vec<Vec<Accumulator>> = Vec::new();
     let mut ring: Vec<(DVec3, Option<usize>)> = Vec::with_capacity(16);
     for (ei, e) in mesh.elements.iter().enumerate() {
         let region = region_of(e);
@@ -90,7 +226,6 @@ pub fn bake(
                 ..Default::default()
             });
             vertex_of.push(HashMap::new());
-            acc.push(Vec::new());
             out.len() - 1
         });
         // The element's ring: corners (direct sample index 0..2), first-level edge midpoints
@@ -101,75 +236,29 @@ pub fn bake(
             ring.push((a, Some(k)));
             edge_points(mesh, &corners, region, a, b, Some(3 + k), 0, &mut ring);
         }
-        let direct = light.direct.of(ei);
-        let indirect = light.indirect[ei];
-        let emission = match light.emitting {
-            Some(emits) if !emits[e.face as usize] => Rgb::ZERO,
-            _ => e.emission,
-        };
-        let contribution = |direct_rgb: Rgb| {
-            let e_total = direct_rgb + indirect;
-            (
-                emission + e.reflectance * e_total / std::f64::consts::PI,
-                luminance(e_total),
-            )
-        };
-        let vertex = |p: DVec3,
-                      key: Option<(u32, [i64; 3])>,
-                      sample: Option<usize>,
-                      out: &mut BakedGroup,
-                      acc: &mut Vec<Accumulator>,
-                      vertex_of: &mut HashMap<(u32, [i64; 3]), u32>|
-         -> u32 {
-            let index = match key {
-                Some(key) => *vertex_of.entry(key).or_insert_with(|| {
-                    out.positions.push(p.as_vec3().to_array());
-                    acc.push(Accumulator::default());
-                    out.positions.len() as u32 - 1
-                }),
-                None => {
-                    out.positions.push(p.as_vec3().to_array());
-                    acc.push(Accumulator::default());
-                    out.positions.len() as u32 - 1
-                }
-            };
-            if let Some(s) = sample {
-                let (l, illuminance) = contribution(direct[s]);
-                let a = &mut acc[index as usize];
-                a.weight += e.area_m2;
-                a.luminance += l * e.area_m2;
-                a.illuminance += illuminance * e.area_m2;
-                a.normal += e.normal * e.area_m2;
-            }
-            index
-        };
+        let group = &mut out[g];
         let indices: Vec<u32> = ring
             .iter()
             .map(|&(p, sample)| {
                 let key = (region, mesh.weld_key(p));
-                vertex(
-                    p,
-                    Some(key),
-                    sample,
-                    &mut out[g],
-                    &mut acc[g],
-                    &mut vertex_of[g],
-                )
+                let index = *vertex_of[g].entry(key).or_insert_with(|| {
+                    group.positions.push(p.as_vec3().to_array());
+                    group.positions.len() as u32 - 1
+                });
+                if let Some(s) = sample {
+                    visit(g, index, ei, s);
+                }
+                index
             })
             .collect();
         if indices.len() == 3 {
-            out[g].indices.extend_from_slice(&indices);
+            group.indices.extend_from_slice(&indices);
         } else {
-            let centre = vertex(
-                e.centroid,
-                None,
-                Some(6),
-                &mut out[g],
-                &mut acc[g],
-                &mut vertex_of[g],
-            );
+            group.positions.push(e.centroid.as_vec3().to_array());
+            let centre = group.positions.len() as u32 - 1;
+            visit(g, centre, ei, 6);
             for k in 0..indices.len() {
-                out[g].indices.extend_from_slice(&[
+                group.indices.extend_from_slice(&[
                     centre,
                     indices[k],
                     indices[(k + 1) % indices.len()],
@@ -177,11 +266,7 @@ pub fn bake(
             }
         }
     }
-    resolve(&mut out, acc);
-    Baked {
-        groups: out,
-        light_groups: Vec::new(),
-    }
+    out
 }
 
 /// Every element corner, per smoothing region: the candidates for T-junction points.
@@ -202,7 +287,8 @@ fn corner_keys(mesh: &Mesh) -> HashSet<(u32, [i64; 3])> {
 /// always got their samples; one with no sample at all (cannot happen for corners) would stay
 /// black.
 fn resolve(out: &mut [BakedGroup], acc: Vec<Vec<Accumulator>>) {
-    for (group, acc) in out.iter_mut().zip(acc) {
+    for (group, mut acc) in out.iter_mut().zip(acc) {
+        acc.resize(group.positions.len(), Accumulator::default());
         group.luminance = Vec::with_capacity(acc.len());
         group.illuminance = Vec::with_capacity(acc.len());
         group.normals = Vec::with_capacity(acc.len());

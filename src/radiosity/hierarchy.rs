@@ -419,6 +419,88 @@ impl Transport {
             .collect()
     }
 
+    /// `pull` of `columns` interleaved columns (`x[l * columns + m]`) into `pulled`, one row of
+    /// `columns` per node.
+    pub fn pull_columns(&self, x: &[f32], columns: usize, pulled: &mut [f32]) {
+        let h = &self.hierarchy;
+        let n = h.leaves;
+        for l in 0..n {
+            let w = (self.scale[l] as f64 * h.area_m2[l]) as f32;
+            for m in 0..columns {
+                pulled[l * columns + m] = w * x[l * columns + m];
+            }
+        }
+        pulled[n * columns..].iter_mut().for_each(|v| *v = 0.0);
+        for node in h.upward() {
+            let up = h.parent[node];
+            if up != NONE {
+                // A leaf's cluster comes after it, a cluster's before it.
+                let up = up as usize * columns;
+                for m in 0..columns {
+                    let v = pulled[node * columns + m];
+                    pulled[up + m] += v;
+                }
+            }
+        }
+    }
+
+    /// The clusters' rows over `pulled` (`pull_columns`), summed down the tree: row `c` of
+    /// `down` is what cluster `leaves + c` and every cluster above it gather.
+    pub fn cluster_rows_down(&self, pulled: &[f32], columns: usize, down: &mut [f32]) {
+        let h = &self.hierarchy;
+        let n = h.leaves;
+        down.par_chunks_mut(columns)
+            .enumerate()
+            .for_each(|(c, out)| {
+                out.iter_mut().for_each(|v| *v = 0.0);
+                let row = self.links.outer_view(n + c).expect("row");
+                for (&q, &g) in row.indices().iter().zip(row.data()) {
+                    let q = q as usize * columns;
+                    for (o, v) in out.iter_mut().zip(&pulled[q..q + columns]) {
+                        *o += g * v;
+                    }
+                }
+            });
+        for c in 0..h.len() - n {
+            let up = h.parent[n + c];
+            if up != NONE {
+                let (lo, hi) = down.split_at_mut(c * columns);
+                let up = (up as usize - n) * columns;
+                for m in 0..columns {
+                    hi[m] += lo[up + m];
+                }
+            }
+        }
+    }
+
+    /// `F x` for `columns` interleaved columns of leaf values (`x[l * columns + m]`), in `f32`.
+    pub fn apply_columns(&self, x: &[f32], columns: usize) -> Vec<f32> {
+        let h = &self.hierarchy;
+        let n = h.leaves;
+        let mut pulled = vec![0.0f32; h.len() * columns];
+        self.pull_columns(x, columns, &mut pulled);
+        let mut down = vec![0.0f32; (h.len() - n) * columns];
+        self.cluster_rows_down(&pulled, columns, &mut down);
+        let mut y = vec![0.0f32; n * columns];
+        y.par_chunks_mut(columns).enumerate().for_each(|(l, out)| {
+            let up = h.parent[l];
+            if up != NONE {
+                let up = (up as usize - n) * columns;
+                out.copy_from_slice(&down[up..up + columns]);
+            }
+            let row = self.links.outer_view(l).expect("row in range");
+            for (&q, &g) in row.indices().iter().zip(row.data()) {
+                let q = q as usize * columns;
+                for (o, v) in out.iter_mut().zip(&pulled[q..q + columns]) {
+                    *o += g * v;
+                }
+            }
+            let s = self.scale[l];
+            out.iter_mut().for_each(|v| *v *= s);
+        });
+        y
+    }
+
     /// Each leaf's row sum `sum_h F_lh` (1 in a closed room).
     pub fn row_sums(&self) -> Vec<f64> {
         self.apply(&vec![1.0f64; self.len()])

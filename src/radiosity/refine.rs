@@ -389,17 +389,23 @@ fn evaluate_direct(
     places
 }
 
-/// The direct light at one sample point `p` of `face` (welded key `key`): the sample, its rays,
-/// and whether another surface covers the point.
-fn sample_point(
+/// Where a sample point's direct light is sampled (`sample_place`).
+pub struct SamplePlace {
+    pub point: DVec3,
+    pub normal: DVec3,
+    pub key: u64,
+}
+
+/// Where the direct light at sample point `p` of `face` (welded key `key`) is sampled: a hair
+/// inside the face, with the face's normal and the point's sample key; `None` where another
+/// surface facing the same way covers the point. One ray is cast to know.
+pub fn sample_place(
     mesh: &Mesh,
     vis: &Visibility,
-    direct: &DirectLight,
-    glazing_face: &[bool],
     face: u32,
     key: [i64; 3],
     p: DVec3,
-) -> (DirectSample, u64, bool) {
+) -> Option<SamplePlace> {
     // Sample a hair inside the face: on an edge shared with an emitter the point form factor
     // jumps (0 on the edge, its limit just inside), and the limit is what the surface receives.
     // On a shadow boundary of the conforming split the shadow ray must also see the face's own
@@ -430,9 +436,35 @@ fn sample_point(
             && hit.distance < 3.0 * vis.epsilon_at(inside)
             && mesh.face_seen(hit.triangle, -n) != NONE
         {
-            return (DirectSample::default(), 1, true);
+            return None;
         }
     }
+    Some(SamplePlace {
+        point: p,
+        normal: n,
+        key: hash,
+    })
+}
+
+/// The direct light at one sample point `p` of `face` (welded key `key`): the sample, its rays,
+/// and whether another surface covers the point.
+fn sample_point(
+    mesh: &Mesh,
+    vis: &Visibility,
+    direct: &DirectLight,
+    glazing_face: &[bool],
+    face: u32,
+    key: [i64; 3],
+    p: DVec3,
+) -> (DirectSample, u64, bool) {
+    let Some(SamplePlace {
+        point: p,
+        normal: n,
+        key: hash,
+    }) = sample_place(mesh, vis, face, key, p)
+    else {
+        return (DirectSample::default(), 1, true);
+    };
     let (mut sample, r) = direct.sample(vis, p, n, hash);
     if glazing_face[face as usize] {
         // Outside light at a pane is what the pane passes (counted where it lands inside) or

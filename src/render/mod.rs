@@ -73,6 +73,31 @@ pub struct RenderScene {
     /// The sky (and ground) the bake was lit by, which rays that leave the scene see; `None`:
     /// they see black.
     pub sky: Option<crate::daylight::sky::Sky>,
+    /// Further per-corner quantities the bake carries (the year's metrics), for the viewer.
+    pub channels: Vec<CornerChannel>,
+}
+
+/// One scalar per triangle corner beside the light (a component of a baked
+/// `bake::VertexChannel`: daylight autonomy, a UDI band, annual exposure).
+#[derive(Debug, Clone)]
+pub struct CornerChannel {
+    /// What it is (`daylight autonomy (300 lx)`, `UDI (100-300 lx)`).
+    pub name: String,
+    pub unit: String,
+    /// The range to show it over (`None`: the values').
+    pub range: Option<[f64; 2]>,
+    pub values: Vec<[f32; 3]>,
+}
+
+impl CornerChannel {
+    /// The name of component `k` of a channel described as `description`.
+    pub fn component_name(description: &str, components: &[String], k: usize) -> String {
+        if components.len() == 1 {
+            description.to_string()
+        } else {
+            format!("{description}: {}", components[k])
+        }
+    }
 }
 
 impl RenderScene {
@@ -109,6 +134,7 @@ impl RenderScene {
             lights,
             diagonal,
             sky: None,
+            channels: Vec::new(),
         }
     }
 
@@ -141,11 +167,32 @@ impl RenderScene {
 
     /// Build from an in-memory bake of `scene`.
     pub fn from_bake(scene: &crate::scene::Scene, bake: &crate::pipeline::Bake) -> RenderScene {
+        RenderScene::from_baked(scene, &bake.baked, bake.direct.sky())
+    }
+
+    /// Build from baked vertices `baked` of `scene`, lit by `sky`, with their channels.
+    pub fn from_baked(
+        scene: &crate::scene::Scene,
+        baked: &crate::radiosity::bake::Baked,
+        sky: Option<crate::daylight::sky::Sky>,
+    ) -> RenderScene {
         let mut triangles = Vec::new();
         let mut luminance = Vec::new();
         let mut illuminance = Vec::new();
         let mut surface_of = Vec::new();
-        for g in &bake.baked.groups {
+        let mut channels: Vec<CornerChannel> = baked
+            .channels
+            .iter()
+            .flat_map(|c| {
+                (0..c.components.len()).map(|k| CornerChannel {
+                    name: CornerChannel::component_name(&c.description, &c.components, k),
+                    unit: c.unit.clone(),
+                    range: c.range,
+                    values: Vec::new(),
+                })
+            })
+            .collect();
+        for (gi, g) in baked.groups.iter().enumerate() {
             let v = |i: u32| DVec3::from(g.positions[i as usize].map(|c| c as f64));
             let l = |i: u32| DVec3::from(g.luminance[i as usize].map(|c| c as f64));
             for t in g.indices.chunks_exact(3) {
@@ -153,6 +200,16 @@ impl RenderScene {
                 luminance.push([l(t[0]), l(t[1]), l(t[2])]);
                 illuminance.push([0, 1, 2].map(|k| g.illuminance[t[k] as usize] as f64));
                 surface_of.push(g.material);
+                let mut out = channels.iter_mut();
+                for c in &baked.channels {
+                    let width = c.components.len();
+                    for k in 0..width {
+                        if let Some(o) = out.next() {
+                            o.values
+                                .push([0, 1, 2].map(|j| c.values[gi][t[j] as usize * width + k]));
+                        }
+                    }
+                }
             }
         }
         let surfaces = scene
@@ -174,7 +231,8 @@ impl RenderScene {
             })
             .collect();
         RenderScene {
-            sky: bake.direct.sky(),
+            sky,
+            channels,
             ..RenderScene::new(
                 triangles,
                 luminance,

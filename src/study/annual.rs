@@ -6,17 +6,20 @@ use super::case::CaseSetup;
 use super::file::{beside, AnnualSpec, CaseSpec, SkySpec, StudyFile};
 use super::grid::{Grid, GridKind};
 use super::report::{
-    AnnualBake, AnnualGridReport, AnnualReport, ExposureExceedance, ExposureReport, WeatherReport,
+    AnnualBake, AnnualGridReport, AnnualReport, AnnualSurfacesReport, ExposureExceedance,
+    ExposureReport, SurfaceAnnual, WeatherReport,
 };
 use super::{plan, slug};
-use crate::annual::{self, Annual, AnnualSettings, PointMetrics, Thresholds};
+use crate::annual::{self, Annual, AnnualSettings, PointMetrics, SurfaceMetrics, Thresholds};
 use crate::daylight::sky::{Sky, SkyModel};
 use crate::daylight::sun::Site;
 use crate::daylight::weather::Weather;
 use crate::error::{Error, Result, Warning};
+use crate::io::baked::{self, Extras};
 use crate::io::image::Scale;
 use crate::io::OutputDir;
 use crate::pipeline::{Bake, BakeSettings, Observer};
+use crate::radiosity::bake::VertexChannel;
 use crate::radiosity::sensors::Sensor;
 use crate::scene::Scene;
 use std::ops::Range;
@@ -139,6 +142,8 @@ pub(super) struct Context<'a> {
     pub study: &'a StudyFile,
     pub path: &'a Path,
     pub scene: &'a Scene,
+    /// The model's file, as the baked files name their source.
+    pub scene_path: &'a Path,
     pub grids: &'a [Grid],
     pub point_sets: &'a [(String, Vec<Sensor>)],
     pub sensors: &'a [Sensor],
@@ -146,14 +151,15 @@ pub(super) struct Context<'a> {
     pub observer: &'a dyn Observer,
 }
 
-/// Run the year and write its CSVs and pictures; returns the report's `annual` entry.
+/// Run the year and write its CSVs, pictures and per-vertex file; returns the report's
+/// `annual` entry and, with the surfaces' metrics, their viewer page for the HTML report.
 pub(super) fn run(
     input: &AnnualInput,
     shared: Option<SharedBake>,
     context: &Context,
     out: &mut OutputDir,
     warnings: &mut Vec<Warning>,
-) -> Result<AnnualReport> {
+) -> Result<(AnnualReport, Option<String>)> {
     let (study, w) = (context.study, &input.weather);
     context.observer.note(&format!(
         "annual: {} hours of {} by daylight coefficients",
@@ -169,7 +175,7 @@ pub(super) fn run(
     settings.max_memory_bytes = study.max_memory_bytes;
     let year_bake = YearBake::shared_or_own(shared, &lit, settings, context, warnings)?;
     let bake = year_bake.bake();
-    let a = simulate(input, bake, &year_bake.settings, context, warnings);
+    let (a, surfaces) = simulate(input, bake, &year_bake.settings, context, warnings);
     let metrics: Vec<PointMetrics> = (0..context.sensors.len())
         .map(|s| annual::point_metrics(a.at(s), a.sun_at(s), &a.hours, &input.thresholds))
         .collect();
@@ -195,8 +201,15 @@ pub(super) fn run(
         write_set(out, input, context, set, &a, &metrics, &df, &mut entry)?;
         grids.push(entry);
     }
+    let (surfaces, viewer) = match surfaces {
+        Some(s) => {
+            let (report, viewer) = write_surfaces(out, input, context, &lit, &year_bake, &a, &s)?;
+            (Some(report), viewer)
+        }
+        None => (None, None),
+    };
     let r = &bake.report;
-    Ok(AnnualReport {
+    let report = AnnualReport {
         weather: WeatherReport {
             file: input.spec.weather.clone(),
             place: w.place.clone(),
@@ -220,7 +233,9 @@ pub(super) fn run(
             rays: r.rays_total,
             peak_memory_bytes: r.peak_memory_bytes,
         },
-    })
+        surfaces,
+    };
+    Ok((report, viewer))
 }
 
 /// The daylight bake the year is built on: the mesh and form factors of a bake under the CIE
@@ -296,14 +311,15 @@ impl<'a> YearBake<'a> {
     }
 }
 
-/// Every hour of the weather file at the study's sensors, on `bake`.
+/// Every hour of the weather file at the study's sensors, on `bake`, and the metrics at every
+/// vertex of the bake when the study asks for them.
 fn simulate(
     input: &AnnualInput,
     bake: &Bake,
     settings: &BakeSettings,
     context: &Context,
     warnings: &mut Vec<Warning>,
-) -> Annual {
+) -> (Annual, Option<SurfaceMetrics>) {
     let w = &input.weather;
     let glazing = bake.mesh.glazing_faces(&bake.scene);
     let run_settings = AnnualSettings::new(
@@ -317,14 +333,186 @@ fn simulate(
         settings,
         input.spec.daylight_saving,
     );
-    let a = annual::simulate(bake, &glazing, context.sensors, w, &run_settings);
+    let (a, surfaces) = if input.spec.surfaces {
+        let (a, s) = annual::simulate_surfaces(
+            bake,
+            &glazing,
+            context.sensors,
+            w,
+            &run_settings,
+            &input.thresholds,
+        );
+        (a, Some(s))
+    } else {
+        (
+            annual::simulate(bake, &glazing, context.sensors, w, &run_settings),
+            None,
+        )
+    };
     if !a.stats.solve_converged {
         warnings.push(Warning::new(
             "annual",
             "the multi-source solve stopped at its sweep limit before the tolerance".to_string(),
         ));
     }
-    a
+    (a, surfaces)
+}
+
+/// The year's metrics on the bake's vertices as channels of its baked file
+/// (`io::baked::DAYLIGHT_AUTONOMY` and the rest).
+fn surface_channels(s: &SurfaceMetrics, t: &Thresholds) -> Vec<VertexChannel> {
+    let per_group = |width: usize, f: &dyn Fn(&PointMetrics, &mut Vec<f32>)| -> Vec<Vec<f32>> {
+        s.groups
+            .iter()
+            .map(|g| {
+                let mut v = Vec::with_capacity(width * g.len());
+                for m in g {
+                    f(m, &mut v);
+                }
+                v
+            })
+            .collect()
+    };
+    let [a, b, c] = t.udi_lux;
+    vec![
+        VertexChannel {
+            attribute: baked::DAYLIGHT_AUTONOMY.into(),
+            description: format!("daylight autonomy ({} lx)", t.da_lux),
+            unit: "% of occupied hours".into(),
+            components: vec!["DA".into()],
+            range: Some([0.0, 100.0]),
+            values: per_group(1, &|m, v| v.push(m.daylight_autonomy_percent as f32)),
+        },
+        VertexChannel {
+            attribute: baked::UDI.into(),
+            description: "useful daylight illuminance".into(),
+            unit: "% of occupied hours".into(),
+            components: vec![
+                format!("fell short (< {a} lx)"),
+                format!("supplementary ({a} to {b} lx)"),
+                format!("autonomous ({b} to {c} lx)"),
+                format!("exceeded (> {c} lx)"),
+            ],
+            range: Some([0.0, 100.0]),
+            values: per_group(4, &|m, v| v.extend(m.udi_percent.map(|u| u as f32))),
+        },
+        VertexChannel {
+            attribute: baked::LUX_HOURS.into(),
+            description: if t.exposure_all_hours {
+                "exposure (every hour of the file)".into()
+            } else {
+                "exposure (occupied hours)".into()
+            },
+            unit: "lx h".into(),
+            components: vec!["exposure".into()],
+            range: None,
+            values: per_group(1, &|m, v| v.push(m.exposure_lux_hours as f32)),
+        },
+        VertexChannel {
+            attribute: baked::DIRECT_SUN_HOURS.into(),
+            description: format!("direct sun over {} lx", t.ase_lux),
+            unit: "occupied hours".into(),
+            components: vec!["sun hours".into()],
+            range: None,
+            values: per_group(1, &|m, v| v.push(m.direct_sun_hours as f32)),
+        },
+    ]
+}
+
+/// The surfaces' metrics: `annual.glb` (the year's bake with them, when the study writes
+/// baked files), each material's summary, and the viewer page of them for the HTML report.
+fn write_surfaces(
+    out: &mut OutputDir,
+    input: &AnnualInput,
+    context: &Context,
+    lit: &Scene,
+    year_bake: &YearBake,
+    a: &Annual,
+    s: &SurfaceMetrics,
+) -> Result<(AnnualSurfacesReport, Option<String>)> {
+    let bake = year_bake.bake();
+    let mut baked = bake.baked.clone();
+    baked.channels = surface_channels(s, &input.thresholds);
+    let attributes = baked.channels.iter().map(|c| c.attribute.clone()).collect();
+    let mut file = None;
+    if context.study.outputs.baked_gltf {
+        let mut extras = Extras::new(
+            &context.scene_path.display().to_string(),
+            &year_bake.settings,
+            bake,
+        );
+        extras.study_case = Some("annual".into());
+        extras.daylight_factor_percent_per_lux = Some(100.0 / year_bake.reference_lux);
+        extras.annual = Some(serde_json::json!({
+            "weather": input.spec.weather,
+            "records": a.records(),
+            "thresholds": input.thresholds,
+            "daylight_saving": input.spec.daylight_saving,
+            "method": "daylight coefficients at every baked vertex: the direct sky per patch at the bake's sample points, the elements' inter-reflected light per source by the stencil of the bake, the sun's direct light traced per hour (one ray)",
+        }));
+        let p = out.directory.join("annual.glb");
+        let files =
+            crate::io::baked::encode(&p, lit, &baked, &extras, Some(year_bake.reference_lux))?;
+        for (path, bytes) in files.files {
+            let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+            let kept = out.bytes_kept(name.unwrap_or_default(), &bytes)?;
+            file = Some(kept.display().to_string());
+        }
+    }
+    let scene = crate::render::RenderScene::from_baked(&bake.scene, &baked, bake.direct.sky());
+    let viewer = (scene.triangles.len() <= super::html::MAX_EMBEDDED_TRIANGLES)
+        .then(|| crate::io::viewer::page(&scene, "the year on every surface"));
+    Ok((
+        AnnualSurfacesReport {
+            vertices: s.vertices,
+            file,
+            attributes,
+            by_material: by_material(bake, s),
+        },
+        viewer,
+    ))
+}
+
+/// Each material's area-weighted means over its baked triangles, and its vertices' extremes.
+fn by_material(bake: &Bake, s: &SurfaceMetrics) -> Vec<SurfaceAnnual> {
+    let mut out = Vec::new();
+    for (group, metrics) in bake.baked.groups.iter().zip(&s.groups) {
+        let mut r = SurfaceAnnual {
+            material: bake.scene.materials[group.material as usize].name.clone(),
+            area_m2: 0.0,
+            mean_daylight_autonomy_percent: 0.0,
+            mean_udi_percent: [0.0; 4],
+            mean_exposure_lux_hours: 0.0,
+            max_exposure_lux_hours: 0.0,
+            max_direct_sun_hours: 0.0,
+        };
+        for t in group.indices.chunks_exact(3) {
+            let p: [crate::math::DVec3; 3] = [0, 1, 2]
+                .map(|k| crate::math::DVec3::from(group.positions[t[k] as usize].map(f64::from)));
+            let area = crate::math::triangle_area(p[0], p[1], p[2]);
+            let corner = |f: &dyn Fn(&PointMetrics) -> f64| {
+                area * t.iter().map(|&i| f(&metrics[i as usize])).sum::<f64>() / 3.0
+            };
+            r.area_m2 += area;
+            r.mean_daylight_autonomy_percent += corner(&|m| m.daylight_autonomy_percent);
+            for k in 0..4 {
+                r.mean_udi_percent[k] += corner(&|m| m.udi_percent[k]);
+            }
+            r.mean_exposure_lux_hours += corner(&|m| m.exposure_lux_hours);
+        }
+        if r.area_m2 > 0.0 {
+            let a = r.area_m2;
+            r.mean_daylight_autonomy_percent /= a;
+            r.mean_udi_percent.iter_mut().for_each(|u| *u /= a);
+            r.mean_exposure_lux_hours /= a;
+        }
+        for m in metrics {
+            r.max_exposure_lux_hours = r.max_exposure_lux_hours.max(m.exposure_lux_hours);
+            r.max_direct_sun_hours = r.max_direct_sun_hours.max(m.direct_sun_hours);
+        }
+        out.push(r);
+    }
+    out
 }
 
 /// A grid's or points file's sensors, and where their values are among all sensors.

@@ -459,6 +459,11 @@ pub struct AnnualSpec {
     /// record), for metrics of one's own.
     #[serde(default)]
     pub hourly_csv: bool,
+    /// Also the metrics at every vertex of the model (`annual::surfaces`): `annual.glb` with
+    /// `_DAYLIGHT_AUTONOMY`, `_UDI`, `_LUX_HOURS` and `_DIRECT_SUN_HOURS`, and the report's
+    /// viewer of them.
+    #[serde(default = "default_true")]
+    pub surfaces: bool,
 }
 
 impl AnnualSpec {
@@ -475,6 +480,7 @@ impl AnnualSpec {
             exposure_all_hours: default_true(),
             daylight_saving: DaylightSaving::default(),
             hourly_csv: false,
+            surfaces: true,
         }
     }
 }

@@ -52,6 +52,7 @@ pub const MAX_EMBEDDED_TRIANGLES: usize = 300_000;
 pub fn page(
     report: &StudyReport,
     viewers: &[Option<String>],
+    annual_viewer: Option<&str>,
     picture: &dyn Fn(&Path) -> Option<Vec<u8>>,
 ) -> String {
     let mut h = String::new();
@@ -92,14 +93,7 @@ lengths in metres.</p>\n",
     for (k, case) in report.cases.iter().enumerate() {
         case_section(&mut h, case, &embed);
         match viewers.get(k) {
-            Some(Some(v)) => {
-                let _ = writeln!(
-                    h,
-                    "<p><iframe title=\"{}: the bake\" style=\"width:100%;height:32em;border:1px solid #ccc\" srcdoc=\"{}\"></iframe></p>",
-                    esc(&case.name),
-                    esc(v)
-                );
-            }
+            Some(Some(v)) => iframe(&mut h, &format!("{}: the bake", case.name), v),
             Some(None) => h.push_str(
                 "<p>The bake has too many triangles to embed here: <code>lambert view</code> on the case's <code>.glb</code> shows it.</p>\n",
             ),
@@ -138,17 +132,27 @@ lengths in metres.</p>\n",
                 &format!("daylight autonomy, {}", g.name),
             ));
         }
-        for m in &a.museum_exposure {
-            let _ = writeln!(
-                h,
-                "<p>Annual exposure '{}' (limit {} lx h a year): {} of {} points over, maximum {} lx h: {}</p>",
-                esc(&m.category),
-                num(m.limit_lux_hours_per_year, 0),
-                m.points_over,
-                m.points_checked,
-                num(m.maximum_lux_hours, 0),
-                verdict(m.passes)
-            );
+        if !a.museum_exposure.is_empty() {
+            h.push_str("<h3>Annual exposure</h3>\n<table><tr><th>category</th><th>grids</th><th>limit lx h a year</th>\
+<th>points</th><th>over</th><th>maximum lx h</th><th></th></tr>\n");
+            for m in &a.museum_exposure {
+                row(
+                    &mut h,
+                    &[
+                        esc(&m.category),
+                        esc(&m.grids.join(", ")),
+                        num(m.limit_lux_hours_per_year, 0),
+                        m.points_checked.to_string(),
+                        m.points_over.to_string(),
+                        num(m.maximum_lux_hours, 0),
+                        verdict(m.passes).into(),
+                    ],
+                );
+            }
+            h.push_str("</table>\n");
+        }
+        if let Some(s) = &a.surfaces {
+            surfaces_section(&mut h, s, &a.thresholds, annual_viewer);
         }
     }
     if !report.warnings.is_empty() {
@@ -160,6 +164,65 @@ lengths in metres.</p>\n",
     }
     h.push_str("</body></html>\n");
     h
+}
+
+/// A viewer page in an `iframe` of its own, from `srcdoc`.
+fn iframe(h: &mut String, title: &str, page: &str) {
+    let _ = writeln!(
+        h,
+        "<p><iframe title=\"{}\" style=\"width:100%;height:32em;border:1px solid #ccc\" srcdoc=\"{}\"></iframe></p>",
+        esc(title),
+        esc(page)
+    );
+}
+
+/// The year on every surface: each material's summary, and the viewer of the per-vertex
+/// metrics.
+fn surfaces_section(
+    h: &mut String,
+    s: &super::report::AnnualSurfacesReport,
+    t: &crate::annual::Thresholds,
+    viewer: Option<&str>,
+) {
+    let _ = write!(
+        h,
+        "<h3>The year on every surface</h3>\n<p>Metrics at all {} vertices of the model{}. \
+Means are over each material's area.</p>\n<table><tr><th>material</th><th>area m2</th><th>mean DA ({} lx) %</th>\
+<th>UDI &lt;{}, {}-{}, {}-{}, &gt;{} lx %</th><th>mean exposure lx h</th><th>max exposure lx h</th><th>max direct sun h</th></tr>\n",
+        s.vertices,
+        s.file
+            .as_ref()
+            .map(|f| format!(", in <code>{}</code>", esc(f)))
+            .unwrap_or_default(),
+        t.da_lux,
+        t.udi_lux[0],
+        t.udi_lux[0],
+        t.udi_lux[1],
+        t.udi_lux[1],
+        t.udi_lux[2],
+        t.udi_lux[2]
+    );
+    for m in &s.by_material {
+        row(
+            h,
+            &[
+                esc(&m.material),
+                num(m.area_m2, 2),
+                num(m.mean_daylight_autonomy_percent, 1),
+                m.mean_udi_percent.map(|v| num(v, 1)).join(", "),
+                num(m.mean_exposure_lux_hours, 0),
+                num(m.max_exposure_lux_hours, 0),
+                num(m.max_direct_sun_hours, 0),
+            ],
+        );
+    }
+    h.push_str("</table>\n");
+    match viewer {
+        Some(v) => iframe(h, "the year on every surface", v),
+        None => h.push_str(
+            "<p>The model has too many triangles to embed here: <code>lambert view annual.glb</code> shows it.</p>\n",
+        ),
+    }
 }
 
 fn verdict(passes: bool) -> &'static str {

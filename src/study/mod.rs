@@ -83,6 +83,7 @@ pub fn run(
         study,
         path,
         scene: &input.scene,
+        scene_path: &input.scene_path,
         grids: &input.grids,
         point_sets: &input.point_sets,
         sensors: &input.sensors,
@@ -135,16 +136,14 @@ pub fn run(
             tell(&warnings, &mut told);
         }
     }
-    let annual_report = match (&input.annual, annual_report) {
-        (_, Some(done)) => Some(done),
-        (Some(annual_input), None) => Some(annual::run(
-            annual_input,
-            None,
-            &annual_context,
-            &mut out,
-            &mut warnings,
-        )?),
-        (None, None) => None,
+    let (annual_report, annual_viewer) = match (&input.annual, annual_report) {
+        (_, Some((done, viewer))) => (Some(done), viewer),
+        (Some(annual_input), None) => {
+            let (done, viewer) =
+                annual::run(annual_input, None, &annual_context, &mut out, &mut warnings)?;
+            (Some(done), viewer)
+        }
+        (None, None) => (None, None),
     };
     tell(&warnings, &mut told);
     let report = StudyReport {
@@ -170,7 +169,7 @@ pub fn run(
         Some(h) => file::beside(path, h),
         None => out.directory.join("report.html"),
     };
-    let page = html::page(&report, &viewers, &|p: &Path| {
+    let page = html::page(&report, &viewers, annual_viewer.as_deref(), &|p: &Path| {
         out.kept(p).map(<[u8]>::to_vec)
     });
     out.stage_at(&html_path, page.as_bytes())?;

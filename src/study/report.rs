@@ -200,6 +200,32 @@ pub struct AnnualReport {
     pub grids: Vec<AnnualGridReport>,
     pub museum_exposure: Vec<ExposureReport>,
     pub bake: AnnualBake,
+    /// The metrics at every vertex of the model (`annual.surfaces`); `None` when not asked.
+    pub surfaces: Option<AnnualSurfacesReport>,
+}
+
+/// The year on every surface: where it was written and each material's summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct AnnualSurfacesReport {
+    pub vertices: usize,
+    /// The baked file with the per-vertex metrics (`outputs.baked_gltf`).
+    pub file: Option<String>,
+    /// Its per-vertex attributes.
+    pub attributes: Vec<String>,
+    pub by_material: Vec<SurfaceAnnual>,
+}
+
+/// One material's surfaces over the year: area-weighted means (the corners' mean a
+/// triangle, as a viewer interpolates them) and the extremes at its vertices.
+#[derive(Debug, Clone, Serialize)]
+pub struct SurfaceAnnual {
+    pub material: String,
+    pub area_m2: f64,
+    pub mean_daylight_autonomy_percent: f64,
+    pub mean_udi_percent: [f64; 4],
+    pub mean_exposure_lux_hours: f64,
+    pub max_exposure_lux_hours: f64,
+    pub max_direct_sun_hours: f64,
 }
 
 /// The weather file and its site.

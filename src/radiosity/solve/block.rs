@@ -5,7 +5,6 @@
 
 use crate::radiosity::hierarchy::Transport;
 use crate::radiosity::mesh::NONE;
-use rayon::prelude::*;
 
 /// The solved columns, row-major like the right-hand sides.
 pub struct BlockSolution {
@@ -34,48 +33,9 @@ pub fn solve(
     let mut pulled = vec![0.0f32; total * columns];
     let mut down = vec![0.0f32; (total - n) * columns];
     for sweep in 1..=10_000u64 {
-        // Pull: P_q = sum s_h A_h x_h up the tree.
-        for l in 0..n {
-            let w = (transport.scale[l] as f64 * tree.area_m2[l]) as f32;
-            for m in 0..columns {
-                pulled[l * columns + m] = w * x[l * columns + m];
-            }
-        }
-        pulled[n * columns..].iter_mut().for_each(|v| *v = 0.0);
-        for node in tree.upward() {
-            let up = tree.parent[node];
-            if up != NONE {
-                // A leaf's cluster comes after it, a cluster's before it.
-                let up = up as usize * columns;
-                for m in 0..columns {
-                    let v = pulled[node * columns + m];
-                    pulled[up + m] += v;
-                }
-            }
-        }
-        // The clusters' rows, then down the tree.
-        down.par_chunks_mut(columns)
-            .enumerate()
-            .for_each(|(c, out)| {
-                out.iter_mut().for_each(|v| *v = 0.0);
-                let row = transport.links.outer_view(n + c).expect("row");
-                for (&q, &g) in row.indices().iter().zip(row.data()) {
-                    let q = q as usize * columns;
-                    for (o, v) in out.iter_mut().zip(&pulled[q..q + columns]) {
-                        *o += g * v;
-                    }
-                }
-            });
-        for c in 0..total - n {
-            let up = tree.parent[n + c];
-            if up != NONE {
-                let (lo, hi) = down.split_at_mut(c * columns);
-                let up = (up as usize - n) * columns;
-                for m in 0..columns {
-                    hi[m] += lo[up + m];
-                }
-            }
-        }
+        // Pull: P_q = sum s_h A_h x_h up the tree; the clusters' rows, then down the tree.
+        transport.pull_columns(&x, columns, &mut pulled);
+        transport.cluster_rows_down(&pulled, columns, &mut down);
         let (mut change, mut total_abs) = (0.0f64, 0.0f64);
         for i in 0..n {
             let up = tree.parent[i];
