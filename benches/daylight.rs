@@ -195,9 +195,10 @@ fn main() {
         }
     }
     // A year of the synthetic weather file by daylight coefficients (the daylight-factor bake
-    // that gives the mesh is part of the time).
+    // that gives the mesh is part of the time), at the grid and at every baked vertex
+    // (`annual.surfaces`, its own columns).
     let year = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/synthetic_year.epw");
-    table.push_str("\n| scene | quality | sensors | hours | sources solved | bake s | element coefficients s | solve s | sensor coefficients s | hours s | total s | rays | peak MB | sDA % | ASE % |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    table.push_str("\n| scene | quality | sensors | hours | sources solved | bake s | element coefficients s | solve s | sensor coefficients s | hours s | surface vertices | surfaces s | surface rays | total s | rays | peak MB | sDA % | ASE % |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for case in &cases {
         if !filter.is_empty() && !filter.iter().any(|f| case.name.contains(f.as_str())) {
             continue;
@@ -214,7 +215,7 @@ fn main() {
             let s = &a["stats"];
             let g = &a["grids"][0];
             let line = format!(
-                "| {} | {quality} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {wall:.2} | {} | {:.0} | {:.1} | {:.1} |\n",
+                "| {} | {quality} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {:.2} | {} | {wall:.2} | {} | {:.0} | {:.1} | {:.1} |\n",
                 case.name,
                 g["points"],
                 s["records"],
@@ -224,6 +225,9 @@ fn main() {
                 s["seconds_solve"].as_f64().unwrap_or(0.0),
                 s["seconds_sensor_coefficients"].as_f64().unwrap_or(0.0),
                 s["seconds_hours"].as_f64().unwrap_or(0.0),
+                s["surface_vertices"],
+                s["seconds_surfaces"].as_f64().unwrap_or(0.0),
+                s["surface_rays"],
                 s["rays"],
                 s["peak_memory_bytes"].as_f64().unwrap_or(0.0) / 1e6,
                 g["summary"]["sda_percent"].as_f64().unwrap_or(0.0),

@@ -201,6 +201,50 @@ fn the_study_report_opens_offline_with_its_plans_and_viewers() {
         !log.contains("\"http://") && !log.contains("\"https://"),
         "a request in the net log"
     );
+
+    // The first case's viewer carries the work plane's sensors as an overlay: opened on its own
+    // from inside the room, the point drawn for sensor K reads the illuminance its CSV has.
+    let start = html.find("srcdoc=\"").unwrap() + "srcdoc=\"".len();
+    let srcdoc = &html[start..start + html[start..].find('"').unwrap()];
+    let viewer = srcdoc
+        .replace("&quot;", "\"")
+        .replace("&lt;", "<")
+        .replace("&gt;", ">")
+        .replace("&amp;", "&");
+    let case_page = dir.join("case0.html");
+    std::fs::write(&case_page, viewer).unwrap();
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let plane = &report["cases"][0]["grids"][0];
+    assert_eq!(plane["name"], "work plane");
+    let csv = std::path::PathBuf::from(plane["picture"].as_str().unwrap()).with_extension("csv");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let column = header.iter().position(|h| *h == "illuminance_lux").unwrap();
+    let lux: Vec<f64> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(column).unwrap().parse().unwrap())
+        .collect();
+    let k = lux.len() / 2;
+    let url = format!(
+        "file://{}#eye=2,2.6,0.5&target=2,0.8,3.5&mode=1&point=0,{k}",
+        case_page.display()
+    );
+    let dom = chromium(&dir, &url, &["--dump-dom"]);
+    let dom = String::from_utf8_lossy(&dom.stdout);
+    let start = dom.find("<pre id=\"probe\">").expect("the probe") + "<pre id=\"probe\">".len();
+    let text = &dom[start..start + dom[start..].find("</pre>").unwrap()];
+    let probe: serde_json::Value = serde_json::from_str(&text.replace("&quot;", "\"")).unwrap();
+    let point = &probe["point"];
+    assert_eq!(point["grid"], "work plane", "{probe}");
+    assert_eq!(point["point"].as_u64(), Some(k as u64), "{probe}");
+    let got = point["value"].as_f64().unwrap();
+    assert!(
+        rel(got, lux[k]) < 1e-3,
+        "the overlay reads {got} lx at sensor {k}, its CSV {} lx",
+        lux[k]
+    );
 }
 
 #[test]

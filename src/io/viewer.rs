@@ -16,8 +16,25 @@ use serde_json::json;
 
 const TEMPLATE: &str = include_str!("viewer.html");
 
+/// A study's sensor points shown over the model (a grid and its readings): coloured on the
+/// surfaces' scale when the model shows the same quantity, and read on a click.
+#[derive(Debug, Clone)]
+pub struct Overlay {
+    pub name: String,
+    /// The name of the page's field its values are of (`illuminance`), and their unit.
+    pub field: String,
+    pub unit: String,
+    pub points: Vec<[f64; 3]>,
+    pub values: Vec<f64>,
+}
+
 /// The page of `scene`, titled `title`.
 pub fn page(scene: &RenderScene, title: &str) -> String {
+    page_with(scene, title, &[])
+}
+
+/// The page of `scene`, titled `title`, with `overlays` of sensor points.
+pub fn page_with(scene: &RenderScene, title: &str, overlays: &[Overlay]) -> String {
     let n = scene.triangles.len();
     let (mut positions, mut lux, mut lum) = (
         Vec::with_capacity(9 * n),
@@ -78,9 +95,20 @@ pub fn page(scene: &RenderScene, title: &str) -> String {
             json!({"name": c.name, "unit": c.unit, "values": bytes(&values), "range": c.range}),
         );
     }
+    let overlays: Vec<_> = overlays
+        .iter()
+        .map(|o| {
+            json!({
+                "name": o.name, "field": o.field, "unit": o.unit,
+                "points": bytes(&o.points.iter().flat_map(|p| p.map(|v| v as f32)).collect::<Vec<f32>>()),
+                "values": bytes(&o.values.iter().map(|&v| v as f32).collect::<Vec<f32>>()),
+            })
+        })
+        .collect();
     let data = json!({
         "positions": bytes(&positions),
         "fields": fields,
+        "overlays": overlays,
         "colour": bytes(&colour),
         "bounds": [lo, hi],
         "cameras": cameras,

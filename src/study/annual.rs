@@ -203,7 +203,8 @@ pub(super) fn run(
     }
     let (surfaces, viewer) = match surfaces {
         Some(s) => {
-            let (report, viewer) = write_surfaces(out, input, context, &lit, &year_bake, &a, &s)?;
+            let (report, viewer) =
+                write_surfaces(out, input, context, &lit, &year_bake, &a, &s, &metrics)?;
             (Some(report), viewer)
         }
         None => (None, None),
@@ -420,7 +421,9 @@ fn surface_channels(s: &SurfaceMetrics, t: &Thresholds) -> Vec<VertexChannel> {
 }
 
 /// The surfaces' metrics: `annual.glb` (the year's bake with them, when the study writes
-/// baked files), each material's summary, and the viewer page of them for the HTML report.
+/// baked files), each material's summary, and the viewer page of them for the HTML report
+/// (with the grids' daylight autonomy over them, from the sensors' `metrics`).
+#[allow(clippy::too_many_arguments)]
 fn write_surfaces(
     out: &mut OutputDir,
     input: &AnnualInput,
@@ -429,6 +432,7 @@ fn write_surfaces(
     year_bake: &YearBake,
     a: &Annual,
     s: &SurfaceMetrics,
+    metrics: &[PointMetrics],
 ) -> Result<(AnnualSurfacesReport, Option<String>)> {
     let bake = year_bake.bake();
     let mut baked = bake.baked.clone();
@@ -460,8 +464,19 @@ fn write_surfaces(
         }
     }
     let scene = crate::render::RenderScene::from_baked(&bake.scene, &baked, bake.direct.sky());
+    // The grids' sensors come first among the study's sensors.
+    let da: Vec<f64> = metrics
+        .iter()
+        .map(|m| m.daylight_autonomy_percent)
+        .collect();
+    let overlays = super::html::overlays(
+        context.grids,
+        &da,
+        &baked.channels[0].description,
+        &baked.channels[0].unit,
+    );
     let viewer = (scene.triangles.len() <= super::html::MAX_EMBEDDED_TRIANGLES)
-        .then(|| crate::io::viewer::page(&scene, "the year on every surface"));
+        .then(|| crate::io::viewer::page_with(&scene, "the year on every surface", &overlays));
     Ok((
         AnnualSurfacesReport {
             vertices: s.vertices,

@@ -37,10 +37,44 @@ fn num(v: f64, digits: usize) -> String {
 /// A case's bake as a viewer page (`io::viewer`) to embed, unless it has more than
 /// `MAX_EMBEDDED_TRIANGLES` triangles (the page would be tens of megabytes: `lambert view` on
 /// the case's `.glb` makes it on its own).
-pub fn viewer_of(bake: &crate::pipeline::Bake) -> Option<String> {
+pub fn viewer_of(
+    bake: &crate::pipeline::Bake,
+    overlays: &[crate::io::viewer::Overlay],
+) -> Option<String> {
     let scene = crate::render::RenderScene::from_bake(&bake.scene, bake);
     (scene.triangles.len() <= MAX_EMBEDDED_TRIANGLES)
-        .then(|| crate::io::viewer::page(&scene, "the bake"))
+        .then(|| crate::io::viewer::page_with(&scene, "the bake", overlays))
+}
+
+/// The study's grids as viewer overlays, with one value per sensor (`values`, all grids' in
+/// order) of the viewer's field `field`: each point lifted 1 cm off its surface along its
+/// direction, so that the surface under it does not hide it.
+pub fn overlays(
+    grids: &[super::grid::Grid],
+    values: &[f64],
+    field: &str,
+    unit: &str,
+) -> Vec<crate::io::viewer::Overlay> {
+    let mut offset = 0;
+    grids
+        .iter()
+        .map(|g| {
+            let n = g.sensors.len();
+            let o = crate::io::viewer::Overlay {
+                name: g.name.clone(),
+                field: field.into(),
+                unit: unit.into(),
+                points: g
+                    .sensors
+                    .iter()
+                    .map(|s| (s.position + s.direction * 0.01).to_array())
+                    .collect(),
+                values: values[offset..offset + n].to_vec(),
+            };
+            offset += n;
+            o
+        })
+        .collect()
 }
 
 /// Above this many triangles a case's viewer is not embedded.

@@ -113,7 +113,11 @@ pub fn run(
             observer,
         )?;
         tell(&warnings, &mut told);
-        viewers.push(html::viewer_of(&bake));
+        let lux: Vec<f64> = bake.readings.iter().map(|r| r.illuminance_lux).collect();
+        viewers.push(html::viewer_of(
+            &bake,
+            &html::overlays(&input.grids, &lux, "illuminance", "lx"),
+        ));
         cases.push(report);
         // The year builds on the first daylight-factor case's bake (the same scene without
         // lamps, quality and sky) instead of baking it again.
