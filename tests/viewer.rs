@@ -49,6 +49,39 @@ fn chromium(dir: &Path, url: &str, extra: &[&str]) -> std::process::Output {
     out
 }
 
+/// The page's `#probe` element after it ran the hook in `url`'s hash, as JSON.
+fn probe(dir: &Path, url: &str) -> serde_json::Value {
+    let dom = chromium(dir, url, &["--dump-dom"]);
+    let dom = String::from_utf8_lossy(&dom.stdout);
+    let start = dom.find("<pre id=\"probe\">").expect("the probe") + "<pre id=\"probe\">".len();
+    let text = &dom[start..start + dom[start..].find("</pre>").unwrap()];
+    serde_json::from_str(&text.replace("&quot;", "\"")).unwrap()
+}
+
+/// The corner values `v` of the baked triangle `t` of `scene`, interpolated at the point a
+/// probe's `reading` reports (by its barycentric coordinates there).
+fn interpolated(
+    scene: &lambert::render::RenderScene,
+    reading: &serde_json::Value,
+    v: impl Fn(usize) -> [f64; 3],
+) -> f64 {
+    let t = reading["triangle"].as_u64().unwrap() as usize;
+    let at: Vec<f64> = reading["at"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let [a, b, c] = scene.triangles[t];
+    let p = lambert::math::DVec3::new(at[0], at[1], at[2]);
+    let (v0, v1, v2) = (b - a, c - a, p - a);
+    let (d00, d01, d11, d20, d21) = (v0.dot(v0), v0.dot(v1), v1.dot(v1), v2.dot(v0), v2.dot(v1));
+    let den = d00 * d11 - d01 * d01;
+    let (y, z) = ((d11 * d20 - d01 * d21) / den, (d00 * d21 - d01 * d20) / den);
+    let e = v(t);
+    (1.0 - y - z) * e[0] + y * e[1] + z * e[2]
+}
+
 #[test]
 fn the_viewer_opens_offline_shows_the_bake_and_reads_what_it_stores() {
     let dir = temp_dir("viewer");
@@ -129,30 +162,11 @@ fn the_viewer_opens_offline_shows_the_bake_and_reads_what_it_stores() {
     );
 
     // The page's reading at the centre pixel against the baked file at the point it hit.
-    let dom = chromium(&dir, &url, &["--dump-dom"]);
-    let dom = String::from_utf8_lossy(&dom.stdout);
-    let start = dom.find("<pre id=\"probe\">").expect("the probe") + "<pre id=\"probe\">".len();
-    let text = &dom[start..start + dom[start..].find("</pre>").unwrap()];
-    let probe: serde_json::Value = serde_json::from_str(&text.replace("&quot;", "\"")).unwrap();
+    let probe = probe(&dir, &url);
     assert_eq!(probe["webgl"], true, "WebGL2 in the headless browser");
     let reading = &probe["reading"];
-    let t = reading["triangle"].as_u64().unwrap() as usize;
-    let at: Vec<f64> = reading["at"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_f64().unwrap())
-        .collect();
     let scene = lambert::io::baked::read(&baked).unwrap().unwrap();
-    let [a, b, c] = scene.triangles[t];
-    let p = lambert::math::DVec3::new(at[0], at[1], at[2]);
-    // Barycentric coordinates of the hit in its triangle.
-    let (v0, v1, v2) = (b - a, c - a, p - a);
-    let (d00, d01, d11, d20, d21) = (v0.dot(v0), v0.dot(v1), v1.dot(v1), v2.dot(v0), v2.dot(v1));
-    let den = d00 * d11 - d01 * d01;
-    let (v, w) = ((d11 * d20 - d01 * d21) / den, (d00 * d21 - d01 * d20) / den);
-    let e = scene.illuminance[t];
-    let want = (1.0 - v - w) * e[0] + v * e[1] + w * e[2];
+    let want = interpolated(&scene, reading, |t| scene.illuminance[t]);
     let got = reading["lux"].as_f64().unwrap();
     assert!(
         want > 0.0 && rel(got, want) < 1e-4,
@@ -231,11 +245,7 @@ fn the_study_report_opens_offline_with_its_plans_and_viewers() {
         "file://{}#eye=2,2.6,0.5&target=2,0.8,3.5&mode=1&point=0,{k}",
         case_page.display()
     );
-    let dom = chromium(&dir, &url, &["--dump-dom"]);
-    let dom = String::from_utf8_lossy(&dom.stdout);
-    let start = dom.find("<pre id=\"probe\">").expect("the probe") + "<pre id=\"probe\">".len();
-    let text = &dom[start..start + dom[start..].find("</pre>").unwrap()];
-    let probe: serde_json::Value = serde_json::from_str(&text.replace("&quot;", "\"")).unwrap();
+    let probe = probe(&dir, &url);
     let point = &probe["point"];
     assert_eq!(point["grid"], "work plane", "{probe}");
     assert_eq!(point["point"].as_u64(), Some(k as u64), "{probe}");
@@ -278,31 +288,17 @@ fn the_viewer_shows_the_year_on_every_surface() {
     // Modes: 1 illuminance, 2 luminance, then the channels: 3 daylight autonomy.
     let url = format!("file://{}#mode=3&probe=400,300", page.display());
     let dom = chromium(&dir, &url, &["--dump-dom"]);
-    let dom = String::from_utf8_lossy(&dom.stdout);
-    assert!(dom.contains("daylight autonomy (300 lx), % of occupied hours"));
-    let start = dom.find("<pre id=\"probe\">").expect("the probe") + "<pre id=\"probe\">".len();
-    let text = &dom[start..start + dom[start..].find("</pre>").unwrap()];
-    let probe: serde_json::Value = serde_json::from_str(&text.replace("&quot;", "\"")).unwrap();
+    assert!(String::from_utf8_lossy(&dom.stdout)
+        .contains("daylight autonomy (300 lx), % of occupied hours"));
+    let probe = probe(&dir, &url);
     assert_eq!(probe["webgl"], true, "WebGL2 in the headless browser");
     let reading = &probe["reading"];
     let field = &reading["fields"][0];
     assert_eq!(field["name"], "daylight autonomy (300 lx)");
-    let t = reading["triangle"].as_u64().unwrap() as usize;
-    let at: Vec<f64> = reading["at"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_f64().unwrap())
-        .collect();
     let scene = lambert::io::baked::read(&baked).unwrap().unwrap();
-    let [a, b, c] = scene.triangles[t];
-    let p = lambert::math::DVec3::new(at[0], at[1], at[2]);
-    let (v0, v1, v2) = (b - a, c - a, p - a);
-    let (d00, d01, d11, d20, d21) = (v0.dot(v0), v0.dot(v1), v1.dot(v1), v2.dot(v0), v2.dot(v1));
-    let den = d00 * d11 - d01 * d01;
-    let (v, w) = ((d11 * d20 - d01 * d21) / den, (d00 * d21 - d01 * d20) / den);
-    let da = scene.channels[0].values[t].map(f64::from);
-    let want = (1.0 - v - w) * da[0] + v * da[1] + w * da[2];
+    let want = interpolated(&scene, reading, |t| {
+        scene.channels[0].values[t].map(f64::from)
+    });
     let got = field["value"].as_f64().unwrap();
     assert!(
         (got - want).abs() < 1e-3 && want > 0.0 && want <= 100.0,
