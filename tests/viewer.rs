@@ -49,6 +49,20 @@ fn chromium(dir: &Path, url: &str, extra: &[&str]) -> std::process::Output {
     out
 }
 
+/// Run the study `file` at draft quality into `out`.
+fn draft_study(file: &str, out: &Path) {
+    let o = lambert(&[
+        "study",
+        file,
+        "--quality",
+        "draft",
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
 /// The page's `#probe` element after it ran the hook in `url`'s hash, as JSON.
 fn probe(dir: &Path, url: &str) -> serde_json::Value {
     let dom = chromium(dir, url, &["--dump-dom"]);
@@ -180,16 +194,7 @@ fn the_study_report_opens_offline_with_its_plans_and_viewers() {
     // viewer (an iframe from srcdoc), the plans as data URIs; the page draws and fetches nothing.
     let dir = temp_dir("report-browser");
     let out = dir.join("out");
-    let o = lambert(&[
-        "study",
-        "docs/study_example.json",
-        "--quality",
-        "draft",
-        "--out",
-        out.to_str().unwrap(),
-        "-q",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    draft_study("docs/study_example.json", &out);
     let page = out.join("report.html");
     let html = std::fs::read_to_string(&page).unwrap();
     assert_eq!(html.matches("<iframe").count(), 4, "a viewer per case");
@@ -264,16 +269,7 @@ fn the_viewer_shows_the_year_on_every_surface() {
     // baked value interpolated at the point it hit; the HTML report embeds this viewer.
     let dir = temp_dir("viewer-annual");
     let out = dir.join("out");
-    let o = lambert(&[
-        "study",
-        "docs/study_annual_example.json",
-        "--quality",
-        "draft",
-        "--out",
-        out.to_str().unwrap(),
-        "-q",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    draft_study("docs/study_annual_example.json", &out);
     let report = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(report.contains("<iframe title=\"the year on every surface\""));
     let baked = out.join("annual.glb");
