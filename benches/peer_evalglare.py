@@ -11,6 +11,8 @@ and Radiance's `evalglare -vta -vh 180 -vv 180 F.hdr` on the very picture Lamber
 the two DGPs side by side. Then the uniform-sky check of the picture format: a floor under
 the uniform sky of 10,000 lx seen straight up through `lambert render --view "-vta ..."`,
 read by `getinfo` (the header) and `evalglare -V` (vertical illuminance, pi L = 10,000 lx).
+Last, one view of the office written as .hdr and .exr: `pvalue` reads the HDR's pixels, whose
+luminance is compared with the EXR's pixel by pixel (needs numpy and OpenEXR from PyPI).
 """
 import argparse
 import os
@@ -78,6 +80,40 @@ def main():
     # evalglare -V prints the value and exits with status 1.
     e_v = float(run(["evalglare", "-V", up], env, check=False).split()[-1])
     print("uniform sky of 10,000 lx through the fisheye: evalglare -V reads %.1f lx (%+.2f%%)" % (e_v, 100 * (e_v / 1e4 - 1)))
+
+    # The same view of the office as .hdr and .exr: Radiance's pvalue reads the HDR's pixels
+    # back (original values, undoing EXPOSURE), and their luminance (Rec. 709 weights, times
+    # Radiance's 179 lm/W) against the EXR's, pixel by pixel. RGBE keeps an 8-bit mantissa per
+    # channel: about 0.4% per pixel is its own rounding.
+    try:
+        import numpy as np
+        import OpenEXR
+    except ImportError:
+        print("\n(pip install numpy OpenEXR for the pvalue check against the EXR)")
+        return
+    view = "-vtv -vp 2 1.2 3 -vd 0 0 1 -vu 0 1 0 -vh 60 -vv 45"
+    pictures = {}
+    for ext in ["hdr", "exr"]:
+        path = os.path.join(tmp, "view." + ext)
+        run([a.lambert, "render", baked, "-o", path, "--view", view, "--width", "240", "--height", "180", "-q"])
+        pictures[ext] = path
+    text = run(["pvalue", "-h", "-H", "-o", "-d", pictures["hdr"]], env)
+    rgb = np.array([float(v) for v in text.split()]).reshape(-1, 3)
+    weights = np.array([0.2126, 0.7152, 0.0722])
+    radiance_lum = 179.0 * rgb @ weights
+    with OpenEXR.File(pictures["exr"]) as f:
+        channels = f.channels()
+        if "RGB" in channels:
+            exr = np.asarray(channels["RGB"].pixels, dtype=float).reshape(-1, 3)
+        else:
+            exr = np.stack([np.asarray(channels[c].pixels, dtype=float).ravel() for c in "RGB"], axis=1)
+    exr_lum = exr @ weights
+    lit = exr_lum > 1e-3 * exr_lum.max()
+    rel = np.abs(radiance_lum[lit] / exr_lum[lit] - 1)
+    print("\npvalue on the .hdr against the .exr (%d pixels): mean luminance %.2f against %.2f cd/m2 (%+.3f%%), "
+          "per pixel mean %.3f%%, largest %.3f%%" % (
+              lit.sum(), radiance_lum.mean(), exr_lum.mean(), 100 * (radiance_lum.mean() / exr_lum.mean() - 1),
+              100 * rel.mean(), 100 * rel.max()))
 
 
 if __name__ == "__main__":
