@@ -70,6 +70,10 @@ pub enum Error {
     /// Embree reported an error (device creation, scene build).
     #[error("embree: {0}")]
     Embree(String),
+
+    /// Another rank of an MPI run failed (`crate::cluster::agree_with`): its error, as it said it.
+    #[error("{0}")]
+    OtherRank(String),
 }
 
 /// Result with the library's [`Error`].

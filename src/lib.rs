@@ -15,8 +15,10 @@
 //!   points and CSV, EPW, atomic output.
 //! - `render`: view-independent images of a bake, with the specular pass.
 //! - `study`: daylight and museum studies; `job`: the bake and render commands as library calls.
+//! - `cluster`: the processes a run is spread over (one, or MPI ranks with feature `mpi`).
 
 pub mod annual;
+pub mod cluster;
 pub mod daylight;
 pub mod error;
 pub mod fuzz;

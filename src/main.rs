@@ -10,35 +10,28 @@ use cli::{Cli, Command};
 
 fn main() {
     watch_signals();
-    let result = match Cli::parse().command {
-        Command::Bake(args) => cli::bake::run(args),
-        Command::Render(args) => cli::render::run(args),
-        Command::Study(args) => cli::study::run(args),
-        Command::Glare(args) => cli::glare::run(args),
-        Command::Relight(args) => cli::relight::run(args),
-        Command::View(args) => cli::view::run(args),
+    let code = {
+        // Under `mpirun` (feature `mpi`) every rank runs the command; MPI is finalised at the
+        // end of this block, before the exit.
+        let _ranks = lambert::cluster::init();
+        let result = match Cli::parse().command {
+            Command::Bake(args) => cli::bake::run(args),
+            Command::Render(args) => cli::render::run(args),
+            Command::Study(args) => cli::study::run(args),
+            Command::Glare(args) => cli::glare::run(args),
+            Command::Relight(args) => cli::relight::run(args),
+            Command::View(args) => cli::view::run(args),
+        };
+        // One outcome for every rank: a rank that failed fails them all, with its error.
+        match lambert::cluster::agree(result) {
+            Ok(()) => 0,
+            Err(e) => {
+                eprintln!("error: {}", lambert::cluster::one_line(&e));
+                2
+            }
+        }
     };
-    if let Err(e) = result {
-        eprintln!("error: {}", one_line(&e));
-        std::process::exit(2);
-    }
-}
-
-/// The error and its causes on one line, each cause once: an I/O error's text is part of the
-/// message that wraps it, and printing the chain as it is said it twice.
-fn one_line(e: &anyhow::Error) -> String {
-    let mut line = String::new();
-    for cause in e.chain() {
-        let text = cause.to_string();
-        if line.contains(&text) {
-            continue;
-        }
-        if !line.is_empty() {
-            line.push_str(": ");
-        }
-        line.push_str(&text);
-    }
-    line
+    std::process::exit(code);
 }
 
 /// Block the termination signals in this thread before any other starts (threads inherit the

@@ -5,6 +5,7 @@
 use super::hours::sun_light;
 use super::tregenza::{patch_of, PATCHES};
 use super::AnnualSettings;
+use crate::cluster;
 use crate::math::{luminance, DVec3, Rgb};
 use crate::pipeline::Bake;
 use crate::radiosity::direct::DirectLight;
@@ -98,43 +99,38 @@ fn element_sources(
     glazing_face: &[bool],
     sun_bins: &[DVec3],
     settings: &AnnualSettings,
-) -> (Vec<Vec<f32>>, u64) {
+) -> (Vec<f32>, u64) {
     let (mesh, vis) = (&bake.mesh, &bake.visibility);
     let columns = PATCHES + sun_bins.len();
     let suns: Vec<DirectLight> = sun_bins
         .iter()
         .map(|&d| DirectLight::lights_only(&[sun_light(d)], settings.direct))
         .collect();
-    let per_element: Vec<(Vec<f32>, u64)> = (0..mesh.elements.len())
-        .into_par_iter()
-        .map(|i| {
-            let e = &mesh.elements[i];
-            let mut row = vec![0.0f32; columns];
-            if glazing_face[e.face as usize] {
-                // Panes keep no outside light (see radiosity::refine).
-                return (row, 0);
+    // Each element's row on its own, keyed by the element: split over MPI ranks as it comes.
+    cluster::map_rows(mesh.elements.len(), columns, |i, row: &mut [f32]| {
+        let e = &mesh.elements[i];
+        if glazing_face[e.face as usize] {
+            // Panes keep no outside light (see radiosity::refine).
+            return 0;
+        }
+        let key = 0xA11_0000_0000 ^ i as u64;
+        let mut sky = [0.0f64; PATCHES];
+        let mut r = bake
+            .direct
+            .sky_coefficients(vis, e.centroid, e.normal, key, &patch_of, &mut sky);
+        for (k, v) in sky.iter().enumerate() {
+            row[k] = *v as f32;
+        }
+        for (b, sun) in suns.iter().enumerate() {
+            if sun_bins[b].dot(e.normal) <= 0.0 {
+                continue;
             }
-            let key = 0xA11_0000_0000 ^ i as u64;
-            let mut sky = [0.0f64; PATCHES];
-            let mut r = bake
-                .direct
-                .sky_coefficients(vis, e.centroid, e.normal, key, &patch_of, &mut sky);
-            for (k, v) in sky.iter().enumerate() {
-                row[k] = *v as f32;
-            }
-            for (b, sun) in suns.iter().enumerate() {
-                if sun_bins[b].dot(e.normal) <= 0.0 {
-                    continue;
-                }
-                let (sample, rr) = sun.sample(vis, e.centroid, e.normal, key ^ (b as u64) << 48);
-                r += rr;
-                row[PATCHES + b] = sample.beam.x as f32;
-            }
-            (row, r)
-        })
-        .collect();
-    let rays = per_element.iter().map(|(_, r)| r).sum::<u64>();
-    (per_element.into_iter().map(|(row, _)| row).collect(), rays)
+            let (sample, rr) = sun.sample(vis, e.centroid, e.normal, key ^ (b as u64) << 48);
+            r += rr;
+            row[PATCHES + b] = sample.beam.x as f32;
+        }
+        r
+    })
 }
 
 /// The sources' reflected light on every element.
@@ -152,14 +148,14 @@ struct SolvedSources {
 /// (source, channel) columns.
 fn solve_sources(
     bake: &Bake,
-    per_element: Vec<Vec<f32>>,
+    per_element: Vec<f32>,
     columns: usize,
     tolerance: f64,
 ) -> SolvedSources {
     let mesh = &bake.mesh;
     let n = mesh.elements.len();
     let live: Vec<usize> = (0..columns)
-        .filter(|&k| per_element.iter().any(|row| row[k] != 0.0))
+        .filter(|&k| per_element.chunks_exact(columns).any(|row| row[k] != 0.0))
         .collect();
     let rho: Vec<[f32; 3]> = mesh
         .elements
@@ -171,32 +167,38 @@ fn solve_sources(
         .flat_map(|&k| (0..3).map(move |ch| (k, ch)))
         .collect();
     const BLOCK: usize = 8;
-    let blocks: Vec<(&[(usize, usize)], block::BlockSolution)> = channels
-        .par_chunks(BLOCK)
-        .map(|cols| {
-            let c = cols.len();
-            let mut rhs = vec![0.0f32; n * c];
-            for (i, row) in per_element.iter().enumerate() {
-                for (m, &(k, ch)) in cols.iter().enumerate() {
-                    rhs[i * c + m] = rho[i][ch] / PI as f32 * row[k];
-                }
+    let blocks: Vec<&[(usize, usize)]> = channels.chunks(BLOCK).collect();
+    // One row a block: its solution (`n` by its columns, padded to `BLOCK`), then its sweeps
+    // (at most 10,000: exact in f32) and whether it converged. The blocks are independent:
+    // split over MPI ranks, each solved the same wherever it is.
+    let row_width = n * BLOCK + 2;
+    let (rows, _) = cluster::map_rows(blocks.len(), row_width, |b, row: &mut [f32]| {
+        let cols = blocks[b];
+        let c = cols.len();
+        let mut rhs = vec![0.0f32; n * c];
+        for (i, e) in per_element.chunks_exact(columns).enumerate() {
+            for (m, &(k, ch)) in cols.iter().enumerate() {
+                rhs[i * c + m] = rho[i][ch] / PI as f32 * e[k];
             }
-            let chan: Vec<usize> = cols.iter().map(|&(_, ch)| ch).collect();
-            let solved = block::solve(&bake.form_factors.transport, &rho, &chan, &rhs, tolerance);
-            (cols, solved)
-        })
-        .collect();
+        }
+        let chan: Vec<usize> = cols.iter().map(|&(_, ch)| ch).collect();
+        let solved = block::solve(&bake.form_factors.transport, &rho, &chan, &rhs, tolerance);
+        row[..n * c].copy_from_slice(&solved.x);
+        row[n * BLOCK] = solved.sweeps as f32;
+        row[n * BLOCK + 1] = if solved.converged { 1.0 } else { 0.0 };
+        0
+    });
     drop(per_element);
     let width = 3 * columns;
     let mut radiance = vec![0.0f32; n * width];
     let (mut sweeps_max, mut converged) = (0u64, true);
-    for (cols, solved) in &blocks {
-        sweeps_max = sweeps_max.max(solved.sweeps);
-        converged &= solved.converged;
+    for (cols, row) in blocks.iter().zip(rows.chunks_exact(row_width.max(1))) {
+        sweeps_max = sweeps_max.max(row[n * BLOCK] as u64);
+        converged &= row[n * BLOCK + 1] == 1.0;
         let c = cols.len();
         for i in 0..n {
             for (m, &(k, ch)) in cols.iter().enumerate() {
-                radiance[i * width + 3 * k + ch] = solved.x[i * c + m];
+                radiance[i * width + 3 * k + ch] = row[i * c + m];
             }
         }
     }
@@ -235,46 +237,49 @@ fn sensor_coefficients(
 ) -> (Vec<Vec<f64>>, u64) {
     let (mesh, vis) = (&bake.mesh, &bake.visibility);
     let sensor_direct = bake.direct.with_emitter_rays(settings.sensor_emitter_rays);
-    let coefficients: Vec<(Vec<f64>, u64)> = sensors
-        .par_iter()
-        .enumerate()
-        .map(|(s, sensor)| {
-            let key = 0x5E45_0000_0000_0000 ^ s as u64;
-            let mut rgb = vec![0.0f64; width];
-            let mut sky = [0.0f64; PATCHES];
-            let mut r = sensor_direct.sky_coefficients(
-                vis,
-                sensor.position,
-                sensor.direction,
-                key,
-                &patch_of,
-                &mut sky,
-            );
-            let count = settings.sensor_rays.max(1);
-            r += crate::radiosity::sensors::elements_seen(
-                sensor,
-                mesh,
-                vis,
-                count,
-                0xA11 ^ key,
-                |seen| {
-                    let j = seen.element;
-                    for (v, x) in rgb.iter_mut().zip(&radiance[j * width..(j + 1) * width]) {
-                        *v += *x as f64;
-                    }
-                },
-            );
-            // Photometric value of each source's reflected light, plus its direct sky.
-            let mut c: Vec<f64> = rgb
-                .chunks(3)
-                .map(|v| luminance(Rgb::new(v[0], v[1], v[2])) * PI / count as f64)
-                .collect();
-            for (v, s) in c.iter_mut().zip(sky) {
-                *v += s;
-            }
-            (c, r)
-        })
-        .collect();
-    let rays = coefficients.iter().map(|(_, r)| r).sum::<u64>();
-    (coefficients.into_iter().map(|(c, _)| c).collect(), rays)
+    // One row a sensor, keyed by the sensor: split over MPI ranks as it comes.
+    let sources = width / 3;
+    let (rows, rays) = cluster::map_rows(sensors.len(), sources, |s, c: &mut [f64]| {
+        let sensor = &sensors[s];
+        let key = 0x5E45_0000_0000_0000 ^ s as u64;
+        let mut rgb = vec![0.0f64; width];
+        let mut sky = [0.0f64; PATCHES];
+        let mut r = sensor_direct.sky_coefficients(
+            vis,
+            sensor.position,
+            sensor.direction,
+            key,
+            &patch_of,
+            &mut sky,
+        );
+        let count = settings.sensor_rays.max(1);
+        r += crate::radiosity::sensors::elements_seen(
+            sensor,
+            mesh,
+            vis,
+            count,
+            0xA11 ^ key,
+            |seen| {
+                let j = seen.element;
+                for (v, x) in rgb.iter_mut().zip(&radiance[j * width..(j + 1) * width]) {
+                    *v += *x as f64;
+                }
+            },
+        );
+        // Photometric value of each source's reflected light, plus its direct sky.
+        for (v, rgb) in c.iter_mut().zip(rgb.chunks(3)) {
+            *v = luminance(Rgb::new(rgb[0], rgb[1], rgb[2])) * PI / count as f64;
+        }
+        for (v, s) in c.iter_mut().zip(sky) {
+            *v += s;
+        }
+        r
+    });
+    (
+        rows.chunks(sources.max(1))
+            .map(<[f64]>::to_vec)
+            .take(sensors.len())
+            .collect(),
+        rays,
+    )
 }

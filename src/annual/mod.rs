@@ -300,52 +300,45 @@ fn hourly(
 ) -> (Vec<f32>, Vec<f32>, u64) {
     let vis = &bake.visibility;
     let records = skies.len();
-    let hourly: Vec<(Vec<(f32, f32)>, u64)> = skies
-        .par_iter()
-        .enumerate()
-        .map(|(h, (_, sky))| {
-            let Some(sky) = sky else {
-                return (vec![(0.0, 0.0); sensors.len()], 0);
-            };
-            let e_n = sky.state.direct_normal_lux;
-            let sun = (e_n > 0.0)
-                .then(|| DirectLight::lights_only(&[sun_light(sky.to_sun)], settings.direct));
-            let bin = bins.of_patch[patch_of(sky.to_sun)];
-            let mut r = 0u64;
-            let values = sensors
+    // One row an hour (total and direct sun at every sensor), keyed by the hour and sensor:
+    // split over MPI ranks as it comes.
+    let n = sensors.len();
+    let (rows, rays) = crate::cluster::map_rows(records, 2 * n, |h, row: &mut [f32]| {
+        let Some(sky) = &skies[h].1 else {
+            return 0;
+        };
+        let e_n = sky.state.direct_normal_lux;
+        let sun = (e_n > 0.0)
+            .then(|| DirectLight::lights_only(&[sun_light(sky.to_sun)], settings.direct));
+        let bin = bins.of_patch[patch_of(sky.to_sun)];
+        let mut r = 0u64;
+        for (s, (sensor, c)) in sensors.iter().zip(&c.per_sensor).enumerate() {
+            let mut e: f64 = c[..PATCHES]
                 .iter()
-                .zip(&c.per_sensor)
-                .enumerate()
-                .map(|(s, (sensor, c))| {
-                    let mut e: f64 = c[..PATCHES]
-                        .iter()
-                        .zip(&sky.patch_luminance)
-                        .map(|(a, b)| a * b)
-                        .sum();
-                    let mut direct_sun = 0.0;
-                    if let Some(sun) = &sun {
-                        if bin != usize::MAX {
-                            e += e_n * c[PATCHES + bin];
-                        }
-                        let key = ((h as u64) << 32) ^ s as u64 ^ 0x50_0000_0000_0000;
-                        let (sample, rr) = sun.sample(vis, sensor.position, sensor.direction, key);
-                        r += rr;
-                        direct_sun = e_n * sample.beam.x;
-                    }
-                    ((e + direct_sun) as f32, direct_sun as f32)
-                })
-                .collect();
-            (values, r)
-        })
-        .collect();
-    let mut illuminance = vec![0.0f32; sensors.len() * records];
-    let mut direct_sun = vec![0.0f32; sensors.len() * records];
-    let mut rays = 0;
-    for (h, (values, r)) in hourly.iter().enumerate() {
-        rays += r;
-        for (s, (e, d)) in values.iter().enumerate() {
-            illuminance[s * records + h] = *e;
-            direct_sun[s * records + h] = *d;
+                .zip(&sky.patch_luminance)
+                .map(|(a, b)| a * b)
+                .sum();
+            let mut direct_sun = 0.0;
+            if let Some(sun) = &sun {
+                if bin != usize::MAX {
+                    e += e_n * c[PATCHES + bin];
+                }
+                let key = ((h as u64) << 32) ^ s as u64 ^ 0x50_0000_0000_0000;
+                let (sample, rr) = sun.sample(vis, sensor.position, sensor.direction, key);
+                r += rr;
+                direct_sun = e_n * sample.beam.x;
+            }
+            row[2 * s] = (e + direct_sun) as f32;
+            row[2 * s + 1] = direct_sun as f32;
+        }
+        r
+    });
+    let mut illuminance = vec![0.0f32; n * records];
+    let mut direct_sun = vec![0.0f32; n * records];
+    for (h, row) in rows.chunks_exact((2 * n).max(1)).enumerate().take(records) {
+        for s in 0..n {
+            illuminance[s * records + h] = row[2 * s];
+            direct_sun[s * records + h] = row[2 * s + 1];
         }
     }
     (illuminance, direct_sun, rays)

@@ -21,7 +21,6 @@ use crate::math::DVec3;
 use crate::pipeline::Bake;
 use crate::radiosity::direct::{DirectLight, DirectSettings};
 use crate::radiosity::refine::{sample_place, SamplePlace};
-use rayon::prelude::*;
 use std::time::Instant;
 
 /// The annual metrics at every vertex of a bake, and what they cost.
@@ -92,52 +91,55 @@ pub(super) fn surface_metrics(
         .flat_map(|(g, s)| (0..s.vertices()).map(move |v| (g, v)))
         .collect();
     let records = skies.len();
-    let done: Vec<(PointMetrics, u64)> = vertices
-        .par_iter()
-        .map_init(
-            || (vec![0.0f32; records], vec![0.0f32; records]),
-            |(values, sun), &(g, v)| {
-                let terms = stencil.groups[g].terms_of(v);
-                let (c, place, mut rays) =
-                    vertex_coefficients(bake, glazing_face, element_indirect, columns, terms);
-                let key = 0x5EF_0000_0000_0000 ^ ((g as u64) << 40) ^ v as u64;
-                for (h, hour) in lit.iter().enumerate() {
-                    let Some(hour) = hour else {
-                        values[h] = 0.0;
-                        sun[h] = 0.0;
-                        continue;
-                    };
-                    let mut e: f32 = c[..PATCHES]
-                        .iter()
-                        .zip(&hour.patches)
-                        .map(|(a, b)| a * b)
-                        .sum();
-                    let mut direct = 0.0f64;
-                    if hour.bin != usize::MAX {
-                        e += (hour.direct_normal_lux * c[PATCHES + hour.bin] as f64) as f32;
-                    }
-                    if let (Some(s), Some(p)) = (&hour.sun, &place) {
-                        let (sample, r) =
-                            s.sample(&bake.visibility, p.point, p.normal, key ^ (h as u64) << 20);
-                        rays += r;
-                        direct = hour.direct_normal_lux * sample.beam.x;
-                    }
-                    values[h] = e + direct as f32;
-                    sun[h] = direct as f32;
-                }
-                (point_metrics(values, sun, &hours, thresholds), rays)
-            },
-        )
-        .collect();
+    // One row of the metrics a vertex, keyed by the vertex: split over MPI ranks as it comes.
+    let (rows, rays) = crate::cluster::map_rows(vertices.len(), 8, |k, out: &mut [f64]| {
+        let (g, v) = vertices[k];
+        let (mut values, mut sun) = (vec![0.0f32; records], vec![0.0f32; records]);
+        let terms = stencil.groups[g].terms_of(v);
+        let (c, place, mut rays) =
+            vertex_coefficients(bake, glazing_face, element_indirect, columns, terms);
+        let key = 0x5EF_0000_0000_0000 ^ ((g as u64) << 40) ^ v as u64;
+        for (h, hour) in lit.iter().enumerate() {
+            let Some(hour) = hour else { continue };
+            let mut e: f32 = c[..PATCHES]
+                .iter()
+                .zip(&hour.patches)
+                .map(|(a, b)| a * b)
+                .sum();
+            let mut direct = 0.0f64;
+            if hour.bin != usize::MAX {
+                e += (hour.direct_normal_lux * c[PATCHES + hour.bin] as f64) as f32;
+            }
+            if let (Some(s), Some(p)) = (&hour.sun, &place) {
+                let (sample, r) =
+                    s.sample(&bake.visibility, p.point, p.normal, key ^ (h as u64) << 20);
+                rays += r;
+                direct = hour.direct_normal_lux * sample.beam.x;
+            }
+            values[h] = e + direct as f32;
+            sun[h] = direct as f32;
+        }
+        let m = point_metrics(&values, &sun, &hours, thresholds);
+        out[0] = m.daylight_autonomy_percent;
+        out[1..5].copy_from_slice(&m.udi_percent);
+        out[5] = m.direct_sun_hours;
+        out[6] = m.exposure_lux_hours;
+        out[7] = m.mean_occupied_lux;
+        rays
+    });
     let mut groups: Vec<Vec<PointMetrics>> = stencil
         .groups
         .iter()
         .map(|s| Vec::with_capacity(s.vertices()))
         .collect();
-    let mut rays = 0;
-    for (&(g, _), (m, r)) in vertices.iter().zip(done) {
-        groups[g].push(m);
-        rays += r;
+    for (&(g, _), m) in vertices.iter().zip(rows.chunks_exact(8)) {
+        groups[g].push(PointMetrics {
+            daylight_autonomy_percent: m[0],
+            udi_percent: [m[1], m[2], m[3], m[4]],
+            direct_sun_hours: m[5],
+            exposure_lux_hours: m[6],
+            mean_occupied_lux: m[7],
+        });
     }
     SurfaceMetrics {
         groups,

@@ -206,7 +206,7 @@ pub fn run(args: BakeArgs) -> Result<()> {
     let threads = super::set_threads(args.threads)?;
     let job = job(&args, threads)?;
     let done = lambert::job::bake::run(&job, &Bars::new(args.quiet, !args.no_warnings))?;
-    if !args.quiet {
+    if !args.quiet && lambert::cluster::is_root() {
         print_summary(&job, &done);
     }
     Ok(())

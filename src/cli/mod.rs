@@ -156,11 +156,13 @@ pub struct Bars {
 }
 
 impl Bars {
-    /// Bars unless `quiet`; warnings printed when `warnings`.
+    /// Bars unless `quiet`; warnings printed when `warnings`. Ranks of an MPI run other than
+    /// 0 stay silent: rank 0 speaks for the run.
     pub fn new(quiet: bool, warnings: bool) -> Bars {
+        let root = lambert::cluster::is_root();
         Bars {
-            quiet,
-            warnings,
+            quiet: quiet || !root,
+            warnings: warnings && root,
             bar: Mutex::new(None),
             warned: std::sync::atomic::AtomicUsize::new(0),
         }

@@ -217,7 +217,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let threads = super::set_threads(args.threads)?;
     let job = RenderJob { threads, ..job };
     let report = lambert::job::render::run(&job, &Bars::new(args.quiet, true))?;
-    if !args.quiet {
+    if !args.quiet && lambert::cluster::is_root() {
         print_summary(&report);
     }
     Ok(())

@@ -113,7 +113,7 @@ pub fn run(args: StudyArgs) -> Result<()> {
         threads,
         &Bars::new(args.quiet, !args.no_warnings),
     )?;
-    if !args.quiet {
+    if !args.quiet && lambert::cluster::is_root() {
         print_summary(&outcome.report);
         println!(
             "wrote {} files to {} in {:.1} s",

@@ -44,6 +44,10 @@ pub fn read_text(path: &Path) -> Result<String> {
 /// # Errors
 /// Creating, writing or renaming failed; the temporary file is removed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    if !crate::cluster::is_root() {
+        // Rank 0 of an MPI run writes every output (`crate::cluster`).
+        return Ok(());
+    }
     let tmp = write_temporary(path, bytes)?;
     std::fs::rename(&tmp, path).map_err(|source| {
         forget_temporary(&tmp, true);
@@ -166,6 +170,10 @@ impl Outputs {
     /// # Errors
     /// `Error::Unusable` naming the output and why.
     pub fn check(&self, path: &Path) -> Result<()> {
+        if !crate::cluster::is_root() {
+            // Rank 0 of an MPI run checks and writes every output (`crate::cluster`).
+            return Ok(());
+        }
         if let Some(id) = identity(path) {
             if let Some((input, _)) = self.inputs.iter().find(|(_, i)| *i == id) {
                 return Err(Error::Unusable {
@@ -212,6 +220,9 @@ impl Outputs {
     /// # Errors
     /// As `check`, or the temporary cannot be written.
     pub fn stage(&mut self, path: &Path, bytes: &[u8]) -> Result<()> {
+        if !crate::cluster::is_root() {
+            return Ok(());
+        }
         self.check(path)?;
         let tmp = write_temporary(path, bytes)?;
         self.staged.push((tmp, path.to_path_buf()));
@@ -256,6 +267,9 @@ impl Drop for Outputs {
 /// # Errors
 /// It cannot be created.
 pub fn create_dir(path: &Path) -> Result<()> {
+    if !crate::cluster::is_root() {
+        return Ok(());
+    }
     std::fs::create_dir_all(path).map_err(|source| Error::Io {
         path: path.to_path_buf(),
         source,

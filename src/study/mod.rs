@@ -62,13 +62,20 @@ pub fn run(
     observer: &dyn Observer,
 ) -> Result<StudyOutcome> {
     let start = Instant::now();
-    let input = Input::prepare(study, path)?;
-    let mut inputs = vec![path.to_path_buf()];
-    inputs.extend(crate::io::gltf::files_of(&input.scene_path));
-    inputs.extend(study.points.iter().map(|p| file::beside(path, &p.file)));
-    inputs.extend(study.annual.iter().map(|a| file::beside(path, &a.weather)));
-    inputs.extend(input.luminaire_files.iter().cloned());
-    let mut out = OutputDir::create(output_directory(study, path, out_dir), &inputs)?;
+    let prepared = (|| -> Result<(Input, OutputDir)> {
+        let input = Input::prepare(study, path)?;
+        let mut inputs = vec![path.to_path_buf()];
+        inputs.extend(crate::io::gltf::files_of(&input.scene_path));
+        inputs.extend(study.points.iter().map(|p| file::beside(path, &p.file)));
+        inputs.extend(study.annual.iter().map(|a| file::beside(path, &a.weather)));
+        inputs.extend(input.luminaire_files.iter().cloned());
+        let out = OutputDir::create(output_directory(study, path, out_dir), &inputs)?;
+        Ok((input, out))
+    })();
+    // Under MPI only rank 0 checks the outputs' places: every rank learns here whether any
+    // rank failed, before the first bake (and the year's collectives).
+    let (input, mut out) =
+        crate::cluster::agree_with(prepared, |e| e.to_string(), Error::OtherRank)?;
     let mut warnings = input.warnings.clone();
     // Each warning reaches the observer once, as soon as it is known (`told`: how many have).
     let mut told = 0;
