@@ -21,6 +21,7 @@ pub trait Plain: Copy + Default + Send + Sync + 'static {}
 pub trait Plain: Copy + Default + Send + Sync + 'static + mpi::datatype::Equivalence {}
 impl Plain for f32 {}
 impl Plain for f64 {}
+impl Plain for u32 {}
 impl Plain for u64 {}
 
 /// This process's rank and the number of ranks (0 and 1 without MPI).
@@ -68,13 +69,20 @@ where
     (imp::all_gather(local, &counts), imp::sum(rays))
 }
 
-/// The largest of every rank's `v`, and whether every rank's `b` holds.
-pub fn max_u64(v: u64) -> u64 {
-    imp::max(v)
+/// Every rank's `local` items, one after the other in rank order, on every rank (each rank
+/// may hold a different number).
+pub fn all_gather_var<T: Plain>(local: Vec<T>) -> Vec<T> {
+    if size() == 1 {
+        return local;
+    }
+    let lengths = imp::all_gather(vec![local.len() as u64], &vec![1; size()]);
+    let counts: Vec<usize> = lengths.iter().map(|&c| c as usize).collect();
+    imp::all_gather(local, &counts)
 }
 
-pub fn all(b: bool) -> bool {
-    imp::max(u64::from(!b)) == 0
+/// The sum of every rank's `v`.
+pub fn sum_u64(v: u64) -> u64 {
+    imp::sum(v)
 }
 
 /// One outcome for all ranks, called by every rank at the same point: `Ok` if every rank's
@@ -124,6 +132,20 @@ pub fn one_line(e: &anyhow::Error) -> String {
     line
 }
 
+/// Worker threads for this rank when none are asked for: the machine's cores over the ranks
+/// on it (Open MPI's `OMPI_COMM_WORLD_LOCAL_SIZE`), at least 1; 0 (all cores) when alone.
+pub fn threads_per_rank() -> usize {
+    let local = std::env::var("OMPI_COMM_WORLD_LOCAL_SIZE")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+        .unwrap_or(1);
+    if size() == 1 || local <= 1 {
+        return 0;
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+    (cores / local).max(1)
+}
+
 /// Start MPI when this process was launched as an MPI rank (`mpirun`, feature `mpi`); a plain
 /// start runs alone. Keep the guard until the end: dropping it finalises MPI.
 pub fn init() -> Guard {
@@ -153,10 +175,6 @@ mod imp {
     }
 
     pub fn sum(v: u64) -> u64 {
-        v
-    }
-
-    pub fn max(v: u64) -> u64 {
         v
     }
 
@@ -249,13 +267,6 @@ mod imp {
         let Some(world) = world() else { return v };
         let mut out = 0u64;
         world.all_reduce_into(&v, &mut out, SystemOperation::sum());
-        out
-    }
-
-    pub fn max(v: u64) -> u64 {
-        let Some(world) = world() else { return v };
-        let mut out = 0u64;
-        world.all_reduce_into(&v, &mut out, SystemOperation::max());
         out
     }
 

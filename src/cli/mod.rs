@@ -121,7 +121,9 @@ pub fn set_threads(threads: Option<usize>) -> Result<usize> {
             anyhow::bail!("--threads must be in 1..=4096, got {t} (leave it out for all cores)");
         }
     }
-    let threads = threads.unwrap_or(0);
+    // Ranks of an MPI run that share a machine share its cores: each takes its part unless
+    // `--threads` says otherwise.
+    let threads = threads.unwrap_or_else(lambert::cluster::threads_per_rank);
     if threads > 0 {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)

@@ -319,8 +319,12 @@ pub fn compute(
     let hemisphere_rays = AtomicU64::new(0);
     let done = AtomicU64::new(0);
     let mut rows = Rows::default();
-    for first in (0..n).step_by(ROWS_A_CHUNK) {
-        let part: Vec<Row> = (first as u32..(first + ROWS_A_CHUNK).min(n) as u32)
+    // Each element's row is its own (rays keyed by the element): under MPI each rank casts
+    // its share of the rows and all ranks then hold all of them (`Rows::gathered`), so that
+    // the links, the balancing and the solve are the one process's on every rank.
+    let mine = crate::cluster::share_of(crate::cluster::rank(), crate::cluster::size(), n);
+    for first in (mine.start..mine.end).step_by(ROWS_A_CHUNK) {
+        let part: Vec<Row> = (first as u32..(first + ROWS_A_CHUNK).min(mine.end) as u32)
             .into_par_iter()
             .map(|i| {
                 let row = element_row(mesh, vis, i, budget[i as usize], &tree.rank, settings);
@@ -334,6 +338,8 @@ pub fn compute(
             .collect();
         rows.extend(part);
     }
+    let mut rows = rows.gathered();
+    let hemisphere_rays = AtomicU64::new(crate::cluster::sum_u64(hemisphere_rays.into_inner()));
     progress(n as u64);
     let escape = std::mem::take(&mut rows.escape);
     let back = std::mem::take(&mut rows.back);
@@ -771,6 +777,36 @@ impl Rows {
 
     fn len(&self) -> usize {
         self.rays.len()
+    }
+
+    /// Every rank's rows, in rank order (the ranks hold contiguous shares): the whole set on
+    /// every rank of an MPI run, these rows alone otherwise.
+    fn gathered(self) -> Rows {
+        use crate::cluster::all_gather_var as all;
+        if crate::cluster::size() == 1 {
+            return self;
+        }
+        let lengths: Vec<u64> = self
+            .start
+            .windows(2)
+            .map(|w| (w[1] - w[0]) as u64)
+            .collect();
+        let (columns, values): (Vec<u32>, Vec<f32>) = self.entries.iter().copied().unzip();
+        let lengths = all(lengths);
+        let (columns, values) = (all(columns), all(values));
+        let mut start = Vec::with_capacity(lengths.len() + 1);
+        start.push(0);
+        for l in &lengths {
+            start.push(start.last().copied().unwrap_or(0) + *l as usize);
+        }
+        Rows {
+            start,
+            entries: columns.into_iter().zip(values).collect(),
+            target: all(self.target),
+            rays: all(self.rays),
+            escape: all(self.escape),
+            back: all(self.back),
+        }
     }
 
     fn of(&self, l: usize) -> &[(u32, f32)] {
