@@ -23,16 +23,21 @@ fn main() {
             Command::View(args) => cli::view::run(args),
         };
         // One outcome for every rank: a rank that failed fails them all, with its error.
-        match lambert::cluster::agree(result) {
+        let code = match lambert::cluster::agree(result) {
             Ok(()) => 0,
             Err(e) => {
                 eprintln!("error: {}", lambert::cluster::one_line(&e));
                 2
             }
-        }
+        };
+        DONE.store(code, std::sync::atomic::Ordering::SeqCst);
+        code
     };
     std::process::exit(code);
 }
+
+/// The exit code once the run has ended and said so (-1 before).
+static DONE: std::sync::atomic::AtomicI32 = std::sync::atomic::AtomicI32::new(-1);
 
 /// Block the termination signals in this thread before any other starts (threads inherit the
 /// mask), and take them in one thread of their own with `sigwait`: no code runs in a signal
@@ -54,8 +59,16 @@ fn watch_signals() {
             let mut signal: libc::c_int = 0;
             if libc::sigwait(&watched, &mut signal) == 0 {
                 lambert::io::remove_temporaries();
-                eprintln!("error: interrupted (signal {signal}); its temporary files are removed");
-                std::process::exit(128 + signal);
+                // The run has said how it ended and is on its way out (mpirun stops the other
+                // ranks as soon as one exits with an error): nothing more to say.
+                let done = DONE.load(std::sync::atomic::Ordering::SeqCst);
+                if done < 0 {
+                    eprintln!(
+                        "error: interrupted (signal {signal}); its temporary files are removed"
+                    );
+                    std::process::exit(128 + signal);
+                }
+                std::process::exit(done);
             }
         });
     }

@@ -1,0 +1,248 @@
+//! A run over MPI ranks (cargo feature `mpi`; `.ci/run` installs Open MPI and runs these with
+//! `cargo test --release --features mpi --test mpi`): `mpirun -n 2` and `-n 3` give the very
+//! outputs of one process, byte for byte, for the Cornell box's bake, the documented
+//! daylight-factor study and the documented annual study. Every item split over the ranks is
+//! computed from its own index and seeds, and gathered in order, so no sum changes its order:
+//! the reference is the single process's output, and the comparison is exact. Only what
+//! measures the run itself (seconds, memory, the output paths) differs in the reports. A bad
+//! input fails every rank with the same one-line error, and nothing is written.
+
+#![cfg(feature = "mpi")]
+
+mod common;
+use common::*;
+use serde_json::Value;
+use std::path::Path;
+use std::process::{Command, Output};
+
+/// `mpirun -n RANKS lambert ARGS` from the project's root (as root in CI, more ranks than
+/// cores, each rank free to use any core).
+fn mpirun(ranks: usize, args: &[&str]) -> Output {
+    Command::new("mpirun")
+        .args([
+            "--allow-run-as-root",
+            "--oversubscribe",
+            "--bind-to",
+            "none",
+            "-n",
+            &ranks.to_string(),
+            env!("CARGO_BIN_EXE_lambert"),
+        ])
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run mpirun (apt-get install openmpi-bin, as .ci/run does)")
+}
+
+/// A report without what measures the run (times, memory, rays per second) and with the output
+/// directory's name taken out of its paths.
+fn comparable(v: &Value, out: &str) -> Value {
+    const RUN: [&str; 7] = [
+        "seconds",
+        "memory",
+        "bytes",
+        "per_second",
+        "peak",
+        "resident",
+        "embree_share",
+    ];
+    match v {
+        Value::Object(m) => Value::Object(
+            m.iter()
+                .filter(|(k, _)| !RUN.iter().any(|r| k.contains(r)))
+                .map(|(k, x)| (k.clone(), comparable(x, out)))
+                .collect(),
+        ),
+        Value::Array(a) => Value::Array(a.iter().map(|x| comparable(x, out)).collect()),
+        Value::String(s) => Value::String(s.replace(out, "OUT")),
+        x => x.clone(),
+    }
+}
+
+/// Every file of `a` is in `b` with the same bytes (reports: the same once `comparable`).
+fn same_outputs(a: &Path, b: &Path, what: &str) {
+    let mut names: Vec<_> = std::fs::read_dir(a)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    names.sort();
+    let theirs = std::fs::read_dir(b).unwrap().count();
+    assert_eq!(names.len(), theirs, "{what}: the same files");
+    for name in names {
+        let (x, y) = (
+            std::fs::read(a.join(&name)).unwrap(),
+            std::fs::read(b.join(&name)).unwrap(),
+        );
+        let name = name.to_string_lossy();
+        if name.ends_with(".json") {
+            let (x, y): (Value, Value) = (
+                serde_json::from_slice(&x).unwrap(),
+                serde_json::from_slice(&y).unwrap(),
+            );
+            let (x, y) = (
+                comparable(&x, &a.display().to_string()),
+                comparable(&y, &b.display().to_string()),
+            );
+            if x != y {
+                let _ = std::fs::write(b.join("left.txt"), format!("{x:#}"));
+                let _ = std::fs::write(b.join("right.txt"), format!("{y:#}"));
+            }
+            assert!(
+                x == y,
+                "{what}: {name} differs (left.txt, right.txt in {})",
+                b.display()
+            );
+        } else if name.ends_with(".html") {
+            // The report page shows the run's seconds and the output paths; its viewers and
+            // plans are the parts that carry results.
+            let strip = |h: &[u8], dir: &Path| {
+                let h = String::from_utf8_lossy(h).replace(&dir.display().to_string(), "OUT");
+                h.split("<iframe")
+                    .skip(1)
+                    .map(str::to_string)
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(strip(&x, a), strip(&y, b), "{what}: {name}'s viewers");
+        } else {
+            assert!(x == y, "{what}: {name} differs");
+        }
+    }
+}
+
+#[test]
+fn ranks_give_one_process_s_bake_and_studies() {
+    let dir = temp_dir("mpi");
+    for (what, args) in [
+        (
+            "Cornell box",
+            vec![
+                "bake",
+                "models/cornell_box.gltf",
+                "--quality",
+                "draft",
+                "-q",
+            ],
+        ),
+        (
+            "daylight-factor study",
+            vec![
+                "study",
+                "docs/study_example.json",
+                "--sky",
+                "cie-overcast",
+                "--quality",
+                "draft",
+                "-q",
+            ],
+        ),
+        (
+            "annual study",
+            vec![
+                "study",
+                "docs/study_annual_example.json",
+                "--quality",
+                "draft",
+                "-q",
+            ],
+        ),
+    ] {
+        let out = |ranks: usize| dir.join(format!("{}-{ranks}", what.replace(' ', "_")));
+        let with_out = |ranks: usize| -> Vec<String> {
+            let o = out(ranks);
+            std::fs::create_dir_all(&o).unwrap();
+            let mut a: Vec<String> = args.iter().map(|s| s.to_string()).collect();
+            if args[0] == "bake" {
+                a.extend([
+                    "-o".into(),
+                    o.join("baked.glb").display().to_string(),
+                    "--report".into(),
+                    o.join("report.json").display().to_string(),
+                ]);
+            } else {
+                a.extend(["--out".into(), o.display().to_string()]);
+            }
+            a
+        };
+        let single = with_out(0);
+        let single: Vec<&str> = single.iter().map(String::as_str).collect();
+        let o = lambert(&single);
+        assert!(
+            o.status.success(),
+            "{what}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        for ranks in [2, 3] {
+            let a = with_out(ranks);
+            let a: Vec<&str> = a.iter().map(String::as_str).collect();
+            let o = mpirun(ranks, &a);
+            assert!(
+                o.status.success(),
+                "{what} on {ranks} ranks: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            same_outputs(&out(0), &out(ranks), &format!("{what}, {ranks} ranks"));
+        }
+    }
+}
+
+#[test]
+fn a_bad_input_fails_every_rank_with_the_same_line() {
+    let dir = temp_dir("mpi-bad");
+    let study = dir.join("bad.json");
+    std::fs::write(
+        &study,
+        r#"{"scene": "no_such_model.gltf", "cases": [{"name": "df", "sky": {"model": "cie-overcast"}}]}"#,
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let o = mpirun(
+        3,
+        &[
+            "study",
+            study.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "-q",
+        ],
+    );
+    assert!(!o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let errors: Vec<&str> = stderr
+        .lines()
+        .filter(|l| l.starts_with("error: "))
+        .collect();
+    assert_eq!(errors.len(), 3, "one error line a rank: {stderr}");
+    assert!(errors.iter().all(|l| *l == errors[0]), "{stderr}");
+    assert!(errors[0].contains("no_such_model.gltf"), "{}", errors[0]);
+    assert!(!out.exists(), "nothing is written");
+}
+
+#[test]
+fn a_failure_on_one_rank_alone_fails_them_all() {
+    // Only rank 0 checks the outputs' places: an output folder that cannot be made fails rank 0
+    // before the work, and the others learn it at the study's first agreement.
+    let dir = temp_dir("mpi-unusable");
+    let blocker = dir.join("file");
+    std::fs::write(&blocker, b"not a folder").unwrap();
+    let out = blocker.join("out");
+    let o = mpirun(
+        2,
+        &[
+            "study",
+            "docs/study_annual_example.json",
+            "--quality",
+            "draft",
+            "--out",
+            out.to_str().unwrap(),
+            "-q",
+        ],
+    );
+    assert!(!o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let errors: Vec<&str> = stderr
+        .lines()
+        .filter(|l| l.starts_with("error: "))
+        .collect();
+    assert_eq!(errors.len(), 2, "{stderr}");
+    assert_eq!(errors[0], errors[1], "{stderr}");
+}
