@@ -103,7 +103,7 @@ fn modules_import_only_from_lower_floors() {
     // The floors of docs/ARCHITECTURE.md, ground first. A module may use its own floor's
     // other files only when they are its own module's.
     let floors: &[&[&str]] = &[
-        &["error", "math"],
+        &["error", "math", "cluster"],
         &["daylight"],
         &["scene"],
         &["radiosity"],

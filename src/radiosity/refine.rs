@@ -368,25 +368,77 @@ fn evaluate_direct(
             })
         })
         .collect();
-    // Straight into the cache (an indexed `par_extend` writes in place): a vector of
-    // (sample, rays, covered) beside it was 128 bytes a new point, the refinement's peak.
-    let (cast, covered) = (AtomicU64::new(0), AtomicU64::new(0));
-    cache
-        .values
-        .par_extend(missing.par_iter().map(|&(face, p)| {
-            let key = mesh.weld_key(p);
-            let (value, r, under) = sample_point(mesh, vis, direct, glazing_face, face, key, p);
+    let sample = |&(face, p): &(u32, DVec3)| {
+        sample_point(mesh, vis, direct, glazing_face, face, mesh.weld_key(p), p)
+    };
+    if crate::cluster::size() > 1 {
+        // Over MPI ranks: each point is keyed by its face and place, so each rank samples its
+        // share and all ranks get every point (`cluster::map_rows`), as one process has them.
+        let (rows, _) = crate::cluster::map_rows(missing.len(), 16, |k, row: &mut [f64]| {
+            let (value, r, under) = sample(&missing[k]);
+            row[..14].copy_from_slice(&encode(&value));
+            row[14] = r as f64;
+            row[15] = if under { 1.0 } else { 0.0 };
+            0
+        });
+        for row in rows.chunks_exact(16) {
+            cache.values.push(decode(&row[..14]));
+            *rays += row[14] as u64;
+            *covered_points += row[15] as u64;
+        }
+    } else {
+        // Straight into the cache (an indexed `par_extend` writes in place): a vector of
+        // (sample, rays, covered) beside it was 128 bytes a new point, the refinement's peak.
+        let (cast, covered) = (AtomicU64::new(0), AtomicU64::new(0));
+        cache.values.par_extend(missing.par_iter().map(|point| {
+            let (value, r, under) = sample(point);
             cast.fetch_add(r, Ordering::Relaxed);
             if under {
                 covered.fetch_add(1, Ordering::Relaxed);
             }
             value
         }));
-    *rays += cast.into_inner();
-    *covered_points += covered.into_inner();
+        *rays += cast.into_inner();
+        *covered_points += covered.into_inner();
+    }
     let new = &cache.values[known..];
     cache.totals.extend(new.iter().map(DirectSample::total));
     places
+}
+
+/// A sample's 14 numbers, to travel between MPI ranks (`decode` undoes it exactly).
+fn encode(v: &DirectSample) -> [f64; 14] {
+    let [a, b, c] = v.occluded.to_array();
+    let [d, e, f] = v.unoccluded.to_array();
+    let [g, h, i] = v.sky.to_array();
+    let [j, k, l] = v.beam.to_array();
+    [
+        a,
+        b,
+        c,
+        d,
+        e,
+        f,
+        g,
+        h,
+        i,
+        j,
+        k,
+        l,
+        v.sky_view,
+        v.sky_variance,
+    ]
+}
+
+fn decode(x: &[f64]) -> DirectSample {
+    DirectSample {
+        occluded: Rgb::new(x[0], x[1], x[2]),
+        unoccluded: Rgb::new(x[3], x[4], x[5]),
+        sky: Rgb::new(x[6], x[7], x[8]),
+        beam: Rgb::new(x[9], x[10], x[11]),
+        sky_view: x[12],
+        sky_variance: x[13],
+    }
 }
 
 /// Where a sample point's direct light is sampled (`sample_place`).
