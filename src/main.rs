@@ -26,7 +26,11 @@ fn main() {
         let code = match lambert::cluster::agree(result) {
             Ok(()) => 0,
             Err(e) => {
-                eprintln!("error: {}", lambert::cluster::one_line(&e));
+                // One write of the whole line: under mpirun the ranks' lines must not interleave
+                // (a pipe keeps a write of under 4 KB whole).
+                use std::io::Write;
+                let line = format!("error: {}\n", lambert::cluster::one_line(&e));
+                let _ = std::io::stderr().lock().write_all(line.as_bytes());
                 2
             }
         };

@@ -109,6 +109,18 @@ fn same_outputs(a: &Path, b: &Path, what: &str) {
     }
 }
 
+/// A run that failed: its standard error, and its lines that report an error (one a rank).
+fn failed(o: &Output) -> (String, Vec<String>) {
+    assert!(!o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+    let errors = stderr
+        .lines()
+        .filter(|l| l.starts_with("error: "))
+        .map(str::to_string)
+        .collect();
+    (stderr, errors)
+}
+
 #[test]
 fn ranks_give_one_process_s_bake_and_studies() {
     let dir = temp_dir("mpi");
@@ -205,12 +217,8 @@ fn a_bad_input_fails_every_rank_with_the_same_line() {
             "-q",
         ],
     );
-    assert!(!o.status.success());
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    let errors: Vec<&str> = stderr
-        .lines()
-        .filter(|l| l.starts_with("error: "))
-        .collect();
+    let (stderr, errors) = failed(&o);
+    let errors: Vec<&str> = errors.iter().map(String::as_str).collect();
     assert_eq!(errors.len(), 3, "one error line a rank: {stderr}");
     assert!(errors.iter().all(|l| *l == errors[0]), "{stderr}");
     assert!(errors[0].contains("no_such_model.gltf"), "{}", errors[0]);
@@ -237,12 +245,8 @@ fn a_failure_on_one_rank_alone_fails_them_all() {
             "-q",
         ],
     );
-    assert!(!o.status.success());
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    let errors: Vec<&str> = stderr
-        .lines()
-        .filter(|l| l.starts_with("error: "))
-        .collect();
+    let (stderr, errors) = failed(&o);
+    let errors: Vec<&str> = errors.iter().map(String::as_str).collect();
     assert_eq!(errors.len(), 2, "{stderr}");
     assert_eq!(errors[0], errors[1], "{stderr}");
 }
