@@ -49,6 +49,17 @@ fn chromium(dir: &Path, url: &str, extra: &[&str]) -> std::process::Output {
     out
 }
 
+/// `lambert view BAKED -o PAGE`, expected to succeed.
+fn view(baked: &Path, page: &Path) {
+    let o = lambert(&[
+        "view",
+        baked.to_str().unwrap(),
+        "-o",
+        page.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
 /// Run the study `file` at draft quality into `out`.
 fn draft_study(file: &str, out: &Path) {
     let o = lambert(&[
@@ -65,8 +76,16 @@ fn draft_study(file: &str, out: &Path) {
 
 /// The page's `#probe` element after it ran the hook in `url`'s hash, as JSON.
 fn probe(dir: &Path, url: &str) -> serde_json::Value {
-    let dom = chromium(dir, url, &["--dump-dom"]);
-    let dom = String::from_utf8_lossy(&dom.stdout);
+    probe_in(&dom(dir, url))
+}
+
+/// The page's DOM once its script ran.
+fn dom(dir: &Path, url: &str) -> String {
+    String::from_utf8_lossy(&chromium(dir, url, &["--dump-dom"]).stdout).into_owned()
+}
+
+/// The `#probe` element of a dumped DOM, as JSON.
+fn probe_in(dom: &str) -> serde_json::Value {
     let start = dom.find("<pre id=\"probe\">").expect("the probe") + "<pre id=\"probe\">".len();
     let text = &dom[start..start + dom[start..].find("</pre>").unwrap()];
     serde_json::from_str(&text.replace("&quot;", "\"")).unwrap()
@@ -111,13 +130,7 @@ fn the_viewer_opens_offline_shows_the_bake_and_reads_what_it_stores() {
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let page = dir.join("cornell.html");
-    let o = lambert(&[
-        "view",
-        baked.to_str().unwrap(),
-        "-o",
-        page.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    view(&baked, &page);
     let html = std::fs::read_to_string(&page).unwrap();
     assert!(
         !html.contains("http://") && !html.contains("https://"),
@@ -274,19 +287,12 @@ fn the_viewer_shows_the_year_on_every_surface() {
     assert!(report.contains("<iframe title=\"the year on every surface\""));
     let baked = out.join("annual.glb");
     let page = dir.join("annual.html");
-    let o = lambert(&[
-        "view",
-        baked.to_str().unwrap(),
-        "-o",
-        page.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    view(&baked, &page);
     // Modes: 1 illuminance, 2 luminance, then the channels: 3 daylight autonomy.
     let url = format!("file://{}#mode=3&probe=400,300", page.display());
-    let dom = chromium(&dir, &url, &["--dump-dom"]);
-    assert!(String::from_utf8_lossy(&dom.stdout)
-        .contains("daylight autonomy (300 lx), % of occupied hours"));
-    let probe = probe(&dir, &url);
+    let dom = dom(&dir, &url);
+    assert!(dom.contains("daylight autonomy (300 lx), % of occupied hours"));
+    let probe = probe_in(&dom);
     assert_eq!(probe["webgl"], true, "WebGL2 in the headless browser");
     let reading = &probe["reading"];
     let field = &reading["fields"][0];

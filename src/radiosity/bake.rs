@@ -94,13 +94,23 @@ pub fn bake(
     light: &ElementLight,
 ) -> Baked {
     let mut acc: Vec<Vec<Accumulator>> = Vec::new();
+    // `walk` visits one element's samples together: its 7 direct samples are gathered once.
+    let mut current: Option<(usize, [Rgb; 7])> = None;
     let mut out = walk(mesh, material_of_face, &mut |g, v, ei, sample| {
         let e = &mesh.elements[ei];
+        let direct = match current {
+            Some((i, d)) if i == ei => d,
+            _ => {
+                let d = light.direct.of(ei);
+                current = Some((ei, d));
+                d
+            }
+        };
         let emission = match light.emitting {
             Some(emits) if !emits[e.face as usize] => Rgb::ZERO,
             _ => e.emission,
         };
-        let e_total = light.direct.of(ei)[sample] + light.indirect[ei];
+        let e_total = direct[sample] + light.indirect[ei];
         if acc.len() <= g {
             acc.resize(g + 1, Vec::new());
         }

@@ -475,8 +475,7 @@ fn write_surfaces(
         &baked.channels[0].description,
         &baked.channels[0].unit,
     );
-    let viewer = (scene.triangles.len() <= super::html::MAX_EMBEDDED_TRIANGLES)
-        .then(|| crate::io::viewer::page_with(&scene, "the year on every surface", &overlays));
+    let viewer = super::html::embedded_viewer(&scene, "the year on every surface", &overlays);
     Ok((
         AnnualSurfacesReport {
             vertices: s.vertices,

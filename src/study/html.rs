@@ -42,8 +42,17 @@ pub fn viewer_of(
     overlays: &[crate::io::viewer::Overlay],
 ) -> Option<String> {
     let scene = crate::render::RenderScene::from_bake(&bake.scene, bake);
+    embedded_viewer(&scene, "the bake", overlays)
+}
+
+/// The viewer page of `scene` to embed, unless it has more than `MAX_EMBEDDED_TRIANGLES`.
+pub fn embedded_viewer(
+    scene: &crate::render::RenderScene,
+    title: &str,
+    overlays: &[crate::io::viewer::Overlay],
+) -> Option<String> {
     (scene.triangles.len() <= MAX_EMBEDDED_TRIANGLES)
-        .then(|| crate::io::viewer::page_with(&scene, "the bake", overlays))
+        .then(|| crate::io::viewer::page_with(scene, title, overlays))
 }
 
 /// The study's grids as viewer overlays, with one value per sensor (`values`, all grids' in
