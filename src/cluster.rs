@@ -11,6 +11,10 @@
 //! were split: the outputs are bit-identical to one process's. Rank 0 alone writes files
 //! (`io::Outputs` stages nothing on the others), and `agree` makes a failure on any rank the
 //! failure of all, with the lowest failing rank's message.
+//!
+//! Work that is independent as a whole (a study's cases) runs side by side: `in_parts` splits
+//! the ranks into parts of consecutive ranks, and inside it "the ranks" of `rank`, `size`,
+//! `map_rows` and `agree` are the part's. A part's results reach rank 0 with `send_to_root`.
 
 use std::ops::Range;
 
@@ -23,8 +27,10 @@ impl Plain for f32 {}
 impl Plain for f64 {}
 impl Plain for u32 {}
 impl Plain for u64 {}
+impl Plain for u8 {}
 
-/// This process's rank and the number of ranks (0 and 1 without MPI).
+/// This process's rank among the ranks that share the work in hand, and their number (0 and
+/// 1 without MPI). That is the whole run, or this rank's part inside `in_parts`.
 pub fn rank() -> usize {
     imp::rank()
 }
@@ -33,9 +39,38 @@ pub fn size() -> usize {
     imp::size()
 }
 
-/// The rank that reads the outputs' places and writes them.
+/// The rank that reads the outputs' places and writes them: rank 0 of the whole run, also
+/// inside `in_parts`.
 pub fn is_root() -> bool {
-    rank() == 0
+    imp::world_rank() == 0
+}
+
+/// The part of `parts` that rank `r` of `ranks` is in: part `j` holds the consecutive ranks
+/// `share_of(j, parts, ranks)`.
+pub fn part_of(r: usize, ranks: usize, parts: usize) -> usize {
+    (0..parts)
+        .find(|&j| share_of(j, parts, ranks).contains(&r))
+        .unwrap_or(0)
+}
+
+/// Split the ranks in hand into `parts` parts of consecutive ranks (at most one a rank) and
+/// run `f(part)` with this rank's part as the ranks in hand: inside, `rank`, `size`,
+/// `map_rows` and `agree` span the part only, so the parts work side by side. Every rank in
+/// hand calls it at the same point.
+pub fn in_parts<R>(parts: usize, f: impl FnOnce(usize) -> R) -> R {
+    let parts = parts.clamp(1, size());
+    imp::in_part(part_of(rank(), size(), parts), parts, f)
+}
+
+/// Send `bytes` to rank 0 of the ranks in hand, which takes them with `receive_at_root`
+/// (point to point, in parts of at most 1 GiB, so that no count passes MPI's C int).
+pub fn send_to_root(bytes: &[u8]) {
+    imp::send_to_root(bytes);
+}
+
+/// The bytes rank `from` sends with `send_to_root`, in the order it sent them.
+pub fn receive_at_root(from: usize) -> Vec<u8> {
+    imp::receive_at_root(from)
 }
 
 /// Rank `r`'s share of `n` items: a contiguous range, the same on every rank.
@@ -85,8 +120,14 @@ pub fn sum_u64(v: u64) -> u64 {
     imp::sum(v)
 }
 
-/// One outcome for all ranks, called by every rank at the same point: `Ok` if every rank's
-/// `result` is, else the error of the lowest rank that failed (its message, on every rank).
+/// The least of every rank's `v`.
+pub fn min_u64(v: u64) -> u64 {
+    imp::min(v)
+}
+
+/// One outcome for all ranks in hand, called by every one of them at the same point: `Ok` if
+/// every rank's `result` is, else the error of the lowest rank that failed (its message, on
+/// every rank).
 ///
 /// # Errors
 /// Some rank failed.
@@ -108,10 +149,12 @@ pub fn agree_with<T, E>(
         return result;
     }
     let message = result.as_ref().err().map(text);
+    // Every rank says the first failure, also a rank that failed otherwise (a memory check
+    // reads each rank's own resident memory): one line on all.
     match (imp::first_failure(message), result) {
         (None, result) => result,
-        (Some(_), Err(e)) => Err(e),
-        (Some((_, text)), Ok(_)) => Err(elsewhere(text)),
+        (Some((first, _)), Err(e)) if first == rank() => Err(e),
+        (Some((_, text)), _) => Err(elsewhere(text)),
     }
 }
 
@@ -170,11 +213,31 @@ mod imp {
         1
     }
 
+    pub fn world_rank() -> usize {
+        0
+    }
+
+    pub fn in_part<R>(part: usize, _parts: usize, f: impl FnOnce(usize) -> R) -> R {
+        f(part)
+    }
+
+    pub fn send_to_root(_bytes: &[u8]) {
+        unreachable!("one process is its own root: nothing is sent");
+    }
+
+    pub fn receive_at_root(_from: usize) -> Vec<u8> {
+        unreachable!("one process is its own root: nothing is received");
+    }
+
     pub fn all_gather<T: Copy>(local: Vec<T>, _counts: &[usize]) -> Vec<T> {
         local
     }
 
     pub fn sum(v: u64) -> u64 {
+        v
+    }
+
+    pub fn min(v: u64) -> u64 {
         v
     }
 
@@ -187,12 +250,25 @@ mod imp {
 mod imp {
     use mpi::collective::SystemOperation;
     use mpi::datatype::PartitionMut;
+    use mpi::topology::Color;
     use mpi::topology::{Communicator, SimpleCommunicator};
     use mpi::traits::*;
-    use std::sync::OnceLock;
+    use std::cell::RefCell;
+    use std::sync::{Mutex, OnceLock};
 
     /// Rank and size, known once MPI started (or 0 and 1 when it did not).
     static WORLD: OnceLock<(usize, usize)> = OnceLock::new();
+
+    /// Inside `in_part`: this rank's rank in its part and the part's size (read from any
+    /// thread), and the part's communicator (used by the main thread alone, which alone calls
+    /// MPI).
+    static PART: Mutex<Option<(usize, usize)>> = Mutex::new(None);
+    thread_local! {
+        static COMM: RefCell<Option<SimpleCommunicator>> = const { RefCell::new(None) };
+    }
+
+    /// Messages of `send_to_root` carry at most this many bytes each.
+    const PIECE: usize = 1 << 30;
 
     /// Finalises MPI when dropped.
     pub struct Guard(#[allow(dead_code)] Option<mpi::environment::Universe>);
@@ -223,22 +299,77 @@ mod imp {
         }
     }
 
-    fn world() -> Option<SimpleCommunicator> {
-        (size() > 1).then(SimpleCommunicator::world)
+    /// `f` on the communicator of the ranks in hand; `None` when this rank is alone.
+    fn with_comm<R>(f: impl FnOnce(&SimpleCommunicator) -> R) -> Option<R> {
+        if size() == 1 {
+            return None;
+        }
+        COMM.with(|c| match &*c.borrow() {
+            Some(part) => Some(f(part)),
+            None => Some(f(&SimpleCommunicator::world())),
+        })
+    }
+
+    fn in_hand() -> (usize, usize) {
+        let part = *PART.lock().unwrap_or_else(|e| e.into_inner());
+        part.unwrap_or_else(|| *WORLD.get().unwrap_or(&(0, 1)))
     }
 
     pub fn rank() -> usize {
-        WORLD.get().map_or(0, |w| w.0)
+        in_hand().0
     }
 
     pub fn size() -> usize {
-        WORLD.get().map_or(1, |w| w.1)
+        in_hand().1
+    }
+
+    pub fn world_rank() -> usize {
+        WORLD.get().map_or(0, |w| w.0)
+    }
+
+    pub fn in_part<R>(part: usize, parts: usize, f: impl FnOnce(usize) -> R) -> R {
+        let (r, n) = in_hand();
+        let share = super::share_of(part, parts, n);
+        // Collective over the ranks in hand; the key (0 for all) keeps their order.
+        let comm = with_comm(|c| c.split_by_color(Color::with_value(part as i32))).flatten();
+        let outer_comm = COMM.with(|c| c.replace(comm));
+        let outer_part = PART
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .replace((r - share.start, share.len()));
+        let out = f(part);
+        *PART.lock().unwrap_or_else(|e| e.into_inner()) = outer_part;
+        COMM.with(|c| c.replace(outer_comm));
+        out
+    }
+
+    pub fn send_to_root(bytes: &[u8]) {
+        with_comm(|c| {
+            let root = c.process_at_rank(0);
+            root.send(&(bytes.len() as u64));
+            for piece in bytes.chunks(PIECE) {
+                root.send(piece);
+            }
+        });
+    }
+
+    pub fn receive_at_root(from: usize) -> Vec<u8> {
+        with_comm(|c| {
+            let source = c.process_at_rank(from as i32);
+            let (length, _) = source.receive::<u64>();
+            let mut bytes = vec![0u8; length as usize];
+            for piece in bytes.chunks_mut(PIECE) {
+                source.receive_into(piece);
+            }
+            bytes
+        })
+        .unwrap_or_default()
     }
 
     pub fn all_gather<T: super::Plain>(local: Vec<T>, counts: &[usize]) -> Vec<T> {
-        let Some(world) = world() else {
+        if size() == 1 {
             return local;
-        };
+        }
         let total: usize = counts.iter().sum();
         // MPI counts are C ints: a share over 2^31 items must be sent in parts (not needed
         // below 8 GB of f32 a gather).
@@ -256,24 +387,35 @@ mod imp {
                 Some(d)
             })
             .collect();
-        {
+        with_comm(|c| {
             let mut partition = PartitionMut::new(&mut all[..], counts_i, &displs[..]);
-            world.all_gather_varcount_into(&local[..], &mut partition);
-        }
+            c.all_gather_varcount_into(&local[..], &mut partition);
+        });
         all
     }
 
     pub fn sum(v: u64) -> u64 {
-        let Some(world) = world() else { return v };
-        let mut out = 0u64;
-        world.all_reduce_into(&v, &mut out, SystemOperation::sum());
-        out
+        reduce(v, SystemOperation::sum())
+    }
+
+    pub fn min(v: u64) -> u64 {
+        reduce(v, SystemOperation::min())
+    }
+
+    fn reduce(v: u64, op: SystemOperation) -> u64 {
+        with_comm(|c| {
+            let mut out = 0u64;
+            c.all_reduce_into(&v, &mut out, op);
+            out
+        })
+        .unwrap_or(v)
     }
 
     pub fn first_failure(message: Option<String>) -> Option<(usize, String)> {
-        let Some(world) = world() else {
-            return message.map(|m| (0, m));
-        };
+        with_comm(|c| failure_on(c, message.clone())).unwrap_or_else(|| message.map(|m| (0, m)))
+    }
+
+    fn failure_on(world: &SimpleCommunicator, message: Option<String>) -> Option<(usize, String)> {
         let me = if message.is_some() {
             rank() as u64
         } else {

@@ -81,7 +81,7 @@ pub type Result<T> = std::result::Result<T, Error>;
 
 /// Something in the input that Lambert handled but the user should know about: a skipped
 /// primitive, a clamped reflectance, an ignored extension.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Warning {
     /// Where in the input (glTF path), or the stage that raised it.
     pub place: String,

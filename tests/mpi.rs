@@ -1,7 +1,8 @@
 //! A run over MPI ranks (cargo feature `mpi`; `.ci/run` installs Open MPI and runs these with
 //! `cargo test --release --features mpi --test mpi`): `mpirun -n 2` and `-n 3` give the very
 //! outputs of one process, byte for byte, for the Cornell box's bake, the documented
-//! daylight-factor study and the documented annual study. Every item split over the ranks is
+//! daylight-factor study, the documented annual study, and a study of three cases and the year
+//! (its cases side by side on parts of the ranks). Every item split over the ranks is
 //! computed from its own index and seeds, and gathered in order, so no sum changes its order:
 //! the reference is the single process's output, and the comparison is exact. Only what
 //! measures the run itself (seconds, memory, the output paths) differs in the reports. A bad
@@ -121,9 +122,38 @@ fn failed(o: &Output) -> (String, Vec<String>) {
     (stderr, errors)
 }
 
+/// A study of three cases and the year on the shipped office: the year builds on the
+/// daylight-factor case with all ranks, and the two other cases run side by side on parts of
+/// the ranks (`study::parts`; on 3 ranks one part has ranks 1 and 2, led by rank 1).
+fn cases_and_year(dir: &Path) -> String {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let study = serde_json::json!({
+        "scene": root.join("models/side_office.gltf"),
+        "quality": "draft",
+        "cases": [
+            {"name": "daylight factor", "sky": {"model": "cie-overcast"}},
+            {"name": "21 December 10:00", "time": "2026-12-21T10:00",
+             "sky": {"model": "cie-general", "type": 12,
+                     "diffuse_horizontal_illuminance": 8000,
+                     "direct_normal_illuminance": 45000}},
+            {"name": "pendant", "sky": {"model": "none"}}
+        ],
+        "site": {"latitude": 52.37, "longitude": 4.9, "time_zone": 1.0},
+        "annual": {"weather": root.join("models/synthetic_year.epw")},
+        "grids": [
+            {"type": "horizontal", "name": "work plane", "surface": "Floor"},
+            {"type": "wall", "name": "north wall", "surface": "WallNorth", "spacing": 0.25}
+        ]
+    });
+    let path = dir.join("cases_and_year.json");
+    std::fs::write(&path, serde_json::to_vec_pretty(&study).unwrap()).unwrap();
+    path.display().to_string()
+}
+
 #[test]
 fn ranks_give_one_process_s_bake_and_studies() {
     let dir = temp_dir("mpi");
+    let mixed = cases_and_year(&dir);
     for (what, args) in [
         (
             "Cornell box",
@@ -157,6 +187,7 @@ fn ranks_give_one_process_s_bake_and_studies() {
                 "-q",
             ],
         ),
+        ("three cases and the year", vec!["study", &mixed, "-q"]),
     ] {
         let out = |ranks: usize| dir.join(format!("{}-{ranks}", what.replace(' ', "_")));
         let with_out = |ranks: usize| -> Vec<String> {
@@ -249,4 +280,78 @@ fn a_failure_on_one_rank_alone_fails_them_all() {
     let errors: Vec<&str> = errors.iter().map(String::as_str).collect();
     assert_eq!(errors.len(), 2, "{stderr}");
     assert_eq!(errors[0], errors[1], "{stderr}");
+}
+
+/// Files left in `out` (none when it was never made).
+fn left_in(out: &Path) -> Vec<String> {
+    std::fs::read_dir(out)
+        .map(|d| {
+            d.map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+#[test]
+fn a_case_failing_on_one_part_fails_every_rank() {
+    // On 2 ranks the two cases run side by side, one a rank (`study::parts`): the daylight
+    // factor succeeds on rank 0, while the second case, with no sky and its lamps off, fails
+    // on rank 1 when its bake starts. Both ranks say rank 1's error, and no file is left.
+    let dir = temp_dir("mpi-part");
+    let study = dir.join("dark.json");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/side_office.gltf");
+    let text = serde_json::json!({
+        "scene": scene,
+        "quality": "draft",
+        "cases": [
+            {"name": "daylight factor", "sky": {"model": "cie-overcast"}},
+            {"name": "dark", "sky": {"model": "none"}, "electric_light": false}
+        ],
+        "grids": [{"type": "horizontal", "name": "work plane", "surface": "Floor"}]
+    });
+    std::fs::write(&study, text.to_string()).unwrap();
+    let out = dir.join("out");
+    let args = [
+        "study",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ];
+    let o = mpirun(2, &args);
+    let (stderr, errors) = failed(&o);
+    assert_eq!(errors.len(), 2, "{stderr}");
+    assert_eq!(errors[0], errors[1], "{stderr}");
+    assert!(
+        errors[0].contains("case 'dark'") && errors[0].contains("nothing lights this case"),
+        "{}",
+        errors[0]
+    );
+    assert_eq!(left_in(&out), Vec::<String>::new(), "no file is left");
+}
+
+#[test]
+fn a_memory_limit_passed_on_some_ranks_fails_all_with_one_line() {
+    // The memory check reads each rank's own resident memory, so its message differs from
+    // rank to rank; the check is agreed where it is made (`pipeline::memory::Budget`), and
+    // every rank says the lowest failing rank's line. 3 ranks, four cases side by side.
+    let dir = temp_dir("mpi-memory");
+    let out = dir.join("out");
+    let args = [
+        "study",
+        "docs/study_example.json",
+        "--quality",
+        "draft",
+        "--max-memory",
+        "1M",
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ];
+    let o = mpirun(3, &args);
+    let (stderr, errors) = failed(&o);
+    assert_eq!(errors.len(), 3, "{stderr}");
+    assert!(errors.iter().all(|l| *l == errors[0]), "{stderr}");
+    assert!(errors[0].contains("memory"), "{}", errors[0]);
+    assert_eq!(left_in(&out), Vec::<String>::new(), "no file is left");
 }

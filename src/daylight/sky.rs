@@ -168,7 +168,7 @@ pub fn perez_coefficients(epsilon: f64, delta: f64, z: f64) -> [f64; 5] {
 }
 
 /// Direct and diffuse daylight for the Perez sky, from measured or stated components.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PerezSky {
     /// Sky clearness epsilon (1 overcast to about 12 very clear).
     pub epsilon: f64,

@@ -284,6 +284,17 @@ pub struct OutputDir {
     outputs: Outputs,
     /// Files staged with `bytes_kept`, by their path: what a report embeds.
     kept: Vec<(PathBuf, Vec<u8>)>,
+    /// A capture's files (`capture`): what is staged stays in memory, on every rank.
+    captured: Option<Vec<Captured>>,
+}
+
+/// A file a capture holds, to be staged later (`OutputDir::stage_captured`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Captured {
+    pub path: PathBuf,
+    pub bytes: Vec<u8>,
+    /// Staged with `bytes_kept`: a report embeds it.
+    pub kept: bool,
 }
 
 impl OutputDir {
@@ -300,7 +311,43 @@ impl OutputDir {
             files: Vec::new(),
             outputs,
             kept: Vec::new(),
+            captured: None,
         })
+    }
+
+    /// A directory like this one whose staged files stay in memory, on any rank, instead of
+    /// going to disk on rank 0 (`into_captured`): a case made on another rank of an MPI run
+    /// is sent to rank 0 as its files (`study::parts`), and staged there.
+    pub fn capture(&self) -> OutputDir {
+        OutputDir {
+            directory: self.directory.clone(),
+            files: Vec::new(),
+            outputs: Outputs {
+                inputs: Vec::new(),
+                staged: Vec::new(),
+            },
+            kept: Vec::new(),
+            captured: Some(Vec::new()),
+        }
+    }
+
+    /// A capture's files, in the order staged (none for a directory that is not a capture).
+    pub fn into_captured(mut self) -> Vec<Captured> {
+        self.captured.take().unwrap_or_default()
+    }
+
+    /// Stage captured files here, in their order, as `bytes_kept` or `stage_at` would have.
+    ///
+    /// # Errors
+    /// As `stage_at`.
+    pub fn stage_captured(&mut self, files: Vec<Captured>) -> Result<()> {
+        for f in files {
+            self.stage_at(&f.path, &f.bytes)?;
+            if f.kept {
+                self.kept.push((f.path, f.bytes));
+            }
+        }
+        Ok(())
     }
 
     /// Stage `bytes` as `name` in the directory; the path it will have.
@@ -309,8 +356,7 @@ impl OutputDir {
     /// The file is an input, or cannot be written.
     pub fn bytes(&mut self, name: String, bytes: &[u8]) -> Result<PathBuf> {
         let p = self.directory.join(name);
-        self.outputs.stage(&p, bytes)?;
-        self.files.push(p.clone());
+        self.stage_at(&p, bytes)?;
         Ok(p)
     }
 
@@ -320,7 +366,10 @@ impl OutputDir {
     /// As `bytes`.
     pub fn bytes_kept(&mut self, name: String, bytes: &[u8]) -> Result<PathBuf> {
         let p = self.bytes(name, bytes)?;
-        self.kept.push((p.clone(), bytes.to_vec()));
+        match self.captured.as_mut().and_then(|c| c.last_mut()) {
+            Some(last) => last.kept = true,
+            None => self.kept.push((p.clone(), bytes.to_vec())),
+        }
         Ok(p)
     }
 
@@ -337,7 +386,14 @@ impl OutputDir {
     /// # Errors
     /// The file is an input, or cannot be written.
     pub fn stage_at(&mut self, path: &Path, bytes: &[u8]) -> Result<()> {
-        self.outputs.stage(path, bytes)?;
+        match &mut self.captured {
+            Some(c) => c.push(Captured {
+                path: path.to_path_buf(),
+                bytes: bytes.to_vec(),
+                kept: false,
+            }),
+            None => self.outputs.stage(path, bytes)?,
+        }
         self.files.push(path.to_path_buf());
         Ok(())
     }

@@ -102,23 +102,33 @@ impl Budget {
 
     /// The most elements that fit beside what is resident now, each with its share of links
     /// (`rays_per_element` hemisphere rays).
+    ///
+    /// Under MPI the least over the ranks in hand: each rank reads its own resident memory,
+    /// and ranks that refined to different caps would build different meshes.
     pub fn max_elements(&self, rays_per_element: f64) -> usize {
         let free = self.limit_bytes.saturating_sub(resident_bytes()) as f64;
-        (free / per_element_bytes(rays_per_element)).min(usize::MAX as f64 / 2.0) as usize
+        let here = (free / per_element_bytes(rays_per_element)).min(usize::MAX as f64 / 2.0);
+        crate::cluster::min_u64(here as u64) as usize
     }
 
     /// Refuse `stage` if `more_bytes` beside what is resident now would pass the limit.
+    ///
+    /// Under MPI every rank in hand takes the same outcome (`cluster::agree_with`): one rank
+    /// over its limit fails them all there, rather than leaving the others waiting in the
+    /// stage's collectives.
     pub fn check(&self, stage: &str, more_bytes: u64, what: String) -> Result<()> {
         let need = resident_bytes().saturating_add(more_bytes);
-        if need <= self.limit_bytes {
-            return Ok(());
-        }
-        Err(Error::Memory {
-            stage: stage.into(),
-            need_bytes: need,
-            limit_bytes: self.limit_bytes,
-            what,
-        })
+        let here = if need <= self.limit_bytes {
+            Ok(())
+        } else {
+            Err(Error::Memory {
+                stage: stage.into(),
+                need_bytes: need,
+                limit_bytes: self.limit_bytes,
+                what,
+            })
+        };
+        crate::cluster::agree_with(here, |e| e.to_string(), Error::OtherRank)
     }
 }
 

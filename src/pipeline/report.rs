@@ -11,7 +11,7 @@ use crate::radiosity::viewer::ViewerError;
 use serde::Serialize;
 
 /// One timed stage.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct Stage {
     pub name: String,
     pub seconds: f64,

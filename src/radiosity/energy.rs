@@ -13,7 +13,7 @@ use serde::Serialize;
 use std::f64::consts::PI;
 
 /// Where the light went, in lumen (photometric `Y` of each RGB flux).
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, Serialize, serde::Deserialize)]
 pub struct EnergyBalance {
     /// Emissive patches and point/spot lights, plus what the scene takes in of outside light
     /// (sky, ground, sun and glTF directional lights) where it lands.

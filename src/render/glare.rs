@@ -15,7 +15,7 @@ use crate::render::RenderScene;
 use crate::scene::light::Light;
 
 /// One luminaire's part of the rating.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct GlareTerm {
     /// The luminaire (its photometry file), or why it has no term.
     pub luminaire: String,

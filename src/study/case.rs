@@ -15,7 +15,7 @@ use crate::scene::Scene;
 use std::path::Path;
 
 /// The sun of a case: where it is and its beam.
-#[derive(Debug, Clone, Copy, serde::Serialize)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub struct SunState {
     pub altitude_deg: f64,
     pub azimuth_deg: f64,

@@ -70,7 +70,7 @@ fn named_triangles(
 }
 
 /// Horizontal (work plane, facing up) or vertical (wall, facing into the room).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum GridKind {
     Horizontal,

@@ -336,7 +336,7 @@ fn case_section(
                 h,
                 &[
                     esc(&g.name),
-                    esc(t.target),
+                    esc(&t.target),
                     format!("{} {}", num(t.required, 2), t.unit),
                     format!("{} {}", num(t.achieved, 2), t.unit),
                     verdict(t.passes).into(),

@@ -5,9 +5,9 @@
 use crate::radiosity::sensors::Sensor;
 
 /// Statistics of one set of values, in the values' unit.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Stats {
-    pub unit: &'static str,
+    pub unit: String,
     pub points: usize,
     pub average: f64,
     pub minimum: f64,
@@ -21,7 +21,7 @@ pub struct Stats {
     pub share_at_or_above: Vec<Share>,
 }
 
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Share {
     pub threshold: f64,
     pub share: f64,
@@ -47,7 +47,7 @@ pub fn stats(values: &[f64], unit: &'static str, thresholds: &[f64]) -> Stats {
         sorted.last().copied().unwrap_or(0.0),
     );
     Stats {
-        unit,
+        unit: unit.into(),
         points: n,
         average,
         minimum,
@@ -74,7 +74,7 @@ pub fn stats(values: &[f64], unit: &'static str, thresholds: &[f64]) -> Stats {
 }
 
 /// One sensor above a conservation limit.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Exceedance {
     pub grid: String,
     pub position_m: [f64; 3],
@@ -125,13 +125,13 @@ mod tests {
 }
 
 /// One target of a grid against what it reached.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct TargetCheck {
     /// What is checked, with its standard.
-    pub target: &'static str,
+    pub target: String,
     pub required: f64,
     pub achieved: f64,
-    pub unit: &'static str,
+    pub unit: String,
     pub passes: bool,
 }
 
@@ -151,10 +151,10 @@ pub fn check_targets(
     let minimum = lux.iter().cloned().fold(f64::INFINITY, f64::min);
     if let Some(e) = targets.maintained_lux {
         out.push(TargetCheck {
-            target: "maintained illuminance, average (EN 12464-1)",
+            target: "maintained illuminance, average (EN 12464-1)".into(),
             required: e,
             achieved: average,
-            unit: "lx",
+            unit: "lx".into(),
             passes: average >= e,
         });
     }
@@ -165,10 +165,10 @@ pub fn check_targets(
             0.0
         };
         out.push(TargetCheck {
-            target: "uniformity U0 = min / average (EN 12464-1)",
+            target: "uniformity U0 = min / average (EN 12464-1)".into(),
             required: u,
             achieved: u0,
-            unit: "",
+            unit: "".into(),
             passes: u0 >= u,
         });
     }
@@ -189,10 +189,10 @@ pub fn check_targets(
             if let Some(t) = t {
                 let s = share(t);
                 out.push(TargetCheck {
-                    target: name,
+                    target: name.into(),
                     required: over,
                     achieved: s,
-                    unit: "share",
+                    unit: "share".into(),
                     passes: s >= over,
                 });
             }

@@ -18,6 +18,7 @@ pub mod file;
 pub mod grid;
 pub mod html;
 pub mod metrics;
+pub mod parts;
 pub mod plan;
 pub mod report;
 
@@ -76,16 +77,13 @@ pub fn run(
     // rank failed, before the first bake (and the year's collectives).
     let (input, mut out) =
         crate::cluster::agree_with(prepared, |e| e.to_string(), Error::OtherRank)?;
-    let mut warnings = input.warnings.clone();
-    // Each warning reaches the observer once, as soon as it is known (`told`: how many have).
-    let mut told = 0;
-    let tell = |warnings: &[Warning], told: &mut usize| {
-        for w in &warnings[*told..] {
+    // Each warning reaches the observer once, as soon as it is known.
+    let tell = |warnings: &[Warning]| {
+        for w in warnings {
             observer.warn(w);
         }
-        *told = warnings.len();
     };
-    tell(&warnings, &mut told);
+    tell(&input.warnings);
     let annual_context = annual::Context {
         study,
         path,
@@ -97,66 +95,95 @@ pub fn run(
         threads,
         observer,
     };
-    let mut cases = Vec::new();
-    // Each case's bake as a viewer page, for the HTML report.
-    let mut viewers: Vec<Option<String>> = Vec::new();
-    let mut annual_report = None;
-    for (k, (case, setup)) in study.cases.iter().zip(&input.setups).enumerate() {
-        observer.note(&format!(
-            "case {}/{}: {}",
-            k + 1,
-            study.cases.len(),
-            case.name
-        ));
-        let (report, bake) = run_case(
-            study,
-            path,
-            case,
-            setup,
-            &input,
-            &mut out,
-            &mut warnings,
-            threads,
-            observer,
-        )?;
-        tell(&warnings, &mut told);
+    let n = study.cases.len();
+    // The year builds on the first daylight-factor case's bake (the same scene without lamps,
+    // quality and sky) instead of baking it again.
+    let shared = input.annual.as_ref().and_then(|_| {
+        (0..n).find(|&k| annual::shares_bake(&study.cases[k], &input.setups[k]).is_some())
+    });
+    // Under MPI the other cases run side by side on parts of the ranks (`parts`); the shared
+    // case and the year take all ranks together.
+    let apart: Vec<usize> = (0..n).filter(|&k| Some(k) != shared).collect();
+    let parts = parts::parts_for(apart.len());
+    let one_case = |k: usize, out: &mut OutputDir| -> Result<(parts::CaseDone, Bake)> {
+        observer.note(&format!("case {}/{n}: {}", k + 1, study.cases[k].name));
+        let (case, setup) = (&study.cases[k], &input.setups[k]);
+        let (report, bake, warnings) =
+            run_case(study, path, case, setup, &input, out, threads, observer)?;
+        tell(&warnings);
         let lux: Vec<f64> = bake.readings.iter().map(|r| r.illuminance_lux).collect();
-        viewers.push(html::viewer_of(
+        let viewer = html::viewer_of(
             &bake,
             &html::overlays(&input.grids, &lux, "illuminance", "lx"),
-        ));
-        cases.push(report);
-        // The year builds on the first daylight-factor case's bake (the same scene without
-        // lamps, quality and sky) instead of baking it again.
-        if let (Some(annual_input), None, Some(horizontal_lux)) = (
-            &input.annual,
-            &annual_report,
-            annual::shares_bake(case, setup),
-        ) {
+        );
+        let done = parts::CaseDone {
+            report,
+            viewer,
+            warnings,
+        };
+        Ok((done, bake))
+    };
+    let mut done: Vec<Option<parts::CaseDone>> = (0..n).map(|_| None).collect();
+    let mut annual_report = None;
+    let mut annual_warnings = Vec::new();
+    for k in (0..n).filter(|&k| parts == 1 || Some(k) == shared) {
+        let (case_done, bake) = one_case(k, &mut out)?;
+        done[k] = Some(case_done);
+        if let (Some(annual_input), true) = (&input.annual, Some(k) == shared) {
+            let horizontal_lux = annual::shares_bake(&study.cases[k], &input.setups[k]);
             annual_report = Some(annual::run(
                 annual_input,
-                Some(annual::SharedBake {
+                horizontal_lux.map(|horizontal_lux| annual::SharedBake {
                     bake: &bake,
-                    case: &case.name,
+                    case: &study.cases[k].name,
                     horizontal_lux,
                 }),
                 &annual_context,
                 &mut out,
-                &mut warnings,
+                &mut annual_warnings,
             )?);
-            tell(&warnings, &mut told);
+            tell(&annual_warnings);
+        }
+    }
+    if parts > 1 {
+        let made = parts::run_apart(parts, &apart, &mut out, path, |k, out| {
+            one_case(k, out).map(|(case_done, _)| case_done)
+        })?;
+        for (k, case_done) in made {
+            done[k] = Some(case_done);
         }
     }
     let (annual_report, annual_viewer) = match (&input.annual, annual_report) {
         (_, Some((done, viewer))) => (Some(done), viewer),
         (Some(annual_input), None) => {
-            let (done, viewer) =
-                annual::run(annual_input, None, &annual_context, &mut out, &mut warnings)?;
+            let (done, viewer) = annual::run(
+                annual_input,
+                None,
+                &annual_context,
+                &mut out,
+                &mut annual_warnings,
+            )?;
+            tell(&annual_warnings);
             (Some(done), viewer)
         }
         (None, None) => (None, None),
     };
-    tell(&warnings, &mut told);
+    // The warnings in the single process's order: the input's, each case's, and the year's
+    // after the case it builds on (or last). Ranks other than 0 hold only their own cases'.
+    let mut warnings = input.warnings.clone();
+    let mut cases = Vec::new();
+    let mut viewers: Vec<Option<String>> = Vec::new();
+    for (k, case_done) in done.into_iter().enumerate() {
+        if let Some(d) = case_done {
+            warnings.extend(d.warnings);
+            cases.push(d.report);
+            viewers.push(d.viewer);
+        }
+        if Some(k) == shared {
+            warnings.append(&mut annual_warnings);
+        }
+    }
+    warnings.append(&mut annual_warnings);
     let report = StudyReport {
         lambert_version: env!("CARGO_PKG_VERSION").into(),
         study: path.display().to_string(),
@@ -203,18 +230,22 @@ fn run_case(
     setup: &CaseSetup,
     input: &Input,
     out: &mut OutputDir,
-    warnings: &mut Vec<Warning>,
     threads: usize,
     observer: &dyn Observer,
-) -> Result<(CaseReport, Bake)> {
+) -> Result<(CaseReport, Bake, Vec<Warning>)> {
     let lit = case::case_scene(&input.scene, setup);
     let (bake, settings) = bake_case(study, path, case, setup, &lit, input, threads, observer)?;
-    warnings.extend(bake.report.warnings.iter().map(|w| {
-        Warning::new(
-            format!("case '{}': {}", case.name, w.place),
-            w.message.clone(),
-        )
-    }));
+    let warnings = bake
+        .report
+        .warnings
+        .iter()
+        .map(|w| {
+            Warning::new(
+                format!("case '{}': {}", case.name, w.place),
+                w.message.clone(),
+            )
+        })
+        .collect();
     let readings = CaseReadings::of(&bake, input, case::daylight_factor_base(case, setup));
     let mut report = case_report(study, case, setup, &bake, &readings, input);
     report.glare = glare(study, &lit, &bake, threads)?;
@@ -229,7 +260,7 @@ fn run_case(
         input,
         &mut report,
     )?;
-    Ok((report, bake))
+    Ok((report, bake, warnings))
 }
 
 /// Everything a study reads, checked before the first bake, so that a mistake in the last case
@@ -862,7 +893,7 @@ fn surface_summaries(bake: &Bake, df_base: Option<f64>) -> Vec<SurfaceReport> {
             let mean = a.integral / a.area.max(f64::MIN_POSITIVE);
             SurfaceReport {
                 material,
-                side: if outside { "outside" } else { "inside" },
+                side: if outside { "outside" } else { "inside" }.into(),
                 area_m2: a.area,
                 mean_lux: mean,
                 min_lux: a.min,

@@ -11,7 +11,7 @@ use crate::error::Warning;
 use crate::pipeline::report::Stage;
 use crate::pipeline::{Bake, Quality};
 use crate::radiosity::energy::EnergyBalance;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// The whole report of a study.
 #[derive(Debug, Clone, Serialize)]
@@ -52,7 +52,7 @@ impl Default for Units {
 }
 
 /// One lighting case: its sky and sun, and what its grids, points, art walls and surfaces read.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct CaseReport {
     pub name: String,
     pub sky: SkySpec,
@@ -72,7 +72,7 @@ pub struct CaseReport {
 }
 
 /// One observer's Unified Glare Rating in one case.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct GlareReport {
     pub name: String,
     pub observer: [f64; 3],
@@ -89,7 +89,7 @@ pub struct GlareReport {
 }
 
 /// A grid's readings in one case.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct GridReport {
     pub name: String,
     pub kind: GridKind,
@@ -115,7 +115,7 @@ pub struct GridReport {
 }
 
 /// A points file's readings in one case.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct PointsReport {
     pub name: String,
     pub points: usize,
@@ -125,7 +125,7 @@ pub struct PointsReport {
 }
 
 /// A conservation limit checked against the illuminance of its grids.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MuseumReport {
     pub category: String,
     pub limit_lux: f64,
@@ -140,10 +140,10 @@ pub struct MuseumReport {
 }
 
 /// Area-weighted illuminance of one material on one side (inside or outside faces).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SurfaceReport {
     pub material: String,
-    pub side: &'static str,
+    pub side: String,
     pub area_m2: f64,
     pub mean_lux: f64,
     pub min_lux: f64,
@@ -153,7 +153,7 @@ pub struct SurfaceReport {
 }
 
 /// What a case's bake computed and cost.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct CaseBake {
     pub elements: usize,
     pub links: u64,
