@@ -39,6 +39,11 @@ pub fn size() -> usize {
     imp::size()
 }
 
+/// The ranks of the whole run, also inside `in_parts` (1 without MPI).
+pub fn run_size() -> usize {
+    imp::world_size()
+}
+
 /// The rank that reads the outputs' places and writes them: rank 0 of the whole run, also
 /// inside `in_parts`.
 pub fn is_root() -> bool {
@@ -217,6 +222,10 @@ mod imp {
         0
     }
 
+    pub fn world_size() -> usize {
+        1
+    }
+
     pub fn in_part<R>(part: usize, _parts: usize, f: impl FnOnce(usize) -> R) -> R {
         f(part)
     }
@@ -325,6 +334,10 @@ mod imp {
 
     pub fn world_rank() -> usize {
         WORLD.get().map_or(0, |w| w.0)
+    }
+
+    pub fn world_size() -> usize {
+        WORLD.get().map_or(1, |w| w.1)
     }
 
     pub fn in_part<R>(part: usize, parts: usize, f: impl FnOnce(usize) -> R) -> R {

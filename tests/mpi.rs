@@ -355,3 +355,52 @@ fn a_memory_limit_passed_on_some_ranks_fails_all_with_one_line() {
     assert!(errors[0].contains("memory"), "{}", errors[0]);
     assert_eq!(left_in(&out), Vec::<String>::new(), "no file is left");
 }
+
+#[test]
+fn an_output_refused_on_rank_0_mid_run_fails_every_rank() {
+    // A points file named as the daylight-factor case's work-plane CSV will be, in the output
+    // folder: rank 0 alone refuses that output (it would overwrite an input) when the case is
+    // written, before the year's collectives. It keeps step with the others to the end
+    // (`io::Outputs::stage` keeps the error for `commit`), so no rank waits for ever.
+    let dir = temp_dir("mpi-collide");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    std::fs::write(dir.join("df_work_plane.csv"), "2.0 0.8 2.0 0 1 0\n").unwrap();
+    let text = serde_json::json!({
+        "scene": root.join("models/side_office.gltf"),
+        "quality": "draft",
+        "cases": [{"name": "df", "sky": {"model": "cie-overcast"}}],
+        "annual": {"weather": root.join("models/synthetic_year.epw")},
+        "points": [{"name": "desk", "file": "df_work_plane.csv"}],
+        "grids": [{"type": "horizontal", "name": "work plane", "surface": "Floor"}]
+    });
+    let study = dir.join("collide.json");
+    std::fs::write(&study, text.to_string()).unwrap();
+    let args = [
+        "study",
+        study.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+        "-q",
+    ];
+    let o = mpirun(2, &args);
+    let (stderr, errors) = failed(&o);
+    assert_eq!(errors.len(), 2, "{stderr}");
+    assert_eq!(errors[0], errors[1], "{stderr}");
+    assert!(
+        errors[0].contains("would overwrite the input"),
+        "{}",
+        errors[0]
+    );
+    let mut left = left_in(&dir);
+    left.sort();
+    assert_eq!(
+        left,
+        ["collide.json", "df_work_plane.csv"],
+        "no output is left"
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("df_work_plane.csv")).unwrap(),
+        "2.0 0.8 2.0 0 1 0\n",
+        "the input is as it was"
+    );
+}

@@ -119,6 +119,8 @@ pub struct Outputs {
     inputs: Vec<(PathBuf, (u64, u64))>,
     /// Staged outputs: temporary name and final place.
     staged: Vec<(PathBuf, PathBuf)>,
+    /// Under MPI, the first output that could not be staged (`stage`).
+    deferred: Option<Error>,
 }
 
 /// A file's identity: the same file whatever the path that names it (`./a`, an absolute path,
@@ -143,6 +145,7 @@ impl Outputs {
                 .filter_map(|p| identity(p.as_ref()).map(|id| (p.as_ref().to_path_buf(), id)))
                 .collect(),
             staged: Vec::new(),
+            deferred: None,
         };
         let absolute: Vec<PathBuf> = targets
             .iter()
@@ -217,15 +220,21 @@ impl Outputs {
     /// Check `path` (`check`) and write `bytes` to a temporary name beside it, to be renamed
     /// into place by `commit`.
     ///
+    /// Under MPI (rank 0 alone stages) a failure here is kept and returned by `commit`, and
+    /// nothing more is staged: rank 0 must keep step with the other ranks through the
+    /// collectives still to come, or they would wait for it for ever.
+    ///
     /// # Errors
     /// As `check`, or the temporary cannot be written.
     pub fn stage(&mut self, path: &Path, bytes: &[u8]) -> Result<()> {
-        if !crate::cluster::is_root() {
+        if !crate::cluster::is_root() || self.deferred.is_some() {
             return Ok(());
         }
-        self.check(path)?;
-        let tmp = write_temporary(path, bytes)?;
-        self.staged.push((tmp, path.to_path_buf()));
+        match self.check(path).and_then(|()| write_temporary(path, bytes)) {
+            Ok(tmp) => self.staged.push((tmp, path.to_path_buf())),
+            Err(e) if crate::cluster::run_size() > 1 => self.deferred = Some(e),
+            Err(e) => return Err(e),
+        }
         Ok(())
     }
 
@@ -234,6 +243,10 @@ impl Outputs {
     /// # Errors
     /// A rename failed; the outputs not yet renamed are removed (those before stay written).
     pub fn commit(mut self) -> Result<()> {
+        if let Some(e) = self.deferred.take() {
+            // Dropping `self` removes what was staged.
+            return Err(e);
+        }
         let staged = std::mem::take(&mut self.staged);
         // The list of temporaries stays locked while the set is renamed, so that a signal
         // (`remove_temporaries`) waits for the whole set rather than cutting it in two.
@@ -325,6 +338,7 @@ impl OutputDir {
             outputs: Outputs {
                 inputs: Vec::new(),
                 staged: Vec::new(),
+                deferred: None,
             },
             kept: Vec::new(),
             captured: Some(Vec::new()),
