@@ -67,6 +67,21 @@ pub fn in_parts<R>(parts: usize, f: impl FnOnce(usize) -> R) -> R {
     imp::in_part(part_of(rank(), size(), parts), parts, f)
 }
 
+/// Rank 0 of the ranks in hand runs `read` (an input file read whole); every rank gets the
+/// bytes it read, or its error's text. Rank 0 alone reads the inputs: the other ranks need
+/// neither the files nor the file system's time, and they all work on the very same bytes.
+/// Every rank in hand calls it at the same point.
+///
+/// # Errors
+/// `read` failed on rank 0: its text.
+pub fn read_at_root(read: impl FnOnce() -> Result<Vec<u8>, String>) -> Result<Vec<u8>, String> {
+    if size() == 1 {
+        return read();
+    }
+    let mine = (rank() == 0).then(read);
+    imp::broadcast_from_root(mine)
+}
+
 /// Send `bytes` to rank 0 of the ranks in hand, which takes them with `receive_at_root`
 /// (point to point, in parts of at most 1 GiB, so that no count passes MPI's C int).
 pub fn send_to_root(bytes: &[u8]) {
@@ -238,6 +253,10 @@ mod imp {
         unreachable!("one process is its own root: nothing is received");
     }
 
+    pub fn broadcast_from_root(mine: Option<Result<Vec<u8>, String>>) -> Result<Vec<u8>, String> {
+        mine.unwrap_or_else(|| Err("no rank read the input".into()))
+    }
+
     pub fn all_gather<T: Copy>(local: Vec<T>, _counts: &[usize]) -> Vec<T> {
         local
     }
@@ -364,6 +383,28 @@ mod imp {
                 root.send(piece);
             }
         });
+    }
+
+    pub fn broadcast_from_root(mine: Option<Result<Vec<u8>, String>>) -> Result<Vec<u8>, String> {
+        let out = with_comm(|c| {
+            let root = c.process_at_rank(0);
+            // [0 for bytes, 1 for an error's text; its length], then the payload in pieces.
+            let (mut head, mut payload) = match mine {
+                Some(Ok(bytes)) => ([0u64, bytes.len() as u64], bytes),
+                Some(Err(text)) => ([1u64, text.len() as u64], text.into_bytes()),
+                None => ([0u64; 2], Vec::new()),
+            };
+            root.broadcast_into(&mut head[..]);
+            payload.resize(head[1] as usize, 0);
+            for piece in payload.chunks_mut(PIECE) {
+                root.broadcast_into(piece);
+            }
+            match head[0] {
+                0 => Ok(payload),
+                _ => Err(String::from_utf8_lossy(&payload).into_owned()),
+            }
+        });
+        out.unwrap_or_else(|| Err("no rank read the input".into()))
     }
 
     pub fn receive_at_root(from: usize) -> Vec<u8> {

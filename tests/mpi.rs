@@ -404,3 +404,93 @@ fn an_output_refused_on_rank_0_mid_run_fails_every_rank() {
         "the input is as it was"
     );
 }
+
+#[test]
+fn rank_0_alone_reads_the_inputs() {
+    // Rank 0 works in a folder with the study and every file it reads (the scene, a
+    // luminaire schedule and its IES and EULUMDAT files, a points file, the weather); rank 1
+    // works in an empty folder, where those relative paths name nothing. The run still gives
+    // the single process's outputs: rank 1 read every input from rank 0
+    // (`cluster::read_at_root`), and wrote nothing.
+    let dir = temp_dir("mpi-inputs");
+    let (here, empty) = (dir.join("inputs"), dir.join("empty"));
+    std::fs::create_dir_all(&here).unwrap();
+    std::fs::create_dir_all(&empty).unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for f in [
+        "models/side_office.gltf",
+        "models/synthetic_year.epw",
+        "models/luminaires/downlight.ies",
+        "models/luminaires/wallwasher.ldt",
+    ] {
+        let from = root.join(f);
+        std::fs::copy(&from, here.join(from.file_name().unwrap())).unwrap();
+    }
+    let schedule = std::fs::read_to_string(root.join("docs/luminaires_example.json")).unwrap();
+    std::fs::write(
+        here.join("lum.json"),
+        schedule.replace("../models/luminaires/", ""),
+    )
+    .unwrap();
+    std::fs::write(
+        here.join("desk.pts"),
+        "2.0 0.8 2.0 0 1 0\n3.0 0.8 2.5 0 1 0\n",
+    )
+    .unwrap();
+    let study = serde_json::json!({
+        "scene": "side_office.gltf",
+        "quality": "draft",
+        "luminaires": "lum.json",
+        "cases": [
+            {"name": "daylight factor", "sky": {"model": "cie-overcast"}},
+            {"name": "lamps", "sky": {"model": "none"}}
+        ],
+        "annual": {"weather": "synthetic_year.epw"},
+        "points": [{"name": "desk", "file": "desk.pts"}],
+        "grids": [{"type": "horizontal", "name": "work plane", "surface": "Floor"}]
+    });
+    std::fs::write(here.join("study.json"), study.to_string()).unwrap();
+    // The outputs' folder by its full path: the report names its files so.
+    let args = |out: &str| {
+        let out = here.join(out).display().to_string();
+        ["study", "study.json", "--out", &out, "-q"].map(String::from)
+    };
+    let lambert = env!("CARGO_BIN_EXE_lambert");
+    let single = Command::new(lambert)
+        .args(args("one"))
+        .current_dir(&here)
+        .output()
+        .unwrap();
+    assert!(
+        single.status.success(),
+        "{}",
+        String::from_utf8_lossy(&single.stderr)
+    );
+    // mpirun's MPMD form: one rank a context, each with its own working folder.
+    let mut mpi = Command::new("mpirun");
+    mpi.args([
+        "--allow-run-as-root",
+        "--oversubscribe",
+        "--bind-to",
+        "none",
+    ]);
+    for (k, wdir) in [&here, &empty].into_iter().enumerate() {
+        if k > 0 {
+            mpi.arg(":");
+        }
+        mpi.args(["-n", "1", "--wdir", wdir.to_str().unwrap(), lambert]);
+        mpi.args(args("two"));
+    }
+    let o = mpi.output().expect("run mpirun");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    same_outputs(
+        &here.join("one"),
+        &here.join("two"),
+        "inputs read by rank 0",
+    );
+    assert_eq!(
+        left_in(&empty),
+        Vec::<String>::new(),
+        "rank 1 wrote nothing"
+    );
+}

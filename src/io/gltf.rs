@@ -88,10 +88,7 @@ pub fn import(path: &Path, options: &ImportOptions) -> Result<Imported> {
             ),
         });
     }
-    let bytes = std::fs::read(path).map_err(|source| Error::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let bytes = super::read_input(path)?;
     import_bytes(&bytes, path, options)
 }
 
@@ -412,8 +409,13 @@ fn root_nodes(document: &gltf::Document) -> Vec<usize> {
 /// The files a glTF at `path` consists of: itself, the buffer and image files it names (not
 /// `data:` URIs) and its luminaires' photometry files, as far as its JSON can be read; what
 /// no output may overwrite.
+///
+/// Under MPI only rank 0 reads the file again: only it checks the outputs (`io::Outputs`).
 pub fn files_of(path: &Path) -> Vec<PathBuf> {
     let mut files = vec![path.to_path_buf()];
+    if !crate::cluster::is_root() {
+        return files;
+    }
     let Ok(bytes) = std::fs::read(path) else {
         return files;
     };
@@ -532,36 +534,71 @@ fn describe_gltf_error(e: &gltf::Error) -> String {
     }
 }
 
+/// The buffers' bytes: the GLB's binary chunk, `data:` URIs, and files beside the glTF (read by
+/// rank 0 alone under MPI, `io::read_input`), each at least its declared length and padded to
+/// a multiple of 4 bytes (as accessors' alignment expects; the gltf crate does the same).
 fn load_buffers(path: &Path, base: &Path, gltf: &gltf::Gltf) -> Result<Vec<gltf::buffer::Data>> {
+    let mut buffers = Vec::new();
     for buffer in gltf.document.buffers() {
-        if let gltf::buffer::Source::Uri(uri) = buffer.source() {
-            if !uri.starts_with("data:") {
+        let place = format!("buffers[{}]", buffer.index());
+        let invalid = |message: String| Error::Invalid {
+            path: path.to_path_buf(),
+            place: place.clone(),
+            message,
+        };
+        let mut data = match buffer.source() {
+            gltf::buffer::Source::Uri(uri) if !uri.starts_with("data:") => {
                 let file = base.join(percent_decode(uri));
-                if !file.is_file() {
-                    return Err(Error::Invalid {
-                        path: path.to_path_buf(),
-                        place: format!("buffers[{}]", buffer.index()),
-                        message: format!("buffer file '{}' is missing", file.display()),
-                    });
-                }
+                read_referenced(&file).map_err(|e| {
+                    invalid(match e {
+                        Referenced::Missing => {
+                            format!("buffer file '{}' is missing", file.display())
+                        }
+                        Referenced::Unreadable(text) => {
+                            format!("cannot read buffer file '{}': {text}", file.display())
+                        }
+                    })
+                })?
             }
+            source => {
+                gltf::buffer::Data::from_source_and_blob(source, None, &mut gltf.blob.clone())
+                    .map_err(|e| invalid(format!("cannot load buffer data: {e}")))?
+                    .0
+            }
+        };
+        if data.len() < buffer.length() {
+            return Err(invalid(format!(
+                "buffer declares {} bytes but its data has {}",
+                buffer.length(),
+                data.len()
+            )));
         }
+        data.resize(data.len().next_multiple_of(4), 0);
+        buffers.push(gltf::buffer::Data(data));
     }
-    gltf::import_buffers(&gltf.document, Some(base), gltf.blob.clone()).map_err(|e| match e {
-        gltf::Error::BufferLength {
-            buffer,
-            expected,
-            actual,
-        } => Error::Invalid {
-            path: path.to_path_buf(),
-            place: format!("buffers[{buffer}]"),
-            message: format!("buffer declares {expected} bytes but its data has {actual}"),
-        },
-        other => Error::Invalid {
-            path: path.to_path_buf(),
-            place: "buffers".into(),
-            message: format!("cannot load buffer data: {other}"),
-        },
+    Ok(buffers)
+}
+
+/// Why a file a glTF names could not be read.
+enum Referenced {
+    /// Missing, or not a regular file (a device such as /dev/zero, or a folder, would be read
+    /// without end).
+    Missing,
+    Unreadable(String),
+}
+
+/// A file a glTF names (a buffer or an image), read by rank 0 alone under MPI.
+fn read_referenced(file: &Path) -> std::result::Result<Vec<u8>, Referenced> {
+    const MISSING: &str = "\u{0}missing";
+    crate::cluster::read_at_root(|| {
+        if !file.is_file() {
+            return Err(MISSING.into());
+        }
+        std::fs::read(file).map_err(|e| e.to_string())
+    })
+    .map_err(|text| match text.as_str() {
+        MISSING => Referenced::Missing,
+        _ => Referenced::Unreadable(text),
     })
 }
 
@@ -749,26 +786,35 @@ impl<'a> Importer<'a> {
             }));
         }
         let image_place = format!("images[{image_index}]");
-        if let gltf::image::Source::Uri { uri, .. } = image.source() {
-            let file = base.join(percent_decode(uri));
-            // A device such as /dev/zero, or a folder, would be read without end.
-            if !uri.starts_with("data:") && !file.is_file() {
-                return Err(self.invalid(
-                    image_place,
-                    format!(
-                        "'{}' (used by {place}) is missing or not a regular file",
-                        file.display()
-                    ),
-                ));
+        let data = match image.source() {
+            gltf::image::Source::Uri { uri, .. } if !uri.starts_with("data:") => {
+                let file = base.join(percent_decode(uri));
+                let bytes = read_referenced(&file).map_err(|e| {
+                    self.invalid(
+                        &image_place,
+                        match e {
+                            Referenced::Missing => format!(
+                                "'{}' (used by {place}) is missing or not a regular file",
+                                file.display()
+                            ),
+                            Referenced::Unreadable(text) => format!(
+                                "cannot read '{}' (used by {place}): {text}",
+                                file.display()
+                            ),
+                        },
+                    )
+                })?;
+                image_data(&bytes)
             }
+            source => gltf::image::Data::from_source(source, Some(base), self.buffers)
+                .map_err(|e| e.to_string()),
         }
-        let data = gltf::image::Data::from_source(image.source(), Some(base), self.buffers)
-            .map_err(|e| {
-                self.invalid(
-                    &image_place,
-                    format!("cannot be decoded ({e}); {place} uses it"),
-                )
-            })?;
+        .map_err(|e| {
+            self.invalid(
+                &image_place,
+                format!("cannot be decoded ({e}); {place} uses it"),
+            )
+        })?;
         let Some(texture) = decode_srgb(&data) else {
             self.warn(
                 place,
@@ -1549,6 +1595,33 @@ fn triangle_corners(mode: Mode, indices: &[u32]) -> Vec<[u32; 3]> {
             .map(|c| [c[0], c[1], c[2]])
             .collect(),
     }
+}
+
+/// An image file's pixels, as the gltf crate gives them (PNG or JPEG, told by its first bytes).
+fn image_data(bytes: &[u8]) -> std::result::Result<gltf::image::Data, String> {
+    use gltf::image::Format;
+    use image::DynamicImage as D;
+    let image = image::load_from_memory(bytes).map_err(|e| e.to_string())?;
+    let format = match &image {
+        D::ImageLuma8(_) => Format::R8,
+        D::ImageLumaA8(_) => Format::R8G8,
+        D::ImageRgb8(_) => Format::R8G8B8,
+        D::ImageRgba8(_) => Format::R8G8B8A8,
+        D::ImageLuma16(_) => Format::R16,
+        D::ImageLumaA16(_) => Format::R16G16,
+        D::ImageRgb16(_) => Format::R16G16B16,
+        D::ImageRgba16(_) => Format::R16G16B16A16,
+        D::ImageRgb32F(_) => Format::R32G32B32FLOAT,
+        D::ImageRgba32F(_) => Format::R32G32B32A32FLOAT,
+        other => return Err(format!("pixel layout {:?} is not supported", other.color())),
+    };
+    let (width, height) = (image.width(), image.height());
+    Ok(gltf::image::Data {
+        pixels: image.into_bytes(),
+        format,
+        width,
+        height,
+    })
 }
 
 /// Decode 8- and 16-bit images as sRGB to linear RGB.

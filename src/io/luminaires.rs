@@ -69,10 +69,7 @@ pub fn read(path: &Path) -> Result<(Vec<(Light, String)>, Vec<PathBuf>)> {
         place,
         message,
     };
-    let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
-        path: path.to_path_buf(),
-        source: e,
-    })?;
+    let text = super::read_text(path)?;
     let schedule: Schedule = serde_json::from_str(&text)
         .map_err(|e| invalid(format!("line {}", e.line()), e.to_string()))?;
     let folder = path.parent().unwrap_or(Path::new("."));
@@ -140,11 +137,12 @@ pub fn read(path: &Path) -> Result<(Vec<(Light, String)>, Vec<PathBuf>)> {
 /// # Errors
 /// An unreadable or malformed file, naming the line (0: the file as a whole).
 pub fn read_photometry(path: &Path) -> std::result::Result<Photometry, PhotometryError> {
-    let bytes = std::fs::read(path).map_err(|e| PhotometryError {
-        file: path.to_path_buf(),
-        line: 0,
-        message: format!("cannot read: {e}"),
-    })?;
+    let bytes = crate::cluster::read_at_root(|| std::fs::read(path).map_err(|e| e.to_string()))
+        .map_err(|e| PhotometryError {
+            file: path.to_path_buf(),
+            line: 0,
+            message: format!("cannot read: {e}"),
+        })?;
     Photometry::parse(&String::from_utf8_lossy(&bytes), path)
 }
 

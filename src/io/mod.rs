@@ -27,14 +27,31 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
 
-/// Read a text file whole.
+/// Read an input file whole: under MPI rank 0 reads it and every rank gets its bytes
+/// (`cluster::read_at_root`; every rank calls this at the same point).
+///
+/// # Errors
+/// The file cannot be read.
+pub fn read_input(path: &Path) -> Result<Vec<u8>> {
+    crate::cluster::read_at_root(|| std::fs::read(path).map_err(|e| e.to_string())).map_err(
+        |text| Error::Io {
+            path: path.to_path_buf(),
+            source: std::io::Error::other(text),
+        },
+    )
+}
+
+/// Read a text input whole (`read_input`).
 ///
 /// # Errors
 /// The file cannot be read, or is not UTF-8.
 pub fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|source| Error::Io {
+    String::from_utf8(read_input(path)?).map_err(|e| Error::Io {
         path: path.to_path_buf(),
-        source,
+        source: std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("stream did not contain valid UTF-8 ({e})"),
+        ),
     })
 }
 
