@@ -6,11 +6,12 @@
     python3 benches/mpi_ranks.py [--lambert target/release/lambert] [--quality medium]
 
 Runs, each once: the Cornell box's bake and the Radiance office's bake (the shared model, when
-../shared/models is there) and the documented annual study (docs/study_annual_example.json),
+../shared/models is there), the documented annual study (docs/study_annual_example.json) and
+the documented study of four cases (docs/study_example.json, its cases side by side),
 as one plain process and under `mpirun --bind-to none -n N` for N = 1, 2, 4 (4 is
 oversubscribed on a 2-core machine: each rank then gets one thread). Prints the wall time, the
 stages that the ranks split (form factors; the year's element coefficients, source solve,
-sensor coefficients, hours and surfaces) and checks that each run's outputs equal the plain
+sensor coefficients, hours and surfaces; each case's bake) and checks that each run's outputs equal the plain
 run's byte for byte (the baked file, the annual CSVs and annual.glb). docs/benchmarks.md has the
 figures and the model of larger runs.
 """
@@ -43,6 +44,8 @@ def main():
     if os.path.exists(office):
         jobs.append(("Radiance office bake", ["bake", office, "--emissive-scale", "179"]))
     jobs.append(("annual study", ["study", "docs/study_annual_example.json"]))
+    # Four cases: side by side on parts of the ranks (study::parts).
+    jobs.append(("four-case study", ["study", "docs/study_example.json"]))
     print("| job | ranks | wall s | ratio to one process | split stages s | same outputs |")
     print("|---|---:|---:|---:|---|---|")
     for name, args in jobs:
@@ -62,6 +65,9 @@ def main():
             if args[0] == "bake":
                 split = "form factors %.2f" % sum(s["seconds"] for s in report["stages"] if s["name"] == "form factors")
                 files = ["baked.glb"]
+            elif report.get("annual") is None:
+                split = "cases %s s" % ", ".join("%.2f" % c["bake"]["total_seconds"] for c in report["cases"])
+                files = sorted(f for f in os.listdir(out) if f.endswith((".csv", ".glb", ".png")))
             else:
                 s = report["annual"]["stats"]
                 split = "elements %.2f, solve %.2f, sensors %.2f, hours %.2f, surfaces %.2f" % (
