@@ -104,6 +104,9 @@ pub fn gather_with(
     seed: u64,
     reuse: f64,
 ) -> Readings {
+    if reuse <= 0.0 {
+        return gather_each(sensors, lighting, rays_per_sensor, seed);
+    }
     // Light from sources (lamps, the sun, emissive surfaces) is each sensor's own; the sky's
     // and the inter-reflected light are gathered over the hemisphere and may be shared.
     let direct: Vec<(f64, u64)> = sensors
@@ -143,6 +146,54 @@ pub fn gather_with(
         values,
         rays,
         gathered: shared.gathered,
+    }
+}
+
+/// `gather_with` without sharing: every sensor its own direct light and gather, so that
+/// under MPI the ranks split the sensors (`cluster::map_rows`; each sensor is keyed by its
+/// index, so the readings are one process's).
+fn gather_each(
+    sensors: &[Sensor],
+    lighting: &Lighting,
+    rays_per_sensor: u32,
+    seed: u64,
+) -> Readings {
+    const WIDTH: usize = 6;
+    let (rows, rays) = crate::cluster::map_rows(sensors.len(), WIDTH, |s, row: &mut [f64]| {
+        let sensor = &sensors[s];
+        let (e, direct_rays) = lighting.direct.source_sample(
+            lighting.visibility,
+            sensor.position,
+            sensor.direction,
+            sensor_key(s),
+        );
+        let (g, gather_rays) = hemisphere(s, sensor, lighting, rays_per_sensor, seed);
+        row.copy_from_slice(&[
+            crate::math::luminance(e.occluded),
+            g.indirect_lux,
+            g.standard_error_lux,
+            g.sky_lux,
+            g.sky_standard_error_lux,
+            g.harmonic_distance_m,
+        ]);
+        direct_rays + gather_rays
+    });
+    let values = rows
+        .chunks_exact(WIDTH)
+        .map(|r| {
+            let direct_lux = r[0] + r[3];
+            Reading {
+                illuminance_lux: direct_lux + r[1],
+                direct_lux,
+                indirect_lux: r[1],
+                indirect_standard_error_lux: r[2],
+            }
+        })
+        .collect();
+    Readings {
+        values,
+        rays,
+        gathered: sensors.len(),
     }
 }
 

@@ -18,7 +18,6 @@ use crate::math::{cosine_direction, hash_offset, r2_point, triangle_sample, DVec
 use crate::radiosity::bake::Baked;
 use crate::radiosity::mesh::NONE;
 use crate::radiosity::sensors::{self, Sensor};
-use rayon::prelude::*;
 
 /// How the baked illuminance a viewer interpolates compares with exact point readings, as
 /// relative errors (see the module's documentation).
@@ -79,17 +78,16 @@ pub fn measure(solved: &Solved, points: u32) -> (ViewerError, u64) {
 /// The compared points (the visible ones of `points`), how many were hidden, and the rays cast.
 pub fn compare(solved: &Solved, points: u32) -> (Vec<PointError>, usize, u64) {
     let samples = sample_points(solved.baked, points, solved.seed);
-    let mut rays = 0u64;
-    let probes: Vec<(bool, u64)> = samples
-        .par_iter()
-        .enumerate()
-        .map(|(k, s)| visible(solved, &s.sensor, k as u64))
-        .collect();
-    rays += probes.iter().map(|p| p.1).sum::<u64>();
+    // Split over MPI ranks by point (each keyed by its index), as the readings below are.
+    let (probes, mut rays) = crate::cluster::map_rows(samples.len(), 1, |k, seen: &mut [u32]| {
+        let (v, rays) = visible(solved, &samples[k].sensor, k as u64);
+        seen[0] = u32::from(v);
+        rays
+    });
     let seen: Vec<&Sample> = samples
         .iter()
         .zip(&probes)
-        .filter(|(_, p)| p.0)
+        .filter(|(_, &p)| p == 1)
         .map(|(s, _)| s)
         .collect();
     let sensors: Vec<Sensor> = seen.iter().map(|s| s.sensor).collect();
