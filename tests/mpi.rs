@@ -122,6 +122,42 @@ fn failed(o: &Output) -> (String, Vec<String>) {
     (stderr, errors)
 }
 
+/// `lambert study STUDY --out OUT -q EXTRA..` on `ranks` ranks, which must fail with one and
+/// the same error line on every rank: that line.
+fn fails_alike(ranks: usize, study: &Path, out: &Path, extra: &[&str]) -> String {
+    let mut args = vec![
+        "study",
+        study.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ];
+    args.extend_from_slice(extra);
+    let (stderr, errors) = failed(&mpirun(ranks, &args));
+    assert_eq!(errors.len(), ranks, "one error line a rank: {stderr}");
+    assert!(errors.iter().all(|l| *l == errors[0]), "{stderr}");
+    errors[0].clone()
+}
+
+/// Files left in `out` (none when it was never made).
+fn left_in(out: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(out)
+        .map(|d| {
+            d.map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    names.sort();
+    names
+}
+
+/// `study` written as `name` in `dir`: its path.
+fn write_study(dir: &Path, name: &str, study: &Value) -> std::path::PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, study.to_string()).unwrap();
+    path
+}
+
 /// A study of three cases and the year on the shipped office: the year builds on the
 /// daylight-factor case with all ranks, and the two other cases run side by side on parts of
 /// the ranks (`study::parts`; on 3 ranks one part has ranks 1 and 2, led by rank 1).
@@ -145,9 +181,9 @@ fn cases_and_year(dir: &Path) -> String {
             {"type": "wall", "name": "north wall", "surface": "WallNorth", "spacing": 0.25}
         ]
     });
-    let path = dir.join("cases_and_year.json");
-    std::fs::write(&path, serde_json::to_vec_pretty(&study).unwrap()).unwrap();
-    path.display().to_string()
+    write_study(dir, "cases_and_year.json", &study)
+        .display()
+        .to_string()
 }
 
 #[test]
@@ -231,28 +267,15 @@ fn ranks_give_one_process_s_bake_and_studies() {
 #[test]
 fn a_bad_input_fails_every_rank_with_the_same_line() {
     let dir = temp_dir("mpi-bad");
-    let study = dir.join("bad.json");
-    std::fs::write(
-        &study,
-        r#"{"scene": "no_such_model.gltf", "cases": [{"name": "df", "sky": {"model": "cie-overcast"}}]}"#,
-    )
-    .unwrap();
-    let out = dir.join("out");
-    let o = mpirun(
-        3,
-        &[
-            "study",
-            study.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "-q",
-        ],
+    let study = write_study(
+        &dir,
+        "bad.json",
+        &serde_json::json!({"scene": "no_such_model.gltf",
+                            "cases": [{"name": "df", "sky": {"model": "cie-overcast"}}]}),
     );
-    let (stderr, errors) = failed(&o);
-    let errors: Vec<&str> = errors.iter().map(String::as_str).collect();
-    assert_eq!(errors.len(), 3, "one error line a rank: {stderr}");
-    assert!(errors.iter().all(|l| *l == errors[0]), "{stderr}");
-    assert!(errors[0].contains("no_such_model.gltf"), "{}", errors[0]);
+    let out = dir.join("out");
+    let line = fails_alike(3, &study, &out, &[]);
+    assert!(line.contains("no_such_model.gltf"), "{line}");
     assert!(!out.exists(), "nothing is written");
 }
 
@@ -263,33 +286,8 @@ fn a_failure_on_one_rank_alone_fails_them_all() {
     let dir = temp_dir("mpi-unusable");
     let blocker = dir.join("file");
     std::fs::write(&blocker, b"not a folder").unwrap();
-    let out = blocker.join("out");
-    let o = mpirun(
-        2,
-        &[
-            "study",
-            "docs/study_annual_example.json",
-            "--quality",
-            "draft",
-            "--out",
-            out.to_str().unwrap(),
-            "-q",
-        ],
-    );
-    let (stderr, errors) = failed(&o);
-    let errors: Vec<&str> = errors.iter().map(String::as_str).collect();
-    assert_eq!(errors.len(), 2, "{stderr}");
-    assert_eq!(errors[0], errors[1], "{stderr}");
-}
-
-/// Files left in `out` (none when it was never made).
-fn left_in(out: &Path) -> Vec<String> {
-    std::fs::read_dir(out)
-        .map(|d| {
-            d.map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-                .collect()
-        })
-        .unwrap_or_default()
+    let study = Path::new("docs/study_annual_example.json");
+    fails_alike(2, study, &blocker.join("out"), &["--quality", "draft"]);
 }
 
 #[test]
@@ -298,34 +296,25 @@ fn a_case_failing_on_one_part_fails_every_rank() {
     // factor succeeds on rank 0, while the second case, with no sky and its lamps off, fails
     // on rank 1 when its bake starts. Both ranks say rank 1's error, and no file is left.
     let dir = temp_dir("mpi-part");
-    let study = dir.join("dark.json");
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/side_office.gltf");
-    let text = serde_json::json!({
-        "scene": scene,
-        "quality": "draft",
-        "cases": [
-            {"name": "daylight factor", "sky": {"model": "cie-overcast"}},
-            {"name": "dark", "sky": {"model": "none"}, "electric_light": false}
-        ],
-        "grids": [{"type": "horizontal", "name": "work plane", "surface": "Floor"}]
-    });
-    std::fs::write(&study, text.to_string()).unwrap();
+    let study = write_study(
+        &dir,
+        "dark.json",
+        &serde_json::json!({
+            "scene": scene,
+            "quality": "draft",
+            "cases": [
+                {"name": "daylight factor", "sky": {"model": "cie-overcast"}},
+                {"name": "dark", "sky": {"model": "none"}, "electric_light": false}
+            ],
+            "grids": [{"type": "horizontal", "name": "work plane", "surface": "Floor"}]
+        }),
+    );
     let out = dir.join("out");
-    let args = [
-        "study",
-        study.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "-q",
-    ];
-    let o = mpirun(2, &args);
-    let (stderr, errors) = failed(&o);
-    assert_eq!(errors.len(), 2, "{stderr}");
-    assert_eq!(errors[0], errors[1], "{stderr}");
+    let line = fails_alike(2, &study, &out, &[]);
     assert!(
-        errors[0].contains("case 'dark'") && errors[0].contains("nothing lights this case"),
-        "{}",
-        errors[0]
+        line.contains("case 'dark'") && line.contains("nothing lights this case"),
+        "{line}"
     );
     assert_eq!(left_in(&out), Vec::<String>::new(), "no file is left");
 }
@@ -337,22 +326,14 @@ fn a_memory_limit_passed_on_some_ranks_fails_all_with_one_line() {
     // every rank says the lowest failing rank's line. 3 ranks, four cases side by side.
     let dir = temp_dir("mpi-memory");
     let out = dir.join("out");
-    let args = [
-        "study",
-        "docs/study_example.json",
-        "--quality",
-        "draft",
-        "--max-memory",
-        "1M",
-        "--out",
-        out.to_str().unwrap(),
-        "-q",
-    ];
-    let o = mpirun(3, &args);
-    let (stderr, errors) = failed(&o);
-    assert_eq!(errors.len(), 3, "{stderr}");
-    assert!(errors.iter().all(|l| *l == errors[0]), "{stderr}");
-    assert!(errors[0].contains("memory"), "{}", errors[0]);
+    let study = Path::new("docs/study_example.json");
+    let line = fails_alike(
+        3,
+        study,
+        &out,
+        &["--quality", "draft", "--max-memory", "1M"],
+    );
+    assert!(line.contains("memory"), "{line}");
     assert_eq!(left_in(&out), Vec::<String>::new(), "no file is left");
 }
 
@@ -365,36 +346,22 @@ fn an_output_refused_on_rank_0_mid_run_fails_every_rank() {
     let dir = temp_dir("mpi-collide");
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     std::fs::write(dir.join("df_work_plane.csv"), "2.0 0.8 2.0 0 1 0\n").unwrap();
-    let text = serde_json::json!({
-        "scene": root.join("models/side_office.gltf"),
-        "quality": "draft",
-        "cases": [{"name": "df", "sky": {"model": "cie-overcast"}}],
-        "annual": {"weather": root.join("models/synthetic_year.epw")},
-        "points": [{"name": "desk", "file": "df_work_plane.csv"}],
-        "grids": [{"type": "horizontal", "name": "work plane", "surface": "Floor"}]
-    });
-    let study = dir.join("collide.json");
-    std::fs::write(&study, text.to_string()).unwrap();
-    let args = [
-        "study",
-        study.to_str().unwrap(),
-        "--out",
-        dir.to_str().unwrap(),
-        "-q",
-    ];
-    let o = mpirun(2, &args);
-    let (stderr, errors) = failed(&o);
-    assert_eq!(errors.len(), 2, "{stderr}");
-    assert_eq!(errors[0], errors[1], "{stderr}");
-    assert!(
-        errors[0].contains("would overwrite the input"),
-        "{}",
-        errors[0]
+    let study = write_study(
+        &dir,
+        "collide.json",
+        &serde_json::json!({
+            "scene": root.join("models/side_office.gltf"),
+            "quality": "draft",
+            "cases": [{"name": "df", "sky": {"model": "cie-overcast"}}],
+            "annual": {"weather": root.join("models/synthetic_year.epw")},
+            "points": [{"name": "desk", "file": "df_work_plane.csv"}],
+            "grids": [{"type": "horizontal", "name": "work plane", "surface": "Floor"}]
+        }),
     );
-    let mut left = left_in(&dir);
-    left.sort();
+    let line = fails_alike(2, &study, &dir, &[]);
+    assert!(line.contains("would overwrite the input"), "{line}");
     assert_eq!(
-        left,
+        left_in(&dir),
         ["collide.json", "df_work_plane.csv"],
         "no output is left"
     );
@@ -449,7 +416,7 @@ fn rank_0_alone_reads_the_inputs() {
         "points": [{"name": "desk", "file": "desk.pts"}],
         "grids": [{"type": "horizontal", "name": "work plane", "surface": "Floor"}]
     });
-    std::fs::write(here.join("study.json"), study.to_string()).unwrap();
+    write_study(&here, "study.json", &study);
     // The outputs' folder by its full path: the report names its files so.
     let args = |out: &str| {
         let out = here.join(out).display().to_string();
