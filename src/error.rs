@@ -76,6 +76,30 @@ pub enum Error {
     OtherRank(String),
 }
 
+impl Error {
+    /// This error as raised during `what` (a study's case, the year's own bake): a bake's
+    /// errors name their stage or place, not which of a study's bakes it was.
+    pub fn during(self, what: &str) -> Error {
+        match self {
+            Error::Memory {
+                stage,
+                need_bytes,
+                limit_bytes,
+                what: needs,
+            } => Error::Memory {
+                stage: format!("{what}, {stage}"),
+                need_bytes,
+                limit_bytes,
+                what: needs,
+            },
+            Error::NotFinite { place } => Error::NotFinite {
+                place: format!("{place} ({what})"),
+            },
+            other => other,
+        }
+    }
+}
+
 /// Result with the library's [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;
 

@@ -333,7 +333,11 @@ fn a_memory_limit_passed_on_some_ranks_fails_all_with_one_line() {
         &out,
         &["--quality", "draft", "--max-memory", "1M"],
     );
-    assert!(line.contains("memory"), "{line}");
+    // Rank 0 fails first, on its own first case: the line names it.
+    assert!(
+        line.contains("case 'daylight factor', mesh:") && line.contains("memory budget"),
+        "{line}"
+    );
     assert_eq!(left_in(&out), Vec::<String>::new(), "no file is left");
 }
 

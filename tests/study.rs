@@ -607,6 +607,8 @@ fn a_study_whose_bake_would_pass_its_memory_budget_is_refused() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("memory budget of"), "{err}");
+    // Which of the study's bakes it was (`Error::during`).
+    assert!(err.contains("case 'daylight factor', mesh:"), "{err}");
     assert!(!out.join("report.json").exists());
 }
 

@@ -287,7 +287,8 @@ impl<'a> YearBake<'a> {
             context.sensors,
             context.threads,
             context.observer,
-        )?;
+        )
+        .map_err(|e| e.during("the year's bake"))?;
         warnings.extend(
             bake.report
                 .warnings

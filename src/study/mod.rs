@@ -587,7 +587,8 @@ fn bake_case(
     if let Some(a) = study.sensor_reuse {
         settings.sensor_reuse = a;
     }
-    let bake = crate::pipeline::run(lit, &settings, &input.sensors, threads, observer)?;
+    let bake = crate::pipeline::run(lit, &settings, &input.sensors, threads, observer)
+        .map_err(|e| e.during(&format!("case '{}'", case.name)))?;
     Ok((bake, settings))
 }
 
