@@ -20,7 +20,6 @@ use crate::radiosity::direct::DirectLight;
 use crate::radiosity::mesh::{Mesh, NONE};
 use crate::radiosity::reuse::{self, Gathered};
 use crate::radiosity::visibility::Visibility;
-use rayon::prelude::*;
 use std::f64::consts::PI;
 
 /// A sensor: a point and the unit direction its receiving surface faces.
@@ -107,32 +106,27 @@ pub fn gather_with(
     if reuse <= 0.0 {
         return gather_each(sensors, lighting, rays_per_sensor, seed);
     }
-    // Light from sources (lamps, the sun, emissive surfaces) is each sensor's own; the sky's
-    // and the inter-reflected light are gathered over the hemisphere and may be shared.
-    let direct: Vec<(f64, u64)> = sensors
-        .par_iter()
-        .enumerate()
-        .map(|(s, sensor)| {
-            let (e, rays) = lighting.direct.source_sample(
-                lighting.visibility,
-                sensor.position,
-                sensor.direction,
-                sensor_key(s),
-            );
-            (crate::math::luminance(e.occluded), rays)
-        })
-        .collect();
+    // Light from sources (lamps, the sun, emissive surfaces) is each sensor's own (split over
+    // MPI ranks by sensor); the sky's and the inter-reflected light are gathered over the
+    // hemisphere and shared.
+    let (direct, direct_rays) = crate::cluster::map_rows(sensors.len(), 1, |s, e: &mut [f64]| {
+        let sensor = &sensors[s];
+        let (sources, rays) = lighting.direct.source_sample(
+            lighting.visibility,
+            sensor.position,
+            sensor.direction,
+            sensor_key(s),
+        );
+        e[0] = crate::math::luminance(sources.occluded);
+        rays
+    });
     let gather = |s: usize| hemisphere(s, &sensors[s], lighting, rays_per_sensor, seed);
-    let shared = if reuse > 0.0 {
-        reuse::share(sensors, reuse, lighting.visibility, gather)
-    } else {
-        reuse::each(sensors.len(), gather)
-    };
-    let rays = direct.iter().map(|d| d.1).sum::<u64>() + shared.rays;
+    let shared = reuse::share(sensors, reuse, lighting.visibility, gather);
+    let rays = direct_rays + shared.rays;
     let values = direct
         .iter()
         .zip(&shared.indirect)
-        .map(|(&(sources_lux, _), g)| {
+        .map(|(&sources_lux, g)| {
             let direct_lux = sources_lux + g.sky_lux;
             Reading {
                 illuminance_lux: direct_lux + g.indirect_lux,
