@@ -110,14 +110,8 @@ pub fn gather_with(
     // MPI ranks by sensor); the sky's and the inter-reflected light are gathered over the
     // hemisphere and shared.
     let (direct, direct_rays) = crate::cluster::map_rows(sensors.len(), 1, |s, e: &mut [f64]| {
-        let sensor = &sensors[s];
-        let (sources, rays) = lighting.direct.source_sample(
-            lighting.visibility,
-            sensor.position,
-            sensor.direction,
-            sensor_key(s),
-        );
-        e[0] = crate::math::luminance(sources.occluded);
+        let (sources_lux, rays) = sources_at(s, &sensors[s], lighting);
+        e[0] = sources_lux;
         rays
     });
     let gather = |s: usize| hemisphere(s, &sensors[s], lighting, rays_per_sensor, seed);
@@ -143,6 +137,19 @@ pub fn gather_with(
     }
 }
 
+/// Illuminance in lux from the light sources (lamps, the sun, emissive surfaces) at sensor `s`,
+/// with shadows, and the rays it cast; keyed by the sensor's index, so that it is the same
+/// whichever rank computes it.
+fn sources_at(s: usize, sensor: &Sensor, lighting: &Lighting) -> (f64, u64) {
+    let (sources, rays) = lighting.direct.source_sample(
+        lighting.visibility,
+        sensor.position,
+        sensor.direction,
+        sensor_key(s),
+    );
+    (crate::math::luminance(sources.occluded), rays)
+}
+
 /// `gather_with` without sharing: every sensor its own direct light and gather, so that
 /// under MPI the ranks split the sensors (`cluster::map_rows`; each sensor is keyed by its
 /// index, so the readings are one process's).
@@ -155,15 +162,10 @@ fn gather_each(
     const WIDTH: usize = 6;
     let (rows, rays) = crate::cluster::map_rows(sensors.len(), WIDTH, |s, row: &mut [f64]| {
         let sensor = &sensors[s];
-        let (e, direct_rays) = lighting.direct.source_sample(
-            lighting.visibility,
-            sensor.position,
-            sensor.direction,
-            sensor_key(s),
-        );
+        let (sources_lux, direct_rays) = sources_at(s, sensor, lighting);
         let (g, gather_rays) = hemisphere(s, sensor, lighting, rays_per_sensor, seed);
         row.copy_from_slice(&[
-            crate::math::luminance(e.occluded),
+            sources_lux,
             g.indirect_lux,
             g.standard_error_lux,
             g.sky_lux,
