@@ -299,7 +299,20 @@ mod imp {
     const PIECE: usize = 1 << 30;
 
     /// Finalises MPI when dropped.
-    pub struct Guard(#[allow(dead_code)] Option<mpi::environment::Universe>);
+    pub struct Guard(Option<mpi::environment::Universe>);
+
+    impl Drop for Guard {
+        /// Every rank has said how its run ended before any rank leaves: mpirun stops the
+        /// whole job as soon as one rank exits non-zero, and a rank stopped while still on its
+        /// way to its error line would not say it. (MPI_Finalize is collective, but the
+        /// standard does not require it to wait for the other ranks the way a barrier does.)
+        /// The universe, dropped after this, finalises MPI.
+        fn drop(&mut self) {
+            if let Some(universe) = &self.0 {
+                universe.world().barrier();
+            }
+        }
+    }
 
     /// Launched by an MPI launcher: Open MPI's and the PMI/PMIx variables.
     fn launched_as_rank() -> bool {

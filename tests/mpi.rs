@@ -291,10 +291,13 @@ fn a_failure_on_one_rank_alone_fails_them_all() {
 }
 
 #[test]
-fn a_case_failing_on_one_part_fails_every_rank() {
-    // On 2 ranks the two cases run side by side, one a rank (`study::parts`): the daylight
-    // factor succeeds on rank 0, while the second case, with no sky and its lamps off, fails
-    // on rank 1 when its bake starts. Both ranks say rank 1's error, and no file is left.
+fn a_dark_case_fails_every_rank_before_any_bake() {
+    // On 2 ranks the two cases would run side by side, one a rank (`study::parts`). The second
+    // case, with no sky and its lamps off, is refused when the study is read, on every rank
+    // alike, before either case's bake: both ranks say the same line, and no file is left.
+    // (Every failure an input can cause is found there now; what is left to fail within one
+    // part's bake is memory, which `a_memory_limit_passed_on_some_ranks_fails_all_with_one_line`
+    // agrees over the parts.)
     let dir = temp_dir("mpi-part");
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/side_office.gltf");
     let study = write_study(

@@ -243,7 +243,7 @@ fn bad_study_files_are_refused_with_the_place_named() {
     let dir = temp_dir("bad");
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/side_office.gltf");
     let scene = scene.to_str().unwrap();
-    let cases: [(&str, String, &str); 7] = [
+    let cases: [(&str, String, &str); 8] = [
         (
             "unknown field",
             format!(
@@ -290,6 +290,14 @@ fn bad_study_files_are_refused_with_the_place_named() {
                 r#"{{"scene": "{scene}", "cases": [{{"name": "a", "sky": {{"model": "uniform"}}}}], "grids": [{{"type": "wall", "name": "w", "surface": "Floor"}}]}}"#
             ),
             "is not a vertical wall",
+        ),
+        (
+            // Found when the study is read, before the first case's bake.
+            "a dark last case",
+            format!(
+                r#"{{"scene": "{scene}", "cases": [{{"name": "a", "sky": {{"model": "uniform"}}}}, {{"name": "dark", "sky": {{"model": "none"}}, "electric_light": false}}]}}"#
+            ),
+            "case 'dark': no sky and no light in the model: nothing lights this case",
         ),
     ];
     for (what, body, expect) in cases {

@@ -109,7 +109,7 @@ pub fn run(
         observer.note(&format!("case {}/{n}: {}", k + 1, study.cases[k].name));
         let (case, setup) = (&study.cases[k], &input.setups[k]);
         let (report, bake, warnings) =
-            run_case(study, path, case, setup, &input, out, threads, observer)?;
+            run_case(study, case, setup, &input, out, threads, observer)?;
         tell(&warnings);
         let lux: Vec<f64> = bake.readings.iter().map(|r| r.illuminance_lux).collect();
         let viewer = html::viewer_of(
@@ -225,7 +225,6 @@ pub fn run(
 #[allow(clippy::too_many_arguments)]
 fn run_case(
     study: &StudyFile,
-    path: &Path,
     case: &CaseSpec,
     setup: &CaseSetup,
     input: &Input,
@@ -234,7 +233,7 @@ fn run_case(
     observer: &dyn Observer,
 ) -> Result<(CaseReport, Bake, Vec<Warning>)> {
     let lit = case::case_scene(&input.scene, setup);
-    let (bake, settings) = bake_case(study, path, case, setup, &lit, input, threads, observer)?;
+    let (bake, settings) = bake_case(study, case, setup, &lit, input, threads, observer)?;
     let warnings = bake
         .report
         .warnings
@@ -326,6 +325,7 @@ impl<'a> Input<'a> {
         }
         check_groups(study, &scene, path)?;
         apply_glazing(study, &mut scene, &scene_path, path)?;
+        check_lit(study, &setups, &scene, path)?;
         let mut warnings = imported.warnings;
         let grids = grids(study, &scene, path)?;
         let mut point_sets: Vec<(String, Vec<Sensor>)> = Vec::new();
@@ -544,6 +544,22 @@ fn check_museum_limits(study: &StudyFile, grids: &[Grid], path: &Path) -> Result
     Ok(())
 }
 
+/// Every case has light: a sky, or a lamp or emissive material left on by its groups and its
+/// `electric_light`. Checked here rather than when the case's bake starts, so that a dark last
+/// case does not cost the bakes of the cases before it.
+fn check_lit(study: &StudyFile, setups: &[CaseSetup], scene: &Scene, path: &Path) -> Result<()> {
+    for (case, setup) in study.cases.iter().zip(setups) {
+        if setup.sky.is_none() && !case::case_scene(scene, setup).has_light() {
+            return Err(Error::Invalid {
+                path: path.to_path_buf(),
+                place: format!("case '{}'", case.name),
+                message: "no sky and no light in the model: nothing lights this case".into(),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// The results directory: as given, else the study's `outputs.directory`, else
 /// `<study>_results` beside the study file.
 fn output_directory(study: &StudyFile, path: &Path, out_dir: Option<&Path>) -> PathBuf {
@@ -566,7 +582,6 @@ fn output_directory(study: &StudyFile, path: &Path, out_dir: Option<&Path>) -> P
 #[allow(clippy::too_many_arguments)]
 fn bake_case(
     study: &StudyFile,
-    path: &Path,
     case: &CaseSpec,
     setup: &CaseSetup,
     lit: &Scene,
@@ -574,13 +589,6 @@ fn bake_case(
     threads: usize,
     observer: &dyn Observer,
 ) -> Result<(Bake, BakeSettings)> {
-    if setup.sky.is_none() && !lit.has_light() {
-        return Err(Error::Invalid {
-            path: path.to_path_buf(),
-            place: format!("case '{}'", case.name),
-            message: "no sky and no light in the model: nothing lights this case".into(),
-        });
-    }
     let mut settings = BakeSettings::preset(study.quality);
     settings.sky = setup.sky;
     settings.max_memory_bytes = study.max_memory_bytes;
