@@ -306,10 +306,14 @@ mod imp {
         /// whole job as soon as one rank exits non-zero, and a rank stopped while still on its
         /// way to its error line would not say it. (MPI_Finalize is collective, but the
         /// standard does not require it to wait for the other ranks the way a barrier does.)
-        /// The universe, dropped after this, finalises MPI.
+        /// Not while a panic unwinds: the other ranks may be waiting in another collective,
+        /// and the barrier would hang the run instead of letting the rank's exit stop it. The
+        /// universe, dropped after this, finalises MPI.
         fn drop(&mut self) {
             if let Some(universe) = &self.0 {
-                universe.world().barrier();
+                if !std::thread::panicking() {
+                    universe.world().barrier();
+                }
             }
         }
     }

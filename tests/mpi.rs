@@ -295,9 +295,9 @@ fn a_dark_case_fails_every_rank_before_any_bake() {
     // On 2 ranks the two cases would run side by side, one a rank (`study::parts`). The second
     // case, with no sky and its lamps off, is refused when the study is read, on every rank
     // alike, before either case's bake: both ranks say the same line, and no file is left.
-    // (Every failure an input can cause is found there now; what is left to fail within one
-    // part's bake is memory, which `a_memory_limit_passed_on_some_ranks_fails_all_with_one_line`
-    // agrees over the parts.)
+    // (What is left to fail within one part's bake is a memory limit, which
+    // `a_memory_limit_passed_on_some_ranks_fails_all_with_one_line` agrees over the parts, or
+    // a result that is not finite, which no shipped input gives.)
     let dir = temp_dir("mpi-part");
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/side_office.gltf");
     let study = write_study(
