@@ -6,7 +6,7 @@ mod common;
 use common::*;
 use lambert::math::DVec3;
 use lambert::pipeline::{run, BakeSettings, Quality, Silent};
-use lambert::radiosity::form_factor::{area_to_polygon, point_to_polygon};
+use lambert::radiosity::kernel::{area_to_polygon, point_to_polygon};
 use std::f64::consts::PI;
 
 fn square_tris(corners: [DVec3; 4]) -> [[DVec3; 3]; 2] {
@@ -221,7 +221,7 @@ fn differential_area_under_a_parallel_rectangle() {
         "Howell B-3, at a corner and by superposition inside",
         "",
         // The contour integral's edge angles come from a polynomial good to 3e-8 rad
-        // (`form_factor::edge_angle`): 1e-8 relative here (it was 1e-9 with libm's atan2).
+        // (`kernel::edge_angle`): 1e-8 relative here (it was 1e-9 with libm's atan2).
         1e-8,
     );
     let f = v.time(|| point_to_polygon(DVec3::ZERO, DVec3::Z, &rect));

@@ -5,15 +5,13 @@
 //! - `scale`: the length each side is meshed against, the extent of what it sees.
 //! - `mesh`: patches (one lit side of a triangle) and their quadtrees of elements.
 //! - `visibility`: the one Embree scene and its ray queries (the only module naming Embree).
-//! - `direct`: direct light from lamps, emissive patches, the sky and the sun at any point.
-//! - `outline`: coplanar pieces of one emitting surface as one source (Lambert's contour
-//!   integral over their outline).
-//! - `reach`: the grid cells an emitter group's light can reach, so that the direct light's
-//!   cut does not open groups behind walls.
+//! - `direct`: direct light from lamps, emissive patches, the sky and the sun at any point
+//!   (the emitter tree and its cut, coplanar outlines, where groups reach, the sky).
 //! - `refine`: direct light at element sample points, refined where the per-vertex bake would
 //!   interpolate it wrongly; element averages.
 //! - `hierarchy`: clusters of elements and the transport operator `F` over them (hierarchical
 //!   radiosity's links, pull and push).
+//! - `kernel`: closed-form form-factor kernels (Lambert's contour integral, solid angles).
 //! - `form_factor`: the links of `F` with visibility `H_ij`.
 //! - `solve`: `(I - R F) L_r = b` by Gauss-Seidel or progressive refinement, and the block
 //!   Gauss-Seidel for many right-hand sides at once.
@@ -30,9 +28,8 @@ pub mod energy;
 pub mod form_factor;
 pub mod groups;
 pub mod hierarchy;
+pub mod kernel;
 pub mod mesh;
-pub mod outline;
-pub mod reach;
 pub mod refine;
 pub mod reuse;
 pub mod scale;

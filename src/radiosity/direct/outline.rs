@@ -16,7 +16,7 @@
 //! the direction toward that line, so they lie within a quarter turn of it and never wrap.
 
 use crate::math::{DVec3, WordMap};
-use crate::radiosity::form_factor::edge_angle;
+use crate::radiosity::kernel::edge_angle;
 use std::f64::consts::PI;
 
 /// Pieces of one plane, wound counter-clockwise seen from the side they light.
@@ -103,20 +103,20 @@ impl Outline {
         self.pieces.len()
     }
 
-    /// True when `x` is in front of the plane by more than `form_factor::IN_PLANE_SHARE` of
-    /// its distance to the far corner of the pieces' box (as `form_factor::in_front`).
+    /// True when `x` is in front of the plane by more than `kernel::IN_PLANE_SHARE` of
+    /// its distance to the far corner of the pieces' box (as `kernel::in_front`).
     pub fn in_front(&self, x: DVec3) -> bool {
         let height = self.normal.dot(x) - self.offset;
         let far2 = (self.lo - x)
             .abs()
             .max((self.hi - x).abs())
             .length_squared();
-        crate::radiosity::form_factor::clear_of_plane(height, far2)
+        crate::radiosity::kernel::clear_of_plane(height, far2)
     }
 
     /// Point form factor from `x` (unit normal `n`) to the union of the pieces, 0 when `x` is
     /// not in front of them: Lambert's contour integral over the outline, clipped a hair
-    /// above the tangent plane (as `form_factor::point_to_polygon`).
+    /// above the tangent plane (as `kernel::point_to_polygon`).
     pub fn form_factor(&self, x: DVec3, n: DVec3) -> f64 {
         if !self.in_front(x) {
             return 0.0;
@@ -191,7 +191,7 @@ impl Outline {
         let solid: Vec<f64> = self
             .pieces
             .iter()
-            .map(|t| crate::radiosity::form_factor::triangle_solid_angle(x, t))
+            .map(|t| crate::radiosity::kernel::triangle_solid_angle(x, t))
             .collect();
         let mut cdf = Vec::with_capacity(self.pieces.len() + 1);
         cdf.push(0.0);
@@ -286,7 +286,7 @@ pub struct OutlineSampler {
 mod tests {
     use super::*;
     use crate::math::{hash_offset, r2_point};
-    use crate::radiosity::form_factor::point_to_front_polygon;
+    use crate::radiosity::kernel::point_to_front_polygon;
 
     /// A 2 m by 1 m panel at height 2, facing down, as 2 x 8 x 4 triangles, and a strip beside
     /// it whose long edge meets three of the panel's short ones (T-junctions).
@@ -322,7 +322,7 @@ mod tests {
     }
 
     /// The union's form factor equals the sum of its pieces' (each by
-    /// `form_factor::point_to_polygon`) to 1e-6 of it, from points below, beside and level with
+    /// `kernel::point_to_polygon`) to 1e-6 of it, from points below, beside and level with
     /// the panel, facing every way, so that the tangent plane cuts the panel in many of them.
     /// The pieces' chords go through `edge_angle` (within 3e-8 rad an edge) and the outline's
     /// crossings through `atan2`: the two differ by about 1e-8 of the form factor.
@@ -471,10 +471,10 @@ mod tests {
                     "{p}"
                 );
             }
-            let omega = crate::radiosity::form_factor::triangle_solid_angle(x, &t);
+            let omega = crate::radiosity::kernel::triangle_solid_angle(x, &t);
             let projected = omega * sum / count as f64;
-            let exact = std::f64::consts::PI
-                * crate::radiosity::form_factor::point_to_polygon(x, n, &t[..]);
+            let exact =
+                std::f64::consts::PI * crate::radiosity::kernel::point_to_polygon(x, n, &t[..]);
             assert!(
                 (projected / exact - 1.0).abs() < 5e-3,
                 "{projected} against {exact}"

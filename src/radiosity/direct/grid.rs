@@ -154,13 +154,10 @@ impl Reach {
             .is_some_and(|i| self.bits[i / 64] >> (i % 64) & 1 == 1)
     }
 
-    /// Cells held.
+    /// Cells held (for the tests: the direct light asks only `contains`).
+    #[cfg(test)]
     pub fn len(&self) -> usize {
         self.bits.iter().map(|w| w.count_ones() as usize).sum()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
     }
 
     /// Bytes held.
