@@ -4,7 +4,7 @@
 //!
 //! Two tables:
 //! - **time**: N sensors (default 1,000,000) at each quality with its default sharing
-//!   (`radiosity::reuse`): the sensors stage's time, sensors per second, the sensors that cast
+//!   (`radiosity::sensors::reuse`): the sensors stage's time, sensors per second, the sensors that cast
 //!   their own gather, rays per sensor and rays per second.
 //! - **accuracy**: 10,000 sensors, each reading against a reference, the mean of K more
 //!   gathers at the same point with other rays (K = 8 at draft, 4 at medium: the points file

@@ -9,7 +9,7 @@ use common::one_reflection::{
 use common::*;
 use lambert::math::{luminance, DVec3, Rgb};
 use lambert::pipeline::{run, BakeSettings, Quality, Silent};
-use lambert::radiosity::sensors::{gather, Sensor};
+use lambert::radiosity::sensors::Sensor;
 use std::f64::consts::PI;
 
 /// Reference: the defining integral E = int L(d) cos(th_x) cos(th_s) / r^2 dA over a
@@ -76,17 +76,7 @@ fn cie_171_5_3_direct_light_from_an_area_source() {
             direction: DVec3::X,
         });
     }
-    let (readings, _) = v.time(|| {
-        gather(
-            &sensors,
-            &bake.mesh,
-            &bake.visibility,
-            &bake.direct,
-            &bake.solution.reflected,
-            256,
-            3,
-        )
-    });
+    let readings = v.time(|| readings(&bake, &bake.direct, &sensors, 256, 3));
     for (s, r) in sensors.iter().zip(&readings) {
         let expected = brute_force_illuminance(
             s.position,
@@ -168,15 +158,7 @@ fn roof_opening_daylight_factors_under(
     let bake = run(scene, &settings, &[], 0, &Silent).unwrap();
     let sensors = floor_sensors(points);
     let direct = bake.direct.with_emitter_rays(4096);
-    let (readings, _) = gather(
-        &sensors,
-        &bake.mesh,
-        &bake.visibility,
-        &direct,
-        &bake.solution.reflected,
-        256,
-        5,
-    );
+    let readings = readings(&bake, &direct, &sensors, 256, 5);
     (
         readings
             .iter()

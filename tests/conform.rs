@@ -696,15 +696,7 @@ fn a_small_bright_spot_makes_no_splotches() {
             direction: e.normal,
         })
         .collect();
-    let (gathered, _) = lambert::radiosity::sensors::gather(
-        &centroids,
-        &b.mesh,
-        &b.visibility,
-        &b.direct,
-        &b.solution.reflected,
-        4096,
-        7,
-    );
+    let gathered = common::readings(&b, &b.direct, &centroids, 4096, 7);
     let ratios: Vec<f64> = b
         .indirect_illuminance
         .iter()

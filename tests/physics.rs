@@ -204,15 +204,7 @@ fn point_light_direct_illuminance_is_inverse_square() {
         position: DVec3::new(2.0, 0.0, 2.0),
         direction: DVec3::Y,
     }];
-    let (readings, _) = lambert::radiosity::sensors::gather(
-        &sensors,
-        &b.mesh,
-        &b.visibility,
-        &b.direct,
-        &b.solution.reflected,
-        1024,
-        1,
-    );
+    let readings = common::readings(&b, &b.direct, &sensors, 1024, 1);
     v.check("under the source", readings[0].illuminance_lux, 100.0 / 4.0);
     v.finish();
 }

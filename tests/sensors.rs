@@ -1,4 +1,4 @@
-//! Sensors that share their inter-reflected light (`radiosity::reuse`: Ward, Rubinstein and
+//! Sensors that share their inter-reflected light (`radiosity::sensors::reuse`: Ward, Rubinstein and
 //! Clear 1988's irradiance caching, with a least-squares gradient fit): against the furnace's
 //! closed form, across a wall that no light crosses, against each sensor's own gather, and for
 //! any thread count.

@@ -7,7 +7,7 @@ mod common;
 use common::*;
 use lambert::math::{DVec3, Rgb};
 use lambert::pipeline::{run, BakeSettings, Quality, Silent};
-use lambert::radiosity::sensors::{gather, Sensor};
+use lambert::radiosity::sensors::{gather_with, Lighting, Sensor};
 use lambert::scene::light::Light;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -204,15 +204,15 @@ fn the_sun_patch_lands_where_the_geometry_puts_it() {
                 direction: DVec3::Y,
             })
             .collect();
-        let (r, _) = gather(
-            &sensors,
-            &bake.mesh,
-            &bake.visibility,
-            &bake.direct.with_emitter_rays(256),
-            &bake.solution.reflected,
-            64,
-            3,
-        );
+        let direct = bake.direct.with_emitter_rays(256);
+        let lighting = Lighting {
+            mesh: &bake.mesh,
+            visibility: &bake.visibility,
+            direct: &direct,
+            reflected: &bake.solution.reflected,
+            final_gather: None,
+        };
+        let r = gather_with(&sensors, &lighting, 64, 3, 0.0).values;
         let expected = e_n * 60f64.to_radians().sin();
         assert!(
             rel(r[0].illuminance_lux, expected) < 1e-3,

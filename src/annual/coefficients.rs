@@ -9,7 +9,7 @@ use crate::cluster;
 use crate::math::{luminance, DVec3, Rgb};
 use crate::pipeline::Bake;
 use crate::radiosity::direct::DirectLight;
-use crate::radiosity::sensors::Sensor;
+use crate::radiosity::sensors::{self, Sensor};
 use crate::radiosity::solve::block;
 use rayon::prelude::*;
 use std::f64::consts::PI;
@@ -241,7 +241,7 @@ fn sensor_coefficients(
     let sources = width / 3;
     let (rows, rays) = cluster::map_rows(sensors.len(), sources, |s, c: &mut [f64]| {
         let sensor = &sensors[s];
-        let key = 0x5E45_0000_0000_0000 ^ s as u64;
+        let key = sensors::sensor_key(s);
         let mut rgb = vec![0.0f64; width];
         let mut sky = [0.0f64; PATCHES];
         let mut r = sensor_direct.sky_coefficients(
@@ -253,19 +253,12 @@ fn sensor_coefficients(
             &mut sky,
         );
         let count = settings.sensor_rays.max(1);
-        r += crate::radiosity::sensors::elements_seen(
-            sensor,
-            mesh,
-            vis,
-            count,
-            0xA11 ^ key,
-            |seen| {
-                let j = seen.element;
-                for (v, x) in rgb.iter_mut().zip(&radiance[j * width..(j + 1) * width]) {
-                    *v += *x as f64;
-                }
-            },
-        );
+        r += sensors::seen_from(s, sensor, mesh, vis, count, 0xA11, |seen| {
+            let j = seen.element;
+            for (v, x) in rgb.iter_mut().zip(&radiance[j * width..(j + 1) * width]) {
+                *v += *x as f64;
+            }
+        });
         // Photometric value of each source's reflected light, plus its direct sky.
         for (v, rgb) in c.iter_mut().zip(rgb.chunks(3)) {
             *v = luminance(Rgb::new(rgb[0], rgb[1], rgb[2])) * PI / count as f64;

@@ -183,7 +183,7 @@ pub struct Report {
     pub viewer_error: Option<ViewerError>,
     pub sensors: usize,
     /// Sensors that cast their own gather; the others shared nearby sensors'
-    /// (`radiosity::reuse`).
+    /// (`radiosity::sensors::reuse`).
     pub sensors_gathered: usize,
     /// Luminaires with measured photometry; the total of their input watts where every file
     /// gives them.

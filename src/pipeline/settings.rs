@@ -46,7 +46,7 @@ pub struct BakeSettings {
     /// Shadow rays per near emissive patch for a sensor's direct light.
     pub sensor_emitter_rays: u32,
     /// Ward's accuracy within which nearby sensors share their inter-reflected light
-    /// (`radiosity::reuse`; 0: every sensor gathers its own).
+    /// (`radiosity::sensors::reuse`; 0: every sensor gathers its own).
     pub sensor_reuse: f64,
     /// A sky seen through openings (daylight), if any.
     pub sky: Option<crate::daylight::sky::Sky>,

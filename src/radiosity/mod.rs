@@ -31,7 +31,6 @@ pub mod hierarchy;
 pub mod kernel;
 pub mod mesh;
 pub mod refine;
-pub mod reuse;
 pub mod scale;
 pub mod sensors;
 pub mod solve;

@@ -33,7 +33,7 @@ pub struct StudyFile {
     #[serde(default)]
     pub two_sided: bool,
     /// Ward's accuracy within which nearby grid points share their inter-reflected light
-    /// (`radiosity::reuse`; 0: every point gathers; absent: the quality's).
+    /// (`radiosity::sensors::reuse`; 0: every point gathers; absent: the quality's).
     #[serde(default)]
     pub sensor_reuse: Option<f64>,
     /// A luminaire schedule (docs/luminaires.md), relative to the study file: luminaires added

@@ -424,6 +424,26 @@ pub fn bake_draft(
     .expect("draft bake")
 }
 
+/// The readings at `sensors` of a bake with the direct light `direct` (the bake's, or it with
+/// another ray budget), each sensor its own gather of `rays` rays, no final gather (the
+/// library's one reading path, `sensors::gather_with`).
+pub fn readings(
+    b: &lambert::pipeline::Bake,
+    direct: &lambert::radiosity::direct::DirectLight,
+    sensors: &[lambert::radiosity::sensors::Sensor],
+    rays: u32,
+    seed: u64,
+) -> Vec<lambert::radiosity::sensors::Reading> {
+    let lighting = lambert::radiosity::sensors::Lighting {
+        mesh: &b.mesh,
+        visibility: &b.visibility,
+        direct,
+        reflected: &b.solution.reflected,
+        final_gather: None,
+    };
+    lambert::radiosity::sensors::gather_with(sensors, &lighting, rays, seed, 0.0).values
+}
+
 /// Sensors at `(position, direction)` pairs.
 pub fn sensors_at(points: &[(DVec3, DVec3)]) -> Vec<lambert::radiosity::sensors::Sensor> {
     points

@@ -1,24 +1,10 @@
-//! Sensor points: illuminance at each from the solved radiosity (`io::points` reads points
-//! files and writes the answers as CSV).
-//!
-//! Direct light is evaluated exactly at the sensor (`radiosity::direct`); inter-reflected light is
-//! gathered by cosine-distributed rays around the sensor's direction, each taking the reflected
-//! radiance of the element it hits: `E_ind = pi * mean(L_r)`. Nothing is interpolated from
-//! vertices.
-//!
-//! With a final gather (`FinalGather`), a ray that hits close to the sensor (within a few
-//! element sizes, where one element fills much of the hemisphere) takes the radiance at its hit
-//! point `y` rather than the element's mean: `L_r(y) = rho/pi (E_dir(y) + E_ind,j)`, the direct
-//! light evaluated at `y` and the element's inter-reflected part kept, that is
-//! `L_r,j + rho/pi (E_dir(y) - E_dir,j)` (the first bounce of the gather made exact; Reichert
-//! 1992, Lischinski, Tampieri and Greenberg 1993, section 5). Only one ray in `share` evaluates
-//! the correction (the first of the ray sequence, well spread), weighted by `share`, so the cost
-//! stays a fraction of the gather.
+//! One sensor's reading: exact direct light at the point, and a cosine-distributed gather of
+//! the elements' reflected light over its hemisphere (with the final gather's correction near
+//! the sensor).
 
 use crate::math::{cosine_direction, hash_offset, r2_point, DVec3, Rgb};
 use crate::radiosity::direct::DirectLight;
 use crate::radiosity::mesh::{Mesh, NONE};
-use crate::radiosity::reuse::{self, Gathered};
 use crate::radiosity::visibility::Visibility;
 use std::f64::consts::PI;
 
@@ -61,27 +47,6 @@ pub struct FinalGather<'a> {
     pub skip_face: &'a [bool],
 }
 
-/// Illuminance at every sensor, and the rays cast.
-pub fn gather(
-    sensors: &[Sensor],
-    mesh: &Mesh,
-    vis: &Visibility,
-    direct: &DirectLight,
-    reflected: &[Rgb],
-    rays_per_sensor: u32,
-    seed: u64,
-) -> (Vec<Reading>, u64) {
-    let lighting = Lighting {
-        mesh,
-        visibility: vis,
-        direct,
-        reflected,
-        final_gather: None,
-    };
-    let r = gather_with(sensors, &lighting, rays_per_sensor, seed, 0.0);
-    (r.values, r.rays)
-}
-
 /// What a reading gathers from: the mesh, the scene's rays, direct light at the sensors, the
 /// solution, and optionally the final gather.
 #[derive(Clone, Copy)]
@@ -93,54 +58,10 @@ pub struct Lighting<'a> {
     pub final_gather: Option<FinalGather<'a>>,
 }
 
-/// Illuminance at every sensor, and the rays cast. With `reuse` > 0, sensors near one another
-/// share their inter-reflected light within that accuracy (`radiosity::reuse`); direct light is
-/// always each sensor's own.
-pub fn gather_with(
-    sensors: &[Sensor],
-    lighting: &Lighting,
-    rays_per_sensor: u32,
-    seed: u64,
-    reuse: f64,
-) -> Readings {
-    if reuse <= 0.0 {
-        return gather_each(sensors, lighting, rays_per_sensor, seed);
-    }
-    // Light from sources (lamps, the sun, emissive surfaces) is each sensor's own (split over
-    // MPI ranks by sensor); the sky's and the inter-reflected light are gathered over the
-    // hemisphere and shared.
-    let (direct, direct_rays) = crate::cluster::map_rows(sensors.len(), 1, |s, e: &mut [f64]| {
-        let (sources_lux, rays) = sources_at(s, &sensors[s], lighting);
-        e[0] = sources_lux;
-        rays
-    });
-    let gather = |s: usize| hemisphere(s, &sensors[s], lighting, rays_per_sensor, seed);
-    let shared = reuse::share(sensors, reuse, lighting.visibility, gather);
-    let rays = direct_rays + shared.rays;
-    let values = direct
-        .iter()
-        .zip(&shared.indirect)
-        .map(|(&sources_lux, g)| {
-            let direct_lux = sources_lux + g.sky_lux;
-            Reading {
-                illuminance_lux: direct_lux + g.indirect_lux,
-                direct_lux,
-                indirect_lux: g.indirect_lux,
-                indirect_standard_error_lux: g.standard_error_lux,
-            }
-        })
-        .collect();
-    Readings {
-        values,
-        rays,
-        gathered: shared.gathered,
-    }
-}
-
 /// Illuminance in lux from the light sources (lamps, the sun, emissive surfaces) at sensor `s`,
 /// with shadows, and the rays it cast; keyed by the sensor's index, so that it is the same
 /// whichever rank computes it.
-fn sources_at(s: usize, sensor: &Sensor, lighting: &Lighting) -> (f64, u64) {
+pub(super) fn sources_at(s: usize, sensor: &Sensor, lighting: &Lighting) -> (f64, u64) {
     let (sources, rays) = lighting.direct.source_sample(
         lighting.visibility,
         sensor.position,
@@ -153,7 +74,7 @@ fn sources_at(s: usize, sensor: &Sensor, lighting: &Lighting) -> (f64, u64) {
 /// `gather_with` without sharing: every sensor its own direct light and gather, so that
 /// under MPI the ranks split the sensors (`cluster::map_rows`; each sensor is keyed by its
 /// index, so the readings are one process's).
-fn gather_each(
+pub(super) fn gather_each(
     sensors: &[Sensor],
     lighting: &Lighting,
     rays_per_sensor: u32,
@@ -193,6 +114,22 @@ fn gather_each(
     }
 }
 
+/// What a sensor shares: its inter-reflected light and the sky's (both gathered over its
+/// hemisphere, smooth away from surfaces); its light from sources stays its own.
+#[derive(Debug, Clone, Copy)]
+pub struct Gathered {
+    /// Inter-reflected illuminance, lux.
+    pub indirect_lux: f64,
+    /// Its standard error from the spread of the rays' values, lux.
+    pub standard_error_lux: f64,
+    /// Sky and ground light through openings, lux (0 without a sky).
+    pub sky_lux: f64,
+    /// Its standard error, lux.
+    pub sky_standard_error_lux: f64,
+    /// Harmonic mean of the gather rays' distances (misses infinitely far), metres.
+    pub harmonic_distance_m: f64,
+}
+
 /// The readings of a set of sensors.
 pub struct Readings {
     /// One per sensor, in order.
@@ -203,14 +140,15 @@ pub struct Readings {
     pub gathered: usize,
 }
 
-/// The seed key of sensor `s`, for its direct light and its gather.
-fn sensor_key(s: usize) -> u64 {
+/// The seed key of sensor `s`, for its direct light and its gather: keyed by the sensor's index,
+/// so that a reading does not depend on which thread or MPI rank takes it.
+pub fn sensor_key(s: usize) -> u64 {
     0x5E45_0000_0000_0000 ^ s as u64
 }
 
 /// Sensor `s`'s inter-reflected illuminance from its own gather rays and its sky light, and
 /// the rays cast.
-fn hemisphere(
+pub(super) fn hemisphere(
     s: usize,
     sensor: &Sensor,
     lighting: &Lighting,
@@ -224,7 +162,7 @@ fn hemisphere(
     let mut inverse_distances = 0.0;
     let mut hit_rays = 0u64;
     let origin = vis.offset(sensor.position, sensor.direction);
-    let mut rays = elements_seen(sensor, mesh, vis, rays_per_sensor, seed ^ key, |seen| {
+    let mut rays = seen_from(s, sensor, mesh, vis, rays_per_sensor, seed, |seen| {
         let j = seen.element;
         let mut l = reflected[j];
         if let Some(fg) = &lighting.final_gather {
@@ -312,10 +250,25 @@ pub struct Seen {
     pub element: usize,
 }
 
+/// `elements_seen` from sensor `s`, seeded `seed ^ sensor_key(s)`: the one hemisphere sampling
+/// of the sensors, the viewer's points and the annual coefficients (which pass their own
+/// `seed`, so that their rays are not the sensors').
+pub fn seen_from(
+    s: usize,
+    sensor: &Sensor,
+    mesh: &Mesh,
+    vis: &Visibility,
+    rays: u32,
+    seed: u64,
+    seen: impl FnMut(Seen),
+) -> u64 {
+    elements_seen(sensor, mesh, vis, rays, seed ^ sensor_key(s), seen)
+}
+
 /// Cast `rays` cosine-distributed rays from `sensor` and call `seen(hit)` for the element each
 /// one hits first (none for rays that leave the scene or meet a back face): the mean of a
 /// quantity over the calls, times pi, is the illuminance it stands for. Returns the rays cast.
-pub fn elements_seen(
+pub(super) fn elements_seen(
     sensor: &Sensor,
     mesh: &Mesh,
     vis: &Visibility,

@@ -26,28 +26,12 @@
 //! over all the records, and gathers if they no longer agree there. A sensor that gathers
 //! reads exactly what it would read without sharing.
 
+use super::gather::{Gathered, Sensor};
 use crate::math::DVec3;
-use crate::radiosity::sensors::Sensor;
 use crate::radiosity::visibility::Visibility;
 use glam::DVec2;
 use rayon::prelude::*;
 use std::collections::HashMap;
-
-/// What a sensor shares: its inter-reflected light and the sky's (both gathered over its
-/// hemisphere, smooth away from surfaces); its light from sources stays its own.
-#[derive(Debug, Clone, Copy)]
-pub struct Gathered {
-    /// Inter-reflected illuminance, lux.
-    pub indirect_lux: f64,
-    /// Its standard error from the spread of the rays' values, lux.
-    pub standard_error_lux: f64,
-    /// Sky and ground light through openings, lux (0 without a sky).
-    pub sky_lux: f64,
-    /// Its standard error, lux.
-    pub sky_standard_error_lux: f64,
-    /// Harmonic mean of the gather rays' distances (misses infinitely far), metres.
-    pub harmonic_distance_m: f64,
-}
 
 /// Every sensor's inter-reflected light, and what it cost.
 pub struct Shared {
