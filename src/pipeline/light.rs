@@ -2,28 +2,21 @@
 //! the solve and the energy balance.
 
 use super::geometry::Geometry;
-use super::memory;
 use super::observer::preview;
-use super::report;
 use super::settings::BakeSettings;
 use super::stage::Run;
+use super::{memory, report};
 use crate::daylight::glazing::Glazing;
 use crate::error::Result;
 use crate::math::{DVec3, Rgb};
 use crate::radiosity::direct::{DirectLight, Portal, MAX_PORTALS};
 use crate::radiosity::energy::{self, EnergyBalance};
 use crate::radiosity::form_factor::{self, FormFactors};
-use crate::radiosity::groups;
-use crate::radiosity::mesh::Element;
-use crate::radiosity::mesh::Mesh;
-use crate::radiosity::mesh::MeshSettings;
-use crate::radiosity::refine;
-use crate::radiosity::refine::RefineSettings;
-use crate::radiosity::refine::Refined;
-use crate::radiosity::refine::Refinement;
-use crate::radiosity::sensors;
+use crate::radiosity::mesh::{Element, Mesh, MeshSettings};
+use crate::radiosity::refine::{RefineSettings, Refined, Refinement};
 use crate::radiosity::solve::{self, Solution, SolverKind, System};
 use crate::radiosity::visibility::Visibility;
+use crate::radiosity::{groups, refine, sensors};
 use crate::scene::Scene;
 use crate::Warning;
 use rayon::prelude::*;

@@ -23,7 +23,7 @@ use crate::radiosity::bake::Baked;
 use crate::radiosity::direct::DirectLight;
 use crate::radiosity::form_factor::FormFactors;
 use crate::radiosity::mesh::Mesh;
-use crate::radiosity::refine::{self};
+use crate::radiosity::refine;
 use crate::radiosity::sensors::{self, Reading, Sensor};
 use crate::radiosity::solve::Solution;
 use crate::radiosity::visibility::Visibility;
@@ -32,8 +32,7 @@ use geometry::Geometry;
 use light::indirect_illuminance;
 use outputs::material_of_face;
 use report::Report;
-use stage::Run;
-use stage::Summary;
+use stage::{Run, Summary};
 
 /// Everything the bake computed.
 pub struct Bake {

@@ -5,7 +5,7 @@ use super::outputs::bake_vertices;
 use crate::math::Rgb;
 use crate::radiosity::bake::Baked;
 use crate::radiosity::mesh::Mesh;
-use crate::radiosity::refine::{self};
+use crate::radiosity::refine;
 use crate::scene::Scene;
 
 /// Progress of long stages, for a front end to show. All methods have empty defaults.

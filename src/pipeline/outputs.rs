@@ -1,18 +1,16 @@
 //! The output stages: the per-vertex bake, each light group's share, the sensors, the viewer's
 //! error estimate, the warnings about the solve, and the report.
 
-use super::memory;
-use super::report;
 use super::report::{Counts, MaterialIlluminance, Report, Stage};
 use super::settings::BakeSettings;
-use super::stage::Run;
-use super::stage::Summary;
+use super::stage::{Run, Summary};
+use super::{memory, report};
 use crate::math::Rgb;
 use crate::radiosity::bake::{self, Baked, ElementLight};
 use crate::radiosity::energy::EnergyBalance;
 use crate::radiosity::groups;
 use crate::radiosity::mesh::Mesh;
-use crate::radiosity::refine::{self};
+use crate::radiosity::refine;
 use crate::radiosity::sensors::{self, Reading, Sensor};
 use crate::radiosity::solve::Solution;
 use crate::radiosity::viewer::{self, ViewerError};

@@ -1,10 +1,9 @@
 //! A bake in progress: each stage timed (seconds, rays, memory, Embree's share), what was
 //! skipped and what was warned about.
 
-use super::memory;
 use super::observer::Observer;
-use super::report;
 use super::report::Stage;
+use super::{memory, report};
 use crate::radiosity::bake::Baked;
 use crate::radiosity::conform::ConformStats;
 use crate::radiosity::direct::DirectLight;
