@@ -5,11 +5,12 @@
 use super::case::CaseSetup;
 use super::file::{beside, AnnualSpec, CaseSpec, SkySpec, StudyFile};
 use super::grid::{Grid, GridKind};
+use super::outputs::slug;
+use super::plan;
 use super::report::{
     AnnualBake, AnnualGridReport, AnnualReport, AnnualSurfacesReport, ExposureExceedance,
     ExposureReport, SurfaceAnnual, WeatherReport,
 };
-use super::{plan, slug};
 use crate::annual::{self, Annual, AnnualSettings, PointMetrics, SurfaceMetrics, Thresholds};
 use crate::daylight::sky::{Sky, SkyModel};
 use crate::daylight::sun::Site;
