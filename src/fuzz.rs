@@ -134,7 +134,6 @@ pub fn read(input: Input, bytes: &[u8]) -> Result<()> {
             assert!(!weather.hours.is_empty());
         }
         Input::Ies | Input::Ldt => {
-            use crate::scene::photometry::Photometry;
             let text = String::from_utf8_lossy(bytes);
             let refused =
                 |e: crate::scene::photometry::PhotometryError| crate::error::Error::Invalid {
@@ -143,9 +142,9 @@ pub fn read(input: Input, bytes: &[u8]) -> Result<()> {
                     message: e.message,
                 };
             let p = if input == Input::Ies {
-                Photometry::parse_ies(&text, Path::new("fuzz.ies"))
+                crate::io::photometry::parse_ies(&text, Path::new("fuzz.ies"))
             } else {
-                Photometry::parse_ldt(&text, Path::new("fuzz.ldt"))
+                crate::io::photometry::parse_ldt(&text, Path::new("fuzz.ldt"))
             }
             .map_err(refused)?;
             // What reaches the direct light: finite, non-negative intensities everywhere.

@@ -511,10 +511,11 @@ fn ugr_of_one_luminaire_against_the_hand_computed_value() {
     // 4000^2 * 0.015297 / 3.7859^2) = 21.04.
     use lambert::math::{DVec3, Rgb};
     use lambert::scene::light::Light;
-    use lambert::scene::photometry::Photometry;
+
     let text = lambertian_ies(1000.0, 0.5);
-    let photometry =
-        std::sync::Arc::new(Photometry::parse_ies(&text, std::path::Path::new("l.ies")).unwrap());
+    let photometry = std::sync::Arc::new(
+        lambert::io::photometry::parse_ies(&text, std::path::Path::new("l.ies")).unwrap(),
+    );
     let mut b = Builder::default();
     let glow = b.material(material("glowing black", 0.0, 10.0, false));
     b.closed_box(DVec3::ZERO, DVec3::new(4.0, 3.0, 4.0), [glow; 6]);

@@ -143,7 +143,7 @@ pub fn read_photometry(path: &Path) -> std::result::Result<Photometry, Photometr
             line: 0,
             message: format!("cannot read: {e}"),
         })?;
-    Photometry::parse(&String::from_utf8_lossy(&bytes), path)
+    super::photometry::parse(&String::from_utf8_lossy(&bytes), path)
 }
 
 /// The C0 direction of a luminaire aimed along unit `nadir`, turned `spin_deg` about it:

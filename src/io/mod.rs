@@ -17,6 +17,7 @@ pub mod epw;
 pub mod gltf;
 pub mod image;
 pub mod luminaires;
+pub mod photometry;
 pub mod points;
 pub mod radiance;
 pub mod relight;

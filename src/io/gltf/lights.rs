@@ -55,7 +55,7 @@ impl Importer<'_> {
         // A baked file carries its luminaires' photometry (`photometry_text`), so that it
         // keeps them wherever it is moved; the file named is then only their name.
         let photometry = match extras.get("photometry_text").and_then(|t| t.as_str()) {
-            Some(text) => crate::scene::photometry::Photometry::parse(text, &path),
+            Some(text) => crate::io::photometry::parse(text, &path),
             None => crate::io::luminaires::read_photometry(&path),
         }
         .map_err(|e| self.invalid(format!("{where_}.photometry"), e.to_string()))?;

@@ -1,0 +1,241 @@
+//! IES LM-63 (the 1986, 1991, 1995, 2002 and 2019 revisions; photometric type C).
+
+use super::fields::{positive, scaled, whole};
+use crate::scene::photometry::{Photometry, PhotometryError, Symmetry};
+use std::path::Path;
+
+/// Parse the text of an IES LM-63 file read from `path`.
+///
+/// # Errors
+/// A malformed file, naming the line.
+pub fn parse_ies(text: &str, path: &Path) -> Result<Photometry, PhotometryError> {
+    let fail = |line: usize, message: String| PhotometryError {
+        file: path.to_path_buf(),
+        line,
+        message,
+    };
+    let lines: Vec<&str> = text.lines().collect();
+    let mut at = 0;
+    let mut label = Vec::new();
+    let mut revision = 1986;
+    if let Some(first) = lines.first() {
+        let f = first.trim().to_ascii_uppercase();
+        if f.starts_with("IESNA:LM-63-2019") || f.starts_with("IES:LM-63-2019") {
+            revision = 2019;
+        } else if f.starts_with("IESNA:LM-63-2002") {
+            revision = 2002;
+        } else if f.starts_with("IESNA:LM-63-1995") {
+            revision = 1995;
+        } else if f.starts_with("IESNA91") {
+            revision = 1991;
+        }
+        if revision != 1986 {
+            at = 1;
+        }
+    }
+    // Keyword lines up to TILT=.
+    let tilt_line = loop {
+        let Some(line) = lines.get(at) else {
+            return Err(fail(at, "no TILT= line: not an IES LM-63 file".into()));
+        };
+        let t = line.trim();
+        if t.to_ascii_uppercase().starts_with("TILT") {
+            break at;
+        }
+        for key in ["[MANUFAC]", "[LUMCAT]", "[LUMINAIRE]"] {
+            if let Some(rest) = t.strip_prefix(key) {
+                label.push(rest.trim().to_string());
+            }
+        }
+        at += 1;
+    };
+    let tilt_value = lines[tilt_line]
+        .split_once('=')
+        .map(|(_, v)| v.trim().to_ascii_uppercase())
+        .ok_or_else(|| fail(tilt_line + 1, "TILT line without '='".into()))?;
+    // The numbers after TILT=, with the line each came from.
+    let mut numbers = Vec::new();
+    for (k, line) in lines.iter().enumerate().skip(tilt_line + 1) {
+        for word in line.split(|c: char| c.is_whitespace() || c == ',') {
+            if word.is_empty() {
+                continue;
+            }
+            let v: f64 = word
+                .parse()
+                .map_err(|_| fail(k + 1, format!("'{word}' is not a number")))?;
+            if !v.is_finite() {
+                return Err(fail(k + 1, format!("'{word}' is not finite")));
+            }
+            numbers.push((v, k + 1));
+        }
+    }
+    let last_line = lines.len();
+    let mut next = {
+        let mut i = 0;
+        move |what: &str| -> Result<(f64, usize), PhotometryError> {
+            let n = numbers.get(i).copied();
+            i += 1;
+            n.ok_or_else(|| PhotometryError {
+                file: path.to_path_buf(),
+                line: last_line,
+                message: format!("the file ends before {what}"),
+            })
+        }
+    };
+    let mut tilt = Vec::new();
+    match tilt_value.as_str() {
+        "NONE" => {}
+        "INCLUDE" => {
+            let (geometry, line) = next("the lamp-to-luminaire geometry")?;
+            if ![1.0, 2.0, 3.0].contains(&geometry) {
+                return Err(fail(line, format!("lamp-to-luminaire geometry {geometry}: must be 1, 2 or 3")));
+            }
+            let (count, line) = next("the number of tilt angles")?;
+            let count = whole(count, line, "number of tilt angles", &fail)?;
+            let angles: Vec<(f64, usize)> =
+                (0..count).map(|_| next("a tilt angle")).collect::<Result<_, _>>()?;
+            for (k, &(a, line)) in angles.iter().enumerate() {
+                let (f, _) = next("a tilt factor")?;
+                if k > 0 && a <= angles[k - 1].0 {
+                    return Err(fail(line, "tilt angles must increase".into()));
+                }
+                if f < 0.0 {
+                    return Err(fail(line, format!("tilt factor {f} is negative")));
+                }
+                tilt.push((a, f));
+            }
+        }
+        other => {
+            return Err(fail(
+                tilt_line + 1,
+                format!("TILT={other}: a separate tilt file is not supported (give TILT=NONE or TILT=INCLUDE)"),
+            ))
+        }
+    }
+    let (lamps, _) = next("the number of lamps")?;
+    let (lumens, _) = next("the lumens per lamp")?;
+    let (multiplier, line) = next("the candela multiplier")?;
+    let multiplier = positive(multiplier, line, "candela multiplier", &fail)?;
+    let (n_vertical, line) = next("the number of vertical angles")?;
+    let n_vertical = whole(n_vertical, line, "number of vertical angles", &fail)?;
+    let (n_horizontal, line) = next("the number of horizontal angles")?;
+    let n_horizontal = whole(n_horizontal, line, "number of horizontal angles", &fail)?;
+    let (kind, line) = next("the photometric type")?;
+    match kind as i64 {
+        1 => {}
+        2 | 3 => {
+            return Err(fail(
+                line,
+                format!(
+                    "photometric type {} ({kind}) is not supported: only type C (1)",
+                    if kind == 2.0 { "B" } else { "A" }
+                ),
+            ))
+        }
+        _ => {
+            return Err(fail(
+                line,
+                format!("photometric type {kind}: must be 1, 2 or 3"),
+            ))
+        }
+    }
+    let (units, line) = next("the units type")?;
+    let to_metres = match units as i64 {
+        1 => 0.3048,
+        2 => 1.0,
+        _ => {
+            return Err(fail(
+                line,
+                format!("units type {units}: must be 1 (feet) or 2 (metres)"),
+            ))
+        }
+    };
+    let (width, _) = next("the luminous width")?;
+    let (length, _) = next("the luminous length")?;
+    let (height, _) = next("the luminous height")?;
+    let (ballast, line) = next("the ballast factor")?;
+    let ballast = positive(ballast, line, "ballast factor", &fail)?;
+    let (lamp_factor, line) = next("the ballast-lamp photometric factor")?;
+    let lamp_factor = positive(lamp_factor, line, "ballast-lamp photometric factor", &fail)?;
+    // LM-63-2002 reserves the field ("future use", 1); the 1991 and 1995 revisions
+    // define it as a factor on the intensities.
+    let lamp_factor = if revision >= 2002 { 1.0 } else { lamp_factor };
+    let (watts, _) = next("the input watts")?;
+    let read_angles =
+        |count: usize,
+         what: &str,
+         next: &mut dyn FnMut(&str) -> Result<(f64, usize), PhotometryError>| {
+            let mut v: Vec<(f64, usize)> = Vec::with_capacity(count);
+            for _ in 0..count {
+                let (a, line) = next(what)?;
+                if let Some(&(prev, _)) = v.last() {
+                    if a <= prev {
+                        return Err(fail(
+                            line,
+                            format!("{what}s must increase ({prev} then {a})"),
+                        ));
+                    }
+                }
+                v.push((a, line));
+            }
+            Ok(v)
+        };
+    let vertical = read_angles(n_vertical, "vertical angle", &mut next)?;
+    let horizontal = read_angles(n_horizontal, "horizontal angle", &mut next)?;
+    let (first_v, last_v) = (vertical[0], vertical[n_vertical - 1]);
+    if first_v.0 < 0.0 || last_v.0 > 180.0 {
+        return Err(fail(
+            first_v.1,
+            format!(
+                "vertical angles run from {} to {}: must lie in [0, 180] (type C)",
+                first_v.0, last_v.0
+            ),
+        ));
+    }
+    let (first_h, last_h) = (horizontal[0], horizontal[n_horizontal - 1]);
+    let symmetry = match (first_h.0, last_h.0) {
+        (a, _) if n_horizontal == 1 && a == 0.0 => Symmetry::Axial,
+        (a, b) if a == 0.0 && b == 90.0 => Symmetry::Quadrant,
+        (a, b) if a == 0.0 && b == 180.0 => Symmetry::Bilateral,
+        (a, b) if a == 90.0 && b == 270.0 => Symmetry::BilateralAcross,
+        (a, b) if a == 0.0 && b == 360.0 => Symmetry::Full,
+        (a, b) => {
+            return Err(fail(first_h.1, format!("horizontal angles from {a} to {b}: type C needs 0 (one plane), 0-90, 0-180, 90-270 or 0-360")))
+        }
+    };
+    let factor = multiplier * ballast * lamp_factor;
+    let mut table = Vec::with_capacity(n_horizontal);
+    for _ in 0..n_horizontal {
+        let mut row = Vec::with_capacity(n_vertical);
+        for _ in 0..n_vertical {
+            let (v, line) = next("a candela value")?;
+            row.push(scaled(v, factor, line, "candela value", &fail)?);
+        }
+        table.push(row);
+    }
+    if let Ok((_, line)) = next("") {
+        return Err(fail(
+            line,
+            format!("more numbers than {n_horizontal} x {n_vertical} candela values"),
+        ));
+    }
+    let gamma: Vec<f64> = vertical.iter().map(|v| v.0).collect();
+    let c: Vec<f64> = horizontal.iter().map(|h| h.0).collect();
+    Ok(Photometry::assemble(
+        Photometry {
+            file: path.to_path_buf(),
+            text: std::sync::Arc::from(text),
+            gamma_deg: gamma,
+            c_deg: c,
+            candela: table,
+            tilt,
+            // LM-63-2002 5.9: the length runs along the 0-180 axis, the width along 90-270.
+            opening_m: [length * to_metres, width * to_metres, height * to_metres],
+            watts: (watts > 0.0).then_some(watts),
+            lamp_lumens: (lumens > 0.0).then_some(lumens * lamps),
+            label: label.join(" "),
+            flux: 0.0,
+        },
+        symmetry,
+    ))
+}
