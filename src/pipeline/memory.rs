@@ -5,7 +5,7 @@
 //! point and its cache, the solution and the baked vertices) plus the links' (the form-factor
 //! rows a chunk at a time, their cells filed by pair, then the symmetric matrix). Both are
 //! linear, and `Report::memory` prints the measured values of every bake so that the model can
-//! be checked. Measured in session 12 (docs/benchmarks.md), bytes per element up to the form
+//! be checked. Measured (the `memory` block of each bake's report; docs/benchmarks.md), bytes per element up to the form
 //! factors: 1,710 on the Radiance office at medium, 2,290 at draft, 1,600 on the conference
 //! room, 1,630 on the million-triangle office block at medium, 1,300 to 1,500 on the project's
 //! small models; bytes a hemisphere ray for the links at their peak (links per ray times bytes
@@ -14,7 +14,7 @@
 //! where fixed costs dominate a peak of 20 to 100 MB. Elements cast 1.16 times the base rays
 //! on the office, the conference and the block. The constants below are the worst large
 //! scene's, rounded up: together they price an element at medium at 4,550 bytes, where the
-//! block's peak came to 2,840 an element all told. The model of session 11 (3,600 bytes an
+//! block's peak came to 2,840 an element all told. The model before 939eaea (3,600 bytes an
 //! element, 32 bytes a ray at 1.5 times the base rays) read the block at 34 GB and refused it;
 //! it bakes in 11. With links priced at 0.75 a ray and 1.25 times the base rays, the budget
 //! (90% of this machine's 24 GB) stopped the block's refinement a pass early.

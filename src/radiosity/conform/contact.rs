@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use std::collections::HashMap;
 
 /// A bounding-volume tree over boxes: median splits of their centres along the longest
-/// axis, up to `BoxTree::LEAF` boxes a leaf. Until session 11 the contact search swept the
+/// axis, up to `BoxTree::LEAF` boxes a leaf. Until a1e53d2 the contact search swept the
 /// boxes sorted along x, and each receiver walked every box of its x slab: in a 6 x 5 block
 /// of office copies, the five rooms of a column, and the split took 27.8 s against 30 times
 /// the single office's 0.34 s.
@@ -143,7 +143,7 @@ pub(super) fn contact_segments(
         })
         .collect();
     // Candidates come in the order of their boxes' lower x (ties by index), the order of the
-    // sort-and-sweep this search used until session 11, so that the pieces are the same to
+    // sort-and-sweep this search used until a1e53d2, so that the pieces are the same to
     // the last bit; a tree finds them (`BoxTree`).
     let mut order: Vec<u32> = (0..n as u32).collect();
     order.sort_by(|&a, &b| boxes[a as usize].0.x.total_cmp(&boxes[b as usize].0.x));

@@ -49,7 +49,7 @@ fn receiver(c: DVec3, n: DVec3, r: f64) -> [DVec3; 3] {
 /// The receiver's mean form factor by the chosen rule against the midpoint rule over 4^6
 /// sub-triangles (the inner integral exact in both: Lambert's contour integral), for small
 /// and large receivers over, beside and under the edge of a large and a small emitter:
-/// within 0.05%, or no worse than the rule before session 10 (levels by the distance
+/// within 0.05%, or no worse than the rule before d13797e (levels by the distance
 /// between centroids over both radii alone; a large receiver close under a small emitter
 /// needs more points than either gives).
 #[test]

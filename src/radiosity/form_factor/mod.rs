@@ -6,13 +6,13 @@
 //! cosine-weighted distribution (Malley's method): the share of rays that land on element `j`
 //! estimates `F_ij H_ij` directly and costs the same whatever the scene's size, and the rays
 //! also say which elements `i` can see at all. Elements facing away from each other are never
-//! linked: no ray connects them. Until session 9, pairs that took a large share or lay close
+//! linked: no ray connects them. Until 036b2df, pairs that took a large share or lay close
 //! got an "exact" value instead (a quadrature of Lambert's contour integral times `H_ij` from
 //! visibility rays between the two). On the shared scenes' sensors against Mitsuba that made
 //! the bake worse, not better: the Radiance office at medium's mesh read 0.67% RMS with every
 //! pair from the rays at 128 of them, 1.14% with the 3.9 M exact pairs at 256, and 8.7% (7%
 //! low) with more exact pairs; their visibility rays were not the fault (`H_ij = 1` read the
-//! same). The fault was not found; the path was removed (docs/benchmarks.md, session 9).
+//! same). The fault was not found; the path was removed (036b2df).
 //!
 //! Reciprocity `A_i F_ij = A_j F_ji` is then imposed by averaging the two estimates of each
 //! pair, weighted by their inverse variances (rays over area), which also lowers their noise;
