@@ -374,12 +374,12 @@ fn main() {
     for case in cases() {
         let mut values: Vec<Vec<f64>> = Vec::new();
         let mut points: Vec<Point> = Vec::new();
+        let mut scene = case.scene.clone();
+        scene.sky = case.sky;
         for c in &configs {
             let start = Instant::now();
-            let mut settings = c.settings.clone();
-            settings.sky = case.sky;
             // The readings are the pipeline's own (final gather included), as a user gets them.
-            let bake = run(&case.scene, &settings, &case.sensors, 0, &Silent).expect("bake");
+            let bake = run(&scene, &c.settings, &case.sensors, 0, &Silent).expect("bake");
             let readings = &bake.readings;
             // The viewer-error measurement is not part of the bake's cost.
             let measuring: f64 = bake

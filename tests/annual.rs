@@ -109,12 +109,12 @@ fn an_annual_hour_matches_a_bake_of_that_hour_in_a_coloured_room() {
     check_hours_against_bakes(scene, "coloured walls");
 }
 
-fn check_hours_against_bakes(scene: lambert::Scene, label: &str) {
+fn check_hours_against_bakes(mut scene: lambert::Scene, label: &str) {
     let sensors = sensors();
     let weather = weather();
     let (north, ground) = (0.0, 0.2);
-    let mut settings = BakeSettings::preset(Quality::Medium);
-    settings.sky = Some(Sky::new(SkyModel::CieOvercast, 10_000.0, ground).unwrap());
+    let settings = BakeSettings::preset(Quality::Medium);
+    scene.sky = Some(Sky::new(SkyModel::CieOvercast, 10_000.0, ground).unwrap());
     let bake = run(&scene, &settings, &[], 0, &Silent).unwrap();
     let glazing = bake.mesh.glazing_faces(&bake.scene);
     let mut annual_settings =
@@ -187,9 +187,8 @@ fn check_hours_against_bakes(scene: lambert::Scene, label: &str) {
             illuminance_lux: Rgb::splat(perez.direct_normal_lux),
             angular_radius: sun::SUN_ANGULAR_RADIUS_DEG.to_radians(),
         });
-        let mut s = BakeSettings::preset(Quality::Medium);
-        s.sky = Some(sky);
-        let reference = run(&lit, &s, &sensors, 0, &Silent).unwrap();
+        lit.sky = Some(sky);
+        let reference = run(&lit, &settings, &sensors, 0, &Silent).unwrap();
         for (k, r) in reference.readings.iter().enumerate() {
             let annual_value = a.at(k)[h] as f64;
             let sun_value = a.sun_at(k)[h] as f64;
@@ -217,9 +216,9 @@ fn sky_coefficients_of_the_roof_opening_room_give_cie_171_5_9() {
     // its daylight factor is 100 F, F the form factor to the opening (Lambert's contour
     // integral, written in tests/common). The ground is hidden from the floor: its
     // coefficient is 0.
-    let scene = roof_opening_room(None);
-    let mut settings = BakeSettings::preset(Quality::Medium);
-    settings.sky = Some(Sky::new(SkyModel::Uniform, 10_000.0, 0.2).unwrap());
+    let mut scene = roof_opening_room(None);
+    let settings = BakeSettings::preset(Quality::Medium);
+    scene.sky = Some(Sky::new(SkyModel::Uniform, 10_000.0, 0.2).unwrap());
     let bake = run(&scene, &settings, &[], 0, &Silent).unwrap();
     let glazing = bake.mesh.glazing_faces(&bake.scene);
     let points = [(2.0, 2.0), (1.0, 1.0), (3.5, 2.0), (0.5, 3.5)];

@@ -153,9 +153,10 @@ fn roof_opening_daylight_factors_under(
     points: &[(f64, f64)],
     model: lambert::daylight::sky::SkyModel,
 ) -> (Vec<f64>, lambert::pipeline::report::Report) {
-    let mut settings = BakeSettings::preset(Quality::Draft);
-    settings.sky = Some(lambert::daylight::sky::Sky::new(model, 10_000.0, 0.0).unwrap());
-    let bake = run(scene, &settings, &[], 0, &Silent).unwrap();
+    let settings = BakeSettings::preset(Quality::Draft);
+    let mut scene = scene.clone();
+    scene.sky = Some(lambert::daylight::sky::Sky::new(model, 10_000.0, 0.0).unwrap());
+    let bake = run(&scene, &settings, &[], 0, &Silent).unwrap();
     let sensors = floor_sensors(points);
     let direct = bake.direct.with_emitter_rays(4096);
     let readings = readings(&bake, &direct, &sensors, 256, 5);

@@ -651,9 +651,10 @@ fn assert_relit_equals_dimmed(
 ) -> std::path::PathBuf {
     let mut settings = lambert::BakeSettings::preset(lambert::Quality::Draft);
     settings.refine_passes = 0;
-    settings.sky = skies[0];
-    let mut dimmed_settings = settings.clone();
-    dimmed_settings.sky = skies[1];
+    let dimmed_settings = settings.clone();
+    let (mut lit, mut dimmed_lit) = (scene.clone(), dimmed_scene.clone());
+    (lit.sky, dimmed_lit.sky) = (skies[0], skies[1]);
+    let (scene, dimmed_scene) = (&lit, &dimmed_lit);
     let bake_to = |scene: &lambert::Scene, settings: &lambert::BakeSettings, name: &str| {
         let bake = lambert::run(scene, settings, &[], 0, &lambert::Silent).unwrap();
         let extras = lambert::io::baked::Extras::new("test", settings, &bake);

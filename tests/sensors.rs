@@ -227,10 +227,10 @@ fn shared_daylight_stays_within_twice_a_gathers_noise() {
         },
     )
     .expect("models/side_office.gltf");
-    let mut settings = BakeSettings::preset(Quality::Draft);
-    settings.sky = Some(Sky::new(SkyModel::CieOvercast, 10_000.0, 0.2).unwrap());
-    let b = lambert::pipeline::run(&imported.scene.daylight_only(), &settings, &[], 0, &Silent)
-        .expect("bake");
+    let settings = BakeSettings::preset(Quality::Draft);
+    let mut scene = imported.scene.daylight_only();
+    scene.sky = Some(Sky::new(SkyModel::CieOvercast, 10_000.0, 0.2).unwrap());
+    let b = lambert::pipeline::run(&scene, &settings, &[], 0, &Silent).expect("bake");
     let sensors = plane(0.8, (0.3, 3.7, 25), (0.3, 5.7, 80));
     let (own, other, shared) = own_again_and_shared(&b, &sensors);
     // Relative differences: the sky's light spans two decades across the room.

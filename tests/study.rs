@@ -594,6 +594,79 @@ fn an_annual_run_shares_the_daylight_factor_bake() {
     );
 }
 
+/// The settings a baked file of a study records (`extras.lambert.settings`).
+fn recorded_settings(glb: &Path) -> Value {
+    let bytes = std::fs::read(glb).unwrap();
+    let length = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let json: Value = serde_json::from_slice(&bytes[20..20 + length]).unwrap();
+    json["asset"]["extras"]["lambert"]["settings"].clone()
+}
+
+#[test]
+fn every_setting_of_a_study_reaches_each_of_its_bakes() {
+    // A study's choices (its quality, sensor reuse and the command line's memory budget:
+    // `StudyFile::choices`) make the settings of every bake it runs, a case's and the year's,
+    // whether the year bakes its own or shares the daylight-factor case's. Each baked file
+    // records the settings it was made with; the annual study once dropped `sensor_reuse`.
+    let dir = temp_dir("study-choices");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let body = |cases: &str| {
+        format!(
+            r#"{{"scene": "{}", "quality": "medium", "sensor_reuse": 0.05, "cases": [{cases}],
+                "grids": [{{"type": "horizontal", "name": "floor", "surface": "Floor", "spacing": 1.0}}],
+                "annual": {{"weather": "{}"}}}}"#,
+            root.join("models/side_office.gltf").display(),
+            root.join("models/synthetic_year.epw").display()
+        )
+    };
+    let cases = [
+        ("own", ""),
+        (
+            "shared",
+            r#"{"name": "df", "sky": {"model": "cie-overcast"}}"#,
+        ),
+    ];
+    for (label, case) in cases {
+        let study = dir.join(format!("{label}.json"));
+        std::fs::write(&study, body(case)).unwrap();
+        let out = dir.join(label);
+        let o = lambert(&[
+            "study",
+            study.to_str().unwrap(),
+            "--quality",
+            "draft",
+            "--max-memory",
+            "8G",
+            "--out",
+            out.to_str().unwrap(),
+            "-q",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let mut files = vec![out.join("annual.glb")];
+        if !case.is_empty() {
+            files.push(out.join("df.glb"));
+        }
+        let expected = BakeSettings::chosen(&lambert::pipeline::Choices {
+            max_memory_bytes: Some(8 << 30),
+            sensor_reuse: Some(0.05),
+            ..lambert::pipeline::Choices::preset(Quality::Draft)
+        });
+        let mut expected = serde_json::to_value(&expected).unwrap();
+        for file in files {
+            let mut got = recorded_settings(&file);
+            assert_eq!(
+                got["sky"]["model"],
+                "cie-overcast",
+                "{label}: {}",
+                file.display()
+            );
+            got.as_object_mut().unwrap().remove("sky");
+            expected.as_object_mut().unwrap().remove("sky");
+            assert_eq!(got, expected, "{label}: {}", file.display());
+        }
+    }
+}
+
 #[test]
 fn a_study_whose_bake_would_pass_its_memory_budget_is_refused() {
     // `lambert study --max-memory` gives every bake of the study the budget of `lambert bake

@@ -6,7 +6,7 @@ use anyhow::{bail, Context, Result};
 use clap::ValueEnum;
 use lambert::daylight::sky::{Sky, SkyModel};
 use lambert::job::bake::{BakeJob, Baked};
-use lambert::pipeline::BakeSettings;
+use lambert::pipeline::{BakeSettings, Choices};
 use lambert::radiosity::solve::SolverKind;
 use lambert::ImportOptions;
 use std::path::PathBuf;
@@ -131,21 +131,21 @@ pub enum SolverArg {
 
 /// The job the arguments ask for.
 fn job(args: &BakeArgs, threads: usize) -> Result<BakeJob> {
-    let mut settings = BakeSettings::preset(args.quality.into());
-    settings.solver = match args.solver {
-        SolverArg::GaussSeidel => SolverKind::GaussSeidel,
-        SolverArg::Progressive => SolverKind::Progressive,
-    };
-    settings.solve.tolerance = args.tolerance;
-    settings.contact_tolerance_share = args.contact_tolerance;
-    settings.max_memory_bytes = args.max_memory.unwrap_or(0);
-    settings.final_gather.near = args.final_gather;
-    settings.viewer_points = args.viewer_points;
-    settings.light_groups = !args.no_light_groups;
-    if let Some(a) = args.sensor_reuse {
-        settings.sensor_reuse = a;
-    }
-    settings.sky = args.sky.map(|model| sky(args, model)).transpose()?;
+    let settings = BakeSettings::chosen(&Choices {
+        quality: args.quality.into(),
+        solver: Some(match args.solver {
+            SolverArg::GaussSeidel => SolverKind::GaussSeidel,
+            SolverArg::Progressive => SolverKind::Progressive,
+        }),
+        tolerance: Some(args.tolerance),
+        contact_tolerance_share: Some(args.contact_tolerance),
+        max_memory_bytes: Some(args.max_memory.unwrap_or(0)),
+        final_gather_near: Some(args.final_gather),
+        viewer_points: Some(args.viewer_points),
+        light_groups: Some(!args.no_light_groups),
+        sensor_reuse: args.sensor_reuse,
+    });
+    let sky = args.sky.map(|model| sky(args, model)).transpose()?;
     Ok(BakeJob {
         scene: args.scene.clone(),
         output: args.output.clone(),
@@ -155,6 +155,7 @@ fn job(args: &BakeArgs, threads: usize) -> Result<BakeJob> {
             require_light: args.sky.is_none(),
         },
         settings,
+        sky,
         points: args.points.clone().zip(args.points_out.clone()),
         luminaires: args.luminaires.clone(),
         report: args.report.clone(),

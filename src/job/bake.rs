@@ -3,6 +3,7 @@
 //! whole command.
 
 use super::require_extension;
+use crate::daylight::sky::Sky;
 use crate::error::{Error, Result};
 use crate::io::baked::Extras;
 use crate::io::gltf::ImportOptions;
@@ -22,6 +23,8 @@ pub struct BakeJob {
     pub output: PathBuf,
     pub import: ImportOptions,
     pub settings: BakeSettings,
+    /// The daylight the scene is given (`--sky`): `None` for its own lights alone.
+    pub sky: Option<Sky>,
     /// Sensor points file and the CSV of their readings.
     pub points: Option<(PathBuf, PathBuf)>,
     /// A luminaire schedule (`io::luminaires`) adding luminaires to the scene's lights.
@@ -68,7 +71,7 @@ impl Observer for PreviewWriter<'_> {
     fn preview(&self, preview: &Preview) {
         let source = self.job.scene.display().to_string();
         let extras = Extras::preview(&source, &self.job.settings, preview);
-        let daylight_reference = self.job.settings.sky.map(|s| s.horizontal_illuminance_lux);
+        let daylight_reference = self.job.sky.map(|s| s.horizontal_illuminance_lux);
         let written = crate::io::baked::write(
             &self.job.output,
             preview.scene,
@@ -144,19 +147,19 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
     for w in &import_warnings {
         observer.warn(w);
     }
-    let daylight;
-    let scene = if job.settings.sky.is_some() && imported.scene.has_light() {
+    let mut scene = if job.sky.is_some() && imported.scene.has_light() {
         let off = crate::error::Warning::new(
             "--sky",
             "the model's lamps and emissive surfaces are off: the bake and its daylight factors are daylight alone (bake without --sky for electric light, or use a study case for both)",
         );
         observer.warn(&off);
         import_warnings.push(off);
-        daylight = imported.scene.daylight_only();
-        &daylight
+        imported.scene.daylight_only()
     } else {
-        &imported.scene
+        imported.scene
     };
+    scene.sky = job.sky;
+    let scene = &scene;
     let writer = job.preview_every.map(|every| PreviewWriter {
         inner: observer,
         job,
@@ -176,7 +179,7 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
 
     let write_start = Instant::now();
     let extras = Extras::new(&job.scene.display().to_string(), &job.settings, &bake);
-    let daylight_reference = job.settings.sky.map(|s| s.horizontal_illuminance_lux);
+    let daylight_reference = job.sky.map(|s| s.horizontal_illuminance_lux);
     let baked_files =
         crate::io::baked::encode(&job.output, scene, &bake.baked, &extras, daylight_reference)?;
     baked_files.stage(&mut outputs)?;

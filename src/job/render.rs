@@ -7,7 +7,7 @@ use crate::error::{Error, Result};
 use crate::io::gltf::ImportOptions;
 use crate::io::image::{self, Scale};
 use crate::math::{luminance, DVec3};
-use crate::pipeline::{BakeSettings, Observer, Quality};
+use crate::pipeline::{BakeSettings, Choices, Observer, Quality};
 use crate::render::{self, RenderScene, RenderSettings, RenderStats, View};
 use crate::scene::{Camera, Projection};
 use serde::Serialize;
@@ -138,7 +138,7 @@ fn scene(job: &RenderJob, observer: &dyn Observer) -> Result<RenderScene> {
         return Ok(s);
     }
     let imported = crate::io::gltf::import(&job.scene, &job.raw_import)?;
-    let settings = BakeSettings::preset(job.raw_quality);
+    let settings = BakeSettings::chosen(&Choices::preset(job.raw_quality));
     let bake = crate::pipeline::run(&imported.scene, &settings, &[], job.threads, observer)?;
     observer.note(&format!(
         "baked {} first: {} elements, residual {:.2e}",

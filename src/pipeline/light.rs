@@ -63,7 +63,7 @@ impl Lit {
             whole_samples: &self.direct_samples,
             whole_averages: &self.direct_illuminance,
             direct_settings: settings.direct,
-            sky: settings.sky,
+            sky: g.scene.sky,
             transport: &form_factors.transport,
             tolerance: settings.solve.tolerance,
         }
@@ -231,7 +231,7 @@ impl Run<'_> {
             (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
             |(lo, hi), p| (lo.min(*p), hi.max(*p)),
         );
-        let direct = DirectLight::new(mesh, &scene.lights, settings.direct).with_sky(settings.sky);
+        let direct = DirectLight::new(mesh, &scene.lights, settings.direct).with_sky(scene.sky);
         let direct = self.stage("direct light: where emitter groups reach", 0, || {
             let direct = direct.with_reach(visibility, lo, hi);
             let rays = direct.reach_summary().rays;
@@ -252,7 +252,7 @@ impl Run<'_> {
                 reach.bytes as f64 / 1e6
             ));
         }
-        if settings.sky.is_none() || !visibility.has_glazing() {
+        if scene.sky.is_none() || !visibility.has_glazing() {
             return direct;
         }
         let portals: Vec<Portal> = panes

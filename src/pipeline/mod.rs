@@ -14,7 +14,7 @@ pub mod settings;
 mod stage;
 
 pub use observer::{Observer, Preview, Silent};
-pub use settings::{BakeSettings, Quality};
+pub use settings::{BakeSettings, Choices, Quality};
 
 use crate::error::Result;
 use crate::math::Rgb;

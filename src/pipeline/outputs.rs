@@ -78,7 +78,7 @@ impl Run<'_> {
         settings: &BakeSettings,
     ) -> Vec<report::LightGroupReport> {
         let scene = inputs.scene;
-        let found = groups::of(scene, settings.sky.is_some());
+        let found = groups::of(scene, scene.sky.is_some());
         let names = |g: &groups::LightGroup| report::LightGroupReport {
             name: g.name.clone(),
             lights: g
@@ -285,7 +285,7 @@ impl Run<'_> {
             .sum();
         Report {
             lambert_version: env!("CARGO_PKG_VERSION").into(),
-            settings: serde_json::to_value(settings).unwrap_or_default(),
+            settings: settings.recorded(scene.sky.as_ref()),
             counts,
             stages: self.stages,
             total_seconds,

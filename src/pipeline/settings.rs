@@ -1,5 +1,6 @@
 //! What a bake is asked to do: the quality presets and every setting besides the scene.
 
+use crate::daylight::sky::Sky;
 use crate::error::{Error, Result};
 use crate::radiosity::direct::DirectSettings;
 use crate::radiosity::form_factor::FormFactorSettings;
@@ -48,8 +49,6 @@ pub struct BakeSettings {
     /// Ward's accuracy within which nearby sensors share their inter-reflected light
     /// (`radiosity::sensors::reuse`; 0: every sensor gathers its own).
     pub sensor_reuse: f64,
-    /// A sky seen through openings (daylight), if any.
-    pub sky: Option<crate::daylight::sky::Sky>,
     /// Random surface points at which the bake measures its viewer error (0: not measured).
     pub viewer_points: u32,
     /// Readings' final gather (`radiosity::sensors`).
@@ -75,7 +74,66 @@ pub struct FinalGatherSettings {
     pub rays: u32,
 }
 
+/// What a run chooses on top of its quality's preset, each `None` keeping the preset's value.
+/// Every way into a bake makes its settings here (`BakeSettings::chosen`): `lambert bake`'s
+/// flags, a study's cases and its year (`StudyFile::choices`), a raw scene rendered, so that
+/// a setting named once reaches every bake it runs.
+#[derive(Debug, Clone, Copy)]
+pub struct Choices {
+    pub quality: Quality,
+    pub solver: Option<SolverKind>,
+    /// Relative residual the solve stops at.
+    pub tolerance: Option<f64>,
+    /// Gaps under this share of the scene's typical scale are contacts (0: no conforming
+    /// split).
+    pub contact_tolerance_share: Option<f64>,
+    /// Resident memory the bake may use, bytes (0: 90% of what is available).
+    pub max_memory_bytes: Option<u64>,
+    /// Final gather nearer than this many element sizes (0: off).
+    pub final_gather_near: Option<f64>,
+    /// Random surface points for the viewer error (0: not measured).
+    pub viewer_points: Option<u32>,
+    /// Solve each light group apart as well.
+    pub light_groups: Option<bool>,
+    /// Ward's accuracy for sensors sharing their inter-reflected light (0: each its own).
+    pub sensor_reuse: Option<f64>,
+}
+
+impl Choices {
+    /// The preset of `quality` as it is.
+    pub fn preset(quality: Quality) -> Choices {
+        Choices {
+            quality,
+            solver: None,
+            tolerance: None,
+            contact_tolerance_share: None,
+            max_memory_bytes: None,
+            final_gather_near: None,
+            viewer_points: None,
+            light_groups: None,
+            sensor_reuse: None,
+        }
+    }
+}
+
 impl BakeSettings {
+    /// The settings of `choices`: their quality's preset with each choice made applied.
+    pub fn chosen(choices: &Choices) -> BakeSettings {
+        let mut s = BakeSettings::preset(choices.quality);
+        let c = *choices;
+        s.solver = c.solver.unwrap_or(s.solver);
+        s.solve.tolerance = c.tolerance.unwrap_or(s.solve.tolerance);
+        s.contact_tolerance_share = c
+            .contact_tolerance_share
+            .unwrap_or(s.contact_tolerance_share);
+        s.max_memory_bytes = c.max_memory_bytes.unwrap_or(s.max_memory_bytes);
+        s.final_gather.near = c.final_gather_near.unwrap_or(s.final_gather.near);
+        s.viewer_points = c.viewer_points.unwrap_or(s.viewer_points);
+        s.light_groups = c.light_groups.unwrap_or(s.light_groups);
+        s.sensor_reuse = c.sensor_reuse.unwrap_or(s.sensor_reuse);
+        s
+    }
+
     /// The preset of a quality level, with the default solver and tolerance. Every pair of
     /// elements is estimated by the rays; medium casts 128 hemisphere rays an element, where it
     /// cast 256 with "exact" near pairs until 036b2df, which measured worse against Mitsuba on
@@ -116,7 +174,6 @@ impl BakeSettings {
             sensor_rays: sensor,
             sensor_emitter_rays: sensor / 16,
             sensor_reuse: reuse,
-            sky: None,
             viewer_points: 200,
             // Measured on the Radiance office's 200 surface sensors against Mitsuba
             // (`cargo bench --bench surface`): RMS 2.21% -> 1.33% at medium, 4.31% -> 1.63%
@@ -129,6 +186,15 @@ impl BakeSettings {
             max_memory_bytes: 0,
             light_groups: true,
         }
+    }
+
+    /// The settings as a bake records them (report, baked file's extras), with the daylight
+    /// the scene was given (`Scene::sky`) under `sky`, where a reader of a baked file finds it
+    /// (`Sky::from_settings`).
+    pub fn recorded(&self, sky: Option<&Sky>) -> serde_json::Value {
+        let mut v = serde_json::to_value(self).unwrap_or_default();
+        v["sky"] = serde_json::to_value(sky).unwrap_or_default();
+        v
     }
 
     /// Refuse settings that cannot work.

@@ -180,6 +180,10 @@ pub struct Scene {
     /// `Source::node` and `Source::mesh`.
     pub node_names: Vec<String>,
     pub mesh_names: Vec<String>,
+    /// The daylight the scene is given: a sky (with its sun and ground) seen through its
+    /// openings and glazing; `None` for electric light alone. Not read from a glTF: the
+    /// command line or a study's case sets it.
+    pub sky: Option<crate::daylight::sky::Sky>,
 }
 
 impl Scene {

@@ -171,10 +171,9 @@ pub(super) fn run(
             &w.place
         }
     ));
-    let lit = context.scene.daylight_only();
-    let mut settings = BakeSettings::preset(study.quality);
-    settings.max_memory_bytes = study.max_memory_bytes;
-    let year_bake = YearBake::shared_or_own(shared, &lit, settings, context, warnings)?;
+    let mut lit = context.scene.daylight_only();
+    let settings = BakeSettings::chosen(&study.choices());
+    let year_bake = YearBake::shared_or_own(shared, &mut lit, settings, context, warnings)?;
     let bake = year_bake.bake();
     let (a, surfaces) = simulate(input, bake, &year_bake.settings, context, warnings);
     let metrics: Vec<PointMetrics> = (0..context.sensors.len())
@@ -255,8 +254,8 @@ struct YearBake<'a> {
 impl<'a> YearBake<'a> {
     fn shared_or_own(
         shared: Option<SharedBake<'a>>,
-        lit: &Scene,
-        mut settings: BakeSettings,
+        lit: &mut Scene,
+        settings: BakeSettings,
         context: &Context,
         warnings: &mut Vec<Warning>,
     ) -> Result<YearBake<'a>> {
@@ -270,7 +269,7 @@ impl<'a> YearBake<'a> {
             });
         }
         let reference_lux = 10_000.0;
-        settings.sky = Some(
+        lit.sky = Some(
             Sky::new(
                 SkyModel::CieOvercast,
                 reference_lux,

@@ -279,5 +279,6 @@ pub fn case_scene(scene: &Scene, setup: &CaseSetup) -> Scene {
     if let Some(sun) = &setup.sun_light {
         s.push_light(sun.clone(), crate::scene::DAYLIGHT.into());
     }
+    s.sky = setup.sky;
     s
 }

@@ -4,7 +4,7 @@
 use crate::annual::DaylightSaving;
 use crate::daylight::sky::Radiometry;
 use crate::error::{Error, Result};
-use crate::pipeline::Quality;
+use crate::pipeline::{Choices, Quality};
 use serde::Deserialize;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -531,6 +531,16 @@ pub struct Overrides {
 }
 
 impl StudyFile {
+    /// What the study chooses for every bake it runs (its cases and its year): its quality,
+    /// memory budget and sensor reuse; the rest is the quality's preset.
+    pub fn choices(&self) -> Choices {
+        Choices {
+            max_memory_bytes: Some(self.max_memory_bytes),
+            sensor_reuse: self.sensor_reuse,
+            ..Choices::preset(self.quality)
+        }
+    }
+
     /// A study with nothing in it but the defaults (for a study from the command line alone).
     pub fn empty() -> StudyFile {
         StudyFile {

@@ -254,23 +254,17 @@ pub fn grids(study: &StudyFile, scene: &Scene, path: &Path) -> Result<Vec<Grid>>
     Ok(out)
 }
 
-/// The bake of one case at the study's quality with the case's sky.
-#[allow(clippy::too_many_arguments)]
+/// The bake of one case's scene (`case::case_scene`: its lights and its sky) with the study's
+/// choices.
 pub(super) fn bake_case(
     study: &StudyFile,
     case: &CaseSpec,
-    setup: &CaseSetup,
     lit: &Scene,
     input: &Input,
     threads: usize,
     observer: &dyn Observer,
 ) -> Result<(Bake, BakeSettings)> {
-    let mut settings = BakeSettings::preset(study.quality);
-    settings.sky = setup.sky;
-    settings.max_memory_bytes = study.max_memory_bytes;
-    if let Some(a) = study.sensor_reuse {
-        settings.sensor_reuse = a;
-    }
+    let settings = BakeSettings::chosen(&study.choices());
     let bake = crate::pipeline::run(lit, &settings, &input.sensors, threads, observer)
         .map_err(|e| e.during(&format!("case '{}'", case.name)))?;
     Ok((bake, settings))

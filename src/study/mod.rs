@@ -231,7 +231,7 @@ fn run_case(
     observer: &dyn Observer,
 ) -> Result<(CaseReport, Bake, Vec<Warning>)> {
     let lit = case::case_scene(&input.scene, setup);
-    let (bake, settings) = bake_case(study, case, setup, &lit, input, threads, observer)?;
+    let (bake, settings) = bake_case(study, case, &lit, input, threads, observer)?;
     let warnings = bake
         .report
         .warnings

@@ -1,6 +1,7 @@
 //! The baked glTF's schema: the vertex attributes it adds, the asset's extras, and each
 //! material's source parameters.
 
+use crate::daylight::sky::Sky;
 use crate::math::DVec3;
 use crate::pipeline::{Bake, BakeSettings, Preview, Quality};
 use crate::radiosity::solve::SolverKind;
@@ -85,7 +86,7 @@ impl Extras {
             converged: bake.solution.converged,
             iterations: bake.solution.iterations,
             mean_illuminance_lux: bake.report.illuminance.mean_lux,
-            ..Extras::new_unsolved(source, settings)
+            ..Extras::new_unsolved(source, settings, bake.scene.sky.as_ref())
         }
     }
 
@@ -97,12 +98,12 @@ impl Extras {
             iterations: preview.iterations,
             mean_illuminance_lux: preview.baked.summary().mean_lux,
             preview: Some(preview.state.clone()),
-            ..Extras::new_unsolved(source, settings)
+            ..Extras::new_unsolved(source, settings, preview.scene.sky.as_ref())
         }
     }
 
-    /// The units and settings, before any solve.
-    pub(super) fn new_unsolved(source: &str, settings: &BakeSettings) -> Extras {
+    /// The units and settings (with the scene's `sky`), before any solve.
+    pub(super) fn new_unsolved(source: &str, settings: &BakeSettings, sky: Option<&Sky>) -> Extras {
         Extras {
             units: json!({
                 "POSITION": "m",
@@ -117,7 +118,7 @@ impl Extras {
             residual: 1.0,
             converged: false,
             iterations: 0,
-            settings: serde_json::to_value(settings).unwrap_or_default(),
+            settings: settings.recorded(sky),
             mean_illuminance_lux: 0.0,
             study_case: None,
             daylight_factor_percent_per_lux: None,
