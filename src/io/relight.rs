@@ -42,12 +42,69 @@ pub fn relight(
     factors: &BTreeMap<String, f64>,
 ) -> Result<(BakedFiles, Relit)> {
     let (mut doc, mut bin) = read_document(input)?;
+    let groups = group_list(&doc, input)?;
+    let factor = group_factors(input, &groups, factors)?;
+    let reference = doc["asset"]["extras"][ASSET_EXTRAS]["daylight_reference_lux"].as_f64();
+    // Per primitive: its light recombined, written over the old values; kept as a `Baked` for
+    // the summary and the display colours.
+    let mut baked = Baked::default();
+    let mut color_accessors = Vec::new();
+    let relighting = Relighting {
+        input,
+        doc: &doc,
+        groups: &groups,
+        factor: &factor,
+        reference,
+    };
+    let meshes = doc["meshes"].as_array().cloned().unwrap_or_default();
+    for (m, mesh) in meshes.iter().enumerate() {
+        for (p, prim) in mesh["primitives"]
+            .as_array()
+            .cloned()
+            .unwrap_or_default()
+            .iter()
+            .enumerate()
+        {
+            let (color, group) = relighting.primitive(m, p, prim, &mut bin)?;
+            color_accessors.push(color);
+            baked.groups.push(group);
+        }
+    }
+    let (colors, exposure) = display_colors(&baked);
+    for (k, c) in color_accessors.iter().zip(&colors) {
+        let flat: Vec<f32> = c.iter().flatten().copied().collect();
+        write_floats(&doc, &mut bin, *k, &flat);
+    }
+    let mean = baked.summary().mean_lux;
+    let extras = &mut doc["asset"]["extras"][ASSET_EXTRAS];
+    extras["exposure_per_cd_m2"] = json!(exposure);
+    extras["mean_illuminance_lux"] = json!(mean);
+    if let Some(list) = extras["light_groups"].as_array_mut() {
+        for (g, f) in list.iter_mut().zip(&factor) {
+            g["factor"] = json!(f);
+        }
+    }
+    relight_lights(&mut doc, &groups, &factor);
+    let relit = Relit {
+        factors: groups.iter().map(|g| g.0.clone()).zip(factor).collect(),
+        mean_illuminance_lux: mean,
+        vertices: baked.groups.iter().map(|g| g.positions.len()).sum(),
+    };
+    Ok((package(output, doc, bin)?, relit))
+}
+
+/// Each group's factor, in the file's order of groups: as named in `factors` (each name a
+/// group of the file, each factor from 0 to 1e6), else 1.
+fn group_factors(
+    input: &Path,
+    groups: &[(String, String, String)],
+    factors: &BTreeMap<String, f64>,
+) -> Result<Vec<f64>> {
     let invalid = |place: String, message: String| Error::Invalid {
         path: input.to_path_buf(),
         place,
         message,
     };
-    let groups = group_list(&doc, input)?;
     let names = || {
         groups
             .iter()
@@ -72,140 +129,154 @@ pub fn relight(
             ));
         }
     }
-    let factor: Vec<f64> = groups
+    Ok(groups
         .iter()
         .map(|g| factors.get(&g.0).copied().unwrap_or(1.0))
-        .collect();
-    let reference = doc["asset"]["extras"][ASSET_EXTRAS]["daylight_reference_lux"].as_f64();
+        .collect())
+}
 
-    // Per primitive: its light recombined, written over the old values; kept as a `Baked` for
-    // the summary and the display colours.
-    let mut baked = Baked::default();
-    let mut color_accessors = Vec::new();
-    let meshes = doc["meshes"].as_array().cloned().unwrap_or_default();
-    for (m, mesh) in meshes.iter().enumerate() {
-        for (p, prim) in mesh["primitives"]
-            .as_array()
-            .cloned()
-            .unwrap_or_default()
-            .iter()
-            .enumerate()
-        {
-            let attrs = &prim["attributes"];
-            let place = |a: &str| format!("meshes[{m}].primitives[{p}].attributes.{a}");
-            let get = |a: &str| -> Result<usize> {
-                attrs[a]
-                    .as_u64()
-                    .map(|v| v as usize)
-                    .ok_or_else(|| invalid(place(a), "missing".into()))
-            };
-            let accessor = |a: &str, width: usize, bin: &[u8]| -> Result<(usize, Vec<f32>)> {
-                let k = get(a)?;
-                let values = read_floats(&doc, bin, k, width)
-                    .map_err(|why| invalid(format!("{} (accessor {k})", place(a)), why))?;
-                Ok((k, values))
-            };
-            let (_, positions) = accessor("POSITION", 3, &bin)?;
-            let count = positions.len() / 3;
-            let mut luminance = vec![0.0f32; 3 * count];
-            let mut illuminance = vec![0.0f32; count];
-            for (g, (_, l_name, e_name)) in groups.iter().enumerate() {
-                let (_, l) = accessor(l_name, 3, &bin)?;
-                let (_, e) = accessor(e_name, 1, &bin)?;
-                if l.len() != 3 * count || e.len() != count {
-                    return Err(invalid(
-                        place(l_name),
-                        format!("holds {} values for {count} vertices", e.len()),
-                    ));
-                }
-                let f = factor[g] as f32;
-                for (o, v) in luminance.iter_mut().zip(&l) {
-                    *o += f * v;
-                }
-                for (o, v) in illuminance.iter_mut().zip(&e) {
-                    *o += f * v;
-                }
-            }
-            // Every attribute written over must hold one value a vertex.
-            let sized = |a: &str, width: usize, bin: &[u8]| -> Result<usize> {
-                let (k, values) = accessor(a, width, bin)?;
-                if values.len() != width * count {
-                    return Err(invalid(
-                        place(a),
-                        format!("holds {} values for {count} vertices", values.len() / width),
-                    ));
-                }
-                Ok(k)
-            };
-            // One group taken alone may dip a hair below zero where the others' sampling
-            // noise exceeds its light (its part is the whole's less theirs): no light is
-            // negative.
-            luminance.iter_mut().for_each(|v| *v = v.max(0.0));
-            illuminance.iter_mut().for_each(|v| *v = v.max(0.0));
-            let lk = sized(LUMINANCE, 3, &bin)?;
-            let ek = sized(ILLUMINANCE, 1, &bin)?;
-            sized(DISPLAY_COLOR, 3, &bin)?;
-            write_floats(&doc, &mut bin, lk, &luminance);
-            write_floats(&doc, &mut bin, ek, &illuminance);
-            if attrs.get(DAYLIGHT_FACTOR).is_some() {
-                let dk = sized(DAYLIGHT_FACTOR, 1, &bin)?;
-                let Some(reference) = reference.filter(|r| *r > 0.0) else {
-                    return Err(invalid(
-                        "asset.extras.lambert.daylight_reference_lux".into(),
-                        "missing: the daylight factors cannot be recomputed".into(),
-                    ));
-                };
-                let df: Vec<f32> = illuminance
-                    .iter()
-                    .map(|e| (100.0 * *e as f64 / reference) as f32)
-                    .collect();
-                write_floats(&doc, &mut bin, dk, &df);
-            }
-            let indices = read_indices(&doc, &bin, prim["indices"].as_u64().unwrap_or(u64::MAX))
-                .map_err(|why| invalid(format!("meshes[{m}].primitives[{p}].indices"), why))?;
-            if indices.iter().any(|&i| i as usize >= count) {
-                return Err(invalid(
-                    format!("meshes[{m}].primitives[{p}].indices"),
-                    format!("an index past the {count} vertices"),
+/// A baked file being relit: its document, its light groups (name, luminance and
+/// illuminance attributes) and each group's factor.
+struct Relighting<'a> {
+    input: &'a Path,
+    doc: &'a Value,
+    groups: &'a [(String, String, String)],
+    factor: &'a [f64],
+    /// The daylight factors' reference illuminance, lux, if the bake had a sky.
+    reference: Option<f64>,
+}
+
+impl Relighting<'_> {
+    fn invalid(&self, place: String, message: String) -> Error {
+        Error::Invalid {
+            path: self.input.to_path_buf(),
+            place,
+            message,
+        }
+    }
+
+    /// Accessor `k` of the primitive's attribute `a`, read as `width` floats a vertex.
+    fn accessor(
+        &self,
+        attrs: &Value,
+        place: &dyn Fn(&str) -> String,
+        a: &str,
+        width: usize,
+        bin: &[u8],
+    ) -> Result<(usize, Vec<f32>)> {
+        let k = attrs[a]
+            .as_u64()
+            .map(|v| v as usize)
+            .ok_or_else(|| self.invalid(place(a), "missing".into()))?;
+        let values = read_floats(self.doc, bin, k, width)
+            .map_err(|why| self.invalid(format!("{} (accessor {k})", place(a)), why))?;
+        Ok((k, values))
+    }
+
+    /// Primitive `p` of mesh `m` relit in `bin`: every group's light times its factor, summed
+    /// (and the daylight factors again, if it has them), written over its luminance,
+    /// illuminance and daylight factor; the accessor of its display colours, to be written
+    /// once all are known, and its light as a baked group.
+    fn primitive(
+        &self,
+        m: usize,
+        p: usize,
+        prim: &Value,
+        bin: &mut [u8],
+    ) -> Result<(usize, BakedGroup)> {
+        let attrs = &prim["attributes"];
+        let place = |a: &str| format!("meshes[{m}].primitives[{p}].attributes.{a}");
+        let (_, positions) = self.accessor(attrs, &place, "POSITION", 3, bin)?;
+        let count = positions.len() / 3;
+        let (luminance, illuminance) = self.recombined(attrs, &place, count, bin)?;
+        // Every attribute written over must hold one value a vertex.
+        let sized = |a: &str, width: usize, bin: &[u8]| -> Result<usize> {
+            let (k, values) = self.accessor(attrs, &place, a, width, bin)?;
+            if values.len() != width * count {
+                return Err(self.invalid(
+                    place(a),
+                    format!("holds {} values for {count} vertices", values.len() / width),
                 ));
             }
-            color_accessors.push(get(DISPLAY_COLOR)?);
-            baked.groups.push(BakedGroup {
-                positions: positions
-                    .chunks_exact(3)
-                    .map(|c| [c[0], c[1], c[2]])
-                    .collect(),
-                luminance: luminance
-                    .chunks_exact(3)
-                    .map(|c| [c[0], c[1], c[2]])
-                    .collect(),
-                illuminance,
-                indices,
-                ..Default::default()
-            });
+            Ok(k)
+        };
+        let lk = sized(LUMINANCE, 3, bin)?;
+        let ek = sized(ILLUMINANCE, 1, bin)?;
+        let color = sized(DISPLAY_COLOR, 3, bin)?;
+        write_floats(self.doc, bin, lk, &luminance);
+        write_floats(self.doc, bin, ek, &illuminance);
+        if attrs.get(DAYLIGHT_FACTOR).is_some() {
+            let dk = sized(DAYLIGHT_FACTOR, 1, bin)?;
+            let Some(reference) = self.reference.filter(|r| *r > 0.0) else {
+                return Err(self.invalid(
+                    "asset.extras.lambert.daylight_reference_lux".into(),
+                    "missing: the daylight factors cannot be recomputed".into(),
+                ));
+            };
+            let df: Vec<f32> = illuminance
+                .iter()
+                .map(|e| (100.0 * *e as f64 / reference) as f32)
+                .collect();
+            write_floats(self.doc, bin, dk, &df);
         }
-    }
-    let (colors, exposure) = display_colors(&baked);
-    for (k, c) in color_accessors.iter().zip(&colors) {
-        let flat: Vec<f32> = c.iter().flatten().copied().collect();
-        write_floats(&doc, &mut bin, *k, &flat);
-    }
-    let mean = baked.summary().mean_lux;
-    let extras = &mut doc["asset"]["extras"][ASSET_EXTRAS];
-    extras["exposure_per_cd_m2"] = json!(exposure);
-    extras["mean_illuminance_lux"] = json!(mean);
-    if let Some(list) = extras["light_groups"].as_array_mut() {
-        for (g, f) in list.iter_mut().zip(&factor) {
-            g["factor"] = json!(f);
+        let indices = read_indices(self.doc, bin, prim["indices"].as_u64().unwrap_or(u64::MAX))
+            .map_err(|why| self.invalid(format!("meshes[{m}].primitives[{p}].indices"), why))?;
+        if indices.iter().any(|&i| i as usize >= count) {
+            return Err(self.invalid(
+                format!("meshes[{m}].primitives[{p}].indices"),
+                format!("an index past the {count} vertices"),
+            ));
         }
+        let group = BakedGroup {
+            positions: positions
+                .chunks_exact(3)
+                .map(|c| [c[0], c[1], c[2]])
+                .collect(),
+            luminance: luminance
+                .chunks_exact(3)
+                .map(|c| [c[0], c[1], c[2]])
+                .collect(),
+            illuminance,
+            indices,
+            ..Default::default()
+        };
+        Ok((color, group))
     }
-    relight_lights(&mut doc, &groups, &factor);
-    let relit = Relit {
-        factors: groups.iter().map(|g| g.0.clone()).zip(factor).collect(),
-        mean_illuminance_lux: mean,
-        vertices: baked.groups.iter().map(|g| g.positions.len()).sum(),
-    };
-    Ok((package(output, doc, bin)?, relit))
+
+    /// The primitive's luminance and illuminance: each group's times its factor, summed over
+    /// the groups, none below 0.
+    fn recombined(
+        &self,
+        attrs: &Value,
+        place: &dyn Fn(&str) -> String,
+        count: usize,
+        bin: &[u8],
+    ) -> Result<(Vec<f32>, Vec<f32>)> {
+        let mut luminance = vec![0.0f32; 3 * count];
+        let mut illuminance = vec![0.0f32; count];
+        for (g, (_, l_name, e_name)) in self.groups.iter().enumerate() {
+            let (_, l) = self.accessor(attrs, place, l_name, 3, bin)?;
+            let (_, e) = self.accessor(attrs, place, e_name, 1, bin)?;
+            if l.len() != 3 * count || e.len() != count {
+                return Err(self.invalid(
+                    place(l_name),
+                    format!("holds {} values for {count} vertices", e.len()),
+                ));
+            }
+            let f = self.factor[g] as f32;
+            for (o, v) in luminance.iter_mut().zip(&l) {
+                *o += f * v;
+            }
+            for (o, v) in illuminance.iter_mut().zip(&e) {
+                *o += f * v;
+            }
+        }
+        // One group taken alone may dip a hair below zero where the others' sampling noise
+        // exceeds its light (its part is the whole's less theirs): no light is negative.
+        luminance.iter_mut().for_each(|v| *v = v.max(0.0));
+        illuminance.iter_mut().for_each(|v| *v = v.max(0.0));
+        Ok((luminance, illuminance))
+    }
 }
 
 /// The light groups of the baked file at `path` with the factors it was last relit by (1 as

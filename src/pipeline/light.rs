@@ -7,7 +7,7 @@ use super::settings::BakeSettings;
 use super::stage::Run;
 use super::{memory, report};
 use crate::daylight::glazing::Glazing;
-use crate::error::Result;
+use crate::error::{Result, Warning};
 use crate::math::{DVec3, Rgb};
 use crate::radiosity::direct::{DirectLight, Portal, MAX_PORTALS};
 use crate::radiosity::energy::{self, EnergyBalance};
@@ -18,7 +18,6 @@ use crate::radiosity::solve::{self, Solution, SolverKind, System};
 use crate::radiosity::visibility::Visibility;
 use crate::radiosity::{groups, refine, sensors};
 use crate::scene::Scene;
-use crate::Warning;
 use rayon::prelude::*;
 use std::f64::consts::PI;
 

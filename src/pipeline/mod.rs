@@ -18,15 +18,14 @@ pub use settings::{BakeSettings, Choices, Quality};
 
 use crate::error::Result;
 use crate::math::Rgb;
-use crate::radiosity::bake;
 use crate::radiosity::bake::Baked;
 use crate::radiosity::direct::DirectLight;
 use crate::radiosity::form_factor::FormFactors;
 use crate::radiosity::mesh::Mesh;
-use crate::radiosity::refine;
 use crate::radiosity::sensors::{self, Reading, Sensor};
 use crate::radiosity::solve::Solution;
 use crate::radiosity::visibility::Visibility;
+use crate::radiosity::{bake, refine};
 use crate::scene::Scene;
 use geometry::Geometry;
 use light::indirect_illuminance;

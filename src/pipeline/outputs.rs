@@ -5,17 +5,16 @@ use super::report::{Counts, MaterialIlluminance, Report, Stage};
 use super::settings::BakeSettings;
 use super::stage::{Run, Summary};
 use super::{memory, report};
+use crate::error::Warning;
 use crate::math::Rgb;
 use crate::radiosity::bake::{self, Baked, ElementLight};
 use crate::radiosity::energy::EnergyBalance;
-use crate::radiosity::groups;
 use crate::radiosity::mesh::Mesh;
-use crate::radiosity::refine;
 use crate::radiosity::sensors::{self, Reading, Sensor};
 use crate::radiosity::solve::Solution;
 use crate::radiosity::viewer::{self, ViewerError};
+use crate::radiosity::{groups, refine};
 use crate::scene::Scene;
-use crate::Warning;
 
 /// Share of the stages' thread time (wall time times rayon's threads) inside Embree queries.
 pub(super) fn embree_share(stages: &[Stage]) -> f64 {

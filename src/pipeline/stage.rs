@@ -4,6 +4,7 @@
 use super::observer::Observer;
 use super::report::Stage;
 use super::{memory, report};
+use crate::error::Warning;
 use crate::radiosity::bake::Baked;
 use crate::radiosity::conform::ConformStats;
 use crate::radiosity::direct::DirectLight;
@@ -14,7 +15,6 @@ use crate::radiosity::refine::Refinement;
 use crate::radiosity::scale::ScaleStats;
 use crate::radiosity::solve::Solution;
 use crate::radiosity::viewer::ViewerError;
-use crate::Warning;
 use std::time::Instant;
 
 /// A bake in progress: the stages done so far with their times and rays, and what was skipped

@@ -108,6 +108,8 @@ impl Importer<'_> {
         }))
     }
 
+    /// A `KHR_lights_punctual` light of a node, as Lambert's: a goniometric light when
+    /// `luminaire` gives it photometry; skipped with a warning where it cannot be one.
     pub(super) fn light(
         &mut self,
         light: &gltf::khr_lights_punctual::Light,
@@ -116,10 +118,56 @@ impl Importer<'_> {
         luminaire: Option<Luminaire>,
         name: String,
     ) {
+        let place = format!("{place}.KHR_lights_punctual.light[{}]", light.index());
+        let Some(color) = self.light_color(light, &place) else {
+            return;
+        };
+        let value = color * light.intensity() as f64;
+        let (position, direction) = light_frame(world_from_node);
+        if position.abs().max_element() > MAX_COORDINATE_M {
+            self.warn(
+                place,
+                format!(
+                    "light at {position:?} m is further than {MAX_COORDINATE_M:.0e} m from the origin; light skipped"
+                ),
+            );
+            return;
+        }
+        if let Some(l) = luminaire {
+            if matches!(light.kind(), gltf::khr_lights_punctual::Kind::Directional) {
+                self.warn(
+                    &place,
+                    "a directional light cannot carry photometry; photometry ignored",
+                );
+            } else {
+                if let Some(goniometric) = self.goniometric(light, l, world_from_node, place, color)
+                {
+                    self.scene.push_light(goniometric, name);
+                }
+                return;
+            }
+        }
+        let light = self.punctual(light, &place, position, direction, value);
+        if direction == DVec3::ZERO && !matches!(light, Light::Point { .. }) {
+            self.warn(
+                place,
+                "light direction is degenerate (singular transform); light skipped",
+            );
+            return;
+        }
+        self.scene.push_light(light, name);
+    }
+
+    /// The light's colour, if its colour and intensity can be taken: finite, not negative,
+    /// within `MAX_LIGHT_VALUE` (else a warning, and `None`).
+    fn light_color(
+        &mut self,
+        light: &gltf::khr_lights_punctual::Light,
+        place: &str,
+    ) -> Option<Rgb> {
         let color = light.color();
         let color = Rgb::new(color[0] as f64, color[1] as f64, color[2] as f64);
         let intensity = light.intensity() as f64;
-        let place = format!("{place}.KHR_lights_punctual.light[{}]", light.index());
         if !(intensity.is_finite()
             && intensity >= 0.0
             && color.is_finite()
@@ -129,11 +177,11 @@ impl Importer<'_> {
                 place,
                 "light intensity or colour is negative or not finite; light skipped",
             );
-            return;
+            return None;
         }
         if light.range().is_some() {
             self.warn(
-                &place,
+                place,
                 "light range is ignored: light follows the inverse-square law to any distance",
             );
         }
@@ -144,63 +192,61 @@ impl Importer<'_> {
                     "light intensity {intensity:.3e} is more than {MAX_LIGHT_VALUE:.0e} (cd or lux); light skipped"
                 ),
             );
-            return;
+            return None;
         }
-        let position = world_from_node.transform_point3(DVec3::ZERO);
-        if position.abs().max_element() > MAX_COORDINATE_M {
+        Some(color)
+    }
+
+    /// A point or spot light with photometry, aimed along the node's -Z with C0 along its
+    /// +X; `None` (with a warning) when the node's frame is degenerate.
+    fn goniometric(
+        &mut self,
+        light: &gltf::khr_lights_punctual::Light,
+        l: Luminaire,
+        world_from_node: &DMat4,
+        place: String,
+        color: Rgb,
+    ) -> Option<Light> {
+        let (position, nadir) = light_frame(world_from_node);
+        let c0 = world_from_node.transform_vector3(DVec3::X);
+        let c0 = (c0 - nadir * c0.dot(nadir)).normalize_or_zero();
+        if nadir == DVec3::ZERO || c0 == DVec3::ZERO {
             self.warn(
                 place,
-                format!(
-                    "light at {position:?} m is further than {MAX_COORDINATE_M:.0e} m from the origin; light skipped"
-                ),
+                "luminaire frame is degenerate (singular transform); light skipped",
             );
-            return;
+            return None;
         }
-        let direction = world_from_node
-            .transform_vector3(DVec3::NEG_Z)
-            .normalize_or_zero();
-        let value = color * intensity;
-        if let Some(l) = luminaire {
-            if matches!(light.kind(), gltf::khr_lights_punctual::Kind::Directional) {
-                self.warn(
-                    &place,
-                    "a directional light cannot carry photometry; photometry ignored",
-                );
-            } else {
-                let nadir = direction;
-                let c0 = world_from_node.transform_vector3(DVec3::X);
-                let c0 = (c0 - nadir * c0.dot(nadir)).normalize_or_zero();
-                if nadir == DVec3::ZERO || c0 == DVec3::ZERO {
-                    self.warn(
-                        place,
-                        "luminaire frame is degenerate (singular transform); light skipped",
-                    );
-                    return;
-                }
-                let scale = l
-                    .scale
-                    .unwrap_or(color * (l.factor * l.photometry.tilt_factor_aimed(nadir)));
-                if matches!(light.kind(), gltf::khr_lights_punctual::Kind::Spot { .. }) {
-                    self.warn(
-                        &place,
-                        "a spot light with photometry: the cone is ignored, the photometry rules",
-                    );
-                }
-                self.scene.push_light(
-                    Light::Goniometric {
-                        position,
-                        nadir,
-                        c0,
-                        photometry: l.photometry,
-                        scale,
-                        group: l.group,
-                    },
-                    name,
-                );
-                return;
-            }
+        let scale = l
+            .scale
+            .unwrap_or(color * (l.factor * l.photometry.tilt_factor_aimed(nadir)));
+        if matches!(light.kind(), gltf::khr_lights_punctual::Kind::Spot { .. }) {
+            self.warn(
+                &place,
+                "a spot light with photometry: the cone is ignored, the photometry rules",
+            );
         }
-        let light = match light.kind() {
+        Some(Light::Goniometric {
+            position,
+            nadir,
+            c0,
+            photometry: l.photometry,
+            scale,
+            group: l.group,
+        })
+    }
+
+    /// A point, spot or directional light of `value` (cd or lux per channel); a spot's cone
+    /// angles outside glTF's range are clamped into it, with a warning.
+    fn punctual(
+        &mut self,
+        light: &gltf::khr_lights_punctual::Light,
+        place: &str,
+        position: DVec3,
+        direction: DVec3,
+        value: Rgb,
+    ) -> Light {
+        match light.kind() {
             gltf::khr_lights_punctual::Kind::Point => Light::Point {
                 position,
                 intensity_cd: value,
@@ -215,7 +261,7 @@ impl Importer<'_> {
                 let inner_cone = inner.clamp(0.0, outer_cone);
                 if !(0.0 <= inner && inner < outer && outer <= std::f64::consts::FRAC_PI_2) {
                     self.warn(
-                        &place,
+                        place,
                         format!(
                             "spot cone angles inner {inner} and outer {outer} rad break 0 <= inner < outer <= pi/2; taken as {inner_cone} and {outer_cone}"
                         ),
@@ -234,14 +280,16 @@ impl Importer<'_> {
                 illuminance_lux: value,
                 angular_radius: 0.0,
             },
-        };
-        if direction == DVec3::ZERO && !matches!(light, Light::Point { .. }) {
-            self.warn(
-                place,
-                "light direction is degenerate (singular transform); light skipped",
-            );
-            return;
         }
-        self.scene.push_light(light, name);
     }
+}
+
+/// A light node's world position and the direction it points (its -Z; zero when the
+/// transform is singular).
+fn light_frame(world_from_node: &DMat4) -> (DVec3, DVec3) {
+    let position = world_from_node.transform_point3(DVec3::ZERO);
+    let direction = world_from_node
+        .transform_vector3(DVec3::NEG_Z)
+        .normalize_or_zero();
+    (position, direction)
 }

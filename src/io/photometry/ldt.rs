@@ -11,139 +11,69 @@ use std::path::Path;
 /// # Errors
 /// A malformed file, naming the line.
 pub fn parse_ldt(text: &str, path: &Path) -> Result<Photometry, PhotometryError> {
-    let fail = |line: usize, message: String| PhotometryError {
-        file: path.to_path_buf(),
-        line,
-        message,
+    let f = Fields {
+        lines: text.lines().collect(),
+        path,
     };
-    let lines: Vec<&str> = text.lines().collect();
-    let field = |k: usize| -> Result<&str, PhotometryError> {
-        lines
-            .get(k - 1)
-            .map(|l| l.trim())
-            .ok_or_else(|| fail(lines.len(), format!("the file ends before line {k}")))
-    };
-    let number = |k: usize, what: &str| -> Result<f64, PhotometryError> {
-        let t = field(k)?;
-        let v: f64 = t
-            .replace(',', ".")
-            .parse()
-            .map_err(|_| fail(k, format!("{what}: '{t}' is not a number")))?;
-        if !v.is_finite() {
-            return Err(fail(k, format!("{what}: '{t}' is not finite")));
-        }
-        Ok(v)
-    };
-    let count = |k: usize, what: &str, least: f64| -> Result<usize, PhotometryError> {
-        let v = number(k, what)?;
-        if v.fract() != 0.0 || v < least || v > MAX_ANGLES as f64 {
-            return Err(fail(
-                k,
-                format!("{what} {v}: must be a whole number from {least} to {MAX_ANGLES}"),
-            ));
-        }
-        Ok(v as usize)
-    };
-    let symmetry = match count(3, "symmetry indicator Isym", 0.0)? {
+    let symmetry = match f.count(3, "symmetry indicator Isym", 0.0)? {
         0 => Symmetry::Full,
         1 => Symmetry::Axial,
         2 => Symmetry::Bilateral,
         3 => Symmetry::BilateralAcross,
         4 => Symmetry::Quadrant,
-        i => {
-            return Err(fail(
-                3,
-                format!("symmetry indicator Isym {i}: must be 0 to 4"),
-            ))
-        }
+        i => return Err(f.fail(3, format!("symmetry indicator Isym {i}: must be 0 to 4"))),
     };
-    let mc = count(4, "number of C planes Mc", 1.0)?;
-    let ng = count(6, "number of intensities per plane Ng", 1.0)?;
+    let mc = f.count(4, "number of C planes Mc", 1.0)?;
+    let ng = f.count(6, "number of intensities per plane Ng", 1.0)?;
     let label = [9, 10]
         .iter()
-        .filter_map(|&k| field(k).ok())
+        .filter_map(|&k| f.field(k).ok())
         .filter(|t| !t.is_empty())
         .collect::<Vec<_>>()
         .join(" ");
     let mm = 1e-3;
     // The luminous area: length (or diameter, width 0) and width, and its mean height.
     let (length, width) = (
-        number(16, "luminous length")?,
-        number(17, "luminous width")?,
+        f.number(16, "luminous length")?,
+        f.number(17, "luminous width")?,
     );
     let heights: Vec<f64> = (18..=21)
-        .map(|k| number(k, "luminous height"))
+        .map(|k| f.number(k, "luminous height"))
         .collect::<Result<_, _>>()?;
     let height = heights.iter().sum::<f64>() / 4.0;
+    let fail = |line: usize, message: String| f.fail(line, message);
     let conversion = positive(
-        number(24, "conversion factor")?,
+        f.number(24, "conversion factor")?,
         24,
         "conversion factor",
         &fail,
     )?;
-    let sets = count(26, "number of lamp sets", 1.0)?;
+    let sets = f.count(26, "number of lamp sets", 1.0)?;
     // Per set, one line each of: lamp count, type, total flux, colour temperature,
     // colour rendering, watts.
     let at = |field: usize, set: usize| 27 + field * sets + set;
     let lamp_flux = positive(
-        number(at(2, 0), "total lamp flux")?,
+        f.number(at(2, 0), "total lamp flux")?,
         at(2, 0),
         "total lamp flux",
         &fail,
     )?;
-    let watts = number(at(5, 0), "wattage")?;
+    let watts = f.number(at(5, 0), "wattage")?;
     let after_sets = 27 + 6 * sets;
     // Ten direct ratios, then the C angles and the gamma angles.
     let c_first = after_sets + 10;
-    let angles = |first: usize, n: usize, what: &str| -> Result<Vec<f64>, PhotometryError> {
-        let mut v: Vec<f64> = Vec::with_capacity(n);
-        for k in first..first + n {
-            let a = number(k, what)?;
-            if v.last().is_some_and(|&p| a <= p) {
-                return Err(fail(k, format!("{what}s must increase")));
-            }
-            v.push(a);
-        }
-        Ok(v)
-    };
-    let c_all = angles(c_first, mc, "C angle")?;
+    let c_all = f.angles(c_first, mc, "C angle")?;
     let g_first = c_first + mc;
-    let gamma = angles(g_first, ng, "gamma angle")?;
+    let gamma = f.angles(g_first, ng, "gamma angle")?;
     if gamma[0] < 0.0 || gamma[ng - 1] > 180.0 {
-        return Err(fail(g_first, "gamma angles must lie in [0, 180]".into()));
+        return Err(f.fail(g_first, "gamma angles must lie in [0, 180]".into()));
     }
     if c_all[0] < 0.0 || c_all[mc - 1] >= 360.0 {
-        return Err(fail(c_first, "C angles must lie in [0, 360)".into()));
+        return Err(f.fail(c_first, "C angles must lie in [0, 360)".into()));
     }
-    // The planes the file holds for its symmetry.
-    let kept: Vec<f64> = match symmetry {
-        Symmetry::Full => c_all.clone(),
-        Symmetry::Axial => vec![0.0],
-        Symmetry::Bilateral => c_all.iter().copied().filter(|&c| c <= 180.0).collect(),
-        Symmetry::BilateralAcross => c_all
-            .iter()
-            .copied()
-            .filter(|&c| (90.0..=270.0).contains(&c))
-            .collect(),
-        Symmetry::Quadrant => c_all.iter().copied().filter(|&c| c <= 90.0).collect(),
-    };
+    let kept = kept_planes(symmetry, &c_all);
     let factor = lamp_flux / 1000.0 * conversion;
-    let mut table = Vec::with_capacity(kept.len());
-    let mut k = g_first + ng;
-    for _ in &kept {
-        let mut row = Vec::with_capacity(ng);
-        for _ in 0..ng {
-            row.push(scaled(
-                number(k, "intensity")?,
-                factor,
-                k,
-                "intensity",
-                &fail,
-            )?);
-            k += 1;
-        }
-        table.push(row);
-    }
+    let table = f.table(kept.len(), ng, g_first + ng, factor)?;
     Ok(Photometry::assemble(
         Photometry {
             file: path.to_path_buf(),
@@ -166,4 +96,111 @@ pub fn parse_ldt(text: &str, path: &Path) -> Result<Photometry, PhotometryError>
         },
         symmetry,
     ))
+}
+
+/// The C planes a file holds for its symmetry, of all `c_all` it lists.
+fn kept_planes(symmetry: Symmetry, c_all: &[f64]) -> Vec<f64> {
+    match symmetry {
+        Symmetry::Full => c_all.to_vec(),
+        Symmetry::Axial => vec![0.0],
+        Symmetry::Bilateral => c_all.iter().copied().filter(|&c| c <= 180.0).collect(),
+        Symmetry::BilateralAcross => c_all
+            .iter()
+            .copied()
+            .filter(|&c| (90.0..=270.0).contains(&c))
+            .collect(),
+        Symmetry::Quadrant => c_all.iter().copied().filter(|&c| c <= 90.0).collect(),
+    }
+}
+
+/// A EULUMDAT file's lines, read by their (1-based) line number, as the format numbers its
+/// fields.
+struct Fields<'a> {
+    lines: Vec<&'a str>,
+    path: &'a Path,
+}
+
+impl Fields<'_> {
+    /// The error at `line`, naming the file.
+    fn fail(&self, line: usize, message: String) -> PhotometryError {
+        PhotometryError {
+            file: self.path.to_path_buf(),
+            line,
+            message,
+        }
+    }
+
+    /// Line `k`, trimmed.
+    fn field(&self, k: usize) -> Result<&str, PhotometryError> {
+        self.lines
+            .get(k - 1)
+            .map(|l| l.trim())
+            .ok_or_else(|| self.fail(self.lines.len(), format!("the file ends before line {k}")))
+    }
+
+    /// Line `k` as a finite number (a decimal comma read as a point).
+    fn number(&self, k: usize, what: &str) -> Result<f64, PhotometryError> {
+        let t = self.field(k)?;
+        let v: f64 = t
+            .replace(',', ".")
+            .parse()
+            .map_err(|_| self.fail(k, format!("{what}: '{t}' is not a number")))?;
+        if !v.is_finite() {
+            return Err(self.fail(k, format!("{what}: '{t}' is not finite")));
+        }
+        Ok(v)
+    }
+
+    /// Line `k` as a whole number from `least` to `MAX_ANGLES`.
+    fn count(&self, k: usize, what: &str, least: f64) -> Result<usize, PhotometryError> {
+        let v = self.number(k, what)?;
+        if v.fract() != 0.0 || v < least || v > MAX_ANGLES as f64 {
+            return Err(self.fail(
+                k,
+                format!("{what} {v}: must be a whole number from {least} to {MAX_ANGLES}"),
+            ));
+        }
+        Ok(v as usize)
+    }
+
+    /// `n` angles from line `first` on; they must increase.
+    fn angles(&self, first: usize, n: usize, what: &str) -> Result<Vec<f64>, PhotometryError> {
+        let mut v: Vec<f64> = Vec::with_capacity(n);
+        for k in first..first + n {
+            let a = self.number(k, what)?;
+            if v.last().is_some_and(|&p| a <= p) {
+                return Err(self.fail(k, format!("{what}s must increase")));
+            }
+            v.push(a);
+        }
+        Ok(v)
+    }
+
+    /// `planes` rows of `ng` intensities from line `first` on, each times `factor`, cd.
+    fn table(
+        &self,
+        planes: usize,
+        ng: usize,
+        first: usize,
+        factor: f64,
+    ) -> Result<Vec<Vec<f64>>, PhotometryError> {
+        let fail = |line: usize, message: String| self.fail(line, message);
+        let mut table = Vec::with_capacity(planes);
+        let mut k = first;
+        for _ in 0..planes {
+            let mut row = Vec::with_capacity(ng);
+            for _ in 0..ng {
+                row.push(scaled(
+                    self.number(k, "intensity")?,
+                    factor,
+                    k,
+                    "intensity",
+                    &fail,
+                )?);
+                k += 1;
+            }
+            table.push(row);
+        }
+        Ok(table)
+    }
 }

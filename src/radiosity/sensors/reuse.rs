@@ -349,98 +349,23 @@ impl Records {
     /// saves (the simpler model's bias, as the richer one sees it, against the richer one's
     /// extra variance).
     fn fit(&self, sensor: &Sensor, vis: &Visibility) -> Option<Fit> {
-        let origin = vis.offset(sensor.position, sensor.direction);
-        let (t1, t2) = crate::math::tangent_frame(sensor.direction);
-        // Per record: its basis row, weight, and values (inter-reflected, sky).
-        let mut used: Vec<([f64; BASIS], f64, DVec2)> = Vec::new();
-        let (mut weights, mut error, mut rays, mut nearest) = (0.0, DVec2::ZERO, 0u64, 0.0f64);
-        let mut normal = [[0.0; BASIS]; BASIS];
-        let mut right = [[0.0; BASIS]; 2];
-        for (r, w) in self.valid(sensor) {
-            rays += 1;
-            if vis.occluded(r.origin, origin) {
-                continue;
-            }
-            let row = basis(r.position - sensor.position, t1, t2);
-            let value = DVec2::new(r.value.indirect_lux, r.value.sky_lux);
-            for i in 0..BASIS {
-                for j in 0..BASIS {
-                    normal[i][j] += w * row[i] * row[j];
-                }
-                right[0][i] += w * row[i] * value.x;
-                right[1][i] += w * row[i] * value.y;
-            }
-            weights += w;
-            error += w * DVec2::new(r.value.standard_error_lux, r.value.sky_standard_error_lux);
-            nearest = nearest.max(w);
-            used.push((row, w, value));
-        }
-        if weights <= 0.0 {
-            return None;
-        }
-        let count = used.len();
-        // Records in a plane or on a line leave some terms undetermined (the gradient along
-        // the normal of a work plane); a small ridge per block keeps the system definite and
-        // leaves those terms zero, which a sensor in the same plane does not see.
-        for block in [1..4, 4..BASIS] {
-            let spread = block.clone().map(|k| normal[k][k]).sum::<f64>() / block.len() as f64;
-            for k in block {
-                normal[k][k] += 1e-6 * spread + 1e-300;
-            }
-        }
-        let factor = Cholesky::new(&normal);
-        // The models that the records can carry: the quadratic one needs a few more records
-        // than its six in-plane terms.
-        let models: Vec<Model> = MODELS
-            .iter()
-            .filter(|m| m.size <= factor.rank && (m.size == 1 || count >= m.needs))
-            .map(|m| {
-                let u = factor.solve(m.size, &unit());
-                let noise = used
-                    .iter()
-                    .map(|(row, w, _)| (w * dot(&u, row, m.size)).powi(2))
-                    .sum::<f64>();
-                let beta = [0, 1].map(|c| factor.solve(m.size, &right[c]));
-                Model {
-                    spec: *m,
-                    noise,
-                    beta,
-                }
-            })
-            .collect();
+        let records = self.records_seen(sensor, vis)?;
+        let models = models(&records);
         let richest = models.last()?;
         // Measured on 10,000 work-plane sensors against a reference of four more gathers each
         // (docs/benchmarks.md): sky light in the side office 0.94% RMS with the plane alone,
         // 0.55% with the curvature (one gather: 0.39%); the simple room's inter-reflected light
         // at draft 1.70% and 1.92% (one gather: 2.5%).
-        let standard_error = error / weights;
-        let mut chosen = [models.len() - 1; 2];
-        for (c, pick) in chosen.iter_mut().enumerate() {
-            // A record's variance: the smaller of its standard error (which, computed as if
-            // the rays were independent, overstates the error of their low-discrepancy
-            // sequence about fourfold: 2.3% against 0.5% measured for the side office's sky
-            // light) and the records' scatter about the richest model, which bounds it from
-            // the data.
-            let scatter = scatter(
-                &used,
-                weights,
-                |row| dot(&richest.beta[c], row, richest.spec.size),
-                c,
-                richest.spec.parameters,
-            );
-            let variance = standard_error[c].powi(2).min(scatter);
-            for simpler in (0..*pick).rev() {
-                let (rich, simple) = (&models[*pick], &models[simpler]);
-                let saved = (rich.noise - simple.noise) * variance;
-                // A model with over `MAX_NOISE` times the mean's variance extrapolates (a
-                // sensor at a grid's corner, every record in one quadrant): it is not trusted
-                // whatever its scatter says.
-                let wild = rich.noise > MAX_NOISE * models[0].noise;
-                if wild || (rich.beta[c][0] - simple.beta[c][0]).powi(2) <= saved {
-                    *pick = simpler;
-                }
-            }
-        }
+        let standard_error = records.error / records.weights;
+        let chosen = chosen_models(&records, &models, richest, standard_error);
+        let Nearby {
+            used,
+            weights,
+            rays,
+            nearest,
+            ..
+        } = records;
+        let count = used.len();
         let value_of = |c: usize, row: &[f64; BASIS]| {
             let m = &models[chosen[c]];
             dot(&m.beta[c], row, m.spec.size)
@@ -481,6 +406,138 @@ impl Records {
             rays,
         })
     }
+
+    /// The records within the accuracy of `sensor` that it sees unblocked, with the normal
+    /// equations of the richest model about it; `None` when none is seen.
+    fn records_seen(&self, sensor: &Sensor, vis: &Visibility) -> Option<Nearby> {
+        let origin = vis.offset(sensor.position, sensor.direction);
+        let (t1, t2) = crate::math::tangent_frame(sensor.direction);
+        // Per record: its basis row, weight, and values (inter-reflected, sky).
+        let mut used: Vec<([f64; BASIS], f64, DVec2)> = Vec::new();
+        let (mut weights, mut error, mut rays, mut nearest) = (0.0, DVec2::ZERO, 0u64, 0.0f64);
+        let mut normal = [[0.0; BASIS]; BASIS];
+        let mut right = [[0.0; BASIS]; 2];
+        for (r, w) in self.valid(sensor) {
+            rays += 1;
+            if vis.occluded(r.origin, origin) {
+                continue;
+            }
+            let row = basis(r.position - sensor.position, t1, t2);
+            let value = DVec2::new(r.value.indirect_lux, r.value.sky_lux);
+            for i in 0..BASIS {
+                for j in 0..BASIS {
+                    normal[i][j] += w * row[i] * row[j];
+                }
+                right[0][i] += w * row[i] * value.x;
+                right[1][i] += w * row[i] * value.y;
+            }
+            weights += w;
+            error += w * DVec2::new(r.value.standard_error_lux, r.value.sky_standard_error_lux);
+            nearest = nearest.max(w);
+            used.push((row, w, value));
+        }
+        if weights <= 0.0 {
+            return None;
+        }
+        Some(Nearby {
+            used,
+            weights,
+            error,
+            rays,
+            nearest,
+            normal,
+            right,
+        })
+    }
+}
+
+/// The records a sensor sees, which its fit is made from, and their weighted normal
+/// equations.
+struct Nearby {
+    /// Per record: its basis row, weight, and values (inter-reflected, sky).
+    used: Vec<([f64; BASIS], f64, DVec2)>,
+    /// Sum of the weights.
+    weights: f64,
+    /// Weighted sum of the records' standard errors (inter-reflected, sky).
+    error: DVec2,
+    /// Visibility rays cast.
+    rays: u64,
+    /// The largest weight.
+    nearest: f64,
+    normal: [[f64; BASIS]; BASIS],
+    right: [[f64; BASIS]; 2],
+}
+
+/// The models the records can carry, simplest first: the quadratic one needs a few more
+/// records than its six in-plane terms.
+fn models(records: &Nearby) -> Vec<Model> {
+    let mut normal = records.normal;
+    // Records in a plane or on a line leave some terms undetermined (the gradient along the
+    // normal of a work plane); a small ridge per block keeps the system definite and leaves
+    // those terms zero, which a sensor in the same plane does not see.
+    for block in [1..4, 4..BASIS] {
+        let spread = block.clone().map(|k| normal[k][k]).sum::<f64>() / block.len() as f64;
+        for k in block {
+            normal[k][k] += 1e-6 * spread + 1e-300;
+        }
+    }
+    let factor = Cholesky::new(&normal);
+    let count = records.used.len();
+    MODELS
+        .iter()
+        .filter(|m| m.size <= factor.rank && (m.size == 1 || count >= m.needs))
+        .map(|m| {
+            let u = factor.solve(m.size, &unit());
+            let noise = records
+                .used
+                .iter()
+                .map(|(row, w, _)| (w * dot(&u, row, m.size)).powi(2))
+                .sum::<f64>();
+            let beta = [0, 1].map(|c| factor.solve(m.size, &records.right[c]));
+            Model {
+                spec: *m,
+                noise,
+                beta,
+            }
+        })
+        .collect()
+}
+
+/// Per channel, the model taken: the richest unless a simpler one differs from it by less
+/// than the noise it saves.
+fn chosen_models(
+    records: &Nearby,
+    models: &[Model],
+    richest: &Model,
+    standard_error: DVec2,
+) -> [usize; 2] {
+    let mut chosen = [models.len() - 1; 2];
+    for (c, pick) in chosen.iter_mut().enumerate() {
+        // A record's variance: the smaller of its standard error (which, computed as if the
+        // rays were independent, overstates the error of their low-discrepancy sequence about
+        // fourfold: 2.3% against 0.5% measured for the side office's sky light) and the
+        // records' scatter about the richest model, which bounds it from the data.
+        let scatter = scatter(
+            &records.used,
+            records.weights,
+            |row| dot(&richest.beta[c], row, richest.spec.size),
+            c,
+            richest.spec.parameters,
+        );
+        let variance = standard_error[c].powi(2).min(scatter);
+        for simpler in (0..*pick).rev() {
+            let (rich, simple) = (&models[*pick], &models[simpler]);
+            let saved = (rich.noise - simple.noise) * variance;
+            // A model with over `MAX_NOISE` times the mean's variance extrapolates (a sensor
+            // at a grid's corner, every record in one quadrant): it is not trusted whatever
+            // its scatter says.
+            let wild = rich.noise > MAX_NOISE * models[0].noise;
+            if wild || (rich.beta[c][0] - simple.beta[c][0]).powi(2) <= saved {
+                *pick = simpler;
+            }
+        }
+    }
+    chosen
 }
 
 /// Terms of the fits about a sensor, for a record at offset `d`: 1, the offset, and the
