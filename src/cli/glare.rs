@@ -70,6 +70,25 @@ pub fn run(args: GlareArgs) -> Result<()> {
     })?;
     let vis = scene.visibility(threads)?;
     let r = lambert::render::glare::ugr(&scene, &vis, eye, view, up, args.rays);
+    print_ugr(&r, &args);
+    let mut json = serde_json::to_value(&r)?;
+    let mut targets: Vec<&PathBuf> = args.json.iter().collect();
+    targets.extend(&args.fisheye);
+    let mut outputs =
+        lambert::io::Outputs::plan(&lambert::io::gltf::files_of(&args.baked), &targets)?;
+    if args.dgp {
+        json["dgp"] = daylight_glare(&args, &scene, &vis, &mut outputs)?;
+    }
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&json)?;
+        outputs.stage(path, text.as_bytes())?;
+    }
+    outputs.commit()?;
+    Ok(())
+}
+
+/// The rating and each luminaire's term, as the command prints them.
+fn print_ugr(r: &lambert::render::glare::Ugr, args: &GlareArgs) {
     match r.ugr {
         Some(u) => println!(
             "UGR {u:.1} at {:?} looking {:?}; background luminance {:.2} cd/m2",
@@ -96,82 +115,84 @@ pub fn run(args: GlareArgs) -> Result<()> {
             ),
         }
     }
-    let mut json = serde_json::to_value(&r)?;
-    let mut targets: Vec<&PathBuf> = args.json.iter().collect();
-    targets.extend(&args.fisheye);
-    let mut outputs =
-        lambert::io::Outputs::plan(&lambert::io::gltf::files_of(&args.baked), &targets)?;
-    if args.dgp {
-        let threshold = match args.threshold.strip_suffix(['x', 'X']) {
-            Some(k) => k.parse::<f64>().ok().map(Threshold::TimesMean),
-            None => args.threshold.parse::<f64>().ok().map(Threshold::Luminance),
-        }
-        .filter(|t| matches!(*t, Threshold::TimesMean(v) | Threshold::Luminance(v) if v > 0.0 && v.is_finite()))
-        .with_context(|| format!("--threshold '{}': a luminance > 0, or K x the mean as KX", args.threshold))?;
-        if !(16..=8192).contains(&args.resolution) {
-            anyhow::bail!("--resolution must be in 16..=8192, got {}", args.resolution);
-        }
-        let camera = lambert::scene::Camera {
-            name: "--dgp fisheye".into(),
-            position: eye,
-            forward: view,
-            up,
-            projection: lambert::scene::Projection::Angular {
-                fov: std::f64::consts::PI,
-            },
-        };
-        let view_of = lambert::render::View::new(&camera)?;
-        let settings = lambert::render::RenderSettings {
-            width: args.resolution,
-            height: args.resolution,
-            specular: true,
-            ..Default::default()
-        };
-        let picture = lambert::render::render(&scene, &vis, &view_of, &settings, &|_| {});
-        let d = dgp(
-            args.resolution,
-            args.resolution,
-            &picture.luminance,
-            std::f64::consts::PI,
-            threshold,
-        );
+}
+
+/// `--dgp`: the daylight glare probability of an angular fisheye rendered at the eye with the
+/// specular pass, printed with its sources, the fisheye staged when `--fisheye` asks; its JSON.
+fn daylight_glare(
+    args: &GlareArgs,
+    scene: &lambert::render::RenderScene,
+    vis: &lambert::radiosity::visibility::Visibility,
+    outputs: &mut lambert::io::Outputs,
+) -> Result<serde_json::Value> {
+    let (eye, view, up) = (
+        DVec3::from_array(args.observer),
+        DVec3::from_array(args.view),
+        DVec3::from_array(args.up),
+    );
+    let threshold = match args.threshold.strip_suffix(['x', 'X']) {
+        Some(k) => k.parse::<f64>().ok().map(Threshold::TimesMean),
+        None => args.threshold.parse::<f64>().ok().map(Threshold::Luminance),
+    }
+    .filter(|t| matches!(*t, Threshold::TimesMean(v) | Threshold::Luminance(v) if v > 0.0 && v.is_finite()))
+    .with_context(|| format!("--threshold '{}': a luminance > 0, or K x the mean as KX", args.threshold))?;
+    if !(16..=8192).contains(&args.resolution) {
+        anyhow::bail!("--resolution must be in 16..=8192, got {}", args.resolution);
+    }
+    let camera = lambert::scene::Camera {
+        name: "--dgp fisheye".into(),
+        position: eye,
+        forward: view,
+        up,
+        projection: lambert::scene::Projection::Angular {
+            fov: std::f64::consts::PI,
+        },
+    };
+    let view_of = lambert::render::View::new(&camera)?;
+    let settings = lambert::render::RenderSettings {
+        width: args.resolution,
+        height: args.resolution,
+        specular: true,
+        ..Default::default()
+    };
+    let picture = lambert::render::render(scene, vis, &view_of, &settings, &|_| {});
+    let d = dgp(
+        args.resolution,
+        args.resolution,
+        &picture.luminance,
+        std::f64::consts::PI,
+        threshold,
+    );
+    println!(
+        "DGP {:.3}: eye illuminance {:.0} lux, {} glare sources over {:.0} cd/m2 (view mean {:.1} cd/m2)",
+        d.dgp,
+        d.eye_illuminance_lux,
+        d.sources.len(),
+        d.threshold_cd_m2,
+        d.mean_cd_m2
+    );
+    println!("  source: L cd/m2, omega sr, angle from the line of sight, position index P");
+    for (k, s) in d.sources.iter().enumerate() {
         println!(
-            "DGP {:.3}: eye illuminance {:.0} lux, {} glare sources over {:.0} cd/m2 (view mean {:.1} cd/m2)",
-            d.dgp,
-            d.eye_illuminance_lux,
-            d.sources.len(),
-            d.threshold_cd_m2,
-            d.mean_cd_m2
+            "  {}: {:.4e}, {:.4e}, {:.1} deg, {:.3}",
+            k + 1,
+            s.luminance_cd_m2,
+            s.solid_angle_sr,
+            s.angle_deg,
+            s.position_index
         );
-        println!("  source: L cd/m2, omega sr, angle from the line of sight, position index P");
-        for (k, s) in d.sources.iter().enumerate() {
-            println!(
-                "  {}: {:.4e}, {:.4e}, {:.1} deg, {:.3}",
-                k + 1,
-                s.luminance_cd_m2,
-                s.solid_angle_sr,
-                s.angle_deg,
-                s.position_index
-            );
-        }
-        if let Some(path) = &args.fisheye {
-            let line = view_of.radiance(1.0);
-            outputs.stage(
-                path,
-                &lambert::io::image::hdr(
-                    args.resolution,
-                    args.resolution,
-                    &picture.luminance,
-                    Some(&line),
-                ),
-            )?;
-        }
-        json["dgp"] = serde_json::to_value(&d)?;
     }
-    if let Some(path) = &args.json {
-        let text = serde_json::to_string_pretty(&json)?;
-        outputs.stage(path, text.as_bytes())?;
+    if let Some(path) = &args.fisheye {
+        let line = view_of.radiance(1.0);
+        outputs.stage(
+            path,
+            &lambert::io::image::hdr(
+                args.resolution,
+                args.resolution,
+                &picture.luminance,
+                Some(&line),
+            ),
+        )?;
     }
-    outputs.commit()?;
-    Ok(())
+    Ok(serde_json::to_value(&d)?)
 }

@@ -107,6 +107,44 @@ fn job(args: &RenderArgs, threads: usize) -> Result<RenderJob> {
     if args.false_color.is_some() && !png {
         bail!("{}: --false-color writes a PNG", args.output.display());
     }
+    check_picture(args)?;
+    let exposure_ev: Option<f64> = match args.exposure.as_str() {
+        "auto" => None,
+        ev => Some(
+            ev.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .with_context(|| format!("--exposure: '{ev}' is not a number or 'auto'"))?,
+        ),
+    };
+    let image = image_output(args, png, hdr)?;
+    let (camera, (width, height)) = camera_choice(args)?;
+    Ok(RenderJob {
+        scene: args.scene.clone(),
+        output: args.output.clone(),
+        image,
+        camera,
+        settings: RenderSettings {
+            width,
+            height,
+            samples: args.samples.max(1),
+            specular: args.specular,
+            ..Default::default()
+        },
+        exposure_ev,
+        raw_quality: args.quality.into(),
+        raw_import: ImportOptions {
+            emissive_scale: args.emissive_scale,
+            two_sided: args.two_sided,
+            require_light: true,
+        },
+        report: args.report.clone(),
+        threads,
+    })
+}
+
+/// The picture's size, samples, field of view and layers, each within what can be made.
+fn check_picture(args: &RenderArgs) -> Result<()> {
     if args.width == 0 || args.height == 0 || args.width > 16384 || args.height > 16384 {
         bail!("--width and --height must be in 1..=16384");
     }
@@ -134,17 +172,14 @@ fn job(args: &RenderArgs, threads: usize) -> Result<RenderJob> {
             bail!("--layers: unknown layer '{layer}' (illuminance, depth)");
         }
     }
-    let exposure_ev: Option<f64> = match args.exposure.as_str() {
-        "auto" => None,
-        ev => Some(
-            ev.parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .with_context(|| format!("--exposure: '{ev}' is not a number or 'auto'"))?,
-        ),
-    };
+    Ok(())
+}
+
+/// What the output file holds: a Radiance picture, a PNG (tone-mapped or false colour) or an
+/// EXR with the layers asked for.
+fn image_output(args: &RenderArgs, png: bool, hdr: bool) -> Result<ImageOutput> {
     let scale = args.scale.as_deref().map(Scale::parse).transpose()?;
-    let image = if hdr {
+    Ok(if hdr {
         ImageOutput::Hdr
     } else if png {
         ImageOutput::Png {
@@ -163,7 +198,13 @@ fn job(args: &RenderArgs, threads: usize) -> Result<RenderJob> {
             illuminance: want("illuminance"),
             depth: want("depth"),
         }
-    };
+    })
+}
+
+/// The camera the arguments name (a Radiance view, a look-at, a camera of the file, or its
+/// first) and the picture's size (a Radiance view fits its aspect within `--width` and
+/// `--height`).
+fn camera_choice(args: &RenderArgs) -> Result<(CameraChoice, (u32, u32))> {
     let radiance = match (&args.view, &args.vf) {
         (Some(text), _) => {
             Some(lambert::io::radiance::parse(text).map_err(|e| anyhow::anyhow!("--view: {e}"))?)
@@ -187,28 +228,7 @@ fn job(args: &RenderArgs, threads: usize) -> Result<RenderJob> {
             None => CameraChoice::First,
         },
     };
-    Ok(RenderJob {
-        scene: args.scene.clone(),
-        output: args.output.clone(),
-        image,
-        camera,
-        settings: RenderSettings {
-            width,
-            height,
-            samples: args.samples.max(1),
-            specular: args.specular,
-            ..Default::default()
-        },
-        exposure_ev,
-        raw_quality: args.quality.into(),
-        raw_import: ImportOptions {
-            emissive_scale: args.emissive_scale,
-            two_sided: args.two_sided,
-            require_light: true,
-        },
-        report: args.report.clone(),
-        threads,
-    })
+    Ok((camera, (width, height)))
 }
 
 /// Run `lambert render`.

@@ -107,23 +107,7 @@ pub struct Baked {
 /// A bad output path, bad input (named), a failed bake, or an output that cannot be written.
 pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
     let start = Instant::now();
-    require_extension(&job.output, &["glb", "gltf"], ".glb or .gltf")?;
-    let mut inputs = crate::io::gltf::files_of(&job.scene);
-    let mut targets = vec![&job.output];
-    if let Some((points, csv)) = &job.points {
-        inputs.push(points.clone());
-        targets.push(csv);
-    }
-    targets.extend(&job.report);
-    let scheduled = match &job.luminaires {
-        Some(schedule) => {
-            let (lights, files) = crate::io::luminaires::read(schedule)?;
-            inputs.extend(files);
-            lights
-        }
-        None => Vec::new(),
-    };
-    let mut outputs = Outputs::plan(&inputs, &targets)?;
+    let (mut outputs, scheduled) = plan(job)?;
     let import_start = Instant::now();
     let mut import = job.import.clone();
     import.require_light &= scheduled.is_empty();
@@ -131,51 +115,24 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
     for (light, name) in scheduled {
         imported.scene.push_light(light, name);
     }
-
-    let import_seconds = import_start.elapsed().as_secs_f64();
-    let import_memory = (
-        crate::pipeline::memory::resident_bytes(),
-        crate::pipeline::memory::peak_bytes(),
-    );
+    let import_stage = Stage {
+        name: "import".into(),
+        seconds: import_start.elapsed().as_secs_f64(),
+        rays: 0,
+        memory_bytes: crate::pipeline::memory::resident_bytes(),
+        peak_bytes: crate::pipeline::memory::peak_bytes(),
+        embree_seconds: 0.0,
+    };
     let sensors: Vec<Sensor> = match &job.points {
         Some((points, _)) => crate::io::points::read(points)?,
         None => Vec::new(),
     };
-    // Under a sky the readings are daylight factors, which are daylight alone: the model's
-    // lamps are switched off, as in a study's daylight-factor case, and the user is told.
     let mut import_warnings = imported.warnings.clone();
     for w in &import_warnings {
         observer.warn(w);
     }
-    let mut scene = if job.sky.is_some() && imported.scene.has_light() {
-        let off = crate::error::Warning::new(
-            "--sky",
-            "the model's lamps and emissive surfaces are off: the bake and its daylight factors are daylight alone (bake without --sky for electric light, or use a study case for both)",
-        );
-        observer.warn(&off);
-        import_warnings.push(off);
-        imported.scene.daylight_only()
-    } else {
-        imported.scene
-    };
-    scene.sky = job.sky;
-    let scene = &scene;
-    let writer = job.preview_every.map(|every| PreviewWriter {
-        inner: observer,
-        job,
-        // Clamped: a duration past about 1.8e19 s would panic, and 1e9 s is never reached.
-        every: std::time::Duration::from_secs_f64(every.clamp(0.0, 1e9)),
-        last: std::sync::Mutex::new(Instant::now()),
-        failed: std::sync::Mutex::new(None),
-    });
-    let observing: &dyn Observer = match &writer {
-        Some(w) => w,
-        None => observer,
-    };
-    let bake = crate::pipeline::run(scene, &job.settings, &sensors, job.threads, observing)?;
-    if let Some(e) = writer.and_then(|w| w.failed.into_inner().ok().flatten()) {
-        return Err(e);
-    }
+    let scene = &lit_scene(job, imported.scene, observer, &mut import_warnings);
+    let bake = bake_observed(job, scene, &sensors, observer)?;
 
     let write_start = Instant::now();
     let extras = Extras::new(&job.scene.display().to_string(), &job.settings, &bake);
@@ -195,17 +152,7 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
     warnings.append(&mut report.warnings);
     report.input = job.scene.display().to_string();
     report.output = job.output.display().to_string();
-    report.stages.insert(
-        0,
-        Stage {
-            name: "import".into(),
-            seconds: import_seconds,
-            rays: 0,
-            memory_bytes: import_memory.0,
-            peak_bytes: import_memory.1,
-            embree_seconds: 0.0,
-        },
-    );
+    report.stages.insert(0, import_stage);
     report.warning_count = warnings.len();
     report.warnings = warnings;
     report.stages.push(Stage {
@@ -228,4 +175,77 @@ pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
         report,
         sensors: sensors.len(),
     })
+}
+
+/// The job's outputs, each checked against its inputs (the scene's files, the points, the
+/// luminaire schedule's photometry) before any work, and the schedule's luminaires.
+fn plan(job: &BakeJob) -> Result<(Outputs, Vec<(crate::scene::light::Light, String)>)> {
+    require_extension(&job.output, &["glb", "gltf"], ".glb or .gltf")?;
+    let mut inputs = crate::io::gltf::files_of(&job.scene);
+    let mut targets = vec![&job.output];
+    if let Some((points, csv)) = &job.points {
+        inputs.push(points.clone());
+        targets.push(csv);
+    }
+    targets.extend(&job.report);
+    let scheduled = match &job.luminaires {
+        Some(schedule) => {
+            let (lights, files) = crate::io::luminaires::read(schedule)?;
+            inputs.extend(files);
+            lights
+        }
+        None => Vec::new(),
+    };
+    Ok((Outputs::plan(&inputs, &targets)?, scheduled))
+}
+
+/// The scene as the job lights it, given its sky. Under a sky the readings are daylight
+/// factors, which are daylight alone: the model's lamps are switched off, as in a study's
+/// daylight-factor case, and the user is told.
+fn lit_scene(
+    job: &BakeJob,
+    imported: crate::scene::Scene,
+    observer: &dyn Observer,
+    warnings: &mut Vec<crate::error::Warning>,
+) -> crate::scene::Scene {
+    let mut scene = if job.sky.is_some() && imported.has_light() {
+        let off = crate::error::Warning::new(
+            "--sky",
+            "the model's lamps and emissive surfaces are off: the bake and its daylight factors are daylight alone (bake without --sky for electric light, or use a study case for both)",
+        );
+        observer.warn(&off);
+        warnings.push(off);
+        imported.daylight_only()
+    } else {
+        imported
+    };
+    scene.sky = job.sky;
+    scene
+}
+
+/// The bake, with previews written to the output while it runs when the job asks for them
+/// (a preview that could not be written fails the job once the bake ends).
+fn bake_observed(
+    job: &BakeJob,
+    scene: &crate::scene::Scene,
+    sensors: &[Sensor],
+    observer: &dyn Observer,
+) -> Result<crate::pipeline::Bake> {
+    let writer = job.preview_every.map(|every| PreviewWriter {
+        inner: observer,
+        job,
+        // Clamped: a duration past about 1.8e19 s would panic, and 1e9 s is never reached.
+        every: std::time::Duration::from_secs_f64(every.clamp(0.0, 1e9)),
+        last: std::sync::Mutex::new(Instant::now()),
+        failed: std::sync::Mutex::new(None),
+    });
+    let observing: &dyn Observer = match &writer {
+        Some(w) => w,
+        None => observer,
+    };
+    let bake = crate::pipeline::run(scene, &job.settings, sensors, job.threads, observing)?;
+    if let Some(e) = writer.and_then(|w| w.failed.into_inner().ok().flatten()) {
+        return Err(e);
+    }
+    Ok(bake)
 }

@@ -119,8 +119,52 @@ pub struct Solved {
     pub converged: bool,
 }
 
+/// One group's direct light: samples at the elements' 7 points, element averages, and the
+/// faces that emit in it.
+type GroupDirect = (SampleTotals, Vec<Rgb>, Vec<bool>);
+
 /// Solve every group of `groups` apart over `inputs`.
 pub fn solve(groups: &[LightGroup], inputs: &Inputs) -> Solved {
+    let mesh = inputs.mesh;
+    let (direct, rays) = groups_direct(groups, inputs);
+    // All groups at once: three columns a group, each bouncing with its channel.
+    let n = mesh.elements.len();
+    let columns = 3 * groups.len();
+    let rho: Vec<[f32; 3]> = mesh
+        .elements
+        .iter()
+        .map(|e| e.reflectance.as_vec3().to_array())
+        .collect();
+    let channel: Vec<usize> = (0..columns).map(|m| m % 3).collect();
+    let mut rhs = vec![0.0f32; n * columns];
+    rhs.par_chunks_mut(columns.max(1))
+        .enumerate()
+        .for_each(|(i, row)| {
+            for (g, (_, averages, _)) in direct.iter().enumerate() {
+                let b = mesh.elements[i].reflectance * averages[i] / PI;
+                row[3 * g..3 * g + 3].copy_from_slice(&b.as_vec3().to_array());
+            }
+        });
+    let solved = block::solve(inputs.transport, &rho, &channel, &rhs, inputs.tolerance);
+    drop(rhs);
+    let lights = direct
+        .into_iter()
+        .enumerate()
+        .map(|(g, d)| group_light(inputs, &solved.x[..], columns, g, d))
+        .collect();
+    Solved {
+        lights,
+        rays,
+        sweeps: solved.sweeps,
+        converged: solved.converged,
+    }
+}
+
+/// Each group's direct light on the bake's mesh, and the rays it cost. The costliest group
+/// (by its sources: lights, emitting faces, the sky's many rays) is not sampled: by
+/// linearity its direct light is the whole's less the others'. This also makes the groups add
+/// up to the whole bake exactly.
+fn groups_direct(groups: &[LightGroup], inputs: &Inputs) -> (Vec<GroupDirect>, u64) {
     let Inputs { scene, mesh, .. } = *inputs;
     let (lo, hi) = scene.triangles.iter().flat_map(|t| t.positions).fold(
         (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
@@ -135,9 +179,6 @@ pub fn solve(groups: &[LightGroup], inputs: &Inputs) -> Solved {
             })
             .collect()
     };
-    // The costliest group (by its sources: lights, emitting faces, the sky's many rays) is
-    // not sampled: by linearity its direct light is the whole's less the others'. This also
-    // makes the groups add up to the whole bake exactly.
     let emitting: Vec<Vec<bool>> = groups.iter().map(emitting_of).collect();
     let cost = |k: usize| {
         let faces = emitting[k].iter().filter(|&&e| e).count();
@@ -169,7 +210,7 @@ pub fn solve(groups: &[LightGroup], inputs: &Inputs) -> Solved {
         direct.push(Some((samples, averages)));
     }
     let mut rest = Some(remainder_light(inputs, &direct));
-    let direct: Vec<(SampleTotals, Vec<Rgb>, Vec<bool>)> = direct
+    let direct = direct
         .into_iter()
         .zip(emitting)
         .map(|(d, emits)| {
@@ -177,59 +218,40 @@ pub fn solve(groups: &[LightGroup], inputs: &Inputs) -> Solved {
             (samples, averages, emits)
         })
         .collect();
-    // All groups at once: three columns a group, each bouncing with its channel.
-    let n = mesh.elements.len();
-    let columns = 3 * groups.len();
-    let rho: Vec<[f32; 3]> = mesh
-        .elements
-        .iter()
-        .map(|e| e.reflectance.as_vec3().to_array())
-        .collect();
-    let channel: Vec<usize> = (0..columns).map(|m| m % 3).collect();
-    let mut rhs = vec![0.0f32; n * columns];
-    rhs.par_chunks_mut(columns.max(1))
-        .enumerate()
-        .for_each(|(i, row)| {
-            for (g, (_, averages, _)) in direct.iter().enumerate() {
-                let b = mesh.elements[i].reflectance * averages[i] / PI;
-                row[3 * g..3 * g + 3].copy_from_slice(&b.as_vec3().to_array());
-            }
-        });
-    let solved = block::solve(inputs.transport, &rho, &channel, &rhs, inputs.tolerance);
-    drop(rhs);
+    (direct, rays)
+}
+
+/// Group `g`'s light from the block solve's reflected radiance `x` (`columns` a row, three
+/// a group): its inter-reflected illuminance and its mean over the mesh.
+fn group_light(
+    inputs: &Inputs,
+    x: &[f32],
+    columns: usize,
+    g: usize,
+    (samples, averages, emitting): GroupDirect,
+) -> GroupLight {
+    let mesh = inputs.mesh;
     let area: f64 = mesh.elements.iter().map(|e| e.area_m2).sum();
-    let lights = direct
-        .into_iter()
-        .enumerate()
-        .map(|(g, (samples, averages, emitting))| {
-            let reflected: Vec<Rgb> = (0..n)
-                .map(|i| {
-                    let x = &solved.x[i * columns + 3 * g..i * columns + 3 * g + 3];
-                    Rgb::new(x[0] as f64, x[1] as f64, x[2] as f64)
-                })
-                .collect();
-            let mut indirect = inputs.transport.apply(&reflected);
-            indirect.par_iter_mut().for_each(|v| *v *= PI);
-            let mean_lux = mesh
-                .elements
-                .iter()
-                .zip(averages.iter().zip(&indirect))
-                .map(|(e, (d, i))| e.area_m2 * luminance(*d + *i))
-                .sum::<f64>()
-                / area.max(f64::MIN_POSITIVE);
-            GroupLight {
-                samples,
-                indirect,
-                emitting,
-                mean_lux,
-            }
+    let reflected: Vec<Rgb> = (0..mesh.elements.len())
+        .map(|i| {
+            let x = &x[i * columns + 3 * g..i * columns + 3 * g + 3];
+            Rgb::new(x[0] as f64, x[1] as f64, x[2] as f64)
         })
         .collect();
-    Solved {
-        lights,
-        rays,
-        sweeps: solved.sweeps,
-        converged: solved.converged,
+    let mut indirect = inputs.transport.apply(&reflected);
+    indirect.par_iter_mut().for_each(|v| *v *= PI);
+    let mean_lux = mesh
+        .elements
+        .iter()
+        .zip(averages.iter().zip(&indirect))
+        .map(|(e, (d, i))| e.area_m2 * luminance(*d + *i))
+        .sum::<f64>()
+        / area.max(f64::MIN_POSITIVE);
+    GroupLight {
+        samples,
+        indirect,
+        emitting,
+        mean_lux,
     }
 }
 

@@ -5,7 +5,7 @@
 //! viewers'): it works from `file://` and can be mailed. `report.json` stays the
 //! machine-readable record.
 
-use super::report::{CaseReport, StudyReport};
+use super::report::{AnnualReport, CaseReport, StudyReport};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -144,59 +144,7 @@ lengths in metres.</p>\n",
         }
     }
     if let Some(a) = &report.annual {
-        let _ = write!(
-            h,
-            "<h2>The year: {}</h2>\n<p>{} records, {}; daylight autonomy at {} lx.</p>\n<table><tr><th>grid</th><th>points</th>\
-<th>sDA %</th><th>ASE %</th><th>mean DA %</th><th>UDI &lt;100, 100-300, 300-3000, &gt;3000 %</th><th>max exposure lx h</th></tr>\n",
-            esc(&a.weather.place),
-            a.weather.records,
-            esc(a.method),
-            a.thresholds.da_lux
-        );
-        for g in &a.grids {
-            let s = &g.summary;
-            row(
-                &mut h,
-                &[
-                    esc(&g.name),
-                    g.points.to_string(),
-                    num(s.sda_percent, 1),
-                    num(s.ase_percent, 1),
-                    num(s.mean_daylight_autonomy_percent, 1),
-                    s.mean_udi_percent.map(|v| num(v, 1)).join(", "),
-                    num(s.max_exposure_lux_hours, 0),
-                ],
-            );
-        }
-        h.push_str("</table>\n");
-        for g in &a.grids {
-            h.push_str(&embed(
-                &g.picture,
-                &format!("daylight autonomy, {}", g.name),
-            ));
-        }
-        if !a.museum_exposure.is_empty() {
-            h.push_str("<h3>Annual exposure</h3>\n<table><tr><th>category</th><th>grids</th><th>limit lx h a year</th>\
-<th>points</th><th>over</th><th>maximum lx h</th><th></th></tr>\n");
-            for m in &a.museum_exposure {
-                row(
-                    &mut h,
-                    &[
-                        esc(&m.category),
-                        esc(&m.grids.join(", ")),
-                        num(m.limit_lux_hours_per_year, 0),
-                        m.points_checked.to_string(),
-                        m.points_over.to_string(),
-                        num(m.maximum_lux_hours, 0),
-                        verdict(m.passes).into(),
-                    ],
-                );
-            }
-            h.push_str("</table>\n");
-        }
-        if let Some(s) = &a.surfaces {
-            surfaces_section(&mut h, s, &a.thresholds, annual_viewer);
-        }
+        annual_section(&mut h, a, &embed, annual_viewer);
     }
     if !report.warnings.is_empty() {
         h.push_str("<h2>Warnings</h2>\n<ul>\n");
@@ -207,6 +155,69 @@ lengths in metres.</p>\n",
     }
     h.push_str("</body></html>\n");
     h
+}
+
+/// The year's section: per grid its sDA, ASE, DA, UDI and exposure with its picture, the
+/// museum's annual exposure verdicts, and the surfaces' metrics with their viewer.
+fn annual_section(
+    h: &mut String,
+    a: &AnnualReport,
+    embed: &dyn Fn(&Option<String>, &str) -> String,
+    annual_viewer: Option<&str>,
+) {
+    let _ = write!(
+        h,
+        "<h2>The year: {}</h2>\n<p>{} records, {}; daylight autonomy at {} lx.</p>\n<table><tr><th>grid</th><th>points</th>\
+<th>sDA %</th><th>ASE %</th><th>mean DA %</th><th>UDI &lt;100, 100-300, 300-3000, &gt;3000 %</th><th>max exposure lx h</th></tr>\n",
+        esc(&a.weather.place),
+        a.weather.records,
+        esc(a.method),
+        a.thresholds.da_lux
+    );
+    for g in &a.grids {
+        let s = &g.summary;
+        row(
+            h,
+            &[
+                esc(&g.name),
+                g.points.to_string(),
+                num(s.sda_percent, 1),
+                num(s.ase_percent, 1),
+                num(s.mean_daylight_autonomy_percent, 1),
+                s.mean_udi_percent.map(|v| num(v, 1)).join(", "),
+                num(s.max_exposure_lux_hours, 0),
+            ],
+        );
+    }
+    h.push_str("</table>\n");
+    for g in &a.grids {
+        h.push_str(&embed(
+            &g.picture,
+            &format!("daylight autonomy, {}", g.name),
+        ));
+    }
+    if !a.museum_exposure.is_empty() {
+        h.push_str("<h3>Annual exposure</h3>\n<table><tr><th>category</th><th>grids</th><th>limit lx h a year</th>\
+<th>points</th><th>over</th><th>maximum lx h</th><th></th></tr>\n");
+        for m in &a.museum_exposure {
+            row(
+                h,
+                &[
+                    esc(&m.category),
+                    esc(&m.grids.join(", ")),
+                    num(m.limit_lux_hours_per_year, 0),
+                    m.points_checked.to_string(),
+                    m.points_over.to_string(),
+                    num(m.maximum_lux_hours, 0),
+                    verdict(m.passes).into(),
+                ],
+            );
+        }
+        h.push_str("</table>\n");
+    }
+    if let Some(s) = &a.surfaces {
+        surfaces_section(h, s, &a.thresholds, annual_viewer);
+    }
 }
 
 /// A viewer page in an `iframe` of its own, from `srcdoc`.

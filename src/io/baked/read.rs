@@ -41,19 +41,7 @@ pub fn read(path: &Path) -> Result<Option<RenderScene>> {
         return Ok(None);
     }
     let (cameras, lights) = (imported.scene.cameras, imported.scene.lights);
-    let mut surfaces: Vec<Surface> = document
-        .materials()
-        .map(|m| {
-            let source = m
-                .extras()
-                .as_ref()
-                .and_then(|x| serde_json::from_str::<Value>(x.get()).ok())
-                .and_then(|v| v.get(SOURCE_MATERIAL).cloned())
-                .and_then(|v| serde_json::from_value::<SourceMaterial>(v).ok())
-                .unwrap_or_default();
-            source.surface(m.name().unwrap_or(""))
-        })
-        .collect();
+    let mut surfaces = surfaces(&document);
     let default_surface = surfaces.len() as u32;
     surfaces.push(Surface::diffuse("default"));
     let asset_extras = document
@@ -64,27 +52,7 @@ pub fn read(path: &Path) -> Result<Option<RenderScene>> {
         .and_then(|x| serde_json::from_str::<Value>(x.get()).ok())
         .map(|v| v[ASSET_EXTRAS].clone())
         .unwrap_or(Value::Null);
-    // Further per-vertex channels (the year's metrics), as the extras describe them; one
-    // that is described but malformed is refused below, one of more than 4 components here.
-    let infos: Vec<ChannelInfo> = asset_extras
-        .get("channels")
-        .and_then(|c| serde_json::from_value(c.clone()).ok())
-        .unwrap_or_default();
-    if let Some((k, c)) = infos
-        .iter()
-        .enumerate()
-        .find(|(_, c)| !(1..=4).contains(&c.components.len()))
-    {
-        return Err(Error::Invalid {
-            path: path.to_path_buf(),
-            place: format!("asset.extras.{ASSET_EXTRAS}.channels[{k}]"),
-            message: format!(
-                "{} has {} components; 1 to 4 are allowed",
-                c.attribute,
-                c.components.len()
-            ),
-        });
-    }
+    let infos = channel_infos(&asset_extras, path)?;
     let mut triangles = BakedTriangles {
         channels: infos
             .iter()
@@ -112,17 +80,7 @@ pub fn read(path: &Path) -> Result<Option<RenderScene>> {
     }
     // The sky the bake was lit by, for the rays that leave the scene.
     let sky = crate::daylight::sky::Sky::from_settings(&asset_extras["settings"]["sky"]);
-    let mut values = triangles.channels.into_iter();
-    let channels = infos
-        .iter()
-        .flat_map(|c| (0..c.components.len()).map(|k| (c, k)).collect::<Vec<_>>())
-        .map(|(c, k)| crate::render::CornerChannel {
-            name: crate::render::CornerChannel::component_name(&c.description, &c.components, k),
-            unit: c.unit.clone(),
-            range: c.range,
-            values: values.next().unwrap_or_default(),
-        })
-        .collect();
+    let channels = corner_channels(&infos, triangles.channels);
     Ok(Some(RenderScene {
         sky,
         channels,
@@ -136,6 +94,68 @@ pub fn read(path: &Path) -> Result<Option<RenderScene>> {
             lights,
         )
     }))
+}
+
+/// Each material as a surface to render, from the source parameters the bake kept.
+fn surfaces(document: &gltf::Document) -> Vec<Surface> {
+    document
+        .materials()
+        .map(|m| {
+            let source = m
+                .extras()
+                .as_ref()
+                .and_then(|x| serde_json::from_str::<Value>(x.get()).ok())
+                .and_then(|v| v.get(SOURCE_MATERIAL).cloned())
+                .and_then(|v| serde_json::from_value::<SourceMaterial>(v).ok())
+                .unwrap_or_default();
+            source.surface(m.name().unwrap_or(""))
+        })
+        .collect()
+}
+
+/// Further per-vertex channels (the year's metrics), as the asset's extras describe them; one
+/// that is described but malformed is refused when it is read, one of more than 4 components
+/// here.
+fn channel_infos(asset_extras: &Value, path: &Path) -> Result<Vec<ChannelInfo>> {
+    let infos: Vec<ChannelInfo> = asset_extras
+        .get("channels")
+        .and_then(|c| serde_json::from_value(c.clone()).ok())
+        .unwrap_or_default();
+    if let Some((k, c)) = infos
+        .iter()
+        .enumerate()
+        .find(|(_, c)| !(1..=4).contains(&c.components.len()))
+    {
+        return Err(Error::Invalid {
+            path: path.to_path_buf(),
+            place: format!("asset.extras.{ASSET_EXTRAS}.channels[{k}]"),
+            message: format!(
+                "{} has {} components; 1 to 4 are allowed",
+                c.attribute,
+                c.components.len()
+            ),
+        });
+    }
+    Ok(infos)
+}
+
+/// The channels' components as the renderer and the viewer take them: one per component,
+/// each with its values at the triangles' corners.
+fn corner_channels(
+    infos: &[ChannelInfo],
+    values: Vec<Vec<[f32; 3]>>,
+) -> Vec<crate::render::CornerChannel> {
+    let mut values = values.into_iter();
+    infos
+        .iter()
+        .flat_map(|c| (0..c.components.len()).map(|k| (c, k)).collect::<Vec<_>>())
+        .map(|(c, k)| crate::render::CornerChannel {
+            name: crate::render::CornerChannel::component_name(&c.description, &c.components, k),
+            unit: c.unit.clone(),
+            range: c.range,
+            values: values.next().unwrap_or_default(),
+        })
+        .collect()
 }
 
 /// The glTF semantic of one of our per-vertex attributes (`_NAME` is application-specific).

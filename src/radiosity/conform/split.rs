@@ -109,6 +109,9 @@ pub(super) fn edge_points_of(
     out
 }
 
+/// The receiver's constrained Delaunay triangulation in its frame.
+type Cdt = ConstrainedDelaunayTriangulation<Point2<f64>>;
+
 /// Re-triangulate triangle `t` in its plane with `segments` as constraints and `boundary` points
 /// on its edges; `None` when the triangulation fails.
 pub(super) fn split(
@@ -119,9 +122,41 @@ pub(super) fn split(
     tol: f64,
     spacing: f64,
 ) -> Option<(Vec<Triangle>, Vec<[DVec3; 2]>)> {
-    let mut cdt: ConstrainedDelaunayTriangulation<Point2<f64>> =
-        ConstrainedDelaunayTriangulation::new();
-    // World positions of the vertices that must keep theirs exactly (corners, edge points).
+    let (cdt, exact) = triangulate(t, frame, segments, boundary, tol, spacing)?;
+    let out = pieces(&cdt, &exact, t, frame);
+    // The constraint edges, where the light may jump: the mesh keeps its smoothing regions
+    // apart across them.
+    let mut edges = Vec::new();
+    for e in cdt.undirected_edges() {
+        if !e.is_constraint_edge() {
+            continue;
+        }
+        let [a, b] = e.vertices();
+        let world =
+            |v: spade::handles::VertexHandle<'_, Point2<f64>, (), spade::CdtEdge<()>, ()>| {
+                let q = v.position();
+                exact
+                    .get(&v.fix().index())
+                    .copied()
+                    .unwrap_or_else(|| frame.world(DVec2::new(q.x, q.y)))
+            };
+        edges.push([world(a), world(b)]);
+    }
+    (!out.is_empty()).then_some((out, edges))
+}
+
+/// The triangulation of `t`'s corners, its `boundary` points, the `segments` as constraints
+/// and an interior grid at `spacing`, points nearer than `tol` taken as one; with the world
+/// positions of the vertices that must keep theirs exactly (corners, edge points).
+fn triangulate(
+    t: &Triangle,
+    frame: &Frame,
+    segments: &[[DVec2; 2]],
+    boundary: &[DVec3],
+    tol: f64,
+    spacing: f64,
+) -> Option<(Cdt, HashMap<usize, DVec3>)> {
+    let mut cdt: Cdt = ConstrainedDelaunayTriangulation::new();
     let mut exact: HashMap<usize, DVec3> = HashMap::new();
     for k in 0..3 {
         let c = frame.corners[k];
@@ -136,7 +171,7 @@ pub(super) fn split(
             spade::handles::FixedVertexHandle::from_index(k),
         ));
     }
-    let mut place = |cdt: &mut ConstrainedDelaunayTriangulation<Point2<f64>>, q: DVec2| {
+    let mut place = |cdt: &mut Cdt, q: DVec2| {
         if let Some(&(_, v)) = placed.iter().find(|(p, _)| p.distance(q) <= tol) {
             return Some(v);
         }
@@ -162,6 +197,12 @@ pub(super) fn split(
     for q in interior_grid(frame, segments, spacing) {
         place(&mut cdt, q)?;
     }
+    Some((cdt, exact))
+}
+
+/// The triangulation's faces inside `t` as pieces of it: wound like `t`, with its material,
+/// source and interpolated texture coordinates; faces of no area left out.
+fn pieces(cdt: &Cdt, exact: &HashMap<usize, DVec3>, t: &Triangle, frame: &Frame) -> Vec<Triangle> {
     let longest = (0..3)
         .map(|k| (t.positions[(k + 1) % 3] - t.positions[k]).length())
         .fold(0.0, f64::max);
@@ -218,25 +259,7 @@ pub(super) fn split(
             source: t.source,
         });
     }
-    // The constraint edges, where the light may jump: the mesh keeps its smoothing regions
-    // apart across them.
-    let mut edges = Vec::new();
-    for e in cdt.undirected_edges() {
-        if !e.is_constraint_edge() {
-            continue;
-        }
-        let [a, b] = e.vertices();
-        let world =
-            |v: spade::handles::VertexHandle<'_, Point2<f64>, (), spade::CdtEdge<()>, ()>| {
-                let q = v.position();
-                exact
-                    .get(&v.fix().index())
-                    .copied()
-                    .unwrap_or_else(|| frame.world(DVec2::new(q.x, q.y)))
-            };
-        edges.push([world(a), world(b)]);
-    }
-    (!out.is_empty()).then_some((out, edges))
+    out
 }
 
 /// Points on a square grid of `spacing` (in the frame) inside the receiver, at least a quarter
