@@ -460,6 +460,34 @@ pub fn read_hdr(
         place: "Radiance picture".into(),
         message,
     };
+    let (header, w, h, at) = hdr_header(bytes, &bad)?;
+    let exposure: f64 = header
+        .iter()
+        .filter_map(|l| l.strip_prefix("EXPOSURE="))
+        .filter_map(|v| v.trim().parse::<f64>().ok())
+        .product();
+    let mut pixels = Vec::with_capacity((w * h) as usize);
+    let data = &bytes[at..];
+    let mut p = 0usize;
+    for _ in 0..h {
+        for [r, g, b, e] in scanline(data, &mut p, w, &bad)? {
+            let f = if e == 0 {
+                0.0
+            } else {
+                2f64.powi(e as i32 - 136) * RADIANCE_EFFICACY / exposure
+            };
+            pixels.push([r, g, b].map(|m| ((m as f64 + 0.5) * f) as f32));
+        }
+    }
+    Ok((w, h, header, pixels))
+}
+
+/// A Radiance picture's header lines, its width and height (only `-Y H +X W`) and where its
+/// pixels start.
+fn hdr_header(
+    bytes: &[u8],
+    bad: &dyn Fn(String) -> crate::error::Error,
+) -> crate::error::Result<(Vec<String>, u32, u32, usize)> {
     let mut at = 0;
     let mut line = || -> Option<String> {
         let end = bytes[at..].iter().position(|&b| b == b'\n')? + at;
@@ -490,65 +518,58 @@ pub fn read_hdr(
     if w as u64 * h as u64 > 1 << 28 {
         return Err(bad(format!("{w} x {h} pixels is too large")));
     }
-    let exposure: f64 = header
-        .iter()
-        .filter_map(|l| l.strip_prefix("EXPOSURE="))
-        .filter_map(|v| v.trim().parse::<f64>().ok())
-        .product();
-    let mut pixels = Vec::with_capacity((w * h) as usize);
-    let data = &bytes[at..];
-    let mut p = 0usize;
+    Ok((header, w, h, at))
+}
+
+/// One scanline of `w` RGBE pixels from `data` at `p` (moved past it): run-length encoded
+/// (the new format) or flat.
+fn scanline(
+    data: &[u8],
+    p: &mut usize,
+    w: u32,
+    bad: &dyn Fn(String) -> crate::error::Error,
+) -> crate::error::Result<Vec<[u8; 4]>> {
     let truncated = || bad("the pixels end early".into());
-    for _ in 0..h {
-        let start = data.get(p..p + 4).ok_or_else(truncated)?;
-        let rle = (8..0x8000).contains(&w)
-            && start[0] == 2
-            && start[1] == 2
-            && start[2] & 0x80 == 0
-            && ((start[2] as u32) << 8 | start[3] as u32) == w;
-        let mut row = vec![[0u8; 4]; w as usize];
-        if rle {
-            p += 4;
-            for ch in 0..4 {
-                let mut x = 0usize;
-                while x < w as usize {
-                    let n = *data.get(p).ok_or_else(truncated)? as usize;
-                    p += 1;
-                    if n > 128 {
-                        let v = *data.get(p).ok_or_else(truncated)?;
-                        p += 1;
-                        for _ in 0..n - 128 {
-                            *row.get_mut(x)
-                                .ok_or_else(|| bad("a run passes the scanline".into()))?
-                                .get_mut(ch)
-                                .unwrap() = v;
-                            x += 1;
-                        }
-                    } else {
-                        for _ in 0..n {
-                            let v = *data.get(p).ok_or_else(truncated)?;
-                            p += 1;
-                            row.get_mut(x)
-                                .ok_or_else(|| bad("a run passes the scanline".into()))?[ch] = v;
-                            x += 1;
-                        }
-                    }
+    let start = data.get(*p..*p + 4).ok_or_else(truncated)?;
+    let rle = (8..0x8000).contains(&w)
+        && start[0] == 2
+        && start[1] == 2
+        && start[2] & 0x80 == 0
+        && ((start[2] as u32) << 8 | start[3] as u32) == w;
+    let mut row = vec![[0u8; 4]; w as usize];
+    if !rle {
+        for px in row.iter_mut() {
+            px.copy_from_slice(data.get(*p..*p + 4).ok_or_else(truncated)?);
+            *p += 4;
+        }
+        return Ok(row);
+    }
+    *p += 4;
+    for ch in 0..4 {
+        let mut x = 0usize;
+        while x < w as usize {
+            let n = *data.get(*p).ok_or_else(truncated)? as usize;
+            *p += 1;
+            if n > 128 {
+                let v = *data.get(*p).ok_or_else(truncated)?;
+                *p += 1;
+                for _ in 0..n - 128 {
+                    *row.get_mut(x)
+                        .ok_or_else(|| bad("a run passes the scanline".into()))?
+                        .get_mut(ch)
+                        .unwrap() = v;
+                    x += 1;
+                }
+            } else {
+                for _ in 0..n {
+                    let v = *data.get(*p).ok_or_else(truncated)?;
+                    *p += 1;
+                    row.get_mut(x)
+                        .ok_or_else(|| bad("a run passes the scanline".into()))?[ch] = v;
+                    x += 1;
                 }
             }
-        } else {
-            for px in row.iter_mut() {
-                px.copy_from_slice(data.get(p..p + 4).ok_or_else(truncated)?);
-                p += 4;
-            }
-        }
-        for [r, g, b, e] in row {
-            let f = if e == 0 {
-                0.0
-            } else {
-                2f64.powi(e as i32 - 136) * RADIANCE_EFFICACY / exposure
-            };
-            pixels.push([r, g, b].map(|m| ((m as f64 + 0.5) * f) as f32));
         }
     }
-    Ok((w, h, header, pixels))
+    Ok(row)
 }

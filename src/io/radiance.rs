@@ -52,6 +52,37 @@ impl View {
 /// A malformed or unsupported option, naming it.
 pub fn parse(text: &str) -> std::result::Result<View, String> {
     let words: Vec<&str> = text.split_whitespace().collect();
+    let o = options(&words)?;
+    if o.vd.try_normalize().is_none() || o.vd.cross(o.vu).try_normalize().is_none() {
+        return Err("-vd must be a direction and -vu not along it".into());
+    }
+    Ok(View {
+        camera: Camera {
+            name: "Radiance view".into(),
+            position: o.vp,
+            forward: o.vd.normalize(),
+            up: o.vu,
+            projection: projection(o.kind, o.vh, o.vv)?,
+        },
+        horizontal: o.vh,
+        vertical: o.vv,
+    })
+}
+
+/// The view options as given, with Radiance's defaults for those not given.
+struct Options {
+    /// The view type's letter (`-vtv`: v).
+    kind: char,
+    vp: DVec3,
+    vd: DVec3,
+    vu: DVec3,
+    /// Horizontal and vertical view sizes, degrees (metres for `-vtl`).
+    vh: f64,
+    vv: f64,
+}
+
+/// The view options among `words`, each checked.
+fn options(words: &[&str]) -> std::result::Result<Options, String> {
     let (mut kind, mut vp, mut vd, mut vu) = ('v', DVec3::ZERO, DVec3::Y, DVec3::Z);
     let (mut vh, mut vv) = (45.0, 45.0);
     let mut k = 0;
@@ -112,9 +143,19 @@ pub fn parse(text: &str) -> std::result::Result<View, String> {
         }
         k += 1;
     }
-    if vd.try_normalize().is_none() || vd.cross(vu).try_normalize().is_none() {
-        return Err("-vd must be a direction and -vu not along it".into());
-    }
+    Ok(Options {
+        kind,
+        vp,
+        vd,
+        vu,
+        vh,
+        vv,
+    })
+}
+
+/// The projection of view type `kind` with view sizes `vh` and `vv`, each within what the
+/// type allows.
+fn projection(kind: char, vh: f64, vv: f64) -> std::result::Result<Projection, String> {
     let limit = match kind {
         'v' => 180.0,
         'l' => f64::INFINITY,
@@ -126,7 +167,7 @@ pub fn parse(text: &str) -> std::result::Result<View, String> {
             return Err(format!("{name} {v} must be in (0, {limit})"));
         }
     }
-    let projection = match kind {
+    Ok(match kind {
         'v' => Projection::Perspective {
             yfov: vv.to_radians(),
         },
@@ -142,17 +183,6 @@ pub fn parse(text: &str) -> std::result::Result<View, String> {
             }
             Projection::Hemispherical
         }
-    };
-    Ok(View {
-        camera: Camera {
-            name: "Radiance view".into(),
-            position: vp,
-            forward: vd.normalize(),
-            up: vu,
-            projection,
-        },
-        horizontal: vh,
-        vertical: vv,
     })
 }
 

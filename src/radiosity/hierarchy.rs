@@ -56,54 +56,68 @@ pub struct Hierarchy {
     pub rank: Vec<u32>,
 }
 
+/// Each element's key, sorted: its cell of the sphere of normals, then the Morton code of its
+/// centroid in the elements' bounds, then its index.
+fn sorted_keys(mesh: &Mesh) -> Vec<(u32, u64, u32)> {
+    let (mut lo, mut hi) = (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN));
+    for e in &mesh.elements {
+        lo = lo.min(e.centroid);
+        hi = hi.max(e.centroid);
+    }
+    let extent = (hi - lo).max(DVec3::splat(f64::MIN_POSITIVE));
+    let mut keyed: Vec<(u32, u64, u32)> = mesh
+        .elements
+        .iter()
+        .enumerate()
+        .map(|(i, e)| {
+            let q = (e.centroid - lo) / extent * ((1u64 << 21) - 1) as f64;
+            (normal_cell(e.normal), morton(q), i as u32)
+        })
+        .collect();
+    keyed.par_sort_unstable();
+    keyed
+}
+
+/// Every node's parent (`NONE` for a root), elements first, then the clusters in creation
+/// order (parents first), each a range of `keyed` within one normal cell: a range splits at
+/// the first Morton bit its ends differ in (Karras 2012), or in the middle where the codes
+/// are equal.
+fn parents(keyed: &[(u32, u64, u32)]) -> Vec<u32> {
+    let n = keyed.len();
+    let mut parent = vec![NONE; n];
+    let mut clusters = 0usize;
+    let mut cluster_parent: Vec<u32> = Vec::new();
+    let mut start = 0;
+    while start < n {
+        let mut end = start + 1;
+        while end < n && keyed[end].0 == keyed[start].0 {
+            end += 1;
+        }
+        let mut stack = vec![(start, end, NONE)];
+        while let Some((a, b, up)) = stack.pop() {
+            if b - a == 1 {
+                parent[keyed[a].2 as usize] = up;
+                continue;
+            }
+            let id = (n + clusters) as u32;
+            clusters += 1;
+            cluster_parent.push(up);
+            let split = split_point(&keyed[a..b]) + a;
+            stack.push((a, split, id));
+            stack.push((split, b, id));
+        }
+        start = end;
+    }
+    parent.extend(cluster_parent);
+    parent
+}
+
 impl Hierarchy {
     /// The tree over `mesh`'s elements.
     pub fn build(mesh: &Mesh) -> Hierarchy {
         let n = mesh.elements.len();
-        let (mut lo, mut hi) = (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN));
-        for e in &mesh.elements {
-            lo = lo.min(e.centroid);
-            hi = hi.max(e.centroid);
-        }
-        let extent = (hi - lo).max(DVec3::splat(f64::MIN_POSITIVE));
-        let mut keyed: Vec<(u32, u64, u32)> = mesh
-            .elements
-            .iter()
-            .enumerate()
-            .map(|(i, e)| {
-                let q = (e.centroid - lo) / extent * ((1u64 << 21) - 1) as f64;
-                (normal_cell(e.normal), morton(q), i as u32)
-            })
-            .collect();
-        keyed.par_sort_unstable();
-        let mut parent = vec![NONE; n];
-        // Clusters in creation order (parents first); each is a range of `keyed`.
-        let mut ranges: Vec<(usize, usize)> = Vec::new();
-        let mut cluster_parent: Vec<u32> = Vec::new();
-        let mut start = 0;
-        while start < n {
-            let mut end = start + 1;
-            while end < n && keyed[end].0 == keyed[start].0 {
-                end += 1;
-            }
-            // Split each range at the first Morton bit its ends differ in (Karras 2012), or
-            // in the middle where the codes are equal.
-            let mut stack = vec![(start, end, NONE)];
-            while let Some((a, b, up)) = stack.pop() {
-                if b - a == 1 {
-                    parent[keyed[a].2 as usize] = up;
-                    continue;
-                }
-                let id = (n + ranges.len()) as u32;
-                ranges.push((a, b));
-                cluster_parent.push(up);
-                let split = split_point(&keyed[a..b]) + a;
-                stack.push((a, split, id));
-                stack.push((split, b, id));
-            }
-            start = end;
-        }
-        parent.extend(cluster_parent);
+        let keyed = sorted_keys(mesh);
+        let parent = parents(&keyed);
         let mut rank = vec![0u32; n];
         for (place, k) in keyed.iter().enumerate() {
             rank[k.2 as usize] = place as u32;

@@ -206,9 +206,49 @@ pub enum Threshold {
 /// for the UGR).
 pub fn dgp(width: u32, height: u32, pixels: &[[f32; 3]], fov: f64, threshold: Threshold) -> Dgp {
     let (w, h) = (width as usize, height as usize);
+    let seen = seen_pixels(w, h, pixels, fov);
+    let mean = seen.sum / seen.omega.max(f64::MIN_POSITIVE);
+    let limit = match threshold {
+        Threshold::Luminance(v) => v,
+        Threshold::TimesMean(k) => k * mean,
+    };
+    let sources = glare_sources(&seen.pixels, w, h, limit);
+    let e_v = seen.eye_illuminance;
+    let glare: f64 = sources
+        .iter()
+        .map(|s| s.luminance_cd_m2.powi(2) * s.solid_angle_sr / s.position_index.powi(2))
+        .sum();
+    let dgp = if e_v > 0.0 {
+        5.87e-5 * e_v + 9.18e-2 * (1.0 + glare / e_v.powf(1.87)).log10() + 0.16
+    } else {
+        0.0
+    };
+    Dgp {
+        eye_illuminance_lux: e_v,
+        threshold_cd_m2: limit,
+        mean_cd_m2: mean,
+        sources,
+        dgp: dgp.min(1.0),
+    }
+}
+
+/// A fisheye pixel inside the image circle: its view-frame direction (x right, y up, z along
+/// the line of sight), its solid angle (the equidistant projection's Jacobian at its
+/// centre), sr, and its luminance, cd/m2.
+type SeenPixel = Option<(DVec3, f64, f64)>;
+
+/// What the eye sees of a fisheye picture: each pixel, the eye illuminance, and the luminance
+/// and solid angle summed over the image circle.
+struct Seen {
+    pixels: Vec<SeenPixel>,
+    eye_illuminance: f64,
+    sum: f64,
+    omega: f64,
+}
+
+/// Each pixel of a `w` x `h` angular fisheye of `fov` radians, as the eye sees it.
+fn seen_pixels(w: usize, h: usize, pixels: &[[f32; 3]], fov: f64) -> Seen {
     let aspect = w as f64 / h as f64;
-    // Per pixel: the view-frame direction (x right, y up, z along the line of sight), its
-    // solid angle (the equidistant projection's Jacobian at its centre) and luminance.
     let mut dir = vec![None; w * h];
     let (mut e_v, mut sum, mut omega_all) = (0.0, 0.0, 0.0);
     for y in 0..h {
@@ -238,12 +278,16 @@ pub fn dgp(width: u32, height: u32, pixels: &[[f32; 3]], fov: f64, threshold: Th
             omega_all += omega;
         }
     }
-    let mean = sum / omega_all.max(f64::MIN_POSITIVE);
-    let limit = match threshold {
-        Threshold::Luminance(v) => v,
-        Threshold::TimesMean(k) => k * mean,
-    };
-    // Connected patches over the threshold.
+    Seen {
+        pixels: dir,
+        eye_illuminance: e_v,
+        sum,
+        omega: omega_all,
+    }
+}
+
+/// The 4-connected patches of pixels over `limit`, cd/m2, each a glare source.
+fn glare_sources(dir: &[SeenPixel], w: usize, h: usize, limit: f64) -> Vec<GlareSource> {
     let mut seen = vec![false; w * h];
     let mut sources = Vec::new();
     for start in 0..w * h {
@@ -291,22 +335,7 @@ pub fn dgp(width: u32, height: u32, pixels: &[[f32; 3]], fov: f64, threshold: Th
             pixels: count,
         });
     }
-    let glare: f64 = sources
-        .iter()
-        .map(|s| s.luminance_cd_m2.powi(2) * s.solid_angle_sr / s.position_index.powi(2))
-        .sum();
-    let dgp = if e_v > 0.0 {
-        5.87e-5 * e_v + 9.18e-2 * (1.0 + glare / e_v.powf(1.87)).log10() + 0.16
-    } else {
-        0.0
-    };
-    Dgp {
-        eye_illuminance_lux: e_v,
-        threshold_cd_m2: limit,
-        mean_cd_m2: mean,
-        sources,
-        dgp: dgp.min(1.0),
-    }
+    sources
 }
 
 #[cfg(test)]

@@ -102,6 +102,25 @@ pub(super) fn check_references(root: &gltf::json::Root) -> std::result::Result<(
 /// deeper than `MAX_NODE_DEPTH`, more than `MAX_TRIANGLES` triangles in all, or an accessor of
 /// more than `MAX_ACCESSOR_COUNT` elements are refused (the place and the message).
 pub(super) fn check_budget(document: &gltf::Document) -> std::result::Result<(), (String, String)> {
+    check_accessor_counts(document)?;
+    let triangles = triangles_under(document)?;
+    let roots = root_nodes(document);
+    let total = roots
+        .iter()
+        .fold(0u64, |sum, &k| sum.saturating_add(triangles[k]));
+    if total > MAX_TRIANGLES {
+        return Err((
+            "nodes".into(),
+            format!(
+                "the node graph instances {total} triangles, more than Lambert takes ({MAX_TRIANGLES}): are nodes listed as children more than once?"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Every accessor within `MAX_ACCESSOR_COUNT`, and its sparse values within its count.
+fn check_accessor_counts(document: &gltf::Document) -> std::result::Result<(), (String, String)> {
     for accessor in document.accessors() {
         if accessor.count() > MAX_ACCESSOR_COUNT {
             return Err((
@@ -125,6 +144,13 @@ pub(super) fn check_budget(document: &gltf::Document) -> std::result::Result<(),
             }
         }
     }
+    Ok(())
+}
+
+/// Per node, the triangles instanced under it, counted children first (an explicit stack:
+/// the graph may be a deep chain or have cycles); a chain deeper than `MAX_NODE_DEPTH` or a
+/// cycle is refused.
+fn triangles_under(document: &gltf::Document) -> std::result::Result<Vec<u64>, (String, String)> {
     let mesh_triangles: Vec<u64> = document
         .meshes()
         .map(|m| {
@@ -139,8 +165,6 @@ pub(super) fn check_budget(document: &gltf::Document) -> std::result::Result<(),
                 .sum()
         })
         .collect();
-    // Per node, the triangles under it and its depth, children first (an explicit stack: the
-    // graph may be a deep chain or have cycles, which the traversal refuses later).
     let n = document.nodes().len();
     let nodes: Vec<gltf::Node> = document.nodes().collect();
     let (mut triangles, mut depth) = (vec![0u64; n], vec![0usize; n]);
@@ -189,19 +213,7 @@ pub(super) fn check_budget(document: &gltf::Document) -> std::result::Result<(),
             }
         }
     }
-    let roots = root_nodes(document);
-    let total = roots
-        .iter()
-        .fold(0u64, |sum, &k| sum.saturating_add(triangles[k]));
-    if total > MAX_TRIANGLES {
-        return Err((
-            "nodes".into(),
-            format!(
-                "the node graph instances {total} triangles, more than Lambert takes ({MAX_TRIANGLES}): are nodes listed as children more than once?"
-            ),
-        ));
-    }
-    Ok(())
+    Ok(triangles)
 }
 
 /// The nodes the scene is walked from, by index, each as often as it is listed: the default

@@ -95,78 +95,14 @@ pub fn srgb_to_linear(v: f64) -> f64 {
 }
 
 impl Importer<'_> {
-    /// Convert every material; textures are decoded only when a material uses them. (About 100
-    /// lines: the glTF fields of a material one after another, each with its own warning.)
+    /// Convert every material; textures are decoded only when a material uses them.
     pub(super) fn materials(&mut self, base: &Path) -> Result<()> {
         for material in self.document.materials() {
             let place = format!("materials[{}]", material.index().unwrap_or(0));
             let pbr = material.pbr_metallic_roughness();
             let factor = pbr.base_color_factor();
-            let metallic_factor = pbr.metallic_factor();
-            if !(0.0..=1.0).contains(&metallic_factor) {
-                self.warn(
-                    &place,
-                    format!(
-                        "metallicFactor {metallic_factor} is outside [0, 1] (glTF 2.0); clamped"
-                    ),
-                );
-            }
-            let metallic = metallic_factor.clamp(0.0, 1.0) as f64;
-            let mut reflectance =
-                Rgb::new(factor[0] as f64, factor[1] as f64, factor[2] as f64) * (1.0 - metallic);
-            if !reflectance.is_finite() || reflectance.min_element() < 0.0 {
-                self.warn(&place, format!("baseColorFactor {factor:?} has negative or non-finite channels; clamped to [0, 1)"));
-                reflectance = reflectance.max(Rgb::ZERO);
-                if !reflectance.is_finite() {
-                    reflectance = Rgb::ZERO;
-                }
-            }
-            let transmission = material
-                .transmission()
-                .map(|t| t.transmission_factor() as f64)
-                .unwrap_or(0.0);
-            if transmission > 0.0 {
-                // A pane: what it transmits is not diffused. Light through it from the sky,
-                // the sun and light sources is transported (daylight::glazing); inter-reflected light
-                // that reaches it leaves the solve there.
-                reflectance *= 1.0 - transmission.min(1.0);
-                self.warn(
-                    &place,
-                    format!("KHR_materials_transmission {transmission}: glazing; direct light, sky and sun pass it with the Fresnel transmittance of a pane; of inter-reflected light it returns the Fresnel share (about 15% at index 1.5) diffusely and lets the rest out"),
-                );
-            }
-            if reflectance.max_element() >= 1.0 {
-                self.warn(
-                    &place,
-                    format!(
-                        "diffuse reflectance {:.4} {:.4} {:.4} reaches 1 (a surface that creates energy); clamped to {MAX_REFLECTANCE}",
-                        reflectance.x, reflectance.y, reflectance.z
-                    ),
-                );
-                reflectance = reflectance.min(Rgb::splat(MAX_REFLECTANCE));
-            }
-            let strength = material.emissive_strength().unwrap_or(1.0) as f64;
-            let e = material.emissive_factor();
-            let mut emission = Rgb::new(e[0] as f64, e[1] as f64, e[2] as f64)
-                * strength
-                * self.options.emissive_scale;
-            if !emission.is_finite() || emission.min_element() < 0.0 {
-                self.warn(
-                    &place,
-                    format!("emission {emission:?} is negative or not finite; set to 0"),
-                );
-                emission = Rgb::ZERO;
-            }
-            if emission.max_element() > MAX_LIGHT_VALUE {
-                self.warn(
-                    &place,
-                    format!(
-                        "emitted luminance {:.3e} cd/m2 is more than {MAX_LIGHT_VALUE:.0e} (the Sun's disc is 1.6e9); set to 0",
-                        emission.max_element()
-                    ),
-                );
-                emission = Rgb::ZERO;
-            }
+            let (reflectance, metallic, transmission) = self.reflectance(&material, &place);
+            let emission = self.emission(&material, &place);
             let reflectance_texture = match pbr.base_color_texture() {
                 Some(info) => self.texture(
                     base,
@@ -202,6 +138,84 @@ impl Importer<'_> {
             });
         }
         Ok(())
+    }
+
+    /// A material's diffuse reflectance (the base colour less what is metallic and what a
+    /// pane transmits, below 1), its metallic factor and its transmission, each field outside
+    /// glTF's range clamped with a warning.
+    fn reflectance(&mut self, material: &gltf::Material, place: &str) -> (Rgb, f64, f64) {
+        let pbr = material.pbr_metallic_roughness();
+        let factor = pbr.base_color_factor();
+        let metallic_factor = pbr.metallic_factor();
+        if !(0.0..=1.0).contains(&metallic_factor) {
+            self.warn(
+                place,
+                format!("metallicFactor {metallic_factor} is outside [0, 1] (glTF 2.0); clamped"),
+            );
+        }
+        let metallic = metallic_factor.clamp(0.0, 1.0) as f64;
+        let mut reflectance =
+            Rgb::new(factor[0] as f64, factor[1] as f64, factor[2] as f64) * (1.0 - metallic);
+        if !reflectance.is_finite() || reflectance.min_element() < 0.0 {
+            self.warn(place, format!("baseColorFactor {factor:?} has negative or non-finite channels; clamped to [0, 1)"));
+            reflectance = reflectance.max(Rgb::ZERO);
+            if !reflectance.is_finite() {
+                reflectance = Rgb::ZERO;
+            }
+        }
+        let transmission = material
+            .transmission()
+            .map(|t| t.transmission_factor() as f64)
+            .unwrap_or(0.0);
+        if transmission > 0.0 {
+            // A pane: what it transmits is not diffused. Light through it from the sky, the
+            // sun and light sources is transported (daylight::glazing); inter-reflected light
+            // that reaches it leaves the solve there.
+            reflectance *= 1.0 - transmission.min(1.0);
+            self.warn(
+                place,
+                format!("KHR_materials_transmission {transmission}: glazing; direct light, sky and sun pass it with the Fresnel transmittance of a pane; of inter-reflected light it returns the Fresnel share (about 15% at index 1.5) diffusely and lets the rest out"),
+            );
+        }
+        if reflectance.max_element() >= 1.0 {
+            self.warn(
+                place,
+                format!(
+                    "diffuse reflectance {:.4} {:.4} {:.4} reaches 1 (a surface that creates energy); clamped to {MAX_REFLECTANCE}",
+                    reflectance.x, reflectance.y, reflectance.z
+                ),
+            );
+            reflectance = reflectance.min(Rgb::splat(MAX_REFLECTANCE));
+        }
+        (reflectance, metallic, transmission)
+    }
+
+    /// A material's emitted luminance, cd/m2: its emissive factor times its strength and the
+    /// import's scale; 0 (with a warning) when negative, not finite or past `MAX_LIGHT_VALUE`.
+    fn emission(&mut self, material: &gltf::Material, place: &str) -> Rgb {
+        let strength = material.emissive_strength().unwrap_or(1.0) as f64;
+        let e = material.emissive_factor();
+        let mut emission = Rgb::new(e[0] as f64, e[1] as f64, e[2] as f64)
+            * strength
+            * self.options.emissive_scale;
+        if !emission.is_finite() || emission.min_element() < 0.0 {
+            self.warn(
+                place,
+                format!("emission {emission:?} is negative or not finite; set to 0"),
+            );
+            emission = Rgb::ZERO;
+        }
+        if emission.max_element() > MAX_LIGHT_VALUE {
+            self.warn(
+                place,
+                format!(
+                    "emitted luminance {:.3e} cd/m2 is more than {MAX_LIGHT_VALUE:.0e} (the Sun's disc is 1.6e9); set to 0",
+                    emission.max_element()
+                ),
+            );
+            emission = Rgb::ZERO;
+        }
+        emission
     }
 
     /// The texture a material uses, its image decoded once. An image that cannot be read or

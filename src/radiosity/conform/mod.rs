@@ -74,28 +74,20 @@ pub struct Conformed {
     pub stats: ConformStats,
 }
 
-/// Split the scene's triangles along their contacts. Triangles without contacts are kept as
-/// they are, in order; a split one is replaced, in place, by its pieces.
-pub fn conform(
-    scene: &Scene,
-    settings: &ConformSettings,
+/// A split triangle's pieces and the constraint edges between them (empty when its
+/// triangulation failed).
+type Pieces = (Vec<Triangle>, Vec<[DVec3; 2]>);
+
+/// Shadow boundaries join the contacts as constraints, clipped to their receivers: how many
+/// segments were added.
+fn add_shadows(
+    segments: &mut [Vec<[DVec2; 2]>],
     shadows: &[Vec<[DVec3; 2]>],
-) -> Conformed {
+    frames: &[Option<Frame>],
+    settings: &ConformSettings,
+) -> usize {
     let tolerance_m = settings.tolerance_m;
-    let mut stats = ConformStats {
-        tolerance_m,
-        ..Default::default()
-    };
-    let frames: Vec<Option<Frame>> = scene
-        .triangles
-        .iter()
-        .map(|t| Frame::of(&t.positions))
-        .collect();
-    let contacts = contact_segments(scene, &frames, settings);
-    let (mut segments, covers): (Vec<Vec<[DVec2; 2]>>, Vec<Vec<Cover>>) =
-        contacts.into_iter().unzip();
-    stats.contact_segments = segments.iter().map(Vec::len).sum();
-    // Shadow boundaries join the contacts as constraints, clipped to their receivers.
+    let mut count = 0;
     for (i, list) in shadows.iter().enumerate() {
         let Some(frame) = &frames[i] else { continue };
         let mut added = Vec::new();
@@ -106,14 +98,24 @@ pub fn conform(
                 }
             }
         }
-        stats.shadow_segments += added.len();
+        count += added.len();
         let mut all = std::mem::take(&mut segments[i]);
         all.extend(added);
         segments[i] = dedupe(all, tolerance_m);
     }
-    let edge_points = edge_points(scene, &frames, &segments, tolerance_m);
-    #[allow(clippy::type_complexity)]
-    let pieces: Vec<Option<(Vec<Triangle>, Vec<[DVec3; 2]>)>> = quiet_triangulation(|| {
+    count
+}
+
+/// Each triangle with constraints or edge points re-triangulated (`None`: kept as it is).
+fn split_all(
+    scene: &Scene,
+    frames: &[Option<Frame>],
+    segments: &[Vec<[DVec2; 2]>],
+    settings: &ConformSettings,
+) -> Vec<Option<Pieces>> {
+    let tolerance_m = settings.tolerance_m;
+    let edge_points = edge_points(scene, frames, segments, tolerance_m);
+    quiet_triangulation(|| {
         (0..scene.triangles.len())
             .into_par_iter()
             .map(|i| {
@@ -138,7 +140,32 @@ pub fn conform(
                 .or(Some((Vec::new(), Vec::new())))
             })
             .collect()
-    });
+    })
+}
+
+/// Split the scene's triangles along their contacts. Triangles without contacts are kept as
+/// they are, in order; a split one is replaced, in place, by its pieces.
+pub fn conform(
+    scene: &Scene,
+    settings: &ConformSettings,
+    shadows: &[Vec<[DVec3; 2]>],
+) -> Conformed {
+    let tolerance_m = settings.tolerance_m;
+    let mut stats = ConformStats {
+        tolerance_m,
+        ..Default::default()
+    };
+    let frames: Vec<Option<Frame>> = scene
+        .triangles
+        .iter()
+        .map(|t| Frame::of(&t.positions))
+        .collect();
+    let contacts = contact_segments(scene, &frames, settings);
+    let (mut segments, covers): (Vec<Vec<[DVec2; 2]>>, Vec<Vec<Cover>>) =
+        contacts.into_iter().unzip();
+    stats.contact_segments = segments.iter().map(Vec::len).sum();
+    stats.shadow_segments = add_shadows(&mut segments, shadows, &frames, settings);
+    let pieces = split_all(scene, &frames, &segments, settings);
     let mut out = scene.clone();
     out.triangles.clear();
     let mut covered = Vec::with_capacity(scene.triangles.len());
