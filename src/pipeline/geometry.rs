@@ -37,6 +37,15 @@ pub(super) struct Geometry {
     pub(super) memory_conformed: u64,
 }
 
+/// What an Embree scene is built from: the triangles with their panes, at the length the
+/// ray offsets follow, for `threads` workers.
+pub(super) struct Embree<'a> {
+    pub(super) triangles: &'a [[DVec3; 3]],
+    pub(super) panes: &'a [Option<(DVec3, Glazing)>],
+    pub(super) length: f64,
+    pub(super) threads: usize,
+}
+
 impl Run<'_> {
     /// The geometry stages in their order: scales, conforming split, Embree scene, hidden sides,
     /// mesh.
@@ -65,7 +74,13 @@ impl Run<'_> {
         let length = scales.stats.typical_m;
         let triangles = scene_triangles(&scene);
         let panes = scene.panes();
-        let mut visibility = self.visibility(&panes, &triangles, length, threads)?;
+        let embree = Embree {
+            triangles: &triangles,
+            panes: &panes,
+            length,
+            threads,
+        };
+        let mut visibility = self.visibility(&embree)?;
         let hidden = self.hidden_sides(&scene, &visibility, &covered, settings, &mut conform_stats);
         // A triangle covered across a gap only (not by a surface in its plane) stays an occluder.
         let occluders: Vec<bool> = (0..triangles.len())
@@ -74,9 +89,7 @@ impl Run<'_> {
                     && !coincident.get(i).copied().unwrap_or(false)
             })
             .collect();
-        if let Some(v) = self.without_hidden(
-            &scene, &panes, &triangles, &hidden, &occluders, length, threads,
-        )? {
+        if let Some(v) = self.without_hidden(&scene, &embree, &hidden, &occluders)? {
             visibility = v;
         }
         let (mesh, mesh_settings) = self.mesh(&scene, settings, &scales, &hidden, &discontinuities);
@@ -208,17 +221,14 @@ impl Run<'_> {
     /// `occluders` (covered only across a gap: they still stop light); `None` when no triangle
     /// is left out. Hidden triangles become points, which no ray meets, so that triangle
     /// indices stay.
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn without_hidden(
         &mut self,
         scene: &Scene,
-        panes: &[Option<(DVec3, Glazing)>],
-        triangles: &[[DVec3; 3]],
+        e: &Embree,
         hidden: &[[bool; 2]],
         occluders: &[bool],
-        diagonal: f64,
-        threads: usize,
     ) -> Result<Option<Visibility>> {
+        let (panes, triangles) = (e.panes, e.triangles);
         let whole = |i: usize| {
             let h = hidden.get(i).copied().unwrap_or([false; 2]);
             h[0] && (h[1] || !scene.material_of(i).double_sided)
@@ -233,24 +243,18 @@ impl Run<'_> {
             .map(|(i, t)| if whole(i) { [t[0]; 3] } else { *t })
             .collect();
         let mut visibility = self.stage("visibility: without hidden triangles", 0, || {
-            (Visibility::new(&kept, diagonal, threads), 0)
+            (Visibility::new(&kept, e.length, e.threads), 0)
         })?;
         visibility.set_glazing(panes.to_vec());
         Ok(Some(visibility))
     }
 
     /// One Embree scene for every query of the bake; glazing triangles attenuate rays.
-    pub(super) fn visibility(
-        &mut self,
-        panes: &[Option<(DVec3, Glazing)>],
-        triangles: &[[DVec3; 3]],
-        diagonal: f64,
-        threads: usize,
-    ) -> Result<Visibility> {
+    pub(super) fn visibility(&mut self, e: &Embree) -> Result<Visibility> {
         let mut visibility = self.stage("visibility: build Embree scene", 0, || {
-            (Visibility::new(triangles, diagonal, threads), 0)
+            (Visibility::new(e.triangles, e.length, e.threads), 0)
         })?;
-        visibility.set_glazing(panes.to_vec());
+        visibility.set_glazing(e.panes.to_vec());
         if !visibility.has_glazing() {
             self.skipped.push(
                 "glazing: no transmissive material, shadow rays are plain occlusion tests".into(),

@@ -2,7 +2,7 @@
 //! the solve and the energy balance.
 
 use super::geometry::Geometry;
-use super::observer::preview;
+use super::observer::{preview, Progress};
 use super::settings::BakeSettings;
 use super::stage::Run;
 use super::{memory, report};
@@ -12,7 +12,7 @@ use crate::math::{DVec3, Rgb};
 use crate::radiosity::direct::{DirectLight, Portal, MAX_PORTALS};
 use crate::radiosity::energy::{self, EnergyBalance};
 use crate::radiosity::form_factor::{self, FormFactors};
-use crate::radiosity::mesh::{Element, Mesh, MeshSettings};
+use crate::radiosity::mesh::{Element, Mesh};
 use crate::radiosity::refine::{RefineSettings, Refined, Refinement};
 use crate::radiosity::solve::{self, Solution, SolverKind, System};
 use crate::radiosity::visibility::Visibility;
@@ -132,16 +132,7 @@ impl Run<'_> {
             full: full_samples,
             refinement,
             ..
-        } = self.refine(
-            &mut g.mesh,
-            &g.scene,
-            &g.visibility,
-            &direct,
-            &glazing_face,
-            settings,
-            &g.mesh_settings,
-            max_elements,
-        );
+        } = self.refine(g, &direct, &glazing_face, settings, max_elements);
         let direct_illuminance =
             self.element_averages(&g.mesh, &direct, &full_samples, &glazing_face);
         if self.observer.preview_due() {
@@ -151,9 +142,11 @@ impl Run<'_> {
                 &g.mesh,
                 &direct_samples,
                 &vec![Rgb::ZERO; g.mesh.elements.len()],
-                "direct light only: inter-reflection still to come".into(),
-                1.0,
-                0,
+                Progress {
+                    state: "direct light only: inter-reflection still to come".into(),
+                    residual: 1.0,
+                    iterations: 0,
+                },
             );
         }
         Ok(Lit {
@@ -280,18 +273,21 @@ impl Run<'_> {
     }
 
     /// Direct light at element sample points, refined where it changes fast.
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn refine(
         &mut self,
-        mesh: &mut Mesh,
-        scene: &Scene,
-        visibility: &Visibility,
+        g: &mut Geometry,
         direct: &DirectLight,
         glazing_face: &[bool],
         settings: &BakeSettings,
-        mesh_settings: &MeshSettings,
         max_elements: usize,
     ) -> Refined {
+        let Geometry {
+            mesh,
+            scene,
+            visibility,
+            mesh_settings,
+            ..
+        } = g;
         let refine_settings = RefineSettings {
             max_elements,
             passes: settings.refine_passes,
@@ -428,9 +424,11 @@ impl Run<'_> {
                         mesh,
                         direct_samples,
                         &indirect,
-                        state,
-                        residual,
-                        step,
+                        Progress {
+                            state,
+                            residual,
+                            iterations: step,
+                        },
                     );
                 }
             };
@@ -454,40 +452,36 @@ impl Run<'_> {
         solution
     }
 
-    /// Where the light went; `light` is the element-average direct, inter-reflected and
-    /// outside illuminance.
-    #[allow(clippy::too_many_arguments)]
+    /// Where the light went: emitted (with what comes in from outside), absorbed, escaped.
     pub(super) fn energy_balance(
         &mut self,
-        scene: &Scene,
-        mesh: &Mesh,
-        visibility: &Visibility,
-        direct: &DirectLight,
+        g: &Geometry,
+        lit: &Lit,
         form_factors: &FormFactors,
-        light: [&[Rgb]; 3],
+        indirect_illuminance: &[Rgb],
         solution: &Solution,
     ) -> EnergyBalance {
-        let [direct_illuminance, indirect_illuminance, external] = light;
+        let (scene, mesh) = (&g.scene, &g.mesh);
+        let balance = energy::Balance {
+            mesh,
+            vis: &g.visibility,
+            direct: &lit.direct,
+            lights: &scene.lights,
+            ff: form_factors,
+            direct_illuminance: &lit.direct_illuminance,
+            indirect_illuminance,
+            reflected: &solution.reflected,
+            external: &lit.external,
+        };
         self.stage("energy balance", 0, || {
-            energy::energy_balance(
-                mesh,
-                visibility,
-                direct,
-                &scene.lights,
-                form_factors,
-                direct_illuminance,
-                indirect_illuminance,
-                &solution.reflected,
-                external,
-                &|e: &Element| {
-                    let m = scene.material_of(mesh.faces[e.face as usize].triangle as usize);
-                    if m.transmission > 0.0 {
-                        m.glazing().diffuse_transmittance()
-                    } else {
-                        0.0
-                    }
-                },
-            )
+            energy::energy_balance(&balance, &|e: &Element| {
+                let m = scene.material_of(mesh.faces[e.face as usize].triangle as usize);
+                if m.transmission > 0.0 {
+                    m.glazing().diffuse_transmittance()
+                } else {
+                    0.0
+                }
+            })
         })
     }
 }

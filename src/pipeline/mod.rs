@@ -76,7 +76,7 @@ pub fn run(
     let lit = run.direct(&mut geometry, settings, &budget)?;
     let (form_factors, memory) = run.transport(&geometry, &lit, settings, &budget)?;
     let g = &geometry;
-    let (scene, mesh, visibility) = (&g.scene, &g.mesh, &g.visibility);
+    let (scene, mesh) = (&g.scene, &g.mesh);
     let solution = run.solve(
         scene,
         mesh,
@@ -86,19 +86,7 @@ pub fn run(
         settings,
     );
     let indirect_illuminance = indirect_illuminance(&form_factors, &solution.reflected);
-    let energy = run.energy_balance(
-        scene,
-        mesh,
-        visibility,
-        &lit.direct,
-        &form_factors,
-        [
-            &lit.direct_illuminance,
-            &indirect_illuminance,
-            &lit.external,
-        ],
-        &solution,
-    );
+    let energy = run.energy_balance(g, &lit, &form_factors, &indirect_illuminance, &solution);
     let mut baked = run.bake(scene, mesh, &lit.direct_samples, &indirect_illuminance);
     let light_groups = run.light_groups(
         &mut baked,

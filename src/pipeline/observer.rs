@@ -47,24 +47,28 @@ pub struct Silent;
 
 impl Observer for Silent {}
 
+/// Where a bake is when it shows a preview (`Preview`'s fields of the same names).
+pub(super) struct Progress {
+    pub(super) state: String,
+    pub(super) residual: f64,
+    pub(super) iterations: u64,
+}
+
 /// Bake the state so far per vertex and hand it to `observer`.
-#[allow(clippy::too_many_arguments)]
 pub(super) fn preview(
     observer: &dyn Observer,
     scene: &Scene,
     mesh: &Mesh,
     direct_samples: &refine::SampleTotals,
     indirect: &[Rgb],
-    state: String,
-    residual: f64,
-    iterations: u64,
+    progress: Progress,
 ) {
     let baked = bake_vertices(scene, mesh, direct_samples, indirect, None);
     observer.preview(&Preview {
         scene,
         baked: &baked,
-        state,
-        residual,
-        iterations,
+        state: progress.state,
+        residual: progress.residual,
+        iterations: progress.iterations,
     });
 }

@@ -35,27 +35,48 @@ pub struct EnergyBalance {
     pub back_face_share: f64,
 }
 
+/// What the energy balance is drawn up from: the mesh with its transport and sources, and
+/// each element's light.
+#[derive(Clone, Copy)]
+pub struct Balance<'a> {
+    pub mesh: &'a Mesh,
+    pub vis: &'a Visibility,
+    pub direct: &'a DirectLight,
+    /// Point and spot lights, whose flux rays from the light follow.
+    pub lights: &'a [Light],
+    pub ff: &'a FormFactors,
+    /// Element-average direct and inter-reflected illuminance, lux per channel.
+    pub direct_illuminance: &'a [Rgb],
+    pub indirect_illuminance: &'a [Rgb],
+    /// Reflected radiance per element, cd/m2 per channel (the solution).
+    pub reflected: &'a [Rgb],
+    /// Light from outside (sky, ground, sun) per element, lux per channel.
+    pub external: &'a [Rgb],
+}
+
 /// Where the light went. Flux leaving element `i` is `pi A_i L_i`; the share of it that no
 /// element receives, `1 - sum_j F_ij`, is split into "escaped" and "back faces" as the
 /// element's rays found them. Punctual lights' escape is estimated by rays from the light.
 ///
-/// Light from outside (sky, ground, sun: `external` per element) counts as emitted where the
+/// Light from outside (sky, ground, sun: `Balance::external` per element) counts as emitted where the
 /// scene takes it in. A glazing element of transmission `t` passes the share `t` of what
 /// reaches it: of outside light that share is counted where it lands inside, and of inside
 /// light it leaves the scene (escaped).
-#[allow(clippy::too_many_arguments)]
 pub fn energy_balance(
-    mesh: &Mesh,
-    vis: &Visibility,
-    direct: &DirectLight,
-    lights: &[Light],
-    ff: &FormFactors,
-    direct_illuminance: &[Rgb],
-    indirect_illuminance: &[Rgb],
-    reflected: &[Rgb],
-    external: &[Rgb],
+    b: &Balance,
     transmission_of: &(dyn Fn(&Element) -> f64 + Sync),
 ) -> (EnergyBalance, u64) {
+    let Balance {
+        mesh,
+        vis,
+        direct,
+        lights,
+        ff,
+        direct_illuminance,
+        indirect_illuminance,
+        reflected,
+        external,
+    } = *b;
     let mut rays = 0u64;
     let mut emitted = luminance(direct.emitter_flux());
     let (mut direct_escaped, mut direct_back) = (0.0, 0.0);

@@ -3,8 +3,7 @@
 //! emitter rays, the small entries sharing a pool drawn by their light.
 
 use super::emitter::NO_OUTLINE;
-use super::light::DirectLight;
-use super::light::DirectSample;
+use super::light::{At, DirectLight, DirectSample};
 use super::tree::FAR_LEAF;
 use crate::math::{hash_offset, r2_point, DVec3, Rgb};
 use crate::radiosity::visibility::Visibility;
@@ -70,6 +69,13 @@ impl DirectLight {
         origin: DVec3,
         key: u64,
     ) -> (DirectSample, u64) {
+        let at = At {
+            vis,
+            x,
+            n,
+            origin,
+            key,
+        };
         let er = self.settings.emitter_rays.max(1);
         let mut cut: Vec<CutEntry> = Vec::new();
         // Groups whose light cannot reach `x` (`reach`): unshadowed light only.
@@ -132,19 +138,15 @@ impl DirectLight {
             let nd = &self.nodes[c.node as usize];
             let (h, r) = if c.leaf {
                 let e = self.order[nd.start as usize];
-                (
-                    self.leaf_visibility(vis, x, n, origin, e, key, count),
-                    count as u64,
-                )
+                (self.leaf_visibility(at, e, count), count as u64)
             } else {
-                self.group_visibility(vis, x, n, origin, c, key, count)
+                self.group_visibility(at, c, count)
             };
             out.occluded += c.unoccluded * h;
             rays += r;
         }
         if !pool.is_empty() {
-            let (r, occluded) =
-                self.pool_light(vis, x, n, origin, key, &cut, &pool, budget / total_weight);
+            let (r, occluded) = self.pool_light(at, &cut, &pool, budget / total_weight);
             out.occluded += occluded;
             rays += r;
         }
@@ -155,18 +157,20 @@ impl DirectLight {
     /// their unshadowed light (`rays_per_weight` rays per unit of it, at least one); their
     /// shadowed light is their unshadowed light times the visible share of what the rays
     /// sampled (a ratio estimate, exact where nothing occludes).
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn pool_light(
         &self,
-        vis: &Visibility,
-        x: DVec3,
-        n: DVec3,
-        origin: DVec3,
-        key: u64,
+        at: At,
         cut: &[CutEntry],
         pool: &[usize],
         rays_per_weight: f64,
     ) -> (u64, Rgb) {
+        let At {
+            vis,
+            x,
+            n,
+            origin,
+            key,
+        } = at;
         let mut cumulative = Vec::with_capacity(pool.len());
         let mut running = 0.0;
         for &i in pool {
@@ -226,17 +230,14 @@ impl DirectLight {
 
     /// Visibility of one emitter from `x`: `count` stratified shadow rays, weighted by the
     /// point-to-point kernel so that the share matches the form factor it multiplies.
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn leaf_visibility(
-        &self,
-        vis: &Visibility,
-        x: DVec3,
-        n: DVec3,
-        origin: DVec3,
-        e: u32,
-        key: u64,
-        count: u32,
-    ) -> f64 {
+    pub(super) fn leaf_visibility(&self, at: At, e: u32, count: u32) -> f64 {
+        let At {
+            vis,
+            x,
+            n,
+            origin,
+            key,
+        } = at;
         let em = &self.emitters[e as usize];
         let rotation =
             hash_offset(self.settings.seed ^ key.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ e as u64);
@@ -302,17 +303,14 @@ impl DirectLight {
     /// large group's by power among those facing `x` (`facing_member`; the hits weighted by
     /// `ray_weight` over the weights' sum), a small group's in proportion to their
     /// contribution.
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn group_visibility(
-        &self,
-        vis: &Visibility,
-        x: DVec3,
-        n: DVec3,
-        origin: DVec3,
-        c: &CutEntry,
-        key: u64,
-        count: u32,
-    ) -> (f64, u64) {
+    pub(super) fn group_visibility(&self, at: At, c: &CutEntry, count: u32) -> (f64, u64) {
+        let At {
+            vis,
+            x,
+            n,
+            origin,
+            key,
+        } = at;
         let nd = &self.nodes[c.node as usize];
         if nd.large() {
             let rotation = hash_offset(self.settings.seed ^ key ^ ((nd.start as u64) << 32));

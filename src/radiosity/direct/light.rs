@@ -3,9 +3,7 @@
 //! at a point (`illuminance`, `sample`, `source_sample`).
 
 use super::coplanar::join_coplanar;
-use super::emitter::power_weight;
-use super::emitter::Emitter;
-use super::emitter::NO_OUTLINE;
+use super::emitter::{power_weight, Emitter, NO_OUTLINE};
 use super::grid::{Grid, Reach};
 use super::outline::Outline;
 use crate::daylight::sky::Sky;
@@ -39,6 +37,17 @@ impl DirectSample {
     pub fn total(&self) -> Rgb {
         self.occluded + self.sky
     }
+}
+
+/// A point the direct light is found at: its place `x` and normal `n`, the origin its shadow
+/// rays leave from (`Visibility::offset`), and the key its random numbers are drawn from.
+#[derive(Clone, Copy)]
+pub(super) struct At<'a> {
+    pub(super) vis: &'a Visibility,
+    pub(super) x: DVec3,
+    pub(super) n: DVec3,
+    pub(super) origin: DVec3,
+    pub(super) key: u64,
 }
 
 #[derive(Debug, Clone)]

@@ -3,8 +3,7 @@
 //! opaque surface.
 
 use super::grid::{Grid, Reach, CELL_M};
-use super::light::DirectLight;
-use super::light::Reaches;
+use super::light::{DirectLight, Reaches};
 use super::tree::SMALL_GROUP;
 use crate::math::{hash_offset, r2_point, DVec3};
 use crate::radiosity::visibility::Visibility;

@@ -1,8 +1,7 @@
 //! Sky and ground light through openings and glazing portals, by multiple importance sampling,
 //! and the sky's coefficients per Tregenza patch.
 
-use super::light::DirectLight;
-use super::light::DirectSample;
+use super::light::{At, DirectLight, DirectSample};
 use crate::daylight::sky::Sky;
 use crate::math::{barycentric_point, hash_offset, r2_point, triangle_sample, DVec3, Rgb};
 use crate::radiosity::kernel::point_to_polygon;
@@ -23,8 +22,14 @@ impl DirectLight {
         let Some(sky) = self.sky else {
             return (total, 0);
         };
-        let origin = vis.offset(x, n);
-        let (e, view, variance, rays) = self.sky_light(vis, &sky, x, n, origin, key);
+        let at = At {
+            vis,
+            x,
+            n,
+            origin: vis.offset(x, n),
+            key,
+        };
+        let (e, view, variance, rays) = self.sky_light(at, &sky);
         total.sky = Rgb::splat(e);
         total.sky_view = view;
         total.sky_variance = variance;
@@ -33,21 +38,12 @@ impl DirectLight {
 
     /// Sky light at `x` (facing `n`, shadow rays from `origin`): illuminance, the share of
     /// the hemisphere the sky is seen through, the estimate's variance and the rays cast.
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn sky_light(
-        &self,
-        vis: &Visibility,
-        sky: &Sky,
-        x: DVec3,
-        n: DVec3,
-        origin: DVec3,
-        key: u64,
-    ) -> (f64, f64, f64, u64) {
+    pub(super) fn sky_light(&self, at: At, sky: &Sky) -> (f64, f64, f64, u64) {
         // Per technique: the sum and sum of squares of its samples, for the variance of its
         // mean (a sample is the visitor's weight times the sample count).
         let mut sums: Vec<(f64, f64, u32)> = Vec::new();
         let mut e = 0.0;
-        let (view, rays) = self.sky_samples(vis, x, n, origin, key, &mut |t, count, d, w| {
+        let (view, rays) = self.sky_samples(at, &mut |t, count, d, w| {
             if sums.len() <= t {
                 sums.resize(t + 1, (0.0, 0.0, count));
             }
@@ -82,8 +78,14 @@ impl DirectLight {
         bin: &dyn Fn(DVec3) -> usize,
         out: &mut [f64],
     ) -> u64 {
-        let origin = vis.offset(x, n);
-        let (_, rays) = self.sky_samples(vis, x, n, origin, key, &mut |_, _, d, w| {
+        let at = At {
+            vis,
+            x,
+            n,
+            origin: vis.offset(x, n),
+            key,
+        };
+        let (_, rays) = self.sky_samples(at, &mut |_, _, d, w| {
             out[bin(d)] += w;
         });
         rays
@@ -101,16 +103,18 @@ impl DirectLight {
     /// `P` weighs `N_t p_t / (N_h p_h + N_P p_P)` in technique `t`, with `p_h = cos / pi` and
     /// `p_P = r^2 / (|cos_P| A_P)` in solid angle. Unbiased either way; area samples win where
     /// a window is seen whole, cosine rays where blinds or reveals hide most of it.
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn sky_samples(
         &self,
-        vis: &Visibility,
-        x: DVec3,
-        n: DVec3,
-        origin: DVec3,
-        key: u64,
+        at: At,
         visit: &mut dyn FnMut(usize, u32, DVec3, f64),
     ) -> (f64, u64) {
+        let At {
+            vis,
+            x,
+            n,
+            origin,
+            key,
+        } = at;
         let n_h = if self.portals.is_empty() {
             self.settings.sky_rays
         } else {

@@ -1,17 +1,14 @@
 //! The direct light against closed forms and finer quadratures.
 
 use crate::math::{r2_point, DVec3, Rgb};
-use crate::radiosity::kernel::point_to_front_polygon;
+use crate::radiosity::kernel::{area_to_polygon, point_to_front_polygon};
 use crate::radiosity::visibility::Visibility;
 use std::f64::consts::PI;
 
 use super::average::receiver_form_factor;
 use super::coplanar::join_coplanar;
-use super::emitter::Emitter;
-use super::emitter::NO_OUTLINE;
-use super::light::DirectLight;
-use super::light::DirectSettings;
-use crate::radiosity::kernel::area_to_polygon;
+use super::emitter::{Emitter, NO_OUTLINE};
+use super::light::{DirectLight, DirectSettings};
 
 fn emitter(corners: [DVec3; 3]) -> Emitter {
     let normal = crate::math::triangle_normal(corners[0], corners[1], corners[2]);

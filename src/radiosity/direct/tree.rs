@@ -1,11 +1,8 @@
 //! The emitters' bounding-sphere tree: its build, and far groups summed as point sources (member
 //! by member for a small group, by facing bins for a large one) or drawn from by power.
 
-use super::emitter::power_weight;
-use super::emitter::NO_OUTLINE;
-use super::light::Bin;
-use super::light::DirectLight;
-use super::light::TreeNode;
+use super::emitter::{power_weight, NO_OUTLINE};
+use super::light::{Bin, DirectLight, TreeNode};
 use crate::math::{DVec3, Rgb};
 
 /// A far group of at most this many members is summed member by member.
