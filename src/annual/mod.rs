@@ -214,9 +214,10 @@ fn simulate_with(
             bake,
             glazing_face,
             &c.element_indirect,
-            PATCHES + bins.directions.len(),
-            &skies,
-            &bins,
+            surfaces::YearSkies {
+                skies: &skies,
+                bins: &bins,
+            },
             settings,
             thresholds,
         )

@@ -44,20 +44,25 @@ struct LitHour {
     sun: Option<DirectLight>,
 }
 
-/// The metrics at every vertex of `bake.baked` over the records `skies`, with the elements'
+/// The year's skies: each record's state and sky, and the sun's bins they fall in.
+pub(super) struct YearSkies<'a> {
+    pub(super) skies: &'a [(HourState, Option<HourSky>)],
+    pub(super) bins: &'a SunBins,
+}
+
+/// The metrics at every vertex of `bake.baked` over the records of `year`, with the elements'
 /// inter-reflected illuminance per source `element_indirect` (`Coefficients::element_indirect`,
-/// `columns` a row: the patches, then the sun bins).
-#[allow(clippy::too_many_arguments)]
+/// a row of the patches, then the sun bins).
 pub(super) fn surface_metrics(
     bake: &Bake,
     glazing_face: &[bool],
     element_indirect: &[f32],
-    columns: usize,
-    skies: &[(HourState, Option<HourSky>)],
-    bins: &SunBins,
+    year: YearSkies,
     settings: &AnnualSettings,
     thresholds: &Thresholds,
 ) -> SurfaceMetrics {
+    let YearSkies { skies, bins } = year;
+    let columns = PATCHES + bins.directions.len();
     let t0 = Instant::now();
     let stencil = crate::pipeline::vertex_stencil(bake);
     let one_ray = DirectSettings {

@@ -244,7 +244,18 @@ fn walk(
         for k in 0..3 {
             let (a, b) = (e.corners[k], e.corners[(k + 1) % 3]);
             ring.push((a, Some(k)));
-            edge_points(mesh, &corners, region, a, b, Some(3 + k), 0, &mut ring);
+            edge_points(
+                &RegionCorners {
+                    mesh,
+                    corners: &corners,
+                    region,
+                },
+                a,
+                b,
+                Some(3 + k),
+                0,
+                &mut ring,
+            );
         }
         let group = &mut out[g];
         let indices: Vec<u32> = ring
@@ -313,18 +324,24 @@ fn resolve(out: &mut [BakedGroup], acc: Vec<Vec<Accumulator>>) {
     }
 }
 
-/// Points of a finer neighbour on edge `a`-`b`, in order from `a`, by recursive midpoints.
-#[allow(clippy::too_many_arguments)]
-fn edge_points(
-    mesh: &Mesh,
-    corners: &HashSet<(u32, [i64; 3])>,
+/// The element corners of one smoothing region, welded (`Mesh::weld_key`), which an edge's
+/// finer neighbours are found among.
+struct RegionCorners<'a> {
+    mesh: &'a Mesh,
+    corners: &'a HashSet<(u32, [i64; 3])>,
     region: u32,
+}
+
+/// Points of a finer neighbour on edge `a`-`b`, in order from `a`, by recursive midpoints.
+fn edge_points(
+    c: &RegionCorners,
     a: DVec3,
     b: DVec3,
     sample: Option<usize>,
     depth: u32,
     ring: &mut Vec<(DVec3, Option<usize>)>,
 ) {
+    let (mesh, corners, region) = (c.mesh, c.corners, c.region);
     // An edge no longer than the weld grid has no points between its ends.
     if depth > 20 || (b - a).length() <= 2.0 * mesh.weld_m {
         return;
@@ -333,9 +350,9 @@ fn edge_points(
     if !corners.contains(&(region, mesh.weld_key(m))) {
         return;
     }
-    edge_points(mesh, corners, region, a, m, None, depth + 1, ring);
+    edge_points(c, a, m, None, depth + 1, ring);
     ring.push((m, sample));
-    edge_points(mesh, corners, region, m, b, None, depth + 1, ring);
+    edge_points(c, m, b, None, depth + 1, ring);
 }
 
 /// Area-weighted statistics of the baked illuminance, integrating the linear interpolation

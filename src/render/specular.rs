@@ -96,7 +96,17 @@ impl Tracer<'_> {
             .map(|t| self.interpolate_illuminance(t, u, v))
             .unwrap_or(0.0);
         let luminance = if specular {
-            self.shade(origin, direction, Some(hit), 0, 1.0, key, counts)
+            self.shade(
+                origin,
+                direction,
+                Some(hit),
+                Branch {
+                    depth: 0,
+                    weight: 1.0,
+                    key,
+                },
+                counts,
+            )
         } else {
             t.map(|t| self.interpolate(t, u, v)).unwrap_or(Rgb::ZERO)
         };
@@ -135,17 +145,15 @@ impl Tracer<'_> {
     }
 
     /// Radiance along the ray, with the specular pass.
-    #[allow(clippy::too_many_arguments)]
     fn shade(
         &self,
         origin: DVec3,
         direction: DVec3,
         known: Option<crate::radiosity::visibility::Hit>,
-        depth: u32,
-        weight: f64,
-        key: u64,
+        branch: Branch,
         counts: &mut Counts,
     ) -> Rgb {
+        let Branch { depth, weight, key } = branch;
         let hit = match known {
             Some(h) => h,
             None => {
@@ -209,9 +217,7 @@ impl Tracer<'_> {
             self.vis.offset(p, n),
             reflected_dir,
             None,
-            at.depth + 1,
-            at.weight * fresnel,
-            at.key,
+            at.next(fresnel),
             counts,
         );
         let transmitted_dir = if surface.double_sided {
@@ -226,9 +232,7 @@ impl Tracer<'_> {
                     self.vis.offset(p, -n),
                     d,
                     None,
-                    at.depth + 1,
-                    at.weight * (1.0 - fresnel),
-                    at.key,
+                    at.next(1.0 - fresnel),
                     counts,
                 )
             }
@@ -274,9 +278,7 @@ impl Tracer<'_> {
             self.vis.offset(p, n),
             lobe_dir,
             None,
-            at.depth + 1,
-            at.weight * f_weight,
-            at.key,
+            at.next(f_weight),
             counts,
         );
         let highlight = if surface.roughness >= 0.02 {
@@ -331,6 +333,26 @@ struct SpecularHit {
     entering: bool,
     /// The bake's radiance there.
     diffuse: Rgb,
+    depth: u32,
+    weight: f64,
+    key: u64,
+}
+
+impl SpecularHit {
+    /// The branch a secondary ray from here continues, carrying `share` of this one's weight.
+    fn next(&self, share: f64) -> Branch {
+        Branch {
+            depth: self.depth + 1,
+            weight: self.weight * share,
+            key: self.key,
+        }
+    }
+}
+
+/// Where a path is: its bounces so far, its weight in the pixel, and the key its random
+/// numbers are drawn from.
+#[derive(Clone, Copy)]
+struct Branch {
     depth: u32,
     weight: f64,
     key: u64,

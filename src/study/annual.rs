@@ -185,6 +185,12 @@ pub(super) fn run(
         .map(|r| 100.0 * r.illuminance_lux / year_bake.reference_lux)
         .collect();
     let sets = sensor_sets(context);
+    let year = Year {
+        input,
+        context,
+        a: &a,
+        metrics: &metrics,
+    };
     let mut grids = Vec::new();
     for set in &sets {
         let mut entry = AnnualGridReport {
@@ -198,13 +204,12 @@ pub(super) fn run(
             ),
             picture: None,
         };
-        write_set(out, input, context, set, &a, &metrics, &df, &mut entry)?;
+        write_set(out, &year, set, &df, &mut entry)?;
         grids.push(entry);
     }
     let (surfaces, viewer) = match surfaces {
         Some(s) => {
-            let (report, viewer) =
-                write_surfaces(out, input, context, &lit, &year_bake, &a, &s, &metrics)?;
+            let (report, viewer) = write_surfaces(out, &year, &lit, &year_bake, &s)?;
             (Some(report), viewer)
         }
         None => (None, None),
@@ -421,20 +426,26 @@ fn surface_channels(s: &SurfaceMetrics, t: &Thresholds) -> Vec<VertexChannel> {
     ]
 }
 
+/// The year simulated: what it was run with, the hours at every sensor, and each sensor's
+/// metrics.
+struct Year<'a> {
+    input: &'a AnnualInput<'a>,
+    context: &'a Context<'a>,
+    a: &'a Annual,
+    metrics: &'a [PointMetrics],
+}
+
 /// The surfaces' metrics: `annual.glb` (the year's bake with them, when the study writes
 /// baked files), each material's summary, and the viewer page of them for the HTML report
 /// (with the grids' daylight autonomy over them, from the sensors' `metrics`).
-#[allow(clippy::too_many_arguments)]
 fn write_surfaces(
     out: &mut OutputDir,
-    input: &AnnualInput,
-    context: &Context,
+    year: &Year,
     lit: &Scene,
     year_bake: &YearBake,
-    a: &Annual,
     s: &SurfaceMetrics,
-    metrics: &[PointMetrics],
 ) -> Result<(AnnualSurfacesReport, Option<String>)> {
+    let (input, context, a, metrics) = (year.input, year.context, year.a, year.metrics);
     let bake = year_bake.bake();
     let mut baked = bake.baked.clone();
     baked.channels = surface_channels(s, &input.thresholds);
@@ -565,17 +576,14 @@ fn sensor_sets<'a>(context: &Context<'a>) -> Vec<SensorSet<'a>> {
 
 /// One set's files: the metrics CSV, the hourly CSV if asked, and a grid's DA picture (its
 /// path goes into `entry`).
-#[allow(clippy::too_many_arguments)]
 fn write_set(
     out: &mut OutputDir,
-    input: &AnnualInput,
-    context: &Context,
+    year: &Year,
     set: &SensorSet,
-    a: &Annual,
-    metrics: &[PointMetrics],
     df: &[f64],
     entry: &mut AnnualGridReport,
 ) -> Result<()> {
+    let (input, context, a, metrics) = (year.input, year.context, year.a, year.metrics);
     let study = context.study;
     let stem = format!("annual_{}", slug(set.name));
     let m = &metrics[set.range.clone()];

@@ -319,24 +319,39 @@ fn wall_plane(
     Ok((centre, if inward.dot(n) > 0.0 { n } else { -n }))
 }
 
+/// A wall grid as a study names it (`wall`'s parameters).
+#[derive(Clone, Copy)]
+pub struct WallGrid<'a> {
+    pub name: &'a str,
+    /// The wall's surface: a material or node name.
+    pub surface: &'a str,
+    /// The band covered, metres above the wall's foot (or above `floor`).
+    pub zone: [f64; 2],
+    pub floor: Option<f64>,
+    /// Distance in front of the wall, metres.
+    pub offset: f64,
+    /// Which way the grid faces (default: toward the model's centre).
+    pub facing: Option<DVec3>,
+    /// Point spacing, metres (default: EN 12464-1's for the wall's size).
+    pub spacing: Option<f64>,
+}
+
 /// Grid on a named wall, covering the band `zone` (metres above the wall's foot, or above
 /// `floor` when given), `offset` in front of it, facing into the room: toward the model's
 /// centre unless `facing` says otherwise.
 ///
 /// # Errors
 /// No such surface, a surface that is not a vertical plane, or a zone that misses it.
-#[allow(clippy::too_many_arguments)]
-pub fn wall(
-    scene: &Scene,
-    name: &str,
-    surface: &str,
-    zone: [f64; 2],
-    floor: Option<f64>,
-    offset: f64,
-    facing: Option<DVec3>,
-    spacing: Option<f64>,
-    file: &Path,
-) -> Result<Grid> {
+pub fn wall(scene: &Scene, spec: &WallGrid, file: &Path) -> Result<Grid> {
+    let WallGrid {
+        name,
+        surface,
+        zone,
+        floor,
+        offset,
+        facing,
+        spacing,
+    } = *spec;
     let invalid = invalid_grid(file, name);
     let named = named_triangles(scene, surface, &invalid)?;
     let tris: Vec<[DVec3; 3]> = named

@@ -230,13 +230,15 @@ pub fn grids(study: &StudyFile, scene: &Scene, path: &Path) -> Result<Vec<Grid>>
                 ..
             } => grid::wall(
                 scene,
-                name,
-                surface,
-                z.unwrap_or(zone),
-                *floor,
-                *offset,
-                facing.map(DVec3::from),
-                *spacing,
+                &grid::WallGrid {
+                    name,
+                    surface,
+                    zone: z.unwrap_or(zone),
+                    floor: *floor,
+                    offset: *offset,
+                    facing: facing.map(DVec3::from),
+                    spacing: *spacing,
+                },
                 path,
             )?,
         };

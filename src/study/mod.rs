@@ -34,7 +34,7 @@ use crate::pipeline::{Bake, Observer};
 use case::CaseSetup;
 use file::CaseSpec;
 use input::{bake_case, Input};
-use outputs::{case_report, glare, output_directory, write_case, CaseReadings};
+use outputs::{case_report, glare, output_directory, write_case, CaseMade, CaseReadings};
 use report::{CaseReport, Units};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -166,8 +166,7 @@ impl Running<'_> {
         self.observer
             .note(&format!("case {}/{n}: {}", k + 1, study.cases[k].name));
         let (case, setup) = (&study.cases[k], &input.setups[k]);
-        let (report, bake, warnings) =
-            run_case(study, case, setup, input, out, self.threads, self.observer)?;
+        let (report, bake, warnings) = self.run_case(case, setup, out)?;
         self.tell(&warnings);
         let lux: Vec<f64> = bake.readings.iter().map(|r| r.illuminance_lux).collect();
         let viewer = html::viewer_of(
@@ -180,6 +179,44 @@ impl Running<'_> {
             warnings,
         };
         Ok((done, bake))
+    }
+
+    /// One case: its bake, readings, metrics and files; its report, and the bake for the
+    /// year to build on.
+    fn run_case(
+        &self,
+        case: &CaseSpec,
+        setup: &CaseSetup,
+        out: &mut OutputDir,
+    ) -> Result<(CaseReport, Bake, Vec<Warning>)> {
+        let (study, input, threads) = (self.study, self.input, self.threads);
+        let lit = case::case_scene(&input.scene, setup);
+        let (bake, settings) = bake_case(study, case, &lit, input, threads, self.observer)?;
+        let warnings = bake
+            .report
+            .warnings
+            .iter()
+            .map(|w| {
+                Warning::new(
+                    format!("case '{}': {}", case.name, w.place),
+                    w.message.clone(),
+                )
+            })
+            .collect();
+        let readings = CaseReadings::of(&bake, input, case::daylight_factor_base(case, setup));
+        let mut report = case_report(study, case, setup, &bake, &readings, input);
+        report.glare = glare(study, &lit, &bake, threads)?;
+        let made = CaseMade {
+            study,
+            case,
+            lit: &lit,
+            bake: &bake,
+            settings: &settings,
+            readings: &readings,
+            input,
+        };
+        write_case(out, &made, &mut report)?;
+        Ok((report, bake, warnings))
     }
 
     /// Every case, and the year: on the first daylight-factor case's bake (the same scene
@@ -292,46 +329,4 @@ impl Running<'_> {
         };
         (report, viewers, annual_viewer)
     }
-}
-
-/// One case: its bake, readings, metrics and files; its report, and the bake for the year to
-/// build on.
-#[allow(clippy::too_many_arguments)]
-fn run_case(
-    study: &StudyFile,
-    case: &CaseSpec,
-    setup: &CaseSetup,
-    input: &Input,
-    out: &mut OutputDir,
-    threads: usize,
-    observer: &dyn Observer,
-) -> Result<(CaseReport, Bake, Vec<Warning>)> {
-    let lit = case::case_scene(&input.scene, setup);
-    let (bake, settings) = bake_case(study, case, &lit, input, threads, observer)?;
-    let warnings = bake
-        .report
-        .warnings
-        .iter()
-        .map(|w| {
-            Warning::new(
-                format!("case '{}': {}", case.name, w.place),
-                w.message.clone(),
-            )
-        })
-        .collect();
-    let readings = CaseReadings::of(&bake, input, case::daylight_factor_base(case, setup));
-    let mut report = case_report(study, case, setup, &bake, &readings, input);
-    report.glare = glare(study, &lit, &bake, threads)?;
-    write_case(
-        out,
-        study,
-        case,
-        &lit,
-        &bake,
-        &settings,
-        &readings,
-        input,
-        &mut report,
-    )?;
-    Ok((report, bake, warnings))
 }

@@ -242,20 +242,35 @@ pub(super) fn museum_limits(
     museum
 }
 
+/// A case baked and read: what its files are written from.
+#[derive(Clone, Copy)]
+pub(super) struct CaseMade<'a> {
+    pub(super) study: &'a StudyFile,
+    pub(super) case: &'a CaseSpec,
+    /// The case's scene (its lights and sky).
+    pub(super) lit: &'a Scene,
+    pub(super) bake: &'a Bake,
+    pub(super) settings: &'a BakeSettings,
+    pub(super) readings: &'a CaseReadings,
+    pub(super) input: &'a Input<'a>,
+}
+
 /// A case's files: per grid a CSV and a false-colour picture (its path goes into the grid's
 /// report), per points file a CSV, and the baked glTF.
-#[allow(clippy::too_many_arguments)]
 pub(super) fn write_case(
     out: &mut OutputDir,
-    study: &StudyFile,
-    case: &CaseSpec,
-    lit: &Scene,
-    bake: &Bake,
-    settings: &BakeSettings,
-    readings: &CaseReadings,
-    input: &Input,
+    made: &CaseMade,
     report: &mut CaseReport,
 ) -> Result<()> {
+    let CaseMade {
+        study,
+        case,
+        lit,
+        bake,
+        settings,
+        readings,
+        input,
+    } = *made;
     let slug_case = slug(&case.name);
     let df_base = readings.df_base;
     for (k, g) in input.grids.iter().enumerate() {

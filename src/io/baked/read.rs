@@ -60,6 +60,11 @@ pub fn read(path: &Path) -> Result<Option<RenderScene>> {
             .collect(),
         ..Default::default()
     };
+    let file = BakedFile {
+        path,
+        buffers: &buffers,
+        infos: &infos,
+    };
     for node in document.nodes() {
         let Some(mesh) = node.mesh() else { continue };
         let world = glam::Mat4::from_cols_array_2d(&node.transform().matrix()).as_dmat4();
@@ -69,7 +74,7 @@ pub fn read(path: &Path) -> Result<Option<RenderScene>> {
                 .index()
                 .map(|i| i as u32)
                 .unwrap_or(default_surface);
-            triangles.read_primitive(path, &buffers, &mesh, &p, &world, surface, &infos)?;
+            triangles.read_primitive(&file, &mesh, &p, &world, surface)?;
         }
     }
     if triangles.positions.is_empty() {
@@ -163,6 +168,13 @@ pub(super) fn semantic(attribute: &str) -> gltf::Semantic {
     gltf::Semantic::Extras(attribute.trim_start_matches('_').into())
 }
 
+/// The baked file being read: its path (for errors), its buffers, and its further channels.
+pub(super) struct BakedFile<'a> {
+    pub(super) path: &'a Path,
+    pub(super) buffers: &'a [gltf::buffer::Data],
+    pub(super) infos: &'a [ChannelInfo],
+}
+
 /// Baked triangles in world space, with their corners' light and their surface.
 #[derive(Default)]
 pub(super) struct BakedTriangles {
@@ -175,18 +187,16 @@ pub(super) struct BakedTriangles {
 }
 
 impl BakedTriangles {
-    /// Append the triangles of one primitive (with the channels `infos` describes).
-    #[allow(clippy::too_many_arguments)]
+    /// Append the triangles of one primitive (with the channels `file.infos` describes).
     pub(super) fn read_primitive(
         &mut self,
-        path: &Path,
-        buffers: &[gltf::buffer::Data],
+        file: &BakedFile,
         mesh: &gltf::Mesh,
         p: &gltf::Primitive,
         world: &glam::DMat4,
         surface: u32,
-        infos: &[ChannelInfo],
     ) -> Result<()> {
+        let (path, buffers, infos) = (file.path, file.buffers, file.infos);
         let place = format!("meshes[{}].primitives[{}]", mesh.index(), p.index());
         let bad = |place: String, message: String| Error::Invalid {
             path: path.to_path_buf(),

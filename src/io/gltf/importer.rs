@@ -44,6 +44,15 @@ pub(super) struct Importer<'a> {
     pub(super) texture_of_image: HashMap<usize, usize>,
 }
 
+/// A primitive's vertices in world space with their texture coordinate sets, and the
+/// material and source its triangles take.
+pub(super) struct PrimitiveVertices<'a> {
+    pub(super) world: &'a [DVec3],
+    pub(super) uv_sets: &'a [Vec<[f32; 2]>],
+    pub(super) material: MaterialId,
+    pub(super) source: Source,
+}
+
 /// Vertex index triples of a triangle primitive, following the glTF 2.0 topology rules.
 pub(super) fn triangle_corners(mode: Mode, indices: &[u32]) -> Vec<[u32; 3]> {
     match mode {
@@ -301,7 +310,13 @@ impl Importer<'_> {
         // A mirroring transform reverses the winding (glTF 2.0, 3.7.4).
         let flip = world_from_node.determinant() < 0.0;
         let corners = triangle_corners(mode, &indices);
-        self.push_triangles(corners, flip, &world, &uv_sets, material, source, &place);
+        let vertices = PrimitiveVertices {
+            world: &world,
+            uv_sets: &uv_sets,
+            material,
+            source,
+        };
+        self.push_triangles(corners, flip, &vertices, &place);
         Ok(())
     }
 
@@ -412,17 +427,14 @@ impl Importer<'_> {
 
     /// The triangles of `corners` (indices into `world`), wound the other way with `flip`;
     /// degenerate ones are counted and skipped.
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn push_triangles(
         &mut self,
         corners: Vec<[u32; 3]>,
         flip: bool,
-        world: &[DVec3],
-        uv_sets: &[Vec<[f32; 2]>],
-        material: MaterialId,
-        source: Source,
+        of: &PrimitiveVertices,
         place: &str,
     ) {
+        let (world, uv_sets, material, source) = (of.world, of.uv_sets, of.material, of.source);
         let mut degenerate = 0usize;
         for mut c in corners {
             if flip {
