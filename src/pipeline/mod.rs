@@ -12,6 +12,7 @@ mod outputs;
 pub mod report;
 pub mod settings;
 mod stage;
+mod vertices;
 
 pub use observer::{Observer, Preview, Silent};
 pub use settings::{BakeSettings, Choices, Quality};
@@ -29,9 +30,9 @@ use crate::radiosity::{bake, refine};
 use crate::scene::Scene;
 use geometry::Geometry;
 use light::indirect_illuminance;
-use outputs::material_of_face;
 use report::Report;
 use stage::{Run, Summary};
+use vertices::material_of_face;
 
 /// Everything the bake computed.
 pub struct Bake {

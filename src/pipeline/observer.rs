@@ -1,7 +1,7 @@
 //! What a front end sees of a bake while it runs: progress of the long stages, warnings as
 //! they come, and previews of the light so far.
 
-use super::outputs::bake_vertices;
+use super::vertices::bake_vertices;
 use crate::math::Rgb;
 use crate::radiosity::bake::Baked;
 use crate::radiosity::mesh::Mesh;

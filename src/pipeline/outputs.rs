@@ -4,10 +4,11 @@
 use super::report::{Counts, MaterialIlluminance, Report, Stage};
 use super::settings::BakeSettings;
 use super::stage::{Run, Summary};
+use super::vertices::bake_vertices;
 use super::{memory, report};
 use crate::error::Warning;
 use crate::math::Rgb;
-use crate::radiosity::bake::{self, Baked, ElementLight};
+use crate::radiosity::bake::{self, Baked};
 use crate::radiosity::energy::EnergyBalance;
 use crate::radiosity::mesh::Mesh;
 use crate::radiosity::sensors::{self, Reading, Sensor};
@@ -26,28 +27,6 @@ pub(super) fn embree_share(stages: &[Stage]) -> f64 {
     } else {
         0.0
     }
-}
-
-/// Elements to per-vertex light (`radiosity::bake`): exact direct light at the vertices,
-/// `indirect` per element averaged.
-pub(super) fn bake_vertices(
-    scene: &Scene,
-    mesh: &Mesh,
-    direct_samples: &refine::SampleTotals,
-    indirect: &[Rgb],
-    emitting: Option<&[bool]>,
-) -> Baked {
-    let light = ElementLight {
-        direct: direct_samples,
-        indirect,
-        emitting,
-    };
-    bake::bake(mesh, &|f| material_of_face(scene, mesh, f), &light)
-}
-
-/// The material of mesh face `f`, which decides the baked group it goes to.
-pub(super) fn material_of_face(scene: &Scene, mesh: &Mesh, f: u32) -> crate::scene::MaterialId {
-    scene.triangles[mesh.faces[f as usize].triangle as usize].material
 }
 
 impl Run<'_> {

@@ -3,9 +3,9 @@
 //! sunlight exposure, useful daylight illuminance, and museum exposure in lux hours.
 
 use super::case::CaseSetup;
+use super::file::slug;
 use super::file::{beside, AnnualSpec, CaseSpec, SkySpec, StudyFile};
 use super::grid::{Grid, GridKind};
-use super::outputs::slug;
 use super::plan;
 use super::report::{
     AnnualBake, AnnualGridReport, AnnualReport, AnnualSurfacesReport, ExposureExceedance,

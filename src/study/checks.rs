@@ -3,9 +3,9 @@
 
 use super::case;
 use super::case::CaseSetup;
+use super::file::slug;
 use super::file::StudyFile;
 use super::grid::Grid;
-use super::outputs::slug;
 use crate::error::{Error, Result};
 use crate::scene::Scene;
 use std::path::Path;

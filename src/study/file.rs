@@ -647,3 +647,23 @@ pub(super) fn beside(study: &Path, relative: &str) -> PathBuf {
         study.parent().unwrap_or(Path::new("")).join(p)
     }
 }
+
+/// File-name-safe form of a name.
+pub(super) fn slug(name: &str) -> String {
+    let s: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let s = s.trim_matches('_').to_string();
+    if s.is_empty() {
+        "unnamed".into()
+    } else {
+        s
+    }
+}

@@ -2,7 +2,7 @@
 //! CSV and plan files.
 
 use super::case::CaseSetup;
-use super::file::{beside, CaseSpec, StudyFile};
+use super::file::{beside, slug, CaseSpec, StudyFile};
 use super::grid::{self, Grid};
 use super::input::Input;
 use super::report::{CaseBake, CaseReport, GridReport, MuseumReport, PointsReport, SurfaceReport};
@@ -364,24 +364,4 @@ pub(super) fn surface_summaries(bake: &Bake, df_base: Option<f64>) -> Vec<Surfac
             }
         })
         .collect()
-}
-
-/// File-name-safe form of a name.
-pub(super) fn slug(name: &str) -> String {
-    let s: String = name
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() {
-                c.to_ascii_lowercase()
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    let s = s.trim_matches('_').to_string();
-    if s.is_empty() {
-        "unnamed".into()
-    } else {
-        s
-    }
 }

@@ -2,13 +2,17 @@
 //! accessor checked before it is read.
 
 use super::check::{root_nodes, MAX_COORDINATE_M};
-use super::materials::DEFAULT_REFLECTANCE;
 use crate::error::{Error, Result, Warning};
 use crate::math::{triangle_area, DMat4, DVec2, DVec3};
 use crate::scene::{Camera, MaterialId, Projection, Scene, Source, Triangle};
 use gltf::mesh::Mode;
 use std::collections::HashMap;
 use std::path::PathBuf;
+
+/// Diffuse reflectance given to primitives without a material. The glTF default material is
+/// metallic (it would reflect nothing diffusely), which is never what an architectural model
+/// without materials means.
+pub const DEFAULT_REFLECTANCE: f64 = 0.5;
 
 /// How to read the file.
 #[derive(Debug, Clone)]

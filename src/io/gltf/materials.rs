@@ -3,16 +3,11 @@
 
 use super::check::MAX_LIGHT_VALUE;
 use super::files::{percent_decode, read_referenced, Referenced};
-use super::importer::Importer;
+use super::importer::{Importer, DEFAULT_REFLECTANCE};
 use crate::error::Result;
 use crate::math::Rgb;
 use crate::scene::{Material, MaterialId, Texture, TextureRef, MAX_REFLECTANCE};
 use std::path::Path;
-
-/// Diffuse reflectance given to primitives without a material. The glTF default material is
-/// metallic (it would reflect nothing diffusely), which is never what an architectural model
-/// without materials means.
-pub const DEFAULT_REFLECTANCE: f64 = 0.5;
 
 /// An image file's pixels, as the gltf crate gives them (PNG or JPEG, told by its first bytes).
 pub(super) fn image_data(bytes: &[u8]) -> std::result::Result<gltf::image::Data, String> {

@@ -17,8 +17,8 @@ pub use check::{
 };
 pub use cleanup::SPECK_SHARE;
 pub use files::files_of;
-pub use importer::ImportOptions;
-pub use materials::{srgb_to_linear, DEFAULT_REFLECTANCE};
+pub use importer::{ImportOptions, DEFAULT_REFLECTANCE};
+pub use materials::srgb_to_linear;
 
 use crate::error::{Error, Result, Warning};
 use crate::scene::Scene;

@@ -1,7 +1,7 @@
 //! Hemisphere rays per element: the base, more for emitters, and in proportion to first-bounce
 //! flux for bright elements (power-proportional shooting).
 
-use super::links::FormFactorSettings;
+use super::settings::FormFactorSettings;
 use crate::math::{luminance, Rgb};
 use crate::radiosity::mesh::Mesh;
 use std::f64::consts::PI;

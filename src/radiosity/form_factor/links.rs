@@ -9,6 +9,7 @@ use super::rays::element_row;
 use super::rays::Row;
 use super::rays::Rows;
 use super::rays::ROWS_A_CHUNK;
+use super::settings::FormFactorSettings;
 use crate::math::{luminance, Rgb};
 use crate::radiosity::hierarchy::{Chains, Hierarchy, Transport};
 use crate::radiosity::mesh::{Mesh, NONE};
@@ -17,18 +18,6 @@ use rayon::prelude::*;
 use sprs::CsMatI;
 use std::f64::consts::PI;
 use std::sync::atomic::{AtomicU64, Ordering};
-
-/// Settings that trade time for accuracy.
-#[derive(Debug, Clone, Copy, serde::Serialize)]
-pub struct FormFactorSettings {
-    /// Cosine-distributed rays cast from each element.
-    pub rays_per_element: u32,
-    /// A cluster links to what is further than its radius over this share (the refinement
-    /// oracle of `radiosity::hierarchy`): smaller is finer, 0 links element to element only.
-    pub link_share: f64,
-    /// Seed of every sample sequence.
-    pub seed: u64,
-}
 
 /// The form-factor matrix and what the rays learnt about the rest of each element's hemisphere.
 pub struct FormFactors {

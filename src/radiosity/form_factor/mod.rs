@@ -40,6 +40,8 @@ mod balance;
 mod budget;
 mod links;
 mod rays;
+mod settings;
 
 pub use budget::ray_budget;
-pub use links::{compute, FormFactorSettings, FormFactorStats, FormFactors};
+pub use links::{compute, FormFactorStats, FormFactors};
+pub use settings::FormFactorSettings;

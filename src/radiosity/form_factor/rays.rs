@@ -1,6 +1,6 @@
 //! Each element's cosine-distributed rays and the rows of what they hit.
 
-use super::links::FormFactorSettings;
+use super::settings::FormFactorSettings;
 use crate::math::{cosine_direction, hash_offset, r2_point, triangle_sample};
 use crate::radiosity::mesh::{Mesh, NONE};
 use crate::radiosity::visibility::Visibility;
