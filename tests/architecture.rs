@@ -1,6 +1,10 @@
 //! The invariants of docs/ARCHITECTURE.md that the code's text can show, checked on `src/`:
 //! only the formats and I/O module and the command line touch files, only the visibility
-//! module names Embree, and every module imports only from the floors below it.
+//! module names Embree, every module imports only from the floors below it, no two files of a
+//! folder import each other in a circle, and files and functions stay a size one can read
+//! (no file over 800 lines, no function over 100, one over 60 says why on a `Long:` line of
+//! the comments above it, and no function takes more than the seven arguments clippy allows
+//! without a parameter struct).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -154,4 +158,267 @@ fn modules_import_only_from_lower_floors() {
         wrong.is_empty(),
         "imports from a floor above or beside: {wrong:#?}"
     );
+}
+
+/// `src` with comments, string and character literals blanked (each character a space, lines
+/// kept), so that braces and words inside them count for nothing.
+fn blank_literals(src: &str) -> String {
+    let b = src.as_bytes();
+    let mut out = b.to_vec();
+    let blank = |out: &mut Vec<u8>, from: usize, to: usize| {
+        for c in &mut out[from..to] {
+            if *c != b'\n' {
+                *c = b' ';
+            }
+        }
+    };
+    let mut i = 0;
+    while i < b.len() {
+        if b[i..].starts_with(b"//") {
+            let end = b[i..]
+                .iter()
+                .position(|&c| c == b'\n')
+                .map_or(b.len(), |k| i + k);
+            blank(&mut out, i, end);
+            i = end;
+        } else if b[i..].starts_with(b"/*") {
+            let end = (i + 2..b.len().saturating_sub(1))
+                .find(|&k| b[k..].starts_with(b"*/"))
+                .map_or(b.len(), |k| k + 2);
+            blank(&mut out, i, end);
+            i = end;
+        } else if b[i] == b'r'
+            && (i == 0 || !(b[i - 1].is_ascii_alphanumeric() || b[i - 1] == b'_'))
+            && b[i + 1..].iter().take_while(|&&c| c == b'#').count() < 8
+            && b.get(i + 1 + b[i + 1..].iter().take_while(|&&c| c == b'#').count()) == Some(&b'"')
+        {
+            let hashes = b[i + 1..].iter().take_while(|&&c| c == b'#').count();
+            let mut close = vec![b'"'];
+            close.extend(std::iter::repeat(b'#').take(hashes));
+            let body = i + 2 + hashes;
+            let end = (body..b.len())
+                .find(|&k| b[k..].starts_with(&close))
+                .map_or(b.len(), |k| k + close.len());
+            blank(&mut out, i, end);
+            i = end;
+        } else if b[i] == b'"' {
+            let mut k = i + 1;
+            while k < b.len() && b[k] != b'"' {
+                k += if b[k] == b'\\' { 2 } else { 1 };
+            }
+            blank(&mut out, i + 1, k.min(b.len()));
+            i = k + 1;
+        } else if b[i] == b'\'' {
+            // A character literal ('x', '\n', '\u{..}'), not a lifetime ('a).
+            let len = if b.get(i + 1) == Some(&b'\\') {
+                b[i + 2..].iter().position(|&c| c == b'\'').map(|k| k + 3)
+            } else if b.get(i + 2) == Some(&b'\'') {
+                Some(3)
+            } else {
+                None
+            };
+            match len {
+                Some(n) => {
+                    blank(&mut out, i, i + n);
+                    i += n;
+                }
+                None => i += 1,
+            }
+        } else {
+            i += 1;
+        }
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+/// Every function with a body in `src` (blanked by `blank_literals`): its name, the line its
+/// `fn` is on (0-based), and its length in lines, from that line to its closing brace.
+fn functions(code: &str) -> Vec<(String, usize, usize)> {
+    let b = code.as_bytes();
+    let mut out = Vec::new();
+    let line_of = |k: usize| b[..k].iter().filter(|&&c| c == b'\n').count();
+    let mut i = 0;
+    while let Some(k) = code[i..].find("fn ").map(|k| k + i) {
+        i = k + 3;
+        if k > 0 && (b[k - 1].is_ascii_alphanumeric() || b[k - 1] == b'_') {
+            continue;
+        }
+        let name: String = code[i..]
+            .chars()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+            .collect();
+        if name.is_empty() {
+            continue;
+        }
+        // The body's brace, past the signature's parentheses, brackets and generics; a `;`
+        // first is a declaration (a trait's method without a body).
+        let (mut depth, mut j) = (0i32, i);
+        let open = loop {
+            match b.get(j) {
+                None => break None,
+                Some(b'(' | b'[' | b'<') => depth += 1,
+                Some(b')' | b']') => depth -= 1,
+                Some(b'>') if b[j - 1] != b'-' && b[j - 1] != b'=' => depth -= 1,
+                Some(b';') if depth <= 0 => break None,
+                Some(b'{') if depth <= 0 => break Some(j),
+                _ => {}
+            }
+            j += 1;
+        };
+        let Some(open) = open else { continue };
+        let mut depth = 0;
+        let mut close = open;
+        for (k, &c) in b.iter().enumerate().skip(open) {
+            match c {
+                b'{' => depth += 1,
+                b'}' => {
+                    depth -= 1;
+                    if depth == 0 {
+                        close = k;
+                        break;
+                    }
+                }
+                _ => {}
+            }
+        }
+        let first = line_of(k);
+        out.push((name, first, line_of(close) - first + 1));
+    }
+    out
+}
+
+/// The comment and attribute lines right above line `at` of `text`.
+fn comments_above(lines: &[&str], at: usize) -> Vec<String> {
+    lines[..at]
+        .iter()
+        .rev()
+        .map(|l| l.trim())
+        .take_while(|l| l.starts_with("//") || l.starts_with("#["))
+        .map(str::to_string)
+        .collect()
+}
+
+/// Files of `src/` with their raw text, for the size checks (tests files of a folder, such as
+/// radiosity/direct/tests.rs, are tests and not counted).
+fn raw_sources() -> Vec<(PathBuf, String)> {
+    sources(Path::new("src"))
+        .into_iter()
+        .map(|(p, _)| {
+            let text = std::fs::read_to_string(Path::new("src").join(&p)).unwrap();
+            (p, text)
+        })
+        .collect()
+}
+
+#[test]
+fn files_and_functions_fit_a_reader() {
+    let mut long_files = Vec::new();
+    let mut long_functions = Vec::new();
+    let mut unexplained = Vec::new();
+    let mut allowances = Vec::new();
+    for (path, text) in raw_sources() {
+        let tests_file = path.file_name().is_some_and(|n| n == "tests.rs");
+        let lines: Vec<&str> = text.lines().collect();
+        if !tests_file && lines.len() > 800 {
+            long_files.push(format!("{} ({} lines)", path.display(), lines.len()));
+        }
+        if text.contains("too_many_arguments") {
+            allowances.push(path.display().to_string());
+        }
+        for (name, at, length) in functions(&blank_literals(&text)) {
+            let place = format!("{}:{} {name} ({length} lines)", path.display(), at + 1);
+            if length > 100 {
+                long_functions.push(place);
+            } else if length > 60
+                && !comments_above(&lines, at)
+                    .iter()
+                    .any(|l| l.contains("Long:"))
+            {
+                unexplained.push(place);
+            }
+        }
+    }
+    assert!(
+        long_files.is_empty(),
+        "files over 800 lines: {long_files:#?}"
+    );
+    assert!(
+        long_functions.is_empty(),
+        "functions over 100 lines: {long_functions:#?}"
+    );
+    assert!(
+        unexplained.is_empty(),
+        "functions over 60 lines without a `Long:` line saying why: {unexplained:#?}"
+    );
+    assert!(
+        allowances.is_empty(),
+        "too_many_arguments allowed (a parameter struct reads better): {allowances:#?}"
+    );
+}
+
+#[test]
+fn no_two_files_of_a_folder_import_each_other_in_a_circle() {
+    // Within each folder, a file's `super::sibling` paths are its arrows; a circle among them
+    // (a -> b -> a) means neither can be read, or moved, without the other.
+    let mut folders: BTreeMap<PathBuf, BTreeMap<String, Vec<String>>> = BTreeMap::new();
+    for (path, text) in raw_sources() {
+        let folder = path.parent().unwrap_or(Path::new("")).to_path_buf();
+        let me = path.file_stem().unwrap().to_string_lossy().to_string();
+        if me == "mod" || folder.as_os_str().is_empty() {
+            continue;
+        }
+        let code = blank_literals(&text);
+        // The arrows of the code, not of its tests.
+        let code = code.split("#[cfg(test)]").next().unwrap_or("");
+        let mut uses = Vec::new();
+        for (i, _) in code.match_indices("super::") {
+            let name: String = code[i + "super::".len()..]
+                .chars()
+                .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+                .collect();
+            let sibling = Path::new("src").join(&folder).join(format!("{name}.rs"));
+            let sibling_dir = Path::new("src").join(&folder).join(&name);
+            if name != me && (sibling.exists() || sibling_dir.is_dir()) && !uses.contains(&name) {
+                uses.push(name);
+            }
+        }
+        folders.entry(folder).or_default().insert(me, uses);
+    }
+    let mut circles = Vec::new();
+    for (folder, graph) in &folders {
+        // Depth-first search for a back edge.
+        fn visit(
+            n: &str,
+            graph: &BTreeMap<String, Vec<String>>,
+            state: &mut BTreeMap<String, u8>,
+            path: &mut Vec<String>,
+            found: &mut Vec<String>,
+        ) {
+            state.insert(n.to_string(), 1);
+            path.push(n.to_string());
+            for m in graph.get(n).into_iter().flatten() {
+                match state.get(m.as_str()).copied().unwrap_or(0) {
+                    0 => visit(m, graph, state, path, found),
+                    1 => {
+                        let start = path.iter().position(|p| p == m).unwrap_or(0);
+                        found.push(format!("{} -> {m}", path[start..].join(" -> ")));
+                    }
+                    _ => {}
+                }
+            }
+            path.pop();
+            state.insert(n.to_string(), 2);
+        }
+        let mut state = BTreeMap::new();
+        let mut found = Vec::new();
+        for n in graph.keys() {
+            if !state.contains_key(n.as_str()) {
+                visit(n, graph, &mut state, &mut Vec::new(), &mut found);
+            }
+        }
+        for f in found {
+            circles.push(format!("src/{}: {f}", folder.display()));
+        }
+    }
+    assert!(circles.is_empty(), "circles between files: {circles:#?}");
 }

@@ -146,6 +146,7 @@ struct SolvedSources {
 /// Solve the sources that reach any element, per colour channel (daylight is white, the room
 /// need not be: every channel bounces with its own reflectance), in parallel blocks of
 /// (source, channel) columns.
+// Long: the block solve's columns are laid out, solved and read back in one pass over shared buffers.
 fn solve_sources(
     bake: &Bake,
     per_element: Vec<f32>,

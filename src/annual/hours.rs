@@ -35,6 +35,7 @@ pub(super) struct HourSky {
     pub patch_luminance: [f64; PATCHES],
 }
 
+// Long: one record's sun position, Perez indices and sky in the order the model derives them, each step feeding the next.
 pub(super) fn hour_sky(
     h: &Hour,
     settings: &AnnualSettings,

@@ -169,6 +169,7 @@ pub fn simulate_surfaces(
     (a, s.unwrap_or_default())
 }
 
+// Long: the year's stages in order (hours, sun bins, coefficients, hourly values, surfaces), each timed for the report.
 fn simulate_with(
     bake: &Bake,
     glazing_face: &[bool],

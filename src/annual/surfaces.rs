@@ -53,6 +53,7 @@ pub(super) struct YearSkies<'a> {
 /// The metrics at every vertex of `bake.baked` over the records of `year`, with the elements'
 /// inter-reflected illuminance per source `element_indirect` (`Coefficients::element_indirect`,
 /// a row of the patches, then the sun bins).
+// Long: one hour-by-hour loop that keeps no hours: the sky, the sun and each vertex's coefficients meet in it.
 pub(super) fn surface_metrics(
     bake: &Bake,
     glazing_face: &[bool],

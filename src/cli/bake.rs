@@ -214,6 +214,7 @@ pub fn run(args: BakeArgs) -> Result<()> {
 }
 
 /// What was baked, how it converged, where the light went and what was written.
+// Long: the summary's lines in the order a user reads them, one field each.
 fn print_summary(job: &BakeJob, done: &Baked) {
     let r = &done.report;
     println!(

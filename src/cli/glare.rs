@@ -119,6 +119,7 @@ fn print_ugr(r: &lambert::render::glare::Ugr, args: &GlareArgs) {
 
 /// `--dgp`: the daylight glare probability of an angular fisheye rendered at the eye with the
 /// specular pass, printed with its sources, the fisheye staged when `--fisheye` asks; its JSON.
+// Long: the fisheye's checks, render, DGP and printout in order; each part is a few lines.
 fn daylight_glare(
     args: &GlareArgs,
     scene: &lambert::render::RenderScene,

@@ -143,6 +143,7 @@ fn print_summary(report: &StudyReport) {
     }
 }
 
+// Long: one case's lines in the order a user reads them, one field each.
 fn print_case(case: &CaseReport) {
     let bake = &case.bake;
     println!(

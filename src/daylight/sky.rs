@@ -223,6 +223,7 @@ impl PerezSky {
     ///
     /// # Errors
     /// Negative or non-finite inputs, a sun below the horizon, or no diffuse light.
+    // Long: one match over the sky models, each arm a published formula with its normalisation.
     pub fn new(
         direct_normal: f64,
         diffuse_horizontal: f64,

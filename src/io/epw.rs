@@ -130,6 +130,7 @@ fn parse_location(path: &Path, n: usize, location: &str) -> Result<Weather> {
 }
 
 /// One hourly record (line `n`): its date and hour, dew point and irradiance.
+// Long: one check per field of an EPW record, in the file's order, each with its own error.
 fn parse_record(path: &Path, n: usize, fields: &[&str]) -> Result<Hour> {
     if fields.len() < 16 {
         return Err(invalid(

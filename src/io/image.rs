@@ -253,6 +253,7 @@ impl Pixels {
 use image::ImageEncoder;
 
 /// 5 x 7 bitmap glyphs for legends and plots: digits, signs, lower-case letters, a few capitals.
+// Long: a table: one 5 x 7 bitmap per character.
 fn glyph(c: char) -> [u8; 7] {
     match c {
         '0' => [0x0E, 0x11, 0x13, 0x15, 0x19, 0x11, 0x0E],

@@ -63,6 +63,7 @@ const MAX_COORDINATE_M: f64 = 1e7;
 ///
 /// # Errors
 /// An unreadable or malformed schedule, or photometry file, naming the entry and field.
+// Long: one check per field of a schedule entry, each with its own error.
 pub fn read(path: &Path) -> Result<(Vec<(Light, String)>, Vec<PathBuf>)> {
     let invalid = |place: String, message: String| Error::Invalid {
         path: path.to_path_buf(),

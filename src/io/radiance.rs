@@ -82,6 +82,7 @@ struct Options {
 }
 
 /// The view options among `words`, each checked.
+// Long: one match arm per Radiance view option.
 fn options(words: &[&str]) -> std::result::Result<Options, String> {
     let (mut kind, mut vp, mut vd, mut vu) = ('v', DVec3::ZERO, DVec3::Y, DVec3::Z);
     let (mut vh, mut vv) = (45.0, 45.0);

@@ -177,6 +177,7 @@ impl Relighting<'_> {
     /// (and the daylight factors again, if it has them), written over its luminance,
     /// illuminance and daylight factor; the accessor of its display colours, to be written
     /// once all are known, and its light as a baked group.
+    // Long: a primitive's attributes checked, recombined and written over in order, each refusal naming its accessor.
     fn primitive(
         &self,
         m: usize,

@@ -34,6 +34,7 @@ pub fn page(scene: &RenderScene, title: &str) -> String {
 }
 
 /// The page of `scene`, titled `title`, with `overlays` of sensor points.
+// Long: the page's parts (the bake's buffers, cameras, channels, overlays) written in the order the page reads them.
 pub fn page_with(scene: &RenderScene, title: &str, overlays: &[Overlay]) -> String {
     let n = scene.triangles.len();
     let (mut positions, mut lux, mut lum) = (

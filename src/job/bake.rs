@@ -105,6 +105,7 @@ pub struct Baked {
 ///
 /// # Errors
 /// A bad output path, bad input (named), a failed bake, or an output that cannot be written.
+// Long: the job's steps in order (plan, import, bake, write), each timed for the report.
 pub fn run(job: &BakeJob, observer: &dyn Observer) -> Result<Baked> {
     let start = Instant::now();
     let (mut outputs, scheduled) = plan(job)?;

@@ -210,6 +210,7 @@ impl Run<'_> {
     }
 
     /// The light sources: lamps and emissive patches, the sky, and glazing as sky portals.
+    // Long: the sources, their reach and the sky portals, each with what it tells the report.
     pub(super) fn direct_light(
         &mut self,
         scene: &Scene,
@@ -273,6 +274,7 @@ impl Run<'_> {
     }
 
     /// Direct light at element sample points, refined where it changes fast.
+    // Long: the refinement stage and the warnings and skips it reports.
     pub(super) fn refine(
         &mut self,
         g: &mut Geometry,
@@ -383,6 +385,7 @@ impl Run<'_> {
     }
 
     /// `(I - R F) L_r = b` with the direct light as the first bounce, `b = R E_direct / pi`.
+    // Long: the solver chosen, its progress shown as previews, and its warnings.
     pub(super) fn solve(
         &mut self,
         scene: &Scene,

@@ -62,6 +62,7 @@ pub struct Bake {
 ///
 /// # Errors
 /// Invalid settings, or Embree could not build its scene.
+// Long: the bake's phases in order; what is left is handing each its inputs and building Bake.
 pub fn run(
     scene: &Scene,
     settings: &BakeSettings,

@@ -49,6 +49,7 @@ impl Run<'_> {
     /// Each light group solved apart and baked on the same vertices, its parts kept in
     /// `baked` for `lambert relight` (`radiosity::groups`); what each group holds, for the
     /// report. Skipped (and said so) with fewer than two groups or more than `MAX_GROUPS`.
+    // Long: the groups found, solved and baked, with the skip or warning each outcome reports.
     pub(super) fn light_groups(
         &mut self,
         baked: &mut Baked,
@@ -224,6 +225,7 @@ impl Run<'_> {
 
     /// The report: counts, stage times, rays, energy, the baked illuminance as a viewer of the
     /// file would compute it, and what was skipped and warned about.
+    // Long: one report field a line, in the order the report lists them.
     pub(super) fn report(self, scene: &Scene, settings: &BakeSettings, s: Summary) -> Report {
         let luminaires = report::LuminaireReport::of(&scene.lights);
         let by_material: Vec<MaterialIlluminance> = s

@@ -201,6 +201,7 @@ impl BakeSettings {
     ///
     /// # Errors
     /// A tolerance outside [1e-10, 1), zero rays, or shares outside (0, 1].
+    // Long: one check per setting, each with its own error.
     pub fn validate(&self) -> Result<()> {
         // Below 1e-10 the residual is the links' f32 rounding (about 1e-7 of a row, summed in
         // f64): no sweep would reach it, and the solve would run out of iterations.

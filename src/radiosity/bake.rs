@@ -216,6 +216,7 @@ pub fn stencil(mesh: &Mesh, material_of_face: &dyn Fn(u32) -> MaterialId) -> Ste
 /// only), calling `visit(group, vertex, element, sample)` for every element sample that a
 /// vertex takes its light from. Each element becomes one triangle, or a fan around its
 /// centroid through a finer neighbour's edge points (see the module's documentation).
+// Long: one pass over the elements whose fans, edge points and callbacks share the welded corner map.
 fn walk(
     mesh: &Mesh,
     material_of_face: &dyn Fn(u32) -> MaterialId,

@@ -62,6 +62,7 @@ pub struct Balance<'a> {
 /// scene takes it in. A glazing element of transmission `t` passes the share `t` of what
 /// reaches it: of outside light that share is counted where it lands inside, and of inside
 /// light it leaves the scene (escaped).
+// Long: one pass over the elements whose terms (escaped, back faces, absorbed, received) share each element's light.
 pub fn energy_balance(
     b: &Balance,
     transmission_of: &(dyn Fn(&Element) -> f64 + Sync),

@@ -127,6 +127,7 @@ pub const SEVEN_POINT_WEIGHTS: [f64; 7] = [
 impl Mesh {
     /// Build faces and the uniform base subdivision, each side of triangle `t` at the scale
     /// `scales.sides[t]`.
+    // Long: faces and base elements built in one pass over the triangles' sides.
     pub fn build(
         scene: &Scene,
         settings: &MeshSettings,
@@ -311,6 +312,7 @@ impl Mesh {
     /// discontinuity (a contact or shadow line of the conforming split).
     /// Normals are compared regardless of the side labels, so inconsistent winding in the
     /// input does not split a smooth surface.
+    // Long: one flood fill over welded edges whose stack, labels and normals share the loop.
     fn assign_regions(&mut self, scene: &Scene, crease_angle: f64, discontinuities: &[[DVec3; 2]]) {
         let edge_key = |a: DVec3, b: DVec3| {
             let (a, b) = (self.weld_key(a), self.weld_key(b));

@@ -101,6 +101,7 @@ fn at<T: Copy>(values: &[T], places: &[u32; 7]) -> [T; 7] {
 /// Evaluate the direct light on `mesh` and split its elements where the per-vertex bake would
 /// show it wrongly, for at most `settings.passes` passes. `glazing_face` is per face (faces do
 /// not change with refinement, only their elements).
+// Long: the refinement passes: evaluate, find the splits, split, within the budget, sharing the point cache.
 pub fn refine(
     mesh: &mut Mesh,
     scene: &Scene,

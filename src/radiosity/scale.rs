@@ -101,6 +101,7 @@ impl Scales {
 }
 
 /// Measure every side that can take part (the back only of double-sided materials).
+// Long: one parallel pass over the sides whose rays, boxes and medians share each side's frame.
 pub fn measure(scene: &Scene, vis: &Visibility, seed: u64) -> Scales {
     // What a side sees is capped by the whole extent, stray vertices and all: a triangle
     // stretched to a stray vertex a kilometre off sees that far, and is meshed at that scale.

@@ -94,6 +94,7 @@ impl Visibility {
     ///
     /// # Errors
     /// Embree's device or scene creation failed (unsupported CPU, out of memory).
+    // Long: the Embree device, geometry and buffers are set up in the order Embree's API requires.
     pub fn new(triangles: &[[DVec3; 3]], diagonal: f64, threads: usize) -> Result<Visibility> {
         let errors: Arc<Mutex<Vec<String>>> = Arc::default();
         let config = embree3::Config {

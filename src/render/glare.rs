@@ -79,6 +79,7 @@ fn projected_area(light: &Light, toward: DVec3) -> f64 {
 
 /// The UGR at `eye` looking along unit `view` with `up` (world up, made perpendicular), from
 /// the goniometric lights of `scene`; `rays` for the background.
+// Long: the background and each luminaire's term (luminance, solid angle, position index) in the order CIE 117 defines them.
 pub fn ugr(
     scene: &RenderScene,
     vis: &Visibility,
@@ -343,6 +344,7 @@ mod dgp_tests {
     use super::*;
 
     #[test]
+    // Long: one synthetic fisheye built and checked against the closed form.
     fn one_disc_source_against_the_formula() {
         // A synthetic angular fisheye (180 degrees, 1001 x 1001 px): a uniform background of
         // 100 cd/m2 and a disc of 20,000 cd/m2 and 5 degrees' radius, 20 degrees above the

@@ -171,6 +171,7 @@ impl RenderScene {
     }
 
     /// Build from baked vertices `baked` of `scene`, lit by `sky`, with their channels.
+    // Long: the baked groups' triangles, corners, channels and surfaces gathered in one pass.
     pub fn from_baked(
         scene: &crate::scene::Scene,
         baked: &crate::radiosity::bake::Baked,
@@ -447,6 +448,7 @@ pub struct Rendered {
 }
 
 /// Render `scene` from `view`.
+// Long: one parallel pass over the rows whose samples, tone map and counts share each pixel.
 pub fn render(
     scene: &RenderScene,
     vis: &Visibility,

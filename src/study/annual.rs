@@ -154,6 +154,7 @@ pub(super) struct Context<'a> {
 
 /// Run the year and write its CSVs, pictures and per-vertex file; returns the report's
 /// `annual` entry and, with the surfaces' metrics, their viewer page for the HTML report.
+// Long: the year's steps in order (bake, simulate, grids, surfaces) and its report.
 pub(super) fn run(
     input: &AnnualInput,
     shared: Option<SharedBake>,

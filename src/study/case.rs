@@ -98,6 +98,7 @@ fn needs_sun(sky: &SkySpec) -> bool {
 
 /// The sky of a case with the sun at `altitude` and model azimuth `model_azimuth` (degrees):
 /// the sky, the sun's direct normal illuminance (lux) and, for Perez, its indices.
+// Long: one match over the study's sky models, each with its sun and normalisation.
 fn sky_of(
     spec: &SkySpec,
     (altitude, model_azimuth, day): (f64, f64, u32),

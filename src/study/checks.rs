@@ -12,6 +12,7 @@ use std::path::Path;
 
 /// The study as a whole: something to compute, distinct case names, a north angle and a site
 /// in range.
+// Long: one check per rule of the study format, each with its own error.
 pub(super) fn check_study(study: &StudyFile, path: &Path) -> Result<()> {
     let invalid = |place: &str, message: String| Error::Invalid {
         path: path.to_path_buf(),

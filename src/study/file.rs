@@ -567,6 +567,7 @@ impl StudyFile {
 
     /// The study with the command line's changes; relative paths in `overrides` are taken
     /// from `cwd`. A site that the file lacks starts at latitude, longitude and time zone 0.
+    // Long: one override a few lines, in the order of the command line's flags.
     pub fn apply(mut self, overrides: &Overrides, cwd: &Path) -> StudyFile {
         let absolute = |p: &Path| cwd.join(p).display().to_string();
         if let Some(scene) = &overrides.scene {

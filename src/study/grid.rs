@@ -123,6 +123,7 @@ pub enum Area<'a> {
 /// # Errors
 /// No such surface, no up-facing part, an area smaller than the border leaves, or a bad value;
 /// the message names the study file and the grid.
+// Long: the floor's outline, border, spacing and points laid out in order, each refusal naming the grid.
 pub fn horizontal(
     scene: &Scene,
     name: &str,
@@ -342,6 +343,7 @@ pub struct WallGrid<'a> {
 ///
 /// # Errors
 /// No such surface, a surface that is not a vertical plane, or a zone that misses it.
+// Long: the wall's plane, zone, facing, spacing and points laid out in order, each refusal naming the grid.
 pub fn wall(scene: &Scene, spec: &WallGrid, file: &Path) -> Result<Grid> {
     let WallGrid {
         name,

@@ -92,6 +92,7 @@ pub const MAX_EMBEDDED_TRIANGLES: usize = 300_000;
 /// The page of `report`, with each case's `viewers` page (in an `iframe` of its own, from
 /// `srcdoc`: still nothing fetched); `picture` gives a picture's PNG bytes by the path the
 /// report names.
+// Long: the page's sections in the order it reads.
 pub fn page(
     report: &StudyReport,
     viewers: &[Option<String>],
@@ -288,6 +289,7 @@ fn verdict(passes: bool) -> &'static str {
 }
 
 /// One case: its sky, a table of its grids and points, glare, museum checks and plans.
+// Long: one case's tables in the order the page shows them, one row a line.
 fn case_section(
     h: &mut String,
     case: &CaseReport,

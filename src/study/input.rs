@@ -37,6 +37,7 @@ pub(super) struct Input<'a> {
 }
 
 impl<'a> Input<'a> {
+    // Long: the study's inputs (scene, glazing, luminaires, cases, grids, points, year) read and checked in order.
     pub(super) fn prepare(study: &'a StudyFile, path: &Path) -> Result<Input<'a>> {
         let invalid = |place: &str, message: String| Error::Invalid {
             path: path.to_path_buf(),
@@ -166,6 +167,7 @@ pub(super) fn apply_glazing(
 ///
 /// # Errors
 /// A grid that cannot be laid out, with its name.
+// Long: one match over the grid kinds, each laid out from its spec, and the names checked unique.
 pub fn grids(study: &StudyFile, scene: &Scene, path: &Path) -> Result<Vec<Grid>> {
     let zone = study
         .metrics

@@ -77,6 +77,7 @@ impl CaseReadings {
 
 /// A case's metrics: statistics per grid and points file, museum limits, per material
 /// summaries (pictures are added as they are written).
+// Long: one report field a line, in the order the report lists them.
 pub(super) fn case_report(
     study: &StudyFile,
     case: &CaseSpec,
@@ -257,6 +258,7 @@ pub(super) struct CaseMade<'a> {
 
 /// A case's files: per grid a CSV and a false-colour picture (its path goes into the grid's
 /// report), per points file a CSV, and the baked glTF.
+// Long: each output of a case (CSV, picture, points, baked file) in the order they are listed.
 pub(super) fn write_case(
     out: &mut OutputDir,
     made: &CaseMade,

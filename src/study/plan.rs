@@ -7,6 +7,7 @@ use crate::io::image::{false_color, palette, Pixels, Scale};
 /// Picture of `values` (one per sensor of `grid`) on `scale`, titled `title`, with a line of
 /// statistics under the title. Row 0 of the grid is at the bottom (its `v` points up the
 /// picture). Plans get a north arrow: true north is `north_deg` clockwise from up (model -Z).
+// Long: one picture drawn in order: cells, legend, north arrow, title, statistics.
 pub fn picture(
     grid: &Grid,
     values: &[f64],

@@ -15,6 +15,7 @@ use std::path::Path;
 ///
 /// # Errors
 /// The file cannot be read or its baked attributes are malformed.
+// Long: the baked file's parts (Lambert's import, the crate's, materials, channels, triangles, sky) read in order into one scene.
 pub fn read(path: &Path) -> Result<Option<RenderScene>> {
     // Lambert's own import first: it refuses what would make the gltf crate panic (and contains
     // what it does not know of), so the crate's own import below only sees files it can read.
@@ -188,6 +189,7 @@ pub(super) struct BakedTriangles {
 
 impl BakedTriangles {
     /// Append the triangles of one primitive (with the channels `file.infos` describes).
+    // Long: every attribute of a primitive checked and read in order, each with its own error.
     pub(super) fn read_primitive(
         &mut self,
         file: &BakedFile,

@@ -345,6 +345,7 @@ pub(super) fn document(
 }
 
 /// One mesh, unlit material and node per baked group (a smoothing region's material).
+// Long: one glTF mesh, material and node per group, written field by field as the schema lists them.
 pub(super) fn baked_meshes(
     b: &mut Builder,
     scene: &Scene,
@@ -446,6 +447,7 @@ pub(super) fn camera_nodes(cameras: &[Camera], nodes: &mut Vec<Value>) -> Vec<Va
 }
 
 /// The punctual lights as `KHR_lights_punctual`, each with its node (shining along -Z).
+// Long: one match over the light kinds, each written as KHR_lights_punctual spells it.
 pub(super) fn light_nodes(scene: &Scene, nodes: &mut Vec<Value>) -> Vec<Value> {
     let mut out = Vec::new();
     for (i, l) in scene.lights.iter().enumerate() {

@@ -150,6 +150,7 @@ fn check_accessor_counts(document: &gltf::Document) -> std::result::Result<(), (
 /// Per node, the triangles instanced under it, counted children first (an explicit stack:
 /// the graph may be a deep chain or have cycles); a chain deeper than `MAX_NODE_DEPTH` or a
 /// cycle is refused.
+// Long: one explicit-stack walk of the node graph; its states, depths and counts share the loop.
 fn triangles_under(document: &gltf::Document) -> std::result::Result<Vec<u64>, (String, String)> {
     let mesh_triangles: Vec<u64> = document
         .meshes()

@@ -99,6 +99,7 @@ impl Importer<'_> {
         Ok(())
     }
 
+    // Long: a node's transform, camera, light and mesh read in order, with the checks each needs.
     pub(super) fn node(
         &mut self,
         node: &gltf::Node,
@@ -166,6 +167,7 @@ impl Importer<'_> {
     /// Check that `accessor` has one of the component types and the element type the glTF
     /// specification allows for its use (3.7.2.1: the crate's readers assume them and panic on
     /// others), and that it lies inside its buffer view and buffer.
+    // Long: one check per rule of the glTF specification for an accessor, each with its own error.
     pub(super) fn check_accessor(
         &self,
         accessor: &gltf::Accessor,
@@ -235,6 +237,7 @@ impl Importer<'_> {
 
     /// One primitive's triangles into the scene, in world space (points and lines are skipped
     /// with a warning, as are degenerate triangles).
+    // Long: a primitive's mode, accessors, material and vertices read in order, each refusal naming its glTF path.
     pub(super) fn primitive(
         &mut self,
         node_index: usize,

@@ -22,6 +22,7 @@ impl Importer<'_> {
     /// IES or EULUMDAT file relative to the glTF, with optional `dimming` and
     /// `maintenance_factor` (each in (0, 1]), `group` (a name), and `scale` (per channel, as
     /// `lambert bake` writes it: replaces colour and factors).
+    // Long: one check per field of a light's extras.photometry, each with its own warning.
     pub(super) fn luminaire(
         &mut self,
         node: &gltf::Node,

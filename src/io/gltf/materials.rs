@@ -216,6 +216,7 @@ impl Importer<'_> {
     /// The texture a material uses, its image decoded once. An image that cannot be read or
     /// decoded is an error naming it: its colours set a reflectance or an emission, which Lambert
     /// does not guess.
+    // Long: a texture's image found, read and decoded once, each way of failing named.
     pub(super) fn texture(
         &mut self,
         base: &Path,

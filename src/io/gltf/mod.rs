@@ -64,6 +64,7 @@ pub fn import(path: &Path, options: &ImportOptions) -> Result<Imported> {
 ///
 /// # Errors
 /// As `import`.
+// Long: the import's checks, read and cleanup in the order that keeps the gltf crates from panicking.
 pub fn import_bytes(bytes: &[u8], path: &Path, options: &ImportOptions) -> Result<Imported> {
     let gltf_error = |message: String| Error::Gltf {
         path: path.to_path_buf(),

@@ -11,6 +11,7 @@ type Fail<'a> = dyn Fn(usize, String) -> PhotometryError + 'a;
 ///
 /// # Errors
 /// A malformed file, naming the line.
+// Long: the LM-63 header fields in the file's order, each read and checked with its own error.
 pub fn parse_ies(text: &str, path: &Path) -> Result<Photometry, PhotometryError> {
     let fail = |line: usize, message: String| PhotometryError {
         file: path.to_path_buf(),

@@ -10,6 +10,7 @@ use std::path::Path;
 ///
 /// # Errors
 /// A malformed file, naming the line.
+// Long: the EULUMDAT fields in the file's line order, each read and checked with its own error.
 pub fn parse_ldt(text: &str, path: &Path) -> Result<Photometry, PhotometryError> {
     let f = Fields {
         lines: text.lines().collect(),

@@ -116,6 +116,7 @@ impl BoxTree {
 
 /// Per receiver, its contact segments and the triangles lying in its plane, in its own frame.
 #[allow(clippy::type_complexity)]
+// Long: one parallel pass per receiver whose candidates, segments and covers share its frame.
 pub(super) fn contact_segments(
     scene: &Scene,
     frames: &[Option<Frame>],
@@ -311,6 +312,7 @@ pub(super) struct Other<'a> {
 /// The contacts of triangle `b` on the receiver of `frame`, as segments in the frame, clipped to
 /// the receiver and not lying along its edges; and `b` as a cover when it lies in the plane
 /// (within `tol`, or parallel within `COVER_GAP_SHARE` of its width).
+// Long: one pair's geometry (piercing, touching, coplanar, parallel cover) tested in order on shared intersections.
 pub(super) fn contact(
     frame: &Frame,
     other: &Other,

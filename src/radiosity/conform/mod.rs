@@ -145,6 +145,7 @@ fn split_all(
 
 /// Split the scene's triangles along their contacts. Triangles without contacts are kept as
 /// they are, in order; a split one is replaced, in place, by its pieces.
+// Long: the conforming split's steps in order, and the scene reassembled with what each piece came from.
 pub fn conform(
     scene: &Scene,
     settings: &ConformSettings,

@@ -54,6 +54,7 @@ impl DirectLight {
     /// point light (Van Oosterom and Strackee 1983, `int cos/r^2 dA = Omega`), the cosine law for
     /// directional light, and area-to-polygon form factors (contour integral inside, quadrature
     /// over the receiver) for emissive patches. Spot lights use the 7-point rule.
+    // Long: one match over the source kinds, each with its closed form or quadrature.
     pub fn unoccluded_average(&self, corners: &[DVec3; 3], n: DVec3) -> Rgb {
         let area = crate::math::triangle_area(corners[0], corners[1], corners[2]);
         let centroid = (corners[0] + corners[1] + corners[2]) / 3.0;

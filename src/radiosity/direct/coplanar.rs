@@ -16,6 +16,7 @@ pub(super) const MAX_OUTLINE_PIECES: usize = 256;
 /// lie in one plane of one region, face the same way and emit the same luminance (to 1e-6):
 /// such a group becomes one emitter over its outline (`radiosity::outline`), when that saves
 /// edges. The pieces' order is kept otherwise.
+// Long: one grouping pass whose keys, groups and outlines share the patches' planes.
 pub fn join_coplanar(pieces: Vec<(u32, Emitter)>) -> (Vec<Emitter>, Vec<Outline>) {
     // A key per plane, facing and luminance, rounded: pieces that round apart are not joined,
     // which costs time, never accuracy.

@@ -61,6 +61,7 @@ impl DirectLight {
     /// near one large lamp casts what it did
     /// before; a point under a ceiling of 1,000 small ones casts about `CUT_BUDGET *
     /// emitter_rays`. Measured in docs/benchmarks.md (the Radiance office, the conference room).
+    // Long: the cut through the light tree and the shadow rays spread over it share the point's running sums.
     pub(super) fn emitter_light(
         &self,
         vis: &Visibility,
@@ -157,6 +158,7 @@ impl DirectLight {
     /// their unshadowed light (`rays_per_weight` rays per unit of it, at least one); their
     /// shadowed light is their unshadowed light times the visible share of what the rays
     /// sampled (a ratio estimate, exact where nothing occludes).
+    // Long: the pooled entries' cumulative weights, draws and ratio estimate share one set of sums.
     pub(super) fn pool_light(
         &self,
         at: At,

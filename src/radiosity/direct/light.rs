@@ -360,6 +360,7 @@ impl DirectLight {
 
     /// The sources' part of `sample` alone (lights, the sun and emissive surfaces: `occluded`,
     /// `unoccluded` and `beam`), and the rays cast.
+    // Long: one match over the source kinds, each with its own sampling.
     pub fn source_sample(
         &self,
         vis: &Visibility,

@@ -413,6 +413,7 @@ mod tests {
     /// wall point under a ceiling panel that meets the wall); every direction meets the
     /// triangle.
     #[test]
+    // Long: one triangle's directions binned and checked against the solid angle of each bin.
     fn spherical_triangle_directions_are_uniform_in_solid_angle() {
         let x = DVec3::ZERO;
         for (t, n) in [

@@ -103,6 +103,7 @@ impl DirectLight {
     /// `P` weighs `N_t p_t / (N_h p_h + N_P p_P)` in technique `t`, with `p_h = cos / pi` and
     /// `p_P = r^2 / (|cos_P| A_P)` in solid angle. Unbiased either way; area samples win where
     /// a window is seen whole, cosine rays where blinds or reveals hide most of it.
+    // Long: the two techniques of one multiple-importance estimate share its counts and weights.
     pub(super) fn sky_samples(
         &self,
         at: At,
@@ -121,31 +122,8 @@ impl DirectLight {
             self.settings.sky_rays / 4
         }
         .max(16);
-        // Which portals face x, with their sample counts.
-        let counts: Vec<u32> = self
-            .portals
-            .iter()
-            .map(|p| {
-                let f = point_to_polygon(x, n, &p.corners);
-                if f <= 0.0 {
-                    0
-                } else if f > 0.05 {
-                    4 * self.settings.emitter_rays.max(1)
-                } else {
-                    self.settings.emitter_rays.max(1)
-                }
-            })
-            .collect();
-        // Solid-angle density of area sampling of portal `i` along `d`, hit at distance `r`.
-        let portal_pdf = |i: usize, d: DVec3, r: f64| {
-            let p = &self.portals[i];
-            let cos_p = p.normal.dot(d).abs();
-            if cos_p <= 1e-12 || p.area_m2 <= 0.0 {
-                0.0
-            } else {
-                r * r / (cos_p * p.area_m2)
-            }
-        };
+        let counts = self.portal_counts(x, n);
+        let portal_pdf = |i: usize, d: DVec3, r: f64| self.portal_pdf(i, d, r);
         let (mut view, mut rays) = (0.0, n_h as u64);
         let rotation = hash_offset(self.settings.seed ^ key.rotate_left(17) ^ 0x5C1E5);
         for k in 0..n_h {
@@ -205,5 +183,34 @@ impl DirectLight {
             }
         }
         (view, rays)
+    }
+
+    /// Which portals face `x` (normal `n`), with their sample counts: more for a pane that
+    /// fills much of the view.
+    fn portal_counts(&self, x: DVec3, n: DVec3) -> Vec<u32> {
+        self.portals
+            .iter()
+            .map(|p| {
+                let f = point_to_polygon(x, n, &p.corners);
+                if f <= 0.0 {
+                    0
+                } else if f > 0.05 {
+                    4 * self.settings.emitter_rays.max(1)
+                } else {
+                    self.settings.emitter_rays.max(1)
+                }
+            })
+            .collect()
+    }
+
+    /// Solid-angle density of area sampling of portal `i` along `d`, hit at distance `r`.
+    fn portal_pdf(&self, i: usize, d: DVec3, r: f64) -> f64 {
+        let p = &self.portals[i];
+        let cos_p = p.normal.dot(d).abs();
+        if cos_p <= 1e-12 || p.area_m2 <= 0.0 {
+            0.0
+        } else {
+            r * r / (cos_p * p.area_m2)
+        }
     }
 }

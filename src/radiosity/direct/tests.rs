@@ -150,6 +150,7 @@ fn room(x0: f64, open_east: bool) -> Vec<[DVec3; 3]> {
 /// what they read without reaches; with both facing walls left out, every point of the
 /// second room that sees the light reads exactly what it read without them.
 #[test]
+// Long: one two-room scene built and checked end to end.
 fn reach_culls_groups_behind_walls_and_nothing_they_light() {
     let settings = DirectSettings {
         emitter_rays: 16,
@@ -239,6 +240,7 @@ fn reach_culls_groups_behind_walls_and_nothing_they_light() {
 /// the shadowed light (a plate hanging under part of the panel) within 2% of the pieces'
 /// on average over the points (different rays).
 #[test]
+// Long: one panel scene built and checked end to end, pieces against outline.
 fn coplanar_pieces_join_into_one_outline_with_the_same_light() {
     let mut pieces = Vec::new();
     for i in 0..8 {

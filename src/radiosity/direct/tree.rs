@@ -32,6 +32,7 @@ pub(super) fn facing_bin(n: DVec3) -> usize {
 
 impl DirectLight {
     /// Build the subtree over `order[start..end]`; returns its node index.
+    // Long: one recursive split whose bounds, cones and power sums are built together.
     pub(super) fn build(&mut self, start: u32, end: u32) -> u32 {
         let slice = &mut self.order[start as usize..end as usize];
         let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));

@@ -93,6 +93,7 @@ pub(super) fn balance(transport: &mut Transport, targets: &[f64]) -> f64 {
 ///
 /// The symmetric `K` is then balanced (`balance`), so that each row sums to its own estimate:
 /// reciprocity and closure at once, which is what energy conservation needs.
+// Long: one sort-and-merge of the two sides' estimates of each pair; its cursors share the loop.
 pub(super) fn symmetrise(mut cells: Vec<Cell>, weight: &[f64]) -> (Vec<u32>, Vec<u32>, Vec<f32>) {
     let n = weight.len();
     cells.par_sort_unstable_by_key(Cell::pair);

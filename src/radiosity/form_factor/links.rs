@@ -52,6 +52,7 @@ pub struct FormFactorStats {
 
 /// Compute every element's row, element `i` casting `budget[i]` hemisphere rays
 /// (`ray_budget`). `progress` is called with the number of rows done.
+// Long: the rows cast, packed, filed as cells, symmetrised and balanced in one memory-bounded sequence.
 pub fn compute(
     mesh: &Mesh,
     vis: &Visibility,
@@ -392,6 +393,7 @@ pub(super) fn receiving_clusters(
 /// node's weight for `symmetrise` (its rays per square metre). Rows are taken a chunk at a
 /// time: collecting all rows' cells in one parallel pass held them twice (rayon's per-thread
 /// lists, then their concatenation).
+// Long: chunks of rows turned into cells last first while the packed rows shrink behind them.
 pub(super) fn link_cells(
     tree: &Hierarchy,
     chains: &Chains,

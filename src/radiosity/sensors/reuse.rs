@@ -85,6 +85,7 @@ pub fn each(count: usize, gather: impl Fn(usize) -> (Gathered, u64) + Sync) -> S
 
 /// Sensors share their inter-reflected light within Ward's `accuracy` (in (0, 1)); `gather(s)`
 /// is sensor `s`'s own gather.
+// Long: the rounds of gathers over a halving grid share the records, the pending set and the levels.
 pub fn share(
     sensors: &[Sensor],
     accuracy: f64,

@@ -18,6 +18,7 @@ pub struct BlockSolution {
 /// of `channel`, the colour channel whose reflectance that column bounces with):
 /// `x_i = b_i + rho_i sum_j F_ij x_j` until the relative change of a sweep is below
 /// `tolerance`. As in `gauss_seidel`, the clusters' links are gathered once a sweep.
+// Long: the sweeps over many columns share the pulled, pushed and gathered buffers.
 pub fn solve(
     transport: &Transport,
     rho: &[[f32; 3]],

@@ -24,6 +24,7 @@ const ROUND_SHARE: f64 = 0.5;
 
 /// Shoot until the bound on the residual falls to `settings.tolerance` of the first bounce,
 /// showing `progress` the state after every round.
+// Long: the shooting rounds share the unshot flux, the residual bound and the progress shown.
 pub fn solve(
     system: &System,
     settings: &SolveSettings,
