@@ -27,6 +27,10 @@ mod shared_scenes;
 mod common;
 use common::one_reflection;
 
+/// A scalar with a closed form, measured from a bake: its label, how it is read from the
+/// bake, and its exact value.
+type ClosedForm = (&'static str, fn(&lambert::Bake) -> f64, f64);
+
 struct Case {
     name: &'static str,
     scene: Scene,
@@ -36,7 +40,7 @@ struct Case {
     /// Where `reference` comes from.
     reference_note: &'static str,
     /// A scalar with a closed form, measured from a bake: (label, function, expected).
-    closed_form: Option<(&'static str, fn(&lambert::Bake) -> f64, f64)>,
+    closed_form: Option<ClosedForm>,
     /// Daylight: the sky every configuration bakes with.
     sky: Option<lambert::daylight::sky::Sky>,
 }

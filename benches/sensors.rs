@@ -124,6 +124,10 @@ fn rms_percent(a: &[(f64, f64)], b: &[(f64, f64)]) -> (f64, f64) {
     (rms(0), rms(1))
 }
 
+/// One accuracy case of the table: its name, quality, reference label, sensors, the errors
+/// measured (own, shared, and each against the truth), and its notes.
+type SensorCase<'a> = (String, &'a str, &'a str, usize, (f64, f64, f64, f64), Vec<&'a str>);
+
 fn main() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let out = root.join("target/bench");
@@ -172,8 +176,7 @@ fn main() {
              vs truth |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
         );
         let n = 10_000;
-        let mut cases: Vec<(String, &str, &str, usize, (f64, f64, f64, f64), Vec<&str>)> =
-            Vec::new();
+        let mut cases: Vec<SensorCase> = Vec::new();
         for quality in qualities.split(',') {
             let k = if quality == "draft" { 8 } else { 4 };
             let lamp = ("simple room, lamp".to_string(), "models/simple_room.gltf");

@@ -194,7 +194,7 @@ fn blank_literals(src: &str) -> String {
         {
             let hashes = b[i + 1..].iter().take_while(|&&c| c == b'#').count();
             let mut close = vec![b'"'];
-            close.extend(std::iter::repeat(b'#').take(hashes));
+            close.extend(std::iter::repeat_n(b'#', hashes));
             let body = i + 2 + hashes;
             let end = (body..b.len())
                 .find(|&k| b[k..].starts_with(&close))

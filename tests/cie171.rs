@@ -240,7 +240,9 @@ fn cie_171_5_9_sky_component_under_the_overcast_sky_and_cie_sky_1() {
         * PI;
     let lz_type1 = e_h / integral;
     let lz_overcast = 9.0 * e_h / (7.0 * PI);
-    let skies: [(lambert::daylight::sky::SkyModel, Box<dyn Fn(f64) -> f64>); 2] = [
+    // Each sky with its luminance as a function of the zenith angle.
+    type SkyCase = (lambert::daylight::sky::SkyModel, Box<dyn Fn(f64) -> f64>);
+    let skies: [SkyCase; 2] = [
         (
             lambert::daylight::sky::SkyModel::CieOvercast,
             Box::new(move |cos_z| lz_overcast * (1.0 + 2.0 * cos_z) / 3.0),

@@ -213,7 +213,9 @@ fn a_photometric_luminaire_lights_a_black_floor_as_its_table_says() {
     let dir = temp_dir("luminaire-floor");
     // IES files by their last horizontal angle, EULUMDAT files (.ldt) by their symmetry
     // indicator: the same distributions must read the same.
-    let cases: [(&str, u32, f64, fn(f64, f64) -> f64); 9] = [
+    // Per case: the format, its last horizontal angle or symmetry, a rotation, the intensity.
+    type Case = (&'static str, u32, f64, fn(f64, f64) -> f64);
+    let cases: [Case; 9] = [
         ("ies", 90, 0.0, analytic),
         ("ies", 180, 0.0, analytic),
         ("ies", 360, 0.0, analytic),

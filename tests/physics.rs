@@ -2,6 +2,9 @@
 //! the CIE 171:2006 test 5.8 closed form for inter-reflection, solver agreement and energy
 //! balance. Each test says where its reference comes from.
 
+// The references index walls and patches by number, as their derivations do.
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 use common::*;
 use lambert::math::{luminance, DVec3, Rgb};

@@ -416,7 +416,6 @@ fn golden_image_of_the_cornell_box() {
     }
 }
 
-#[allow(dead_code)]
 mod common;
 
 #[test]

@@ -110,8 +110,8 @@ pub struct SolarCoordinates {
 /// Meeus ch. 25 (low accuracy) and ch. 28, as in NOAA's solar calculator.
 pub fn solar_coordinates(jd: f64) -> SolarCoordinates {
     let t = (jd - 2_451_545.0) / 36_525.0;
-    let l0 = (280.46646 + t * (36_000.76983 + 0.000_303_2 * t)).rem_euclid(360.0);
-    let m = 357.52911 + t * (35_999.05029 - 0.000_153_7 * t);
+    let l0 = (280.46646 + t * (36_000.769_83 + 0.000_303_2 * t)).rem_euclid(360.0);
+    let m = 357.529_11 + t * (35_999.050_29 - 0.000_153_7 * t);
     let e = 0.016_708_634 - t * (0.000_042_037 + 0.000_000_126_7 * t);
     let mr = m.to_radians();
     // Equation of the centre.

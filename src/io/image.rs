@@ -446,16 +446,17 @@ fn rgbe(c: [f64; 3]) -> [u8; 4] {
     [m[0], m[1], m[2], (e + 128).clamp(0, 255) as u8]
 }
 
+/// A Radiance picture read back: width, height, header lines, and luminance per pixel
+/// (cd/m2 per channel, rows from the top).
+pub type HdrPicture = (u32, u32, Vec<String>, Vec<[f32; 3]>);
+
 /// A Radiance picture read back: its width, height, header lines and pixels in cd/m2 (Radiance
 /// units times 179, divided by the header's `EXPOSURE`), rows from the top. Flat and
 /// run-length-encoded scanlines; `-Y H +X W` orientation only.
 ///
 /// # Errors
 /// Not a Radiance picture, another orientation, or truncated (naming `path`).
-pub fn read_hdr(
-    path: &Path,
-    bytes: &[u8],
-) -> crate::error::Result<(u32, u32, Vec<String>, Vec<[f32; 3]>)> {
+pub fn read_hdr(path: &Path, bytes: &[u8]) -> crate::error::Result<HdrPicture> {
     let bad = |message: String| crate::error::Error::Invalid {
         path: path.to_path_buf(),
         place: "Radiance picture".into(),

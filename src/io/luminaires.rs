@@ -58,13 +58,16 @@ fn one() -> f64 {
 /// Positions further than this from the origin are refused, metres (as the glTF import's).
 const MAX_COORDINATE_M: f64 = 1e7;
 
+/// A light with the name its light group takes (`Scene::push_light`).
+pub type NamedLight = (Light, String);
+
 /// The schedule's luminaires as lights with their names (`luminaires[K] FILE`), and the files
 /// they read (for the outputs' check).
 ///
 /// # Errors
 /// An unreadable or malformed schedule, or photometry file, naming the entry and field.
 // Long: one check per field of a schedule entry, each with its own error.
-pub fn read(path: &Path) -> Result<(Vec<(Light, String)>, Vec<PathBuf>)> {
+pub fn read(path: &Path) -> Result<(Vec<NamedLight>, Vec<PathBuf>)> {
     let invalid = |place: String, message: String| Error::Invalid {
         path: path.to_path_buf(),
         place,

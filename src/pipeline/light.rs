@@ -369,7 +369,7 @@ impl Run<'_> {
     ) -> FormFactors {
         let observer = self.observer;
         let n = mesh.elements.len();
-        let form_factors = self.stage("form factors", n as u64, || {
+        self.stage("form factors", n as u64, || {
             let ff = form_factor::compute(
                 mesh,
                 visibility,
@@ -380,8 +380,7 @@ impl Run<'_> {
             );
             let rays = ff.stats.hemisphere_rays;
             (ff, rays)
-        });
-        form_factors
+        })
     }
 
     /// `(I - R F) L_r = b` with the direct light as the first bounce, `b = R E_direct / pi`.

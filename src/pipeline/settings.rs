@@ -140,7 +140,7 @@ impl BakeSettings {
     /// the Radiance office's sensors (0.67% RMS from the rays at 128, 1.14% with exact pairs at
     /// 256: `radiosity::form_factor`).
     pub fn preset(quality: Quality) -> BakeSettings {
-        let seed = 0x1A3B_E27;
+        let seed = 0x01A3_BE27;
         let (base, min, passes, contrast, rays, emitter, sensor, reuse) = match quality {
             Quality::Draft => (1.0 / 6.0, 1.0 / 200.0, 2, 0.25, 64, 8, 4096, 0.2),
             Quality::Medium => (1.0 / 12.0, 1.0 / 400.0, 3, 0.1, 128, 16, 16384, 0.2),

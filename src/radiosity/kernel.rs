@@ -267,7 +267,7 @@ mod tests {
         }
         for k in 0..60 {
             let y = 10f64.powi(-k / 4);
-            worst = worst.max((edge_angle(y, 1.0) - y.atan2(1.0)).abs() / y.max(1e-300).min(1.0));
+            worst = worst.max((edge_angle(y, 1.0) - y.atan2(1.0)).abs() / y.clamp(1e-300, 1.0));
             worst = worst.max((edge_angle(y, -1.0) - y.atan2(-1.0)).abs());
         }
         assert_eq!(edge_angle(0.0, 0.0), 0.0);

@@ -115,6 +115,8 @@ pub fn measure(scene: &Scene, vis: &Visibility, seed: u64) -> Scales {
             let double = scene.materials[tri.material.0 as usize].double_sided;
             let p = tri.positions;
             let n = (p[1] - p[0]).cross(p[2] - p[0]);
+            // Negated on purpose: NaN fails the comparison and is refused too (docs/decisions.md).
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
             if !(n.length() > 0.0) {
                 return [None, None];
             }
@@ -207,6 +209,8 @@ fn side_scale(
 fn weighted_median(values: &mut [(f64, f64)]) -> Option<f64> {
     values.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
     let total: f64 = values.iter().map(|v| v.1).sum();
+    // Negated on purpose: NaN fails the comparison and is refused too (docs/decisions.md).
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     if !(total > 0.0) {
         return None;
     }

@@ -44,7 +44,7 @@ fn query<T>(f: impl FnOnce() -> T) -> T {
         q.set(k);
         k
     });
-    if k % TIMED_EVERY != 0 {
+    if !k.is_multiple_of(TIMED_EVERY) {
         return f();
     }
     let t0 = Instant::now();

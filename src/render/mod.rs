@@ -468,7 +468,9 @@ pub fn render(
     };
     let samples = settings.samples.max(1);
     let done = std::sync::atomic::AtomicU64::new(0);
-    let rows: Vec<(Vec<[f32; 3]>, Vec<f32>, Vec<f32>, specular::Counts)> = (0..h)
+    // Per row: luminance, illuminance and depth per pixel, and the rays it cast.
+    type Row = (Vec<[f32; 3]>, Vec<f32>, Vec<f32>, specular::Counts);
+    let rows: Vec<Row> = (0..h)
         .into_par_iter()
         .map(|y| {
             let mut counts = specular::Counts::default();
@@ -507,7 +509,7 @@ pub fn render(
                 dep.push(d as f32);
             }
             let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            if n % 16 == 0 {
+            if n.is_multiple_of(16) {
                 progress(n);
             }
             (lum, ill, dep, counts)

@@ -34,6 +34,8 @@ pub fn thresholds(spec: &AnnualSpec, path: &Path) -> Result<Thresholds> {
         message,
     };
     let [from, to] = spec.occupied_hours;
+    // Negated on purpose: a NaN `to` fails `from < to` and is refused too.
+    #[allow(clippy::nonminimal_bool)]
     if !(0.0..24.0).contains(&from) || !(from < to && to <= 24.0) {
         return Err(invalid(
             "occupied_hours",

@@ -264,7 +264,7 @@ fn height_in(t: &[DVec3; 3], x: f64, z: f64) -> Option<f64> {
     let u = ((x - a.x) * (c.z - a.z) - (c.x - a.x) * (z - a.z)) / d;
     let v = ((b.x - a.x) * (z - a.z) - (x - a.x) * (b.z - a.z)) / d;
     let eps = -1e-9;
-    (u >= eps && v >= eps && u + v <= 1.0 - eps).then(|| a.y + u * (b.y - a.y) + v * (c.y - a.y))
+    (u >= eps && v >= eps && u + v <= 1.0 - eps).then_some(a.y + u * (b.y - a.y) + v * (c.y - a.y))
 }
 
 /// A wall's area-weighted centre and its horizontal unit normal into the room (toward the
@@ -380,6 +380,8 @@ pub fn wall(scene: &Scene, spec: &WallGrid, file: &Path) -> Result<Grid> {
     }
     let foot = floor.unwrap_or(y0);
     let (z0, z1) = ((foot + zone[0]).max(y0), (foot + zone[1]).min(y1));
+    // Negated on purpose: NaN fails the comparison and is refused too (docs/decisions.md).
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     if !(zone[0] < zone[1]) || z1 <= z0 {
         return Err(invalid(format!(
             "the zone {:.2} to {:.2} m above {foot:.2} m misses the wall ({y0:.2} to {y1:.2} m)",

@@ -380,7 +380,7 @@ impl Validation {
             100.0 * self.tolerance
         );
         self.points += 1;
-        if self.worst.map_or(true, |w| e.abs() > w.0.abs()) {
+        if self.worst.is_none_or(|w| e.abs() > w.0.abs()) {
             self.worst = Some((e, value, expected));
         }
     }
@@ -390,7 +390,7 @@ impl Validation {
         validation_row(
             &self.case,
             &self.reference,
-            &format!(
+            format!(
                 "{} point{}; worst {} vs {} {}",
                 self.points,
                 if self.points == 1 { "" } else { "s" },

@@ -258,7 +258,7 @@ pub(super) struct Builder {
 
 impl Builder {
     pub(super) fn push(&mut self, bytes: &[u8], target: u32) -> usize {
-        while self.buffer.len() % 4 != 0 {
+        while !self.buffer.len().is_multiple_of(4) {
             self.buffer.push(0);
         }
         let offset = self.buffer.len();

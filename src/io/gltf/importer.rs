@@ -458,6 +458,8 @@ impl Importer<'_> {
                 .max((p[0] - p[2]).length());
             let area = triangle_area(p[0], p[1], p[2]);
             // Relative test: collinear or repeated corners, whatever the model's scale.
+            // Negated on purpose: NaN fails the comparison and is refused too (docs/decisions.md).
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
             if !(area > 1e-10 * longest * longest) {
                 degenerate += 1;
                 continue;

@@ -267,6 +267,8 @@ fn pieces(cdt: &Cdt, exact: &HashMap<usize, DVec3>, t: &Triangle, frame: &Frame)
 pub(super) fn interior_grid(frame: &Frame, segments: &[[DVec2; 2]], spacing: f64) -> Vec<DVec2> {
     let c = frame.corners;
     let (lo, hi) = (c[0].min(c[1]).min(c[2]), c[0].max(c[1]).max(c[2]));
+    // Negated on purpose: NaN fails the comparison and is refused too (docs/decisions.md).
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     if !(spacing > 0.0) || ((hi - lo) / spacing).max_element() > 1e3 {
         return Vec::new();
     }

@@ -200,6 +200,8 @@ impl Outline {
             running += w;
             cdf.push(running);
         }
+        // Negated on purpose: NaN fails the comparison and is refused too (docs/decisions.md).
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
         let by_area = !(running > 0.0);
         if by_area {
             // Seen edge-on from here.

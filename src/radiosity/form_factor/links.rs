@@ -77,7 +77,7 @@ pub fn compute(
                 let row = element_row(mesh, vis, i, budget[i as usize], &tree.rank, settings);
                 hemisphere_rays.fetch_add(row.rays as u64, Ordering::Relaxed);
                 let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-                if d % 1024 == 0 {
+                if d.is_multiple_of(1024) {
                     progress(d);
                 }
                 row

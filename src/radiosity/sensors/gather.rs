@@ -209,7 +209,7 @@ fn point_correction(
     seen: &Seen,
     key: u64,
 ) -> Option<(Rgb, u64)> {
-    if seen.ray % fg.share.max(1) != 0 || fg.skip_face[seen.face as usize] {
+    if !seen.ray.is_multiple_of(fg.share.max(1)) || fg.skip_face[seen.face as usize] {
         return None;
     }
     let (mesh, vis) = (lighting.mesh, lighting.visibility);

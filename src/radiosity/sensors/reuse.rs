@@ -627,6 +627,8 @@ impl Cholesky {
         let mut l = [[0.0; BASIS]; BASIS];
         for j in 0..BASIS {
             let d = a[j][j] - (0..j).map(|k| l[j][k] * l[j][k]).sum::<f64>();
+            // Negated on purpose: NaN fails the comparison and is refused too (docs/decisions.md).
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
             if !(d > 1e-12 * a[j][j].abs()) || !d.is_finite() {
                 return Cholesky { l, rank: j };
             }
