@@ -126,7 +126,14 @@ fn rms_percent(a: &[(f64, f64)], b: &[(f64, f64)]) -> (f64, f64) {
 
 /// One accuracy case of the table: its name, quality, reference label, sensors, the errors
 /// measured (own, shared, and each against the truth), and its notes.
-type SensorCase<'a> = (String, &'a str, &'a str, usize, (f64, f64, f64, f64), Vec<&'a str>);
+type SensorCase<'a> = (
+    String,
+    &'a str,
+    &'a str,
+    usize,
+    (f64, f64, f64, f64),
+    Vec<&'a str>,
+);
 
 fn main() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));

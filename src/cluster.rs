@@ -21,6 +21,7 @@ use std::ops::Range;
 /// Items that travel between ranks as they are in memory.
 #[cfg(not(feature = "mpi"))]
 pub trait Plain: Copy + Default + Send + Sync + 'static {}
+/// Items that travel between ranks as they are in memory (MPI datatypes).
 #[cfg(feature = "mpi")]
 pub trait Plain: Copy + Default + Send + Sync + 'static + mpi::datatype::Equivalence {}
 impl Plain for f32 {}
@@ -35,6 +36,7 @@ pub fn rank() -> usize {
     imp::rank()
 }
 
+/// The number of ranks that share the work in hand (1 without MPI).
 pub fn size() -> usize {
     imp::size()
 }
@@ -219,6 +221,7 @@ pub use imp::Guard;
 
 #[cfg(not(feature = "mpi"))]
 mod imp {
+    /// Holds the process's part in the run for as long as it lives (nothing without MPI).
     pub struct Guard;
 
     pub fn init() -> Guard {

@@ -10,7 +10,9 @@ pub enum Error {
     /// A file could not be read or written.
     #[error("{}: {source}", path.display())]
     Io {
+        /// The file.
         path: PathBuf,
+        /// What the system said.
         #[source]
         source: std::io::Error,
     },
@@ -18,54 +20,92 @@ pub enum Error {
     /// The file is not a glTF the importer can parse (malformed JSON, bad GLB header, failed
     /// validation).
     #[error("{}: {message}", path.display())]
-    Gltf { path: PathBuf, message: String },
+    Gltf {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
 
     /// The file (a glTF, a study file) parses but its content is unusable at `place`.
     #[error("{}: {place}: {message}", path.display())]
     Invalid {
+        /// The file.
         path: PathBuf,
+        /// Where in it (a glTF path, a study field).
         place: String,
+        /// What is wrong.
         message: String,
     },
 
     /// Nothing to light: no triangles survived import (`why`: the warnings that explain it,
     /// as "; after: ...", or empty).
     #[error("{}: the scene has no usable triangles (after skipping points, lines and degenerate triangles){why}", path.display())]
-    EmptyScene { path: PathBuf, why: String },
+    EmptyScene {
+        /// The file.
+        path: PathBuf,
+        /// The warnings that explain it, or empty.
+        why: String,
+    },
 
     /// Nothing lights the scene: no emissive material on any triangle and no punctual light.
     #[error("{}: the scene has no light source (no KHR_lights_punctual light and no emissive material on any triangle){why}", path.display())]
-    NoLight { path: PathBuf, why: String },
+    NoLight {
+        /// The file.
+        path: PathBuf,
+        /// The warnings that explain it, or empty.
+        why: String,
+    },
 
     /// A path that cannot be used as asked: an output that would overwrite an input or has the
     /// wrong extension, a camera the file does not have.
     #[error("{}: {message}", path.display())]
-    Unusable { path: PathBuf, message: String },
+    Unusable {
+        /// The path.
+        path: PathBuf,
+        /// Why it cannot be used.
+        message: String,
+    },
 
     /// A sensor points file has a bad line.
     #[error("{}:{line}: {message}", path.display())]
     Points {
+        /// The file.
         path: PathBuf,
+        /// The line, 1-based.
         line: usize,
+        /// What is wrong.
         message: String,
     },
 
     /// A setting is out of its range.
     #[error("invalid setting {name}: {message}")]
-    Setting { name: &'static str, message: String },
+    Setting {
+        /// The setting (its flag).
+        name: &'static str,
+        /// Its range, and what it was.
+        message: String,
+    },
 
     /// The bake would pass its memory budget (`--max-memory`), found before allocating.
     #[error("{stage}: the bake would need about {} MB ({what}), more than its memory budget of {} MB (--max-memory; by default 90% of the memory available): bake at a lower quality, or raise the budget", need_bytes / 1_000_000, limit_bytes / 1_000_000)]
     Memory {
+        /// The stage that would pass the budget.
         stage: String,
+        /// What it would need, bytes.
         need_bytes: u64,
+        /// The budget, bytes.
         limit_bytes: u64,
+        /// What the need is made of.
         what: String,
     },
 
     /// The bake produced a value that is not a number or infinite: nothing is written.
     #[error("the bake produced a non-finite value at {place}; nothing was written (please report the input)")]
-    NotFinite { place: String },
+    NotFinite {
+        /// The first value that is not finite.
+        place: String,
+    },
 
     /// Embree reported an error (device creation, scene build).
     #[error("embree: {0}")]
@@ -114,6 +154,7 @@ pub struct Warning {
 }
 
 impl Warning {
+    /// A warning about `place`.
     pub fn new(place: impl Into<String>, message: impl Into<String>) -> Self {
         Warning {
             place: place.into(),

@@ -17,6 +17,8 @@
 //! - `study`: daylight and museum studies; `job`: the bake and render commands as library calls.
 //! - `cluster`: the processes a run is spread over (one, or MPI ranks with feature `mpi`).
 
+#![warn(missing_docs)]
+
 pub mod annual;
 pub mod cluster;
 pub mod daylight;

@@ -21,18 +21,27 @@ pub struct Coefficients {
     /// and inter-reflected), then one per sun bin, inter-reflected lux per lux of direct normal
     /// sun from that bin (the sun's direct light is traced hour by hour, not kept here).
     pub per_sensor: Vec<Vec<f64>>,
+    /// Sources solved.
     pub sources_solved: usize,
+    /// Sources that reach no element, skipped.
     pub sources_skipped: usize,
+    /// The most sweeps a block took.
     pub sweeps_max: u64,
+    /// Every block reached its tolerance.
     pub converged: bool,
+    /// Rays cast.
     pub rays: u64,
+    /// Seconds for the element sources.
     pub seconds_elements: f64,
+    /// Seconds for the solve.
     pub seconds_solve: f64,
+    /// Seconds for the sensors' coefficients.
     pub seconds_sensors: f64,
     /// Per element, row-major `[i * columns + k]`: the inter-reflected illuminance each source
     /// gives it (`pi sum_j F_ij L_j`, photometric), for the vertices of the surfaces
     /// (`annual::surfaces`); empty unless asked for.
     pub element_indirect: Vec<f32>,
+    /// Seconds for the elements' inter-reflected light per source.
     pub seconds_element_indirect: f64,
 }
 

@@ -17,9 +17,11 @@ use std::f64::consts::PI;
 pub struct HourState {
     /// Sun above the horizon and diffuse light: the hour has daylight.
     pub daylit: bool,
+    /// The sun's altitude, degrees.
     pub sun_altitude_deg: f64,
     /// Diffuse horizontal and direct normal illuminance (Perez et al. 1990 efficacies), lux.
     pub diffuse_horizontal_lux: f64,
+    /// Direct normal illuminance, lux.
     pub direct_normal_lux: f64,
     /// Local standard time at the middle of the hour, hours after midnight.
     pub mid_hours: f64,
@@ -29,9 +31,11 @@ pub struct HourState {
 
 /// The sun, its sky and its ground for one record, or `None` for a dark hour.
 pub(super) struct HourSky {
+    /// The hour's state.
     pub state: HourState,
     /// Toward the sun, model frame.
     pub to_sun: DVec3,
+    /// Luminance of each patch and the ground, cd/m2.
     pub patch_luminance: [f64; PATCHES],
 }
 

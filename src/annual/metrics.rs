@@ -8,15 +8,19 @@ use super::HourState;
 /// (IES LM-83: 8 to 18; standard time unless daylight saving is set), every day of the file.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
 pub struct Thresholds {
+    /// Occupied from this local clock time, hours.
     pub occupied_from_hours: f64,
+    /// Occupied until this local clock time, hours.
     pub occupied_to_hours: f64,
     /// Daylight autonomy threshold (LM-83: 300 lux) and the share of occupied hours a point
     /// must reach it for spatial daylight autonomy (0.5).
     pub da_lux: f64,
+    /// The share of occupied hours a point must reach `da_lux` for sDA.
     pub sda_share: f64,
     /// Annual sunlight exposure: direct sun above `ase_lux` (1000) for more than `ase_hours`
     /// (250) occupied hours.
     pub ase_lux: f64,
+    /// Hours of direct sun over `ase_lux` past which a point counts for ASE.
     pub ase_hours: f64,
     /// Useful daylight illuminance bands (Mardaljevic et al. 2012): fell short below the
     /// first, supplementary to the second, autonomous to the third, exceeded above.
@@ -41,6 +45,7 @@ impl Default for Thresholds {
 }
 
 impl Thresholds {
+    /// Whether hour `h` is occupied.
     pub fn occupied(&self, h: &HourState) -> bool {
         (self.occupied_from_hours..self.occupied_to_hours).contains(&h.clock_hours)
     }
@@ -58,6 +63,7 @@ pub struct PointMetrics {
     pub direct_sun_hours: f64,
     /// Annual exposure, lux hours (every hour of the file, or occupied ones).
     pub exposure_lux_hours: f64,
+    /// Mean illuminance over the occupied hours, lux.
     pub mean_occupied_lux: f64,
 }
 
@@ -108,13 +114,19 @@ pub struct GridMetrics {
     pub sda_percent: f64,
     /// Percent of points with direct sun above `ase_lux` for more than `ase_hours`.
     pub ase_percent: f64,
+    /// Mean daylight autonomy over the points, percent of occupied hours.
     pub mean_daylight_autonomy_percent: f64,
+    /// Mean UDI bands over the points, percent of occupied hours.
     pub mean_udi_percent: [f64; 4],
+    /// Largest annual exposure, lux hours.
     pub max_exposure_lux_hours: f64,
+    /// Mean annual exposure, lux hours.
     pub mean_exposure_lux_hours: f64,
+    /// Occupied hours of the year.
     pub occupied_hours: usize,
 }
 
+/// A grid's metrics from its points' (sDA, ASE, means).
 pub fn grid_metrics(points: &[PointMetrics], hours: &[HourState], t: &Thresholds) -> GridMetrics {
     let n = points.len().max(1) as f64;
     let mut g = GridMetrics {

@@ -43,7 +43,9 @@ use std::time::Instant;
 /// What the annual simulation computed and what it cost.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct AnnualStats {
+    /// Records of the weather file.
     pub records: usize,
+    /// Records with the sun up or diffuse light.
     pub daylit_hours: usize,
     /// Hours with diffuse light in the file while the sun is below the horizon (twilight):
     /// counted as dark.
@@ -52,18 +54,28 @@ pub struct AnnualStats {
     pub sun_bins: usize,
     /// Sources that reach no element (patches hidden behind walls): skipped in the solve.
     pub sources_skipped: usize,
+    /// Sources solved (patches, the ground, sun bins).
     pub sources_solved: usize,
+    /// The most sweeps any block of the solve took.
     pub solve_sweeps_max: u64,
+    /// Every block reached its tolerance.
     pub solve_converged: bool,
+    /// Rays cast.
     pub rays: u64,
+    /// Seconds for the element coefficients.
     pub seconds_element_coefficients: f64,
+    /// Seconds for the multi-source solve.
     pub seconds_solve: f64,
+    /// Seconds for the sensor coefficients.
     pub seconds_sensor_coefficients: f64,
+    /// Seconds for the hours.
     pub seconds_hours: f64,
     /// Baked vertices given the year's metrics (`annual::surfaces`; 0: not asked for), the
     /// rays they cast, and the time: the elements' gather per source, then the vertices.
     pub surface_vertices: usize,
+    /// Rays the surfaces cast.
     pub surface_rays: u64,
+    /// Seconds for the surfaces.
     pub seconds_surfaces: f64,
     /// Peak resident memory of the process at the end of the run, bytes.
     pub peak_memory_bytes: u64,
@@ -71,15 +83,18 @@ pub struct AnnualStats {
 
 /// Hourly illuminance at every sensor over the weather file.
 pub struct Annual {
+    /// Each record's state (daylit, occupied, the sun).
     pub hours: Vec<HourState>,
     /// Total illuminance, lux, sensor-major: `[sensor * records + hour]`.
     pub illuminance: Vec<f32>,
     /// The sun's direct part alone (no sky, no reflections), lux, same layout.
     pub direct_sun: Vec<f32>,
+    /// What the run computed and cost.
     pub stats: AnnualStats,
 }
 
 impl Annual {
+    /// Records of the year.
     pub fn records(&self) -> usize {
         self.hours.len()
     }
@@ -90,6 +105,7 @@ impl Annual {
         &self.illuminance[s * n..(s + 1) * n]
     }
 
+    /// Sensor `s`'s hourly direct sun, lux.
     pub fn sun_at(&self, s: usize) -> &[f32] {
         let n = self.records();
         &self.direct_sun[s * n..(s + 1) * n]
@@ -99,14 +115,17 @@ impl Annual {
 /// How the annual run treats the site.
 #[derive(Debug, Clone, Copy)]
 pub struct AnnualSettings {
+    /// Latitude, longitude and time zone.
     pub site: Site,
     /// True north, degrees from model -Z toward +X.
     pub north_deg: f64,
+    /// Reflectance of the ground outside.
     pub ground_reflectance: f64,
     /// Direct light settings of the bake (rays per point).
     pub direct: DirectSettings,
     /// Hemisphere rays per sensor for reflected light.
     pub sensor_rays: u32,
+    /// Shadow rays per near emitter for a sensor's direct light.
     pub sensor_emitter_rays: u32,
     /// Relative change per sweep at which the multi-source solve stops.
     pub tolerance: f64,

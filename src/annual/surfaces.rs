@@ -28,8 +28,11 @@ use std::time::Instant;
 pub struct SurfaceMetrics {
     /// Per baked group (`Bake::baked` order), per vertex.
     pub groups: Vec<Vec<PointMetrics>>,
+    /// Vertices given metrics.
     pub vertices: usize,
+    /// Rays cast.
     pub rays: u64,
+    /// Wall seconds.
     pub seconds: f64,
 }
 

@@ -9,12 +9,15 @@ use std::f64::consts::PI;
 const BAND_COUNTS: [usize; 8] = [30, 30, 24, 24, 18, 12, 6, 1];
 /// Sky patches; index `GROUND` is the ground.
 pub const SKY_PATCHES: usize = 145;
+/// Index of the ground among the sources.
 pub const GROUND: usize = 145;
+/// Sky patches and the ground.
 pub const PATCHES: usize = 146;
 
 /// One sky patch, in the model frame (+Y up, azimuth from -Z toward +X).
 #[derive(Debug, Clone, Copy)]
 pub struct Patch {
+    /// Direction of the patch's centre (unit, model frame).
     pub centre: DVec3,
     /// `int cos Z d omega` over the patch, sr: its share of horizontal illuminance per cd/m2.
     pub cos_weight: f64,

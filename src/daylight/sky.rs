@@ -21,16 +21,23 @@ pub enum SkyModel {
     /// `sun_altitude_deg` above the horizon and `sun_azimuth_deg` (model azimuth, from -Z
     /// toward +X). The sky only: the sun's beam is a separate directional source.
     CieGeneral {
+        /// 1 to 15 (ISO 15469's table).
         sky_type: u8,
+        /// The sun's altitude, degrees.
         sun_altitude_deg: f64,
+        /// The sun's model azimuth, degrees from -Z toward +X.
         sun_azimuth_deg: f64,
     },
     /// The Perez all-weather sky (Perez, Seals and Michalsky 1993) of clearness `epsilon` and
     /// brightness `delta` (see `PerezSky`), for a sun at the given altitude and model azimuth.
     Perez {
+        /// Sky clearness.
         epsilon: f64,
+        /// Sky brightness.
         delta: f64,
+        /// The sun's altitude, degrees.
         sun_altitude_deg: f64,
+        /// The sun's model azimuth, degrees from -Z toward +X.
         sun_azimuth_deg: f64,
     },
 }
@@ -185,7 +192,9 @@ pub struct PerezSky {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Radiometry {
+    /// W/m2.
     Irradiance,
+    /// Lux.
     Illuminance,
 }
 
@@ -317,6 +326,7 @@ impl PerezSky {
 /// geometry: every ray that leaves the scene sees it.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
 pub struct Sky {
+    /// The sky's luminance distribution.
     pub model: SkyModel,
     /// Unobstructed horizontal illuminance from the sky, lux.
     pub horizontal_illuminance_lux: f64,

@@ -26,8 +26,11 @@ pub struct Site {
 /// A civil date and clock time at a site.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LocalTime {
+    /// Calendar year.
     pub year: i32,
+    /// Month, 1 to 12.
     pub month: u32,
+    /// Day of the month.
     pub day: u32,
     /// Clock time, hours (12.5 is 12:30).
     pub hours: f64,
@@ -153,14 +156,18 @@ pub struct SunPosition {
     pub azimuth_deg: f64,
     /// Geometric altitude, without refraction, degrees.
     pub geometric_altitude_deg: f64,
+    /// Solar declination, degrees.
     pub declination_deg: f64,
+    /// Equation of time, minutes.
     pub equation_of_time_min: f64,
 }
 
 /// Air at the site, for refraction (the standard atmosphere by default).
 #[derive(Debug, Clone, Copy)]
 pub struct Atmosphere {
+    /// Air pressure, mbar.
     pub pressure_mbar: f64,
+    /// Air temperature, degrees Celsius.
     pub temperature_c: f64,
 }
 

@@ -12,8 +12,11 @@ use std::path::Path;
 
 /// An 8-bit sRGB image, row-major from the top left.
 pub struct Pixels {
+    /// Pixels across.
     pub width: u32,
+    /// Pixels down.
     pub height: u32,
+    /// The pixels, row by row from the top.
     pub rgb: Vec<[u8; 3]>,
 }
 
@@ -61,8 +64,11 @@ pub fn tone_map(width: u32, height: u32, luminance_rgb: &[[f32; 3]], ev: f64) ->
 /// A false-colour scale.
 #[derive(Debug, Clone, Copy)]
 pub struct Scale {
+    /// The value at the bottom of the scale.
     pub min: f64,
+    /// The value at the top.
     pub max: f64,
+    /// A logarithmic scale.
     pub log: bool,
 }
 

@@ -310,7 +310,9 @@ pub fn create_dir(path: &Path) -> Result<()> {
 /// An output directory and what a run writes into it, as one set (`Outputs`): nothing is in
 /// place until `commit`.
 pub struct OutputDir {
+    /// The study's folder.
     pub directory: PathBuf,
+    /// The files written, relative to it.
     pub files: Vec<PathBuf>,
     outputs: Outputs,
     /// Files staged with `bytes_kept`, by their path: what a report embeds.
@@ -322,7 +324,9 @@ pub struct OutputDir {
 /// A file a capture holds, to be staged later (`OutputDir::stage_captured`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Captured {
+    /// Where it goes.
     pub path: PathBuf,
+    /// What it holds.
     pub bytes: Vec<u8>,
     /// Staged with `bytes_kept`: a report embeds it.
     pub kept: bool,

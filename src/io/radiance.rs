@@ -16,8 +16,11 @@ use std::path::Path;
 /// a parallel view), which set the picture's aspect.
 #[derive(Debug, Clone)]
 pub struct View {
+    /// The camera it describes.
     pub camera: Camera,
+    /// Horizontal view size (`-vh`).
     pub horizontal: f64,
+    /// Vertical view size (`-vv`).
     pub vertical: f64,
 }
 

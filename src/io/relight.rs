@@ -27,6 +27,7 @@ pub struct Relit {
     pub factors: Vec<(String, f64)>,
     /// Area-weighted mean illuminance over the baked surfaces, lux.
     pub mean_illuminance_lux: f64,
+    /// Vertices relit.
     pub vertices: usize,
 }
 

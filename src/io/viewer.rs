@@ -20,11 +20,15 @@ const TEMPLATE: &str = include_str!("viewer.html");
 /// surfaces' scale when the model shows the same quantity, and read on a click.
 #[derive(Debug, Clone)]
 pub struct Overlay {
+    /// Its name, as the page lists it.
     pub name: String,
     /// The name of the page's field its values are of (`illuminance`), and their unit.
     pub field: String,
+    /// The unit of its values.
     pub unit: String,
+    /// Its points, metres.
     pub points: Vec<[f64; 3]>,
+    /// Its values.
     pub values: Vec<f64>,
 }
 

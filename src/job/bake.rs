@@ -21,7 +21,9 @@ pub struct BakeJob {
     pub scene: PathBuf,
     /// Baked output, `.glb` or `.gltf` (with a `.bin` beside it).
     pub output: PathBuf,
+    /// How the scene is read.
     pub import: ImportOptions,
+    /// The bake's settings.
     pub settings: BakeSettings,
     /// The daylight the scene is given (`--sky`): `None` for its own lights alone.
     pub sky: Option<Sky>,
@@ -97,7 +99,9 @@ impl Observer for PreviewWriter<'_> {
 
 /// What the bake wrote and its report (also written as JSON when asked).
 pub struct Baked {
+    /// The bake's report, with import and output stages.
     pub report: Report,
+    /// Sensors read.
     pub sensors: usize,
 }
 

@@ -25,9 +25,13 @@ pub enum CameraChoice {
     Given(Camera),
     /// An eye at `from` looking at `at`, `up` up, with a vertical field of view in degrees.
     LookAt {
+        /// The eye, metres.
         from: DVec3,
+        /// The point looked at, metres.
         at: DVec3,
+        /// Which way is up.
         up: DVec3,
+        /// Vertical field of view, degrees.
         fov_deg: f64,
     },
 }
@@ -55,10 +59,16 @@ impl FalseColor {
 pub enum ImageOutput {
     /// Tone-mapped PNG, or false colour on `scale` (default: 0 to the largest value).
     Png {
+        /// False colour of a quantity on a scale, instead of the tone-mapped picture.
         false_color: Option<(FalseColor, Option<Scale>)>,
     },
     /// Scene-referred OpenEXR with optional illuminance and depth layers.
-    Exr { illuminance: bool, depth: bool },
+    Exr {
+        /// With the illuminance layer.
+        illuminance: bool,
+        /// With the depth layer.
+        depth: bool,
+    },
     /// Radiance RGBE picture, with its view in the header.
     Hdr,
 }
@@ -68,14 +78,21 @@ pub enum ImageOutput {
 pub struct RenderJob {
     /// A baked file, or a raw scene baked first with `raw_quality` and `raw_import`.
     pub scene: PathBuf,
+    /// The image to write (`.png`, `.exr`, `.hdr`).
     pub output: PathBuf,
+    /// What the image holds.
     pub image: ImageOutput,
+    /// Which camera.
     pub camera: CameraChoice,
+    /// Size, samples, the specular pass.
     pub settings: RenderSettings,
     /// PNG exposure in EV (luminance x 2^EV); `None`: automatic.
     pub exposure_ev: Option<f64>,
+    /// The quality a raw scene is baked at first.
     pub raw_quality: Quality,
+    /// How a raw scene is read.
     pub raw_import: ImportOptions,
+    /// Where the JSON report goes, if anywhere.
     pub report: Option<PathBuf>,
     /// Worker threads (0: all).
     pub threads: usize,
@@ -84,11 +101,17 @@ pub struct RenderJob {
 /// The render's report: what was rendered, how, and what it cost.
 #[derive(Debug, Clone, Serialize)]
 pub struct RenderReport {
+    /// The scene file.
     pub input: String,
+    /// The image written.
     pub output: String,
+    /// How it was rendered.
     pub settings: RenderSettings,
+    /// The exposure used, EV.
     pub exposure_ev: f64,
+    /// Rays and time.
     pub stats: RenderStats,
+    /// Wall seconds of the whole job.
     pub total_seconds: f64,
 }
 

@@ -82,6 +82,7 @@ fn proc_status_kb(path: &str, key: &str) -> u64 {
 /// The budget of one bake, bytes of resident memory.
 #[derive(Debug, Clone, Copy)]
 pub struct Budget {
+    /// Resident memory the bake may use, bytes.
     pub limit_bytes: u64,
 }
 

@@ -39,8 +39,11 @@ pub struct Bake {
     /// The scene as meshed: the input's triangles split along contacts (`radiosity::conform`);
     /// the mesh's triangle indices refer to it.
     pub scene: Scene,
+    /// Faces, their quadtrees and the elements the solve is over, as refined.
     pub mesh: Mesh,
+    /// The Embree scene of the meshed scene (without the sides no light reaches).
     pub visibility: Visibility,
+    /// The light sources: lamps, emissive patches, the sky with its portals.
     pub direct: DirectLight,
     /// Direct illuminance at each element's 7 sample points, lux per channel.
     pub direct_samples: refine::SampleTotals,
@@ -51,10 +54,15 @@ pub struct Bake {
     /// Element-average cosine-weighted share of the hemisphere that sees the sky (through
     /// openings or glazing); all 0 without a sky. Near 1: an outside face.
     pub sky_view: Vec<f32>,
+    /// The transport operator `F` with visibility, as links between clusters.
     pub form_factors: FormFactors,
+    /// Reflected radiance per element, cd/m2 per channel, and how the solve converged.
     pub solution: Solution,
+    /// Per-vertex luminance and illuminance, grouped by material (and by light group).
     pub baked: Baked,
+    /// The sensors' readings, in the order of the sensors given.
     pub readings: Vec<Reading>,
+    /// Counts, stage times, rays, memory, energy balance, viewer error and warnings.
     pub report: Report,
 }
 

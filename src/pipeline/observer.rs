@@ -32,7 +32,9 @@ pub trait Observer: Sync {
 /// A bake's state before it is done, for a front end to write or show: the meshed scene and
 /// its per-vertex light so far.
 pub struct Preview<'a> {
+    /// The meshed scene.
     pub scene: &'a Scene,
+    /// The state so far, per vertex.
     pub baked: &'a Baked,
     /// What the light so far is: "direct light only", "solve: sweep 3, residual 2.1e-2".
     pub state: String,

@@ -13,7 +13,9 @@ use serde::Serialize;
 /// One timed stage.
 #[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct Stage {
+    /// What the stage did (`direct light and adaptive refinement`, `form factors`, ...).
     pub name: String,
+    /// Wall seconds.
     pub seconds: f64,
     /// Rays the stage cast.
     pub rays: u64,
@@ -54,6 +56,7 @@ pub struct Counts {
     pub meshed_triangles: usize,
     /// Lit sides of triangles (one, or two when double-sided).
     pub patches: usize,
+    /// Elements: the leaves of the faces' quadtrees, the unknowns of the solve.
     pub elements: usize,
     /// Links stored, between elements or clusters, each pair once per direction.
     pub links: u64,
@@ -61,20 +64,28 @@ pub struct Counts {
     pub cluster_links: u64,
     /// Clusters above the elements, and those that receive as one.
     pub clusters: u64,
+    /// Clusters that receive light as one (their elements see alike).
     pub receiving_clusters: u64,
     /// Element pairs the rays found (before they were gathered into cluster links).
     pub sampled_links: u64,
+    /// Regions light is interpolated within (ended by creases, materials, contacts).
     pub smoothing_regions: u32,
+    /// Point, spot, directional and goniometric lights.
     pub punctual_lights: usize,
+    /// Patches that emit light.
     pub emissive_patches: usize,
+    /// Vertices of the baked file.
     pub baked_vertices: usize,
+    /// Triangles of the baked file.
     pub baked_triangles: usize,
 }
 
 /// Illuminance on the baked mesh of one material.
 #[derive(Debug, Clone, Serialize)]
 pub struct MaterialIlluminance {
+    /// The material's name.
     pub material: String,
+    /// Its area-weighted illuminance, lux.
     #[serde(flatten)]
     pub summary: IlluminanceSummary,
 }
@@ -86,6 +97,7 @@ pub struct LuminaireReport {
     pub file: String,
     /// Its `[MANUFAC]`, `[LUMCAT]` and `[LUMINAIRE]` keywords.
     pub label: String,
+    /// Where it sits, metres.
     pub position_m: [f64; 3],
     /// The photometric nadir (unit).
     pub nadir: [f64; 3],
@@ -140,6 +152,7 @@ impl LuminaireReport {
 /// One light group: what switches and dims together.
 #[derive(Debug, Clone, Serialize)]
 pub struct LightGroupReport {
+    /// The group's name, as `lambert relight --group` takes it.
     pub name: String,
     /// Its lights, by name.
     pub lights: Vec<String>,
@@ -154,23 +167,36 @@ pub struct LightGroupReport {
 /// The whole report.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct Report {
+    /// The version that made the bake.
     pub lambert_version: String,
+    /// The scene file baked.
     pub input: String,
+    /// The baked file written.
     pub output: String,
+    /// Every setting of the bake (`BakeSettings::recorded`, with the scene's sky).
     pub settings: serde_json::Value,
+    /// Sizes of the problem.
     pub counts: Counts,
+    /// Each stage in order, timed.
     pub stages: Vec<Stage>,
+    /// Wall seconds of the whole run.
     pub total_seconds: f64,
+    /// Rays cast by every stage.
     pub rays_total: u64,
+    /// Rays over the stages' wall time, per second.
     pub rays_per_second: f64,
     /// Share of the bake's thread time (its stages' wall time times the threads) spent inside
     /// Embree's ray queries.
     pub embree_share: f64,
     /// Peak resident memory of the process (`VmHWM`), bytes; 0 where unknown.
     pub peak_memory_bytes: u64,
+    /// What the memory went to, measured.
     pub memory: Memory,
+    /// How the solve converged (`None` before it ran).
     pub solver: Option<Solution>,
+    /// Where the light went, lm.
     pub energy: EnergyBalance,
+    /// The adaptive refinement's passes and why it stopped.
     pub refinement: Refinement,
     /// The split along contacts and the sides left out.
     pub conform: ConformStats,
@@ -178,9 +204,11 @@ pub struct Report {
     pub scale: crate::radiosity::scale::ScaleStats,
     /// Area-weighted illuminance over all baked surfaces, lux.
     pub illuminance: IlluminanceSummary,
+    /// Illuminance per material, area-weighted, lux.
     pub illuminance_by_material: Vec<MaterialIlluminance>,
     /// The baked illuminance a viewer interpolates against exact point readings.
     pub viewer_error: Option<ViewerError>,
+    /// Sensors read.
     pub sensors: usize,
     /// Sensors that cast their own gather; the others shared nearby sensors'
     /// (`radiosity::sensors::reuse`).
@@ -188,11 +216,15 @@ pub struct Report {
     /// Luminaires with measured photometry; the total of their input watts where every file
     /// gives them.
     pub luminaires: Vec<LuminaireReport>,
+    /// The luminaires' input watts in all, when every file gives them.
     pub luminaire_watts: Option<f64>,
     /// The light groups (`radiosity::groups`), solved apart for `lambert relight` when there
     /// are two or more.
     pub light_groups: Vec<LightGroupReport>,
+    /// What the scene did not need, and was not done (each with why).
     pub skipped: Vec<String>,
+    /// Warnings, counted.
     pub warning_count: usize,
+    /// Everything import and the bake warned about, each naming its place.
     pub warnings: Vec<Warning>,
 }

@@ -14,14 +14,18 @@ pub const MAX_VIEWER_POINTS: u32 = 100_000;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Quality {
+    /// Coarse and quick: a look at the light.
     Draft,
+    /// The default: sensors within about 1% of a path tracer on the shared scenes.
     Medium,
+    /// Fine: the reference the benches measure the others against.
     High,
 }
 
 /// Everything a bake needs to know besides the scene.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct BakeSettings {
+    /// The preset these settings started from.
     pub quality: Quality,
     /// Longest base element edge as a share of the scene diagonal.
     pub base_edge_share: f64,
@@ -34,13 +38,18 @@ pub struct BakeSettings {
     pub refine_contrast: f64,
     /// Contrast below this share of the scene's mean direct illuminance never splits.
     pub refine_floor: f64,
+    /// Normals further apart than this, degrees, are a crease: light is not averaged across.
     pub crease_angle_deg: f64,
     /// Gaps narrower than this share of the scene diagonal are contacts, along which the mesh
     /// is split (0: no conforming split).
     pub contact_tolerance_share: f64,
+    /// Hemisphere rays per element, the cluster links' share, the seed.
     pub form_factors: FormFactorSettings,
+    /// Shadow rays per emitter and per sky sample, the far-field factor, the seed.
     pub direct: DirectSettings,
+    /// Gauss-Seidel or progressive refinement.
     pub solver: SolverKind,
+    /// The relative residual the solve stops at, and its iteration limit.
     pub solve: SolveSettings,
     /// Rays per sensor for the inter-reflected part.
     pub sensor_rays: u32,
@@ -80,7 +89,9 @@ pub struct FinalGatherSettings {
 /// a setting named once reaches every bake it runs.
 #[derive(Debug, Clone, Copy)]
 pub struct Choices {
+    /// The preset the choices start from.
     pub quality: Quality,
+    /// Gauss-Seidel or progressive refinement.
     pub solver: Option<SolverKind>,
     /// Relative residual the solve stops at.
     pub tolerance: Option<f64>,

@@ -18,13 +18,17 @@ use std::collections::{HashMap, HashSet};
 /// One output primitive: the baked triangles of one material.
 #[derive(Debug, Clone, Default)]
 pub struct BakedGroup {
+    /// The material, an index into `Scene::materials`.
     pub material: u32,
+    /// Vertex positions, metres.
     pub positions: Vec<[f32; 3]>,
+    /// Vertex normals (unit).
     pub normals: Vec<[f32; 3]>,
     /// Exitant luminance, cd/m2, linear RGB.
     pub luminance: Vec<[f32; 3]>,
     /// Incident illuminance, lux (photometric).
     pub illuminance: Vec<f32>,
+    /// Triangles, three vertex indices each.
     pub indices: Vec<u32>,
     /// Each light group's part of `luminance` and `illuminance`, in `Baked::light_groups`
     /// order (empty when the bake kept no groups): what `lambert relight` recombines.
@@ -43,6 +47,7 @@ pub struct GroupShare {
 /// The baked mesh, one group per material that has triangles.
 #[derive(Debug, Clone, Default)]
 pub struct Baked {
+    /// One group per material that has triangles.
     pub groups: Vec<BakedGroup>,
     /// The light groups whose parts each group's `shares` hold (`radiosity::groups`).
     pub light_groups: Vec<String>,
@@ -58,6 +63,7 @@ pub struct VertexChannel {
     pub attribute: String,
     /// What it is, with its threshold (`daylight autonomy (300 lx)`).
     pub description: String,
+    /// Its unit (`%`, `lx h`).
     pub unit: String,
     /// The components' names: one for a scalar, up to four.
     pub components: Vec<String>,
@@ -140,29 +146,37 @@ pub fn bake(
 /// vertices through it. Built by the same `walk` as `bake`: its vertices are the bake's.
 #[derive(Debug, Clone, Default)]
 pub struct Stencil {
+    /// One stencil per baked group, in the same order.
     pub groups: Vec<GroupStencil>,
 }
 
 /// One baked group's stencil: vertex `v`'s terms are `terms[starts[v]..starts[v + 1]]`.
 #[derive(Debug, Clone, Default)]
 pub struct GroupStencil {
+    /// Where each vertex's terms start in `terms` (one more than the vertices).
     pub starts: Vec<u32>,
+    /// Every vertex's terms, vertex after vertex.
     pub terms: Vec<StencilTerm>,
 }
 
+/// One element sample a vertex takes its light from, with its weight.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StencilTerm {
+    /// The element.
     pub element: u32,
     /// Which of the element's 7 sample points (`Mesh::seven_points` order).
     pub sample: u8,
+    /// Its share of the vertex's light.
     pub weight: f32,
 }
 
 impl GroupStencil {
+    /// Vertices of the group.
     pub fn vertices(&self) -> usize {
         self.starts.len().saturating_sub(1)
     }
 
+    /// Vertex `v`'s terms.
     pub fn terms_of(&self, v: usize) -> &[StencilTerm] {
         &self.terms[self.starts[v] as usize..self.starts[v + 1] as usize]
     }
@@ -360,9 +374,13 @@ fn edge_points(
 /// over each triangle (what a viewer shows).
 #[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize, PartialEq)]
 pub struct IlluminanceSummary {
+    /// Baked area, m2.
     pub area_m2: f64,
+    /// Area-weighted mean illuminance, lux.
     pub mean_lux: f64,
+    /// Least illuminance at a vertex, lux.
     pub min_lux: f64,
+    /// Largest illuminance at a vertex, lux.
     pub max_lux: f64,
 }
 

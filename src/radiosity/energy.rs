@@ -20,7 +20,9 @@ pub struct EnergyBalance {
     pub emitted_lm: f64,
     /// Direct light that arrived on lit faces.
     pub direct_received_lm: f64,
+    /// Absorbed, lm.
     pub absorbed_lm: f64,
+    /// Reflected, lm.
     pub reflected_lm: f64,
     /// Light that left the scene.
     pub escaped_lm: f64,
@@ -39,14 +41,19 @@ pub struct EnergyBalance {
 /// each element's light.
 #[derive(Clone, Copy)]
 pub struct Balance<'a> {
+    /// The mesh.
     pub mesh: &'a Mesh,
+    /// Its Embree scene.
     pub vis: &'a Visibility,
+    /// The sources.
     pub direct: &'a DirectLight,
     /// Point and spot lights, whose flux rays from the light follow.
     pub lights: &'a [Light],
+    /// The transport operator, with each element's escaped and back-face shares.
     pub ff: &'a FormFactors,
     /// Element-average direct and inter-reflected illuminance, lux per channel.
     pub direct_illuminance: &'a [Rgb],
+    /// Element-average inter-reflected illuminance, lux per channel.
     pub indirect_illuminance: &'a [Rgb],
     /// Reflected radiance per element, cd/m2 per channel (the solution).
     pub reflected: &'a [Rgb],

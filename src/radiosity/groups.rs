@@ -33,6 +33,7 @@ pub const MAX_GROUPS: usize = 32;
 /// One light group: what it holds.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct LightGroup {
+    /// The group's name, as `lambert relight --group` takes it.
     pub name: String,
     /// Indices into the scene's lights.
     pub lights: Vec<usize>,
@@ -81,18 +82,26 @@ pub fn of(scene: &Scene, sky: bool) -> Vec<LightGroup> {
 
 /// What the groups' solve reads: the bake's mesh, its rays and form factors.
 pub struct Inputs<'a> {
+    /// The meshed scene.
     pub scene: &'a Scene,
+    /// The bake's mesh.
     pub mesh: &'a Mesh,
+    /// Its Embree scene.
     pub visibility: &'a Visibility,
     /// The whole scene's direct light (its glazing portals are the daylight group's).
     pub whole: &'a DirectLight,
+    /// Faces that are glazing.
     pub glazing_face: &'a [bool],
     /// The whole scene's direct light at each element's 7 points and its element averages,
     /// lux: the costliest group's is what the others leave of them.
     pub whole_samples: &'a SampleTotals,
+    /// The whole bake's element-average direct illuminance, lux.
     pub whole_averages: &'a [Rgb],
+    /// Shadow rays and the seed of the groups' direct light.
     pub direct_settings: DirectSettings,
+    /// The sky, for the daylight group.
     pub sky: Option<Sky>,
+    /// The transport operator every group bounces through.
     pub transport: &'a Transport,
     /// Relative change of a sweep at which the block solve stops.
     pub tolerance: f64,
@@ -112,10 +121,13 @@ pub struct GroupLight {
 
 /// The groups solved, and what it cost.
 pub struct Solved {
+    /// Each group's light, in the order of the groups.
     pub lights: Vec<GroupLight>,
     /// Shadow and sky rays of the groups' direct light.
     pub rays: u64,
+    /// The most sweeps the block solve took.
     pub sweeps: u64,
+    /// Whether it reached its tolerance.
     pub converged: bool,
 }
 

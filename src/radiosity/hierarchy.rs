@@ -42,12 +42,15 @@ pub const NORMAL_CONE: f64 = 0.94; // cos 20 degrees
 /// ascending order sums down it).
 #[derive(Debug, Clone)]
 pub struct Hierarchy {
+    /// Elements (the first nodes).
     pub leaves: usize,
     /// Per node, its cluster (`NONE` for a root).
     pub parent: Vec<u32>,
+    /// Each node's area, m2.
     pub area_m2: Vec<f64>,
     /// Centre and radius of the box around the node's elements, m.
     pub center: Vec<DVec3>,
+    /// Each node's bounding radius, metres.
     pub radius: Vec<f64>,
     /// The node's elements face the same way within `NORMAL_CONE`.
     pub coherent: Vec<bool>,
@@ -179,6 +182,7 @@ impl Hierarchy {
         self.parent.len()
     }
 
+    /// Whether there are no nodes.
     pub fn is_empty(&self) -> bool {
         self.parent.is_empty()
     }
@@ -281,6 +285,7 @@ fn split_point(run: &[(u32, u64, u32)]) -> usize {
 /// The transport operator `F` over the cluster tree (see the module's documentation).
 #[derive(Debug, Clone)]
 pub struct Transport {
+    /// The cluster tree the links are between.
     pub hierarchy: Hierarchy,
     /// `G_pq`, 1/m2 per m2: rows and columns over every node, symmetric.
     pub links: CsMatI<f32, u32>,
@@ -294,6 +299,7 @@ impl Transport {
         self.hierarchy.leaves
     }
 
+    /// Whether there are no elements.
     pub fn is_empty(&self) -> bool {
         self.hierarchy.leaves == 0
     }

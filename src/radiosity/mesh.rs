@@ -21,18 +21,24 @@ pub const NONE: u32 = u32::MAX;
 /// Which side of its triangle a face is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub enum Side {
+    /// The side the triangle's winding faces.
     Front,
+    /// The other side (double-sided materials only).
     Back,
 }
 
 /// A patch: one lit side of one scene triangle.
 #[derive(Debug, Clone)]
 pub struct Face {
+    /// The scene triangle it is a side of.
     pub triangle: u32,
+    /// Which side: the front (the winding's) or the back.
     pub side: Side,
     /// Corners wound counter-clockwise seen from this side (the back reverses the triangle).
     pub corners: [DVec3; 3],
+    /// Its normal on this side (unit).
     pub normal: DVec3,
+    /// Its area, m2.
     pub area_m2: f64,
     /// Root node of this face's element quadtree.
     pub root: u32,
@@ -46,23 +52,32 @@ pub struct Face {
 /// A quadtree node. Children are four consecutive nodes.
 #[derive(Debug, Clone)]
 pub struct Node {
+    /// The face it belongs to.
     pub face: u32,
     /// Barycentric `(u, v)` of the node's corners within its face.
     pub bary: [DVec2; 3],
+    /// Its first child (four consecutive nodes), `NONE` for a leaf.
     pub first_child: u32,
     /// Index into [`Mesh::elements`] for a leaf, else `NONE`.
     pub element: u32,
+    /// Subdivision level (0: the face's root).
     pub depth: u8,
 }
 
 /// A leaf of a face's quadtree: the unit of radiosity.
 #[derive(Debug, Clone)]
 pub struct Element {
+    /// Its quadtree node.
     pub node: u32,
+    /// Its face.
     pub face: u32,
+    /// Corners, counter-clockwise from its face's side, metres.
     pub corners: [DVec3; 3],
+    /// Its centroid, metres.
     pub centroid: DVec3,
+    /// Its normal (unit).
     pub normal: DVec3,
+    /// Its area, m2.
     pub area_m2: f64,
     /// Diffuse reflectance averaged over the element (texture included).
     pub reflectance: Rgb,
@@ -100,13 +115,17 @@ pub struct MeshSettings {
 /// All faces, quadtree nodes and elements of a scene.
 #[derive(Debug, Clone)]
 pub struct Mesh {
+    /// Every face.
     pub faces: Vec<Face>,
+    /// Every quadtree node.
     pub nodes: Vec<Node>,
+    /// Every element, the unknowns of the solve.
     pub elements: Vec<Element>,
     /// Per scene triangle, its front and back face (`NONE` where that side does not take part).
     pub face_of_triangle: Vec<[u32; 2]>,
     /// Per scene triangle, the unit normal of its front (its winding's).
     pub triangle_normals: Vec<DVec3>,
+    /// Smoothing regions.
     pub n_regions: u32,
     /// Grid for welding positions, metres.
     pub weld_m: f64,

@@ -42,6 +42,7 @@ pub struct RefineSettings {
 pub struct Refinement {
     /// Elements split in each pass.
     pub split_per_pass: Vec<usize>,
+    /// Why refinement stopped.
     pub stopped_because: String,
     /// Refinement stopped at the memory budget (`RefineSettings::max_elements`).
     pub memory_limited: bool,
@@ -53,7 +54,9 @@ pub struct Refined {
     pub samples: SampleTotals,
     /// The same points with every part of the direct light kept apart.
     pub full: DirectPoints,
+    /// Passes, splits and why it stopped.
     pub refinement: Refinement,
+    /// Rays cast.
     pub rays: u64,
     /// Sample points found under another surface facing the same way (overlapping coplanar
     /// faces): given no light, so that it is counted once.
@@ -68,7 +71,9 @@ pub struct Refined {
 /// medium) and 168 for their totals (720 MB on the million-triangle block, held to the end).
 /// The places are shared (`Arc`) between the samples and their totals.
 pub struct PointValues<T> {
+    /// Each distinct point's value.
     pub values: Vec<T>,
+    /// Each element's 7 places among `values`.
     pub places: Arc<Vec<[u32; 7]>>,
 }
 
@@ -84,10 +89,12 @@ impl<T: Copy> PointValues<T> {
         at(&self.values, &self.places[e])
     }
 
+    /// Elements.
     pub fn len(&self) -> usize {
         self.places.len()
     }
 
+    /// Whether there are no elements.
     pub fn is_empty(&self) -> bool {
         self.places.is_empty()
     }
@@ -444,8 +451,11 @@ fn decode(x: &[f64]) -> DirectSample {
 
 /// Where a sample point's direct light is sampled (`sample_place`).
 pub struct SamplePlace {
+    /// The point, metres.
     pub point: DVec3,
+    /// The face's normal there (unit).
     pub normal: DVec3,
+    /// The key its random numbers are drawn from.
     pub key: u64,
 }
 

@@ -55,7 +55,9 @@ pub const MIN_SHARE: f64 = 1.0;
 /// Per triangle and side (front, back), the length it is meshed against, metres.
 #[derive(Debug, Clone)]
 pub struct Scales {
+    /// Each triangle's front and back length, metres.
     pub sides: Vec<[f64; 2]>,
+    /// What the measure found.
     pub stats: ScaleStats,
 }
 
@@ -72,6 +74,7 @@ pub struct ScaleStats {
     pub open_sides: usize,
     /// Sides raised to `MIN_SHARE` of the typical scale.
     pub raised_sides: usize,
+    /// Rays cast.
     pub rays: u64,
 }
 

@@ -27,8 +27,11 @@ pub struct ViewerError {
     pub points: usize,
     /// Points left out because no viewer sees them (most rays from them meet back faces).
     pub hidden_points: usize,
+    /// RMS of the relative differences.
     pub rms: f64,
+    /// Their 95th percentile.
     pub p95: f64,
+    /// Their largest.
     pub max: f64,
     /// Below this the error is taken relative to it, lux (1% of the mean exact reading).
     pub floor_lux: f64,
@@ -37,7 +40,9 @@ pub struct ViewerError {
     pub reading_noise: f64,
     /// Where the largest error is, and the two values there (lux).
     pub worst_position_m: [f64; 3],
+    /// The baked illuminance there, lux.
     pub worst_baked_lux: f64,
+    /// The exact reading there, lux.
     pub worst_exact_lux: f64,
 }
 
@@ -45,9 +50,11 @@ pub struct ViewerError {
 pub struct Solved<'a> {
     /// What exact readings gather from (direct light with the sensors' ray budget).
     pub lighting: sensors::Lighting<'a>,
+    /// The baked vertices.
     pub baked: &'a Baked,
     /// Gather rays per point (the sensors').
     pub rays: u32,
+    /// Seed of the points.
     pub seed: u64,
 }
 
@@ -60,11 +67,13 @@ struct Sample {
 /// One compared point.
 #[derive(Debug, Clone, Copy)]
 pub struct PointError {
+    /// The point, facing out of its surface.
     pub sensor: Sensor,
     /// What a viewer interpolates there, lux.
     pub baked_lux: f64,
     /// Lambert's exact reading there, lux, and its standard error.
     pub exact_lux: f64,
+    /// The exact reading's standard error, lux.
     pub exact_standard_error_lux: f64,
 }
 

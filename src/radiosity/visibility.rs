@@ -60,6 +60,7 @@ pub struct Hit {
     pub triangle: u32,
     /// Barycentric coordinates of corners 1 and 2 of that triangle.
     pub u: f64,
+    /// Second barycentric coordinate of the hit.
     pub v: f64,
     /// Distance along the (unit) ray, metres.
     pub distance: f64,

@@ -19,6 +19,7 @@ use crate::scene::light::Light;
 pub struct GlareTerm {
     /// The luminaire (its photometry file), or why it has no term.
     pub luminaire: String,
+    /// Where it is, metres.
     pub position_m: [f64; 3],
     /// Luminance toward the eye, cd/m2.
     pub luminance_cd_m2: f64,
@@ -35,7 +36,9 @@ pub struct GlareTerm {
 /// The rating at one observer.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Ugr {
+    /// Background luminance about the line of sight, cd/m2.
     pub background_cd_m2: f64,
+    /// Each luminaire's term.
     pub terms: Vec<GlareTerm>,
     /// `None` when no luminaire adds a term (no glare from luminaires).
     pub ugr: Option<f64>,
@@ -168,11 +171,13 @@ pub fn ugr(
 pub struct GlareSource {
     /// Solid-angle-weighted mean luminance, cd/m2.
     pub luminance_cd_m2: f64,
+    /// Its solid angle, sr.
     pub solid_angle_sr: f64,
     /// Its centre's angle from the line of sight, degrees.
     pub angle_deg: f64,
     /// Guth position index at its centre.
     pub position_index: f64,
+    /// Pixels in it.
     pub pixels: usize,
 }
 
@@ -185,6 +190,7 @@ pub struct Dgp {
     pub threshold_cd_m2: f64,
     /// Mean luminance over the picture's circle (the task luminance without a task area).
     pub mean_cd_m2: f64,
+    /// Each glare source.
     pub sources: Vec<GlareSource>,
     /// Wienold and Christoffersen's DGP, in [0, 1] (values over 1 are clipped).
     pub dgp: f64,
@@ -193,7 +199,9 @@ pub struct Dgp {
 /// What makes a pixel glare: a fixed luminance, or a factor on the picture's mean.
 #[derive(Debug, Clone, Copy)]
 pub enum Threshold {
+    /// A luminance, cd/m2.
     Luminance(f64),
+    /// A factor on the picture's mean luminance.
     TimesMean(f64),
 }
 

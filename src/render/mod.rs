@@ -17,11 +17,17 @@ use rayon::prelude::*;
 /// What the specular pass needs to know of a material.
 #[derive(Debug, Clone)]
 pub struct Surface {
+    /// The material's name.
     pub name: String,
+    /// Base colour (linear): the metal's reflectance and the glass's tint.
     pub base_color: Rgb,
+    /// glTF `metallicFactor`.
     pub metallic: f64,
+    /// glTF `roughnessFactor`: 0 a mirror, larger a wider glossy lobe.
     pub roughness: f64,
+    /// `KHR_materials_transmission` factor: glazing.
     pub transmission: f64,
+    /// Index of refraction.
     pub ior: f64,
     /// `KHR_materials_specular` factor: scales the dielectric reflection.
     pub specular: f64,
@@ -59,16 +65,23 @@ impl Surface {
 /// against copies pushed a hair (`1e-6` of the scene's size) along their own normals, so the
 /// side facing the ray is always the nearer one; barycentric coordinates are unchanged.
 pub struct RenderScene {
+    /// Every triangle in world space, metres.
     pub triangles: Vec<[DVec3; 3]>,
+    /// Each triangle's geometric normal (unit).
     pub normals: Vec<DVec3>,
     /// Exitant luminance at each corner, cd/m2.
     pub luminance: Vec<[Rgb; 3]>,
     /// Incident illuminance at each corner, lux.
     pub illuminance: Vec<[f64; 3]>,
+    /// Each triangle's surface, an index into `surfaces`.
     pub surface_of: Vec<u32>,
+    /// What the specular pass knows of each material.
     pub surfaces: Vec<Surface>,
+    /// The file's cameras.
     pub cameras: Vec<Camera>,
+    /// The punctual lights, for highlights and glare.
     pub lights: Vec<Light>,
+    /// The scene's scale, metres (ray offsets follow it).
     pub diagonal: f64,
     /// The sky (and ground) the bake was lit by, which rays that leave the scene see; `None`:
     /// they see black.
@@ -83,9 +96,11 @@ pub struct RenderScene {
 pub struct CornerChannel {
     /// What it is (`daylight autonomy (300 lx)`, `UDI (100-300 lx)`).
     pub name: String,
+    /// Its unit (`%`, `lx h`).
     pub unit: String,
     /// The range to show it over (`None`: the values').
     pub range: Option<[f64; 2]>,
+    /// Its value at each corner of each triangle.
     pub values: Vec<[f32; 3]>,
 }
 
@@ -277,10 +292,15 @@ impl RenderScene {
 /// A camera ready to cast rays: orthonormal frame and projection.
 #[derive(Debug, Clone)]
 pub struct View {
+    /// The eye, metres.
     pub position: DVec3,
+    /// The line of sight (unit).
     pub forward: DVec3,
+    /// Up in the picture (unit).
     pub up: DVec3,
+    /// Right in the picture (unit).
     pub right: DVec3,
+    /// The projection and its field of view.
     pub projection: Projection,
 }
 
@@ -396,15 +416,19 @@ impl View {
 /// How to render.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
 pub struct RenderSettings {
+    /// Pixels across.
     pub width: u32,
+    /// Pixels down.
     pub height: u32,
     /// Samples per pixel (stratified antialiasing).
     pub samples: u32,
+    /// Trace mirror, glossy and glass reflection and refraction on top of the bake.
     pub specular: bool,
     /// Recursion limit of the specular pass.
     pub max_depth: u32,
     /// A path whose weight falls below this is not followed further.
     pub threshold: f64,
+    /// Seed of the antialiasing and glossy samples.
     pub seed: u64,
 }
 
@@ -425,10 +449,15 @@ impl Default for RenderSettings {
 /// Counts of a render, for the report.
 #[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct RenderStats {
+    /// Rays from the camera.
     pub primary_rays: u64,
+    /// Reflected and refracted rays of the specular pass.
     pub secondary_rays: u64,
+    /// Shadow feelers toward the punctual lights.
     pub shadow_rays: u64,
+    /// Wall seconds.
     pub seconds: f64,
+    /// All rays over the wall time.
     pub rays_per_second: f64,
     /// Why there was no specular pass, when there was none.
     pub specular_skipped: Option<String>,
@@ -436,7 +465,9 @@ pub struct RenderStats {
 
 /// The rendered layers, row-major from the top-left pixel.
 pub struct Rendered {
+    /// Pixels across.
     pub width: u32,
+    /// Pixels down.
     pub height: u32,
     /// Luminance reaching the camera, cd/m2, linear RGB.
     pub luminance: Vec<[f32; 3]>,
@@ -444,6 +475,7 @@ pub struct Rendered {
     pub illuminance: Vec<f32>,
     /// Distance to the first surface seen, metres (infinite where nothing is hit).
     pub depth: Vec<f32>,
+    /// What the render cast and how long it took.
     pub stats: RenderStats,
 }
 

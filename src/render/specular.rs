@@ -14,20 +14,27 @@ use std::f64::consts::PI;
 
 /// What one camera sample sees.
 pub struct Sample {
+    /// Luminance reaching the camera, cd/m2.
     pub luminance: Rgb,
+    /// Illuminance on the first surface seen, lux.
     pub illuminance: f64,
+    /// Distance to the first surface seen, metres.
     pub depth: f64,
 }
 
 /// Ray counts.
 #[derive(Debug, Default, Clone, Copy)]
 pub struct Counts {
+    /// Rays from the camera.
     pub primary: u64,
+    /// Reflected and refracted rays.
     pub secondary: u64,
+    /// Shadow feelers toward the punctual lights.
     pub shadow: u64,
 }
 
 impl Counts {
+    /// Add `o`'s counts to these.
     pub fn add(&mut self, o: &Counts) {
         self.primary += o.primary;
         self.secondary += o.secondary;
@@ -61,10 +68,15 @@ fn phong_exponent(roughness: f64) -> f64 {
     (2.0 / (alpha * alpha) - 2.0).max(1.0)
 }
 
+/// The specular pass over a baked scene: mirror, glossy and glass paths on top of the bake's diffuse light.
 pub struct Tracer<'a> {
+    /// The baked scene.
     pub scene: &'a RenderScene,
+    /// Its Embree scene.
     pub vis: &'a Visibility,
+    /// Recursion limit.
     pub max_depth: u32,
+    /// A path whose weight falls below this is not followed further.
     pub threshold: f64,
 }
 

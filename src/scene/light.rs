@@ -13,14 +13,24 @@ use std::sync::Arc;
 #[derive(Debug, Clone)]
 pub enum Light {
     /// Isotropic point source at `position`, intensity in cd.
-    Point { position: DVec3, intensity_cd: Rgb },
+    Point {
+        /// Where it is, metres.
+        position: DVec3,
+        /// Intensity, cd per channel.
+        intensity_cd: Rgb,
+    },
     /// Spot light: `intensity_cd` inside `inner_cone` (radians from `direction`), falling to
     /// zero at `outer_cone` with the smooth square law `KHR_lights_punctual` recommends.
     Spot {
+        /// Where it is, metres.
         position: DVec3,
+        /// The cone's axis (unit).
         direction: DVec3,
+        /// Intensity on the axis, cd per channel.
         intensity_cd: Rgb,
+        /// Full intensity within this angle of the axis, radians.
         inner_cone: f64,
+        /// No light beyond this angle, radians.
         outer_cone: f64,
     },
     /// Parallel light travelling along `direction`; `illuminance_lux` on a plane facing it.
@@ -28,8 +38,11 @@ pub enum Light {
     /// glTF directional light, the sun's 0.27 degrees for the sun, which gives shadows their
     /// penumbra.
     Directional {
+        /// The way the light travels (unit).
         direction: DVec3,
+        /// Illuminance on a plane facing it, lux per channel.
         illuminance_lux: Rgb,
+        /// The source's half-angle, radians.
         angular_radius: f64,
     },
     /// A luminaire with measured photometry (`scene::photometry`) at `position`: `nadir`
@@ -37,10 +50,15 @@ pub enum Light {
     /// plane; C angles turn counter-clockwise seen from above (from -nadir). The table's
     /// intensity times `scale` per channel (colour, dimming, maintenance and tilt factors).
     Goniometric {
+        /// Where it is, metres.
         position: DVec3,
+        /// The photometric nadir, gamma 0 (unit).
         nadir: DVec3,
+        /// The C0 plane's direction (unit, perpendicular to `nadir`).
         c0: DVec3,
+        /// The candela table.
         photometry: Arc<Photometry>,
+        /// What multiplies the table, per channel.
         scale: Rgb,
         /// The light group it switches and dims with, if named.
         group: Option<Arc<str>>,

@@ -26,7 +26,9 @@ pub struct MaterialId(pub u32);
 /// with repeat wrapping and bilinear filtering.
 #[derive(Debug, Clone)]
 pub struct Texture {
+    /// Pixels across.
     pub width: u32,
+    /// Pixels down.
     pub height: u32,
     /// Row-major linear RGB texels.
     pub texels: Vec<[f32; 3]>,
@@ -55,24 +57,32 @@ impl Texture {
 /// A texture reference of a material: which texture and which `TEXCOORD_n` set.
 #[derive(Debug, Clone, Copy)]
 pub struct TextureRef {
+    /// Index into `Scene::textures`.
     pub texture: usize,
+    /// The `TEXCOORD_n` set it reads.
     pub tex_coord: u32,
 }
 
 /// A surface material, reduced to what radiosity needs.
 #[derive(Debug, Clone)]
 pub struct Material {
+    /// The glTF material's name (`materials[i]` when unnamed).
     pub name: String,
     /// Diffuse reflectance `baseColorFactor x (1 - metallic)`, each channel in [0, 1).
     pub reflectance: Rgb,
+    /// The base colour texture, averaged per element.
     pub reflectance_texture: Option<TextureRef>,
     /// Emitted luminance, cd/m2 (`emissiveFactor x emissive_strength x emissive_scale`).
     pub emission: Rgb,
+    /// The emissive texture, averaged per element.
     pub emission_texture: Option<TextureRef>,
+    /// Both sides take part (glTF `doubleSided`); else the back is black and emits nothing.
     pub double_sided: bool,
     /// The input's `baseColorFactor`, kept for export.
     pub base_color_factor: [f64; 4],
+    /// glTF `metallicFactor`, in [0, 1].
     pub metallic: f64,
+    /// glTF `roughnessFactor`, for the specular pass.
     pub roughness: f64,
     /// `KHR_materials_transmission` factor (glass): see `daylight::glazing` for what is transported.
     pub transmission: f64,
@@ -86,6 +96,7 @@ pub struct Material {
 }
 
 impl Material {
+    /// Whether it emits light.
     pub fn is_emissive(&self) -> bool {
         self.emission.max_element() > 0.0
     }
@@ -104,18 +115,24 @@ impl Material {
 /// Where a triangle came from, for messages and for export grouping.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Source {
+    /// The glTF node it was instanced by.
     pub node: u32,
+    /// The glTF mesh.
     pub mesh: u32,
+    /// The primitive within the mesh.
     pub primitive: u32,
 }
 
 /// One world-space triangle, wound counter-clockwise seen from its front.
 #[derive(Debug, Clone)]
 pub struct Triangle {
+    /// Corners in world space, metres, counter-clockwise seen from the front.
     pub positions: [DVec3; 3],
     /// Texture coordinates per `TEXCOORD_n` set the material uses (empty when untextured).
     pub uvs: Vec<[DVec2; 3]>,
+    /// Its material, an index into `Scene::materials`.
     pub material: MaterialId,
+    /// Where in the glTF it came from, for messages.
     pub source: Source,
 }
 
@@ -123,13 +140,22 @@ pub struct Triangle {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Projection {
     /// Vertical field of view, radians.
-    Perspective { yfov: f64 },
+    Perspective {
+        /// Vertical field of view, radians.
+        yfov: f64,
+    },
     /// Half the view's height, metres.
-    Orthographic { ymag: f64 },
+    Orthographic {
+        /// Half the view's height, metres.
+        ymag: f64,
+    },
     /// Angular (equidistant) fisheye, Radiance's `-vta`: the distance from the image's
     /// centre is proportional to the angle from the line of sight; `fov` (radians) across the
     /// inscribed circle.
-    Angular { fov: f64 },
+    Angular {
+        /// Field of view across the inscribed circle, radians.
+        fov: f64,
+    },
     /// Hemispherical fisheye, Radiance's `-vth`: the distance from the centre is the sine of
     /// the angle from the line of sight (the hemisphere projected straight down: each pixel's
     /// solid angle times the cosine is the same).
@@ -139,10 +165,15 @@ pub enum Projection {
 /// A camera in world space: it looks along `forward` with `up` up (glTF: the node's -Z and +Y).
 #[derive(Debug, Clone)]
 pub struct Camera {
+    /// The glTF camera's or its node's name.
     pub name: String,
+    /// The eye, metres.
     pub position: DVec3,
+    /// The line of sight (unit).
     pub forward: DVec3,
+    /// Up in the picture (unit, perpendicular to `forward`).
     pub up: DVec3,
+    /// Perspective, orthographic or fisheye.
     pub projection: Projection,
 }
 
@@ -160,25 +191,33 @@ fn max_outliers(corners: usize) -> usize {
 /// The imported scene.
 #[derive(Debug, Clone, Default)]
 pub struct Scene {
+    /// Every triangle in world space.
     pub triangles: Vec<Triangle>,
+    /// The materials triangles refer to.
     pub materials: Vec<Material>,
+    /// Textures the materials refer to, decoded.
     pub textures: Vec<Texture>,
+    /// Point, spot, directional and goniometric lights.
     pub lights: Vec<Light>,
     /// The name of each light, beside `lights` (the glTF light's, else its node's; a schedule
     /// entry's file name; empty where there is none): what names its light group
     /// (`light_group`). Changed only together with `lights` (`push_light`, `retain_lights`).
     pub light_names: Vec<String>,
+    /// The glTF's cameras, for rendering and the viewer.
     pub cameras: Vec<Camera>,
     /// Axis-aligned bounds of all triangles, metres.
     pub bounds_min: DVec3,
+    /// The upper corner of those bounds.
     pub bounds_max: DVec3,
     /// The bounds of the scene's body: all vertices but a few far from the rest
     /// (`body_bounds`), metres; what the scene's scale (`diagonal`) is taken from.
     pub body_min: DVec3,
+    /// The upper corner of the body's bounds.
     pub body_max: DVec3,
     /// Names of the glTF nodes and meshes (`nodes[i]`, `meshes[i]` when unnamed), indexed by
     /// `Source::node` and `Source::mesh`.
     pub node_names: Vec<String>,
+    /// Names of the glTF meshes, likewise.
     pub mesh_names: Vec<String>,
     /// The daylight the scene is given: a sky (with its sun and ground) seen through its
     /// openings and glazing; `None` for electric light alone. Not read from a glTF: the

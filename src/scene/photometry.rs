@@ -46,8 +46,11 @@ pub struct Photometry {
 /// A file that cannot be read as photometry: the file, the line (1-based) and why.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PhotometryError {
+    /// The file.
     pub file: PathBuf,
+    /// The line, 1-based (0: the file as a whole).
     pub line: usize,
+    /// What is wrong.
     pub message: String,
 }
 

@@ -112,8 +112,11 @@ pub fn weather(
 
 /// Everything the annual run needs from the study, already checked.
 pub struct AnnualInput<'a> {
+    /// The study's `annual` block.
     pub spec: &'a AnnualSpec,
+    /// The metrics' thresholds.
     pub thresholds: Thresholds,
+    /// The weather file, read.
     pub weather: Weather,
 }
 
@@ -121,8 +124,11 @@ pub struct AnnualInput<'a> {
 /// without lamps, same quality, CIE overcast sky), by name, with its sky's horizontal
 /// illuminance.
 pub(super) struct SharedBake<'a> {
+    /// The case's bake.
     pub bake: &'a Bake,
+    /// The case's name.
     pub case: &'a str,
+    /// The horizontal illuminance of the case's sky, lux.
     pub horizontal_lux: f64,
 }
 
@@ -142,15 +148,23 @@ pub(super) fn shares_bake(case: &CaseSpec, setup: &CaseSetup) -> Option<f64> {
 
 /// What the year is run over: the study, its scene and sensors.
 pub(super) struct Context<'a> {
+    /// The study.
     pub study: &'a StudyFile,
+    /// The study file, for messages and relative paths.
     pub path: &'a Path,
+    /// The scene, read once.
     pub scene: &'a Scene,
     /// The model's file, as the baked files name their source.
     pub scene_path: &'a Path,
+    /// The grids, laid out.
     pub grids: &'a [Grid],
+    /// The points files' sensors, by name.
     pub point_sets: &'a [(String, Vec<Sensor>)],
+    /// Every sensor: the grids' and the points files', in that order.
     pub sensors: &'a [Sensor],
+    /// Worker threads (0: all).
     pub threads: usize,
+    /// Where progress goes.
     pub observer: &'a dyn Observer,
 }
 

@@ -17,19 +17,27 @@ use std::path::Path;
 /// The sun of a case: where it is and its beam.
 #[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub struct SunState {
+    /// Altitude, degrees.
     pub altitude_deg: f64,
+    /// Azimuth, degrees clockwise from true north.
     pub azimuth_deg: f64,
     /// Model azimuth (from -Z toward +X), degrees.
     pub model_azimuth_deg: f64,
+    /// Direct normal illuminance, lux.
     pub direct_normal_lux: f64,
 }
 
 /// Everything a case's bake needs, worked out from its spec.
 pub struct CaseSetup {
+    /// The case's sky.
     pub sky: Option<Sky>,
+    /// The sun, when it is up.
     pub sun: Option<SunState>,
+    /// The sun as a directional light.
     pub sun_light: Option<Light>,
+    /// The Perez sky's indices.
     pub perez: Option<PerezSky>,
+    /// Whether the model's lamps are on.
     pub electric: bool,
     /// Light groups dimmed for the case (name to factor; 0: off).
     pub groups: std::collections::BTreeMap<String, f64>,

@@ -16,20 +16,25 @@ pub struct StudyFile {
     /// The glTF scene, relative to the study file (required unless given on the command line).
     #[serde(default)]
     pub scene: Option<String>,
+    /// `draft`, `medium` (default) or `high`: every bake's preset.
     #[serde(default = "default_quality")]
     pub quality: Quality,
+    /// Latitude, longitude and time zone, for the sun (or the weather file's).
     pub site: Option<SiteSpec>,
     /// Where true north points: degrees from model -Z toward +X.
     #[serde(default)]
     pub north_deg: f64,
+    /// Reflectance of the ground outside (default 0.2).
     #[serde(default = "default_ground")]
     pub ground_reflectance: f64,
     /// Materials to treat as glazing, with their normal transmittance: for models whose glass
     /// came without `KHR_materials_transmission`, or to use a datasheet value.
     #[serde(default)]
     pub glazing: Vec<GlazingSpec>,
+    /// Multiplies emission (Radiance models in W/sr/m2: 179).
     #[serde(default = "one")]
     pub emissive_scale: f64,
+    /// Treat every material as double-sided.
     #[serde(default)]
     pub two_sided: bool,
     /// Ward's accuracy within which nearby grid points share their inter-reflected light
@@ -40,19 +45,24 @@ pub struct StudyFile {
     /// to the scene's lights.
     #[serde(default)]
     pub luminaires: Option<String>,
+    /// The point-in-time lighting cases.
     #[serde(default)]
     pub cases: Vec<CaseSpec>,
     /// A year of a weather file at the grids and points (climate-based metrics).
     pub annual: Option<AnnualSpec>,
+    /// Grids of sensors: work planes and walls.
     #[serde(default)]
     pub grids: Vec<GridSpec>,
+    /// Points files of sensors.
     #[serde(default)]
     pub points: Vec<PointsSpec>,
     /// Observers whose Unified Glare Rating each case with electric light reports.
     #[serde(default)]
     pub glare: Vec<GlareSpec>,
+    /// Thresholds of the statistics, and museum limits.
     #[serde(default)]
     pub metrics: MetricsSpec,
+    /// What is written, and where.
     #[serde(default)]
     pub outputs: OutputsSpec,
     /// Each bake's memory budget, bytes (the command line's `--max-memory`; 0: 90% of the
@@ -84,6 +94,7 @@ pub(super) fn default_true() -> bool {
     true
 }
 
+/// A material taken as glazing, with its normal transmittance.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GlazingSpec {
@@ -95,10 +106,13 @@ pub struct GlazingSpec {
     pub ior: Option<f64>,
 }
 
+/// Where the building stands.
 #[derive(Debug, Clone, Copy, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SiteSpec {
+    /// Degrees north.
     pub latitude: f64,
+    /// Degrees east.
     pub longitude: f64,
     /// Hours ahead of UTC of the clock times given.
     pub time_zone: f64,
@@ -108,7 +122,9 @@ pub struct SiteSpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CaseSpec {
+    /// The case's name (its files are named after it).
     pub name: String,
+    /// The sky: none, CIE overcast, a CIE general sky, Perez from weather, uniform.
     pub sky: SkySpec,
     /// Local clock time `YYYY-MM-DDTHH:MM` at the site: places the sun.
     pub time: Option<String>,
@@ -121,6 +137,7 @@ pub struct CaseSpec {
     pub groups: std::collections::BTreeMap<String, f64>,
 }
 
+/// A case's sky, by its `model`.
 #[derive(Debug, Clone, Deserialize, serde::Serialize)]
 #[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum SkySpec {
@@ -128,30 +145,40 @@ pub enum SkySpec {
     None,
     /// The same luminance everywhere.
     Uniform {
+        /// The sky's unobstructed horizontal illuminance, lux (10,000).
         #[serde(default = "default_horizontal")]
         horizontal_illuminance: f64,
     },
     /// The traditional CIE overcast sky: the daylight factor sky.
     CieOvercast {
+        /// The sky's unobstructed horizontal illuminance, lux (10,000).
         #[serde(default = "default_horizontal")]
         horizontal_illuminance: f64,
     },
     /// A CIE standard general sky, with the sun's beam if `direct_normal_illuminance` > 0.
     CieGeneral {
+        /// 1 to 15 (ISO 15469's table).
         #[serde(rename = "type")]
         sky_type: u8,
+        /// Diffuse horizontal illuminance, lux.
         diffuse_horizontal_illuminance: f64,
+        /// Direct normal illuminance of the sun, lux (0: no beam).
         #[serde(default)]
         direct_normal_illuminance: f64,
         /// Sun position when the case has no time: altitude and true azimuth, degrees.
         sun_altitude: Option<f64>,
+        /// The sun's true azimuth, degrees (with `sun_altitude`).
         sun_azimuth: Option<f64>,
     },
     /// The Perez all-weather sky and the sun, from weather data.
     Perez {
+        /// Direct normal irradiance or illuminance (`unit`).
         direct_normal: f64,
+        /// Diffuse horizontal irradiance or illuminance (`unit`).
         diffuse_horizontal: f64,
+        /// W/m2 or lux.
         unit: Radiometry,
+        /// Dew point, degrees Celsius (for the Perez efficacies).
         #[serde(default = "default_dew_point")]
         dew_point_c: f64,
     },
@@ -162,32 +189,48 @@ fn default_dew_point() -> f64 {
     10.97
 }
 
+/// A grid of sensors, by its `type`.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum GridSpec {
     /// A work plane: over the floor called `surface`, or over `region`.
     Horizontal {
+        /// The grid's name.
         name: String,
+        /// The floor's node, mesh or material name.
         surface: Option<String>,
+        /// Or a rectangle in plan.
         region: Option<RegionSpec>,
+        /// Height above the floor, metres (0.8).
         #[serde(default = "default_height")]
         height: f64,
+        /// Border left free along the walls, metres (0.5).
         #[serde(default = "default_border")]
         border: f64,
+        /// Point spacing, metres (default: EN 12464-1's).
         spacing: Option<f64>,
+        /// What the grid must reach.
         #[serde(default)]
         targets: Targets,
     },
     /// A vertical grid on the wall called `surface`, over the art zone.
     Wall {
+        /// The grid's name.
         name: String,
+        /// The wall's node, mesh or material name.
         surface: String,
+        /// The band covered, metres above the floor (default: the museum's art zone).
         zone: Option<[f64; 2]>,
+        /// The floor the zone is measured from, metres (default: the wall's foot).
         floor: Option<f64>,
+        /// Distance in front of the wall, metres.
         #[serde(default)]
         offset: f64,
+        /// Which way the grid faces (default: toward the model's centre).
         facing: Option<[f64; 3]>,
+        /// Point spacing, metres (default: EN 12464-1's).
         spacing: Option<f64>,
+        /// What the grid must reach.
         #[serde(default)]
         targets: Targets,
     },
@@ -216,19 +259,23 @@ pub struct Targets {
     pub minimum_daylight_factor_percent: Option<f64>,
 }
 
+/// A rectangle in plan.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RegionSpec {
     /// Corners in model x and z, metres.
     pub min: [f64; 2],
+    /// The opposite corner, model x and z, metres.
     pub max: [f64; 2],
     /// Floor level, metres (default: the bottom of the model).
     pub floor: Option<f64>,
 }
 
+/// A points file of sensors.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PointsSpec {
+    /// Its name in the report and its CSV's.
     pub name: String,
     /// Points file (`x y z dx dy dz` a line), relative to the study file.
     pub file: String,
@@ -238,11 +285,13 @@ pub struct PointsSpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GlareSpec {
+    /// The observer's name.
     pub name: String,
     /// The eye, metres.
     pub observer: [f64; 3],
     /// The line of sight.
     pub view: [f64; 3],
+    /// Which way is up (default +Y).
     #[serde(default = "up")]
     pub up: [f64; 3],
     /// Rays for the background luminance.
@@ -260,13 +309,17 @@ fn glare_rays() -> u32 {
     16384
 }
 
+/// Thresholds of the statistics, and museum limits.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MetricsSpec {
+    /// Daylight factors to count the share of points above, percent.
     #[serde(default = "default_df_thresholds")]
     pub daylight_factor_thresholds_percent: Vec<f64>,
+    /// Illuminances to count the share of points above, lux.
     #[serde(default = "default_lux_thresholds")]
     pub illuminance_thresholds_lux: Vec<f64>,
+    /// Museum conservation limits.
     pub museum: Option<MuseumSpec>,
 }
 
@@ -287,12 +340,14 @@ fn default_lux_thresholds() -> Vec<f64> {
     vec![100.0, 300.0, 500.0]
 }
 
+/// Museum conservation limits on the art zone of walls.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MuseumSpec {
     /// Where art hangs, metres above the floor.
     #[serde(default = "default_zone")]
     pub wall_zone: [f64; 2],
+    /// Each limit, by the responsivity of what hangs there.
     pub limits: Vec<LimitSpec>,
 }
 
@@ -300,10 +355,13 @@ pub(super) fn default_zone() -> [f64; 2] {
     [0.9, 2.4]
 }
 
+/// A conservation limit on illuminance.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LimitSpec {
+    /// Its category (`high responsivity (works on paper)`).
     pub category: String,
+    /// The most illuminance allowed, lux.
     pub max_lux: f64,
     /// Annual exposure limit, lux hours per year (checked by the `annual` run).
     pub max_lux_hours_per_year: Option<f64>,
@@ -311,20 +369,25 @@ pub struct LimitSpec {
     pub grids: Option<Vec<String>>,
 }
 
+/// What the study writes.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutputsSpec {
     /// Directory for the results, relative to the study file (default `<study>_results`).
     pub directory: Option<String>,
+    /// A baked glTF per case (default true).
     #[serde(default = "default_true")]
     pub baked_gltf: bool,
+    /// A CSV per grid and points file (default true).
     #[serde(default = "default_true")]
     pub csv: bool,
+    /// A false-colour plan per grid (default true).
     #[serde(default = "default_true")]
     pub pictures: bool,
     /// False-colour scale of the pictures, `MIN:MAX[:log]`, for daylight factors (%) and for
     /// illuminance (lux); default from 0 to a round number above the largest value.
     pub daylight_factor_scale: Option<String>,
+    /// The illuminance plans' scale (as `daylight_factor_scale`).
     pub illuminance_scale: Option<String>,
     /// The HTML report, relative to the study file (default `report.html` in the results).
     pub html: Option<String>,
@@ -437,13 +500,16 @@ pub struct AnnualSpec {
     /// Occupied hours, local standard time `[from, to)` (IES LM-83: 8 to 18).
     #[serde(default = "default_occupied")]
     pub occupied_hours: [f64; 2],
+    /// Daylight autonomy threshold, lux (300).
     #[serde(default = "default_da")]
     pub daylight_autonomy_lux: f64,
     /// Share of occupied hours for spatial daylight autonomy (0.5).
     #[serde(default = "default_share")]
     pub sda_share: f64,
+    /// Annual sunlight exposure threshold, lux (1000).
     #[serde(default = "default_ase_lux")]
     pub ase_lux: f64,
+    /// Hours over which a point counts for ASE (250).
     #[serde(default = "default_ase_hours")]
     pub ase_hours: f64,
     /// UDI band limits, lux (100, 300, 3000).
@@ -516,11 +582,17 @@ pub struct Overrides {
     pub weather: Option<PathBuf>,
     /// Local clock time `YYYY-MM-DDTHH:MM` for every case.
     pub time: Option<String>,
+    /// Latitude, degrees north.
     pub latitude: Option<f64>,
+    /// Longitude, degrees east.
     pub longitude: Option<f64>,
+    /// Time zone, hours from UTC.
     pub time_zone: Option<f64>,
+    /// True north, degrees from model -Z toward +X.
     pub north_deg: Option<f64>,
+    /// Reflectance of the ground outside.
     pub ground_reflectance: Option<f64>,
+    /// Every bake's quality.
     pub quality: Option<Quality>,
     /// Points files to add, each named after its file's stem.
     pub points: Vec<PathBuf>,

@@ -73,7 +73,9 @@ fn named_triangles(
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum GridKind {
+    /// A work plane, facing up.
     Horizontal,
+    /// A wall grid, facing into the room.
     Vertical,
 }
 
@@ -81,7 +83,9 @@ pub enum GridKind {
 /// floor) have no sensor.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Grid {
+    /// The grid's name.
     pub name: String,
+    /// Horizontal or vertical.
     pub kind: GridKind,
     /// World position of the centre of cell (0, 0), metres.
     pub origin: [f64; 3],
@@ -89,11 +93,15 @@ pub struct Grid {
     /// the picture. v is +Y for walls; for floors it is model -Z (north when the north angle
     /// is 0), so a plan reads like a map.
     pub u: [f64; 3],
+    /// The other direction of the grid's plane (unit).
     pub v: [f64; 3],
     /// Cells along u and v, and their size, metres.
     pub columns: usize,
+    /// Points along `v`.
     pub rows: usize,
+    /// Spacing along `u`, metres.
     pub spacing_u_m: f64,
+    /// Spacing along `v`, metres.
     pub spacing_v_m: f64,
     /// Which cells have a sensor, as (column, row); `sensors[k]` is at `cells[k]`.
     pub cells: Vec<(usize, usize)>,
@@ -102,6 +110,7 @@ pub struct Grid {
     pub floor_area_m2: Option<f64>,
     /// What it must reach (the study file's `targets`).
     pub targets: super::file::Targets,
+    /// Its sensors, in row order.
     #[serde(skip)]
     pub sensors: Vec<Sensor>,
 }
@@ -112,8 +121,11 @@ pub enum Area<'a> {
     Surface(&'a str),
     /// The rectangle `[min, max]` in model x and z, on the plane `y = floor`.
     Region {
+        /// One corner, model x and z, metres.
         min: [f64; 2],
+        /// The opposite corner.
         max: [f64; 2],
+        /// The floor's height, metres.
         floor: f64,
     },
 }
@@ -323,11 +335,13 @@ fn wall_plane(
 /// A wall grid as a study names it (`wall`'s parameters).
 #[derive(Clone, Copy)]
 pub struct WallGrid<'a> {
+    /// The grid's name.
     pub name: &'a str,
     /// The wall's surface: a material or node name.
     pub surface: &'a str,
     /// The band covered, metres above the wall's foot (or above `floor`).
     pub zone: [f64; 2],
+    /// The floor the zone is measured from, metres (default: the wall's foot).
     pub floor: Option<f64>,
     /// Distance in front of the wall, metres.
     pub offset: f64,

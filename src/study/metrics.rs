@@ -7,11 +7,17 @@ use crate::radiosity::sensors::Sensor;
 /// Statistics of one set of values, in the values' unit.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Stats {
+    /// The unit of the values.
     pub unit: String,
+    /// Points counted.
     pub points: usize,
+    /// Mean value.
     pub average: f64,
+    /// Least value.
     pub minimum: f64,
+    /// Median value.
     pub median: f64,
+    /// Largest value.
     pub maximum: f64,
     /// Uniformity U0 = minimum / average (EN 12464-1, EN 17037).
     pub uniformity_min_over_average: f64,
@@ -21,9 +27,12 @@ pub struct Stats {
     pub share_at_or_above: Vec<Share>,
 }
 
+/// The share of points at or above a threshold.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Share {
+    /// The threshold.
     pub threshold: f64,
+    /// The share of points at or above it.
     pub share: f64,
 }
 
@@ -76,9 +85,13 @@ pub fn stats(values: &[f64], unit: &'static str, thresholds: &[f64]) -> Stats {
 /// One sensor above a conservation limit.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Exceedance {
+    /// The grid the point is on.
     pub grid: String,
+    /// Where it is, metres.
     pub position_m: [f64; 3],
+    /// Its illuminance, lux.
     pub illuminance_lux: f64,
+    /// The limit, lux.
     pub limit_lux: f64,
     /// `illuminance - limit`, lux.
     pub excess_lux: f64,
@@ -129,9 +142,13 @@ mod tests {
 pub struct TargetCheck {
     /// What is checked, with its standard.
     pub target: String,
+    /// The value the standard requires.
     pub required: f64,
+    /// The value reached.
     pub achieved: f64,
+    /// Their unit.
     pub unit: String,
+    /// Whether the target is met.
     pub passes: bool,
 }
 

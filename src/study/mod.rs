@@ -43,8 +43,11 @@ use std::time::Instant;
 pub struct StudyOutcome {
     /// The whole report (also written as `report.json`).
     pub report: StudyReport,
+    /// The folder the results went to.
     pub directory: PathBuf,
+    /// The files written.
     pub files: Vec<PathBuf>,
+    /// Everything the study warned about.
     pub warnings: Vec<Warning>,
 }
 

@@ -21,6 +21,7 @@ use std::path::{Path, PathBuf};
 /// What a case leaves for the report beside its files.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct CaseDone {
+    /// The case's report.
     pub report: CaseReport,
     /// The bake as a viewer page, for the HTML report.
     pub viewer: Option<String>,

@@ -32,10 +32,13 @@ pub const LIGHT_GROUP: &str = "lambert_group";
 /// lux hours (float SCALAR); occupied hours of direct sun over the ASE threshold (float SCALAR).
 pub const DAYLIGHT_AUTONOMY: &str = "_DAYLIGHT_AUTONOMY";
 
+/// The four useful daylight illuminance bands, percent of occupied hours (float VEC4).
 pub const UDI: &str = "_UDI";
 
+/// Annual exposure, lux hours (float SCALAR).
 pub const LUX_HOURS: &str = "_LUX_HOURS";
 
+/// Occupied hours of direct sun over the ASE threshold (float SCALAR).
 pub const DIRECT_SUN_HOURS: &str = "_DIRECT_SUN_HOURS";
 
 /// Tone-mapped display colour in [0, 1] (float VEC3).
@@ -52,16 +55,25 @@ pub const ASSET_EXTRAS: &str = "lambert";
 /// colours' exposure, `exposure_per_cd_m2`).
 #[derive(Debug, Clone, Serialize)]
 pub struct Extras {
+    /// The unit of each attribute.
     pub units: Value,
     /// The scene the bake was made from.
     pub source: String,
+    /// The quality preset.
     pub quality: Quality,
+    /// The solver.
     pub solver: SolverKind,
+    /// The relative residual asked for.
     pub tolerance: f64,
+    /// The relative residual reached.
     pub residual: f64,
+    /// Whether it reached the tolerance.
     pub converged: bool,
+    /// Sweeps or shots.
     pub iterations: u64,
+    /// Every setting (`BakeSettings::recorded`, with the sky the scene was given).
     pub settings: Value,
+    /// Area-weighted mean illuminance over the baked surfaces, lux.
     pub mean_illuminance_lux: f64,
     /// The study case this bake is (studies only).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -132,18 +144,27 @@ impl Extras {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(default)]
 pub struct SourceMaterial {
+    /// glTF `baseColorFactor`.
     #[serde(rename = "baseColorFactor")]
     pub base_color_factor: [f64; 4],
+    /// glTF `metallicFactor`.
     #[serde(rename = "metallicFactor")]
     pub metallic: f64,
+    /// glTF `roughnessFactor`.
     #[serde(rename = "roughnessFactor")]
     pub roughness: f64,
+    /// The diffuse reflectance the bake used.
     pub diffuse_reflectance: [f64; 3],
+    /// The emitted luminance the bake used, cd/m2.
     pub emitted_luminance_cd_m2: [f64; 3],
+    /// glTF `doubleSided`.
     #[serde(rename = "doubleSided")]
     pub double_sided: bool,
+    /// `KHR_materials_transmission` factor.
     pub transmission: f64,
+    /// Index of refraction.
     pub ior: f64,
+    /// `KHR_materials_specular` factor.
     pub specular: f64,
 }
 

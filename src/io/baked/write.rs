@@ -17,6 +17,7 @@ use std::path::{Path, PathBuf};
 /// The files of a bake at `path`, in the order they must be put in place: a `.glb` alone, or
 /// a `.bin` and then the `.gltf` that names it.
 pub struct BakedFiles {
+    /// Each file's path and bytes, in the order they go in place.
     pub files: Vec<(PathBuf, Vec<u8>)>,
     /// For a `.gltf` that replaces an earlier bake: the `.bin` the earlier one named, to be
     /// removed once the new `.gltf` is in place.

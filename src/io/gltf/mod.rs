@@ -34,7 +34,9 @@ use std::path::Path;
 /// The imported scene and what import had to say about the file.
 #[derive(Debug, Clone)]
 pub struct Imported {
+    /// The scene in world space, metres and photometric units.
     pub scene: Scene,
+    /// What import had to say about the file.
     pub warnings: Vec<Warning>,
 }
 

@@ -58,6 +58,7 @@ use split::quiet_triangulation;
 
 /// The scene split along its contacts.
 pub struct Conformed {
+    /// The scene split along contacts.
     pub scene: Scene,
     /// Per triangle of `scene`, its front and back side covered by a surface lying on it.
     pub covered: Vec<[bool; 2]>,
@@ -71,6 +72,7 @@ pub struct Conformed {
     pub discontinuities: Vec<[DVec3; 2]>,
     /// Per triangle of `scene`, the input triangle it is (a piece of), facing the same way.
     pub origin: Vec<u32>,
+    /// What the split did.
     pub stats: ConformStats,
 }
 

@@ -11,6 +11,7 @@ pub struct ConformStats {
     pub shadow_segments: usize,
     /// Input triangles split, and the triangles they became.
     pub triangles_split: usize,
+    /// Pieces they became.
     pub pieces: usize,
     /// Triangles whose split failed (degenerate input): kept whole.
     pub failures: usize,

@@ -8,8 +8,11 @@ use crate::math::{DVec3, Rgb};
 pub struct Emitter {
     /// The triangle, or for an outline the first of its pieces.
     pub corners: [DVec3; 3],
+    /// Its normal (unit).
     pub normal: DVec3,
+    /// Its centroid.
     pub centroid: DVec3,
+    /// Its area, m2.
     pub area_m2: f64,
     /// Mean emitted luminance, cd/m2.
     pub luminance: Rgb,

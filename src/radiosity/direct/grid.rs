@@ -34,7 +34,9 @@ pub const MAX_BYTES: usize = 1 << 28;
 /// The grid: cell `floor((x - origin) / cell)` per axis.
 #[derive(Debug, Clone, Copy)]
 pub struct Grid {
+    /// The grid's lower corner, metres.
     pub origin: DVec3,
+    /// Cell size, metres.
     pub cell: f64,
 }
 

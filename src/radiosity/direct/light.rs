@@ -18,7 +18,9 @@ use std::sync::Arc;
 /// Direct illuminance at a point, lux per channel: with shadows, and as if nothing blocked.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct DirectSample {
+    /// Shadowed light from the sources, lux per channel.
     pub occluded: Rgb,
+    /// Unshadowed light from the sources, lux per channel.
     pub unoccluded: Rgb,
     /// Sky and ground light through openings (rays that leave the scene), lux per channel.
     pub sky: Rgb,
@@ -96,6 +98,7 @@ pub struct DirectSettings {
     pub far_factor: f64,
     /// Cosine-distributed rays per point toward the sky (when there is one).
     pub sky_rays: u32,
+    /// Seed of the sample sequences.
     pub seed: u64,
 }
 
@@ -103,8 +106,11 @@ pub struct DirectSettings {
 /// a room lit by its windows needs few rays per point (sky "portals").
 #[derive(Debug, Clone)]
 pub struct Portal {
+    /// The pane's corners.
     pub corners: [DVec3; 3],
+    /// Its outward normal (unit).
     pub normal: DVec3,
+    /// Its area, m2.
     pub area_m2: f64,
     /// Scene triangle index (what `Visibility::escape` reports as the first pane).
     pub triangle: u32,
@@ -126,7 +132,9 @@ pub(super) struct Reaches {
 
 /// All sources of direct light in a scene.
 pub struct DirectLight {
+    /// Point, spot, directional and goniometric lights.
     pub lights: Vec<Light>,
+    /// Emissive patches.
     pub emitters: Vec<Emitter>,
     pub(super) order: Vec<u32>,
     /// Prefix sums of the members' power (summed over channels) along `order`: a member of a
@@ -151,6 +159,7 @@ impl DirectLight {
         self
     }
 
+    /// The sky, if the scene has one.
     pub fn sky(&self) -> Option<Sky> {
         self.sky
     }

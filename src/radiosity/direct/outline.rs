@@ -24,16 +24,20 @@ use std::f64::consts::PI;
 pub struct Outline {
     /// Unit normal of the lit side, and the plane's offset along it (`normal . y = offset`).
     pub normal: DVec3,
+    /// Its plane's offset along the normal, metres.
     pub offset: f64,
     /// Directed edges not shared with another piece.
     edges: Vec<[DVec3; 2]>,
     pieces: Vec<[DVec3; 3]>,
     /// Running sum of the pieces' areas, from 0.
     area_prefix: Vec<f64>,
+    /// Area of all pieces, m2.
     pub area_m2: f64,
     /// Area-weighted centroid, and the corners' bounding box.
     pub centroid: DVec3,
+    /// Lower corner of its bounds.
     pub lo: DVec3,
+    /// Upper corner of its bounds.
     pub hi: DVec3,
 }
 
@@ -99,6 +103,7 @@ impl Outline {
         self.edges.len()
     }
 
+    /// Pieces joined.
     pub fn piece_count(&self) -> usize {
         self.pieces.len()
     }

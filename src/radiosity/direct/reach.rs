@@ -21,8 +21,11 @@ pub(super) const REACH_RAYS: u32 = 16_384;
 /// What finding the reaches cost: groups, rays, bytes held.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct ReachSummary {
+    /// Emitter groups that keep a reach.
     pub groups: usize,
+    /// Rays cast to find their reach.
     pub rays: u64,
+    /// Bytes the reaches hold.
     pub bytes: usize,
 }
 

@@ -27,6 +27,7 @@ pub struct FormFactors {
     pub escape: Vec<f32>,
     /// Share of each element's hemisphere that ends on the back of a one-sided surface.
     pub back: Vec<f32>,
+    /// What the rays and links came to.
     pub stats: FormFactorStats,
 }
 
@@ -43,6 +44,7 @@ pub struct FormFactorStats {
     pub receiving_clusters: u64,
     /// Element pairs the rays found, before they were gathered into links.
     pub sampled_links: u64,
+    /// Hemisphere rays cast.
     pub hemisphere_rays: u64,
     /// Worst relative error of a row sum against its target after balancing.
     pub closure_error: f64,

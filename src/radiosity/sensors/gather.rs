@@ -11,15 +11,20 @@ use std::f64::consts::PI;
 /// A sensor: a point and the unit direction its receiving surface faces.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sensor {
+    /// Where the sensor is, metres.
     pub position: DVec3,
+    /// The way it faces (unit): it reads the illuminance on a plane of this normal.
     pub direction: DVec3,
 }
 
 /// Illuminance at one sensor, lux.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
 pub struct Reading {
+    /// Illuminance, lux: the direct and the inter-reflected parts.
     pub illuminance_lux: f64,
+    /// From the light sources, sky and sun directly, lux.
     pub direct_lux: f64,
+    /// Inter-reflected, lux.
     pub indirect_lux: f64,
     /// Standard error of `indirect_lux` from the spread of the gather rays' values, lux.
     #[serde(skip)]
@@ -51,10 +56,15 @@ pub struct FinalGather<'a> {
 /// solution, and optionally the final gather.
 #[derive(Clone, Copy)]
 pub struct Lighting<'a> {
+    /// The mesh the solution is over.
     pub mesh: &'a Mesh,
+    /// The Embree scene.
     pub visibility: &'a Visibility,
+    /// The sources, with the sensors' shadow rays.
     pub direct: &'a DirectLight,
+    /// Reflected radiance per element, cd/m2 per channel.
     pub reflected: &'a [Rgb],
+    /// The final gather near each reading, when on.
     pub final_gather: Option<FinalGather<'a>>,
 }
 
@@ -244,9 +254,13 @@ fn point_correction(
 pub struct Seen {
     /// Index of the ray in the sensor's sequence.
     pub ray: u32,
+    /// The ray's direction (unit).
     pub direction: DVec3,
+    /// Distance to its hit, metres.
     pub distance: f64,
+    /// The face it hit.
     pub face: u32,
+    /// The element it hit.
     pub element: usize,
 }
 

@@ -8,7 +8,9 @@ use crate::radiosity::mesh::NONE;
 
 /// The solved columns, row-major like the right-hand sides.
 pub struct BlockSolution {
+    /// The solution, column-interleaved per element.
     pub x: Vec<f32>,
+    /// Sweeps made.
     pub sweeps: u64,
     /// The tolerance was met before the sweep limit.
     pub converged: bool,

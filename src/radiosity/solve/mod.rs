@@ -29,9 +29,13 @@ pub enum SolverKind {
 
 /// The linear system `(I - R F) x = b`.
 pub struct System<'a> {
+    /// The transport operator `F`.
     pub transport: &'a Transport,
+    /// Each element's diffuse reflectance.
     pub reflectance: &'a [Rgb],
+    /// The first bounce `b`, cd/m2 per channel.
     pub source: &'a [Rgb],
+    /// Each element's area, m2.
     pub areas: &'a [f64],
 }
 
@@ -49,28 +53,35 @@ pub struct SolveSettings {
 pub struct ResidualStep {
     /// Sweep (Gauss-Seidel) or shot (progressive) number.
     pub step: u64,
+    /// The relative residual after it.
     pub residual: f64,
 }
 
 /// The solved reflected radiance and how the solve went.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Solution {
+    /// Reflected radiance per element, cd/m2 per channel.
     #[serde(skip)]
     pub reflected: Vec<Rgb>,
+    /// The solver that ran.
     pub solver: SolverKind,
     /// Sweeps or shots.
     pub iterations: u64,
+    /// Whether it reached its tolerance.
     pub converged: bool,
     /// True relative residual of the returned solution.
     pub residual: f64,
+    /// The residual after each step.
     pub history: Vec<ResidualStep>,
 }
 
 impl System<'_> {
+    /// Elements (unknowns).
     pub fn len(&self) -> usize {
         self.source.len()
     }
 
+    /// Whether there are no elements.
     pub fn is_empty(&self) -> bool {
         self.source.is_empty()
     }
