@@ -3,8 +3,8 @@
 //! module names Embree, every module imports only from the floors below it, no two files of a
 //! folder import each other in a circle, and files and functions stay a size one can read
 //! (no file over 800 lines, no function over 100, one over 60 says why on a `Long:` line of
-//! the comments above it, and no function takes more than the seven arguments clippy allows
-//! without a parameter struct).
+//! the comments above it, and no function takes more than six parameters: more want a
+//! parameter struct).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -287,6 +287,54 @@ fn functions(code: &str) -> Vec<(String, usize, usize)> {
     out
 }
 
+/// The parameters of every function in `code` (blanked by `blank_literals`) that takes more
+/// than six, `self` counted: its name and the line its `fn` is on (0-based).
+fn long_parameter_lists(code: &str) -> Vec<(String, usize)> {
+    let b = code.as_bytes();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while let Some(k) = code[i..].find("fn ").map(|k| k + i) {
+        i = k + 3;
+        if k > 0 && (b[k - 1].is_ascii_alphanumeric() || b[k - 1] == b'_') {
+            continue;
+        }
+        let name: String = code[i..]
+            .chars()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+            .collect();
+        // The parameter list: from the first `(` after the name (past any generics) to its
+        // match; parameters are its top-level commas' pieces.
+        let Some(open) = code[i..].find('(').map(|o| o + i) else {
+            continue;
+        };
+        let (mut depth, mut count, mut any) = (0i32, 0usize, false);
+        for (j, &c) in b.iter().enumerate().skip(open) {
+            match c {
+                b'(' | b'[' | b'{' | b'<' => depth += 1,
+                b')' | b']' | b'}' => depth -= 1,
+                b'>' if b[j - 1] != b'-' && b[j - 1] != b'=' => depth -= 1,
+                b',' if depth == 1 => count += 1,
+                c if depth == 1 && !c.is_ascii_whitespace() => any = true,
+                _ => {}
+            }
+            if depth == 0 {
+                // A trailing comma ends the last parameter, not a new one.
+                let trailing = code[open..j].trim_end().ends_with(',');
+                let params = if any {
+                    count + 1 - usize::from(trailing)
+                } else {
+                    0
+                };
+                if params > 6 {
+                    out.push((name.clone(), code[..k].matches('\n').count()));
+                }
+                break;
+            }
+        }
+    }
+    out
+}
+
 /// The comment and attribute lines right above line `at` of `text`.
 fn comments_above(lines: &[&str], at: usize) -> Vec<String> {
     lines[..at]
@@ -325,6 +373,9 @@ fn files_and_functions_fit_a_reader() {
         if text.contains("too_many_arguments") {
             allowances.push(path.display().to_string());
         }
+        for (name, at) in long_parameter_lists(&blank_literals(&text)) {
+            allowances.push(format!("{}:{} {name}", path.display(), at + 1));
+        }
         for (name, at, length) in functions(&blank_literals(&text)) {
             let place = format!("{}:{} {name} ({length} lines)", path.display(), at + 1);
             if length > 100 {
@@ -352,7 +403,7 @@ fn files_and_functions_fit_a_reader() {
     );
     assert!(
         allowances.is_empty(),
-        "too_many_arguments allowed (a parameter struct reads better): {allowances:#?}"
+        "functions of more than six parameters, or too_many_arguments allowed (a parameter struct reads better): {allowances:#?}"
     );
 }
 

@@ -27,8 +27,7 @@ fn scene(tris: Vec<([DVec3; 3], Rgb, u32)>, surfaces: Vec<Surface>) -> RenderSce
     let surface_of = tris.iter().map(|t| t.2).collect();
     RenderScene::new(
         triangles,
-        luminance,
-        illuminance,
+        (luminance, illuminance),
         surface_of,
         surfaces,
         Vec::new(),
@@ -103,8 +102,10 @@ fn gouraud_interpolates_the_baked_vertices() {
     ];
     let s = RenderScene::new(
         vec![t],
-        vec![[Rgb::ZERO, Rgb::splat(2.0), Rgb::splat(4.0)]],
-        vec![[0.0, 10.0, 20.0]],
+        (
+            vec![[Rgb::ZERO, Rgb::splat(2.0), Rgb::splat(4.0)]],
+            vec![[0.0, 10.0, 20.0]],
+        ),
         vec![0],
         vec![surface("s")],
         Vec::new(),

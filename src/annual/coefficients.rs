@@ -124,9 +124,9 @@ fn element_sources(
         }
         let key = 0xA11_0000_0000 ^ i as u64;
         let mut sky = [0.0f64; PATCHES];
-        let mut r = bake
-            .direct
-            .sky_coefficients(vis, e.centroid, e.normal, key, &patch_of, &mut sky);
+        let mut r =
+            bake.direct
+                .sky_coefficients(vis, (e.centroid, e.normal), key, &patch_of, &mut sky);
         for (k, v) in sky.iter().enumerate() {
             row[k] = *v as f32;
         }
@@ -256,14 +256,13 @@ fn sensor_coefficients(
         let mut sky = [0.0f64; PATCHES];
         let mut r = sensor_direct.sky_coefficients(
             vis,
-            sensor.position,
-            sensor.direction,
+            (sensor.position, sensor.direction),
             key,
             &patch_of,
             &mut sky,
         );
         let count = settings.sensor_rays.max(1);
-        r += sensors::seen_from(s, sensor, mesh, vis, count, 0xA11, |seen| {
+        r += sensors::seen_from((s, sensor), mesh, vis, count, 0xA11, |seen| {
             let j = seen.element;
             for (v, x) in rgb.iter_mut().zip(&radiance[j * width..(j + 1) * width]) {
                 *v += *x as f64;

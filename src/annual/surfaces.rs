@@ -202,8 +202,7 @@ fn vertex_coefficients(
         sky.iter_mut().for_each(|v| *v = 0.0);
         rays += bake.direct.sky_coefficients(
             &bake.visibility,
-            place.point,
-            place.normal,
+            (place.point, place.normal),
             place.key ^ 0x5EF,
             &patch_of,
             &mut sky,

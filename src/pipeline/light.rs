@@ -6,7 +6,6 @@ use super::observer::{preview, Progress};
 use super::settings::BakeSettings;
 use super::stage::Run;
 use super::{memory, report};
-use crate::daylight::glazing::Glazing;
 use crate::error::{Result, Warning};
 use crate::math::{DVec3, Rgb};
 use crate::radiosity::direct::{DirectLight, Portal, MAX_PORTALS};
@@ -17,7 +16,6 @@ use crate::radiosity::refine::{RefineSettings, Refined, Refinement};
 use crate::radiosity::solve::{self, Solution, SolverKind, System};
 use crate::radiosity::visibility::Visibility;
 use crate::radiosity::{groups, refine, sensors};
-use crate::scene::Scene;
 use rayon::prelude::*;
 use std::f64::consts::PI;
 
@@ -118,14 +116,7 @@ impl Run<'_> {
                 g.mesh.elements.len()
             ),
         )?;
-        let direct = self.direct_light(
-            &g.scene,
-            &g.mesh,
-            &g.visibility,
-            &g.panes,
-            &g.triangles,
-            settings,
-        );
+        let direct = self.direct_light(g, settings);
         let glazing_face = g.mesh.glazing_faces(&g.scene);
         let Refined {
             samples: direct_samples,
@@ -211,15 +202,9 @@ impl Run<'_> {
 
     /// The light sources: lamps and emissive patches, the sky, and glazing as sky portals.
     // Long: the sources, their reach and the sky portals, each with what it tells the report.
-    pub(super) fn direct_light(
-        &mut self,
-        scene: &Scene,
-        mesh: &Mesh,
-        visibility: &Visibility,
-        panes: &[Option<(DVec3, Glazing)>],
-        triangles: &[[DVec3; 3]],
-        settings: &BakeSettings,
-    ) -> DirectLight {
+    pub(super) fn direct_light(&mut self, g: &Geometry, settings: &BakeSettings) -> DirectLight {
+        let (scene, mesh, visibility) = (&g.scene, &g.mesh, &g.visibility);
+        let (panes, triangles) = (&g.panes, &g.triangles);
         let (lo, hi) = triangles.iter().flatten().fold(
             (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
             |(lo, hi), p| (lo.min(*p), hi.max(*p)),
@@ -387,13 +372,13 @@ impl Run<'_> {
     // Long: the solver chosen, its progress shown as previews, and its warnings.
     pub(super) fn solve(
         &mut self,
-        scene: &Scene,
-        mesh: &Mesh,
+        g: &Geometry,
+        lit: &Lit,
         form_factors: &FormFactors,
-        direct_illuminance: &[Rgb],
-        direct_samples: &refine::SampleTotals,
         settings: &BakeSettings,
     ) -> Solution {
+        let (scene, mesh) = (&g.scene, &g.mesh);
+        let (direct_illuminance, direct_samples) = (&lit.direct_illuminance, &lit.direct_samples);
         let areas: Vec<f64> = mesh.elements.iter().map(|e| e.area_m2).collect();
         let reflectance: Vec<Rgb> = mesh.elements.iter().map(|e| e.reflectance).collect();
         let source: Vec<Rgb> = direct_illuminance

@@ -87,14 +87,7 @@ pub fn run(
     let (form_factors, memory) = run.transport(&geometry, &lit, settings, &budget)?;
     let g = &geometry;
     let (scene, mesh) = (&g.scene, &g.mesh);
-    let solution = run.solve(
-        scene,
-        mesh,
-        &form_factors,
-        &lit.direct_illuminance,
-        &lit.direct_samples,
-        settings,
-    );
+    let solution = run.solve(g, &lit, &form_factors, settings);
     let indirect_illuminance = indirect_illuminance(&form_factors, &solution.reflected);
     let energy = run.energy_balance(g, &lit, &form_factors, &indirect_illuminance, &solution);
     let mut baked = run.bake(scene, mesh, &lit.direct_samples, &indirect_illuminance);

@@ -129,8 +129,7 @@ pub fn refine(
             direct,
             glazing_face,
             &mut cache,
-            &mut rays,
-            &mut covered_points,
+            (&mut rays, &mut covered_points),
         );
         if pass == 0 {
             let area: f64 = mesh.total_area_m2();
@@ -212,8 +211,7 @@ pub fn evaluate(
         direct,
         glazing_face,
         &mut cache,
-        &mut rays,
-        &mut covered_points,
+        (&mut rays, &mut covered_points),
     ));
     (
         SampleTotals {
@@ -359,9 +357,10 @@ fn evaluate_direct(
     direct: &DirectLight,
     glazing_face: &[bool],
     cache: &mut PointCache,
-    rays: &mut u64,
-    covered_points: &mut u64,
+    counts: (&mut u64, &mut u64),
 ) -> Vec<[u32; 7]> {
+    // Rays cast, and sample points another surface covers.
+    let (rays, covered_points) = counts;
     let known = cache.values.len();
     let mut missing: Vec<(u32, DVec3)> = Vec::new();
     let places: Vec<[u32; 7]> = (0..mesh.elements.len() as u32)
@@ -376,9 +375,7 @@ fn evaluate_direct(
             })
         })
         .collect();
-    let sample = |&(face, p): &(u32, DVec3)| {
-        sample_point(mesh, vis, direct, glazing_face, face, mesh.weld_key(p), p)
-    };
+    let sample = |&(face, p): &(u32, DVec3)| sample_point(mesh, vis, direct, glazing_face, face, p);
     if crate::cluster::size() > 1 {
         // Over MPI ranks: each point is keyed by its face and place, so each rank samples its
         // share and all ranks get every point (`cluster::map_rows`), as one process has them.
@@ -509,7 +506,7 @@ pub fn sample_place(
     })
 }
 
-/// The direct light at one sample point `p` of `face` (welded key `key`): the sample, its rays,
+/// The direct light at one sample point `p` of `face`: the sample, its rays,
 /// and whether another surface covers the point.
 fn sample_point(
     mesh: &Mesh,
@@ -517,9 +514,9 @@ fn sample_point(
     direct: &DirectLight,
     glazing_face: &[bool],
     face: u32,
-    key: [i64; 3],
     p: DVec3,
 ) -> (DirectSample, u64, bool) {
+    let key = mesh.weld_key(p);
     let Some(SamplePlace {
         point: p,
         normal: n,

@@ -119,13 +119,14 @@ impl RenderScene {
     /// Assemble from triangles; computes normals and the scene size.
     pub fn new(
         triangles: Vec<[DVec3; 3]>,
-        luminance: Vec<[Rgb; 3]>,
-        illuminance: Vec<[f64; 3]>,
+        corner_light: (Vec<[Rgb; 3]>, Vec<[f64; 3]>),
         surface_of: Vec<u32>,
         surfaces: Vec<Surface>,
         cameras: Vec<Camera>,
         lights: Vec<Light>,
     ) -> RenderScene {
+        // Each corner's exitant luminance (cd/m2) and incident illuminance (lux).
+        let (luminance, illuminance) = corner_light;
         let normals: Vec<DVec3> = triangles
             .iter()
             .map(|t| crate::math::triangle_normal(t[0], t[1], t[2]))
@@ -251,8 +252,7 @@ impl RenderScene {
             channels,
             ..RenderScene::new(
                 triangles,
-                luminance,
-                illuminance,
+                (luminance, illuminance),
                 surface_of,
                 surfaces,
                 scene.cameras.clone(),

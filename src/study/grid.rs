@@ -130,21 +130,35 @@ pub enum Area<'a> {
     },
 }
 
+/// A work-plane grid as a study names it (`horizontal`'s parameters).
+#[derive(Clone, Copy)]
+pub struct HorizontalGrid<'a> {
+    /// The grid's name.
+    pub name: &'a str,
+    /// The floor it lies over.
+    pub area: &'a Area<'a>,
+    /// Height above the floor, metres.
+    pub height: f64,
+    /// Band left out along the floor's edges, metres.
+    pub border: f64,
+    /// Point spacing, metres (default: EN 12464-1's for the floor's size).
+    pub spacing: Option<f64>,
+}
+
 /// Grid over a floor, `height` above it, leaving out a band `border` wide along its edges.
 ///
 /// # Errors
 /// No such surface, no up-facing part, an area smaller than the border leaves, or a bad value;
 /// the message names the study file and the grid.
 // Long: the floor's outline, border, spacing and points laid out in order, each refusal naming the grid.
-pub fn horizontal(
-    scene: &Scene,
-    name: &str,
-    area: &Area,
-    height: f64,
-    border: f64,
-    spacing: Option<f64>,
-    file: &Path,
-) -> Result<Grid> {
+pub fn horizontal(scene: &Scene, spec: &HorizontalGrid, file: &Path) -> Result<Grid> {
+    let HorizontalGrid {
+        name,
+        area,
+        height,
+        border,
+        spacing,
+    } = *spec;
     let invalid = invalid_grid(file, name);
     if !(height.is_finite() && border >= 0.0 && border.is_finite()) {
         return Err(invalid(format!(
@@ -471,20 +485,20 @@ mod tests {
     #[test]
     fn region_grid() {
         let scene = Scene::default();
-        let g = horizontal(
-            &scene,
-            "desk",
-            &Area::Region {
-                min: [0.0, 0.0],
-                max: [4.0, 3.0],
-                floor: 0.0,
-            },
-            0.8,
-            0.5,
-            None,
-            Path::new("study.json"),
-        )
-        .unwrap();
+        let region = |max| Area::Region {
+            min: [0.0, 0.0],
+            max,
+            floor: 0.0,
+        };
+        let (big, tiny) = (region([4.0, 3.0]), region([0.8, 3.0]));
+        let desk = |name, area| HorizontalGrid {
+            name,
+            area,
+            height: 0.8,
+            border: 0.5,
+            spacing: None,
+        };
+        let g = horizontal(&scene, &desk("desk", &big), Path::new("study.json")).unwrap();
         // 3 x 2 m inside the border: p = 0.2 x 5^log10(3) = 0.431 m, so 7 x 5 cells.
         assert_eq!((g.columns, g.rows), (7, 5));
         assert_eq!(g.sensors.len(), 35);
@@ -493,19 +507,6 @@ mod tests {
             assert!(s.position.x > 0.5 && s.position.x < 3.5);
             assert!(s.position.z > 0.5 && s.position.z < 2.5);
         }
-        assert!(horizontal(
-            &scene,
-            "tiny",
-            &Area::Region {
-                min: [0.0, 0.0],
-                max: [0.8, 3.0],
-                floor: 0.0
-            },
-            0.8,
-            0.5,
-            None,
-            Path::new("study.json")
-        )
-        .is_err());
+        assert!(horizontal(&scene, &desk("tiny", &tiny), Path::new("study.json")).is_err());
     }
 }

@@ -179,19 +179,19 @@ pub fn grids(study: &StudyFile, scene: &Scene, path: &Path) -> Result<Vec<Grid>>
     if study.grids.is_empty() && study.points.is_empty() {
         // Nothing asked for: a work plane over the whole model's footprint.
         let (lo, hi) = (scene.bounds_min, scene.bounds_max);
-        out.push(grid::horizontal(
-            scene,
-            "work plane",
-            &Area::Region {
-                min: [lo.x, lo.z],
-                max: [hi.x, hi.z],
-                floor: lo.y,
-            },
-            default_height(),
-            default_border(),
-            None,
-            path,
-        )?);
+        let area = Area::Region {
+            min: [lo.x, lo.z],
+            max: [hi.x, hi.z],
+            floor: lo.y,
+        };
+        let spec = grid::HorizontalGrid {
+            name: "work plane",
+            area: &area,
+            height: default_height(),
+            border: default_border(),
+            spacing: None,
+        };
+        out.push(grid::horizontal(scene, &spec, path)?);
     }
     for spec in &study.grids {
         let g = match spec {
@@ -219,7 +219,14 @@ pub fn grids(study: &StudyFile, scene: &Scene, path: &Path) -> Result<Vec<Grid>>
                         })
                     }
                 };
-                grid::horizontal(scene, name, &area, *height, *border, *spacing, path)?
+                let spec = grid::HorizontalGrid {
+                    name,
+                    area: &area,
+                    height: *height,
+                    border: *border,
+                    spacing: *spacing,
+                };
+                grid::horizontal(scene, &spec, path)?
             }
             GridSpec::Wall {
                 name,

@@ -92,8 +92,7 @@ pub fn read(path: &Path) -> Result<Option<RenderScene>> {
         channels,
         ..RenderScene::new(
             triangles.positions,
-            triangles.luminance,
-            triangles.illuminance,
+            (triangles.luminance, triangles.illuminance),
             triangles.surface_of,
             surfaces,
             cameras,

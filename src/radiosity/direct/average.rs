@@ -26,11 +26,12 @@ pub(super) fn receiver_form_factor(
     corners: &[DVec3; 3],
     centroid: DVec3,
     radius: f64,
-    em: &Emitter,
-    em_radius: f64,
+    emitter: (&Emitter, f64),
     gap: f64,
     inner: impl Fn(DVec3) -> f64,
 ) -> f64 {
+    // The emitter and its bounding radius.
+    let (em, em_radius) = emitter;
     let level = |separation: f64, step: f64| {
         if separation > 4.0 * step {
             0
@@ -112,9 +113,10 @@ impl DirectLight {
                     continue;
                 }
                 let gap = self.emitter_gap(em, centroid);
-                let f = receiver_form_factor(corners, centroid, radius, em, nd.radius, gap, |p| {
-                    self.emitter_form_factor(em, p, n)
-                });
+                let f =
+                    receiver_form_factor(corners, centroid, radius, (em, nd.radius), gap, |p| {
+                        self.emitter_form_factor(em, p, n)
+                    });
                 total += em.luminance * (PI * f);
             } else if self.summable(nd, distance / (nd.radius + radius))
                 || self.unreached(node, cell)

@@ -64,7 +64,12 @@ impl DirectLight {
         let shot: Vec<(usize, Option<Reach>)> = (0..count)
             .into_par_iter()
             .filter(|&i| (REACH_MEMBERS..2 * REACH_MEMBERS).contains(&members(i)))
-            .map(|i| (i, self.shoot(vis, &grid, i, lo - pad, hi + pad, max_cells)))
+            .map(|i| {
+                (
+                    i,
+                    self.shoot(vis, &grid, i, [lo - pad, hi + pad], max_cells),
+                )
+            })
             .collect();
         let rays = shot.len() as u64 * REACH_RAYS as u64;
         let mut node: Vec<Option<Reach>> = vec![None; count];
@@ -98,16 +103,17 @@ impl DirectLight {
         }
     }
 
-    /// The reach of node `i` from its own rays (see `with_reach`).
+    /// The reach of node `i` from its own rays (see `with_reach`), within `bounds` (the
+    /// lower and upper corners, metres).
     pub(super) fn shoot(
         &self,
         vis: &Visibility,
         grid: &Grid,
         i: usize,
-        lo: DVec3,
-        hi: DVec3,
+        bounds: [DVec3; 2],
         max_cells: usize,
     ) -> Option<Reach> {
+        let [lo, hi] = bounds;
         let nd = &self.nodes[i];
         let rotation = hash_offset(self.settings.seed ^ 0x4EAC_4000 ^ ((i as u64) << 24));
         let segments: Vec<(DVec3, DVec3)> = (0..REACH_RAYS)

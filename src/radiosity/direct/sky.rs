@@ -65,19 +65,20 @@ impl DirectLight {
         (e, view, variance, rays)
     }
 
-    /// Sky light at `x` binned by direction: adds to `out[bin(d)]` the weight of every sample
+    /// Sky light at `x` (facing `n`, `at = (x, n)`) binned by direction: adds to `out[bin(d)]`
+    /// the weight of every sample
     /// toward `d`, so that `sum_k out[k] L_k` estimates the illuminance from a sky of
     /// luminance `L_k` in bin `k` (the daylight coefficients of Tregenza and Waters 1983, from
     /// the same unbiased samples as `sky_light`). Returns the rays cast.
     pub fn sky_coefficients(
         &self,
         vis: &Visibility,
-        x: DVec3,
-        n: DVec3,
+        at: (DVec3, DVec3),
         key: u64,
         bin: &dyn Fn(DVec3) -> usize,
         out: &mut [f64],
     ) -> u64 {
+        let (x, n) = at;
         let at = At {
             vis,
             x,

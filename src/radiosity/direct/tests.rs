@@ -84,9 +84,10 @@ fn receiver_rule_matches_a_fine_quadrature() {
             .fold(0.0, f64::max);
         let gap =
             (crate::math::closest_point_on_triangle(centroid, &em.corners) - centroid).length();
-        let rule = receiver_form_factor(&corners, centroid, radius, em, em_radius(em), gap, |p| {
-            point_to_front_polygon(p, n, &em.corners, em.normal)
-        });
+        let rule =
+            receiver_form_factor(&corners, centroid, radius, (em, em_radius(em)), gap, |p| {
+                point_to_front_polygon(p, n, &em.corners, em.normal)
+            });
         let fine = area_to_polygon(&corners, n, &em.corners, em.normal, 6);
         let separation = (em.centroid - centroid).length() / (radius + em_radius(em));
         let before = match separation {

@@ -172,7 +172,7 @@ pub(super) fn hemisphere(
     let mut inverse_distances = 0.0;
     let mut hit_rays = 0u64;
     let origin = vis.offset(sensor.position, sensor.direction);
-    let mut rays = seen_from(s, sensor, mesh, vis, rays_per_sensor, seed, |seen| {
+    let mut rays = seen_from((s, sensor), mesh, vis, rays_per_sensor, seed, |seen| {
         let j = seen.element;
         let mut l = reflected[j];
         if let Some(fg) = &lighting.final_gather {
@@ -264,18 +264,19 @@ pub struct Seen {
     pub element: usize,
 }
 
-/// `elements_seen` from sensor `s`, seeded `seed ^ sensor_key(s)`: the one hemisphere sampling
-/// of the sensors, the viewer's points and the annual coefficients (which pass their own
-/// `seed`, so that their rays are not the sensors').
+/// `elements_seen` from sensor number `s` at `sensor` (`at = (s, sensor)`), seeded
+/// `seed ^ sensor_key(s)`: the one hemisphere sampling of the sensors, the viewer's points and
+/// the annual coefficients (which pass their own `seed`, so that their rays are not the
+/// sensors').
 pub fn seen_from(
-    s: usize,
-    sensor: &Sensor,
+    at: (usize, &Sensor),
     mesh: &Mesh,
     vis: &Visibility,
     rays: u32,
     seed: u64,
     seen: impl FnMut(Seen),
 ) -> u64 {
+    let (s, sensor) = at;
     elements_seen(sensor, mesh, vis, rays, seed ^ sensor_key(s), seen)
 }
 
