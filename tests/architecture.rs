@@ -231,12 +231,11 @@ fn blank_literals(src: &str) -> String {
     String::from_utf8_lossy(&out).into_owned()
 }
 
-/// Every function with a body in `src` (blanked by `blank_literals`): its name, the line its
-/// `fn` is on (0-based), and its length in lines, from that line to its closing brace.
-fn functions(code: &str) -> Vec<(String, usize, usize)> {
+/// Every `fn` keyword of `code` (blanked by `blank_literals`): the name after it (empty for a
+/// function pointer type), where the keyword is, and where the name starts.
+fn fn_keywords(code: &str) -> Vec<(String, usize, usize)> {
     let b = code.as_bytes();
     let mut out = Vec::new();
-    let line_of = |k: usize| b[..k].iter().filter(|&&c| c == b'\n').count();
     let mut i = 0;
     while let Some(k) = code[i..].find("fn ").map(|k| k + i) {
         i = k + 3;
@@ -247,6 +246,18 @@ fn functions(code: &str) -> Vec<(String, usize, usize)> {
             .chars()
             .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
             .collect();
+        out.push((name, k, i));
+    }
+    out
+}
+
+/// Every function with a body in `src` (blanked by `blank_literals`): its name, the line its
+/// `fn` is on (0-based), and its length in lines, from that line to its closing brace.
+fn functions(code: &str) -> Vec<(String, usize, usize)> {
+    let b = code.as_bytes();
+    let mut out = Vec::new();
+    let line_of = |k: usize| b[..k].iter().filter(|&&c| c == b'\n').count();
+    for (name, k, i) in fn_keywords(code) {
         if name.is_empty() {
             continue;
         }
@@ -292,16 +303,7 @@ fn functions(code: &str) -> Vec<(String, usize, usize)> {
 fn long_parameter_lists(code: &str) -> Vec<(String, usize)> {
     let b = code.as_bytes();
     let mut out = Vec::new();
-    let mut i = 0;
-    while let Some(k) = code[i..].find("fn ").map(|k| k + i) {
-        i = k + 3;
-        if k > 0 && (b[k - 1].is_ascii_alphanumeric() || b[k - 1] == b'_') {
-            continue;
-        }
-        let name: String = code[i..]
-            .chars()
-            .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
-            .collect();
+    for (name, k, i) in fn_keywords(code) {
         // The parameter list: from the first `(` after the name (past any generics) to its
         // match; parameters are its top-level commas' pieces.
         let Some(open) = code[i..].find('(').map(|o| o + i) else {

@@ -139,7 +139,7 @@ fn job(args: &BakeArgs, threads: usize) -> Result<BakeJob> {
         }),
         tolerance: Some(args.tolerance),
         contact_tolerance_share: Some(args.contact_tolerance),
-        max_memory_bytes: Some(args.max_memory.unwrap_or(0)),
+        max_memory_bytes: args.max_memory,
         final_gather_near: Some(args.final_gather),
         viewer_points: Some(args.viewer_points),
         light_groups: Some(!args.no_light_groups),

@@ -159,10 +159,11 @@ pub fn solve(groups: &[LightGroup], inputs: &Inputs) -> Solved {
         });
     let solved = block::solve(inputs.transport, &rho, &channel, &rhs, inputs.tolerance);
     drop(rhs);
+    let area: f64 = mesh.elements.iter().map(|e| e.area_m2).sum();
     let lights = direct
         .into_iter()
         .enumerate()
-        .map(|(g, d)| group_light(inputs, &solved.x[..], columns, g, d))
+        .map(|(g, d)| group_light(inputs, (&solved.x[..], columns), g, d, area))
         .collect();
     Solved {
         lights,
@@ -233,17 +234,18 @@ fn groups_direct(groups: &[LightGroup], inputs: &Inputs) -> (Vec<GroupDirect>, u
     (direct, rays)
 }
 
-/// Group `g`'s light from the block solve's reflected radiance `x` (`columns` a row, three
-/// a group): its inter-reflected illuminance and its mean over the mesh.
+/// Group `g`'s light from the block solve's reflected radiance (`solved`: the solution and
+/// its columns a row, three a group): its inter-reflected illuminance and its mean over the
+/// mesh of `area` m2.
 fn group_light(
     inputs: &Inputs,
-    x: &[f32],
-    columns: usize,
+    solved: (&[f32], usize),
     g: usize,
     (samples, averages, emitting): GroupDirect,
+    area: f64,
 ) -> GroupLight {
     let mesh = inputs.mesh;
-    let area: f64 = mesh.elements.iter().map(|e| e.area_m2).sum();
+    let (x, columns) = solved;
     let reflected: Vec<Rgb> = (0..mesh.elements.len())
         .map(|i| {
             let x = &x[i * columns + 3 * g..i * columns + 3 * g + 3];
