@@ -28,6 +28,7 @@ fn read(b: &Bake, sensors: &[Sensor], seed: u64, reuse: f64) -> Readings {
         direct: &direct,
         reflected: &b.solution.reflected,
         final_gather: None,
+        key: 0,
     };
     gather_with(sensors, &lighting, draft.sensor_rays, seed, reuse)
 }

@@ -69,6 +69,17 @@ pub struct BakeArgs {
     /// by quality: draft and medium 0.2, high 0.1).
     #[arg(long, value_name = "ACCURACY")]
     pub sensor_reuse: Option<f64>,
+    /// The baked file's fidelity: an edge of the display mesh splits where a point reading at
+    /// its midpoint differs from what a viewer interpolates there by more than this share
+    /// (plus the reading's noise); 0 reads every vertex and refines nothing (default by
+    /// quality: draft 0.1, medium 0.03, high 0.02).
+    #[arg(long, value_name = "SHARE")]
+    pub display_tolerance: Option<f64>,
+    /// The most vertices the display mesh may have, as a multiple of the element mesh's; the
+    /// summary says when it stopped the refinement (default by quality: draft 1.5, medium 2,
+    /// high 3).
+    #[arg(long, value_name = "TIMES")]
+    pub vertex_budget: Option<f64>,
     /// Do not solve each light group apart: the baked file then cannot be relit
     /// (`lambert relight`), and the bake is faster by about one direct-light pass a group.
     #[arg(long)]
@@ -144,6 +155,8 @@ fn job(args: &BakeArgs, threads: usize) -> Result<BakeJob> {
         viewer_points: Some(args.viewer_points),
         light_groups: Some(!args.no_light_groups),
         sensor_reuse: args.sensor_reuse,
+        display_tolerance: args.display_tolerance,
+        vertex_budget: args.vertex_budget,
     });
     let sky = args.sky.map(|model| sky(args, model)).transpose()?;
     Ok(BakeJob {
@@ -254,6 +267,19 @@ fn print_summary(job: &BakeJob, done: &Baked) {
         r.illuminance.max_lux,
         r.warning_count
     );
+    if let Some(d) = &r.display {
+        println!(
+            "display mesh: {} vertices from the elements' {} (budget {}), {} of {} tested edges split in {} passes to {:.1}%: {}",
+            d.vertices,
+            d.base_vertices,
+            d.vertex_budget,
+            d.split_edges,
+            d.tested_edges,
+            d.passes,
+            100.0 * d.tolerance,
+            d.stopped
+        );
+    }
     if let Some(v) = &r.viewer_error {
         println!(
             "viewer error at {} surface points: RMS {:.1}%, P95 {:.1}%, max {:.1}% (interpolated bake against exact readings; their noise {:.1}%)",

@@ -90,6 +90,7 @@ impl Lit {
                 share: settings.final_gather.share,
                 skip_face: &self.glazing_face,
             }),
+            key: 0,
         }
     }
 }

@@ -60,6 +60,8 @@ pub struct Bake {
     pub solution: Solution,
     /// Per-vertex luminance and illuminance, grouped by material (and by light group).
     pub baked: Baked,
+    /// Where the display mesh's added vertices came from (`radiosity::display`).
+    pub lineage: crate::radiosity::display::Lineage,
     /// The sensors' readings, in the order of the sensors given.
     pub readings: Vec<Reading>,
     /// Counts, stage times, rays, memory, energy balance, viewer error and warnings.
@@ -90,12 +92,16 @@ pub fn run(
     let solution = run.solve(g, &lit, &form_factors, settings);
     let indirect_illuminance = indirect_illuminance(&form_factors, &solution.reflected);
     let energy = run.energy_balance(g, &lit, &form_factors, &indirect_illuminance, &solution);
-    let mut baked = run.bake(scene, mesh, &lit.direct_samples, &indirect_illuminance);
+    let (mut baked, footings) = run.bake(scene, mesh, &lit.direct_samples, &indirect_illuminance);
     let light_groups = run.light_groups(
         &mut baked,
         &lit.group_inputs(g, &form_factors, settings),
         settings,
     );
+    let mut display_lighting =
+        lit.lighting(g, &lit.direct, &solution.reflected, &indirect_illuminance, settings);
+    display_lighting.key = DISPLAY_KEY;
+    let (display, lineage) = run.display(&mut baked, footings, &display_lighting, &lit, settings);
     let sensor_direct = lit.direct.with_emitter_rays(settings.sensor_emitter_rays);
     let lighting = lit.lighting(
         g,
@@ -129,6 +135,7 @@ pub fn run(
         },
     );
     report.light_groups = light_groups;
+    report.display = Some(display);
     let Geometry {
         scene,
         mesh,
@@ -147,10 +154,15 @@ pub fn run(
         form_factors,
         solution,
         baked,
+        lineage,
         readings,
         report,
     })
 }
+
+/// The display readings' key (`sensors::Lighting::key`): their random numbers are not the
+/// sensors' or the viewer check's.
+const DISPLAY_KEY: u64 = 0xD15A_7000_0000_0000;
 
 /// A result with a non-finite value is a failed run, not an output: the first such baked
 /// vertex (with the glTF primitive it belongs to) or sensor is named.
@@ -196,7 +208,9 @@ fn finite_results(
 /// Where each vertex of `bake.baked` takes its light from (`radiosity::bake::Stencil`): other
 /// light on the bake's elements bakes onto the same vertices through it.
 pub fn vertex_stencil(bake: &Bake) -> bake::Stencil {
-    bake::stencil(&bake.mesh, &|f| {
+    let mut stencil = bake::stencil(&bake.mesh, &|f| {
         material_of_face(&bake.scene, &bake.mesh, f)
-    })
+    });
+    crate::radiosity::display::extend(&mut stencil, &bake.lineage);
+    stencil
 }

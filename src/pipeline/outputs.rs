@@ -4,7 +4,7 @@
 use super::report::{Counts, MaterialIlluminance, Report, Stage};
 use super::settings::BakeSettings;
 use super::stage::{Run, Summary};
-use super::vertices::bake_vertices;
+use super::vertices::{bake_vertices, material_of_face};
 use super::{memory, report};
 use crate::error::Warning;
 use crate::math::Rgb;
@@ -14,6 +14,7 @@ use crate::radiosity::mesh::Mesh;
 use crate::radiosity::sensors::{self, Reading, Sensor};
 use crate::radiosity::solve::Solution;
 use crate::radiosity::viewer::{self, ViewerError};
+use crate::radiosity::display::{self, DisplayReport};
 use crate::radiosity::{groups, refine};
 use crate::scene::Scene;
 
@@ -30,20 +31,54 @@ pub(super) fn embree_share(stages: &[Stage]) -> f64 {
 }
 
 impl Run<'_> {
-    /// Elements to per-vertex light.
+    /// Elements to per-vertex light, and what each vertex stands on.
     pub(super) fn bake(
         &mut self,
         scene: &Scene,
         mesh: &Mesh,
         direct_samples: &refine::SampleTotals,
         indirect_illuminance: &[Rgb],
-    ) -> Baked {
+    ) -> (Baked, bake::Footings) {
         self.stage("bake: per-vertex light", 0, || {
+            let light = bake::ElementLight {
+                direct: direct_samples,
+                indirect: indirect_illuminance,
+                emitting: None,
+            };
             (
-                bake_vertices(scene, mesh, direct_samples, indirect_illuminance, None),
+                bake::bake(mesh, &|f| material_of_face(scene, mesh, f), &light),
                 0,
             )
         })
+    }
+
+    /// The display mesh: every vertex read, the triangles refined where interpolation misses
+    /// the readings (`radiosity::display`), and the light groups' shares scaled to them.
+    pub(super) fn display(
+        &mut self,
+        baked: &mut Baked,
+        footings: bake::Footings,
+        lighting: &sensors::Lighting,
+        lit: &super::light::Lit,
+        settings: &BakeSettings,
+    ) -> (DisplayReport, display::Lineage) {
+        let reader = display::Reader {
+            lighting: *lighting,
+            glazing_face: &lit.glazing_face,
+            seed: settings.form_factors.seed,
+        };
+        let (report, lineage) = self.stage("display: vertex readings and refinement", 0, || {
+            let (report, lineage) = display::refine(baked, footings, &reader, &settings.display);
+            let rays = report.rays;
+            ((report, lineage), rays)
+        });
+        if report.unread_vertices > 0 {
+            self.skipped.push(format!(
+                "display readings: {} of {} vertices keep the element solution's light (on glazing, or covered by a coplanar surface)",
+                report.unread_vertices, report.vertices
+            ));
+        }
+        (report, lineage)
     }
 
     /// Each light group solved apart and baked on the same vertices, its parts kept in

@@ -206,6 +206,9 @@ pub struct Report {
     pub illuminance: IlluminanceSummary,
     /// Illuminance per material, area-weighted, lux.
     pub illuminance_by_material: Vec<MaterialIlluminance>,
+    /// The display mesh: vertices read, edges split, and why its refinement stopped
+    /// (`radiosity::display`).
+    pub display: Option<crate::radiosity::display::DisplayReport>,
     /// The baked illuminance a viewer interpolates against exact point readings.
     pub viewer_error: Option<ViewerError>,
     /// Sensors read.

@@ -3,6 +3,7 @@
 use crate::daylight::sky::Sky;
 use crate::error::{Error, Result};
 use crate::radiosity::direct::DirectSettings;
+use crate::radiosity::display::DisplaySettings;
 use crate::radiosity::form_factor::FormFactorSettings;
 use crate::radiosity::solve::{SolveSettings, SolverKind};
 
@@ -62,6 +63,9 @@ pub struct BakeSettings {
     pub viewer_points: u32,
     /// Readings' final gather (`radiosity::sensors`).
     pub final_gather: FinalGatherSettings,
+    /// The display mesh: vertex readings and the refinement of the baked triangles
+    /// (`radiosity::display`).
+    pub display: DisplaySettings,
     /// Resident memory the bake may use, bytes (0: 90% of what is available when it starts;
     /// `pipeline::memory`).
     pub max_memory_bytes: u64,
@@ -108,6 +112,10 @@ pub struct Choices {
     pub light_groups: Option<bool>,
     /// Ward's accuracy for sensors sharing their inter-reflected light (0: each its own).
     pub sensor_reuse: Option<f64>,
+    /// The display mesh's tolerance, relative (0: vertices read, not refined).
+    pub display_tolerance: Option<f64>,
+    /// The display mesh's vertex budget, a multiple of the element mesh's vertices.
+    pub vertex_budget: Option<f64>,
 }
 
 impl Choices {
@@ -123,6 +131,8 @@ impl Choices {
             viewer_points: None,
             light_groups: None,
             sensor_reuse: None,
+            display_tolerance: None,
+            vertex_budget: None,
         }
     }
 }
@@ -142,6 +152,8 @@ impl BakeSettings {
         s.viewer_points = c.viewer_points.unwrap_or(s.viewer_points);
         s.light_groups = c.light_groups.unwrap_or(s.light_groups);
         s.sensor_reuse = c.sensor_reuse.unwrap_or(s.sensor_reuse);
+        s.display.tolerance = c.display_tolerance.unwrap_or(s.display.tolerance);
+        s.display.vertex_budget = c.vertex_budget.unwrap_or(s.display.vertex_budget);
         s
     }
 
@@ -156,6 +168,29 @@ impl BakeSettings {
             Quality::Draft => (1.0 / 6.0, 1.0 / 200.0, 2, 0.25, 64, 8, 4096, 0.2),
             Quality::Medium => (1.0 / 12.0, 1.0 / 400.0, 3, 0.1, 128, 16, 16384, 0.2),
             Quality::High => (1.0 / 20.0, 1.0 / 800.0, 4, 0.05, 512, 32, 65536, 0.1),
+        };
+        let display = match quality {
+            Quality::Draft => DisplaySettings {
+                tolerance: 0.1,
+                vertex_budget: 1.5,
+                passes: 2,
+                rays: 64,
+                reuse: 0.3,
+            },
+            Quality::Medium => DisplaySettings {
+                tolerance: 0.03,
+                vertex_budget: 2.0,
+                passes: 4,
+                rays: 128,
+                reuse: 0.2,
+            },
+            Quality::High => DisplaySettings {
+                tolerance: 0.02,
+                vertex_budget: 3.0,
+                passes: 6,
+                rays: 256,
+                reuse: 0.1,
+            },
         };
         BakeSettings {
             quality,
@@ -194,6 +229,7 @@ impl BakeSettings {
                 share: 8,
                 rays: 16,
             },
+            display,
             max_memory_bytes: 0,
             light_groups: true,
         }
@@ -260,6 +296,20 @@ impl BakeSettings {
             return Err(Error::Setting {
                 name: "--sensor-reuse",
                 message: format!("must be in [0, 1) (Ward's accuracy; 0: off), got {a}"),
+            });
+        }
+        let d = self.display.tolerance;
+        if !(d.is_finite() && (0.0..1.0).contains(&d)) {
+            return Err(Error::Setting {
+                name: "--display-tolerance",
+                message: format!("must be in [0, 1) (relative; 0: vertices read, not refined), got {d}"),
+            });
+        }
+        let b = self.display.vertex_budget;
+        if !(b.is_finite() && (1.0..=100.0).contains(&b)) {
+            return Err(Error::Setting {
+                name: "--vertex-budget",
+                message: format!("must be in [1, 100] times the element mesh's vertices, got {b}"),
             });
         }
         let c = self.contact_tolerance_share;

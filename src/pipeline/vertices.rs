@@ -20,7 +20,7 @@ pub(super) fn bake_vertices(
         indirect,
         emitting,
     };
-    bake::bake(mesh, &|f| material_of_face(scene, mesh, f), &light)
+    bake::bake(mesh, &|f| material_of_face(scene, mesh, f), &light).0
 }
 
 /// The material of mesh face `f`, which decides the baked group it goes to.

@@ -3,8 +3,9 @@
 //! Each element becomes one output triangle, or, where a neighbour in the same smoothing region
 //! was subdivided further (a T-junction), a fan around its centroid through the neighbour's
 //! edge points, so that both sides share those vertices and the interpolated light has no seam.
-//! Vertices are shared only within a smoothing region (one material, no crease), so light is
-//! never averaged across creases or material boundaries.
+//! Vertices are shared only within a smoothing region (one material, no crease) and on one side
+//! of the discontinuity lines through them (`Mesh::side_of`), so light is never averaged across
+//! creases, material boundaries, contacts or shadow lines, closed or open.
 //!
 //! A vertex's illuminance is its exact direct illuminance (evaluated at that point) plus the
 //! area-weighted mean inter-reflected illuminance of the elements around it; its luminance is
@@ -89,6 +90,38 @@ struct Accumulator {
     luminance: Rgb,
     illuminance: f64,
     normal: DVec3,
+    /// The vertex's footing: area-weighted material and light, and its largest element.
+    reflectance: Rgb,
+    emission: Rgb,
+    light: Rgb,
+    largest: (f64, u32),
+    /// From elements that touch the vertex without a sample of their own there (a finer
+    /// neighbour's edge point): used only when no element has one.
+    fallback: Option<(u32, Rgb)>,
+}
+
+/// What a baked vertex stands on, for reading it (`radiosity::display`): the element it is
+/// read on (the largest of its side), and the area-weighted reflectance, emission and
+/// illuminance of the elements around it (lux per channel, the element solution's).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Footing {
+    /// The element, an index into `Mesh::elements`.
+    pub element: u32,
+    /// Diffuse reflectance, per channel.
+    pub reflectance: [f32; 3],
+    /// Emitted luminance, cd/m2 per channel.
+    pub emission: [f32; 3],
+    /// Illuminance from the element solution, lux per channel: its colour is the vertex's.
+    pub light: [f32; 3],
+}
+
+/// Per baked group: each vertex's footing and each triangle's element.
+#[derive(Debug, Clone, Default)]
+pub struct Footings {
+    /// Per group, one a vertex.
+    pub vertices: Vec<Vec<Footing>>,
+    /// Per group, one a triangle: the element it lies in.
+    pub triangles: Vec<Vec<u32>>,
 }
 
 /// Build the baked mesh: the output triangles (`walk`) with every vertex's light, the
@@ -98,11 +131,11 @@ pub fn bake(
     mesh: &Mesh,
     material_of_face: &dyn Fn(u32) -> MaterialId,
     light: &ElementLight,
-) -> Baked {
+) -> (Baked, Footings) {
     let mut acc: Vec<Vec<Accumulator>> = Vec::new();
     // `walk` visits one element's samples together: its 7 direct samples are gathered once.
     let mut current: Option<(usize, [Rgb; 7])> = None;
-    let mut out = walk(mesh, material_of_face, &mut |g, v, ei, sample| {
+    let (mut out, triangles) = walk(mesh, material_of_face, &mut |g, v, ei, sample| {
         let e = &mesh.elements[ei];
         let direct = match current {
             Some((i, d)) if i == ei => d,
@@ -116,7 +149,6 @@ pub fn bake(
             Some(emits) if !emits[e.face as usize] => Rgb::ZERO,
             _ => e.emission,
         };
-        let e_total = direct[sample] + light.indirect[ei];
         if acc.len() <= g {
             acc.resize(g + 1, Vec::new());
         }
@@ -125,18 +157,38 @@ pub fn bake(
             group.resize(v as usize + 1, Accumulator::default());
         }
         let a = &mut group[v as usize];
-        a.weight += e.area_m2;
-        a.luminance += (emission + e.reflectance * e_total / std::f64::consts::PI) * e.area_m2;
-        a.illuminance += luminance(e_total) * e.area_m2;
-        a.normal += e.normal * e.area_m2;
+        let Some(sample) = sample else {
+            if a.fallback.is_none() {
+                a.fallback = Some((ei as u32, direct[6] + light.indirect[ei]));
+            }
+            return;
+        };
+        let e_total = direct[sample] + light.indirect[ei];
+        let w = e.area_m2;
+        a.weight += w;
+        a.luminance += (emission + e.reflectance * e_total / std::f64::consts::PI) * w;
+        a.illuminance += luminance(e_total) * w;
+        a.normal += e.normal * w;
+        a.reflectance += e.reflectance * w;
+        a.emission += emission * w;
+        a.light += e_total * w;
+        if w > a.largest.0 {
+            a.largest = (w, ei as u32);
+        }
     });
     acc.resize(out.len(), Vec::new());
-    resolve(&mut out, acc);
-    Baked {
-        groups: out,
-        light_groups: Vec::new(),
-        channels: Vec::new(),
-    }
+    let vertices = resolve(mesh, &mut out, acc, light.emitting);
+    (
+        Baked {
+            groups: out,
+            light_groups: Vec::new(),
+            channels: Vec::new(),
+        },
+        Footings {
+            vertices,
+            triangles,
+        },
+    )
 }
 
 /// Where each baked vertex's light comes from: the element samples around it and their
@@ -185,7 +237,13 @@ impl GroupStencil {
 /// The stencil of the bake of `mesh` (see `Stencil`).
 pub fn stencil(mesh: &Mesh, material_of_face: &dyn Fn(u32) -> MaterialId) -> Stencil {
     let mut visits: Vec<Vec<(u32, StencilTerm)>> = Vec::new();
-    let out = walk(mesh, material_of_face, &mut |g, v, ei, sample| {
+    let (out, _) = walk(mesh, material_of_face, &mut |g, v, ei, sample| {
+        // A finer neighbour's edge point takes the element's centroid sample when none of
+        // its elements has one there (`bake` does the same).
+        let (sample, weight) = match sample {
+            Some(s) => (s, mesh.elements[ei].area_m2 as f32),
+            None => (6, 0.0),
+        };
         if visits.len() <= g {
             visits.resize(g + 1, Vec::new());
         }
@@ -194,7 +252,7 @@ pub fn stencil(mesh: &Mesh, material_of_face: &dyn Fn(u32) -> MaterialId) -> Ste
             StencilTerm {
                 element: ei as u32,
                 sample: sample as u8,
-                weight: mesh.elements[ei].area_m2 as f32,
+                weight,
             },
         ));
     });
@@ -215,8 +273,17 @@ pub fn stencil(mesh: &Mesh, material_of_face: &dyn Fn(u32) -> MaterialId) -> Ste
                     k += 1;
                 }
                 let total: f32 = terms[first..].iter().map(|t| t.weight).sum();
-                for t in &mut terms[first..] {
-                    t.weight /= total.max(f32::MIN_POSITIVE);
+                if total > 0.0 {
+                    let sampled: Vec<StencilTerm> =
+                        terms.drain(first..).filter(|t| t.weight > 0.0).collect();
+                    terms.extend(sampled);
+                    for t in &mut terms[first..] {
+                        t.weight /= total;
+                    }
+                } else if terms.len() > first {
+                    // Only finer neighbours' edge points: the first element's centroid.
+                    terms.truncate(first + 1);
+                    terms[first].weight = 1.0;
                 }
             }
             starts.push(terms.len() as u32);
@@ -227,21 +294,24 @@ pub fn stencil(mesh: &Mesh, material_of_face: &dyn Fn(u32) -> MaterialId) -> Ste
 }
 
 /// The output triangles of `mesh`, one group per material (positions, indices and material
-/// only), calling `visit(group, vertex, element, sample)` for every element sample that a
-/// vertex takes its light from. Each element becomes one triangle, or a fan around its
-/// centroid through a finer neighbour's edge points (see the module's documentation).
+/// only), and the element of each triangle; calling `visit(group, vertex, element, sample)`
+/// for every element sample that a vertex takes its light from (`None`: the element touches
+/// the vertex, a finer neighbour's edge point, without a sample there). Each element becomes
+/// one triangle, or a fan around its centroid through a finer neighbour's edge points (see the
+/// module's documentation).
 // Long: one pass over the elements whose fans, edge points and callbacks share the welded corner map.
 fn walk(
     mesh: &Mesh,
     material_of_face: &dyn Fn(u32) -> MaterialId,
-    visit: &mut dyn FnMut(usize, u32, usize, usize),
-) -> Vec<BakedGroup> {
+    visit: &mut dyn FnMut(usize, u32, usize, Option<usize>),
+) -> (Vec<BakedGroup>, Vec<Vec<u32>>) {
     let region_of = |e: &crate::radiosity::mesh::Element| mesh.faces[e.face as usize].region;
     let corners = corner_keys(mesh);
     let mut groups: HashMap<u32, usize> = HashMap::new();
     let mut out: Vec<BakedGroup> = Vec::new();
-    let mut vertex_of: Vec<HashMap<(u32, [i64; 3]), u32>> = Vec::new();
-    let mut ring: Vec<(DVec3, Option<usize>)> = Vec::with_capacity(16);
+    let mut triangles: Vec<Vec<u32>> = Vec::new();
+    let mut vertex_of: Vec<HashMap<(u32, [i64; 3], u32), u32>> = Vec::new();
+    let mut ring: Vec<RingPoint> = Vec::with_capacity(16);
     for (ei, e) in mesh.elements.iter().enumerate() {
         let region = region_of(e);
         let material = material_of_face(e.face).0;
@@ -251,58 +321,85 @@ fn walk(
                 ..Default::default()
             });
             vertex_of.push(HashMap::new());
+            triangles.push(Vec::new());
             out.len() - 1
         });
         // The element's ring: corners (direct sample index 0..2), first-level edge midpoints
         // (index 3..5) and deeper edge points (no own sample).
         ring.clear();
+        let bary = mesh.nodes[e.node as usize].bary;
         for k in 0..3 {
             let (a, b) = (e.corners[k], e.corners[(k + 1) % 3]);
-            ring.push((a, Some(k)));
-            edge_points(
-                &RegionCorners {
-                    mesh,
-                    corners: &corners,
-                    region,
-                },
-                a,
-                b,
-                Some(3 + k),
-                0,
-                &mut ring,
-            );
+            ring.push(RingPoint {
+                point: a,
+                place: bary[k],
+                sample: Some(k),
+            });
+            let edge = EdgeRun {
+                a: (a, bary[k]),
+                b: (b, bary[(k + 1) % 3]),
+                sample: Some(3 + k),
+            };
+            let region_corners = RegionCorners {
+                mesh,
+                corners: &corners,
+                region,
+            };
+            edge_points(&region_corners, edge, 0, &mut ring);
         }
         let group = &mut out[g];
         let indices: Vec<u32> = ring
             .iter()
-            .map(|&(p, sample)| {
-                let key = (region, mesh.weld_key(p));
+            .map(|r| {
+                let key = (
+                    region,
+                    mesh.weld_key(r.point),
+                    mesh.side_of(e.face, r.place),
+                );
                 let index = *vertex_of[g].entry(key).or_insert_with(|| {
-                    group.positions.push(p.as_vec3().to_array());
+                    group.positions.push(r.point.as_vec3().to_array());
                     group.positions.len() as u32 - 1
                 });
-                if let Some(s) = sample {
-                    visit(g, index, ei, s);
-                }
+                visit(g, index, ei, r.sample);
                 index
             })
             .collect();
         if indices.len() == 3 {
             group.indices.extend_from_slice(&indices);
+            triangles[g].push(ei as u32);
         } else {
             group.positions.push(e.centroid.as_vec3().to_array());
             let centre = group.positions.len() as u32 - 1;
-            visit(g, centre, ei, 6);
+            visit(g, centre, ei, Some(6));
             for k in 0..indices.len() {
                 group.indices.extend_from_slice(&[
                     centre,
                     indices[k],
                     indices[(k + 1) % indices.len()],
                 ]);
+                triangles[g].push(ei as u32);
             }
         }
     }
-    out
+    (out, triangles)
+}
+
+/// A point of an element's ring: where, its place in the face (barycentric), and which of the
+/// element's 7 samples it is (`None`: a finer neighbour's edge point).
+#[derive(Clone, Copy)]
+struct RingPoint {
+    point: DVec3,
+    place: glam::DVec2,
+    sample: Option<usize>,
+}
+
+/// An element edge from `a` to `b` (each a point and its place in the face), and the sample of
+/// its midpoint.
+#[derive(Clone, Copy)]
+struct EdgeRun {
+    a: (DVec3, glam::DVec2),
+    b: (DVec3, glam::DVec2),
+    sample: Option<usize>,
 }
 
 /// Every element corner, per smoothing region: the candidates for T-junction points.
@@ -319,24 +416,60 @@ fn corner_keys(mesh: &Mesh) -> HashSet<(u32, [i64; 3])> {
     corners
 }
 
-/// Resolve the accumulators into per-vertex values. A vertex that only deeper neighbours touch
-/// always got their samples; one with no sample at all (cannot happen for corners) would stay
-/// black.
-fn resolve(out: &mut [BakedGroup], acc: Vec<Vec<Accumulator>>) {
+/// Resolve the accumulators into per-vertex values and footings. A vertex that only finer
+/// neighbours' edge points make (across a discontinuity line from them) takes the light of
+/// the element whose edge it is on, at its centroid.
+fn resolve(
+    mesh: &Mesh,
+    out: &mut [BakedGroup],
+    acc: Vec<Vec<Accumulator>>,
+    emitting: Option<&[bool]>,
+) -> Vec<Vec<Footing>> {
+    let f32s = |c: Rgb| c.as_vec3().to_array();
+    let mut footings = Vec::with_capacity(out.len());
     for (group, mut acc) in out.iter_mut().zip(acc) {
         acc.resize(group.positions.len(), Accumulator::default());
         group.luminance = Vec::with_capacity(acc.len());
         group.illuminance = Vec::with_capacity(acc.len());
         group.normals = Vec::with_capacity(acc.len());
-        for a in acc {
+        let mut footing = Vec::with_capacity(acc.len());
+        for mut a in acc {
+            if a.weight <= 0.0 {
+                if let Some((ei, light)) = a.fallback {
+                    let e = &mesh.elements[ei as usize];
+                    let emission = match emitting {
+                        Some(emits) if !emits[e.face as usize] => Rgb::ZERO,
+                        _ => e.emission,
+                    };
+                    a = Accumulator {
+                        weight: 1.0,
+                        luminance: emission + e.reflectance * light / std::f64::consts::PI,
+                        illuminance: luminance(light),
+                        normal: e.normal,
+                        reflectance: e.reflectance,
+                        emission,
+                        light,
+                        largest: (1.0, ei),
+                        fallback: None,
+                    };
+                }
+            }
             let w = a.weight.max(f64::MIN_POSITIVE);
-            group.luminance.push((a.luminance / w).as_vec3().to_array());
+            group.luminance.push(f32s(a.luminance / w));
             group.illuminance.push((a.illuminance / w) as f32);
             group
                 .normals
                 .push(a.normal.normalize_or_zero().as_vec3().to_array());
+            footing.push(Footing {
+                element: a.largest.1,
+                reflectance: f32s(a.reflectance / w),
+                emission: f32s(a.emission / w),
+                light: f32s(a.light / w),
+            });
         }
+        footings.push(footing);
     }
+    footings
 }
 
 /// The element corners of one smoothing region, welded (`Mesh::weld_key`), which an edge's
@@ -347,27 +480,26 @@ struct RegionCorners<'a> {
     region: u32,
 }
 
-/// Points of a finer neighbour on edge `a`-`b`, in order from `a`, by recursive midpoints.
-fn edge_points(
-    c: &RegionCorners,
-    a: DVec3,
-    b: DVec3,
-    sample: Option<usize>,
-    depth: u32,
-    ring: &mut Vec<(DVec3, Option<usize>)>,
-) {
+/// Points of a finer neighbour on the edge, in order from its start, by recursive midpoints.
+fn edge_points(c: &RegionCorners, edge: EdgeRun, depth: u32, ring: &mut Vec<RingPoint>) {
     let (mesh, corners, region) = (c.mesh, c.corners, c.region);
+    let ((a, qa), (b, qb)) = (edge.a, edge.b);
     // An edge no longer than the weld grid has no points between its ends.
     if depth > 20 || (b - a).length() <= 2.0 * mesh.weld_m {
         return;
     }
-    let m = a * 0.5 + b * 0.5;
+    let (m, qm) = (a * 0.5 + b * 0.5, qa * 0.5 + qb * 0.5);
     if !corners.contains(&(region, mesh.weld_key(m))) {
         return;
     }
-    edge_points(c, a, m, None, depth + 1, ring);
-    ring.push((m, sample));
-    edge_points(c, m, b, None, depth + 1, ring);
+    let half = |a, b, sample| EdgeRun { a, b, sample };
+    edge_points(c, half((a, qa), (m, qm), None), depth + 1, ring);
+    ring.push(RingPoint {
+        point: m,
+        place: qm,
+        sample: edge.sample,
+    });
+    edge_points(c, half((m, qm), (b, qb), None), depth + 1, ring);
 }
 
 /// Area-weighted statistics of the baked illuminance, integrating the linear interpolation
@@ -486,3 +618,4 @@ pub fn display_value(luminance: f64, scale: f64) -> f64 {
     let v = luminance * scale;
     (v / (1.0 + v)).clamp(0.0, 1.0)
 }
+

@@ -129,7 +129,18 @@ pub struct Mesh {
     pub n_regions: u32,
     /// Grid for welding positions, metres.
     pub weld_m: f64,
+    /// The welded edges (`Mesh::edge_key`) along contacts and shadow boundaries of the
+    /// conforming split, which light may jump across: regions end at the ones that close, and
+    /// the baked vertices on the two sides of every one stay apart (`radiosity::bake`).
+    pub discontinuities: std::collections::HashSet<EdgeKey>,
+    /// Per face, three per face in corner order: which side of the discontinuity lines through
+    /// it the corner is on, as one label shared by every face of its region that reaches the
+    /// corner without crossing one (`Mesh::side_of`).
+    pub corner_sides: Vec<u32>,
 }
+
+/// An edge by its welded end points (`Mesh::weld_key`), the lesser first.
+pub type EdgeKey = ([i64; 3], [i64; 3]);
 
 /// Barycentric weights of the 7-point degree-3 triangle rule (Stroud T2:3-1): corners,
 /// edge midpoints, centroid.
@@ -167,6 +178,8 @@ impl Mesh {
                 .collect(),
             n_regions: 0,
             weld_m,
+            discontinuities: Default::default(),
+            corner_sides: Vec::new(),
         };
         for (t, tri) in scene.triangles.iter().enumerate() {
             let material = &scene.materials[tri.material.0 as usize];
@@ -327,23 +340,25 @@ impl Mesh {
         (p / self.weld_m).round().as_i64vec3().to_array()
     }
 
+    /// The edge `a`-`b` by its welded ends, whichever way it runs.
+    pub fn edge_key(&self, a: DVec3, b: DVec3) -> EdgeKey {
+        let (a, b) = (self.weld_key(a), self.weld_key(b));
+        if a < b {
+            (a, b)
+        } else {
+            (b, a)
+        }
+    }
+
     /// Join faces that share an edge, carry the same material and meet without a crease or a
     /// discontinuity (a contact or shadow line of the conforming split).
     /// Normals are compared regardless of the side labels, so inconsistent winding in the
     /// input does not split a smooth surface.
     // Long: one flood fill over welded edges whose stack, labels and normals share the loop.
     fn assign_regions(&mut self, scene: &Scene, crease_angle: f64, discontinuities: &[[DVec3; 2]]) {
-        let edge_key = |a: DVec3, b: DVec3| {
-            let (a, b) = (self.weld_key(a), self.weld_key(b));
-            if a < b {
-                (a, b)
-            } else {
-                (b, a)
-            }
-        };
-        let apart: std::collections::HashSet<([i64; 3], [i64; 3])> = discontinuities
+        let apart: std::collections::HashSet<EdgeKey> = discontinuities
             .iter()
-            .map(|&[a, b]| edge_key(a, b))
+            .map(|&[a, b]| self.edge_key(a, b))
             .collect();
         let n = self.faces.len();
         let mut parent: Vec<u32> = (0..n as u32).collect();
@@ -354,6 +369,9 @@ impl Mesh {
             }
             x
         }
+        // The faces' corners joined where two faces of a region meet across an edge that is no
+        // discontinuity: a corner's root is its side (`corner_sides`).
+        let mut corners: Vec<u32> = (0..3 * n as u32).collect();
         let cos_crease = crease_angle.cos();
         let mut edges: HashMap<([i64; 3], [i64; 3]), Vec<u32>> = HashMap::new();
         for (f, face) in self.faces.iter().enumerate() {
@@ -384,6 +402,19 @@ impl Mesh {
                         if a != b {
                             parent[a as usize] = b;
                         }
+                        for ci in 0..3 {
+                            let at = self.weld_key(fi.corners[ci]);
+                            if at != key.0 && at != key.1 {
+                                continue;
+                            }
+                            for cj in (0..3).filter(|&c| self.weld_key(fj.corners[c]) == at) {
+                                let a = find(&mut corners, 3 * faces[i] + ci as u32);
+                                let b = find(&mut corners, 3 * faces[j] + cj as u32);
+                                if a != b {
+                                    corners[a as usize] = b;
+                                }
+                            }
+                        }
                     }
                 }
             }
@@ -396,6 +427,51 @@ impl Mesh {
             self.faces[f].region = region;
         }
         self.n_regions = region_of_root.len() as u32;
+        self.discontinuities = apart;
+        self.corner_sides = (0..3 * n as u32).map(|c| find(&mut corners, c)).collect();
+    }
+
+    /// The side label of the point at barycentric `q` of face `f` (in `[0, 3 F)` for a point on
+    /// a face corner or on an edge that is no discontinuity, `3 F + f` otherwise): two element
+    /// corners of one region at one place are one baked vertex when their labels agree, so that
+    /// values never average across a contact or shadow line, whether or not it closes a region.
+    /// Quadtree places are dyadic fractions of the face, exact in binary: the tests below are
+    /// exact.
+    pub fn side_of(&self, f: u32, q: DVec2) -> u32 {
+        let own = 3 * self.faces.len() as u32 + f;
+        let face = &self.faces[f as usize];
+        let corner = match (q.x, q.y) {
+            (u, v) if u == 0.0 && v == 0.0 => Some(0),
+            (u, v) if u == 1.0 && v == 0.0 => Some(1),
+            (u, v) if u == 0.0 && v == 1.0 => Some(2),
+            _ => None,
+        };
+        if let Some(k) = corner {
+            return self.corner_sides.get(3 * f as usize + k).copied().unwrap_or(own);
+        }
+        let edge = if q.y == 0.0 {
+            0
+        } else if q.x + q.y == 1.0 {
+            1
+        } else if q.x == 0.0 {
+            2
+        } else {
+            return own;
+        };
+        let (a, b) = (face.corners[edge], face.corners[(edge + 1) % 3]);
+        if self.discontinuities.contains(&self.edge_key(a, b)) {
+            return own;
+        }
+        // Both faces across the edge were joined at its ends: the lesser end names the side.
+        let lesser = if self.weld_key(a) < self.weld_key(b) {
+            edge
+        } else {
+            (edge + 1) % 3
+        };
+        self.corner_sides
+            .get(3 * f as usize + lesser)
+            .copied()
+            .unwrap_or(own)
     }
 
     /// Recollect the leaves into `elements`, with their geometry and averaged material.

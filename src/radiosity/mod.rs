@@ -24,6 +24,7 @@
 pub mod bake;
 pub mod conform;
 pub mod direct;
+pub mod display;
 pub mod energy;
 pub mod form_factor;
 pub mod groups;

@@ -68,6 +68,22 @@ pub(super) fn check_study(study: &StudyFile, path: &Path) -> Result<()> {
             ));
         }
     }
+    if let Some(d) = study.display_tolerance {
+        if !(d.is_finite() && (0.0..1.0).contains(&d)) {
+            return Err(invalid(
+                "display_tolerance",
+                format!("must be in [0, 1) (relative; 0: vertices read, not refined), got {d}"),
+            ));
+        }
+    }
+    if let Some(b) = study.vertex_budget {
+        if !(b.is_finite() && (1.0..=100.0).contains(&b)) {
+            return Err(invalid(
+                "vertex_budget",
+                format!("must be in [1, 100] times the element mesh's vertices, got {b}"),
+            ));
+        }
+    }
     if let Some(site) = &study.site {
         if !((-90.0..=90.0).contains(&site.latitude)
             && (-180.0..=180.0).contains(&site.longitude)

@@ -41,6 +41,13 @@ pub struct StudyFile {
     /// (`radiosity::sensors::reuse`; 0: every point gathers; absent: the quality's).
     #[serde(default)]
     pub sensor_reuse: Option<f64>,
+    /// The baked files' display tolerance (`lambert bake --display-tolerance`; absent: the
+    /// quality's).
+    #[serde(default)]
+    pub display_tolerance: Option<f64>,
+    /// The baked files' vertex budget (`lambert bake --vertex-budget`; absent: the quality's).
+    #[serde(default)]
+    pub vertex_budget: Option<f64>,
     /// A luminaire schedule (docs/luminaires.md), relative to the study file: luminaires added
     /// to the scene's lights.
     #[serde(default)]
@@ -609,6 +616,8 @@ impl StudyFile {
         Choices {
             max_memory_bytes: Some(self.max_memory_bytes),
             sensor_reuse: self.sensor_reuse,
+            display_tolerance: self.display_tolerance,
+            vertex_budget: self.vertex_budget,
             ..Choices::preset(self.quality)
         }
     }
@@ -625,6 +634,8 @@ impl StudyFile {
             emissive_scale: one(),
             two_sided: false,
             sensor_reuse: None,
+            display_tolerance: None,
+            vertex_budget: None,
             luminaires: None,
             cases: Vec::new(),
             annual: None,

@@ -440,6 +440,7 @@ pub fn readings(
         direct,
         reflected: &b.solution.reflected,
         final_gather: None,
+        key: 0,
     };
     lambert::radiosity::sensors::gather_with(sensors, &lighting, rays, seed, 0.0).values
 }

@@ -29,6 +29,12 @@ pub struct Reading {
     /// Standard error of `indirect_lux` from the spread of the gather rays' values, lux.
     #[serde(skip)]
     pub indirect_standard_error_lux: f64,
+    /// How near the surroundings are: the harmonic mean of the gather rays' distances, or the
+    /// least reach of the records a shared value came from (`reuse`), metres. Ward,
+    /// Rubinstein and Clear 1988: the inter-reflected light may change by its own size over
+    /// this distance.
+    #[serde(skip)]
+    pub harmonic_distance_m: f64,
 }
 
 /// The final gather's data: direct light at hit points and what the elements' means hold.
@@ -66,6 +72,10 @@ pub struct Lighting<'a> {
     pub reflected: &'a [Rgb],
     /// The final gather near each reading, when on.
     pub final_gather: Option<FinalGather<'a>>,
+    /// Mixed into every point's seed key (`sensor_key`): readings made for different ends
+    /// (the sensors: 0; the baked vertices, `radiosity::display`) draw different random
+    /// numbers at the same index.
+    pub key: u64,
 }
 
 /// Illuminance in lux from the light sources (lamps, the sun, emissive surfaces) at sensor `s`,
@@ -76,7 +86,7 @@ pub(super) fn sources_at(s: usize, sensor: &Sensor, lighting: &Lighting) -> (f64
         lighting.visibility,
         sensor.position,
         sensor.direction,
-        sensor_key(s),
+        sensor_key(s) ^ lighting.key,
     );
     (crate::math::luminance(sources.occluded), rays)
 }
@@ -114,6 +124,7 @@ pub(super) fn gather_each(
                 direct_lux,
                 indirect_lux: r[1],
                 indirect_standard_error_lux: r[2],
+                harmonic_distance_m: r[5],
             }
         })
         .collect();
@@ -166,13 +177,13 @@ pub(super) fn hemisphere(
     seed: u64,
 ) -> (Gathered, u64) {
     let (mesh, vis, reflected) = (lighting.mesh, lighting.visibility, lighting.reflected);
-    let key = sensor_key(s);
+    let key = sensor_key(s) ^ lighting.key;
     let mut sum = Rgb::ZERO;
     let mut squares = 0.0;
     let mut inverse_distances = 0.0;
     let mut hit_rays = 0u64;
     let origin = vis.offset(sensor.position, sensor.direction);
-    let mut rays = seen_from((s, sensor), mesh, vis, rays_per_sensor, seed, |seen| {
+    let mut rays = seen_from((s, sensor), mesh, vis, rays_per_sensor, seed ^ lighting.key, |seen| {
         let j = seen.element;
         let mut l = reflected[j];
         if let Some(fg) = &lighting.final_gather {

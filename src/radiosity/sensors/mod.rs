@@ -63,6 +63,7 @@ pub fn gather_with(
                 direct_lux,
                 indirect_lux: g.indirect_lux,
                 indirect_standard_error_lux: g.standard_error_lux,
+                harmonic_distance_m: g.harmonic_distance_m,
             }
         })
         .collect();

@@ -35,7 +35,8 @@ use std::collections::HashMap;
 
 /// Every sensor's inter-reflected light, and what it cost.
 pub struct Shared {
-    /// Per sensor: gathered or taken from records (then `harmonic_distance_m` is 0).
+    /// Per sensor: gathered or taken from records (then `harmonic_distance_m` is the least
+    /// reach of the records).
     pub indirect: Vec<Gathered>,
     /// Sensors that cast their own gather.
     pub gathered: usize,
@@ -364,6 +365,7 @@ impl Records {
             weights,
             rays,
             nearest,
+            reach,
             ..
         } = records;
         let count = used.len();
@@ -400,7 +402,7 @@ impl Records {
                 // its reduction by the count.
                 standard_error_lux: standard_error.x,
                 sky_standard_error_lux: standard_error.y,
-                harmonic_distance_m: 0.0,
+                harmonic_distance_m: reach,
             },
             agrees,
             nearest_weight: nearest,
@@ -416,6 +418,7 @@ impl Records {
         // Per record: its basis row, weight, and values (inter-reflected, sky).
         let mut used: Vec<([f64; BASIS], f64, DVec2)> = Vec::new();
         let (mut weights, mut error, mut rays, mut nearest) = (0.0, DVec2::ZERO, 0u64, 0.0f64);
+        let mut reach = f64::INFINITY;
         let mut normal = [[0.0; BASIS]; BASIS];
         let mut right = [[0.0; BASIS]; 2];
         for (r, w) in self.valid(sensor) {
@@ -435,6 +438,7 @@ impl Records {
             weights += w;
             error += w * DVec2::new(r.value.standard_error_lux, r.value.sky_standard_error_lux);
             nearest = nearest.max(w);
+            reach = reach.min(r.reach_m);
             used.push((row, w, value));
         }
         if weights <= 0.0 {
@@ -446,6 +450,7 @@ impl Records {
             error,
             rays,
             nearest,
+            reach,
             normal,
             right,
         })
@@ -465,6 +470,8 @@ struct Nearby {
     rays: u64,
     /// The largest weight.
     nearest: f64,
+    /// The least reach of the records used, metres.
+    reach: f64,
     normal: [[f64; BASIS]; BASIS],
     right: [[f64; BASIS]; 2],
 }
