@@ -152,6 +152,10 @@ impl BakeSettings {
         s.viewer_points = c.viewer_points.unwrap_or(s.viewer_points);
         s.light_groups = c.light_groups.unwrap_or(s.light_groups);
         s.sensor_reuse = c.sensor_reuse.unwrap_or(s.sensor_reuse);
+        // Vertex readings are asked for, not yet the default: at medium they cost the
+        // Radiance office 5 times its bake (107 s against 22 s, P95 of the viewer error 7.3%
+        // against 15.1%), and a relit file's mesh is not a bake's of the same dimming.
+        s.display.read = c.display_tolerance.is_some() || c.vertex_budget.is_some();
         s.display.tolerance = c.display_tolerance.unwrap_or(s.display.tolerance);
         s.display.vertex_budget = c.vertex_budget.unwrap_or(s.display.vertex_budget);
         s
@@ -162,6 +166,7 @@ impl BakeSettings {
     /// cast 256 with "exact" near pairs until 036b2df, which measured worse against Mitsuba on
     /// the Radiance office's sensors (0.67% RMS from the rays at 128, 1.14% with exact pairs at
     /// 256: `radiosity::form_factor`).
+    // Long: the three presets' values side by side, one setting a line.
     pub fn preset(quality: Quality) -> BakeSettings {
         let seed = 0x01A3_BE27;
         let (base, min, passes, contrast, rays, emitter, sensor, reuse) = match quality {
@@ -171,6 +176,7 @@ impl BakeSettings {
         };
         let display = match quality {
             Quality::Draft => DisplaySettings {
+                read: false,
                 tolerance: 0.1,
                 vertex_budget: 1.5,
                 passes: 2,
@@ -178,6 +184,7 @@ impl BakeSettings {
                 reuse: 0.3,
             },
             Quality::Medium => DisplaySettings {
+                read: false,
                 tolerance: 0.03,
                 vertex_budget: 2.0,
                 passes: 4,
@@ -185,6 +192,7 @@ impl BakeSettings {
                 reuse: 0.2,
             },
             Quality::High => DisplaySettings {
+                read: false,
                 tolerance: 0.02,
                 vertex_budget: 3.0,
                 passes: 6,

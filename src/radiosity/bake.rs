@@ -127,6 +127,7 @@ pub struct Footings {
 /// Build the baked mesh: the output triangles (`walk`) with every vertex's light, the
 /// area-weighted mean of its elements' samples (direct at the sample point plus the element's
 /// inter-reflected light).
+// Long: one accumulation over the walk's visits, the footing gathered with the light.
 pub fn bake(
     mesh: &Mesh,
     material_of_face: &dyn Fn(u32) -> MaterialId,

@@ -36,6 +36,9 @@ use std::collections::{HashMap, HashSet};
 /// What the display mesh is asked for.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
 pub struct DisplaySettings {
+    /// Whether the vertices are read at all (off: the element solution's values at the
+    /// element mesh's vertices, as `radiosity::bake` makes them).
+    pub read: bool,
     /// Largest difference, relative, between a reading and what interpolation shows there
     /// before an edge splits (0: vertices are read, nothing is refined).
     pub tolerance: f64,
@@ -87,7 +90,8 @@ pub struct DisplayReport {
     pub split_edges: usize,
     /// Passes run.
     pub passes: u32,
-    /// Why the refinement ended: `tolerance met`, `vertex budget`, `passes`, `off`.
+    /// Why the refinement ended: `tolerance met`, `vertex budget`, `passes`, or `off` (not
+    /// refined; with `readings` 0, not read either).
     pub stopped: String,
     /// Rays cast.
     pub rays: u64,
@@ -126,6 +130,7 @@ struct Value {
 
 /// Read every vertex of `baked` and refine its triangles where interpolation is wrong (see the
 /// module's documentation). `footings` are `radiosity::bake`'s for `baked`.
+// Long: read the vertices, run the passes, store; each step a call, the state handed between.
 pub fn refine(
     baked: &mut Baked,
     footings: Footings,
@@ -141,6 +146,16 @@ pub fn refine(
         vertex_budget: (total as f64 * settings.vertex_budget.max(1.0)).round() as usize,
         ..Default::default()
     };
+    let mut lineage = Lineage {
+        base: base.clone(),
+        parents: vec![Vec::new(); base.len()],
+    };
+    if !settings.read {
+        report.vertices = total;
+        report.vertex_budget = total;
+        report.stopped = "off".into();
+        return (report, lineage);
+    }
     let Footings {
         vertices: mut footing,
         triangles: mut element_of,
@@ -171,19 +186,14 @@ pub fn refine(
         .iter()
         .map(|&n| Vec::with_capacity(n))
         .collect();
-    for (&(g, v, f), r) in places.iter().zip(first) {
+    for (&(g, v, _), r) in places.iter().zip(first) {
         values[g].push(r.unwrap_or(Value {
             lux: baked.groups[g].illuminance[v] as f64,
             noise: 0.0,
             reach: 0.0,
             read: false,
         }));
-        let _ = f;
     }
-    let mut lineage = Lineage {
-        base: base.clone(),
-        parents: vec![Vec::new(); base.len()],
-    };
     work.report.stopped = if settings.tolerance > 0.0 && settings.passes > 0 {
         "passes".into()
     } else {
