@@ -311,7 +311,7 @@ fn walk(
     let mut groups: HashMap<u32, usize> = HashMap::new();
     let mut out: Vec<BakedGroup> = Vec::new();
     let mut triangles: Vec<Vec<u32>> = Vec::new();
-    let mut vertex_of: Vec<HashMap<(u32, [i64; 3], u32), u32>> = Vec::new();
+    let mut vertex_of: Vec<HashMap<VertexKey, u32>> = Vec::new();
     let mut ring: Vec<RingPoint> = Vec::with_capacity(16);
     for (ei, e) in mesh.elements.iter().enumerate() {
         let region = region_of(e);
@@ -384,6 +384,9 @@ fn walk(
     }
     (out, triangles)
 }
+
+/// A baked vertex's identity: its smoothing region, welded place and side (`Mesh::side_of`).
+type VertexKey = (u32, [i64; 3], u32);
 
 /// A point of an element's ring: where, its place in the face (barycentric), and which of the
 /// element's 7 samples it is (`None`: a finer neighbour's edge point).
