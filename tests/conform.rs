@@ -39,7 +39,7 @@ fn viewer_points(b: &Bake, seed: u64, count: u32) -> Vec<lambert::radiosity::vie
             direct: &direct,
             reflected: &b.solution.reflected,
             final_gather: None,
-        key: 0,
+            key: 0,
         },
         baked: &b.baked,
         rays: settings.sensor_rays,

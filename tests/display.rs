@@ -91,7 +91,10 @@ fn vertices_on_a_shadow_line_keep_each_side_s_light() {
         if inside_box || p.x < 0.05 || p.x > 3.95 || p.z < 0.05 || p.z > 3.95 {
             continue;
         }
-        let (a, c) = (floor.illuminance[vs[0]] as f64, floor.illuminance[vs[1]] as f64);
+        let (a, c) = (
+            floor.illuminance[vs[0]] as f64,
+            floor.illuminance[vs[1]] as f64,
+        );
         let (hi, lo) = (a.max(c), a.min(c));
         let both = direct(p, lamps[0]) + direct(p, lamps[1]);
         let one = direct(p, lamps[0]).min(direct(p, lamps[1]));
@@ -149,7 +152,14 @@ fn the_display_mesh_has_no_t_junctions_of_its_own() {
 }
 
 fn display_bake_off(scene: &Scene) -> Bake {
-    run(scene, &BakeSettings::preset(Quality::Draft), &[], 0, &Silent).expect("bake")
+    run(
+        scene,
+        &BakeSettings::preset(Quality::Draft),
+        &[],
+        0,
+        &Silent,
+    )
+    .expect("bake")
 }
 
 /// The viewer error the bake states (its own seeded points) improves when the vertices are

@@ -211,7 +211,7 @@ fn the_sun_patch_lands_where_the_geometry_puts_it() {
             direct: &direct,
             reflected: &bake.solution.reflected,
             final_gather: None,
-        key: 0,
+            key: 0,
         };
         let r = gather_with(&sensors, &lighting, 64, 3, 0.0).values;
         let expected = e_n * 60f64.to_radians().sin();

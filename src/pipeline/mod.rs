@@ -98,8 +98,13 @@ pub fn run(
         &lit.group_inputs(g, &form_factors, settings),
         settings,
     );
-    let mut display_lighting =
-        lit.lighting(g, &lit.direct, &solution.reflected, &indirect_illuminance, settings);
+    let mut display_lighting = lit.lighting(
+        g,
+        &lit.direct,
+        &solution.reflected,
+        &indirect_illuminance,
+        settings,
+    );
     display_lighting.key = DISPLAY_KEY;
     let (display, lineage) = run.display(&mut baked, footings, &display_lighting, &lit, settings);
     let sensor_direct = lit.direct.with_emitter_rays(settings.sensor_emitter_rays);

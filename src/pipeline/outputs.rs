@@ -9,12 +9,12 @@ use super::{memory, report};
 use crate::error::Warning;
 use crate::math::Rgb;
 use crate::radiosity::bake::{self, Baked};
+use crate::radiosity::display::{self, DisplayReport};
 use crate::radiosity::energy::EnergyBalance;
 use crate::radiosity::mesh::Mesh;
 use crate::radiosity::sensors::{self, Reading, Sensor};
 use crate::radiosity::solve::Solution;
 use crate::radiosity::viewer::{self, ViewerError};
-use crate::radiosity::display::{self, DisplayReport};
 use crate::radiosity::{groups, refine};
 use crate::scene::Scene;
 

@@ -310,7 +310,9 @@ impl BakeSettings {
         if !(d.is_finite() && (0.0..1.0).contains(&d)) {
             return Err(Error::Setting {
                 name: "--display-tolerance",
-                message: format!("must be in [0, 1) (relative; 0: vertices read, not refined), got {d}"),
+                message: format!(
+                    "must be in [0, 1) (relative; 0: vertices read, not refined), got {d}"
+                ),
             });
         }
         let b = self.display.vertex_budget;

@@ -622,4 +622,3 @@ pub fn display_value(luminance: f64, scale: f64) -> f64 {
     let v = luminance * scale;
     (v / (1.0 + v)).clamp(0.0, 1.0)
 }
-

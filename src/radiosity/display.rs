@@ -182,10 +182,7 @@ pub fn refine(
             .map(|&(g, v, f)| (position(&baked.groups[g], v as u32), f))
             .collect::<Vec<_>>(),
     );
-    let mut values: Vec<Vec<Value>> = base
-        .iter()
-        .map(|&n| Vec::with_capacity(n))
-        .collect();
+    let mut values: Vec<Vec<Value>> = base.iter().map(|&n| Vec::with_capacity(n)).collect();
     for (&(g, v, _), r) in places.iter().zip(first) {
         values[g].push(r.unwrap_or(Value {
             lux: baked.groups[g].illuminance[v] as f64,
@@ -321,7 +318,8 @@ impl Work<'_> {
                         continue;
                     }
                     let near = length > REACH_SHARE * va.reach.min(vb.reach);
-                    let differ = (va.lux - vb.lux).abs() > tolerance * va.lux.max(vb.lux).max(floor);
+                    let differ =
+                        (va.lux - vb.lux).abs() > tolerance * va.lux.max(vb.lux).max(floor);
                     if near || differ {
                         tested.entry((g, a, b)).or_insert(t as u32);
                     }
@@ -431,7 +429,9 @@ impl Work<'_> {
             let interpolated = Value {
                 lux: 0.5 * (s.values[g][a as usize].lux + s.values[g][b as usize].lux),
                 noise: 0.0,
-                reach: s.values[g][a as usize].reach.min(s.values[g][b as usize].reach),
+                reach: s.values[g][a as usize]
+                    .reach
+                    .min(s.values[g][b as usize].reach),
                 read: false,
             };
             known.insert(e, r.unwrap_or(interpolated));
@@ -545,15 +545,17 @@ fn add_vertex(group: &mut BakedGroup, a: u32, b: u32) -> u32 {
     group.positions.push(p.as_vec3().to_array());
     group.normals.push(n.as_vec3().to_array());
     let mean = |x: [f32; 3], y: [f32; 3]| [0, 1, 2].map(|c| 0.5 * (x[c] + y[c]));
-    group
-        .luminance
-        .push(mean(group.luminance[a as usize], group.luminance[b as usize]));
+    group.luminance.push(mean(
+        group.luminance[a as usize],
+        group.luminance[b as usize],
+    ));
     let e = 0.5 * (group.illuminance[a as usize] + group.illuminance[b as usize]);
     group.illuminance.push(e);
     for share in &mut group.shares {
-        share
-            .luminance
-            .push(mean(share.luminance[a as usize], share.luminance[b as usize]));
+        share.luminance.push(mean(
+            share.luminance[a as usize],
+            share.luminance[b as usize],
+        ));
         let e = 0.5 * (share.illuminance[a as usize] + share.illuminance[b as usize]);
         share.illuminance.push(e);
     }
@@ -671,7 +673,11 @@ pub fn extend(stencil: &mut crate::radiosity::bake::Stencil, lineage: &Lineage) 
     for (group, parents) in stencil.groups.iter_mut().zip(&lineage.parents) {
         for &(a, b) in parents {
             let mut terms: Vec<StencilTerm> = Vec::new();
-            for &t in group.terms_of(a as usize).iter().chain(group.terms_of(b as usize)) {
+            for &t in group
+                .terms_of(a as usize)
+                .iter()
+                .chain(group.terms_of(b as usize))
+            {
                 match terms
                     .iter_mut()
                     .find(|u| u.element == t.element && u.sample == t.sample)

@@ -447,7 +447,11 @@ impl Mesh {
             _ => None,
         };
         if let Some(k) = corner {
-            return self.corner_sides.get(3 * f as usize + k).copied().unwrap_or(own);
+            return self
+                .corner_sides
+                .get(3 * f as usize + k)
+                .copied()
+                .unwrap_or(own);
         }
         let edge = if q.y == 0.0 {
             0

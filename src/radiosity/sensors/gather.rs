@@ -183,19 +183,26 @@ pub(super) fn hemisphere(
     let mut inverse_distances = 0.0;
     let mut hit_rays = 0u64;
     let origin = vis.offset(sensor.position, sensor.direction);
-    let mut rays = seen_from((s, sensor), mesh, vis, rays_per_sensor, seed ^ lighting.key, |seen| {
-        let j = seen.element;
-        let mut l = reflected[j];
-        if let Some(fg) = &lighting.final_gather {
-            if let Some((correction, r)) = point_correction(fg, lighting, origin, &seen, key) {
-                l += correction;
-                hit_rays += r;
+    let mut rays = seen_from(
+        (s, sensor),
+        mesh,
+        vis,
+        rays_per_sensor,
+        seed ^ lighting.key,
+        |seen| {
+            let j = seen.element;
+            let mut l = reflected[j];
+            if let Some(fg) = &lighting.final_gather {
+                if let Some((correction, r)) = point_correction(fg, lighting, origin, &seen, key) {
+                    l += correction;
+                    hit_rays += r;
+                }
             }
-        }
-        sum += l;
-        squares += crate::math::luminance(l).powi(2);
-        inverse_distances += 1.0 / seen.distance.max(f64::MIN_POSITIVE);
-    });
+            sum += l;
+            squares += crate::math::luminance(l).powi(2);
+            inverse_distances += 1.0 / seen.distance.max(f64::MIN_POSITIVE);
+        },
+    );
     rays += hit_rays;
     let (sky, sky_rays) = lighting
         .direct
