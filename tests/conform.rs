@@ -48,36 +48,10 @@ fn viewer_points(b: &Bake, seed: u64, count: u32) -> Vec<lambert::radiosity::vie
     lambert::radiosity::viewer::compare(&solved, count).0
 }
 
-/// A 4 x 4 m floor at y = 0 facing up, a 1 m one-sided box standing at its centre, a lamp.
-fn box_on_floor(bottom: bool) -> Scene {
-    let mut b = Builder::default();
-    let floor = b.material(material("floor", 0.5, 0.0, false));
-    let block = b.material(material("block", 0.5, 0.0, false));
-    let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
-    b.quad(
-        p(0.0, 0.0, 0.0),
-        p(0.0, 0.0, 4.0),
-        p(4.0, 0.0, 4.0),
-        p(4.0, 0.0, 0.0),
-        floor,
-    );
-    let first = b.scene.triangles.len();
-    b.solid_box(p(1.5, 0.0, 1.5), p(2.5, 1.0, 2.5), block);
-    if !bottom {
-        // The solid box's first face is its bottom (facing down): drop it.
-        b.scene.triangles.drain(first..first + 2);
-    }
-    b.light(Light::Point {
-        position: p(1.0, 3.0, 1.0),
-        intensity_cd: Rgb::splat(100.0),
-    });
-    b.build()
-}
-
 #[test]
 fn a_box_on_a_floor_splits_the_floor_along_its_footprint() {
     for bottom in [false, true] {
-        let b = bake_draft(&box_on_floor(bottom), &[]);
+        let b = bake_draft(&box_on_floor(bottom, &[DVec3::new(1.0, 3.0, 1.0)]), &[]);
         let floor = baked_vertices(&b, 0);
         // An edge along the footprint: its corners are floor vertices.
         for (x, z) in [(1.5, 1.5), (2.5, 1.5), (2.5, 2.5), (1.5, 2.5)] {

@@ -5,37 +5,18 @@
 mod common;
 
 use common::*;
-use lambert::math::{DVec3, Rgb};
+use lambert::math::DVec3;
 use lambert::pipeline::{run, Bake, BakeSettings, Quality, Silent};
-use lambert::scene::light::Light;
 use lambert::scene::Scene;
 use std::collections::HashMap;
 
-/// A 4 x 4 m floor facing up, a one-sided 1 m box standing on it, two point lamps 3 m up
-/// (each its own light group); the shadow lines on the floor are hard.
+/// The box on the floor (one-sided, no bottom) under two point lamps 3 m up, each its own
+/// light group; the shadow lines on the floor are hard.
 fn box_under_lamps() -> Scene {
-    let mut b = Builder::default();
-    let floor = b.material(material("floor", 0.5, 0.0, false));
-    let block = b.material(material("block", 0.5, 0.0, false));
-    let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
-    b.quad(
-        p(0.0, 0.0, 0.0),
-        p(0.0, 0.0, 4.0),
-        p(4.0, 0.0, 4.0),
-        p(4.0, 0.0, 0.0),
-        floor,
-    );
-    let first = b.scene.triangles.len();
-    b.solid_box(p(1.5, 0.0, 1.5), p(2.5, 1.0, 2.5), block);
-    b.scene.triangles.drain(first..first + 2);
-    for x in [1.0, 3.2] {
-        b.light(Light::Point {
-            position: p(x, 3.0, 1.0),
-            intensity_cd: Rgb::splat(100.0),
-        });
-    }
-    b.build()
+    box_on_floor(false, &LAMPS)
 }
+
+const LAMPS: [DVec3; 2] = [DVec3::new(1.0, 3.0, 1.0), DVec3::new(3.2, 3.0, 1.0)];
 
 fn display_bake(scene: &Scene, tolerance: f64) -> Bake {
     let mut settings = BakeSettings::preset(Quality::Draft);
@@ -82,7 +63,7 @@ fn vertices_on_a_shadow_line_keep_each_side_s_light() {
     }
     // The lamps' direct illuminance on the floor at x, lux: I h / r^3 each.
     let direct = |x: DVec3, lamp: DVec3| 100.0 * 3.0 / (lamp - x).length().powi(3);
-    let lamps = [DVec3::new(1.0, 3.0, 1.0), DVec3::new(3.2, 3.0, 1.0)];
+    let lamps = LAMPS;
     let mut pairs = 0;
     for vs in at_place.values().filter(|vs| vs.len() == 2) {
         let p = at(floor.positions[vs[0]]);

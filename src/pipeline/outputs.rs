@@ -4,7 +4,7 @@
 use super::report::{Counts, MaterialIlluminance, Report, Stage};
 use super::settings::BakeSettings;
 use super::stage::{Run, Summary};
-use super::vertices::{bake_vertices, material_of_face};
+use super::vertices::{bake_vertices, bake_with_footings};
 use super::{memory, report};
 use crate::error::Warning;
 use crate::math::Rgb;
@@ -40,13 +40,8 @@ impl Run<'_> {
         indirect_illuminance: &[Rgb],
     ) -> (Baked, bake::Footings) {
         self.stage("bake: per-vertex light", 0, || {
-            let light = bake::ElementLight {
-                direct: direct_samples,
-                indirect: indirect_illuminance,
-                emitting: None,
-            };
             (
-                bake::bake(mesh, &|f| material_of_face(scene, mesh, f), &light),
+                bake_with_footings(scene, mesh, direct_samples, indirect_illuminance, None),
                 0,
             )
         })

@@ -15,12 +15,24 @@ pub(super) fn bake_vertices(
     indirect: &[Rgb],
     emitting: Option<&[bool]>,
 ) -> Baked {
+    bake_with_footings(scene, mesh, direct_samples, indirect, emitting).0
+}
+
+/// `bake_vertices`, with what each vertex stands on (`radiosity::bake::Footings`), which the
+/// display mesh reads on.
+pub(super) fn bake_with_footings(
+    scene: &Scene,
+    mesh: &Mesh,
+    direct_samples: &refine::SampleTotals,
+    indirect: &[Rgb],
+    emitting: Option<&[bool]>,
+) -> (Baked, bake::Footings) {
     let light = ElementLight {
         direct: direct_samples,
         indirect,
         emitting,
     };
-    bake::bake(mesh, &|f| material_of_face(scene, mesh, f), &light).0
+    bake::bake(mesh, &|f| material_of_face(scene, mesh, f), &light)
 }
 
 /// The material of mesh face `f`, which decides the baked group it goes to.

@@ -146,10 +146,7 @@ pub fn bake(
                 d
             }
         };
-        let emission = match light.emitting {
-            Some(emits) if !emits[e.face as usize] => Rgb::ZERO,
-            _ => e.emission,
-        };
+        let emission = emission_of(e, light.emitting);
         if acc.len() <= g {
             acc.resize(g + 1, Vec::new());
         }
@@ -190,6 +187,15 @@ pub fn bake(
             triangles,
         },
     )
+}
+
+/// Element `e`'s emitted luminance, cd/m2 per channel: none when its face does not emit in the
+/// light group baked (`emitting`, by face).
+fn emission_of(e: &crate::radiosity::mesh::Element, emitting: Option<&[bool]>) -> Rgb {
+    match emitting {
+        Some(emits) if !emits[e.face as usize] => Rgb::ZERO,
+        _ => e.emission,
+    }
 }
 
 /// Where each baked vertex's light comes from: the element samples around it and their
@@ -441,10 +447,7 @@ fn resolve(
             if a.weight <= 0.0 {
                 if let Some((ei, light)) = a.fallback {
                     let e = &mesh.elements[ei as usize];
-                    let emission = match emitting {
-                        Some(emits) if !emits[e.face as usize] => Rgb::ZERO,
-                        _ => e.emission,
-                    };
+                    let emission = emission_of(e, emitting);
                     a = Accumulator {
                         weight: 1.0,
                         luminance: emission + e.reflectance * light / std::f64::consts::PI,

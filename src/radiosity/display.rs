@@ -108,13 +108,11 @@ pub struct Reader<'a> {
     pub seed: u64,
 }
 
-/// Where each vertex added by the display mesh came from: per group, `(a, b)` for vertex
-/// `base + k` (the midpoint of `a` and `b`), so that values on the element mesh's vertices
-/// carry over (`radiosity::bake::Stencil`).
+/// Where each vertex added by the display mesh came from: per group, `(a, b)` for the `k`-th
+/// vertex after the element mesh's (the midpoint of `a` and `b`), so that values on the
+/// element mesh's vertices carry over (`radiosity::bake::Stencil`).
 #[derive(Debug, Clone, Default)]
 pub struct Lineage {
-    /// Per group: vertices of the element mesh's triangles.
-    pub base: Vec<usize>,
     /// Per group: the parents of each added vertex, in order.
     pub parents: Vec<Vec<(u32, u32)>>,
 }
@@ -147,7 +145,6 @@ pub fn refine(
         ..Default::default()
     };
     let mut lineage = Lineage {
-        base: base.clone(),
         parents: vec![Vec::new(); base.len()],
     };
     if !settings.read {
@@ -166,31 +163,31 @@ pub fn refine(
         report: &mut report,
         next_key: 0,
     };
-    let places: Vec<(usize, usize, Footing)> = baked
+    // Every vertex of every group in one set of readings, so that irradiance caching shares
+    // records across materials.
+    let points: Vec<(DVec3, Footing)> = baked
         .groups
         .iter()
-        .enumerate()
-        .flat_map(|(g, group)| {
-            let footing = &footing;
-            (0..group.positions.len()).map(move |v| (g, v, footing[g][v]))
+        .zip(&footing)
+        .flat_map(|(group, footing)| {
+            (0..group.positions.len()).map(move |v| (position(group, v as u32), footing[v]))
         })
         .collect();
-    let first = work.read(
-        mesh,
-        &places
-            .iter()
-            .map(|&(g, v, f)| (position(&baked.groups[g], v as u32), f))
-            .collect::<Vec<_>>(),
-    );
-    let mut values: Vec<Vec<Value>> = base.iter().map(|&n| Vec::with_capacity(n)).collect();
-    for (&(g, v, _), r) in places.iter().zip(first) {
-        values[g].push(r.unwrap_or(Value {
-            lux: baked.groups[g].illuminance[v] as f64,
-            noise: 0.0,
-            reach: 0.0,
-            read: false,
-        }));
-    }
+    let mut first = work.read(mesh, &points).into_iter();
+    let mut values: Vec<Vec<Value>> = baked
+        .groups
+        .iter()
+        .map(|group| {
+            let element_value = |e: f32| Value {
+                lux: e as f64,
+                noise: 0.0,
+                reach: 0.0,
+                read: false,
+            };
+            let mut read = |&e: &f32| first.next().flatten().unwrap_or(element_value(e));
+            group.illuminance.iter().map(&mut read).collect()
+        })
+        .collect();
     work.report.stopped = if settings.tolerance > 0.0 && settings.passes > 0 {
         "passes".into()
     } else {
@@ -566,7 +563,6 @@ fn add_vertex(group: &mut BakedGroup, a: u32, b: u32) -> u32 {
 /// material and colour.
 fn midpoint_footing(footing: &[Footing], a: u32, b: u32, element: u32) -> Footing {
     let (x, y) = (footing[a as usize], footing[b as usize]);
-    let mean = |p: [f32; 3], q: [f32; 3]| [0, 1, 2].map(|c| 0.5 * (p[c] + q[c]));
     Footing {
         element,
         reflectance: mean(x.reflectance, y.reflectance),
@@ -646,6 +642,11 @@ fn rescale_shares(group: &mut BakedGroup, v: usize, lux: f64, l: Rgb) {
         let own = Rgb::from(s.luminance[v].map(f64::from));
         s.luminance[v] = (own + (l - lum) * share).as_vec3().to_array();
     }
+}
+
+/// The mean of two colours.
+fn mean(x: [f32; 3], y: [f32; 3]) -> [f32; 3] {
+    [0, 1, 2].map(|c| 0.5 * (x[c] + y[c]))
 }
 
 fn position(group: &BakedGroup, v: u32) -> DVec3 {

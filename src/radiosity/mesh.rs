@@ -373,12 +373,10 @@ impl Mesh {
         // discontinuity: a corner's root is its side (`corner_sides`).
         let mut corners: Vec<u32> = (0..3 * n as u32).collect();
         let cos_crease = crease_angle.cos();
-        let mut edges: HashMap<([i64; 3], [i64; 3]), Vec<u32>> = HashMap::new();
+        let mut edges: HashMap<EdgeKey, Vec<u32>> = HashMap::new();
         for (f, face) in self.faces.iter().enumerate() {
             for k in 0..3 {
-                let a = self.weld_key(face.corners[k]);
-                let b = self.weld_key(face.corners[(k + 1) % 3]);
-                let key = if a < b { (a, b) } else { (b, a) };
+                let key = self.edge_key(face.corners[k], face.corners[(k + 1) % 3]);
                 edges.entry(key).or_default().push(f as u32);
             }
         }

@@ -201,6 +201,36 @@ impl Builder {
     }
 }
 
+/// A 4 x 4 m floor at y = 0 facing up (material 0), a 1 m box standing at its centre
+/// (material 1; with its bottom face or without), and a 100 cd point lamp at each of `lamps`
+/// (each its own light group).
+pub fn box_on_floor(bottom: bool, lamps: &[DVec3]) -> Scene {
+    let mut b = Builder::default();
+    let floor = b.material(material("floor", 0.5, 0.0, false));
+    let block = b.material(material("block", 0.5, 0.0, false));
+    let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+    b.quad(
+        p(0.0, 0.0, 0.0),
+        p(0.0, 0.0, 4.0),
+        p(4.0, 0.0, 4.0),
+        p(4.0, 0.0, 0.0),
+        floor,
+    );
+    let first = b.scene.triangles.len();
+    b.solid_box(p(1.5, 0.0, 1.5), p(2.5, 1.0, 2.5), block);
+    if !bottom {
+        // The solid box's first face is its bottom (facing down): drop it.
+        b.scene.triangles.drain(first..first + 2);
+    }
+    for &position in lamps {
+        b.light(Light::Point {
+            position,
+            intensity_cd: Rgb::splat(100.0),
+        });
+    }
+    b.build()
+}
+
 /// A closed box of one material.
 pub fn uniform_box(size: f64, reflectance: f64, emission: f64) -> Scene {
     let mut b = Builder::default();
