@@ -267,7 +267,7 @@ fn print_summary(job: &BakeJob, done: &Baked) {
         r.illuminance.max_lux,
         r.warning_count
     );
-    if let Some(d) = &r.display {
+    if let Some(d) = r.display.as_ref().filter(|d| d.readings > 0) {
         println!(
             "display mesh: {} vertices from the elements' {} (budget {}), {} of {} tested edges split in {} passes to {:.1}%: {}",
             d.vertices,

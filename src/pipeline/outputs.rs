@@ -67,6 +67,12 @@ impl Run<'_> {
             let rays = report.rays;
             ((report, lineage), rays)
         });
+        if !settings.display.read {
+            self.skipped.push(
+                "display readings: not asked for; the vertices carry the element solution's light (--display-tolerance or --vertex-budget reads them and refines the baked triangles)"
+                    .into(),
+            );
+        }
         if report.unread_vertices > 0 {
             self.skipped.push(format!(
                 "display readings: {} of {} vertices keep the element solution's light (on glazing, or covered by a coplanar surface)",
