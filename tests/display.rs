@@ -174,3 +174,188 @@ fn reading_the_vertices_brings_the_viewer_error_down() {
         0.0,
     );
 }
+
+/// The viewer error a bake states is a measurement at its own 200 seeded points; at 800 other
+/// points, read the same way (`radiosity::viewer::compare`, the bake's lighting with its final
+/// gather and the sensors' rays), its RMS must agree within the sampling noise of the two
+/// (the standard error of an RMS over n points: the spread of the squared errors over
+/// 2 RMS sqrt(n)). The furnished office's errors are heavy-tailed (its allowance is wide), the
+/// Cornell box's are not.
+#[test]
+fn the_stated_viewer_error_agrees_with_a_check_at_other_points() {
+    let cornell = lambert::io::gltf::import(
+        std::path::Path::new("models/cornell_box.gltf"),
+        &Default::default(),
+    )
+    .expect("models/cornell_box.gltf (python3 models/make_models.py)")
+    .scene;
+    for (name, scene) in [
+        ("furnished office", furnished_office()),
+        ("Cornell box", cornell),
+    ] {
+        stated_against_a_check(name, &scene);
+    }
+}
+
+// Long: the bake's lighting rebuilt for the check, then the statistics and their row.
+fn stated_against_a_check(name: &str, scene: &Scene) {
+    let settings = BakeSettings::preset(Quality::Draft);
+    let b = run(scene, &settings, &[], 0, &Silent).expect("bake");
+    let stated = b.report.viewer_error.clone().expect("viewer error");
+    let glazing = b.mesh.glazing_faces(&b.scene);
+    let direct = b.direct.with_emitter_rays(settings.sensor_emitter_rays);
+    let fg = settings.final_gather;
+    let solved = lambert::radiosity::viewer::Solved {
+        lighting: lambert::radiosity::sensors::Lighting {
+            mesh: &b.mesh,
+            visibility: &b.visibility,
+            direct: &direct,
+            reflected: &b.solution.reflected,
+            final_gather: Some(lambert::radiosity::sensors::FinalGather {
+                direct: &b.direct,
+                direct_average: &b.direct_illuminance,
+                indirect_average: &b.indirect_illuminance,
+                rays: fg.rays,
+                near: fg.near,
+                share: fg.share,
+                skip_face: &glazing,
+            }),
+            key: 0,
+        },
+        baked: &b.baked,
+        rays: settings.sensor_rays,
+        seed: 0x0DD5,
+    };
+    let (points, _, _) = lambert::radiosity::viewer::compare(&solved, 800);
+    let check = lambert::radiosity::viewer::summarise(&points, 0);
+    let floor = check.floor_lux;
+    let squares: Vec<f64> = points
+        .iter()
+        .map(|p| ((p.baked_lux - p.exact_lux) / p.exact_lux.max(floor)).powi(2))
+        .collect();
+    let n = squares.len() as f64;
+    let mean = squares.iter().sum::<f64>() / n;
+    let spread = (squares.iter().map(|s| (s - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    // The standard error of the RMS over n points, for the check's n and the stated 200.
+    let se = |n: f64| spread / (2.0 * check.rms.max(1e-9) * n.sqrt());
+    let allowed = 3.0 * (se(n).powi(2) + se(stated.points as f64).powi(2)).sqrt();
+    validation_row(
+        &format!("Viewer error ({name}, draft): stated against 800 other points"),
+        "the same reading path at independent points",
+        &format!(
+            "stated RMS {:.1}% at {} points, check {:.1}% at {}",
+            100.0 * stated.rms,
+            stated.points,
+            100.0 * check.rms,
+            points.len()
+        ),
+        &format!("within {:.1}% (3 standard errors)", 100.0 * allowed),
+        0.0,
+    );
+    assert!(
+        (stated.rms - check.rms).abs() <= allowed,
+        "stated {:.4} against {:.4}, allowed {:.4}",
+        stated.rms,
+        check.rms,
+        allowed
+    );
+}
+
+/// An inside corner: a 3 x 3 m floor and two 2.5 m walls meeting along x = 0 and z = 0, under a
+/// 1 x 1 m emissive panel at 2.4 m, at medium. What a viewer interpolates within 30 cm of the
+/// corner's edges against exact readings there (the sensors' path, 16,384 rays): with the
+/// vertices read, P95 within 3%, and better than the element values.
+#[test]
+fn an_inside_corner_reads_as_the_points_do() {
+    let mut b = Builder::default();
+    let grey = b.material(material("plaster", 0.7, 0.0, false));
+    let lamp = b.material(material("panel", 0.0, 2000.0, false));
+    let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+    b.quad(
+        p(0.0, 0.0, 0.0),
+        p(0.0, 0.0, 3.0),
+        p(3.0, 0.0, 3.0),
+        p(3.0, 0.0, 0.0),
+        grey,
+    );
+    b.quad(
+        p(0.0, 0.0, 0.0),
+        p(3.0, 0.0, 0.0),
+        p(3.0, 2.5, 0.0),
+        p(0.0, 2.5, 0.0),
+        grey,
+    );
+    b.quad(
+        p(0.0, 0.0, 0.0),
+        p(0.0, 2.5, 0.0),
+        p(0.0, 2.5, 3.0),
+        p(0.0, 0.0, 3.0),
+        grey,
+    );
+    b.quad(
+        p(1.0, 2.4, 1.0),
+        p(2.0, 2.4, 1.0),
+        p(2.0, 2.4, 2.0),
+        p(1.0, 2.4, 2.0),
+        lamp,
+    );
+    let scene = b.build();
+    let [(elements, _), (read, worst)] = [false, true].map(|read| corner_p95(&scene, read));
+    validation_row(
+        "Inside corner under a panel (medium): viewer error within 30 cm of the edges",
+        "exact point readings at the same points",
+        &format!(
+            "read vertices P95 {:.1}%, max {:.1}% (element values P95 {:.1}%)",
+            100.0 * read,
+            100.0 * worst,
+            100.0 * elements
+        ),
+        "P95 3%",
+        0.0,
+    );
+    assert!(
+        read <= 0.03 && read < elements,
+        "P95 {read} read, {elements} from the elements"
+    );
+}
+
+/// The P95 and the largest relative viewer error of a medium bake of `scene` (its vertices
+/// read or not) at the seeded points within 30 cm of two of the planes x, y, z = 0.
+fn corner_p95(scene: &Scene, read: bool) -> (f64, f64) {
+    let mut settings = BakeSettings::preset(Quality::Medium);
+    settings.viewer_points = 0;
+    settings.display.read = read;
+    let bake = run(scene, &settings, &[], 0, &Silent).expect("bake");
+    let direct = bake.direct.with_emitter_rays(settings.sensor_emitter_rays);
+    let solved = lambert::radiosity::viewer::Solved {
+        lighting: lambert::radiosity::sensors::Lighting {
+            mesh: &bake.mesh,
+            visibility: &bake.visibility,
+            direct: &direct,
+            reflected: &bake.solution.reflected,
+            final_gather: None,
+            key: 0,
+        },
+        baked: &bake.baked,
+        rays: settings.sensor_rays,
+        seed: 0xC0,
+    };
+    let (points, _, _) = lambert::radiosity::viewer::compare(&solved, 6000);
+    let mut near: Vec<f64> = points
+        .iter()
+        .filter(|q| {
+            q.sensor
+                .position
+                .to_array()
+                .iter()
+                .filter(|&&c| c < 0.3)
+                .count()
+                >= 2
+        })
+        .map(|q| (q.baked_lux - q.exact_lux).abs() / q.exact_lux)
+        .collect();
+    assert!(near.len() > 500, "{} points near the corner", near.len());
+    near.sort_by(f64::total_cmp);
+    let p95 = near[(0.95 * near.len() as f64).ceil() as usize - 1];
+    (p95, near[near.len() - 1])
+}
