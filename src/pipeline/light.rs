@@ -9,6 +9,7 @@ use super::{memory, report};
 use crate::error::{Result, Warning};
 use crate::math::{DVec3, Rgb};
 use crate::radiosity::direct::{DirectLight, Portal, MAX_PORTALS};
+use crate::radiosity::display;
 use crate::radiosity::energy::{self, EnergyBalance};
 use crate::radiosity::form_factor::{self, FormFactors};
 use crate::radiosity::mesh::{Element, Mesh};
@@ -91,6 +92,31 @@ impl Lit {
                 skip_face: &self.glazing_face,
             }),
             key: 0,
+        }
+    }
+}
+
+/// The display readings' key (`sensors::Lighting::key`): their random numbers are not the
+/// sensors' or the viewer check's.
+const DISPLAY_KEY: u64 = 0xD15A_7000_0000_0000;
+
+impl Lit {
+    /// What the display mesh reads (`radiosity::display`): the solution with the bake's own
+    /// direct light, keyed apart from the sensors.
+    pub(super) fn display_reader<'a>(
+        &'a self,
+        g: &'a Geometry,
+        reflected: &'a [Rgb],
+        indirect_illuminance: &'a [Rgb],
+        settings: &BakeSettings,
+    ) -> display::Reader<'a> {
+        let mut lighting =
+            self.lighting(g, &self.direct, reflected, indirect_illuminance, settings);
+        lighting.key = DISPLAY_KEY;
+        display::Reader {
+            lighting,
+            glazing_face: &self.glazing_face,
+            seed: settings.form_factors.seed,
         }
     }
 }

@@ -19,6 +19,10 @@
 //! it bakes in 11. With links priced at 0.75 a ray and 1.25 times the base rays, the budget
 //! (90% of this machine's 24 GB) stopped the block's refinement a pass early.
 //!
+//! The display mesh's vertices are priced on their own (`DISPLAY_VERTEX_BYTES`): its vertex
+//! budget is lowered to what fits, with a warning, and with no room for its readings at all it
+//! is not read.
+//!
 //! Two checks use them: after the base mesh (its elements, each with its share of links, must
 //! fit; refinement then stops at the number that fits, with a warning), and before the form
 //! factors, from the rays each element will cast (`form_factor::ray_budget`).
@@ -46,6 +50,12 @@ pub const RAYS_PER_BASE_RAY: f64 = 1.2;
 pub fn per_element_bytes(rays_per_element: f64) -> f64 {
     ELEMENT_BYTES as f64 + LINKS_PER_RAY * rays_per_element * LINK_BYTES as f64
 }
+
+/// Bytes per vertex of the display mesh while it is refined (`radiosity::display`): the baked
+/// vertex and its triangles, its footing and reading, and the pass's tested edges and marks.
+/// Measured on the Radiance office at medium with `--display-tolerance 0.03`: peak 637 MB
+/// against 430 MB without, for 200,690 display vertices (1,030 bytes each); rounded up.
+pub const DISPLAY_VERTEX_BYTES: u64 = 1_200;
 
 /// Share of the memory available at the start that the default budget takes.
 pub const DEFAULT_SHARE: f64 = 0.9;
@@ -110,6 +120,13 @@ impl Budget {
         let free = self.limit_bytes.saturating_sub(resident_bytes()) as f64;
         let here = (free / per_element_bytes(rays_per_element)).min(usize::MAX as f64 / 2.0);
         crate::cluster::min_u64(here as u64) as usize
+    }
+
+    /// The most display-mesh vertices that fit beside what is resident now
+    /// (`DISPLAY_VERTEX_BYTES` each); under MPI the least over the ranks, as `max_elements`.
+    pub fn max_display_vertices(&self) -> usize {
+        let free = self.limit_bytes.saturating_sub(resident_bytes());
+        crate::cluster::min_u64(free / DISPLAY_VERTEX_BYTES) as usize
     }
 
     /// Refuse `stage` if `more_bytes` beside what is resident now would pass the limit.
@@ -184,5 +201,6 @@ mod tests {
         let e = b.check("test", 1 << 30, "a gigabyte".into()).unwrap_err();
         assert!(e.to_string().contains("a gigabyte"), "{e}");
         assert!(b.max_elements(256.0) < 1000);
+        assert!(b.max_display_vertices() <= (1 << 20) / DISPLAY_VERTEX_BYTES as usize);
     }
 }

@@ -98,15 +98,8 @@ pub fn run(
         &lit.group_inputs(g, &form_factors, settings),
         settings,
     );
-    let mut display_lighting = lit.lighting(
-        g,
-        &lit.direct,
-        &solution.reflected,
-        &indirect_illuminance,
-        settings,
-    );
-    display_lighting.key = DISPLAY_KEY;
-    let (display, lineage) = run.display(&mut baked, footings, &display_lighting, &lit, settings);
+    let reader = lit.display_reader(g, &solution.reflected, &indirect_illuminance, settings);
+    let (display, lineage) = run.display(&mut baked, footings, &reader, settings, &budget);
     let sensor_direct = lit.direct.with_emitter_rays(settings.sensor_emitter_rays);
     let lighting = lit.lighting(
         g,
@@ -164,10 +157,6 @@ pub fn run(
         report,
     })
 }
-
-/// The display readings' key (`sensors::Lighting::key`): their random numbers are not the
-/// sensors' or the viewer check's.
-const DISPLAY_KEY: u64 = 0xD15A_7000_0000_0000;
 
 /// A result with a non-finite value is a failed run, not an output: the first such baked
 /// vertex (with the glTF primitive it belongs to) or sensor is named.

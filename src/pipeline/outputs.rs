@@ -53,17 +53,13 @@ impl Run<'_> {
         &mut self,
         baked: &mut Baked,
         footings: bake::Footings,
-        lighting: &sensors::Lighting,
-        lit: &super::light::Lit,
+        reader: &display::Reader,
         settings: &BakeSettings,
+        budget: &memory::Budget,
     ) -> (DisplayReport, display::Lineage) {
-        let reader = display::Reader {
-            lighting: *lighting,
-            glazing_face: &lit.glazing_face,
-            seed: settings.form_factors.seed,
-        };
+        let wanted = self.display_fits(baked, settings.display, budget);
         let (report, lineage) = self.stage("display: vertex readings and refinement", 0, || {
-            let (report, lineage) = display::refine(baked, footings, &reader, &settings.display);
+            let (report, lineage) = display::refine(baked, footings, reader, &wanted);
             let rays = report.rays;
             ((report, lineage), rays)
         });
@@ -170,6 +166,42 @@ impl Run<'_> {
             r.mean_illuminance_lux = Some(light.mean_lux);
         }
         reports
+    }
+
+    /// The display settings that fit the memory budget: the vertex budget lowered to what fits
+    /// (warned), the readings left out when not even the element mesh's vertices fit.
+    fn display_fits(
+        &mut self,
+        baked: &Baked,
+        asked: display::DisplaySettings,
+        budget: &memory::Budget,
+    ) -> display::DisplaySettings {
+        let mut fits = asked;
+        if !asked.read {
+            return fits;
+        }
+        let vertices: usize = baked.groups.iter().map(|g| g.positions.len()).sum();
+        let room = budget.max_display_vertices();
+        let wanted = (vertices as f64 * asked.vertex_budget).ceil() as usize;
+        if room < vertices {
+            fits.read = false;
+            self.warnings.push(Warning::new(
+                "display",
+                format!(
+                    "the memory budget holds {room} display vertices, fewer than the element mesh's {vertices}: the vertices carry the element solution's light, unread"
+                ),
+            ));
+        } else if room < wanted {
+            fits.vertex_budget = room as f64 / vertices.max(1) as f64;
+            self.warnings.push(Warning::new(
+                "display",
+                format!(
+                    "the memory budget holds {room} display vertices: the vertex budget is {:.2} times the element mesh's, not {:.2}",
+                    fits.vertex_budget, asked.vertex_budget
+                ),
+            ));
+        }
+        fits
     }
 
     /// Illuminance at the sensors: exact direct light with the sensors' larger ray budget,
