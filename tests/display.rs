@@ -359,3 +359,94 @@ fn corner_p95(scene: &Scene, read: bool) -> (f64, f64) {
     let p95 = near[(0.95 * near.len() as f64).ceil() as usize - 1];
     (p95, near[near.len() - 1])
 }
+
+/// The floor's interpolated `_ILLUMINANCE` at `(x, z)`: the floor triangle (y = 0, material 0)
+/// that holds it, interpolated linearly as a viewer does.
+fn floor_lux(b: &Bake, lux: &dyn Fn(usize, usize) -> f64, x: f64, z: f64) -> Option<f64> {
+    let (g, group) = b
+        .baked
+        .groups
+        .iter()
+        .enumerate()
+        .find(|(_, g)| g.material == 0)?;
+    for t in group.indices.chunks_exact(3) {
+        let p = [0, 1, 2].map(|k| at(group.positions[t[k] as usize]));
+        let (ax, az, bx, bz, cx, cz) = (p[0].x, p[0].z, p[1].x, p[1].z, p[2].x, p[2].z);
+        let d = (bz - cz) * (ax - cx) + (cx - bx) * (az - cz);
+        if d.abs() < 1e-12 {
+            continue;
+        }
+        let u = ((bz - cz) * (x - cx) + (cx - bx) * (z - cz)) / d;
+        let v = ((cz - az) * (x - cx) + (ax - cx) * (z - cz)) / d;
+        let w = 1.0 - u - v;
+        if u >= -1e-9 && v >= -1e-9 && w >= -1e-9 {
+            let e = |k: usize| lux(g, t[k] as usize);
+            return Some(u * e(0) + v * e(1) + w * e(2));
+        }
+    }
+    None
+}
+
+/// Relighting a display bake (its light groups' shares, one lamp at 0.3) shows on the floor
+/// what a display bake of the dimmed scene shows, within what two bakes of that scene with
+/// different seeds differ by: the meshes differ (the refinement follows the light), so they
+/// are compared at 400 seeded floor points.
+#[test]
+fn relighting_a_display_bake_matches_a_bake_of_the_dimmed_scene() {
+    let bake = |scene: &Scene, seed: u64| {
+        let mut settings = BakeSettings::preset(Quality::Draft);
+        settings.display.read = true;
+        settings.display.tolerance = 0.05;
+        settings.form_factors.seed = seed;
+        settings.direct.seed = seed;
+        run(scene, &settings, &[], 0, &Silent).expect("bake")
+    };
+    let whole = bake(&box_under_lamps(), 1);
+    let mut dimmed_scene = box_under_lamps();
+    dimmed_scene.lights[0].scale_by(0.3);
+    let (dimmed, again) = (bake(&dimmed_scene, 1), bake(&dimmed_scene, 2));
+    let relit = |g: usize, v: usize| {
+        let shares = &whole.baked.groups[g].shares;
+        0.3 * shares[0].illuminance[v] as f64 + shares[1].illuminance[v] as f64
+    };
+    fn plain(b: &Bake) -> impl Fn(usize, usize) -> f64 + '_ {
+        move |g, v| b.baked.groups[g].illuminance[v] as f64
+    }
+    let (mut error, mut noise, mut total) = (0.0, 0.0, 0.0);
+    for k in 0..400u32 {
+        // Halton points over the floor, away from the box.
+        let halton = |mut i: u32, base: u32| {
+            let (mut f, mut r) = (1.0, 0.0);
+            while i > 0 {
+                f /= base as f64;
+                r += f * (i % base) as f64;
+                i /= base;
+            }
+            r
+        };
+        let (x, z) = (0.05 + 3.9 * halton(k + 1, 2), 0.05 + 3.9 * halton(k + 1, 3));
+        if (1.45..2.55).contains(&x) && (1.45..2.55).contains(&z) {
+            continue;
+        }
+        let r = floor_lux(&whole, &relit, x, z).expect("a relit floor triangle");
+        let d = floor_lux(&dimmed, &plain(&dimmed), x, z).expect("a dimmed floor triangle");
+        let a = floor_lux(&again, &plain(&again), x, z).expect("a floor triangle");
+        error += (r - d).abs();
+        noise += (a - d).abs();
+        total += d;
+    }
+    let (error, noise) = (error / total, noise / total);
+    validation_row(
+        "Relit display bake against a display bake of the dimmed scene (draft, floor)",
+        "a second bake of the dimmed scene with other seeds",
+        &format!("mean absolute difference {:.2}%", 100.0 * error),
+        &format!("two bakes differ by {:.2}%", 100.0 * noise),
+        0.0,
+    );
+    assert!(
+        error <= noise.max(0.005) * 1.5,
+        "relit {:.3}% against the dimmed bake; two dimmed bakes {:.3}%",
+        100.0 * error,
+        100.0 * noise
+    );
+}
