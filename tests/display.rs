@@ -450,3 +450,83 @@ fn relighting_a_display_bake_matches_a_bake_of_the_dimmed_scene() {
         100.0 * noise
     );
 }
+
+/// A room (4 x 2.5 x 3 m) lit by its whole ceiling, and a 1 x 1 m panel 2 cm thick standing
+/// `gap` metres in front of the wall x = 0: the panel's back and the wall behind it see the
+/// room only through the gap around the panel.
+fn panel_before_a_wall(gap: f64) -> Scene {
+    let mut b = Builder::default();
+    let floor = b.material(material("floor", 0.3, 0.0, false));
+    let ceiling = b.material(material("ceiling", 0.0, 100.0, false));
+    let wall = b.material(material("wall", 0.5, 0.0, false));
+    let panel = b.material(material("panel", 0.6, 0.0, false));
+    b.closed_box(
+        DVec3::ZERO,
+        DVec3::new(4.0, 2.5, 3.0),
+        [floor, ceiling, wall, wall, wall, wall],
+    );
+    b.solid_box(
+        DVec3::new(gap, 0.5, 1.0),
+        DVec3::new(gap + 0.02, 1.5, 2.0),
+        panel,
+    );
+    b.build()
+}
+
+/// Lambert's readings and the path-traced reference (`common::path_trace`, 131,072 paths a
+/// point) at the gap's points (the panel's back and the wall behind it, at its centre and 15 cm
+/// from its edge) and at two open points of the room (the floor's centre, the far wall), for
+/// a panel `gap` metres from the wall; each as (Lambert, reference, its standard error), lux.
+fn gap_readings(gap: f64) -> Vec<(f64, f64, f64)> {
+    let scene = panel_before_a_wall(gap);
+    let points = [
+        (DVec3::new(gap, 1.0, 1.5), DVec3::NEG_X),
+        (DVec3::new(gap, 1.0, 1.15), DVec3::NEG_X),
+        (DVec3::new(0.0, 1.0, 1.5), DVec3::X),
+        (DVec3::new(0.0, 1.0, 1.15), DVec3::X),
+        (DVec3::new(2.5, 0.0, 1.5), DVec3::Y),
+        (DVec3::new(4.0, 1.0, 1.5), DVec3::NEG_X),
+    ];
+    let settings = BakeSettings::preset(Quality::Medium);
+    let b = run(&scene, &settings, &sensors_at(&points), 0, &Silent).expect("bake");
+    points
+        .iter()
+        .enumerate()
+        .map(|(k, &(x, n))| {
+            let (reference, se) = path_trace::irradiance(&scene, x, n, 131_072, k as u64);
+            (b.readings[k].illuminance_lux, reference, se)
+        })
+        .collect()
+}
+
+/// The reference is right where Lambert is known to be (its open room agrees with CIE 171's
+/// cases): the floor's centre and the far wall within 1% (the reference's noise there 0.4%).
+#[test]
+fn the_path_traced_reference_agrees_in_the_open_room() {
+    let r = gap_readings(0.05);
+    for &(lambert, reference, se) in &r[4..] {
+        assert!(
+            (lambert - reference).abs() <= 0.01 * reference + 2.0 * se,
+            "Lambert {lambert:.3} lx against the reference {reference:.3} +- {se:.3}"
+        );
+    }
+}
+
+/// Light reaching a panel's back and the wall behind it only through the gap between them
+/// (1, 2.5 and 5 cm): readings within 3% of the path-traced reference. Not met: measured at
+/// medium, Lambert reads -62% and -63% on the panel's back at 1 cm, +22% and +81% at 2.5 cm,
+/// +20% and +21% at 5 cm, and the wall behind it -33% / -31%, +18% / +39%, +12% / +10%. The
+/// gap is narrower than the elements on either side, whose means straddle the light coming in
+/// at its edges, and the final gather takes a second bounce from those means.
+#[test]
+#[ignore = "fails: a gap narrower than its elements is not resolved (figures in the doc comment)"]
+fn light_through_a_narrow_gap() {
+    for gap in [0.01, 0.025, 0.05] {
+        for (k, &(lambert, reference, se)) in gap_readings(gap)[..4].iter().enumerate() {
+            assert!(
+                (lambert - reference).abs() <= 0.03 * reference + 2.0 * se,
+                "gap {gap} m, point {k}: Lambert {lambert:.3} lx, reference {reference:.3} +- {se:.3}"
+            );
+        }
+    }
+}

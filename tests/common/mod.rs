@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod one_reflection;
+pub mod path_trace;
 
 use lambert::math::{DVec3, Rgb};
 use lambert::scene::light::Light;
