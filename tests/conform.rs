@@ -33,14 +33,7 @@ fn viewer_points(b: &Bake, seed: u64, count: u32) -> Vec<lambert::radiosity::vie
     let settings = BakeSettings::preset(Quality::Draft);
     let direct = b.direct.with_emitter_rays(settings.sensor_emitter_rays);
     let solved = lambert::radiosity::viewer::Solved {
-        lighting: lambert::radiosity::sensors::Lighting {
-            mesh: &b.mesh,
-            visibility: &b.visibility,
-            direct: &direct,
-            reflected: &b.solution.reflected,
-            final_gather: None,
-            key: 0,
-        },
+        lighting: lighting(b, &direct),
         baked: &b.baked,
         rays: settings.sensor_rays,
         seed,

@@ -328,14 +328,7 @@ fn corner_p95(scene: &Scene, read: bool) -> (f64, f64) {
     let bake = run(scene, &settings, &[], 0, &Silent).expect("bake");
     let direct = bake.direct.with_emitter_rays(settings.sensor_emitter_rays);
     let solved = lambert::radiosity::viewer::Solved {
-        lighting: lambert::radiosity::sensors::Lighting {
-            mesh: &bake.mesh,
-            visibility: &bake.visibility,
-            direct: &direct,
-            reflected: &bake.solution.reflected,
-            final_gather: None,
-            key: 0,
-        },
+        lighting: lighting(&bake, &direct),
         baked: &bake.baked,
         rays: settings.sensor_rays,
         seed: 0xC0,

@@ -465,15 +465,23 @@ pub fn readings(
     rays: u32,
     seed: u64,
 ) -> Vec<lambert::radiosity::sensors::Reading> {
-    let lighting = lambert::radiosity::sensors::Lighting {
+    let lighting = lighting(b, direct);
+    lambert::radiosity::sensors::gather_with(sensors, &lighting, rays, seed, 0.0).values
+}
+
+/// What readings of bake `b` gather from, with the direct light `direct` and no final gather.
+pub fn lighting<'a>(
+    b: &'a lambert::pipeline::Bake,
+    direct: &'a lambert::radiosity::direct::DirectLight,
+) -> lambert::radiosity::sensors::Lighting<'a> {
+    lambert::radiosity::sensors::Lighting {
         mesh: &b.mesh,
         visibility: &b.visibility,
         direct,
         reflected: &b.solution.reflected,
         final_gather: None,
         key: 0,
-    };
-    lambert::radiosity::sensors::gather_with(sensors, &lighting, rays, seed, 0.0).values
+    }
 }
 
 /// Sensors at `(position, direction)` pairs.
