@@ -10,7 +10,7 @@ use crate::daylight::glazing::Glazing;
 use crate::error::{Error, Result};
 use crate::math::DVec3;
 use embree3::{
-    BufferUsage, Device, Format, GeometryKind, IntersectContext, Ray, Ray8, RayHit, Scene,
+    BufferUsage, BuildQuality, Device, Format, GeometryKind, IntersectContext, Ray, Ray8, RayHit, Scene,
     ValidMask, ValidMaskN,
 };
 use std::cell::Cell;
@@ -155,10 +155,16 @@ impl Visibility {
                 indices[i] = [b, b + 1, b + 2];
             }
         }
+        // The spatial-split builder: a few milliseconds more to build, and every stage's rays
+        // faster (the Radiance office at medium: Embree's time for the form factors' 21.3 M
+        // rays 6.3 s against 8.5 s at the default quality, direct light 3.3 s against 3.7 s,
+        // summed over threads; the same sensors within 0.05%).
+        geometry.set_build_quality(BuildQuality::HIGH);
         let geometry = geometry.commit();
         let mut scene = device
             .create_scene()
             .map_err(|e| Error::Embree(format!("cannot create scene: {e}")))?;
+        scene.set_build_quality(BuildQuality::HIGH);
         scene.attach_geometry(&geometry);
         scene.commit();
         if !errors.lock().unwrap_or_else(|p| p.into_inner()).is_empty() {

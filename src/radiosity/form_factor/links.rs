@@ -10,7 +10,7 @@ use super::rays::Row;
 use super::rays::Rows;
 use super::rays::ROWS_A_CHUNK;
 use super::settings::FormFactorSettings;
-use crate::math::{luminance, Rgb};
+use crate::math::{luminance, DVec3, Rgb};
 use crate::radiosity::hierarchy::{Chains, Hierarchy, Transport};
 use crate::radiosity::mesh::{Mesh, NONE};
 use crate::radiosity::visibility::Visibility;
@@ -94,8 +94,8 @@ pub fn compute(
     let back = std::mem::take(&mut rows.back);
     let mut oracle = Oracle::new(&tree, mesh, direct_illuminance, settings.link_share);
     let chains = tree.chains();
-    oracle.usable = receiving_clusters(&tree, &chains, &rows, &oracle);
-    let receiving = oracle.usable.clone();
+    let receiving = receiving_clusters(&tree, &chains, &rows, &oracle);
+    oracle.set_usable(&receiving);
     let sampled_links = rows.entries.len() as u64;
     let targets: Vec<f64> = rows
         .target
@@ -155,16 +155,28 @@ pub fn compute(
 
 /// Hierarchical radiosity's refinement oracle: may two nodes link as one?
 pub(super) struct Oracle {
-    /// Per node: it may link as one (`receiving_clusters`).
-    pub(super) usable: Vec<bool>,
-    /// Per node, its area times the spread of its elements' first-bounce radiance `R E_direct
-    /// / pi`, over pi: the radiance error of taking its mean, seen across a unit gap, cd/m2
-    /// times m2. Kept as one product so that the oracle divides nothing.
-    pub(super) spread_power: Vec<f64>,
+    /// Per node, what the oracle reads of it, in one place: the descents of `RowRefinement`
+    /// read two nodes a step, mostly from other rows' chains, and four arrays were four cache
+    /// misses a node (the oracle was 9.8% of the Radiance office's thread time at medium).
+    pub(super) nodes: Vec<OracleNode>,
     /// Error a link may make in a receiver's radiance, cd/m2: `BF_SHARE` of the scene's
     /// area-weighted mean first-bounce radiance.
     pub(super) allowed: f64,
     pub(super) link_share: f64,
+}
+
+/// One node as the oracle sees it.
+#[derive(Clone, Copy)]
+pub(super) struct OracleNode {
+    /// Its bounding sphere's centre and radius, metres (`Hierarchy::center`, `radius`).
+    pub(super) center: DVec3,
+    pub(super) radius: f64,
+    /// Its area times the spread of its elements' first-bounce radiance `R E_direct / pi`,
+    /// over pi: the radiance error of taking its mean, seen across a unit gap, cd/m2 times m2.
+    /// Kept as one product so that the oracle divides nothing.
+    pub(super) spread_power: f64,
+    /// It may link as one (`receiving_clusters`).
+    pub(super) usable: bool,
 }
 
 /// A link may err by this share of the scene's mean first-bounce radiance (see `Oracle`).
@@ -196,9 +208,13 @@ impl Oracle {
         }
         let area: f64 = tree.area_m2[..tree.leaves].iter().sum();
         Oracle {
-            usable: vec![true; total],
-            spread_power: (0..total)
-                .map(|k| tree.area_m2[k] * (hi[k] - lo[k]) / PI)
+            nodes: (0..total)
+                .map(|k| OracleNode {
+                    center: tree.center[k],
+                    radius: tree.radius[k],
+                    spread_power: tree.area_m2[k] * (hi[k] - lo[k]) / PI,
+                    usable: true,
+                })
                 .collect(),
             allowed: BF_SHARE * mean / area.max(f64::MIN_POSITIVE),
             link_share,
@@ -210,20 +226,28 @@ impl Oracle {
     /// errs little in what each receives from the other: a source's radiance is taken as its
     /// mean, which errs by up to its spread, times the form factor toward it, at most
     /// `A / (pi d^2)` (Hanrahan et al.'s BF refinement, with the first bounce for `B`).
-    pub(super) fn links(&self, tree: &Hierarchy, a: usize, b: usize) -> bool {
-        if !(self.usable[a] && self.usable[b]) {
+    #[inline]
+    pub(super) fn links(&self, a: &OracleNode, b: &OracleNode) -> bool {
+        if !(a.usable && b.usable) {
             return false;
         }
-        let d2 = (tree.center[a] - tree.center[b]).length_squared();
-        let r = tree.radius[a].max(tree.radius[b]);
+        let d2 = (a.center - b.center).length_squared();
+        let r = a.radius.max(b.radius);
         if r * r > self.link_share * self.link_share * d2 {
             return false;
         }
         let d = d2.sqrt();
         // One sum of the radii, so that the mirror pair decides alike to the last bit.
-        let gap = (d - (tree.radius[a] + tree.radius[b])).max(f64::MIN_POSITIVE);
+        let gap = (d - (a.radius + b.radius)).max(f64::MIN_POSITIVE);
         let bound = self.allowed * gap * gap;
-        self.spread_power[a] <= bound && self.spread_power[b] <= bound
+        a.spread_power <= bound && b.spread_power <= bound
+    }
+
+    /// Which nodes may link as one (`receiving_clusters`).
+    pub(super) fn set_usable(&mut self, usable: &[bool]) {
+        for (node, &u) in self.nodes.iter_mut().zip(usable) {
+            node.usable = u;
+        }
     }
 }
 
@@ -241,7 +265,6 @@ impl Oracle {
 /// starts there. On the Radiance office at medium this halves the oracle's calls (122.6 M
 /// against 241.7 M for 21.0 M descents in the two passes), 0.7 s of their 4.0 s.
 pub(super) struct RowRefinement<'a> {
-    pub(super) tree: &'a Hierarchy,
     pub(super) oracle: &'a Oracle,
     pub(super) chain_l: &'a [u32],
     /// The previous partner's chain, and where its descent ended (places on the two chains).
@@ -253,13 +276,8 @@ pub(super) struct RowRefinement<'a> {
 }
 
 impl<'a> RowRefinement<'a> {
-    pub(super) fn new(
-        tree: &'a Hierarchy,
-        oracle: &'a Oracle,
-        chain_l: &'a [u32],
-    ) -> RowRefinement<'a> {
+    pub(super) fn new(oracle: &'a Oracle, chain_l: &'a [u32]) -> RowRefinement<'a> {
         RowRefinement {
-            tree,
             oracle,
             chain_l,
             previous: &[],
@@ -289,18 +307,18 @@ impl<'a> RowRefinement<'a> {
         }
         self.previous = chain_h;
         self.arrived.truncate(j + 1);
-        let (tree, oracle, chain_l) = (self.tree, self.oracle, self.chain_l);
+        let (oracle, chain_l) = (self.oracle, self.chain_l);
         loop {
             let (a, b) = (chain_l[i], chain_h[j]);
-            let (ka, kb) = (a as usize, b as usize);
+            let (na, nb) = (&oracle.nodes[a as usize], &oracle.nodes[b as usize]);
             let (leaf_a, leaf_b) = (i + 1 == chain_l.len(), j + 1 == chain_h.len());
-            if leaf_a && leaf_b || oracle.links(tree, ka, kb) {
+            if leaf_a && leaf_b || oracle.links(na, nb) {
                 self.end = (i, j);
                 return (i, j);
             }
             // Split a, or b: the one that may not link as one, else the larger (ties by
             // index, so that the mirror pair decides alike).
-            let (ok_a, ok_b) = (oracle.usable[ka], oracle.usable[kb]);
+            let (ok_a, ok_b) = (na.usable, nb.usable);
             let split_a = if leaf_a {
                 false
             } else if leaf_b {
@@ -308,7 +326,7 @@ impl<'a> RowRefinement<'a> {
             } else if ok_a != ok_b {
                 !ok_a
             } else {
-                (tree.radius[ka], a) > (tree.radius[kb], b)
+                (na.radius, a) > (nb.radius, b)
             };
             if split_a {
                 i += 1;
@@ -353,7 +371,7 @@ pub(super) fn receiving_clusters(
             .map(|l| {
                 let chain_l = chains.of(l as u32);
                 let mut at = vec![0.0f64; chain_l.len()];
-                let mut refinement = RowRefinement::new(tree, oracle, chain_l);
+                let mut refinement = RowRefinement::new(oracle, chain_l);
                 for &(h, f) in rows.of(l) {
                     let (depth, _) = refinement.link(chains.of(h));
                     at[depth] += f as f64;
@@ -428,7 +446,7 @@ pub(super) fn link_cells(
                 let l = l as u32;
                 let area = tree.area_m2[l as usize];
                 let chain_l = chains.of(l);
-                let mut refinement = RowRefinement::new(tree, oracle, chain_l);
+                let mut refinement = RowRefinement::new(oracle, chain_l);
                 let mut own: Vec<(u32, u32, f32)> = entries
                     .iter()
                     .map(|&(h, f)| {
