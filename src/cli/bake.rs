@@ -81,7 +81,8 @@ pub struct BakeArgs {
     #[arg(long, value_name = "TIMES")]
     pub vertex_budget: Option<f64>,
     /// Do not solve each light group apart: the baked file then cannot be relit
-    /// (`lambert relight`), and the bake is faster by about one direct-light pass a group.
+    /// (`lambert relight`), and the bake is faster by the groups' solve and smaller by their
+    /// channels.
     #[arg(long)]
     pub no_light_groups: bool,
     /// JSON report: timings, counts, rays, memory, residuals, energy balance, warnings.

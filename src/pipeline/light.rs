@@ -35,6 +35,9 @@ pub(super) struct Lit {
     pub(super) glazing_face: Vec<bool>,
     /// Direct illuminance at each element's 7 sample points, lux per channel.
     pub(super) direct_samples: refine::SampleTotals,
+    /// The same points' light per light group, when the groups are solved apart
+    /// (`refine::Refined::by_group`).
+    pub(super) by_group: Vec<Rgb>,
     pub(super) refinement: Refinement,
     /// Element-average direct illuminance, lux per channel.
     pub(super) direct_illuminance: Vec<Rgb>,
@@ -55,13 +58,9 @@ impl Lit {
         groups::Inputs {
             scene: &g.scene,
             mesh: &g.mesh,
-            visibility: &g.visibility,
-            whole: &self.direct,
-            glazing_face: &self.glazing_face,
             whole_samples: &self.direct_samples,
+            by_group: &self.by_group,
             whole_averages: &self.direct_illuminance,
-            direct_settings: settings.direct,
-            sky: g.scene.sky,
             transport: &form_factors.transport,
             tolerance: settings.solve.tolerance,
         }
@@ -143,12 +142,19 @@ impl Run<'_> {
                 g.mesh.elements.len()
             ),
         )?;
-        let direct = self.direct_light(g, settings);
+        let mut direct = self.direct_light(g, settings);
+        // The light groups are told apart in this pass (`direct::split`), if they will be
+        // solved apart: no pass of their own later.
+        let found = groups::of(&g.scene, g.scene.sky.is_some());
+        if settings.light_groups && groups::solved_apart(&found) {
+            direct = direct.with_groups(groups::labels(&g.scene, &g.mesh, &found));
+        }
         let glazing_face = g.mesh.glazing_faces(&g.scene);
         let Refined {
             samples: direct_samples,
             full: full_samples,
             refinement,
+            by_group,
             ..
         } = self.refine(g, &direct, &glazing_face, settings, max_elements);
         let direct_illuminance =
@@ -173,6 +179,7 @@ impl Run<'_> {
             direct,
             glazing_face,
             direct_samples,
+            by_group,
             refinement,
             direct_illuminance,
         })

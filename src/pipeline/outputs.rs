@@ -129,11 +129,16 @@ impl Run<'_> {
             ));
             return reports;
         }
-        let solved = self.stage("light groups: direct light and solve", 0, || {
-            let s = groups::solve(&found, inputs);
-            let rays = s.rays;
-            (s, rays)
+        let solved = self.stage("light groups: solve", 0, || {
+            (groups::solve(&found, inputs), 0)
         });
+        let Some(solved) = solved else {
+            self.skipped.push(
+                "light groups: the direct light was not told apart by group; none is solved apart and the file cannot be relit"
+                    .into(),
+            );
+            return reports;
+        };
         if !solved.converged {
             self.warnings.push(Warning::new(
                 "light groups",

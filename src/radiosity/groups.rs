@@ -8,26 +8,29 @@
 //! emissive material (by its name; a light and a material of one name are one group), and the
 //! daylight (sky, ground and sun, `scene::DAYLIGHT`).
 //!
-//! Each group's direct light is sampled point by point as the whole's is (`refine::evaluate`,
-//! the same sample keys), but for the costliest group's, which is the whole's less the others'
-//! (one direct-light pass fewer, and the groups add up to the whole exactly). All groups are
-//! then solved together, three columns a group, by block Gauss-Seidel (`solve::block`), which
-//! reads each row of `F` once a sweep for all of them.
+//! Each group's direct light is told apart in the whole's own pass (`direct::split`: each
+//! source's shadowed light at a point added to its group's, with the same rays), so it costs no
+//! ray of its own; the costliest group's is the whole's less the others', so that the groups
+//! add up to the whole exactly. Sampling each group again on its own, as was done until this
+//! split, cost the Radiance office at medium 22.7 M rays and 2.4 s of its 19 s bake, as many
+//! rays as the whole's direct light. An element's average is the whole's, shared out as the
+//! group's 7 samples share the whole's. All groups are then solved together, three columns a
+//! group, by block Gauss-Seidel (`solve::block`), which reads each row of `F` once a sweep for
+//! all of them.
 
-use crate::daylight::sky::Sky;
-use crate::math::{luminance, DVec3, Rgb};
-use crate::radiosity::direct::{DirectLight, DirectSettings};
+use crate::math::{luminance, Rgb};
+use crate::radiosity::direct::GroupLabels;
 use crate::radiosity::hierarchy::Transport;
-use crate::radiosity::mesh::Mesh;
-use crate::radiosity::refine::{self, SampleTotals};
+use crate::radiosity::mesh::{Mesh, SEVEN_POINT_WEIGHTS};
+use crate::radiosity::refine::SampleTotals;
 use crate::radiosity::solve::block;
-use crate::radiosity::visibility::Visibility;
 use crate::scene::{Scene, DAYLIGHT};
 use rayon::prelude::*;
 use std::f64::consts::PI;
 
-/// More light groups than this are not solved apart (each costs a direct-light pass and three
-/// columns of the solve); the bake says so, and the file cannot be relit.
+/// More light groups than this are not solved apart (each holds its light at every sample
+/// point and costs three columns of the solve); the bake says so, and the file cannot be
+/// relit.
 pub const MAX_GROUPS: usize = 32;
 
 /// One light group: what it holds.
@@ -80,27 +83,50 @@ pub fn of(scene: &Scene, sky: bool) -> Vec<LightGroup> {
     groups
 }
 
-/// What the groups' solve reads: the bake's mesh, its rays and form factors.
+/// The labels that tell the direct light apart by `groups` (`DirectLight::with_groups`):
+/// each light's group, each face's by its material, and the daylight's.
+pub fn labels(scene: &Scene, mesh: &Mesh, groups: &[LightGroup]) -> GroupLabels {
+    let mut light = vec![u16::MAX; scene.lights.len()];
+    let mut material = vec![u16::MAX; scene.materials.len()];
+    for (k, g) in groups.iter().enumerate() {
+        for &i in &g.lights {
+            light[i] = k as u16;
+        }
+        for &m in &g.materials {
+            material[m as usize] = k as u16;
+        }
+    }
+    GroupLabels {
+        count: groups.len(),
+        light,
+        face: mesh
+            .faces
+            .iter()
+            .map(|f| material[scene.triangles[f.triangle as usize].material.0 as usize])
+            .collect(),
+        daylight: groups.iter().position(|g| g.daylight).map(|k| k as u16),
+    }
+}
+
+/// Whether `groups` are solved apart: two or more, at most `MAX_GROUPS`.
+pub fn solved_apart(groups: &[LightGroup]) -> bool {
+    (2..=MAX_GROUPS).contains(&groups.len())
+}
+
+/// What the groups' solve reads: the bake's mesh, its direct light and form factors.
 pub struct Inputs<'a> {
     /// The meshed scene.
     pub scene: &'a Scene,
     /// The bake's mesh.
     pub mesh: &'a Mesh,
-    /// Its Embree scene.
-    pub visibility: &'a Visibility,
-    /// The whole scene's direct light (its glazing portals are the daylight group's).
-    pub whole: &'a DirectLight,
-    /// Faces that are glazing.
-    pub glazing_face: &'a [bool],
     /// The whole scene's direct light at each element's 7 points and its element averages,
     /// lux: the costliest group's is what the others leave of them.
     pub whole_samples: &'a SampleTotals,
+    /// The same points' light per group (`refine::Refined::by_group`: the groups a point, in
+    /// the order of `of`), lux.
+    pub by_group: &'a [Rgb],
     /// The whole bake's element-average direct illuminance, lux.
     pub whole_averages: &'a [Rgb],
-    /// Shadow rays and the seed of the groups' direct light.
-    pub direct_settings: DirectSettings,
-    /// The sky, for the daylight group.
-    pub sky: Option<Sky>,
     /// The transport operator every group bounces through.
     pub transport: &'a Transport,
     /// Relative change of a sweep at which the block solve stops.
@@ -123,8 +149,6 @@ pub struct GroupLight {
 pub struct Solved {
     /// Each group's light, in the order of the groups.
     pub lights: Vec<GroupLight>,
-    /// Shadow and sky rays of the groups' direct light.
-    pub rays: u64,
     /// The most sweeps the block solve took.
     pub sweeps: u64,
     /// Whether it reached its tolerance.
@@ -135,10 +159,16 @@ pub struct Solved {
 /// faces that emit in it.
 type GroupDirect = (SampleTotals, Vec<Rgb>, Vec<bool>);
 
-/// Solve every group of `groups` apart over `inputs`.
-pub fn solve(groups: &[LightGroup], inputs: &Inputs) -> Solved {
+/// Solve every group of `groups` apart over `inputs`; `None` when its `by_group` does not
+/// tell these groups apart at its points (the direct light was found without their labels).
+pub fn solve(groups: &[LightGroup], inputs: &Inputs) -> Option<Solved> {
     let mesh = inputs.mesh;
-    let (direct, rays) = groups_direct(groups, inputs);
+    if groups.is_empty()
+        || inputs.by_group.len() != inputs.whole_samples.values.len() * groups.len()
+    {
+        return None;
+    }
+    let direct = groups_direct(groups, inputs);
     // All groups at once: three columns a group, each bouncing with its channel.
     let n = mesh.elements.len();
     let columns = 3 * groups.len();
@@ -165,24 +195,19 @@ pub fn solve(groups: &[LightGroup], inputs: &Inputs) -> Solved {
         .enumerate()
         .map(|(g, d)| group_light(inputs, (&solved.x[..], columns), g, d, area))
         .collect();
-    Solved {
+    Some(Solved {
         lights,
-        rays,
         sweeps: solved.sweeps,
         converged: solved.converged,
-    }
+    })
 }
 
-/// Each group's direct light on the bake's mesh, and the rays it cost. The costliest group
-/// (by its sources: lights, emitting faces, the sky's many rays) is not sampled: by
-/// linearity its direct light is the whole's less the others'. This also makes the groups add
-/// up to the whole bake exactly.
-fn groups_direct(groups: &[LightGroup], inputs: &Inputs) -> (Vec<GroupDirect>, u64) {
+/// Each group's direct light on the bake's mesh, from the whole's told apart
+/// (`Inputs::by_group`). The costliest group (by its sources: lights, emitting faces, the sky)
+/// is the whole's less the others', so that the groups add up to the whole exactly.
+fn groups_direct(groups: &[LightGroup], inputs: &Inputs) -> Vec<GroupDirect> {
     let Inputs { scene, mesh, .. } = *inputs;
-    let (lo, hi) = scene.triangles.iter().flat_map(|t| t.positions).fold(
-        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-        |(lo, hi), p| (lo.min(p), hi.max(p)),
-    );
+    let count = groups.len();
     let emitting_of = |g: &LightGroup| -> Vec<bool> {
         mesh.faces
             .iter()
@@ -197,41 +222,56 @@ fn groups_direct(groups: &[LightGroup], inputs: &Inputs) -> (Vec<GroupDirect>, u
         let faces = emitting[k].iter().filter(|&&e| e).count();
         groups[k].lights.len() + faces + if groups[k].daylight { 1 << 20 } else { 0 }
     };
-    let remainder = (0..groups.len()).max_by_key(|&k| cost(k)).unwrap_or(0);
-    let mut rays = 0u64;
+    let remainder = (0..count).max_by_key(|&k| cost(k)).unwrap_or(0);
+    let whole = inputs.whole_samples;
+    let places = &whole.places;
+    let points = whole.values.len();
+    let seven = |values: &[Rgb; 7]| -> Rgb {
+        values
+            .iter()
+            .zip(SEVEN_POINT_WEIGHTS)
+            .map(|(v, w)| *v * w)
+            .sum()
+    };
     let mut direct: Vec<Option<(SampleTotals, Vec<Rgb>)>> = Vec::new();
-    for (k, g) in groups.iter().enumerate() {
+    for k in 0..count {
         if k == remainder {
             direct.push(None);
             continue;
         }
-        let lights: Vec<_> = g.lights.iter().map(|&i| scene.lights[i].clone()).collect();
-        let emits = &emitting[k];
-        let mut light = DirectLight::new_where(mesh, &lights, inputs.direct_settings, &|f| {
-            emits[f as usize]
-        })
-        .with_sky(if g.daylight { inputs.sky } else { None });
-        light = light.with_reach(inputs.visibility, lo, hi);
-        rays += light.reach_summary().rays;
-        if g.daylight && !inputs.whole.portals().is_empty() {
-            light = light.with_portals(inputs.whole.portals().to_vec());
-        }
-        let (samples, full, r) =
-            refine::evaluate(mesh, inputs.visibility, &light, inputs.glazing_face);
-        rays += r;
-        let averages = refine::direct_averages(mesh, &light, &full, inputs.glazing_face);
+        let values: Vec<Rgb> = (0..points)
+            .map(|p| inputs.by_group[p * count + k])
+            .collect();
+        let share = |part: f64, all: f64| if all > 0.0 { part / all } else { 0.0 };
+        let averages: Vec<Rgb> = (0..mesh.elements.len())
+            .map(|e| {
+                let (part, all) = (
+                    seven(&places[e].map(|p| values[p as usize])),
+                    seven(&whole.of(e)),
+                );
+                inputs.whole_averages[e]
+                    * Rgb::new(
+                        share(part.x, all.x),
+                        share(part.y, all.y),
+                        share(part.z, all.z),
+                    )
+            })
+            .collect();
+        let samples = SampleTotals {
+            values,
+            places: places.clone(),
+        };
         direct.push(Some((samples, averages)));
     }
     let mut rest = Some(remainder_light(inputs, &direct));
-    let direct = direct
+    direct
         .into_iter()
         .zip(emitting)
         .map(|(d, emits)| {
             let (samples, averages) = d.or_else(|| rest.take()).expect("one remainder");
             (samples, averages, emits)
         })
-        .collect();
-    (direct, rays)
+        .collect()
 }
 
 /// Group `g`'s light from the block solve's reflected radiance (`solved`: the solution and
@@ -269,30 +309,14 @@ fn group_light(
     }
 }
 
-/// The whole's direct light less the sampled groups' (`None`: the one left), at the same
+/// The whole's direct light less the told-apart groups' (`None`: the one left), at the same
 /// points and elements.
 fn remainder_light(
     inputs: &Inputs,
     sampled: &[Option<(SampleTotals, Vec<Rgb>)>],
 ) -> (SampleTotals, Vec<Rgb>) {
-    let n = inputs.mesh.elements.len();
     let mut averages = inputs.whole_averages.to_vec();
-    let first = sampled.iter().flatten().next();
-    let (places, count) = match first {
-        Some((s, _)) => (s.places.clone(), s.values.len()),
-        // One group only: the whole's own points.
-        None => (
-            inputs.whole_samples.places.clone(),
-            inputs.whole_samples.values.len(),
-        ),
-    };
-    let mut values = vec![Rgb::ZERO; count];
-    for e in 0..n {
-        let whole = inputs.whole_samples.of(e);
-        for (k, &p) in places[e].iter().enumerate() {
-            values[p as usize] = whole[k];
-        }
-    }
+    let mut values = inputs.whole_samples.values.clone();
     for (samples, group_averages) in sampled.iter().flatten() {
         for (v, s) in values.iter_mut().zip(&samples.values) {
             *v -= *s;
@@ -301,5 +325,6 @@ fn remainder_light(
             *a -= *g;
         }
     }
+    let places = inputs.whole_samples.places.clone();
     (SampleTotals { values, places }, averages)
 }

@@ -11,7 +11,7 @@
 //! the shadowed share the 7 samples see: exact wherever nothing casts a shadow.
 
 use crate::math::{luminance, DVec3, Rgb, WordMap};
-use crate::radiosity::direct::{DirectLight, DirectSample};
+use crate::radiosity::direct::{DirectLight, DirectSample, Split};
 use crate::radiosity::mesh::{min_area_m2, Mesh, NONE, SEVEN_POINT_WEIGHTS};
 use crate::radiosity::visibility::Visibility;
 use crate::scene::Scene;
@@ -63,6 +63,10 @@ pub struct Refined {
     pub covered_points: u64,
     /// Splits the contrast asked for but the sky estimate's noise explained.
     pub noise_limited: usize,
+    /// With light groups (`DirectLight::with_groups`), each point's shadowed light per group,
+    /// lux per channel: `group_count` values a point, in the order of `samples.values`, adding
+    /// up to its total.
+    pub by_group: Vec<Rgb>,
 }
 
 /// Values at every distinct sample point, and each element's 7 points among them: a point
@@ -189,41 +193,10 @@ pub fn refine(
                 rays,
                 covered_points,
                 noise_limited,
+                by_group: cache.by_group,
             };
         }
     }
-}
-
-/// The direct light of `direct` at the 7 points of every element of `mesh` as it stands (no
-/// refinement): one light group's light on the bake's mesh (`radiosity::groups`). Sampled as
-/// `refine` samples, point by point, so that the groups' samples add up to the whole's.
-pub fn evaluate(
-    mesh: &Mesh,
-    visibility: &Visibility,
-    direct: &DirectLight,
-    glazing_face: &[bool],
-) -> (SampleTotals, DirectPoints, u64) {
-    let mut cache = PointCache::default();
-    let (mut rays, mut covered_points) = (0u64, 0u64);
-    let places = Arc::new(evaluate_direct(
-        mesh,
-        visibility,
-        direct,
-        glazing_face,
-        &mut cache,
-        (&mut rays, &mut covered_points),
-    ));
-    (
-        SampleTotals {
-            values: cache.totals,
-            places: places.clone(),
-        },
-        DirectPoints {
-            values: cache.values,
-            places,
-        },
-        rays,
-    )
 }
 
 /// Per element: (does its light depart from linear interpolation by more than the contrast
@@ -346,6 +319,8 @@ struct PointCache {
     values: Vec<DirectSample>,
     /// `values`' totals, made once as the points come.
     totals: Vec<Rgb>,
+    /// Their totals per light group (`DirectLight::group_count` a point).
+    by_group: Vec<Rgb>,
 }
 
 /// Direct illuminance at the 7 points of every element, reusing points already evaluated
@@ -375,34 +350,65 @@ fn evaluate_direct(
             })
         })
         .collect();
-    let sample = |&(face, p): &(u32, DVec3)| sample_point(mesh, vis, direct, glazing_face, face, p);
+    let groups = direct.group_count();
+    let sample = |&(face, p): &(u32, DVec3), split: &mut [Rgb]| {
+        sample_point(mesh, vis, direct, glazing_face, face, p, split)
+    };
+    let first_split = cache.by_group.len();
+    cache
+        .by_group
+        .resize(first_split + missing.len() * groups, Rgb::ZERO);
     if crate::cluster::size() > 1 {
         // Over MPI ranks: each point is keyed by its face and place, so each rank samples its
         // share and all ranks get every point (`cluster::map_rows`), as one process has them.
-        let (rows, _) = crate::cluster::map_rows(missing.len(), 16, |k, row: &mut [f64]| {
-            let (value, r, under) = sample(&missing[k]);
+        let width = 16 + 3 * groups;
+        let (rows, _) = crate::cluster::map_rows(missing.len(), width, |k, row: &mut [f64]| {
+            let mut split = vec![Rgb::ZERO; groups];
+            let (value, r, under) = sample(&missing[k], &mut split);
             row[..14].copy_from_slice(&encode(&value));
             row[14] = r as f64;
             row[15] = if under { 1.0 } else { 0.0 };
+            for (g, v) in split.iter().enumerate() {
+                row[16 + 3 * g..19 + 3 * g].copy_from_slice(&v.to_array());
+            }
             0
         });
-        for row in rows.chunks_exact(16) {
+        for (k, row) in rows.chunks_exact(width).enumerate() {
             cache.values.push(decode(&row[..14]));
             *rays += row[14] as u64;
             *covered_points += row[15] as u64;
+            for g in 0..groups {
+                let v = &row[16 + 3 * g..19 + 3 * g];
+                cache.by_group[first_split + k * groups + g] = Rgb::new(v[0], v[1], v[2]);
+            }
         }
     } else {
         // Straight into the cache (an indexed `par_extend` writes in place): a vector of
         // (sample, rays, covered) beside it was 128 bytes a new point, the refinement's peak.
+        // The groups' shares likewise, each point's into its own slots.
         let (cast, covered) = (AtomicU64::new(0), AtomicU64::new(0));
-        cache.values.par_extend(missing.par_iter().map(|point| {
-            let (value, r, under) = sample(point);
+        let tally = |(value, r, under): (DirectSample, u64, bool)| {
             cast.fetch_add(r, Ordering::Relaxed);
             if under {
                 covered.fetch_add(1, Ordering::Relaxed);
             }
             value
-        }));
+        };
+        if groups == 0 {
+            cache.values.par_extend(
+                missing
+                    .par_iter()
+                    .map(|point| tally(sample(point, &mut []))),
+            );
+        } else {
+            let split = &mut cache.by_group[first_split..];
+            cache.values.par_extend(
+                missing
+                    .par_iter()
+                    .zip(split.par_chunks_mut(groups))
+                    .map(|(point, split)| tally(sample(point, split))),
+            );
+        }
         *rays += cast.into_inner();
         *covered_points += covered.into_inner();
     }
@@ -507,7 +513,8 @@ pub fn sample_place(
 }
 
 /// The direct light at one sample point `p` of `face`: the sample, its rays,
-/// and whether another surface covers the point.
+/// and whether another surface covers the point; its light per group added to `split` (one
+/// value a group, `DirectLight::group_count`; empty without groups).
 fn sample_point(
     mesh: &Mesh,
     vis: &Visibility,
@@ -515,6 +522,7 @@ fn sample_point(
     glazing_face: &[bool],
     face: u32,
     p: DVec3,
+    split: &mut [Rgb],
 ) -> (DirectSample, u64, bool) {
     let key = mesh.weld_key(p);
     let Some(SamplePlace {
@@ -525,8 +533,14 @@ fn sample_point(
     else {
         return (DirectSample::default(), 1, true);
     };
-    let (mut sample, r) = direct.sample(vis, p, n, hash);
-    if glazing_face[face as usize] {
+    let pane = glazing_face[face as usize];
+    let mut by_group = Split {
+        lux: split,
+        outside: !pane,
+    };
+    let groups = (!by_group.lux.is_empty()).then_some(&mut by_group);
+    let (mut sample, r) = direct.sample_split(vis, p, n, hash, groups);
+    if pane {
         // Outside light at a pane is what the pane passes (counted where it lands inside) or
         // sends back outside: none of it stays in the scene here.
         sample.occluded -= sample.beam;

@@ -10,8 +10,8 @@ use crate::daylight::glazing::Glazing;
 use crate::error::{Error, Result};
 use crate::math::DVec3;
 use embree3::{
-    BufferUsage, BuildQuality, Device, Format, GeometryKind, IntersectContext, Ray, Ray8, RayHit, Scene,
-    ValidMask, ValidMaskN,
+    BufferUsage, BuildQuality, Device, Format, GeometryKind, IntersectContext, Ray, Ray8, RayHit,
+    Scene, ValidMask, ValidMaskN,
 };
 use std::cell::Cell;
 use std::sync::atomic::{AtomicU64, Ordering};

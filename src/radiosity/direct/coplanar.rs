@@ -101,6 +101,7 @@ pub fn join_coplanar(pieces: Vec<(u32, Emitter)>) -> (Vec<Emitter>, Vec<Outline>
                     area_m2: outline.area_m2,
                     luminance: luminance[o],
                     outline: o as u32,
+                    face: em.face,
                 });
             }
             Some(_) => {}

@@ -4,6 +4,7 @@
 
 use super::emitter::NO_OUTLINE;
 use super::light::{At, DirectLight, DirectSample};
+use super::split::Split;
 use super::tree::FAR_LEAF;
 use crate::math::{hash_offset, r2_point, DVec3, Rgb};
 use crate::radiosity::visibility::Visibility;
@@ -69,6 +70,7 @@ impl DirectLight {
         n: DVec3,
         origin: DVec3,
         key: u64,
+        mut split: Option<&mut Split>,
     ) -> (DirectSample, u64) {
         let at = At {
             vis,
@@ -144,20 +146,29 @@ impl DirectLight {
                 self.group_visibility(at, c, count)
             };
             out.occluded += c.unoccluded * h;
+            if let Some(s) = split.as_deref_mut() {
+                self.split_entry(s, c.node, c.leaf, c.unoccluded * h);
+            }
             rays += r;
         }
         if !pool.is_empty() {
-            let (r, occluded) = self.pool_light(at, &cut, &pool, budget / total_weight);
-            out.occluded += occluded;
+            let (r, visible) = self.pool_light(at, &cut, &pool, budget / total_weight);
+            let unshadowed: Rgb = pool.iter().map(|&i| cut[i].unoccluded).sum();
+            out.occluded += unshadowed * visible;
+            if let Some(s) = split {
+                for &i in &pool {
+                    self.split_entry(s, cut[i].node, cut[i].leaf, cut[i].unoccluded * visible);
+                }
+            }
             rays += r;
         }
         (out, rays)
     }
 
     /// The pooled entries of a cut (each below half a ray's share): rays drawn in proportion to
-    /// their unshadowed light (`rays_per_weight` rays per unit of it, at least one); their
-    /// shadowed light is their unshadowed light times the visible share of what the rays
-    /// sampled (a ratio estimate, exact where nothing occludes).
+    /// their unshadowed light (`rays_per_weight` rays per unit of it, at least one), and the
+    /// visible share of what they sampled, per channel: the pool's shadowed light is its
+    /// unshadowed light times it (a ratio estimate, exact where nothing occludes).
     // Long: the pooled entries' cumulative weights, draws and ratio estimate share one set of sums.
     pub(super) fn pool_light(
         &self,
@@ -220,14 +231,13 @@ impl DirectLight {
             seen += light * tau;
             sampled += light;
         }
-        let unshadowed: Rgb = pool.iter().map(|&i| cut[i].unoccluded).sum();
         let share = |s: f64, t: f64| if t > 0.0 { s / t } else { 0.0 };
         let visible = Rgb::new(
             share(seen.x, sampled.x),
             share(seen.y, sampled.y),
             share(seen.z, sampled.z),
         );
-        (cast, unshadowed * visible)
+        (cast, visible)
     }
 
     /// Visibility of one emitter from `x`: `count` stratified shadow rays, weighted by the

@@ -19,6 +19,9 @@ pub struct Emitter {
     /// Index into `DirectLight::outlines` when this emitter is coplanar pieces joined
     /// (`radiosity::outline`), else `NO_OUTLINE`.
     pub outline: u32,
+    /// The mesh face it is (an outline's first piece's; its pieces share a region, so a
+    /// material): whose light group its light is (`GroupLabels`).
+    pub face: u32,
 }
 
 /// `Emitter::outline` of a single triangle.

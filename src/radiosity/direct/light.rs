@@ -6,6 +6,7 @@ use super::coplanar::join_coplanar;
 use super::emitter::{power_weight, Emitter, NO_OUTLINE};
 use super::grid::{Grid, Reach};
 use super::outline::Outline;
+use super::split::{GroupSplit, Split};
 use crate::daylight::sky::Sky;
 use crate::math::{barycentric_point, hash_offset, r2_point, triangle_sample, DVec3, Rgb};
 use crate::radiosity::kernel::point_to_front_polygon;
@@ -150,6 +151,8 @@ pub struct DirectLight {
     pub(super) reaches: Arc<Reaches>,
     /// Coplanar emitting pieces joined (`Emitter::outline`).
     pub(super) outlines: Arc<Vec<Outline>>,
+    /// The light groups its samples tell apart (`with_groups`), if any.
+    pub(super) groups: Option<Arc<GroupSplit>>,
 }
 
 impl DirectLight {
@@ -205,7 +208,7 @@ impl DirectLight {
             .zip(&sum)
             .enumerate()
             .filter(|(k, (f, s))| s.max_element() > 0.0 && f.area_m2 > 0.0 && emits(*k as u32))
-            .map(|(_, (f, s))| {
+            .map(|(k, (f, s))| {
                 (
                     f.region,
                     Emitter {
@@ -215,6 +218,7 @@ impl DirectLight {
                         area_m2: f.area_m2,
                         luminance: *s / f.area_m2,
                         outline: NO_OUTLINE,
+                        face: k as u32,
                     },
                 )
             })
@@ -288,6 +292,7 @@ impl DirectLight {
             portal_of: Default::default(),
             reaches: Arc::default(),
             outlines: Arc::new(outlines),
+            groups: None,
         };
         if !direct.emitters.is_empty() {
             direct.build(0, direct.emitters.len() as u32);
@@ -318,6 +323,7 @@ impl DirectLight {
             portal_of: Default::default(),
             reaches: Arc::default(),
             outlines: Arc::default(),
+            groups: None,
         }
     }
 
@@ -342,6 +348,7 @@ impl DirectLight {
             portal_of: self.portal_of.clone(),
             reaches: Arc::clone(&self.reaches),
             outlines: Arc::clone(&self.outlines),
+            groups: self.groups.clone(),
         }
     }
 
@@ -359,8 +366,24 @@ impl DirectLight {
 
     /// Direct illuminance at `x` with and without shadows, and the shadow rays cast.
     pub fn sample(&self, vis: &Visibility, x: DVec3, n: DVec3, key: u64) -> (DirectSample, u64) {
+        self.sample_split(vis, x, n, key, None)
+    }
+
+    /// `sample`, its shadowed light also told apart by light group into `split` (with
+    /// `with_groups`; `split::Split`): the same rays and the same value.
+    pub fn sample_split(
+        &self,
+        vis: &Visibility,
+        x: DVec3,
+        n: DVec3,
+        key: u64,
+        mut split: Option<&mut Split>,
+    ) -> (DirectSample, u64) {
         let (mut total, sky_rays) = self.sky_sample(vis, x, n, key);
-        let (sources, rays) = self.source_sample(vis, x, n, key);
+        if let Some(s) = split.as_deref_mut().filter(|s| s.outside) {
+            self.split_sky(s, total.sky);
+        }
+        let (sources, rays) = self.sources(vis, x, n, key, split);
         total.occluded = sources.occluded;
         total.unoccluded = sources.unoccluded;
         total.beam = sources.beam;
@@ -369,7 +392,6 @@ impl DirectLight {
 
     /// The sources' part of `sample` alone (lights, the sun and emissive surfaces: `occluded`,
     /// `unoccluded` and `beam`), and the rays cast.
-    // Long: one match over the source kinds, each with its own sampling.
     pub fn source_sample(
         &self,
         vis: &Visibility,
@@ -377,10 +399,23 @@ impl DirectLight {
         n: DVec3,
         key: u64,
     ) -> (DirectSample, u64) {
+        self.sources(vis, x, n, key, None)
+    }
+
+    /// `source_sample`, told apart by group into `split` when given.
+    // Long: one match over the source kinds, each with its own sampling.
+    fn sources(
+        &self,
+        vis: &Visibility,
+        x: DVec3,
+        n: DVec3,
+        key: u64,
+        mut split: Option<&mut Split>,
+    ) -> (DirectSample, u64) {
         let mut total = DirectSample::default();
         let mut rays = 0u64;
         let origin = vis.offset(x, n);
-        for light in &self.lights {
+        for (i, light) in self.lights.iter().enumerate() {
             // A luminaire's opening near the point: one shadow ray to each part of it.
             if let Some(parts) = light.near_field(x, n, self.settings.emitter_rays) {
                 for a in parts {
@@ -388,6 +423,9 @@ impl DirectLight {
                     let tau = vis.transmittance(origin, x + a.to_light * a.distance);
                     total.unoccluded += a.illuminance_lux;
                     total.occluded += a.illuminance_lux * tau;
+                    if let Some(s) = split.as_deref_mut() {
+                        self.split_light(s, i, a.illuminance_lux * tau);
+                    }
                 }
                 continue;
             }
@@ -424,12 +462,16 @@ impl DirectLight {
             };
             total.unoccluded += arrival.illuminance_lux;
             total.occluded += arrival.illuminance_lux * tau;
-            if matches!(light, Light::Directional { .. }) {
+            let beam = matches!(light, Light::Directional { .. });
+            if beam {
                 total.beam += arrival.illuminance_lux * tau;
+            }
+            if let Some(s) = split.as_deref_mut().filter(|s| s.outside || !beam) {
+                self.split_light(s, i, arrival.illuminance_lux * tau);
             }
         }
         if !self.nodes.is_empty() {
-            let (value, r) = self.emitter_light(vis, x, n, origin, key);
+            let (value, r) = self.emitter_light(vis, x, n, origin, key, split);
             total.occluded += value.occluded;
             total.unoccluded += value.unoccluded;
             rays += r;

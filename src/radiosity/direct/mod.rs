@@ -16,6 +16,7 @@
 //! - `sky`: the sky through openings and glazing portals; sky coefficients per patch.
 //! - `coplanar`, `outline`: coplanar emitting pieces as one source over their outline.
 //! - `reach`, `grid`: where large groups' light can reach, on a grid of cells.
+//! - `split`: the light told apart by light group in the same pass.
 
 mod average;
 mod coplanar;
@@ -26,6 +27,7 @@ mod light;
 mod outline;
 mod reach;
 mod sky;
+mod split;
 #[cfg(test)]
 mod tests;
 mod tree;
@@ -35,3 +37,4 @@ pub use cut::CUT_BUDGET;
 pub use emitter::{Emitter, NO_OUTLINE};
 pub use light::{DirectLight, DirectSample, DirectSettings, Portal, MAX_PORTALS};
 pub use reach::ReachSummary;
+pub use split::{GroupLabels, Split};

@@ -19,6 +19,7 @@ fn emitter(corners: [DVec3; 3]) -> Emitter {
         area_m2: crate::math::triangle_area(corners[0], corners[1], corners[2]),
         luminance: Rgb::ONE,
         outline: NO_OUTLINE,
+        face: 0,
     }
 }
 
@@ -318,4 +319,97 @@ fn coplanar_pieces_join_into_one_outline_with_the_same_light() {
         (shadowed_one / shadowed_many - 1.0).abs() < 0.02,
         "{shadowed_one} against {shadowed_many}"
     );
+}
+
+/// The light told apart by group (`split`): 200 small downward panels under a 10 m ceiling
+/// (near ones sampled as patches, far ones as groups of the tree, the smallest pooled), in
+/// two interleaved groups, and a point light in a third, over a floor with a plate hanging
+/// above part of it. At every point the split sample is the plain sample (the same rays and
+/// value), the groups add up to its shadowed light to 1e-12, and each group's share, summed
+/// over 64 points, is within 3% of what that group's sources alone give (other rays: its
+/// own cut, so noise of a few percent).
+#[test]
+// Long: one scene, three groups, checked point by point and in sum.
+fn the_light_split_by_group_adds_up_and_matches_each_group_alone() {
+    use super::split::{GroupLabels, Split};
+    use crate::scene::light::Light;
+    let mut emitters = Vec::new();
+    for i in 0..20 {
+        for j in 0..5 {
+            let (x, z) = (0.5 * i as f64, 0.5 * j as f64);
+            let [a, _] = quad(DVec3::new(x, 3.0, z), DVec3::new(x + 0.2, 3.0, z + 0.2));
+            for t in [a, [a[0], a[2], a[1]]] {
+                let e = emitter(t);
+                if e.normal.y < 0.0 {
+                    emitters.push(e);
+                }
+            }
+        }
+    }
+    for (k, e) in emitters.iter_mut().enumerate() {
+        e.face = k as u32;
+    }
+    let lamp = Light::Point {
+        position: DVec3::new(7.0, 2.0, 1.0),
+        intensity_cd: Rgb::new(30.0, 20.0, 10.0),
+    };
+    let settings = DirectSettings {
+        emitter_rays: 8,
+        far_factor: 8.0,
+        sky_rays: 0,
+        seed: 5,
+    };
+    let group_of = |face: usize| (face % 2) as u16;
+    let labels = GroupLabels {
+        count: 3,
+        light: vec![2],
+        face: (0..emitters.len()).map(group_of).collect(),
+        daylight: None,
+    };
+    let whole = DirectLight::from_emitters(emitters.clone(), std::slice::from_ref(&lamp), settings)
+        .with_groups(labels);
+    let alone = |g: u16| {
+        let mine: Vec<Emitter> = emitters
+            .iter()
+            .filter(|e| group_of(e.face as usize) == g)
+            .cloned()
+            .collect();
+        DirectLight::from_emitters(mine, &[], settings)
+    };
+    let (even, odd) = (alone(0), alone(1));
+    let lamp_alone = DirectLight::lights_only(std::slice::from_ref(&lamp), settings);
+    let mut triangles: Vec<[DVec3; 3]> = emitters.iter().map(|e| e.corners).collect();
+    triangles.extend(quad(DVec3::new(1.0, 1.5, 0.2), DVec3::new(4.0, 1.5, 1.6)));
+    let vis = Visibility::new(&triangles, 12.0, 1).unwrap();
+    let (mut split_sum, mut alone_sum) = ([Rgb::ZERO; 3], [Rgb::ZERO; 3]);
+    for k in 0..64 {
+        let (a, b) = r2_point(k, (0.1, 0.7));
+        let x = DVec3::new(10.0 * a, 0.0, 2.5 * b);
+        let key = k as u64;
+        let mut lux = [Rgb::ZERO; 3];
+        let mut split = Split {
+            lux: &mut lux,
+            outside: true,
+        };
+        let (s, rays) = whole.sample_split(&vis, x, DVec3::Y, key, Some(&mut split));
+        assert_eq!((s, rays), whole.sample(&vis, x, DVec3::Y, key), "{x}");
+        let sum: Rgb = lux.iter().copied().sum();
+        assert!(
+            (sum - s.occluded).abs().max_element() <= 1e-12 * s.occluded.max_element().max(1.0),
+            "{x}: groups {sum} against {}",
+            s.occluded
+        );
+        for (g, d) in [&even, &odd, &lamp_alone].iter().enumerate() {
+            split_sum[g] += lux[g];
+            alone_sum[g] += d.sample(&vis, x, DVec3::Y, key).0.occluded;
+        }
+    }
+    for g in 0..3 {
+        let (s, a) = (split_sum[g].y, alone_sum[g].y);
+        assert!(a > 0.0, "group {g} lights nothing");
+        assert!(
+            (s / a - 1.0).abs() < 0.03,
+            "group {g}: told apart {s}, alone {a}"
+        );
+    }
 }
