@@ -17,6 +17,7 @@ use crate::radiosity::refine::{RefineSettings, Refined, Refinement};
 use crate::radiosity::solve::{self, Solution, SolverKind, System};
 use crate::radiosity::visibility::Visibility;
 use crate::radiosity::{groups, refine, sensors};
+use crate::scene::Scene;
 use rayon::prelude::*;
 use std::f64::consts::PI;
 
@@ -53,6 +54,7 @@ impl Lit {
         &'a self,
         g: &'a Geometry,
         form_factors: &'a FormFactors,
+        indirect_illuminance: &'a [Rgb],
         settings: &BakeSettings,
     ) -> groups::Inputs<'a> {
         groups::Inputs {
@@ -61,6 +63,7 @@ impl Lit {
             whole_samples: &self.direct_samples,
             by_group: &self.by_group,
             whole_averages: &self.direct_illuminance,
+            whole_indirect: indirect_illuminance,
             transport: &form_factors.transport,
             tolerance: settings.solve.tolerance,
         }
@@ -120,6 +123,22 @@ impl Lit {
     }
 }
 
+/// `direct` told apart by light group (`direct::split`) when the groups will be solved apart:
+/// they need no direct-light pass of their own.
+fn labelled(
+    direct: DirectLight,
+    scene: &Scene,
+    mesh: &Mesh,
+    settings: &BakeSettings,
+) -> DirectLight {
+    let found = groups::of(scene, scene.sky.is_some());
+    if settings.light_groups && groups::solved_apart(&found) {
+        direct.with_groups(groups::labels(scene, mesh, &found))
+    } else {
+        direct
+    }
+}
+
 impl Run<'_> {
     /// The direct-light stages: sources, refinement within the memory budget, element
     /// averages, and a preview of the direct light when one is due.
@@ -142,13 +161,7 @@ impl Run<'_> {
                 g.mesh.elements.len()
             ),
         )?;
-        let mut direct = self.direct_light(g, settings);
-        // The light groups are told apart in this pass (`direct::split`), if they will be
-        // solved apart: no pass of their own later.
-        let found = groups::of(&g.scene, g.scene.sky.is_some());
-        if settings.light_groups && groups::solved_apart(&found) {
-            direct = direct.with_groups(groups::labels(&g.scene, &g.mesh, &found));
-        }
+        let direct = self.direct_light(g, settings);
         let glazing_face = g.mesh.glazing_faces(&g.scene);
         let Refined {
             samples: direct_samples,
@@ -244,6 +257,7 @@ impl Run<'_> {
             |(lo, hi), p| (lo.min(*p), hi.max(*p)),
         );
         let direct = DirectLight::new(mesh, &scene.lights, settings.direct).with_sky(scene.sky);
+        let direct = labelled(direct, scene, mesh, settings);
         let direct = self.stage("direct light: where emitter groups reach", 0, || {
             let direct = direct.with_reach(visibility, lo, hi);
             let rays = direct.reach_summary().rays;

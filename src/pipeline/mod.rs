@@ -95,7 +95,7 @@ pub fn run(
     let (mut baked, footings) = run.bake(scene, mesh, &lit.direct_samples, &indirect_illuminance);
     let light_groups = run.light_groups(
         &mut baked,
-        &lit.group_inputs(g, &form_factors, settings),
+        &lit.group_inputs(g, &form_factors, &indirect_illuminance, settings),
         settings,
     );
     let reader = lit.display_reader(g, &solution.reflected, &indirect_illuminance, settings);

@@ -14,9 +14,10 @@
 //! add up to the whole exactly. Sampling each group again on its own, as was done until this
 //! split, cost the Radiance office at medium 22.7 M rays and 2.4 s of its 19 s bake, as many
 //! rays as the whole's direct light. An element's average is the whole's, shared out as the
-//! group's 7 samples share the whole's. All groups are then solved together, three columns a
-//! group, by block Gauss-Seidel (`solve::block`), which reads each row of `F` once a sweep for
-//! all of them.
+//! group's 7 samples share the whole's. The groups but the costliest are then solved together,
+//! three columns a group, by block Gauss-Seidel (`solve::block`), which reads each row of `F`
+//! once a sweep for all of them; the costliest group's inter-reflected light is the whole
+//! solve's less theirs.
 
 use crate::math::{luminance, Rgb};
 use crate::radiosity::direct::GroupLabels;
@@ -127,6 +128,9 @@ pub struct Inputs<'a> {
     pub by_group: &'a [Rgb],
     /// The whole bake's element-average direct illuminance, lux.
     pub whole_averages: &'a [Rgb],
+    /// The whole bake's element-average inter-reflected illuminance, lux: the costliest
+    /// group's is what the others leave of it, so that group is not solved.
+    pub whole_indirect: &'a [Rgb],
     /// The transport operator every group bounces through.
     pub transport: &'a Transport,
     /// Relative change of a sweep at which the block solve stops.
@@ -168,10 +172,13 @@ pub fn solve(groups: &[LightGroup], inputs: &Inputs) -> Option<Solved> {
     {
         return None;
     }
-    let direct = groups_direct(groups, inputs);
-    // All groups at once: three columns a group, each bouncing with its channel.
+    let (direct, remainder) = groups_direct(groups, inputs);
+    // All groups but the remainder at once: three columns a group, each bouncing with its
+    // channel. The remainder's light is the whole's less theirs (the system is linear): one
+    // group's solve fewer.
     let n = mesh.elements.len();
-    let columns = 3 * groups.len();
+    let solved_groups: Vec<usize> = (0..groups.len()).filter(|&k| k != remainder).collect();
+    let columns = 3 * solved_groups.len();
     let rho: Vec<[f32; 3]> = mesh
         .elements
         .iter()
@@ -182,18 +189,29 @@ pub fn solve(groups: &[LightGroup], inputs: &Inputs) -> Option<Solved> {
     rhs.par_chunks_mut(columns.max(1))
         .enumerate()
         .for_each(|(i, row)| {
-            for (g, (_, averages, _)) in direct.iter().enumerate() {
-                let b = mesh.elements[i].reflectance * averages[i] / PI;
-                row[3 * g..3 * g + 3].copy_from_slice(&b.as_vec3().to_array());
+            for (slot, &k) in solved_groups.iter().enumerate() {
+                let b = mesh.elements[i].reflectance * direct[k].1[i] / PI;
+                row[3 * slot..3 * slot + 3].copy_from_slice(&b.as_vec3().to_array());
             }
         });
     let solved = block::solve(inputs.transport, &rho, &channel, &rhs, inputs.tolerance);
     drop(rhs);
+    let mut indirect: Vec<Option<Vec<Rgb>>> = vec![None; groups.len()];
+    for (slot, &k) in solved_groups.iter().enumerate() {
+        indirect[k] = Some(group_indirect(inputs, (&solved.x[..], columns), slot));
+    }
+    let mut rest = inputs.whole_indirect.to_vec();
+    for part in indirect.iter().flatten() {
+        for (r, p) in rest.iter_mut().zip(part) {
+            *r -= *p;
+        }
+    }
+    indirect[remainder] = Some(rest);
     let area: f64 = mesh.elements.iter().map(|e| e.area_m2).sum();
     let lights = direct
         .into_iter()
-        .enumerate()
-        .map(|(g, d)| group_light(inputs, (&solved.x[..], columns), g, d, area))
+        .zip(indirect)
+        .map(|(d, i)| group_light(inputs, d, i.unwrap_or_default(), area))
         .collect();
     Some(Solved {
         lights,
@@ -205,7 +223,8 @@ pub fn solve(groups: &[LightGroup], inputs: &Inputs) -> Option<Solved> {
 /// Each group's direct light on the bake's mesh, from the whole's told apart
 /// (`Inputs::by_group`). The costliest group (by its sources: lights, emitting faces, the sky)
 /// is the whole's less the others', so that the groups add up to the whole exactly.
-fn groups_direct(groups: &[LightGroup], inputs: &Inputs) -> Vec<GroupDirect> {
+// Long: each group's samples and element averages taken from the whole's, then the remainder.
+fn groups_direct(groups: &[LightGroup], inputs: &Inputs) -> (Vec<GroupDirect>, usize) {
     let Inputs { scene, mesh, .. } = *inputs;
     let count = groups.len();
     let emitting_of = |g: &LightGroup| -> Vec<bool> {
@@ -264,36 +283,41 @@ fn groups_direct(groups: &[LightGroup], inputs: &Inputs) -> Vec<GroupDirect> {
         direct.push(Some((samples, averages)));
     }
     let mut rest = Some(remainder_light(inputs, &direct));
-    direct
+    let direct = direct
         .into_iter()
         .zip(emitting)
         .map(|(d, emits)| {
             let (samples, averages) = d.or_else(|| rest.take()).expect("one remainder");
             (samples, averages, emits)
         })
-        .collect()
+        .collect();
+    (direct, remainder)
 }
 
-/// Group `g`'s light from the block solve's reflected radiance (`solved`: the solution and
-/// its columns a row, three a group): its inter-reflected illuminance and its mean over the
-/// mesh of `area` m2.
-fn group_light(
-    inputs: &Inputs,
-    solved: (&[f32], usize),
-    g: usize,
-    (samples, averages, emitting): GroupDirect,
-    area: f64,
-) -> GroupLight {
-    let mesh = inputs.mesh;
+/// The inter-reflected illuminance of the group in column `slot` of the block solve's
+/// reflected radiance (`solved`: the solution and its columns a row, three a group), lux.
+fn group_indirect(inputs: &Inputs, solved: (&[f32], usize), slot: usize) -> Vec<Rgb> {
     let (x, columns) = solved;
-    let reflected: Vec<Rgb> = (0..mesh.elements.len())
+    let reflected: Vec<Rgb> = (0..inputs.mesh.elements.len())
         .map(|i| {
-            let x = &x[i * columns + 3 * g..i * columns + 3 * g + 3];
+            let x = &x[i * columns + 3 * slot..i * columns + 3 * slot + 3];
             Rgb::new(x[0] as f64, x[1] as f64, x[2] as f64)
         })
         .collect();
     let mut indirect = inputs.transport.apply(&reflected);
     indirect.par_iter_mut().for_each(|v| *v *= PI);
+    indirect
+}
+
+/// A group's light from its direct light and inter-reflected illuminance, with its mean over
+/// the mesh of `area` m2.
+fn group_light(
+    inputs: &Inputs,
+    (samples, averages, emitting): GroupDirect,
+    indirect: Vec<Rgb>,
+    area: f64,
+) -> GroupLight {
+    let mesh = inputs.mesh;
     let mean_lux = mesh
         .elements
         .iter()

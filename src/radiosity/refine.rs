@@ -326,6 +326,7 @@ struct PointCache {
 /// Direct illuminance at the 7 points of every element, reusing points already evaluated
 /// (shared corners, and the points refinement keeps): each element's places in
 /// `cache.values`.
+// Long: the new points found, then sampled over MPI ranks or threads, each with its groups' shares.
 fn evaluate_direct(
     mesh: &Mesh,
     vis: &Visibility,
@@ -352,7 +353,7 @@ fn evaluate_direct(
         .collect();
     let groups = direct.group_count();
     let sample = |&(face, p): &(u32, DVec3), split: &mut [Rgb]| {
-        sample_point(mesh, vis, direct, glazing_face, face, p, split)
+        sample_point(mesh, vis, direct, glazing_face, (face, p), split)
     };
     let first_split = cache.by_group.len();
     cache
@@ -520,8 +521,7 @@ fn sample_point(
     vis: &Visibility,
     direct: &DirectLight,
     glazing_face: &[bool],
-    face: u32,
-    p: DVec3,
+    (face, p): (u32, DVec3),
     split: &mut [Rgb],
 ) -> (DirectSample, u64, bool) {
     let key = mesh.weld_key(p);

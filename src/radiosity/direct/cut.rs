@@ -3,11 +3,10 @@
 //! emitter rays, the small entries sharing a pool drawn by their light.
 
 use super::emitter::NO_OUTLINE;
+use super::labels::Split;
 use super::light::{At, DirectLight, DirectSample};
-use super::split::Split;
 use super::tree::FAR_LEAF;
 use crate::math::{hash_offset, r2_point, DVec3, Rgb};
-use crate::radiosity::visibility::Visibility;
 use std::f64::consts::PI;
 
 /// Shadow rays toward all emissive patches together, per point, in units of
@@ -65,20 +64,10 @@ impl DirectLight {
     // Long: the cut through the light tree and the shadow rays spread over it share the point's running sums.
     pub(super) fn emitter_light(
         &self,
-        vis: &Visibility,
-        x: DVec3,
-        n: DVec3,
-        origin: DVec3,
-        key: u64,
+        at: At,
         mut split: Option<&mut Split>,
     ) -> (DirectSample, u64) {
-        let at = At {
-            vis,
-            x,
-            n,
-            origin,
-            key,
-        };
+        let At { x, n, .. } = at;
         let er = self.settings.emitter_rays.max(1);
         let mut cut: Vec<CutEntry> = Vec::new();
         // Groups whose light cannot reach `x` (`reach`): unshadowed light only.
@@ -152,30 +141,25 @@ impl DirectLight {
             rays += r;
         }
         if !pool.is_empty() {
-            let (r, visible) = self.pool_light(at, &cut, &pool, budget / total_weight);
-            let unshadowed: Rgb = pool.iter().map(|&i| cut[i].unoccluded).sum();
-            out.occluded += unshadowed * visible;
-            if let Some(s) = split {
-                for &i in &pool {
-                    self.split_entry(s, cut[i].node, cut[i].leaf, cut[i].unoccluded * visible);
-                }
-            }
+            let (r, occluded) = self.pool_light(at, (&cut, &pool), budget / total_weight, split);
+            out.occluded += occluded;
             rays += r;
         }
         (out, rays)
     }
 
     /// The pooled entries of a cut (each below half a ray's share): rays drawn in proportion to
-    /// their unshadowed light (`rays_per_weight` rays per unit of it, at least one), and the
-    /// visible share of what they sampled, per channel: the pool's shadowed light is its
-    /// unshadowed light times it (a ratio estimate, exact where nothing occludes).
+    /// their unshadowed light (`rays_per_weight` rays per unit of it, at least one); their
+    /// shadowed light is their unshadowed light times the visible share of what the rays
+    /// sampled (a ratio estimate, exact where nothing occludes), each entry's told apart into
+    /// `split` when given.
     // Long: the pooled entries' cumulative weights, draws and ratio estimate share one set of sums.
     pub(super) fn pool_light(
         &self,
         at: At,
-        cut: &[CutEntry],
-        pool: &[usize],
+        (cut, pool): (&[CutEntry], &[usize]),
         rays_per_weight: f64,
+        split: Option<&mut Split>,
     ) -> (u64, Rgb) {
         let At {
             vis,
@@ -231,13 +215,19 @@ impl DirectLight {
             seen += light * tau;
             sampled += light;
         }
+        let unshadowed: Rgb = pool.iter().map(|&i| cut[i].unoccluded).sum();
         let share = |s: f64, t: f64| if t > 0.0 { s / t } else { 0.0 };
         let visible = Rgb::new(
             share(seen.x, sampled.x),
             share(seen.y, sampled.y),
             share(seen.z, sampled.z),
         );
-        (cast, visible)
+        if let Some(s) = split {
+            for &i in pool {
+                self.split_entry(s, cut[i].node, cut[i].leaf, cut[i].unoccluded * visible);
+            }
+        }
+        (cast, unshadowed * visible)
     }
 
     /// Visibility of one emitter from `x`: `count` stratified shadow rays, weighted by the

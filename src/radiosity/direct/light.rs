@@ -5,8 +5,8 @@
 use super::coplanar::join_coplanar;
 use super::emitter::{power_weight, Emitter, NO_OUTLINE};
 use super::grid::{Grid, Reach};
+use super::labels::{GroupSplit, Split};
 use super::outline::Outline;
-use super::split::{GroupSplit, Split};
 use crate::daylight::sky::Sky;
 use crate::math::{barycentric_point, hash_offset, r2_point, triangle_sample, DVec3, Rgb};
 use crate::radiosity::kernel::point_to_front_polygon;
@@ -471,7 +471,14 @@ impl DirectLight {
             }
         }
         if !self.nodes.is_empty() {
-            let (value, r) = self.emitter_light(vis, x, n, origin, key, split);
+            let at = At {
+                vis,
+                x,
+                n,
+                origin,
+                key,
+            };
+            let (value, r) = self.emitter_light(at, split);
             total.occluded += value.occluded;
             total.unoccluded += value.unoccluded;
             rays += r;

@@ -16,13 +16,14 @@
 //! - `sky`: the sky through openings and glazing portals; sky coefficients per patch.
 //! - `coplanar`, `outline`: coplanar emitting pieces as one source over their outline.
 //! - `reach`, `grid`: where large groups' light can reach, on a grid of cells.
-//! - `split`: the light told apart by light group in the same pass.
+//! - `split`, `labels`: the light told apart by light group in the same pass.
 
 mod average;
 mod coplanar;
 mod cut;
 mod emitter;
 mod grid;
+mod labels;
 mod light;
 mod outline;
 mod reach;
@@ -35,6 +36,6 @@ mod tree;
 pub use coplanar::join_coplanar;
 pub use cut::CUT_BUDGET;
 pub use emitter::{Emitter, NO_OUTLINE};
+pub use labels::{GroupLabels, Split};
 pub use light::{DirectLight, DirectSample, DirectSettings, Portal, MAX_PORTALS};
 pub use reach::ReachSummary;
-pub use split::{GroupLabels, Split};

@@ -331,7 +331,7 @@ fn coplanar_pieces_join_into_one_outline_with_the_same_light() {
 #[test]
 // Long: one scene, three groups, checked point by point and in sum.
 fn the_light_split_by_group_adds_up_and_matches_each_group_alone() {
-    use super::split::{GroupLabels, Split};
+    use super::labels::{GroupLabels, Split};
     use crate::scene::light::Light;
     let mut emitters = Vec::new();
     for i in 0..20 {
