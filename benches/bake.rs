@@ -4,7 +4,8 @@
 //! `cargo bench --bench bake` (all scenes), or `cargo bench --bench bake -- cornell office`.
 //! Each run is a separate `lambert bake` process, so that its peak memory is its own. The
 //! reference for the error is the `high` bake of the same scene; `LAMBERT_BENCH_SKIP_HIGH=conference`
-//! skips the slowest. Results go to stdout and `target/bench/bake.md`.
+//! skips the slowest. Results go to stdout and `target/bench/bake.md`, with a table of where
+//! each medium bake's time goes, stage by stage.
 
 #[path = "shared_scenes.rs"]
 mod shared_scenes;
@@ -141,6 +142,42 @@ fn stage(report: &Value, prefix: &str) -> f64 {
         .sum()
 }
 
+/// Where a run's time goes, stage by stage: wall seconds and their share of the bake, the
+/// CPU seconds inside Embree's queries (summed over threads, estimated from one query in 64:
+/// `visibility::embree_seconds`) and their share of the stage's thread time (wall seconds
+/// times `threads`: a stage that leaves threads idle reads low), rays, and rays per second of
+/// Embree's time.
+fn stage_table(name: &str, run: &Run, threads: f64) -> String {
+    let r = &run.report;
+    let total = r["total_seconds"].as_f64().unwrap_or(0.0).max(1e-9);
+    let mut md = format!(
+        "\n{name} at {}: {total:.2} s, {:.0}% of the thread time inside Embree\n\n| stage | s | share | Embree s | inside Embree | rays | M rays per Embree s | peak MB |\n|---|---:|---:|---:|---:|---:|---:|---:|\n",
+        run.quality,
+        100.0 * r["embree_share"].as_f64().unwrap_or(0.0)
+    );
+    for st in r["stages"].as_array().unwrap() {
+        let seconds = st["seconds"].as_f64().unwrap_or(0.0);
+        if seconds < 0.01 * total {
+            continue;
+        }
+        let embree = st["embree_seconds"].as_f64().unwrap_or(0.0);
+        let rays = st["rays"].as_u64().unwrap_or(0);
+        md.push_str(&format!(
+            "| {} | {seconds:.2} | {:.0}% | {embree:.2} | {:.0}% | {rays} | {} | {:.0} |\n",
+            st["name"].as_str().unwrap_or(""),
+            100.0 * seconds / total,
+            100.0 * embree / (seconds * threads).max(1e-9),
+            if embree > 0.0 {
+                format!("{:.1}", rays as f64 / embree / 1e6)
+            } else {
+                String::new()
+            },
+            st["peak_bytes"].as_f64().unwrap_or(0.0) / 1e6,
+        ));
+    }
+    md
+}
+
 fn main() {
     let filters: Vec<String> = std::env::args()
         .skip(1)
@@ -150,6 +187,8 @@ fn main() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/bench");
     std::fs::create_dir_all(&dir).unwrap();
     let mut md = String::from("| scene | quality | elements | links | direct s | form factors s | solve s | total s | rays | M rays/s | peak MB | sensor RMS err | max err | energy err | viewer RMS | viewer P95 | viewer max |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()) as f64;
+    let mut stages = String::new();
     for scene in SCENES {
         if !filters.is_empty() && !filters.iter().any(|f| scene.name.contains(f.as_str())) {
             continue;
@@ -188,8 +227,13 @@ fn main() {
             );
             print!("{line}");
             md.push_str(&line);
+            if run.quality == "medium" {
+                stages.push_str(&stage_table(scene.name, run, threads));
+            }
         }
     }
+    print!("{stages}");
+    md.push_str(&stages);
     std::fs::write(dir.join("bake.md"), &md).unwrap();
     println!("\nwritten to {}", dir.join("bake.md").display());
 }

@@ -38,7 +38,7 @@ pub(super) struct Lit {
     pub(super) direct_samples: refine::SampleTotals,
     /// The same points' light per light group, when the groups are solved apart
     /// (`refine::Refined::by_group`).
-    pub(super) by_group: Vec<Rgb>,
+    pub(super) by_group: Vec<[f32; 3]>,
     pub(super) refinement: Refinement,
     /// Element-average direct illuminance, lux per channel.
     pub(super) direct_illuminance: Vec<Rgb>,

@@ -84,28 +84,60 @@ pub fn of(scene: &Scene, sky: bool) -> Vec<LightGroup> {
     groups
 }
 
+/// The group whose light is the whole's less the others' (`remainder_light`), not told apart:
+/// the costliest by its sources (lights, emissive triangles, the sky's many rays).
+pub fn remainder(scene: &Scene, groups: &[LightGroup]) -> usize {
+    let cost = |g: &LightGroup| {
+        let triangles = scene
+            .triangles
+            .iter()
+            .filter(|t| g.materials.contains(&t.material.0))
+            .count();
+        g.lights.len() + triangles + if g.daylight { 1 << 20 } else { 0 }
+    };
+    (0..groups.len())
+        .max_by_key(|&k| cost(&groups[k]))
+        .unwrap_or(0)
+}
+
+/// Group `k`'s place among the labelled groups (all but `rest`, the remainder).
+fn slot(k: usize, rest: usize) -> Option<usize> {
+    match k.cmp(&rest) {
+        std::cmp::Ordering::Less => Some(k),
+        std::cmp::Ordering::Equal => None,
+        std::cmp::Ordering::Greater => Some(k - 1),
+    }
+}
+
 /// The labels that tell the direct light apart by `groups` (`DirectLight::with_groups`):
-/// each light's group, each face's by its material, and the daylight's.
+/// each light's group, each face's by its material, and the daylight's; the remainder's
+/// sources are not labelled (its light is the whole's less the others').
 pub fn labels(scene: &Scene, mesh: &Mesh, groups: &[LightGroup]) -> GroupLabels {
+    let rest = remainder(scene, groups);
+    let label = |k: usize| slot(k, rest).map_or(u16::MAX, |s| s as u16);
     let mut light = vec![u16::MAX; scene.lights.len()];
     let mut material = vec![u16::MAX; scene.materials.len()];
     for (k, g) in groups.iter().enumerate() {
         for &i in &g.lights {
-            light[i] = k as u16;
+            light[i] = label(k);
         }
         for &m in &g.materials {
-            material[m as usize] = k as u16;
+            material[m as usize] = label(k);
         }
     }
     GroupLabels {
-        count: groups.len(),
+        count: groups.len().saturating_sub(1),
         light,
         face: mesh
             .faces
             .iter()
             .map(|f| material[scene.triangles[f.triangle as usize].material.0 as usize])
             .collect(),
-        daylight: groups.iter().position(|g| g.daylight).map(|k| k as u16),
+        daylight: groups
+            .iter()
+            .position(|g| g.daylight)
+            .and_then(|k| slot(k, rest))
+            .map(|s| s as u16),
     }
 }
 
@@ -123,9 +155,9 @@ pub struct Inputs<'a> {
     /// The whole scene's direct light at each element's 7 points and its element averages,
     /// lux: the costliest group's is what the others leave of them.
     pub whole_samples: &'a SampleTotals,
-    /// The same points' light per group (`refine::Refined::by_group`: the groups a point, in
-    /// the order of `of`), lux.
-    pub by_group: &'a [Rgb],
+    /// The same points' light per group but the remainder (`refine::Refined::by_group`: that
+    /// many a point, in the order of `of`, `labels`), lux.
+    pub by_group: &'a [[f32; 3]],
     /// The whole bake's element-average direct illuminance, lux.
     pub whole_averages: &'a [Rgb],
     /// The whole bake's element-average inter-reflected illuminance, lux: the costliest
@@ -168,7 +200,7 @@ type GroupDirect = (SampleTotals, Vec<Rgb>, Vec<bool>);
 pub fn solve(groups: &[LightGroup], inputs: &Inputs) -> Option<Solved> {
     let mesh = inputs.mesh;
     if groups.is_empty()
-        || inputs.by_group.len() != inputs.whole_samples.values.len() * groups.len()
+        || inputs.by_group.len() != inputs.whole_samples.values.len() * (groups.len() - 1)
     {
         return None;
     }
@@ -237,11 +269,8 @@ fn groups_direct(groups: &[LightGroup], inputs: &Inputs) -> (Vec<GroupDirect>, u
             .collect()
     };
     let emitting: Vec<Vec<bool>> = groups.iter().map(emitting_of).collect();
-    let cost = |k: usize| {
-        let faces = emitting[k].iter().filter(|&&e| e).count();
-        groups[k].lights.len() + faces + if groups[k].daylight { 1 << 20 } else { 0 }
-    };
-    let remainder = (0..count).max_by_key(|&k| cost(k)).unwrap_or(0);
+    let rest = remainder(scene, groups);
+    let slots = count - 1;
     let whole = inputs.whole_samples;
     let places = &whole.places;
     let points = whole.values.len();
@@ -254,12 +283,12 @@ fn groups_direct(groups: &[LightGroup], inputs: &Inputs) -> (Vec<GroupDirect>, u
     };
     let mut direct: Vec<Option<(SampleTotals, Vec<Rgb>)>> = Vec::new();
     for k in 0..count {
-        if k == remainder {
+        let Some(slot) = slot(k, rest) else {
             direct.push(None);
             continue;
-        }
+        };
         let values: Vec<Rgb> = (0..points)
-            .map(|p| inputs.by_group[p * count + k])
+            .map(|p| Rgb::from_array(inputs.by_group[p * slots + slot].map(f64::from)))
             .collect();
         let share = |part: f64, all: f64| if all > 0.0 { part / all } else { 0.0 };
         let averages: Vec<Rgb> = (0..mesh.elements.len())
@@ -282,16 +311,16 @@ fn groups_direct(groups: &[LightGroup], inputs: &Inputs) -> (Vec<GroupDirect>, u
         };
         direct.push(Some((samples, averages)));
     }
-    let mut rest = Some(remainder_light(inputs, &direct));
+    let mut left = Some(remainder_light(inputs, &direct));
     let direct = direct
         .into_iter()
         .zip(emitting)
         .map(|(d, emits)| {
-            let (samples, averages) = d.or_else(|| rest.take()).expect("one remainder");
+            let (samples, averages) = d.or_else(|| left.take()).expect("one remainder");
             (samples, averages, emits)
         })
         .collect();
-    (direct, remainder)
+    (direct, rest)
 }
 
 /// The inter-reflected illuminance of the group in column `slot` of the block solve's

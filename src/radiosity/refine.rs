@@ -63,10 +63,11 @@ pub struct Refined {
     pub covered_points: u64,
     /// Splits the contrast asked for but the sky estimate's noise explained.
     pub noise_limited: usize,
-    /// With light groups (`DirectLight::with_groups`), each point's shadowed light per group,
-    /// lux per channel: `group_count` values a point, in the order of `samples.values`, adding
-    /// up to its total.
-    pub by_group: Vec<Rgb>,
+    /// With light groups (`DirectLight::with_groups`), each point's shadowed light per
+    /// labelled group, lux per channel: `group_count` values a point, in the order of
+    /// `samples.values` (`f32`: the groups' light is what is shown, and the unlabelled group,
+    /// the whole less these, takes up their rounding).
+    pub by_group: Vec<[f32; 3]>,
 }
 
 /// Values at every distinct sample point, and each element's 7 points among them: a point
@@ -319,8 +320,8 @@ struct PointCache {
     values: Vec<DirectSample>,
     /// `values`' totals, made once as the points come.
     totals: Vec<Rgb>,
-    /// Their totals per light group (`DirectLight::group_count` a point).
-    by_group: Vec<Rgb>,
+    /// Their light per labelled light group (`DirectLight::group_count` a point).
+    by_group: Vec<[f32; 3]>,
 }
 
 /// Direct illuminance at the 7 points of every element, reusing points already evaluated
@@ -358,7 +359,7 @@ fn evaluate_direct(
     let first_split = cache.by_group.len();
     cache
         .by_group
-        .resize(first_split + missing.len() * groups, Rgb::ZERO);
+        .resize(first_split + missing.len() * groups, [0.0; 3]);
     if crate::cluster::size() > 1 {
         // Over MPI ranks: each point is keyed by its face and place, so each rank samples its
         // share and all ranks get every point (`cluster::map_rows`), as one process has them.
@@ -380,7 +381,8 @@ fn evaluate_direct(
             *covered_points += row[15] as u64;
             for g in 0..groups {
                 let v = &row[16 + 3 * g..19 + 3 * g];
-                cache.by_group[first_split + k * groups + g] = Rgb::new(v[0], v[1], v[2]);
+                cache.by_group[first_split + k * groups + g] =
+                    [v[0] as f32, v[1] as f32, v[2] as f32];
             }
         }
     } else {
@@ -403,12 +405,18 @@ fn evaluate_direct(
             );
         } else {
             let split = &mut cache.by_group[first_split..];
-            cache.values.par_extend(
-                missing
-                    .par_iter()
-                    .zip(split.par_chunks_mut(groups))
-                    .map(|(point, split)| tally(sample(point, split))),
-            );
+            cache
+                .values
+                .par_extend(missing.par_iter().zip(split.par_chunks_mut(groups)).map(
+                    |(point, out)| {
+                        let mut lux = vec![Rgb::ZERO; groups];
+                        let value = tally(sample(point, &mut lux));
+                        for (o, l) in out.iter_mut().zip(&lux) {
+                            *o = l.as_vec3().to_array();
+                        }
+                        value
+                    },
+                ));
         }
         *rays += cast.into_inner();
         *covered_points += covered.into_inner();
