@@ -29,6 +29,9 @@ pub struct Outline {
     /// Directed edges not shared with another piece.
     edges: Vec<[DVec3; 2]>,
     pieces: Vec<[DVec3; 3]>,
+    /// Each piece's centroid, its bounding radius squared about it, and its area (m2): what
+    /// a far piece's solid angle is taken from (`Outline::sampler`).
+    far: Vec<(DVec3, f64, f64)>,
     /// Running sum of the pieces' areas, from 0.
     area_prefix: Vec<f64>,
     /// Area of all pieces, m2.
@@ -71,8 +74,15 @@ impl Outline {
         area_prefix.push(0.0);
         let (mut area, mut moment) = (0.0, DVec3::ZERO);
         let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        let mut far = Vec::with_capacity(pieces.len());
         for t in &pieces {
             let a = crate::math::triangle_area(t[0], t[1], t[2]);
+            let c = (t[0] + t[1] + t[2]) / 3.0;
+            let r2 = t
+                .iter()
+                .map(|p| (*p - c).length_squared())
+                .fold(0.0, f64::max);
+            far.push((c, r2, a));
             area += a;
             moment += (t[0] + t[1] + t[2]) * (a / 3.0);
             area_prefix.push(area);
@@ -86,6 +96,7 @@ impl Outline {
             offset: normal.dot(pieces[0][0]),
             edges: edges.into_iter().map(|e| e.1).collect(),
             pieces,
+            far,
             area_prefix,
             area_m2: area,
             centroid: if area > 0.0 {
@@ -192,11 +203,31 @@ impl Outline {
     /// their centroids, uniform by area within, missed that a long sliver along the ceiling's
     /// edge lights a wall point beside it from its near end (the conference room's wall under
     /// that edge read 30% low at 1,024 rays against 262,144).
+    ///
+    /// A piece further than `FAR_PIECE` times its radius is weighed by its projected area over
+    /// the distance squared (`A |cos| / d^2`, within a few percent of the closed form there):
+    /// the weights only choose where rays go, and the density each ray is weighed by is the
+    /// one it was drawn with, so the estimate is unchanged in expectation. Such a piece
+    /// subtends under 0.02 sr, below `ARVO_SOLID_ANGLE`, and is drawn by area either way. The
+    /// closed form for every piece was 10.5% of the conference room's samples in its first
+    /// 55 s (by `perf`), its luminous ceiling's 256-piece outlines seen from every point, and
+    /// 6.4% with far pieces weighed so (with `sampler` itself 2.0% and 2.9%): about 3% of the
+    /// direct light's time, below what paired runs of the whole bake resolve (`farm-bench -n
+    /// 2`: wall A/B 1.01, pairs 0.97 and 1.05); sensors 1.34% RMS against Mitsuba (1.37%).
     pub fn sampler(&self, x: DVec3) -> OutlineSampler {
         let solid: Vec<f64> = self
             .pieces
             .iter()
-            .map(|t| crate::radiosity::kernel::triangle_solid_angle(x, t))
+            .zip(&self.far)
+            .map(|(t, &(c, r2, a))| {
+                let d = c - x;
+                let d2 = d.length_squared();
+                if d2 > FAR_PIECE * FAR_PIECE * r2 {
+                    a * self.normal.dot(d).abs() / (d2 * d2.sqrt())
+                } else {
+                    crate::radiosity::kernel::triangle_solid_angle(x, t)
+                }
+            })
             .collect();
         let mut cdf = Vec::with_capacity(self.pieces.len() + 1);
         cdf.push(0.0);
@@ -278,6 +309,10 @@ fn draw(cdf: &[f64], a: f64) -> (usize, f64, f64) {
 /// A piece that subtends at least this solid angle (sr) at the receiver is sampled by
 /// direction, a smaller one by area (`Outline::sampler`).
 pub const ARVO_SOLID_ANGLE: f64 = 0.05;
+
+/// Beyond this many of its bounding radii a piece's solid angle is taken as its projected area
+/// over the distance squared (`Outline::sampler`): at most 1.3 r^2 / (8 r)^2 = 0.02 sr there.
+const FAR_PIECE: f64 = 8.0;
 
 /// A receiver's draw weights over an outline's pieces (`Outline::sampler`).
 pub struct OutlineSampler {
