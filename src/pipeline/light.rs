@@ -131,12 +131,16 @@ fn labelled(
     mesh: &Mesh,
     settings: &BakeSettings,
 ) -> DirectLight {
-    let found = groups::of(scene, scene.sky.is_some());
-    if settings.light_groups && groups::solved_apart(&found) {
-        direct.with_groups(groups::labels(scene, mesh, &found))
-    } else {
-        direct
+    match told_apart(scene, settings) {
+        Some(found) => direct.with_groups(groups::labels(scene, mesh, &found)),
+        None => direct,
     }
+}
+
+/// The light groups the bake will solve apart, if it will.
+fn told_apart(scene: &Scene, settings: &BakeSettings) -> Option<Vec<groups::LightGroup>> {
+    let found = groups::of(scene, scene.sky.is_some());
+    (settings.light_groups && groups::solved_apart(&found)).then_some(found)
 }
 
 impl Run<'_> {
@@ -152,10 +156,12 @@ impl Run<'_> {
         // share of links.
         let rays_per_element =
             memory::RAYS_PER_BASE_RAY * settings.form_factors.rays_per_element as f64;
-        let max_elements = budget.max_elements(rays_per_element);
+        let told = told_apart(&g.scene, settings).map_or(0, |f| f.len() - 1);
+        let max_elements = budget.max_elements(rays_per_element, told);
         budget.check(
             "mesh",
-            (g.mesh.elements.len() as f64 * memory::per_element_bytes(rays_per_element)) as u64,
+            (g.mesh.elements.len() as f64 * memory::per_element_bytes(rays_per_element, told))
+                as u64,
             format!(
                 "{} base elements before refinement, at most {max_elements} fit",
                 g.mesh.elements.len()

@@ -46,9 +46,20 @@ pub const LINKS_PER_RAY: f64 = 0.7;
 /// counts the budget's rays.
 pub const RAYS_PER_BASE_RAY: f64 = 1.2;
 
-/// An element's bytes with its share of links, `rays_per_element` hemisphere rays.
-pub fn per_element_bytes(rays_per_element: f64) -> f64 {
-    ELEMENT_BYTES as f64 + LINKS_PER_RAY * rays_per_element * LINK_BYTES as f64
+/// Bytes per element for each light group told apart in the direct-light pass
+/// (`direct::split`): 12 a group at each distinct sample point, about 4 points an element (its
+/// 7, corners shared by about 6 and midpoints by 2, and the points of the elements refinement
+/// split). Derived from that count, not measured apart: on the Radiance office at high, with
+/// one group told apart, the peak rose 31 MB for 351,000 elements (88 bytes an element, the
+/// spatial-split BVH's growth in it too).
+pub const GROUP_ELEMENT_BYTES: u64 = 50;
+
+/// An element's bytes with its share of links, `rays_per_element` hemisphere rays, and its
+/// light told apart for `groups` light groups.
+pub fn per_element_bytes(rays_per_element: f64, groups: usize) -> f64 {
+    ELEMENT_BYTES as f64
+        + LINKS_PER_RAY * rays_per_element * LINK_BYTES as f64
+        + (groups as u64 * GROUP_ELEMENT_BYTES) as f64
 }
 
 /// Bytes per vertex of the display mesh while it is refined (`radiosity::display`): the baked
@@ -112,13 +123,14 @@ impl Budget {
     }
 
     /// The most elements that fit beside what is resident now, each with its share of links
-    /// (`rays_per_element` hemisphere rays).
+    /// (`rays_per_element` hemisphere rays) and of `groups` light groups told apart.
     ///
     /// Under MPI the least over the ranks in hand: each rank reads its own resident memory,
     /// and ranks that refined to different caps would build different meshes.
-    pub fn max_elements(&self, rays_per_element: f64) -> usize {
+    pub fn max_elements(&self, rays_per_element: f64, groups: usize) -> usize {
         let free = self.limit_bytes.saturating_sub(resident_bytes()) as f64;
-        let here = (free / per_element_bytes(rays_per_element)).min(usize::MAX as f64 / 2.0);
+        let here =
+            (free / per_element_bytes(rays_per_element, groups)).min(usize::MAX as f64 / 2.0);
         crate::cluster::min_u64(here as u64) as usize
     }
 
@@ -200,7 +212,7 @@ mod tests {
         assert!(b.check("test", 1 << 10, "a kilobyte".into()).is_ok());
         let e = b.check("test", 1 << 30, "a gigabyte".into()).unwrap_err();
         assert!(e.to_string().contains("a gigabyte"), "{e}");
-        assert!(b.max_elements(256.0) < 1000);
+        assert!(b.max_elements(256.0, 0) < 1000);
         assert!(b.max_display_vertices() <= (1 << 20) / DISPLAY_VERTEX_BYTES as usize);
     }
 }
