@@ -283,13 +283,7 @@ fn a_hard_shadow_falls_on_element_edges() {
     let floor = b.material(material("floor", 0.5, 0.0, false));
     let board = b.material(material("board", 0.5, 0.0, true));
     let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
-    b.quad(
-        p(0.0, 0.0, 0.0),
-        p(0.0, 0.0, 4.0),
-        p(4.0, 0.0, 4.0),
-        p(4.0, 0.0, 0.0),
-        floor,
-    );
+    b.floor(4.0, 4.0, floor);
     b.quad(
         p(1.5, 1.0, 1.5),
         p(1.5, 1.0, 2.5),

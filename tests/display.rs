@@ -271,13 +271,7 @@ fn an_inside_corner_reads_as_the_points_do() {
     let grey = b.material(material("plaster", 0.7, 0.0, false));
     let lamp = b.material(material("panel", 0.0, 2000.0, false));
     let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
-    b.quad(
-        p(0.0, 0.0, 0.0),
-        p(0.0, 0.0, 3.0),
-        p(3.0, 0.0, 3.0),
-        p(3.0, 0.0, 0.0),
-        grey,
-    );
+    b.floor(3.0, 3.0, grey);
     b.quad(
         p(0.0, 0.0, 0.0),
         p(3.0, 0.0, 0.0),

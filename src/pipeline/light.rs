@@ -123,20 +123,6 @@ impl Lit {
     }
 }
 
-/// `direct` told apart by light group (`direct::split`) when the groups will be solved apart:
-/// they need no direct-light pass of their own.
-fn labelled(
-    direct: DirectLight,
-    scene: &Scene,
-    mesh: &Mesh,
-    settings: &BakeSettings,
-) -> DirectLight {
-    match told_apart(scene, settings) {
-        Some(found) => direct.with_groups(groups::labels(scene, mesh, &found)),
-        None => direct,
-    }
-}
-
 /// The light groups the bake will solve apart, if it will.
 fn told_apart(scene: &Scene, settings: &BakeSettings) -> Option<Vec<groups::LightGroup>> {
     let found = groups::of(scene, scene.sky.is_some());
@@ -156,7 +142,8 @@ impl Run<'_> {
         // share of links.
         let rays_per_element =
             memory::RAYS_PER_BASE_RAY * settings.form_factors.rays_per_element as f64;
-        let told = told_apart(&g.scene, settings).map_or(0, |f| f.len() - 1);
+        let told_apart = told_apart(&g.scene, settings);
+        let told = told_apart.as_ref().map_or(0, |f| f.len() - 1);
         let max_elements = budget.max_elements(rays_per_element, told);
         budget.check(
             "mesh",
@@ -167,7 +154,7 @@ impl Run<'_> {
                 g.mesh.elements.len()
             ),
         )?;
-        let direct = self.direct_light(g, settings);
+        let direct = self.direct_light(g, settings, told_apart.as_deref());
         let glazing_face = g.mesh.glazing_faces(&g.scene);
         let Refined {
             samples: direct_samples,
@@ -255,7 +242,14 @@ impl Run<'_> {
 
     /// The light sources: lamps and emissive patches, the sky, and glazing as sky portals.
     // Long: the sources, their reach and the sky portals, each with what it tells the report.
-    pub(super) fn direct_light(&mut self, g: &Geometry, settings: &BakeSettings) -> DirectLight {
+    /// With `told_apart`, the light groups its samples tell apart (`direct::split`), so that
+    /// they need no direct-light pass of their own.
+    pub(super) fn direct_light(
+        &mut self,
+        g: &Geometry,
+        settings: &BakeSettings,
+        told_apart: Option<&[groups::LightGroup]>,
+    ) -> DirectLight {
         let (scene, mesh, visibility) = (&g.scene, &g.mesh, &g.visibility);
         let (panes, triangles) = (&g.panes, &g.triangles);
         let (lo, hi) = triangles.iter().flatten().fold(
@@ -263,7 +257,10 @@ impl Run<'_> {
             |(lo, hi), p| (lo.min(*p), hi.max(*p)),
         );
         let direct = DirectLight::new(mesh, &scene.lights, settings.direct).with_sky(scene.sky);
-        let direct = labelled(direct, scene, mesh, settings);
+        let direct = match told_apart {
+            Some(found) => direct.with_groups(groups::labels(scene, mesh, found)),
+            None => direct,
+        };
         let direct = self.stage("direct light: where emitter groups reach", 0, || {
             let direct = direct.with_reach(visibility, lo, hi);
             let rays = direct.reach_summary().rays;

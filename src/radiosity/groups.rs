@@ -22,8 +22,8 @@
 use crate::math::{luminance, Rgb};
 use crate::radiosity::direct::GroupLabels;
 use crate::radiosity::hierarchy::Transport;
-use crate::radiosity::mesh::{Mesh, SEVEN_POINT_WEIGHTS};
-use crate::radiosity::refine::SampleTotals;
+use crate::radiosity::mesh::Mesh;
+use crate::radiosity::refine::{weighted, SampleTotals};
 use crate::radiosity::solve::block;
 use crate::scene::{Scene, DAYLIGHT};
 use rayon::prelude::*;
@@ -274,13 +274,6 @@ fn groups_direct(groups: &[LightGroup], inputs: &Inputs) -> (Vec<GroupDirect>, u
     let whole = inputs.whole_samples;
     let places = &whole.places;
     let points = whole.values.len();
-    let seven = |values: &[Rgb; 7]| -> Rgb {
-        values
-            .iter()
-            .zip(SEVEN_POINT_WEIGHTS)
-            .map(|(v, w)| *v * w)
-            .sum()
-    };
     let mut direct: Vec<Option<(SampleTotals, Vec<Rgb>)>> = Vec::new();
     for k in 0..count {
         let Some(slot) = slot(k, rest) else {
@@ -294,8 +287,8 @@ fn groups_direct(groups: &[LightGroup], inputs: &Inputs) -> (Vec<GroupDirect>, u
         let averages: Vec<Rgb> = (0..mesh.elements.len())
             .map(|e| {
                 let (part, all) = (
-                    seven(&places[e].map(|p| values[p as usize])),
-                    seven(&whole.of(e)),
+                    weighted(&places[e].map(|p| values[p as usize])),
+                    weighted(&whole.of(e)),
                 );
                 inputs.whole_averages[e]
                     * Rgb::new(

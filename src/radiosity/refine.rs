@@ -302,8 +302,8 @@ pub fn sky_view(full_samples: &DirectPoints) -> Vec<f32> {
         .collect()
 }
 
-/// 7-point average of an element's samples.
-fn weighted(samples: &[Rgb; 7]) -> Rgb {
+/// 7-point average of an element's samples (`mesh::SEVEN_POINT_WEIGHTS`).
+pub fn weighted(samples: &[Rgb; 7]) -> Rgb {
     samples
         .iter()
         .zip(SEVEN_POINT_WEIGHTS)
@@ -379,11 +379,11 @@ fn evaluate_direct(
             cache.values.push(decode(&row[..14]));
             *rays += row[14] as u64;
             *covered_points += row[15] as u64;
-            for g in 0..groups {
-                let v = &row[16 + 3 * g..19 + 3 * g];
-                cache.by_group[first_split + k * groups + g] =
-                    [v[0] as f32, v[1] as f32, v[2] as f32];
-            }
+            let slots = first_split + k * groups..first_split + (k + 1) * groups;
+            let lux = row[16..]
+                .chunks_exact(3)
+                .map(|v| Rgb::new(v[0], v[1], v[2]));
+            store(&mut cache.by_group[slots], lux);
         }
     } else {
         // Straight into the cache (an indexed `par_extend` writes in place): a vector of
@@ -405,18 +405,21 @@ fn evaluate_direct(
             );
         } else {
             let split = &mut cache.by_group[first_split..];
-            cache
-                .values
-                .par_extend(missing.par_iter().zip(split.par_chunks_mut(groups)).map(
-                    |(point, out)| {
-                        let mut lux = vec![Rgb::ZERO; groups];
-                        let value = tally(sample(point, &mut lux));
-                        for (o, l) in out.iter_mut().zip(&lux) {
-                            *o = l.as_vec3().to_array();
-                        }
-                        value
-                    },
-                ));
+            cache.values.par_extend(
+                missing
+                    .par_iter()
+                    .zip(split.par_chunks_mut(groups))
+                    .map_init(
+                        // One buffer a thread's run of points, not an allocation a point.
+                        || vec![Rgb::ZERO; groups],
+                        |lux, (point, out)| {
+                            lux.fill(Rgb::ZERO);
+                            let value = tally(sample(point, lux));
+                            store(out, lux.iter().copied());
+                            value
+                        },
+                    ),
+            );
         }
         *rays += cast.into_inner();
         *covered_points += covered.into_inner();
@@ -424,6 +427,13 @@ fn evaluate_direct(
     let new = &cache.values[known..];
     cache.totals.extend(new.iter().map(DirectSample::total));
     places
+}
+
+/// A point's light per group into its `f32` slots (`PointCache::by_group`).
+fn store(slots: &mut [[f32; 3]], lux: impl Iterator<Item = Rgb>) {
+    for (slot, l) in slots.iter_mut().zip(lux) {
+        *slot = l.as_vec3().to_array();
+    }
 }
 
 /// A sample's 14 numbers, to travel between MPI ranks (`decode` undoes it exactly).

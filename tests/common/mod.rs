@@ -51,6 +51,17 @@ impl Builder {
         });
     }
 
+    /// The floor `[0, x] x [0, z]` at y = 0, facing up.
+    pub fn floor(&mut self, x: f64, z: f64, material: MaterialId) {
+        self.quad(
+            DVec3::ZERO,
+            DVec3::new(0.0, 0.0, z),
+            DVec3::new(x, 0.0, z),
+            DVec3::new(x, 0.0, 0.0),
+            material,
+        );
+    }
+
     /// Quad `a b c d`, counter-clockwise seen from its front.
     pub fn quad(&mut self, a: DVec3, b: DVec3, c: DVec3, d: DVec3, material: MaterialId) {
         self.triangle([a, b, c], material);
@@ -210,13 +221,7 @@ pub fn box_on_floor(bottom: bool, lamps: &[DVec3]) -> Scene {
     let floor = b.material(material("floor", 0.5, 0.0, false));
     let block = b.material(material("block", 0.5, 0.0, false));
     let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
-    b.quad(
-        p(0.0, 0.0, 0.0),
-        p(0.0, 0.0, 4.0),
-        p(4.0, 0.0, 4.0),
-        p(4.0, 0.0, 0.0),
-        floor,
-    );
+    b.floor(4.0, 4.0, floor);
     let first = b.scene.triangles.len();
     b.solid_box(p(1.5, 0.0, 1.5), p(2.5, 1.0, 2.5), block);
     if !bottom {
@@ -581,13 +586,7 @@ pub fn roof_opening_room(glass: Option<Material>) -> Scene {
     let black = b.material(material("black", 0.0, 0.0, false));
     let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
     // Floor and walls, inward.
-    b.quad(
-        p(0.0, 0.0, 0.0),
-        p(0.0, 0.0, 4.0),
-        p(4.0, 0.0, 4.0),
-        p(4.0, 0.0, 0.0),
-        black,
-    );
+    b.floor(4.0, 4.0, black);
     b.quad(
         p(0.0, 0.0, 0.0),
         p(0.0, 3.0, 0.0),

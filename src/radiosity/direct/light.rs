@@ -383,7 +383,7 @@ impl DirectLight {
         if let Some(s) = split.as_deref_mut().filter(|s| s.outside) {
             self.split_sky(s, total.sky);
         }
-        let (sources, rays) = self.sources(vis, x, n, key, split);
+        let (sources, rays) = self.source_sample(vis, x, n, key, split);
         total.occluded = sources.occluded;
         total.unoccluded = sources.unoccluded;
         total.beam = sources.beam;
@@ -391,20 +391,10 @@ impl DirectLight {
     }
 
     /// The sources' part of `sample` alone (lights, the sun and emissive surfaces: `occluded`,
-    /// `unoccluded` and `beam`), and the rays cast.
-    pub fn source_sample(
-        &self,
-        vis: &Visibility,
-        x: DVec3,
-        n: DVec3,
-        key: u64,
-    ) -> (DirectSample, u64) {
-        self.sources(vis, x, n, key, None)
-    }
-
-    /// `source_sample`, told apart by group into `split` when given.
+    /// `unoccluded` and `beam`), and the rays cast; told apart by group into `split` when
+    /// given.
     // Long: one match over the source kinds, each with its own sampling.
-    fn sources(
+    pub fn source_sample(
         &self,
         vis: &Visibility,
         x: DVec3,

@@ -87,6 +87,7 @@ pub(super) fn sources_at(s: usize, sensor: &Sensor, lighting: &Lighting) -> (f64
         sensor.position,
         sensor.direction,
         sensor_key(s) ^ lighting.key,
+        None,
     );
     (crate::math::luminance(sources.occluded), rays)
 }
